@@ -1,0 +1,182 @@
+"""Online Grünwald–Letnikov fractional operators (derivatives for a > 0, integrals for a < 0).
+
+The GL operator of order ``a`` with step ``h`` and lower terminal t = 0 is (SPEC §5)::
+
+    D^a x(t_n) ≈ h^(-a) Σ_{k=0..n} w_k x_{n-k},   w_0 = 1,  w_k = w_{k-1} (1 - (a+1)/k)
+
+``method="exact"`` evaluates this sum with the whole history: O(n) work and memory per step,
+the reference. ``method="soe"`` (the default) reproduces the same discretisation with O(1) work
+and memory per step, from the integral representation of the weights (valid for -1 < a < 1, k ≥ 1)::
+
+    w_k = -(sin πa / π) ∫_0^∞ e^{-s(k-a)} (1 - e^{-s})^a ds / e^{... }   (= Γ(k-a) / (Γ(-a) Γ(k+1)))
+
+discretised by the trapezoid rule in u = ln s. That turns the weights into a sum of
+exponentials ``w_k ≈ Σ_j c_j x_j^(k-1)`` and the convolution into one first-order recursion per
+exponential. Nodes below the smallest one that matters for the horizon are lumped into one
+extra exponential that keeps their zeroth and first moments (see
+``shared/research/fractional.md`` for the measurements behind this choice).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .exceptions import ConfigError
+
+__all__ = ["FractionalOperator", "gl_weights", "grunwald_letnikov", "soe_weights"]
+
+Method = Literal["soe", "exact"]
+METHODS: tuple[str, ...] = ("soe", "exact")
+
+
+def gl_weights(order: float, n: int) -> NDArray[np.float64]:
+    """Return the first ``n`` Grünwald–Letnikov weights ``w_0 .. w_{n-1}`` of ``order``."""
+    k = np.arange(1, n, dtype=float)
+    factors = 1.0 - (order + 1.0) / k
+    return np.concatenate(([1.0], np.cumprod(factors)))
+
+
+def grunwald_letnikov(x: ArrayLike, order: float, dt: float) -> NDArray[np.float64]:
+    """Offline full-memory GL operator of a whole signal (the reference for tests).
+
+    Args:
+        x: Samples ``x_0 .. x_{N-1}`` along axis 0 (shape ``(N,)`` or ``(N, m)``).
+        order: Order ``a`` (> 0 derivative, < 0 Riemann–Liouville integral).
+        dt: Sampling period h [s].
+
+    Returns:
+        ``y`` with the shape of ``x``, ``y_n = h^-a Σ_{k≤n} w_k x_{n-k}``, computed by a
+        zero-padded FFT convolution.
+    """
+    x = np.asarray(x, dtype=float)
+    n = x.shape[0]
+    w = gl_weights(order, n)
+    size = 1 << (2 * n - 1).bit_length()
+    wf = np.fft.rfft(w, size)
+    xf = np.fft.rfft(x, size, axis=0)
+    if x.ndim > 1:
+        wf = wf.reshape((-1,) + (1,) * (x.ndim - 1))
+    y = np.fft.irfft(wf * xf, size, axis=0)[:n]
+    return dt ** (-order) * y
+
+
+def soe_weights(
+    order: float, horizon: int, resolution: float = 0.5, eta: float = 1e-4
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Sum-of-exponentials form of the GL weights: ``w_k ≈ Σ_j c_j x_j^(k-1)`` for k ≥ 1.
+
+    Args:
+        order: Order ``a``, -1 < a < 1.
+        horizon: Number of steps over which the approximation must hold.
+        resolution: Node spacing ``du`` in u = ln s (smaller is more accurate, more nodes).
+        eta: ``s_min · horizon``; nodes below ``s_min`` are lumped into one exponential.
+
+    Returns:
+        ``(c, x)``: weights and decay factors, one per exponential.
+    """
+    a = float(order)
+    scale = -math.sin(math.pi * a) / math.pi
+    if scale == 0.0:  # a == 0: identity, every w_k (k >= 1) is zero
+        return np.zeros(1), np.zeros(1)
+    s_lo = eta / max(int(horizon), 1)
+    s_hi = 40.0 / (1.0 - max(a, 0.0))  # e^{-s (k - a)} < e^{-40} beyond this for every k >= 1
+    u_lo, u_hi = math.log(s_lo), math.log(s_hi)
+    m = math.ceil((u_hi - u_lo) / resolution)
+    s = np.exp(u_lo + resolution * np.arange(m + 1))
+    # c_j x_j^(k-1): the k = 1 factor e^{-s(1-a)} is folded into c_j so nothing overflows.
+    c = scale * resolution * s * np.exp(-s * (1.0 - a)) * (-np.expm1(-s)) ** a
+    x = np.exp(-s)
+    # Lumped tail: nodes s_lo e^{-m du}, m >= 1, where the integrand is C du s^{1+a}.
+    r1 = math.exp(-resolution * (1.0 + a))
+    r2 = math.exp(-resolution * (2.0 + a))
+    w0 = scale * resolution * s_lo ** (1.0 + a) * r1 / (1.0 - r1)
+    w1 = scale * resolution * s_lo ** (2.0 + a) * r2 / (1.0 - r2)
+    return np.append(c, w0), np.append(x, math.exp(-w1 / w0))
+
+
+class FractionalOperator:
+    """Causal online GL operator ``D^order`` on a vector signal sampled every ``dt``.
+
+    Call :meth:`step` once per sample, in order; it returns ``D^order x`` at the current
+    sample. The lower terminal is the first sample after construction or :meth:`reset`.
+
+    Example:
+        >>> op = FractionalOperator(-0.99, 1e-4, size=2)
+        >>> y = op.step(np.array([1.0, 2.0]))
+    """
+
+    def __init__(
+        self,
+        order: float,
+        dt: float,
+        size: int,
+        method: Method = "soe",
+        horizon: int = 1_000_000,
+        resolution: float = 0.5,
+    ) -> None:
+        """Create the operator.
+
+        Args:
+            order: Order ``a``; -1 < a < 1 (derivative for a > 0, integral for a < 0).
+            dt: Sampling period h [s], > 0.
+            size: Length of the vector signal.
+            method: ``"soe"`` (O(1) per step, default) or ``"exact"`` (full memory).
+            horizon: Steps over which ``"soe"`` is accurate (beyond it, it degrades slowly).
+            resolution: ``"soe"`` node spacing in ln s; 0.5 gives ~1e-9 of peak vs exact.
+        """
+        if not -1.0 < order < 1.0:
+            raise ConfigError(f"fractional order must be in (-1, 1), got {order}")
+        if not dt > 0.0:
+            raise ConfigError(f"fractional operator dt must be > 0, got {dt}")
+        if method not in METHODS:
+            raise ConfigError(
+                f"unknown fractional method {method!r}. Valid choices: {', '.join(METHODS)}"
+            )
+        self.order = float(order)
+        self.dt = float(dt)
+        self.size = int(size)
+        self.method: Method = method
+        self._scale = self.dt ** (-self.order)  # h^-a
+        if method == "soe":
+            self._c, self._x = soe_weights(self.order, horizon, resolution)
+            self._xcol = self._x[:, None]
+        self.reset()
+
+    @property
+    def n_exponentials(self) -> int:
+        """Number of exponentials (state vectors) of the ``"soe"`` method; 0 for ``"exact"``."""
+        return len(self._c) if self.method == "soe" else 0
+
+    def reset(self) -> None:
+        """Forget the history: the next sample becomes the lower terminal t = 0."""
+        if self.method == "soe":
+            self._state = np.zeros((len(self._c), self.size))
+        else:
+            self._hist = np.zeros((1024, self.size))
+            self._w = gl_weights(self.order, 1024)
+        self._n = 0
+
+    def step(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Feed sample ``x`` (shape ``(size,)``) and return ``D^order x`` at this sample."""
+        if self.method == "soe":
+            # state_j = Σ_{k≥1} x_j^(k-1) x_{n-k};  y_n = h^-a (x_n + Σ_j c_j state_j)
+            y = self._scale * (x + self._c @ self._state)
+            self._state *= self._xcol
+            self._state += x
+            self._n += 1
+            return y
+        return self._step_exact(x)
+
+    def _step_exact(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        n = self._n
+        if n == len(self._hist):
+            self._hist = np.concatenate((self._hist, np.zeros_like(self._hist)))
+            self._w = gl_weights(self.order, len(self._hist))
+        self._hist[n] = x
+        self._n = n + 1
+        # Σ_{k=0..n} w_k x_{n-k}
+        return self._scale * (self._w[: n + 1] @ self._hist[n::-1])

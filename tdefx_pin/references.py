@@ -1,0 +1,87 @@
+"""Reference trajectories q_d(t), q̇_d(t), q̈_d(t) with analytic derivatives.
+
+References are defined in joint (tangent) coordinates ``x`` measured from the neutral
+configuration, and mapped to a configuration by ``q_d = pin.integrate(model, q_neutral, x)``;
+for 1-DOF joints this is exact and ``q̇_d = ẋ``, ``q̈_d = ẍ``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .exceptions import ConfigError
+from .toml_files import check_keys
+
+__all__ = ["ExponentialReference", "reference_from_config"]
+
+
+@dataclass(frozen=True)
+class ExponentialReference:
+    """``x(t) = offset + Σ_m amplitude_m e^{-rate_m t}`` [rad or m], per joint.
+
+    The paper's reference is of this form: q1d = 1.25 − 1.4 e^{−t} + 0.35 e^{−4t},
+    q2d = 1.25 − 0.25 e^{−5t}.
+    """
+
+    offset: NDArray[np.float64]
+    amplitudes: NDArray[np.float64]  # (m, n)
+    rates: NDArray[np.float64]  # (m,) [1/s]
+
+    def sample(
+        self, t: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Return ``(x, ẋ, ẍ)`` at time ``t`` [s]."""
+        decay = np.exp(-self.rates * t)[:, None] * self.amplitudes
+        x = self.offset + decay.sum(axis=0)
+        dx = -(self.rates[:, None] * decay).sum(axis=0)
+        ddx = (self.rates[:, None] ** 2 * decay).sum(axis=0)
+        return x, dx, ddx
+
+    def to_config(self) -> dict[str, Any]:
+        """The TOML/JSON form of this reference."""
+        return {
+            "kind": "exponentials",
+            "offset": self.offset.tolist(),
+            "terms": [
+                {"amplitude": a.tolist(), "rate": float(r)}
+                for a, r in zip(self.amplitudes, self.rates, strict=True)
+            ],
+        }
+
+
+def reference_from_config(section: dict[str, Any], n: int) -> ExponentialReference:
+    """Build a reference from a ``[reference]`` table for a robot with ``n`` joints."""
+    check_keys(section, ("kind", "offset", "terms"), "[reference] key")
+    kind = section.get("kind", "exponentials")
+    if kind != "exponentials":
+        raise ConfigError(f"unknown reference kind {kind!r}. Valid choices: exponentials")
+    offset = _vector(section.get("offset", [0.0] * n), n, "[reference] offset")
+    amps, rates = [], []
+    for i, term in enumerate(section.get("terms", [])):
+        if not isinstance(term, dict):
+            raise ConfigError(f"[reference] terms[{i}] must be a table {{amplitude, rate}}")
+        check_keys(term, ("amplitude", "rate"), f"[reference] terms[{i}] key")
+        amps.append(_vector(term.get("amplitude"), n, f"[reference] terms[{i}].amplitude"))
+        rate = term.get("rate")
+        if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not rate >= 0:
+            raise ConfigError(f"[reference] terms[{i}].rate must be a number >= 0 [1/s]")
+        rates.append(float(rate))
+    return ExponentialReference(
+        offset=offset,
+        amplitudes=np.array(amps, dtype=float).reshape(len(amps), n),
+        rates=np.array(rates, dtype=float),
+    )
+
+
+def _vector(value: Any, n: int, what: str) -> NDArray[np.float64]:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{what} must be a list of {n} numbers, got {value!r}") from None
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+        raise ConfigError(f"{what} must be a list of {n} finite numbers, got {value!r}")
+    return arr

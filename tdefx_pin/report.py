@@ -1,0 +1,71 @@
+"""Plain-text rendering of a result's metrics (the CLI prints it; the library only formats)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .result import SimulationResult
+
+__all__ = ["format_summary"]
+
+_ROWS: tuple[tuple[str, str, str], ...] = (
+    ("rms_error", "RMS error, whole run", "rad"),
+    ("rms_error_after_transient", "RMS error, t >= {transient:g} s", "rad"),
+    ("max_abs_error", "max |error|", "rad"),
+    ("max_abs_error_after_transient", "max |error|, t >= {transient:g} s", "rad"),
+    ("settling_time", "settling time (|error| <= {tol:g} rad)", "s"),
+    ("max_abs_torque", "max |torque|", "N m"),
+    ("torque_total_variation", "torque total variation", "N m"),
+    ("tde_rms_error", "TDE RMS error", "rad/s^2"),
+    ("tde_max_abs_error", "TDE max |error|", "rad/s^2"),
+    ("tde_relative_error", "TDE relative error", "-"),
+    ("tde_rms_error_after_transient", "TDE RMS error, t >= {transient:g} s", "rad/s^2"),
+)
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, float):
+        return f"{v:.3e}" if v != 0 and (abs(v) < 1e-2 or abs(v) >= 1e4) else f"{v:.4g}"
+    return str(v)
+
+
+def format_summary(result: SimulationResult) -> str:
+    """Return the per-joint metrics table and the run's scalars as text."""
+    s, m = result.summary, result.metrics
+    names = s.get("joint_names") or [f"j{i + 1}" for i in range(s["n_dof"])]
+    fill = {"transient": m["transient_window_s"][0], "tol": m["settling_tolerance_rad"]}
+    labels = [label.format(**fill) for _, label, _ in _ROWS]
+    width = max(len(lb) for lb in labels) + 2
+    cols = [max(10, len(n) + 1) for n in names]
+    lines = [
+        f"{s['controller']} on {s['robot']} ({s['n_dof']} DOF), scenario {s['scenario']}, "
+        f"dt = {s['dt']:g} s, {s['simulated_time']:g} of {s['duration']:g} s, "
+        f"status: {s['status']}",
+        "",
+        "metric".ljust(width)
+        + "unit".ljust(9)
+        + "".join(n.rjust(c) for n, c in zip(names, cols, strict=True)),
+    ]
+    for (key, _, unit), label in zip(_ROWS, labels, strict=True):
+        values = m.get(key) or [None] * len(names)
+        lines.append(
+            label.ljust(width)
+            + unit.ljust(9)
+            + "".join(_fmt(v).rjust(c) for v, c in zip(values, cols, strict=True))
+        )
+    steps = m.get("control_steps_per_s")
+    lines += [
+        "",
+        f"TDE stability max ||I - M^-1 alpha||: {_fmt(m.get('tde_condition_max'))}"
+        "  (must stay < 1)",
+        f"RNEA consistency residual: {_fmt(m.get('rnea_residual'))} N m"
+        f"  (relative {_fmt(m.get('rnea_residual_relative'))})",
+        f"singular-term guard acted in {m.get('guard_activations', 0)} steps",
+        f"wall time {m['wall_time_s']:.2f} s, {_fmt(steps)} control steps/s",
+    ]
+    if s.get("divergence"):
+        d = s["divergence"]
+        lines.append(f"diverged at t = {d['time']:.4g} s (joint {d['joint']}): {d['cause']}")
+    return "\n".join(lines)

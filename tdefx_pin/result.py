@@ -1,0 +1,110 @@
+"""The result of a run: logged arrays, metadata and metrics; saves and reloads itself.
+
+On disk (SPEC §8, a contract other tools read): ``summary.json`` and ``timeseries.npz``.
+Both are written to a temporary name and renamed, so a crash never leaves a half-written file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .exceptions import ConfigError
+
+__all__ = ["SUMMARY_FILE", "TIMESERIES_FILE", "SimulationResult"]
+
+SUMMARY_FILE = "summary.json"
+TIMESERIES_FILE = "timeseries.npz"
+
+#: Arrays of timeseries.npz that the contract fixes (more may be present).
+CONTRACT_ARRAYS = ("t", "q", "q_ref", "dq", "dq_ref", "ddq", "ddq_meas", "u", "psi", "psi_hat", "s")
+
+
+@dataclass
+class SimulationResult:
+    """A finished (or stopped) run.
+
+    Attributes:
+        arrays: Logged time series by name, first axis = logged row (see SPEC §8).
+        summary: Everything of ``summary.json``: run description, parameters, versions,
+            ``status`` (``"ok"``, ``"diverged"``, ``"interrupted"``) and ``metrics``.
+    """
+
+    arrays: dict[str, NDArray[np.float64]]
+    summary: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def status(self) -> str:
+        """``"ok"``, ``"diverged"`` or ``"interrupted"``."""
+        return str(self.summary.get("status", "ok"))
+
+    @property
+    def metrics(self) -> dict[str, Any]:
+        """The metrics dict (per-joint lists and scalars)."""
+        return self.summary.get("metrics", {})
+
+    def __getattr__(self, name: str) -> NDArray[np.float64]:
+        arrays = self.__dict__.get("arrays", {})
+        if name in arrays:
+            return arrays[name]
+        raise AttributeError(name)
+
+    def save(self, directory: str | Path) -> Path:
+        """Write ``summary.json`` and ``timeseries.npz`` into ``directory`` (created if needed).
+
+        Raises:
+            ConfigError: If the directory cannot be created or written.
+        """
+        out = Path(directory)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            _atomic_write(out / TIMESERIES_FILE, lambda f: np.savez_compressed(f, **self.arrays))
+            text = json.dumps(self.summary, indent=2, allow_nan=False) + "\n"
+            _atomic_write(out / SUMMARY_FILE, lambda f: f.write(text.encode()))
+        except OSError as exc:
+            raise ConfigError(
+                f"cannot write results to {str(out)!r}: {exc.strerror or exc}; "
+                "choose a writable --out directory"
+            ) from None
+        return out
+
+    @classmethod
+    def load(cls, directory: str | Path) -> SimulationResult:
+        """Read a result written by :meth:`save`."""
+        d = Path(directory)
+        try:
+            summary = json.loads((d / SUMMARY_FILE).read_text())
+            with np.load(d / TIMESERIES_FILE) as npz:
+                arrays = {k: npz[k] for k in npz.files}
+        except (OSError, ValueError) as exc:
+            raise ConfigError(f"cannot read a result from {str(d)!r}: {exc}") from None
+        return cls(arrays=arrays, summary=summary)
+
+    def plot(self, joints: list[int] | None = None) -> Any:
+        """Plot tracking error, torque, Ψ vs Ψ̂ and S; returns the matplotlib figure.
+
+        Needs matplotlib (``pip install 'tdefx-pin[plot]'``); never calls ``show()``.
+        """
+        from ._plotting import plot_result
+
+        return plot_result(self, joints)
+
+
+def _atomic_write(path: Path, write: Any) -> None:
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

@@ -1,0 +1,87 @@
+"""Simulation settings (``[simulation]`` table, ``--duration``, ``--dt``, ``--log-every`` ...)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields, replace
+from typing import Any
+
+from .exceptions import ConfigError, unknown_choice
+from .measurement import ACCELERATION_SOURCES
+
+__all__ = ["SimulationSettings"]
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """How a run is simulated, logged and scored.
+
+    Attributes:
+        duration: Simulated time [s].
+        dt: Control period h [s]; also the TDE delay z (paper: 1e-4).
+        log_every: Log one row every this many control steps.
+        substeps: RK4 steps of the plant per control period.
+        acceleration: What the controller sees as q̈: ``"fd"`` (backward difference of the
+            measured q̇, default) or ``"exact"`` (the plant's true q̈ at t − h).
+        seed: Seed of the run's random generator (recorded; used by noisy scenarios).
+        transient: Start of the "after transient" window for metrics [s].
+        settling_tolerance: Band |ε| ≤ tol that defines the settling time [rad].
+        max_velocity: A run whose |q̇| exceeds this is stopped as diverged [rad/s].
+        max_torque: A run whose |u| exceeds this is stopped as diverged [N·m].
+    """
+
+    duration: float = 10.0
+    dt: float = 1e-4
+    log_every: int = 10
+    substeps: int = 1
+    acceleration: str = "fd"
+    seed: int = 0
+    transient: float = 1.0
+    settling_tolerance: float = 1e-2
+    max_velocity: float = 1e4
+    max_torque: float = 1e9
+
+    def __post_init__(self) -> None:
+        for name in ("duration", "dt", "transient", "settling_tolerance", "max_velocity",
+                     "max_torque"):  # fmt: skip
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ConfigError(f"simulation setting {name!r} must be a finite number, got {v!r}")
+        for name in ("duration", "dt", "settling_tolerance", "max_velocity", "max_torque"):
+            if getattr(self, name) <= 0:
+                raise ConfigError(
+                    f"simulation setting {name!r} must be > 0, got {getattr(self, name)!r}"
+                )
+        if self.transient < 0:
+            raise ConfigError(f"simulation setting 'transient' must be >= 0, got {self.transient}")
+        if self.dt > self.duration:
+            raise ConfigError(
+                f"dt = {self.dt:g} s is longer than duration = {self.duration:g} s; "
+                "choose dt <= duration"
+            )
+        for name in ("log_every", "substeps"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ConfigError(f"simulation setting {name!r} must be an integer >= 1, got {v!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError(f"seed must be an integer >= 0, got {self.seed!r}")
+        if self.acceleration not in ACCELERATION_SOURCES:
+            raise ConfigError(unknown_choice("acceleration source", self.acceleration,
+                                             ACCELERATION_SOURCES))  # fmt: skip
+
+    @property
+    def steps(self) -> int:
+        """Number of control steps, ``round(duration / dt)``."""
+        return max(1, round(self.duration / self.dt))
+
+    def updated(self, **changes: Any) -> SimulationSettings:
+        """Return a copy with ``changes``; unknown names raise :class:`ConfigError`."""
+        valid = {f.name for f in fields(self)}
+        for key in changes:
+            if key not in valid:
+                raise ConfigError(unknown_choice("simulation setting", key, valid))
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict for ``summary.json``."""
+        return asdict(self)
