@@ -128,6 +128,7 @@ def simulate(
     alpha = _truth_alpha(controller, n)
     q_neutral = pin.neutral(model)
     plant.reset(q0, dq0)
+    _warn_tde_condition(plant, q0, alpha)
 
     rows = math.ceil(steps / every)
     nq = model.nq
@@ -247,6 +248,24 @@ def _truth_alpha(controller: Controller, n: int) -> NDArray[np.float64]:
     key = controller.alpha_key
     value = controller.params.get(key, 1.0) if key else 1.0
     return per_joint(value, n, key or "alpha", controller.name)
+
+
+def _warn_tde_condition(plant: Plant, q0: NDArray[np.float64], alpha: NDArray[np.float64]) -> None:
+    """Warn when ᾱ violates the TDE stability condition ‖I − M⁻¹ᾱ‖ < 1 at the start."""
+    cond = plant.tde_condition(q0, alpha)
+    if cond < 1.0:
+        return
+    m = pin.crba(plant.model, plant.data, q0)
+    m = np.triu(m) + np.triu(m, 1).T
+    lam_min = float(np.linalg.eigvalsh(m)[0])
+    log.warning(
+        "alpha violates the TDE stability condition at the initial state: "
+        "||I - M^-1 alpha|| = %.3g >= 1; a scalar alpha must be below 2 lambda_min(M) = %.3g "
+        "(e.g. --set alpha=%.3g)",
+        cond,
+        2 * lam_min,
+        lam_min,
+    )
 
 
 def _check(
