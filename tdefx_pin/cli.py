@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -15,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
+from .arm_defaults import MOTIONS
 from .controllers import CONTROLLERS
 from .exceptions import ConfigError, TdefxError, unknown_choice
 from .measurement import ACCELERATION_SOURCES
@@ -58,6 +60,18 @@ def get_argument_parser() -> argparse.ArgumentParser:
         help="q̈ the controller sees: fd = backward difference (default), exact",
     )
     p.add_argument("--seed", type=int, help="seed of the run (default 0)")
+    p.add_argument(
+        "--reference",
+        choices=MOTIONS,
+        help="generic reference instead of the robot's own (default: the sidecar's, else "
+        "exponential)",
+    )
+    p.add_argument(
+        "--lock",
+        metavar="J1,J2",
+        help="lock these joints at their home value (reduced model); --lock '' unlocks the "
+        "default locks (e.g. panda's fingers)",
+    )
     p.add_argument(
         "--config", type=Path, help="TOML file with [simulation], [controller], ... tables"
     )
@@ -122,7 +136,8 @@ def _run(args: argparse.Namespace) -> int:
     if args.out is not None and args.out.exists() and not args.out.is_dir():
         raise ConfigError(f"--out {str(args.out)!r} exists and is not a directory")
 
-    robot = load_robot(args.robot)
+    lock = None if args.lock is None else [j.strip() for j in args.lock.split(",") if j.strip()]
+    robot = load_robot(args.robot, lock=lock)
     layers = dict(robot.settings)
     if args.config is not None:
         layers = merge(layers, read_toml(args.config))
@@ -137,10 +152,12 @@ def _run(args: argparse.Namespace) -> int:
     from .controllers import make_controller
     from .simulator import simulate
 
-    controller = make_controller(args.controller, **layers.get("controller", {}))
+    controller = make_controller(args.controller, robot=robot, reference=args.reference)
     settings = SimulationSettings().updated(**layers.get("simulation", {}))
     progress = _ProgressBar() if sys.stdout.isatty() and not args.quiet else None
-    result = simulate(robot, controller, args.scenario, settings, progress=progress)
+    result = simulate(
+        robot, controller, args.scenario, settings, reference=args.reference, progress=progress
+    )
     if progress is not None:
         progress.close()
     if args.out is not None:
@@ -186,6 +203,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     try:
         return _run(args)
+    except BrokenPipeError:  # e.g. `tdefx-sim ... | head`: the reader left; not an error
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_OK
     except TdefxError as exc:
         if args.debug:
             raise

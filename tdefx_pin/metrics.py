@@ -57,6 +57,7 @@ def compute_metrics(
     torque_total_variation: NDArray[np.float64],
     wall_time_s: float,
     steps: int,
+    effort_limit: list[float | None] | None = None,
 ) -> dict[str, Any]:
     """Compute the metrics dict of ``summary.json``.
 
@@ -70,6 +71,7 @@ def compute_metrics(
         torque_total_variation: Σ_k |u_k − u_{k−1}| per joint over every step [N·m].
         wall_time_s: Wall time of the control loop [s].
         steps: Control steps simulated.
+        effort_limit: URDF effort limit per joint (None where the URDF gives none).
     """
     t, err = arrays["t"], arrays["error"]
     late = t >= transient
@@ -101,6 +103,12 @@ def compute_metrics(
         "settling_time": settling_time(t, err, settling_tolerance),
         "settling_tolerance_rad": float(settling_tolerance),
         "max_abs_torque": _lst(torque_peak),
+        "torque_to_effort_ratio": [
+            None if lim is None else float(peak / lim)
+            for peak, lim in zip(
+                torque_peak, effort_limit or [None] * len(torque_peak), strict=True
+            )
+        ],
         "torque_total_variation": _lst(torque_total_variation),
         "tde_rms_error": whole["rms"],
         "tde_max_abs_error": whole["max"],

@@ -12,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from .arm_defaults import tde_condition
 from .scenarios import Scenario
 
 __all__ = ["Plant"]
@@ -106,7 +107,5 @@ class Plant:
         return psi, float(np.max(np.abs(tau - u)))
 
     def tde_condition(self, q: NDArray[np.float64], alpha: NDArray[np.float64]) -> float:
-        """Spectral norm of ``I − M(q)⁻¹ ᾱ`` (TDE stability condition, < 1 is required)."""
-        minv = pin.computeMinverse(self.model, self.data, q)
-        minv = np.triu(minv) + np.triu(minv, 1).T
-        return float(np.linalg.norm(np.eye(self.model.nv) - minv * alpha[None, :], 2))
+        """TDE stability condition ρ(I − M(q)⁻¹ ᾱ) < 1 (see :func:`arm_defaults.tde_condition`)."""
+        return tde_condition(self.model, self.data, q, alpha)

@@ -13,10 +13,19 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .exceptions import ConfigError
+from .exceptions import ConfigError, unknown_choice
 from .toml_files import check_keys
 
-__all__ = ["ExponentialReference", "reference_from_config"]
+__all__ = [
+    "REFERENCE_KINDS",
+    "ExponentialReference",
+    "Reference",
+    "SinusoidReference",
+    "reference_from_config",
+]
+
+#: Reference kinds of a ``[reference]`` table.
+REFERENCE_KINDS: tuple[str, ...] = ("exponentials", "sinusoids")
 
 
 @dataclass(frozen=True)
@@ -53,12 +62,56 @@ class ExponentialReference:
         }
 
 
-def reference_from_config(section: dict[str, Any], n: int) -> ExponentialReference:
+@dataclass(frozen=True)
+class SinusoidReference:
+    """``x(t) = offset + amplitude sin(frequency t + phase)`` per joint [rad or m]."""
+
+    offset: NDArray[np.float64]
+    amplitude: NDArray[np.float64]
+    frequency: NDArray[np.float64]  # [rad/s]
+    phase: NDArray[np.float64]  # [rad]
+
+    def sample(
+        self, t: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Return ``(x, ẋ, ẍ)`` at time ``t`` [s]."""
+        arg = self.frequency * t + self.phase
+        s, c = np.sin(arg), np.cos(arg)
+        return (
+            self.offset + self.amplitude * s,
+            self.amplitude * self.frequency * c,
+            -self.amplitude * self.frequency**2 * s,
+        )
+
+    def to_config(self) -> dict[str, Any]:
+        """The TOML/JSON form of this reference."""
+        return {
+            "kind": "sinusoids",
+            "offset": self.offset.tolist(),
+            "amplitude": self.amplitude.tolist(),
+            "frequency": self.frequency.tolist(),
+            "phase": self.phase.tolist(),
+        }
+
+
+Reference = ExponentialReference | SinusoidReference
+
+
+def reference_from_config(section: dict[str, Any], n: int) -> Reference:
     """Build a reference from a ``[reference]`` table for a robot with ``n`` joints."""
-    check_keys(section, ("kind", "offset", "terms"), "[reference] key")
     kind = section.get("kind", "exponentials")
-    if kind != "exponentials":
-        raise ConfigError(f"unknown reference kind {kind!r}. Valid choices: exponentials")
+    if kind not in REFERENCE_KINDS:
+        raise ConfigError(unknown_choice("reference kind", str(kind), REFERENCE_KINDS))
+    if kind == "sinusoids":
+        check_keys(
+            section, ("kind", "offset", "amplitude", "frequency", "phase"), "[reference] key"
+        )
+        vec = {
+            key: _vector(section.get(key, [0.0] * n), n, f"[reference] {key}")
+            for key in ("offset", "amplitude", "frequency", "phase")
+        }
+        return SinusoidReference(**vec)
+    check_keys(section, ("kind", "offset", "terms"), "[reference] key")
     offset = _vector(section.get("offset", [0.0] * n), n, "[reference] offset")
     amps, rates = [], []
     for i, term in enumerate(section.get("terms", [])):

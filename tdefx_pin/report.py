@@ -15,6 +15,7 @@ _ROWS: tuple[tuple[str, str, str], ...] = (
     ("max_abs_error_after_transient", "max |error|, t >= {transient:g} s", "rad"),
     ("settling_time", "settling time (|error| <= {tol:g} rad)", "s"),
     ("max_abs_torque", "max |torque|", "N m"),
+    ("torque_to_effort_ratio", "max |torque| / URDF effort limit", "-"),
     ("torque_total_variation", "torque total variation", "N m"),
     ("tde_rms_error", "TDE RMS error", "rad/s^2"),
     ("tde_max_abs_error", "TDE max |error|", "rad/s^2"),
@@ -56,10 +57,21 @@ def format_summary(result: SimulationResult) -> str:
             + "".join(_fmt(v).rjust(c) for v, c in zip(values, cols, strict=True))
         )
     steps = m.get("control_steps_per_s")
+    lines.append("")
+    stab = s.get("tde_stability")
+    if stab:
+        alpha = ", ".join(f"{a:.4g}" for a in stab["alpha"])
+        lines.append(
+            f"TDE gain alpha = [{alpha}] ({stab['alpha_source']}); "
+            f"max rho(I - M^-1 alpha) on {stab['poses']} sampled poses: "
+            f"{_fmt(stab['sampled_condition_max'])} (margin {_fmt(stab['margin'])})"
+        )
+    if s.get("locked_joints"):
+        locked = ", ".join(f"{k} = {v:.4g}" for k, v in s["locked_joints"].items())
+        lines.append(f"locked joints: {locked}")
     lines += [
-        "",
-        f"TDE stability max ||I - M^-1 alpha||: {_fmt(m.get('tde_condition_max'))}"
-        "  (must stay < 1)",
+        f"TDE stability max rho(I - M^-1 alpha) along the run: "
+        f"{_fmt(m.get('tde_condition_max'))}  (must stay < 1)",
         f"RNEA consistency residual: {_fmt(m.get('rnea_residual'))} N m"
         f"  (relative {_fmt(m.get('rnea_residual_relative'))})",
         f"singular-term guard acted in {m.get('guard_activations', 0)} steps",

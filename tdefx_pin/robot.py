@@ -9,7 +9,9 @@ model-based parts of the tool (truth, metrics, references) read it; controllers 
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from os.path import join
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +25,19 @@ __all__ = ["Robot", "available_robots", "load_robot"]
 
 log = logging.getLogger(__name__)
 
-_ROBOT_KEYS = ("gravity", "armature")
+_ROBOT_KEYS = ("gravity", "armature", "lock")
+
+#: example-robot-data arms whose loader adds a free flyer although they are table-mounted arms.
+_TABLE_MOUNTED = frozenset({"so100", "so101"})
+
+#: example-robot-data 5.0 registers "ur3" with the UR5 loader; use the UR3 loader class instead.
+_LOADER_FIXES = {"ur3": "UR3Loader"}
+
+#: Joints locked by default (grippers), per example-robot-data name; ``--lock ""`` unlocks.
+DEFAULT_LOCKS: dict[str, tuple[str, ...]] = {
+    "panda": ("panda_finger_joint1", "panda_finger_joint2"),
+    "panda_collision": ("panda_finger_joint1", "panda_finger_joint2"),
+}
 
 
 @dataclass
@@ -34,10 +48,14 @@ class Robot:
         name: Short name (URDF stem or example-robot-data name).
         source: What the user asked for (path or name).
         urdf_path: The URDF file the model was built from.
-        model: The true plant model (gravity and armature applied). Not for controllers.
+        model: The true plant model (gravity and armature applied, locked joints removed).
+            Not for controllers.
         settings: Sidecar sections other than ``[robot]`` (initial, reference, simulation,
             controller, scenario), used as defaults by :func:`tdefx_pin.simulate`.
-        q_home: A home configuration (example-robot-data reference posture, or neutral).
+        q_home: A home configuration of ``model`` (example-robot-data reference posture, or
+            neutral).
+        locked: Locked joints of the URDF and the value each is locked at [rad or m].
+        full_model: The model before locking (for viewers; ``model`` when nothing is locked).
     """
 
     name: str
@@ -46,6 +64,8 @@ class Robot:
     model: pin.Model
     settings: dict[str, dict[str, Any]] = field(default_factory=dict)
     q_home: np.ndarray | None = None
+    locked: dict[str, float] = field(default_factory=dict)
+    full_model: pin.Model | None = None
 
     @property
     def nq(self) -> int:
@@ -67,17 +87,47 @@ class Robot:
         """Gravity magnitude [m/s²]."""
         return float(np.linalg.norm(self.model.gravity.linear))
 
+    @property
+    def effort_limit(self) -> list[float | None]:
+        """URDF effort limit per joint [N·m or N]; ``None`` where the URDF gives none (0 or inf)."""
+        return [float(e) if 0 < e < 1e300 else None for e in self.model.effortLimit]
+
+    def full_configuration(self, q: np.ndarray) -> np.ndarray:
+        """Configuration of :attr:`full_model` for ``q`` of :attr:`model` (locked joints filled)."""
+        full = self.full_model if self.full_model is not None else self.model
+        if full is self.model:
+            return np.asarray(q, dtype=float)
+        out = pin.neutral(full)
+        for jid in range(1, self.model.njoints):
+            j, fj = self.model.joints[jid], full.joints[full.getJointId(self.model.names[jid])]
+            out[fj.idx_q : fj.idx_q + fj.nq] = q[j.idx_q : j.idx_q + j.nq]
+        for name, value in self.locked.items():
+            fj = full.joints[full.getJointId(name)]
+            out[fj.idx_q : fj.idx_q + fj.nq] = _joint_config(fj, value)
+        return out
+
 
 def available_robots() -> list[str]:
-    """Names of the example-robot-data robots (fixed-base or not) known to the loader."""
+    """Names of the fixed-base example-robot-data robots that ``load_robot`` accepts."""
     try:
         from example_robot_data.robots_loader import ROBOTS
     except ImportError:  # pragma: no cover - core dependency
         return []
-    return sorted(ROBOTS)
+    return sorted(
+        name
+        for name, loader in ROBOTS.items()
+        if getattr(loader, "urdf_filename", "")
+        and (not getattr(loader, "free_flyer", False) or name in _TABLE_MOUNTED)
+    )
 
 
-def load_robot(spec: str | Path, *, gravity: float | None = None, armature: Any = None) -> Robot:
+def load_robot(
+    spec: str | Path,
+    *,
+    gravity: float | None = None,
+    armature: Any = None,
+    lock: Sequence[str] | None = None,
+) -> Robot:
     """Load a robot from a URDF path or an example-robot-data name.
 
     Args:
@@ -85,6 +135,8 @@ def load_robot(spec: str | Path, *, gravity: float | None = None, armature: Any 
         gravity: Gravity magnitude [m/s²]; default: the sidecar's, else 9.81.
         armature: Rotor inertia per joint [kg·m²] (scalar or list); default: the sidecar's,
             else what the model has.
+        lock: Joints to lock at their home value (reduced model); default: the sidecar's
+            ``lock``, else :data:`DEFAULT_LOCKS` for the name (e.g. panda's fingers).
 
     Raises:
         RobotLoadError: The file or name cannot be loaded, or is not a fixed-base arm.
@@ -92,27 +144,107 @@ def load_robot(spec: str | Path, *, gravity: float | None = None, armature: Any 
     text = str(spec)
     path = Path(text)
     if path.suffix.lower() == ".urdf" or path.exists() or "/" in text:
-        robot = _load_urdf_file(path)
+        name, urdf_path, model, q_home, mimic = _load_urdf_file(path)
+        default_lock: tuple[str, ...] = ()
     else:
-        robot = _load_example_robot(text)
-    sidecar = robot.urdf_path.with_suffix(".toml") if path.suffix.lower() == ".urdf" else None
+        name, urdf_path, model, q_home, mimic = _load_example_robot(text)
+        default_lock = DEFAULT_LOCKS.get(text, ())
+    sidecar = urdf_path.with_suffix(".toml") if path.suffix.lower() == ".urdf" else None
+    settings: dict[str, dict[str, Any]] = {}
     robot_section: dict[str, Any] = {}
     if sidecar is not None and sidecar.is_file():
-        data = read_toml(sidecar)
-        robot_section = data.pop("robot", {})
+        settings = read_toml(sidecar)
+        robot_section = settings.pop("robot", {})
         check_keys(robot_section, _ROBOT_KEYS, f"[robot] key in {sidecar.name}")
-        robot.settings = data
         log.info("read robot sidecar %s", sidecar)
+    lock_names = tuple(lock if lock is not None else robot_section.get("lock", default_lock))
+    # Gravity and armature refer to the URDF's joints: apply them before locking any.
     _apply_physics(
-        robot,
+        model,
         gravity if gravity is not None else robot_section.get("gravity"),
         armature if armature is not None else robot_section.get("armature"),
     )
+    full_model = model
+    model, q_home, locked = _lock_joints(model, q_home, lock_names, mimic, text)
+    model.gravity = full_model.gravity
+    if locked:
+        kept = [full_model.joints[full_model.getJointId(n)].idx_v for n in model.names[1:]]
+        settings = _drop_locked(settings, kept, full_model.nv)
+    _check_fixed_base(model, text)
+    robot = Robot(
+        name=name,
+        source=text,
+        urdf_path=urdf_path,
+        model=model,
+        settings=settings,
+        q_home=q_home,
+        locked=locked,
+        full_model=full_model if locked else model,
+    )
+    for jname, effort in zip(robot.joint_names, model.effortLimit, strict=True):
+        if effort == 0:
+            log.warning(
+                "joint %s has a zero effort limit in the URDF (unactuated?); it is actuated "
+                "here and its torque is not limited",
+                jname,
+            )
     return robot
 
 
-def _apply_physics(robot: Robot, gravity: Any, armature: Any) -> None:
-    model = robot.model
+def _drop_locked(obj: Any, kept: list[int], n_full: int) -> Any:
+    """Reduce every per-joint list of a sidecar (length = URDF DOF) to the unlocked joints."""
+    if isinstance(obj, dict):
+        return {k: _drop_locked(v, kept, n_full) for k, v in obj.items()}
+    if isinstance(obj, list):
+        numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in obj)
+        if numeric and len(obj) == n_full:
+            return [obj[i] for i in kept]
+        return [_drop_locked(v, kept, n_full) for v in obj]
+    return obj
+
+
+def _joint_config(joint: Any, value: float) -> np.ndarray:
+    """Configuration vector of a 1-DOF joint at angle/position ``value``."""
+    if joint.nq == 2:  # unbounded revolute: (cos, sin)
+        return np.array([np.cos(value), np.sin(value)])
+    return np.array([value])
+
+
+def _lock_joints(
+    model: pin.Model,
+    q_home: np.ndarray,
+    names: Sequence[str],
+    mimic: Mapping[str, str],
+    what: str,
+) -> tuple[pin.Model, np.ndarray, dict[str, float]]:
+    movable = [str(n) for n in model.names[1:]]
+    for name in names:
+        if name not in movable:
+            raise RobotLoadError(unknown_choice(f"joint to lock in {what}", name, movable))
+    unlocked_mimic = sorted(set(mimic) & set(movable) - set(names))
+    if unlocked_mimic:
+        j = unlocked_mimic[0]
+        raise RobotLoadError(
+            f"joint {j!r} of {what} mimics {mimic[j]!r}; mimic joints are not supported yet: "
+            f"lock it with --lock {','.join(unlocked_mimic)}"
+        )
+    if not names:
+        return model, q_home, {}
+    ids = [model.getJointId(n) for n in names]
+    neutral = pin.neutral(model)
+    locked = {}
+    for name, jid in zip(names, ids, strict=True):
+        j = model.joints[jid]
+        locked[name] = float(pin.difference(model, neutral, q_home)[j.idx_v])
+    reduced = pin.buildReducedModel(model, ids, q_home)
+    keep = [i for i in range(1, model.njoints) if i not in ids]
+    q_red = np.concatenate(
+        [q_home[model.joints[i].idx_q : model.joints[i].idx_q + model.joints[i].nq] for i in keep]
+    )
+    return reduced, q_red, locked
+
+
+def _apply_physics(model: pin.Model, gravity: Any, armature: Any) -> None:
     g = 9.81 if gravity is None else gravity
     if isinstance(g, bool) or not isinstance(g, (int, float)) or not np.isfinite(g) or g < 0:
         raise RobotLoadError(f"gravity must be a finite number >= 0 [m/s^2], got {g!r}")
@@ -128,8 +260,12 @@ def _apply_physics(robot: Robot, gravity: Any, armature: Any) -> None:
         model.armature = arm
 
 
-def _validate_urdf(path: Path) -> None:
-    """Let yourdfpy read the file first: it reports broken URDFs more clearly than Pinocchio."""
+def _validate_urdf(path: Path) -> dict[str, str]:
+    """Let yourdfpy read the file first: it reports broken URDFs more clearly than Pinocchio.
+
+    Returns:
+        The mimic joints of the file: ``{joint: joint it mimics}``.
+    """
     import yourdfpy
 
     try:
@@ -146,26 +282,32 @@ def _validate_urdf(path: Path) -> None:
         raise RobotLoadError(
             f"{path} is not a valid URDF (yourdfpy validation failed; run with --debug for details)"
         )
+    return {j.name: j.mimic.joint for j in urdf.robot.joints if j.mimic is not None}
 
 
-def _load_urdf_file(path: Path) -> Robot:
+def _build_model(path: Path, what: str) -> pin.Model:
+    try:
+        return pin.buildModelFromUrdf(str(path))
+    except (ValueError, RuntimeError) as exc:
+        raise RobotLoadError(f"Pinocchio cannot build a model from {what}: {exc}") from None
+
+
+def _load_urdf_file(path: Path) -> tuple[str, Path, pin.Model, np.ndarray, dict[str, str]]:
     if not path.is_file():
         raise RobotLoadError(
             f"URDF file {str(path)!r} does not exist. Give a path to a .urdf file or an "
             f"example-robot-data name (tdefx-sim --list shows them)"
         )
-    _validate_urdf(path)
-    try:
-        model = pin.buildModelFromUrdf(str(path))
-    except (ValueError, RuntimeError) as exc:
-        raise RobotLoadError(f"Pinocchio cannot build a model from {path}: {exc}") from None
-    _check_fixed_base(model, str(path))
-    return Robot(name=path.stem, source=str(path), urdf_path=path.resolve(), model=model)
+    mimic = _validate_urdf(path)
+    model = _build_model(path, str(path))
+    return path.stem, path.resolve(), model, pin.neutral(model), mimic
 
 
-def _load_example_robot(name: str) -> Robot:
+def _load_example_robot(name: str) -> tuple[str, Path, pin.Model, np.ndarray, dict[str, str]]:
+    """Build the model straight from the loader's URDF (no meshes: fast), with its SRDF."""
     try:
-        from example_robot_data.robots_loader import ROBOTS
+        from example_robot_data import robots_loader
+        from example_robot_data.robots_loader import ROBOTS, getModelPath, readParamsFromSrdf
     except ImportError as exc:  # pragma: no cover - core dependency
         raise RobotLoadError(
             "example-robot-data is not importable; install it with "
@@ -173,25 +315,31 @@ def _load_example_robot(name: str) -> Robot:
         ) from exc
     if name not in ROBOTS:
         raise RobotLoadError(unknown_choice("robot", name, ROBOTS) + " (or give a .urdf path)")
-    loader_cls = ROBOTS[name]
-    if getattr(loader_cls, "free_flyer", False):
+    loader = ROBOTS[name]
+    if name in _LOADER_FIXES:
+        loader = getattr(robots_loader, _LOADER_FIXES[name], loader)
+    if getattr(loader, "free_flyer", False) and name not in _TABLE_MOUNTED:
         raise RobotLoadError(
             f"robot {name!r} has a floating base, which is not supported yet: "
-            "choose a fixed-base arm (e.g. ur5, panda, kinova)"
+            "choose a fixed-base arm (tdefx-sim --list shows them)"
         )
-    loader = loader_cls()
-    urdf_path = Path(loader.df_path)
-    _validate_urdf(urdf_path)
-    model = pin.Model(loader.robot.model)
-    _check_fixed_base(model, name)
-    q0 = getattr(loader.robot, "q0", None)
-    return Robot(
-        name=name,
-        source=name,
-        urdf_path=urdf_path,
-        model=model,
-        q_home=None if q0 is None else np.array(q0, dtype=float),
-    )
+    if not getattr(loader, "urdf_filename", ""):
+        raise RobotLoadError(f"robot {name!r} is described by SDF only; give a URDF arm")
+    rel = join(loader.path, loader.urdf_subpath, loader.urdf_filename)
+    root = loader.model_path or getModelPath(rel)
+    urdf_path = Path(root) / rel
+    mimic = _validate_urdf(urdf_path)
+    model = _build_model(urdf_path, name)
+    q_home = pin.neutral(model)
+    if loader.srdf_filename:
+        srdf = Path(root) / loader.path / loader.srdf_subpath / loader.srdf_filename
+        q_home = np.array(
+            readParamsFromSrdf(
+                model, str(srdf), False, loader.has_rotor_parameters, loader.ref_posture
+            ),
+            dtype=float,
+        )
+    return name, urdf_path, model, q_home, mimic
 
 
 def _check_fixed_base(model: pin.Model, what: str) -> None:

@@ -25,45 +25,30 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from . import __version__
+from .arm_defaults import (
+    check_alpha,
+    propose_alpha,
+    robot_motion,
+    sample_poses,
+    scaled_scenario_params,
+)
 from .controllers import Controller
 from .exceptions import ConfigError
 from .measurement import ReferenceSample, Sensor
 from .metrics import compute_metrics
 from .parameters import per_joint
 from .plant import Plant
-from .references import ExponentialReference, reference_from_config
+from .references import Reference
 from .result import SimulationResult
 from .robot import Robot
 from .scenarios import Scenario, make_scenario
 from .settings import SimulationSettings
 
-__all__ = ["default_motion", "simulate"]
+__all__ = ["simulate"]
 
 log = logging.getLogger(__name__)
 
 ProgressCallback = Callable[[int, int], None]
-
-
-def default_motion(robot: Robot) -> tuple[ExponentialReference, NDArray[np.float64]]:
-    """Reference and initial joint coordinates for a robot without a sidecar.
-
-    The reference approaches the home posture as ``home + Δ e^{-t}`` with Δ = 0.2 rad (or m)
-    towards the middle of each joint's range; the arm starts 0.1 further out.
-    """
-    model = robot.model
-    n = model.nv
-    neutral = pin.neutral(model)
-    home = robot.q_home if robot.q_home is not None else neutral
-    x_home = pin.difference(model, neutral, home)
-    direction = np.ones(n)
-    lo, hi = model.lowerPositionLimit, model.upperPositionLimit
-    if model.nq == n:
-        finite = np.isfinite(lo) & np.isfinite(hi) & (hi - lo < 1e10)
-        middle = np.where(finite, 0.5 * (lo + hi), x_home + 1.0)
-        direction = np.where(middle >= x_home, 1.0, -1.0)
-    delta = 0.2 * direction
-    ref = ExponentialReference(x_home, delta[None, :], np.array([1.0]))
-    return ref, x_home + 1.5 * delta
 
 
 def _initial_state(
@@ -87,7 +72,7 @@ def simulate(
     settings: SimulationSettings | None = None,
     *,
     scenario_params: Mapping[str, Any] | None = None,
-    reference: ExponentialReference | None = None,
+    reference: Reference | str | None = None,
     initial: Mapping[str, Any] | None = None,
     progress: ProgressCallback | None = None,
     **setting_overrides: Any,
@@ -101,7 +86,9 @@ def simulate(
             :class:`~tdefx_pin.scenarios.Scenario`.
         settings: Simulation settings; default: the robot sidecar's ``[simulation]`` table.
         scenario_params: Overrides of the scenario's parameters (on top of the sidecar's).
-        reference: Reference trajectory; default: the sidecar's, else :func:`default_motion`.
+        reference: A reference trajectory, or a generic kind (``"exponential"``,
+            ``"sinusoid"``, see :func:`tdefx_pin.arm_defaults.default_motion`); default: the
+            sidecar's ``[reference]``, else ``"exponential"``.
         initial: ``{"q": [...], "dq": [...]}`` joint coordinates; default: the sidecar's.
         progress: Called as ``progress(step, total)`` now and then during the run.
         **setting_overrides: Changes to ``settings`` by name (e.g. ``duration=2.0``).
@@ -112,13 +99,16 @@ def simulate(
     settings = settings.updated(**setting_overrides) if setting_overrides else settings
     model, n = robot.model, robot.nv
     if isinstance(scenario, str):
-        params = {**sidecar.get("scenario", {}), **(scenario_params or {})}
+        params = {
+            **scaled_scenario_params(robot),
+            **sidecar.get("scenario", {}),
+            **(scenario_params or {}),
+        }
         scenario = make_scenario(scenario, n, params)
-    x_ref, x0 = default_motion(robot)
-    if reference is None and "reference" in sidecar:
-        reference = reference_from_config(sidecar["reference"], n)
+    if reference is None or isinstance(reference, str):
+        reference, x0 = robot_motion(robot, reference)
+    else:
         x0 = reference.sample(0.0)[0]
-    reference = reference or x_ref
     q0, dq0 = _initial_state(robot, initial or sidecar.get("initial", {}), x0)
 
     h, steps, every = settings.dt, settings.steps, settings.log_every
@@ -128,7 +118,7 @@ def simulate(
     alpha = _truth_alpha(controller, n)
     q_neutral = pin.neutral(model)
     plant.reset(q0, dq0)
-    _warn_tde_condition(plant, q0, alpha)
+    stability = _tde_stability(robot, controller, reference, settings, alpha)
 
     rows = math.ceil(steps / every)
     nq = model.nq
@@ -210,7 +200,19 @@ def simulate(
         torque_total_variation=torque_tv,
         wall_time_s=wall,
         steps=done,
+        effort_limit=robot.effort_limit,
     )
+    over = [
+        name
+        for name, ratio in zip(robot.joint_names, metrics["torque_to_effort_ratio"], strict=True)
+        if ratio is not None and ratio > 1.0
+    ]
+    if over:
+        log.warning(
+            "the controller asked for more torque than the URDF effort limit on %s "
+            "(see torque_to_effort_ratio; --scenario saturation would clip it)",
+            ", ".join(over),
+        )
     metrics.update(controller.diagnostics())
     summary = {
         "status": status,
@@ -237,6 +239,9 @@ def simulate(
         },
         "divergence": divergence,
         "controller_provides": provides,
+        "tde_stability": stability,
+        "locked_joints": robot.locked,
+        "effort_limit": robot.effort_limit,
         "versions": _versions(),
         "metrics": metrics,
     }
@@ -250,22 +255,34 @@ def _truth_alpha(controller: Controller, n: int) -> NDArray[np.float64]:
     return per_joint(value, n, key or "alpha", controller.name)
 
 
-def _warn_tde_condition(plant: Plant, q0: NDArray[np.float64], alpha: NDArray[np.float64]) -> None:
-    """Warn when ᾱ violates the TDE stability condition ‖I − M⁻¹ᾱ‖ < 1 at the start."""
-    cond = plant.tde_condition(q0, alpha)
-    if cond < 1.0:
-        return
-    m = pin.crba(plant.model, plant.data, q0)
-    m = np.triu(m) + np.triu(m, 1).T
-    lam_min = float(np.linalg.eigvalsh(m)[0])
-    log.warning(
-        "alpha violates the TDE stability condition at the initial state: "
-        "||I - M^-1 alpha|| = %.3g >= 1; a scalar alpha must be below 2 lambda_min(M) = %.3g "
-        "(e.g. --set alpha=%.3g)",
-        cond,
-        2 * lam_min,
-        lam_min,
-    )
+def _tde_stability(
+    robot: Robot,
+    controller: Controller,
+    reference: Reference,
+    settings: SimulationSettings,
+    alpha: NDArray[np.float64],
+) -> dict[str, Any] | None:
+    """Check ᾱ against the TDE stability condition on sampled poses; warn if it fails."""
+    if controller.alpha_key is None:
+        return None
+    poses = sample_poses(robot, reference, settings.duration, seed=settings.seed)
+    result = check_alpha(robot, alpha, poses)
+    if result.condition_max >= 1.0:
+        proposal = propose_alpha(robot, poses)
+        log.warning(
+            "%s = %s violates the TDE stability condition rho(I - M^-1 alpha) < 1 "
+            "(max %.3g over %d sampled poses); the model suggests --set %s=%s (max %.3g)",
+            controller.alpha_key,
+            np.array2string(alpha, precision=4, separator=","),
+            result.condition_max,
+            result.poses,
+            controller.alpha_key,
+            ",".join(f"{a:.4g}" for a in proposal.alpha),
+            proposal.condition_max,
+        )
+    out = result.to_dict()
+    out["alpha_source"] = controller.param_sources.get(controller.alpha_key, "given")
+    return out
 
 
 def _check(

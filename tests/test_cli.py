@@ -103,10 +103,14 @@ def test_unwritable_out_exits_2(tmp_path, capsys):
 
 
 def test_diverged_run_exits_3_and_keeps_results(tmp_path):
-    out = tmp_path / "ur5"
-    assert main(["ur5", "--duration", "0.1", "--out", str(out), "--quiet"]) == 3
+    out = tmp_path / "diverged"
+    argv = [str(TWO_LINK), "--set", "alpha=40", "--duration", "3", "--out", str(out), "--quiet"]
+    assert main(argv) == 3
     s = json.loads((out / "summary.json").read_text())
-    assert s["status"] == "diverged" and s["n_dof"] == 6
+    assert s["status"] == "diverged" and s["divergence"]["cause"]
+    assert s["tde_stability"]["sampled_condition_max"] > 1
+    with np.load(out / "timeseries.npz") as npz:
+        assert all(np.all(np.isfinite(npz[k])) for k in npz.files)
 
 
 def test_list_and_python_dash_m(capsys):

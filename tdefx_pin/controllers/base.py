@@ -56,6 +56,11 @@ class Controller(ABC):
         self.params: dict[str, Value] = resolve_params(
             self.PARAMS, params, self.name or type(self).__name__
         )
+        #: Where each parameter value came from: "default" or "given" (set by a caller that
+        #: derives values, e.g. "proposed" for a model-based ᾱ proposal).
+        self.param_sources: dict[str, str] = {
+            s.name: "given" if s.name in params else "default" for s in self.PARAMS
+        }
 
     @abstractmethod
     def reset(self, n_dof: int, dt: float, horizon: int) -> None:

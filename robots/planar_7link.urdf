@@ -1,0 +1,295 @@
+<?xml version='1.0' encoding='ASCII'?>
+<robot name="planar_7link">
+  <link name="base_link">
+    <visual>
+      <geometry>
+        <box size="0.16 0.16 0.1"/>
+      </geometry>
+      <origin xyz="0.0 0.0 -0.05" rpy="0.0 0.0 0.0"/>
+      <material name="grey">
+        <color rgba="0.6 0.6 0.65 1.0"/>
+      </material>
+    </visual>
+  </link>
+  <link name="link1">
+    <inertial>
+      <origin xyz="0.25 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <mass value="2.0"/>
+      <inertia ixx="0.0009" ixy="0.0" ixz="0.0" iyy="0.04211666666666666" iyz="0.0" izz="0.04211666666666666"/>
+    </inertial>
+    <visual>
+      <geometry>
+        <cylinder radius="0.03" length="0.5"/>
+      </geometry>
+      <origin xyz="0.25 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+      <material name="blue">
+        <color rgba="0.2 0.45 0.85 1.0"/>
+      </material>
+    </visual>
+    <visual>
+      <geometry>
+        <sphere radius="0.048"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <material name="orange">
+        <color rgba="0.95 0.55 0.15 1.0"/>
+      </material>
+    </visual>
+    <collision name="link1_collision">
+      <geometry>
+        <cylinder radius="0.03" length="0.5"/>
+      </geometry>
+      <origin xyz="0.25 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+    </collision>
+  </link>
+  <link name="link2">
+    <inertial>
+      <origin xyz="0.2125 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <mass value="1.4"/>
+      <inertia ixx="0.0005102999999999999" ixy="0.0" ixz="0.0" iyy="0.021328066666666663" iyz="0.0" izz="0.021328066666666663"/>
+    </inertial>
+    <visual>
+      <geometry>
+        <cylinder radius="0.027" length="0.425"/>
+      </geometry>
+      <origin xyz="0.2125 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+      <material name="blue">
+        <color rgba="0.2 0.45 0.85 1.0"/>
+      </material>
+    </visual>
+    <visual>
+      <geometry>
+        <sphere radius="0.0432"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <material name="orange">
+        <color rgba="0.95 0.55 0.15 1.0"/>
+      </material>
+    </visual>
+    <collision name="link2_collision">
+      <geometry>
+        <cylinder radius="0.027" length="0.425"/>
+      </geometry>
+      <origin xyz="0.2125 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+    </collision>
+  </link>
+  <link name="link3">
+    <inertial>
+      <origin xyz="0.18062499999999998 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <mass value="0.9799999999999999"/>
+      <inertia ixx="0.00028934010000000005" ixy="0.0" ixz="0.0" iyy="0.010802297654166662" iyz="0.0" izz="0.010802297654166662"/>
+    </inertial>
+    <visual>
+      <geometry>
+        <cylinder radius="0.024300000000000002" length="0.36124999999999996"/>
+      </geometry>
+      <origin xyz="0.18062499999999998 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+      <material name="blue">
+        <color rgba="0.2 0.45 0.85 1.0"/>
+      </material>
+    </visual>
+    <visual>
+      <geometry>
+        <sphere radius="0.038880000000000005"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <material name="orange">
+        <color rgba="0.95 0.55 0.15 1.0"/>
+      </material>
+    </visual>
+    <collision name="link3_collision">
+      <geometry>
+        <cylinder radius="0.024300000000000002" length="0.36124999999999996"/>
+      </geometry>
+      <origin xyz="0.18062499999999998 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+    </collision>
+  </link>
+  <link name="link4">
+    <inertial>
+      <origin xyz="0.15353124999999998 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <mass value="0.6859999999999998"/>
+      <inertia ixx="0.00016405583669999995" ixy="0.0" ixz="0.0" iyy="0.005472123079157288" iyz="0.0" izz="0.005472123079157288"/>
+    </inertial>
+    <visual>
+      <geometry>
+        <cylinder radius="0.02187" length="0.30706249999999996"/>
+      </geometry>
+      <origin xyz="0.15353124999999998 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+      <material name="blue">
+        <color rgba="0.2 0.45 0.85 1.0"/>
+      </material>
+    </visual>
+    <visual>
+      <geometry>
+        <sphere radius="0.034992"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <material name="orange">
+        <color rgba="0.95 0.55 0.15 1.0"/>
+      </material>
+    </visual>
+    <collision name="link4_collision">
+      <geometry>
+        <cylinder radius="0.02187" length="0.30706249999999996"/>
+      </geometry>
+      <origin xyz="0.15353124999999998 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+    </collision>
+  </link>
+  <link name="link5">
+    <inertial>
+      <origin xyz="0.13050156249999997 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <mass value="0.4801999999999999"/>
+      <inertia ixx="9.301965940889997e-05" ixy="0.0" ixz="0.0" iyy="0.0027725504572827363" iyz="0.0" izz="0.0027725504572827363"/>
+    </inertial>
+    <visual>
+      <geometry>
+        <cylinder radius="0.019683" length="0.26100312499999995"/>
+      </geometry>
+      <origin xyz="0.13050156249999997 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+      <material name="blue">
+        <color rgba="0.2 0.45 0.85 1.0"/>
+      </material>
+    </visual>
+    <visual>
+      <geometry>
+        <sphere radius="0.0314928"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <material name="orange">
+        <color rgba="0.95 0.55 0.15 1.0"/>
+      </material>
+    </visual>
+    <collision name="link5_collision">
+      <geometry>
+        <cylinder radius="0.019683" length="0.26100312499999995"/>
+      </geometry>
+      <origin xyz="0.13050156249999997 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+    </collision>
+  </link>
+  <link name="link6">
+    <inertial>
+      <origin xyz="0.11092632812499999 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <mass value="0.3361399999999999"/>
+      <inertia ixx="5.274214688484628e-05" ixy="0.0" ixz="0.0" iyy="0.0014050661208401414" iyz="0.0" izz="0.0014050661208401414"/>
+    </inertial>
+    <visual>
+      <geometry>
+        <cylinder radius="0.0177147" length="0.22185265624999997"/>
+      </geometry>
+      <origin xyz="0.11092632812499999 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+      <material name="blue">
+        <color rgba="0.2 0.45 0.85 1.0"/>
+      </material>
+    </visual>
+    <visual>
+      <geometry>
+        <sphere radius="0.02834352"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <material name="orange">
+        <color rgba="0.95 0.55 0.15 1.0"/>
+      </material>
+    </visual>
+    <collision name="link6_collision">
+      <geometry>
+        <cylinder radius="0.0177147" length="0.22185265624999997"/>
+      </geometry>
+      <origin xyz="0.11092632812499999 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+    </collision>
+  </link>
+  <link name="link7">
+    <inertial>
+      <origin xyz="0.09428737890624998 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <mass value="0.23529799999999992"/>
+      <inertia ixx="2.9904797283707855e-05" ixy="0.0" ixz="0.0" iyy="0.0007122274188632499" iyz="0.0" izz="0.0007122274188632499"/>
+    </inertial>
+    <visual>
+      <geometry>
+        <cylinder radius="0.015943230000000003" length="0.18857475781249997"/>
+      </geometry>
+      <origin xyz="0.09428737890624998 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+      <material name="blue">
+        <color rgba="0.2 0.45 0.85 1.0"/>
+      </material>
+    </visual>
+    <visual>
+      <geometry>
+        <sphere radius="0.025509168000000006"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <material name="orange">
+        <color rgba="0.95 0.55 0.15 1.0"/>
+      </material>
+    </visual>
+    <collision name="link7_collision">
+      <geometry>
+        <cylinder radius="0.015943230000000003" length="0.18857475781249997"/>
+      </geometry>
+      <origin xyz="0.09428737890624998 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+    </collision>
+  </link>
+  <link name="tip"/>
+  <joint name="joint1" type="revolute">
+    <parent link="base_link"/>
+    <child link="link1"/>
+    <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+    <axis xyz="0.0 -1.0 0.0"/>
+    <limit effort="200.0" velocity="10.0" lower="-3.0" upper="3.0"/>
+  </joint>
+  <joint name="joint2" type="revolute">
+    <parent link="link1"/>
+    <child link="link2"/>
+    <origin xyz="0.5 0.0 0.0" rpy="0.0 0.0 0.0"/>
+    <axis xyz="0.0 -1.0 0.0"/>
+    <limit effort="120.0" velocity="10.0" lower="-3.0" upper="3.0"/>
+  </joint>
+  <joint name="joint3" type="revolute">
+    <parent link="link2"/>
+    <child link="link3"/>
+    <origin xyz="0.425 0.0 0.0" rpy="0.0 0.0 0.0"/>
+    <axis xyz="0.0 -1.0 0.0"/>
+    <limit effort="72.0" velocity="10.0" lower="-3.0" upper="3.0"/>
+  </joint>
+  <joint name="joint4" type="revolute">
+    <parent link="link3"/>
+    <child link="link4"/>
+    <origin xyz="0.36124999999999996 0.0 0.0" rpy="0.0 0.0 0.0"/>
+    <axis xyz="0.0 -1.0 0.0"/>
+    <limit effort="43.199999999999996" velocity="10.0" lower="-3.0" upper="3.0"/>
+  </joint>
+  <joint name="joint5" type="revolute">
+    <parent link="link4"/>
+    <child link="link5"/>
+    <origin xyz="0.30706249999999996 0.0 0.0" rpy="0.0 0.0 0.0"/>
+    <axis xyz="0.0 -1.0 0.0"/>
+    <limit effort="25.919999999999998" velocity="10.0" lower="-3.0" upper="3.0"/>
+  </joint>
+  <joint name="joint6" type="revolute">
+    <parent link="link5"/>
+    <child link="link6"/>
+    <origin xyz="0.26100312499999995 0.0 0.0" rpy="0.0 0.0 0.0"/>
+    <axis xyz="0.0 -1.0 0.0"/>
+    <limit effort="15.551999999999996" velocity="10.0" lower="-3.0" upper="3.0"/>
+  </joint>
+  <joint name="joint7" type="revolute">
+    <parent link="link6"/>
+    <child link="link7"/>
+    <origin xyz="0.22185265624999997 0.0 0.0" rpy="0.0 0.0 0.0"/>
+    <axis xyz="0.0 -1.0 0.0"/>
+    <limit effort="9.331199999999997" velocity="10.0" lower="-3.0" upper="3.0"/>
+  </joint>
+  <joint name="tip_joint" type="fixed">
+    <parent link="link7"/>
+    <child link="tip"/>
+    <origin xyz="0.18857475781249997 0.0 0.0" rpy="0.0 0.0 0.0"/>
+  </joint>
+  <material name="blue">
+    <color rgba="0.2 0.45 0.85 1.0"/>
+  </material>
+  <material name="orange">
+    <color rgba="0.95 0.55 0.15 1.0"/>
+  </material>
+  <material name="grey">
+    <color rgba="0.6 0.6 0.65 1.0"/>
+  </material>
+</robot>
