@@ -171,6 +171,7 @@ def load_robot(
         kept = [full_model.joints[full_model.getJointId(n)].idx_v for n in model.names[1:]]
         settings = _drop_locked(settings, kept, full_model.nv)
     _check_fixed_base(model, text)
+    _check_inertias(model, text, q_home)
     robot = Robot(
         name=name,
         source=text,
@@ -260,6 +261,46 @@ def _apply_physics(model: pin.Model, gravity: Any, armature: Any) -> None:
         model.armature = arm
 
 
+def _check_xml(path: Path) -> None:
+    """Reject what is not URDF XML before any parser expands it (bounded time and memory).
+
+    Entity declarations are refused outright: URDF never needs them, and nested entities
+    ("billion laughs") would expand to gigabytes.
+    """
+    from lxml import etree
+
+    try:
+        head = path.read_bytes()
+    except OSError as exc:
+        raise RobotLoadError(f"cannot read {path}: {exc.strerror}") from None
+    if not head.strip():
+        raise RobotLoadError(f"{path} is empty; give a URDF file")
+    if b"\x00" in head[:4096]:
+        raise RobotLoadError(f"{path} is a binary file, not a URDF (XML text)")
+    parser = etree.XMLParser(
+        resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False
+    )
+    try:
+        root = etree.fromstring(head, parser)
+    except etree.XMLSyntaxError as exc:
+        if "entit" in str(exc).lower():
+            raise RobotLoadError(
+                f"{path} uses XML entities that expand too much (an entity expansion attack?); "
+                "URDF does not need entities: remove the <!DOCTYPE ...> block"
+            ) from None
+        raise RobotLoadError(f"{path} is not well-formed XML: {exc}") from None
+    tree = root.getroottree()
+    dtd = tree.docinfo.internalDTD
+    if dtd is not None and any(True for _ in dtd.iterentities()):
+        raise RobotLoadError(
+            f"{path} declares XML entities, which URDF does not use (an entity expansion "
+            "attack?); remove the <!DOCTYPE ...> block"
+        )
+    if root.tag != "robot":
+        raise RobotLoadError(f"{path} is XML but not a URDF: its root element is <{root.tag}>, "
+                             "expected <robot>")  # fmt: skip
+
+
 def _validate_urdf(path: Path) -> dict[str, str]:
     """Let yourdfpy read the file first: it reports broken URDFs more clearly than Pinocchio.
 
@@ -268,6 +309,7 @@ def _validate_urdf(path: Path) -> dict[str, str]:
     """
     import yourdfpy
 
+    _check_xml(path)
     try:
         urdf = yourdfpy.URDF.load(
             str(path),
@@ -282,6 +324,19 @@ def _validate_urdf(path: Path) -> dict[str, str]:
         raise RobotLoadError(
             f"{path} is not a valid URDF (yourdfpy validation failed; run with --debug for details)"
         )
+    links = {link.name for link in urdf.robot.links}
+    for j in urdf.robot.joints:
+        for role, link in (("parent", j.parent), ("child", j.child)):
+            if link not in links:
+                raise RobotLoadError(
+                    f"{path}: joint {j.name!r} has {role} link {link!r}, which the file does not "
+                    "declare; add the <link> or fix the name"
+                )
+    for link in urdf.robot.links:
+        mass = link.inertial.mass if link.inertial is not None else 0.0
+        if mass is not None and not np.isfinite(mass):
+            raise RobotLoadError(f"{path}: link {link.name!r} has mass {mass}; masses must be "
+                                 "finite numbers >= 0")  # fmt: skip
     return {j.name: j.mimic.joint for j in urdf.robot.joints if j.mimic is not None}
 
 
@@ -340,6 +395,50 @@ def _load_example_robot(name: str) -> tuple[str, Path, pin.Model, np.ndarray, di
             dtype=float,
         )
     return name, urdf_path, model, q_home, mimic
+
+
+def _check_inertias(model: pin.Model, what: str, q_home: np.ndarray) -> None:
+    """Check that the model describes physical bodies.
+
+    Masses finite and >= 0, rotational inertias PSD with the triangle inequality, no rotational
+    inertia without mass, and a positive-definite mass matrix (massless links are fine if
+    something else carries inertia, e.g. a child link or the armature).
+    """
+    for i in range(1, model.njoints):
+        body = model.inertias[i]
+        joint = model.names[i]
+        mass, inertia = float(body.mass), np.asarray(body.inertia, dtype=float)
+        if not np.isfinite(mass) or mass < 0:
+            raise RobotLoadError(
+                f"{what}: the link(s) moved by joint {joint!r} have mass {mass:g} kg; masses "
+                "must be finite and >= 0"
+            )
+        if not np.all(np.isfinite(inertia)):
+            raise RobotLoadError(f"{what}: the link(s) moved by joint {joint!r} have a non-finite "
+                                 "inertia tensor")  # fmt: skip
+        moments = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+        if mass == 0 and np.max(np.abs(moments)) > 0:
+            raise RobotLoadError(
+                f"{what}: the link(s) moved by joint {joint!r} have zero mass but a non-zero "
+                "inertia tensor, which is not physical; give the mass or zero the inertia"
+            )
+        tol = 1e-9 * max(1.0, float(np.max(np.abs(moments))))
+        if moments[0] < -tol or moments[2] > moments[0] + moments[1] + tol:
+            raise RobotLoadError(
+                f"{what}: the link(s) moved by joint {joint!r} have a non-physical inertia tensor "
+                f"(principal moments {', '.join(f'{m:.4g}' for m in moments)} kg m^2 must be >= 0 "
+                "and each at most the sum of the other two)"
+            )
+    data = model.createData()
+    m = pin.crba(model, data, q_home)
+    m = np.triu(m) + np.triu(m, 1).T
+    eig = np.linalg.eigvalsh(m)
+    if not eig[0] > 1e-12 * max(1.0, eig[-1]):
+        weakest = model.names[1 + int(np.argmin(np.diag(m)))]
+        raise RobotLoadError(
+            f"{what}: the mass matrix is singular at the home pose (joint {weakest!r} moves no "
+            "mass or inertia); add inertia to its links or a rotor armature in the sidecar"
+        )
 
 
 def _check_fixed_base(model: pin.Model, what: str) -> None:

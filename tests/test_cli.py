@@ -88,7 +88,7 @@ def test_bad_robot_inputs(tmp_path, capsys):
     broken = tmp_path / "broken.urdf"
     broken.write_text("<robot name='x'><link name='a'/><joint name='j' type='revolute'>")
     assert main([str(broken)]) == 2
-    assert "not a readable URDF" in capsys.readouterr().err
+    assert "not well-formed XML" in capsys.readouterr().err
     assert main(["ur55"]) == 2
     assert "Did you mean 'ur5'" in capsys.readouterr().err
     assert main(["talos"]) == 2
