@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -22,6 +23,7 @@ from .exceptions import ConfigError, TdefxError, unknown_choice
 from .measurement import ACCELERATION_SOURCES
 from .parameters import parse_value
 from .report import format_summary
+from .result import SUMMARY_FILE, TIMESERIES_FILE
 from .robot import available_robots, load_robot
 from .scenarios import SCENARIO_PARAMS, SCENARIOS
 from .settings import SimulationSettings
@@ -79,6 +81,9 @@ def get_argument_parser() -> argparse.ArgumentParser:
                    help="override a controller, scenario or simulation parameter by name; "
                    "per-joint values as a,b,c (repeatable)")  # fmt: skip
     p.add_argument("--out", type=Path, help="write summary.json and timeseries.npz here")
+    p.add_argument(
+        "--force", action="store_true", help="overwrite the results of an earlier run in --out"
+    )
     p.add_argument("--quiet", action="store_true", help="print only errors")
     p.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
     p.add_argument("--version", action="version", version=f"tdefx-pin {__version__}")
@@ -133,8 +138,8 @@ def _run(args: argparse.Namespace) -> int:
     if args.scenario not in SCENARIOS:
         raise ConfigError(unknown_choice("scenario", args.scenario, SCENARIOS))
     ctrl_cls = CONTROLLERS[args.controller]
-    if args.out is not None and args.out.exists() and not args.out.is_dir():
-        raise ConfigError(f"--out {str(args.out)!r} exists and is not a directory")
+    if args.out is not None:
+        _prepare_out(args.out, args.force)
 
     lock = None if args.lock is None else [j.strip() for j in args.lock.split(",") if j.strip()]
     robot = load_robot(args.robot, lock=lock)
@@ -169,6 +174,32 @@ def _run(args: argparse.Namespace) -> int:
     return EXIT_OK if result.status == "ok" else EXIT_STOPPED
 
 
+def _prepare_out(out: Path, force: bool) -> None:
+    """Check before the run that ``out`` can take the results (nothing computed is lost)."""
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {str(out)!r} exists and is not a directory")
+    old = [f for f in (SUMMARY_FILE, TIMESERIES_FILE) if (out / f).exists()]
+    if old and not force:
+        raise ConfigError(
+            f"--out {str(out)!r} already holds the results of a run ({', '.join(old)}); "
+            "choose another directory or add --force to overwrite them"
+        )
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".tdefx-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise ConfigError(
+            f"--out {str(out)!r} is not writable ({exc.strerror or exc}); choose another directory"
+        ) from None
+
+
+def _raise_interrupt(signum: int, frame: Any) -> None:
+    """SIGTERM behaves like Ctrl-C: the run stops and its partial results are kept."""
+    raise KeyboardInterrupt
+
+
 class _ProgressBar:
     """A one-line progress bar on a terminal, shown once a run has taken more than 2 s."""
 
@@ -201,8 +232,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         level=logging.DEBUG if args.debug else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         return _run(args)
+    except KeyboardInterrupt:  # outside the control loop (loading, saving): nothing to keep
+        print("tdefx-sim: interrupted", file=sys.stderr)
+        return EXIT_STOPPED
     except BrokenPipeError:  # e.g. `tdefx-sim ... | head`: the reader left; not an error
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
@@ -212,6 +247,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         print(f"tdefx-sim: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover

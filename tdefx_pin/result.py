@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -65,7 +66,7 @@ class SimulationResult:
         out = Path(directory)
         try:
             out.mkdir(parents=True, exist_ok=True)
-            _atomic_write(out / TIMESERIES_FILE, lambda f: np.savez_compressed(f, **self.arrays))
+            _atomic_write(out / TIMESERIES_FILE, lambda f: _write_npz(f, self.arrays))
             text = json.dumps(self.summary, indent=2, allow_nan=False) + "\n"
             _atomic_write(out / SUMMARY_FILE, lambda f: f.write(text.encode()))
         except OSError as exc:
@@ -95,6 +96,16 @@ class SimulationResult:
         from ._plotting import plot_result
 
         return plot_result(self, joints)
+
+
+def _write_npz(f: Any, arrays: dict[str, NDArray[np.float64]]) -> None:
+    """``np.savez_compressed`` with fixed zip timestamps: same arrays, same bytes."""
+    with zipfile.ZipFile(f, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for name in sorted(arrays):
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            with zf.open(info, "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asarray(arrays[name]), allow_pickle=False)
 
 
 def _atomic_write(path: Path, write: Any) -> None:

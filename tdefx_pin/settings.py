@@ -59,6 +59,12 @@ class SimulationSettings:
                 f"dt = {self.dt:g} s is longer than duration = {self.duration:g} s; "
                 "choose dt <= duration"
             )
+        steps = self.duration / self.dt
+        if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+            raise ConfigError(
+                f"duration = {self.duration:g} s is not a whole number of control periods "
+                f"dt = {self.dt:g} s ({steps:.6g}); choose a duration that is a multiple of dt"
+            )
         for name in ("log_every", "substeps"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:

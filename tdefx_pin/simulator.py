@@ -134,6 +134,7 @@ def simulate(
     status, divergence, done, row = "ok", None, 0, 0
     report_every = max(1, steps // 200)
 
+    log.info("control loop started: %d steps of %g s", steps, h)
     start = time.perf_counter()
     try:
         for k in range(steps):

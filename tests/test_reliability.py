@@ -1,0 +1,225 @@
+"""Bad input, divergence, interruption, atomic and deterministic outputs, through the real CLI."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from .conftest import TWO_LINK
+
+URDF_OK = """<robot name="x"><link name="a"/><link name="b"><inertial><mass value="MASS"/>
+<inertia ixx="IXX" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+<joint name="j" type="revolute"><parent link="a"/><child link="CHILD"/><axis xyz="0 0 1"/>
+<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>"""
+BOMB = """<?xml version="1.0"?><!DOCTYPE lolz [<!ENTITY lol "lollollollollollollollollollol">
+<!ENTITY lol2 "&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;">
+<!ENTITY lol3 "&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;">
+<!ENTITY lol4 "&lol3;&lol3;&lol3;&lol3;&lol3;&lol3;&lol3;&lol3;&lol3;&lol3;">
+<!ENTITY lol5 "&lol4;&lol4;&lol4;&lol4;&lol4;&lol4;&lol4;&lol4;&lol4;&lol4;">
+<!ENTITY lol6 "&lol5;&lol5;&lol5;&lol5;&lol5;&lol5;&lol5;&lol5;&lol5;&lol5;">
+<!ENTITY lol7 "&lol6;&lol6;&lol6;&lol6;&lol6;&lol6;&lol6;&lol6;&lol6;&lol6;">
+<!ENTITY lol8 "&lol7;&lol7;&lol7;&lol7;&lol7;&lol7;&lol7;&lol7;&lol7;&lol7;">
+<!ENTITY lol9 "&lol8;&lol8;&lol8;&lol8;&lol8;&lol8;&lol8;&lol8;&lol8;&lol8;">]>
+<robot name="&lol9;"><link name="a"/></robot>"""
+SMALL_ENTITY = """<?xml version="1.0"?><!DOCTYPE r [<!ENTITY n "x">]><robot name="&n;"/>"""
+
+
+def urdf(mass="1", ixx="1", child="b"):
+    return URDF_OK.replace("MASS", mass).replace("IXX", ixx).replace("CHILD", child)
+
+
+FILES = {
+    "empty.urdf": (b"", "is empty"),
+    "garbage.urdf": (bytes(range(256)) * 4, "binary file"),
+    "html.urdf": (b"<html><body>hi</body></html>", "root element is <html>"),
+    "unclosed.urdf": (b"<robot name='x'><link name='a'/>", "not well-formed XML"),
+    "bomb.urdf": (BOMB.encode(), "entit"),
+    "entity.urdf": (SMALL_ENTITY.encode(), "declares XML entities"),
+    "missing_link.urdf": (urdf(child="nope").encode(), "child link 'nope'"),
+    "nan_mass.urdf": (urdf(mass="nan").encode(), "has mass nan"),
+    "negative_mass.urdf": (urdf(mass="-1").encode(), "mass -1 kg"),
+    "zero_mass.urdf": (urdf(mass="0").encode(), "zero mass but a non-zero inertia"),
+    "bad_inertia.urdf": (urdf(ixx="5").encode(), "non-physical inertia tensor"),
+    "fixed_only.urdf": (
+        b"<robot name='x'><link name='a'/><link name='b'/><joint name='j' type='fixed'>"
+        b"<parent link='a'/><child link='b'/></joint></robot>",
+        "no movable joints",
+    ),
+    "floating.urdf": (urdf().replace('type="revolute"', 'type="floating"').encode(),
+                      "floating base"),
+}  # fmt: skip
+
+BAD_ARGS = [
+    (["--duration", "0"], "'duration' must be > 0"),
+    (["--duration", "-2"], "'duration' must be > 0"),
+    (["--duration", "nan"], "finite number"),
+    (["--dt", "0"], "'dt' must be > 0"),
+    (["--dt", "0.5", "--duration", "0.1"], "dt <= duration"),
+    (["--dt", "3e-4", "--duration", "1"], "not a whole number of control periods"),
+    (["--log-every", "0"], "'log_every' must be an integer >= 1"),
+    (["--set", "gamma=1.5"], "'gamma' = 1.5 is outside its valid range (0, 1)"),
+    (["--set", "varsigma2=0.5"], "'varsigma2' = 0.5 is outside its valid range > 1"),
+    (["--set", "kappa1=-3"], "'kappa1' = -3 is outside its valid range > 0"),
+    (["--set", "kappa1=fast"], "not a number"),
+    (["--set", "alpha=0.1,0.2,0.3"], "3 values but the robot has 2 joints"),
+    (["--set", "nosuchkey=1"], "Valid choices:"),
+    (["--set", "alpha"], "KEY=VALUE"),
+    (["--controller", "pid"], "Valid choices: tdefxfsmc"),
+    (["--scenario", "windy"], "Valid choices:"),
+    (["--lock", "elbow"], "Valid choices: joint1, joint2"),
+    (["--config", "/nonexistent.toml"], "does not exist"),
+]
+
+
+def run_cli(*argv, timeout=120):
+    return subprocess.run(
+        [sys.executable, "-m", "tdefx_pin", *argv],
+        capture_output=True, text=True, timeout=timeout, check=False,
+    )  # fmt: skip
+
+
+def assert_user_error(proc, needle):
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    assert needle in proc.stderr, proc.stderr
+    assert "Traceback" not in proc.stderr + proc.stdout
+    assert len(proc.stderr.strip().splitlines()) <= 2
+
+
+@pytest.mark.parametrize("name", sorted(FILES))
+def test_bad_robot_files(tmp_path, name):
+    content, needle = FILES[name]
+    path = tmp_path / name
+    path.write_bytes(content)
+    start = time.perf_counter()
+    proc = run_cli(str(path), "--duration", "0.01")
+    assert_user_error(proc, needle)
+    assert time.perf_counter() - start < 60  # the bomb fails fast, it does not expand
+
+
+@pytest.mark.parametrize("argv,needle", BAD_ARGS)
+def test_bad_arguments(argv, needle):
+    assert_user_error(run_cli(str(TWO_LINK), *argv), needle)
+
+
+def test_bad_names_and_paths(tmp_path):
+    assert_user_error(run_cli(str(tmp_path / "nope.urdf")), "does not exist")
+    assert_user_error(run_cli("ur55"), "Did you mean 'ur5'")
+    assert_user_error(run_cli("talos"), "floating base")
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert_user_error(run_cli(str(TWO_LINK), "--out", str(blocker)), "not a directory")
+    bad_toml = tmp_path / "bad.toml"
+    bad_toml.write_text("[simulation\nduration = 1")
+    assert_user_error(run_cli(str(TWO_LINK), "--config", str(bad_toml)), "not valid TOML")
+    unknown = tmp_path / "unknown.toml"
+    unknown.write_text("[simulatoin]\nduration = 1\n")
+    assert_user_error(run_cli(str(TWO_LINK), "--config", str(unknown)), "Did you mean 'simulation'")
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root can write anywhere")
+def test_unwritable_out(tmp_path):
+    locked = tmp_path / "ro"
+    locked.mkdir()
+    locked.chmod(0o500)
+    assert_user_error(run_cli(str(TWO_LINK), "--out", str(locked / "x")), "not writable")
+
+
+def test_existing_results_are_not_mixed(tmp_path):
+    out = tmp_path / "o"
+    assert run_cli(str(TWO_LINK), "--duration", "0.01", "--out", str(out)).returncode == 0
+    assert_user_error(run_cli(str(TWO_LINK), "--duration", "0.02", "--out", str(out)), "--force")
+    proc = run_cli(str(TWO_LINK), "--duration", "0.02", "--out", str(out), "--force")
+    assert proc.returncode == 0
+    assert json.loads((out / "summary.json").read_text())["duration"] == 0.02
+
+
+def test_missing_mesh_is_a_warning_not_an_error(tmp_path):
+    text = TWO_LINK.read_text().replace(
+        '<geometry><sphere radius="0.05"/></geometry>',
+        '<geometry><mesh filename="missing/nowhere.stl"/></geometry>',
+        1,
+    )
+    path = tmp_path / "two_link_mesh.urdf"
+    path.write_text(text)
+    proc = run_cli(str(path), "--duration", "0.01")
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_divergence_exits_3_with_finite_partial_results(tmp_path):
+    out = tmp_path / "d"
+    proc = run_cli(str(TWO_LINK), "--set", "alpha=40", "--duration", "3", "--out", str(out))
+    assert proc.returncode == 3 and "Traceback" not in proc.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "diverged"
+    assert s["divergence"]["time"] > 0 and s["divergence"]["joint"] in ("joint1", "joint2")
+    with np.load(out / "timeseries.npz") as npz:
+        assert all(np.all(np.isfinite(npz[k])) for k in npz.files)
+        assert len(npz["t"]) > 0
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interruption_keeps_partial_results(tmp_path, sig):
+    out = tmp_path / "i"
+    argv = [str(TWO_LINK), "--duration", "60", "--out", str(out), "--debug"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "tdefx_pin", *argv],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    lines = []
+    for line in proc.stderr:  # wait until the control loop runs, whatever the machine's load
+        lines.append(line)
+        if "control loop started" in line:
+            break
+    time.sleep(1.0)
+    proc.send_signal(sig)
+    stderr = "".join(lines) + proc.stderr.read()
+    proc.wait(timeout=60)
+    assert proc.returncode == 3, stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "interrupted"
+    assert 0 < s["simulated_time"] < 60
+    assert "Traceback" not in stderr
+
+
+def test_same_seed_gives_bit_identical_files(tmp_path):
+    outs = [tmp_path / "a", tmp_path / "b"]
+    for out in outs:
+        assert (
+            run_cli(
+                str(TWO_LINK), "--duration", "0.05", "--seed", "7", "--out", str(out)
+            ).returncode
+            == 0
+        )
+    assert (outs[0] / "timeseries.npz").read_bytes() == (outs[1] / "timeseries.npz").read_bytes()
+    s = [json.loads((o / "summary.json").read_text()) for o in outs]
+    assert s[0]["seed"] == 7 and s[0]["parameters"] == s[1]["parameters"]
+
+
+def test_no_half_written_files_after_a_crash(tmp_path, monkeypatch):
+    import tdefx_pin as tp
+    from tdefx_pin import result as result_module
+
+    robot = tp.load_robot(TWO_LINK)
+    res = tp.simulate(robot, tp.TDEFxFSMC(), duration=0.01)
+    res.save(tmp_path)
+    before = (tmp_path / "summary.json").read_bytes()
+
+    def boom(f, arrays):
+        f.write(b"partial")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(result_module, "_write_npz", boom)
+    with pytest.raises(tp.ConfigError, match="No space left"):
+        res.save(tmp_path)
+    assert (tmp_path / "summary.json").read_bytes() == before
+    assert sorted(p.name for p in Path(tmp_path).iterdir()) == ["summary.json", "timeseries.npz"]
+    with np.load(tmp_path / "timeseries.npz") as npz:
+        assert "t" in npz.files
