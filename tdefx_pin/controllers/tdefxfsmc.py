@@ -15,7 +15,9 @@ Grünwald–Letnikov operators (:mod:`tdefx_pin.fractional`) started at t = 0.
 Singular term: ``|ε|^{ς1−1}`` (ς1 < 1) is unbounded at ε = 0; the paper sets it to 0 at ε = 0
 exactly. Here ``|ε|`` is floored at ``error_floor`` [rad] in that factor only, which keeps the
 term finite and continuous in ε̇; every step in which the floor acted on some joint is counted
-(``guard_activations`` in the results).
+(``guard_activations`` in the results). With exponents > 1 a diverging state could overflow
+``sig^p`` to inf, so its magnitude is capped at ``SIG_CEILING`` (1e100): the run is then stopped
+as diverged by the simulator's torque bound, never fed NaN/Inf.
 """
 
 from __future__ import annotations
@@ -33,9 +35,14 @@ from .base import Controller, ControlOutput
 __all__ = ["TDEFxFSMC"]
 
 
+#: Ceiling on |sig^p(x)|: with exponents > 1 a diverging state would overflow to inf.
+SIG_CEILING = 1e100
+
+
 def sig(x: NDArray[np.float64], p: float) -> NDArray[np.float64]:
-    """``|x|^p sign(x)``, element-wise."""
-    return np.abs(x) ** p * np.sign(x)
+    """``|x|^p sign(x)``, element-wise, with magnitude capped at :data:`SIG_CEILING`."""
+    with np.errstate(over="ignore"):
+        return np.minimum(np.abs(x) ** p, SIG_CEILING) * np.sign(x)
 
 
 def _gain(name: str, default: float, doc: str) -> ParamSpec:
@@ -121,7 +128,10 @@ class TDEFxFSMC(Controller):
         u_n = -alpha * (
             -ref.ddq
             + p["kappa1"] * p["varsigma1"] * abs_eps_g ** (p["varsigma1"] - 1.0) * deps
-            + p["kappa2"] * p["varsigma2"] * abs_eps ** (p["varsigma2"] - 1.0) * deps
+            + p["kappa2"]
+            * p["varsigma2"]
+            * np.minimum(abs_eps ** (p["varsigma2"] - 1.0), SIG_CEILING)
+            * deps
             + p["k1"] * sig_e1
             + p["k2"] * sig_e2
         )  # (2.10)

@@ -1,0 +1,75 @@
+"""Property-based: every controller gives finite torques and estimates for any valid input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import tdefx_pin as tp
+from tdefx_pin.measurement import Measurement, ReferenceSample
+from tdefx_pin.parameters import ParamSpec
+
+H = 1e-4
+N = 2
+finite = st.floats(allow_nan=False, allow_infinity=False)
+# states inside the simulator's divergence bounds, including exact zeros and tiny errors
+error = st.one_of(st.just(0.0), st.floats(-1e-12, 1e-12), st.floats(-50.0, 50.0))
+rate = st.one_of(st.just(0.0), st.floats(-1e3, 1e3))
+accel = st.floats(-1e5, 1e5)
+torque = st.floats(-1e6, 1e6)
+
+
+def value_in(spec: ParamSpec) -> st.SearchStrategy[float]:
+    lo = spec.lower if spec.lower is not None else -10.0
+    hi = spec.upper if spec.upper is not None else lo + 100.0
+    eps = 1e-6 * max(1.0, abs(hi - lo))
+    return st.floats(lo + eps if spec.lower_open else lo, hi - eps if spec.upper_open else hi)
+
+
+def params_for(cls: type[tp.Controller]) -> st.SearchStrategy[dict[str, float]]:
+    return st.fixed_dictionaries({s.name: value_in(s) for s in cls.PARAMS})
+
+
+def vec(elem: st.SearchStrategy[float]) -> st.SearchStrategy[np.ndarray]:
+    return st.lists(elem, min_size=N, max_size=N).map(np.array)
+
+
+step = st.tuples(vec(error), vec(rate), vec(accel), vec(torque), vec(accel))
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(params=params_for(tp.TDEFxFSMC), steps=st.lists(step, min_size=1, max_size=6))
+def test_tdefxfsmc_is_finite_for_any_valid_input(params, steps):
+    ctrl = tp.TDEFxFSMC(**params)
+    ctrl.reset(N, H, 100)
+    for k, (eps, deps, ddq, u_prev, ddq_d) in enumerate(steps):
+        meas = Measurement(k * H, eps, deps, ddq, eps, deps, u_prev)
+        out = ctrl.compute(meas, ReferenceSample(np.zeros(N), np.zeros(N), ddq_d))
+        for arr in (out.u, out.psi_hat, out.s):
+            assert np.all(np.isfinite(arr)), (params, eps, deps)
+    assert ctrl.diagnostics()["guard_activations"] <= len(steps)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    q0=st.tuples(st.floats(-math.pi, math.pi), st.floats(-math.pi, math.pi)),
+    offset=st.floats(-1.0, 1.0),
+    alpha=st.floats(0.3, 1.2),
+)
+def test_closed_loop_stays_finite_from_any_start(two_link, q0, offset, alpha):
+    ref = tp.ExponentialReference(
+        np.array([offset, -offset]), np.array([[0.3, -0.2]]), np.array([2.0])
+    )
+    res = tp.simulate(
+        two_link,
+        tp.TDEFxFSMC(alpha=alpha),
+        duration=0.02,
+        reference=ref,
+        initial={"q": list(q0), "dq": [0.0, 0.0]},
+        log_every=1,
+    )
+    for key in ("u", "psi", "psi_hat", "s", "q"):
+        assert np.all(np.isfinite(res.arrays[key]))
