@@ -21,7 +21,7 @@ from .measurement import ACCELERATION_SOURCES
 from .parameters import parse_value
 from .report import format_summary
 from .robot import available_robots, load_robot
-from .scenarios import SCENARIO_PARAMS, SCENARIOS
+from .scenarios import SCENARIO_PARAMS, SCENARIOS, parse_scenario_names
 from .settings import SimulationSettings
 from .toml_files import merge, read_toml
 
@@ -47,7 +47,12 @@ def get_argument_parser() -> argparse.ArgumentParser:
     p.add_argument("robot", nargs="?", help="URDF path or example-robot-data name (e.g. ur5)")
     p.add_argument("--list", action="store_true", help="list loadable robot names and exit")
     p.add_argument("--controller", default="tdefxfsmc", help=f"one of: {', '.join(CONTROLLERS)}")
-    p.add_argument("--scenario", default="uncertain", help=f"one of: {', '.join(SCENARIOS)}")
+    p.add_argument(
+        "--scenario",
+        default="uncertain",
+        help=f"one of {', '.join(SCENARIOS)}, or several joined by commas "
+        "(e.g. uncertain,noise); each adds its effect to the rigid-body arm",
+    )
     p.add_argument("--duration", type=_float, help="simulated time [s] (default 10)")
     p.add_argument("--dt", type=_float, help="control period = TDE delay z [s] (default 1e-4)")
     p.add_argument("--log-every", type=int, help="log one row every K control steps (default 10)")
@@ -116,8 +121,7 @@ def _run(args: argparse.Namespace) -> int:
         raise ConfigError("give a robot: a URDF path or an example-robot-data name (see --list)")
     if args.controller not in CONTROLLERS:
         raise ConfigError(unknown_choice("controller", args.controller, CONTROLLERS))
-    if args.scenario not in SCENARIOS:
-        raise ConfigError(unknown_choice("scenario", args.scenario, SCENARIOS))
+    parse_scenario_names(args.scenario)  # fail early, before loading the robot
     ctrl_cls = CONTROLLERS[args.controller]
     if args.out is not None and args.out.exists() and not args.out.is_dir():
         raise ConfigError(f"--out {str(args.out)!r} exists and is not a directory")

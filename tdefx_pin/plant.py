@@ -4,9 +4,16 @@ Only the plant (and the truth/metrics code beside it) touches the true model. Fo
 by ABA, integration by RK4 on the configuration manifold (``pin.integrate``), zero-order hold of
 the torque over one control period. Inverse dynamics by RNEA gives the ground truth of the
 lumped TDE term Ψ (SPEC §4).
+
+With a ``payload`` scenario the plant holds a second model, the arm with the point mass
+appended to its last link (:func:`with_payload`), and switches to it at a control instant:
+dynamics, RNEA truth and the TDE condition always use the model in force
+(:meth:`Plant.dynamics_at`).
 """
 
 from __future__ import annotations
+
+import logging
 
 import numpy as np
 import pinocchio as pin
@@ -14,7 +21,33 @@ from numpy.typing import NDArray
 
 from .scenarios import Scenario
 
-__all__ = ["Plant"]
+__all__ = ["Plant", "payload_frame", "with_payload"]
+
+log = logging.getLogger(__name__)
+
+#: Tolerance on switch times [s]: t_k = k h is a float product, so an event at T starts at the
+#: first control instant t_k >= T - _TIME_TOL.
+_TIME_TOL = 1e-9
+
+
+def payload_frame(model: pin.Model) -> int:
+    """Index of the frame a payload is attached to: the last frame fixed to the last joint.
+
+    For a serial arm this is its tool frame (``tip`` of the paper's arm, ``tool0``/``ee_link``
+    of a UR arm); without one, the last joint's own frame.
+    """
+    last = model.njoints - 1
+    ids = [i for i, f in enumerate(model.frames) if f.parentJoint == last]
+    return ids[-1]
+
+
+def with_payload(model: pin.Model, mass: float) -> pin.Model:
+    """Return a copy of ``model`` with a point mass ``mass`` [kg] at :func:`payload_frame`."""
+    out = pin.Model(model)
+    frame = model.frames[payload_frame(model)]
+    point_mass = pin.Inertia(float(mass), np.zeros(3), np.zeros((3, 3)))
+    out.appendBodyToJoint(frame.parentJoint, point_mass, frame.placement)
+    return out
 
 
 class Plant:
@@ -36,6 +69,23 @@ class Plant:
         self._angles_are_q = model.nq == model.nv
         self.q = self._q_neutral.copy()
         self.v = np.zeros(model.nv)
+        self._payload: tuple[float, pin.Model, pin.Data] | None = None
+        payload = scenario.payload
+        if payload is not None and payload.mass > 0:
+            loaded = with_payload(model, payload.mass)
+            self._payload = (payload.time, loaded, loaded.createData())
+            log.info(
+                "payload %.4g kg attached at frame %r from t = %g s",
+                payload.mass,
+                model.frames[payload_frame(model)].name,
+                payload.time,
+            )
+
+    def dynamics_at(self, t: float) -> tuple[pin.Model, pin.Data]:
+        """The model in force over the control period starting at ``t``, and its ``Data``."""
+        if self._payload is not None and t >= self._payload[0] - _TIME_TOL:
+            return self._payload[1], self._payload[2]
+        return self.model, self.data
 
     def reset(self, q: NDArray[np.float64], v: NDArray[np.float64]) -> None:
         """Set the state (configuration ``q`` (nq), velocity ``v`` (nv))."""
@@ -55,32 +105,41 @@ class Plant:
     def acceleration(
         self, q: NDArray[np.float64], v: NDArray[np.float64], u: NDArray[np.float64], t: float
     ) -> NDArray[np.float64]:
-        """True q̈ under applied torque ``u``: ABA(q, v, u − f̃ − d̃)."""
-        return pin.aba(self.model, self.data, q, v, u - self.uncertainty(q, v, t))
+        """True q̈ under applied torque ``u``: ABA(q, v, u − f̃ − d̃), model in force at ``t``."""
+        model, data = self.dynamics_at(t)
+        return pin.aba(model, data, q, v, u - self.uncertainty(q, v, t))
 
     def step(self, u: NDArray[np.float64], t: float, h: float) -> NDArray[np.float64]:
         """Advance the state by one control period ``h`` holding torque ``u``.
 
+        The model in force at ``t`` holds over the whole period (a payload switches only at
+        control instants).
+
         Returns:
             The true acceleration at the start of the period (time ``t``, torque ``u``).
         """
-        model, dt = self.model, h / self.substeps
+        model, data = self.dynamics_at(t)
+        dt = h / self.substeps
         q, v = self.q, self.v
         a_start = None
+
+        def accel(q: NDArray[np.float64], v: NDArray[np.float64], ts: float) -> NDArray[np.float64]:
+            return pin.aba(model, data, q, v, u - self.uncertainty(q, v, ts))
+
         for i in range(self.substeps):
             ts = t + i * dt
-            a1 = self.acceleration(q, v, u, ts)
+            a1 = accel(q, v, ts)
             if a_start is None:
                 a_start = a1
             v2 = v + 0.5 * dt * a1
             q2 = pin.integrate(model, q, 0.5 * dt * v)
-            a2 = self.acceleration(q2, v2, u, ts + 0.5 * dt)
+            a2 = accel(q2, v2, ts + 0.5 * dt)
             v3 = v + 0.5 * dt * a2
             q3 = pin.integrate(model, q, 0.5 * dt * v2)
-            a3 = self.acceleration(q3, v3, u, ts + 0.5 * dt)
+            a3 = accel(q3, v3, ts + 0.5 * dt)
             v4 = v + dt * a3
             q4 = pin.integrate(model, q, dt * v3)
-            a4 = self.acceleration(q4, v4, u, ts + dt)
+            a4 = accel(q4, v4, ts + dt)
             q = pin.integrate(model, q, (dt / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4))
             v = v + (dt / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
         self.q, self.v = q, v
@@ -95,18 +154,32 @@ class Plant:
         u: NDArray[np.float64],
         t: float,
         alpha: NDArray[np.float64],
+        u_known: NDArray[np.float64] | None = None,
     ) -> tuple[NDArray[np.float64], float]:
-        """Ground truth of Ψ by RNEA, and the ABA/RNEA consistency residual.
+        """Ground truth of Ψ by RNEA (model in force at ``t``), and the consistency residual.
 
-        ``Ψ = −ᾱ⁻¹ [RNEA(q, v, a) + f̃ + d̃ − ᾱ a]`` with the true acceleration ``a`` under ``u``
-        (SPEC §4). The residual is ``max |RNEA(q, v, a) + f̃ + d̃ − u|`` [N·m].
+        ``Ψ = −ᾱ⁻¹ [RNEA(q, v, a) + f̃ + d̃ + (u_known − u) − ᾱ a]`` with the true acceleration
+        ``a`` under the applied torque ``u`` (SPEC §4), i.e. ``Ψ = a − ᾱ⁻¹ u_known``:
+        ``u_known`` is the torque the controller is told it applied (its next ``u_prev``;
+        default ``u``). An actuator fault's lost torque ``u_known − u`` is then part of the
+        lumped unknown term, as it is for the controller. The residual is
+        ``max |RNEA(q, v, a) + f̃ + d̃ − u|`` [N·m].
         """
-        tau = pin.rnea(self.model, self.data, q, v, a) + self.uncertainty(q, v, t)
-        psi = -(tau - alpha * a) / alpha
+        model, data = self.dynamics_at(t)
+        tau = pin.rnea(model, data, q, v, a) + self.uncertainty(q, v, t)
+        lumped = tau if u_known is None else tau + (u_known - u)
+        psi = -(lumped - alpha * a) / alpha
         return psi, float(np.max(np.abs(tau - u)))
 
-    def tde_condition(self, q: NDArray[np.float64], alpha: NDArray[np.float64]) -> float:
-        """Spectral norm of ``I − M(q)⁻¹ ᾱ`` (TDE stability condition, < 1 is required)."""
-        minv = pin.computeMinverse(self.model, self.data, q)
+    def tde_condition(
+        self, q: NDArray[np.float64], alpha: NDArray[np.float64], t: float = 0.0
+    ) -> float:
+        """Spectral norm of ``I − M(q)⁻¹ ᾱ`` (TDE stability condition, < 1 is required).
+
+        ``M`` is the model in force at ``t``; pass ``ᾱ`` times the actuators' effectiveness
+        under a fault (the loop gain of TDE is ``M⁻¹ B ᾱ`` with ``B`` the effectiveness).
+        """
+        model, data = self.dynamics_at(t)
+        minv = pin.computeMinverse(model, data, q)
         minv = np.triu(minv) + np.triu(minv, 1).T
-        return float(np.linalg.norm(np.eye(self.model.nv) - minv * alpha[None, :], 2))
+        return float(np.linalg.norm(np.eye(model.nv) - minv * alpha[None, :], 2))

@@ -1,26 +1,63 @@
-"""Scenarios: what the plant adds to the rigid-body dynamics, unknown to the controller.
+"""Scenarios: what the plant, the drives and the sensors add to the rigid-body arm.
 
-The paper's plant (2.1) is ``M q̈ + C q̇ + g + f̃ + d̃ = u`` with, per joint i (SPEC §1)::
+A scenario is one name or a comma-separated composition of names (``--scenario
+uncertain,noise``); each name adds one effect to the rigid-body plant, so ``payload`` alone is
+the rigid-body arm plus the payload, and ``uncertain,payload`` is the paper's plant plus it.
+``nominal`` adds nothing (rigid-body dynamics only) and stands alone. The controller is never
+told which scenario runs.
+
+``uncertain`` is the paper's (2.1) ``M q̈ + C q̇ + g + f̃ + d̃ = u`` with, per joint i
+(SPEC §1)::
 
     f̃_i = b_i q̇_i + a_i sin(w_i q_i)      (uncertainty)          [N·m]
     d̃_i = c_i sin(q̇_i)                    (external disturbance)  [N·m]
 
-Scenario ``uncertain`` uses the paper's coefficients (for n > 2 joints the two joint patterns
-repeat); ``nominal`` sets f̃ = d̃ = 0. Every coefficient is a parameter (``--set viscous=1,2``).
+with the paper's coefficients (for n > 2 joints the two joint patterns repeat).
+
+Beyond the paper (every parameter is a :class:`~tdefx_pin.parameters.ParamSpec`, ``--set``):
+
+- ``payload``: a point mass ``payload_mass`` attached to the last link (at the last frame
+  fixed to the last joint, e.g. the tool frame) from the first control instant
+  t_k ≥ ``payload_time`` on; q and q̇ are continuous at the switch (the mass is picked up
+  moving with the tool). The plant, its RNEA truth and the TDE condition use the model in force.
+- ``fault``: loss of effectiveness ``fault_loss`` = λ of the actuator of joint ``fault_joint``
+  (1-based) from t ≥ ``fault_time``: that joint's applied torque is (1 − λ) times its command.
+  The controller is not told: the lost torque is part of the lumped term it estimates.
+- ``noise``: Gaussian noise on measured q and q̇ (``noise_q``, ``noise_dq``, standard
+  deviations per joint), drawn from a NumPy Generator seeded with the run's ``seed``; q̈ by
+  backward difference of the noisy q̇ gets noisy too.
+- ``saturation``: commanded torques clipped at ``torque_limit`` (0, the default, means the
+  URDF ``effort`` limits, ``model.effortLimit``); the drives report the clipped torque, which is
+  the controller's ``u_prev``.
+
+``accel_filter_hz`` is sensor processing, not a plant effect: a first-order low-pass on the
+measured q̈ (0 = off, the default), the same for every controller whatever the scenario.
 """
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .exceptions import ConfigError, unknown_choice
+from .exceptions import ConfigError, ParameterError, unknown_choice
 from .parameters import ParamSpec, Value, per_joint, resolve_params
 
-__all__ = ["SCENARIOS", "SCENARIO_PARAMS", "Scenario", "make_scenario"]
+__all__ = [
+    "SCENARIOS",
+    "SCENARIO_PARAMS",
+    "Fault",
+    "Noise",
+    "Payload",
+    "Scenario",
+    "make_scenario",
+    "parse_scenario_names",
+]
+
+log = logging.getLogger(__name__)
 
 _PAPER = {
     "viscous": (1.5, 1.3),
@@ -30,7 +67,7 @@ _PAPER = {
 }
 
 #: Parameters of the uncertainty/disturbance model (defaults: the paper's 2-joint values).
-SCENARIO_PARAMS: tuple[ParamSpec, ...] = (
+_UNCERTAIN_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("viscous", _PAPER["viscous"], None, None, per_joint=True, unit="N m s/rad",
               doc="b in f~ = b dq + a sin(w q)"),
     ParamSpec("position_amp", _PAPER["position_amp"], None, None, per_joint=True, unit="N m",
@@ -41,11 +78,80 @@ SCENARIO_PARAMS: tuple[ParamSpec, ...] = (
               unit="N m", doc="c in d~ = c sin(dq)"),
 )  # fmt: skip
 
-#: Scenario names and what they mean.
+#: Parameters of the scenarios beyond the paper, by the scenario name that uses them.
+_EXTRA_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
+    "payload": (
+        ParamSpec("payload_mass", 0.5, 0.0, None, lower_open=False, unit="kg",
+                  doc="point mass attached to the last link"),
+        ParamSpec("payload_time", 1.0, 0.0, None, lower_open=False, unit="s",
+                  doc="time the payload is attached"),
+    ),
+    "fault": (
+        ParamSpec("fault_joint", 1.0, 1.0, None, lower_open=False,
+                  doc="joint whose actuator loses effectiveness, 1-based"),
+        ParamSpec("fault_loss", 0.5, 0.0, 1.0, lower_open=False, upper_open=False,
+                  doc="lambda: applied torque = (1 - lambda) u on the faulty joint"),
+        ParamSpec("fault_time", 1.0, 0.0, None, lower_open=False, unit="s",
+                  doc="time the fault starts"),
+    ),
+    "noise": (
+        ParamSpec("noise_q", 1e-5, 0.0, None, lower_open=False, per_joint=True, unit="rad",
+                  doc="standard deviation of the noise on measured q"),
+        ParamSpec("noise_dq", 1e-3, 0.0, None, lower_open=False, per_joint=True, unit="rad/s",
+                  doc="standard deviation of the noise on measured dq"),
+    ),
+    "saturation": (
+        ParamSpec("torque_limit", 0.0, 0.0, None, lower_open=False, per_joint=True, unit="N m",
+                  doc="|u| limit; 0 = the URDF effort limits"),
+    ),
+}  # fmt: skip
+
+_SENSOR_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec("accel_filter_hz", 0.0, 0.0, None, lower_open=False, unit="Hz",
+              doc="cut-off of the first-order low-pass on measured ddq; 0 = off"),
+)  # fmt: skip
+
+#: Every scenario parameter (``--set`` keys), with defaults and valid ranges.
+SCENARIO_PARAMS: tuple[ParamSpec, ...] = (
+    *_UNCERTAIN_PARAMS,
+    *(spec for specs in _EXTRA_PARAMS.values() for spec in specs),
+    *_SENSOR_PARAMS,
+)
+
+#: Scenario names and what each adds; compose them with commas.
 SCENARIOS: dict[str, str] = {
     "uncertain": "the paper's uncertainty f~ and disturbance d~ (default)",
-    "nominal": "rigid-body dynamics only, f~ = d~ = 0",
+    "nominal": "rigid-body dynamics only, f~ = d~ = 0; nothing added (stands alone)",
+    "payload": "a point mass payload_mass attached to the last link at payload_time",
+    "fault": "actuator of fault_joint loses fault_loss of its effectiveness from fault_time",
+    "noise": "Gaussian noise noise_q, noise_dq on measured q, dq (seeded by the run's seed)",
+    "saturation": "torques clipped at torque_limit (0: the URDF effort limits)",
 }
+
+
+@dataclass(frozen=True)
+class Payload:
+    """A point mass ``mass`` [kg] attached to the last link from ``time`` [s] on."""
+
+    mass: float
+    time: float
+
+
+@dataclass(frozen=True)
+class Fault:
+    """Joint ``joint`` (0-based) keeps ``1 − loss`` of its torque from ``time`` [s] on."""
+
+    joint: int
+    loss: float
+    time: float
+
+
+@dataclass(frozen=True)
+class Noise:
+    """Standard deviations of the measurement noise per joint: ``q`` [rad], ``dq`` [rad/s]."""
+
+    q: NDArray[np.float64]
+    dq: NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -53,12 +159,19 @@ class Scenario:
     """A scenario resolved for a robot with ``n`` joints.
 
     Attributes:
-        name: One of :data:`SCENARIOS`.
+        name: Canonical name: the components joined by commas, or ``"nominal"``.
         params: Parameter values as given (scalars or per-joint tuples), for the summary.
         viscous: b per joint [N·m·s/rad].
         position_amp: a per joint [N·m].
         position_freq: w per joint [1/rad].
         disturbance_amp: c per joint [N·m].
+        components: The effects added, in :data:`SCENARIOS` order (empty for nominal).
+        payload: The payload, if ``payload`` is a component.
+        fault: The actuator fault, if ``fault`` is a component.
+        noise: The measurement noise, if ``noise`` is a component.
+        torque_limit: |u| limit per joint [N·m] if ``saturation`` is a component; zeros
+            stand for the URDF effort limits (resolved by the simulator against the model).
+        accel_filter_hz: Cut-off of the low-pass on measured q̈ [Hz]; 0 = off.
     """
 
     name: str
@@ -67,11 +180,17 @@ class Scenario:
     position_amp: NDArray[np.float64]
     position_freq: NDArray[np.float64]
     disturbance_amp: NDArray[np.float64]
+    components: tuple[str, ...] = ("uncertain",)
+    payload: Payload | None = None
+    fault: Fault | None = None
+    noise: Noise | None = None
+    torque_limit: NDArray[np.float64] | None = None
+    accel_filter_hz: float = 0.0
 
     @property
     def active(self) -> bool:
         """Whether f̃ + d̃ can be non-zero."""
-        return self.name != "nominal"
+        return "uncertain" in self.components
 
     def uncertainty(
         self, theta: NDArray[np.float64], dq: NDArray[np.float64], t: float
@@ -86,19 +205,104 @@ class Scenario:
         )
 
 
+def parse_scenario_names(name: str) -> tuple[str, ...]:
+    """Split ``"uncertain,noise"`` into its components in :data:`SCENARIOS` order.
+
+    ``nominal`` (alone) gives ``()``; repeated names count once.
+
+    Raises:
+        ConfigError: For an unknown name (listing the valid ones), an empty name, or
+            ``nominal`` combined with other names.
+    """
+    parts = [p.strip() for p in str(name).split(",")]
+    if not all(parts):
+        raise ConfigError(
+            f"scenario {name!r} has an empty name; give names separated by commas, "
+            f"e.g. uncertain,noise. Valid choices: {', '.join(sorted(SCENARIOS))}"
+        )
+    for part in parts:
+        if part not in SCENARIOS:
+            raise ConfigError(unknown_choice("scenario", part, SCENARIOS))
+    if "nominal" in parts and len(set(parts)) > 1:
+        raise ConfigError(
+            f"scenario {name!r}: 'nominal' adds nothing and cannot be combined; drop it "
+            "(e.g. 'payload' alone is the rigid-body arm plus the payload)"
+        )
+    return tuple(s for s in SCENARIOS if s in parts and s != "nominal")
+
+
 def make_scenario(name: str, n: int, overrides: dict[str, Any] | None = None) -> Scenario:
-    """Resolve scenario ``name`` for ``n`` joints with parameter ``overrides``.
+    """Resolve scenario ``name`` (one name or a comma-separated composition) for ``n`` joints.
 
     Per-joint defaults for n ≠ 2 repeat the paper's joint-1/joint-2 pattern.
+
+    Raises:
+        ConfigError: For an unknown scenario or parameter name, or a value outside its range.
     """
-    if name not in SCENARIOS:
-        raise ConfigError(unknown_choice("scenario", name, SCENARIOS))
+    components = parse_scenario_names(name)
     overrides = dict(overrides or {})
     values = resolve_params(SCENARIO_PARAMS, overrides, "scenario")
     vectors = {}
-    for key, value in values.items():
+    for key in _PAPER:
+        value = values[key]
         if key not in overrides and n != 2:
             vectors[key] = np.resize(np.asarray(value, dtype=float), n)
         else:
             vectors[key] = per_joint(value, n, key, "scenario")
-    return Scenario(name=name, params=values, **vectors)
+    _warn_unused(components, overrides)
+    return Scenario(
+        name=",".join(components) or "nominal",
+        params=values,
+        **vectors,
+        components=components,
+        payload=_payload(values) if "payload" in components else None,
+        fault=_fault(values, n) if "fault" in components else None,
+        noise=_noise(values, n) if "noise" in components else None,
+        torque_limit=(
+            per_joint(values["torque_limit"], n, "torque_limit", "scenario")
+            if "saturation" in components
+            else None
+        ),
+        accel_filter_hz=float(values["accel_filter_hz"]),  # type: ignore[arg-type]
+    )
+
+
+def _payload(values: dict[str, Value]) -> Payload:
+    return Payload(mass=float(values["payload_mass"]), time=float(values["payload_time"]))  # type: ignore[arg-type]
+
+
+def _fault(values: dict[str, Value], n: int) -> Fault:
+    joint = float(values["fault_joint"])  # type: ignore[arg-type]
+    if joint != int(joint) or not 1 <= joint <= n:
+        raise ParameterError(
+            f"scenario parameter 'fault_joint' = {joint:g} is not a joint of this robot: "
+            f"give an integer in 1..{n} (1-based, in the order of the joint table)"
+        )
+    return Fault(
+        joint=int(joint) - 1,
+        loss=float(values["fault_loss"]),  # type: ignore[arg-type]
+        time=float(values["fault_time"]),  # type: ignore[arg-type]
+    )
+
+
+def _noise(values: dict[str, Value], n: int) -> Noise:
+    return Noise(
+        q=per_joint(values["noise_q"], n, "noise_q", "scenario"),
+        dq=per_joint(values["noise_dq"], n, "noise_dq", "scenario"),
+    )
+
+
+def _warn_unused(components: tuple[str, ...], overrides: dict[str, Any]) -> None:
+    """Warn about parameters given for an effect that the scenario does not include."""
+    for owner, specs in _EXTRA_PARAMS.items():
+        if owner in components:
+            continue
+        for spec in specs:
+            if spec.name in overrides:
+                log.warning(
+                    "scenario parameter %r is set but the scenario does not include %r: it has "
+                    "no effect (e.g. --scenario %s)",
+                    spec.name,
+                    owner,
+                    ",".join((*components, owner)),
+                )

@@ -3,9 +3,10 @@
 One control step at t_k = k h::
 
     reference → q_d, q̇_d, q̈_d          (analytic)
-    sensor    → Measurement(q, q̇, q̈ over [t_{k−1}, t_k], ε, ε̇, u_{k−1})
-    controller→ u_k                    (sees nothing else)
-    plant     → RK4 over [t_k, t_k + h] with u_k held; true q̈(t_k) under u_k
+    sensor    → Measurement(q, q̇, q̈ over [t_{k−1}, t_k], ε, ε̇, u_{k−1})  (noisy if asked)
+    controller→ u_cmd,k                (sees nothing else)
+    actuators → reported u_k = clip(u_cmd,k), applied B(t_k) u_k  (saturation, fault)
+    plant     → RK4 over [t_k, t_k + h] with the applied torque held; true q̈(t_k) under it
     log row   → every ``log_every`` steps, with Ψ truth by RNEA and ‖I − M⁻¹ᾱ‖
 
 A non-finite or exploding state or torque stops the run as ``"diverged"``; Ctrl-C stops it as
@@ -25,6 +26,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from . import __version__
+from .actuation import Actuators
 from .controllers import Controller
 from .exceptions import ConfigError
 from .measurement import ReferenceSample, Sensor
@@ -97,7 +99,8 @@ def simulate(
     Args:
         robot: From :func:`tdefx_pin.load_robot`.
         controller: A :class:`~tdefx_pin.controllers.Controller` (it is reset here).
-        scenario: Scenario name (``"uncertain"``, ``"nominal"``) or a resolved
+        scenario: Scenario name (``"uncertain"``, ``"nominal"``, ``"payload"``, ... or a
+            composition such as ``"uncertain,noise"``) or a resolved
             :class:`~tdefx_pin.scenarios.Scenario`.
         settings: Simulation settings; default: the robot sidecar's ``[simulation]`` table.
         scenario_params: Overrides of the scenario's parameters (on top of the sidecar's).
@@ -123,7 +126,11 @@ def simulate(
 
     h, steps, every = settings.dt, settings.steps, settings.log_every
     plant = Plant(model, scenario, settings.substeps)
-    sensor = Sensor(model, h, settings.acceleration)  # type: ignore[arg-type]
+    actuators = Actuators(scenario, model, robot.joint_names)
+    sensor = Sensor(
+        model, h, settings.acceleration,  # type: ignore[arg-type]
+        noise=scenario.noise, seed=settings.seed, accel_filter_hz=scenario.accel_filter_hz,
+    )  # fmt: skip
     controller.reset(n, h, steps)
     alpha = _truth_alpha(controller, n)
     q_neutral = pin.neutral(model)
@@ -135,7 +142,8 @@ def simulate(
     log_shapes = {
         "t": (), "q": (nq,), "q_ref": (nq,), "dq": (n,), "dq_ref": (n,), "ddq": (n,),
         "ddq_meas": (n,), "u": (n,), "psi": (n,), "psi_hat": (n,), "s": (n,), "error": (n,),
-        "tde_condition": (), "rnea_residual": (),
+        "tde_condition": (), "rnea_residual": (), "u_cmd": (n,), "u_reported": (n,),
+        "q_meas": (nq,), "dq_meas": (n,),
     }  # fmt: skip
     logs = {k: np.full((rows, *shape), np.nan) for k, shape in log_shapes.items()}
     u_prev = np.zeros(n)
@@ -153,22 +161,26 @@ def simulate(
             q, v = plant.q, plant.v
             meas = sensor.measure(t, q, v, ref, a_prev)
             out = controller.compute(meas, ref)
-            u = np.asarray(out.u, dtype=float)
-            divergence = _check(t, u, settings.max_torque, "torque", robot)
+            u_cmd = np.asarray(out.u, dtype=float)
+            divergence = _check(t, u_cmd, settings.max_torque, "torque", robot)
             if divergence is not None:
                 break
+            act = actuators.apply(u_cmd, t)
+            u = act.applied
             a = plant.step(u, t, h)
-            sensor.record_command(u)
+            sensor.record_command(act.reported)
             if k:
                 torque_tv += np.abs(u - u_prev)
             np.maximum(torque_peak, np.abs(u), out=torque_peak)
             if k % every == 0:
-                psi, residual = plant.lumped_truth(q, v, a, u, t, alpha)
+                psi, residual = plant.lumped_truth(q, v, a, u, t, alpha, act.reported)
+                cond = plant.tde_condition(q, alpha * actuators.effectiveness(t), t)
                 for key, value in (
                     ("t", t), ("q", q), ("q_ref", ref.q), ("dq", v), ("dq_ref", dx),
                     ("ddq", a), ("ddq_meas", meas.ddq), ("u", u), ("psi", psi),
-                    ("error", meas.error), ("rnea_residual", residual),
-                    ("tde_condition", plant.tde_condition(q, alpha)),
+                    ("error", pin.difference(model, ref.q, q)), ("rnea_residual", residual),
+                    ("tde_condition", cond), ("u_cmd", u_cmd), ("u_reported", act.reported),
+                    ("q_meas", meas.q), ("dq_meas", meas.dq),
                 ):  # fmt: skip
                     logs[key][row] = value
                 if out.psi_hat is not None:
@@ -211,6 +223,7 @@ def simulate(
         wall_time_s=wall,
         steps=done,
     )
+    metrics.update(actuators.diagnostics())
     metrics.update(controller.diagnostics())
     summary = {
         "status": status,
@@ -255,7 +268,7 @@ def _warn_tde_condition(plant: Plant, q0: NDArray[np.float64], alpha: NDArray[np
     cond = plant.tde_condition(q0, alpha)
     if cond < 1.0:
         return
-    m = pin.crba(plant.model, plant.data, q0)
+    m = pin.crba(*plant.dynamics_at(0.0), q0)
     m = np.triu(m) + np.triu(m, 1).T
     lam_min = float(np.linalg.eigvalsh(m)[0])
     log.warning(

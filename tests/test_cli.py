@@ -65,7 +65,10 @@ def test_set_and_config_override_the_sidecar(tmp_path):
     "argv,needle",
     [
         (["--controller", "pid"], "Valid choices: tdefxfsmc"),
-        (["--scenario", "windy"], "Valid choices: nominal, uncertain"),
+        (
+            ["--scenario", "windy"],
+            "Valid choices: fault, noise, nominal, payload, saturation, uncertain",
+        ),
         (["--set", "kapa1=3"], "Did you mean 'kappa1'"),
         (["--set", "mu1=1.5"], "'mu1' = 1.5 is outside its valid range (0, 1)"),
         (["--set", "alpha=abc"], "not a number"),
