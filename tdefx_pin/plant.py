@@ -31,14 +31,27 @@ _TIME_TOL = 1e-9
 
 
 def payload_frame(model: pin.Model) -> int:
-    """Index of the frame a payload is attached to: the last frame fixed to the last joint.
+    """Index of the frame a payload is attached to: the tool frame of the arm.
 
-    For a serial arm this is its tool frame (``tip`` of the paper's arm, ``tool0``/``ee_link``
-    of a UR arm); without one, the last joint's own frame.
+    The carrying joint is the deepest joint on the way to every end of the kinematic tree
+    (the last joint of a serial arm; the wrist of an arm whose gripper fingers are joints),
+    or the last joint if the tree has several independent chains. The frame is the last one
+    fixed to that joint (``tip`` of the paper's arm, ``tool0`` of a UR arm, ``panda_hand_tcp``
+    of the Panda); without one, the joint's own frame.
     """
-    last = model.njoints - 1
-    ids = [i for i, f in enumerate(model.frames) if f.parentJoint == last]
-    return ids[-1]
+    parents = list(model.parents)
+    leaves = set(range(1, model.njoints)) - set(parents)
+
+    def chain(j: int) -> list[int]:
+        out = []
+        while j > 0:
+            out.append(j)
+            j = parents[j]
+        return out
+
+    common = set.intersection(*(set(chain(j)) for j in leaves)) if leaves else set()
+    joint = max(common, key=lambda j: len(chain(j))) if common else model.njoints - 1
+    return [i for i, f in enumerate(model.frames) if f.parentJoint == joint][-1]
 
 
 def with_payload(model: pin.Model, mass: float) -> pin.Model:
@@ -80,6 +93,12 @@ class Plant:
                 model.frames[payload_frame(model)].name,
                 payload.time,
             )
+
+    def describe(self) -> dict[str, str]:
+        """What the plant resolved from the scenario, for the summary (the payload's frame)."""
+        if self._payload is None:
+            return {}
+        return {"payload_frame": str(self.model.frames[payload_frame(self.model)].name)}
 
     def dynamics_at(self, t: float) -> tuple[pin.Model, pin.Data]:
         """The model in force over the control period starting at ``t``, and its ``Data``."""

@@ -65,6 +65,13 @@ def format_summary(result: SimulationResult) -> str:
         f"singular-term guard acted in {m.get('guard_activations', 0)} steps",
         f"wall time {m['wall_time_s']:.2f} s, {_fmt(steps)} control steps/s",
     ]
+    if any(m.get("saturated_steps") or ()):
+        per = {k: " / ".join(_fmt(v) for v in m[k]) for k in
+               ("torque_limit", "saturated_steps", "max_abs_torque_commanded")}  # fmt: skip
+        lines.append(
+            f"torque limit {per['torque_limit']} N m acted in {per['saturated_steps']} control "
+            f"steps (peak commanded |u| {per['max_abs_torque_commanded']} N m)"
+        )
     if s.get("divergence"):
         d = s["divergence"]
         lines.append(f"diverged at t = {d['time']:.4g} s (joint {d['joint']}): {d['cause']}")

@@ -165,7 +165,8 @@ class Scenario:
         position_amp: a per joint [N·m].
         position_freq: w per joint [1/rad].
         disturbance_amp: c per joint [N·m].
-        components: The effects added, in :data:`SCENARIOS` order (empty for nominal).
+        components: The effects added, in :data:`SCENARIOS` order (empty for nominal);
+            default: parsed from ``name``.
         payload: The payload, if ``payload`` is a component.
         fault: The actuator fault, if ``fault`` is a component.
         noise: The measurement noise, if ``noise`` is a component.
@@ -180,17 +181,21 @@ class Scenario:
     position_amp: NDArray[np.float64]
     position_freq: NDArray[np.float64]
     disturbance_amp: NDArray[np.float64]
-    components: tuple[str, ...] = ("uncertain",)
+    components: tuple[str, ...] | None = None
     payload: Payload | None = None
     fault: Fault | None = None
     noise: Noise | None = None
     torque_limit: NDArray[np.float64] | None = None
     accel_filter_hz: float = 0.0
 
+    def __post_init__(self) -> None:
+        if self.components is None:
+            object.__setattr__(self, "components", parse_scenario_names(self.name))
+
     @property
     def active(self) -> bool:
         """Whether f̃ + d̃ can be non-zero."""
-        return "uncertain" in self.components
+        return "uncertain" in (self.components or ())
 
     def uncertainty(
         self, theta: NDArray[np.float64], dq: NDArray[np.float64], t: float

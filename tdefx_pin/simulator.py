@@ -242,7 +242,7 @@ def simulate(
         "seed": settings.seed,
         "parameters": {
             "controller": _plain(controller.params),
-            "scenario": _plain(scenario.params),
+            "scenario": {**_plain(scenario.params), **plant.describe()},
             "simulation": settings.to_dict(),
             "robot": {"gravity": robot.gravity, "armature": model.armature.tolist()},
             "initial": {"q": pin.difference(model, q_neutral, q0).tolist(), "dq": dq0.tolist()},

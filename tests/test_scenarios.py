@@ -19,6 +19,7 @@ from tdefx_pin.actuation import resolve_torque_limit
 from tdefx_pin.cli import _split_sets, main
 from tdefx_pin.exceptions import ConfigError, ParameterError
 from tdefx_pin.plant import payload_frame, with_payload
+from tdefx_pin.report import format_summary
 from tdefx_pin.scenarios import SCENARIO_PARAMS, make_scenario, parse_scenario_names
 
 from .conftest import TWO_LINK
@@ -164,10 +165,31 @@ def test_payload_changes_the_plant_at_the_switch_time(two_link):
 def test_payload_sits_at_the_tool_frame(two_link):
     model = two_link.model
     assert model.frames[payload_frame(model)].name == "tip"
+    res = run(two_link, "payload", duration=0.01)
+    assert res.summary["parameters"]["scenario"]["payload_frame"] == "tip"
     loaded = with_payload(model, 2.0)
     assert loaded.inertias[2].mass == pytest.approx(M2 + 2.0)
     np.testing.assert_allclose(loaded.inertias[2].lever, [L2, 0, 0], atol=1e-15)
     assert model.inertias[2].mass == pytest.approx(M2)  # the robot's model is untouched
+
+
+def test_payload_frame_of_an_arm_with_finger_joints():
+    """Two finger joints on the wrist: the payload goes to the wrist's tool frame."""
+    model = pin.Model()
+    parent = 0
+    for name in ("shoulder", "wrist"):
+        parent = model.addJoint(parent, pin.JointModelRY(), pin.SE3.Identity(), name)
+        model.appendBodyToJoint(parent, pin.Inertia.Random(), pin.SE3.Identity())
+        model.addJointFrame(parent)
+    tool = pin.Frame("tool", parent, 0, pin.SE3(np.eye(3), np.array([0, 0, 0.2])), pin.OP_FRAME)
+    wrist_tool = model.addFrame(tool)
+    for name in ("finger_a", "finger_b"):
+        j = model.addJoint(parent, pin.JointModelPX(), pin.SE3.Identity(), name)
+        model.appendBodyToJoint(j, pin.Inertia.Random(), pin.SE3.Identity())
+        model.addJointFrame(j)
+    assert payload_frame(model) == wrist_tool
+    loaded = with_payload(model, 1.0)
+    assert loaded.inertias[parent].mass == pytest.approx(model.inertias[parent].mass + 1.0)
 
 
 # --- fault -----------------------------------------------------------------------------------
@@ -275,6 +297,8 @@ def test_saturation_clips_and_the_controller_is_told(two_link):
     np.testing.assert_array_equal(u_prev[1:], a["u"][:-1])
     np.testing.assert_allclose(a["psi"], a["ddq"] - a["u"] / ALPHA, rtol=1e-9, atol=1e-9)
     assert res.metrics["rnea_residual_relative"] < 1e-12
+    steps = " / ".join(str(v) for v in clipped.sum(axis=0))
+    assert f"torque limit 50 / 30 N m acted in {steps} control steps" in format_summary(res)
 
 
 def test_saturation_defaults_to_the_urdf_effort_limits(two_link):
