@@ -135,7 +135,7 @@ def simulate(
     alpha = _truth_alpha(controller, n)
     q_neutral = pin.neutral(model)
     plant.reset(q0, dq0)
-    _warn_tde_condition(plant, q0, alpha)
+    _warn_tde_condition(plant, q0, alpha * actuators.effectiveness(0.0))
 
     rows = math.ceil(steps / every)
     nq = model.nq
