@@ -4,7 +4,7 @@ Usage: ``python scripts/scenario_runs.py [--duration 3]`` (about 4 s of wall tim
 Prints a Markdown table, per joint: settling time (|ε| ≤ 0.01 rad), RMS and max |ε| from
 t = 1 s, the largest deviation of the true error from the plain ``uncertain`` run (the
 scenario's own effect on tracking), max |u| applied, torque total variation, TDE RMS error from
-t = 1 s, max ‖I − M⁻¹Bᾱ‖ and the control steps in which the torque limit acted; then the wall
+t = 1 s, max ρ(I − M⁻¹Bᾱ) and the control steps in which the torque limit acted; then the wall
 time of all runs. The README's scenario numbers come from this script.
 """
 
@@ -64,7 +64,7 @@ def main() -> None:
     cols = (
         "scenario", "status", "settling [s]", "RMS ε ≥1 s [rad]", r"max \|ε\| ≥1 s [rad]",
         r"max \|ε − ε_uncertain\| [rad]", r"max \|u\| [N m]", "torque TV [N m]",
-        "TDE RMS ≥1 s [rad/s²]", "max ‖I−M⁻¹Bᾱ‖", "saturated steps",
+        "TDE RMS ≥1 s [rad/s²]", "max ρ(I−M⁻¹Bᾱ)", "saturated steps",
     )  # fmt: skip
     print("| " + " | ".join(cols) + " |")
     print("|" + "---|" * len(cols))

@@ -43,11 +43,12 @@ def resolve_torque_limit(
     """Replace zeros in ``limit`` by the URDF effort limits ``model.effortLimit``.
 
     Raises:
-        ConfigError: If a joint needs its URDF limit but the URDF gives none (0 or infinite).
+        ConfigError: If a joint needs its URDF limit but the URDF gives none (0, infinite, or
+            Pinocchio's float-max default).
     """
     urdf = np.asarray(model.effortLimit, dtype=float)
     out = np.where(limit > 0, limit, urdf)
-    for j in np.flatnonzero(~(np.isfinite(out) & (out > 0))):
+    for j in np.flatnonzero(~((out > 0) & (out < 1e300))):  # no limit: 0, inf or float max
         raise ConfigError(
             f"joint {joint_names[j]!r} has no usable URDF effort limit (effort = {urdf[j]:g}); "
             "give a limit with --set torque_limit=VALUE (one value or one per joint) [N m]"

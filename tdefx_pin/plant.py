@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from .arm_defaults import tde_condition
 from .scenarios import Scenario
 
 __all__ = ["Plant", "payload_frame", "with_payload"]
@@ -193,12 +194,9 @@ class Plant:
     def tde_condition(
         self, q: NDArray[np.float64], alpha: NDArray[np.float64], t: float = 0.0
     ) -> float:
-        """Spectral norm of ``I − M(q)⁻¹ ᾱ`` (TDE stability condition, < 1 is required).
+        """TDE stability condition ρ(I − M(q)⁻¹ ᾱ) < 1 (see :func:`arm_defaults.tde_condition`).
 
         ``M`` is the model in force at ``t``; pass ``ᾱ`` times the actuators' effectiveness
         under a fault (the loop gain of TDE is ``M⁻¹ B ᾱ`` with ``B`` the effectiveness).
         """
-        model, data = self.dynamics_at(t)
-        minv = pin.computeMinverse(model, data, q)
-        minv = np.triu(minv) + np.triu(minv, 1).T
-        return float(np.linalg.norm(np.eye(model.nv) - minv * alpha[None, :], 2))
+        return tde_condition(*self.dynamics_at(t), q, alpha)

@@ -305,12 +305,13 @@ def test_saturation_defaults_to_the_urdf_effort_limits(two_link):
     res = run(two_link, "saturation", duration=0.01)
     assert res.metrics["torque_limit"] == [5000.0, 5000.0]  # robots/two_link.urdf effort
     model = pin.Model(two_link.model)
-    model.effortLimit = np.array([0.0, np.inf])
+    model.effortLimit = np.array([0.0, np.finfo(float).max])
     np.testing.assert_array_equal(
         resolve_torque_limit(np.array([7.0, 8.0]), model, ["a", "b"]), [7.0, 8.0]
     )
-    with pytest.raises(ConfigError, match="joint 'a' has no usable URDF effort limit"):
-        resolve_torque_limit(np.array([0.0, 8.0]), model, ["a", "b"])
+    for given, bad in (([0.0, 8.0], "a"), ([7.0, 0.0], "b")):
+        with pytest.raises(ConfigError, match=f"joint '{bad}' has no usable URDF effort limit"):
+            resolve_torque_limit(np.array(given), model, ["a", "b"])
 
 
 # --- all of them at once -----------------------------------------------------------------------
