@@ -27,6 +27,10 @@ class ParameterError(ConfigError):
     """A controller or scenario parameter is outside its valid range."""
 
 
+class ViewerError(TdefxError):
+    """The Meshcat viewer cannot start, connect to its server, or write its output."""
+
+
 def unknown_choice(kind: str, value: str, choices: Iterable[str]) -> str:
     """Build the message for an unknown name, listing close matches and all valid choices.
 

@@ -1,0 +1,27 @@
+"""Watch runs in Meshcat: live in a browser (loopback-only server) or as one static HTML file.
+
+meshcat and Pinocchio's Meshcat visualizer are imported only when a scene is built, so
+importing this package is cheap. Modules:
+
+- ``run_viewer``: :class:`RunViewer`, the entry point (a result or a saved directory);
+- ``scene``: the arm, the ghost arm on the reference, the traces, one animation;
+- ``timeline``: which logged rows become frames, at which playback time;
+- ``visuals``: the URDF's visual geometry (missing meshes dropped) and the traced frame;
+- ``recorder``, ``static_html``, ``server``: recorded commands, the static page, the server process.
+"""
+
+from ..exceptions import ViewerError
+from .run_viewer import RunViewer, check_html_path
+from .scene import Scene, SceneOptions, build_scene
+from .timeline import Timeline, make_timeline
+
+__all__ = [
+    "RunViewer",
+    "Scene",
+    "SceneOptions",
+    "Timeline",
+    "ViewerError",
+    "build_scene",
+    "check_html_path",
+    "make_timeline",
+]

@@ -1,0 +1,226 @@
+"""RunViewer: watch a run (or a saved result directory) in Meshcat, live or as static HTML."""
+
+from __future__ import annotations
+
+import logging
+import signal
+import threading
+import time
+from pathlib import Path
+from types import FrameType, TracebackType
+from typing import Any
+
+from ..exceptions import ConfigError
+from ..result import SimulationResult
+from ..robot import Robot, load_robot
+from .scene import Scene, SceneOptions, build_scene
+from .server import MeshcatConnection, MeshcatServer
+from .static_html import render_html
+
+__all__ = ["RunViewer", "check_html_path"]
+
+log = logging.getLogger(__name__)
+
+
+class RunViewer:
+    """Show a run in Meshcat: the arm, a ghost arm on the reference, end-effector traces.
+
+    Typical use (a notebook or a script)::
+
+        from tdefx_pin.viewer import RunViewer
+
+        viewer = RunViewer.from_directory("out")   # summary.json + timeseries.npz
+        viewer.save_html("run.html")               # one self-contained file, no server
+        url = viewer.serve()                       # a loopback-only Meshcat server
+        print(url)                                 # open it in a browser
+        viewer.close()                             # stops the server
+
+    The scene is built once, on first use, and the same commands feed the server and the file.
+
+    Args:
+        result: The run (``q``, ``q_ref`` and ``t`` are used).
+        robot: The robot of the run; default: loaded from the result's ``robot_source``.
+        options: Display options (speed, frame rate, ghost, traces, traced frame, loop).
+    """
+
+    def __init__(
+        self,
+        result: SimulationResult,
+        robot: Robot | None = None,
+        options: SceneOptions | None = None,
+    ) -> None:
+        self.result = result
+        self.robot = robot if robot is not None else _robot_of(result)
+        self.options = options or SceneOptions()
+        self._scene: Scene | None = None
+        self._server: MeshcatServer | None = None
+        self._connection: MeshcatConnection | None = None
+        self.url: str | None = None
+
+    @classmethod
+    def from_directory(
+        cls,
+        directory: str | Path,
+        robot: Robot | str | Path | None = None,
+        options: SceneOptions | None = None,
+    ) -> RunViewer:
+        """A viewer of a result saved with ``--out DIR`` / ``SimulationResult.save``.
+
+        Args:
+            directory: The folder holding ``summary.json`` and ``timeseries.npz``.
+            robot: A Robot, URDF path or example-robot-data name; default: the summary's
+                ``robot_source`` (a relative URDF path is tried from the current folder).
+            options: Display options.
+        """
+        result = SimulationResult.load(directory)
+        if robot is not None and not isinstance(robot, Robot):
+            robot = load_robot(robot)
+        return cls(result, robot, options)
+
+    @property
+    def scene(self) -> Scene:
+        """The recorded scene (built on first access)."""
+        if self._scene is None:
+            a = self.result.arrays
+            self._scene = build_scene(self.robot, a["t"], a["q"], a.get("q_ref"), self.options)
+        return self._scene
+
+    def html(self) -> str:
+        """The static page: self-contained, opens from file:// with no server and offline."""
+        return render_html(self.scene.commands, title=f"tdefx-sim: {self.robot.name}")
+
+    def save_html(self, path: str | Path) -> Path:
+        """Write :meth:`html` to ``path``.
+
+        Raises:
+            ConfigError: The file cannot be written.
+        """
+        out = check_html_path(path)
+        text = self.html()
+        try:
+            out.write_text(text, encoding="utf-8")
+        except OSError as exc:
+            raise ConfigError(
+                f"cannot write {str(out)!r}: {exc.strerror or exc}; choose a writable --html file"
+            ) from None
+        log.info("wrote %s (%.1f MB)", out, len(text) / 1e6)
+        return out
+
+    def serve(self, zmq_url: str | None = None, timeout: float = 10.0) -> str:
+        """Send the scene to a Meshcat server and return the URL of its page.
+
+        Args:
+            zmq_url: A running ``meshcat-server`` to use (e.g. ``tcp://127.0.0.1:6000``);
+                default: start one bound to 127.0.0.1, owned by this viewer.
+            timeout: Seconds to wait for each answer of the server.
+
+        Raises:
+            ViewerError: The server cannot be started or does not answer.
+        """
+        scene = self.scene
+        self.close()
+        try:
+            if zmq_url is None:
+                self._server = MeshcatServer()
+                zmq_url = self._server.zmq_url
+            self._connection = MeshcatConnection(zmq_url, timeout)
+            url = self._connection.web_url() if self._server is None else self._server.web_url
+            delete = _delete_root()
+            self._connection.send([delete, *scene.commands])
+        except BaseException:
+            self.close()
+            raise
+        self.url = url
+        return url
+
+    @property
+    def server_pid(self) -> int | None:
+        """Process id of the server this viewer started, None if none is running."""
+        return None if self._server is None else self._server.pid
+
+    def hold(self) -> None:
+        """Block until Ctrl-C (or SIGTERM, or the server exits), then :meth:`close`.
+
+        For a server started by :meth:`serve`; returns at once when attached to an external
+        server or when nothing is served.
+        """
+        if self._server is None:
+            return
+        restore = _terminate_as_interrupt()
+        try:
+            while self._server is not None and self._server.alive():
+                time.sleep(0.2)
+            if self._server is not None:
+                log.warning("the meshcat server exited by itself")
+        except KeyboardInterrupt:
+            pass
+        finally:
+            restore()
+            self.close()
+
+    def close(self) -> None:
+        """Close the connection and stop the server this viewer started (if any)."""
+        if self._connection is not None:
+            self._connection.close()
+            self._connection = None
+        if self._server is not None:
+            self._server.stop()
+            self._server = None
+        self.url = None
+
+    def __enter__(self) -> RunViewer:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+
+def check_html_path(path: str | Path) -> Path:
+    """``path`` as a Path if its folder exists and it is not a folder itself.
+
+    Raises:
+        ConfigError: It is a directory or its parent folder does not exist.
+    """
+    out = Path(path)
+    if out.is_dir():
+        raise ConfigError(f"--html {str(out)!r} is a directory; give a file name such as run.html")
+    if not out.parent.is_dir():
+        raise ConfigError(f"--html {str(out)!r}: folder {str(out.parent)!r} does not exist")
+    return out
+
+
+def _robot_of(result: SimulationResult) -> Robot:
+    source = result.summary.get("robot_source")
+    if not source:
+        raise ConfigError(
+            "the result does not name its robot (no robot_source in summary.json); "
+            "pass robot= (a Robot, URDF path or example-robot-data name)"
+        )
+    return load_robot(source)
+
+
+def _delete_root() -> Any:
+    """A command that clears this package's part of a (possibly reused) server's scene."""
+    from .recorder import CommandRecorder
+    from .scene import ROOT_NODE
+
+    recorder = CommandRecorder()
+    recorder.visualizer()[ROOT_NODE].delete()
+    return recorder.commands[0]
+
+
+def _terminate_as_interrupt() -> Any:
+    """Make SIGTERM raise KeyboardInterrupt (main thread only); returns the undo function."""
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    return lambda: signal.signal(signal.SIGTERM, previous)
