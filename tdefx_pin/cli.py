@@ -20,7 +20,8 @@ from .exceptions import ConfigError, TdefxError, unknown_choice
 from .measurement import ACCELERATION_SOURCES
 from .parameters import parse_value
 from .report import format_summary
-from .robot import available_robots, load_robot
+from .result import SimulationResult
+from .robot import Robot, available_robots, load_robot
 from .scenarios import SCENARIO_PARAMS, SCENARIOS
 from .settings import SimulationSettings
 from .toml_files import merge, read_toml
@@ -65,6 +66,16 @@ def get_argument_parser() -> argparse.ArgumentParser:
                    help="override a controller, scenario or simulation parameter by name; "
                    "per-joint values as a,b,c (repeatable)")  # fmt: skip
     p.add_argument("--out", type=Path, help="write summary.json and timeseries.npz here")
+    v = p.add_argument_group("viewer (after the run, once results are saved)")
+    v.add_argument("--meshcat", action="store_true",
+                   help="animate the run in a Meshcat server on 127.0.0.1, print its URL, "
+                   "serve until Ctrl-C")  # fmt: skip
+    v.add_argument("--html", type=Path, metavar="FILE",
+                   help="write the animation as one self-contained HTML file")  # fmt: skip
+    v.add_argument("--speed", type=_float, default=1.0, help="playback speed (1: real time)")
+    v.add_argument("--no-hold", action="store_true", help="with --meshcat: return after sending")
+    v.add_argument("--zmq-url", metavar="URL",
+                   help="with --meshcat: use this running meshcat-server")  # fmt: skip
     p.add_argument("--quiet", action="store_true", help="print only errors")
     p.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
     p.add_argument("--version", action="version", version=f"tdefx-pin {__version__}")
@@ -121,6 +132,7 @@ def _run(args: argparse.Namespace) -> int:
     ctrl_cls = CONTROLLERS[args.controller]
     if args.out is not None and args.out.exists() and not args.out.is_dir():
         raise ConfigError(f"--out {str(args.out)!r} exists and is not a directory")
+    _check_viewer_flags(args)
 
     robot = load_robot(args.robot)
     layers = dict(robot.settings)
@@ -149,7 +161,41 @@ def _run(args: argparse.Namespace) -> int:
         print(format_summary(result))
         if args.out is not None:
             print(f"results written to {args.out}/summary.json and {args.out}/timeseries.npz")
+    if args.meshcat or args.html is not None:
+        _view(args, robot, result)
     return EXIT_OK if result.status == "ok" else EXIT_STOPPED
+
+
+def _check_viewer_flags(args: argparse.Namespace) -> None:
+    """Reject bad viewer flags before the run, not after it."""
+    if (args.no_hold or args.zmq_url) and not args.meshcat:
+        raise ConfigError("--no-hold and --zmq-url go with --meshcat")
+    if not 0 < args.speed < float("inf"):
+        raise ConfigError(f"--speed must be > 0, got {args.speed:g}")
+    if args.html is not None:
+        from .viewer import check_html_path
+
+        check_html_path(args.html)
+
+
+def _view(args: argparse.Namespace, robot: Robot, result: SimulationResult) -> None:
+    """--html / --meshcat: show the finished run (its results are already saved and printed)."""
+    from .viewer import RunViewer, SceneOptions
+
+    try:
+        with RunViewer(result, robot, SceneOptions(speed=args.speed)) as viewer:
+            if args.html is not None:
+                viewer.save_html(args.html)
+                if not args.quiet:
+                    print(f"animation written to {args.html}")
+            if args.meshcat:
+                print(viewer.serve(args.zmq_url), flush=True)
+                if not args.no_hold and args.zmq_url is None:
+                    if not args.quiet:
+                        print("serving the Meshcat viewer until Ctrl-C", flush=True)
+                    viewer.hold()
+    except KeyboardInterrupt:
+        print("viewer interrupted", file=sys.stderr)
 
 
 class _ProgressBar:
