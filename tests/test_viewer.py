@@ -353,3 +353,40 @@ def _cmdline(pid: int) -> str:
             return f.read().decode(errors="replace")
     except OSError:
         return ""
+
+
+def test_cli_sends_to_a_running_server_and_returns(capsys):
+    external = MeshcatServer()
+    try:
+        argv = [str(TWO_LINK), "--duration", "0.2", "--meshcat", "--zmq-url", external.zmq_url]
+        assert main(argv) == 0
+        assert external.web_url in capsys.readouterr().out.splitlines()
+        assert external.alive()
+    finally:
+        external.stop()
+
+
+@pytest.mark.slow
+def test_server_survives_many_browser_connections():
+    """meshcat's own launcher hangs after ~500 connections (it logs each into an unread pipe)."""
+    import asyncio
+
+    from tornado.websocket import websocket_connect
+
+    from tdefx_pin.viewer.server import MeshcatConnection
+
+    server = MeshcatServer()
+    ws_url = server.web_url.replace("http://", "ws://").removesuffix("static/")
+
+    async def connect_many(n: int) -> None:
+        for _ in range(n):
+            ws = await asyncio.wait_for(websocket_connect(ws_url), timeout=5)
+            ws.close()
+
+    try:
+        asyncio.run(connect_many(1500))
+        connection = MeshcatConnection(server.zmq_url, timeout=5)
+        assert connection.web_url() == server.web_url
+        connection.close()
+    finally:
+        server.stop()
