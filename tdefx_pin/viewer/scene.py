@@ -15,6 +15,7 @@ come from ``pin.updateGeometryPlacements``; a mesh's scale is carried by the ini
 
 from __future__ import annotations
 
+import inspect
 import logging
 import math
 import warnings
@@ -167,8 +168,8 @@ def build_scene(
     configs = [q] if q_ref is None else [q, q_ref]
     _frame_camera(vis, model, data, [c[timeline.rows] for c in configs])
     anim = meshcat.animation.Animation(default_framerate=timeline.fps)
-    for node, geom_model, ids, configs in tracks:
-        _add_tracks(anim, vis, model, data, geom_model, ids, node, configs, timeline)
+    for node, geom_model, ids, qs in tracks:
+        _add_tracks(anim, vis, model, data, geom_model, ids, node, qs, timeline)
     vis.set_animation(anim, play=True, repetitions=math.inf if opts.loop else 1)
 
     if problems:
@@ -203,7 +204,11 @@ def _load_arm(
     viz.initViewer(viewer=vis)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        viz.loadViewerModel(node, visual_color=None if rgba is None else list(rgba))
+        color = None if rgba is None else list(rgba)
+        if "visual_color" in inspect.signature(viz.loadViewerModel).parameters:
+            viz.loadViewerModel(node, visual_color=color)
+        else:  # older Pinocchio names it ``color``
+            viz.loadViewerModel(node, color=color)
     for w in caught:
         problems.append(" ".join(str(w.message).split()))
     return viz
