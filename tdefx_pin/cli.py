@@ -23,8 +23,8 @@ from .exceptions import ConfigError, TdefxError, unknown_choice
 from .measurement import ACCELERATION_SOURCES
 from .parameters import parse_value
 from .report import format_summary
-from .result import SUMMARY_FILE, TIMESERIES_FILE
-from .robot import available_robots, load_robot
+from .result import SUMMARY_FILE, TIMESERIES_FILE, SimulationResult
+from .robot import Robot, available_robots, load_robot
 from .scenarios import SCENARIO_PARAMS, SCENARIOS, parse_scenario_names
 from .settings import SimulationSettings
 from .toml_files import merge, read_toml
@@ -89,6 +89,16 @@ def get_argument_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--force", action="store_true", help="overwrite the results of an earlier run in --out"
     )
+    v = p.add_argument_group("viewer (after the run, once results are saved)")
+    v.add_argument("--meshcat", action="store_true",
+                   help="animate the run in a Meshcat server on 127.0.0.1, print its URL, "
+                   "serve until Ctrl-C")  # fmt: skip
+    v.add_argument("--html", type=Path, metavar="FILE",
+                   help="write the animation as one self-contained HTML file")  # fmt: skip
+    v.add_argument("--speed", type=_float, default=1.0, help="playback speed (1: real time)")
+    v.add_argument("--no-hold", action="store_true", help="with --meshcat: return after sending")
+    v.add_argument("--zmq-url", metavar="URL",
+                   help="with --meshcat: use this running meshcat-server")  # fmt: skip
     p.add_argument("--quiet", action="store_true", help="print only errors")
     p.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
     p.add_argument("--version", action="version", version=f"tdefx-pin {__version__}")
@@ -144,6 +154,7 @@ def _run(args: argparse.Namespace) -> int:
     ctrl_cls = CONTROLLERS[args.controller]
     if args.out is not None:
         _prepare_out(args.out, args.force)
+    _check_viewer_flags(args)
 
     lock = None if args.lock is None else [j.strip() for j in args.lock.split(",") if j.strip()]
     robot = load_robot(args.robot, lock=lock)
@@ -175,6 +186,8 @@ def _run(args: argparse.Namespace) -> int:
         print(format_summary(result))
         if args.out is not None:
             print(f"results written to {args.out}/summary.json and {args.out}/timeseries.npz")
+    if args.meshcat or args.html is not None:
+        _view(args, robot, result)
     return EXIT_OK if result.status == "ok" else EXIT_STOPPED
 
 
@@ -202,6 +215,38 @@ def _prepare_out(out: Path, force: bool) -> None:
 def _raise_interrupt(signum: int, frame: Any) -> None:
     """SIGTERM behaves like Ctrl-C: the run stops and its partial results are kept."""
     raise KeyboardInterrupt
+
+
+def _check_viewer_flags(args: argparse.Namespace) -> None:
+    """Reject bad viewer flags before the run, not after it."""
+    if (args.no_hold or args.zmq_url) and not args.meshcat:
+        raise ConfigError("--no-hold and --zmq-url go with --meshcat")
+    if not 0 < args.speed < float("inf"):
+        raise ConfigError(f"--speed must be > 0, got {args.speed:g}")
+    if args.html is not None:
+        from .viewer import check_html_path
+
+        check_html_path(args.html)
+
+
+def _view(args: argparse.Namespace, robot: Robot, result: SimulationResult) -> None:
+    """--html / --meshcat: show the finished run (its results are already saved and printed)."""
+    from .viewer import RunViewer, SceneOptions
+
+    try:
+        with RunViewer(result, robot, SceneOptions(speed=args.speed)) as viewer:
+            if args.html is not None:
+                viewer.save_html(args.html)
+                if not args.quiet:
+                    print(f"animation written to {args.html}")
+            if args.meshcat:
+                print(viewer.serve(args.zmq_url), flush=True)
+                if not args.no_hold and args.zmq_url is None:
+                    if not args.quiet:
+                        print("serving the Meshcat viewer until Ctrl-C", flush=True)
+                    viewer.hold()
+    except KeyboardInterrupt:
+        print("viewer interrupted", file=sys.stderr)
 
 
 class _ProgressBar:
