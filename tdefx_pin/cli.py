@@ -18,10 +18,10 @@ from . import __version__
 from .controllers import CONTROLLERS
 from .exceptions import ConfigError, TdefxError, unknown_choice
 from .measurement import ACCELERATION_SOURCES
-from .parameters import parse_value
+from .overrides import split_sets
 from .report import format_summary
 from .robot import available_robots, load_robot
-from .scenarios import SCENARIO_PARAMS, SCENARIOS
+from .scenarios import SCENARIOS
 from .settings import SimulationSettings
 from .toml_files import merge, read_toml
 
@@ -80,32 +80,7 @@ def _float(text: str) -> float:
 
 def _split_sets(items: Sequence[str], controller_keys: Sequence[str]) -> dict[str, dict[str, Any]]:
     """Route each ``--set key=value`` to the controller, scenario or simulation section."""
-    scenario_keys = [s.name for s in SCENARIO_PARAMS]
-    sim_keys = list(SimulationSettings.__dataclass_fields__)
-    out: dict[str, dict[str, Any]] = {"controller": {}, "scenario": {}, "simulation": {}}
-    for item in items:
-        key, sep, value = item.partition("=")
-        key = key.strip()
-        if not sep or not key:
-            raise ConfigError(f"--set expects KEY=VALUE, got {item!r}")
-        if key in controller_keys:
-            out["controller"][key] = value
-        elif key in scenario_keys:
-            out["scenario"][key] = value
-        elif key in sim_keys:
-            field_type = SimulationSettings.__dataclass_fields__[key].type
-            if field_type == "str":
-                out["simulation"][key] = value
-            else:
-                v = parse_value(value, f"--set {key}")
-                if isinstance(v, tuple):
-                    raise ConfigError(f"--set {key} takes one value, got {value!r}")
-                out["simulation"][key] = int(v) if field_type == "int" and v == int(v) else v
-        else:
-            raise ConfigError(
-                unknown_choice("--set key", key, [*controller_keys, *scenario_keys, *sim_keys])
-            )
-    return out
+    return split_sets(items, controller_keys)
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -28,6 +28,8 @@ class SimulationSettings:
         settling_tolerance: Band |ε| ≤ tol that defines the settling time [rad].
         max_velocity: A run whose |q̇| exceeds this is stopped as diverged [rad/s].
         max_torque: A run whose |u| exceeds this is stopped as diverged [N·m].
+        initial_error_scale: Multiplies the initial tracking error ε(0) = q(0) ⊖ q_d(0): the
+            run starts at q_d(0) ⊕ scale·ε(0); the reference and q̇(0) are unchanged.
     """
 
     duration: float = 10.0
@@ -40,10 +42,11 @@ class SimulationSettings:
     settling_tolerance: float = 1e-2
     max_velocity: float = 1e4
     max_torque: float = 1e9
+    initial_error_scale: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("duration", "dt", "transient", "settling_tolerance", "max_velocity",
-                     "max_torque"):  # fmt: skip
+                     "max_torque", "initial_error_scale"):  # fmt: skip
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ConfigError(f"simulation setting {name!r} must be a finite number, got {v!r}")
@@ -52,6 +55,11 @@ class SimulationSettings:
                 raise ConfigError(
                     f"simulation setting {name!r} must be > 0, got {getattr(self, name)!r}"
                 )
+        if self.initial_error_scale < 0:
+            raise ConfigError(
+                f"simulation setting 'initial_error_scale' must be >= 0, got "
+                f"{self.initial_error_scale}"
+            )
         if self.transient < 0:
             raise ConfigError(f"simulation setting 'transient' must be >= 0, got {self.transient}")
         if self.dt > self.duration:

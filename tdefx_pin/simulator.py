@@ -120,6 +120,8 @@ def simulate(
         x0 = reference.sample(0.0)[0]
     reference = reference or x_ref
     q0, dq0 = _initial_state(robot, initial or sidecar.get("initial", {}), x0)
+    if settings.initial_error_scale != 1.0:
+        q0 = _scale_initial_error(model, reference, q0, settings.initial_error_scale)
 
     h, steps, every = settings.dt, settings.steps, settings.log_every
     plant = Plant(model, scenario, settings.substeps)
@@ -241,6 +243,14 @@ def simulate(
         "metrics": metrics,
     }
     return SimulationResult(arrays=arrays, summary=_finite(summary))
+
+
+def _scale_initial_error(
+    model: pin.Model, reference: ExponentialReference, q0: NDArray[np.float64], scale: float
+) -> NDArray[np.float64]:
+    """Return q_d(0) ⊕ scale·(q0 ⊖ q_d(0)): the initial error ε(0) multiplied by ``scale``."""
+    qd0 = pin.integrate(model, pin.neutral(model), reference.sample(0.0)[0])
+    return pin.integrate(model, qd0, scale * pin.difference(model, qd0, q0))
 
 
 def _truth_alpha(controller: Controller, n: int) -> NDArray[np.float64]:

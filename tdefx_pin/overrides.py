@@ -1,0 +1,88 @@
+"""Routing of ``key=value`` overrides to the controller, scenario or simulation section.
+
+``tdefx-sim --set`` and ``tdefx-sweep --set/--vary`` share this: a key is looked up among the
+controller's parameters, then the scenario's, then the simulation settings, and an unknown key
+is an error that lists the valid ones. Values may be strings (from the command line) or
+already-parsed numbers and tuples (from a sweep); controller and scenario values are validated
+later by their :class:`~tdefx_pin.parameters.ParamSpec`, simulation values by
+:class:`~tdefx_pin.settings.SimulationSettings`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+from .exceptions import ConfigError, unknown_choice
+from .parameters import parse_value
+from .scenarios import SCENARIO_PARAMS
+from .settings import SimulationSettings
+
+__all__ = ["SECTIONS", "parse_assignment", "route_overrides", "split_sets", "valid_keys"]
+
+#: The sections an override can land in, in lookup order.
+SECTIONS: tuple[str, ...] = ("controller", "scenario", "simulation")
+
+
+def valid_keys(controller_keys: Iterable[str]) -> dict[str, str]:
+    """Every key an override may name, mapped to its section (controller keys win)."""
+    out: dict[str, str] = {}
+    for section, keys in (
+        ("controller", controller_keys),
+        ("scenario", (s.name for s in SCENARIO_PARAMS)),
+        ("simulation", SimulationSettings.__dataclass_fields__),
+    ):
+        for key in keys:
+            out.setdefault(key, section)
+    return out
+
+
+def parse_assignment(item: str, flag: str = "--set") -> tuple[str, str]:
+    """Split ``"key=value"`` into its stripped key and its value text."""
+    key, sep, value = item.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise ConfigError(f"{flag} expects KEY=VALUE, got {item!r}")
+    return key, value
+
+
+def route_overrides(
+    pairs: Iterable[tuple[str, Any]], controller_keys: Sequence[str], flag: str = "--set"
+) -> dict[str, dict[str, Any]]:
+    """Sort ``(key, value)`` pairs into ``{"controller": ..., "scenario": ..., "simulation": ...}``.
+
+    Simulation values given as text are parsed here (one number each, an ``int`` for integer
+    settings); other values are passed on as given.
+
+    Raises:
+        ConfigError: For an unknown key (naming the valid ones) or a malformed simulation value.
+    """
+    sections = valid_keys(controller_keys)
+    out: dict[str, dict[str, Any]] = {s: {} for s in SECTIONS}
+    for key, value in pairs:
+        section = sections.get(key)
+        if section is None:
+            raise ConfigError(unknown_choice(f"{flag} key", key, sections))
+        if section == "simulation":
+            value = _simulation_value(key, value, flag)
+        out[section][key] = value
+    return out
+
+
+def _simulation_value(key: str, value: Any, flag: str) -> Any:
+    field_type = SimulationSettings.__dataclass_fields__[key].type
+    if field_type == "str":
+        return str(value)
+    v = parse_value(value, f"{flag} {key}") if isinstance(value, str) else value
+    if isinstance(v, (tuple, list)):
+        raise ConfigError(f"{flag} {key} takes one value, got {value!r}")
+    if field_type == "int" and isinstance(v, float) and v == int(v):
+        return int(v)
+    return v
+
+
+def split_sets(
+    items: Sequence[str], controller_keys: Sequence[str], flag: str = "--set"
+) -> dict[str, dict[str, Any]]:
+    """Route ``["key=value", ...]`` command-line items (see :func:`route_overrides`)."""
+    return route_overrides((parse_assignment(i, flag) for i in items), controller_keys, flag)
