@@ -1,0 +1,224 @@
+"""``tdefx-sweep``: run many simulations over varied settings, locally or on a Dask cluster.
+
+Exit codes: 0 the sweep finished (every run has a row, whatever its status), 2 bad input (one
+line on stderr), 3 interrupted (the rows written so far are kept; ``--resume`` continues).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from .. import __version__
+from ..controllers import CONTROLLERS
+from ..exceptions import ConfigError, TdefxError
+from ..overrides import parse_assignment
+from ..scenarios import SCENARIOS
+from ..toml_files import read_toml
+from .backends import BACKENDS, default_workers
+from .output import SUMMARY_CSV
+from .runner import SweepReport, SweepSpec, plan_sweep, run_sweep
+from .spec import parse_axis
+
+__all__ = ["get_argument_parser", "main"]
+
+EXIT_OK, EXIT_USAGE, EXIT_STOPPED = 0, 2, 3
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(EXIT_USAGE, f"tdefx-sweep: error: {message} (see tdefx-sweep --help)\n")
+
+
+def _float(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+
+
+def get_argument_parser() -> argparse.ArgumentParser:
+    """Build the ``tdefx-sweep`` argument parser."""
+    p = _Parser(
+        prog="tdefx-sweep",
+        description="Sweep settings of tdefx-sim (grid or random sampling) and write one "
+        "summary.csv row per run. Any key of tdefx-sim --set can be varied, plus "
+        "initial_error_scale (multiplies the initial tracking error).",
+        epilog="examples:\n"
+        "  tdefx-sweep robots/two_link.urdf --vary initial_error_scale=logspace:0.01:100:9 "
+        "--duration 3 --out sw\n"
+        "  tdefx-sweep robots/two_link.urdf --vary alpha=loguniform:0.1:1 --samples 20 "
+        "--seed 1 --out mc\n"
+        "  tdefx-sweep robots/two_link.urdf --vary kappa1=2,5 --backend dask "
+        "--scheduler tcp://10.0.0.5:8786 --out sw",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("robot", help="URDF path or example-robot-data name")
+    p.add_argument(
+        "--vary",
+        action="append",
+        default=[],
+        metavar="KEY=VALUES",
+        help="a varied setting: v1,v2,... ([a,b] for per-joint values), "
+        "linspace:lo:hi:n, logspace:lo:hi:n, or random uniform:lo:hi / "
+        "loguniform:lo:hi (with --samples); repeatable, grid = cartesian product",
+    )
+    p.add_argument(
+        "--samples",
+        type=int,
+        default=None,
+        help="runs per grid point; random axes draw anew for each (default 1)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="sweep seed (default 0)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a setting held fixed for every run (as tdefx-sim --set)",
+    )
+    p.add_argument("--controller", default="tdefxfsmc", help=f"one of: {', '.join(CONTROLLERS)}")
+    p.add_argument("--scenario", default="uncertain", help=f"one of: {', '.join(SCENARIOS)}")
+    p.add_argument("--duration", type=_float, help="simulated time of each run [s]")
+    p.add_argument("--dt", type=_float, help="control period = TDE delay z [s]")
+    p.add_argument("--config", type=Path, help="TOML file with [simulation], [controller], ...")
+    p.add_argument(
+        "--backend", default="process", help=f"one of: {', '.join(BACKENDS)} (default process)"
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help=f"worker processes (default: the cores, here {default_workers()})",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="address of a running Dask scheduler (--backend dask)",
+    )
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--resume", action="store_true", help="run only what DIR/summary.csv lacks")
+    p.add_argument("--keep-series", action="store_true", help="also write runs/<id>/timeseries.npz")
+    p.add_argument("--dry-run", action="store_true", help="list the runs and exit")
+    p.add_argument("--quiet", action="store_true", help="print only errors")
+    p.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
+    p.add_argument("--version", action="version", version=f"tdefx-pin {__version__}")
+    return p
+
+
+class _ProgressBar:
+    """``[#####     ] 12/40 runs  ok 11 failed 1  30 s, ETA 70 s`` on a terminal."""
+
+    def __init__(self) -> None:
+        self._shown = False
+
+    def __call__(self, done: int, total: int, counts: Mapping[str, int], elapsed: float) -> None:
+        self._shown = True
+        frac = done / total if total else 1.0
+        eta = elapsed * (total - done) / done if done else 0.0
+        status = " ".join(f"{k} {v}" for k, v in sorted(counts.items()))
+        bar = "#" * int(30 * frac)
+        sys.stdout.write(
+            f"\r[{bar:<30}] {done}/{total} runs  {status}  {elapsed:.0f} s, ETA {eta:.0f} s  "
+        )
+        sys.stdout.flush()
+
+    def close(self) -> None:
+        if self._shown:
+            sys.stdout.write("\n")
+            sys.stdout.flush()
+
+
+def _spec(args: argparse.Namespace) -> SweepSpec:
+    axes = [parse_axis(text) for text in args.vary]
+    if any(a.is_random for a in axes) and args.samples is None:
+        raise ConfigError("random axes (uniform:, loguniform:) need --samples N")
+    sets = dict(parse_assignment(item, "--set") for item in args.set)
+    flags = {"duration": args.duration, "dt": args.dt}
+    return SweepSpec(
+        robot=args.robot,
+        axes=axes,
+        controller=args.controller,
+        scenario=args.scenario,
+        samples=1 if args.samples is None else args.samples,
+        seed=args.seed,
+        sets=sets,
+        simulation={k: v for k, v in flags.items() if v is not None},
+        config=read_toml(args.config) if args.config is not None else {},
+        keep_series=args.keep_series,
+    )
+
+
+def _print_report(report: SweepReport) -> None:
+    counts = ", ".join(f"{v} {k}" for k, v in sorted(report.counts.items())) or "nothing to run"
+    skipped = f" ({report.skipped} already done)" if report.skipped else ""
+    print(f"{report.total} runs{skipped}: {counts}; {report.wall_time_s:.1f} s on {report.backend}")
+    print(f"rows in {report.out / SUMMARY_CSV}")
+
+
+def _run(args: argparse.Namespace) -> int:
+    if args.out.exists() and not args.out.is_dir():
+        raise ConfigError(f"--out {str(args.out)!r} exists and is not a directory")
+    plan = plan_sweep(_spec(args))
+    if args.dry_run:
+        for run in plan.runs:
+            values = " ".join(f"{k}={v}" for k, v in run.values.items())
+            print(f"{run.run_id} seed={run.seed} {values}")
+        print(f"{len(plan.runs)} runs")
+        return EXIT_OK
+    progress = _ProgressBar() if sys.stdout.isatty() and not args.quiet else None
+    start = time.perf_counter()
+    try:
+        report = run_sweep(
+            plan,
+            args.out,
+            backend=args.backend,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            resume=args.resume,
+            progress=progress,
+        )
+    except KeyboardInterrupt:
+        if progress is not None:
+            progress.close()
+        print(
+            f"tdefx-sweep: interrupted after {time.perf_counter() - start:.1f} s; the rows "
+            f"written are in {args.out / SUMMARY_CSV}; rerun with --resume to finish",
+            file=sys.stderr,
+        )
+        return EXIT_STOPPED
+    if progress is not None:
+        progress.close()
+    if not args.quiet:
+        _print_report(report)
+    return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``tdefx-sweep``; returns the exit code."""
+    args = get_argument_parser().parse_args(argv)
+    logging.basicConfig(
+        level=logging.DEBUG if args.debug else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    if not args.debug:
+        # A sweep records each failed or diverged run as a row; don't repeat them as warnings.
+        logging.getLogger("tdefx_pin").setLevel(logging.ERROR)
+        # dask.distributed sets INFO on its own loggers: filter at the handler instead.
+        for handler in logging.getLogger().handlers:
+            handler.setLevel(logging.WARNING)
+    try:
+        return _run(args)
+    except TdefxError as exc:
+        if args.debug:
+            raise
+        print(f"tdefx-sweep: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

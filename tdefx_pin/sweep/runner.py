@@ -1,0 +1,269 @@
+"""Planning and running a sweep: validate every run up front, then dispatch and record.
+
+Settings are layered as in ``tdefx-sim`` — the robot's sidecar < ``--config`` < ``--set`` <
+common flags (``--duration``, ``--dt``) — and each run's varied values go on top. Every run is
+validated in this process before any starts (bad input is a :class:`ConfigError`, not a sweep
+of failed rows); workers then get only plain data (see :mod:`tdefx_pin.sweep.worker`).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections import Counter
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..controllers import CONTROLLERS, make_controller
+from ..exceptions import ConfigError, unknown_choice
+from ..overrides import route_overrides
+from ..references import reference_from_config
+from ..robot import load_robot
+from ..scenarios import SCENARIOS, make_scenario
+from ..settings import SimulationSettings
+from ..toml_files import merge
+from .backends import make_backend
+from .output import (
+    SUMMARY_CSV,
+    SWEEP_JSON,
+    SummaryCsv,
+    columns,
+    outcome_row,
+    write_json,
+    write_run_files,
+)
+from .spec import Axis, RunPoint, expand
+from .worker import RunTask
+
+__all__ = ["SweepPlan", "SweepReport", "SweepSpec", "plan_sweep", "run_sweep"]
+
+log = logging.getLogger(__name__)
+
+#: ``progress(done, total, counts, elapsed_s)`` after each recorded run of this session.
+ProgressCallback = Callable[[int, int, Mapping[str, int], float], None]
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """What to sweep.
+
+    Attributes:
+        robot: URDF path or example-robot-data name.
+        axes: Varied settings (see :func:`~tdefx_pin.sweep.spec.parse_axis`).
+        controller: Controller name.
+        scenario: Scenario name.
+        samples: Runs per grid point.
+        seed: Sweep seed (run seeds and random draws derive from it).
+        sets: Settings held fixed for every run, by name (``--set``), text or numbers.
+        simulation: Common simulation settings (``--duration``, ``--dt``), by name.
+        config: Tables of a ``--config`` file.
+        keep_series: Also write each run's ``timeseries.npz``.
+    """
+
+    robot: str
+    axes: Sequence[Axis] = ()
+    controller: str = "tdefxfsmc"
+    scenario: str = "uncertain"
+    samples: int = 1
+    seed: int = 0
+    sets: Mapping[str, Any] = field(default_factory=dict)
+    simulation: Mapping[str, Any] = field(default_factory=dict)
+    config: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    keep_series: bool = False
+
+
+@dataclass
+class SweepPlan:
+    """A validated sweep: its runs, the tasks the workers get, the CSV header."""
+
+    spec: SweepSpec
+    robot_ref: str
+    n_dof: int
+    varied: list[str]
+    runs: list[RunPoint]
+    tasks: list[RunTask]
+    header: list[str]
+
+    def identity(self) -> dict[str, Any]:
+        """What must match for ``--resume`` to continue a sweep (stored in ``sweep.json``)."""
+        s = self.spec
+        return {
+            "robot": self.robot_ref,
+            "controller": s.controller,
+            "scenario": s.scenario,
+            "axes": [a.text or repr(a) for a in s.axes],
+            "samples": s.samples,
+            "seed": s.seed,
+            "sets": {k: _plain(v) for k, v in s.sets.items()},
+            "simulation": {k: _plain(v) for k, v in s.simulation.items()},
+            "config": _plain(dict(s.config)),
+            "keep_series": s.keep_series,
+            "runs": len(self.runs),
+        }
+
+
+@dataclass
+class SweepReport:
+    """What a finished sweep did."""
+
+    out: Path
+    total: int
+    skipped: int
+    counts: dict[str, int]
+    wall_time_s: float
+    backend: str
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, tuple):
+        return [_plain(x) for x in v]
+    if isinstance(v, list):
+        return [_plain(x) for x in v]
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    return v
+
+
+def _robot_ref(spec: str, robot: Any) -> str:
+    """What workers load: the absolute URDF path, or the example-robot-data name.
+
+    Same rule as :func:`tdefx_pin.load_robot`: a ``.urdf`` suffix, an existing path or a ``/``
+    means a file.
+    """
+    path = Path(spec)
+    if path.suffix.lower() == ".urdf" or path.exists() or "/" in spec:
+        return str(robot.urdf_path)
+    return spec
+
+
+def plan_sweep(spec: SweepSpec) -> SweepPlan:
+    """Expand and validate every run of ``spec`` (loads the robot here, once).
+
+    Raises:
+        ConfigError: Unknown names, keys or out-of-range values, naming the run and the key.
+        RobotLoadError: The robot cannot be loaded.
+    """
+    if spec.controller not in CONTROLLERS:
+        raise ConfigError(unknown_choice("controller", spec.controller, CONTROLLERS))
+    if spec.scenario not in SCENARIOS:
+        raise ConfigError(unknown_choice("scenario", spec.scenario, SCENARIOS))
+    varied = [k for a in spec.axes for k in a.keys]
+    if "seed" in varied or "seed" in spec.sets:
+        raise ConfigError(
+            "the sweep derives every run's seed from --seed; use --samples N for "
+            "repetitions instead of varying or setting 'seed'"
+        )
+    for fixed, flag in ((spec.sets, "--set"), (spec.simulation, "a common flag")):
+        both = [k for k in varied if k in fixed]
+        if both:
+            raise ConfigError(f"{both[0]!r} is both varied (--vary) and given by {flag}; drop one")
+    robot = load_robot(spec.robot)
+    n = robot.nv
+    ctrl_keys = [p.name for p in CONTROLLERS[spec.controller].PARAMS]
+    base = {k: dict(v) for k, v in spec.config.items() if k != "robot"}
+    base = merge(base, route_overrides(spec.sets.items(), ctrl_keys, "--set"))
+    base = merge(base, route_overrides(spec.simulation.items(), ctrl_keys, "--set"))
+    if "reference" in base:
+        reference_from_config(merge(robot.settings, base)["reference"], n)
+    runs = expand(spec.axes, spec.samples, spec.seed)
+    ref = _robot_ref(spec.robot, robot)
+    tasks = []
+    for run in runs:
+        layers = merge(base, route_overrides(run.values.items(), ctrl_keys, "--vary"))
+        full = merge(robot.settings, layers)
+        try:
+            make_controller(spec.controller, **full.get("controller", {}))
+            SimulationSettings().updated(**full.get("simulation", {}))
+            make_scenario(spec.scenario, n, full.get("scenario", {}))
+        except ConfigError as exc:
+            where = ", ".join(f"{k}={v}" for k, v in run.values.items())
+            raise type(exc)(f"run {run.run_id} ({where}): {exc}") from None
+        tasks.append(
+            RunTask(
+                run.run_id, ref, spec.controller, spec.scenario, layers, run.seed, spec.keep_series
+            )
+        )
+    return SweepPlan(spec, ref, n, varied, runs, tasks, columns(varied, n))
+
+
+def run_sweep(
+    spec: SweepSpec | SweepPlan,
+    out: str | Path,
+    *,
+    backend: str = "process",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    resume: bool = False,
+    progress: ProgressCallback | None = None,
+) -> SweepReport:
+    """Run a sweep and record it in ``out`` (see :mod:`tdefx_pin.sweep.output`).
+
+    Rows are appended to ``out/summary.csv`` as runs finish; a failed or diverged run is a row
+    with its status. Ctrl-C (``KeyboardInterrupt``) stops the sweep, keeps the rows written
+    and propagates; ``resume=True`` later runs only what is missing.
+
+    Args:
+        spec: What to sweep (or a plan from :func:`plan_sweep`).
+        out: Output directory (created).
+        backend: ``"serial"``, ``"process"`` or ``"dask"``.
+        workers: Worker processes (process pool, local Dask cluster); default: the cores.
+        scheduler: ``tcp://host:port`` of a running Dask scheduler.
+        resume: Continue the sweep already in ``out`` (same arguments required).
+        progress: Called after each recorded run.
+
+    Raises:
+        ConfigError: Bad input, ``out`` not usable, or a resume that does not match.
+    """
+    plan = spec if isinstance(spec, SweepPlan) else plan_sweep(spec)
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"cannot create --out {str(out)!r}: {exc.strerror or exc}") from None
+    identity = plan.identity()
+    sweep_file = out / SWEEP_JSON
+    if resume and sweep_file.exists():
+        import json
+
+        old = json.loads(sweep_file.read_text()).get("identity", {})
+        diff = [k for k in identity if old.get(k) != identity[k]]
+        if diff:
+            raise ConfigError(
+                f"--resume: {out} holds a sweep with a different {diff[0]!r} "
+                f"({old.get(diff[0])!r} there, {identity[diff[0]]!r} now); give the same "
+                "arguments or another --out"
+            )
+    table = SummaryCsv(out / SUMMARY_CSV, plan.header, resume)
+    from ..simulator import _versions
+
+    write_json(sweep_file, {"identity": identity, "columns": plan.header, "versions": _versions()})
+    by_id = {r.run_id: r for r in plan.runs}
+    done = table.done_ids
+    todo = [t for t in plan.tasks if t.run_id not in done]
+    counts: Counter[str] = Counter()
+    start = time.perf_counter()
+    try:
+        with make_backend(backend, workers, scheduler) as be:
+            description = be.describe()
+            log.info("sweep of %d runs (%d to do) on %s", len(plan.tasks), len(todo), description)
+            for outcome in be.run(todo):
+                if outcome.status == "interrupted":
+                    raise KeyboardInterrupt
+                run = by_id[outcome.run_id]
+                write_run_files(out, outcome, run.seed, run.values)
+                table.append(outcome_row(outcome, run.seed, run.values, plan.n_dof))
+                counts[outcome.status] += 1
+                if progress is not None:
+                    progress(sum(counts.values()), len(todo), counts, time.perf_counter() - start)
+    finally:
+        table.close()
+    return SweepReport(
+        out,
+        len(plan.tasks),
+        len(plan.tasks) - len(todo),
+        dict(counts),
+        time.perf_counter() - start,
+        description,
+    )

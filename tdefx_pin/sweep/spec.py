@@ -1,0 +1,215 @@
+"""What a sweep varies: ``--vary`` axes, and their expansion into numbered, seeded runs.
+
+An axis is either a *grid* axis (a list of values, or ``linspace:lo:hi:n`` /
+``logspace:lo:hi:n``) or a *random* axis (``uniform:lo:hi`` / ``loguniform:lo:hi``). The runs
+are the cartesian product of the grid axes (first axis slowest), each repeated ``samples``
+times; random axes draw a fresh value for every run.
+
+Everything random about run ``i`` of a sweep with seed ``S`` comes from
+``numpy.random.SeedSequence(S, spawn_key=(i, ...))`` — the draws of its random axes and the seed
+handed to the simulation — so a run is the same whichever backend, worker or order runs it,
+and whatever the other runs are.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import ConfigError
+from ..parameters import parse_value
+
+__all__ = ["Axis", "RunPoint", "expand", "parse_axis", "run_seed"]
+
+GRID_KINDS = ("linspace", "logspace")
+RANDOM_KINDS = ("uniform", "loguniform")
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One varied setting (or several settings varied together).
+
+    Attributes:
+        keys: Setting names; more than one for a linked axis whose values are tuples.
+        values: Grid values (for a linked axis, one tuple per point); empty for a random axis.
+        distribution: ``"uniform"`` or ``"loguniform"`` for a random axis, else ``None``.
+        low: Lower end of a random axis.
+        high: Upper end of a random axis.
+        text: The ``--vary`` text it came from (for messages and ``sweep.json``).
+    """
+
+    keys: tuple[str, ...]
+    values: tuple[Any, ...] = ()
+    distribution: str | None = None
+    low: float = 0.0
+    high: float = 0.0
+    text: str = ""
+
+    @property
+    def is_random(self) -> bool:
+        """Whether values are drawn per run rather than listed."""
+        return self.distribution is not None
+
+    def draw(self, rng: np.random.Generator) -> float:
+        """One value of a random axis."""
+        if self.distribution == "loguniform":
+            return float(math.exp(rng.uniform(math.log(self.low), math.log(self.high))))
+        return float(rng.uniform(self.low, self.high))
+
+    @classmethod
+    def linked(cls, keys: Sequence[str], points: Sequence[Sequence[Any]]) -> Axis:
+        """A grid axis that varies several settings together, e.g. ``dt`` and ``log_every``."""
+        keys = tuple(keys)
+        rows = tuple(tuple(p) for p in points)
+        if not rows or any(len(r) != len(keys) for r in rows):
+            raise ConfigError(f"a linked axis over {keys} needs points of {len(keys)} values each")
+        return cls(keys=keys, values=rows, text=f"{','.join(keys)} linked ({len(rows)} points)")
+
+
+@dataclass(frozen=True)
+class RunPoint:
+    """One run of a sweep: its number, id, setting values and simulation seed."""
+
+    index: int
+    run_id: str
+    values: dict[str, Any] = field(default_factory=dict)
+    seed: int = 0
+
+
+def _number(text: str, what: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise ConfigError(f"{what}: {text!r} is not a number") from None
+
+
+def _split_top_level(text: str) -> list[str]:
+    """Split on commas outside brackets: ``"0.5,[1,2],3"`` → ``["0.5", "[1,2]", "3"]``."""
+    parts, depth, current = [], 0, []
+    for ch in text:
+        if ch == "[":
+            depth += 1
+        elif ch == "]":
+            depth -= 1
+            if depth < 0:
+                raise ConfigError(f"unbalanced ']' in {text!r}")
+        if ch == "," and depth == 0:
+            parts.append("".join(current).strip())
+            current = []
+        else:
+            current.append(ch)
+    if depth:
+        raise ConfigError(f"unbalanced '[' in {text!r}")
+    parts.append("".join(current).strip())
+    return parts
+
+
+def _value(token: str, what: str) -> Any:
+    """A number, a per-joint tuple (``[a,b]``), or text (e.g. ``acceleration=exact``)."""
+    if not token:
+        raise ConfigError(f"{what}: empty value")
+    try:
+        return parse_value(token, what)
+    except ConfigError:
+        if token.startswith("["):
+            raise
+        return token
+
+
+def parse_axis(text: str) -> Axis:
+    """Parse one ``--vary`` argument.
+
+    Forms: ``key=v1,v2,...`` (per-joint values in brackets: ``alpha=[0.5,0.6],0.4``),
+    ``key=linspace:lo:hi:n``, ``key=logspace:lo:hi:n`` (n values, log-spaced between lo and
+    hi), ``key=uniform:lo:hi`` and ``key=loguniform:lo:hi`` (one draw per run, needs
+    ``--samples``).
+
+    Raises:
+        ConfigError: With a message naming the malformed part.
+    """
+    key, sep, rhs = text.partition("=")
+    key, rhs = key.strip(), rhs.strip()
+    what = f"--vary {key}"
+    if not sep or not key or not rhs:
+        raise ConfigError(f"--vary expects KEY=VALUES, got {text!r}")
+    kind, _, rest = rhs.partition(":")
+    if kind in GRID_KINDS + RANDOM_KINDS:
+        parts = rest.split(":")
+        want = 3 if kind in GRID_KINDS else 2
+        if len(parts) != want:
+            form = f"{kind}:lo:hi:n" if kind in GRID_KINDS else f"{kind}:lo:hi"
+            raise ConfigError(f"{what}: expected {form}, got {rhs!r}")
+        lo, hi = _number(parts[0], what), _number(parts[1], what)
+        if not (math.isfinite(lo) and math.isfinite(hi)) or lo >= hi:
+            raise ConfigError(f"{what}: need finite lo < hi, got {lo:g} and {hi:g}")
+        if kind.startswith("log") and lo <= 0:
+            raise ConfigError(f"{what}: {kind} needs lo > 0, got {lo:g}")
+        if kind in RANDOM_KINDS:
+            return Axis(keys=(key,), distribution=kind, low=lo, high=hi, text=text)
+        n = _number(parts[2], what)
+        if n != int(n) or n < 2:
+            raise ConfigError(f"{what}: the number of points must be an integer >= 2, got {n:g}")
+        grid = np.linspace(lo, hi, int(n)) if kind == "linspace" else np.geomspace(lo, hi, int(n))
+        values = tuple(float(v) for v in grid)
+    else:
+        values = tuple(_value(t, what) for t in _split_top_level(rhs))
+    return Axis(keys=(key,), values=values, text=text)
+
+
+def run_seed(sweep_seed: int, index: int) -> int:
+    """Seed handed to the simulation of run ``index`` (a 32-bit integer)."""
+    ss = np.random.SeedSequence(sweep_seed, spawn_key=(index, 1))
+    return int(ss.generate_state(1, dtype=np.uint32)[0])
+
+
+def _draw_rng(sweep_seed: int, index: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence(sweep_seed, spawn_key=(index, 0)))
+
+
+def expand(axes: Sequence[Axis], samples: int = 1, seed: int = 0) -> list[RunPoint]:
+    """All runs of a sweep, numbered in a fixed order.
+
+    Args:
+        axes: Grid and random axes; a key may appear in one axis only.
+        samples: Runs per grid point (random axes draw a new value for each); must be given
+            (> 1 makes sense) when there is a random axis.
+        seed: Sweep seed (an integer >= 0).
+
+    Raises:
+        ConfigError: For a key varied twice, bad ``samples`` or ``seed``.
+    """
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
+        raise ConfigError(f"--samples must be an integer >= 1, got {samples!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"--seed must be an integer >= 0, got {seed!r}")
+    seen: set[str] = set()
+    for axis in axes:
+        for key in axis.keys:
+            if key in seen:
+                raise ConfigError(f"--vary {key} is given twice; give all its values in one --vary")
+            seen.add(key)
+    grid = [a for a in axes if not a.is_random]
+    random_axes = [a for a in axes if a.is_random]
+    combos = list(itertools.product(*(a.values for a in grid)))
+    total = len(combos) * samples
+    width = max(4, len(str(total - 1)))
+    runs: list[RunPoint] = []
+    for index in range(total):
+        combo = combos[index // samples]
+        values: dict[str, Any] = {}
+        for axis, value in zip(grid, combo, strict=True):
+            if len(axis.keys) == 1:
+                values[axis.keys[0]] = value
+            else:
+                values.update(zip(axis.keys, value, strict=True))
+        if random_axes:
+            rng = _draw_rng(seed, index)
+            for axis in random_axes:
+                values[axis.keys[0]] = axis.draw(rng)
+        runs.append(RunPoint(index, f"r{index:0{width}d}", values, run_seed(seed, index)))
+    return runs
