@@ -13,7 +13,7 @@ import logging
 import multiprocessing
 import os
 import uuid
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from types import TracebackType
@@ -86,11 +86,18 @@ class ProcessBackend(Backend):
     At most ``workers`` runs are in flight, so a worker process that dies takes down only the
     runs it and its siblings were running: those become ``"failed"`` rows, the pool is
     restarted, and the sweep goes on.
+
+    Args:
+        workers: Pool size; default: the cores.
+        task_fn: What runs one task (an importable function; tests substitute it).
     """
 
     name = "process"
 
-    def __init__(self, workers: int | None = None) -> None:
+    def __init__(
+        self, workers: int | None = None, task_fn: Callable[[RunTask], RunOutcome] = run_task
+    ) -> None:
+        self.task_fn = task_fn
         self.workers = workers or default_workers()
         if self.workers < 1:
             raise ConfigError(f"--workers must be >= 1, got {self.workers}")
@@ -116,7 +123,7 @@ class ProcessBackend(Backend):
         while queue or pending:
             while queue and len(pending) < self.workers:
                 task = queue.pop()
-                pending[self._pool.submit(run_task, task)] = task
+                pending[self._pool.submit(self.task_fn, task)] = task
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
             broken = False
             for fut in done:

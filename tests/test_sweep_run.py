@@ -1,0 +1,236 @@
+"""Sweeps that run: rows, seeding across backends, resume, failures as rows, Dask, the CLI."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import numpy as np
+import pytest
+
+import tdefx_pin.simulator
+from tdefx_pin.exceptions import ConfigError
+from tdefx_pin.sweep import SweepSpec, parse_axis, read_rows, run_sweep
+from tdefx_pin.sweep.cli import main
+from tdefx_pin.sweep.output import TIMING_COLUMNS
+from tdefx_pin.sweep.worker import RunTask, run_task
+
+from .conftest import TWO_LINK
+
+SHORT = {"duration": 0.05, "log_every": 5}
+
+
+def spec(**kw):
+    base = dict(
+        robot=str(TWO_LINK),
+        axes=[parse_axis("initial_error_scale=0.5,2"), parse_axis("alpha=loguniform:0.4:0.7")],
+        samples=2,
+        seed=11,
+        sets={"settling_tolerance": "0.05"},
+        simulation=SHORT,
+    )
+    base.update(kw)
+    return SweepSpec(**base)
+
+
+def comparable(rows):
+    """Rows by run id, without the columns that depend on the machine or the worker."""
+    return {r["run_id"]: {k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows}
+
+
+@pytest.fixture(scope="module")
+def serial_sweep(tmp_path_factory):
+    out = tmp_path_factory.mktemp("serial")
+    report = run_sweep(spec(), out, backend="serial")
+    return out, report
+
+
+def test_rows_hold_parameters_seed_status_and_metrics(serial_sweep):
+    out, report = serial_sweep
+    rows = read_rows(out)
+    assert report.total == 4 and report.counts == {"ok": 4}
+    assert sorted(r["run_id"] for r in rows) == [f"r{i:04d}" for i in range(4)]
+    for row in rows:
+        summary = json.loads((out / "runs" / row["run_id"] / "summary.json").read_text())
+        assert not (out / "runs" / row["run_id"] / "timeseries.npz").exists()
+        assert summary["seed"] == int(row["seed"]) and summary["status"] == row["status"] == "ok"
+        params = summary["parameters"]
+        assert params["controller"]["alpha"] == float(row["alpha"])  # repr reads back exactly
+        assert params["simulation"]["initial_error_scale"] == float(row["initial_error_scale"])
+        assert params["simulation"]["settling_tolerance"] == 0.05
+        assert summary["duration"] == 0.05
+        m = summary["metrics"]
+        settle = m["settling_time"]
+        assert row["settling_time"] == ("" if None in settle else repr(max(settle)))
+        assert float(row["tde_rms_error_j2"]) == m["tde_rms_error"][1]
+        assert float(row["tde_rms_error"]) == max(m["tde_rms_error"])
+        # initial_error = max |ε(0)| = scale · max(|2.1 − 0.2|, |0.3 − 1.0|)
+        np.testing.assert_allclose(float(row["initial_error"]),
+                                   1.9 * float(row["initial_error_scale"]))  # fmt: skip
+    ids = {r["run_id"]: r for r in rows}
+    assert ids["r0000"]["initial_error_scale"] == ids["r0001"]["initial_error_scale"] == "0.5"
+    assert ids["r0000"]["alpha"] != ids["r0001"]["alpha"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("workers", [1, 2])
+def test_same_seed_same_rows_on_a_process_pool(serial_sweep, tmp_path, workers):
+    out, _ = serial_sweep
+    run_sweep(spec(), tmp_path, backend="process", workers=workers)
+    assert comparable(read_rows(tmp_path)) == comparable(read_rows(out))
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_gives_the_same_rows(serial_sweep, tmp_path):
+    pytest.importorskip("distributed")
+    out, _ = serial_sweep
+    report = run_sweep(spec(), tmp_path, backend="dask", workers=2)
+    assert report.backend == "dask (local cluster, 2 workers)"
+    rows = read_rows(tmp_path)
+    assert comparable(rows) == comparable(read_rows(out))
+    assert len({r["worker"] for r in rows}) <= 2
+
+
+def test_resume_runs_only_what_is_missing(serial_sweep, tmp_path, monkeypatch):
+    out, _ = serial_sweep
+    full = (out / "summary.csv").read_text().splitlines(keepends=True)
+    (tmp_path / "summary.csv").write_text("".join(full[:3]) + full[3][:20])  # cut mid-row
+    (tmp_path / "sweep.json").write_text((out / "sweep.json").read_text())
+    ran = []
+    import tdefx_pin.sweep.backends as backends
+
+    def counting(task):
+        ran.append(task.run_id)
+        return run_task(task)
+
+    monkeypatch.setattr(backends, "run_task", counting)
+    report = run_sweep(spec(), tmp_path, backend="serial", resume=True)
+    done = {full[1].split(",")[0], full[2].split(",")[0]}
+    assert report.skipped == 2 and sum(report.counts.values()) == 2
+    assert sorted(ran) == sorted({f"r{i:04d}" for i in range(4)} - done)
+    assert comparable(read_rows(tmp_path)) == comparable(read_rows(out))
+    ran.clear()
+    run_sweep(spec(), tmp_path, backend="serial", resume=True)
+    assert ran == []
+
+
+def test_existing_sweep_needs_resume_and_the_same_arguments(serial_sweep):
+    out, _ = serial_sweep
+    with pytest.raises(ConfigError, match="pass --resume"):
+        run_sweep(spec(), out, backend="serial")
+    with pytest.raises(ConfigError, match="different 'seed'"):
+        run_sweep(spec(seed=12), out, backend="serial", resume=True)
+
+
+def test_failed_and_diverged_runs_are_rows(tmp_path, monkeypatch):
+    real = tdefx_pin.simulator.simulate
+
+    def flaky(robot, controller, scenario, settings, **kw):
+        if settings.initial_error_scale == 2.0:
+            raise RuntimeError("solver blew up")
+        return real(robot, controller, scenario, settings, **kw)
+
+    monkeypatch.setattr(tdefx_pin.simulator, "simulate", flaky)
+    s = spec(axes=[parse_axis("initial_error_scale=1,2"), parse_axis("alpha=0.6,5")], samples=1)
+    report = run_sweep(s, tmp_path, backend="serial")
+    rows = {(r["initial_error_scale"], r["alpha"]): r for r in read_rows(tmp_path)}
+    assert report.counts == {"ok": 1, "diverged": 1, "failed": 2}
+    assert rows[("1.0", "0.6")]["status"] == "ok"
+    div = rows[("1.0", "5.0")]
+    assert div["status"] == "diverged" and div["settling_time"] == ""
+    assert div["error"].startswith("diverged at t = ")
+    assert float(div["simulated_time"]) < 0.05
+    for alpha in ("0.6", "5.0"):
+        failed = rows[("2.0", alpha)]
+        assert failed["status"] == "failed" and failed["error"] == "RuntimeError: solver blew up"
+        assert failed["settling_time"] == "" and failed["rms_error"] == ""
+        js = json.loads((tmp_path / "runs" / failed["run_id"] / "summary.json").read_text())
+        assert js["status"] == "failed" and js["sweep"]["values"]["alpha"] == float(alpha)
+
+
+def test_worker_never_raises():
+    task = RunTask("r9", "/nonexistent/arm.urdf", "tdefxfsmc", "uncertain", {}, seed=1)
+    outcome = run_task(task)
+    assert outcome.status == "failed" and "does not exist" in outcome.error
+
+
+def test_keep_series_writes_the_time_series(tmp_path):
+    s = spec(axes=[parse_axis("initial_error_scale=1")], samples=1, keep_series=True)
+    run_sweep(s, tmp_path, backend="serial")
+    with np.load(tmp_path / "runs" / "r0000" / "timeseries.npz") as npz:
+        assert npz["error"].shape == (100, 2)
+
+
+def test_cli_runs_a_sweep(tmp_path, capsys):
+    out = tmp_path / "cli"
+    argv = [str(TWO_LINK), "--vary", "initial_error_scale=0.1,1", "--duration", "0.02",
+            "--backend", "serial", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    assert "2 runs: 2 ok" in capsys.readouterr().out
+    rows = read_rows(out)
+    assert [r["initial_error_scale"] for r in sorted(rows, key=lambda r: r["run_id"])] == [
+        "0.1", "1.0"
+    ]  # fmt: skip
+    assert "settling_time" in rows[0]
+    assert main([*argv, "--resume"]) == 0
+    assert "2 already done" in capsys.readouterr().out
+    assert len(read_rows(out)) == 2
+
+
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--vary", "kapa1=1,2"], "Did you mean 'kappa1'"),
+        (
+            ["--vary", "mu1=0.5,1.5"],
+            "run r0001 (mu1=1.5): tdefxfsmc parameter 'mu1' = 1.5 is outside",
+        ),
+        (["--vary", "alpha=uniform:0.1:1"], "need --samples N"),
+        (["--vary", "seed=1,2"], "derives every run's seed"),
+        (["--vary", "alpha=1,2", "--set", "alpha=3"], "both varied"),
+        (["--vary", "duration=1,2", "--duration", "3"], "both varied"),
+        (["--vary", "log_every=2.5"], "'log_every' must be an integer"),
+        (["--backend", "mpi"], "Valid choices: dask, process, serial"),
+        (["--scheduler", "tcp://x:1"], "--scheduler is for --backend dask"),
+        (["--workers", "0"], "--workers must be >= 1"),
+        (["--controller", "pid"], "Valid choices: tdefxfsmc"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(tmp_path, capsys, args, needle):
+    argv = [str(TWO_LINK), "--duration", "0.01", "--out", str(tmp_path / "o"), *args]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert needle in err, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_missing_dask_names_the_install_command(monkeypatch, tmp_path, capsys):
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)
+    argv = [str(TWO_LINK), "--duration", "0.01", "--backend", "dask", "--out", str(tmp_path)]
+    assert main(argv) == 2
+    assert "pip install 'tdefx-pin[sweep]'" in capsys.readouterr().err
+
+
+def crash_on_r0001(task):
+    """Runs in a pool worker: kills the process for one run (like a segfault would)."""
+    import os
+
+    if task.run_id == "r0001":
+        os._exit(1)
+    return run_task(task)
+
+
+@pytest.mark.slow
+def test_a_dying_worker_process_becomes_failed_rows_and_the_pool_restarts():
+    from tdefx_pin.sweep.backends import ProcessBackend
+
+    tasks = [
+        RunTask(f"r{i:04d}", str(TWO_LINK), "tdefxfsmc", "uncertain",
+                {"simulation": {"duration": 0.01}}, seed=i)
+        for i in range(4)
+    ]  # fmt: skip
+    with ProcessBackend(1, task_fn=crash_on_r0001) as be:
+        outcomes = {o.run_id: o for o in be.run(tasks)}
+    assert sorted(outcomes) == ["r0000", "r0001", "r0002", "r0003"]
+    assert outcomes["r0001"].status == "failed" and "worker process died" in outcomes["r0001"].error
+    assert all(outcomes[r].status == "ok" for r in ("r0000", "r0002", "r0003"))
