@@ -108,8 +108,8 @@ def main() -> None:
         f"{one['steps_per_s_median']:.0f} to {two['steps_per_s_median']:.0f} control "
         "steps/s: the two workers and the other jobs on the machine share its cores, so the "
         "gain is bounded by the free cores, not by the sweep. Each run is a Python control "
-        "loop on one core; on a cluster, throughput scales with the number of `dask worker` "
-        "processes (one thread each) as long as each has a core.",
+        "loop on one core; on a cluster, throughput should scale with the number of `dask worker` "
+        "processes (one thread each) that have a core to themselves (not measured here).",
         "",
     ]
     args.out.parent.mkdir(parents=True, exist_ok=True)

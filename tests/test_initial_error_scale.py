@@ -36,3 +36,26 @@ def test_scale_on_an_arm_without_sidecar():
 def test_negative_scale_is_rejected():
     with pytest.raises(ConfigError, match="initial_error_scale"):
         tp.SimulationSettings(initial_error_scale=-1.0)
+
+
+def test_tdefx_sim_accepts_it_as_a_setting(tmp_path):
+    import json
+
+    from tdefx_pin.cli import main
+
+    from .conftest import TWO_LINK
+
+    out = tmp_path / "o"
+    argv = [
+        str(TWO_LINK),
+        "--duration",
+        "0.01",
+        "--set",
+        "initial_error_scale=2",
+        "--out",
+        str(out),
+    ]
+    assert main([*argv, "--quiet"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["parameters"]["simulation"]["initial_error_scale"] == 2.0
+    np.testing.assert_allclose(s["parameters"]["initial"]["q"], [0.2 + 3.8, 1.0 - 1.4])

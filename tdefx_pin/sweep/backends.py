@@ -112,6 +112,7 @@ class ProcessBackend(Backend):
             max_workers=self.workers,
             mp_context=multiprocessing.get_context("spawn"),
             initializer=install_worker_signal_handler,
+            initargs=(logging.getLogger("tdefx_pin").getEffectiveLevel(),),
         )
 
     def run(self, tasks: Iterable[RunTask]) -> Iterator[RunOutcome]:

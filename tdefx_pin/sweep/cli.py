@@ -119,11 +119,11 @@ class _ProgressBar:
     def __call__(self, done: int, total: int, counts: Mapping[str, int], elapsed: float) -> None:
         self._shown = True
         frac = done / total if total else 1.0
-        eta = elapsed * (total - done) / done if done else 0.0
+        eta = f"{elapsed * (total - done) / done:.0f} s" if done else "?"
         status = " ".join(f"{k} {v}" for k, v in sorted(counts.items()))
         bar = "#" * int(30 * frac)
         sys.stdout.write(
-            f"\r[{bar:<30}] {done}/{total} runs  {status}  {elapsed:.0f} s, ETA {eta:.0f} s  "
+            f"\r[{bar:<30}] {done}/{total} runs  {status}  {elapsed:.0f} s, ETA {eta}  "
         )
         sys.stdout.flush()
 

@@ -248,6 +248,8 @@ def run_sweep(
         with make_backend(backend, workers, scheduler) as be:
             description = be.describe()
             log.info("sweep of %d runs (%d to do) on %s", len(plan.tasks), len(todo), description)
+            if progress is not None:
+                progress(0, len(todo), counts, 0.0)
             for outcome in be.run(todo):
                 if outcome.status == "interrupted":
                     raise KeyboardInterrupt

@@ -95,9 +95,11 @@ def _on_sigint(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt
 
 
-def install_worker_signal_handler() -> None:
-    """Initializer of pool workers: see :func:`_on_sigint`."""
+def install_worker_signal_handler(log_level: int | None = None) -> None:
+    """Initializer of pool workers: Ctrl-C as in :func:`_on_sigint`; the parent's log level."""
     signal.signal(signal.SIGINT, _on_sigint)
+    if log_level is not None:
+        logging.getLogger("tdefx_pin").setLevel(log_level)
 
 
 def run_task(task: RunTask) -> RunOutcome:
