@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
+import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -15,13 +17,15 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
+from .arm_defaults import MOTIONS
 from .controllers import CONTROLLERS
 from .exceptions import ConfigError, TdefxError, unknown_choice
 from .measurement import ACCELERATION_SOURCES
 from .overrides import split_sets
 from .report import format_summary
+from .result import SUMMARY_FILE, TIMESERIES_FILE
 from .robot import available_robots, load_robot
-from .scenarios import SCENARIOS
+from .scenarios import SCENARIOS, parse_scenario_names
 from .settings import SimulationSettings
 from .toml_files import merge, read_toml
 
@@ -47,7 +51,12 @@ def get_argument_parser() -> argparse.ArgumentParser:
     p.add_argument("robot", nargs="?", help="URDF path or example-robot-data name (e.g. ur5)")
     p.add_argument("--list", action="store_true", help="list loadable robot names and exit")
     p.add_argument("--controller", default="tdefxfsmc", help=f"one of: {', '.join(CONTROLLERS)}")
-    p.add_argument("--scenario", default="uncertain", help=f"one of: {', '.join(SCENARIOS)}")
+    p.add_argument(
+        "--scenario",
+        default="uncertain",
+        help=f"one of {', '.join(SCENARIOS)}, or several joined by commas "
+        "(e.g. uncertain,noise); each adds its effect to the rigid-body arm",
+    )
     p.add_argument("--duration", type=_float, help="simulated time [s] (default 10)")
     p.add_argument("--dt", type=_float, help="control period = TDE delay z [s] (default 1e-4)")
     p.add_argument("--log-every", type=int, help="log one row every K control steps (default 10)")
@@ -59,12 +68,27 @@ def get_argument_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, help="seed of the run (default 0)")
     p.add_argument(
+        "--reference",
+        choices=MOTIONS,
+        help="generic reference instead of the robot's own (default: the sidecar's, else "
+        "exponential)",
+    )
+    p.add_argument(
+        "--lock",
+        metavar="J1,J2",
+        help="lock these joints at their home value (reduced model); --lock '' unlocks the "
+        "default locks (e.g. panda's fingers)",
+    )
+    p.add_argument(
         "--config", type=Path, help="TOML file with [simulation], [controller], ... tables"
     )
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a controller, scenario or simulation parameter by name; "
                    "per-joint values as a,b,c (repeatable)")  # fmt: skip
     p.add_argument("--out", type=Path, help="write summary.json and timeseries.npz here")
+    p.add_argument(
+        "--force", action="store_true", help="overwrite the results of an earlier run in --out"
+    )
     p.add_argument("--quiet", action="store_true", help="print only errors")
     p.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
     p.add_argument("--version", action="version", version=f"tdefx-pin {__version__}")
@@ -91,13 +115,13 @@ def _run(args: argparse.Namespace) -> int:
         raise ConfigError("give a robot: a URDF path or an example-robot-data name (see --list)")
     if args.controller not in CONTROLLERS:
         raise ConfigError(unknown_choice("controller", args.controller, CONTROLLERS))
-    if args.scenario not in SCENARIOS:
-        raise ConfigError(unknown_choice("scenario", args.scenario, SCENARIOS))
+    parse_scenario_names(args.scenario)  # fail early, before loading the robot
     ctrl_cls = CONTROLLERS[args.controller]
-    if args.out is not None and args.out.exists() and not args.out.is_dir():
-        raise ConfigError(f"--out {str(args.out)!r} exists and is not a directory")
+    if args.out is not None:
+        _prepare_out(args.out, args.force)
 
-    robot = load_robot(args.robot)
+    lock = None if args.lock is None else [j.strip() for j in args.lock.split(",") if j.strip()]
+    robot = load_robot(args.robot, lock=lock)
     layers = dict(robot.settings)
     if args.config is not None:
         layers = merge(layers, read_toml(args.config))
@@ -112,10 +136,12 @@ def _run(args: argparse.Namespace) -> int:
     from .controllers import make_controller
     from .simulator import simulate
 
-    controller = make_controller(args.controller, **layers.get("controller", {}))
+    controller = make_controller(args.controller, robot=robot, reference=args.reference)
     settings = SimulationSettings().updated(**layers.get("simulation", {}))
     progress = _ProgressBar() if sys.stdout.isatty() and not args.quiet else None
-    result = simulate(robot, controller, args.scenario, settings, progress=progress)
+    result = simulate(
+        robot, controller, args.scenario, settings, reference=args.reference, progress=progress
+    )
     if progress is not None:
         progress.close()
     if args.out is not None:
@@ -125,6 +151,32 @@ def _run(args: argparse.Namespace) -> int:
         if args.out is not None:
             print(f"results written to {args.out}/summary.json and {args.out}/timeseries.npz")
     return EXIT_OK if result.status == "ok" else EXIT_STOPPED
+
+
+def _prepare_out(out: Path, force: bool) -> None:
+    """Check before the run that ``out`` can take the results (nothing computed is lost)."""
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {str(out)!r} exists and is not a directory")
+    old = [f for f in (SUMMARY_FILE, TIMESERIES_FILE) if (out / f).exists()]
+    if old and not force:
+        raise ConfigError(
+            f"--out {str(out)!r} already holds the results of a run ({', '.join(old)}); "
+            "choose another directory or add --force to overwrite them"
+        )
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".tdefx-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise ConfigError(
+            f"--out {str(out)!r} is not writable ({exc.strerror or exc}); choose another directory"
+        ) from None
+
+
+def _raise_interrupt(signum: int, frame: Any) -> None:
+    """SIGTERM behaves like Ctrl-C: the run stops and its partial results are kept."""
+    raise KeyboardInterrupt
 
 
 class _ProgressBar:
@@ -159,13 +211,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         level=logging.DEBUG if args.debug else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         return _run(args)
+    except KeyboardInterrupt:  # outside the control loop (loading, saving): nothing to keep
+        print("tdefx-sim: interrupted", file=sys.stderr)
+        return EXIT_STOPPED
+    except BrokenPipeError:  # e.g. `tdefx-sim ... | head`: the reader left; not an error
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_OK
     except TdefxError as exc:
         if args.debug:
             raise
         print(f"tdefx-sim: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover

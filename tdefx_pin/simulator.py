@@ -3,9 +3,10 @@
 One control step at t_k = k h::
 
     reference → q_d, q̇_d, q̈_d          (analytic)
-    sensor    → Measurement(q, q̇, q̈ over [t_{k−1}, t_k], ε, ε̇, u_{k−1})
-    controller→ u_k                    (sees nothing else)
-    plant     → RK4 over [t_k, t_k + h] with u_k held; true q̈(t_k) under u_k
+    sensor    → Measurement(q, q̇, q̈ over [t_{k−1}, t_k], ε, ε̇, u_{k−1})  (noisy if asked)
+    controller→ u_cmd,k                (sees nothing else)
+    actuators → reported u_k = clip(u_cmd,k), applied B(t_k) u_k  (saturation, fault)
+    plant     → RK4 over [t_k, t_k + h] with the applied torque held; true q̈(t_k) under it
     log row   → every ``log_every`` steps, with Ψ truth by RNEA and ‖I − M⁻¹ᾱ‖
 
 A non-finite or exploding state or torque stops the run as ``"diverged"``; Ctrl-C stops it as
@@ -25,45 +26,31 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from . import __version__
+from .actuation import Actuators
+from .arm_defaults import (
+    check_alpha,
+    propose_alpha,
+    robot_motion,
+    sample_poses,
+    scaled_scenario_params,
+)
 from .controllers import Controller
 from .exceptions import ConfigError
 from .measurement import ReferenceSample, Sensor
 from .metrics import compute_metrics
 from .parameters import per_joint
 from .plant import Plant
-from .references import ExponentialReference, reference_from_config
+from .references import Reference
 from .result import SimulationResult
 from .robot import Robot
 from .scenarios import Scenario, make_scenario
 from .settings import SimulationSettings
 
-__all__ = ["default_motion", "simulate"]
+__all__ = ["simulate"]
 
 log = logging.getLogger(__name__)
 
 ProgressCallback = Callable[[int, int], None]
-
-
-def default_motion(robot: Robot) -> tuple[ExponentialReference, NDArray[np.float64]]:
-    """Reference and initial joint coordinates for a robot without a sidecar.
-
-    The reference approaches the home posture as ``home + Δ e^{-t}`` with Δ = 0.2 rad (or m)
-    towards the middle of each joint's range; the arm starts 0.1 further out.
-    """
-    model = robot.model
-    n = model.nv
-    neutral = pin.neutral(model)
-    home = robot.q_home if robot.q_home is not None else neutral
-    x_home = pin.difference(model, neutral, home)
-    direction = np.ones(n)
-    lo, hi = model.lowerPositionLimit, model.upperPositionLimit
-    if model.nq == n:
-        finite = np.isfinite(lo) & np.isfinite(hi) & (hi - lo < 1e10)
-        middle = np.where(finite, 0.5 * (lo + hi), x_home + 1.0)
-        direction = np.where(middle >= x_home, 1.0, -1.0)
-    delta = 0.2 * direction
-    ref = ExponentialReference(x_home, delta[None, :], np.array([1.0]))
-    return ref, x_home + 1.5 * delta
 
 
 def _initial_state(
@@ -87,7 +74,7 @@ def simulate(
     settings: SimulationSettings | None = None,
     *,
     scenario_params: Mapping[str, Any] | None = None,
-    reference: ExponentialReference | None = None,
+    reference: Reference | str | None = None,
     initial: Mapping[str, Any] | None = None,
     progress: ProgressCallback | None = None,
     **setting_overrides: Any,
@@ -97,11 +84,14 @@ def simulate(
     Args:
         robot: From :func:`tdefx_pin.load_robot`.
         controller: A :class:`~tdefx_pin.controllers.Controller` (it is reset here).
-        scenario: Scenario name (``"uncertain"``, ``"nominal"``) or a resolved
+        scenario: Scenario name (``"uncertain"``, ``"nominal"``, ``"payload"``, ... or a
+            composition such as ``"uncertain,noise"``) or a resolved
             :class:`~tdefx_pin.scenarios.Scenario`.
         settings: Simulation settings; default: the robot sidecar's ``[simulation]`` table.
         scenario_params: Overrides of the scenario's parameters (on top of the sidecar's).
-        reference: Reference trajectory; default: the sidecar's, else :func:`default_motion`.
+        reference: A reference trajectory, or a generic kind (``"exponential"``,
+            ``"sinusoid"``, see :func:`tdefx_pin.arm_defaults.default_motion`); default: the
+            sidecar's ``[reference]``, else ``"exponential"``.
         initial: ``{"q": [...], "dq": [...]}`` joint coordinates; default: the sidecar's.
         progress: Called as ``progress(step, total)`` now and then during the run.
         **setting_overrides: Changes to ``settings`` by name (e.g. ``duration=2.0``).
@@ -112,32 +102,40 @@ def simulate(
     settings = settings.updated(**setting_overrides) if setting_overrides else settings
     model, n = robot.model, robot.nv
     if isinstance(scenario, str):
-        params = {**sidecar.get("scenario", {}), **(scenario_params or {})}
+        params = {
+            **scaled_scenario_params(robot),
+            **sidecar.get("scenario", {}),
+            **(scenario_params or {}),
+        }
         scenario = make_scenario(scenario, n, params)
-    x_ref, x0 = default_motion(robot)
-    if reference is None and "reference" in sidecar:
-        reference = reference_from_config(sidecar["reference"], n)
+    if reference is None or isinstance(reference, str):
+        reference, x0 = robot_motion(robot, reference)
+    else:
         x0 = reference.sample(0.0)[0]
-    reference = reference or x_ref
     q0, dq0 = _initial_state(robot, initial or sidecar.get("initial", {}), x0)
     if settings.initial_error_scale != 1.0:
         q0 = _scale_initial_error(model, reference, q0, settings.initial_error_scale)
 
     h, steps, every = settings.dt, settings.steps, settings.log_every
     plant = Plant(model, scenario, settings.substeps)
-    sensor = Sensor(model, h, settings.acceleration)  # type: ignore[arg-type]
+    actuators = Actuators(scenario, model, robot.joint_names)
+    sensor = Sensor(
+        model, h, settings.acceleration,  # type: ignore[arg-type]
+        noise=scenario.noise, seed=settings.seed, accel_filter_hz=scenario.accel_filter_hz,
+    )  # fmt: skip
     controller.reset(n, h, steps)
     alpha = _truth_alpha(controller, n)
     q_neutral = pin.neutral(model)
     plant.reset(q0, dq0)
-    _warn_tde_condition(plant, q0, alpha)
+    stability = _tde_stability(robot, controller, reference, settings, alpha)
 
     rows = math.ceil(steps / every)
     nq = model.nq
     log_shapes = {
         "t": (), "q": (nq,), "q_ref": (nq,), "dq": (n,), "dq_ref": (n,), "ddq": (n,),
         "ddq_meas": (n,), "u": (n,), "psi": (n,), "psi_hat": (n,), "s": (n,), "error": (n,),
-        "tde_condition": (), "rnea_residual": (),
+        "tde_condition": (), "rnea_residual": (), "u_cmd": (n,), "u_reported": (n,),
+        "q_meas": (nq,), "dq_meas": (n,),
     }  # fmt: skip
     logs = {k: np.full((rows, *shape), np.nan) for k, shape in log_shapes.items()}
     u_prev = np.zeros(n)
@@ -146,6 +144,7 @@ def simulate(
     status, divergence, done, row = "ok", None, 0, 0
     report_every = max(1, steps // 200)
 
+    log.info("control loop started: %d steps of %g s", steps, h)
     start = time.perf_counter()
     try:
         for k in range(steps):
@@ -155,22 +154,26 @@ def simulate(
             q, v = plant.q, plant.v
             meas = sensor.measure(t, q, v, ref, a_prev)
             out = controller.compute(meas, ref)
-            u = np.asarray(out.u, dtype=float)
-            divergence = _check(t, u, settings.max_torque, "torque", robot)
+            u_cmd = np.asarray(out.u, dtype=float)
+            divergence = _check(t, u_cmd, settings.max_torque, "torque", robot)
             if divergence is not None:
                 break
+            act = actuators.apply(u_cmd, t)
+            u = act.applied
             a = plant.step(u, t, h)
-            sensor.record_command(u)
+            sensor.record_command(act.reported)
             if k:
                 torque_tv += np.abs(u - u_prev)
             np.maximum(torque_peak, np.abs(u), out=torque_peak)
             if k % every == 0:
-                psi, residual = plant.lumped_truth(q, v, a, u, t, alpha)
+                psi, residual = plant.lumped_truth(q, v, a, u, t, alpha, act.reported)
+                cond = plant.tde_condition(q, alpha * actuators.effectiveness(t), t)
                 for key, value in (
                     ("t", t), ("q", q), ("q_ref", ref.q), ("dq", v), ("dq_ref", dx),
                     ("ddq", a), ("ddq_meas", meas.ddq), ("u", u), ("psi", psi),
-                    ("error", meas.error), ("rnea_residual", residual),
-                    ("tde_condition", plant.tde_condition(q, alpha)),
+                    ("error", pin.difference(model, ref.q, q)), ("rnea_residual", residual),
+                    ("tde_condition", cond), ("u_cmd", u_cmd), ("u_reported", act.reported),
+                    ("q_meas", meas.q), ("dq_meas", meas.dq),
                 ):  # fmt: skip
                     logs[key][row] = value
                 if out.psi_hat is not None:
@@ -212,7 +215,20 @@ def simulate(
         torque_total_variation=torque_tv,
         wall_time_s=wall,
         steps=done,
+        effort_limit=robot.effort_limit,
     )
+    metrics.update(actuators.diagnostics())
+    over = [
+        name
+        for name, ratio in zip(robot.joint_names, metrics["torque_to_effort_ratio"], strict=True)
+        if ratio is not None and ratio > 1.0
+    ]
+    if over:
+        log.warning(
+            "the controller asked for more torque than the URDF effort limit on %s "
+            "(see torque_to_effort_ratio; --scenario saturation would clip it)",
+            ", ".join(over),
+        )
     metrics.update(controller.diagnostics())
     summary = {
         "status": status,
@@ -231,7 +247,7 @@ def simulate(
         "seed": settings.seed,
         "parameters": {
             "controller": _plain(controller.params),
-            "scenario": _plain(scenario.params),
+            "scenario": {**_plain(scenario.params), **plant.describe()},
             "simulation": settings.to_dict(),
             "robot": {"gravity": robot.gravity, "armature": model.armature.tolist()},
             "initial": {"q": pin.difference(model, q_neutral, q0).tolist(), "dq": dq0.tolist()},
@@ -239,6 +255,9 @@ def simulate(
         },
         "divergence": divergence,
         "controller_provides": provides,
+        "tde_stability": stability,
+        "locked_joints": robot.locked,
+        "effort_limit": robot.effort_limit,
         "versions": _versions(),
         "metrics": metrics,
     }
@@ -246,7 +265,7 @@ def simulate(
 
 
 def _scale_initial_error(
-    model: pin.Model, reference: ExponentialReference, q0: NDArray[np.float64], scale: float
+    model: pin.Model, reference: Reference, q0: NDArray[np.float64], scale: float
 ) -> NDArray[np.float64]:
     """Return q_d(0) ⊕ scale·(q0 ⊖ q_d(0)): the initial error ε(0) multiplied by ``scale``."""
     qd0 = pin.integrate(model, pin.neutral(model), reference.sample(0.0)[0])
@@ -260,22 +279,34 @@ def _truth_alpha(controller: Controller, n: int) -> NDArray[np.float64]:
     return per_joint(value, n, key or "alpha", controller.name)
 
 
-def _warn_tde_condition(plant: Plant, q0: NDArray[np.float64], alpha: NDArray[np.float64]) -> None:
-    """Warn when ᾱ violates the TDE stability condition ‖I − M⁻¹ᾱ‖ < 1 at the start."""
-    cond = plant.tde_condition(q0, alpha)
-    if cond < 1.0:
-        return
-    m = pin.crba(plant.model, plant.data, q0)
-    m = np.triu(m) + np.triu(m, 1).T
-    lam_min = float(np.linalg.eigvalsh(m)[0])
-    log.warning(
-        "alpha violates the TDE stability condition at the initial state: "
-        "||I - M^-1 alpha|| = %.3g >= 1; a scalar alpha must be below 2 lambda_min(M) = %.3g "
-        "(e.g. --set alpha=%.3g)",
-        cond,
-        2 * lam_min,
-        lam_min,
-    )
+def _tde_stability(
+    robot: Robot,
+    controller: Controller,
+    reference: Reference,
+    settings: SimulationSettings,
+    alpha: NDArray[np.float64],
+) -> dict[str, Any] | None:
+    """Check ᾱ against the TDE stability condition on sampled poses; warn if it fails."""
+    if controller.alpha_key is None:
+        return None
+    poses = sample_poses(robot, reference, settings.duration, seed=settings.seed)
+    result = check_alpha(robot, alpha, poses)
+    if result.condition_max >= 1.0:
+        proposal = propose_alpha(robot, poses)
+        log.warning(
+            "%s = %s violates the TDE stability condition rho(I - M^-1 alpha) < 1 "
+            "(max %.3g over %d sampled poses); the model suggests --set %s=%s (max %.3g)",
+            controller.alpha_key,
+            np.array2string(alpha, precision=4, separator=","),
+            result.condition_max,
+            result.poses,
+            controller.alpha_key,
+            ",".join(f"{a:.4g}" for a in proposal.alpha),
+            proposal.condition_max,
+        )
+    out = result.to_dict()
+    out["alpha_source"] = controller.param_sources.get(controller.alpha_key, "given")
+    return out
 
 
 def _check(

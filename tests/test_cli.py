@@ -65,7 +65,10 @@ def test_set_and_config_override_the_sidecar(tmp_path):
     "argv,needle",
     [
         (["--controller", "pid"], "Valid choices: tdefxfsmc"),
-        (["--scenario", "windy"], "Valid choices: nominal, uncertain"),
+        (
+            ["--scenario", "windy"],
+            "Valid choices: fault, noise, nominal, payload, saturation, uncertain",
+        ),
         (["--set", "kapa1=3"], "Did you mean 'kappa1'"),
         (["--set", "mu1=1.5"], "'mu1' = 1.5 is outside its valid range (0, 1)"),
         (["--set", "alpha=abc"], "not a number"),
@@ -88,7 +91,7 @@ def test_bad_robot_inputs(tmp_path, capsys):
     broken = tmp_path / "broken.urdf"
     broken.write_text("<robot name='x'><link name='a'/><joint name='j' type='revolute'>")
     assert main([str(broken)]) == 2
-    assert "not a readable URDF" in capsys.readouterr().err
+    assert "not well-formed XML" in capsys.readouterr().err
     assert main(["ur55"]) == 2
     assert "Did you mean 'ur5'" in capsys.readouterr().err
     assert main(["talos"]) == 2
@@ -103,10 +106,14 @@ def test_unwritable_out_exits_2(tmp_path, capsys):
 
 
 def test_diverged_run_exits_3_and_keeps_results(tmp_path):
-    out = tmp_path / "ur5"
-    assert main(["ur5", "--duration", "0.1", "--out", str(out), "--quiet"]) == 3
+    out = tmp_path / "diverged"
+    argv = [str(TWO_LINK), "--set", "alpha=40", "--duration", "3", "--out", str(out), "--quiet"]
+    assert main(argv) == 3
     s = json.loads((out / "summary.json").read_text())
-    assert s["status"] == "diverged" and s["n_dof"] == 6
+    assert s["status"] == "diverged" and s["divergence"]["cause"]
+    assert s["tde_stability"]["sampled_condition_max"] > 1
+    with np.load(out / "timeseries.npz") as npz:
+        assert all(np.all(np.isfinite(npz[k])) for k in npz.files)
 
 
 def test_list_and_python_dash_m(capsys):

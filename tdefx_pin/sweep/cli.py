@@ -14,6 +14,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from .. import __version__
+from ..arm_defaults import MOTIONS
 from ..controllers import CONTROLLERS
 from ..exceptions import ConfigError, TdefxError
 from ..overrides import parse_assignment
@@ -82,7 +83,19 @@ def get_argument_parser() -> argparse.ArgumentParser:
         help="a setting held fixed for every run (as tdefx-sim --set)",
     )
     p.add_argument("--controller", default="tdefxfsmc", help=f"one of: {', '.join(CONTROLLERS)}")
-    p.add_argument("--scenario", default="uncertain", help=f"one of: {', '.join(SCENARIOS)}")
+    p.add_argument(
+        "--scenario",
+        default="uncertain",
+        help=f"one of {', '.join(SCENARIOS)}, or several joined by commas",
+    )
+    p.add_argument(
+        "--reference",
+        choices=MOTIONS,
+        help="generic reference instead of the robot's own (as tdefx-sim)",
+    )
+    p.add_argument(
+        "--lock", metavar="J1,J2", help="lock these joints at their home value (as tdefx-sim)"
+    )
     p.add_argument("--duration", type=_float, help="simulated time of each run [s]")
     p.add_argument("--dt", type=_float, help="control period = TDE delay z [s]")
     p.add_argument("--config", type=Path, help="TOML file with [simulation], [controller], ...")
@@ -150,6 +163,10 @@ def _spec(args: argparse.Namespace) -> SweepSpec:
         simulation={k: v for k, v in flags.items() if v is not None},
         config=read_toml(args.config) if args.config is not None else {},
         keep_series=args.keep_series,
+        reference=args.reference,
+        lock=None
+        if args.lock is None
+        else tuple(j.strip() for j in args.lock.split(",") if j.strip()),
     )
 
 

@@ -16,12 +16,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..controllers import CONTROLLERS, make_controller
+from ..controllers import CONTROLLERS
 from ..exceptions import ConfigError, unknown_choice
 from ..overrides import route_overrides
 from ..references import reference_from_config
 from ..robot import load_robot
-from ..scenarios import SCENARIOS, make_scenario
+from ..scenarios import make_scenario, parse_scenario_names
 from ..settings import SimulationSettings
 from ..toml_files import merge
 from .backends import make_backend
@@ -60,6 +60,8 @@ class SweepSpec:
         simulation: Common simulation settings (``--duration``, ``--dt``), by name.
         config: Tables of a ``--config`` file.
         keep_series: Also write each run's ``timeseries.npz``.
+        reference: Generic reference kind (as ``tdefx-sim --reference``), or ``None``.
+        lock: Joints to lock (as ``tdefx-sim --lock``), or ``None`` for the robot's default.
     """
 
     robot: str
@@ -72,6 +74,8 @@ class SweepSpec:
     simulation: Mapping[str, Any] = field(default_factory=dict)
     config: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     keep_series: bool = False
+    reference: str | None = None
+    lock: tuple[str, ...] | None = None
 
 
 @dataclass
@@ -100,6 +104,8 @@ class SweepPlan:
             "simulation": {k: _plain(v) for k, v in s.simulation.items()},
             "config": _plain(dict(s.config)),
             "keep_series": s.keep_series,
+            "reference": s.reference,
+            "lock": None if s.lock is None else list(s.lock),
             "runs": len(self.runs),
         }
 
@@ -147,8 +153,7 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
     """
     if spec.controller not in CONTROLLERS:
         raise ConfigError(unknown_choice("controller", spec.controller, CONTROLLERS))
-    if spec.scenario not in SCENARIOS:
-        raise ConfigError(unknown_choice("scenario", spec.scenario, SCENARIOS))
+    parse_scenario_names(spec.scenario)
     varied = [k for a in spec.axes for k in a.keys]
     if "seed" in varied or "seed" in spec.sets:
         raise ConfigError(
@@ -159,7 +164,7 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
         both = [k for k in varied if k in fixed]
         if both:
             raise ConfigError(f"{both[0]!r} is both varied (--vary) and given by {flag}; drop one")
-    robot = load_robot(spec.robot)
+    robot = load_robot(spec.robot, lock=spec.lock)
     n = robot.nv
     ctrl_keys = [p.name for p in CONTROLLERS[spec.controller].PARAMS]
     base = {k: dict(v) for k, v in spec.config.items() if k != "robot"}
@@ -167,6 +172,7 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
     base = merge(base, route_overrides(spec.simulation.items(), ctrl_keys, "--set"))
     if "reference" in base:
         reference_from_config(merge(robot.settings, base)["reference"], n)
+    ctrl_cls = CONTROLLERS[spec.controller]
     runs = expand(spec.axes, spec.samples, spec.seed)
     ref = _robot_ref(spec.robot, robot)
     tasks = []
@@ -174,7 +180,7 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
         layers = merge(base, route_overrides(run.values.items(), ctrl_keys, "--vary"))
         full = merge(robot.settings, layers)
         try:
-            make_controller(spec.controller, **full.get("controller", {}))
+            ctrl_cls(**full.get("controller", {}))
             SimulationSettings().updated(**full.get("simulation", {}))
             make_scenario(spec.scenario, n, full.get("scenario", {}))
         except ConfigError as exc:
@@ -182,7 +188,15 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
             raise type(exc)(f"run {run.run_id} ({where}): {exc}") from None
         tasks.append(
             RunTask(
-                run.run_id, ref, spec.controller, spec.scenario, layers, run.seed, spec.keep_series
+                run.run_id,
+                ref,
+                spec.controller,
+                spec.scenario,
+                layers,
+                run.seed,
+                spec.keep_series,
+                spec.reference,
+                spec.lock,
             )
         )
     return SweepPlan(spec, ref, n, varied, runs, tasks, columns(varied, n))

@@ -24,7 +24,7 @@ __all__ = ["RunOutcome", "RunTask", "install_worker_signal_handler", "run_task"]
 
 log = logging.getLogger(__name__)
 
-_ROBOTS: dict[str, Any] = {}
+_ROBOTS: dict[tuple[str, tuple[str, ...] | None], Any] = {}
 _RUNNING = False
 
 
@@ -42,6 +42,8 @@ class RunTask:
             the common flags and this run's values, already merged.
         seed: The run's simulation seed.
         keep_series: Whether to send the logged time series back.
+        reference: Generic reference kind (``tdefx-sim --reference``), or ``None``.
+        lock: Joints to lock (``tdefx-sim --lock``), or ``None`` for the robot's default.
     """
 
     run_id: str
@@ -51,6 +53,8 @@ class RunTask:
     layers: dict[str, dict[str, Any]]
     seed: int
     keep_series: bool = False
+    reference: str | None = None
+    lock: tuple[str, ...] | None = None
 
 
 @dataclass
@@ -79,13 +83,13 @@ class RunOutcome:
     wall_time_s: float = 0.0
 
 
-def _robot(spec: str) -> Any:
+def _robot(spec: str, lock: tuple[str, ...] | None) -> Any:
     """Load ``spec`` once per process (the Pinocchio model stays in this process)."""
-    robot = _ROBOTS.get(spec)
+    robot = _ROBOTS.get((spec, lock))
     if robot is None:
         from ..robot import load_robot
 
-        robot = _ROBOTS[spec] = load_robot(spec)
+        robot = _ROBOTS[spec, lock] = load_robot(spec, lock=lock)
     return robot
 
 
@@ -113,18 +117,18 @@ def run_task(task: RunTask) -> RunOutcome:
         from ..simulator import simulate
         from ..toml_files import merge
 
-        base = _robot(task.robot)
+        base = _robot(task.robot, task.lock)
         layers = merge(base.settings, task.layers)
         robot = dataclasses.replace(
             base, settings={k: v for k, v in layers.items() if k != "robot"}
         )
-        controller = make_controller(task.controller, **layers.get("controller", {}))
+        controller = make_controller(task.controller, robot=robot, reference=task.reference)
         settings = SimulationSettings().updated(
             **{**layers.get("simulation", {}), "seed": task.seed}
         )
         _RUNNING = True
         try:
-            result = simulate(robot, controller, task.scenario, settings)
+            result = simulate(robot, controller, task.scenario, settings, reference=task.reference)
         finally:
             _RUNNING = False
         err = result.arrays["error"]
