@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import logging
 import math
 import os
 import time
@@ -109,7 +110,8 @@ def study_initial_error(args: argparse.Namespace) -> dict[str, Any]:
         points = []
         for r in rows:
             point = {"scale": float(r["initial_error_scale"]), "e0": _f(r["initial_error"]),
-                     "status": r["status"], "late": {}}  # fmt: skip
+                     "status": r["status"], "late": {},
+                     "torque": _f(r["max_abs_torque"])}  # fmt: skip
             npz = out / "runs" / r["run_id"] / "timeseries.npz"
             if r["status"] == "ok" and npz.exists():
                 with np.load(npz) as f:
@@ -152,7 +154,8 @@ def cross_check(scale: float = 10.0, duration: float = 1.0) -> list[dict[str, An
 
 
 def study_sampling_period(args: argparse.Namespace) -> list[dict[str, Any]]:
-    zs = np.geomspace(1e-5, 1e-2, args.z_points)
+    # A 1-2-5 series: every z divides the run length into a whole number of periods.
+    zs = [m * 10.0**k for k in range(-5, -2) for m in (1, 2, 5)] + [1e-2]
     # Log about every 1 ms whatever z is, so the metrics see comparable samples.
     axis = Axis.linked(("dt", "log_every"), [(float(z), max(1, round(1e-3 / z))) for z in zs])
     spec = SweepSpec(
@@ -279,11 +282,12 @@ def write_doc(ft, zs, checks, bound, args, wall: float, load: tuple[float, ...])
         late_head = " | ".join(f"max abs ε, t ≥ {t:g} s" for t in late_t)
         diag = name == "tdefxfsmc"
         diag_head = " | e_1(1 s) | S_1(1 s)" if diag else ""
+        diag_head += " | max abs u [N m]"
         lines += [
             f"### {name}",
             "",
             f"| scale | max abs ε(0) [rad] | status | {head} | {late_head}{diag_head} |",
-            "|---" * (3 + len(TOLERANCES) + len(late_t) + 2 * diag) + "|",
+            "|---" * (4 + len(TOLERANCES) + len(late_t) + 2 * diag) + "|",
         ]
         for p in res["points"]:
             st = " | ".join(
@@ -292,6 +296,7 @@ def write_doc(ft, zs, checks, bound, args, wall: float, load: tuple[float, ...])
             )
             late = " | ".join(_g(p["late"].get(t), ".2e") for t in late_t)
             extra = f" | {_g(p.get('e_1s'), '.2e')} | {_g(p.get('s_1s'), '.2e')}" if diag else ""
+            extra += f" | {_g(p['torque'], '.3g')}"
             lines.append(
                 f"| {p['scale']:.3g} | {p['e0']:.3g} | {p['status']} | {st} | {late}{extra} |"
             )
@@ -301,7 +306,8 @@ def write_doc(ft, zs, checks, bound, args, wall: float, load: tuple[float, ...])
     lines += [
         "## 2. TDE error and tracking error against the sampling period z",
         "",
-        f"z = dt from 1e-5 to 1e-2 s ({args.z_points} log-spaced values; z is both the control "
+        f"z = dt from 1e-5 to 1e-2 s ({len({p['z'] for p in zs})} values, 1-2-5 series; z is "
+        "both the control "
         "period and the TDE delay), initial error × "
         f"{', '.join(f'{v:g}' for v in sorted({p['scale'] for p in zs}))}, "
         f"{args.z_duration:g} s runs, logged about every 1 ms; errors are RMS over t ≥ 1 s.",
@@ -357,12 +363,12 @@ def _verdict(ft: dict[str, Any], checks, bound: dict[str, float], args) -> list[
         + (f"; {len(censored)} run(s) did not settle within {args.duration:g} s." if censored
            else ".")
     )  # fmt: skip
+    mid = min(pts, key=lambda p: abs(p["scale"] - 1.0))
     es = [p["e_1s"] for p in pts if "e_1s" in p]
     ss = [p["s_1s"] for p in pts if "s_1s" in p]
     if len(es) == len(pts) and len(es) >= 3:
         ratio = max(abs(s) / abs(e) for s, e in zip(ss, es, strict=True) if e != 0)
         slope = _slope([p["e0"] for p in pts], [abs(e) for e in es])
-        mid = min(pts, key=lambda p: abs(p["scale"] - 1.0))
         lines.append(
             "- Why it grows: the reaching phase is fast (at t = 1 s, |S| is at most "
             f"{ratio:.2g} of |e| on joint 1 in every run), but S ≈ 0 is reached with an e "
@@ -375,6 +381,22 @@ def _verdict(ft: dict[str, Any], checks, bound: dict[str, float], args) -> list[
             "ė = −K1 sig^λ1(e) − K2 sig^λ2(e) with K1 = K2 = 0.09: the phase whose "
             "fixed-time bound is T2. Here that phase takes seconds to tens of seconds."
         )
+    import tdefx_pin as tp
+
+    model = tp.load_robot(ROBOT).model
+    upper, effort = float(np.min(model.upperPositionLimit)), float(np.min(model.effortLimit))
+    q0_max = [abs(p["scale"] * 1.9 + 0.2) for p in pts]  # q1(0) = q1d(0) + scale·1.9 rad
+    outside = [p for p, q in zip(pts, q0_max, strict=True) if q > upper]
+    over = [p for p in pts if p["torque"] > effort]
+    lines.append(
+        f"- The torque grows with the initial error too: max|u| = {pts[0]['torque']:.3g} N m "
+        f"at the smallest, {mid['torque']:.3g} at the paper's, {pts[-1]['torque']:.3g} at the "
+        f"largest; {len(over)} of {len(pts)} runs exceed the URDF effort limit "
+        f"({effort:g} N m, not enforced without the saturation scenario), and "
+        f"{len(outside)} start with joint 1 outside the URDF joint range (±{upper:.4g} rad, not "
+        "enforced by "
+        "the plant): those points test the control law, not a realisable arm."
+    )
     ratios = [bound["T"] / t for t in times if t > 0]
     shape = (
         "They do not show the settling time levelling off either: over four decades of "
@@ -455,7 +477,6 @@ def main() -> None:
                    help="comma list; unregistered ones are skipped with a note")  # fmt: skip
     p.add_argument("--scales", default="logspace:0.01:100:9", help="initial_error_scale axis")
     p.add_argument("--duration", type=float, default=20.0, help="study 1 run length [s]")
-    p.add_argument("--z-points", type=int, default=7)
     p.add_argument("--z-duration", type=float, default=2.0, help="study 2 run length [s]")
     p.add_argument("--z-scales", default="0.01,1", help="initial_error_scale values of study 2")
     p.add_argument("--backend", default="process")
@@ -464,6 +485,8 @@ def main() -> None:
     p.add_argument("--docs", type=Path, default=ROOT / "docs")
     args = p.parse_args()
     args.controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    # Runs that fail, diverge or exceed the URDF effort limits are in the tables; no warnings.
+    logging.getLogger("tdefx_pin").setLevel(logging.ERROR)
     args.docs.mkdir(parents=True, exist_ok=True)
     args.busy, args.ran = 0.0, 0
     load = os.getloadavg()

@@ -234,3 +234,22 @@ def test_a_dying_worker_process_becomes_failed_rows_and_the_pool_restarts():
     assert sorted(outcomes) == ["r0000", "r0001", "r0002", "r0003"]
     assert outcomes["r0001"].status == "failed" and "worker process died" in outcomes["r0001"].error
     assert all(outcomes[r].status == "ok" for r in ("r0000", "r0002", "r0003"))
+
+
+def test_a_sweep_run_is_the_tdefx_sim_run_with_the_same_settings(tmp_path):
+    from tdefx_pin.cli import main as sim_main
+
+    common = [str(TWO_LINK), "--duration", "0.02", "--reference", "sinusoid"]
+    assert sim_main([*common, "--set", "initial_error_scale=2", "--set", "alpha=0.5",
+                     "--out", str(tmp_path / "sim"), "--quiet"]) == 0  # fmt: skip
+    assert main([*common, "--vary", "initial_error_scale=2", "--set", "alpha=0.5",
+                 "--backend", "serial", "--out", str(tmp_path / "sw"), "--quiet"]) == 0  # fmt: skip
+    sim = json.loads((tmp_path / "sim" / "summary.json").read_text())
+    run = json.loads((tmp_path / "sw" / "runs" / "r0000" / "summary.json").read_text())
+    timing = {"wall_time_s", "control_steps_per_s"}
+    assert {k: v for k, v in run["metrics"].items() if k not in timing} == {
+        k: v for k, v in sim["metrics"].items() if k not in timing
+    }
+    for section in ("controller", "scenario", "robot", "initial", "reference"):
+        assert run["parameters"][section] == sim["parameters"][section], section
+    assert run["seed"] != sim["seed"]  # the sweep hands each run its own seed
