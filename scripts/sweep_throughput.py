@@ -6,12 +6,17 @@ docs/sweep_throughput.md with wall time, runs per second, speed-up over 1 worker
 control steps per second inside the runs (which shows how much the workers slow each other
 down on a shared machine). Usage::
 
-    python scripts/sweep_throughput.py [--runs 8] [--duration 1.0] [--out docs/sweep_throughput.md]
+    python scripts/sweep_throughput.py [--runs 6] [--duration 1.0] [--repeats 3]
+
+Each configuration is measured ``--repeats`` times, interleaved (1 worker, 2 workers, 1, 2,
+...), so that load from other jobs on a shared machine hits both alike; the table gives
+medians and ranges.
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import platform
 import statistics
@@ -52,18 +57,26 @@ def measure(backend: str, workers: int, runs: int, duration: float) -> dict[str,
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--runs", type=int, default=8)
+    p.add_argument("--runs", type=int, default=6)
+    p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--duration", type=float, default=1.0)
     p.add_argument("--out", type=Path, default=ROOT / "docs" / "sweep_throughput.md")
     args = p.parse_args()
+    logging.getLogger("tdefx_pin").setLevel(logging.ERROR)  # runs' warnings are not the point
     load_before = os.getloadavg()
-    results = {}
-    for backend in ("process", "dask"):
-        for workers in (1, 2):
-            print(f"{backend} x{workers} ...", flush=True)
-            results[backend, workers] = measure(backend, workers, args.runs, args.duration)
-            r = results[backend, workers]
-            print(f"  {r['wall']:.2f} s, {r['runs_per_s']:.3f} runs/s", flush=True)
+    samples: dict[tuple[str, int], list[dict[str, float]]] = {}
+    for rep in range(args.repeats):
+        for backend in ("process", "dask"):
+            for workers in (1, 2):
+                r = measure(backend, workers, args.runs, args.duration)
+                samples.setdefault((backend, workers), []).append(r)
+                print(f"{rep + 1}/{args.repeats} {backend} x{workers}: {r['wall']:.2f} s, "
+                      f"{r['runs_per_s']:.3f} runs/s", flush=True)  # fmt: skip
+    results = {
+        key: {k: statistics.median(m[k] for m in ms) for k in ms[0]} | {
+            "wall_min": min(m["wall"] for m in ms), "wall_max": max(m["wall"] for m in ms)}
+        for key, ms in samples.items()
+    }  # fmt: skip
     load_after = os.getloadavg()
 
     steps = round(args.duration / 1e-4)
@@ -71,7 +84,8 @@ def main() -> None:
         "# Sweep throughput: 1 vs 2 workers",
         "",
         "Measured by `python scripts/sweep_throughput.py"
-        f" --runs {args.runs} --duration {args.duration:g}` (tdefx-pin {__version__}, "
+        f" --runs {args.runs} --duration {args.duration:g} --repeats {args.repeats}` "
+        f"(tdefx-pin {__version__}, "
         f"Python {platform.python_version()}, numpy {np.__version__}, {os.cpu_count()} cores "
         f"reported; {platform.processor() or platform.machine()}).",
         "",
@@ -79,16 +93,19 @@ def main() -> None:
         f"(`--vary initial_error_scale=logspace:0.1:10:{args.runs}`), each {args.duration:g} s "
         f"simulated at dt = 1e-4 s ({steps} control steps). Wall time is the whole "
         "`run_sweep` call: starting the workers (spawned processes that import Pinocchio "
-        "and load the robot once) and writing the rows included.",
+        "and load the robot once) and writing the rows included. Each configuration ran "
+        f"{args.repeats} times, interleaved with the others; the table gives medians (wall "
+        "also min–max).",
         "",
-        "| backend | workers | wall [s] | runs/s | speed-up vs 1 worker | Σ run time in "
-        "workers [s] | busy fraction | median control steps/s in a run |",
+        "| backend | workers | wall [s] (min–max) | runs/s | speed-up vs 1 worker | Σ run time "
+        "in workers [s] | busy fraction | control steps/s in a run |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for (backend, workers), r in results.items():
         speedup = results[backend, 1]["wall"] / r["wall"]
         lines.append(
-            f"| {backend} | {workers} | {r['wall']:.2f} | {r['runs_per_s']:.3f} | "
+            f"| {backend} | {workers} | {r['wall']:.2f} ({r['wall_min']:.2f}–{r['wall_max']:.2f}) "
+            f"| {r['runs_per_s']:.3f} | "
             f"{speedup:.2f} | {r['busy']:.1f} | {r['efficiency']:.2f} | "
             f"{r['steps_per_s_median']:.0f} |"
         )

@@ -26,6 +26,7 @@ def spec(**kw):
         axes=[parse_axis("initial_error_scale=0.5,2"), parse_axis("alpha=loguniform:0.4:0.7")],
         samples=2,
         seed=11,
+        scenario="uncertain,noise",  # seeded sensor noise: rows depend on each run's seed
         sets={"settling_tolerance": "0.05"},
         simulation=SHORT,
     )
@@ -253,3 +254,14 @@ def test_a_sweep_run_is_the_tdefx_sim_run_with_the_same_settings(tmp_path):
     for section in ("controller", "scenario", "robot", "initial", "reference"):
         assert run["parameters"][section] == sim["parameters"][section], section
     assert run["seed"] != sim["seed"]  # the sweep hands each run its own seed
+
+
+def test_repetitions_differ_only_by_their_seed(tmp_path):
+    s = spec(axes=[], samples=2)
+    run_sweep(s, tmp_path / "a", backend="serial")
+    run_sweep(s, tmp_path / "b", backend="serial")
+    a, b = comparable(read_rows(tmp_path / "a")), comparable(read_rows(tmp_path / "b"))
+    assert a == b
+    r0, r1 = a["r0000"], a["r0001"]
+    assert r0["seed"] != r1["seed"]
+    assert r0["tde_rms_error"] != r1["tde_rms_error"]  # the noise follows the run's seed
