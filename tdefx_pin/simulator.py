@@ -29,6 +29,7 @@ from .controllers import Controller
 from .exceptions import ConfigError
 from .measurement import ReferenceSample, Sensor
 from .metrics import compute_metrics
+from .nominal import build_nominal_model
 from .parameters import per_joint
 from .plant import Plant
 from .references import ExponentialReference, reference_from_config
@@ -89,6 +90,7 @@ def simulate(
     scenario_params: Mapping[str, Any] | None = None,
     reference: ExponentialReference | None = None,
     initial: Mapping[str, Any] | None = None,
+    nominal_model: pin.Model | None = None,
     progress: ProgressCallback | None = None,
     **setting_overrides: Any,
 ) -> SimulationResult:
@@ -103,6 +105,8 @@ def simulate(
         scenario_params: Overrides of the scenario's parameters (on top of the sidecar's).
         reference: Reference trajectory; default: the sidecar's, else :func:`default_motion`.
         initial: ``{"q": [...], "dq": [...]}`` joint coordinates; default: the sidecar's.
+        nominal_model: For a model-based controller (``controller.needs_model``): the nominal
+            model it gets; default: a fresh one from the URDF (:func:`build_nominal_model`).
         progress: Called as ``progress(step, total)`` now and then during the run.
         **setting_overrides: Changes to ``settings`` by name (e.g. ``duration=2.0``).
     """
@@ -124,6 +128,10 @@ def simulate(
     h, steps, every = settings.dt, settings.steps, settings.log_every
     plant = Plant(model, scenario, settings.substeps)
     sensor = Sensor(model, h, settings.acceleration)  # type: ignore[arg-type]
+    if controller.needs_model:
+        controller.bind_nominal_model(
+            build_nominal_model(robot) if nominal_model is None else nominal_model
+        )
     controller.reset(n, h, steps)
     alpha = _truth_alpha(controller, n)
     q_neutral = pin.neutral(model)

@@ -1,21 +1,47 @@
-"""Controllers: the paper's TDEFxFSMC, and the registry of names for ``--controller``."""
+"""Controllers: the paper's TDEFxFSMC, the baselines, and the registry of ``--controller`` names.
+
+* ``tdefxfsmc``: the paper's TDE + fractional-order fixed-time SMC (measurements only).
+* ``afxsmc``: RECONSTRUCTION of the family of ref. [41], adaptive non-singular fixed-time SMC
+  (nominal model).
+* ``aftfosmc``: RECONSTRUCTION of the family of ref. [42], adaptive fractional-order terminal
+  SMC (nominal model).
+* ``tdc``: classic time-delay control, TDE + PD target dynamics (measurements only).
+* ``tde-nftsmc``: TDE + nonsingular fast terminal SMC, Van/Ge/Ren 2016 structure
+  (measurements only).
+* ``ctc``: computed torque on a nominal model, an oracle when ``model_error = 0``.
+"""
 
 from __future__ import annotations
 
-from typing import Any
-
-from ..exceptions import ConfigError, unknown_choice
+from .aftfosmc import AFtFoSMC
+from .afxsmc import AFxSMC
 from .base import Controller, ControlOutput
+from .ctc import CTC
+from .model_based import ModelBasedController
+from .registry import (
+    CONTROLLERS,
+    controller_name,
+    controller_params,
+    load_controller_class,
+    make_controller,
+)
+from .tdc import TDC
+from .tde_nftsmc import TDENFTSMC
 from .tdefxfsmc import TDEFxFSMC
 
-__all__ = ["CONTROLLERS", "ControlOutput", "Controller", "TDEFxFSMC", "make_controller"]
-
-#: Controllers by CLI name.
-CONTROLLERS: dict[str, type[Controller]] = {TDEFxFSMC.name: TDEFxFSMC}
-
-
-def make_controller(name: str, **params: Any) -> Controller:
-    """Build the controller registered as ``name`` with parameter overrides."""
-    if name not in CONTROLLERS:
-        raise ConfigError(unknown_choice("controller", name, CONTROLLERS))
-    return CONTROLLERS[name](**params)
+__all__ = [
+    "CONTROLLERS",
+    "CTC",
+    "TDC",
+    "TDENFTSMC",
+    "AFtFoSMC",
+    "AFxSMC",
+    "ControlOutput",
+    "Controller",
+    "ModelBasedController",
+    "TDEFxFSMC",
+    "controller_name",
+    "controller_params",
+    "load_controller_class",
+    "make_controller",
+]

@@ -4,20 +4,36 @@ A controller is constructed from parameters only (never from a robot model) and 
 control instant, a :class:`~tdefx_pin.measurement.Measurement` and a
 :class:`~tdefx_pin.measurement.ReferenceSample`. To validate your own controller, subclass
 :class:`Controller`, declare ``PARAMS``, implement :meth:`Controller.reset` and
-:meth:`Controller.compute`.
+:meth:`Controller.compute`; run it with ``tdefx-sim ROBOT --controller my_module:MyClass`` (or
+``path/to/file.py:MyClass``), or pass an instance to :func:`tdefx_pin.simulate`.
+
+What a controller needs is declared on the class:
+
+* ``needs_model = False`` (default): measurements only (model-free, e.g. TDE-based laws).
+* ``needs_model = True``: the simulator calls :meth:`Controller.bind_nominal_model` with a
+  *nominal* Pinocchio model before :meth:`Controller.reset` -- a separate model built from the
+  URDF (see :mod:`tdefx_pin.nominal`), never the plant's objects. Model errors are the
+  controller's business (e.g. a ``model_error`` parameter, as in
+  :class:`~tdefx_pin.controllers.model_based.ModelBasedController`).
+* ``alpha_key``: if the law estimates the lumped term by TDE with a constant gain ᾱ (= M̄),
+  the name of that parameter; the simulator then logs the truth Ψ = q̈ − ᾱ⁻¹u beside the
+  controller's ``psi_hat``. Laws without TDE leave it ``None`` and return no ``psi_hat``.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..measurement import Measurement, ReferenceSample
 from ..parameters import ParamSpec, Value, resolve_params
+
+if TYPE_CHECKING:
+    import pinocchio as pin
 
 __all__ = ["ControlOutput", "Controller"]
 
@@ -45,17 +61,29 @@ class Controller(ABC):
         PARAMS: Declared parameters with defaults and valid ranges.
         alpha_key: Name of the parameter that is the TDE gain ᾱ, if the law has one (used by
             the simulator to compute the ground truth of Ψ in the controller's own convention).
+        needs_model: Whether the law is model-based: then :meth:`bind_nominal_model` is called
+            with a nominal model before every run.
     """
 
     name: ClassVar[str] = ""
     PARAMS: ClassVar[tuple[ParamSpec, ...]] = ()
     alpha_key: ClassVar[str | None] = None
+    needs_model: ClassVar[bool] = False
 
     def __init__(self, **params: Any) -> None:
         """Create the controller; unknown or out-of-range parameters raise ``ConfigError``."""
         self.params: dict[str, Value] = resolve_params(
             self.PARAMS, params, self.name or type(self).__name__
         )
+
+    def bind_nominal_model(self, model: pin.Model) -> None:
+        """Receive the nominal model of a model-based law (``needs_model = True``).
+
+        Called by :func:`tdefx_pin.simulate` before :meth:`reset`, with a model the controller
+        may keep and modify (it is built for this controller alone). The default stores it as
+        ``self.nominal_model``; override to derive what the law needs from it.
+        """
+        self.nominal_model = model
 
     @abstractmethod
     def reset(self, n_dof: int, dt: float, horizon: int) -> None:

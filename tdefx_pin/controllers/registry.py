@@ -1,0 +1,171 @@
+"""Controller names for ``--controller``, user plugins ``module:Class``, and their parameters.
+
+A controller is named either by its registered name (``tdc``) or as ``module:Class`` (an
+importable module) or ``path/to/file.py:Class`` (a Python file); the class must subclass
+:class:`~tdefx_pin.controllers.Controller`.
+
+Parameters come from ``[controller]`` tables (sidecar, ``--config``) and ``--set``. A plain
+key (``kp``) applies to every selected controller that declares it; ``name.key`` (``tdc.kp``,
+or a sub-table ``[controller.tdc]``) to that controller only, and wins over a plain key.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import inspect
+import sys
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+from ..exceptions import ConfigError, unknown_choice
+from .aftfosmc import AFtFoSMC
+from .afxsmc import AFxSMC
+from .base import Controller
+from .ctc import CTC
+from .tdc import TDC
+from .tde_nftsmc import TDENFTSMC
+from .tdefxfsmc import TDEFxFSMC
+
+__all__ = [
+    "CONTROLLERS",
+    "controller_name",
+    "controller_params",
+    "load_controller_class",
+    "make_controller",
+]
+
+#: Controllers by CLI name, in the order ``--compare`` runs them.
+CONTROLLERS: dict[str, type[Controller]] = {
+    cls.name: cls for cls in (TDEFxFSMC, AFxSMC, AFtFoSMC, TDC, TDENFTSMC, CTC)
+}
+
+
+def controller_name(cls: type[Controller]) -> str:
+    """The name a controller class is known by: its ``name``, else the class name."""
+    return cls.name or cls.__name__
+
+
+def load_controller_class(spec: str) -> type[Controller]:
+    """Resolve a registered name, ``module:Class`` or ``path/to/file.py:Class``.
+
+    Raises:
+        ConfigError: Unknown name, unimportable module or file, missing class, or a class
+            that is not a :class:`Controller`.
+    """
+    if spec in CONTROLLERS:
+        return CONTROLLERS[spec]
+    if ":" not in spec:
+        raise ConfigError(
+            unknown_choice("controller", spec, CONTROLLERS)
+            + " (or your own as module:Class or path/to/file.py:Class)"
+        )
+    where, _, cls_name = spec.rpartition(":")
+    module = _import(where, spec)
+    cls = getattr(module, cls_name, None)
+    if cls is None:
+        found = [k for k, v in vars(module).items() if _is_controller(v)]
+        raise ConfigError(
+            f"{where!r} has no class {cls_name!r}"
+            + (f". Controllers in it: {', '.join(sorted(found))}" if found else "")
+        )
+    if not _is_controller(cls):
+        raise ConfigError(
+            f"{spec!r} is not a controller: subclass tdefx_pin.Controller and implement "
+            "reset() and compute()"
+        )
+    return cls
+
+
+def _is_controller(obj: Any) -> bool:
+    return inspect.isclass(obj) and issubclass(obj, Controller) and not inspect.isabstract(obj)
+
+
+def _import(where: str, spec: str) -> Any:
+    path = Path(where)
+    if where.endswith(".py") or "/" in where or "\\" in where:
+        if not path.is_file():
+            raise ConfigError(f"controller file {where!r} (from {spec!r}) does not exist")
+        name = f"tdefx_user_{path.stem}_{abs(hash(str(path.resolve())))}"
+        if name in sys.modules:
+            return sys.modules[name]
+        module_spec = importlib.util.spec_from_file_location(name, path)
+        if module_spec is None or module_spec.loader is None:  # pragma: no cover
+            raise ConfigError(f"cannot import controller file {where!r}")
+        module = importlib.util.module_from_spec(module_spec)
+        sys.modules[name] = module
+        try:
+            module_spec.loader.exec_module(module)
+        except Exception as exc:
+            del sys.modules[name]
+            raise ConfigError(
+                f"importing controller file {where!r} failed: {type(exc).__name__}: {exc}"
+            ) from None
+        return module
+    try:
+        return importlib.import_module(where)
+    except ImportError as exc:
+        raise ConfigError(
+            f"cannot import controller module {where!r} (from {spec!r}): {exc}. "
+            "Give an importable module or a path to a .py file"
+        ) from None
+
+
+def controller_params(
+    cls: type[Controller],
+    *sections: Mapping[str, Any],
+    known: Iterable[type[Controller]] = (),
+) -> dict[str, Any]:
+    """The overrides in ``[controller]`` tables that apply to ``cls``, later tables winning.
+
+    Within one table a ``name.key`` entry (or a ``[controller.name]`` sub-table) wins over a
+    plain ``key``; across tables (sidecar, then ``--config``, then ``--set``) the later wins.
+
+    Args:
+        cls: The controller class being built.
+        *sections: ``[controller]`` tables, lowest precedence first: plain keys, ``name.key``
+            keys and ``name`` sub-tables.
+        known: Other controller classes whose keys are legitimate here (a plain key declared
+            by none of ``cls``, ``known`` and the registry is an error).
+
+    Raises:
+        ConfigError: A plain key no known controller declares, or an unknown key of ``cls``
+            under its own name.
+    """
+    own = controller_name(cls)
+    classes = {controller_name(c): c for c in (*CONTROLLERS.values(), *known, cls)}
+    all_keys = {s.name for c in classes.values() for s in c.PARAMS}
+    own_keys = {s.name for s in cls.PARAMS}
+    out: dict[str, Any] = {}
+    for section in sections:
+        plain: dict[str, Any] = {}
+        specific: dict[str, Any] = {}
+        for key, value in section.items():
+            if isinstance(value, Mapping):
+                if key not in classes:
+                    raise ConfigError(unknown_choice("[controller.NAME] table", key, classes))
+                if key == own:
+                    specific.update(value)
+                continue
+            name, dot, param = key.rpartition(".")
+            if dot:
+                if name not in classes:
+                    raise ConfigError(unknown_choice(f"controller in key {key!r}", name, classes))
+                if name == own:
+                    specific[param] = value
+            elif key in own_keys:
+                plain[key] = value
+            elif key not in all_keys:
+                raise ConfigError(unknown_choice("controller parameter", key, all_keys))
+        for key in specific:
+            if key not in own_keys:
+                raise ConfigError(unknown_choice(f"{own} parameter", key, own_keys))
+        out.update(plain)
+        out.update(specific)
+    return out
+
+
+def make_controller(name: str, **params: Any) -> Controller:
+    """Build the controller ``name`` (registered name or ``module:Class``) with overrides."""
+    return load_controller_class(name)(**params)

@@ -1,0 +1,86 @@
+"""TDE with nonsingular fast terminal sliding mode control (the structure of Van, Ge & Ren 2016).
+
+The structure (research notes ``baselines.md`` §3; the paper's numeric gains and exact
+first-stage reaching law could not be read, so the defaults here are our own)::
+
+    s    = ε + K1 sig^λ1(ε) + K2 sig^λ2(ε̇)                 1 < λ2 < 2,  λ1 > λ2
+    Ψ̂    = q̈(t−z) − ᾱ⁻¹ u(t−z)                               (TDE, same convention as the paper)
+    u_r  = −K3 sig^{1/2}(s) + ζ,     ζ̇ = −K4 sat(s/φ)         (super-twisting reaching law)
+    u    = ᾱ ( q̈_d − (K2 λ2)⁻¹ (1 + K1 λ1 |ε|^{λ1−1}) sig^{2−λ2}(ε̇) + u_r − Ψ̂ )
+
+so that ṡ = K2 λ2 |ε̇|^{λ2−1} (u_r + TDE error): the reaching term only has to dominate the TDE
+error. No negative power appears (λ1 − 1 > 0, 2 − λ2 > 0): the law is non-singular. ζ is
+integrated by explicit Euler over the control period; φ → 0 gives the textbook ``sign(s)``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..exceptions import ParameterError
+from ..measurement import Measurement, ReferenceSample
+from ..parameters import ParamSpec, per_joint
+from ._math import sat, sig
+from .base import Controller, ControlOutput
+
+__all__ = ["TDENFTSMC"]
+
+
+class TDENFTSMC(Controller):
+    """TDE + nonsingular fast terminal SMC with a super-twisting reaching law (model-free).
+
+    Defaults: ᾱ = 0.6 kg·m² (the paper's TDE gain); surface and reaching gains tuned to the
+    common settling-time target (README, "How the baselines are tuned").
+
+    Example:
+        >>> ctrl = TDENFTSMC(k3=20.0, k4=50.0)
+    """
+
+    name: ClassVar[str] = "tde-nftsmc"
+    alpha_key: ClassVar[str | None] = "alpha"
+    PARAMS: ClassVar[tuple[ParamSpec, ...]] = (
+        ParamSpec("alpha", 0.6, 0.0, None, per_joint=True, unit="kg m^2",
+                  doc="ᾱ = M̄ > 0, constant TDE inertia (scalar or per joint)"),
+        ParamSpec("k1", 1.0, 0.0, None, per_joint=True, doc="K1 > 0, surface gain of sig^λ1(ε)"),
+        ParamSpec("lambda1", 2.0, 1.0, None, doc="λ1 > λ2, surface exponent of ε"),
+        ParamSpec("k2", 8.834e-4, 0.0, None, per_joint=True,
+                  doc="K2 > 0, surface gain of sig^λ2(ε̇)"),
+        ParamSpec("lambda2", 1.5, 1.0, 2.0, doc="λ2, 1 < λ2 < 2, surface exponent of ε̇"),
+        ParamSpec("k3", 4380.0, 0.0, None, per_joint=True,
+                  doc="K3 > 0, super-twisting proportional gain"),
+        ParamSpec("k4", 2.563e5, 0.0, None, per_joint=True,
+                  doc="K4 > 0, super-twisting integral gain"),
+        ParamSpec("phi", 1e-3, 0.0, None, per_joint=True,
+                  doc="φ > 0, boundary layer of sign(s) in the integral term"),
+    )  # fmt: skip
+
+    def __init__(self, **params: Any) -> None:
+        """Create the controller; also checks λ1 > λ2 (the NFTSM surface needs it)."""
+        super().__init__(**params)
+        if not self.params["lambda1"] > self.params["lambda2"]:
+            raise ParameterError(
+                f"{self.name} needs lambda1 > lambda2, got lambda1 = {self.params['lambda1']:g}"
+                f" and lambda2 = {self.params['lambda2']:g}"
+            )
+
+    def reset(self, n_dof: int, dt: float, horizon: int) -> None:
+        """Broadcast the gains and zero the super-twisting integrator ζ."""
+        p = self.params
+        for key in ("alpha", "k1", "k2", "k3", "k4", "phi"):
+            setattr(self, f"_{key}", per_joint(p[key], n_dof, key, self.name))
+        self._dt = dt
+        self._zeta = np.zeros(n_dof)
+
+    def compute(self, meas: Measurement, ref: ReferenceSample) -> ControlOutput:
+        """One step of the law; ζ is advanced by one period after use."""
+        l1, l2 = float(self.params["lambda1"]), float(self.params["lambda2"])
+        eps, deps = meas.error, meas.derror
+        s = eps + self._k1 * sig(eps, l1) + self._k2 * sig(deps, l2)
+        psi_hat = meas.ddq - meas.u_prev / self._alpha
+        u_r = -self._k3 * sig(s, 0.5) + self._zeta
+        equivalent = (1.0 + self._k1 * l1 * np.abs(eps) ** (l1 - 1.0)) * sig(deps, 2.0 - l2)
+        accel = ref.ddq - equivalent / (self._k2 * l2) + u_r
+        self._zeta = self._zeta - self._dt * self._k4 * sat(s / self._phi)
+        return ControlOutput(u=self._alpha * (accel - psi_hat), psi_hat=psi_hat, s=s)
