@@ -16,10 +16,26 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
-from .controllers import CONTROLLERS, Controller, ControlOutput, TDEFxFSMC, make_controller
+from .bounds import FixedTimeBound, fixed_time_bound
+from .compare import Comparison, compare
+from .controllers import (
+    CONTROLLERS,
+    CTC,
+    TDC,
+    TDENFTSMC,
+    AFtFoSMC,
+    AFxSMC,
+    Controller,
+    ControlOutput,
+    ModelBasedController,
+    TDEFxFSMC,
+    load_controller_class,
+    make_controller,
+)
 from .exceptions import ConfigError, ParameterError, RobotLoadError, TdefxError
 from .fractional import FractionalOperator
 from .measurement import Measurement, ReferenceSample
+from .nominal import build_nominal_model, scaled_inertia
 from .references import ExponentialReference
 from .result import SimulationResult
 from .robot import Robot, available_robots, load_robot
@@ -29,13 +45,21 @@ from .simulator import simulate
 
 __all__ = [
     "CONTROLLERS",
+    "CTC",
     "SCENARIOS",
+    "TDC",
+    "TDENFTSMC",
+    "AFtFoSMC",
+    "AFxSMC",
+    "Comparison",
     "ConfigError",
     "ControlOutput",
     "Controller",
     "ExponentialReference",
+    "FixedTimeBound",
     "FractionalOperator",
     "Measurement",
+    "ModelBasedController",
     "ParameterError",
     "ReferenceSample",
     "Robot",
@@ -47,8 +71,13 @@ __all__ = [
     "TdefxError",
     "__version__",
     "available_robots",
+    "build_nominal_model",
+    "compare",
+    "fixed_time_bound",
+    "load_controller_class",
     "load_robot",
     "make_controller",
     "make_scenario",
+    "scaled_inertia",
     "simulate",
 ]

@@ -1,7 +1,19 @@
-"""Matplotlib figures of a result (imported lazily: matplotlib is an optional extra)."""
+"""Matplotlib figures of results, in the spirit of the paper's Figures 3–16.
+
+matplotlib is an optional extra (``pip install 'tdefx-pin[plot]'``) and is imported lazily.
+Figures are built with :class:`matplotlib.figure.Figure` directly (no pyplot state, no GUI
+backend): every function returns the figure and never calls ``show()``; save it with
+``fig.savefig("file.png")``.
+
+Layout: one column per joint; rows are joint position vs reference, tracking error, control
+torque and Ψ vs Ψ̂ (or the TDE error in a comparison). The error, torque and Ψ panels carry an
+inset zoomed on the "after transient" window, where the interesting part lives once a large
+initial error has been removed.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -9,31 +21,227 @@ import numpy as np
 if TYPE_CHECKING:
     from .result import SimulationResult
 
+__all__ = ["PANELS", "plot_comparison", "plot_result", "plot_tde"]
 
-def plot_result(result: SimulationResult, joints: list[int] | None = None) -> Any:
-    """Four stacked panels: ε, u, Ψ and Ψ̂, S, against time."""
+#: Panel rows a figure can have, in order.
+PANELS: tuple[str, ...] = ("q", "error", "u", "tde")
+
+_COLORS = {
+    "tdefxfsmc": "tab:red",
+    "afxsmc": "tab:blue",
+    "aftfosmc": "tab:green",
+    "tdc": "tab:purple",
+    "tde-nftsmc": "tab:orange",
+    "ctc": "tab:gray",
+}
+_SPARE = ("tab:brown", "tab:pink", "tab:olive", "tab:cyan")
+
+
+def _figure(rows: int, cols: int) -> Any:
     try:
-        import matplotlib.pyplot as plt
+        from matplotlib.figure import Figure
     except ImportError as exc:
         raise ImportError("plotting needs matplotlib: pip install 'tdefx-pin[plot]'") from exc
-    a = result.arrays
-    t = a["t"]
-    joints = list(range(a["u"].shape[1])) if joints is None else joints
-    fig, axes = plt.subplots(4, 1, sharex=True, figsize=(8, 9))
-    for j in joints:
-        axes[0].plot(t, a["error"][:, j], label=f"ε{j + 1}")
-        axes[1].plot(t, a["u"][:, j], label=f"u{j + 1}")
-        (line,) = axes[2].plot(t, a["psi"][:, j], label=f"Ψ{j + 1}")
-        axes[2].plot(t, a["psi_hat"][:, j], "--", color=line.get_color(), label=f"Ψ̂{j + 1}")
-        if np.isfinite(a["s"][:, j]).any():
-            axes[3].plot(t, a["s"][:, j], label=f"S{j + 1}")
-    labels = ("ε [rad]", "u [N·m]", "Ψ, Ψ̂ [rad/s²]", "S")
-    for ax, label in zip(axes, labels, strict=True):
-        ax.set_ylabel(label)
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right", fontsize="small")
-    axes[-1].set_xlabel("t [s]")
-    s = result.summary
-    fig.suptitle(f"{s.get('controller', '')} on {s.get('robot', '')} ({s.get('scenario', '')})")
-    fig.tight_layout()
+    fig = Figure(figsize=(5.2 * cols + 0.6, 2.6 * rows + 0.8), layout="constrained")
+    axes = np.atleast_2d(fig.subplots(rows, cols, sharex=True, squeeze=False))
+    return fig, axes
+
+
+def _colors(names: Sequence[str]) -> dict[str, str]:
+    spare = iter(_SPARE * (1 + len(names) // len(_SPARE)))
+    return {n: _COLORS.get(n) or next(spare) for n in names}
+
+
+def _window(result: SimulationResult) -> float:
+    return float(result.metrics.get("transient_window_s", [1.0])[0])
+
+
+def _inset(ax: Any, t0: float, t_end: float) -> Any:
+    """An inset over the upper right of ``ax`` for t >= t0 (None if there is no such range)."""
+    if not t_end > t0:
+        return None
+    inset = ax.inset_axes((0.42, 0.42, 0.55, 0.52))
+    inset.set_xlim(t0, t_end)
+    inset.tick_params(labelsize="x-small")
+    inset.grid(True, alpha=0.3)
+    inset.set_title(f"t ≥ {t0:g} s", fontsize="x-small", pad=2)
+    return inset
+
+
+def _autoscale_late(inset: Any, series: list[tuple[np.ndarray, np.ndarray]], t0: float) -> None:
+    values = [y[t >= t0] for t, y in series if (t >= t0).any()]
+    if not values:
+        return
+    lo = min(float(np.min(v)) for v in values)
+    hi = max(float(np.max(v)) for v in values)
+    pad = 0.08 * (hi - lo) if hi > lo else max(abs(hi), 1e-12)
+    inset.set_ylim(lo - pad, hi + pad)
+
+
+def _clip_outlier(ax: Any, series: list[tuple[np.ndarray, np.ndarray]], names: list[str]) -> None:
+    """If one run's peak is > 10x every other's, scale the axes to the others and say so."""
+    peaks = [float(np.max(np.abs(y))) if len(y) else 0.0 for _, y in series]
+    order = np.argsort(peaks)
+    top, second = int(order[-1]), int(order[-2])
+    if not peaks[top] > 10.0 * peaks[second] > 0:
+        return
+    rest = [y for i, (_, y) in enumerate(series) if i != top and len(y)]
+    lo, hi = min(float(np.min(y)) for y in rest), max(float(np.max(y)) for y in rest)
+    pad = 0.08 * (hi - lo)
+    ax.set_ylim(lo - pad, hi + pad)
+    t, y = series[top]
+    k = int(np.argmax(np.abs(y)))
+    ax.text(0.02, 0.04, f"{names[top]} off scale: peak {y[k]:.3g} N·m at t = {t[k]:.3g} s",
+            transform=ax.transAxes, fontsize="x-small", color="0.3")  # fmt: skip
+
+
+def _joint_names(result: SimulationResult, joints: list[int] | None) -> list[tuple[int, str]]:
+    names = result.summary.get("joint_names") or [
+        f"joint{j + 1}" for j in range(result.arrays["u"].shape[1])
+    ]
+    chosen = range(len(names)) if joints is None else joints
+    return [(j, f"{names[j]} (j{j + 1})") for j in chosen]
+
+
+def plot_result(
+    result: SimulationResult,
+    joints: list[int] | None = None,
+    panels: Sequence[str] = PANELS,
+) -> Any:
+    """One run: position vs reference, error, torque, Ψ vs Ψ̂; one column per joint.
+
+    Args:
+        result: A finished run.
+        joints: Joint indices to show (default: all).
+        panels: Which rows, any of :data:`PANELS`, in order.
+
+    Returns:
+        The matplotlib ``Figure``.
+    """
+    name = str(result.summary.get("controller", "run"))
+    return plot_comparison({name: result}, joints, panels, single=True)
+
+
+def plot_tde(result: SimulationResult, joints: list[int] | None = None) -> Any:
+    """Ψ (truth by RNEA) vs Ψ̂ (the controller's TDE) per joint (the paper's Figures 15–16)."""
+    return plot_result(result, joints, panels=("tde",))
+
+
+def plot_comparison(
+    results: Mapping[str, SimulationResult],
+    joints: list[int] | None = None,
+    panels: Sequence[str] = PANELS,
+    *,
+    single: bool = False,
+    title: str | None = None,
+) -> Any:
+    """Several runs of the same set-up overlaid, one colour per controller.
+
+    The ``tde`` row shows Ψ and Ψ̂ for a single run, and |Ψ − Ψ̂| (log scale) of every
+    controller that makes an estimate when there are several.
+
+    Args:
+        results: Runs by controller name, e.g. ``Comparison.results``.
+        joints: Joint indices to show (default: all).
+        panels: Which rows, any of :data:`PANELS`, in order.
+        single: Draw Ψ and Ψ̂ in the ``tde`` row (default when there is one result).
+        title: Figure title (default: robot and scenario).
+
+    Returns:
+        The matplotlib ``Figure``.
+    """
+    if not results:
+        raise ValueError("nothing to plot: no results")
+    unknown = [p for p in panels if p not in PANELS]
+    if unknown:
+        raise ValueError(f"unknown panel {unknown[0]!r}; choose from {', '.join(PANELS)}")
+    first = next(iter(results.values()))
+    cols = _joint_names(first, joints)
+    fig, axes = _figure(len(panels), len(cols))
+    colors = _colors(list(results))
+    t0 = _window(first)
+    t_end = float(max(r.arrays["t"][-1] for r in results.values() if len(r.arrays["t"])))
+    single = single or len(results) == 1
+    for c, (j, joint_label) in enumerate(cols):
+        for r, panel in enumerate(panels):
+            ax = axes[r, c]
+            _draw(ax, panel, results, colors, j, t0, t_end, single)
+            ax.grid(True, alpha=0.3)
+            if r == 0:
+                ax.set_title(joint_label, fontsize="medium")
+        axes[-1, c].set_xlabel("t [s]")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    if handles and not (single and panels[0] == "tde"):
+        fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 6),
+                   fontsize="small", frameon=False)  # fmt: skip
+    s = first.summary
+    fig.suptitle(
+        title
+        or f"{s.get('robot', '')}: scenario {s.get('scenario', '')}, dt = {s.get('dt', 0):g} s"
+        + (f", {next(iter(results))}" if single else ""),
+        fontsize="medium",
+    )
     return fig
+
+
+def _draw(
+    ax: Any,
+    panel: str,
+    results: Mapping[str, SimulationResult],
+    colors: Mapping[str, str],
+    j: int,
+    t0: float,
+    t_end: float,
+    single: bool,
+) -> None:
+    inset = None if panel == "q" or (panel == "tde" and not single) else _inset(ax, t0, t_end)
+    late: list[tuple[np.ndarray, np.ndarray]] = []
+    ref_drawn = False
+    for name, result in results.items():
+        a = result.arrays
+        t, color = a["t"], colors[name]
+        if panel == "q":
+            if not ref_drawn:
+                ax.plot(t, a["q_ref"][:, j], "k--", lw=1.2, label="reference")
+                ref_drawn = True
+            ax.plot(t, a["q"][:, j], color=color, lw=1.2, label=name)
+            ax.set_ylabel("position q [rad]")
+        elif panel == "error":
+            ax.plot(t, a["error"][:, j], color=color, lw=1.2, label=name)
+            if inset is not None:
+                inset.plot(t, a["error"][:, j], color=color, lw=1.0)
+            late.append((t, a["error"][:, j]))
+            ax.set_ylabel("tracking error ε [rad]")
+        elif panel == "u":
+            ax.plot(t, a["u"][:, j], color=color, lw=1.0, label=name)
+            if inset is not None:
+                inset.plot(t, a["u"][:, j], color=color, lw=0.8)
+            late.append((t, a["u"][:, j]))
+            ax.set_ylabel("torque u [N·m]")
+        elif panel == "tde":
+            provides = result.summary.get("controller_provides", {}).get("psi_hat", True)
+            if not provides:
+                continue
+            if single:
+                ax.plot(t, a["psi"][:, j], color="k", lw=1.4, label=r"$\Psi$ (truth, RNEA)")
+                ax.plot(
+                    t, a["psi_hat"][:, j], "--", color=color, lw=1.2, label=r"$\hat{\Psi}$ (TDE)"
+                )
+                if inset:
+                    inset.plot(t, a["psi"][:, j], color="k", lw=1.2)
+                    inset.plot(t, a["psi_hat"][:, j], "--", color=color, lw=1.0)
+                late += [(t, a["psi"][:, j]), (t, a["psi_hat"][:, j])]
+                ax.set_ylabel(r"$\Psi$, $\hat{\Psi}$ [rad/s²]")
+            else:
+                rows = t > 0
+                err = np.abs(a["psi"][rows, j] - a["psi_hat"][rows, j])
+                ax.semilogy(t[rows], np.maximum(err, 1e-12), color=color, lw=0.8, label=name)
+                ax.set_ylabel(r"TDE error $|\Psi - \hat{\Psi}|$ [rad/s²]")
+    if inset is not None:
+        _autoscale_late(inset, late, t0)
+    if panel == "u" and len(late) > 1:
+        _clip_outlier(ax, late, list(results))
+    if panel == "tde" and not ax.lines:
+        ax.text(0.5, 0.5, "no TDE estimate", ha="center", va="center", transform=ax.transAxes)
+    if panel == "tde" and single and ax.lines:
+        ax.legend(loc="lower right", fontsize="x-small")

@@ -15,7 +15,13 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
-from .controllers import CONTROLLERS
+from .controllers import (
+    CONTROLLERS,
+    Controller,
+    controller_name,
+    controller_params,
+    load_controller_class,
+)
 from .exceptions import ConfigError, TdefxError, unknown_choice
 from .measurement import ACCELERATION_SOURCES
 from .parameters import parse_value
@@ -46,7 +52,25 @@ def get_argument_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("robot", nargs="?", help="URDF path or example-robot-data name (e.g. ur5)")
     p.add_argument("--list", action="store_true", help="list loadable robot names and exit")
-    p.add_argument("--controller", default="tdefxfsmc", help=f"one of: {', '.join(CONTROLLERS)}")
+    p.add_argument("--controller", default="tdefxfsmc",
+                   help=f"one of: {', '.join(CONTROLLERS)}; or your own as module:Class or "
+                   "path/to/file.py:Class")  # fmt: skip
+    p.add_argument(
+        "--compare",
+        action="store_true",
+        help="run several controllers on the same set-up and print one table",
+    )
+    p.add_argument(
+        "--controllers",
+        metavar="A,B,C",
+        help="controllers of --compare (implies it; default: all built-in)",
+    )
+    p.add_argument(
+        "--plot",
+        type=Path,
+        metavar="FILE.png",
+        help="save positions, errors, torques and TDE as a figure (.png/.pdf/.svg)",
+    )
     p.add_argument("--scenario", default="uncertain", help=f"one of: {', '.join(SCENARIOS)}")
     p.add_argument("--duration", type=_float, help="simulated time [s] (default 10)")
     p.add_argument("--dt", type=_float, help="control period = TDE delay z [s] (default 1e-4)")
@@ -114,19 +138,28 @@ def _run(args: argparse.Namespace) -> int:
         return EXIT_OK
     if not args.robot:
         raise ConfigError("give a robot: a URDF path or an example-robot-data name (see --list)")
-    if args.controller not in CONTROLLERS:
-        raise ConfigError(unknown_choice("controller", args.controller, CONTROLLERS))
     if args.scenario not in SCENARIOS:
         raise ConfigError(unknown_choice("scenario", args.scenario, SCENARIOS))
-    ctrl_cls = CONTROLLERS[args.controller]
+    compare_mode = args.compare or args.controllers is not None
+    names = (
+        (args.controllers or ",".join(CONTROLLERS)).split(",")
+        if compare_mode
+        else [args.controller]
+    )
+    classes = [load_controller_class(n.strip()) for n in names if n.strip()]
+    _check_plot_path(args.plot)
     if args.out is not None and args.out.exists() and not args.out.is_dir():
         raise ConfigError(f"--out {str(args.out)!r} exists and is not a directory")
 
     robot = load_robot(args.robot)
     layers = dict(robot.settings)
-    if args.config is not None:
-        layers = merge(layers, read_toml(args.config))
-    layers = merge(layers, _split_sets(args.set, [s.name for s in ctrl_cls.PARAMS]))
+    config = read_toml(args.config) if args.config is not None else {}
+    layers = merge(layers, config)
+    prefixes = [(c, ("", f"{controller_name(c)}.")) for c in classes]
+    keys = [f"{pre}{spec.name}" for c, pres in prefixes for pre in pres for spec in c.PARAMS]
+    sets = _split_sets(args.set, list(dict.fromkeys(keys)))
+    layers = merge(layers, sets)
+    tables = [d.get("controller", {}) for d in (robot.settings, config, sets)]
     flags = {
         "duration": args.duration, "dt": args.dt, "log_every": args.log_every,
         "substeps": args.substeps, "acceleration": args.acceleration, "seed": args.seed,
@@ -134,11 +167,13 @@ def _run(args: argparse.Namespace) -> int:
     layers = merge(layers, {"simulation": {k: v for k, v in flags.items() if v is not None}})
     robot.settings = {k: v for k, v in layers.items() if k != "robot"}
 
-    from .controllers import make_controller
     from .simulator import simulate
 
-    controller = make_controller(args.controller, **layers.get("controller", {}))
+    controllers = [c(**controller_params(c, *tables, known=classes)) for c in classes]
     settings = SimulationSettings().updated(**layers.get("simulation", {}))
+    if compare_mode:
+        return _run_compare(args, robot, controllers, settings)
+    controller = controllers[0]
     progress = _ProgressBar() if sys.stdout.isatty() and not args.quiet else None
     result = simulate(robot, controller, args.scenario, settings, progress=progress)
     if progress is not None:
@@ -149,7 +184,50 @@ def _run(args: argparse.Namespace) -> int:
         print(format_summary(result))
         if args.out is not None:
             print(f"results written to {args.out}/summary.json and {args.out}/timeseries.npz")
+    _save_plot(args, result.plot)
     return EXIT_OK if result.status == "ok" else EXIT_STOPPED
+
+
+def _run_compare(
+    args: argparse.Namespace, robot: Any, controllers: list[Controller], settings: Any
+) -> int:
+    from .compare import compare, format_comparison
+
+    bar = _ProgressBar() if sys.stdout.isatty() and not args.quiet else None
+    progress = None if bar is None else (lambda name, done, total: bar(done, total))
+    comparison = compare(robot, controllers, args.scenario, settings, progress=progress)
+    if bar is not None:
+        bar.close()
+    if args.out is not None:
+        comparison.save(args.out)
+    if not args.quiet:
+        print(format_comparison(comparison))
+        if args.out is not None:
+            print(f"results written to {args.out}/compare.csv and {args.out}/<controller>/")
+    _save_plot(args, comparison.plot)
+    return EXIT_OK if comparison.status == "ok" else EXIT_STOPPED
+
+
+def _check_plot_path(path: Path | None) -> None:
+    if path is None:
+        return
+    if path.suffix.lower() not in (".png", ".pdf", ".svg"):
+        raise ConfigError(f"--plot {str(path)!r}: give a .png, .pdf or .svg file name")
+    if not path.parent.is_dir():
+        raise ConfigError(f"--plot {str(path)!r}: directory {str(path.parent)!r} does not exist")
+
+
+def _save_plot(args: argparse.Namespace, make_figure: Any) -> None:
+    if args.plot is None:
+        return
+    try:
+        make_figure().savefig(args.plot, dpi=110)
+    except ImportError as exc:
+        raise ConfigError(str(exc)) from None
+    except OSError as exc:
+        raise ConfigError(f"cannot write --plot {str(args.plot)!r}: {exc}") from None
+    if not args.quiet:
+        print(f"figure written to {args.plot}")
 
 
 class _ProgressBar:

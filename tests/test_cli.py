@@ -64,7 +64,10 @@ def test_set_and_config_override_the_sidecar(tmp_path):
 @pytest.mark.parametrize(
     "argv,needle",
     [
-        (["--controller", "pid"], "Valid choices: tdefxfsmc"),
+        (
+            ["--controller", "pid"],
+            "Valid choices: aftfosmc, afxsmc, ctc, tdc, tde-nftsmc, tdefxfsmc",
+        ),
         (["--scenario", "windy"], "Valid choices: nominal, uncertain"),
         (["--set", "kapa1=3"], "Did you mean 'kappa1'"),
         (["--set", "mu1=1.5"], "'mu1' = 1.5 is outside its valid range (0, 1)"),

@@ -1,0 +1,262 @@
+"""Several controllers on the same robot, scenario and settings: one table, one CSV.
+
+:func:`compare` runs each controller through :func:`tdefx_pin.simulate` with identical
+settings (same reference, initial state, scenario, seed) and returns a :class:`Comparison`.
+Its rows are controller × joint with the metrics of ``summary.json``; TDE columns are empty for
+laws that make no estimate of Ψ. On disk (``Comparison.save``)::
+
+    DIR/compare.csv                         one row per controller and joint
+    DIR/<controller>/summary.json           the usual contract files, one directory each
+    DIR/<controller>/timeseries.npz
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import logging
+import math
+import re
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .controllers import Controller
+from .exceptions import ConfigError
+from .result import SimulationResult
+from .robot import Robot
+from .scenarios import Scenario
+from .settings import SimulationSettings
+
+__all__ = ["COMPARE_COLUMNS", "COMPARE_FILE", "Comparison", "compare", "format_comparison"]
+
+log = logging.getLogger(__name__)
+
+COMPARE_FILE = "compare.csv"
+
+#: Metric columns of compare.csv (after ``controller``, ``joint``, ``status``), with the label
+#: and unit of the printed table. ``max_abs_torque_after_transient`` is taken on the logged
+#: rows; every other one is the summary.json metric of the same name.
+COMPARE_COLUMNS: tuple[tuple[str, str, str], ...] = (
+    ("rms_error", "RMS e", "rad"),
+    ("rms_error_after_transient", "RMS e late", "rad"),
+    ("max_abs_error", "max|e|", "rad"),
+    ("max_abs_error_after_transient", "max|e| late", "rad"),
+    ("settling_time", "settle", "s"),
+    ("max_abs_torque", "max|u|", "N m"),
+    ("max_abs_torque_after_transient", "max|u| late", "N m"),
+    ("torque_total_variation", "TV(u)", "N m"),
+    ("tde_rms_error", "TDE RMS", "rad/s^2"),
+    ("tde_rms_error_after_transient", "TDE RMS late", "rad/s^2"),
+)
+
+_TDE_COLUMNS = ("tde_rms_error", "tde_rms_error_after_transient")
+
+ProgressCallback = Callable[[str, int, int], None]
+
+
+@dataclass
+class Comparison:
+    """Results of several controllers on the same run set-up.
+
+    Attributes:
+        results: One result per controller, by a unique directory-safe name, in run order.
+    """
+
+    results: dict[str, SimulationResult] = field(default_factory=dict)
+
+    @property
+    def status(self) -> str:
+        """``"ok"`` if every run finished, else the first other status."""
+        for result in self.results.values():
+            if result.status != "ok":
+                return result.status
+        return "ok"
+
+    def rows(self) -> list[dict[str, Any]]:
+        """One dict per controller × joint: ``controller``, ``joint``, ``status`` + metrics."""
+        out = []
+        for name, result in self.results.items():
+            m, s = result.metrics, result.summary
+            provides_tde = s.get("controller_provides", {}).get("psi_hat", True)
+            late_torque = _late_torque(result)
+            for j, joint in enumerate(s["joint_names"]):
+                row: dict[str, Any] = {"controller": name, "joint": joint, "status": result.status}
+                for key, _, _ in COMPARE_COLUMNS:
+                    if key == "max_abs_torque_after_transient":
+                        value = late_torque[j]
+                    elif key in _TDE_COLUMNS and not provides_tde:
+                        value = None
+                    else:
+                        value = (m.get(key) or [None] * (j + 1))[j]
+                    row[key] = value
+                out.append(row)
+        return out
+
+    def to_csv(self) -> str:
+        """The rows as CSV text (empty cells for values that do not apply or do not exist)."""
+        buf = io.StringIO()
+        keys = ["controller", "joint", "status", *(k for k, _, _ in COMPARE_COLUMNS)]
+        writer = csv.DictWriter(buf, fieldnames=keys, lineterminator="\n")
+        writer.writeheader()
+        for row in self.rows():
+            writer.writerow({k: "" if row[k] is None else _csv_value(row[k]) for k in keys})
+        return buf.getvalue()
+
+    def save(self, directory: str | Path) -> Path:
+        """Write ``compare.csv`` and ``<controller>/summary.json`` + ``timeseries.npz``.
+
+        Raises:
+            ConfigError: If the directory cannot be created or written.
+        """
+        out = Path(directory)
+        for name, result in self.results.items():
+            result.save(out / name)
+        try:
+            (out / COMPARE_FILE).write_text(self.to_csv())
+        except OSError as exc:
+            raise ConfigError(
+                f"cannot write {out / COMPARE_FILE}: {exc.strerror or exc}; "
+                "choose a writable --out directory"
+            ) from None
+        return out
+
+    @classmethod
+    def load(cls, directory: str | Path) -> Comparison:
+        """Read a comparison written by :meth:`save` (order of ``compare.csv``)."""
+        d = Path(directory)
+        try:
+            with (d / COMPARE_FILE).open(newline="") as f:
+                names = list(dict.fromkeys(row["controller"] for row in csv.DictReader(f)))
+        except (OSError, KeyError) as exc:
+            raise ConfigError(f"cannot read a comparison from {str(d)!r}: {exc}") from None
+        return cls({name: SimulationResult.load(d / name) for name in names})
+
+    def plot(self, joints: list[int] | None = None) -> Any:
+        """Positions, errors, torques and TDE of every controller; returns the figure."""
+        from ._plotting import plot_comparison
+
+        return plot_comparison(self.results, joints)
+
+
+def _csv_value(v: Any) -> str:
+    return repr(float(v)) if isinstance(v, float) else str(v)
+
+
+def _late_torque(result: SimulationResult) -> list[float | None]:
+    """Max |u| over the logged rows with t >= the transient window's start."""
+    t, u = result.arrays["t"], result.arrays["u"]
+    start = result.metrics.get("transient_window_s", [math.inf])[0]
+    late = t >= start
+    if not late.any():
+        return [None] * u.shape[1]
+    return [float(v) for v in np.max(np.abs(u[late]), axis=0)]
+
+
+def _directory_name(controller: Controller, taken: set[str]) -> str:
+    base = re.sub(r"[^A-Za-z0-9_.-]+", "_", controller.name or type(controller).__name__)
+    name, k = base, 2
+    while name in taken:
+        name, k = f"{base}-{k}", k + 1
+    taken.add(name)
+    return name
+
+
+def compare(
+    robot: Robot,
+    controllers: Sequence[Controller],
+    scenario: str | Scenario = "uncertain",
+    settings: SimulationSettings | None = None,
+    *,
+    progress: ProgressCallback | None = None,
+    **simulate_kwargs: Any,
+) -> Comparison:
+    """Run every controller on the same set-up and collect the results.
+
+    Args:
+        robot: From :func:`tdefx_pin.load_robot`.
+        controllers: Controller instances, run in this order (each is reset by its run).
+        scenario: Scenario name or resolved :class:`~tdefx_pin.scenarios.Scenario`.
+        settings: Simulation settings shared by every run (default: the sidecar's).
+        progress: Called as ``progress(controller_name, step, total)`` during each run.
+        **simulate_kwargs: Passed to :func:`tdefx_pin.simulate` (``scenario_params``,
+            ``reference``, ``initial``, setting overrides such as ``duration=2.0``).
+
+    Raises:
+        ConfigError: No controller given.
+    """
+    from .simulator import simulate
+
+    if not controllers:
+        raise ConfigError("compare needs at least one controller")
+    taken: set[str] = set()
+    results: dict[str, SimulationResult] = {}
+    for controller in controllers:
+        name = _directory_name(controller, taken)
+        log.info("compare: running %s", name)
+        callback = None if progress is None else _bind(progress, name)
+        results[name] = simulate(
+            robot, controller, scenario, settings, progress=callback, **simulate_kwargs
+        )
+    return Comparison(results)
+
+
+def _bind(progress: ProgressCallback, name: str) -> Callable[[int, int], None]:
+    return lambda done, total: progress(name, done, total)
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, float):
+        if v == 0:
+            return "0"
+        return f"{v:.2e}" if abs(v) < 1e-2 or abs(v) >= 1e4 else f"{v:.4g}"
+    return str(v)
+
+
+def format_comparison(comparison: Comparison) -> str:
+    """The comparison as a text table (rows controller × joint), with the run set-up."""
+    first = next(iter(comparison.results.values()))
+    s, m = first.summary, first.metrics
+    window = m.get("transient_window_s", [0.0, 0.0])
+    header = [
+        f"compare on {s['robot']} ({s['n_dof']} DOF), scenario {s['scenario']}, "
+        f"dt = {s['dt']:g} s, duration {s['duration']:g} s",
+        f"late = t >= {window[0]:g} s; settle = last entry into |e| <= "
+        f"{m.get('settling_tolerance_rad', 0.01):g} rad; TV(u) = sum |u_k - u_k-1| over every "
+        "step; max|u| late on logged rows; — = not applicable",
+        "",
+    ]
+    rows = comparison.rows()
+    cols = [("controller", "controller", ""), ("joint", "joint", ""), *COMPARE_COLUMNS]
+    cells = [[_fmt(r[k]) for k, _, _ in cols] for r in rows]
+    titles = [label for _, label, _ in cols]
+    units = [f"[{u}]" if u else "" for _, _, u in cols]
+    widths = [
+        max(len(t), len(u), *(len(c[i]) for c in cells))
+        for i, (t, u) in enumerate(zip(titles, units, strict=True))
+    ]
+
+    def line(values: Sequence[str]) -> str:
+        left = [v.ljust(w) for v, w in zip(values[:2], widths[:2], strict=True)]
+        right = [v.rjust(w) for v, w in zip(values[2:], widths[2:], strict=True)]
+        return "  ".join(left + right).rstrip()
+
+    body = [line(titles), line(units)]
+    previous = None
+    for row, cell in zip(rows, cells, strict=True):
+        if previous is not None and row["controller"] != previous:
+            body.append("")
+        previous = row["controller"]
+        body.append(line(cell))
+    footer = [""]
+    for name, result in comparison.results.items():
+        if result.status != "ok":
+            d = result.summary.get("divergence") or {}
+            footer.append(f"{name}: {result.status} at t = {d.get('time', float('nan')):.4g} s "
+                          f"({d.get('cause', 'stopped')})")  # fmt: skip
+    return "\n".join(header + body + (footer if len(footer) > 1 else []))
