@@ -107,6 +107,7 @@ def plot_result(
     result: SimulationResult,
     joints: list[int] | None = None,
     panels: Sequence[str] = PANELS,
+    t_max: float | None = None,
 ) -> Any:
     """One run: position vs reference, error, torque, Ψ vs Ψ̂; one column per joint.
 
@@ -114,17 +115,20 @@ def plot_result(
         result: A finished run.
         joints: Joint indices to show (default: all).
         panels: Which rows, any of :data:`PANELS`, in order.
+        t_max: Right end of the main panels' time axis [s] (default: the whole run).
 
     Returns:
         The matplotlib ``Figure``.
     """
     name = str(result.summary.get("controller", "run"))
-    return plot_comparison({name: result}, joints, panels, single=True)
+    return plot_comparison({name: result}, joints, panels, single=True, t_max=t_max)
 
 
-def plot_tde(result: SimulationResult, joints: list[int] | None = None) -> Any:
+def plot_tde(
+    result: SimulationResult, joints: list[int] | None = None, t_max: float | None = None
+) -> Any:
     """Ψ (truth by RNEA) vs Ψ̂ (the controller's TDE) per joint (the paper's Figures 15–16)."""
-    return plot_result(result, joints, panels=("tde",))
+    return plot_result(result, joints, panels=("tde",), t_max=t_max)
 
 
 def plot_comparison(
@@ -134,6 +138,7 @@ def plot_comparison(
     *,
     single: bool = False,
     title: str | None = None,
+    t_max: float | None = None,
 ) -> Any:
     """Several runs of the same set-up overlaid, one colour per controller.
 
@@ -146,6 +151,8 @@ def plot_comparison(
         panels: Which rows, any of :data:`PANELS`, in order.
         single: Draw Ψ and Ψ̂ in the ``tde`` row (default when there is one result).
         title: Figure title (default: robot and scenario).
+        t_max: Right end of the main panels' time axis [s] (default: the whole run); the
+            insets always show the whole "after transient" window.
 
     Returns:
         The matplotlib ``Figure``.
@@ -170,6 +177,8 @@ def plot_comparison(
             if r == 0:
                 ax.set_title(joint_label, fontsize="medium")
         axes[-1, c].set_xlabel("t [s]")
+    if t_max is not None:
+        axes[0, 0].set_xlim(0.0, t_max)
     handles, labels = axes[0, 0].get_legend_handles_labels()
     if handles and not (single and panels[0] == "tde"):
         fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 6),
