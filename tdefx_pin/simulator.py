@@ -136,7 +136,8 @@ def simulate(
     alpha = _truth_alpha(controller, n)
     q_neutral = pin.neutral(model)
     plant.reset(q0, dq0)
-    _warn_tde_condition(plant, q0, alpha)
+    if controller.alpha_key is not None:  # laws without TDE have no ᾱ to check
+        _warn_tde_condition(plant, q0, alpha)
 
     rows = math.ceil(steps / every)
     nq = model.nq

@@ -100,8 +100,10 @@ def test_controller_params_precedence():
 def test_example_controller_runs_through_the_cli(tmp_path, capsys):
     out = tmp_path / "mine"
     argv = [str(TWO_LINK), "--controller", f"{EXAMPLE}:PDTDE", "--set", "kp=400",
-            "--set", "kd=40", "--duration", "1.2", "--out", str(out)]  # fmt: skip
+            "--set", "kd=40", "--duration", "1.2", "--out", str(out),
+            "--plot", str(tmp_path / "mine.svg")]  # fmt: skip
     assert main(argv) == 0
+    assert (tmp_path / "mine.svg").read_text().startswith("<?xml")
     s = json.loads((out / "summary.json").read_text())
     assert s["controller"] == "pd-tde" and s["parameters"]["controller"]["kp"] == 400.0
     assert s["controller_provides"]["psi_hat"] is True  # its TDE is scored against the truth
