@@ -294,7 +294,7 @@ def report(runs: dict[str, tp.Comparison], wall: float, made: dict[str, str], du
         "- **TDE quality** (Figures 15–16): TDEFxFSMC's TDE RMS error after the transient is "
         f"{' / '.join(f(x) for x in m['tde_rms_error_after_transient'])} rad/s², relative "
         f"{' / '.join(f(x) for x in m['tde_relative_error'])} over the run; the TDE stability "
-        f"condition max ‖I − M⁻¹ᾱ‖ = {f(m['tde_condition_max'])} < 1 holds.\n"
+        f"condition max ρ(I − M⁻¹ᾱ) = {f(m['tde_condition_max'])} < 1 holds.\n"
     )
 
     w("## Settling time against the fixed-time bound (SPEC §7)\n")

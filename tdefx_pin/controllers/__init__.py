@@ -20,6 +20,7 @@ from .ctc import CTC
 from .model_based import ModelBasedController
 from .registry import (
     CONTROLLERS,
+    build_controller,
     controller_name,
     controller_params,
     load_controller_class,
@@ -40,6 +41,7 @@ __all__ = [
     "Controller",
     "ModelBasedController",
     "TDEFxFSMC",
+    "build_controller",
     "controller_name",
     "controller_params",
     "load_controller_class",

@@ -75,6 +75,11 @@ class Controller(ABC):
         self.params: dict[str, Value] = resolve_params(
             self.PARAMS, params, self.name or type(self).__name__
         )
+        #: Where each parameter value came from: "default" or "given" (set by a caller that
+        #: derives values, e.g. "proposed" for a model-based ᾱ proposal).
+        self.param_sources: dict[str, str] = {
+            s.name: "given" if s.name in params else "default" for s in self.PARAMS
+        }
 
     def bind_nominal_model(self, model: pin.Model) -> None:
         """Receive the nominal model of a model-based law (``needs_model = True``).

@@ -17,7 +17,7 @@ import inspect
 import sys
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..exceptions import ConfigError, unknown_choice
 from .aftfosmc import AFtFoSMC
@@ -28,8 +28,12 @@ from .tdc import TDC
 from .tde_nftsmc import TDENFTSMC
 from .tdefxfsmc import TDEFxFSMC
 
+if TYPE_CHECKING:
+    from ..robot import Robot
+
 __all__ = [
     "CONTROLLERS",
+    "build_controller",
     "controller_name",
     "controller_params",
     "load_controller_class",
@@ -166,6 +170,51 @@ def controller_params(
     return out
 
 
-def make_controller(name: str, **params: Any) -> Controller:
-    """Build the controller ``name`` (registered name or ``module:Class``) with overrides."""
-    return load_controller_class(name)(**params)
+def build_controller(
+    cls: type[Controller],
+    params: Mapping[str, Any],
+    robot: Robot | None = None,
+    reference: str | None = None,
+) -> Controller:
+    """``cls(**params)``; with a robot, a TDE gain ᾱ not in ``params`` is proposed for it.
+
+    The proposal comes from the robot's true model (:func:`tdefx_pin.arm_defaults.propose_alpha`
+    over the reference and sampled poses; ``param_sources`` records ``"proposed"``). The
+    controller itself never sees the robot.
+
+    Args:
+        cls: The controller class.
+        params: Resolved parameter overrides (e.g. from :func:`controller_params`).
+        robot: The robot the controller will run on, for the ᾱ proposal.
+        reference: Generic reference kind the ᾱ proposal samples (default: the robot's).
+    """
+    key = cls.alpha_key
+    if robot is None or key is None or key in params:
+        return cls(**params)
+    from ..arm_defaults import propose_alpha, robot_motion, sample_poses
+
+    duration = float(robot.settings.get("simulation", {}).get("duration", 10.0))
+    ref, _ = robot_motion(robot, reference)
+    proposal = propose_alpha(robot, sample_poses(robot, ref, duration))
+    ctrl = cls(**params, **{key: tuple(float(a) for a in proposal.alpha)})
+    ctrl.param_sources[key] = "proposed"
+    return ctrl
+
+
+def make_controller(
+    name: str, robot: Robot | None = None, reference: str | None = None, **params: Any
+) -> Controller:
+    """Build the controller ``name`` (registered name or ``module:Class``).
+
+    Args:
+        name: A key of :data:`CONTROLLERS`, ``module:Class`` or ``path/to/file.py:Class``.
+        robot: If given, the robot's ``[controller]`` table (plain keys it declares, its own
+            ``[controller.NAME]`` sub-table) fills parameters not in ``params``, and a TDE
+            gain ᾱ still unset is proposed from the robot's true model (:func:`build_controller`).
+        reference: Generic reference kind the ᾱ proposal samples (default: the robot's).
+        **params: Parameter overrides by name.
+    """
+    cls = load_controller_class(name)
+    if robot is not None:
+        params = {**controller_params(cls, robot.settings.get("controller", {})), **params}
+    return build_controller(cls, params, robot, reference)
