@@ -18,8 +18,16 @@ from typing import Any
 
 from . import __version__
 from .arm_defaults import MOTIONS
-from .controllers import CONTROLLERS
-from .exceptions import ConfigError, TdefxError, unknown_choice
+from .compare import COMPARE_FILE
+from .controllers import (
+    CONTROLLERS,
+    Controller,
+    build_controller,
+    controller_name,
+    controller_params,
+    load_controller_class,
+)
+from .exceptions import ConfigError, TdefxError
 from .measurement import ACCELERATION_SOURCES
 from .overrides import split_sets
 from .report import format_summary
@@ -50,7 +58,25 @@ def get_argument_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("robot", nargs="?", help="URDF path or example-robot-data name (e.g. ur5)")
     p.add_argument("--list", action="store_true", help="list loadable robot names and exit")
-    p.add_argument("--controller", default="tdefxfsmc", help=f"one of: {', '.join(CONTROLLERS)}")
+    p.add_argument("--controller", default="tdefxfsmc",
+                   help=f"one of: {', '.join(CONTROLLERS)}; or your own as module:Class or "
+                   "path/to/file.py:Class")  # fmt: skip
+    p.add_argument(
+        "--compare",
+        action="store_true",
+        help="run several controllers on the same set-up and print one table",
+    )
+    p.add_argument(
+        "--controllers",
+        metavar="A,B,C",
+        help="controllers of --compare (implies it; default: all built-in)",
+    )
+    p.add_argument(
+        "--plot",
+        type=Path,
+        metavar="FILE.png",
+        help="save positions, errors, torques and TDE as a figure (.png/.pdf/.svg)",
+    )
     p.add_argument(
         "--scenario",
         default="uncertain",
@@ -123,10 +149,17 @@ def _run(args: argparse.Namespace) -> int:
         return EXIT_OK
     if not args.robot:
         raise ConfigError("give a robot: a URDF path or an example-robot-data name (see --list)")
-    if args.controller not in CONTROLLERS:
-        raise ConfigError(unknown_choice("controller", args.controller, CONTROLLERS))
+    compare_mode = args.compare or args.controllers is not None
+    names = (
+        (args.controllers or ",".join(CONTROLLERS)).split(",")
+        if compare_mode
+        else [args.controller]
+    )
+    classes = [load_controller_class(n.strip()) for n in names if n.strip()]
     parse_scenario_names(args.scenario)  # fail early, before loading the robot
-    ctrl_cls = CONTROLLERS[args.controller]
+    if compare_mode and (args.meshcat or args.html is not None):
+        raise ConfigError("--meshcat and --html show one run: drop them or --compare")
+    _check_plot_path(args.plot)
     if args.out is not None:
         _prepare_out(args.out, args.force)
     _check_viewer_flags(args)
@@ -134,9 +167,13 @@ def _run(args: argparse.Namespace) -> int:
     lock = None if args.lock is None else [j.strip() for j in args.lock.split(",") if j.strip()]
     robot = load_robot(args.robot, lock=lock)
     layers = dict(robot.settings)
-    if args.config is not None:
-        layers = merge(layers, read_toml(args.config))
-    layers = merge(layers, _split_sets(args.set, [s.name for s in ctrl_cls.PARAMS]))
+    config = read_toml(args.config) if args.config is not None else {}
+    layers = merge(layers, config)
+    prefixes = [(c, ("", f"{controller_name(c)}.")) for c in classes]
+    keys = [f"{pre}{spec.name}" for c, pres in prefixes for pre in pres for spec in c.PARAMS]
+    sets = _split_sets(args.set, list(dict.fromkeys(keys)))
+    layers = merge(layers, sets)
+    tables = [d.get("controller", {}) for d in (robot.settings, config, sets)]
     flags = {
         "duration": args.duration, "dt": args.dt, "log_every": args.log_every,
         "substeps": args.substeps, "acceleration": args.acceleration, "seed": args.seed,
@@ -144,11 +181,16 @@ def _run(args: argparse.Namespace) -> int:
     layers = merge(layers, {"simulation": {k: v for k, v in flags.items() if v is not None}})
     robot.settings = {k: v for k, v in layers.items() if k != "robot"}
 
-    from .controllers import make_controller
     from .simulator import simulate
 
-    controller = make_controller(args.controller, robot=robot, reference=args.reference)
+    controllers = [
+        build_controller(c, controller_params(c, *tables, known=classes), robot, args.reference)
+        for c in classes
+    ]
     settings = SimulationSettings().updated(**layers.get("simulation", {}))
+    if compare_mode:
+        return _run_compare(args, robot, controllers, settings)
+    controller = controllers[0]
     progress = _ProgressBar() if sys.stdout.isatty() and not args.quiet else None
     result = simulate(
         robot, controller, args.scenario, settings, reference=args.reference, progress=progress
@@ -161,16 +203,60 @@ def _run(args: argparse.Namespace) -> int:
         print(format_summary(result))
         if args.out is not None:
             print(f"results written to {args.out}/summary.json and {args.out}/timeseries.npz")
+    _save_plot(args, result.plot)
     if args.meshcat or args.html is not None:
         _view(args, robot, result)
     return EXIT_OK if result.status == "ok" else EXIT_STOPPED
+
+
+def _run_compare(
+    args: argparse.Namespace, robot: Robot, controllers: list[Controller], settings: Any
+) -> int:
+    from .compare import compare, format_comparison
+
+    bar = _ProgressBar() if sys.stdout.isatty() and not args.quiet else None
+    progress = None if bar is None else (lambda name, done, total: bar(done, total))
+    comparison = compare(robot, controllers, args.scenario, settings, progress=progress,
+                         reference=args.reference)  # fmt: skip
+    if bar is not None:
+        bar.close()
+    if args.out is not None:
+        comparison.save(args.out)
+    if not args.quiet:
+        print(format_comparison(comparison))
+        if args.out is not None:
+            print(f"results written to {args.out}/compare.csv and {args.out}/<controller>/")
+    _save_plot(args, comparison.plot)
+    return EXIT_OK if comparison.status == "ok" else EXIT_STOPPED
+
+
+def _check_plot_path(path: Path | None) -> None:
+    if path is None:
+        return
+    if path.suffix.lower() not in (".png", ".pdf", ".svg"):
+        raise ConfigError(f"--plot {str(path)!r}: give a .png, .pdf or .svg file name")
+    if not path.parent.is_dir():
+        raise ConfigError(f"--plot {str(path)!r}: directory {str(path.parent)!r} does not exist")
+
+
+def _save_plot(args: argparse.Namespace, make_figure: Any) -> None:
+    if args.plot is None:
+        return
+    try:
+        make_figure().savefig(args.plot, dpi=110)
+    except ImportError as exc:
+        raise ConfigError(str(exc)) from None
+    except OSError as exc:
+        raise ConfigError(f"cannot write --plot {str(args.plot)!r}: {exc}") from None
+    if not args.quiet:
+        print(f"figure written to {args.plot}")
 
 
 def _prepare_out(out: Path, force: bool) -> None:
     """Check before the run that ``out`` can take the results (nothing computed is lost)."""
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {str(out)!r} exists and is not a directory")
-    old = [f for f in (SUMMARY_FILE, TIMESERIES_FILE) if (out / f).exists()]
+    old = [f for f in (SUMMARY_FILE, TIMESERIES_FILE, COMPARE_FILE) if (out / f).exists()]
     if old and not force:
         raise ConfigError(
             f"--out {str(out)!r} already holds the results of a run ({', '.join(old)}); "

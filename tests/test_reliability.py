@@ -72,7 +72,7 @@ BAD_ARGS = [
     (["--set", "alpha=0.1,0.2,0.3"], "3 values but the robot has 2 joints"),
     (["--set", "nosuchkey=1"], "Valid choices:"),
     (["--set", "alpha"], "KEY=VALUE"),
-    (["--controller", "pid"], "Valid choices: tdefxfsmc"),
+    (["--controller", "pid"], "Valid choices: aftfosmc, afxsmc, ctc, tdc, tde-nftsmc, tdefxfsmc"),
     (["--scenario", "windy"], "Valid choices:"),
     (["--lock", "elbow"], "Valid choices: joint1, joint2"),
     (["--config", "/nonexistent.toml"], "does not exist"),

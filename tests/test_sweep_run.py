@@ -194,7 +194,10 @@ def test_cli_runs_a_sweep(tmp_path, capsys):
         (["--backend", "mpi"], "Valid choices: dask, process, serial"),
         (["--scheduler", "tcp://x:1"], "--scheduler is for --backend dask"),
         (["--workers", "0"], "--workers must be >= 1"),
-        (["--controller", "pid"], "Valid choices: tdefxfsmc"),
+        (
+            ["--controller", "pid"],
+            "Valid choices: aftfosmc, afxsmc, ctc, tdc, tde-nftsmc, tdefxfsmc",
+        ),
     ],
 )
 def test_bad_input_exits_2_with_one_line(tmp_path, capsys, args, needle):
@@ -265,3 +268,16 @@ def test_repetitions_differ_only_by_their_seed(tmp_path):
     r0, r1 = a["r0000"], a["r0001"]
     assert r0["seed"] != r1["seed"]
     assert r0["tde_rms_error"] != r1["tde_rms_error"]  # the noise follows the run's seed
+
+
+def test_varied_controller_gains_reach_the_controller_over_the_sidecar(tmp_path):
+    """two_link.toml sets the paper's gains in [controller.tdefxfsmc]; --vary must win."""
+    out = tmp_path / "v"
+    argv = [str(TWO_LINK), "--duration", "0.01", "--out", str(out), "--backend", "serial",
+            "--vary", "mu1=0.5,0.95", "--quiet"]  # fmt: skip
+    assert main(argv) == 0
+    used = sorted(
+        json.loads(p.read_text())["parameters"]["controller"]["mu1"]
+        for p in (out / "runs").glob("*/summary.json")
+    )
+    assert used == [0.5, 0.95]

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..controllers import CONTROLLERS
+from ..controllers import CONTROLLERS, controller_params
 from ..exceptions import ConfigError, unknown_choice
 from ..overrides import route_overrides
 from ..references import reference_from_config
@@ -180,7 +180,11 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
         layers = merge(base, route_overrides(run.values.items(), ctrl_keys, "--vary"))
         full = merge(robot.settings, layers)
         try:
-            ctrl_cls(**full.get("controller", {}))
+            ctrl_cls(
+                **controller_params(
+                    ctrl_cls, robot.settings.get("controller", {}), layers.get("controller", {})
+                )
+            )
             SimulationSettings().updated(**full.get("simulation", {}))
             make_scenario(spec.scenario, n, full.get("scenario", {}))
         except ConfigError as exc:

@@ -112,7 +112,7 @@ def run_task(task: RunTask) -> RunOutcome:
     start = time.perf_counter()
     worker = f"{socket.gethostname()}:{os.getpid()}"
     try:
-        from ..controllers import make_controller
+        from ..controllers import build_controller, controller_params, load_controller_class
         from ..settings import SimulationSettings
         from ..simulator import simulate
         from ..toml_files import merge
@@ -122,7 +122,13 @@ def run_task(task: RunTask) -> RunOutcome:
         robot = dataclasses.replace(
             base, settings={k: v for k, v in layers.items() if k != "robot"}
         )
-        controller = make_controller(task.controller, robot=robot, reference=task.reference)
+        # Sidecar and sweep layers stay separate tables so a varied plain key (``mu1``) wins
+        # over the sidecar's ``[controller.NAME]`` sub-table, as in tdefx-sim.
+        cls = load_controller_class(task.controller)
+        params = controller_params(
+            cls, base.settings.get("controller", {}), task.layers.get("controller", {})
+        )
+        controller = build_controller(cls, params, robot, task.reference)
         settings = SimulationSettings().updated(
             **{**layers.get("simulation", {}), "seed": task.seed}
         )
