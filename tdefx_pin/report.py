@@ -69,14 +69,18 @@ def format_summary(result: SimulationResult) -> str:
     if s.get("locked_joints"):
         locked = ", ".join(f"{k} = {v:.4g}" for k, v in s["locked_joints"].items())
         lines.append(f"locked joints: {locked}")
-    lines += [
-        f"TDE stability max rho(I - M^-1 alpha) along the run: "
-        f"{_fmt(m.get('tde_condition_max'))}  (must stay < 1)",
+    if m.get("tde_condition_max") is not None:
+        lines.append(
+            f"TDE stability max rho(I - M^-1 alpha) along the run: "
+            f"{_fmt(m.get('tde_condition_max'))}  (must stay < 1)"
+        )
+    lines.append(
         f"RNEA consistency residual: {_fmt(m.get('rnea_residual'))} N m"
-        f"  (relative {_fmt(m.get('rnea_residual_relative'))})",
-        f"singular-term guard acted in {m.get('guard_activations', 0)} steps",
-        f"wall time {m['wall_time_s']:.2f} s, {_fmt(steps)} control steps/s",
-    ]
+        f"  (relative {_fmt(m.get('rnea_residual_relative'))})"
+    )
+    if "guard_activations" in m:
+        lines.append(f"singular-term guard acted in {m['guard_activations']} steps")
+    lines.append(f"wall time {m['wall_time_s']:.2f} s, {_fmt(steps)} control steps/s")
     if any(m.get("saturated_steps") or ()):
         per = {k: " / ".join(_fmt(v) for v in m[k]) for k in
                ("torque_limit", "saturated_steps", "max_abs_torque_commanded")}  # fmt: skip

@@ -175,7 +175,11 @@ def simulate(
             np.maximum(torque_peak, np.abs(u), out=torque_peak)
             if k % every == 0:
                 psi, residual = plant.lumped_truth(q, v, a, u, t, alpha, act.reported)
-                cond = plant.tde_condition(q, alpha * actuators.effectiveness(t), t)
+                cond = (
+                    plant.tde_condition(q, alpha * actuators.effectiveness(t), t)
+                    if controller.alpha_key is not None
+                    else 0.0  # no TDE: no condition (the metric is null)
+                )
                 for key, value in (
                     ("t", t), ("q", q), ("q_ref", ref.q), ("dq", v), ("dq_ref", dx),
                     ("ddq", a), ("ddq_meas", meas.ddq), ("u", u), ("psi", psi),
@@ -226,6 +230,11 @@ def simulate(
         effort_limit=robot.effort_limit,
     )
     metrics.update(actuators.diagnostics())
+    if controller.alpha_key is None:
+        metrics["tde_condition_max"] = None
+    if not provides["psi_hat"]:  # no estimate: TDE errors would just be |Ψ|
+        for key in [k for k in metrics if k.startswith("tde_") and k != "tde_condition_max"]:
+            metrics[key] = [None] * n
     over = [
         name
         for name, ratio in zip(robot.joint_names, metrics["torque_to_effort_ratio"], strict=True)

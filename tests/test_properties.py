@@ -53,6 +53,28 @@ def test_tdefxfsmc_is_finite_for_any_valid_input(params, steps):
     assert ctrl.diagnostics()["guard_activations"] <= len(steps)
 
 
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    name=st.sampled_from(sorted(tp.CONTROLLERS)),
+    data=st.data(),
+    steps=st.lists(step, min_size=1, max_size=4),
+)
+def test_every_controller_is_finite_for_any_valid_input(two_link, name, data, steps):
+    cls = tp.CONTROLLERS[name]
+    ctrl = cls(**data.draw(params_for(cls)))
+    if cls.needs_model:
+        from tdefx_pin.nominal import build_nominal_model
+
+        ctrl.bind_nominal_model(build_nominal_model(two_link))
+    ctrl.reset(N, H, 100)
+    q = np.array([0.3, -0.2])
+    for k, (eps, deps, ddq, u_prev, ddq_d) in enumerate(steps):
+        meas = Measurement(k * H, q + eps, deps, ddq, eps, deps, u_prev)
+        out = ctrl.compute(meas, ReferenceSample(q, np.zeros(N), ddq_d))
+        for arr in (out.u, out.psi_hat, out.s):
+            assert arr is None or np.all(np.isfinite(arr)), (name, eps, deps)
+
+
 @settings(max_examples=25, deadline=None)
 @given(
     q0=st.tuples(st.floats(-math.pi, math.pi), st.floats(-math.pi, math.pi)),

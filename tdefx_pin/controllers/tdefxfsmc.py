@@ -25,24 +25,14 @@ from __future__ import annotations
 from typing import Any, ClassVar
 
 import numpy as np
-from numpy.typing import NDArray
 
 from ..fractional import FractionalOperator
 from ..measurement import Measurement, ReferenceSample
 from ..parameters import ParamSpec, per_joint
+from ._math import SIG_CEILING, sig
 from .base import Controller, ControlOutput
 
 __all__ = ["TDEFxFSMC"]
-
-
-#: Ceiling on |sig^p(x)|: with exponents > 1 a diverging state would overflow to inf.
-SIG_CEILING = 1e100
-
-
-def sig(x: NDArray[np.float64], p: float) -> NDArray[np.float64]:
-    """``|x|^p sign(x)``, element-wise, with magnitude capped at :data:`SIG_CEILING`."""
-    with np.errstate(over="ignore"):
-        return np.minimum(np.abs(x) ** p, SIG_CEILING) * np.sign(x)
 
 
 def _gain(name: str, default: float, doc: str) -> ParamSpec:
