@@ -26,7 +26,9 @@ from typing import Any
 import numpy as np
 
 from tdefx_pin import __version__
+from tdefx_pin.bounds import fixed_time_bound
 from tdefx_pin.controllers import CONTROLLERS, TDEFxFSMC
+from tdefx_pin.controllers._math import sig
 from tdefx_pin.exceptions import TdefxError
 from tdefx_pin.metrics import settling_time
 from tdefx_pin.sweep import Axis, SweepSpec, parse_axis, read_rows, run_sweep
@@ -38,24 +40,14 @@ LATE_TIMES = (1.0, 2.0, 5.0, 10.0, 15.0)  # [s]: max |ε| from these times on
 PAPER = dict(TDEFxFSMC().params)
 
 
-def fixed_time_bound(p: dict[str, Any], n: int, omega: float = 1.0) -> dict[str, float]:
-    """T1, T2, T3 and T of SPEC §7 (paper §3) for gains ``p`` on ``n`` joints, 0 < ω < 1.
+def paper_bound(p: dict[str, Any], n: int) -> dict[str, float]:
+    """T1, T2, T3 and T of SPEC §7 (:func:`tdefx_pin.bounds.fixed_time_bound`) at ω → 1.
 
     T1 ∝ 1/ω and T2, T3 do not depend on ω, so ω → 1 gives the smallest bound the theorem
     allows; the paper does not fix ω.
     """
-
-    def pair(a1: float, a2: float, l1: float, l2: float) -> float:
-        k1 = a1 * 2 ** ((l1 + 1) / 2)
-        k2 = a2 * n ** ((1 - l2) / 2) * 2 ** ((l2 + 1) / 2)
-        return 1 / (k1 * (1 - (l1 + 1) / 2)) + 1 / (k2 * ((l2 + 1) / 2 - 1))
-
-    k1 = p["kbar1"] * 2 ** ((p["mu1"] + 1) / 2)
-    k2 = p["kbar2"] * n ** ((1 - p["mu2"]) / 2) * 2 ** ((p["mu2"] + 1) / 2)
-    t1 = 2 / (k1 * omega * (1 - p["mu1"])) + 2 / (k2 * omega * (p["mu2"] - 1))
-    t2 = pair(p["k1"], p["k2"], p["lambda1"], p["lambda2"])
-    t3 = pair(p["kappa1"], p["kappa2"], p["varsigma1"], p["varsigma2"])
-    return {"T1": t1, "T2": t2, "T3": t3, "T": t1 + t2 + t3}
+    b = fixed_time_bound(p, n, omega=1.0 - 1e-12)
+    return {"T1": b.t1, "T2": b.t2, "T3": b.t3, "T": b.total}
 
 
 def run(spec: SweepSpec, out: Path, args: argparse.Namespace) -> list[dict[str, str]]:
@@ -72,10 +64,6 @@ def run(spec: SweepSpec, out: Path, args: argparse.Namespace) -> list[dict[str, 
 
 def _f(text: str) -> float:
     return float(text) if text else math.nan
-
-
-def sig(x: np.ndarray, p: float) -> np.ndarray:
-    return np.abs(x) ** p * np.sign(x)
 
 
 def surface_e(a: dict[str, np.ndarray]) -> np.ndarray:
@@ -498,7 +486,7 @@ def main() -> None:
     print("cross-check of the tail (4 short serial runs)")
     checks = cross_check()
     wall = time.perf_counter() - start
-    bound = fixed_time_bound(PAPER, n=2)
+    bound = paper_bound(PAPER, n=2)
     plot(ft, zs, bound, args)
     write_doc(ft, zs, checks, bound, args, wall, load)
     print(f"wrote {args.docs / 'fixed_time.md'} and figures in {wall:.0f} s")
