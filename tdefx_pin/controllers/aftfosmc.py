@@ -27,11 +27,10 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-import numpy as np
-
 from ..fractional import FractionalOperator
 from ..measurement import Measurement, ReferenceSample
 from ..parameters import ParamSpec, per_joint
+from ._adaptive import ADAPTIVE_PARAMS, adapt
 from ._math import sat, sig
 from .base import ControlOutput
 from .model_based import MODEL_ERROR, ModelBasedController
@@ -60,13 +59,7 @@ class AFtFoSMC(ModelBasedController):
                   doc="K2 > 0, gain of the fractional terminal term"),
         ParamSpec("k3", 36.75, 0.0, None, per_joint=True, doc="K3 > 0, linear reaching gain"),
         ParamSpec("k4", 54.02, 0.0, None, per_joint=True, doc="K4 > 0, fixed switching gain"),
-        ParamSpec("eta", 20.0, 0.0, None, per_joint=True, doc="η > 0, adaptation rate of ρ̂"),
-        ParamSpec("sigma", 0.0, 0.0, None, per_joint=True, lower_open=False,
-                  doc="σ >= 0, leakage of the adaptive law (0 = textbook)"),
-        ParamSpec("phi", 0.05, 0.0, None, per_joint=True, unit="rad/s",
-                  doc="φ > 0, boundary layer of sat(s/φ)"),
-        ParamSpec("rho0", 0.0, 0.0, None, per_joint=True, lower_open=False, unit="rad/s^2",
-                  doc="ρ̂(0) >= 0, initial adaptive gain"),
+        *ADAPTIVE_PARAMS,
         MODEL_ERROR,
     )  # fmt: skip
 
@@ -105,8 +98,7 @@ class AFtFoSMC(ModelBasedController):
             - (self.rho_hat + self._k4) * sat(s / self._phi)
         )
         u = self._equivalent_torque(meas.q, meas.dq, accel)
-        rate = self._eta * (np.abs(s) - self._sigma * self.rho_hat)
-        self.rho_hat = np.maximum(self.rho_hat + self._dt * rate, 0.0)
+        self.rho_hat = adapt(self.rho_hat, s, self._eta, self._sigma, self._dt)
         return ControlOutput(u=u, s=s)
 
     def diagnostics(self) -> dict[str, list[float]]:

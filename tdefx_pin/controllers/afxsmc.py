@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 
 from ..measurement import Measurement, ReferenceSample
 from ..parameters import ParamSpec, per_joint
+from ._adaptive import ADAPTIVE_PARAMS, adapt
 from ._math import sat, sig
 from .base import ControlOutput
 from .model_based import MODEL_ERROR, ModelBasedController
@@ -62,13 +63,7 @@ class AFxSMC(ModelBasedController):
         ParamSpec("b1", 1.5, 1.0, None, doc="b1 > 1, reaching-law exponent"),
         ParamSpec("k4", 30.28, 0.0, None, per_joint=True, doc="K4 > 0, gain of sig^b2(s)"),
         ParamSpec("b2", 0.6, 0.0, 1.0, doc="b2, 0 < b2 < 1, reaching-law exponent"),
-        ParamSpec("eta", 20.0, 0.0, None, per_joint=True, doc="η > 0, adaptation rate of ρ̂"),
-        ParamSpec("sigma", 0.0, 0.0, None, per_joint=True, lower_open=False,
-                  doc="σ >= 0, leakage of the adaptive law (0 = textbook)"),
-        ParamSpec("phi", 0.05, 0.0, None, per_joint=True, unit="rad/s",
-                  doc="φ > 0, boundary layer of sat(s/φ)"),
-        ParamSpec("rho0", 0.0, 0.0, None, per_joint=True, lower_open=False, unit="rad/s^2",
-                  doc="ρ̂(0) >= 0, initial adaptive gain"),
+        *ADAPTIVE_PARAMS,
         MODEL_ERROR,
     )  # fmt: skip
 
@@ -107,8 +102,7 @@ class AFxSMC(ModelBasedController):
             - self.rho_hat * sat(s / self._phi)
         )
         u = self._equivalent_torque(meas.q, meas.dq, accel)
-        rate = self._eta * (np.abs(s) - self._sigma * self.rho_hat)
-        self.rho_hat = np.maximum(self.rho_hat + self._dt * rate, 0.0)
+        self.rho_hat = adapt(self.rho_hat, s, self._eta, self._sigma, self._dt)
         return ControlOutput(u=u, s=s)
 
     def diagnostics(self) -> dict[str, list[float]]:
