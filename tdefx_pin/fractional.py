@@ -19,15 +19,19 @@ extra exponential that keeps their zeroth and first moments (see
 
 from __future__ import annotations
 
+import logging
 import math
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import _fast
 from .exceptions import ConfigError
 
 __all__ = ["FractionalOperator", "gl_weights", "grunwald_letnikov", "soe_weights"]
+
+log = logging.getLogger(__name__)
 
 Method = Literal["soe", "exact"]
 METHODS: tuple[str, ...] = ("soe", "exact")
@@ -98,6 +102,25 @@ def soe_weights(
     return np.append(c, w0), np.append(x, math.exp(-w1 / w0))
 
 
+def _compiled_soe() -> Any:
+    """The compiled SOE kernel module, compiled (or loaded) and tried once; None for numpy."""
+    kernels = _fast.kernels("_soe")
+    if kernels is None or _COMPILED_SOE_OK.get("ok") is False:
+        return None
+    if "ok" not in _COMPILED_SOE_OK:
+        try:
+            kernels.soe_step(kernels.pack(np.ones(1), np.ones(1), 1.0, 1), np.ones(1), np.ones(1))
+            _COMPILED_SOE_OK["ok"] = True
+        except Exception as exc:  # e.g. a numba version that cannot compile it
+            log.warning("compiled SOE step unavailable (%s); using numpy", exc)
+            _COMPILED_SOE_OK["ok"] = False
+            return None
+    return kernels
+
+
+_COMPILED_SOE_OK: dict[str, bool] = {}
+
+
 class FractionalOperator:
     """Causal online GL operator ``D^order`` on a vector signal sampled every ``dt``.
 
@@ -127,6 +150,10 @@ class FractionalOperator:
             method: ``"soe"`` (O(1) per step, default) or ``"exact"`` (full memory).
             horizon: Steps over which ``"soe"`` is accurate (beyond it, it degrades slowly).
             resolution: ``"soe"`` node spacing in ln s; 0.5 gives ~1e-9 of peak vs exact.
+
+        With numba installed (``pip install 'tdefx-pin[fast]'``), ``"soe"`` steps run as a
+        compiled kernel (:mod:`tdefx_pin._fast._soe`) that matches the numpy step to rounding;
+        ``TDEFX_PIN_FAST=0`` selects numpy.
         """
         if not -1.0 < order < 1.0:
             raise ConfigError(f"fractional order must be in (-1, 1), got {order}")
@@ -144,6 +171,7 @@ class FractionalOperator:
         if method == "soe":
             self._c, self._x = soe_weights(self.order, horizon, resolution)
             self._xcol = self._x[:, None]
+        self._kernel = _compiled_soe() if method == "soe" else None
         self.reset()
 
     @property
@@ -151,9 +179,20 @@ class FractionalOperator:
         """Number of exponentials (state vectors) of the ``"soe"`` method; 0 for ``"exact"``."""
         return len(self._c) if self.method == "soe" else 0
 
+    def soe_coefficients(self) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+        """``(c, d, h^-a)`` of the ``"soe"`` method, for callers that keep their own state.
+
+        One step is ``y_n = h^-a (x_n + Σ_j c_j S_j)``, then ``S_j ← d_j S_j + x_n``.
+        """
+        if self.method != "soe":
+            raise ConfigError("soe_coefficients() needs method='soe'")
+        return self._c, self._x, self._scale
+
     def reset(self) -> None:
         """Forget the history: the next sample becomes the lower terminal t = 0."""
-        if self.method == "soe":
+        if self._kernel is not None:  # coefficients and state packed for the kernel
+            self._packed = self._kernel.pack(self._c, self._x, self._scale, self.size)
+        elif self.method == "soe":
             self._state = np.zeros((len(self._c), self.size))
         else:
             self._hist = np.zeros((1024, self.size))
@@ -162,6 +201,14 @@ class FractionalOperator:
 
     def step(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """Feed sample ``x`` (shape ``(size,)``) and return ``D^order x`` at this sample."""
+        if self._kernel is not None:
+            x = np.ascontiguousarray(x, dtype=np.float64)
+            if x.shape != (self.size,):
+                raise ValueError(f"expected a sample of shape ({self.size},), got {x.shape}")
+            y = np.empty(self.size)
+            self._kernel.soe_step(self._packed, x, y)
+            self._n += 1
+            return y
         if self.method == "soe":
             # state_j = Σ_{k≥1} x_j^(k-1) x_{n-k};  y_n = h^-a (x_n + Σ_j c_j state_j)
             y = self._scale * (x + self._c @ self._state)

@@ -50,6 +50,20 @@ class ExponentialReference:
         ddx = (self.rates[:, None] ** 2 * decay).sum(axis=0)
         return x, dx, ddx
 
+    def sample_block(
+        self, t: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """:meth:`sample` at many times ``t`` (shape ``(k,)``): arrays ``(k, n)``, same values."""
+        t = np.asarray(t, dtype=float)
+        n = len(self.offset)
+        x, dx, ddx = np.zeros((len(t), n)), np.zeros((len(t), n)), np.zeros((len(t), n))
+        expo = np.exp(np.multiply.outer(t, -self.rates))  # (k, m), as exp(-rates * t)
+        rates, rates2 = self.rates, self.rates**2
+        for m, amp in enumerate(self.amplitudes):  # term by term: sample()'s summation order
+            decay = expo[:, m : m + 1] * amp
+            x, dx, ddx = x + decay, dx + rates[m] * decay, ddx + rates2[m] * decay
+        return self.offset + x, -dx, ddx
+
     def to_config(self) -> dict[str, Any]:
         """The TOML/JSON form of this reference."""
         return {
@@ -82,6 +96,12 @@ class SinusoidReference:
             self.amplitude * self.frequency * c,
             -self.amplitude * self.frequency**2 * s,
         )
+
+    def sample_block(
+        self, t: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """:meth:`sample` at many times ``t`` (shape ``(k,)``): arrays ``(k, n)``, same values."""
+        return self.sample(np.asarray(t, dtype=float)[:, None])  # type: ignore[arg-type]
 
     def to_config(self) -> dict[str, Any]:
         """The TOML/JSON form of this reference."""

@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from . import __version__
+from . import __version__, _fast
 from .arm_defaults import (
     check_alpha,
     propose_alpha,
@@ -127,7 +127,11 @@ def simulate(
         "ddq_meas": (n,), "u": (n,), "psi": (n,), "psi_hat": (n,), "s": (n,), "error": (n,),
         "tde_condition": (), "rnea_residual": (),
     }  # fmt: skip
-    logs = {k: np.full((rows, *shape), np.nan) for k, shape in log_shapes.items()}
+    fast = _fast_loop(plant, sensor, controller, reference, settings, alpha)
+    if fast is not None:
+        logs = fast.logs  # same keys and shapes, views of one buffer
+    else:
+        logs = {k: np.full((rows, *shape), np.nan) for k, shape in log_shapes.items()}
     u_prev = np.zeros(n)
     torque_peak, torque_tv = np.zeros(n), np.zeros(n)
     a_prev: NDArray[np.float64] | None = None
@@ -135,8 +139,16 @@ def simulate(
     report_every = max(1, steps // 200)
 
     start = time.perf_counter()
+    if fast is not None:  # the compiled loop; the numpy loop below is its reference
+        outcome = fast.run(progress)
+        row, done = outcome.rows, outcome.done
+        torque_peak, torque_tv = outcome.torque_peak, outcome.torque_total_variation
+        divergence = _fast_divergence(outcome.stop, settings, robot)
+        if outcome.interrupted:
+            status = "interrupted"
+            log.warning("run interrupted at t = %.4f s; keeping %d logged rows", done * h, row)
     try:
-        for k in range(steps):
+        for k in range(steps if fast is None else 0):
             t = k * h
             x, dx, ddx = reference.sample(t)
             ref = ReferenceSample(pin.integrate(model, q_neutral, x), dx, ddx)
@@ -239,6 +251,7 @@ def simulate(
         },
         "divergence": divergence,
         "controller_provides": provides,
+        "engine": "numba" if fast is not None else "numpy",
         "tde_stability": stability,
         "locked_joints": robot.locked,
         "effort_limit": robot.effort_limit,
@@ -246,6 +259,48 @@ def simulate(
         "metrics": metrics,
     }
     return SimulationResult(arrays=arrays, summary=_finite(summary))
+
+
+def _fast_loop(
+    plant: Plant,
+    sensor: Sensor,
+    controller: Controller,
+    reference: Reference,
+    settings: SimulationSettings,
+    alpha: NDArray[np.float64],
+) -> Any:
+    """The compiled loop for this run (:class:`tdefx_pin._fast._loop.FastLoop`), or None.
+
+    None (the numpy loop runs) without numba, with ``TDEFX_PIN_FAST=0``, or when the run uses
+    something the compiled loop does not implement (see ``_fast._loop.unsupported``).
+    """
+    loop = _fast.kernels("_loop")
+    if loop is None:
+        return None
+    reason = loop.unsupported(plant, sensor, controller, settings)
+    if reason is not None:
+        log.debug("numpy loop for this run: %s", reason)
+        return None
+    try:  # compiles the kernels on the first run on a machine
+        return loop.FastLoop(plant, controller, reference, settings, alpha)
+    except Exception as exc:  # e.g. a numba version that cannot compile them
+        log.warning("compiled loop unavailable (%s: %s); using numpy", type(exc).__name__, exc)
+        return None
+
+
+def _fast_divergence(
+    stop: tuple[str, float, NDArray[np.float64]] | None,
+    settings: SimulationSettings,
+    robot: Robot,
+) -> dict[str, Any] | None:
+    """The divergence record of a fast-loop stop, as the numpy loop writes it."""
+    if stop is None:
+        return None
+    what, t, x = stop
+    if what == "configuration":
+        return {"time": t, "joint": None, "cause": "non-finite configuration"}
+    return _check(t, x, settings.max_torque if what == "torque" else settings.max_velocity,
+                  what, robot)  # fmt: skip
 
 
 def _truth_alpha(controller: Controller, n: int) -> NDArray[np.float64]:

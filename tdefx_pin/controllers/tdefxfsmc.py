@@ -25,6 +25,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from .. import _fast
 from ..fractional import FractionalOperator
 from ..measurement import Measurement, ReferenceSample
 from ..parameters import ParamSpec, per_joint
@@ -128,6 +129,32 @@ class TDEFxFSMC(Controller):
         reach = self._d_m_gamma.step(np.concatenate((sig(s, p["mu1"]), sig(s, p["mu2"]))))
         u_e = -alpha * (psi_hat + p["kbar1"] * reach[:n] + p["kbar2"] * reach[n:])  # (2.11)
         return ControlOutput(u=u_n + u_e, psi_hat=psi_hat, s=s)  # (2.9)
+
+    def compiled_law(self) -> NDArray[np.float64] | None:
+        """State of this law for its compiled kernel, or None if there is none.
+
+        :func:`tdefx_pin._fast._tdefxfsmc.law` computes what :meth:`compute` computes, from
+        the same inputs, over this packed copy of gains, ᾱ and operator states (the
+        simulator's fast loop uses it; :meth:`reset` first). The operators of this object do
+        not advance while the kernel runs; :meth:`absorb_compiled_state` takes back the
+        guard count. None without numba, with ``fractional_method="exact"``, or in a subclass
+        that overrides :meth:`compute`.
+        """
+        kernels = _fast.kernels("_tdefxfsmc")
+        if kernels is None or self.fractional_method != "soe":
+            return None
+        if type(self).compute is not TDEFxFSMC.compute:
+            return None
+        ops = (self._d_gamma, self._d_gamma_m1, self._d_m_gamma)
+        state = kernels.pack(self.params, self.alpha, [op.soe_coefficients() for op in ops])
+        state[kernels.GUARD_STEPS] = self._guard_steps
+        return state
+
+    def absorb_compiled_state(self, state: NDArray[np.float64]) -> None:
+        """Take the guard count back from a state returned by :meth:`compiled_law`."""
+        from .._fast._tdefxfsmc import GUARD_STEPS
+
+        self._guard_steps = int(state[GUARD_STEPS])
 
     def diagnostics(self) -> dict[str, Any]:
         """``guard_activations``: steps in which the |ε| floor acted on at least one joint."""

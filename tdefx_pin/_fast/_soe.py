@@ -1,0 +1,72 @@
+"""Compiled step of the sum-of-exponentials GL operator (see :mod:`tdefx_pin.fractional`).
+
+Same arithmetic as the numpy :meth:`~tdefx_pin.fractional.FractionalOperator.step`::
+
+    y     = h^-a (x_n + Σ_j c_j S_j)        (numpy: c @ S, a BLAS matvec)
+    S_j  ← d_j S_j + x_n                   (numpy: S *= d[:, None]; S += x)
+
+An operator is packed in one float64 array (a numba call from Python pays per array
+argument), at some offset ``b``::
+
+    [P, m, h^-a, c_0 .. c_{P-1}, d_0 .. d_{P-1}, S (m rows of P: S[i, j] at i P + j)]
+
+The state is stored transposed (one row of P per signal component), so that Σ_j is a
+contiguous inner loop, and that loop may reassociate its sum (LLVM ``reassoc`` only: SIMD
+partial sums, about twice as fast; nothing else is relaxed). The only numerical difference
+from numpy is thus the summation order of Σ_j: results agree to rounding (~1e-16 relative to
+Σ_j |c_j S_j|).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+__all__ = ["advance", "pack", "packed_size", "soe_step"]
+
+
+def packed_size(p: int, m: int) -> int:
+    """Length of a packed operator with ``p`` exponentials on an ``m``-vector."""
+    return 3 + 2 * p + m * p
+
+
+def pack(
+    c: NDArray[np.float64], decay: NDArray[np.float64], scale: float, m: int
+) -> NDArray[np.float64]:
+    """A packed operator with zero state (a fresh lower terminal)."""
+    p = len(c)
+    buf = np.zeros(packed_size(p, m))
+    buf[0], buf[1], buf[2] = p, m, scale
+    buf[3 : 3 + p], buf[3 + p : 3 + 2 * p] = c, decay
+    return buf
+
+
+@njit(cache=True, fastmath={"reassoc"})
+def advance(
+    buf: NDArray[np.float64],
+    b: int,
+    x: NDArray[np.float64],
+    xo: int,
+    y: NDArray[np.float64],
+    yo: int,
+) -> None:
+    """Step the operator packed at ``buf[b:]`` on ``x[xo : xo + m]``; write ``y[yo : yo + m]``."""
+    p, m, scale = int(buf[b]), int(buf[b + 1]), buf[b + 2]
+    c, d = buf[b + 3 : b + 3 + p], buf[b + 3 + p : b + 3 + 2 * p]
+    s0 = b + 3 + 2 * p
+    for i in range(m):
+        xi = x[xo + i]
+        s = buf[s0 + i * p : s0 + (i + 1) * p]  # local views: they let LLVM vectorise
+        acc = 0.0
+        for j in range(p):
+            acc += c[j] * s[j]
+        for j in range(p):
+            s[j] = s[j] * d[j] + xi
+        y[yo + i] = scale * (xi + acc)
+
+
+@njit(cache=True)
+def soe_step(buf: NDArray[np.float64], x: NDArray[np.float64], y: NDArray[np.float64]) -> None:
+    """Step the operator packed in ``buf`` on sample ``x``; write ``D^a x`` into ``y``."""
+    advance(buf, 0, x, 0, y, 0)
