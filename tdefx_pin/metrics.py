@@ -74,22 +74,26 @@ def compute_metrics(
         effort_limit: URDF effort limit per joint (None where the URDF gives none).
     """
     t, err = arrays["t"], arrays["error"]
-    late = t >= transient
-    tde_rows = t > 0.5 * dt
+    # Logged times increase, so each window is a suffix of the rows: slices (views, where
+    # boolean masks would copy) keep the memory of long runs down.
+    late = slice(int(np.searchsorted(t, transient, side="left")), None)  # t >= transient
+    tde_rows = slice(int(np.searchsorted(t, 0.5 * dt, side="right")), None)  # t > dt / 2
     tde_err = arrays["psi"] - arrays["psi_hat"]
     psi = arrays["psi"]
 
-    def tde_block(rows: NDArray[np.bool_]) -> dict[str, list[float | None]]:
+    def tde_block(rows: slice) -> dict[str, list[float | None]]:
         e, p = tde_err[rows], psi[rows]
-        denom = np.sqrt(np.sum(p**2, axis=0)) if rows.any() else np.zeros(err.shape[1])
+        some = len(e) > 0
+        denom = np.sqrt(np.sum(p**2, axis=0)) if some else np.zeros(err.shape[1])
         rel = np.where(denom > 0, np.sqrt(np.sum(e**2, axis=0)) / np.where(denom > 0, denom, 1), 0)
         return {
             "rms": _lst(_rms(e)),
-            "max": _lst(np.max(np.abs(e), axis=0) if rows.any() else np.full(e.shape[1], np.nan)),
-            "rel": _lst(rel if rows.any() else np.full(e.shape[1], np.nan)),
+            "max": _lst(np.max(np.abs(e), axis=0) if some else np.full(e.shape[1], np.nan)),
+            "rel": _lst(rel if some else np.full(e.shape[1], np.nan)),
         }
 
-    whole, after = tde_block(tde_rows), tde_block(tde_rows & late)
+    whole = tde_block(tde_rows)
+    after = tde_block(slice(max(tde_rows.start, late.start), None))
     u_scale = max(float(np.max(np.abs(arrays["u"]))) if len(t) else 0.0, 1.0)
     residual = float(np.max(arrays["rnea_residual"])) if len(t) else 0.0
     return {
@@ -98,7 +102,7 @@ def compute_metrics(
         "transient_window_s": [float(transient), float(t[-1]) if len(t) else float(transient)],
         "max_abs_error": _lst(np.max(np.abs(err), axis=0)),
         "max_abs_error_after_transient": _lst(
-            np.max(np.abs(err[late]), axis=0) if late.any() else np.full(err.shape[1], np.nan)
+            np.max(np.abs(err[late]), axis=0) if len(err[late]) else np.full(err.shape[1], np.nan)
         ),
         "settling_time": settling_time(t, err, settling_tolerance),
         "settling_tolerance_rad": float(settling_tolerance),

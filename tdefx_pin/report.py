@@ -75,7 +75,8 @@ def format_summary(result: SimulationResult) -> str:
         f"RNEA consistency residual: {_fmt(m.get('rnea_residual'))} N m"
         f"  (relative {_fmt(m.get('rnea_residual_relative'))})",
         f"singular-term guard acted in {m.get('guard_activations', 0)} steps",
-        f"wall time {m['wall_time_s']:.2f} s, {_fmt(steps)} control steps/s",
+        f"wall time {m['wall_time_s']:.2f} s, {_fmt(steps)} control steps/s"
+        + (f" ({s['engine']} engine)" if s.get("engine") else ""),
     ]
     if s.get("divergence"):
         d = s["divergence"]

@@ -202,7 +202,7 @@ def simulate(
     # summary says which columns are real.
     provides = {k: bool(row) and not np.isnan(arrays[k]).all() for k in ("psi_hat", "s")}
     for k in provides:
-        arrays[k] = np.nan_to_num(arrays[k], nan=0.0)
+        arrays[k] = np.nan_to_num(arrays[k], nan=0.0, copy=False)
     metrics = compute_metrics(
         arrays,
         dt=h,
