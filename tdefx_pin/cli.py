@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -22,8 +23,9 @@ from .exceptions import ConfigError, TdefxError, unknown_choice
 from .measurement import ACCELERATION_SOURCES
 from .parameters import parse_value
 from .report import format_summary
-from .robot import available_robots, load_robot
-from .scenarios import SCENARIO_PARAMS, SCENARIOS
+from .result import SUMMARY_FILE, TIMESERIES_FILE, SimulationResult
+from .robot import Robot, available_robots, load_robot
+from .scenarios import SCENARIO_PARAMS, SCENARIOS, parse_scenario_names
 from .settings import SimulationSettings
 from .toml_files import merge, read_toml
 
@@ -49,7 +51,12 @@ def get_argument_parser() -> argparse.ArgumentParser:
     p.add_argument("robot", nargs="?", help="URDF path or example-robot-data name (e.g. ur5)")
     p.add_argument("--list", action="store_true", help="list loadable robot names and exit")
     p.add_argument("--controller", default="tdefxfsmc", help=f"one of: {', '.join(CONTROLLERS)}")
-    p.add_argument("--scenario", default="uncertain", help=f"one of: {', '.join(SCENARIOS)}")
+    p.add_argument(
+        "--scenario",
+        default="uncertain",
+        help=f"one of {', '.join(SCENARIOS)}, or several joined by commas "
+        "(e.g. uncertain,noise); each adds its effect to the rigid-body arm",
+    )
     p.add_argument("--duration", type=_float, help="simulated time [s] (default 10)")
     p.add_argument("--dt", type=_float, help="control period = TDE delay z [s] (default 1e-4)")
     p.add_argument("--log-every", type=int, help="log one row every K control steps (default 10)")
@@ -79,6 +86,19 @@ def get_argument_parser() -> argparse.ArgumentParser:
                    help="override a controller, scenario or simulation parameter by name; "
                    "per-joint values as a,b,c (repeatable)")  # fmt: skip
     p.add_argument("--out", type=Path, help="write summary.json and timeseries.npz here")
+    p.add_argument(
+        "--force", action="store_true", help="overwrite the results of an earlier run in --out"
+    )
+    v = p.add_argument_group("viewer (after the run, once results are saved)")
+    v.add_argument("--meshcat", action="store_true",
+                   help="animate the run in a Meshcat server on 127.0.0.1, print its URL, "
+                   "serve until Ctrl-C")  # fmt: skip
+    v.add_argument("--html", type=Path, metavar="FILE",
+                   help="write the animation as one self-contained HTML file")  # fmt: skip
+    v.add_argument("--speed", type=_float, default=1.0, help="playback speed (1: real time)")
+    v.add_argument("--no-hold", action="store_true", help="with --meshcat: return after sending")
+    v.add_argument("--zmq-url", metavar="URL",
+                   help="with --meshcat: use this running meshcat-server")  # fmt: skip
     p.add_argument("--quiet", action="store_true", help="print only errors")
     p.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
     p.add_argument("--version", action="version", version=f"tdefx-pin {__version__}")
@@ -130,11 +150,11 @@ def _run(args: argparse.Namespace) -> int:
         raise ConfigError("give a robot: a URDF path or an example-robot-data name (see --list)")
     if args.controller not in CONTROLLERS:
         raise ConfigError(unknown_choice("controller", args.controller, CONTROLLERS))
-    if args.scenario not in SCENARIOS:
-        raise ConfigError(unknown_choice("scenario", args.scenario, SCENARIOS))
+    parse_scenario_names(args.scenario)  # fail early, before loading the robot
     ctrl_cls = CONTROLLERS[args.controller]
-    if args.out is not None and args.out.exists() and not args.out.is_dir():
-        raise ConfigError(f"--out {str(args.out)!r} exists and is not a directory")
+    if args.out is not None:
+        _prepare_out(args.out, args.force)
+    _check_viewer_flags(args)
 
     lock = None if args.lock is None else [j.strip() for j in args.lock.split(",") if j.strip()]
     robot = load_robot(args.robot, lock=lock)
@@ -166,7 +186,67 @@ def _run(args: argparse.Namespace) -> int:
         print(format_summary(result))
         if args.out is not None:
             print(f"results written to {args.out}/summary.json and {args.out}/timeseries.npz")
+    if args.meshcat or args.html is not None:
+        _view(args, robot, result)
     return EXIT_OK if result.status == "ok" else EXIT_STOPPED
+
+
+def _prepare_out(out: Path, force: bool) -> None:
+    """Check before the run that ``out`` can take the results (nothing computed is lost)."""
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {str(out)!r} exists and is not a directory")
+    old = [f for f in (SUMMARY_FILE, TIMESERIES_FILE) if (out / f).exists()]
+    if old and not force:
+        raise ConfigError(
+            f"--out {str(out)!r} already holds the results of a run ({', '.join(old)}); "
+            "choose another directory or add --force to overwrite them"
+        )
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".tdefx-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise ConfigError(
+            f"--out {str(out)!r} is not writable ({exc.strerror or exc}); choose another directory"
+        ) from None
+
+
+def _raise_interrupt(signum: int, frame: Any) -> None:
+    """SIGTERM behaves like Ctrl-C: the run stops and its partial results are kept."""
+    raise KeyboardInterrupt
+
+
+def _check_viewer_flags(args: argparse.Namespace) -> None:
+    """Reject bad viewer flags before the run, not after it."""
+    if (args.no_hold or args.zmq_url) and not args.meshcat:
+        raise ConfigError("--no-hold and --zmq-url go with --meshcat")
+    if not 0 < args.speed < float("inf"):
+        raise ConfigError(f"--speed must be > 0, got {args.speed:g}")
+    if args.html is not None:
+        from .viewer import check_html_path
+
+        check_html_path(args.html)
+
+
+def _view(args: argparse.Namespace, robot: Robot, result: SimulationResult) -> None:
+    """--html / --meshcat: show the finished run (its results are already saved and printed)."""
+    from .viewer import RunViewer, SceneOptions
+
+    try:
+        with RunViewer(result, robot, SceneOptions(speed=args.speed)) as viewer:
+            if args.html is not None:
+                viewer.save_html(args.html)
+                if not args.quiet:
+                    print(f"animation written to {args.html}")
+            if args.meshcat:
+                print(viewer.serve(args.zmq_url), flush=True)
+                if not args.no_hold and args.zmq_url is None:
+                    if not args.quiet:
+                        print("serving the Meshcat viewer until Ctrl-C", flush=True)
+                    viewer.hold()
+    except KeyboardInterrupt:
+        print("viewer interrupted", file=sys.stderr)
 
 
 class _ProgressBar:
@@ -201,8 +281,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         level=logging.DEBUG if args.debug else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         return _run(args)
+    except KeyboardInterrupt:  # outside the control loop (loading, saving): nothing to keep
+        print("tdefx-sim: interrupted", file=sys.stderr)
+        return EXIT_STOPPED
     except BrokenPipeError:  # e.g. `tdefx-sim ... | head`: the reader left; not an error
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
@@ -212,6 +296,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         print(f"tdefx-sim: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover

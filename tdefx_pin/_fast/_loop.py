@@ -46,6 +46,9 @@ if TYPE_CHECKING:
 
 __all__ = ["FastLoop", "FastOutcome", "unsupported"]
 
+#: Logged arrays that equal another one on runs of this loop (see FastLoop._log_views).
+_ALIASES = {"u_cmd": "u", "u_reported": "u", "q_meas": "q", "dq_meas": "dq"}
+
 #: control_step() result when the commanded torque is non-finite or above the bound.
 TORQUE_DIVERGED = 1
 CHUNK = 1024  # reference samples computed at once
@@ -119,13 +122,15 @@ def unsupported(
     from ..measurement import Sensor
     from ..plant import Plant
 
-    model = plant.model
+    model, scenario = plant.model, plant.scenario
     if type(plant) is not Plant or type(sensor) is not Sensor:
         return "plant or sensor subclassed"
     if plant.substeps != 1:
         return "substeps > 1"
-    if plant.scenario.name not in ("uncertain", "nominal"):
-        return f"scenario {plant.scenario.name!r}"
+    if set(scenario.components or ()) - {"uncertain"}:  # payload, fault, noise, saturation
+        return f"scenario {scenario.name!r}"
+    if scenario.accel_filter_hz or sensor.noise is not None:
+        return "filtered or noisy measurements"
     if any(j.nq != 1 or j.nv != 1 for j in model.joints[1:]):
         return "a joint whose configuration space is not a line (e.g. continuous: nq = 2)"
     compiled = getattr(controller, "compiled_law", None)
@@ -210,6 +215,10 @@ class FastLoop:
                 out[key], col = log[:, col], col + 1
             else:
                 out[key], col = log[:, col : col + n], col + n
+        # Runs on this loop have ideal drives and exact sensors: the commanded, reported and
+        # applied torques are one array, and so are the measured and true q, q̇ (same views).
+        for key, same in _ALIASES.items():
+            out[key] = out[same]
         return out
 
     def _fill_reference(self, k0: int) -> None:

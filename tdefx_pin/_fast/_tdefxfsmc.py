@@ -29,6 +29,7 @@ N, GUARD_STEPS = 0, 1
 KAPPA1, KAPPA2, VARSIGMA1, VARSIGMA2, LAMBDA1, LAMBDA2 = 2, 3, 4, 5, 6, 7
 MU1, MU2, K1, K2, KBAR1, KBAR2, FLOOR = 8, 9, 10, 11, 12, 13, 14
 OP_D_GAMMA, OP_D_GAMMA_M1, OP_D_M_GAMMA = 15, 16, 17  # offsets of the packed operators
+CEILING = 18  # cap on |sig^p| and |ε|^{ς2−1} (TDEFxFSMC's SIG_CEILING)
 HEADER = 20  # then ᾱ (n), scratch (10 n), the three operators
 
 _PARAM_SLOTS = {
@@ -45,6 +46,7 @@ def pack(
     params: Mapping[str, float],
     alpha: NDArray[np.float64],
     operators: Sequence[tuple[NDArray[np.float64], NDArray[np.float64], float]],
+    ceiling: float,
 ) -> NDArray[np.float64]:
     """Lay out the law's state in one array, operators at a fresh lower terminal.
 
@@ -52,10 +54,11 @@ def pack(
         params: The controller's parameters (at least the keys of ``_PARAM_SLOTS``).
         alpha: ᾱ per joint (n).
         operators: ``(c, d, h^-a)`` of D^γ (on n values), D^{γ−1} and D^{−γ} (on 2n).
+        ceiling: Cap on |sig^p(x)| and on |ε|^{ς2−1}.
     """
     n = len(alpha)
     head = np.zeros(HEADER + 11 * n)
-    head[N] = n
+    head[N], head[CEILING] = n, ceiling
     for key, slot in _PARAM_SLOTS.items():
         head[slot] = float(params[key])
     head[HEADER : HEADER + n] = alpha
@@ -70,9 +73,15 @@ def pack(
 
 
 @njit(cache=True)
-def _sig(x: float, p: float) -> float:
-    """sig^p(x) = |x|^p sign(x), as ``np.abs(x) ** p * np.sign(x)``."""
-    return abs(x) ** p * np.sign(x)
+def _cap(v: float, ceiling: float) -> float:
+    """``np.minimum(v, ceiling)`` (NaN stays NaN)."""
+    return ceiling if v > ceiling else v
+
+
+@njit(cache=True)
+def _sig(x: float, p: float, ceiling: float) -> float:
+    """sig^p(x) = |x|^p sign(x), capped, as ``np.minimum(np.abs(x) ** p, c) * np.sign(x)``."""
+    return _cap(abs(x) ** p, ceiling) * np.sign(x)
 
 
 @njit(cache=True)
@@ -93,24 +102,21 @@ def law(buf: NDArray[np.float64], meas: NDArray[np.float64], out: NDArray[np.flo
     integral_e, sig_s, reach = o + _INTEGRAL_E * n, o + _SIG_S * n, o + _REACH * n
     kappa1, kappa2 = buf[KAPPA1], buf[KAPPA2]
     varsigma1, varsigma2 = buf[VARSIGMA1], buf[VARSIGMA2]
-    k1, k2, floor = buf[K1], buf[K2], buf[FLOOR]
+    k1, k2, floor, cap = buf[K1], buf[K2], buf[FLOOR], buf[CEILING]
 
     for i in range(n):  # e = ε̇ + κ1 sig^ς1(ε) + κ2 sig^ς2(ε); sig_e = [sig^λ1(e), sig^λ2(e)]
-        ei = (
-            meas[deps + i]
-            + kappa1 * _sig(meas[eps + i], varsigma1)
-            + kappa2 * _sig(meas[eps + i], varsigma2)
-        )
+        x = meas[eps + i]
+        ei = meas[deps + i] + kappa1 * _sig(x, varsigma1, cap) + kappa2 * _sig(x, varsigma2, cap)
         buf[e + i] = ei
-        buf[sig_e + i] = _sig(ei, buf[LAMBDA1])
-        buf[sig_e + n + i] = _sig(ei, buf[LAMBDA2])
+        buf[sig_e + i] = _sig(ei, buf[LAMBDA1], cap)
+        buf[sig_e + n + i] = _sig(ei, buf[LAMBDA2], cap)
     advance(buf, int(buf[OP_D_GAMMA_M1]), buf, sig_e, buf, integral_e)  # D^{γ−1}[sig^λ(e)]
     advance(buf, int(buf[OP_D_GAMMA]), buf, e, buf, d_gamma)  # D^γ e
     for i in range(n):  # (2.5)
         si = buf[d_gamma + i] + k1 * buf[integral_e + i] + k2 * buf[integral_e + n + i]
         out[s + i] = si
-        buf[sig_s + i] = _sig(si, buf[MU1])
-        buf[sig_s + n + i] = _sig(si, buf[MU2])
+        buf[sig_s + i] = _sig(si, buf[MU1], cap)
+        buf[sig_s + n + i] = _sig(si, buf[MU2], cap)
     advance(buf, int(buf[OP_D_M_GAMMA]), buf, sig_s, buf, reach)  # D^{−γ}[sig^μ(S)]
 
     guarded = False
@@ -125,7 +131,7 @@ def law(buf: NDArray[np.float64], meas: NDArray[np.float64], out: NDArray[np.flo
         u_n = -a * (
             -meas[ddq_ref + i]
             + kappa1 * varsigma1 * abs_eps_g ** (varsigma1 - 1.0) * de
-            + kappa2 * varsigma2 * abs_eps ** (varsigma2 - 1.0) * de
+            + kappa2 * varsigma2 * _cap(abs_eps ** (varsigma2 - 1.0), cap) * de
             + k1 * buf[sig_e + i]
             + k2 * buf[sig_e + n + i]
         )  # (2.10)
