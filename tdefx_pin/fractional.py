@@ -171,6 +171,7 @@ class FractionalOperator:
         if method == "soe":
             self._c, self._x = soe_weights(self.order, horizon, resolution)
             self._xcol = self._x[:, None]
+            self._weights = self._scale * np.append(self._c, 1.0)  # h^-a [c_0 .. c_{P-1}, 1]
         self._kernel = _compiled_soe() if method == "soe" else None
         self.reset()
 
@@ -193,7 +194,9 @@ class FractionalOperator:
         if self._kernel is not None:  # coefficients and state packed for the kernel
             self._packed = self._kernel.pack(self._c, self._x, self._scale, self.size)
         elif self.method == "soe":
-            self._state = np.zeros((len(self._c), self.size))
+            # rows S_0 .. S_{P-1}, then a row for the current sample (see step)
+            self._augmented = np.zeros((len(self._c) + 1, self.size))
+            self._state = self._augmented[:-1]
         else:
             self._hist = np.zeros((1024, self.size))
             self._w = gl_weights(self.order, 1024)
@@ -211,7 +214,9 @@ class FractionalOperator:
             return y
         if self.method == "soe":
             # state_j = Σ_{k≥1} x_j^(k-1) x_{n-k};  y_n = h^-a (x_n + Σ_j c_j state_j)
-            y = self._scale * (x + self._c @ self._state)
+            # as one matvec: h^-a [c, 1] @ [S; x_n] (one numpy call less per step)
+            self._augmented[-1] = x
+            y = self._weights @ self._augmented
             self._state *= self._xcol
             self._state += x
             self._n += 1
