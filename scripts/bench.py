@@ -380,9 +380,88 @@ def print_report(r: dict[str, Any]) -> None:
               f"{c['one_off_compile_s']:.1f} s")  # fmt: skip
 
 
+def markdown(r: dict[str, Any]) -> str:
+    """The README's Performance tables, from the same numbers as :func:`print_report`."""
+    m, cl = r["machine"], r["closed_loop"]
+    v = m["versions"]
+    load = f"{m['load_average_start'][0]:.1f} → {m['load_average_end'][0]:.1f}"
+    out = [
+        f"Measured on {m['cpu']}, {m['logical_cpus']} logical CPUs shared with other jobs "
+        f"(1-min load average {load} during the run), Python {m['python']}, pin {v['pin']}, "
+        f"numpy {v['numpy']}, numba {v['numba']}:",
+        "",
+        "| one control step | two_link (2 DOF) | panda (7 DOF) |",
+        "|---|---|---|",
+    ]
+
+    def both(fmt: Callable[[dict[str, Any]], str], eng: str = "numba") -> str:
+        return " | ".join(fmt(cl[f"{arm}/{eng}"]) for arm in ARMS)
+
+    def us(key: str) -> Callable[[dict[str, Any]], str]:
+        return lambda c: f"{c[key]:.2f} µs"
+
+    def ratio(c: dict[str, Any]) -> str:
+        lo, hi = c["ratio_range"]
+        return f"**{c['ratio']:.2f}** [{lo:.2f}–{hi:.2f}]"
+
+    def cpu_ratio(c: dict[str, Any]) -> str:
+        return f"{c['cpu_ratio']:.2f}"
+
+    def numpy_step(c: dict[str, Any]) -> str:
+        return f"{c['whole_step_us']:.0f} µs ({c['ratio']:.0f}×)"
+
+    ctrl = r["controller"]
+    law = " | ".join(
+        f"{ctrl[k]['compiled_law_us']:.2f} µs / {ctrl[k]['compute_numpy_us']:.0f} µs"
+        for k in ("n=2", "n=7")
+    )
+    out += [
+        f"| floor: 4 × `pin.aba` + 1 × `pin.integrate` | {both(us('floor_us'))} |",
+        f"| whole step, compiled engine (numba) | {both(us('whole_step_us'))} |",
+        f"| **ratio** whole step / floor, wall time [min–max] | {both(ratio)} |",
+        f"| same ratio in CPU time | {both(cpu_ratio)} |",
+        f"| whole step, numpy engine (ratio) | {both(numpy_step, 'numpy')} |",
+        f"| controller alone (one TDEFxFSMC step): compiled law / numpy `compute()` | {law} |",
+    ]
+    if "memory" in r:
+        cells = []
+        for arm in ARMS:
+            row = r["memory"][arm]
+            d = [k for k in row if k.endswith("s")]
+            cells.append(f"{row[d[0]]['peak_rss_mb']:.0f} → {row[d[1]]['peak_rss_mb']:.0f} MB "
+                         f"(**{row['ratio']:.2f}×**)")  # fmt: skip
+        out.append(f"| peak RSS, `tdefx-sim --duration {d[0][:-1]}` → `{d[1][:-1]}` "
+                   f"(`--out`) | {' | '.join(cells)} |")  # fmt: skip
+    fr = r["fractional"]
+    out += [
+        "",
+        f"Fractional operators on a 7-vector (deviation = max |SOE − exact GL| / max |exact GL| "
+        f"over {fr['accuracy_steps']:.0e} steps, worst of 7 test signals):",
+        "",
+        "| order | exponentials (state) | compiled µs/step | numpy µs/step | deviation |",
+        "|---|---|---|---|---|",
+    ]
+    for order, row in fr["orders"].items():
+        out.append(
+            f"| {order} | {row['n_exponentials']} ({row['state_bytes'] / 1024:.1f} KiB) | "
+            f"{row['numba']['us_per_step']:.2f} | {row['numpy']['us_per_step']:.2f} | "
+            f"{row['numba']['max_rel_deviation']:.1e} |"
+        )
+    if "compile" in r:
+        c = r["compile"]
+        out += [
+            "",
+            f"Start-up of a 1 ms run in a fresh process: {c['cold_cache_s']:.1f} s with an empty "
+            f"numba cache (one-off compile ≈ {c['one_off_compile_s']:.1f} s), "
+            f"{c['warm_cache_s']:.1f} s cached, {c['numpy_engine_s']:.1f} s on the numpy engine.",
+        ]
+    return "\n".join(out) + "\n"
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--json", type=Path, help="also write the results here")
+    p.add_argument("--markdown", type=Path, help="also write the README's tables here")
     p.add_argument("--repeats", type=int, default=7)
     p.add_argument("--quick", action="store_true", help="short runs, for a smoke test")
     p.add_argument("--skip-memory", action="store_true")
@@ -417,6 +496,9 @@ def main() -> None:
     if args.json:
         args.json.write_text(json.dumps(r, indent=2) + "\n")
         print(f"\nwritten {args.json}")
+    if args.markdown:
+        args.markdown.write_text(markdown(r))
+        print(f"written {args.markdown}")
 
 
 if __name__ == "__main__":
