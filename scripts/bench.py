@@ -333,6 +333,27 @@ def timed(label: str, fn: Callable[[], Any]) -> Any:
     return out
 
 
+def targets(r: dict[str, Any]) -> list[tuple[str, float, str, bool]]:
+    """The targets of issue 8 as (what, measured, target, met)."""
+    out = []
+    for arm in ARMS:
+        ratio = r["closed_loop"][f"{arm}/numba"]["ratio"]
+        out.append((f"{arm}: whole step / floor", ratio, "<= 2.0", ratio <= 2.0))
+    for order, row in r["fractional"]["orders"].items():
+        for eng, limit in (("numba", 1.5), ("numpy", 6.0)):
+            us = row[eng]["us_per_step"]
+            out.append((f"D^{order} {eng} us/step (7-vector)", us, f"<= {limit}", us <= limit))
+        dev = max(row["numba"]["max_rel_deviation"], row["numpy"]["max_rel_deviation"])
+        steps = f"{r['fractional']['accuracy_steps']:.0e}"
+        out.append((f"D^{order} deviation from exact GL, {steps} steps", dev, "<= 1e-8",
+                    dev <= 1e-8))  # fmt: skip
+    for arm, row in r.get("memory", {}).items():
+        out.append(
+            (f"{arm}: peak RSS long / short run", row["ratio"], "<= 1.3", row["ratio"] <= 1.3)
+        )
+    return out
+
+
 def print_report(r: dict[str, Any]) -> None:
     m = r["machine"]
     load = f"{m['load_average_start'][0]:.1f} -> {m['load_average_end'][0]:.1f}"
@@ -372,6 +393,9 @@ def print_report(r: dict[str, Any]) -> None:
             d = [k for k in row if k.endswith("s")]
             print(f"  {arm:9s} " + ", ".join(f"{k}: {row[k]['peak_rss_mb']:.1f} MB" for k in d)
                   + f", ratio {row['ratio']:.3f}")  # fmt: skip
+    print("\ntargets (issue 8)")
+    for what, value, target, met in r["targets"]:
+        print(f"  {'met ' if met else 'MISS'}  {what}: {value:.3g} (target {target})")
     if "compile" in r:
         c = r["compile"]
         print(f"\nstart-up (1 ms run in a fresh process): numba cold cache "
@@ -492,6 +516,7 @@ def main() -> None:
     if not args.skip_compile:
         r["compile"] = timed("compile cost (subprocesses)", compile_cost)
     r["machine"]["load_average_end"] = list(os.getloadavg())
+    r["targets"] = targets(r)
     print_report(r)
     if args.json:
         args.json.write_text(json.dumps(r, indent=2) + "\n")

@@ -390,7 +390,7 @@ def _versions() -> dict[str, str]:
     from importlib.metadata import PackageNotFoundError, version
 
     out = {"tdefx-pin": __version__, "pin": pin.__version__, "numpy": np.__version__}
-    for dist in ("example-robot-data", "yourdfpy", "meshcat"):
+    for dist in ("example-robot-data", "yourdfpy", "meshcat", "numba"):
         try:
             out[dist] = version(dist)
         except PackageNotFoundError:

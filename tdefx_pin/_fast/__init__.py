@@ -30,7 +30,7 @@ import os
 from pathlib import Path
 from types import ModuleType
 
-__all__ = ["ENV_VAR", "backend", "kernels", "numba_version"]
+__all__ = ["ENV_VAR", "kernels"]
 
 log = logging.getLogger(__name__)
 
@@ -86,18 +86,3 @@ def kernels(name: str) -> ModuleType | None:
         else:  # e.g. a numba that does not support the installed numpy
             log.warning("compiled kernels %s unavailable (%s); using numpy", name, exc)
         return None
-
-
-def numba_version() -> str | None:
-    """The installed numba version, or None."""
-    try:
-        from importlib.metadata import version
-
-        return version("numba")
-    except Exception:  # PackageNotFoundError, or a broken install
-        return None
-
-
-def backend() -> str:
-    """``"numba"`` if the compiled kernels will be used, else ``"numpy"``."""
-    return "numba" if kernels("_soe") is not None else "numpy"
