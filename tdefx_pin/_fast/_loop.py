@@ -238,7 +238,7 @@ class FastLoop:
         exact argument types the loop will pass.
         """
         w, state = self.w.copy(), self.state.copy()
-        model, data = self.plant.model, self.plant.model.createData()
+        model, data = self.plant.model, self.plant.data  # each call recomputes data from scratch
         n = self.n
         q, v = w[ws.rows_slice(n, ws.Q)], w[ws.rows_slice(n, ws.V)]
         zeros = np.zeros(n)
