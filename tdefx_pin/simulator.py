@@ -38,6 +38,7 @@ from .controllers import Controller
 from .exceptions import ConfigError
 from .measurement import ReferenceSample, Sensor
 from .metrics import compute_metrics
+from .nominal import build_nominal_model
 from .parameters import per_joint
 from .plant import Plant
 from .references import Reference
@@ -76,6 +77,7 @@ def simulate(
     scenario_params: Mapping[str, Any] | None = None,
     reference: Reference | str | None = None,
     initial: Mapping[str, Any] | None = None,
+    nominal_model: pin.Model | None = None,
     progress: ProgressCallback | None = None,
     **setting_overrides: Any,
 ) -> SimulationResult:
@@ -93,6 +95,8 @@ def simulate(
             ``"sinusoid"``, see :func:`tdefx_pin.arm_defaults.default_motion`); default: the
             sidecar's ``[reference]``, else ``"exponential"``.
         initial: ``{"q": [...], "dq": [...]}`` joint coordinates; default: the sidecar's.
+        nominal_model: For a model-based controller (``controller.needs_model``): the nominal
+            model it gets; default: a fresh one from the URDF (:func:`build_nominal_model`).
         progress: Called as ``progress(step, total)`` now and then during the run.
         **setting_overrides: Changes to ``settings`` by name (e.g. ``duration=2.0``).
     """
@@ -113,6 +117,8 @@ def simulate(
     else:
         x0 = reference.sample(0.0)[0]
     q0, dq0 = _initial_state(robot, initial or sidecar.get("initial", {}), x0)
+    if settings.initial_error_scale != 1.0:
+        q0 = _scale_initial_error(model, reference, q0, settings.initial_error_scale)
 
     h, steps, every = settings.dt, settings.steps, settings.log_every
     plant = Plant(model, scenario, settings.substeps)
@@ -121,6 +127,10 @@ def simulate(
         model, h, settings.acceleration,  # type: ignore[arg-type]
         noise=scenario.noise, seed=settings.seed, accel_filter_hz=scenario.accel_filter_hz,
     )  # fmt: skip
+    if controller.needs_model:
+        controller.bind_nominal_model(
+            build_nominal_model(robot) if nominal_model is None else nominal_model
+        )
     controller.reset(n, h, steps)
     alpha = _truth_alpha(controller, n)
     q_neutral = pin.neutral(model)
@@ -236,8 +246,9 @@ def simulate(
     ]
     if over:
         log.warning(
-            "the controller asked for more torque than the URDF effort limit on %s "
+            "%s asked for more torque than the URDF effort limit on %s "
             "(see torque_to_effort_ratio; --scenario saturation would clip it)",
+            controller.name or type(controller).__name__,
             ", ".join(over),
         )
     metrics.update(controller.diagnostics())
@@ -274,6 +285,14 @@ def simulate(
         "metrics": metrics,
     }
     return SimulationResult(arrays=arrays, summary=_finite(summary))
+
+
+def _scale_initial_error(
+    model: pin.Model, reference: Reference, q0: NDArray[np.float64], scale: float
+) -> NDArray[np.float64]:
+    """Return q_d(0) ⊕ scale·(q0 ⊖ q_d(0)): the initial error ε(0) multiplied by ``scale``."""
+    qd0 = pin.integrate(model, pin.neutral(model), reference.sample(0.0)[0])
+    return pin.integrate(model, qd0, scale * pin.difference(model, qd0, q0))
 
 
 def _fast_loop(
