@@ -100,7 +100,9 @@ def compute_metrics(
         "rms_error": _lst(_rms(err)),
         "rms_error_after_transient": _lst(_rms(err[late])),
         "transient_window_s": [float(transient), float(t[-1]) if len(t) else float(transient)],
-        "max_abs_error": _lst(np.max(np.abs(err), axis=0)),
+        "max_abs_error": _lst(
+            np.max(np.abs(err), axis=0) if len(err) else np.full(err.shape[1], np.nan)
+        ),
         "max_abs_error_after_transient": _lst(
             np.max(np.abs(err[late]), axis=0) if len(err[late]) else np.full(err.shape[1], np.nan)
         ),

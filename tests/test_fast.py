@@ -233,6 +233,14 @@ def test_stops_are_the_same_on_both_engines(two_link, numpy_only, setting, cause
     assert_same_run(fast, ref)
 
 
+def test_stop_at_the_first_step_is_the_same_on_both_engines(two_link, numpy_only):
+    """No row logged at all (the first torque is over the bound): metrics are null, no crash."""
+    fast, ref = both_engines(numpy_only, two_link, duration=0.01, max_torque=500.0)
+    assert fast.status == "diverged" and len(fast.arrays["t"]) == 0
+    assert fast.metrics["max_abs_error"] == [None, None]
+    assert_same_run(fast, ref)
+
+
 def test_diverging_arm_stops_the_same_on_both_engines(numpy_only):
     robot = tp.load_robot("ur5")  # alpha = 0.6 violates the TDE condition on this arm
     fast, ref = both_engines(
