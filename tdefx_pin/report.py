@@ -80,7 +80,10 @@ def format_summary(result: SimulationResult) -> str:
     )
     if "guard_activations" in m:
         lines.append(f"singular-term guard acted in {m['guard_activations']} steps")
-    lines.append(f"wall time {m['wall_time_s']:.2f} s, {_fmt(steps)} control steps/s")
+    lines.append(
+        f"wall time {m['wall_time_s']:.2f} s, {_fmt(steps)} control steps/s"
+        + (f" ({s['engine']} engine)" if s.get("engine") else "")
+    )
     if any(m.get("saturated_steps") or ()):
         per = {k: " / ".join(_fmt(v) for v in m[k]) for k in
                ("torque_limit", "saturated_steps", "max_abs_torque_commanded")}  # fmt: skip
