@@ -392,6 +392,18 @@ def _verdict(ft: dict[str, Any], checks, bound: dict[str, float], args) -> list[
         if growing
         else "The settling time does not grow monotonically with the initial error; "
     )
+    for name, other in ft.items():
+        if name == "tdefxfsmc" or "points" not in other:
+            continue
+        opts = [p for p in other["points"] if p["status"] == "ok"]
+        otimes = [p.get(tol) if p.get(tol) is not None else args.duration for p in opts]
+        if len(opts) >= 2:
+            lines.append(
+                f"- For comparison, {name} (no fixed-time claim) settles to {tol:g} rad in "
+                f"{_g(otimes[0])} s → {_g(otimes[-1])} s over the same range of initial error "
+                f"(× {otimes[-1] / otimes[0]:.2g}, against × {times[-1] / times[0]:.2g} for "
+                "tdefxfsmc)."
+            )
     lines += [
         "- Reading against the claim: the settling time stays below the paper's T in every "
         "run, so these simulations do not refute the bound. "

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-SIGMAS = (1e-6, 3e-6, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3, 3e-3)  # σ_q [rad]
+SIGMAS = (1e-6, 1e-5, 1e-4, 1e-3, 3e-3, 1e-2, 3e-2, 1e-1)  # σ_q [rad]
 TOLERANCE = 1e-2  # [rad]
 
 
@@ -95,6 +95,17 @@ def main() -> None:
         for r in mine:
             print(f"{name:12s} σ={r['sigma']:.0e} {r['status']:8s} err={r['err']:.3g} "
                   f"tv={r['tv']:.3g} wall={r['wall']:.1f}s")  # fmt: skip
+    lines += [
+        "",
+        "Torque total variation Σ|u_k − u_{k−1}| over the run, worst joint [N·m] (the price of "
+        "tracking through the noise):",
+        "",
+        "| controller | " + " | ".join(f"σ_q = {s:g}" for s in SIGMAS) + " |",
+        "|---|" + "---|" * len(SIGMAS),
+    ]
+    for name in tp.CONTROLLERS:
+        mine = [r for r in rows if r["controller"] == name]
+        lines.append(f"| {name} | " + " | ".join(f"{r['tv']:.2g}" for r in mine) + " |")
     lines += [
         "",
         "The TDE laws estimate Ψ from q̈(t−z), the finite difference of the noisy q̇, so their "
