@@ -26,7 +26,7 @@ import numpy as np
 
 from .controllers import Controller
 from .exceptions import ConfigError
-from .result import SimulationResult
+from .result import SimulationResult, atomic_write
 from .robot import Robot
 from .scenarios import Scenario
 from .settings import SimulationSettings
@@ -116,7 +116,8 @@ class Comparison:
         for name, result in self.results.items():
             result.save(out / name)
         try:
-            (out / COMPARE_FILE).write_text(self.to_csv())
+            text = self.to_csv()
+            atomic_write(out / COMPARE_FILE, lambda f: f.write(text.encode()))
         except OSError as exc:
             raise ConfigError(
                 f"cannot write {out / COMPARE_FILE}: {exc.strerror or exc}; "

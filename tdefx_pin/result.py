@@ -66,9 +66,9 @@ class SimulationResult:
         out = Path(directory)
         try:
             out.mkdir(parents=True, exist_ok=True)
-            _atomic_write(out / TIMESERIES_FILE, lambda f: _write_npz(f, self.arrays))
+            atomic_write(out / TIMESERIES_FILE, lambda f: _write_npz(f, self.arrays))
             text = json.dumps(self.summary, indent=2, allow_nan=False) + "\n"
-            _atomic_write(out / SUMMARY_FILE, lambda f: f.write(text.encode()))
+            atomic_write(out / SUMMARY_FILE, lambda f: f.write(text.encode()))
         except OSError as exc:
             raise ConfigError(
                 f"cannot write results to {str(out)!r}: {exc.strerror or exc}; "
@@ -108,7 +108,8 @@ def _write_npz(f: Any, arrays: dict[str, NDArray[np.float64]]) -> None:
                 np.lib.format.write_array(member, np.asarray(arrays[name]), allow_pickle=False)
 
 
-def _atomic_write(path: Path, write: Any) -> None:
+def atomic_write(path: Path, write: Any) -> None:
+    """Write ``path`` through ``write(f)`` on a temporary file, then rename it into place."""
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
