@@ -257,6 +257,8 @@ def _prepare_out(out: Path, force: bool) -> None:
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {str(out)!r} exists and is not a directory")
     old = [f for f in (SUMMARY_FILE, TIMESERIES_FILE, COMPARE_FILE) if (out / f).exists()]
+    if out.is_dir():  # a comparison's per-controller runs: DIR/<controller>/summary.json
+        old += sorted(str(p.relative_to(out)) for p in out.glob(f"*/{SUMMARY_FILE}"))
     if old and not force:
         raise ConfigError(
             f"--out {str(out)!r} already holds the results of a run ({', '.join(old)}); "

@@ -124,12 +124,14 @@ def test_bad_names_and_paths(tmp_path):
     assert_user_error(run_cli(str(TWO_LINK), "--config", str(unknown)), "Did you mean 'simulation'")
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root can write anywhere")
 def test_unwritable_out(tmp_path):
-    locked = tmp_path / "ro"
-    locked.mkdir()
-    locked.chmod(0o500)
-    assert_user_error(run_cli(str(TWO_LINK), "--out", str(locked / "x")), "not writable")
+    # /proc/version is a file even for root, so nothing can be created below it
+    assert_user_error(run_cli(str(TWO_LINK), "--out", "/proc/version/out"), "not writable")
+    if os.geteuid() != 0:  # a read-only directory stops only non-root users
+        locked = tmp_path / "ro"
+        locked.mkdir()
+        locked.chmod(0o500)
+        assert_user_error(run_cli(str(TWO_LINK), "--out", str(locked / "x")), "not writable")
 
 
 def test_existing_results_are_not_mixed(tmp_path):
@@ -139,6 +141,11 @@ def test_existing_results_are_not_mixed(tmp_path):
     proc = run_cli(str(TWO_LINK), "--duration", "0.02", "--out", str(out), "--force")
     assert proc.returncode == 0
     assert json.loads((out / "summary.json").read_text())["duration"] == 0.02
+    nested = tmp_path / "n"
+    (nested / "tdc").mkdir(parents=True)
+    (nested / "tdc" / "summary.json").write_text("{}")  # a comparison's run, no compare.csv
+    assert_user_error(run_cli(str(TWO_LINK), "--duration", "0.01", "--out", str(nested)),
+                      "tdc/summary.json")  # fmt: skip
 
 
 def test_missing_mesh_is_a_warning_not_an_error(tmp_path):
