@@ -23,8 +23,11 @@ def settling_time(
 ) -> list[float | None]:
     """Per joint, the first logged time after which ``|err| <= tolerance`` for good.
 
-    Returns ``None`` for a joint whose last logged error is still outside the band.
+    Returns ``None`` for a joint whose last logged error is still outside the band, and for
+    every joint when nothing was logged.
     """
+    if len(t) == 0:
+        return [None] * err.shape[1]
     out: list[float | None] = []
     for j in range(err.shape[1]):
         outside = np.flatnonzero(np.abs(err[:, j]) > tolerance)

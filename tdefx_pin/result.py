@@ -64,10 +64,10 @@ class SimulationResult:
             ConfigError: If the directory cannot be created or written.
         """
         out = Path(directory)
+        text = json.dumps(self.summary, indent=2, allow_nan=False) + "\n"  # fails before writing
         try:
             out.mkdir(parents=True, exist_ok=True)
             atomic_write(out / TIMESERIES_FILE, lambda f: _write_npz(f, self.arrays))
-            text = json.dumps(self.summary, indent=2, allow_nan=False) + "\n"
             atomic_write(out / SUMMARY_FILE, lambda f: f.write(text.encode()))
         except OSError as exc:
             raise ConfigError(
@@ -111,6 +111,9 @@ def _write_npz(f: Any, arrays: dict[str, NDArray[np.float64]]) -> None:
 def atomic_write(path: Path, write: Any) -> None:
     """Write ``path`` through ``write(f)`` on a temporary file, then rename it into place."""
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.fchmod(fd, 0o666 & ~umask)  # mkstemp makes 0600; results are ordinary files
     try:
         with os.fdopen(fd, "wb") as f:
             write(f)

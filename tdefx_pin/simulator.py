@@ -243,6 +243,8 @@ def simulate(
         effort_limit=robot.effort_limit,
     )
     metrics.update(actuators.diagnostics())
+    if status != "ok":  # "for good" is unknown when the run stopped early
+        metrics["settling_time"] = [None] * n
     if controller.alpha_key is None:
         metrics["tde_condition_max"] = None
     if not provides["psi_hat"]:  # no estimate: TDE errors would just be |Ψ|
@@ -363,7 +365,8 @@ def _tde_stability(
     """Check ᾱ against the TDE stability condition on sampled poses; warn if it fails."""
     if controller.alpha_key is None:
         return None
-    poses = sample_poses(robot, reference, settings.duration, seed=settings.seed)
+    # seed 0, as the proposal in build_controller: a model check, not a noise realisation
+    poses = sample_poses(robot, reference, settings.duration)
     result = check_alpha(robot, alpha, poses)
     if result.condition_max >= 1.0:
         proposal = propose_alpha(robot, poses)
@@ -409,8 +412,10 @@ def _finite(obj: Any) -> Any:
         return [_finite(v) for v in obj]
     if isinstance(obj, (float, np.floating)):
         return float(obj) if math.isfinite(obj) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
+    if isinstance(obj, (np.integer, np.bool_)):
+        return obj.item()
+    if isinstance(obj, np.ndarray):  # e.g. a plugin controller's diagnostics
+        return _finite(obj.tolist())
     return obj
 
 

@@ -230,3 +230,54 @@ def test_no_half_written_files_after_a_crash(tmp_path, monkeypatch):
     assert sorted(p.name for p in Path(tmp_path).iterdir()) == ["summary.json", "timeseries.npz"]
     with np.load(tmp_path / "timeseries.npz") as npz:
         assert "t" in npz.files
+
+
+def test_subclassed_scenario_is_simulated_as_written(two_link):
+    """The compiled engine hard-codes the paper's f~ + d~: a subclass must not take it."""
+    import dataclasses
+
+    import pinocchio as pin
+
+    import tdefx_pin as tp
+    from tdefx_pin.scenarios import Scenario, make_scenario
+
+    class Gusty(Scenario):
+        def uncertainty(self, theta, dq, t):
+            return super().uncertainty(theta, dq, t) + 5.0 * np.sin(20.0 * t)
+
+    base = make_scenario("uncertain", 2, {})
+    gusty = Gusty(**{f.name: getattr(base, f.name) for f in dataclasses.fields(Scenario)})
+    res = tp.simulate(two_link, tp.TDEFxFSMC(), gusty, duration=0.05, log_every=1)
+    assert res.summary["engine"] == "numpy"
+    model, data = two_link.model, two_link.model.createData()
+    a = res.arrays
+    for t, q, dq, ddq, u in zip(a["t"], a["q"], a["dq"], a["ddq"], a["u"], strict=True):
+        tau = pin.rnea(model, data, q, dq, ddq) + gusty.uncertainty(q, dq, t)
+        assert np.max(np.abs(tau - u)) < 1e-9 * max(1.0, np.max(np.abs(u)))
+
+
+def test_numpy_diagnostics_of_a_plugin_are_saved(two_link, tmp_path):
+    import tdefx_pin as tp
+
+    class Chatty(tp.TDEFxFSMC):
+        name = "chatty"
+
+        def diagnostics(self):
+            return {"gain": np.array([1.0, np.inf]), "flag": np.bool_(True), "n": np.int64(3)}
+
+    res = tp.simulate(two_link, Chatty(), duration=0.01)
+    res.save(tmp_path)
+    m = json.loads((tmp_path / "summary.json").read_text())["metrics"]
+    assert m["gain"] == [1.0, None] and m["flag"] is True and m["n"] == 3
+
+
+def test_stopped_runs_claim_no_settling_time_and_files_are_ordinary(tmp_path):
+    out = tmp_path / "s"
+    proc = run_cli(str(TWO_LINK), "--set", "alpha=1e7", "--duration", "0.05", "--out", str(out))
+    assert proc.returncode == 3
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "diverged" and s["metrics"]["settling_time"] == [None, None]
+    umask = os.umask(0)
+    os.umask(umask)
+    for name in ("summary.json", "timeseries.npz"):
+        assert (out / name).stat().st_mode & 0o777 == 0o666 & ~umask

@@ -123,8 +123,12 @@ def unsupported(
     from ..plant import Plant
 
     model, scenario = plant.model, plant.scenario
+    from ..scenarios import Scenario
+
     if type(plant) is not Plant or type(sensor) is not Sensor:
         return "plant or sensor subclassed"
+    if type(scenario) is not Scenario:  # the kernels hard-code the paper's f~ + d~
+        return "scenario subclassed"
     if plant.substeps != 1:
         return "substeps > 1"
     if set(scenario.components or ()) - {"uncertain"}:  # payload, fault, noise, saturation
@@ -338,8 +342,10 @@ def sample_block(
     reference: Any, t: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """``(x, ẋ, ẍ)`` at the times ``t``, each ``(len(t), n)``: vectorised if the reference can."""
-    block = getattr(reference, "sample_block", None)
-    if block is not None:
-        return block(t)
+    from ..references import ExponentialReference, SinusoidReference
+
+    # only the built-in references: a subclass may override sample() but not sample_block()
+    if type(reference) in (ExponentialReference, SinusoidReference):
+        return reference.sample_block(t)
     samples = [reference.sample(float(tk)) for tk in t]
     return tuple(np.array([s[c] for s in samples]) for c in range(3))  # type: ignore[return-value]
