@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from ._mass import inverse_mass_matrix, mass_matrix
 from .exceptions import ConfigError, unknown_choice
 from .references import ExponentialReference, Reference, SinusoidReference, reference_from_config
 from .robot import Robot
@@ -172,8 +173,7 @@ def tde_condition(
     weighted norm ‖ᾱ^½ x‖, so < 1 on every pose makes the TDE error recursion a contraction in
     one norm for the whole run. For a scalar α it equals ‖I − M⁻¹α‖₂.
     """
-    minv = pin.computeMinverse(model, data, q)
-    minv = np.triu(minv) + np.triu(minv, 1).T
+    minv = inverse_mass_matrix(model, data, q)
     root = np.sqrt(alpha)
     b = np.eye(model.nv) - root[:, None] * minv * root[None, :]
     return float(np.max(np.abs(np.linalg.eigvalsh(b))))
@@ -231,8 +231,7 @@ def propose_alpha(robot: Robot, poses: list[Any]) -> TdeStability:
     data = model.createData()
     mats = []
     for q in poses:
-        m = pin.crba(model, data, q)
-        mats.append(np.triu(m) + np.triu(m, 1).T)
+        mats.append(mass_matrix(model, data, q))
     d = np.median([np.diag(m) for m in mats], axis=0)
     root = np.sqrt(d)
     a_max = max(

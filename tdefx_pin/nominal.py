@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from ._mass import mass_matrix
 from .exceptions import ConfigError, RobotLoadError
 from .robot import Robot
 
@@ -85,8 +86,7 @@ class NominalDynamics:
 
     def mass_matrix(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         """M₀(q) (symmetric, armature included)."""
-        m = pin.crba(self.model, self.data, q)
-        return np.triu(m) + np.triu(m, 1).T
+        return mass_matrix(self.model, self.data, q)
 
     def nonlinear_effects(
         self, q: NDArray[np.float64], v: NDArray[np.float64]

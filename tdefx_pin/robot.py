@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ._mass import mass_matrix
 from .exceptions import RobotLoadError, unknown_choice
 from .toml_files import check_keys, read_toml
 
@@ -430,8 +431,7 @@ def _check_inertias(model: pin.Model, what: str, q_home: np.ndarray) -> None:
                 "and each at most the sum of the other two)"
             )
     data = model.createData()
-    m = pin.crba(model, data, q_home)
-    m = np.triu(m) + np.triu(m, 1).T
+    m = mass_matrix(model, data, q_home)
     eig = np.linalg.eigvalsh(m)
     if not eig[0] > 1e-12 * max(1.0, eig[-1]):
         weakest = model.names[1 + int(np.argmin(np.diag(m)))]
