@@ -15,69 +15,6 @@ import pytest
 
 from .conftest import TWO_LINK
 
-URDF_OK = """<robot name="x"><link name="a"/><link name="b"><inertial><mass value="MASS"/>
-<inertia ixx="IXX" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
-<joint name="j" type="revolute"><parent link="a"/><child link="CHILD"/><axis xyz="0 0 1"/>
-<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>"""
-BOMB = """<?xml version="1.0"?><!DOCTYPE lolz [<!ENTITY lol "lollollollollollollollollollol">
-<!ENTITY lol2 "&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;">
-<!ENTITY lol3 "&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;">
-<!ENTITY lol4 "&lol3;&lol3;&lol3;&lol3;&lol3;&lol3;&lol3;&lol3;&lol3;&lol3;">
-<!ENTITY lol5 "&lol4;&lol4;&lol4;&lol4;&lol4;&lol4;&lol4;&lol4;&lol4;&lol4;">
-<!ENTITY lol6 "&lol5;&lol5;&lol5;&lol5;&lol5;&lol5;&lol5;&lol5;&lol5;&lol5;">
-<!ENTITY lol7 "&lol6;&lol6;&lol6;&lol6;&lol6;&lol6;&lol6;&lol6;&lol6;&lol6;">
-<!ENTITY lol8 "&lol7;&lol7;&lol7;&lol7;&lol7;&lol7;&lol7;&lol7;&lol7;&lol7;">
-<!ENTITY lol9 "&lol8;&lol8;&lol8;&lol8;&lol8;&lol8;&lol8;&lol8;&lol8;&lol8;">]>
-<robot name="&lol9;"><link name="a"/></robot>"""
-SMALL_ENTITY = """<?xml version="1.0"?><!DOCTYPE r [<!ENTITY n "x">]><robot name="&n;"/>"""
-
-
-def urdf(mass="1", ixx="1", child="b"):
-    return URDF_OK.replace("MASS", mass).replace("IXX", ixx).replace("CHILD", child)
-
-
-FILES = {
-    "empty.urdf": (b"", "is empty"),
-    "garbage.urdf": (bytes(range(256)) * 4, "binary file"),
-    "html.urdf": (b"<html><body>hi</body></html>", "root element is <html>"),
-    "unclosed.urdf": (b"<robot name='x'><link name='a'/>", "not well-formed XML"),
-    "bomb.urdf": (BOMB.encode(), "entit"),
-    "entity.urdf": (SMALL_ENTITY.encode(), "declares XML entities"),
-    "missing_link.urdf": (urdf(child="nope").encode(), "child link 'nope'"),
-    "nan_mass.urdf": (urdf(mass="nan").encode(), "has mass nan"),
-    "negative_mass.urdf": (urdf(mass="-1").encode(), "mass -1 kg"),
-    "zero_mass.urdf": (urdf(mass="0").encode(), "zero mass but a non-zero inertia"),
-    "bad_inertia.urdf": (urdf(ixx="5").encode(), "non-physical inertia tensor"),
-    "fixed_only.urdf": (
-        b"<robot name='x'><link name='a'/><link name='b'/><joint name='j' type='fixed'>"
-        b"<parent link='a'/><child link='b'/></joint></robot>",
-        "no movable joints",
-    ),
-    "floating.urdf": (urdf().replace('type="revolute"', 'type="floating"').encode(),
-                      "floating base"),
-}  # fmt: skip
-
-BAD_ARGS = [
-    (["--duration", "0"], "'duration' must be > 0"),
-    (["--duration", "-2"], "'duration' must be > 0"),
-    (["--duration", "nan"], "finite number"),
-    (["--dt", "0"], "'dt' must be > 0"),
-    (["--dt", "0.5", "--duration", "0.1"], "dt <= duration"),
-    (["--dt", "3e-4", "--duration", "1"], "not a whole number of control periods"),
-    (["--log-every", "0"], "'log_every' must be an integer >= 1"),
-    (["--set", "gamma=1.5"], "'gamma' = 1.5 is outside its valid range (0, 1)"),
-    (["--set", "varsigma2=0.5"], "'varsigma2' = 0.5 is outside its valid range > 1"),
-    (["--set", "kappa1=-3"], "'kappa1' = -3 is outside its valid range > 0"),
-    (["--set", "kappa1=fast"], "not a number"),
-    (["--set", "alpha=0.1,0.2,0.3"], "3 values but the robot has 2 joints"),
-    (["--set", "nosuchkey=1"], "Valid choices:"),
-    (["--set", "alpha"], "KEY=VALUE"),
-    (["--controller", "pid"], "Valid choices: aftfosmc, afxsmc, ctc, tdc, tde-nftsmc, tdefxfsmc"),
-    (["--scenario", "windy"], "Valid choices:"),
-    (["--lock", "elbow"], "Valid choices: joint1, joint2"),
-    (["--config", "/nonexistent.toml"], "does not exist"),
-]
-
 
 def run_cli(*argv, timeout=120):
     return subprocess.run(
@@ -91,22 +28,6 @@ def assert_user_error(proc, needle):
     assert needle in proc.stderr, proc.stderr
     assert "Traceback" not in proc.stderr + proc.stdout
     assert len(proc.stderr.strip().splitlines()) <= 2
-
-
-@pytest.mark.parametrize("name", sorted(FILES))
-def test_bad_robot_files(tmp_path, name):
-    content, needle = FILES[name]
-    path = tmp_path / name
-    path.write_bytes(content)
-    start = time.perf_counter()
-    proc = run_cli(str(path), "--duration", "0.01")
-    assert_user_error(proc, needle)
-    assert time.perf_counter() - start < 60  # the bomb fails fast, it does not expand
-
-
-@pytest.mark.parametrize("argv,needle", BAD_ARGS)
-def test_bad_arguments(argv, needle):
-    assert_user_error(run_cli(str(TWO_LINK), *argv), needle)
 
 
 def test_bad_names_and_paths(tmp_path):

@@ -1,0 +1,136 @@
+"""The catalogue of bad inputs and faults: what a user can get wrong, and what the tool does.
+
+One module per area (``robot_files``, ``arguments``, ...), each defining ``CASES``, a list of
+:class:`Case`. ``tests/test_catalogue.py`` runs every case through the real command line and
+asserts its expected exit code, message and files; ``scripts/reliability_report.py`` runs the
+same cases and writes ``docs/reliability.md`` from what the tool did. Add a case here (in the
+module of its area) rather than as a one-off test, so the report lists it.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import pkgutil
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+TWO_LINK = ROOT / "robots" / "two_link.urdf"
+
+PROGRAMS = {
+    "tdefx-sim": [sys.executable, "-m", "tdefx_pin"],
+    "tdefx-sweep": [sys.executable, "-m", "tdefx_pin.sweep.cli"],
+}
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What one run of a case did: exit code, output, and how long it took [s]."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+    seconds: float
+
+
+@dataclass(frozen=True)
+class Case:
+    """One bad input or fault and the behaviour the tool promises for it.
+
+    Attributes:
+        id: Short unique name (``pytest -k`` and the report use it).
+        what: The input or fault, in words, for the report.
+        args: Command line after the program name. ``{tmp}`` is the case's own empty folder,
+            ``{two_link}`` the paper's arm.
+        program: ``tdefx-sim`` or ``tdefx-sweep``.
+        files: Files to create in ``{tmp}`` before the run (relative path → bytes).
+        exit: Expected exit code (2 bad input, 3 diverged or interrupted, 0 ok).
+        message: A substring the tool's stderr must contain.
+        kept: What the tool keeps or writes, in words, for the report.
+        check: Further assertions on the case folder after the run (raise AssertionError).
+        driver: Runs the case itself (signals, races, concurrent runs) and returns its
+            :class:`Outcome`; default: run the command line once and wait.
+        timeout: Seconds before the case counts as a hang.
+    """
+
+    id: str
+    what: str
+    args: tuple[str, ...] = ()
+    program: str = "tdefx-sim"
+    files: Mapping[str, bytes] = field(default_factory=dict)
+    exit: int = 2
+    message: str = ""
+    kept: str = "nothing is written"
+    check: Callable[[Path], None] | None = None
+    driver: Callable[[Case, Path], Outcome] | None = None
+    timeout: float = 120.0
+
+    def argv(self, tmp: Path) -> list[str]:
+        """The full command line of this case in folder ``tmp``."""
+        fill = {"tmp": str(tmp), "two_link": str(TWO_LINK)}
+        return [*PROGRAMS[self.program], *(a.format(**fill) for a in self.args)]
+
+
+def run_command(case: Case, tmp: Path) -> Outcome:
+    """Run ``case``'s command line once in ``tmp`` (the default driver)."""
+    start = time.perf_counter()
+    proc = subprocess.run(
+        case.argv(tmp), cwd=tmp, capture_output=True, text=True, timeout=case.timeout,
+        check=False, env={**os.environ, "COLUMNS": "200"},
+    )  # fmt: skip
+    return Outcome(proc.returncode, proc.stdout, proc.stderr, time.perf_counter() - start)
+
+
+def run_case(case: Case, tmp: Path) -> Outcome:
+    """Create the case's files in ``tmp``, run it, and return what happened."""
+    for name, content in case.files.items():
+        path = tmp / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(content)
+    return (case.driver or run_command)(case, tmp)
+
+
+def problems(case: Case, outcome: Outcome, tmp: Path) -> list[str]:
+    """What in ``outcome`` breaks the case's promise (empty when it holds)."""
+    out: list[str] = []
+    if outcome.returncode != case.exit:
+        out.append(f"exit {outcome.returncode}, expected {case.exit}")
+    if case.message and case.message not in outcome.stderr:
+        out.append(f"stderr lacks {case.message!r}")
+    if "Traceback" in outcome.stderr + outcome.stdout:
+        out.append("printed a traceback")
+    if case.exit == 2 and len(outcome.stderr.strip().splitlines()) > 2:
+        out.append(f"{len(outcome.stderr.strip().splitlines())} lines on stderr, expected one")
+    if case.check is not None and not out:
+        try:
+            case.check(tmp)
+        except AssertionError as exc:
+            out.append(f"check failed: {exc}")
+    return out
+
+
+def all_cases() -> list[Case]:
+    """Every case of every area module in this package, in module order."""
+    cases: list[Case] = []
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
+        module = importlib.import_module(f"{__name__}.{info.name}")
+        cases.extend(getattr(module, "CASES", []))
+    ids = [c.id for c in cases]
+    dupes = sorted({i for i in ids if ids.count(i) > 1})
+    if dupes:
+        raise ValueError(f"duplicate case ids in the catalogue: {dupes}")
+    return cases
+
+
+def area_of(case: Case) -> str:
+    """The area module a case comes from (its report section)."""
+    for info in pkgutil.iter_modules(__path__):
+        module = importlib.import_module(f"{__name__}.{info.name}")
+        if case in getattr(module, "CASES", []):
+            return (module.__doc__ or info.name).strip().splitlines()[0]
+    return "other"

@@ -1,0 +1,16 @@
+"""Every case of the bad-input and fault catalogue (tests/catalogue), through the real CLI."""
+
+from __future__ import annotations
+
+import pytest
+
+from .catalogue import all_cases, problems, run_case
+
+CASES = all_cases()
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
+def test_catalogue_case(case, tmp_path):
+    outcome = run_case(case, tmp_path)
+    found = problems(case, outcome, tmp_path)
+    assert not found, f"{case.what}: {'; '.join(found)}\nstderr:\n{outcome.stderr[-2000:]}"
