@@ -12,6 +12,8 @@ import os
 import signal
 import sys
 import time
+import traceback
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -32,7 +34,7 @@ from .measurement import ACCELERATION_SOURCES
 from .overrides import split_sets
 from .report import format_summary
 from .result import SUMMARY_FILE, TIMESERIES_FILE, SimulationResult
-from .robot import Robot, available_robots, load_robot
+from .robot import Robot, load_robot, robot_statuses
 from .scenarios import SCENARIOS, parse_scenario_names
 from .settings import SimulationSettings
 from .toml_files import merge, read_toml
@@ -145,7 +147,7 @@ def _split_sets(items: Sequence[str], controller_keys: Sequence[str]) -> dict[st
 
 def _run(args: argparse.Namespace) -> int:
     if args.list:
-        print("\n".join(available_robots()))
+        _print_robot_list()
         return EXIT_OK
     if not args.robot:
         raise ConfigError("give a robot: a URDF path or an example-robot-data name (see --list)")
@@ -160,12 +162,12 @@ def _run(args: argparse.Namespace) -> int:
     if compare_mode and (args.meshcat or args.html is not None):
         raise ConfigError("--meshcat and --html show one run: drop them or --compare")
     _check_plot_path(args.plot)
-    if args.out is not None:
-        _prepare_out(args.out, args.force)
     _check_viewer_flags(args)
 
     lock = None if args.lock is None else [j.strip() for j in args.lock.split(",") if j.strip()]
     robot = load_robot(args.robot, lock=lock)
+    if args.out is not None:  # only now: a failed load must not leave an empty --out behind
+        _prepare_out(args.out, args.force)
     layers = dict(robot.settings)
     config = read_toml(args.config) if args.config is not None else {}
     layers = merge(layers, config)
@@ -230,6 +232,19 @@ def _run_compare(
     return EXIT_OK if comparison.status == "ok" else EXIT_STOPPED
 
 
+def _print_robot_list() -> None:
+    """--list: the names that run as given, then those that need flags or do not run."""
+    rows = robot_statuses()
+    width = max((len(r[0]) for r in rows), default=0)
+    runs = [name for name, status, _, _ in rows if status == "runs"]
+    print("\n".join(runs))
+    for name, status, flags, note in rows:
+        if status == "needs":
+            print(f"{name:<{width}}  runs with {flags}  ({note})")
+        elif status != "runs":
+            print(f"{name:<{width}}  {'does not run' if status == 'fails' else status}: {note}")
+
+
 def _check_plot_path(path: Path | None) -> None:
     if path is None:
         return
@@ -237,6 +252,13 @@ def _check_plot_path(path: Path | None) -> None:
         raise ConfigError(f"--plot {str(path)!r}: give a .png, .pdf or .svg file name")
     if not path.parent.is_dir():
         raise ConfigError(f"--plot {str(path)!r}: directory {str(path.parent)!r} does not exist")
+    try:  # before the run, not after it
+        import matplotlib.figure  # noqa: F401
+    except ImportError:
+        raise ConfigError(
+            "--plot needs matplotlib, which is not installed: pip install 'tdefx-pin[plot]' "
+            "(or drop --plot)"
+        ) from None
 
 
 def _save_plot(args: argparse.Namespace, make_figure: Any) -> None:
@@ -340,13 +362,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``tdefx-sim``; returns the exit code."""
     parser = get_argument_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(
-        level=logging.DEBUG if args.debug else logging.WARNING,
-        format="%(levelname)s %(name)s: %(message)s",
-    )
+    level = logging.DEBUG if args.debug else logging.ERROR if args.quiet else logging.WARNING
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    package_logger = logging.getLogger("tdefx_pin")
+    previous_level = package_logger.level
+    if args.quiet and not args.debug:  # also when main() runs where logging is set up already
+        package_logger.setLevel(logging.ERROR)
     previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
-        return _run(args)
+        with warnings.catch_warnings():
+            if args.quiet and not args.debug:  # --quiet: print only errors
+                warnings.simplefilter("ignore")
+            return _run(args)
     except KeyboardInterrupt:  # outside the control loop (loading, saving): nothing to keep
         print("tdefx-sim: interrupted", file=sys.stderr)
         return EXIT_STOPPED
@@ -355,12 +382,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(devnull, sys.stdout.fileno())
         return EXIT_OK
     except TdefxError as exc:
-        if args.debug:
-            raise
+        if args.debug:  # the traceback, then the same line and exit code as without --debug
+            traceback.print_exc()
         print(f"tdefx-sim: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     finally:
         signal.signal(signal.SIGTERM, previous)
+        package_logger.setLevel(previous_level)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -9,6 +9,7 @@ model-based parts of the tool (truth, metrics, references) read it; controllers 
 from __future__ import annotations
 
 import logging
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from os.path import join
@@ -21,8 +22,9 @@ import pinocchio as pin
 from ._mass import mass_matrix
 from .exceptions import RobotLoadError, unknown_choice
 from .toml_files import check_keys, read_toml
+from .urdf_check import check_input_file, check_urdf_tree, xacro_message
 
-__all__ = ["Robot", "available_robots", "load_robot"]
+__all__ = ["Robot", "available_robots", "is_urdf_path", "load_robot", "robot_statuses"]
 
 log = logging.getLogger(__name__)
 
@@ -122,6 +124,59 @@ def available_robots() -> list[str]:
     )
 
 
+def robot_statuses() -> list[tuple[str, str, str, str]]:
+    """What each name of :func:`available_robots` needs to run, as checked by a script.
+
+    ``scripts/check_robots.py`` loads every name and runs it briefly, and writes the result
+    into ``tdefx_pin/_robot_status.py``; this reads that record (instant).
+
+    Returns:
+        ``(name, status, flags, note)`` per name: status ``"runs"``, ``"needs"`` (the flags, with
+        the reason in the note), ``"fails"`` (the note says why) or ``"unchecked"`` (a name the
+        record lacks, e.g. after an example-robot-data upgrade).
+    """
+    from importlib.metadata import PackageNotFoundError, version
+
+    from ._robot_status import CHECKED_VERSION, STATUS
+
+    try:
+        installed = version("example-robot-data")
+    except PackageNotFoundError:  # pragma: no cover - core dependency
+        installed = "?"
+    unchecked = ("unchecked", "", f"not checked with example-robot-data {installed}")
+    stale = installed != CHECKED_VERSION
+    return [
+        (name, *(unchecked if stale or name not in STATUS else STATUS[name]))
+        for name in available_robots()
+    ]
+
+
+def _example_robot_names() -> frozenset[str]:
+    try:
+        from example_robot_data.robots_loader import ROBOTS
+    except ImportError:  # pragma: no cover - core dependency
+        return frozenset()
+    return frozenset(ROBOTS)
+
+
+def is_urdf_path(spec: str | Path) -> bool:
+    """Whether :func:`load_robot` reads ``spec`` as a file path, not an example-robot-data name.
+
+    A :class:`~pathlib.Path`, a text with a ``/`` or a ``.urdf``/``.xacro`` suffix is a path.
+    A name example-robot-data knows is that robot even when a file or folder of that name is in
+    the current directory (write ``./ur5`` for the file). Any other existing entry is a path
+    (and must then be a regular file); any other text is looked up as a robot name.
+    """
+    if isinstance(spec, Path):
+        return True
+    text = str(spec)
+    if "/" in text or Path(text).suffix.lower() in (".urdf", ".xacro"):
+        return True
+    if text in _example_robot_names():
+        return False
+    return os.path.lexists(text)
+
+
 def load_robot(
     spec: str | Path,
     *,
@@ -144,12 +199,18 @@ def load_robot(
     """
     text = str(spec)
     path = Path(text)
-    if path.suffix.lower() == ".urdf" or path.exists() or "/" in text:
+    if is_urdf_path(spec):
         name, urdf_path, model, q_home, mimic = _load_urdf_file(path)
         default_lock: tuple[str, ...] = ()
     else:
         name, urdf_path, model, q_home, mimic = _load_example_robot(text)
         default_lock = DEFAULT_LOCKS.get(text, ())
+        if path.is_file():
+            log.warning(
+                "loading the example-robot-data robot %r, not the file ./%s in this folder "
+                "(give ./%s to load the file)",
+                text, text, text,
+            )  # fmt: skip
     sidecar = urdf_path.with_suffix(".toml") if path.suffix.lower() == ".urdf" else None
     settings: dict[str, dict[str, Any]] = {}
     robot_section: dict[str, Any] = {}
@@ -262,14 +323,18 @@ def _apply_physics(model: pin.Model, gravity: Any, armature: Any) -> None:
         model.armature = arm
 
 
-def _check_xml(path: Path) -> None:
+def _check_xml(path: Path) -> Any:
     """Reject what is not URDF XML before any parser expands it (bounded time and memory).
 
     Entity declarations are refused outright: URDF never needs them, and nested entities
     ("billion laughs") would expand to gigabytes.
+
+    Returns:
+        The parsed ``<robot>`` element (lxml).
     """
     from lxml import etree
 
+    check_input_file(path)
     try:
         head = path.read_bytes()
     except OSError as exc:
@@ -284,6 +349,8 @@ def _check_xml(path: Path) -> None:
     try:
         root = etree.fromstring(head, parser)
     except etree.XMLSyntaxError as exc:
+        if "xacro" in str(exc).lower() or b"xacro:" in head:
+            raise RobotLoadError(xacro_message(path, "holds xacro macros")) from None
         if "entit" in str(exc).lower():
             raise RobotLoadError(
                 f"{path} uses XML entities that expand too much (an entity expansion attack?); "
@@ -300,6 +367,7 @@ def _check_xml(path: Path) -> None:
     if root.tag != "robot":
         raise RobotLoadError(f"{path} is XML but not a URDF: its root element is <{root.tag}>, "
                              "expected <robot>")  # fmt: skip
+    return root
 
 
 def _validate_urdf(path: Path) -> dict[str, str]:
@@ -310,7 +378,7 @@ def _validate_urdf(path: Path) -> dict[str, str]:
     """
     import yourdfpy
 
-    _check_xml(path)
+    check_urdf_tree(_check_xml(path), path)
     try:
         urdf = yourdfpy.URDF.load(
             str(path),
@@ -325,19 +393,6 @@ def _validate_urdf(path: Path) -> dict[str, str]:
         raise RobotLoadError(
             f"{path} is not a valid URDF (yourdfpy validation failed; run with --debug for details)"
         )
-    links = {link.name for link in urdf.robot.links}
-    for j in urdf.robot.joints:
-        for role, link in (("parent", j.parent), ("child", j.child)):
-            if link not in links:
-                raise RobotLoadError(
-                    f"{path}: joint {j.name!r} has {role} link {link!r}, which the file does not "
-                    "declare; add the <link> or fix the name"
-                )
-    for link in urdf.robot.links:
-        mass = link.inertial.mass if link.inertial is not None else 0.0
-        if mass is not None and not np.isfinite(mass):
-            raise RobotLoadError(f"{path}: link {link.name!r} has mass {mass}; masses must be "
-                                 "finite numbers >= 0")  # fmt: skip
     return {j.name: j.mimic.joint for j in urdf.robot.joints if j.mimic is not None}
 
 
@@ -349,11 +404,6 @@ def _build_model(path: Path, what: str) -> pin.Model:
 
 
 def _load_urdf_file(path: Path) -> tuple[str, Path, pin.Model, np.ndarray, dict[str, str]]:
-    if not path.is_file():
-        raise RobotLoadError(
-            f"URDF file {str(path)!r} does not exist. Give a path to a .urdf file or an "
-            f"example-robot-data name (tdefx-sim --list shows them)"
-        )
     mimic = _validate_urdf(path)
     model = _build_model(path, str(path))
     return path.stem, path.resolve(), model, pin.neutral(model), mimic
@@ -384,11 +434,17 @@ def _load_example_robot(name: str) -> tuple[str, Path, pin.Model, np.ndarray, di
     rel = join(loader.path, loader.urdf_subpath, loader.urdf_filename)
     root = loader.model_path or getModelPath(rel)
     urdf_path = Path(root) / rel
+    if not urdf_path.is_file():
+        raise RobotLoadError(
+            f"example-robot-data names {urdf_path} as the URDF of robot {name!r}, which is not a "
+            "file; reinstall example-robot-data"
+        )
     mimic = _validate_urdf(urdf_path)
     model = _build_model(urdf_path, name)
     q_home = pin.neutral(model)
     if loader.srdf_filename:
         srdf = Path(root) / loader.path / loader.srdf_subpath / loader.srdf_filename
+        check_input_file(srdf, "SRDF file of example-robot-data")
         q_home = np.array(
             readParamsFromSrdf(
                 model, str(srdf), False, loader.has_rotor_parameters, loader.ref_posture

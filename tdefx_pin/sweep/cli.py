@@ -10,6 +10,7 @@ import argparse
 import logging
 import sys
 import time
+import traceback
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -233,8 +234,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return _run(args)
     except TdefxError as exc:
-        if args.debug:
-            raise
+        if args.debug:  # the traceback, then the same line and exit code as without --debug
+            traceback.print_exc()
         print(f"tdefx-sweep: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     finally:

@@ -20,7 +20,7 @@ from ..controllers import CONTROLLERS, controller_params
 from ..exceptions import ConfigError, unknown_choice
 from ..overrides import route_overrides
 from ..references import reference_from_config
-from ..robot import load_robot
+from ..robot import is_urdf_path, load_robot
 from ..scenarios import make_scenario, parse_scenario_names
 from ..settings import SimulationSettings
 from ..toml_files import merge
@@ -135,11 +135,9 @@ def _plain(v: Any) -> Any:
 def _robot_ref(spec: str, robot: Any) -> str:
     """What workers load: the absolute URDF path, or the example-robot-data name.
 
-    Same rule as :func:`tdefx_pin.load_robot`: a ``.urdf`` suffix, an existing path or a ``/``
-    means a file.
+    Same rule as :func:`tdefx_pin.load_robot` (:func:`~tdefx_pin.robot.is_urdf_path`).
     """
-    path = Path(spec)
-    if path.suffix.lower() == ".urdf" or path.exists() or "/" in spec:
+    if is_urdf_path(spec):
         return str(robot.urdf_path)
     return spec
 

@@ -1,0 +1,113 @@
+"""Load every example-robot-data name ``tdefx-sim --list`` offers and record what each needs.
+
+Usage: ``python scripts/check_robots.py [--duration 0.05] [--out tdefx_pin/_robot_status.py]``
+
+For each name: load it as ``tdefx-sim NAME`` does and run the default controller for
+``--duration`` seconds. When loading fails for a reason a flag fixes (mimic joints to lock, a
+massless joint to lock), the flag is added and the name tried again, so the record says which
+command runs. The result is written as a small Python module that ``tdefx-sim --list`` reads
+(``--list`` stays instant; rerun this script after upgrading example-robot-data).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.metadata
+import json
+import os
+import re
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import tdefx_pin as tp  # noqa: E402
+from tdefx_pin.robot import DEFAULT_LOCKS, available_robots  # noqa: E402
+
+#: What a load error asks to lock: mimic joints ("lock it with --lock a,b") or a massless joint.
+_MIMIC = re.compile(r"--lock ([\w,]+)")
+_MASSLESS = re.compile(r"mass matrix is singular at the home pose \(joint '([^']+)'")
+
+
+def check(name: str, duration: float, tries: int = 6) -> tuple[str, str, str]:
+    """``(status, flags, note)``: ``("runs", "", "")``, ``("needs", "--lock a,b", why)`` or
+    ``("fails", "", why)`` for ``name``."""
+    lock: list[str] = list(DEFAULT_LOCKS.get(name, ()))
+    reasons: list[str] = []
+    massless: list[str] = []
+    for _ in range(tries):
+        try:
+            robot = tp.load_robot(name, lock=lock)
+        except tp.RobotLoadError as exc:
+            text = str(exc)
+            mimic, no_mass = _MIMIC.search(text), _MASSLESS.search(text)
+            if mimic:
+                lock += mimic.group(1).split(",")
+                reasons.append("mimic joints are not supported")
+            elif no_mass and no_mass.group(1) not in lock:
+                lock.append(no_mass.group(1))
+                massless.append(no_mass.group(1))
+            else:
+                return "fails", "", text.split(": ", 1)[-1] if text.startswith("/") else text
+            continue
+        ctrl = tp.make_controller("tdefxfsmc", robot=robot)
+        result = tp.simulate(robot, ctrl, "uncertain", duration=duration)
+        if result.status != "ok":
+            return "fails", "", f"loads, but a {duration:g} s default run ended {result.status}"
+        if massless:
+            reasons.append(f"{', '.join(massless)} move(s) no mass: singular mass matrix")
+        if not reasons:
+            return "runs", "", ""
+        return "needs", f"--lock {','.join(lock)}", "; ".join(dict.fromkeys(reasons))
+    return "fails", "", f"still not loadable after locking {', '.join(lock)}"
+
+
+def render(status: dict[str, tuple[str, str, str]], version: str) -> str:
+    """The module text (ruff-formatted by construction)."""
+    lines = [
+        "# ruff: noqa: E501",
+        '"""Which example-robot-data names run: written by scripts/check_robots.py (do not edit).',
+        "",
+        "Rerun ``python scripts/check_robots.py`` after upgrading example-robot-data.",
+        '"""',
+        "",
+        "#: The example-robot-data version the names were checked with.",
+        f"CHECKED_VERSION = {json.dumps(version)}",
+        "",
+        "#: name -> (status, flags, note): status is runs, needs (these flags, because of the",
+        "#: note) or fails (the note says why).",
+        "# fmt: off",
+        "STATUS: dict[str, tuple[str, str, str]] = {",
+    ]
+    for name, record in sorted(status.items()):
+        lines.append(f"    {json.dumps(name)}: ({', '.join(json.dumps(v) for v in record)}),")
+    lines += ["}", "# fmt: on"]
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    """Check every name and write the module."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--duration", type=float, default=0.05, help="run per robot [s]")
+    p.add_argument("--out", type=Path, default=ROOT / "tdefx_pin" / "_robot_status.py")
+    p.add_argument("names", nargs="*", help="only these names (default: every listed one)")
+    args = p.parse_args()
+    status = {}
+    for name in args.names or available_robots():
+        start = time.perf_counter()
+        status[name] = check(name, args.duration)
+        print(f"{name:28s} {time.perf_counter() - start:5.1f} s  {status[name]}", flush=True)
+    version = importlib.metadata.version("example-robot-data")
+    fd, tmp = tempfile.mkstemp(dir=args.out.parent, prefix=f".{args.out.name}.")
+    with os.fdopen(fd, "w") as f:
+        f.write(render(status, version))
+    os.chmod(tmp, 0o644)
+    os.replace(tmp, args.out)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()

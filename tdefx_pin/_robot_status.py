@@ -1,0 +1,48 @@
+# ruff: noqa: E501
+"""Which example-robot-data names run: written by scripts/check_robots.py (do not edit).
+
+Rerun ``python scripts/check_robots.py`` after upgrading example-robot-data.
+"""
+
+#: The example-robot-data version the names were checked with.
+CHECKED_VERSION = "5.0.0"
+
+#: name -> (status, flags, note): status is runs, needs (these flags, because of the
+#: note) or fails (the note says why).
+# fmt: off
+STATUS: dict[str, tuple[str, str, str]] = {
+    "alex_nub_hands": ("runs", "", ""),
+    "alex_psyonic_hands": ("needs", "--lock Left_index_q2,Left_middle_q2,Left_pinky_q2,Left_ring_q2,Right_index_q2,Right_middle_q2,Right_pinky_q2,Right_ring_q2", "mimic joints are not supported"),
+    "alex_sake_hands": ("runs", "", ""),
+    "allegro_left_hand": ("runs", "", ""),
+    "allegro_right_hand": ("runs", "", ""),
+    "asr_twodof": ("runs", "", ""),
+    "baxter": ("needs", "--lock l_gripper_r_finger_joint,r_gripper_r_finger_joint", "mimic joints are not supported"),
+    "bravo7_gripper": ("needs", "--lock bravo_finger1_joint,bravo_finger2_joint", "bravo_finger1_joint, bravo_finger2_joint move(s) no mass: singular mass matrix"),
+    "bravo7_no_ee": ("runs", "", ""),
+    "double_pendulum": ("runs", "", ""),
+    "double_pendulum_continuous": ("runs", "", ""),
+    "double_pendulum_simple": ("runs", "", ""),
+    "finger_edu": ("runs", "", ""),
+    "kinova": ("runs", "", ""),
+    "panda": ("runs", "", ""),
+    "panda_collision": ("runs", "", ""),
+    "so100": ("runs", "", ""),
+    "so101": ("runs", "", ""),
+    "talos_arm": ("runs", "", ""),
+    "tiago": ("runs", "", ""),
+    "tiago_dual": ("runs", "", ""),
+    "tiago_no_hand": ("runs", "", ""),
+    "tiago_pro": ("needs", "--lock gripper_left_fingertip_left_joint,gripper_left_fingertip_right_joint,gripper_left_inner_finger_left_joint,gripper_left_inner_finger_right_joint,gripper_left_outer_finger_right_joint,gripper_right_fingertip_left_joint,gripper_right_fingertip_right_joint,gripper_right_inner_finger_left_joint,gripper_right_inner_finger_right_joint,gripper_right_outer_finger_right_joint", "mimic joints are not supported"),
+    "ur10": ("runs", "", ""),
+    "ur10_limited": ("runs", "", ""),
+    "ur3": ("runs", "", ""),
+    "ur3_gripper": ("runs", "", ""),
+    "ur3_limited": ("runs", "", ""),
+    "ur5": ("runs", "", ""),
+    "ur5_gripper": ("runs", "", ""),
+    "ur5_limited": ("runs", "", ""),
+    "xarm7": ("runs", "", ""),
+    "z1": ("runs", "", ""),
+}
+# fmt: on

@@ -1,0 +1,322 @@
+"""Checks of a URDF file and its joint tree, in Python, before any C++ parser sees it.
+
+Pinocchio's URDF parser (urdfdom) prints several lines of its own for some broken files,
+drops some joints silently and crashes on others. Everything here raises
+:class:`~tdefx_pin.exceptions.RobotLoadError` with one line that says what is wrong and how
+to fix it:
+
+- :func:`check_input_file`: a regular file (not a directory, FIFO or device) of bounded size,
+  not a xacro macro file;
+- :func:`check_urdf_tree`: on the parsed XML, unique names, known joint types, ASCII finite
+  numbers everywhere (origins, axes, limits, inertials, dynamics, geometry, colours), non-zero
+  axes, ordered limits, and a tree (one parent per link, one root, no
+  loop, no joint from a link to itself).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import stat
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from .exceptions import RobotLoadError, unknown_choice
+
+__all__ = [
+    "MAX_URDF_BYTES",
+    "check_input_file",
+    "check_urdf_tree",
+    "describe_file_kind",
+    "looks_like_xacro",
+    "xacro_message",
+]
+
+#: Largest URDF accepted [bytes]. The biggest arm of example-robot-data is ~0.1 MB; a 200 MB
+#: file took 81 s and 3.6 GB in the parsers.
+MAX_URDF_BYTES = 20 * 1024 * 1024
+
+JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
+_MOVING = ("revolute", "continuous", "prismatic")
+_XACRO_NS = "http://www.ros.org/wiki/xacro"
+
+#: A plain ASCII decimal number, as urdfdom reads it (no "1_0", no other scripts' digits).
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:nan|inf|infinity)",
+                     re.IGNORECASE)  # fmt: skip
+
+#: Numeric attributes per element: attribute -> how many numbers it holds.
+_JOINT_NUMBERS: dict[str, dict[str, int]] = {
+    "origin": {"xyz": 3, "rpy": 3},
+    "axis": {"xyz": 3},
+    "limit": {"lower": 1, "upper": 1, "effort": 1, "velocity": 1},
+    "dynamics": {"damping": 1, "friction": 1},
+    "mimic": {"multiplier": 1, "offset": 1},
+    "safety_controller": {
+        "soft_lower_limit": 1, "soft_upper_limit": 1, "k_position": 1, "k_velocity": 1,
+    },
+    "calibration": {"rising": 1, "falling": 1},
+}  # fmt: skip
+_INERTIAL_NUMBERS: dict[str, dict[str, int]] = {
+    "origin": {"xyz": 3, "rpy": 3},
+    "mass": {"value": 1},
+    "inertia": {k: 1 for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")},
+}
+_SHAPE_NUMBERS: dict[str, dict[str, int]] = {
+    "origin": {"xyz": 3, "rpy": 3},
+    "geometry/box": {"size": 3},
+    "geometry/cylinder": {"radius": 1, "length": 1},
+    "geometry/capsule": {"radius": 1, "length": 1},
+    "geometry/sphere": {"radius": 1},
+    "geometry/mesh": {"scale": 3},
+    "material/color": {"rgba": 4},
+}
+
+
+def describe_file_kind(path: Path) -> str:
+    """What ``path`` is, in words: "a directory", "a FIFO (named pipe)", ... or "missing"."""
+    try:
+        mode = path.stat().st_mode
+    except OSError:
+        return "missing"
+    kinds = (
+        (stat.S_ISREG, "a regular file"),
+        (stat.S_ISDIR, "a directory"),
+        (stat.S_ISFIFO, "a FIFO (named pipe)"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    )
+    return next((text for test, text in kinds if test(mode)), "not a regular file")
+
+
+def looks_like_xacro(path: Path) -> bool:
+    """True for a xacro macro file by its name (``robot.xacro``, ``robot.urdf.xacro``)."""
+    return path.suffix.lower() == ".xacro"
+
+
+def xacro_message(path: Path, what: str = "is a xacro macro file") -> str:
+    """The message for a xacro file: run xacro first, with the command."""
+    stem = path.name.removesuffix(".xacro").removesuffix(".XACRO").removesuffix(".urdf")
+    out = f"{stem}.urdf" if path.suffix.lower() == ".xacro" else f"{stem}.expanded.urdf"
+    return (
+        f"{path} {what}, not a plain URDF: run xacro first "
+        f"(xacro {path.name} > {out}) and give the .urdf it writes"
+    )
+
+
+def check_input_file(path: Path, what: str = "URDF file", limit: int = MAX_URDF_BYTES) -> None:
+    """Check that ``path`` is a regular file of at most ``limit`` bytes, and no xacro file.
+
+    Args:
+        path: The file named by the user (or resolved from a robot name).
+        what: What the file should be, for the message (e.g. ``"URDF file"``).
+        limit: Largest accepted size [bytes].
+
+    Raises:
+        RobotLoadError: Missing, not a regular file, too large, or a ``.xacro`` file.
+    """
+    kind = describe_file_kind(path)
+    if kind == "missing":
+        raise RobotLoadError(
+            f"{what} {str(path)!r} does not exist. Give a path to a .urdf file or an "
+            "example-robot-data name (tdefx-sim --list shows them)"
+        )
+    if kind != "a regular file":
+        hint = "; give the .urdf file inside it" if kind == "a directory" else ""
+        raise RobotLoadError(f"{str(path)!r} is {kind}, not a {what}{hint}")
+    if looks_like_xacro(path):
+        raise RobotLoadError(xacro_message(path))
+    size = path.stat().st_size
+    if size > limit:
+        raise RobotLoadError(
+            f"{path} is {size / 2**20:.1f} MB; a {what} may be at most {limit / 2**20:.0f} MB "
+            "(arms are well under 1 MB: is this the right file?)"
+        )
+
+
+def check_urdf_tree(root: Any, path: Path) -> None:
+    """Check a parsed URDF (the lxml ``<robot>`` element) before a C++ parser reads it.
+
+    Args:
+        root: The ``<robot>`` element (``lxml.etree._Element``).
+        path: The file, for messages.
+
+    Raises:
+        RobotLoadError: The first problem found, in one line.
+    """
+    _check_no_xacro_elements(root, path)
+    links = _names(root, "link", path)
+    _names(root, "joint", path)
+    for joint in root.findall("joint"):
+        _check_joint(joint, path)
+    for link in root.findall("link"):
+        _check_link_numbers(link, path)
+    for material in root.findall("material"):
+        _check_numbers(material, {"color": {"rgba": 4}}, f"material {material.get('name')!r}", path)
+    _check_tree(root, links, path)
+
+
+def _check_no_xacro_elements(root: Any, path: Path) -> None:
+    """Refuse xacro elements (``<xacro:macro>``, ...); a declared namespace alone is fine."""
+    if any(isinstance(e.tag, str) and e.tag.startswith(f"{{{_XACRO_NS}}}") for e in root.iter()):
+        raise RobotLoadError(xacro_message(path, "holds xacro macros"))
+
+
+def _names(root: Any, tag: str, path: Path) -> list[str]:
+    """The names of the ``<tag>`` children of ``root``, checked present and unique."""
+    names = []
+    for element in root.findall(tag):
+        name = element.get("name")
+        if not name:
+            raise RobotLoadError(f"{path}: a <{tag}> has no name; give every {tag} a unique name")
+        if name in names:
+            raise RobotLoadError(
+                f"{path}: two {tag}s are named {name!r}; {tag} names must be unique: rename one"
+            )
+        names.append(name)
+    return names
+
+
+def _check_joint(joint: Any, path: Path) -> None:
+    """Type, numbers, axis and limits of one ``<joint>``."""
+    name = joint.get("name")
+    kind = joint.get("type")
+    if kind not in JOINT_TYPES:
+        raise RobotLoadError(f"{path}: " + unknown_choice(f"type of joint {name!r}", str(kind),
+                                                          JOINT_TYPES))  # fmt: skip
+    _check_numbers(joint, _JOINT_NUMBERS, f"joint {name!r}", path)
+    for role in ("parent", "child"):
+        elements = joint.findall(role)
+        if len(elements) != 1 or not elements[0].get("link"):
+            raise RobotLoadError(
+                f'{path}: joint {name!r} needs exactly one <{role} link="..."/> element'
+            )
+    if kind not in _MOVING:
+        return
+    axis = joint.find("axis")
+    xyz = _floats(axis.get("xyz", "1 0 0")) if axis is not None else [1.0, 0.0, 0.0]
+    if math.hypot(*xyz) < 1e-9:
+        raise RobotLoadError(
+            f"{path}: joint {name!r} has axis {' '.join(f'{v:g}' for v in xyz)}, which gives no "
+            'direction; give a non-zero axis such as xyz="0 0 1"'
+        )
+    _check_limit(joint, name, kind, path)
+
+
+def _check_limit(joint: Any, name: str, kind: str, path: Path) -> None:
+    limit = joint.find("limit")
+    if limit is None:
+        if kind == "continuous":
+            return
+        raise RobotLoadError(
+            f"{path}: {kind} joint {name!r} has no <limit>; give lower, upper [rad or m], "
+            "effort [N m or N] and velocity [rad/s or m/s] (or make it continuous)"
+        )
+    for key in ("effort", "velocity"):
+        if limit.get(key) is not None and _floats(limit.get(key))[0] < 0:
+            raise RobotLoadError(
+                f"{path}: joint {name!r} has a negative {key} limit {limit.get(key)}; give a "
+                "value >= 0"
+            )
+    if kind == "continuous":
+        return
+    lower, upper = (_floats(limit.get(k, "0"))[0] for k in ("lower", "upper"))
+    if lower > upper:
+        raise RobotLoadError(
+            f"{path}: joint {name!r} has lower limit {lower:g} > upper limit {upper:g}; "
+            "swap them (lower <= upper)"
+        )
+
+
+def _check_link_numbers(link: Any, path: Path) -> None:
+    what = f"link {link.get('name')!r}"
+    for inertial in link.findall("inertial"):
+        _check_numbers(inertial, _INERTIAL_NUMBERS, f"the inertial of {what}", path)
+    for tag in ("visual", "collision"):
+        for shape in link.findall(tag):
+            _check_numbers(shape, _SHAPE_NUMBERS, f"a {tag} of {what}", path)
+
+
+def _check_numbers(parent: Any, table: dict[str, dict[str, int]], what: str, path: Path) -> None:
+    """Every numeric attribute of ``table`` under ``parent``: ASCII numbers, finite, counted."""
+    for sub, attributes in table.items():
+        for element in parent.findall(sub):
+            for attr, count in attributes.items():
+                text = element.get(attr)
+                if text is None:
+                    continue
+                where = f'{path}: {what} <{sub.rsplit("/", 1)[-1]} {attr}="{text}">'
+                try:
+                    values = _floats(text)
+                except ValueError:
+                    raise RobotLoadError(f"{where} is not a number list; give {count} plain "
+                                         "decimal number(s)") from None  # fmt: skip
+                if len(values) != count:
+                    raise RobotLoadError(f"{where} holds {len(values)} number(s), expected {count}")
+                if not all(math.isfinite(v) for v in values):
+                    raise RobotLoadError(f"{where} is not finite; give finite numbers")
+
+
+def _floats(text: str) -> list[float]:
+    """Split a URDF number list; only plain ASCII decimal numbers (nan/inf parse, as float)."""
+    parts = text.split()
+    if not all(_NUMBER.fullmatch(p) for p in parts):
+        raise ValueError(text)
+    return [float(p) for p in parts]
+
+
+def _check_tree(root: Any, links: list[str], path: Path) -> None:
+    """One parent per link, no joint from a link to itself, one root, every link reachable."""
+    parent_of: dict[str, tuple[str, str]] = {}  # child link -> (joint, parent link)
+    for joint in root.findall("joint"):
+        name = joint.get("name")
+        parent, child = joint.find("parent").get("link"), joint.find("child").get("link")
+        for role, link in (("parent", parent), ("child", child)):
+            if link not in links:
+                raise RobotLoadError(
+                    f"{path}: joint {name!r} has {role} link {link!r}, which the file does not "
+                    "declare; add the <link> or fix the name"
+                )
+        if parent == child:
+            raise RobotLoadError(f"{path}: joint {name!r} connects link {child!r} to itself; "
+                                 "give it a different parent or child link")  # fmt: skip
+        if child in parent_of:
+            raise RobotLoadError(
+                f"{path}: link {child!r} is the child of two joints ({parent_of[child][0]!r} and "
+                f"{name!r}); a URDF is a tree (one parent joint per link, no closed loops): "
+                "remove one of them"
+            )
+        parent_of[child] = (name, parent)
+    roots = [link for link in links if link not in parent_of]
+    if len(roots) > 1:
+        raise RobotLoadError(
+            f"{path}: {len(roots)} root links ({_listing(roots)}); every link but the base must "
+            "hang from a joint: connect them with joints or remove the extra ones"
+        )
+    loop = _find_loop(parent_of, links)
+    if loop:
+        raise RobotLoadError(
+            f"{path}: the joints form a closed loop ({' -> '.join(loop)}); a URDF is a tree: "
+            "remove one joint of the loop"
+        )
+
+
+def _find_loop(parent_of: dict[str, tuple[str, str]], links: Iterable[str]) -> list[str]:
+    """A loop of links when walking up parent joints (each link has at most one parent)."""
+    done: set[str] = set()
+    for start in links:
+        seen: list[str] = []
+        link = start
+        while link in parent_of and link not in done:
+            if link in seen:
+                return [*seen[seen.index(link) :], link]
+            seen.append(link)
+            link = parent_of[link][1]
+        done.update(seen)
+    return []
+
+
+def _listing(names: list[str], at_most: int = 4) -> str:
+    shown = ", ".join(repr(n) for n in names[:at_most])
+    return shown if len(names) <= at_most else f"{shown}, ... ({len(names)} in all)"
