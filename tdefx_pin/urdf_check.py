@@ -43,7 +43,7 @@ _XACRO_NS = "http://www.ros.org/wiki/xacro"
 
 #: A plain ASCII decimal number, as urdfdom reads it (no "1_0", no other scripts' digits).
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:nan|inf|infinity)",
-                     re.IGNORECASE)  # fmt: skip
+                     re.IGNORECASE | re.ASCII)  # fmt: skip
 
 #: Numeric attributes per element: attribute -> how many numbers it holds.
 _JOINT_NUMBERS: dict[str, dict[str, int]] = {
