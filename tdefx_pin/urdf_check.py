@@ -25,6 +25,7 @@ from typing import Any
 from .exceptions import RobotLoadError, unknown_choice
 
 __all__ = [
+    "MAX_LINKS",
     "MAX_URDF_BYTES",
     "check_input_file",
     "check_urdf_tree",
@@ -32,6 +33,10 @@ __all__ = [
     "looks_like_xacro",
     "xacro_message",
 ]
+
+#: Most links accepted. The biggest robot of example-robot-data has 130; Pinocchio's parser
+#: recurses once per link and overflows the stack (segfault) on a chain of a few thousand.
+MAX_LINKS = 1000
 
 #: Largest URDF accepted [bytes]. The biggest arm of example-robot-data is ~0.1 MB; a 200 MB
 #: file took 81 s and 3.6 GB in the parsers.
@@ -146,6 +151,12 @@ def check_urdf_tree(root: Any, path: Path) -> None:
         RobotLoadError: The first problem found, in one line.
     """
     _check_no_xacro_elements(root, path)
+    n_links = len(root.findall("link"))
+    if n_links > MAX_LINKS:
+        raise RobotLoadError(
+            f"{path} has {n_links} links; at most {MAX_LINKS} are supported (the largest robot "
+            "of example-robot-data has 130): is this the right file?"
+        )
     links = _names(root, "link", path)
     _names(root, "joint", path)
     for joint in root.findall("joint"):
@@ -165,7 +176,7 @@ def _check_no_xacro_elements(root: Any, path: Path) -> None:
 
 def _names(root: Any, tag: str, path: Path) -> list[str]:
     """The names of the ``<tag>`` children of ``root``, checked present and unique."""
-    names = []
+    names: dict[str, None] = {}  # ordered, O(1) membership
     for element in root.findall(tag):
         name = element.get("name")
         if not name:
@@ -174,8 +185,8 @@ def _names(root: Any, tag: str, path: Path) -> list[str]:
             raise RobotLoadError(
                 f"{path}: two {tag}s are named {name!r}; {tag} names must be unique: rename one"
             )
-        names.append(name)
-    return names
+        names[name] = None
+    return list(names)
 
 
 def _check_joint(joint: Any, path: Path) -> None:
@@ -269,11 +280,12 @@ def _floats(text: str) -> list[float]:
 def _check_tree(root: Any, links: list[str], path: Path) -> None:
     """One parent per link, no joint from a link to itself, one root, every link reachable."""
     parent_of: dict[str, tuple[str, str]] = {}  # child link -> (joint, parent link)
+    declared = set(links)
     for joint in root.findall("joint"):
         name = joint.get("name")
         parent, child = joint.find("parent").get("link"), joint.find("child").get("link")
         for role, link in (("parent", parent), ("child", child)):
-            if link not in links:
+            if link not in declared:
                 raise RobotLoadError(
                     f"{path}: joint {name!r} has {role} link {link!r}, which the file does not "
                     "declare; add the <link> or fix the name"
@@ -306,12 +318,13 @@ def _find_loop(parent_of: dict[str, tuple[str, str]], links: Iterable[str]) -> l
     """A loop of links when walking up parent joints (each link has at most one parent)."""
     done: set[str] = set()
     for start in links:
-        seen: list[str] = []
+        seen: dict[str, None] = {}  # the walk from start, in order
         link = start
         while link in parent_of and link not in done:
             if link in seen:
-                return [*seen[seen.index(link) :], link]
-            seen.append(link)
+                walk = list(seen)
+                return [*walk[walk.index(link) :], link]
+            seen[link] = None
             link = parent_of[link][1]
         done.update(seen)
     return []

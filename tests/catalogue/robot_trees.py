@@ -89,6 +89,14 @@ DUP_JOINT = robot("a b", [joint("j1", "base", "a"), joint("j1", "a", "b")])
 XACRO = b"""<robot name="t" xmlns:xacro="http://www.ros.org/wiki/xacro">
 <xacro:property name="len" value="0.2"/><link name="base"/></robot>"""
 UNDECLARED_XACRO = b'<robot name="t"><xacro:include filename="arm.xacro"/></robot>'
+#: 4000 links in a chain: Pinocchio's recursive parser overflows its stack (segfault) on it.
+DEEP = robot(
+    " ".join(f"l{i}" for i in range(1, 4001)),
+    [
+        joint(f"j{i}", f"l{i - 1}" if i > 1 else "base", f"l{i}", kind="fixed")
+        for i in range(1, 4001)
+    ],
+)
 BIG = b"<robot name='t'>" + b"<!-- padding -->" * (21 * 2**20 // 16) + b"</robot>"
 
 CASES = [
@@ -131,6 +139,8 @@ CASES = [
     Case(id="tree-xacro-file", what="a .xacro file", args=("{tmp}/arm.urdf.xacro",),
          files={"arm.urdf.xacro": XACRO}, message="run xacro first (xacro arm.urdf.xacro > "
          "arm.urdf)"),
+    tree("deep-chain", "a chain of 4000 links (Pinocchio's parser segfaults on it)", DEEP,
+         "has 4001 links; at most 1000 are supported"),
     Case(id="tree-too-big", what="a 21 MB URDF", args=("{tmp}/big.urdf",),
          files={"big.urdf": BIG}, message="may be at most 20 MB", timeout=30),
     Case(id="path-directory", what="a directory named as the robot", args=("{tmp}",),

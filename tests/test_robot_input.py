@@ -1,0 +1,176 @@
+"""Robot input: names vs paths, the URDF tree check, resolved example-robot-data files, --list,
+and the CLI papercuts around loading (--quiet, --plot, --debug)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from lxml import etree
+
+import tdefx_pin as tp
+from tdefx_pin import cli
+from tdefx_pin.robot import is_urdf_path, robot_statuses
+from tdefx_pin.sweep.cli import main as sweep_main
+from tdefx_pin.sweep.runner import _robot_ref
+from tdefx_pin.urdf_check import MAX_URDF_BYTES, check_input_file, check_urdf_tree
+
+from .catalogue.robot_trees import LOOP, TWO_PARENTS, chain, joint, robot
+from .conftest import ROOT, TWO_LINK
+
+sys.path.insert(0, str(ROOT / "scripts"))
+
+
+def _tree(content: bytes, tmp_path: Path) -> None:
+    check_urdf_tree(etree.fromstring(content), tmp_path / "t.urdf")
+
+
+def test_a_robot_name_is_not_shadowed_by_a_local_entry(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "ur5").mkdir()  # what `tdefx-sim ur5 --out ur5` used to leave behind
+    (tmp_path / "panda").write_bytes(b"")  # what `tdefx-sim panda > panda` leaves behind
+    assert not is_urdf_path("ur5") and not is_urdf_path("panda")
+    assert tp.load_robot("ur5").nv == 6
+    assert tp.load_robot("panda").nv == 7
+    assert is_urdf_path("./ur5") and is_urdf_path(Path("ur5")) and is_urdf_path("x.urdf")
+    with pytest.raises(tp.RobotLoadError, match="'ur5' is a directory"):
+        tp.load_robot("./ur5")
+    (tmp_path / "myarm").write_bytes(TWO_LINK.read_bytes())  # a file without a suffix
+    assert is_urdf_path("myarm") and tp.load_robot("myarm").nv == 2
+    assert not is_urdf_path("no_such_robot")
+    # the sweep sends workers the same thing load_robot read
+    assert _robot_ref("ur5", tp.load_robot("ur5")) == "ur5"
+
+
+def test_out_is_created_only_once_the_robot_has_loaded(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["ur55", "--out", "ur55"]) == 2
+    assert "Did you mean 'ur5'" in capsys.readouterr().err
+    assert not (tmp_path / "ur55").exists()
+    assert cli.main(["ur5", "--out", "ur5", "--duration", "0.01", "--quiet"]) == 0
+    assert (tmp_path / "ur5" / "summary.json").is_file()
+    assert cli.main(["ur5", "--duration", "0.01", "--quiet"]) == 0  # the folder shadows nothing
+
+
+def test_tree_check_finds_each_defect(tmp_path):
+    _tree(chain(), tmp_path)  # the well-formed base case passes
+    bad = {
+        "child of two joints": TWO_PARENTS,
+        "closed loop": LOOP,
+        "to itself": robot("a", [joint("j1", "base", "a"), joint("j2", "a", "a")]),
+        "has axis 0 0 0": chain(axis="0 0 0"),
+        "lower limit 1 > upper limit 0.5": chain(lower="1", upper="0.5"),
+        "is not finite": chain(extra='<dynamics damping="0" friction="inf"/>'),
+        "is not a number": chain(lower="1_0"),  # Python's float() reads it; urdfdom does not
+        "no <limit>": chain(kind="prismatic").replace(b'<limit lower="-1" upper="1" '
+                                                       b'effort="10" velocity="1"/>', b""),
+    }  # fmt: skip
+    for message, content in bad.items():
+        with pytest.raises(tp.RobotLoadError, match=message):
+            _tree(content, tmp_path)
+    _tree(chain(kind="continuous").replace(b"<limit", b"<!-- --><limit"), tmp_path)
+    # a continuous joint needs no <limit>, and its lower/upper are not compared
+    _tree(chain(kind="continuous", lower="2", upper="1"), tmp_path)
+
+
+def test_every_example_robot_data_arm_passes_the_tree_check():
+    """No false alarm on real files: every listed name's URDF passes (they load in Pinocchio)."""
+    from example_robot_data.robots_loader import ROBOTS, getModelPath
+
+    for name in tp.available_robots():
+        loader = ROBOTS[name]
+        rel = Path(loader.path) / loader.urdf_subpath / loader.urdf_filename
+        path = Path(loader.model_path or getModelPath(str(rel))) / rel
+        check_input_file(path)
+        check_urdf_tree(etree.parse(str(path)).getroot(), path)
+
+
+def test_example_robot_data_names_resolve_to_checked_files(tmp_path, monkeypatch):
+    from example_robot_data.robots_loader import ROBOTS
+
+    monkeypatch.setattr(ROBOTS["ur5"], "model_path", str(tmp_path))
+    with pytest.raises(tp.RobotLoadError, match="reinstall example-robot-data"):
+        tp.load_robot("ur5")
+    urdf = tmp_path / "ur_description" / "urdf" / "ur5_robot.urdf"
+    urdf.parent.mkdir(parents=True)
+    with urdf.open("wb") as f:  # sparse: a 21 MB file without writing 21 MB
+        f.truncate(MAX_URDF_BYTES + 2**20)
+    with pytest.raises(tp.RobotLoadError, match=r"21\.0 MB; a URDF file may be at most 20 MB"):
+        tp.load_robot("ur5")
+
+
+def test_a_large_urdf_is_refused_before_it_is_read(tmp_path, monkeypatch):
+    path = tmp_path / "big.urdf"
+    with path.open("wb") as f:
+        f.truncate(200 * 2**20)
+    monkeypatch.setattr(Path, "read_bytes", lambda self: pytest.fail("the file was read"))
+    start = time.perf_counter()
+    with pytest.raises(tp.RobotLoadError, match=r"200\.0 MB"):
+        tp.load_robot(path)
+    assert time.perf_counter() - start < 1.0
+
+
+def test_list_says_what_each_name_needs_and_is_instant(capsys):
+    start = time.perf_counter()
+    assert cli.main(["--list"]) == 0
+    assert time.perf_counter() - start < 2.0
+    lines = capsys.readouterr().out.splitlines()
+    plain = {line for line in lines if " " not in line}
+    assert {"ur5", "panda", "kinova"} <= plain
+    assert not {"baxter", "tiago_pro", "alex_psyonic_hands", "bravo7_gripper"} & plain
+    baxter = next(line for line in lines if line.startswith("baxter "))
+    assert "runs with --lock l_gripper_r_finger_joint,r_gripper_r_finger_joint" in baxter
+    # the record covers every listed name of the installed example-robot-data
+    assert {s for _, s, _, _ in robot_statuses()} <= {"runs", "needs"}
+
+
+def test_list_record_matches_what_loading_does():
+    """The recorded flags are what the names need (checked live on a few, fast names)."""
+    import check_robots
+
+    record = {name: rest for name, *rest in robot_statuses()}
+    for name in ("ur5", "baxter", "bravo7_gripper"):
+        assert check_robots.check(name, duration=0.01) == tuple(record[name]), name
+    _, flags, _ = record["baxter"]
+    with pytest.raises(tp.RobotLoadError, match="mimic"):
+        tp.load_robot("baxter")
+    assert tp.load_robot("baxter", lock=flags.removeprefix("--lock ").split(",")).nv > 0
+
+
+ZERO_EFFORT = chain(effort="0")
+
+
+def test_quiet_prints_no_warnings(tmp_path):
+    path = tmp_path / "arm.urdf"
+    path.write_bytes(ZERO_EFFORT)
+    argv = [sys.executable, "-m", "tdefx_pin", str(path), "--duration", "0.01"]
+    loud = subprocess.run(argv, capture_output=True, text=True, check=False)
+    assert loud.returncode == 0 and "zero effort limit" in loud.stderr
+    quiet = subprocess.run([*argv, "--quiet"], capture_output=True, text=True, check=False)
+    assert quiet.returncode == 0, quiet.stderr
+    assert quiet.stderr == "" and quiet.stdout == ""
+
+
+def test_plot_checks_for_matplotlib_before_the_run(monkeypatch, tmp_path, capsys):
+    import tdefx_pin.simulator
+
+    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    monkeypatch.setitem(sys.modules, "matplotlib.figure", None)
+    monkeypatch.setattr(tdefx_pin.simulator, "simulate", lambda *a, **k: pytest.fail("ran"))
+    argv = [str(TWO_LINK), "--duration", "60", "--plot", str(tmp_path / "p.png")]
+    assert cli.main(argv) == 2
+    assert "--plot needs matplotlib" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("main", [cli.main, sweep_main], ids=["tdefx-sim", "tdefx-sweep"])
+def test_debug_keeps_exit_2_for_bad_input(main, tmp_path, capsys):
+    path = tmp_path / "loop.urdf"
+    path.write_bytes(LOOP)
+    argv = [str(path), "--debug", *(["--out", str(tmp_path / "sw")] if main is sweep_main else [])]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" in err and "RobotLoadError" in err
+    assert err.rstrip().splitlines()[-1].endswith("remove one joint of the loop")
