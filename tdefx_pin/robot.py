@@ -22,7 +22,7 @@ import pinocchio as pin
 from ._mass import mass_matrix
 from .exceptions import RobotLoadError, unknown_choice
 from .toml_files import check_keys, read_toml
-from .urdf_check import check_input_file, check_urdf_tree, xacro_message
+from .urdf_check import check_input_file, check_urdf_tree, read_input_file, xacro_message
 
 __all__ = ["Robot", "available_robots", "is_urdf_path", "load_robot", "robot_statuses"]
 
@@ -334,11 +334,7 @@ def _check_xml(path: Path) -> Any:
     """
     from lxml import etree
 
-    check_input_file(path)
-    try:
-        head = path.read_bytes()
-    except OSError as exc:
-        raise RobotLoadError(f"cannot read {path}: {exc.strerror}") from None
+    head = read_input_file(path)
     if not head.strip():
         raise RobotLoadError(f"{path} is empty; give a URDF file")
     if b"\x00" in head[:4096]:

@@ -5,8 +5,8 @@ drops some joints silently and crashes on others. Everything here raises
 :class:`~tdefx_pin.exceptions.RobotLoadError` with one line that says what is wrong and how
 to fix it:
 
-- :func:`check_input_file`: a regular file (not a directory, FIFO or device) of bounded size,
-  not a xacro macro file;
+- :func:`check_input_file`, :func:`read_input_file`: a regular file (not a directory, FIFO or
+  device) of bounded size, not a xacro macro file;
 - :func:`check_urdf_tree`: on the parsed XML, unique names, known joint types, ASCII finite
   numbers everywhere (origins, axes, limits, inertials, dynamics, geometry, colours), non-zero
   axes, ordered limits, and a tree (one parent per link, one root, no
@@ -16,6 +16,7 @@ to fix it:
 from __future__ import annotations
 
 import math
+import os
 import re
 import stat
 from collections.abc import Iterable
@@ -31,6 +32,7 @@ __all__ = [
     "check_urdf_tree",
     "describe_file_kind",
     "looks_like_xacro",
+    "read_input_file",
     "xacro_message",
 ]
 
@@ -138,6 +140,28 @@ def check_input_file(path: Path, what: str = "URDF file", limit: int = MAX_URDF_
             f"{path} is {size / 2**20:.1f} MB; a {what} may be at most {limit / 2**20:.0f} MB "
             "(arms are well under 1 MB: is this the right file?)"
         )
+
+
+def read_input_file(path: Path, what: str = "URDF file", limit: int = MAX_URDF_BYTES) -> bytes:
+    """Read a file checked by :func:`check_input_file`, never more than ``limit`` bytes.
+
+    The file is opened without blocking and checked again on the open descriptor, so a file
+    swapped for a FIFO or grown after the first check cannot block or exhaust memory.
+
+    Raises:
+        RobotLoadError: As :func:`check_input_file`, or the file cannot be read.
+    """
+    check_input_file(path, what, limit)
+    try:
+        with os.fdopen(os.open(path, os.O_RDONLY | os.O_NONBLOCK), "rb") as f:
+            if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+                raise RobotLoadError(f"{str(path)!r} is {describe_file_kind(path)}, not a {what}")
+            data = f.read(limit + 1)
+    except OSError as exc:
+        raise RobotLoadError(f"cannot read {path}: {exc.strerror or exc}") from None
+    if len(data) > limit:
+        raise RobotLoadError(f"{path} grew past {limit / 2**20:.0f} MB while being read")
+    return data
 
 
 def check_urdf_tree(root: Any, path: Path) -> None:

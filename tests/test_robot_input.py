@@ -3,6 +3,7 @@ and the CLI papercuts around loading (--quiet, --plot, --debug)."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import time
@@ -12,7 +13,7 @@ import pytest
 from lxml import etree
 
 import tdefx_pin as tp
-from tdefx_pin import cli
+from tdefx_pin import cli, urdf_check
 from tdefx_pin.robot import is_urdf_path, robot_statuses
 from tdefx_pin.sweep.cli import main as sweep_main
 from tdefx_pin.sweep.runner import _robot_ref
@@ -106,7 +107,7 @@ def test_a_large_urdf_is_refused_before_it_is_read(tmp_path, monkeypatch):
     path = tmp_path / "big.urdf"
     with path.open("wb") as f:
         f.truncate(200 * 2**20)
-    monkeypatch.setattr(Path, "read_bytes", lambda self: pytest.fail("the file was read"))
+    monkeypatch.setattr(urdf_check.os, "open", lambda *a: pytest.fail("the file was opened"))
     start = time.perf_counter()
     with pytest.raises(tp.RobotLoadError, match=r"200\.0 MB"):
         tp.load_robot(path)
@@ -174,3 +175,17 @@ def test_debug_keeps_exit_2_for_bad_input(main, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "Traceback" in err and "RobotLoadError" in err
     assert err.rstrip().splitlines()[-1].endswith("remove one joint of the loop")
+
+
+def test_the_read_itself_never_blocks_nor_reads_past_the_limit(tmp_path, monkeypatch):
+    """A file swapped for a FIFO, or grown, after the first check (the check on the path)."""
+    monkeypatch.setattr(urdf_check, "check_input_file", lambda *a: None)
+    fifo = tmp_path / "arm.urdf"
+    os.mkfifo(fifo)
+    with pytest.raises(tp.RobotLoadError, match="is a FIFO"):
+        urdf_check.read_input_file(fifo)  # would block forever without O_NONBLOCK
+    big = tmp_path / "big.urdf"
+    big.write_bytes(b"x" * 2000)
+    with pytest.raises(tp.RobotLoadError, match="grew past"):
+        urdf_check.read_input_file(big, limit=1000)
+    assert urdf_check.read_input_file(big, limit=2000) == b"x" * 2000
