@@ -334,7 +334,7 @@ def timed(label: str, fn: Callable[[], Any]) -> Any:
 
 
 def targets(r: dict[str, Any]) -> list[tuple[str, float, str, bool]]:
-    """The targets of issue 8 as (what, measured, target, met)."""
+    """The performance targets as (what, measured, target, met)."""
     out = []
     for arm in ARMS:
         ratio = r["closed_loop"][f"{arm}/numba"]["ratio"]
@@ -393,7 +393,7 @@ def print_report(r: dict[str, Any]) -> None:
             d = [k for k in row if k.endswith("s")]
             print(f"  {arm:9s} " + ", ".join(f"{k}: {row[k]['peak_rss_mb']:.1f} MB" for k in d)
                   + f", ratio {row['ratio']:.3f}")  # fmt: skip
-    print("\ntargets (issue 8)")
+    print("\nperformance targets")
     for what, value, target, met in r["targets"]:
         print(f"  {'met ' if met else 'MISS'}  {what}: {value:.3g} (target {target})")
     if "compile" in r:
