@@ -25,6 +25,10 @@ ARMS = [
 ]  # fmt: skip
 
 
+#: Start of the window of the table's late-error column [s].
+LATE_WINDOW_START = 2.0
+
+
 def run(arm: str, duration: float) -> dict:
     """One default run; returns the gallery row."""
     spec = str(ROOT / arm) if arm.endswith(".urdf") else arm
@@ -34,8 +38,8 @@ def run(arm: str, duration: float) -> dict:
     res = tp.simulate(robot, ctrl, "uncertain", duration=duration)
     wall = time.perf_counter() - start
     m, s = res.metrics, res.summary
-    late = res.arrays["t"] >= 2.0
-    err_late = float(np.max(np.abs(res.arrays["error"][late]))) if late.any() else float("nan")
+    late = res.arrays["t"] >= LATE_WINDOW_START
+    err_late = float(np.max(np.abs(res.arrays["error"][late])))
     ratios = [r for r in m["torque_to_effort_ratio"] if r is not None]
     stab = s["tde_stability"]
     return {
@@ -70,6 +74,12 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=3.0)
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "arms.md")
     args = parser.parse_args()
+    if not args.duration > LATE_WINDOW_START:
+        # the table's error column is max |e| over t >= 2 s: a shorter run has no such rows
+        parser.error(
+            f"--duration must be > {LATE_WINDOW_START:g} s (the error column is "
+            f"max |e| over t >= {LATE_WINDOW_START:g} s)"
+        )
     rows = []
     for arm in args.arms:
         row = run(arm, args.duration)
