@@ -125,10 +125,13 @@ def check_input_file(path: Path, what: str = "URDF file", limit: int = MAX_URDF_
     """
     kind = describe_file_kind(path)
     if kind == "missing":
-        raise RobotLoadError(
-            f"{what} {str(path)!r} does not exist. Give a path to a .urdf file or an "
-            "example-robot-data name (tdefx-sim --list shows them)"
+        hint = (
+            "Give a path to a .urdf file or an example-robot-data name (tdefx-sim --list shows "
+            "them)"
+            if what == "URDF file"
+            else "Reinstall the package that provides it"
         )
+        raise RobotLoadError(f"{what} {str(path)!r} does not exist. {hint}")
     if kind != "a regular file":
         hint = "; give the .urdf file inside it" if kind == "a directory" else ""
         raise RobotLoadError(f"{str(path)!r} is {kind}, not a {what}{hint}")
@@ -281,6 +284,8 @@ def _check_numbers(parent: Any, table: dict[str, dict[str, int]], what: str, pat
                 text = element.get(attr)
                 if text is None:
                     continue
+                if "${" in text or "$(" in text:
+                    raise RobotLoadError(xacro_message(path, "holds xacro expressions"))
                 where = f'{path}: {what} <{sub.rsplit("/", 1)[-1]} {attr}="{text}">'
                 try:
                     values = _floats(text)

@@ -134,6 +134,8 @@ CASES = [
     tree("negative-effort", "a negative effort limit", chain(effort="-5"),
          "negative effort limit"),
     tree("xacro-elements", "a .urdf holding xacro macros", XACRO, "run xacro first"),
+    tree("xacro-expression", "a .urdf with a xacro expression as a number",
+         chain(lower="${-pi/2}"), "holds xacro expressions"),
     tree("xacro-undeclared", "a .urdf using xacro: without the namespace", UNDECLARED_XACRO,
          "run xacro first"),
     Case(id="tree-xacro-file", what="a .xacro file", args=("{tmp}/arm.urdf.xacro",),
