@@ -234,7 +234,9 @@ def _run_compare(
 
 def _print_robot_list() -> None:
     """--list: the names that run as given, then those that need flags or do not run."""
-    rows = robot_statuses()
+    rows, caveat = robot_statuses()
+    if caveat:
+        print(f"tdefx-sim: note: {caveat}", file=sys.stderr)
     width = max((len(r[0]) for r in rows), default=0)
     runs = [name for name, status, _, _ in rows if status == "runs"]
     print("\n".join(runs))

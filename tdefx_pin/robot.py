@@ -124,7 +124,7 @@ def available_robots() -> list[str]:
     )
 
 
-def robot_statuses() -> list[tuple[str, str, str, str]]:
+def robot_statuses() -> tuple[list[tuple[str, str, str, str]], str]:
     """What each name of :func:`available_robots` needs to run, as checked by a script.
 
     ``scripts/check_robots.py`` loads every name and runs it briefly, and writes the result
@@ -133,7 +133,8 @@ def robot_statuses() -> list[tuple[str, str, str, str]]:
     Returns:
         ``(name, status, flags, note)`` per name: status ``"runs"``, ``"needs"`` (the flags, with
         the reason in the note), ``"fails"`` (the note says why) or ``"unchecked"`` (a name the
-        record lacks, e.g. after an example-robot-data upgrade).
+        record lacks); and a caveat, empty unless the record was made with another
+        example-robot-data version than the installed one.
     """
     from importlib.metadata import PackageNotFoundError, version
 
@@ -143,12 +144,15 @@ def robot_statuses() -> list[tuple[str, str, str, str]]:
         installed = version("example-robot-data")
     except PackageNotFoundError:  # pragma: no cover - core dependency
         installed = "?"
+    caveat = (
+        f"what each name needs was checked with example-robot-data {CHECKED_VERSION}; "
+        f"{installed} is installed"
+        if installed != CHECKED_VERSION
+        else ""
+    )
     unchecked = ("unchecked", "", f"not checked with example-robot-data {installed}")
-    stale = installed != CHECKED_VERSION
-    return [
-        (name, *(unchecked if stale or name not in STATUS else STATUS[name]))
-        for name in available_robots()
-    ]
+    rows = [(name, *STATUS.get(name, unchecked)) for name in available_robots()]
+    return rows, caveat
 
 
 def _example_robot_names() -> frozenset[str]:

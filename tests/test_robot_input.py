@@ -125,14 +125,15 @@ def test_list_says_what_each_name_needs_and_is_instant(capsys):
     baxter = next(line for line in lines if line.startswith("baxter "))
     assert "runs with --lock l_gripper_r_finger_joint,r_gripper_r_finger_joint" in baxter
     # the record covers every listed name of the installed example-robot-data
-    assert {s for _, s, _, _ in robot_statuses()} <= {"runs", "needs"}
+    rows, caveat = robot_statuses()
+    assert caveat == "" and {s for _, s, _, _ in rows} <= {"runs", "needs"}
 
 
 def test_list_record_matches_what_loading_does():
     """The recorded flags are what the names need (checked live on a few, fast names)."""
     import check_robots
 
-    record = {name: rest for name, *rest in robot_statuses()}
+    record = {name: rest for name, *rest in robot_statuses()[0]}
     for name in ("ur5", "baxter", "bravo7_gripper"):
         assert check_robots.check(name, duration=0.01) == tuple(record[name]), name
     _, flags, _ = record["baxter"]
@@ -189,3 +190,17 @@ def test_the_read_itself_never_blocks_nor_reads_past_the_limit(tmp_path, monkeyp
     with pytest.raises(tp.RobotLoadError, match="grew past"):
         urdf_check.read_input_file(big, limit=1000)
     assert urdf_check.read_input_file(big, limit=2000) == b"x" * 2000
+
+
+def test_list_after_an_example_robot_data_upgrade(monkeypatch, capsys):
+    """A record from another version is still used, with a note; unrecorded names are marked."""
+    import tdefx_pin._robot_status as record
+
+    monkeypatch.setattr(record, "CHECKED_VERSION", "0.0.1")
+    monkeypatch.delitem(record.STATUS, "ur3")
+    assert cli.main(["--list"]) == 0
+    captured = capsys.readouterr()
+    assert "checked with example-robot-data 0.0.1" in captured.err
+    lines = captured.out.splitlines()
+    assert "ur5" in lines and "ur3" not in lines
+    assert any(line.startswith("ur3 ") and "not checked" in line for line in lines)
