@@ -18,6 +18,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .exceptions import ConfigError
+from .frames import to_dataframe, to_xarray
+from .reprs import result_html, result_text
 
 __all__ = ["SUMMARY_FILE", "TIMESERIES_FILE", "SimulationResult"]
 
@@ -28,7 +30,7 @@ TIMESERIES_FILE = "timeseries.npz"
 CONTRACT_ARRAYS = ("t", "q", "q_ref", "dq", "dq_ref", "ddq", "ddq_meas", "u", "psi", "psi_hat", "s")
 
 
-@dataclass
+@dataclass(eq=False, repr=False)
 class SimulationResult:
     """A finished (or stopped) run.
 
@@ -87,6 +89,42 @@ class SimulationResult:
         except (OSError, ValueError) as exc:
             raise ConfigError(f"cannot read a result from {str(d)!r}: {exc}") from None
         return cls(arrays=arrays, summary=summary)
+
+    def __repr__(self) -> str:
+        return result_text(self.summary, len(self.arrays.get("t", ())))
+
+    def _repr_html_(self) -> str:
+        return result_html(self.summary, len(self.arrays.get("t", ())))
+
+    def __eq__(self, other: object) -> bool:
+        """Equal when the summaries are equal and every array is equal (NaN equals NaN)."""
+        if not isinstance(other, SimulationResult):
+            return NotImplemented
+        return (
+            self.summary == other.summary
+            and self.arrays.keys() == other.arrays.keys()
+            and all(
+                np.array_equal(a, other.arrays[k], equal_nan=True) for k, a in self.arrays.items()
+            )
+        )
+
+    __hash__ = None  # type: ignore[assignment]  # mutable, compared by value
+
+    def to_dataframe(self) -> Any:
+        """The logged arrays as a pandas DataFrame indexed by ``t`` [s].
+
+        Columns ``<array>.<joint>`` (``q.joint1``, ``psi_hat.joint2``), scalar arrays by name;
+        units in ``df.attrs["units"]``. Needs ``pip install 'tdefx-pin[data]'``.
+        """
+        return to_dataframe(self.arrays, self.summary)
+
+    def to_xarray(self) -> Any:
+        """The logged arrays as an xarray Dataset (dims ``t``, ``joint``, ``coordinate``).
+
+        Every variable has a ``units`` attribute; the run's description is in ``attrs``. Needs
+        ``pip install 'tdefx-pin[data]'``.
+        """
+        return to_xarray(self.arrays, self.summary)
 
     def plot(self, joints: list[int] | None = None) -> Any:
         """Plot tracking error, torque, Ψ vs Ψ̂ and S; returns the matplotlib figure.

@@ -36,6 +36,7 @@ from .arm_defaults import (
 )
 from .controllers import Controller
 from .exceptions import ConfigError
+from .frames import coordinate_names, effort_units, joint_units
 from .measurement import ReferenceSample, Sensor
 from .metrics import compute_metrics
 from .nominal import build_nominal_model
@@ -271,6 +272,9 @@ def simulate(
         "nq": nq,
         "nv": n,
         "joint_names": robot.joint_names,
+        "joint_units": joint_units(model),
+        "effort_units": effort_units(model),
+        "q_coordinates": coordinate_names(model),
         "controller": controller.name or type(controller).__name__,
         "scenario": scenario.name,
         "dt": h,

@@ -1,0 +1,202 @@
+"""A result's arrays as labelled tables: names, units, pandas DataFrames and xarray Datasets.
+
+Every logged array of ``timeseries.npz`` has one row per logged time and, per column, a joint
+(nv-sized arrays: velocities, accelerations, torques, Ψ) or a configuration coordinate (nq-sized
+arrays: q; a continuous joint has two coordinates, cos and sin of its angle). Units follow the
+joint type: a revolute or continuous joint is measured in rad and driven in N m, a prismatic joint
+in m and N.
+
+pandas and xarray are optional (``pip install 'tdefx-pin[data]'``) and imported only here, when a
+table is asked for.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .exceptions import ConfigError
+
+__all__ = [
+    "array_units",
+    "coordinate_names",
+    "effort_units",
+    "joint_units",
+    "to_dataframe",
+    "to_xarray",
+]
+
+#: Arrays indexed by configuration coordinate (nq columns); every other 2-D array is per joint.
+CONFIGURATION_ARRAYS = frozenset({"q", "q_ref", "q_meas"})
+
+#: Unit of each per-joint array as a template: ``{x}`` joint unit (rad, m), ``{f}`` effort unit
+#: (N m, N). Scalar arrays have fixed units.
+_JOINT_UNIT = {
+    "error": "{x}",
+    "dq": "{x}/s", "dq_ref": "{x}/s", "dq_meas": "{x}/s",
+    "ddq": "{x}/s^2", "ddq_meas": "{x}/s^2", "psi": "{x}/s^2", "psi_hat": "{x}/s^2",
+    "u": "{f}", "u_cmd": "{f}", "u_reported": "{f}", "tau_friction": "{f}",
+    "s": "law-defined",
+}  # fmt: skip
+_SCALAR_UNIT = {"t": "s", "tde_condition": "1", "rnea_residual": "N m"}
+
+
+def joint_units(model: Any) -> list[str]:
+    """``"m"`` for each prismatic joint of a Pinocchio model, ``"rad"`` for the others."""
+    return ["m" if _is_prismatic(j.shortname()) else "rad" for j in model.joints[1:]]
+
+
+def effort_units(model: Any) -> list[str]:
+    """``"N"`` for each prismatic joint (a force), ``"N m"`` for the others (a torque)."""
+    return ["N" if u == "m" else "N m" for u in joint_units(model)]
+
+
+def coordinate_names(model: Any) -> list[str]:
+    """Names of the nq configuration coordinates: the joint's name, or ``name.cos``/``name.sin``."""
+    out: list[str] = []
+    for joint, name in zip(model.joints[1:], list(model.names)[1:], strict=True):
+        out.extend([name] if joint.nq == 1 else [f"{name}.cos", f"{name}.sin"][: joint.nq])
+    return out
+
+
+def _is_prismatic(shortname: str) -> bool:
+    """Pinocchio's prismatic joint models are ``JointModelP*`` (PX, PY, PZ, PrismaticUnaligned)."""
+    return shortname.startswith("JointModelP")
+
+
+def array_units(
+    name: str, joint_unit: Sequence[str], effort_unit: Sequence[str]
+) -> list[str] | str:
+    """Units of array ``name``: one string for a scalar array, else one per column.
+
+    Args:
+        name: An array of ``timeseries.npz`` (``"dq"``, ``"u"``, ``"t"``, ...).
+        joint_unit: ``"rad"`` or ``"m"`` per joint.
+        effort_unit: ``"N m"`` or ``"N"`` per joint.
+    """
+    if name in _SCALAR_UNIT:
+        return _SCALAR_UNIT[name]
+    if name in CONFIGURATION_ARRAYS:
+        raise ValueError("configuration arrays have per-coordinate units: use coordinate_units")
+    template = _JOINT_UNIT.get(name, "unknown")
+    return [template.format(x=x, f=f) for x, f in zip(joint_unit, effort_unit, strict=True)]
+
+
+def coordinate_units(coordinates: Sequence[str], joint_names: Sequence[str],
+                     joint_unit: Sequence[str]) -> list[str]:  # fmt: skip
+    """Unit of each configuration coordinate: the joint's unit, or ``"1"`` for cos/sin pairs."""
+    unit = dict(zip(joint_names, joint_unit, strict=True))
+    return [unit.get(c, "1") for c in coordinates]
+
+
+class _Layout:
+    """Column names and units of a result, read from its summary (old results: all revolute)."""
+
+    def __init__(self, summary: Mapping[str, Any], arrays: Mapping[str, NDArray[np.float64]]):
+        self.joints = list(summary.get("joint_names") or _default_names(arrays))
+        n = len(self.joints)
+        self.joint_unit = list(summary.get("joint_units") or ["rad"] * n)
+        self.effort_unit = list(summary.get("effort_units") or ["N m"] * n)
+        nq = int(summary.get("nq", n))
+        default = self.joints if nq == n else [f"q{i}" for i in range(nq)]
+        self.coordinates = list(summary.get("q_coordinates") or default)
+
+    def columns(self, name: str, width: int) -> tuple[list[str], list[str] | str]:
+        """Column labels and units of a 2-D array ``name`` with ``width`` columns."""
+        if name in CONFIGURATION_ARRAYS:
+            labels = self.coordinates
+            units: list[str] | str = coordinate_units(labels, self.joints, self.joint_unit)
+        else:
+            labels = self.joints
+            units = array_units(name, self.joint_unit, self.effort_unit)
+        if len(labels) != width:
+            raise ConfigError(
+                f"array {name!r} has {width} columns but the result names {len(labels)}; "
+                "the result files do not belong together"
+            )
+        return labels, units
+
+
+def _default_names(arrays: Mapping[str, NDArray[np.float64]]) -> list[str]:
+    width = next((a.shape[1] for k, a in arrays.items() if a.ndim == 2 and k == "u"), 0)
+    return [f"joint{i + 1}" for i in range(width)]
+
+
+def _require(module: str) -> Any:
+    try:
+        return __import__(module)
+    except ImportError:
+        raise ConfigError(
+            f"{module} is not installed; install it with: pip install 'tdefx-pin[data]'"
+        ) from None
+
+
+def to_dataframe(arrays: Mapping[str, NDArray[np.float64]], summary: Mapping[str, Any]) -> Any:
+    """The logged arrays as one pandas DataFrame indexed by ``t`` [s].
+
+    Columns are ``<array>.<joint>`` (``q.joint1``, ``psi_hat.joint2``; a continuous joint's
+    configuration gives ``q.<joint>.cos`` and ``q.<joint>.sin``) and scalar arrays by name. The
+    units of every column are in ``df.attrs["units"]``.
+    """
+    pd = _require("pandas")
+    layout, columns, units = _Layout(summary, arrays), {}, {}
+    for name in sorted(k for k in arrays if k != "t"):
+        values = np.asarray(arrays[name])
+        if values.ndim == 1:
+            columns[name] = values
+            units[name] = _SCALAR_UNIT.get(name, "unknown")
+            continue
+        labels, unit = layout.columns(name, values.shape[1])
+        for i, label in enumerate(labels):
+            columns[f"{name}.{label}"] = values[:, i]
+            units[f"{name}.{label}"] = unit[i] if isinstance(unit, list) else unit
+    index = pd.Index(np.asarray(arrays.get("t", np.arange(0))), name="t")
+    frame = pd.DataFrame(columns, index=index)
+    frame.attrs["units"] = {"t": "s", **units}
+    return frame
+
+
+def to_xarray(arrays: Mapping[str, NDArray[np.float64]], summary: Mapping[str, Any]) -> Any:
+    """The logged arrays as an xarray Dataset with dims ``t``, ``joint`` (and ``coordinate``).
+
+    Every variable has a ``units`` attribute (a per-joint unit list becomes one string when all
+    joints share it, else the variable carries ``units`` per joint as a coordinate-aligned list);
+    the run's description (robot, controller, scenario, status, dt, seed) is in ``ds.attrs``.
+    """
+    xr = _require("xarray")
+    layout = _Layout(summary, arrays)
+    data: dict[str, Any] = {}
+    for name in sorted(k for k in arrays if k != "t"):
+        values = np.asarray(arrays[name])
+        if values.ndim == 1:
+            data[name] = (("t",), values, {"units": _SCALAR_UNIT.get(name, "unknown")})
+            continue
+        dim = "coordinate" if name in CONFIGURATION_ARRAYS else "joint"
+        _, unit = layout.columns(name, values.shape[1])
+        data[name] = (("t", dim), values, {"units": _one_unit(unit)})
+    coords = {
+        "t": ("t", np.asarray(arrays.get("t", np.arange(0))), {"units": "s"}),
+        "joint": ("joint", layout.joints),
+        "coordinate": ("coordinate", layout.coordinates),
+        "joint_unit": ("joint", layout.joint_unit),
+        "effort_unit": ("joint", layout.effort_unit),
+    }
+    ds = xr.Dataset(data, coords=coords)
+    ds.attrs.update(_metadata(summary))
+    return ds
+
+
+def _one_unit(unit: list[str] | str) -> str:
+    if isinstance(unit, str):
+        return unit
+    return unit[0] if len(set(unit)) == 1 else ", ".join(unit)
+
+
+def _metadata(summary: Mapping[str, Any]) -> dict[str, Any]:
+    """Plain scalar attributes of a run (netCDF-safe: str, int, float)."""
+    keys = ("robot", "controller", "scenario", "status", "dt", "duration", "simulated_time",
+            "seed", "engine", "n_dof")  # fmt: skip
+    return {k: summary[k] for k in keys if isinstance(summary.get(k), (str, int, float))}

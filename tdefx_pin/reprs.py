@@ -1,0 +1,88 @@
+"""Short text and HTML summaries of results, for the console and notebooks.
+
+A result holds megabytes of arrays; its ``repr`` shows what a reader checks first instead: the
+robot, controller, scenario, status and the key metrics per joint (well under 2000 characters).
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+__all__ = ["result_html", "result_text"]
+
+#: The metrics a short summary shows: key, label, unit template ({x} joint unit, {f} effort).
+KEY_METRICS = (
+    ("rms_error_after_transient", "RMS error after transient", "{x}"),
+    ("max_abs_error", "max |error|", "{x}"),
+    ("settling_time", "settling time", "s"),
+    ("max_abs_torque", "max |u|", "{f}"),
+    ("tde_rms_error", "TDE RMS error", "{x}/s^2"),
+)
+_MAX_JOINTS = 8  # wider arms show the first ones and say how many are left out
+
+
+def _headline(summary: Mapping[str, Any]) -> str:
+    return (
+        f"{summary.get('controller', '?')} on {summary.get('robot', '?')} "
+        f"({summary.get('n_dof', '?')} DOF), scenario {summary.get('scenario', '?')}, "
+        f"status {summary.get('status', '?')}, "
+        f"{_num(summary.get('simulated_time'))} of {_num(summary.get('duration'))} s"
+    )
+
+
+def _num(value: Any) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, float):
+        return f"{value:.4g}" if math.isfinite(value) else str(value)
+    return str(value)
+
+
+def _rows(summary: Mapping[str, Any]) -> list[tuple[str, str, list[str]]]:
+    """(label, unit, per-joint values) of the key metrics the result has."""
+    metrics = summary.get("metrics", {}) or {}
+    n = len(summary.get("joint_names") or [])
+    xu = (summary.get("joint_units") or ["rad"] * n)[:1] or ["rad"]
+    fu = (summary.get("effort_units") or ["N m"] * n)[:1] or ["N m"]
+    mixed = len(set(summary.get("joint_units") or ["rad"])) > 1
+    out = []
+    for key, label, unit in KEY_METRICS:
+        values = metrics.get(key)
+        if not isinstance(values, Sequence) or isinstance(values, str):
+            continue
+        shown = "per joint" if mixed and "{" in unit else unit.format(x=xu[0], f=fu[0])
+        out.append((label, shown, [_num(v) for v in values[:_MAX_JOINTS]]))
+    return out
+
+
+def result_text(summary: Mapping[str, Any], n_rows: int) -> str:
+    """``SimulationResult(...)``: the headline, the logged row count and the key metrics."""
+    joints = list(summary.get("joint_names") or [])
+    lines = [f"SimulationResult({_headline(summary)}, {n_rows} logged rows"]
+    if joints:
+        more = f" (+{len(joints) - _MAX_JOINTS} more)" if len(joints) > _MAX_JOINTS else ""
+        lines.append(f"  joints: {', '.join(joints[:_MAX_JOINTS])}{more}")
+    for label, unit, values in _rows(summary):
+        lines.append(f"  {label} [{unit}]: {', '.join(values)}")
+    return "\n".join(lines) + ")"
+
+
+def result_html(summary: Mapping[str, Any], n_rows: int) -> str:
+    """An HTML table of the same: one row per key metric, one column per joint."""
+    joints = list(summary.get("joint_names") or [])[:_MAX_JOINTS]
+    esc = html.escape
+    head = "".join(f"<th>{esc(j)}</th>" for j in joints)
+    body = "".join(
+        f"<tr><td>{esc(label)}</td><td>{esc(unit)}</td>"
+        + "".join(f"<td>{esc(v)}</td>" for v in values)
+        + "</tr>"
+        for label, unit, values in _rows(summary)
+    )
+    return (
+        f"<div><p><b>SimulationResult</b>: {esc(_headline(summary))}, {n_rows} logged rows</p>"
+        f"<table><thead><tr><th>metric</th><th>unit</th>{head}</tr></thead>"
+        f"<tbody>{body}</tbody></table></div>"
+    )

@@ -1,0 +1,122 @@
+"""Results as tables: DataFrame / xarray names and units by joint type, short reprs, equality."""
+
+from __future__ import annotations
+
+import builtins
+
+import numpy as np
+import pytest
+
+import tdefx_pin as tp
+from tdefx_pin.exceptions import ConfigError
+
+pd = pytest.importorskip("pandas")
+xr = pytest.importorskip("xarray")
+
+# A 2-joint arm whose second joint is prismatic (slides along x) and a continuous-joint arm.
+MIXED = """<robot name="mixed">
+<link name="base"/>
+<link name="l1"><inertial><origin xyz="0.5 0 0"/><mass value="1"/>
+<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+<link name="l2"><inertial><mass value="0.5"/>
+<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+<joint name="shoulder" type="{first}"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+<limit lower="-3" upper="3" effort="50" velocity="5"/></joint>
+<joint name="slider" type="prismatic"><parent link="l1"/><child link="l2"/>
+<origin xyz="0.5 0 0"/><axis xyz="1 0 0"/>
+<limit lower="-0.2" upper="0.2" effort="50" velocity="1"/></joint>
+</robot>"""
+
+
+def run_arm(tmp_path, first: str = "revolute") -> tp.SimulationResult:
+    path = tmp_path / f"mixed_{first}.urdf"
+    path.write_text(MIXED.format(first=first))
+    robot = tp.load_robot(path)
+    ctrl = tp.make_controller("tdc", robot=robot)
+    return tp.simulate(robot, ctrl, "nominal", duration=0.05, log_every=5)
+
+
+def test_dataframe_of_the_paper_run(paper_run):
+    df = paper_run.to_dataframe()
+    arrays = paper_run.arrays
+    assert df.index.name == "t"
+    np.testing.assert_array_equal(df.index.to_numpy(), arrays["t"])
+    np.testing.assert_array_equal(df["psi_hat.joint2"].to_numpy(), arrays["psi_hat"][:, 1])
+    np.testing.assert_array_equal(df["q.joint1"].to_numpy(), arrays["q"][:, 0])
+    np.testing.assert_array_equal(df["rnea_residual"].to_numpy(), arrays["rnea_residual"])
+    expected = 1 + sum(1 if a.ndim == 1 else a.shape[1] for k, a in arrays.items() if k != "t")
+    assert len(df.columns) + 1 == expected  # every logged column, t as the index
+    units = df.attrs["units"]
+    assert units["q.joint1"] == "rad" and units["u.joint2"] == "N m"
+    assert units["ddq.joint1"] == "rad/s^2" and units["dq.joint2"] == "rad/s"
+    assert units["t"] == "s" and units["tde_condition"] == "1"
+
+
+def test_units_follow_the_joint_type(tmp_path):
+    res = run_arm(tmp_path)
+    assert res.summary["joint_units"] == ["rad", "m"]
+    assert res.summary["effort_units"] == ["N m", "N"]
+    units = res.to_dataframe().attrs["units"]
+    assert units["q.slider"] == "m" and units["dq.slider"] == "m/s"
+    assert units["u.slider"] == "N" and units["u.shoulder"] == "N m"
+    ds = res.to_xarray()
+    assert list(ds["joint_unit"].values) == ["rad", "m"]
+    assert ds["u"].attrs["units"] == "N m, N"
+
+
+def test_continuous_joint_has_cos_sin_columns(tmp_path):
+    res = run_arm(tmp_path, first="continuous")
+    assert res.summary["q_coordinates"] == ["shoulder.cos", "shoulder.sin", "slider"]
+    df = res.to_dataframe()
+    q = res.arrays["q"]
+    np.testing.assert_array_equal(df["q.shoulder.sin"].to_numpy(), q[:, 1])
+    assert df.attrs["units"]["q.shoulder.cos"] == "1"
+    np.testing.assert_allclose(df["q.shoulder.cos"] ** 2 + df["q.shoulder.sin"] ** 2, 1.0)
+
+
+def test_xarray_dims_units_and_metadata(paper_run):
+    ds = paper_run.to_xarray()
+    assert ds["dq"].dims == ("t", "joint") and ds["q"].dims == ("t", "coordinate")
+    assert list(ds["joint"].values) == ["joint1", "joint2"]
+    for name, var in ds.data_vars.items():
+        assert "units" in var.attrs, name
+    assert ds["psi"].attrs["units"] == "rad/s^2" and ds["t"].attrs["units"] == "s"
+    assert ds.attrs["controller"] == "tdefxfsmc" and ds.attrs["robot"] == "two_link"
+    np.testing.assert_array_equal(ds["u"].sel(joint="joint2").values, paper_run.arrays["u"][:, 1])
+
+
+def test_short_reprs(paper_run, tmp_path):
+    text = repr(paper_run)
+    assert len(text) < 2000
+    for needle in ("tdefxfsmc", "two_link", "uncertain", "status ok", "RMS error after"):
+        assert needle in text
+    assert "array(" not in text
+    page = paper_run._repr_html_()
+    assert "<table>" in page and "joint2" in page and len(page) < 4000
+    mixed = repr(run_arm(tmp_path))  # rad and m joints: the unit column says per joint
+    assert "max |error| [per joint]" in mixed and "settling time [s]" in mixed
+
+
+def test_equality_does_not_raise(paper_run, tmp_path):
+    paper_run.save(tmp_path / "r")
+    loaded = tp.SimulationResult.load(tmp_path / "r")
+    assert loaded == paper_run
+    changed = tp.SimulationResult(
+        arrays={k: v.copy() for k, v in loaded.arrays.items()}, summary=loaded.summary
+    )
+    changed.arrays["u"][3, 1] += 1e-12
+    assert changed != paper_run
+    assert paper_run != "not a result"
+
+
+def test_missing_pandas_names_the_extra(paper_run, monkeypatch):
+    real = builtins.__import__
+
+    def no_pandas(name, *args, **kwargs):
+        if name == "pandas":
+            raise ImportError("no pandas")
+        return real(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_pandas)
+    with pytest.raises(ConfigError, match=r"tdefx-pin\[data\]"):
+        paper_run.to_dataframe()
