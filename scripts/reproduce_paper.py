@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 import tdefx_pin as tp
-from tdefx_pin._plotting import plot_comparison, plot_tde
+from tdefx_pin.plotting import plot_comparison, plot_tde
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOT = ROOT / "robots" / "two_link.urdf"

@@ -136,11 +136,20 @@ class Comparison:
             raise ConfigError(f"cannot read a comparison from {str(d)!r}: {exc}") from None
         return cls({name: SimulationResult.load(d / name) for name in names})
 
-    def plot(self, joints: list[int] | None = None) -> Any:
-        """Positions, errors, torques and TDE of every controller; returns the figure."""
-        from ._plotting import plot_comparison
+    def plot(
+        self,
+        joints: list[int] | None = None,
+        panels: Sequence[str] | None = None,
+        *,
+        axes: Any = None,
+    ) -> Any:
+        """Positions, errors, torques and TDE error of every controller; returns the figure.
 
-        return plot_comparison(self.results, joints)
+        ``panels`` and ``axes`` as in :meth:`tdefx_pin.SimulationResult.plot`.
+        """
+        from .plotting import DEFAULT_PANELS, plot_comparison
+
+        return plot_comparison(self.results, joints, panels or DEFAULT_PANELS, axes=axes)
 
 
 def _csv_value(v: Any) -> str:

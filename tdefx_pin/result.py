@@ -10,6 +10,7 @@ import json
 import os
 import tempfile
 import zipfile
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -126,14 +127,24 @@ class SimulationResult:
         """
         return to_xarray(self.arrays, self.summary)
 
-    def plot(self, joints: list[int] | None = None) -> Any:
-        """Plot tracking error, torque, Ψ vs Ψ̂ and S; returns the matplotlib figure.
+    def plot(
+        self,
+        joints: list[int] | None = None,
+        panels: Sequence[str] | None = None,
+        *,
+        axes: Any = None,
+        t_max: float | None = None,
+    ) -> Any:
+        """Plot the run, one column per joint; returns the matplotlib figure.
 
-        Needs matplotlib (``pip install 'tdefx-pin[plot]'``); never calls ``show()``.
+        Rows: position vs reference, tracking error, torque, Ψ vs Ψ̂ by default; ``panels``
+        picks any of :data:`tdefx_pin.plotting.PANELS` (``"s"`` adds the sliding variable).
+        ``axes`` draws into your own Axes (``len(panels) x len(joints)``). Needs matplotlib
+        (``pip install 'tdefx-pin[plot]'``); never calls ``show()``.
         """
-        from ._plotting import plot_result
+        from .plotting import DEFAULT_PANELS, plot_result
 
-        return plot_result(self, joints)
+        return plot_result(self, joints, panels or DEFAULT_PANELS, t_max, axes=axes)
 
 
 def _write_npz(f: Any, arrays: dict[str, NDArray[np.float64]]) -> None:

@@ -169,7 +169,7 @@ def test_single_run_figure_has_the_paper_panels(paper_run, tmp_path):
 
 
 def test_tde_only_figure(paper_run):
-    from tdefx_pin._plotting import plot_tde
+    from tdefx_pin.plotting import plot_tde
 
     assert len(main_axes(paper_run.plot(joints=[1]))) == 4
     assert len(main_axes(plot_tde(paper_run))) == 2

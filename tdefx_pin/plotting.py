@@ -1,14 +1,29 @@
-"""Matplotlib figures of results, in the spirit of the paper's Figures 3–16.
+"""Matplotlib figures of results, in the spirit of the paper's Figures 3–16 (public API).
 
 matplotlib is an optional extra (``pip install 'tdefx-pin[plot]'``) and is imported lazily.
-Figures are built with :class:`matplotlib.figure.Figure` directly (no pyplot state, no GUI
-backend): every function returns the figure and never calls ``show()``; save it with
-``fig.savefig("file.png")``.
+Without ``axes`` a function builds its own :class:`matplotlib.figure.Figure` (no pyplot state,
+no GUI backend); with ``axes`` it draws into the caller's Axes (e.g. from
+``plt.subplots(len(panels), n_joints)`` in a notebook). Either way it returns the figure and
+never calls ``show()``; save it with ``fig.savefig("file.png")``.
 
-Layout: one column per joint; rows are joint position vs reference, tracking error, control
-torque and Ψ vs Ψ̂ (or the TDE error in a comparison). The error, torque and Ψ panels carry an
-inset zoomed on the "after transient" window, where the interesting part lives once a large
-initial error has been removed.
+Layout: one column per joint; one row per panel of :data:`PANELS`, in the order asked:
+
+- ``"q"``: joint position q and the reference q_d [rad or m];
+- ``"error"``: tracking error ε = q ⊖ q_d;
+- ``"u"``: the applied torque (force for a prismatic joint);
+- ``"tde"``: Ψ (truth by RNEA) and Ψ̂ (the controller's TDE) for one run, |Ψ − Ψ̂| (log scale)
+  of every estimating controller in a comparison;
+- ``"s"``: the controller's sliding variable S, where it has one.
+
+The default is :data:`DEFAULT_PANELS` (``q``, ``error``, ``u``, ``tde``). The error, torque, Ψ
+and S panels carry an inset zoomed on the "after transient" window, where the interesting part
+lives once a large initial error has been removed.
+
+Example::
+
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(2, 2, sharex=True)
+    result.plot(panels=("error", "u"), axes=axes)
 """
 
 from __future__ import annotations
@@ -21,10 +36,12 @@ import numpy as np
 if TYPE_CHECKING:
     from .result import SimulationResult
 
-__all__ = ["PANELS", "plot_comparison", "plot_result", "plot_tde"]
+__all__ = ["DEFAULT_PANELS", "PANELS", "plot_comparison", "plot_result", "plot_tde"]
 
-#: Panel rows a figure can have, in order.
-PANELS: tuple[str, ...] = ("q", "error", "u", "tde")
+#: Every panel row a figure can have.
+PANELS: tuple[str, ...] = ("q", "error", "u", "tde", "s")
+#: The rows drawn when none are asked for.
+DEFAULT_PANELS: tuple[str, ...] = ("q", "error", "u", "tde")
 
 _COLORS = {
     "tdefxfsmc": "tab:red",
@@ -37,14 +54,24 @@ _COLORS = {
 _SPARE = ("tab:brown", "tab:pink", "tab:olive", "tab:cyan")
 
 
-def _figure(rows: int, cols: int) -> Any:
+def _figure(rows: int, cols: int, axes: Any = None) -> tuple[Any, Any, bool]:
+    """(figure, 2-D array of Axes, whether the figure is ours) for a rows x cols grid."""
+    if axes is not None:
+        grid = np.asarray(axes, dtype=object)
+        if grid.size != rows * cols:
+            raise ValueError(
+                f"axes has {grid.size} Axes but the figure needs {rows} panel rows x {cols} "
+                f"joint columns = {rows * cols}"
+            )
+        grid = grid.reshape(rows, cols)
+        return grid[0, 0].figure, grid, False
     try:
         from matplotlib.figure import Figure
     except ImportError as exc:
         raise ImportError("plotting needs matplotlib: pip install 'tdefx-pin[plot]'") from exc
     fig = Figure(figsize=(5.2 * cols + 0.6, 2.6 * rows + 0.8), layout="constrained")
-    axes = np.atleast_2d(fig.subplots(rows, cols, sharex=True, squeeze=False))
-    return fig, axes
+    grid = np.atleast_2d(fig.subplots(rows, cols, sharex=True, squeeze=False))
+    return fig, grid, True
 
 
 def _colors(names: Sequence[str]) -> dict[str, str]:
@@ -106,39 +133,48 @@ def _joint_names(result: SimulationResult, joints: list[int] | None) -> list[tup
 def plot_result(
     result: SimulationResult,
     joints: list[int] | None = None,
-    panels: Sequence[str] = PANELS,
+    panels: Sequence[str] = DEFAULT_PANELS,
     t_max: float | None = None,
+    *,
+    axes: Any = None,
 ) -> Any:
-    """One run: position vs reference, error, torque, Ψ vs Ψ̂; one column per joint.
+    """One run, one column per joint, one row per panel (see the module docstring).
 
     Args:
         result: A finished run.
         joints: Joint indices to show (default: all).
-        panels: Which rows, any of :data:`PANELS`, in order.
+        panels: Which rows, any of :data:`PANELS`, in order (default :data:`DEFAULT_PANELS`).
         t_max: Right end of the main panels' time axis [s] (default: the whole run).
+        axes: Draw into these Axes (``len(panels) x len(joints)`` of them, any array shape)
+            instead of a new figure.
 
     Returns:
-        The matplotlib ``Figure``.
+        The matplotlib ``Figure`` (the axes' figure when ``axes`` is given).
     """
     name = str(result.summary.get("controller", "run"))
-    return plot_comparison({name: result}, joints, panels, single=True, t_max=t_max)
+    return plot_comparison({name: result}, joints, panels, single=True, t_max=t_max, axes=axes)
 
 
 def plot_tde(
-    result: SimulationResult, joints: list[int] | None = None, t_max: float | None = None
+    result: SimulationResult,
+    joints: list[int] | None = None,
+    t_max: float | None = None,
+    *,
+    axes: Any = None,
 ) -> Any:
     """Ψ (truth by RNEA) vs Ψ̂ (the controller's TDE) per joint (the paper's Figures 15–16)."""
-    return plot_result(result, joints, panels=("tde",), t_max=t_max)
+    return plot_result(result, joints, panels=("tde",), t_max=t_max, axes=axes)
 
 
 def plot_comparison(
     results: Mapping[str, SimulationResult],
     joints: list[int] | None = None,
-    panels: Sequence[str] = PANELS,
+    panels: Sequence[str] = DEFAULT_PANELS,
     *,
     single: bool = False,
     title: str | None = None,
     t_max: float | None = None,
+    axes: Any = None,
 ) -> Any:
     """Several runs of the same set-up overlaid, one colour per controller.
 
@@ -153,9 +189,12 @@ def plot_comparison(
         title: Figure title (default: robot and scenario).
         t_max: Right end of the main panels' time axis [s] (default: the whole run); the
             insets always show the whole "after transient" window.
+        axes: Draw into these Axes (``len(panels) x len(joints)`` of them) instead of a new
+            figure; the figure's title and legend placement are then left to the caller (the
+            legend goes into the first Axes).
 
     Returns:
-        The matplotlib ``Figure``.
+        The matplotlib ``Figure`` (the axes' figure when ``axes`` is given).
     """
     if not results:
         raise ValueError("nothing to plot: no results")
@@ -164,25 +203,31 @@ def plot_comparison(
         raise ValueError(f"unknown panel {unknown[0]!r}; choose from {', '.join(PANELS)}")
     first = next(iter(results.values()))
     cols = _joint_names(first, joints)
-    fig, axes = _figure(len(panels), len(cols))
+    fig, grid, own = _figure(len(panels), len(cols), axes)
     colors = _colors(list(results))
     t0 = _window(first)
     t_end = float(max(r.arrays["t"][-1] for r in results.values() if len(r.arrays["t"])))
     single = single or len(results) == 1
     for c, (j, joint_label) in enumerate(cols):
         for r, panel in enumerate(panels):
-            ax = axes[r, c]
+            ax = grid[r, c]
             _draw(ax, panel, results, colors, j, t0, t_end, single)
             ax.grid(True, alpha=0.3)
             if r == 0:
                 ax.set_title(joint_label, fontsize="medium")
-        axes[-1, c].set_xlabel("t [s]")
+        grid[-1, c].set_xlabel("t [s]")
     if t_max is not None:
-        axes[0, 0].set_xlim(0.0, t_max)
-    handles, labels = axes[0, 0].get_legend_handles_labels()
-    if handles and not (single and panels[0] == "tde"):
-        fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 6),
-                   fontsize="small", frameon=False)  # fmt: skip
+        for ax in grid.flat:
+            ax.set_xlim(0.0, t_max)
+    handles, labels = grid[0, 0].get_legend_handles_labels()
+    if handles and not (single and panels[0] in ("tde", "s")):
+        if own:
+            fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 6),
+                       fontsize="small", frameon=False)  # fmt: skip
+        else:
+            grid[0, 0].legend(fontsize="x-small")
+    if not own:
+        return fig
     s = first.summary
     fig.suptitle(
         title
@@ -206,27 +251,29 @@ def _draw(
     inset = None if panel == "q" or (panel == "tde" and not single) else _inset(ax, t0, t_end)
     late: list[tuple[np.ndarray, np.ndarray]] = []
     ref_drawn = False
+    first = next(iter(results.values()))
+    x_unit, f_unit = _units(first, j)
     for name, result in results.items():
         a = result.arrays
         t, color = a["t"], colors[name]
         if panel == "q":
+            qj = _configuration_column(result, j)
             if not ref_drawn:
-                ax.plot(t, a["q_ref"][:, j], "k--", lw=1.2, label="reference")
+                ax.plot(t, a["q_ref"][:, qj], "k--", lw=1.2, label="reference")
                 ref_drawn = True
-            ax.plot(t, a["q"][:, j], color=color, lw=1.2, label=name)
-            ax.set_ylabel("position q [rad]")
-        elif panel == "error":
-            ax.plot(t, a["error"][:, j], color=color, lw=1.2, label=name)
+            ax.plot(t, a["q"][:, qj], color=color, lw=1.2, label=name)
+            ax.set_ylabel(f"position q [{x_unit if qj is not None else '1'}]")
+        elif panel in ("error", "u", "s"):
+            if panel == "s" and not result.summary.get("controller_provides", {}).get("s", True):
+                continue
+            key = {"error": "error", "u": "u", "s": "s"}[panel]
+            ax.plot(t, a[key][:, j], color=color, lw=1.2 if panel == "error" else 1.0, label=name)
             if inset is not None:
-                inset.plot(t, a["error"][:, j], color=color, lw=1.0)
-            late.append((t, a["error"][:, j]))
-            ax.set_ylabel("tracking error ε [rad]")
-        elif panel == "u":
-            ax.plot(t, a["u"][:, j], color=color, lw=1.0, label=name)
-            if inset is not None:
-                inset.plot(t, a["u"][:, j], color=color, lw=0.8)
-            late.append((t, a["u"][:, j]))
-            ax.set_ylabel("torque u [N·m]")
+                inset.plot(t, a[key][:, j], color=color, lw=1.0 if panel == "error" else 0.8)
+            late.append((t, a[key][:, j]))
+            ax.set_ylabel({"error": f"tracking error ε [{x_unit}]",
+                           "u": f"{'force' if f_unit == 'N' else 'torque'} u [{f_unit}]",
+                           "s": "sliding variable S"}[panel])  # fmt: skip
         elif panel == "tde":
             provides = result.summary.get("controller_provides", {}).get("psi_hat", True)
             if not provides:
@@ -240,17 +287,38 @@ def _draw(
                     inset.plot(t, a["psi"][:, j], color="k", lw=1.2)
                     inset.plot(t, a["psi_hat"][:, j], "--", color=color, lw=1.0)
                 late += [(t, a["psi"][:, j]), (t, a["psi_hat"][:, j])]
-                ax.set_ylabel(r"$\Psi$, $\hat{\Psi}$ [rad/s²]")
+                ax.set_ylabel(rf"$\Psi$, $\hat{{\Psi}}$ [{x_unit}/s²]")
             else:
                 rows = t > 0
                 err = np.abs(a["psi"][rows, j] - a["psi_hat"][rows, j])
                 ax.semilogy(t[rows], np.maximum(err, 1e-12), color=color, lw=0.8, label=name)
-                ax.set_ylabel(r"TDE error $|\Psi - \hat{\Psi}|$ [rad/s²]")
+                ax.set_ylabel(rf"TDE error $|\Psi - \hat{{\Psi}}|$ [{x_unit}/s²]")
     if inset is not None:
         _autoscale_late(inset, late, t0)
     if panel == "u" and len(late) > 1:
         _clip_outlier(ax, late, list(results))
-    if panel == "tde" and not ax.lines:
-        ax.text(0.5, 0.5, "no TDE estimate", ha="center", va="center", transform=ax.transAxes)
+    if panel in ("tde", "s") and not ax.lines:
+        what = "no TDE estimate" if panel == "tde" else "no sliding variable"
+        ax.text(0.5, 0.5, what, ha="center", va="center", transform=ax.transAxes)
     if panel == "tde" and single and ax.lines:
         ax.legend(loc="lower right", fontsize="x-small")
+
+
+def _units(result: SimulationResult, j: int) -> tuple[str, str]:
+    """Joint and effort unit of joint ``j`` (rad / N·m unless the result says prismatic)."""
+    xs = result.summary.get("joint_units") or []
+    fs = result.summary.get("effort_units") or []
+    x = xs[j] if j < len(xs) else "rad"
+    f = fs[j] if j < len(fs) else "N m"
+    return x, f.replace("N m", "N·m")
+
+
+def _configuration_column(result: SimulationResult, j: int) -> int:
+    """Column of joint ``j``'s position in q (a continuous joint shows its sin coordinate)."""
+    coords = result.summary.get("q_coordinates")
+    names = result.summary.get("joint_names") or []
+    if not coords or j >= len(names) or coords == names:
+        return j
+    if names[j] in coords:
+        return coords.index(names[j])
+    return coords.index(f"{names[j]}.sin")
