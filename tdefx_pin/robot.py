@@ -20,6 +20,7 @@ import pinocchio as pin
 
 from ._mass import mass_matrix
 from .exceptions import RobotLoadError, unknown_choice
+from .packaged import packaged_robot, packaged_robots
 from .toml_files import check_keys, read_toml
 
 __all__ = ["Robot", "available_robots", "load_robot"]
@@ -109,7 +110,11 @@ class Robot:
 
 
 def available_robots() -> list[str]:
-    """Names of the fixed-base example-robot-data robots that ``load_robot`` accepts."""
+    """Names ``load_robot`` accepts: the shipped robots, then example-robot-data's arms."""
+    return packaged_robots() + _example_robot_names()
+
+
+def _example_robot_names() -> list[str]:
     try:
         from example_robot_data.robots_loader import ROBOTS
     except ImportError:  # pragma: no cover - core dependency
@@ -143,7 +148,7 @@ def load_robot(
         RobotLoadError: The file or name cannot be loaded, or is not a fixed-base arm.
     """
     text = str(spec)
-    path = Path(text)
+    path = packaged_robot(text) or Path(text)
     if path.suffix.lower() == ".urdf" or path.exists() or "/" in text:
         name, urdf_path, model, q_home, mimic = _load_urdf_file(path)
         default_lock: tuple[str, ...] = ()
