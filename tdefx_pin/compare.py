@@ -13,6 +13,7 @@ laws that make no estimate of Ψ. On disk (``Comparison.save``)::
 from __future__ import annotations
 
 import csv
+import html
 import io
 import logging
 import math
@@ -26,6 +27,7 @@ import numpy as np
 
 from .controllers import Controller
 from .exceptions import ConfigError
+from .reprs import comparison_text
 from .result import SimulationResult, atomic_write
 from .robot import Robot
 from .scenarios import Scenario
@@ -58,7 +60,7 @@ _TDE_COLUMNS = ("tde_rms_error", "tde_rms_error_after_transient")
 ProgressCallback = Callable[[str, int, int], None]
 
 
-@dataclass
+@dataclass(repr=False)
 class Comparison:
     """Results of several controllers on the same run set-up.
 
@@ -67,6 +69,27 @@ class Comparison:
     """
 
     results: dict[str, SimulationResult] = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        return comparison_text(self.results)
+
+    def _repr_html_(self) -> str:
+        try:
+            return str(self.to_dataframe().to_html(float_format=lambda v: f"{v:.4g}"))
+        except ConfigError:  # no pandas: the text summary, escaped
+            return f"<pre>{html.escape(repr(self))}</pre>"
+
+    def to_dataframe(self) -> Any:
+        """One row per controller x joint (index ``controller``, ``joint``), metrics as columns.
+
+        The columns are those of ``compare.csv`` (:data:`COMPARE_COLUMNS`), numeric. Needs
+        ``pip install 'tdefx-pin[data]'``.
+        """
+        from .frames import _require
+
+        pd = _require("pandas")
+        frame = pd.DataFrame(self.rows())
+        return frame.set_index(["controller", "joint"]) if len(frame) else frame
 
     @property
     def status(self) -> str:

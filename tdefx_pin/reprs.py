@@ -11,7 +11,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-__all__ = ["result_html", "result_text"]
+__all__ = ["comparison_text", "result_html", "result_text", "robot_text"]
 
 #: The metrics a short summary shows: key, label, unit template ({x} joint unit, {f} effort).
 KEY_METRICS = (
@@ -86,3 +86,43 @@ def result_html(summary: Mapping[str, Any], n_rows: int) -> str:
         f"<table><thead><tr><th>metric</th><th>unit</th>{head}</tr></thead>"
         f"<tbody>{body}</tbody></table></div>"
     )
+
+
+def robot_text(name: str, source: str, model: Any, locked: Mapping[str, float]) -> str:
+    """``Robot(...)``: name, source, DOF, joints with their type and limits, gravity, locks."""
+    from .frames import joint_units
+
+    units = joint_units(model)
+    joints = []
+    for i, (jname, unit) in enumerate(zip(list(model.names)[1:], units, strict=True)):
+        if i == _MAX_JOINTS:
+            joints.append(f"... (+{model.nv - _MAX_JOINTS} more)")
+            break
+        j = model.joints[i + 1]
+        lo, hi = model.lowerPositionLimit[j.idx_q], model.upperPositionLimit[j.idx_q]
+        span = "continuous" if j.nq == 2 else f"[{lo:.3g}, {hi:.3g}] {unit}"
+        joints.append(f"{jname} {span}")
+    gravity = float(math.sqrt(sum(float(g) ** 2 for g in model.gravity.linear)))
+    lines = [
+        f"Robot({name!r} from {source!r}: {model.nv} DOF (nq = {model.nq}), "
+        f"gravity {gravity:.4g} m/s^2",
+        f"  joints: {'; '.join(joints)}",
+    ]
+    if locked:
+        lines.append(f"  locked: {', '.join(f'{k} = {v:.3g}' for k, v in locked.items())}")
+    return "\n".join(lines) + ")"
+
+
+def comparison_text(results: Mapping[str, Any]) -> str:
+    """``Comparison(...)``: one line per controller with its status and key metrics."""
+    lines = [f"Comparison({len(results)} controllers"]
+    for name, result in results.items():
+        m = result.summary.get("metrics", {}) or {}
+        rms = m.get("rms_error_after_transient") or []
+        umax = m.get("max_abs_torque") or []
+        lines.append(
+            f"  {name}: status {result.status}, RMS error after transient "
+            f"{', '.join(_num(v) for v in rms[:_MAX_JOINTS])}, max |u| "
+            f"{', '.join(_num(v) for v in umax[:_MAX_JOINTS])}"
+        )
+    return "\n".join(lines) + ")"

@@ -21,6 +21,7 @@ import pinocchio as pin
 from ._mass import mass_matrix
 from .exceptions import RobotLoadError, unknown_choice
 from .packaged import packaged_robot, packaged_robots
+from .reprs import robot_text
 from .toml_files import check_keys, read_toml
 
 __all__ = ["Robot", "available_robots", "load_robot"]
@@ -42,7 +43,7 @@ DEFAULT_LOCKS: dict[str, tuple[str, ...]] = {
 }
 
 
-@dataclass
+@dataclass(repr=False)
 class Robot:
     """A fixed-base arm ready for simulation.
 
@@ -68,6 +69,9 @@ class Robot:
     q_home: np.ndarray | None = None
     locked: dict[str, float] = field(default_factory=dict)
     full_model: pin.Model | None = None
+
+    def __repr__(self) -> str:
+        return robot_text(self.name, self.source, self.model, self.locked)
 
     @property
     def nq(self) -> int:

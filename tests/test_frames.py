@@ -120,3 +120,19 @@ def test_missing_pandas_names_the_extra(paper_run, monkeypatch):
     monkeypatch.setattr(builtins, "__import__", no_pandas)
     with pytest.raises(ConfigError, match=r"tdefx-pin\[data\]"):
         paper_run.to_dataframe()
+
+
+def test_robot_and_comparison_reprs(two_link):
+    text = repr(two_link)
+    assert len(text) < 2000 and "two_link" in text and "2 DOF" in text
+    assert "joint1 [" in text and "rad" in text and "gravity 9.8 m/s^2" in text
+    panda = tp.load_robot("panda")  # 7 joints, fingers locked
+    assert "locked: panda_finger_joint1" in repr(panda) and len(repr(panda)) < 2000
+    ctrls = [tp.make_controller(n, robot=two_link) for n in ("tdc", "ctc")]
+    cmp = tp.compare(two_link, ctrls, "uncertain", duration=0.05)
+    assert repr(cmp).count("status ok") == 2 and len(repr(cmp)) < 2000
+    df = cmp.to_dataframe()
+    assert list(df.index.names) == ["controller", "joint"] and len(df) == 4
+    assert df["rms_error"].dtype.kind == "f"
+    assert df.loc[("tdc", "joint2"), "rms_error"] == cmp.results["tdc"].metrics["rms_error"][1]
+    assert "<table" in cmp._repr_html_()
