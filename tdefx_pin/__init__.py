@@ -42,6 +42,7 @@ from .robot import Robot, available_robots, load_robot
 from .scenarios import SCENARIOS, Scenario, make_scenario
 from .settings import SimulationSettings
 from .simulator import simulate
+from .sweep.frame import load_sweep
 
 __all__ = [
     "CONTROLLERS",
@@ -76,6 +77,7 @@ __all__ = [
     "fixed_time_bound",
     "load_controller_class",
     "load_robot",
+    "load_sweep",
     "make_controller",
     "make_scenario",
     "scaled_inertia",

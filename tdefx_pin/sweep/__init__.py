@@ -16,6 +16,7 @@ plain data in and out), :mod:`.backends` (serial, process pool, Dask), :mod:`.ou
 from __future__ import annotations
 
 from .backends import BACKENDS, make_backend
+from .frame import load_sweep
 from .output import read_rows
 from .runner import SweepPlan, SweepReport, SweepSpec, plan_sweep, run_sweep
 from .spec import Axis, RunPoint, expand, parse_axis
@@ -31,6 +32,7 @@ __all__ = [
     "SweepReport",
     "SweepSpec",
     "expand",
+    "load_sweep",
     "make_backend",
     "parse_axis",
     "plan_sweep",
