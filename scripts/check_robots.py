@@ -69,7 +69,7 @@ def render(status: dict[str, tuple[str, str, str]], version: str) -> str:
     """The module text (ruff-formatted by construction)."""
     lines = [
         "# ruff: noqa: E501",
-        '"""Which example-robot-data names run: written by scripts/check_robots.py (do not edit).',
+        '"""Which names of tdefx-sim --list run: written by scripts/check_robots.py (do not edit).',
         "",
         "Rerun ``python scripts/check_robots.py`` after upgrading example-robot-data.",
         '"""',

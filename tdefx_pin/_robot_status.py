@@ -1,5 +1,5 @@
 # ruff: noqa: E501
-"""Which example-robot-data names run: written by scripts/check_robots.py (do not edit).
+"""Which names of tdefx-sim --list run: written by scripts/check_robots.py (do not edit).
 
 Rerun ``python scripts/check_robots.py`` after upgrading example-robot-data.
 """
@@ -27,6 +27,9 @@ STATUS: dict[str, tuple[str, str, str]] = {
     "kinova": ("runs", "", ""),
     "panda": ("runs", "", ""),
     "panda_collision": ("runs", "", ""),
+    "planar_3link": ("runs", "", ""),
+    "planar_5link": ("runs", "", ""),
+    "planar_7link": ("runs", "", ""),
     "so100": ("runs", "", ""),
     "so101": ("runs", "", ""),
     "talos_arm": ("runs", "", ""),
@@ -34,6 +37,7 @@ STATUS: dict[str, tuple[str, str, str]] = {
     "tiago_dual": ("runs", "", ""),
     "tiago_no_hand": ("runs", "", ""),
     "tiago_pro": ("needs", "--lock gripper_left_fingertip_left_joint,gripper_left_fingertip_right_joint,gripper_left_inner_finger_left_joint,gripper_left_inner_finger_right_joint,gripper_left_outer_finger_right_joint,gripper_right_fingertip_left_joint,gripper_right_fingertip_right_joint,gripper_right_inner_finger_left_joint,gripper_right_inner_finger_right_joint,gripper_right_outer_finger_right_joint", "mimic joints are not supported"),
+    "two_link": ("runs", "", ""),
     "ur10": ("runs", "", ""),
     "ur10_limited": ("runs", "", ""),
     "ur3": ("runs", "", ""),

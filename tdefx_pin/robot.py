@@ -21,6 +21,8 @@ import pinocchio as pin
 
 from ._mass import mass_matrix
 from .exceptions import RobotLoadError, unknown_choice
+from .packaged import packaged_robot, packaged_robots
+from .reprs import robot_text
 from .toml_files import check_keys, read_toml
 from .urdf_check import check_input_file, check_urdf_tree, read_input_file, xacro_message
 
@@ -43,7 +45,7 @@ DEFAULT_LOCKS: dict[str, tuple[str, ...]] = {
 }
 
 
-@dataclass
+@dataclass(repr=False)
 class Robot:
     """A fixed-base arm ready for simulation.
 
@@ -69,6 +71,9 @@ class Robot:
     q_home: np.ndarray | None = None
     locked: dict[str, float] = field(default_factory=dict)
     full_model: pin.Model | None = None
+
+    def __repr__(self) -> str:
+        return robot_text(self.name, self.source, self.model, self.locked)
 
     @property
     def nq(self) -> int:
@@ -111,7 +116,11 @@ class Robot:
 
 
 def available_robots() -> list[str]:
-    """Names of the fixed-base example-robot-data robots that ``load_robot`` accepts."""
+    """Names ``load_robot`` accepts: the shipped robots, then example-robot-data's arms."""
+    return packaged_robots() + _example_robot_names()
+
+
+def _example_robot_names() -> list[str]:
     try:
         from example_robot_data.robots_loader import ROBOTS
     except ImportError:  # pragma: no cover - core dependency
@@ -155,7 +164,8 @@ def robot_statuses() -> tuple[list[tuple[str, str, str, str]], str]:
     return rows, caveat
 
 
-def _example_robot_names() -> frozenset[str]:
+def _erd_names() -> frozenset[str]:
+    """Every name example-robot-data registers (also those ``load_robot`` then refuses)."""
     try:
         from example_robot_data.robots_loader import ROBOTS
     except ImportError:  # pragma: no cover - core dependency
@@ -164,19 +174,22 @@ def _example_robot_names() -> frozenset[str]:
 
 
 def is_urdf_path(spec: str | Path) -> bool:
-    """Whether :func:`load_robot` reads ``spec`` as a file path, not an example-robot-data name.
+    """Whether :func:`load_robot` reads ``spec`` as a URDF file, not an example-robot-data name.
 
-    A :class:`~pathlib.Path`, a text with a ``/`` or a ``.urdf``/``.xacro`` suffix is a path.
-    A name example-robot-data knows is that robot even when a file or folder of that name is in
-    the current directory (write ``./ur5`` for the file). Any other existing entry is a path
-    (and must then be a regular file); any other text is looked up as a robot name.
+    A :class:`~pathlib.Path`, a text with a ``/`` or a ``.urdf``/``.xacro`` suffix is a path,
+    and so is the name of a robot shipped with the package (``two_link``: its URDF). A name
+    example-robot-data knows is that robot even when a file or folder of that name is in the
+    current directory (write ``./ur5`` for the file). Any other existing entry is a path (and
+    must then be a regular file); any other text is looked up as a robot name.
     """
     if isinstance(spec, Path):
         return True
     text = str(spec)
     if "/" in text or Path(text).suffix.lower() in (".urdf", ".xacro"):
         return True
-    if text in _example_robot_names():
+    if packaged_robot(text) is not None:
+        return True
+    if text in _erd_names():
         return False
     return os.path.lexists(text)
 
@@ -202,19 +215,20 @@ def load_robot(
         RobotLoadError: The file or name cannot be loaded, or is not a fixed-base arm.
     """
     text = str(spec)
-    path = Path(text)
-    if is_urdf_path(spec):
+    packaged = None if isinstance(spec, Path) else packaged_robot(text)
+    path = packaged or Path(text)
+    if packaged is not None or is_urdf_path(spec):
         name, urdf_path, model, q_home, mimic = _load_urdf_file(path)
         default_lock: tuple[str, ...] = ()
     else:
         name, urdf_path, model, q_home, mimic = _load_example_robot(text)
         default_lock = DEFAULT_LOCKS.get(text, ())
-        if path.is_file():
-            log.warning(
-                "loading the example-robot-data robot %r, not the file ./%s in this folder "
-                "(give ./%s to load the file)",
-                text, text, text,
-            )  # fmt: skip
+    if (packaged is not None or not is_urdf_path(spec)) and Path(text).is_file():
+        log.warning(
+            "loading the robot named %r, not the file ./%s in this folder (give ./%s to load "
+            "the file)",
+            text, text, text,
+        )  # fmt: skip
     sidecar = urdf_path.with_suffix(".toml") if path.suffix.lower() == ".urdf" else None
     settings: dict[str, dict[str, Any]] = {}
     robot_section: dict[str, Any] = {}
