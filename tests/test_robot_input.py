@@ -14,6 +14,7 @@ from lxml import etree
 
 import tdefx_pin as tp
 from tdefx_pin import cli, urdf_check
+from tdefx_pin.packaged import packaged_robot
 from tdefx_pin.robot import is_urdf_path, robot_statuses
 from tdefx_pin.sweep.cli import main as sweep_main
 from tdefx_pin.sweep.runner import _robot_ref
@@ -42,6 +43,8 @@ def test_a_robot_name_is_not_shadowed_by_a_local_entry(tmp_path, monkeypatch):
     (tmp_path / "myarm").write_bytes(TWO_LINK.read_bytes())  # a file without a suffix
     assert is_urdf_path("myarm") and tp.load_robot("myarm").nv == 2
     assert not is_urdf_path("no_such_robot")
+    (tmp_path / "two_link").mkdir()  # a shipped robot's name is its URDF, not the local folder
+    assert is_urdf_path("two_link") and tp.load_robot("two_link").nv == 2
     # the sweep sends workers the same thing load_robot read
     assert _robot_ref("ur5", tp.load_robot("ur5")) == "ur5"
 
@@ -82,9 +85,11 @@ def test_every_example_robot_data_arm_passes_the_tree_check():
     from example_robot_data.robots_loader import ROBOTS, getModelPath
 
     for name in tp.available_robots():
-        loader = ROBOTS[name]
-        rel = Path(loader.path) / loader.urdf_subpath / loader.urdf_filename
-        path = Path(loader.model_path or getModelPath(str(rel))) / rel
+        path = packaged_robot(name)
+        if path is None:
+            loader = ROBOTS[name]
+            rel = Path(loader.path) / loader.urdf_subpath / loader.urdf_filename
+            path = Path(loader.model_path or getModelPath(str(rel))) / rel
         check_input_file(path)
         check_urdf_tree(etree.parse(str(path)).getroot(), path)
 
