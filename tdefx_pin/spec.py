@@ -1,0 +1,601 @@
+"""One run specification: every layer of settings resolved once, for every path.
+
+:func:`resolve_spec` is the only place where settings are layered. ``tdefx-sim``, ``--compare``,
+``tdefx-sweep`` (its planner and every worker) and the Python API all build their runs from the
+:class:`RunSpec` it returns, through :func:`run_spec`. Layers, lowest first; a later layer wins
+key by key:
+
+1. built-in defaults: the declared parameters, the uncertainty coefficients scaled to the arm
+   (:func:`tdefx_pin.arm_defaults.scaled_scenario_params`), the generic reference, and a TDE
+   gain ᾱ proposed from the arm's model when no layer sets one;
+2. the robot's sidecar (``robots/NAME.toml``);
+3. a ``--config`` file: plain keys and ``[controller.NAME]`` tables (inside one file a
+   ``[controller.NAME]`` entry wins over the plain key);
+4. ``--set`` and the flags (``--duration``, ``--dt``, ``--reference``, ``--lock`` ...);
+5. ``--vary`` (a sweep run's values) and the sweep run's seed.
+
+A ``[reference]`` table replaces a lower one as a whole (a reference is one object); a
+``[robot]`` table (``gravity``, ``armature``, ``lock``) in ``--config`` is applied on top of the
+sidecar's when the robot is loaded (:func:`load_run_robot`) and recorded.
+
+A :class:`RunSpec` holds resolved values only (no layer, no robot object): the robot's source,
+locks, gravity and armature; the controller's name and every parameter value; the scenario and
+its values; the reference; the initial state; the simulation settings with the seed.
+``to_dict()``/``from_dict()`` give plain JSON data; ``summary.json`` records it under ``spec``,
+and ``tdefx-sim --rerun DIR/summary.json`` rebuilds the run from it.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .controllers import CONTROLLERS, Controller, controller_name, load_controller_class
+from .controllers import controller_params as layered_controller_params
+from .exceptions import ConfigError, unknown_choice
+from .overrides import parse_assignment, route_overrides
+from .scenarios import Scenario, make_scenario, parse_scenario_names
+from .settings import SimulationSettings
+
+if TYPE_CHECKING:
+    from .references import Reference
+    from .result import SimulationResult
+    from .robot import Robot
+
+__all__ = [
+    "ROBOT_KEYS",
+    "SPEC_FORMAT",
+    "FrozenDict",
+    "RobotSpec",
+    "RunObjects",
+    "RunSpec",
+    "build_run",
+    "load_run_robot",
+    "load_spec_robot",
+    "parse_lock",
+    "resolve_spec",
+    "run_spec",
+]
+
+log = logging.getLogger(__name__)
+
+#: Version of the ``to_dict()`` layout (``summary.json`` key ``spec``).
+SPEC_FORMAT = 1
+
+#: Keys of a ``[robot]`` table (sidecar or ``--config``).
+ROBOT_KEYS: tuple[str, ...] = ("gravity", "armature", "lock")
+
+
+class FrozenDict(Mapping[str, Any]):
+    """A read-only mapping (values frozen too: lists become tuples); picklable."""
+
+    __slots__ = ("_data",)
+
+    def __init__(self, data: Mapping[str, Any] | Iterable[tuple[str, Any]] = ()) -> None:
+        self._data = {str(k): _freeze(v) for k, v in dict(data).items()}
+
+    def __getitem__(self, key: str) -> Any:
+        return self._data[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._data)
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+    def __repr__(self) -> str:
+        return f"FrozenDict({self._data!r})"
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (FrozenDict, (self._data,))
+
+
+def _freeze(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return FrozenDict(value)
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return tuple(_freeze(v) for v in value)
+    if isinstance(value, np.floating):
+        return float(value)
+    return value
+
+
+def _thaw(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {k: _thaw(v) for k, v in value.items()}
+    if isinstance(value, tuple):
+        return [_thaw(v) for v in value]
+    return value
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """Which arm, exactly as it was built.
+
+    Attributes:
+        source: Absolute URDF path, or an example-robot-data name.
+        lock: Locked joints (in lock order); empty: none.
+        gravity: Gravity magnitude [m/s²].
+        armature: Rotor inertia per URDF joint, before locking [kg·m² or kg].
+    """
+
+    source: str
+    lock: tuple[str, ...]
+    gravity: float
+    armature: tuple[float, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict (JSON)."""
+        return {"source": self.source, "lock": list(self.lock), "gravity": self.gravity,
+                "armature": list(self.armature)}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run, fully resolved (see the module docstring for the layers).
+
+    Attributes:
+        robot: The arm.
+        controller: Registered name, ``module:Class`` or ``/abs/path/file.py:Class``.
+        controller_params: Every declared parameter of the controller and its value.
+        param_sources: Per parameter: ``"default"``, ``"given"`` (by some layer) or
+            ``"proposed"`` (ᾱ from the arm's model).
+        scenario: Scenario name (a composition such as ``"uncertain,noise"``).
+        scenario_params: The value of every scenario parameter the scenario uses.
+        reference: The reference trajectory, in its ``[reference]`` table form.
+        initial: ``{"q": (...), "dq": (...)}``: joint coordinates [rad or m] and velocities.
+        simulation: Simulation settings, the seed included.
+    """
+
+    robot: RobotSpec
+    controller: str
+    controller_params: Mapping[str, Any]
+    param_sources: Mapping[str, str]
+    scenario: str
+    scenario_params: Mapping[str, Any]
+    reference: Mapping[str, Any]
+    initial: Mapping[str, Any]
+    simulation: SimulationSettings = field(default_factory=SimulationSettings)
+
+    def __post_init__(self) -> None:
+        for name in ("controller_params", "param_sources", "scenario_params", "reference",
+                     "initial"):  # fmt: skip
+            object.__setattr__(self, name, FrozenDict(getattr(self, name)))
+
+    @property
+    def seed(self) -> int:
+        """The run's seed (``simulation.seed``)."""
+        return self.simulation.seed
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON data; :meth:`from_dict` reads it back to an equal spec."""
+        return {
+            "format": SPEC_FORMAT,
+            "robot": self.robot.to_dict(),
+            "controller": {
+                "name": self.controller,
+                "params": _thaw(self.controller_params),
+                "sources": _thaw(self.param_sources),
+            },
+            "scenario": {"name": self.scenario, "params": _thaw(self.scenario_params)},
+            "reference": _thaw(self.reference),
+            "initial": _thaw(self.initial),
+            "simulation": self.simulation.to_dict(),
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> RunSpec:
+        """Read :meth:`to_dict` data back (values are checked again when the run is built).
+
+        Raises:
+            ConfigError: Data that is not a run specification of this format.
+        """
+        try:
+            if data.get("format") != SPEC_FORMAT:
+                raise ConfigError(f"format {data.get('format')!r}, expected {SPEC_FORMAT}")
+            r, c, s = data["robot"], data["controller"], data["scenario"]
+            robot = RobotSpec(
+                source=_text(r["source"], "robot.source"),
+                lock=tuple(_text(j, "robot.lock") for j in _list(r["lock"], "robot.lock")),
+                gravity=_real(r["gravity"], "robot.gravity"),
+                armature=tuple(_real(a, "armature") for a in _list(r["armature"], "armature")),
+            )  # fmt: skip
+            return cls(
+                robot=robot,
+                controller=_text(c["name"], "controller.name"),
+                controller_params=_table(c["params"], "controller.params"),
+                param_sources=_table(c["sources"], "controller.sources"),
+                scenario=_text(s["name"], "scenario.name"),
+                scenario_params=_table(s["params"], "scenario.params"),
+                reference=_table(data["reference"], "reference"),
+                initial=_table(data["initial"], "initial"),
+                simulation=SimulationSettings(**_table(data["simulation"], "simulation")),
+            )
+        except KeyError as exc:
+            raise ConfigError(f"not a run specification: it lacks {exc.args[0]!r}") from None
+        except (TypeError, AttributeError) as exc:
+            raise ConfigError(f"not a run specification: {exc}") from None
+        except ConfigError as exc:
+            raise type(exc)(f"not a valid run specification: {exc}") from None
+
+
+def _text(v: Any, what: str) -> str:
+    if not isinstance(v, str):
+        raise ConfigError(f"{what} must be text, got {v!r}")
+    return v
+
+
+def _real(v: Any, what: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ConfigError(f"{what} must be a finite number, got {v!r}")
+    return float(v)
+
+
+def _list(v: Any, what: str) -> list[Any]:
+    if not isinstance(v, (list, tuple)):
+        raise ConfigError(f"{what} must be a list, got {v!r}")
+    return list(v)
+
+
+def _table(v: Any, what: str) -> dict[str, Any]:
+    if not isinstance(v, Mapping):
+        raise ConfigError(f"{what} must be a table, got {v!r}")
+    return dict(v)
+
+
+# -- the robot ---------------------------------------------------------------------------------
+
+
+def parse_lock(text: str | Sequence[str] | None, what: str = "--lock") -> tuple[str, ...] | None:
+    """``"j1,j2"`` (or a list of names) as a tuple; ``None`` stays ``None`` (the default locks).
+
+    Raises:
+        ConfigError: A name that is not text, or a joint named twice.
+    """
+    if text is None:
+        return None
+    items = text.split(",") if isinstance(text, str) else list(text)
+    names = []
+    for item in items:
+        if not isinstance(item, str):
+            raise ConfigError(f"{what} takes joint names, got {item!r}")
+        if item.strip():
+            names.append(item.strip())
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ConfigError(f"{what} names joint {twice[0]!r} twice; name each joint once")
+    return tuple(names)
+
+
+def load_run_robot(
+    source: str | Path,
+    config: Mapping[str, Mapping[str, Any]] | None = None,
+    lock: Sequence[str] | None = None,
+) -> Robot:
+    """Load the arm with the ``--config`` file's ``[robot]`` table and ``--lock`` applied.
+
+    ``lock`` (the flag) wins over the config's ``lock``, which wins over the sidecar's.
+
+    Raises:
+        ConfigError: An unknown ``[robot]`` key or a malformed lock list.
+        RobotLoadError: The robot cannot be loaded (or a bad gravity/armature value).
+    """
+    from .robot import load_robot
+
+    table = dict((config or {}).get("robot", {}))
+    for key in table:
+        if key not in ROBOT_KEYS:
+            raise ConfigError(unknown_choice("[robot] key in --config", key, ROBOT_KEYS))
+    if lock is None and "lock" in table:
+        lock = parse_lock(_lock_list(table["lock"]), "[robot] lock")
+    elif lock is not None:
+        lock = parse_lock(list(lock))
+    return load_robot(source, gravity=table.get("gravity"), armature=table.get("armature"),
+                      lock=lock)  # fmt: skip
+
+
+def _lock_list(value: Any) -> list[Any]:
+    if isinstance(value, str) or not isinstance(value, (list, tuple)):
+        raise ConfigError(f"[robot] lock must be a list of joint names, got {value!r}")
+    return list(value)
+
+
+def _robot_spec(robot: Robot) -> RobotSpec:
+    """What ``robot`` is, in a form :func:`load_spec_robot` rebuilds exactly."""
+    source = str(robot.source)
+    if Path(source).expanduser().resolve() == Path(robot.urdf_path).resolve():
+        source = str(Path(robot.urdf_path).resolve())
+    full = robot.full_model if robot.full_model is not None else robot.model
+    return RobotSpec(
+        source=source,
+        lock=tuple(robot.locked),
+        gravity=float(-robot.model.gravity.linear[2]),
+        armature=tuple(float(a) for a in full.armature),
+    )
+
+
+def load_spec_robot(spec: RunSpec | RobotSpec) -> Robot:
+    """Load the arm of ``spec`` with its recorded locks, gravity and armature."""
+    from .robot import load_robot
+
+    r = spec.robot if isinstance(spec, RunSpec) else spec
+    return load_robot(r.source, gravity=r.gravity, armature=list(r.armature), lock=r.lock)
+
+
+# -- resolving the layers ----------------------------------------------------------------------
+
+
+def _controller_ref(name: str) -> str:
+    """A plugin given as a file (``path/file.py:Class``) by its absolute path, so it reruns."""
+    if name in CONTROLLERS or ":" not in name:
+        return name
+    where, _, cls_name = name.rpartition(":")
+    if where.endswith(".py") or "/" in where or "\\" in where:
+        return f"{Path(where).expanduser().resolve()}:{cls_name}"
+    return name
+
+
+def _override_keys(classes: Sequence[type[Controller]]) -> list[str]:
+    """Controller keys an override may name: ``key`` and ``name.key`` of each class."""
+    keys = []
+    for cls in classes:
+        own = controller_name(cls)
+        for p in cls.PARAMS:
+            keys += [p.name, f"{own}.{p.name}"]
+    return list(dict.fromkeys(keys))
+
+
+def _routed(
+    values: Sequence[str] | Mapping[str, Any] | None, keys: Sequence[str], flag: str
+) -> dict[str, dict[str, Any]]:
+    if not values:
+        return {}
+    pairs = (
+        values.items()
+        if isinstance(values, Mapping)
+        else (parse_assignment(i, flag) for i in values)
+    )
+    return route_overrides(pairs, keys, flag)
+
+
+def _merged(sections: Sequence[Mapping[str, Mapping[str, Any]]], name: str) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for section in sections:
+        out.update(section.get(name, {}))
+    return out
+
+
+def resolve_spec(
+    robot: Robot | str | Path,
+    *,
+    controller: str = "tdefxfsmc",
+    scenario: str = "uncertain",
+    config: Mapping[str, Mapping[str, Any]] | None = None,
+    sets: Sequence[str] | Mapping[str, Any] | None = None,
+    flags: Mapping[str, Any] | None = None,
+    vary: Mapping[str, Any] | None = None,
+    seed: int | None = None,
+    reference: str | None = None,
+    lock: Sequence[str] | None = None,
+    known: Sequence[str] = (),
+    cache: dict[Any, Any] | None = None,
+) -> RunSpec:
+    """Resolve every layer of one run into a :class:`RunSpec` (the only layering there is).
+
+    Args:
+        robot: A robot from :func:`load_run_robot`, or its source (then loaded here with the
+            config's ``[robot]`` table and ``lock``).
+        controller: Registered name, ``module:Class`` or ``path/to/file.py:Class``.
+        scenario: Scenario name or composition.
+        config: Tables of a ``--config`` file (:func:`tdefx_pin.toml_files.read_toml`).
+        sets: ``--set`` items (``"key=value"``) or a mapping of them.
+        flags: Simulation settings from flags (``duration``, ``dt`` ...); ``None`` values skip.
+        vary: A sweep run's varied values, by key (the top layer).
+        seed: A sweep run's seed, on top of everything.
+        reference: Generic reference kind (``--reference``), over any ``[reference]`` table.
+        lock: Joints to lock (``--lock``), used only when ``robot`` is a source.
+        known: Other controllers of the same invocation (``--compare``), whose keys are valid.
+        cache: A dict reused across calls on one robot (ᾱ proposals).
+
+    Raises:
+        ConfigError: Unknown names or keys, malformed or out-of-range values.
+    """
+    if not hasattr(robot, "model"):
+        robot = load_run_robot(robot, config, lock)  # type: ignore[arg-type]
+    cls = load_controller_class(controller)
+    classes = [cls, *(load_controller_class(k) for k in known)]
+    keys = _override_keys(classes)
+    top = _routed(vary, keys, "--vary")
+    if seed is not None:
+        top.setdefault("simulation", {})["seed"] = seed
+    sections = [
+        robot.settings,  # type: ignore[union-attr]
+        {k: v for k, v in (config or {}).items() if k != "robot"},
+        _routed(sets, keys, "--set"),
+        {"simulation": {k: v for k, v in (flags or {}).items() if v is not None}},
+        top,
+    ]
+    settings = SimulationSettings().updated(**_merged(sections, "simulation"))
+    ref, x0 = _reference(robot, sections, reference)  # type: ignore[arg-type]
+    n = robot.nv  # type: ignore[union-attr]
+    params, sources = _controller_values(cls, sections, classes, robot, ref, settings, cache)
+    return RunSpec(
+        robot=_robot_spec(robot),  # type: ignore[arg-type]
+        controller=_controller_ref(controller),
+        controller_params=params,
+        param_sources=sources,
+        scenario=scenario,
+        scenario_params=_scenario_values(scenario, robot, sections),  # type: ignore[arg-type]
+        reference=ref.to_config(),
+        initial=_initial(_merged(sections, "initial"), x0, n),
+        simulation=settings,
+    )
+
+
+def _reference(
+    robot: Robot, sections: Sequence[Mapping[str, Any]], kind: str | None
+) -> tuple[Reference, np.ndarray]:
+    """The top ``[reference]`` table (whole), or the generic ``kind``; and the start x0."""
+    from .arm_defaults import default_motion
+    from .references import reference_from_config
+
+    if kind is None:
+        for section in reversed(sections):
+            if "reference" in section:
+                ref = reference_from_config(dict(section["reference"]), robot.nv)
+                return ref, ref.sample(0.0)[0]
+    return default_motion(robot, kind or "exponential")
+
+
+def _controller_values(
+    cls: type[Controller],
+    sections: Sequence[Mapping[str, Any]],
+    classes: Sequence[type[Controller]],
+    robot: Robot,
+    ref: Reference,
+    settings: SimulationSettings,
+    cache: dict[Any, Any] | None,
+) -> tuple[dict[str, Any], dict[str, str]]:
+    """Every parameter value of ``cls`` and where it came from (ᾱ proposed if no layer sets it)."""
+    given = layered_controller_params(cls, *(s.get("controller", {}) for s in sections),
+                                      known=classes)  # fmt: skip
+    key = cls.alpha_key
+    proposed = key is not None and key not in given
+    if proposed:
+        given[key] = _proposed_alpha(robot, ref, settings.duration, cache)  # type: ignore[index]
+    ctrl = cls(**given)
+    sources = dict(ctrl.param_sources)
+    if proposed:
+        sources[key] = "proposed"  # type: ignore[index]
+    return dict(ctrl.params), sources
+
+
+def _proposed_alpha(
+    robot: Robot, ref: Reference, duration: float, cache: dict[Any, Any] | None
+) -> tuple[float, ...]:
+    """ᾱ from the arm's model over the run's reference and sampled poses (as the TDE check)."""
+    from .arm_defaults import propose_alpha, sample_poses
+
+    token = ("alpha", id(robot), repr(ref.to_config()), duration)
+    if cache is not None and token in cache:
+        return cache[token]
+    proposal = propose_alpha(robot, sample_poses(robot, ref, duration))
+    value = tuple(float(a) for a in proposal.alpha)
+    if cache is not None:
+        cache[token] = value
+    return value
+
+
+def _scenario_values(
+    name: str, robot: Robot, sections: Sequence[Mapping[str, Any]]
+) -> dict[str, Any]:
+    """The values of every parameter the scenario uses (given ones on the arm-scaled defaults)."""
+    from .arm_defaults import scaled_scenario_params
+    from .scenarios import _EXTRA_PARAMS
+
+    given = {**scaled_scenario_params(robot), **_merged(sections, "scenario")}
+    scenario = make_scenario(name, robot.nv, given)
+    components = parse_scenario_names(name)
+    unused = {p.name for owner, ps in _EXTRA_PARAMS.items() if owner not in components for p in ps}
+    return {k: v for k, v in scenario.params.items() if k not in unused}
+
+
+def _initial(section: Mapping[str, Any], x0: np.ndarray, n: int) -> dict[str, tuple[float, ...]]:
+    """``[initial]`` q and dq as ``n`` finite numbers each (default: the reference's start, 0)."""
+    for key in section:
+        if key not in ("q", "dq"):
+            raise ConfigError(unknown_choice("[initial] key", key, ("q", "dq")))
+    out = {}
+    for key, default in (("q", x0), ("dq", np.zeros(n))):
+        value = section.get(key, default)
+        if isinstance(value, np.ndarray):
+            value = value.tolist()
+        items = value if isinstance(value, (list, tuple)) else [value]
+        bad = [v for v in items if isinstance(v, bool) or not isinstance(v, (int, float))]
+        if bad or not all(math.isfinite(v) for v in items) or len(items) not in (1, n):
+            raise ConfigError(
+                f"[initial] {key} must be one number or a list of {n} finite numbers "
+                f"(rad or m{'/s' if key == 'dq' else ''}), got {value!r}"
+            )
+        out[key] = tuple(float(v) for v in (items * n if len(items) == 1 else items))
+    return out
+
+
+# -- building and running ----------------------------------------------------------------------
+
+
+@dataclass
+class RunObjects:
+    """What :func:`tdefx_pin.simulate` gets for a :class:`RunSpec`, built from it alone."""
+
+    robot: Robot
+    controller: Controller
+    scenario: Scenario
+    reference: Reference
+    initial: dict[str, list[float]]
+    settings: SimulationSettings
+
+
+def build_run(spec: RunSpec, robot: Robot | None = None) -> RunObjects:
+    """Build the run's objects from ``spec`` (``robot``: a loaded copy of ``spec.robot``).
+
+    Raises:
+        ConfigError: A value of the spec is not valid, or ``robot`` is not the spec's arm.
+    """
+    from .references import reference_from_config
+
+    if robot is None:
+        robot = load_spec_robot(spec)
+    elif _robot_spec(robot) != spec.robot:
+        raise ConfigError(f"the robot given is not the one of the run specification "
+                          f"({_robot_spec(robot)} != {spec.robot})")  # fmt: skip
+    cls = load_controller_class(spec.controller)
+    controller = cls(**_thaw(spec.controller_params))
+    controller.param_sources.update(spec.param_sources)
+    n = robot.nv
+    for key, value in spec.initial.items():
+        if len(value) != n:
+            raise ConfigError(f"initial {key} has {len(value)} values; the robot has {n} joints")
+    return RunObjects(
+        robot=robot,
+        controller=controller,
+        scenario=make_scenario(spec.scenario, n, _thaw(spec.scenario_params)),
+        reference=reference_from_config(_thaw(spec.reference), n),
+        initial=_thaw(spec.initial),
+        settings=spec.simulation,
+    )
+
+
+def run_spec(
+    spec: RunSpec,
+    robot: Robot | None = None,
+    *,
+    progress: Any = None,
+) -> SimulationResult:
+    """Run ``spec`` and return the result; its ``summary["spec"]`` is ``spec.to_dict()``.
+
+    Args:
+        spec: The run.
+        robot: A loaded copy of ``spec.robot`` (loaded here if ``None``).
+        progress: Called as ``progress(step, total)`` now and then during the run.
+    """
+    from .simulator import simulate
+
+    objects = build_run(spec, robot)
+    result = simulate(
+        objects.robot,
+        objects.controller,
+        objects.scenario,
+        objects.settings,
+        reference=objects.reference,
+        initial=objects.initial,
+        progress=progress,
+    )
+    result.summary["spec"] = spec.to_dict()
+    return result
