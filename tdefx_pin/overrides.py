@@ -18,7 +18,15 @@ from .parameters import parse_value
 from .scenarios import SCENARIO_PARAMS
 from .settings import SimulationSettings
 
-__all__ = ["SECTIONS", "parse_assignment", "route_overrides", "split_sets", "valid_keys"]
+__all__ = [
+    "SECTIONS",
+    "ascii_float",
+    "ascii_int",
+    "parse_assignment",
+    "route_overrides",
+    "split_sets",
+    "valid_keys",
+]
 
 #: The sections an override can land in, in lookup order.
 SECTIONS: tuple[str, ...] = ("controller", "scenario", "simulation")
@@ -35,6 +43,34 @@ def valid_keys(controller_keys: Iterable[str]) -> dict[str, str]:
         for key in keys:
             out.setdefault(key, section)
     return out
+
+
+def ascii_float(text: str, what: str = "value") -> float:
+    """``float(text)`` for ASCII numerals only (``float`` also reads ``"١"`` and ``"１"``).
+
+    Raises:
+        ConfigError: Not a number written in ASCII.
+    """
+    if not text.isascii():
+        raise ConfigError(f"{what}: {text!r} is not a number; write numbers with ASCII digits 0-9")
+    try:
+        return float(text)
+    except ValueError:
+        raise ConfigError(f"{what}: {text!r} is not a number") from None
+
+
+def ascii_int(text: str, what: str = "value") -> int:
+    """``int(text)`` for ASCII numerals only.
+
+    Raises:
+        ConfigError: Not an integer written in ASCII.
+    """
+    if not text.isascii():
+        raise ConfigError(f"{what}: {text!r} is not an integer; write it with ASCII digits 0-9")
+    try:
+        return int(text)
+    except ValueError:
+        raise ConfigError(f"{what}: {text!r} is not an integer") from None
 
 
 def parse_assignment(item: str, flag: str = "--set") -> tuple[str, str]:

@@ -103,6 +103,8 @@ def _as_float(v: Any, owner: str, name: str) -> float:
 def parse_value(text: str, what: str) -> float | tuple[float, ...]:
     """Parse ``"0.5"`` or a comma-separated per-joint list ``"0.5,0.7"`` into floats."""
     parts = [p.strip() for p in text.strip().strip("[]").split(",")]
+    if not text.isascii():  # float() also reads Arabic-Indic or full-width digits
+        raise ConfigError(f"{what}: {text!r} is not a number; write numbers with ASCII digits 0-9")
     try:
         values = tuple(float(p) for p in parts)
     except ValueError:

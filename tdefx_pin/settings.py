@@ -9,7 +9,13 @@ from typing import Any
 from .exceptions import ConfigError, unknown_choice
 from .measurement import ACCELERATION_SOURCES
 
-__all__ = ["SimulationSettings"]
+__all__ = ["MAX_STEPS", "MAX_SUBSTEPS", "SimulationSettings"]
+
+#: Most control steps a run may have (duration / dt): 1e5 s at the paper's dt = 1e-4 s.
+MAX_STEPS = 10**9
+
+#: Most plant RK4 steps per control period.
+MAX_SUBSTEPS = 1000
 
 
 @dataclass(frozen=True)
@@ -45,6 +51,7 @@ class SimulationSettings:
     initial_error_scale: float = 1.0
 
     def __post_init__(self) -> None:
+        self._check_types()
         for name in ("duration", "dt", "transient", "settling_tolerance", "max_velocity",
                      "max_torque", "initial_error_scale"):  # fmt: skip
             v = getattr(self, name)
@@ -68,6 +75,12 @@ class SimulationSettings:
                 "choose dt <= duration"
             )
         steps = self.duration / self.dt
+        if steps > MAX_STEPS:
+            raise ConfigError(
+                f"duration = {self.duration:g} s at dt = {self.dt:g} s is {steps:.3g} control "
+                f"steps, more than the {MAX_STEPS:.0e} a run may take; shorten the duration or "
+                "lengthen dt"
+            )
         if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
             raise ConfigError(
                 f"duration = {self.duration:g} s is not a whole number of control periods "
@@ -77,11 +90,26 @@ class SimulationSettings:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ConfigError(f"simulation setting {name!r} must be an integer >= 1, got {v!r}")
+        if self.substeps > MAX_SUBSTEPS:
+            raise ConfigError(
+                f"substeps = {self.substeps} plant steps per control period is more than "
+                f"{MAX_SUBSTEPS}; use a smaller substeps or a shorter dt"
+            )
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError(f"seed must be an integer >= 0, got {self.seed!r}")
         if self.acceleration not in ACCELERATION_SOURCES:
             raise ConfigError(unknown_choice("acceleration source", self.acceleration,
                                              ACCELERATION_SOURCES))  # fmt: skip
+
+    def _check_types(self) -> None:
+        """Text settings must be text (``acceleration = 3`` in a TOML file is refused)."""
+        for f in fields(self):
+            if f.type == "str" and not isinstance(getattr(self, f.name), str):
+                raise ConfigError(
+                    f"simulation setting {f.name!r} must be text, got {getattr(self, f.name)!r}"
+                    + (f"; one of {', '.join(ACCELERATION_SOURCES)}" if f.name == "acceleration"
+                       else "")
+                )  # fmt: skip
 
     @property
     def steps(self) -> int:
