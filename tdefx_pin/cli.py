@@ -7,6 +7,7 @@ Exit codes: 0 success, 2 bad input (one line on stderr, no traceback; ``--debug`
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import os
 import signal
@@ -19,23 +20,16 @@ from typing import Any
 from . import __version__
 from .arm_defaults import MOTIONS
 from .compare import COMPARE_FILE
-from .controllers import (
-    CONTROLLERS,
-    Controller,
-    build_controller,
-    controller_name,
-    controller_params,
-    load_controller_class,
-)
+from .controllers import CONTROLLERS, load_controller_class
 from .exceptions import ConfigError, TdefxError
 from .measurement import ACCELERATION_SOURCES
-from .overrides import split_sets
+from .overrides import ascii_float, ascii_int
 from .report import format_summary
 from .result import SUMMARY_FILE, TIMESERIES_FILE, SimulationResult
-from .robot import Robot, available_robots, load_robot
+from .robot import Robot, available_robots
 from .scenarios import SCENARIOS, parse_scenario_names
-from .settings import SimulationSettings
-from .toml_files import merge, read_toml
+from .spec import RunSpec, load_run_robot, load_spec_robot, parse_lock, resolve_spec, run_spec
+from .toml_files import read_bounded, read_toml
 
 __all__ = ["get_argument_parser", "main"]
 
@@ -85,14 +79,14 @@ def get_argument_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--duration", type=_float, help="simulated time [s] (default 10)")
     p.add_argument("--dt", type=_float, help="control period = TDE delay z [s] (default 1e-4)")
-    p.add_argument("--log-every", type=int, help="log one row every K control steps (default 10)")
-    p.add_argument("--substeps", type=int, help="plant RK4 steps per control period (default 1)")
+    p.add_argument("--log-every", type=_int, help="log one row every K control steps (default 10)")
+    p.add_argument("--substeps", type=_int, help="plant RK4 steps per control period (default 1)")
     p.add_argument(
         "--acceleration",
         choices=ACCELERATION_SOURCES,
         help="q̈ the controller sees: fd = backward difference (default), exact",
     )
-    p.add_argument("--seed", type=int, help="seed of the run (default 0)")
+    p.add_argument("--seed", type=_int, help="seed of the run (default 0)")
     p.add_argument(
         "--reference",
         choices=MOTIONS,
@@ -111,6 +105,10 @@ def get_argument_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a controller, scenario or simulation parameter by name; "
                    "per-joint values as a,b,c (repeatable)")  # fmt: skip
+    p.add_argument("--rerun", type=Path, metavar="DIR/summary.json",
+                   help="run again the run recorded in this summary.json (its 'spec': robot, "
+                   "controller, parameters, scenario, reference, initial state, settings); "
+                   "gives the same timeseries.npz")  # fmt: skip
     p.add_argument("--out", type=Path, help="write summary.json and timeseries.npz here")
     p.add_argument(
         "--force", action="store_true", help="overwrite the results of an earlier run in --out"
@@ -133,68 +131,110 @@ def get_argument_parser() -> argparse.ArgumentParser:
 
 def _float(text: str) -> float:
     try:
-        return float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        return ascii_float(text)
+    except ConfigError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number (ASCII digits)") from None
 
 
-def _split_sets(items: Sequence[str], controller_keys: Sequence[str]) -> dict[str, dict[str, Any]]:
-    """Route each ``--set key=value`` to the controller, scenario or simulation section."""
-    return split_sets(items, controller_keys)
+def _int(text: str) -> int:
+    try:
+        return ascii_int(text)
+    except ConfigError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer (ASCII digits)") from None
+
+
+#: The largest summary.json ``--rerun`` reads [bytes].
+MAX_SUMMARY_BYTES = 20_000_000
+
+
+def _controller_names(args: argparse.Namespace) -> list[str]:
+    """The controllers of this invocation: ``--controller``, or those of ``--compare``."""
+    if args.compare or args.controllers is not None:
+        names = (args.controllers or ",".join(CONTROLLERS)).split(",")
+        return [n.strip() for n in names if n.strip()]
+    return [args.controller]
+
+
+def _resolve(args: argparse.Namespace, names: list[str]) -> tuple[Robot, list[RunSpec]]:
+    """Load the robot and resolve one run specification per controller (every layer)."""
+    config = read_toml(args.config) if args.config is not None else {}
+    robot = load_run_robot(args.robot, config, parse_lock(args.lock))
+    flags = {
+        "duration": args.duration, "dt": args.dt, "log_every": args.log_every,
+        "substeps": args.substeps, "acceleration": args.acceleration, "seed": args.seed,
+    }  # fmt: skip
+    cache: dict[Any, Any] = {}
+    specs = [
+        resolve_spec(
+            robot,
+            controller=name,
+            scenario=args.scenario,
+            config=config,
+            sets=args.set,
+            flags=flags,
+            reference=args.reference,
+            known=names,
+            cache=cache,
+        )
+        for name in names
+    ]
+    return robot, specs
+
+
+def _check_rerun_args(args: argparse.Namespace) -> None:
+    """``--rerun`` takes the recorded settings: refuse any flag that would change them."""
+    given = [flag for flag, value in (
+        ("a robot", args.robot), ("--config", args.config), ("--set", args.set),
+        ("--controller", args.controller != "tdefxfsmc"), ("--compare", args.compare),
+        ("--controllers", args.controllers), ("--scenario", args.scenario != "uncertain"),
+        ("--reference", args.reference), ("--lock", args.lock is not None),
+        ("--duration", args.duration is not None), ("--dt", args.dt is not None),
+        ("--log-every", args.log_every is not None), ("--substeps", args.substeps is not None),
+        ("--acceleration", args.acceleration), ("--seed", args.seed is not None),
+    ) if value]  # fmt: skip
+    if given:
+        raise ConfigError(f"--rerun runs the recorded run as it was: drop {given[0]}")
+
+
+def _rerun(args: argparse.Namespace) -> tuple[Robot, list[RunSpec]]:
+    """``--rerun DIR/summary.json``: the recorded run specification, and its robot."""
+    path = args.rerun / SUMMARY_FILE if args.rerun.is_dir() else args.rerun
+    try:
+        data = json.loads(read_bounded(path, MAX_SUMMARY_BYTES, "--rerun file"))
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"--rerun {str(path)!r} is not a summary.json (JSON): {exc}") from None
+    if not isinstance(data, dict) or not isinstance(data.get("spec"), dict):
+        raise ConfigError(f"--rerun {str(path)!r} holds no run specification ('spec'); "
+                          "give the summary.json of a run of this version")  # fmt: skip
+    spec = RunSpec.from_dict(data["spec"])
+    return load_spec_robot(spec), [spec]
 
 
 def _run(args: argparse.Namespace) -> int:
     if args.list:
         print("\n".join(available_robots()))
         return EXIT_OK
-    if not args.robot:
+    if args.rerun is not None:
+        _check_rerun_args(args)
+    elif not args.robot:
         raise ConfigError("give a robot: a URDF path or an example-robot-data name (see --list)")
-    compare_mode = args.compare or args.controllers is not None
-    names = (
-        (args.controllers or ",".join(CONTROLLERS)).split(",")
-        if compare_mode
-        else [args.controller]
-    )
-    classes = [load_controller_class(n.strip()) for n in names if n.strip()]
-    parse_scenario_names(args.scenario)  # fail early, before loading the robot
+    compare_mode = args.rerun is None and (args.compare or args.controllers is not None)
+    names = _controller_names(args)
+    if args.rerun is None:
+        for name in names:  # fail early, before loading the robot
+            load_controller_class(name)
+        parse_scenario_names(args.scenario)
     if compare_mode and (args.meshcat or args.html is not None):
         raise ConfigError("--meshcat and --html show one run: drop them or --compare")
     _check_plot_path(args.plot)
     if args.out is not None:
         _prepare_out(args.out, args.force)
     _check_viewer_flags(args)
-
-    lock = None if args.lock is None else [j.strip() for j in args.lock.split(",") if j.strip()]
-    robot = load_robot(args.robot, lock=lock)
-    layers = dict(robot.settings)
-    config = read_toml(args.config) if args.config is not None else {}
-    layers = merge(layers, config)
-    prefixes = [(c, ("", f"{controller_name(c)}.")) for c in classes]
-    keys = [f"{pre}{spec.name}" for c, pres in prefixes for pre in pres for spec in c.PARAMS]
-    sets = _split_sets(args.set, list(dict.fromkeys(keys)))
-    layers = merge(layers, sets)
-    tables = [d.get("controller", {}) for d in (robot.settings, config, sets)]
-    flags = {
-        "duration": args.duration, "dt": args.dt, "log_every": args.log_every,
-        "substeps": args.substeps, "acceleration": args.acceleration, "seed": args.seed,
-    }  # fmt: skip
-    layers = merge(layers, {"simulation": {k: v for k, v in flags.items() if v is not None}})
-    robot.settings = {k: v for k, v in layers.items() if k != "robot"}
-
-    from .simulator import simulate
-
-    controllers = [
-        build_controller(c, controller_params(c, *tables, known=classes), robot, args.reference)
-        for c in classes
-    ]
-    settings = SimulationSettings().updated(**layers.get("simulation", {}))
+    robot, specs = _rerun(args) if args.rerun is not None else _resolve(args, names)
     if compare_mode:
-        return _run_compare(args, robot, controllers, settings)
-    controller = controllers[0]
+        return _run_compare(args, robot, specs)
     progress = _ProgressBar() if sys.stdout.isatty() and not args.quiet else None
-    result = simulate(
-        robot, controller, args.scenario, settings, reference=args.reference, progress=progress
-    )
+    result = run_spec(specs[0], robot, progress=progress)
     if progress is not None:
         progress.close()
     if args.out is not None:
@@ -209,15 +249,12 @@ def _run(args: argparse.Namespace) -> int:
     return EXIT_OK if result.status == "ok" else EXIT_STOPPED
 
 
-def _run_compare(
-    args: argparse.Namespace, robot: Robot, controllers: list[Controller], settings: Any
-) -> int:
-    from .compare import compare, format_comparison
+def _run_compare(args: argparse.Namespace, robot: Robot, specs: list[RunSpec]) -> int:
+    from .compare import compare_specs, format_comparison
 
     bar = _ProgressBar() if sys.stdout.isatty() and not args.quiet else None
     progress = None if bar is None else (lambda name, done, total: bar(done, total))
-    comparison = compare(robot, controllers, args.scenario, settings, progress=progress,
-                         reference=args.reference)  # fmt: skip
+    comparison = compare_specs(specs, robot, progress=progress)
     if bar is not None:
         bar.close()
     if args.out is not None:

@@ -20,7 +20,7 @@ import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -31,7 +31,17 @@ from .robot import Robot
 from .scenarios import Scenario
 from .settings import SimulationSettings
 
-__all__ = ["COMPARE_COLUMNS", "COMPARE_FILE", "Comparison", "compare", "format_comparison"]
+if TYPE_CHECKING:
+    from .spec import RunSpec
+
+__all__ = [
+    "COMPARE_COLUMNS",
+    "COMPARE_FILE",
+    "Comparison",
+    "compare",
+    "compare_specs",
+    "format_comparison",
+]
 
 log = logging.getLogger(__name__)
 
@@ -202,6 +212,44 @@ def compare(
         results[name] = simulate(
             robot, controller, scenario, settings, progress=callback, **simulate_kwargs
         )
+    return Comparison(results)
+
+
+def compare_specs(
+    specs: Sequence[RunSpec],
+    robot: Robot | None = None,
+    *,
+    progress: ProgressCallback | None = None,
+) -> Comparison:
+    """Run one resolved :class:`~tdefx_pin.spec.RunSpec` per controller (``--compare``).
+
+    Args:
+        specs: From :func:`tdefx_pin.spec.resolve_spec`, one per controller, on one robot.
+        robot: A loaded copy of the specs' robot (loaded once here if ``None``).
+        progress: Called as ``progress(controller_name, step, total)`` during each run.
+
+    Raises:
+        ConfigError: No specification given, or specifications of different robots.
+    """
+    from .simulator import simulate
+    from .spec import build_run, load_spec_robot
+
+    if not specs:
+        raise ConfigError("compare needs at least one controller")
+    if any(s.robot != specs[0].robot for s in specs):
+        raise ConfigError("compare runs every controller on one robot; the specs differ")
+    robot = load_spec_robot(specs[0]) if robot is None else robot
+    taken: set[str] = set()
+    results: dict[str, SimulationResult] = {}
+    for spec in specs:
+        run = build_run(spec, robot)
+        name = _directory_name(run.controller, taken)
+        log.info("compare: running %s", name)
+        result = simulate(robot, run.controller, run.scenario, run.settings,
+                          reference=run.reference, initial=run.initial,
+                          progress=None if progress is None else _bind(progress, name))  # fmt: skip
+        result.summary["spec"] = spec.to_dict()
+        results[name] = result
     return Comparison(results)
 
 
