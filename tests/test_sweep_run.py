@@ -10,6 +10,7 @@ import pytest
 
 import tdefx_pin.simulator
 from tdefx_pin.exceptions import ConfigError
+from tdefx_pin.spec import resolve_spec
 from tdefx_pin.sweep import SweepSpec, parse_axis, read_rows, run_sweep
 from tdefx_pin.sweep.cli import main
 from tdefx_pin.sweep.output import TIMING_COLUMNS
@@ -150,7 +151,9 @@ def test_failed_and_diverged_runs_are_rows(tmp_path, monkeypatch):
 
 
 def test_worker_never_raises():
-    task = RunTask("r9", "/nonexistent/arm.urdf", "tdefxfsmc", "uncertain", {}, seed=1)
+    data = resolve_spec(str(TWO_LINK), flags={"duration": 0.01}).to_dict()
+    data["robot"]["source"] = "/nonexistent/arm.urdf"
+    task = RunTask("r9", data)
     outcome = run_task(task)
     assert outcome.status == "failed" and "does not exist" in outcome.error
 
@@ -229,10 +232,9 @@ def test_a_dying_worker_process_becomes_failed_rows_and_the_pool_restarts():
     from tdefx_pin.sweep.backends import ProcessBackend
 
     tasks = [
-        RunTask(f"r{i:04d}", str(TWO_LINK), "tdefxfsmc", "uncertain",
-                {"simulation": {"duration": 0.01}}, seed=i)
+        RunTask(f"r{i:04d}", resolve_spec(TWO_LINK, flags={"duration": 0.01}, seed=i).to_dict())
         for i in range(4)
-    ]  # fmt: skip
+    ]
     with ProcessBackend(1, task_fn=crash_on_r0001) as be:
         outcomes = {o.run_id: o for o in be.run(tasks)}
     assert sorted(outcomes) == ["r0000", "r0001", "r0002", "r0003"]

@@ -1,9 +1,11 @@
-"""Planning and running a sweep: validate every run up front, then dispatch and record.
+"""Planning and running a sweep: resolve every run up front, then dispatch and record.
 
-Settings are layered as in ``tdefx-sim`` — the robot's sidecar < ``--config`` < ``--set`` <
-common flags (``--duration``, ``--dt``) — and each run's varied values go on top. Every run is
-validated in this process before any starts (bad input is a :class:`ConfigError`, not a sweep
-of failed rows); workers then get only plain data (see :mod:`tdefx_pin.sweep.worker`).
+Each run is one :class:`~tdefx_pin.spec.RunSpec` from :func:`~tdefx_pin.spec.resolve_spec`, with
+the layers of ``tdefx-sim`` — built-in defaults < the robot's sidecar < ``--config`` < ``--set``
+< common flags (``--duration``, ``--dt``) — and the run's varied values and seed on top. Every
+run is resolved in this process before any starts (bad input is a :class:`ConfigError`, not a
+sweep of failed rows); workers get the resolved spec as plain data and build the run from it
+alone (see :mod:`tdefx_pin.sweep.worker`), so a row reports exactly what its run used.
 """
 
 from __future__ import annotations
@@ -16,14 +18,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..controllers import CONTROLLERS, controller_params
-from ..exceptions import ConfigError, unknown_choice
-from ..overrides import route_overrides
-from ..references import reference_from_config
-from ..robot import load_robot
-from ..scenarios import make_scenario, parse_scenario_names
-from ..settings import SimulationSettings
-from ..toml_files import merge
+from ..controllers import load_controller_class
+from ..exceptions import ConfigError
+from ..scenarios import parse_scenario_names
+from ..spec import load_run_robot, resolve_spec
 from .backends import make_backend
 from .output import (
     SUMMARY_CSV,
@@ -52,13 +50,13 @@ class SweepSpec:
     Attributes:
         robot: URDF path or example-robot-data name.
         axes: Varied settings (see :func:`~tdefx_pin.sweep.spec.parse_axis`).
-        controller: Controller name.
+        controller: Controller name, ``module:Class`` or ``path/to/file.py:Class``.
         scenario: Scenario name.
         samples: Runs per grid point.
         seed: Sweep seed (run seeds and random draws derive from it).
         sets: Settings held fixed for every run, by name (``--set``), text or numbers.
         simulation: Common simulation settings (``--duration``, ``--dt``), by name.
-        config: Tables of a ``--config`` file.
+        config: Tables of a ``--config`` file (a ``[robot]`` table is applied to the arm).
         keep_series: Also write each run's ``timeseries.npz``.
         reference: Generic reference kind (as ``tdefx-sim --reference``), or ``None``.
         lock: Joints to lock (as ``tdefx-sim --lock``), or ``None`` for the robot's default.
@@ -132,18 +130,6 @@ def _plain(v: Any) -> Any:
     return v
 
 
-def _robot_ref(spec: str, robot: Any) -> str:
-    """What workers load: the absolute URDF path, or the example-robot-data name.
-
-    Same rule as :func:`tdefx_pin.load_robot`: a ``.urdf`` suffix, an existing path or a ``/``
-    means a file.
-    """
-    path = Path(spec)
-    if path.suffix.lower() == ".urdf" or path.exists() or "/" in spec:
-        return str(robot.urdf_path)
-    return spec
-
-
 def plan_sweep(spec: SweepSpec) -> SweepPlan:
     """Expand and validate every run of ``spec`` (loads the robot here, once).
 
@@ -151,8 +137,7 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
         ConfigError: Unknown names, keys or out-of-range values, naming the run and the key.
         RobotLoadError: The robot cannot be loaded.
     """
-    if spec.controller not in CONTROLLERS:
-        raise ConfigError(unknown_choice("controller", spec.controller, CONTROLLERS))
+    load_controller_class(spec.controller)
     parse_scenario_names(spec.scenario)
     varied = [k for a in spec.axes for k in a.keys]
     if "seed" in varied or "seed" in spec.sets:
@@ -164,46 +149,24 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
         both = [k for k in varied if k in fixed]
         if both:
             raise ConfigError(f"{both[0]!r} is both varied (--vary) and given by {flag}; drop one")
-    robot = load_robot(spec.robot, lock=spec.lock)
+    robot = load_run_robot(spec.robot, spec.config, spec.lock)
     n = robot.nv
-    ctrl_keys = [p.name for p in CONTROLLERS[spec.controller].PARAMS]
-    base = {k: dict(v) for k, v in spec.config.items() if k != "robot"}
-    base = merge(base, route_overrides(spec.sets.items(), ctrl_keys, "--set"))
-    base = merge(base, route_overrides(spec.simulation.items(), ctrl_keys, "--set"))
-    if "reference" in base:
-        reference_from_config(merge(robot.settings, base)["reference"], n)
-    ctrl_cls = CONTROLLERS[spec.controller]
     runs = expand(spec.axes, spec.samples, spec.seed)
-    ref = _robot_ref(spec.robot, robot)
-    tasks = []
+    cache: dict[Any, Any] = {}
+    tasks, ref = [], None
     for run in runs:
-        layers = merge(base, route_overrides(run.values.items(), ctrl_keys, "--vary"))
-        full = merge(robot.settings, layers)
         try:
-            ctrl_cls(
-                **controller_params(
-                    ctrl_cls, robot.settings.get("controller", {}), layers.get("controller", {})
-                )
-            )
-            SimulationSettings().updated(**full.get("simulation", {}))
-            make_scenario(spec.scenario, n, full.get("scenario", {}))
+            run_spec = resolve_spec(
+                robot, controller=spec.controller, scenario=spec.scenario, config=spec.config,
+                sets=spec.sets, flags=spec.simulation, vary=run.values, seed=run.seed,
+                reference=spec.reference, cache=cache,
+            )  # fmt: skip
         except ConfigError as exc:
             where = ", ".join(f"{k}={v}" for k, v in run.values.items())
             raise type(exc)(f"run {run.run_id} ({where}): {exc}") from None
-        tasks.append(
-            RunTask(
-                run.run_id,
-                ref,
-                spec.controller,
-                spec.scenario,
-                layers,
-                run.seed,
-                spec.keep_series,
-                spec.reference,
-                spec.lock,
-            )
-        )
-    return SweepPlan(spec, ref, n, varied, runs, tasks, columns(varied, n))
+        ref = run_spec.robot.source
+        tasks.append(RunTask(run.run_id, run_spec.to_dict(), spec.keep_series))
+    return SweepPlan(spec, ref or str(spec.robot), n, varied, runs, tasks, columns(varied, n))
 
 
 def run_sweep(

@@ -1,15 +1,15 @@
 """The worker side of a sweep: one run from plain data to plain data.
 
-A :class:`RunTask` holds only picklable plain values (the robot's path or name, setting
-tables, a seed); :func:`run_task` loads the robot itself — once per worker process, then from a
-cache — builds the controller and runs the simulation. It never raises: any error becomes a
-``"failed"`` :class:`RunOutcome` carrying the message, so one bad run cannot crash a sweep.
-Pinocchio objects never cross a process boundary.
+A :class:`RunTask` holds the run's resolved :class:`~tdefx_pin.spec.RunSpec` as plain data
+(``RunSpec.to_dict()``); :func:`run_task` loads the robot the spec names — once per worker
+process, then from a cache — and runs :func:`tdefx_pin.spec.run_spec`. No setting is looked up
+or layered here: the worker runs what the planner resolved and the row reports. It never
+raises: any error becomes a ``"failed"`` :class:`RunOutcome` carrying the message, so one bad
+run cannot crash a sweep. Pinocchio objects never cross a process boundary.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import os
 import signal
@@ -24,7 +24,7 @@ __all__ = ["RunOutcome", "RunTask", "install_worker_signal_handler", "run_task"]
 
 log = logging.getLogger(__name__)
 
-_ROBOTS: dict[tuple[str, tuple[str, ...] | None], Any] = {}
+_ROBOTS: dict[Any, Any] = {}
 _RUNNING = False
 
 
@@ -34,27 +34,14 @@ class RunTask:
 
     Attributes:
         run_id: Id of the run in the sweep (``r0007``).
-        robot: URDF path (absolute; must exist on the worker) or example-robot-data name.
-        controller: Controller name.
-        scenario: Scenario name.
-        layers: Setting tables on top of the robot's sidecar (``controller``, ``scenario``,
-            ``simulation``, optionally ``initial`` and ``reference``): the ``--config`` file,
-            the common flags and this run's values, already merged.
-        seed: The run's simulation seed.
+        spec: The run's :class:`~tdefx_pin.spec.RunSpec` as ``to_dict()`` data (its robot
+            source is an absolute URDF path, which must exist on the worker, or a name).
         keep_series: Whether to send the logged time series back.
-        reference: Generic reference kind (``tdefx-sim --reference``), or ``None``.
-        lock: Joints to lock (``tdefx-sim --lock``), or ``None`` for the robot's default.
     """
 
     run_id: str
-    robot: str
-    controller: str
-    scenario: str
-    layers: dict[str, dict[str, Any]]
-    seed: int
+    spec: dict[str, Any]
     keep_series: bool = False
-    reference: str | None = None
-    lock: tuple[str, ...] | None = None
 
 
 @dataclass
@@ -83,13 +70,13 @@ class RunOutcome:
     wall_time_s: float = 0.0
 
 
-def _robot(spec: str, lock: tuple[str, ...] | None) -> Any:
-    """Load ``spec`` once per process (the Pinocchio model stays in this process)."""
-    robot = _ROBOTS.get((spec, lock))
+def _robot(spec: Any) -> Any:
+    """Load the arm of ``spec`` once per process (the Pinocchio model stays in this process)."""
+    robot = _ROBOTS.get(spec.robot)
     if robot is None:
-        from ..robot import load_robot
+        from ..spec import load_spec_robot
 
-        robot = _ROBOTS[spec, lock] = load_robot(spec, lock=lock)
+        robot = _ROBOTS[spec.robot] = load_spec_robot(spec)
     return robot
 
 
@@ -112,29 +99,13 @@ def run_task(task: RunTask) -> RunOutcome:
     start = time.perf_counter()
     worker = f"{socket.gethostname()}:{os.getpid()}"
     try:
-        from ..controllers import build_controller, controller_params, load_controller_class
-        from ..settings import SimulationSettings
-        from ..simulator import simulate
-        from ..toml_files import merge
+        from ..spec import RunSpec, run_spec
 
-        base = _robot(task.robot, task.lock)
-        layers = merge(base.settings, task.layers)
-        robot = dataclasses.replace(
-            base, settings={k: v for k, v in layers.items() if k != "robot"}
-        )
-        # Sidecar and sweep layers stay separate tables so a varied plain key (``mu1``) wins
-        # over the sidecar's ``[controller.NAME]`` sub-table, as in tdefx-sim.
-        cls = load_controller_class(task.controller)
-        params = controller_params(
-            cls, base.settings.get("controller", {}), task.layers.get("controller", {})
-        )
-        controller = build_controller(cls, params, robot, task.reference)
-        settings = SimulationSettings().updated(
-            **{**layers.get("simulation", {}), "seed": task.seed}
-        )
+        spec = RunSpec.from_dict(task.spec)
+        robot = _robot(spec)
         _RUNNING = True
         try:
-            result = simulate(robot, controller, task.scenario, settings, reference=task.reference)
+            result = run_spec(spec, robot)
         finally:
             _RUNNING = False
         err = result.arrays["error"]
