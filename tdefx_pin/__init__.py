@@ -10,6 +10,11 @@ the controller sees only measurements. Typical use::
     print(result.metrics["rms_error_after_transient"])
     result.save("out")
     same = tp.SimulationResult.load("out")
+
+Runs resolved like the command line (defaults < sidecar < config < overrides), recorded::
+
+    spec = tp.resolve_spec("robots/two_link.urdf", sets={"alpha": 0.5}, flags={"duration": 2.0})
+    result = tp.run_spec(spec)  # result.summary["spec"] == spec.to_dict()
 """
 
 from __future__ import annotations
@@ -42,6 +47,7 @@ from .robot import Robot, available_robots, load_robot
 from .scenarios import SCENARIOS, Scenario, make_scenario
 from .settings import SimulationSettings
 from .simulator import simulate
+from .spec import RunSpec, resolve_spec, run_spec
 
 __all__ = [
     "CONTROLLERS",
@@ -64,6 +70,7 @@ __all__ = [
     "ReferenceSample",
     "Robot",
     "RobotLoadError",
+    "RunSpec",
     "Scenario",
     "SimulationResult",
     "SimulationSettings",
@@ -78,6 +85,8 @@ __all__ = [
     "load_robot",
     "make_controller",
     "make_scenario",
+    "resolve_spec",
+    "run_spec",
     "scaled_inertia",
     "simulate",
 ]
