@@ -155,9 +155,10 @@ def _controller_names(args: argparse.Namespace) -> list[str]:
     return [args.controller]
 
 
-def _resolve(args: argparse.Namespace, names: list[str]) -> tuple[Robot, list[RunSpec]]:
+def _resolve(
+    args: argparse.Namespace, names: list[str], config: dict[str, Any]
+) -> tuple[Robot, list[RunSpec]]:
     """Load the robot and resolve one run specification per controller (every layer)."""
-    config = read_toml(args.config) if args.config is not None else {}
     robot = load_run_robot(args.robot, config, parse_lock(args.lock))
     flags = {
         "duration": args.duration, "dt": args.dt, "log_every": args.log_every,
@@ -224,13 +225,14 @@ def _run(args: argparse.Namespace) -> int:
         for name in names:  # fail early, before loading the robot
             load_controller_class(name)
         parse_scenario_names(args.scenario)
+    config = read_toml(args.config) if args.config is not None else {}
     if compare_mode and (args.meshcat or args.html is not None):
         raise ConfigError("--meshcat and --html show one run: drop them or --compare")
     _check_plot_path(args.plot)
     if args.out is not None:
         _prepare_out(args.out, args.force)
     _check_viewer_flags(args)
-    robot, specs = _rerun(args) if args.rerun is not None else _resolve(args, names)
+    robot, specs = _rerun(args) if args.rerun is not None else _resolve(args, names, config)
     if compare_mode:
         return _run_compare(args, robot, specs)
     progress = _ProgressBar() if sys.stdout.isatty() and not args.quiet else None
