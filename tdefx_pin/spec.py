@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .arm_defaults import scaled_scenario_params
 from .controllers import CONTROLLERS, Controller, controller_name, load_controller_class
 from .controllers import controller_params as layered_controller_params
 from .exceptions import ConfigError, unknown_choice
@@ -92,25 +93,32 @@ class FrozenDict(Mapping[str, Any]):
     def __repr__(self) -> str:
         return f"FrozenDict({self._data!r})"
 
+    def __hash__(self) -> int:
+        return hash(tuple(self._data.items()))
+
     def __reduce__(self) -> tuple[Any, ...]:
         return (FrozenDict, (self._data,))
 
 
 def _freeze(value: Any) -> Any:
-    if isinstance(value, Mapping):
-        return FrozenDict(value)
+    if type(value) in (float, int, str, bool, FrozenDict) or value is None:
+        return value
     if isinstance(value, (list, tuple, np.ndarray)):
         return tuple(_freeze(v) for v in value)
+    if isinstance(value, Mapping):
+        return FrozenDict(value)
     if isinstance(value, np.floating):
         return float(value)
     return value
 
 
 def _thaw(value: Any) -> Any:
-    if isinstance(value, Mapping):
-        return {k: _thaw(v) for k, v in value.items()}
+    if type(value) in (float, int, str, bool) or value is None:
+        return value
     if isinstance(value, tuple):
         return [_thaw(v) for v in value]
+    if isinstance(value, Mapping):
+        return {k: _thaw(v) for k, v in value.items()}
     return value
 
 
@@ -422,16 +430,20 @@ def resolve_spec(
         top,
     ]
     settings = SimulationSettings().updated(**_merged(sections, "simulation"))
+    cache = {} if cache is None else cache
     ref, x0 = _reference(robot, sections, reference)  # type: ignore[arg-type]
     n = robot.nv  # type: ignore[union-attr]
     params, sources = _controller_values(cls, sections, classes, robot, ref, settings, cache)
+    if cache.get("robot", (None,))[0] is not robot:
+        cache["robot"] = (robot, _robot_spec(robot), scaled_scenario_params(robot))  # type: ignore[arg-type]
+    _, robot_spec, scaled = cache["robot"]
     return RunSpec(
-        robot=_robot_spec(robot),  # type: ignore[arg-type]
+        robot=robot_spec,
         controller=_controller_ref(controller),
         controller_params=params,
         param_sources=sources,
         scenario=scenario,
-        scenario_params=_scenario_values(scenario, robot, sections),  # type: ignore[arg-type]
+        scenario_params=_scenario_values(scenario, n, scaled, sections),
         reference=ref.to_config(),
         initial=_initial(_merged(sections, "initial"), x0, n),
         simulation=settings,
@@ -493,14 +505,13 @@ def _proposed_alpha(
 
 
 def _scenario_values(
-    name: str, robot: Robot, sections: Sequence[Mapping[str, Any]]
+    name: str, n: int, scaled: Mapping[str, Any], sections: Sequence[Mapping[str, Any]]
 ) -> dict[str, Any]:
     """The values of every parameter the scenario uses (given ones on the arm-scaled defaults)."""
-    from .arm_defaults import scaled_scenario_params
     from .scenarios import _EXTRA_PARAMS
 
-    given = {**scaled_scenario_params(robot), **_merged(sections, "scenario")}
-    scenario = make_scenario(name, robot.nv, given)
+    given = {**scaled, **_merged(sections, "scenario")}
+    scenario = make_scenario(name, n, given)
     components = parse_scenario_names(name)
     unused = {p.name for owner, ps in _EXTRA_PARAMS.items() if owner not in components for p in ps}
     return {k: v for k, v in scenario.params.items() if k not in unused}
