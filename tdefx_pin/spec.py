@@ -403,7 +403,7 @@ def resolve_spec(
         scenario: Scenario name or composition.
         config: Tables of a ``--config`` file (:func:`tdefx_pin.toml_files.read_toml`).
         sets: ``--set`` items (``"key=value"``) or a mapping of them.
-        flags: Simulation settings from flags (``duration``, ``dt`` ...); ``None`` values skip.
+        flags: Settings from flags (``duration``, ``dt`` ...), numbers or text; ``None`` skips.
         vary: A sweep run's varied values, by key (the top layer).
         seed: A sweep run's seed, on top of everything.
         reference: Generic reference kind (``--reference``), over any ``[reference]`` table.
@@ -426,7 +426,7 @@ def resolve_spec(
         robot.settings,  # type: ignore[union-attr]
         {k: v for k, v in (config or {}).items() if k != "robot"},
         _routed(sets, keys, "--set"),
-        {"simulation": {k: v for k, v in (flags or {}).items() if v is not None}},
+        _routed({k: v for k, v in (flags or {}).items() if v is not None}, keys, "--set"),
         top,
     ]
     settings = SimulationSettings().updated(**_merged(sections, "simulation"))
