@@ -23,7 +23,7 @@ from .compare import COMPARE_FILE
 from .controllers import CONTROLLERS, load_controller_class
 from .exceptions import ConfigError, TdefxError
 from .measurement import ACCELERATION_SOURCES
-from .overrides import ascii_float, ascii_int
+from .overrides import ascii_float, ascii_int, split_sets
 from .report import format_summary
 from .result import SUMMARY_FILE, TIMESERIES_FILE, SimulationResult
 from .robot import Robot, available_robots
@@ -141,6 +141,11 @@ def _int(text: str) -> int:
         return ascii_int(text)
     except ConfigError:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer (ASCII digits)") from None
+
+
+def _split_sets(items: Sequence[str], controller_keys: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """Route each ``--set key=value`` to the controller, scenario or simulation section."""
+    return split_sets(items, controller_keys)
 
 
 #: The largest summary.json ``--rerun`` reads [bytes].
