@@ -205,6 +205,9 @@ def _check_rerun_args(args: argparse.Namespace) -> None:
 def _rerun(args: argparse.Namespace) -> tuple[Robot, list[RunSpec]]:
     """``--rerun DIR/summary.json``: the recorded run specification, and its robot."""
     path = args.rerun / SUMMARY_FILE if args.rerun.is_dir() else args.rerun
+    if args.rerun.is_dir() and (args.rerun / COMPARE_FILE).is_file() and not path.exists():
+        raise ConfigError(f"--rerun {str(args.rerun)!r} holds a comparison: give one of its "
+                          "runs, DIR/<controller>/summary.json")  # fmt: skip
     try:
         data = json.loads(read_bounded(path, MAX_SUMMARY_BYTES, "--rerun file"))
     except (ValueError, UnicodeDecodeError) as exc:
