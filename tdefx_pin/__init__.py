@@ -48,6 +48,7 @@ from .scenarios import SCENARIOS, Scenario, make_scenario
 from .settings import SimulationSettings
 from .simulator import simulate
 from .spec import RunSpec, resolve_spec, run_spec
+from .sweep.frame import load_sweep
 
 __all__ = [
     "CONTROLLERS",
@@ -83,6 +84,7 @@ __all__ = [
     "fixed_time_bound",
     "load_controller_class",
     "load_robot",
+    "load_sweep",
     "make_controller",
     "make_scenario",
     "resolve_spec",
