@@ -372,7 +372,7 @@ def _routed(
     return route_overrides(pairs, keys, flag)
 
 
-def _merged(sections: Sequence[Mapping[str, Mapping[str, Any]]], name: str) -> dict[str, Any]:
+def _merged(sections: Sequence[Mapping[str, Any]], name: str) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for section in sections:
         out.update(section.get(name, {}))
@@ -409,21 +409,23 @@ def resolve_spec(
         reference: Generic reference kind (``--reference``), over any ``[reference]`` table.
         lock: Joints to lock (``--lock``), used only when ``robot`` is a source.
         known: Other controllers of the same invocation (``--compare``), whose keys are valid.
-        cache: A dict reused across calls on one robot (ᾱ proposals).
+        cache: A dict reused across calls on one robot (its spec, scaled coefficients and ᾱ
+            proposals are computed once).
 
     Raises:
         ConfigError: Unknown names or keys, malformed or out-of-range values.
     """
-    if not hasattr(robot, "model"):
-        robot = load_run_robot(robot, config, lock)  # type: ignore[arg-type]
+    if isinstance(robot, (str, Path)):
+        robot = load_run_robot(robot, config, lock)
+    arm: Robot = robot
     cls = load_controller_class(controller)
     classes = [cls, *(load_controller_class(k) for k in known)]
     keys = _override_keys(classes)
     top = _routed(vary, keys, "--vary")
     if seed is not None:
         top.setdefault("simulation", {})["seed"] = seed
-    sections = [
-        robot.settings,  # type: ignore[union-attr]
+    sections: list[Mapping[str, Any]] = [
+        arm.settings,
         {k: v for k, v in (config or {}).items() if k != "robot"},
         _routed(sets, keys, "--set"),
         _routed({k: v for k, v in (flags or {}).items() if v is not None}, keys, "--set"),
@@ -431,12 +433,12 @@ def resolve_spec(
     ]
     settings = SimulationSettings().updated(**_merged(sections, "simulation"))
     cache = {} if cache is None else cache
-    ref, x0 = _reference(robot, sections, reference)  # type: ignore[arg-type]
-    n = robot.nv  # type: ignore[union-attr]
-    params, sources = _controller_values(cls, sections, classes, robot, ref, settings, cache)
-    if cache.get("robot", (None,))[0] is not robot:
-        cache["robot"] = (robot, _robot_spec(robot), scaled_scenario_params(robot))  # type: ignore[arg-type]
+    ref, x0 = _reference(arm, sections, reference)
+    params, sources = _controller_values(cls, sections, classes, arm, ref, settings, cache)
+    if cache.get("robot", (None,))[0] is not arm:
+        cache["robot"] = (arm, _robot_spec(arm), scaled_scenario_params(arm))
     _, robot_spec, scaled = cache["robot"]
+    n = arm.nv
     return RunSpec(
         robot=robot_spec,
         controller=_controller_ref(controller),
