@@ -352,3 +352,15 @@ def test_a_spec_runs_only_on_its_own_robot(two_link):
 def test_bad_initial_tables_are_config_errors(two_link, initial, needle):
     with pytest.raises(ConfigError, match=needle):
         resolve_spec(two_link, config={"initial": initial})
+
+
+def test_rerun_of_one_run_of_a_comparison(tmp_path):
+    out = tmp_path / "cmp"
+    assert sim_main([str(TWO_LINK), "--controllers", "tdc,ctc", "--duration", "0.03",
+                     "--set", "kp=30", "--out", str(out), "--quiet"]) == 0  # fmt: skip
+    for name in ("tdc", "ctc"):
+        again = tmp_path / f"re-{name}"
+        assert sim_main(["--rerun", str(out / name), "--out", str(again), "--quiet"]) == 0
+        assert _npz_bytes(out / name) == _npz_bytes(again)
+        spec = json.loads((again / "summary.json").read_text())["spec"]
+        assert spec["controller"]["name"] == name and spec["controller"]["params"]["kp"] == 30.0
