@@ -14,8 +14,9 @@ interleaved, so that the load of a shared machine affects both sides alike):
   loop only) / steps. Also as CPU time (``time.process_time`` between progress callbacks), which
   a busy machine disturbs less. Both engines: compiled (numba) and numpy.
 - **Fractional operators**: µs per ``FractionalOperator.step`` on a 7-vector for the orders
-  0.01, −0.01, −0.99 (compiled and numpy), and their deviation from the exact full-memory GL sum
-  (``grunwald_letnikov``, offline FFT) as max |err| / max |exact| over 1e6 steps (1e5 with
+  the laws use, 0.01, −0.01, −0.99 (TDEFxFSMC), 0.8, −0.2 (AFtFoSMC), and 0.9 (compiled and
+  numpy), and their deviation from the exact full-memory GL sum (``grunwald_letnikov``, offline
+  FFT) as max |err| / max |exact| over 1e6 steps (1e5 with
   ``--quick``) on seven test signals.
 - **Controller alone**: µs per TDEFxFSMC step for n = 2 and 7: ``compute()`` (the readable numpy
   law) and the compiled law called from Python.
@@ -51,7 +52,9 @@ from tdefx_pin.measurement import Measurement, ReferenceSample
 
 ROOT = Path(__file__).resolve().parents[1]
 ARMS = {"two_link": str(ROOT / "robots" / "two_link.urdf"), "panda": "panda"}
-ORDERS = (0.01, -0.01, -0.99)
+# Orders of the fractional operators the laws use: TDEFxFSMC (γ = 0.01: γ, γ − 1, −γ) and
+# AFtFoSMC (ν = 0.8: ν, ν − 1), plus 0.9, a derivative order close to 1.
+ORDERS = (0.01, -0.01, -0.99, 0.8, -0.2, 0.9)
 H = 1e-4
 
 

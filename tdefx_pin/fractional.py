@@ -8,13 +8,17 @@ The GL operator of order ``a`` with step ``h`` and lower terminal t = 0 is (SPEC
 the reference. ``method="soe"`` (the default) reproduces the same discretisation with O(1) work
 and memory per step, from the integral representation of the weights (valid for -1 < a < 1, k ≥ 1)::
 
-    w_k = -(sin πa / π) ∫_0^∞ e^{-s(k-a)} (1 - e^{-s})^a ds / e^{... }   (= Γ(k-a) / (Γ(-a) Γ(k+1)))
+    w_k = -(sin πa / π) ∫_0^∞ e^{-s(k-a)} (1 - e^{-s})^a ds      (= Γ(k-a) / (Γ(-a) Γ(k+1)))
 
 discretised by the trapezoid rule in u = ln s. That turns the weights into a sum of
 exponentials ``w_k ≈ Σ_j c_j x_j^(k-1)`` and the convolution into one first-order recursion per
 exponential. Nodes below the smallest one that matters for the horizon are lumped into one
-extra exponential that keeps their zeroth and first moments (see
-``shared/research/fractional.md`` for the measurements behind this choice).
+extra exponential that keeps their zeroth and first moments; the coefficients are then
+refitted to the exact transfer function ``(1 - z)^a``. A derivative (a > 0) is built from the
+SOE of its partial sums (the weights of order a - 1) and differenced exactly, so that its
+weights sum to zero as the exact ones do (:func:`soe_weights`). Over 1e5 steps the result is
+within 6e-9 of the exact GL sum, relative to the output's peak, for every order in
+[-0.99, 0.99] (tests/test_fractional.py), with about 51 exponentials.
 """
 
 from __future__ import annotations
@@ -68,24 +72,17 @@ def grunwald_letnikov(x: ArrayLike, order: float, dt: float) -> NDArray[np.float
     return dt ** (-order) * y
 
 
-def soe_weights(
-    order: float, horizon: int, resolution: float = 0.5, eta: float = 1e-4
+def _trapezoid(
+    order: float, horizon: int, resolution: float, eta: float
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Sum-of-exponentials form of the GL weights: ``w_k ≈ Σ_j c_j x_j^(k-1)`` for k ≥ 1.
+    """Trapezoid-rule SOE ``w_k ≈ Σ_j c_j x_j^(k-1)`` (k ≥ 1) of the GL weights of ``order``.
 
-    Args:
-        order: Order ``a``, -1 < a < 1.
-        horizon: Number of steps over which the approximation must hold.
-        resolution: Node spacing ``du`` in u = ln s (smaller is more accurate, more nodes).
-        eta: ``s_min · horizon``; nodes below ``s_min`` are lumped into one exponential.
-
-    Returns:
-        ``(c, x)``: weights and decay factors, one per exponential.
+    The nodes are ``s_j = s_lo e^{j du}`` up to where ``e^{-s (1 - a)}`` is below e^-40; the
+    nodes below ``s_lo = eta / horizon`` (a geometric series) are lumped into one last
+    exponential that keeps their zeroth and first moments in ``s``.
     """
     a = float(order)
     scale = -math.sin(math.pi * a) / math.pi
-    if scale == 0.0:  # a == 0: identity, every w_k (k >= 1) is zero
-        return np.zeros(1), np.zeros(1)
     s_lo = eta / max(int(horizon), 1)
     s_hi = 40.0 / (1.0 - max(a, 0.0))  # e^{-s (k - a)} < e^{-40} beyond this for every k >= 1
     u_lo, u_hi = math.log(s_lo), math.log(s_hi)
@@ -100,6 +97,98 @@ def soe_weights(
     w0 = scale * resolution * s_lo ** (1.0 + a) * r1 / (1.0 - r1)
     w1 = scale * resolution * s_lo ** (2.0 + a) * r2 / (1.0 - r2)
     return np.append(c, w0), np.append(x, math.exp(-w1 / w0))
+
+
+def _ridge_lstsq(a: NDArray[np.float64], b: NDArray[np.float64], lam: float) -> NDArray[np.float64]:
+    """``argmin |a x - b|² + lam² |x|²`` by Householder QR of ``[a; lam I]``.
+
+    Written with element-wise numpy only: LAPACK's lstsq on this ~600 x 50 problem goes
+    through multithreaded BLAS, which on a loaded machine took up to 2 s per operator
+    (measured); this takes ~2 ms whatever the load.
+    """
+    n = a.shape[1]
+    r = np.vstack((a, lam * np.eye(n)))
+    y = np.concatenate((b, np.zeros(n)))
+    for j in range(n):
+        v = r[j:, j].copy()
+        norm = math.sqrt(float(np.sum(v * v)))
+        if norm == 0.0:
+            continue
+        v[0] += math.copysign(norm, v[0])
+        f = 2.0 / float(np.sum(v * v))
+        r[j:, j:] -= np.multiply.outer(v, f * np.sum(v[:, None] * r[j:, j:], axis=0))
+        y[j:] -= v * (f * float(np.sum(v * y[j:])))
+    x = np.zeros(n)
+    for j in range(n - 1, -1, -1):
+        x[j] = (y[j] - float(np.sum(r[j, j + 1 : n] * x[j + 1 :]))) / r[j, j]
+    return x
+
+
+def _refit(
+    e: NDArray[np.float64], x: NDArray[np.float64], order: float, horizon: int, shift: int
+) -> NDArray[np.float64]:
+    """Refit the coefficients ``e`` of fixed nodes ``x`` to the transfer function.
+
+    The SOE ``v_k ≈ Σ_j e_j x_j^(k-1+shift)`` (k ≥ 1, ``v_0 = 1``) has the transfer function
+    ``1 + Σ_j e_j x_j^shift z/(1 - x_j z)`` (z = e^{-iω}); the exact one is ``(1 - z)^order``.
+    This solves for relative corrections θ (``e_j ← e_j (1 + θ_j)``) that minimise the relative
+    error on a log grid of ω in [0.1/horizon, π] by least squares, with a small ridge
+    (``RIDGE`` |θ|²) so that a column the fit can hardly see keeps its trapezoid value. It
+    removes the part of the trapezoid rule's error that these nodes can represent (mostly
+    in the first few weights): 2-3x on step inputs.
+    """
+    omega = np.geomspace(0.1 / max(int(horizon), 1), math.pi, 300)
+    z = np.exp(-1j * omega)[:, None]
+    target = (1.0 - z[:, 0]) ** order
+    columns = x**shift * z / (1.0 - x * z)
+    design = e * columns / target[:, None]
+    residual = (target - 1.0 - np.sum(columns * e, axis=1)) / target
+    theta = _ridge_lstsq(
+        np.vstack((design.real, design.imag)),
+        np.concatenate((residual.real, residual.imag)),
+        RIDGE,
+    )
+    return e * (1.0 + theta)
+
+
+#: Weight of |θ|² in :func:`_refit` (the residuals are relative errors, ~1e-8).
+RIDGE = 1e-9
+
+
+def soe_weights(
+    order: float, horizon: int, resolution: float = 0.5, eta: float = 1e-4
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Sum-of-exponentials form of the GL weights: ``w_k ≈ Σ_j c_j x_j^(k-1)`` for k ≥ 1.
+
+    For ``order < 0`` this is the trapezoid rule of the weights' integral representation,
+    refitted (:func:`_refit`). For ``order > 0`` the weights of a derivative sum to zero and
+    their partial sums are the weights ``v`` of order ``order - 1``; fitting ``w`` itself
+    leaves the error of the large, cancelling terms in every output (h^-a times the input's
+    size, against an output that is h^-a times smaller). So the SOE is built for ``v`` (an
+    integral, ``v_K ≈ Σ_j e_j x_j^K``) and differenced exactly: ``w_k = v_k - v_{k-1}`` gives
+    ``c_j = -e_j (1 - x_j)`` plus one exponential with ``x = 0`` (it weights only the previous
+    sample) and ``c = Σ_j e_j - 1``. Then ``Σ_k w_k = 0`` holds exactly and the error of the
+    output is the (small) error of ``v`` applied to the increments of the input.
+
+    Args:
+        order: Order ``a``, -1 < a < 1.
+        horizon: Number of steps over which the approximation must hold.
+        resolution: Node spacing ``du`` in u = ln s (smaller is more accurate, more nodes).
+        eta: ``s_min · horizon``; nodes below ``s_min`` are lumped into one exponential.
+
+    Returns:
+        ``(c, x)``: weights and decay factors, one per exponential (P ≈ 51 + 2.3/du per
+        decade of horizon above 1e5 steps at du = 0.5; one more for a > 0).
+    """
+    a = float(order)
+    if a == 0.0:  # identity, every w_k (k >= 1) is zero
+        return np.zeros(1), np.zeros(1)
+    if a < 0.0:
+        c, x = _trapezoid(a, horizon, resolution, eta)
+        return _refit(c, x, a, horizon, shift=0), x
+    cv, x = _trapezoid(a - 1.0, horizon, resolution, eta)  # v_k = Σ cv_j x_j^(k-1)
+    e = _refit(cv / x, x, a - 1.0, horizon, shift=1)  # v_k = Σ e_j x_j^k
+    return np.append(-e * (1.0 - x), e.sum() - 1.0), np.append(x, 0.0)
 
 
 def _compiled_soe() -> Any:
@@ -149,7 +238,7 @@ class FractionalOperator:
             size: Length of the vector signal.
             method: ``"soe"`` (O(1) per step, default) or ``"exact"`` (full memory).
             horizon: Steps over which ``"soe"`` is accurate (beyond it, it degrades slowly).
-            resolution: ``"soe"`` node spacing in ln s; 0.5 gives ~1e-9 of peak vs exact.
+            resolution: ``"soe"`` node spacing in ln s; 0.5 gives <= 6e-9 of peak vs exact.
 
         With numba installed (``pip install 'tdefx-pin[fast]'``), ``"soe"`` steps run as a
         compiled kernel (:mod:`tdefx_pin._fast._soe`) that matches the numpy step to rounding;

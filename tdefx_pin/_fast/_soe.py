@@ -10,6 +10,9 @@ argument), at some offset ``b``::
 
     [P, m, h^-a, c_0 .. c_{P-1}, d_0 .. d_{P-1}, S (m rows of P: S[i, j] at i P + j)]
 
+P and the coefficients come from the operator (:func:`tdefx_pin.fractional.soe_weights`); a
+decay ``d_j = 0`` is allowed (derivatives have one: its state is the previous sample).
+
 The state is stored transposed (one row of P per signal component), so that Σ_j is a
 contiguous inner loop, and that loop may reassociate its sum (LLVM ``reassoc`` only: SIMD
 partial sums, about twice as fast; nothing else is relaxed). The only numerical difference
