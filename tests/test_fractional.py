@@ -126,6 +126,18 @@ def test_short_horizons_are_accurate(order, horizon):
     assert err < 1e-8
 
 
+@pytest.mark.parametrize("order", [1e-9, -1e-9, 0.999, -0.999])
+def test_orders_near_the_ends_of_the_range(order):
+    """Near 0 (sin πa → 0) and near ±1 (the lumped tail's 1 - r → 0) nothing degenerates."""
+    n = 3000
+    x, _ = signals(n)
+    x = x[:, [0, 4, 6]]
+    op = FractionalOperator(order, H, x.shape[1], horizon=n)
+    assert np.all(np.isfinite(op.soe_coefficients()[0]))
+    dev = deviation(run_online(op, x), grunwald_letnikov(x, order, H))
+    assert np.all(dev <= 1e-10), dev
+
+
 @pytest.mark.skipif(_fast.kernels("_soe") is None, reason="needs numba (tdefx-pin[fast])")
 @pytest.mark.parametrize("order", [0.01, 0.3, 0.8, 0.9, 0.99, -0.3, -0.99])
 def test_numpy_and_compiled_steps_agree_to_rounding(order, monkeypatch):
