@@ -1,6 +1,6 @@
 """Online Grünwald–Letnikov fractional operators (derivatives for a > 0, integrals for a < 0).
 
-The GL operator of order ``a`` with step ``h`` and lower terminal t = 0 is (SPEC §5)::
+The GL operator of order ``a`` with step ``h`` and lower terminal t = 0 is (theory §5)::
 
     D^a x(t_n) ≈ h^(-a) Σ_{k=0..n} w_k x_{n-k},   w_0 = 1,  w_k = w_{k-1} (1 - (a+1)/k)
 
