@@ -23,6 +23,7 @@ within 6e-9 of the exact GL sum, relative to the output's peak, for every order 
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from typing import Any, Literal
@@ -177,10 +178,18 @@ def soe_weights(
         eta: ``s_min · horizon``; nodes below ``s_min`` are lumped into one exponential.
 
     Returns:
-        ``(c, x)``: weights and decay factors, one per exponential (P ≈ 51 + 2.3/du per
-        decade of horizon above 1e5 steps at du = 0.5; one more for a > 0).
+        ``(c, x)``: weights and decay factors, one per exponential (P = 51 at 1e5 steps and
+        du = 0.5, about ln(10)/du more per decade of horizon; one more for a > 0).
     """
-    a = float(order)
+    c, x = _soe_weights(float(order), int(horizon), float(resolution), float(eta))
+    return c.copy(), x.copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _soe_weights(
+    a: float, horizon: int, resolution: float, eta: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`soe_weights`, cached: a sweep builds the same operators for every run (~3 ms each)."""
     if a == 0.0:  # identity, every w_k (k >= 1) is zero
         return np.zeros(1), np.zeros(1)
     if a < 0.0:
