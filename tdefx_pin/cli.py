@@ -284,12 +284,18 @@ def _check_viewer_flags(args: argparse.Namespace) -> None:
     """Reject bad viewer flags before the run, not after it."""
     if (args.no_hold or args.zmq_url) and not args.meshcat:
         raise ConfigError("--no-hold and --zmq-url go with --meshcat")
-    if not 0 < args.speed < float("inf"):
-        raise ConfigError(f"--speed must be > 0, got {args.speed:g}")
-    if args.html is not None:
-        from .viewer import check_html_path
+    from .viewer import check_html_path, check_speed
 
+    check_speed(args.speed, "--speed")
+    if args.html is not None:
         check_html_path(args.html)
+
+
+_NO_HOLD = (
+    "--no-hold: the animation went to tdefx-sim's own Meshcat server, which stops as tdefx-sim "
+    "exits (no URL to open); drop --no-hold to watch it, or add --zmq-url of a running "
+    "meshcat-server"
+)
 
 
 def _view(args: argparse.Namespace, robot: Robot, result: SimulationResult) -> None:
@@ -303,8 +309,13 @@ def _view(args: argparse.Namespace, robot: Robot, result: SimulationResult) -> N
                 if not args.quiet:
                     print(f"animation written to {args.html}")
             if args.meshcat:
-                print(viewer.serve(args.zmq_url), flush=True)
-                if not args.no_hold and args.zmq_url is None:
+                url = viewer.serve(args.zmq_url)
+                if args.no_hold and args.zmq_url is None:  # our server stops on return
+                    if not args.quiet:
+                        print(_NO_HOLD)
+                    return
+                print(url, flush=True)
+                if args.zmq_url is None:
                     if not args.quiet:
                         print("serving the Meshcat viewer until Ctrl-C", flush=True)
                     viewer.hold()

@@ -7,15 +7,17 @@ importing this package is cheap. Modules:
 - ``scene``: the arm, the ghost arm on the reference, the traces, one animation;
 - ``timeline``: which logged rows become frames, at which playback time;
 - ``visuals``: the URDF's visual geometry (missing meshes dropped) and the traced frame;
+- ``mesh_files``: every file read for display checked to lie inside the robot's folders;
 - ``recorder``, ``static_html``, ``server``: recorded commands, the static page, the server process.
 """
 
 from ..exceptions import ViewerError
 from .run_viewer import RunViewer, check_html_path
 from .scene import Scene, SceneOptions, build_scene
-from .timeline import Timeline, make_timeline
+from .timeline import SPEED_RANGE, Timeline, check_speed, make_timeline
 
 __all__ = [
+    "SPEED_RANGE",
     "RunViewer",
     "Scene",
     "SceneOptions",
@@ -23,5 +25,6 @@ __all__ = [
     "ViewerError",
     "build_scene",
     "check_html_path",
+    "check_speed",
     "make_timeline",
 ]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import os
 import signal
 import threading
 import time
@@ -11,7 +12,7 @@ from types import FrameType, TracebackType
 from typing import Any
 
 from ..exceptions import ConfigError
-from ..result import SimulationResult
+from ..result import SimulationResult, atomic_write
 from ..robot import Robot, load_robot
 from .scene import Scene, SceneOptions, build_scene
 from .server import MeshcatConnection, MeshcatServer
@@ -90,20 +91,26 @@ class RunViewer:
         return render_html(self.scene.commands, title=f"tdefx-sim: {self.robot.name}")
 
     def save_html(self, path: str | Path) -> Path:
-        """Write :meth:`html` to ``path``.
+        """Write :meth:`html` to ``path`` as a unit.
+
+        The page goes to a temporary sibling that is renamed over ``path`` once complete: a
+        full disk or an interrupt leaves the previous file (if any) as it was, and no
+        temporary file.
 
         Raises:
-            ConfigError: The file cannot be written.
+            ConfigError: The file cannot be written (the message is one line).
         """
         out = check_html_path(path)
-        text = self.html()
+        data = self.html().encode("utf-8")
+        target = Path(os.path.realpath(out))  # through a symlink: replace the file it names
         try:
-            out.write_text(text, encoding="utf-8")
+            atomic_write(target, lambda f: f.write(data))
         except OSError as exc:
             raise ConfigError(
-                f"cannot write {str(out)!r}: {exc.strerror or exc}; choose a writable --html file"
+                f"cannot write {str(out)!r}: {exc.strerror or exc}; free some space or choose "
+                "a writable --html file (nothing was written)"
             ) from None
-        log.info("wrote %s (%.1f MB)", out, len(text) / 1e6)
+        log.info("wrote %s (%.1f MB)", out, len(data) / 1e6)
         return out
 
     def serve(self, zmq_url: str | None = None, timeout: float = 10.0) -> str:
@@ -181,16 +188,22 @@ class RunViewer:
 
 
 def check_html_path(path: str | Path) -> Path:
-    """``path`` as a Path if its folder exists and it is not a folder itself.
+    """``path`` as a Path if its folder exists and it is a regular file or does not exist.
 
     Raises:
-        ConfigError: It is a directory or its parent folder does not exist.
+        ConfigError: It is a directory or another non-regular file (a device, a FIFO), or its
+            parent folder does not exist.
     """
     out = Path(path)
     if out.is_dir():
         raise ConfigError(f"--html {str(out)!r} is a directory; give a file name such as run.html")
     if not out.parent.is_dir():
         raise ConfigError(f"--html {str(out)!r}: folder {str(out.parent)!r} does not exist")
+    if out.exists() and not out.is_file():  # /dev/null, a FIFO: never renamed over
+        raise ConfigError(
+            f"--html {str(out)!r} exists and is not a regular file; give a file name such as "
+            "run.html"
+        )
     return out
 
 

@@ -18,8 +18,10 @@ from __future__ import annotations
 import inspect
 import logging
 import math
+import tempfile
 import warnings
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -134,26 +136,16 @@ def build_scene(
     ee = end_effector_frame(model, opts.ee_frame)
     meshcat = import_meshcat()
     g = meshcat.geometry
-    pmv = pinocchio_meshcat()
 
-    visual_model, problems = load_visual_model(robot)
     recorder = CommandRecorder()
     vis = recorder.visualizer()
     vis["/Background"].set_property("top_color", BACKGROUND[0])
     vis["/Background"].set_property("bottom_color", BACKGROUND[1])
-
-    arm = _load_arm(pmv, model, visual_model, ROBOT_NODE, None, vis, problems)
-    arm.display(q[timeline.rows[0]])
+    start = (q[timeline.rows[0]], None if q_ref is None else q_ref[timeline.rows[0]])
+    with tempfile.TemporaryDirectory(prefix="tdefx-meshes-") as folder:
+        arms, problems = _record_arms(robot, Path(folder), vis, start, opts.ghost)
     drawn = _drawn_paths(recorder, ROBOT_NODE)
-    moving = [i for i, o in enumerate(visual_model.geometryObjects) if o.parentJoint != 0]
-    tracks: list[tuple[str, pin.GeometryModel, list[int], NDArray[np.float64]]] = [
-        (ROBOT_NODE, visual_model, moving, q)
-    ]
-    if opts.ghost and q_ref is not None and moving:
-        ghost_model = _ghost_model(visual_model, moving)
-        ghost = _load_arm(pmv, model, ghost_model, GHOST_NODE, GHOST_RGBA, vis, [])
-        ghost.display(q_ref[timeline.rows[0]])
-        tracks.append((GHOST_NODE, ghost_model, list(range(ghost_model.ngeoms)), q_ref))
+    tracks = [(node, gm, ids, q if node == ROBOT_NODE else q_ref) for node, gm, ids in arms]
 
     data = model.createData()
     actual = _frame_path(model, data, q, ee)
@@ -174,8 +166,9 @@ def build_scene(
 
     if problems:
         log.warning(
-            "%s: %d visual geometr%s could not be drawn, showing the rest: %s",
-            robot.name, len(problems), "y" if len(problems) == 1 else "ies", "; ".join(problems),
+            "%s: %d visual file%s or geometr%s left out of the display, showing the rest: %s",
+            robot.name, len(problems), *(("", "y") if len(problems) == 1 else ("s", "ies")),
+            "; ".join(problems),
         )  # fmt: skip
     return Scene(
         commands=recorder.commands,
@@ -184,6 +177,40 @@ def build_scene(
         visuals=drawn,
         problems=problems,
     )
+
+
+def _record_arms(
+    robot: Robot,
+    folder: Path,
+    vis: Any,
+    start: tuple[NDArray[np.float64], NDArray[np.float64] | None],
+    ghost: bool,
+) -> tuple[list[tuple[str, pin.GeometryModel, list[int]]], list[str]]:
+    """Draw the arm (and the ghost) at their first frame from checked mesh copies in ``folder``.
+
+    Args:
+        robot: The robot.
+        folder: An empty private folder, kept until this returns (the meshes are read here).
+        vis: The recording visualizer.
+        start: The first frame's q and q_ref (None: no ghost).
+        ghost: Whether to draw the ghost.
+
+    Returns:
+        (node, geometry model, animated geometry ids) per drawn arm, and the problems.
+    """
+    pmv = pinocchio_meshcat()
+    model = robot.model
+    visual_model, problems = load_visual_model(robot, folder)
+    arm = _load_arm(pmv, model, visual_model, ROBOT_NODE, None, vis, problems)
+    arm.display(start[0])
+    moving = [i for i, o in enumerate(visual_model.geometryObjects) if o.parentJoint != 0]
+    tracks = [(ROBOT_NODE, visual_model, moving)]
+    if ghost and start[1] is not None and moving:
+        ghost_model = _ghost_model(visual_model, moving)
+        ghost_arm = _load_arm(pmv, model, ghost_model, GHOST_NODE, GHOST_RGBA, vis, [])
+        ghost_arm.display(start[1])
+        tracks.append((GHOST_NODE, ghost_model, list(range(ghost_model.ngeoms))))
+    return tracks, problems
 
 
 def _load_arm(

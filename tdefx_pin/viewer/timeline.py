@@ -16,7 +16,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..exceptions import ConfigError, ViewerError
 
-__all__ = ["Timeline", "make_timeline"]
+__all__ = ["SPEED_RANGE", "Timeline", "check_speed", "make_timeline"]
+
+#: Playback speeds accepted (simulated seconds per playback second): 1000x slower to 1000x
+#: faster than real time.
+SPEED_RANGE = (1e-3, 1e3)
 
 
 @dataclass(frozen=True)
@@ -49,22 +53,26 @@ def make_timeline(t: ArrayLike, speed: float = 1.0, fps: float = 30.0) -> Timeli
 
     Args:
         t: Logged simulated times [s], increasing.
-        speed: Playback speed factor (> 0): 1 real time, 2 twice as fast.
+        speed: Playback speed factor in SPEED_RANGE: 1 real time, 2 twice as fast.
         fps: Frames per playback second (> 0).
 
     Raises:
-        ConfigError: ``speed`` or ``fps`` is not a positive finite number.
+        ConfigError: ``speed`` is outside SPEED_RANGE or ``fps`` is not a positive number.
         ViewerError: ``t`` is empty.
     """
-    for name, value in (("speed", speed), ("fps", fps)):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise ConfigError(f"{name} must be a number > 0, got {value!r}")
+    check_speed(speed)
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
+        raise ConfigError(f"fps must be a number > 0, got {fps!r}")
     times = np.asarray(t, dtype=float)
     if times.size == 0:
         raise ViewerError("the run has no logged rows: nothing to animate")
     rows = np.array([0])
-    if times.size > 1:
-        step = speed / fps
+    step = speed / fps
+    if times.size > 1 and step < np.min(np.diff(times)):
+        # A grid finer than the log picks every row (each row's half-open Voronoi cell is at
+        # least one grid step wide): no grid of (span / step) points is built.
+        rows = np.arange(times.size)
+    elif times.size > 1:
         grid = times[0] + step * np.arange(math.floor((times[-1] - times[0]) / step + 1e-9) + 1)
         right = np.clip(np.searchsorted(times, grid), 1, times.size - 1)
         left = right - 1
@@ -76,3 +84,25 @@ def make_timeline(t: ArrayLike, speed: float = 1.0, fps: float = 30.0) -> Timeli
         fps=float(fps),
         speed=float(speed),
     )
+
+
+def check_speed(speed: object, name: str = "speed") -> float:
+    """``speed`` as a float if it is a number in SPEED_RANGE.
+
+    Args:
+        speed: Simulated seconds per playback second.
+        name: How the message names it (``--speed`` on the command line).
+
+    Raises:
+        ConfigError: It is not a number, or outside SPEED_RANGE (e.g. 1e-300 would need a
+            frame grid of 1e300 points).
+    """
+    low, high = SPEED_RANGE
+    if isinstance(speed, bool) or not isinstance(speed, (int, float)):
+        raise ConfigError(f"{name} must be a number, got {speed!r}")
+    if not low <= speed <= high:
+        raise ConfigError(
+            f"{name} {speed:g} is outside {low:g}..{high:g} (simulated seconds per playback "
+            "second; 1 is real time)"
+        )
+    return float(speed)

@@ -1,13 +1,13 @@
 """The robot's visual geometry for display, and the frame whose path is traced.
 
-Display never blocks a run: a mesh that is missing or cannot be loaded is dropped (and
-reported once by the caller), and the arm is drawn with what loaded.
+Display never blocks a run: a mesh that is missing, cannot be loaded or lies outside the
+robot's folders (``mesh_files``) is dropped (and reported once by the caller), and the arm is
+drawn with what loaded.
 """
 
 from __future__ import annotations
 
 import logging
-import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -16,75 +16,77 @@ import pinocchio as pin
 
 from ..exceptions import ConfigError, unknown_choice
 from ..robot import Robot
+from .mesh_files import MeshCopies, RefusedFileError, Trees
 
-__all__ = ["end_effector_frame", "load_visual_model", "package_dirs"]
+__all__ = ["end_effector_frame", "load_visual_model"]
 
 log = logging.getLogger(__name__)
 
 
-def package_dirs(urdf_path: Path) -> list[str]:
-    """Folders where ``package://NAME/...`` may resolve: the URDF's ancestors, ROS_PACKAGE_PATH."""
-    dirs = [str(p) for p in Path(urdf_path).resolve().parents]
-    dirs += [d for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
-    return dirs
+def load_visual_model(robot: Robot, folder: Path) -> tuple[pin.GeometryModel, list[str]]:
+    """Build the visual GeometryModel of ``robot`` from checked copies of its meshes.
 
-
-def load_visual_model(robot: Robot) -> tuple[pin.GeometryModel, list[str]]:
-    """Build the visual GeometryModel of ``robot`` from its URDF, dropping meshes that fail.
+    Every mesh the URDF names, and every file a mesh names, goes through
+    :class:`~tdefx_pin.viewer.mesh_files.MeshCopies` first: only files inside the robot's
+    folders are copied into ``folder``, and the model is built from those copies alone (the
+    caller keeps ``folder`` until the scene is recorded). URDF material textures, which the
+    viewer never shows, are left out.
 
     Args:
         robot: The loaded robot (its ``urdf_path`` and ``model``).
+        folder: An empty private folder for the copies.
 
     Returns:
-        The geometry model and one line per dropped mesh (``"FILE (not found)"`` or
-        ``"FILE (unreadable: ...)"``); the list is empty when everything loaded.
+        The geometry model and one line per dropped mesh or reference (``"FILE (not found)"``,
+        ``"FILE (outside ...)"``, ``"FILE (unreadable: ...)"``, ``"FILE: texture ... dropped
+        (...)"``); the list is empty when everything loaded.
     """
     urdf = Path(robot.urdf_path)
-    dirs = package_dirs(urdf)
-    try:
-        return pin.buildGeomFromUrdf(
-            robot.model, str(urdf), pin.GeometryType.VISUAL, None, dirs
-        ), []
-    except (ValueError, RuntimeError) as exc:
-        log.debug("full visual model of %s failed (%s); loading mesh by mesh", urdf, exc)
     try:
         root = ET.parse(urdf).getroot()
     except (OSError, ET.ParseError) as exc:
         return pin.GeometryModel(), [f"{urdf} ({exc})"]
+    for parent in list(root.iter()):
+        for child in [c for c in parent if c.tag == "texture"]:
+            parent.remove(child)
+    trees = Trees.of(urdf)
+    copies = MeshCopies(folder)
     problems: list[str] = []
+    shown: list[tuple[ET.Element, ET.Element, str, Path, str | None]] = []
     for link in root.iter("link"):
         for visual in list(link.findall("visual")):
             mesh = visual.find("geometry/mesh")
             if mesh is None:
                 continue
             name = mesh.get("filename", "")
-            path = _resolve(name, urdf.parent, dirs)
-            problem = "not found" if path is None else _unloadable(path, mesh.get("scale"))
-            if problem:
+            try:
+                path, notes = copies.add(name, trees)
+            except RefusedFileError as why:
                 link.remove(visual)
-                problems.append(f"{name} ({problem})")
-            else:
-                mesh.set("filename", str(path))
-    text = ET.tostring(root, encoding="unicode")
+                problems.append(f"{name} ({why})")
+                continue
+            problems += [f"{name}: {note}" for note in notes]
+            mesh.set("filename", str(path))
+            shown.append((link, visual, name, path, mesh.get("scale")))
     try:
-        geom = pin.buildGeomFromUrdfString(robot.model, text, pin.GeometryType.VISUAL, None, dirs)
+        return _build(robot, root), problems
+    except (ValueError, RuntimeError) as exc:
+        log.debug("visual model of %s failed (%s); checking mesh by mesh", urdf, exc)
+    for link, visual, name, path, scale in shown:
+        problem = _unloadable(path, scale)
+        if problem:
+            link.remove(visual)
+            problems.append(f"{name} ({problem})")
+    try:
+        return _build(robot, root), problems
     except (ValueError, RuntimeError) as exc:
         return pin.GeometryModel(), [*problems, f"{urdf} visuals ({exc})"]
-    return geom, problems
 
 
-def _resolve(filename: str, base: Path, dirs: list[str]) -> Path | None:
-    """Where a URDF mesh filename points, or None if no such file exists."""
-    if filename.startswith("package://"):
-        rest = filename[len("package://") :]
-        for d in dirs:
-            candidate = Path(d) / rest
-            if candidate.is_file():
-                return candidate
-        return None
-    path = Path(filename.removeprefix("file://"))
-    path = path if path.is_absolute() else base / path
-    return path if path.is_file() else None
+def _build(robot: Robot, root: ET.Element) -> pin.GeometryModel:
+    """Pinocchio's visual model of a URDF tree whose mesh names are absolute paths."""
+    text = ET.tostring(root, encoding="unicode")
+    return pin.buildGeomFromUrdfString(robot.model, text, pin.GeometryType.VISUAL, None, [])
 
 
 def _unloadable(path: Path, scale: str | None) -> str | None:
