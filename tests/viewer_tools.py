@@ -184,3 +184,151 @@ def node_position(page: Any, path: list[str]) -> np.ndarray:
             path,
         )
     )
+
+
+# --- robot folders with meshes that name other files --------------------------------------------
+
+#: The content of every "secret" file outside a robot's folder (length a multiple of 3, so its
+#: base64 has no padding and appears verbatim inside any base64 of a file holding it).
+SECRET = b"TDEFX-SECRET-9f3a7c2e1b-do-not-publish"[:36]
+
+TETRA = "0 0 0 0.1 0 0 0 0.1 0 0 0 0.1"
+TETRA_FACES = "0 2 1 0 1 3 0 3 2 1 2 3"
+COLLADA_NS = {"1.4": "http://www.collada.org/2005/11/COLLADASchema",
+              "1.5": "http://www.collada.org/2008/03/COLLADASchema"}  # fmt: skip
+
+
+def collada(images: list[str], version: str = "1.4", title: str = "tetra") -> str:
+    """A COLLADA tetrahedron (0.1 m) whose material uses the first of ``images`` as texture."""
+    if version == "1.4":
+        imgs = "".join(f'<image id="i{k}"><init_from>{u}</init_from></image>'
+                       for k, u in enumerate(images))  # fmt: skip
+        surface = '<newparam sid="s"><surface type="2D"><init_from>i0</init_from></surface>' \
+                  '</newparam><newparam sid="p"><sampler2D><source>s</source></sampler2D>' \
+                  "</newparam>"  # fmt: skip
+    else:
+        imgs = "".join(f'<image id="i{k}"><init_from><ref>{u}</ref></init_from></image>'
+                       for k, u in enumerate(images))  # fmt: skip
+        surface = '<newparam sid="p"><sampler2D><instance_image url="#i0"/></sampler2D></newparam>'
+    diffuse = '<texture texture="p" texcoord="uv"/>' if images else "<color>1 0 0 1</color>"
+    return f"""<?xml version="1.0" encoding="utf-8"?>
+<COLLADA xmlns="{COLLADA_NS[version]}" version="{version}.1">
+  <asset><title>{title}</title><unit name="meter" meter="1"/><up_axis>Z_UP</up_axis></asset>
+  <library_images>{imgs}</library_images>
+  <library_effects><effect id="fx"><profile_COMMON>{surface if images else ""}
+    <technique sid="c"><lambert><diffuse>{diffuse}</diffuse></lambert></technique>
+  </profile_COMMON></effect></library_effects>
+  <library_materials><material id="mat"><instance_effect url="#fx"/></material></library_materials>
+  <library_geometries><geometry id="g"><mesh>
+    <source id="p"><float_array id="pa" count="12">{TETRA}</float_array>
+      <technique_common><accessor source="#pa" count="4" stride="3">
+        <param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/>
+      </accessor></technique_common></source>
+    <vertices id="v"><input semantic="POSITION" source="#p"/></vertices>
+    <triangles material="m" count="4"><input semantic="VERTEX" source="#v" offset="0"/>
+      <p>{TETRA_FACES}</p></triangles>
+  </mesh></geometry></library_geometries>
+  <library_visual_scenes><visual_scene id="vs"><node id="n"><instance_geometry url="#g">
+    <bind_material><technique_common><instance_material symbol="m" target="#mat"/>
+    </technique_common></bind_material></instance_geometry></node></visual_scene>
+  </library_visual_scenes>
+  <scene><instance_visual_scene url="#vs"/></scene>
+</COLLADA>
+"""
+
+
+def obj(*statements: str, comment: str = "tetra") -> str:
+    """An OBJ tetrahedron with extra ``statements`` (``mtllib x.mtl``, ...) at the top."""
+    v = TETRA.split()
+    verts = "".join(f"v {v[i]} {v[i + 1]} {v[i + 2]}\n" for i in range(0, 12, 3))
+    f = [int(i) + 1 for i in TETRA_FACES.split()]
+    faces = "".join(f"f {f[i]} {f[i + 1]} {f[i + 2]}\n" for i in range(0, 12, 3))
+    return f"# {comment}\n" + "".join(s + "\n" for s in statements) + verts + "usemtl m\n" + faces
+
+
+def binary_stl(header: bytes = b"tetra") -> bytes:
+    """A binary STL tetrahedron whose 80-byte header holds ``header``."""
+    import struct
+
+    p = np.array(TETRA.split(), dtype=np.float32).reshape(4, 3)
+    tris = np.array(TETRA_FACES.split(), dtype=int).reshape(4, 3)
+    body = b"".join(struct.pack("<3f", 0, 0, 0) + p[t].tobytes() + b"\0\0" for t in tris)
+    return header.ljust(80, b" ")[:80] + struct.pack("<I", len(tris)) + body
+
+
+def gltf_buffer(scale: float = 1.0) -> bytes:
+    """Positions (float32, 4 x 3) then indices (uint16, 12) of a tetrahedron, ``scale`` m."""
+    pos = np.array(TETRA.split(), dtype=np.float32).reshape(4, 3) * np.float32(scale)
+    return pos.tobytes() + np.array(TETRA_FACES.split(), dtype=np.uint16).tobytes()
+
+
+def gltf(buffer_uri: str | None, length: int, images: list[str] = ()) -> dict[str, Any]:
+    """A glTF 2.0 document drawing :func:`gltf_buffer` (``buffer_uri`` None: the GLB chunk)."""
+    buffer: dict[str, Any] = {"byteLength": length}
+    if buffer_uri is not None:
+        buffer["uri"] = buffer_uri
+    return {
+        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+        "buffers": [buffer],
+        "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 48},
+                        {"buffer": 0, "byteOffset": 48, "byteLength": 24}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
+                       "min": [0, 0, 0], "max": [1, 1, 1]},
+                      {"bufferView": 1, "componentType": 5123, "count": 12, "type": "SCALAR"}],
+        "images": [{"uri": u} for u in images],
+    }  # fmt: skip
+
+
+def glb(doc: dict[str, Any], binary: bytes) -> bytes:
+    """A GLB container of ``doc`` with ``binary`` as its BIN chunk."""
+    import json
+    import struct
+
+    text = json.dumps(doc).encode()
+    text += b" " * (-len(text) % 4)
+    binary += b"\0" * (-len(binary) % 4)
+    chunks = struct.pack("<I4s", len(text), b"JSON") + text
+    chunks += struct.pack("<I4s", len(binary), b"BIN\0") + binary
+    return struct.pack("<4sII", b"glTF", 2, 12 + len(chunks)) + chunks
+
+
+def arm_urdf(folder: Path, visuals: str, name: str = "arm.urdf") -> Path:
+    """A one-joint arm in ``folder`` whose moving link has ``visuals`` (URDF <visual> text)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / name
+    path.write_text(f"""<robot name="arm">
+  <link name="base"/>
+  <joint name="j" type="revolute"><parent link="base"/><child link="l"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="5"/></joint>
+  <link name="l">
+    <inertial><mass value="1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>
+    </inertial>
+    <visual><origin xyz="0.5 0 0"/><geometry><sphere radius="0.05"/></geometry></visual>
+    {visuals}
+  </link>
+</robot>""")
+    return path
+
+
+def mesh_visual(filename: str) -> str:
+    return f'<visual><geometry><mesh filename="{filename}"/></geometry></visual>'
+
+
+def page_blobs(html: str) -> list[bytes]:
+    """The page's text and every command it inlines, decoded from base64."""
+    import base64
+    import re
+
+    encoded = re.findall(r'^    "([A-Za-z0-9+/=]+)"', html, flags=re.M)
+    return [html.encode(), *(base64.b64decode(e) for e in encoded)]
+
+
+def leaks(blobs: list[bytes], secret: bytes) -> list[str]:
+    """Where ``secret`` (as bytes or as base64) appears in ``blobs``: empty when nowhere."""
+    import base64
+
+    forms = {"bytes": secret, "base64": base64.b64encode(secret)}
+    return [f"{form} in blob {i}" for i, b in enumerate(blobs) for form, s in forms.items()
+            if s in b]  # fmt: skip
