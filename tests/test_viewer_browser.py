@@ -30,10 +30,14 @@ from .conftest import TWO_LINK
 from .viewer_tools import (
     CHROMIUM_ARGS,
     COUNT_ARM_MESHES,
+    SECRET,
     arm_pixels,
+    arm_urdf,
     browser_or_skip,
     children,
+    collada,
     listening_sockets,
+    mesh_visual,
     node_position,
     pid_alive,
     show_frame,
@@ -185,3 +189,46 @@ def test_static_html_of_a_mesh_robot_keeps_its_mesh_colours(browser, tmp_path):
     # measured: 26,000 changed pixels, 6,955 of them blue (joint caps)
     assert changed.sum() > 8000
     assert (blue & changed).sum() > 2000
+
+
+#: (width, height) of every loaded texture image under the arm's visuals node ``l_1``.
+TEXTURE_SIZES = """() => {
+  const n = viewer.scene_tree.find(["meshcat", "tdefx", "robot", "visuals", "l_1"]);
+  const sizes = [];
+  n.object.traverse(o => {
+    for (const m of [].concat(o.material || [])) {
+      const image = m.map && m.map.image;
+      if (image && image.width) sizes.push([image.width, image.height]);
+    }
+  });
+  return sizes;
+}"""
+
+
+@pytest.mark.parametrize("version", ["1.4", "1.5"])
+def test_static_html_shows_an_inside_texture_and_fetches_nothing(browser, tmp_path, version):
+    """A Collada texture from inside the robot's folder is drawn; one from outside is not
+    fetched (the page makes no request but its own file and data: URIs)."""
+    from PIL import Image
+
+    robot_dir = tmp_path / "robot"
+    (robot_dir / "meshes").mkdir(parents=True)
+    Image.new("RGB", (4, 2), (255, 0, 0)).save(robot_dir / "meshes" / "red.png")
+    (tmp_path / "secret.png").write_bytes(SECRET)
+    dae = collada(["red.png", "../../secret.png"], version)
+    (robot_dir / "meshes" / "part.dae").write_text(dae)
+    robot = tp.load_robot(arm_urdf(robot_dir, mesh_visual("meshes/part.dae")))
+    t = np.linspace(0, 1, 5)
+    result = tp.SimulationResult(arrays={"t": t, "q": np.zeros((5, 1)), "q_ref": np.zeros((5, 1))})
+    path = RunViewer(result, robot).save_html(tmp_path / "run.html")
+    page = browser.new_page(viewport={"width": 400, "height": 300})
+    requests: list[str] = []
+    page.on("request", lambda r: requests.append(r.url))
+    try:
+        page.goto(path.resolve().as_uri())
+        page.wait_for_function(f"() => ({TEXTURE_SIZES})().length > 0", timeout=30_000)
+        sizes = page.evaluate(TEXTURE_SIZES)
+    finally:
+        page.close()
+    assert [4, 2] in sizes
+    assert all(u == path.resolve().as_uri() or u.startswith("data:") for u in requests), requests

@@ -209,8 +209,11 @@ def collada(images: list[str], version: str = "1.4", title: str = "tetra") -> st
     else:
         imgs = "".join(f'<image id="i{k}"><init_from><ref>{u}</ref></init_from></image>'
                        for k, u in enumerate(images))  # fmt: skip
-        surface = '<newparam sid="p"><sampler2D><instance_image url="#i0"/></sampler2D></newparam>'
-    diffuse = '<texture texture="p" texcoord="uv"/>' if images else "<color>1 0 0 1</color>"
+        surface = ""  # three.js's ColladaLoader takes a texture that names the image itself
+    sampler = "p" if version == "1.4" else "i0"
+    diffuse = (
+        f'<texture texture="{sampler}" texcoord="uv"/>' if images else "<color>1 0 0 1</color>"
+    )
     return f"""<?xml version="1.0" encoding="utf-8"?>
 <COLLADA xmlns="{COLLADA_NS[version]}" version="{version}.1">
   <asset><title>{title}</title><unit name="meter" meter="1"/><up_axis>Z_UP</up_axis></asset>
