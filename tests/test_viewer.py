@@ -685,6 +685,18 @@ def test_gltf_buffer_outside_is_refused_and_images_outside_dropped(tree, contain
     assert len(scene.visuals) == 2  # the sphere and img.gltf
 
 
+def test_collada_external_entity_is_not_read(tree, caplog):
+    text = collada(["ok.png"], title="&s;").replace(
+        "<COLLADA",
+        f'<!DOCTYPE COLLADA [<!ENTITY s SYSTEM "{(tree / "secret.png").as_uri()}">]>\n<COLLADA',
+        1,
+    )
+    (tree / "robot" / "meshes" / "part.dae").write_text(text)
+    _, blobs, warned = _show(arm_urdf(tree / "robot", mesh_visual("meshes/part.dae")), caplog)
+    assert leaks(blobs, SECRET) == []
+    assert len(warned) == 1 and "meshes/part.dae (unreadable: undefined entity" in warned[0]
+
+
 def test_mesh_formats_the_viewer_does_not_check_are_not_shown(tree, caplog):
     (tree / "robot" / "meshes" / "part.3ds").write_bytes(binary_stl())
     _, _, warned = _show(arm_urdf(tree / "robot", mesh_visual("meshes/part.3ds")), caplog)
