@@ -615,9 +615,14 @@ def test_meshes_inside_the_robot_folders_are_all_shown(tree, tmp_path, monkeypat
     ros.mkdir(parents=True)
     (ros / "r.stl").write_bytes(binary_stl())
     monkeypatch.setenv("ROS_PACKAGE_PATH", str(tmp_path / "ros"))
+    ament = tmp_path / "ament" / "share" / "ament_pkg"  # ROS 2: AMENT_PREFIX_PATH/share
+    ament.mkdir(parents=True)
+    (ament / "a.stl").write_bytes(binary_stl())
+    monkeypatch.setenv("AMENT_PREFIX_PATH", str(tmp_path / "ament"))
     names = ["meshes/t.stl", "package://robot/meshes/sub/alias.stl", "meshes/t.obj",
              "meshes/t.dae", "meshes/t.gltf", "meshes/t.glb", "package://other_pkg/o.stl",
-             "package://ros_pkg/r.stl", f"file://{meshes}/t.stl"]  # fmt: skip
+             "package://ros_pkg/r.stl", "package://ament_pkg/a.stl",
+             f"file://{meshes}/t.stl"]  # fmt: skip
     visuals = "".join(mesh_visual(n) for n in names)
     scene, _, warned = _show(arm_urdf(tree / "robot", visuals), caplog)
     assert warned == [] and scene.problems == []

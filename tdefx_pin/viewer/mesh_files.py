@@ -8,7 +8,8 @@ into a page that is then shared. Every file read for display is checked here fir
 - The *robot's tree* is the URDF's folder, or the nearest folder above it that holds a
   ``package.xml`` (the URDF's ROS package; the home folder and ``/`` are never one). A
   ``package://NAME/...`` mesh may also come from the tree of package NAME: a folder NAME that
-  holds a ``package.xml`` or lies in a ``ROS_PACKAGE_PATH`` entry.
+  holds a ``package.xml`` or lies in a ``ROS_PACKAGE_PATH`` entry (or ``AMENT_PREFIX_PATH``'s
+  ``share``).
 - A file is inside a tree when its real path (every symlink followed) is under the tree's real
   path. A mesh outside is dropped; a texture, material or image outside is dropped and the mesh
   is drawn without it; each drop is one line of the caller's single warning.
@@ -103,7 +104,8 @@ class Trees:
         urdf_dir: The URDF's folder as given (relative mesh names start there).
         robot: Real path of the robot's tree.
         package_dirs: Folders searched for ``package://NAME`` (the URDF's ancestors, then
-            ``ROS_PACKAGE_PATH``), each with whether it came from ``ROS_PACKAGE_PATH``.
+            ``ROS_PACKAGE_PATH`` and ``AMENT_PREFIX_PATH``/share), each with whether it came
+            from those (the user's own package paths).
     """
 
     urdf_dir: Path
@@ -114,8 +116,10 @@ class Trees:
     def of(cls, urdf: Path) -> Trees:
         """The trees of the URDF file ``urdf``."""
         ancestors = [(p, False) for p in _real(urdf).parents]
-        ros = os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep)
-        dirs = tuple(ancestors + [(Path(d), True) for d in ros if d])
+        ros = [Path(d) for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
+        ament = os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)
+        ros += [Path(d) / "share" for d in ament if d]  # ROS 2, as Pinocchio searches
+        dirs = tuple(ancestors + [(d, True) for d in ros])
         return cls(Path(urdf).parent, _robot_tree(Path(urdf)), dirs)
 
     def locate(self, filename: str) -> tuple[Path, tuple[Path, ...]]:
