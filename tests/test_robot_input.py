@@ -16,8 +16,8 @@ import tdefx_pin as tp
 from tdefx_pin import cli, urdf_check
 from tdefx_pin.packaged import packaged_robot
 from tdefx_pin.robot import is_urdf_path, robot_statuses
+from tdefx_pin.spec import _robot_spec
 from tdefx_pin.sweep.cli import main as sweep_main
-from tdefx_pin.sweep.runner import _robot_ref
 from tdefx_pin.urdf_check import MAX_URDF_BYTES, check_input_file, check_urdf_tree
 
 from .catalogue.robot_trees import LOOP, TWO_PARENTS, chain, joint, robot
@@ -45,8 +45,8 @@ def test_a_robot_name_is_not_shadowed_by_a_local_entry(tmp_path, monkeypatch):
     assert not is_urdf_path("no_such_robot")
     (tmp_path / "two_link").mkdir()  # a shipped robot's name is its URDF, not the local folder
     assert is_urdf_path("two_link") and tp.load_robot("two_link").nv == 2
-    # the sweep sends workers the same thing load_robot read
-    assert _robot_ref("ur5", tp.load_robot("ur5")) == "ur5"
+    # a run's recorded source (what sweep workers and --rerun load) is the same robot
+    assert _robot_spec(tp.load_robot("ur5")).source == "ur5"
 
 
 def test_out_is_created_only_once_the_robot_has_loaded(tmp_path, monkeypatch, capsys):
