@@ -2,27 +2,58 @@
 
 Every backend takes :class:`~tdefx_pin.sweep.worker.RunTask` objects and yields
 :class:`~tdefx_pin.sweep.worker.RunOutcome` objects as runs finish (not in submission order).
-A run that crashes its worker process becomes a ``"failed"`` outcome, never an exception.
-Backends are context managers; leaving the ``with`` block (also by Ctrl-C) cancels what has
-not run and releases the workers.
+Backends are context managers; leaving the ``with`` block (also by Ctrl-C or SIGTERM) cancels
+what has not run and ends the workers.
+
+A failure of the machinery is never recorded as a run's result:
+
+- a worker process that dies while running a run (killed, out of memory, a crash in C code)
+  costs only that run, which is run again on a fresh worker; a run whose worker dies on each
+  of :data:`ATTEMPTS` tries becomes a ``"crashed"`` outcome (``--resume`` reruns it);
+- losing the Dask scheduler raises :class:`BackendLostError`: the runs not yet recorded are left
+  for ``--resume``. Dask itself reruns a run whose worker died (up to its
+  ``distributed.scheduler.allowed-failures``) and then reports it ``"crashed"``.
+
+Pool workers end with the sweep, also when the sweep process is killed (SIGKILL): on Linux
+the kernel signals them when their parent dies (``PR_SET_PDEATHSIG``), and elsewhere a thread
+in each worker watches its parent.
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import logging
 import multiprocessing
+import multiprocessing.connection
 import os
+import re
+import signal
+import sys
+import threading
+import time
 import uuid
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from pathlib import Path
 from types import TracebackType
 from typing import Any
 
 from ..exceptions import ConfigError, unknown_choice
 from .worker import RunOutcome, RunTask, install_worker_signal_handler, run_task
 
-__all__ = ["BACKENDS", "Backend", "DaskBackend", "ProcessBackend", "SerialBackend", "make_backend"]
+__all__ = [
+    "ATTEMPTS",
+    "BACKENDS",
+    "HOLD_ENV",
+    "Backend",
+    "BackendLostError",
+    "DaskBackend",
+    "ProcessBackend",
+    "SerialBackend",
+    "make_backend",
+]
 
 log = logging.getLogger(__name__)
 
@@ -35,10 +66,46 @@ BACKENDS: dict[str, str] = {
 
 DASK_INSTALL = "pip install 'tdefx-pin[sweep]'"
 
+#: How many times the process pool starts a run whose worker process dies before it records
+#: the run as ``"crashed"``.
+ATTEMPTS = 2
+
+#: Test hook: with this environment variable naming a folder, each run first writes
+#: ``<folder>/<run_id>-<pid>.started`` and then waits until ``<folder>/<run_id>.go`` or
+#: ``<folder>/all.go`` exists, so a test can signal a worker or the sweep at a known point.
+HOLD_ENV = "TDEFX_SWEEP_TEST_HOLD"
+
+#: Seconds a stopped pool waits for its workers to exit before killing them.
+STOP_WAIT_S = 5.0
+
+
+class BackendLostError(RuntimeError):
+    """The backend itself failed (e.g. the Dask scheduler is gone).
+
+    The runs not yet recorded are left for ``--resume``.
+    """
+
 
 def default_workers() -> int:
     """The machine's cores (the process pool's and the local Dask cluster's default size)."""
     return os.cpu_count() or 1
+
+
+def _hold(run_id: str) -> None:
+    """The :data:`HOLD_ENV` test hook (does nothing unless the variable is set)."""
+    folder = os.environ.get(HOLD_ENV)
+    if not folder:
+        return
+    hold = Path(folder)
+    (hold / f"{run_id}-{os.getpid()}.started").touch()
+    while not ((hold / f"{run_id}.go").exists() or (hold / "all.go").exists()):
+        time.sleep(0.02)
+
+
+def hooked_run_task(task: RunTask) -> RunOutcome:
+    """:func:`~tdefx_pin.sweep.worker.run_task` behind the :data:`HOLD_ENV` test hook."""
+    _hold(task.run_id)
+    return run_task(task)
 
 
 class Backend:
@@ -77,15 +144,66 @@ class SerialBackend(Backend):
     def run(self, tasks: Iterable[RunTask]) -> Iterator[RunOutcome]:
         """Yield outcomes in task order."""
         for task in tasks:
+            _hold(task.run_id)
             yield run_task(task)
+
+
+def _die_with_parent(parent_pid: int) -> None:
+    """End this worker process as soon as ``parent_pid`` (the sweep) is gone."""
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            pr_set_pdeathsig = 1
+            ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGKILL))
+    if os.getppid() != parent_pid:  # the parent died before the line above
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="tdefx-watch-parent", daemon=True).start()
+
+
+def _worker_main(
+    conn: multiprocessing.connection.Connection,
+    parent_pid: int,
+    log_level: int,
+    task_fn: Callable[[RunTask], RunOutcome],
+) -> None:
+    """A pool worker: run each task received on ``conn`` and send its outcome back."""
+    _die_with_parent(parent_pid)
+    install_worker_signal_handler(log_level)
+    while True:
+        try:
+            task = conn.recv()
+        except (EOFError, OSError):
+            return
+        if task is None:
+            return
+        _hold(task.run_id)
+        outcome = task_fn(task)
+        try:
+            conn.send(outcome)
+        except OSError:
+            return
+
+
+@dataclass(eq=False)
+class _Worker:
+    """One pool process, its end of the pipe, and the task it is running (if any)."""
+
+    process: Any
+    conn: multiprocessing.connection.Connection
+    task: RunTask | None = None
 
 
 class ProcessBackend(Backend):
     """A pool of ``workers`` local processes (started with ``spawn``: no state is inherited).
 
-    At most ``workers`` runs are in flight, so a worker process that dies takes down only the
-    runs it and its siblings were running: those become ``"failed"`` rows, the pool is
-    restarted, and the sweep goes on.
+    Each process runs one run at a time, so a process that dies costs only the run it held:
+    that run starts again on a new process (up to :data:`ATTEMPTS` tries, then it is
+    ``"crashed"``), the other runs go on untouched.
 
     Args:
         workers: Pool size; default: the cores.
@@ -101,57 +219,131 @@ class ProcessBackend(Backend):
         self.workers = workers or default_workers()
         if self.workers < 1:
             raise ConfigError(f"--workers must be >= 1, got {self.workers}")
-        self._pool: ProcessPoolExecutor | None = None
+        self._ctx = multiprocessing.get_context("spawn")
+        self._pool: list[_Worker] = []
+        self._aborted = False
 
     def describe(self) -> str:
         """E.g. ``process (2 workers)``."""
         return f"process ({self.workers} worker{'s' if self.workers != 1 else ''})"
 
-    def _new_pool(self) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(
-            max_workers=self.workers,
-            mp_context=multiprocessing.get_context("spawn"),
-            initializer=install_worker_signal_handler,
-            initargs=(logging.getLogger("tdefx_pin").getEffectiveLevel(),),
+    def _start_worker(self) -> _Worker:
+        ours, theirs = self._ctx.Pipe()
+        level = logging.getLogger("tdefx_pin").getEffectiveLevel()
+        process = self._ctx.Process(
+            target=_worker_main,
+            args=(theirs, os.getpid(), level, self.task_fn),
+            name="tdefx-sweep-worker",
+            daemon=True,
         )
+        process.start()
+        theirs.close()
+        worker = _Worker(process, ours)
+        self._pool.append(worker)
+        return worker
+
+    def _dispatch(self, worker: _Worker | None, task: RunTask) -> _Worker:
+        """Hand ``task`` to ``worker`` (or a new one if it is gone)."""
+        while True:
+            if worker is None:
+                worker = self._start_worker()
+            try:
+                worker.conn.send(task)
+            except OSError:  # it died while idle
+                self._discard(worker)
+                worker = None
+                continue
+            worker.task = task
+            return worker
+
+    def _discard(self, worker: _Worker) -> None:
+        """Forget a worker that died (make sure it is gone)."""
+        if worker.process.is_alive():
+            worker.process.kill()
+        worker.process.join(1.0)
+        worker.conn.close()
+        self._pool.remove(worker)
 
     def run(self, tasks: Iterable[RunTask]) -> Iterator[RunOutcome]:
         """Yield outcomes as runs finish."""
-        queue = list(tasks)
-        queue.reverse()
-        pending: dict[Future[RunOutcome], RunTask] = {}
-        self._pool = self._new_pool()
-        while queue or pending:
-            while queue and len(pending) < self.workers:
-                task = queue.pop()
-                pending[self._pool.submit(self.task_fn, task)] = task
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
-            broken = False
-            for fut in done:
-                task = pending.pop(fut)
-                try:
-                    yield fut.result()
-                except BrokenProcessPool:
-                    broken = True
-                    yield _crashed(
-                        task,
-                        "a worker process died while running this run or one "
-                        "beside it (e.g. out of memory or a crash in C code)",
-                    )
-            if broken:
-                for fut, task in list(pending.items()):
-                    fut.cancel()
-                    yield _crashed(task, "a worker process died while this run was in flight")
-                pending.clear()
-                self._pool.shutdown(wait=True, cancel_futures=True)
-                log.warning("process pool broke; starting a new one for the remaining runs")
-                self._pool = self._new_pool()
+        queue = deque(tasks)
+        attempts: dict[str, int] = {}
+        while queue or any(w.task is not None for w in self._pool):
+            idle = [w for w in self._pool if w.task is None]
+            while queue and sum(w.task is not None for w in self._pool) < self.workers:
+                self._dispatch(idle.pop() if idle else None, queue.popleft())
+            busy = [w for w in self._pool if w.task is not None]
+            multiprocessing.connection.wait(
+                [w.conn for w in busy] + [w.process.sentinel for w in busy]
+            )
+            for worker in busy:
+                outcome = self._collect(worker)
+                if outcome is not None:
+                    yield outcome
+                elif not worker.process.is_alive():
+                    yield from self._lost(worker, queue, attempts)
+
+    def _collect(self, worker: _Worker) -> RunOutcome | None:
+        """The outcome ``worker`` has sent, if any (its task is then done)."""
+        try:
+            if not worker.conn.poll():
+                return None
+            outcome: RunOutcome = worker.conn.recv()
+        except (EOFError, OSError):
+            return None
+        worker.task = None
+        return outcome
+
+    def _lost(
+        self, worker: _Worker, queue: deque[RunTask], attempts: dict[str, int]
+    ) -> Iterator[RunOutcome]:
+        """``worker`` died holding a task: run it again, or give it up as ``"crashed"``."""
+        task = worker.task
+        assert task is not None
+        code = worker.process.exitcode
+        how = f"killed by signal {-code}" if code is not None and code < 0 else f"exit {code}"
+        self._discard(worker)
+        attempts[task.run_id] = attempts.get(task.run_id, 0) + 1
+        if attempts[task.run_id] < ATTEMPTS:
+            log.warning(
+                "the worker process running %s died (%s); running it again",
+                task.run_id,
+                how,
+            )
+            queue.appendleft(task)
+            return
+        log.warning("run %s crashed its worker process %d times", task.run_id, ATTEMPTS)
+        yield _crashed(
+            task,
+            f"the worker process died each of the {ATTEMPTS} times this run was started "
+            f"(last: {how}; e.g. out of memory or a crash in C code)",
+        )
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self._aborted = exc_type is not None
+        self.close()
 
     def close(self) -> None:
-        """Cancel queued runs and wait for the workers to exit."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
+        """End every worker: idle ones are asked to exit, busy ones are terminated."""
+        for worker in self._pool:
+            with contextlib.suppress(OSError):
+                if worker.task is None:
+                    worker.conn.send(None)
+                else:
+                    worker.process.terminate()
+        deadline = time.monotonic() + (1.0 if self._aborted else STOP_WAIT_S)
+        for worker in self._pool:
+            worker.process.join(max(0.0, deadline - time.monotonic()))
+            if worker.process.is_alive():
+                worker.process.kill()
+                worker.process.join(1.0)
+            worker.conn.close()
+        self._pool.clear()
 
 
 class DaskBackend(Backend):
@@ -186,10 +378,11 @@ class DaskBackend(Backend):
                     silence_logs=logging.ERROR,
                 )
                 self._client = Client(self._cluster)
-        except OSError as exc:
+        except (OSError, ValueError, TypeError) as exc:
             raise ConfigError(
-                f"cannot connect to the Dask scheduler {scheduler!r}: {exc}. Start one with "
-                "`dask scheduler` and workers with `dask worker tcp://HOST:PORT`"
+                f"cannot connect to the Dask scheduler {scheduler!r}: {exc}. Give its address "
+                "as tcp://HOST:PORT; start one with `dask scheduler` and workers with "
+                "`dask worker tcp://HOST:PORT`"
             ) from None
 
     def describe(self) -> str:
@@ -199,39 +392,58 @@ class DaskBackend(Backend):
         return f"dask ({where}, {n} worker{'s' if n != 1 else ''})"
 
     def run(self, tasks: Iterable[RunTask]) -> Iterator[RunOutcome]:
-        """Submit every task and yield outcomes as they complete."""
-        from dask.distributed import as_completed
+        """Submit every task and yield outcomes as they complete.
+
+        Raises:
+            BackendLostError: The scheduler went away; the runs not yielded are left undone.
+        """
+        from dask.distributed import KilledWorker, as_completed
+        from distributed.client import FutureCancelledError
 
         token = uuid.uuid4().hex[:8]
         futures = {}
         for task in tasks:
             fut = self._client.submit(
-                run_task, task, pure=False, key=f"tdefx-{task.run_id}-{token}"
+                hooked_run_task, task, pure=False, key=f"tdefx-{task.run_id}-{token}"
             )
             futures[fut.key] = (fut, task)
+        done = 0
         try:
             for fut in as_completed([f for f, _ in futures.values()]):
                 task = futures[fut.key][1]
                 try:
-                    yield fut.result()
-                except Exception as exc:  # e.g. KilledWorker, or the package missing there
-                    yield _crashed(task, f"{type(exc).__name__}: {exc}")
+                    outcome = fut.result()
+                except (FutureCancelledError, OSError) as exc:
+                    reason = re.search(r"reason: ([\w-]+)", str(exc))
+                    raise BackendLostError(
+                        f"lost the Dask scheduler after {done} of {len(futures)} runs "
+                        f"({reason.group(1) if reason else type(exc).__name__})"
+                    ) from None
+                except KilledWorker as exc:
+                    outcome = _crashed(task, f"KilledWorker: {exc}")
+                except Exception as exc:  # e.g. the package missing on a worker
+                    outcome = _crashed(task, f"{type(exc).__name__}: {exc}")
                 finally:
                     fut.release()
+                done += 1
+                yield outcome
         finally:
             left = [f for f, _ in futures.values() if not f.done()]
-            if left:  # cancelling finished futures makes distributed log a traceback
-                self._client.cancel(left)
+            if left and self._client.status == "running":
+                # cancelling finished futures makes distributed log a traceback
+                with contextlib.suppress(Exception):
+                    self._client.cancel(left)
 
     def close(self) -> None:
         """Close the client (and the local cluster, if this backend started it)."""
-        self._client.close()
+        with contextlib.suppress(Exception):
+            self._client.close(timeout=5)
         if self._cluster is not None:
             self._cluster.close()
 
 
 def _crashed(task: RunTask, why: str) -> RunOutcome:
-    return RunOutcome(run_id=task.run_id, status="failed", error=why)
+    return RunOutcome(run_id=task.run_id, status="crashed", error=why)
 
 
 def make_backend(name: str, workers: int | None = None, scheduler: str | None = None) -> Backend:

@@ -1,17 +1,22 @@
 """``tdefx-sweep``: run many simulations over varied settings, locally or on a Dask cluster.
 
 Exit codes: 0 the sweep finished (every run has a row, whatever its status), 2 bad input (one
-line on stderr), 3 interrupted (the rows written so far are kept; ``--resume`` continues).
+line on stderr), 3 stopped before every run had a row — Ctrl-C, SIGTERM, or the Dask scheduler
+lost (the rows written so far are kept; ``--resume`` continues).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
+import signal
 import sys
+import threading
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 from .. import __version__
 from ..arm_defaults import MOTIONS
@@ -20,14 +25,39 @@ from ..exceptions import ConfigError, TdefxError
 from ..overrides import parse_assignment
 from ..scenarios import SCENARIOS
 from ..toml_files import read_toml
-from .backends import BACKENDS, default_workers
-from .output import SUMMARY_CSV
+from .backends import BACKENDS, BackendLostError, default_workers
+from .output import RERUN_STATUSES, SUMMARY_CSV, rows_to_rerun
 from .runner import SweepReport, SweepSpec, plan_sweep, run_sweep
 from .spec import parse_axis
 
 __all__ = ["get_argument_parser", "main"]
 
 EXIT_OK, EXIT_USAGE, EXIT_STOPPED = 0, 2, 3
+
+#: Loggers whose warnings show even without --debug: dropped torn lines, rerun runs.
+_SHOWN_LOGGERS = ("tdefx_pin.sweep.output", "tdefx_pin.sweep.backends")
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM: stop the sweep as Ctrl-C does (rows kept, workers ended, exit 3)."""
+
+
+def _on_sigterm(signum: int, frame: Any) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM ends the process at once
+    raise _Terminated
+
+
+@contextlib.contextmanager
+def _sigterm_stops() -> Iterator[None]:
+    """Make SIGTERM raise :class:`_Terminated` in this (main) thread while the sweep runs."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -175,6 +205,19 @@ def _print_report(report: SweepReport) -> None:
     skipped = f" ({report.skipped} already done)" if report.skipped else ""
     print(f"{report.total} runs{skipped}: {counts}; {report.wall_time_s:.1f} s on {report.backend}")
     print(f"rows in {report.out / SUMMARY_CSV}")
+    if report.counts.get("crashed"):
+        print(
+            f"{report.counts['crashed']} crashed: the worker process died each time the run "
+            "started (memory? a crash in C code?); --resume runs them again"
+        )
+
+
+def _print_resume(out: Path) -> None:
+    """Say which rows ``--resume`` drops to run them again."""
+    rerun = rows_to_rerun(out)
+    if rerun:
+        what = " and ".join(f"{rerun[k]} {k}" for k in RERUN_STATUSES if k in rerun)
+        print(f"--resume: running the {what} runs again (their old rows are dropped)")
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -187,24 +230,32 @@ def _run(args: argparse.Namespace) -> int:
             print(f"{run.run_id} seed={run.seed} {values}")
         print(f"{len(plan.runs)} runs")
         return EXIT_OK
+    if args.resume and not args.quiet:
+        _print_resume(args.out)
     progress = _ProgressBar() if sys.stdout.isatty() and not args.quiet else None
     start = time.perf_counter()
     try:
-        report = run_sweep(
-            plan,
-            args.out,
-            backend=args.backend,
-            workers=args.workers,
-            scheduler=args.scheduler,
-            resume=args.resume,
-            progress=progress,
-        )
-    except KeyboardInterrupt:
+        with _sigterm_stops():
+            report = run_sweep(
+                plan,
+                args.out,
+                backend=args.backend,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                resume=args.resume,
+                progress=progress,
+            )
+    except (KeyboardInterrupt, BackendLostError) as exc:
         if progress is not None:
             progress.close()
+        elapsed = f"after {time.perf_counter() - start:.1f} s"
+        why = {
+            _Terminated: f"terminated (SIGTERM) {elapsed}",
+            KeyboardInterrupt: f"interrupted {elapsed}",
+        }.get(type(exc), str(exc))
         print(
-            f"tdefx-sweep: interrupted after {time.perf_counter() - start:.1f} s; the rows "
-            f"written are in {args.out / SUMMARY_CSV}; rerun with --resume to finish",
+            f"tdefx-sweep: {why}; the rows written are in {args.out / SUMMARY_CSV}; rerun "
+            "with --resume to finish",
             file=sys.stderr,
         )
         return EXIT_STOPPED
@@ -223,10 +274,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         format="%(levelname)s %(name)s: %(message)s",
     )
     package_logger = logging.getLogger("tdefx_pin")
-    previous_level = package_logger.level
+    shown = [logging.getLogger(name) for name in (*_SHOWN_LOGGERS, "tdefx_pin")]
+    previous_levels = [lg.level for lg in shown]
     if not args.debug:
         # A sweep records each failed or diverged run as a row; don't repeat them as warnings.
         package_logger.setLevel(logging.ERROR)
+        for lg in shown[:-1]:
+            lg.setLevel(logging.WARNING)
         # dask.distributed sets INFO on its own loggers: filter at the handler instead.
         for handler in logging.getLogger().handlers:
             handler.setLevel(logging.WARNING)
@@ -238,7 +292,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"tdefx-sweep: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     finally:
-        package_logger.setLevel(previous_level)  # main() may be called in-process (tests)
+        for lg, level in zip(shown, previous_levels, strict=True):
+            lg.setLevel(level)  # main() may be called in-process (tests)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -19,7 +19,9 @@ from __future__ import annotations
 import csv
 import io
 import json
+import logging
 import os
+import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -40,6 +42,8 @@ __all__ = [
     "read_rows",
     "write_run_files",
 ]
+
+log = logging.getLogger(__name__)
 
 SUMMARY_CSV = "summary.csv"
 SWEEP_JSON = "sweep.json"
@@ -130,63 +134,157 @@ def _divergence_text(summary: Mapping[str, Any]) -> str | None:
 
 
 class SummaryCsv:
-    """``summary.csv``, opened for appending one flushed row at a time.
+    """``summary.csv``, opened for appending one row at a time.
+
+    Each row is one line (no cell holds a raw line break), written with a single ``write``
+    and pushed to disk before the next run is recorded, so a crash can at worst cut the last
+    line, which the next reader drops with a warning.
 
     Args:
         path: The file.
         header: Its columns.
-        resume: Keep the rows already there (the header must match); otherwise the file
-            must not exist or be empty.
+        resume: Keep the rows already there (the header must match); rows of runs to run
+            again (:data:`RERUN_STATUSES`), torn and malformed lines are dropped, and the
+            file is rewritten without them in one step. Otherwise the file must not exist
+            or be empty.
+
+    Attributes:
+        rows: The rows kept from an earlier session, then each appended row.
+        rerun: Status -> number of rows dropped so that their runs run again.
 
     Raises:
-        ConfigError: The file exists without ``resume``, or its header differs.
+        ConfigError: The file exists without ``resume``, cannot be read or written, is not
+            text, or its header differs.
     """
 
     def __init__(self, path: Path, header: Sequence[str], resume: bool) -> None:
         self.path = path
         self.header = list(header)
         self.rows: list[dict[str, str]] = []
-        text = path.read_text() if path.exists() else ""
-        if text and not resume:
+        self.rerun: dict[str, int] = {}
+        text = _read_text(path) if path.exists() else ""
+        if text.strip().count("\n") and not resume:  # a header alone records no run
             raise ConfigError(
                 f"{path} already holds a sweep; pass --resume to continue it or choose "
                 "another --out"
             )
-        if text:
-            if not text.endswith("\n"):  # the last row was cut by a crash: drop it
-                text = text[: text.rfind("\n") + 1]
-                path.write_text(text)
-            reader = csv.DictReader(io.StringIO(text))
-            if reader.fieldnames != self.header:
-                raise ConfigError(
-                    f"{path} has other columns than this sweep; resume with the same "
-                    "arguments or choose another --out"
-                )
-            self.rows = list(reader)
-        self._file = path.open("a", newline="")
-        self._writer = csv.DictWriter(self._file, fieldnames=self.header)
-        if not text:
-            self._writer.writeheader()
-            self._flush()
+        rows = _parse(text, path, self.header) if text.strip() else []
+        self.rows = [r for r in rows if r["status"] not in RERUN_STATUSES]
+        for r in rows:
+            if r["status"] in RERUN_STATUSES:
+                self.rerun[r["status"]] = self.rerun.get(r["status"], 0) + 1
+        fresh = _line(self.header) + "".join(_line([r[c] for c in self.header]) for r in self.rows)
+        try:
+            if fresh != text:  # drop torn lines and rows to rerun, in one step
+                _atomic_text(path, fresh)
+            self._fd = os.open(path, os.O_WRONLY | os.O_APPEND)
+        except OSError as exc:
+            raise ConfigError(f"cannot write {path}: {exc.strerror or exc}") from None
 
     @property
     def done_ids(self) -> set[str]:
-        """Run ids already in the file."""
+        """Run ids that have a row (and do not run again)."""
         return {r["run_id"] for r in self.rows}
 
     def append(self, row: Mapping[str, str]) -> None:
-        """Write one row and push it to disk."""
-        self._writer.writerow(row)
-        self._flush()
-        self.rows.append(dict(row))
-
-    def _flush(self) -> None:
-        self._file.flush()
-        os.fsync(self._file.fileno())
+        """Write one row (one line, one ``write``) and push it to disk."""
+        data = _line([row.get(c, "") for c in self.header]).encode()
+        while data:
+            data = data[os.write(self._fd, data) :]
+        os.fsync(self._fd)
+        self.rows.append({c: row.get(c, "") for c in self.header})
 
     def close(self) -> None:
         """Close the file."""
-        self._file.close()
+        os.close(self._fd)
+
+
+#: Statuses whose rows ``--resume`` drops so that their runs run again.
+RERUN_STATUSES: tuple[str, ...] = ("failed", "crashed")
+
+_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f]")
+
+
+def _flat(text: str) -> str:
+    r"""``text`` on one line: line breaks as ``\n``, other control characters as ``\xNN``."""
+    text = text.replace("\r\n", "\\n").replace("\n", "\\n").replace("\r", "\\n")
+    return _CONTROL.sub(lambda m: f"\\x{ord(m.group()):02x}", text)
+
+
+def _line(cells: Sequence[str]) -> str:
+    """One CSV line (ending in a newline) of ``cells``, none of which holds a line break."""
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow([_flat(c) for c in cells])
+    return buf.getvalue()
+
+
+def _read_text(path: Path) -> str:
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"cannot read {path}: {exc.strerror or exc}") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError(
+            f"{path} is not a summary.csv written by tdefx-sweep (not UTF-8 text); move it "
+            "away or choose another --out"
+        ) from None
+
+
+def _parse(text: str, path: Path, header: Sequence[str] | None) -> list[dict[str, str]]:
+    """The rows of a ``summary.csv`` text, one per line.
+
+    Torn or malformed lines are dropped with a warning (their runs count as not done); of two
+    rows of one run id, the later wins.
+
+    Args:
+        text: The file's content.
+        path: The file (for messages).
+        header: The columns it must have, or ``None`` to take them from its first line.
+
+    Raises:
+        ConfigError: The header is not ``header``.
+    """
+    lines = text.split("\n")
+    if lines[-1]:
+        log.warning("%s: dropped its last line, cut by a crash: %.60r", path, lines[-1])
+    lines = lines[:-1]
+    if not lines:  # only a cut header: the file held no row yet
+        return []
+    found = _cells(lines[0])
+    if header is not None and found != list(header):
+        raise ConfigError(
+            f"{path} has other columns than this sweep; resume with the same arguments or "
+            "choose another --out"
+        )
+    columns_ = list(header) if header is not None else (found or [])
+    rows: dict[str, dict[str, str]] = {}
+    for number, line in enumerate(lines[1:], start=2):
+        cells = _cells(line)
+        if cells is None or len(cells) != len(columns_) or not cells[0]:
+            log.warning(
+                "%s: dropped line %d, torn or malformed (%s cells, %d expected); its run "
+                "counts as not done",
+                path,
+                number,
+                "unreadable" if cells is None else len(cells),
+                len(columns_),
+            )
+            continue
+        row = dict(zip(columns_, cells, strict=True))
+        rows.pop(row["run_id"], None)
+        rows[row["run_id"]] = row
+    return list(rows.values())
+
+
+def _cells(line: str) -> list[str] | None:
+    """The cells of one CSV line, or ``None`` if it is not a complete line of CSV."""
+    try:
+        parsed = list(csv.reader([line], strict=True))
+    except csv.Error:
+        return None
+    return parsed[0] if len(parsed) == 1 else None
 
 
 def _atomic_text(path: Path, text: str) -> None:
@@ -234,10 +332,68 @@ def write_run_files(
 
 
 def read_rows(directory: str | Path) -> list[dict[str, str]]:
-    """The rows of ``directory/summary.csv`` as dicts of text (empty cell = no value)."""
+    """The rows of ``directory/summary.csv`` as dicts of text (empty cell = no value).
+
+    A line cut by a crash, or otherwise not a row, is left out with a warning.
+
+    Raises:
+        ConfigError: The file cannot be read or is not text.
+    """
     path = Path(directory) / SUMMARY_CSV
+    return _parse(_read_text(path), path, None)
+
+
+def rows_to_rerun(directory: str | Path) -> dict[str, int]:
+    """Status -> number of rows of ``directory/summary.csv`` that ``--resume`` runs again."""
+    path = Path(directory) / SUMMARY_CSV
+    if not path.is_file():
+        return {}
+    previous = log.disabled
+    log.disabled = True  # the sweep itself warns about torn lines when it opens the file
     try:
-        with path.open(newline="") as f:
-            return list(csv.DictReader(f))
-    except OSError as exc:
-        raise ConfigError(f"cannot read {path}: {exc.strerror or exc}") from None
+        rows = _parse(_read_text(path), path, None)
+    except ConfigError:
+        return {}
+    finally:
+        log.disabled = previous
+    counts: dict[str, int] = {}
+    for r in rows:
+        if r.get("status") in RERUN_STATUSES:
+            counts[r["status"]] = counts.get(r["status"], 0) + 1
+    return counts
+
+
+def check_resume(directory: Path, identity: Mapping[str, Any]) -> None:
+    """Check that the sweep in ``directory`` is the one described by ``identity``.
+
+    Raises:
+        ConfigError: ``sweep.json`` is missing beside a ``summary.csv`` with rows (nothing to
+            check the arguments against), is not a ``sweep.json`` of tdefx-sweep, or records
+            other arguments.
+    """
+    sweep_file = directory / SWEEP_JSON
+    table = directory / SUMMARY_CSV
+    if not sweep_file.exists():
+        if table.is_file() and len(_read_text(table).split("\n")) > 2:
+            raise ConfigError(
+                f"--resume: {directory} has a {SUMMARY_CSV} but no {SWEEP_JSON}, so its "
+                "arguments cannot be checked against these; move the folder away to start "
+                "again, or choose another --out"
+            )
+        return
+    try:
+        old = json.loads(_read_text(sweep_file)).get("identity")
+    except (json.JSONDecodeError, AttributeError, RecursionError):
+        old = None
+    if not isinstance(old, dict):
+        raise ConfigError(
+            f"--resume: {sweep_file} is not a {SWEEP_JSON} written by tdefx-sweep (damaged?); "
+            "move the folder away to start again, or choose another --out"
+        )
+    diff = [k for k in identity if old.get(k) != identity[k]]
+    if diff:
+        raise ConfigError(
+            f"--resume: {directory} holds a sweep with a different {diff[0]!r} "
+            f"({old.get(diff[0])!r} there, {identity[diff[0]]!r} now); give the same "
+            "arguments or another --out"
+        )

@@ -29,6 +29,7 @@ from .output import (
     SUMMARY_CSV,
     SWEEP_JSON,
     SummaryCsv,
+    check_resume,
     columns,
     outcome_row,
     write_json,
@@ -242,17 +243,8 @@ def run_sweep(
         raise ConfigError(f"cannot create --out {str(out)!r}: {exc.strerror or exc}") from None
     identity = plan.identity()
     sweep_file = out / SWEEP_JSON
-    if resume and sweep_file.exists():
-        import json
-
-        old = json.loads(sweep_file.read_text()).get("identity", {})
-        diff = [k for k in identity if old.get(k) != identity[k]]
-        if diff:
-            raise ConfigError(
-                f"--resume: {out} holds a sweep with a different {diff[0]!r} "
-                f"({old.get(diff[0])!r} there, {identity[diff[0]]!r} now); give the same "
-                "arguments or another --out"
-            )
+    if resume:
+        check_resume(out, identity)
     table = SummaryCsv(out / SUMMARY_CSV, plan.header, resume)
     from ..simulator import _versions
 

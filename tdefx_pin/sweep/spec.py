@@ -24,10 +24,13 @@ import numpy as np
 from ..exceptions import ConfigError
 from ..parameters import parse_value
 
-__all__ = ["Axis", "RunPoint", "expand", "parse_axis", "run_seed"]
+__all__ = ["MAX_RUNS", "Axis", "RunPoint", "expand", "parse_axis", "run_seed"]
 
 GRID_KINDS = ("linspace", "logspace")
 RANDOM_KINDS = ("uniform", "loguniform")
+
+#: The most runs one sweep may have (planning validates each run: about 0.5 ms a run).
+MAX_RUNS = 100_000
 
 
 @dataclass(frozen=True)
@@ -152,8 +155,13 @@ def parse_axis(text: str) -> Axis:
         if kind in RANDOM_KINDS:
             return Axis(keys=(key,), distribution=kind, low=lo, high=hi, text=text)
         n = _number(parts[2], what)
-        if n != int(n) or n < 2:
+        if not math.isfinite(n) or n != int(n) or n < 2:
             raise ConfigError(f"{what}: the number of points must be an integer >= 2, got {n:g}")
+        if n > MAX_RUNS:
+            raise ConfigError(
+                f"{what}: {n:.0f} points is more than a sweep may have ({MAX_RUNS} runs); "
+                "use fewer points"
+            )
         grid = np.linspace(lo, hi, int(n)) if kind == "linspace" else np.geomspace(lo, hi, int(n))
         values = tuple(float(v) for v in grid)
     else:
@@ -195,8 +203,16 @@ def expand(axes: Sequence[Axis], samples: int = 1, seed: int = 0) -> list[RunPoi
             seen.add(key)
     grid = [a for a in axes if not a.is_random]
     random_axes = [a for a in axes if a.is_random]
+    points = math.prod(len(a.values) for a in grid)
+    total = points * samples
+    if total > MAX_RUNS:
+        parts = [" x ".join(str(len(a.values)) for a in grid) + " grid points"] if grid else []
+        shape = " x ".join([*parts, *([f"{samples} samples"] if samples > 1 else [])])
+        raise ConfigError(
+            f"the sweep has {total} runs ({shape}); the limit is {MAX_RUNS} runs per sweep: "
+            "use fewer values or samples, or split it into several sweeps (e.g. by --seed)"
+        )
     combos = list(itertools.product(*(a.values for a in grid)))
-    total = len(combos) * samples
     width = max(4, len(str(total - 1)))
     runs: list[RunPoint] = []
     for index in range(total):

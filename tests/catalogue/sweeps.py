@@ -1,0 +1,186 @@
+"""Sweeps (tdefx-sweep): plan sizes, Dask addresses, damaged sweep folders, signals."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from . import PROGRAMS, TWO_LINK, Case, Outcome
+
+#: The test hook of tdefx_pin.sweep.backends (a run waits for ``<dir>/<run_id>.go``).
+HOLD_ENV = "TDEFX_SWEEP_TEST_HOLD"
+#: Bounded waits of the signal cases [s] (generous: the machine may be loaded).
+WAIT_S = 240.0
+#: How long processes may outlive the sweep they belonged to [s].
+GONE_S = 10.0
+
+
+def wait_for(what: str, ready: Callable[[], object], timeout: float = WAIT_S) -> object:
+    """Poll ``ready()`` until it returns something true; fail after ``timeout`` [s]."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = ready()
+        if value:
+            return value
+        time.sleep(0.05)
+    raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
+
+
+def started(hold: Path, run_id: str, exclude: set[int] = frozenset()) -> int | None:
+    """Pid of the process holding ``run_id`` at the test hook, if one has reached it."""
+    for path in hold.glob(f"{run_id}-*.started"):
+        pid = int(path.stem.rsplit("-", 1)[1])
+        if pid not in exclude:
+            return pid
+    return None
+
+
+def children(pid: int) -> set[int]:
+    """Pids of the live children of ``pid`` (Linux ``/proc``)."""
+    found = set()
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid and fields[0] != "Z":
+            found.add(int(stat.parent.name))
+    return found
+
+
+def alive(pid: int) -> bool:
+    """Whether ``pid`` is a live process (a zombie counts as gone)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def csv_rows(path: Path) -> list[dict[str, str]]:
+    """The complete rows of a summary.csv (without the package's reader)."""
+    if not path.exists():
+        return []
+    text = path.read_text()
+    return list(csv.DictReader(text[: text.rfind("\n") + 1].splitlines()))
+
+
+def held_sweep(tmp: Path, *extra: str, runs: str = "0.5,1,2") -> tuple[subprocess.Popen, Path]:
+    """Start ``tdefx-sweep`` with the test hook on: every run waits for its ``.go`` file."""
+    hold = tmp / "hold"
+    hold.mkdir(exist_ok=True)
+    argv = [*PROGRAMS["tdefx-sweep"], str(TWO_LINK), "--vary", f"initial_error_scale={runs}",
+            "--duration", "0.02", "--out", str(tmp / "o"), *extra]  # fmt: skip
+    env = {**os.environ, HOLD_ENV: str(hold), "COLUMNS": "200"}
+    proc = subprocess.Popen(
+        argv, cwd=tmp, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    return proc, hold
+
+
+def _signal_driver(sig: signal.Signals) -> Callable[[Case, Path], Outcome]:
+    """Let r0000 finish, hold r0001 and r0002 on both workers, then send ``sig`` to the sweep."""
+
+    def drive(case: Case, tmp: Path) -> Outcome:
+        start = time.perf_counter()
+        proc, hold = held_sweep(tmp, "--workers", "2")
+        try:
+            (hold / "r0000.go").touch()
+            wait_for("r0000's row", lambda: len(csv_rows(tmp / "o" / "summary.csv")) == 1)
+            pids = [
+                wait_for(f"{r} to start", lambda r=r: started(hold, r)) for r in ("r0001", "r0002")
+            ]
+            family = children(proc.pid) | set(pids)  # the workers and multiprocessing's helper
+            (tmp / "pids.json").write_text(json.dumps(sorted(family)))
+            proc.send_signal(sig)
+            out, err = proc.communicate(timeout=WAIT_S)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate()
+        return Outcome(proc.returncode, out, err, time.perf_counter() - start)
+
+    return drive
+
+
+def _nothing_left(tmp: Path) -> None:
+    """Every process of the stopped sweep is gone within :data:`GONE_S`; r0000's row is kept."""
+    family = json.loads((tmp / "pids.json").read_text())
+    assert len(family) >= 2, f"expected the two workers among {family}"
+    deadline = time.monotonic() + GONE_S
+    while time.monotonic() < deadline and any(alive(p) for p in family):
+        time.sleep(0.05)
+    left = [p for p in family if alive(p)]
+    try:
+        assert not left, f"processes {left} outlived the sweep by {GONE_S:.0f} s"
+    finally:
+        for p in left:
+            os.kill(p, signal.SIGKILL)
+    rows = csv_rows(tmp / "o" / "summary.csv")
+    assert [(r["run_id"], r["status"]) for r in rows] == [("r0000", "ok")], rows
+
+
+def _csv_with_a_row() -> bytes:
+    """A summary.csv with one row (not of any sweep these cases plan)."""
+    return b"run_id,status,seed,initial_error_scale\nr0000,ok,1,0.5\n"
+
+
+SIGNAL_CASE = Case(
+    id="sweep-sigterm",
+    what="SIGTERM to tdefx-sweep while both pool workers run (one run already recorded)",
+    program="tdefx-sweep",
+    exit=3,
+    message="terminated (SIGTERM)",
+    kept="every finished row; the workers and multiprocessing's helper exit with the sweep",
+    driver=_signal_driver(signal.SIGTERM),
+    check=_nothing_left,
+    timeout=WAIT_S,
+)
+
+
+def _sweep(id: str, what: str, args: tuple[str, ...], message: str, **kw) -> Case:
+    return Case(
+        id=f"sweep-{id}", what=what, program="tdefx-sweep", message=message,
+        args=("{two_link}", "--duration", "0.02", "--out", "{tmp}/o", *args), **kw,
+    )  # fmt: skip
+
+
+CASES = [
+    _sweep("too-many-runs", "--samples 100000000 --dry-run (hung building 1e8 runs)",
+           ("--samples", "100000000", "--dry-run"),
+           "the sweep has 100000000 runs (100000000 samples); the limit is 100000"),
+    _sweep("grid-too-large", "two 1000-point linspace axes (1e6 runs)",
+           ("--vary", "alpha=linspace:0.1:0.9:1000", "--vary", "mu1=linspace:0.5:0.9:1000",
+            "--dry-run"), "1000 x 1000 grid points); the limit is 100000"),
+    _sweep("linspace-huge", "--vary alpha=linspace:0.1:0.9:1e9 (8 GB of values)",
+           ("--vary", "alpha=linspace:0.1:0.9:1e9", "--dry-run"),
+           "1000000000 points is more than a sweep may have"),
+    _sweep("scheduler-not-url", "--backend dask --scheduler notaurl",
+           ("--backend", "dask", "--scheduler", "notaurl"),
+           "cannot connect to the Dask scheduler 'notaurl': missing port number"),
+    _sweep("resume-no-sweep-json",
+           "--resume (and another --duration) on a summary.csv with rows but no sweep.json",
+           ("--resume",), "has a summary.csv but no sweep.json",
+           files={"o/summary.csv": _csv_with_a_row()}, kept="the folder is left as it was"),
+    _sweep("resume-corrupt-sweep-json", "--resume with sweep.json cut short",
+           ("--resume",), "is not a sweep.json written by tdefx-sweep",
+           files={"o/sweep.json": b'{"identity": {"robot": "/x',
+                  "o/summary.csv": _csv_with_a_row()},
+           kept="the folder is left as it was"),
+    _sweep("resume-sweep-json-list", "--resume with sweep.json holding a JSON list",
+           ("--resume",), "is not a sweep.json written by tdefx-sweep",
+           files={"o/sweep.json": b"[1, 2]"}, kept="the folder is left as it was"),
+    _sweep("resume-binary-summary-csv", "--resume with summary.csv holding binary bytes",
+           ("--resume",), "summary.csv is not a summary.csv written by tdefx-sweep (not UTF-8",
+           files={"o/summary.csv": b"\xff\xfe\x00\x81garbage\n\x00\n"},
+           kept="the folder is left as it was"),
+    _sweep("summary-csv-is-dir", "summary.csv is a directory", ("--resume",),
+           "cannot read", files={"o/summary.csv/x": b""}),
+    SIGNAL_CASE,
+]  # fmt: skip
