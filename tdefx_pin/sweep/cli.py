@@ -42,6 +42,24 @@ class _Terminated(KeyboardInterrupt):
     """SIGTERM: stop the sweep as Ctrl-C does (rows kept, workers ended, exit 3)."""
 
 
+class _NoForeignTracebacks(logging.Filter):
+    """Keep the message but not the traceback of other libraries' log records.
+
+    E.g. the Dask client's reconnection attempts when the scheduler is gone; ``--debug``
+    shows them.
+    """
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if not record.name.startswith("tdefx_pin"):
+            record.exc_info = None
+            record.exc_text = None
+            record.stack_info = None
+        return True
+
+
+_NO_FOREIGN_TRACEBACKS = _NoForeignTracebacks()
+
+
 def _on_sigterm(signum: int, frame: Any) -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM ends the process at once
     raise _Terminated
@@ -284,6 +302,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         # dask.distributed sets INFO on its own loggers: filter at the handler instead.
         for handler in logging.getLogger().handlers:
             handler.setLevel(logging.WARNING)
+            handler.addFilter(_NO_FOREIGN_TRACEBACKS)
     try:
         return _run(args)
     except TdefxError as exc:
@@ -292,6 +311,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"tdefx-sweep: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     finally:
+        for handler in logging.getLogger().handlers:
+            handler.removeFilter(_NO_FOREIGN_TRACEBACKS)
         for lg, level in zip(shown, previous_levels, strict=True):
             lg.setLevel(level)  # main() may be called in-process (tests)
 

@@ -1,8 +1,13 @@
 """A sweep's files: ``summary.csv``, ``sweep.json`` and ``runs/<id>/``.
 
-``summary.csv`` has one row per run, appended (and flushed) as runs finish; ``sweep.json``
-records what was swept, to check a ``--resume`` against; ``runs/<id>/summary.json`` is the
-run's full summary (``timeseries.npz`` too with ``--keep-series``).
+``summary.csv`` has one row per run, appended (and flushed) as runs finish, one line per row
+(a line break inside a text is written as a backslash and ``n``), so a crash can only cut the
+last line, which readers drop with a warning; ``sweep.json`` records what was swept, to check
+a ``--resume`` against; ``runs/<id>/summary.json`` is the run's full summary
+(``timeseries.npz`` too with ``--keep-series``).
+
+``status`` is ``ok``, ``diverged``, ``failed`` (the run raised) or ``crashed`` (its worker
+process died each time it started); ``--resume`` runs the last two again.
 
 ``summary.csv`` columns: ``run_id``, ``status``, ``seed``, the varied settings, then metrics.
 A per-joint metric ``m`` gives a column ``m`` (the worst joint: the max over joints, empty if
@@ -232,7 +237,9 @@ def _read_text(path: Path) -> str:
         ) from None
 
 
-def _parse(text: str, path: Path, header: Sequence[str] | None) -> list[dict[str, str]]:
+def _parse(
+    text: str, path: Path, header: Sequence[str] | None, warn: bool = True
+) -> list[dict[str, str]]:
     """The rows of a ``summary.csv`` text, one per line.
 
     Torn or malformed lines are dropped with a warning (their runs count as not done); of two
@@ -242,12 +249,13 @@ def _parse(text: str, path: Path, header: Sequence[str] | None) -> list[dict[str
         text: The file's content.
         path: The file (for messages).
         header: The columns it must have, or ``None`` to take them from its first line.
+        warn: Log a warning for each dropped line.
 
     Raises:
         ConfigError: The header is not ``header``.
     """
     lines = text.split("\n")
-    if lines[-1]:
+    if lines[-1] and warn:
         log.warning("%s: dropped its last line, cut by a crash: %.60r", path, lines[-1])
     lines = lines[:-1]
     if not lines:  # only a cut header: the file held no row yet
@@ -263,6 +271,8 @@ def _parse(text: str, path: Path, header: Sequence[str] | None) -> list[dict[str
     for number, line in enumerate(lines[1:], start=2):
         cells = _cells(line)
         if cells is None or len(cells) != len(columns_) or not cells[0]:
+            if not warn:
+                continue
             log.warning(
                 "%s: dropped line %d, torn or malformed (%s cells, %d expected); its run "
                 "counts as not done",
@@ -311,6 +321,8 @@ def write_run_files(
     run_dir = directory / RUNS_DIR / outcome.run_id
     run_dir.mkdir(parents=True, exist_ok=True)
     sweep_info = {"run_id": outcome.run_id, "values": dict(values), "worker": outcome.worker}
+    if outcome.arrays is None:  # a rerun must not leave an earlier attempt's series beside it
+        (run_dir / "timeseries.npz").unlink(missing_ok=True)
     if outcome.summary is None:
         summary = {
             "status": outcome.status,
@@ -348,14 +360,10 @@ def rows_to_rerun(directory: str | Path) -> dict[str, int]:
     path = Path(directory) / SUMMARY_CSV
     if not path.is_file():
         return {}
-    previous = log.disabled
-    log.disabled = True  # the sweep itself warns about torn lines when it opens the file
-    try:
-        rows = _parse(_read_text(path), path, None)
+    try:  # quietly: the sweep itself warns about torn lines when it opens the file
+        rows = _parse(_read_text(path), path, None, warn=False)
     except ConfigError:
         return {}
-    finally:
-        log.disabled = previous
     counts: dict[str, int] = {}
     for r in rows:
         if r.get("status") in RERUN_STATUSES:
