@@ -15,7 +15,7 @@ import pytest
 
 import tdefx_pin.simulator
 from tdefx_pin.exceptions import ConfigError
-from tdefx_pin.sweep import SweepSpec, parse_axis, read_rows, run_sweep
+from tdefx_pin.sweep import SweepSpec, parse_axis, plan_sweep, read_rows, run_sweep
 from tdefx_pin.sweep.cli import main
 from tdefx_pin.sweep.output import TIMING_COLUMNS, SummaryCsv
 from tdefx_pin.sweep.worker import RunTask, run_task
@@ -241,11 +241,10 @@ def crash_on_r0001(task):
 
 
 def tiny_tasks(n):
-    return [
-        RunTask(f"r{i:04d}", str(TWO_LINK), "tdefxfsmc", "uncertain",
-                {"simulation": {"duration": 0.01}}, seed=i)
-        for i in range(n)
-    ]  # fmt: skip
+    """``n`` planned runs of 0.01 s (ids r0000, r0001, ...)."""
+    scales = ",".join(str(1.0 + i) for i in range(n))
+    axes = [parse_axis(f"initial_error_scale={scales}")]
+    return plan_sweep(SweepSpec(str(TWO_LINK), axes, simulation={"duration": 0.01})).tasks
 
 
 @pytest.mark.slow

@@ -78,6 +78,8 @@ HOLD_ENV = "TDEFX_SWEEP_TEST_HOLD"
 #: Seconds a stopped pool waits for its workers to exit before killing them.
 STOP_WAIT_S = 5.0
 
+_GONE = object()  # what _collect returns for a worker whose pipe closed
+
 
 class BackendLostError(RuntimeError):
     """The backend itself failed (e.g. the Dask scheduler is gone).
@@ -278,19 +280,23 @@ class ProcessBackend(Backend):
             )
             for worker in busy:
                 outcome = self._collect(worker)
-                if outcome is not None:
+                if isinstance(outcome, RunOutcome):
                     yield outcome
-                elif not worker.process.is_alive():
+                elif outcome is _GONE or not worker.process.is_alive():
                     yield from self._lost(worker, queue, attempts)
 
-    def _collect(self, worker: _Worker) -> RunOutcome | None:
-        """The outcome ``worker`` has sent, if any (its task is then done)."""
+    def _collect(self, worker: _Worker) -> RunOutcome | object | None:
+        """What ``worker`` has sent: its outcome (its task is then done).
+
+        ``None`` if it has sent nothing yet, or ``_GONE`` if its pipe is closed (it died).
+        """
         try:
             if not worker.conn.poll():
                 return None
             outcome: RunOutcome = worker.conn.recv()
         except (EOFError, OSError):
-            return None
+            worker.process.join(STOP_WAIT_S)  # let its exit code arrive
+            return _GONE
         worker.task = None
         return outcome
 
