@@ -11,7 +11,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from . import PROGRAMS, TWO_LINK, Case, Outcome
+from . import PROGRAMS, TWO_LINK, Case, Outcome, run_command
 
 #: The test hook of tdefx_pin.sweep.backends (a run waits for ``<dir>/<run_id>.go``).
 HOLD_ENV = "TDEFX_SWEEP_TEST_HOLD"
@@ -126,6 +126,27 @@ def _nothing_left(tmp: Path) -> None:
     assert [(r["run_id"], r["status"]) for r in rows] == [("r0000", "ok")], rows
 
 
+_TINY = ("{two_link}", "--vary", "initial_error_scale=0.5,1,2", "--duration", "0.02",
+         "--backend", "serial", "--out", "{tmp}/o")  # fmt: skip
+
+
+def _torn_then_resume(case: Case, tmp: Path) -> Outcome:
+    """Run a sweep, cut its last row in the middle (as a crash would), then ``--resume``."""
+    first = run_command(Case(id="", what="", program="tdefx-sweep", args=_TINY), tmp)
+    assert first.returncode == 0, first.stderr
+    table = tmp / "o" / "summary.csv"
+    text = table.read_text()
+    table.write_text(text[: text.rfind(",", 0, len(text) - 1)])  # r0002's row, cut short
+    return run_command(case, tmp)
+
+
+def _all_three_ok(tmp: Path) -> None:
+    rows = csv_rows(tmp / "o" / "summary.csv")
+    assert sorted((r["run_id"], r["status"]) for r in rows) == [
+        ("r0000", "ok"), ("r0001", "ok"), ("r0002", "ok")
+    ], rows  # fmt: skip
+
+
 def _csv_with_a_row() -> bytes:
     """A summary.csv with one row (not of any sweep these cases plan)."""
     return b"run_id,status,seed,initial_error_scale\nr0000,ok,1,0.5\n"
@@ -182,5 +203,10 @@ CASES = [
            kept="the folder is left as it was"),
     _sweep("summary-csv-is-dir", "summary.csv is a directory", ("--resume",),
            "cannot read", files={"o/summary.csv/x": b""}),
+    Case(id="sweep-resume-torn-row", program="tdefx-sweep",
+         what="--resume of a sweep whose summary.csv ends in a row cut by a crash",
+         args=(*_TINY, "--resume"), exit=0, message="dropped its last line, cut by a crash",
+         kept="the complete rows; the cut run runs again", driver=_torn_then_resume,
+         check=_all_three_ok),
     SIGNAL_CASE,
 ]  # fmt: skip
