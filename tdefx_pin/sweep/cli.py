@@ -162,7 +162,11 @@ def get_argument_parser() -> argparse.ArgumentParser:
         help="address of a running Dask scheduler (--backend dask)",
     )
     p.add_argument("--out", type=Path, required=True, help="output directory")
-    p.add_argument("--resume", action="store_true", help="run only what DIR/summary.csv lacks")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="run what DIR/summary.csv lacks, and its failed and crashed runs again",
+    )
     p.add_argument("--keep-series", action="store_true", help="also write runs/<id>/timeseries.npz")
     p.add_argument("--dry-run", action="store_true", help="list the runs and exit")
     p.add_argument("--quiet", action="store_true", help="print only errors")
