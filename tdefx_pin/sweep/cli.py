@@ -26,7 +26,7 @@ from ..overrides import parse_assignment
 from ..scenarios import SCENARIOS
 from ..toml_files import read_toml
 from .backends import BACKENDS, BackendLostError, default_workers
-from .output import RERUN_STATUSES, SUMMARY_CSV, rows_to_rerun
+from .output import RERUN_STATUSES, SUMMARY_CSV, check_resume, rows_to_rerun
 from .runner import SweepReport, SweepSpec, plan_sweep, run_sweep
 from .spec import parse_axis
 
@@ -252,8 +252,10 @@ def _run(args: argparse.Namespace) -> int:
             print(f"{run.run_id} seed={run.seed} {values}")
         print(f"{len(plan.runs)} runs")
         return EXIT_OK
-    if args.resume and not args.quiet:
-        _print_resume(args.out)
+    if args.resume:
+        check_resume(args.out, plan.identity())  # before saying what it will run again
+        if not args.quiet:
+            _print_resume(args.out)
     progress = _ProgressBar() if sys.stdout.isatty() and not args.quiet else None
     start = time.perf_counter()
     try:
