@@ -5,10 +5,7 @@ from __future__ import annotations
 import json
 import os
 import signal
-import subprocess
 import sys
-import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,17 +17,6 @@ from tdefx_pin.sweep.cli import main
 from tdefx_pin.sweep.output import TIMING_COLUMNS, SummaryCsv
 from tdefx_pin.sweep.worker import RunTask, run_task
 
-from .catalogue.sweeps import (
-    GONE_S,
-    HOLD_ENV,
-    WAIT_S,
-    alive,
-    children,
-    csv_rows,
-    held_sweep,
-    started,
-    wait_for,
-)
 from .conftest import TWO_LINK
 
 SHORT = {"duration": 0.05, "log_every": 5}
@@ -233,7 +219,6 @@ def test_missing_dask_names_the_install_command(monkeypatch, tmp_path, capsys):
 
 def crash_on_r0001(task):
     """Runs in a pool worker: kills the process for one run (like a segfault would)."""
-    import os
 
     if task.run_id == "r0001":
         os._exit(1)
@@ -259,130 +244,6 @@ def test_a_run_that_kills_its_worker_each_time_is_crashed_and_the_rest_go_on(cap
     assert f"died each of the {ATTEMPTS} times" in crashed.error and "exit 1" in crashed.error
     assert all(outcomes[r].status == "ok" for r in ("r0000", "r0002", "r0003"))
     assert "running it again" in caplog.text  # the first death was retried
-
-
-def finish(proc):
-    """Wait for a sweep started by held_sweep (kill it if a test gave up on it)."""
-    try:
-        return proc.communicate(timeout=WAIT_S)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
-
-
-@pytest.mark.slow
-def test_a_killed_pool_worker_costs_only_its_run_which_runs_again(tmp_path):
-    """The pool broke on a killed worker: both runs in flight became 'failed' rows."""
-    proc, hold = held_sweep(tmp_path, "--workers", "2")
-    try:
-        first = {
-            r: wait_for(f"{r} to start", lambda r=r: started(hold, r)) for r in ("r0000", "r0001")
-        }
-        os.kill(first["r0001"], signal.SIGKILL)
-        again = wait_for("r0001 to start again",
-                         lambda: started(hold, "r0001", exclude={first["r0001"]}))  # fmt: skip
-        (hold / "all.go").touch()
-    finally:
-        out, err = finish(proc)
-    assert proc.returncode == 0, err
-    assert "3 runs: 3 ok" in out and "running it again" in err and "Traceback" not in err
-    rows = {r["run_id"]: r for r in read_rows(tmp_path / "o")}
-    assert {k: r["status"] for k, r in rows.items()} == dict.fromkeys(
-        ("r0000", "r0001", "r0002"), "ok"
-    )
-    assert rows["r0000"]["worker"].endswith(f":{first['r0000']}")  # untouched by the kill
-    assert rows["r0001"]["worker"].endswith(f":{again}")
-
-
-@pytest.mark.slow
-@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
-def test_sigkill_of_the_sweep_ends_its_workers_and_their_helper(tmp_path):
-    """Killed with SIGKILL, the sweep left its ~275 MB workers running for over a minute."""
-    proc, hold = held_sweep(tmp_path, "--workers", "2")
-    try:
-        workers = {
-            wait_for(f"{r} to start", lambda r=r: started(hold, r)) for r in ("r0000", "r0001")
-        }
-        family = children(proc.pid)
-        assert workers <= family and len(family) >= 3, family  # + the resource tracker
-        proc.kill()
-    finally:
-        finish(proc)
-    deadline = time.monotonic() + GONE_S
-    while time.monotonic() < deadline and any(alive(p) for p in family):
-        time.sleep(0.05)
-    left = [p for p in family if alive(p)]
-    for p in left:
-        os.kill(p, signal.SIGKILL)
-    assert not left, f"{left} outlived the killed sweep by {GONE_S} s"
-
-
-@pytest.mark.slow
-def test_a_killed_dask_worker_is_replaced_and_its_run_reruns(tmp_path):
-    pytest.importorskip("distributed")
-    proc, hold = held_sweep(tmp_path, "--backend", "dask", "--workers", "2")
-    try:
-        victim = wait_for("r0001 to start", lambda: started(hold, "r0001"))
-        os.kill(victim, signal.SIGKILL)
-        wait_for("r0001 to start again", lambda: started(hold, "r0001", exclude={victim}))
-        (hold / "all.go").touch()
-    finally:
-        _out, err = finish(proc)
-    assert proc.returncode == 0, err
-    assert [r["status"] for r in read_rows(tmp_path / "o")] == ["ok"] * 3, err
-
-
-def dask_cli(*args, env):
-    return subprocess.Popen(
-        [sys.executable, "-m", f"distributed.cli.dask_{args[0]}", *args[1:]],
-        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-    )  # fmt: skip
-
-
-@pytest.mark.slow
-def test_losing_the_dask_scheduler_stops_the_sweep_and_resume_finishes_it(tmp_path):
-    """A killed scheduler gave exit 0 and 'failed' rows that --resume never reran."""
-    pytest.importorskip("distributed")
-    hold = tmp_path / "hold"
-    hold.mkdir()
-    env = {**os.environ, HOLD_ENV: str(hold)}
-    scheduler = dask_cli("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                         "--scheduler-file", str(tmp_path / "s.json"), env=env)  # fmt: skip
-    worker = None
-    try:
-        wait_for("the scheduler", lambda: (tmp_path / "s.json").exists())
-        address = wait_for(
-            "its address",
-            lambda: json.loads((tmp_path / "s.json").read_text() or "{}").get("address"),
-        )
-        worker = dask_cli("worker", address, "--nworkers", "1", "--nthreads", "1",
-                          "--no-dashboard", env=env)  # fmt: skip
-        proc, _ = held_sweep(tmp_path, "--backend", "dask", "--scheduler", address)
-        try:
-            (hold / "r0000.go").touch()
-            wait_for("r0000's row", lambda: len(csv_rows(tmp_path / "o" / "summary.csv")) == 1)
-            wait_for("r0001 to start", lambda: started(hold, "r0001"))
-            scheduler.kill()
-        finally:
-            _out, err = finish(proc)
-    finally:
-        for p in (scheduler, worker):
-            if p is not None:
-                p.kill()
-                p.wait()
-    assert proc.returncode == 3, err
-    assert "lost the Dask scheduler after 1 of 3 runs" in err and "--resume" in err
-    assert "Traceback" not in err
-    assert [(r["run_id"], r["status"]) for r in read_rows(tmp_path / "o")] == [("r0000", "ok")]
-    (hold / "all.go").touch()
-    argv = [str(TWO_LINK), "--vary", "initial_error_scale=0.5,1,2", "--duration", "0.02",
-            "--out", str(tmp_path / "o"), "--backend", "serial", "--resume"]  # fmt: skip
-    assert main(argv) == 0
-    rows = read_rows(tmp_path / "o")
-    assert sorted((r["run_id"], r["status"]) for r in rows) == [
-        ("r0000", "ok"), ("r0001", "ok"), ("r0002", "ok")
-    ]  # fmt: skip
 
 
 HEADER = ["run_id", "status", "seed", "error"]

@@ -126,6 +126,98 @@ def _nothing_left(tmp: Path) -> None:
     assert [(r["run_id"], r["status"]) for r in rows] == [("r0000", "ok")], rows
 
 
+def _finish(proc: subprocess.Popen, start: float) -> Outcome:
+    """Wait for a held sweep (kill it if the driver gave up on it) and return its outcome."""
+    try:
+        out, err = proc.communicate(timeout=WAIT_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            out, err = proc.communicate()
+    return Outcome(proc.returncode, out, err, time.perf_counter() - start)
+
+
+def _worker_kill_driver(*extra: str) -> Callable[[Case, Path], Outcome]:
+    """SIGKILL the worker process running r0001 while r0000 runs beside it, then let all go."""
+
+    def drive(case: Case, tmp: Path) -> Outcome:
+        start = time.perf_counter()
+        proc, hold = held_sweep(tmp, "--workers", "2", *extra)
+        try:
+            wait_for("r0000 to start", lambda: started(hold, "r0000"))
+            victim = wait_for("r0001 to start", lambda: started(hold, "r0001"))
+            os.kill(victim, signal.SIGKILL)
+            again = wait_for("r0001 to start again", lambda: started(hold, "r0001", {victim}))
+            (tmp / "pids.json").write_text(json.dumps({"victim": victim, "again": again}))
+            (hold / "all.go").touch()
+        except BaseException:
+            proc.kill()
+            raise
+        return _finish(proc, start)
+
+    return drive
+
+
+def _rerun_on_a_new_worker(tmp: Path) -> None:
+    """Every run is ok; r0001's row comes from the worker that ran it again."""
+    pids = json.loads((tmp / "pids.json").read_text())
+    rows = {r["run_id"]: r for r in csv_rows(tmp / "o" / "summary.csv")}
+    assert {k: r["status"] for k, r in rows.items()} == dict.fromkeys(
+        ("r0000", "r0001", "r0002"), "ok"
+    ), rows
+    assert rows["r0001"]["worker"].endswith(f":{pids['again']}"), rows["r0001"]["worker"]
+
+
+def _dask(*args: str, env: dict[str, str]) -> subprocess.Popen:
+    return subprocess.Popen(
+        [PROGRAMS["tdefx-sweep"][0], "-m", f"distributed.cli.dask_{args[0]}", *args[1:]],
+        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+
+
+def _scheduler_kill_driver(case: Case, tmp: Path) -> Outcome:
+    """SIGKILL the Dask scheduler (a process of its own) when r0000 is done and r0001 runs."""
+    start = time.perf_counter()
+    hold = tmp / "hold"
+    hold.mkdir()
+    env = {**os.environ, HOLD_ENV: str(hold)}
+    info = tmp / "scheduler.json"
+    procs = [_dask("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                   "--scheduler-file", str(info), env=env)]  # fmt: skip
+    try:
+        address = wait_for("the scheduler's address", lambda: info.exists()
+                           and json.loads(info.read_text() or "{}").get("address"))  # fmt: skip
+        procs.append(_dask("worker", str(address), "--nworkers", "1", "--nthreads", "1",
+                           "--no-dashboard", env=env))  # fmt: skip
+        proc, _ = held_sweep(tmp, "--backend", "dask", "--scheduler", str(address))
+        try:
+            (hold / "r0000.go").touch()
+            wait_for("r0000's row", lambda: len(csv_rows(tmp / "o" / "summary.csv")) == 1)
+            wait_for("r0001 to start", lambda: started(hold, "r0001"))
+            procs[0].kill()
+        except BaseException:
+            proc.kill()
+            raise
+        return _finish(proc, start)
+    finally:
+        for p in procs:
+            p.kill()
+            p.wait()
+
+
+def _left_for_resume(tmp: Path) -> None:
+    """Only the finished run has a row (no 'failed' rows); --resume then finishes the sweep."""
+    rows = csv_rows(tmp / "o" / "summary.csv")
+    assert [(r["run_id"], r["status"]) for r in rows] == [("r0000", "ok")], rows
+    (tmp / "hold" / "all.go").touch()
+    argv = [*PROGRAMS["tdefx-sweep"], str(TWO_LINK), "--vary", "initial_error_scale=0.5,1,2",
+            "--duration", "0.02", "--out", str(tmp / "o"), "--backend", "serial",
+            "--resume"]  # fmt: skip
+    proc = subprocess.run(argv, capture_output=True, text=True, timeout=WAIT_S, check=False)
+    assert proc.returncode == 0 and "3 runs (1 already done): 2 ok" in proc.stdout, proc.stderr
+    _all_three_ok(tmp)
+
+
 _TINY = ("{two_link}", "--vary", "initial_error_scale=0.5,1,2", "--duration", "0.02",
          "--backend", "serial", "--out", "{tmp}/o")  # fmt: skip
 
@@ -209,4 +301,24 @@ CASES = [
          kept="the complete rows; the cut run runs again", driver=_torn_then_resume,
          check=_all_three_ok),
     SIGNAL_CASE,
+    Case(id="sweep-sigkill", program="tdefx-sweep",
+         what="SIGKILL of tdefx-sweep while both pool workers run (one run already recorded)",
+         exit=-9, kept="every finished row; the workers and multiprocessing's helper exit "
+         "with the sweep", driver=_signal_driver(signal.SIGKILL), check=_nothing_left,
+         timeout=WAIT_S),
+    Case(id="sweep-killed-pool-worker", program="tdefx-sweep",
+         what="SIGKILL of the pool worker running one run while another runs beside it",
+         exit=0, message="died (killed by signal 9); running it again",
+         kept="every row ok: only that run is run again, on a new worker",
+         driver=_worker_kill_driver(), check=_rerun_on_a_new_worker, timeout=WAIT_S),
+    Case(id="sweep-killed-dask-worker", program="tdefx-sweep",
+         what="SIGKILL of the local Dask cluster's worker running one run (--backend dask)",
+         exit=0, kept="every row ok: Dask starts a new worker and runs that run again",
+         driver=_worker_kill_driver("--backend", "dask"), check=_rerun_on_a_new_worker,
+         timeout=WAIT_S),
+    Case(id="sweep-dask-scheduler-lost", program="tdefx-sweep",
+         what="SIGKILL of the Dask scheduler (--scheduler) mid-sweep",
+         exit=3, message="lost the Dask scheduler after 1 of 3 runs",
+         kept="the finished rows, no 'failed' row for the lost runs; --resume finishes",
+         driver=_scheduler_kill_driver, check=_left_for_resume, timeout=WAIT_S),
 ]  # fmt: skip
