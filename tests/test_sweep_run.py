@@ -12,6 +12,7 @@ import pytest
 
 import tdefx_pin.simulator
 from tdefx_pin.exceptions import ConfigError
+from tdefx_pin.spec import resolve_spec
 from tdefx_pin.sweep import SweepSpec, parse_axis, plan_sweep, read_rows, run_sweep
 from tdefx_pin.sweep.cli import main
 from tdefx_pin.sweep.output import TIMING_COLUMNS, SummaryCsv
@@ -152,7 +153,9 @@ def test_failed_and_diverged_runs_are_rows(tmp_path, monkeypatch):
 
 
 def test_worker_never_raises():
-    task = RunTask("r9", "/nonexistent/arm.urdf", "tdefxfsmc", "uncertain", {}, seed=1)
+    data = resolve_spec(str(TWO_LINK), flags={"duration": 0.01}).to_dict()
+    data["robot"]["source"] = "/nonexistent/arm.urdf"
+    task = RunTask("r9", data)
     outcome = run_task(task)
     assert outcome.status == "failed" and "does not exist" in outcome.error
 
