@@ -1,7 +1,9 @@
 """``tdefx-sim``: run a controller on a robot and report how well it tracked and estimated.
 
 Exit codes: 0 success, 2 bad input (one line on stderr, no traceback; ``--debug`` shows it),
-3 the run diverged or was interrupted (partial results are still written with ``--out``).
+3 the run diverged, was interrupted or its controller failed (raised in ``compute()`` or broke
+its output contract; ``--debug`` shows the controller's traceback); partial results are still
+written with ``--out``.
 """
 
 from __future__ import annotations

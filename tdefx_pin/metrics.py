@@ -1,10 +1,15 @@
-"""Metrics of a run (SPEC §8), computed from the logged rows and per-step accumulators.
+"""Metrics of a run (SPEC §8), accumulated over every control step, independent of the log.
 
 Tracking metrics use the tangent-space error ε = q ⊖ q_d [rad]. TDE metrics compare the
-controller's estimate Ψ̂ with the RNEA ground truth Ψ on the logged rows from the second
-control step on (at t = 0 there is no delayed sample to estimate from). Torque peak and total
-variation are accumulated at every control step, not on the decimated log, so chattering
-between logged rows is not hidden.
+controller's estimate Ψ̂ with the truth Ψ from the second control step on (at t = 0 there is no
+delayed sample to estimate from). Both engines feed every control step into one accumulator
+(:func:`new_accumulator`, :func:`score_step`, its compiled twin in ``tdefx_pin._fast._score``)
+and :func:`accumulated_metrics` turns it into the metrics dict, so ``log_every`` changes what
+is logged, never a metric. The Ψ truth scored at every step is the exact identity
+Ψ = q̈ − ᾱ⁻¹ u_known (q̈ = ABA under the applied torque, so RNEA(q̈) + f̃ + d̃ = u); the RNEA
+computation of Ψ itself runs on the logged rows, and ``rnea_residual`` is that independent
+check, over the logged rows. :func:`compute_metrics` scores a timeseries directly (the same
+formulas on logged rows: with ``log_every = 1`` it equals the accumulated metrics).
 """
 
 from __future__ import annotations
@@ -15,7 +20,24 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["compute_metrics", "settling_time"]
+__all__ = [
+    "accumulated_metrics",
+    "compute_metrics",
+    "new_accumulator",
+    "score_step",
+    "settling_time",
+]
+
+# Accumulator layout: one flat float64 array (both engines write it the same way).
+# Scalar slots: settings, counts, maxima.
+A_TRANSIENT, A_TOLERANCE, A_STEPS, A_LATE, A_TDE, A_TDE_LATE, A_COND, A_LAST_T, A_PSI_HAT = range(9)
+A_HEADER = 10
+# Per-joint rows (each n long): Σε², max|ε| (whole run, after the transient), the last step
+# with |ε| > tolerance (−1: none), Σ(Ψ − Ψ̂)², ΣΨ², max|Ψ − Ψ̂| (whole run from step 1, after
+# the transient).
+(R_ESS, R_ESS_LATE, R_EMAX, R_EMAX_LATE, R_LAST_OUT,
+ R_DSS, R_PSS, R_DMAX, R_DSS_LATE, R_PSS_LATE, R_DMAX_LATE) = range(11)  # fmt: skip
+A_ROWS = 11
 
 
 def settling_time(
@@ -131,3 +153,163 @@ def compute_metrics(
         "wall_time_s": float(wall_time_s),
         "control_steps_per_s": float(steps / wall_time_s) if wall_time_s > 0 else None,
     }
+
+
+def new_accumulator(n: int, transient: float, settling_tolerance: float) -> NDArray[np.float64]:
+    """An empty accumulator for ``n`` joints (see the layout constants ``A_*``, ``R_*``).
+
+    Args:
+        n: Joints (nv).
+        transient: Start of the "after transient" window [s].
+        settling_tolerance: Band |ε| <= tol of the settling time [rad].
+    """
+    acc = np.zeros(A_HEADER + A_ROWS * n)
+    acc[A_TRANSIENT], acc[A_TOLERANCE] = transient, settling_tolerance
+    acc[_row(n, R_LAST_OUT)] = -1.0
+    return acc
+
+
+def _row(n: int, r: int) -> slice:
+    return slice(A_HEADER + r * n, A_HEADER + (r + 1) * n)
+
+
+def score_step(
+    acc: NDArray[np.float64],
+    k: int,
+    t: float,
+    err: NDArray[np.float64],
+    psi: NDArray[np.float64],
+    psi_hat: NDArray[np.float64] | None,
+    cond: float,
+) -> None:
+    """Add control step ``k`` (time ``t`` [s]) to ``acc``.
+
+    Args:
+        acc: From :func:`new_accumulator`.
+        k: Control step index (step 0 has no TDE sample and is left out of TDE metrics).
+        t: Its time k h [s].
+        err: True tracking error ε = q ⊖ q_d at t [rad].
+        psi: Truth Ψ at t [rad/s²].
+        psi_hat: The controller's Ψ̂, or None (scored as 0; TDE metrics are then nulled).
+        cond: ρ(I − M⁻¹ᾱ) at q(t) (0 without TDE).
+    """
+    n = err.shape[0]
+    late = t >= acc[A_TRANSIENT]
+    acc[A_STEPS] += 1
+    acc[A_LAST_T] = t
+    acc[A_COND] = max(acc[A_COND], cond)
+    e2, ae = err * err, np.abs(err)
+    _add(acc, n, R_ESS, e2)
+    _peak(acc, n, R_EMAX, ae)
+    acc[_row(n, R_LAST_OUT)][ae > acc[A_TOLERANCE]] = k
+    if late:
+        acc[A_LATE] += 1
+        _add(acc, n, R_ESS_LATE, e2)
+        _peak(acc, n, R_EMAX_LATE, ae)
+    if psi_hat is not None:
+        acc[A_PSI_HAT] += 1
+    if k == 0:
+        return
+    d = psi if psi_hat is None else psi - psi_hat
+    d2, p2, ad = d * d, psi * psi, np.abs(d)
+    acc[A_TDE] += 1
+    _add(acc, n, R_DSS, d2)
+    _add(acc, n, R_PSS, p2)
+    _peak(acc, n, R_DMAX, ad)
+    if late:
+        acc[A_TDE_LATE] += 1
+        _add(acc, n, R_DSS_LATE, d2)
+        _add(acc, n, R_PSS_LATE, p2)
+        _peak(acc, n, R_DMAX_LATE, ad)
+
+
+def _add(acc: NDArray[np.float64], n: int, r: int, x: NDArray[np.float64]) -> None:
+    acc[_row(n, r)] += x
+
+
+def _peak(acc: NDArray[np.float64], n: int, r: int, x: NDArray[np.float64]) -> None:
+    view = acc[_row(n, r)]
+    np.maximum(view, x, out=view)
+
+
+def accumulated_metrics(
+    acc: NDArray[np.float64],
+    *,
+    dt: float,
+    torque_peak: NDArray[np.float64],
+    torque_total_variation: NDArray[np.float64],
+    rnea_residual: float,
+    wall_time_s: float,
+    effort_limit: list[float | None] | None = None,
+) -> dict[str, Any]:
+    """The metrics dict of ``summary.json`` from an accumulator filled over every step.
+
+    Args:
+        acc: The accumulator (:func:`score_step` or the compiled loop filled it).
+        dt: Control period [s].
+        torque_peak: max |u| per joint over every control step [N·m].
+        torque_total_variation: Σ_k |u_k − u_{k−1}| per joint over every step [N·m].
+        rnea_residual: max |RNEA(q, q̇, q̈) + f̃ + d̃ − u| over the logged rows [N·m].
+        wall_time_s: Wall time of the control loop [s].
+        effort_limit: URDF effort limit per joint (None where the URDF gives none).
+    """
+    n = torque_peak.shape[0]
+    steps = int(acc[A_STEPS])
+    late, tde, tde_late = int(acc[A_LATE]), int(acc[A_TDE]), int(acc[A_TDE_LATE])
+    nan = np.full(n, np.nan)
+
+    def row(r: int) -> NDArray[np.float64]:
+        return acc[_row(n, r)]
+
+    def mean_root(r: int, count: int) -> NDArray[np.float64]:
+        return np.sqrt(row(r) / count) if count else nan
+
+    def ratio(num: int, den: int, count: int) -> NDArray[np.float64]:
+        if not count:
+            return nan
+        d = np.sqrt(row(den))
+        return np.where(d > 0, np.sqrt(row(num)) / np.where(d > 0, d, 1.0), 0.0)
+
+    transient = float(acc[A_TRANSIENT])
+    u_scale = max(float(np.max(torque_peak)) if steps else 0.0, 1.0)
+    return {
+        "rms_error": _lst(mean_root(R_ESS, steps)),
+        "rms_error_after_transient": _lst(mean_root(R_ESS_LATE, late)),
+        "transient_window_s": [transient, float(acc[A_LAST_T]) if steps else transient],
+        "max_abs_error": _lst(row(R_EMAX) if steps else nan),
+        "max_abs_error_after_transient": _lst(row(R_EMAX_LATE) if late else nan),
+        "settling_time": _settling(row(R_LAST_OUT), steps, dt),
+        "settling_tolerance_rad": float(acc[A_TOLERANCE]),
+        "max_abs_torque": _lst(torque_peak),
+        "torque_to_effort_ratio": [
+            None if lim is None else float(peak / lim)
+            for peak, lim in zip(torque_peak, effort_limit or [None] * n, strict=True)
+        ],
+        "torque_total_variation": _lst(torque_total_variation),
+        "tde_rms_error": _lst(mean_root(R_DSS, tde)),
+        "tde_max_abs_error": _lst(row(R_DMAX) if tde else nan),
+        "tde_relative_error": _lst(ratio(R_DSS, R_PSS, tde)),
+        "tde_rms_error_after_transient": _lst(mean_root(R_DSS_LATE, tde_late)),
+        "tde_max_abs_error_after_transient": _lst(row(R_DMAX_LATE) if tde_late else nan),
+        "tde_relative_error_after_transient": _lst(ratio(R_DSS_LATE, R_PSS_LATE, tde_late)),
+        "rnea_residual": float(rnea_residual),
+        "rnea_residual_relative": float(rnea_residual) / u_scale,
+        "tde_condition_max": float(acc[A_COND]) if steps else None,
+        "wall_time_s": float(wall_time_s),
+        "control_steps_per_s": float(steps / wall_time_s) if wall_time_s > 0 else None,
+    }
+
+
+def _settling(last_out: NDArray[np.float64], steps: int, dt: float) -> list[float | None]:
+    """Per joint, the time of the step after the last one outside the band (None: still out)."""
+    if not steps:
+        return [None] * last_out.shape[0]
+    out: list[float | None] = []
+    for k in last_out.astype(int):
+        if k < 0:
+            out.append(0.0)
+        elif k == steps - 1:
+            out.append(None)
+        else:
+            out.append(float((k + 1) * dt))
+    return out

@@ -7,10 +7,16 @@ One control step at t_k = k h::
     controller→ u_cmd,k                (sees nothing else)
     actuators → reported u_k = clip(u_cmd,k), applied B(t_k) u_k  (saturation, fault)
     plant     → RK4 over [t_k, t_k + h] with the applied torque held; true q̈(t_k) under it
-    log row   → every ``log_every`` steps, with Ψ truth by RNEA and ‖I − M⁻¹ᾱ‖
+    score     → every step: ε, Ψ = q̈ − ᾱ⁻¹u (exact), Ψ̂, ρ(I − M⁻¹ᾱ) into the metrics
+    log row   → every ``log_every`` steps, with Ψ truth by RNEA (the independent check)
 
-A non-finite or exploding state or torque stops the run as ``"diverged"``; Ctrl-C stops it as
-``"interrupted"``. Either way the rows logged so far are kept and scored.
+:func:`simulate` runs in four steps: prepare (settings, scenario, reference, plant, sensor,
+actuators, controller), run (the compiled or the numpy loop), score (metrics from the
+accumulator every step fed) and summarise (``summary.json``). A non-finite or exploding state
+or torque stops the run as ``"diverged"``, a controller that raises or breaks its output
+contract as ``"failed"``, Ctrl-C as ``"interrupted"``; the rows logged so far are kept and
+every step done is scored. The log is held in memory: a run whose log would exceed
+:data:`MAX_LOG_BYTES` is refused before it starts, with the ``log_every`` that fits.
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ import logging
 import math
 import time
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -34,10 +41,10 @@ from .arm_defaults import (
     sample_poses,
     scaled_scenario_params,
 )
-from .controllers import Controller
-from .exceptions import ConfigError
+from .controllers import ControlOutput, Controller
+from .exceptions import ConfigError, TdefxError
 from .measurement import ReferenceSample, Sensor
-from .metrics import compute_metrics
+from .metrics import accumulated_metrics, new_accumulator, score_step
 from .nominal import build_nominal_model
 from .parameters import per_joint
 from .plant import Plant
@@ -47,11 +54,15 @@ from .robot import Robot
 from .scenarios import Scenario, make_scenario
 from .settings import SimulationSettings
 
-__all__ = ["simulate"]
+__all__ = ["MAX_LOG_BYTES", "simulate"]
 
 log = logging.getLogger(__name__)
 
 ProgressCallback = Callable[[int, int], None]
+
+#: Largest in-memory log a run may allocate [bytes] (2 GiB): longer runs need a larger
+#: ``log_every``; the message says which (metrics do not depend on it).
+MAX_LOG_BYTES = 2 * 1024**3
 
 
 def _initial_state(
@@ -99,12 +110,76 @@ def simulate(
             model it gets; default: a fresh one from the URDF (:func:`build_nominal_model`).
         progress: Called as ``progress(step, total)`` now and then during the run.
         **setting_overrides: Changes to ``settings`` by name (e.g. ``duration=2.0``).
+
+    Raises:
+        ConfigError: Bad settings, scenario or initial state, or a log above
+            :data:`MAX_LOG_BYTES` (the message names the ``log_every`` that fits).
     """
+    run = _prepare(
+        robot, controller, scenario, settings, scenario_params, reference, initial,
+        nominal_model, setting_overrides,
+    )  # fmt: skip
+    outcome = _run(run, progress)
+    arrays, provides = _logged_arrays(outcome)
+    metrics = _score(run, outcome, provides)
+    summary = _summarise(run, outcome, provides, metrics)
+    return SimulationResult(arrays=arrays, summary=_finite(summary))
+
+
+@dataclass
+class _Run:
+    """Everything :func:`_prepare` resolved for one run."""
+
+    robot: Robot
+    controller: Controller
+    scenario: Scenario
+    settings: SimulationSettings
+    reference: Reference
+    plant: Plant
+    actuators: Actuators
+    sensor: Sensor
+    alpha: NDArray[np.float64]
+    q0: NDArray[np.float64]
+    dq0: NDArray[np.float64]
+    stability: dict[str, Any] | None
+
+
+@dataclass
+class _Outcome:
+    """What a control loop hands to scoring: logs, how it ended, the per-step accumulators."""
+
+    logs: dict[str, NDArray[np.float64]]
+    acc: NDArray[np.float64]
+    torque_peak: NDArray[np.float64]
+    torque_tv: NDArray[np.float64]
+    engine: str
+    rows: int = 0
+    done: int = 0
+    status: str = "ok"
+    divergence: dict[str, Any] | None = None
+    failure: dict[str, Any] | None = None
+    wall: float = 0.0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def _prepare(
+    robot: Robot,
+    controller: Controller,
+    scenario: str | Scenario,
+    settings: SimulationSettings | None,
+    scenario_params: Mapping[str, Any] | None,
+    reference: Reference | str | None,
+    initial: Mapping[str, Any] | None,
+    nominal_model: pin.Model | None,
+    setting_overrides: Mapping[str, Any],
+) -> _Run:
+    """Resolve settings, scenario, reference and initial state; build plant, drives, sensor."""
     sidecar = robot.settings
     if settings is None:
         settings = SimulationSettings().updated(**sidecar.get("simulation", {}))
     settings = settings.updated(**setting_overrides) if setting_overrides else settings
     model, n = robot.model, robot.nv
+    _check_log_size(settings, model.nq, n)
     if isinstance(scenario, str):
         params = {
             **scaled_scenario_params(robot),
@@ -119,137 +194,271 @@ def simulate(
     q0, dq0 = _initial_state(robot, initial or sidecar.get("initial", {}), x0)
     if settings.initial_error_scale != 1.0:
         q0 = _scale_initial_error(model, reference, q0, settings.initial_error_scale)
-
-    h, steps, every = settings.dt, settings.steps, settings.log_every
     plant = Plant(model, scenario, settings.substeps)
     actuators = Actuators(scenario, model, robot.joint_names)
     sensor = Sensor(
-        model, h, settings.acceleration,  # type: ignore[arg-type]
+        model, settings.dt, settings.acceleration,  # type: ignore[arg-type]
         noise=scenario.noise, seed=settings.seed, accel_filter_hz=scenario.accel_filter_hz,
     )  # fmt: skip
     if controller.needs_model:
         controller.bind_nominal_model(
             build_nominal_model(robot) if nominal_model is None else nominal_model
         )
-    controller.reset(n, h, steps)
+    _reset(controller, n, settings)
     alpha = _truth_alpha(controller, n)
-    q_neutral = pin.neutral(model)
     plant.reset(q0, dq0)
     stability = _tde_stability(robot, controller, reference, settings, alpha)
+    return _Run(robot, controller, scenario, settings, reference, plant, actuators, sensor,
+                alpha, q0, dq0, stability)  # fmt: skip
 
-    rows = math.ceil(steps / every)
-    nq = model.nq
-    log_shapes = {
+
+def _reset(controller: Controller, n: int, settings: SimulationSettings) -> None:
+    """``controller.reset``; a plugin's own error in it becomes one clear ConfigError."""
+    try:
+        controller.reset(n, settings.dt, settings.steps)
+    except TdefxError:
+        raise
+    except Exception as exc:  # chained: --debug shows the controller's traceback
+        name = controller.name or type(controller).__name__
+        raise ConfigError(
+            f"controller {name!r} raised {type(exc).__name__} in reset(): {exc}"
+        ) from exc
+
+
+def _log_shapes(nq: int, n: int) -> dict[str, tuple[int, ...]]:
+    """Shape of one row of each logged array (the numpy loop's log)."""
+    return {
         "t": (), "q": (nq,), "q_ref": (nq,), "dq": (n,), "dq_ref": (n,), "ddq": (n,),
         "ddq_meas": (n,), "u": (n,), "psi": (n,), "psi_hat": (n,), "s": (n,), "error": (n,),
         "tde_condition": (), "rnea_residual": (), "u_cmd": (n,), "u_reported": (n,),
         "q_meas": (nq,), "dq_meas": (n,),
     }  # fmt: skip
-    fast = _fast_loop(plant, sensor, controller, reference, settings, alpha)
-    if fast is not None:
-        logs = fast.logs  # same keys and shapes, views of one buffer
+
+
+def _check_log_size(settings: SimulationSettings, nq: int, n: int) -> None:
+    """Refuse a run whose in-memory log would exceed :data:`MAX_LOG_BYTES`."""
+    width = sum(math.prod(shape) for shape in _log_shapes(nq, n).values())
+    steps, every = settings.steps, settings.log_every
+    rows = -(-steps // every)
+    size = rows * width * 8
+    if size <= MAX_LOG_BYTES:
+        return
+    fits = MAX_LOG_BYTES // (width * 8)  # rows that fit
+    need = -(-steps // fits) if fits else steps
+    while -(-steps // need) > fits:  # pragma: no cover - guards the integer rounding
+        need += 1
+    raise ConfigError(
+        f"the log of this run would take {size / 1e9:.3g} GB ({rows:.4g} rows x {width} values "
+        f"at log_every = {every}), above the {MAX_LOG_BYTES / 2**30:g} GiB limit of the in-memory "
+        f"log; use --log-every {need} or more ([simulation] log_every; every metric is "
+        "scored on every control step whatever it is), or a shorter duration"
+    )
+
+
+def _run(run: _Run, progress: ProgressCallback | None) -> _Outcome:
+    """The control loop: compiled if this run can use it, else the numpy reference loop."""
+    s = run.settings
+    log.info("control loop started: %d steps of %g s", s.steps, s.dt)
+    fast = _fast_loop(run.plant, run.sensor, run.controller, run.reference, s, run.alpha)
+    if fast is None:
+        outcome = _numpy_loop(run, progress)
     else:
-        logs = {k: np.full((rows, *shape), np.nan) for k, shape in log_shapes.items()}
-    u_prev = np.zeros(n)
-    torque_peak, torque_tv = np.zeros(n), np.zeros(n)
-    a_prev: NDArray[np.float64] | None = None
-    status, divergence, done, row = "ok", None, 0, 0
-    report_every = max(1, steps // 200)
-
-    log.info("control loop started: %d steps of %g s", steps, h)
-    start = time.perf_counter()
-    if fast is not None:  # the compiled loop; the numpy loop below is its reference
-        outcome = fast.run(progress)
-        row, done = outcome.rows, outcome.done
-        torque_peak, torque_tv = outcome.torque_peak, outcome.torque_total_variation
-        actuators.peak_commanded[:] = torque_peak  # ideal drives here: commanded = applied
-        divergence = _fast_divergence(outcome.stop, settings, robot)
-        if outcome.interrupted:
-            status = "interrupted"
-            log.warning("run interrupted at t = %.4f s; keeping %d logged rows", done * h, row)
-    try:
-        for k in range(steps if fast is None else 0):
-            t = k * h
-            x, dx, ddx = reference.sample(t)
-            ref = ReferenceSample(pin.integrate(model, q_neutral, x), dx, ddx)
-            q, v = plant.q, plant.v
-            meas = sensor.measure(t, q, v, ref, a_prev)
-            out = controller.compute(meas, ref)
-            u_cmd = np.asarray(out.u, dtype=float)
-            divergence = _check(t, u_cmd, settings.max_torque, "torque", robot)
-            if divergence is not None:
-                break
-            act = actuators.apply(u_cmd, t)
-            u = act.applied
-            a = plant.step(u, t, h)
-            sensor.record_command(act.reported)
-            if k:
-                torque_tv += np.abs(u - u_prev)
-            np.maximum(torque_peak, np.abs(u), out=torque_peak)
-            if k % every == 0:
-                psi, residual = plant.lumped_truth(q, v, a, u, t, alpha, act.reported)
-                cond = (
-                    plant.tde_condition(q, alpha * actuators.effectiveness(t), t)
-                    if controller.alpha_key is not None
-                    else 0.0  # no TDE: no condition (the metric is null)
-                )
-                for key, value in (
-                    ("t", t), ("q", q), ("q_ref", ref.q), ("dq", v), ("dq_ref", dx),
-                    ("ddq", a), ("ddq_meas", meas.ddq), ("u", u), ("psi", psi),
-                    ("error", pin.difference(model, ref.q, q)), ("rnea_residual", residual),
-                    ("tde_condition", cond), ("u_cmd", u_cmd), ("u_reported", act.reported),
-                    ("q_meas", meas.q), ("dq_meas", meas.dq),
-                ):  # fmt: skip
-                    logs[key][row] = value
-                if out.psi_hat is not None:
-                    logs["psi_hat"][row] = out.psi_hat
-                if out.s is not None:
-                    logs["s"][row] = out.s
-                row += 1
-            done = k + 1
-            divergence = _check(t + h, plant.v, settings.max_velocity, "velocity", robot)
-            if divergence is None and not np.all(np.isfinite(plant.q)):
-                divergence = {"time": t + h, "joint": None, "cause": "non-finite configuration"}
-            if divergence is not None:
-                break
-            a_prev, u_prev = a, u
-            if progress is not None and done % report_every == 0:
-                progress(done, steps)
-    except KeyboardInterrupt:
-        status = "interrupted"
-        log.warning("run interrupted at t = %.4f s; keeping %d logged rows", done * h, row)
-    wall = time.perf_counter() - start
-    if divergence is not None:
-        status = "diverged"
-        log.warning("run diverged at t = %.4g s: %s", divergence["time"], divergence["cause"])
+        start = time.perf_counter()
+        res = fast.run(progress)
+        outcome = _Outcome(
+            fast.logs, res.acc, res.torque_peak, res.torque_total_variation, "numba",
+            rows=res.rows, done=res.done, wall=time.perf_counter() - start,
+        )  # fmt: skip
+        run.actuators.peak_commanded[:] = res.torque_peak  # ideal drives: commanded = applied
+        outcome.divergence = _fast_divergence(res.stop, s, run.robot)
+        if res.interrupted:
+            outcome.status = "interrupted"
+    if outcome.status == "interrupted":
+        log.warning(
+            "run interrupted at t = %.4f s; keeping %d logged rows", outcome.done * s.dt,
+            outcome.rows,
+        )  # fmt: skip
+    if outcome.divergence is not None:
+        outcome.status = "diverged"
+        d = outcome.divergence
+        log.warning("run diverged at t = %.4g s: %s", d["time"], d["cause"])
     if progress is not None:
-        progress(done, steps)
+        progress(outcome.done, s.steps)
+    return outcome
 
-    arrays = {k: v[:row] for k, v in logs.items()}
+
+class _ControllerFailure(Exception):
+    """The controller raised in ``compute()`` or broke its output contract."""
+
+
+def _control(
+    controller: Controller, meas: Any, ref: ReferenceSample, n: int
+) -> tuple[ControlOutput, NDArray[np.float64]]:
+    """``controller.compute``, checked against the output contract; the torque as floats.
+
+    Raises:
+        _ControllerFailure: ``compute()`` raised (chained), or its output is not a
+            ``ControlOutput`` whose ``u`` (and ``psi_hat``, ``s`` if given) have shape (nv,).
+    """
+    name = controller.name or type(controller).__name__
+    try:
+        out = controller.compute(meas, ref)
+    except Exception as exc:
+        raise _ControllerFailure(
+            f"controller {name!r} raised {type(exc).__name__} in compute(): {exc}"
+        ) from exc
+    contract = (
+        f"compute() must return a tdefx_pin.ControlOutput whose u (and psi_hat, s if given) "
+        f"is a float array of shape (nv,) = ({n},)"
+    )
+    if not isinstance(out, ControlOutput):
+        raise _ControllerFailure(f"controller {name!r}: {contract}; got {type(out).__name__}")
+    for key in ("u", "psi_hat", "s"):
+        value = getattr(out, key)
+        if key != "u" and value is None:
+            continue
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            arr = None
+        if arr is None or arr.shape != (n,):
+            got = "a non-numeric value" if arr is None else f"shape {arr.shape}"
+            raise _ControllerFailure(f"controller {name!r}: {contract}; got {key} of {got}")
+    return out, np.asarray(out.u, dtype=float)
+
+
+def _numpy_loop(run: _Run, progress: ProgressCallback | None) -> _Outcome:
+    """The readable control loop (the reference of ``tdefx_pin._fast._loop``)."""
+    s, n, nq = run.settings, run.robot.nv, run.robot.model.nq
+    steps, every = s.steps, s.log_every
+    rows = -(-steps // every)
+    logs = {k: np.full((rows, *shape), np.nan) for k, shape in _log_shapes(nq, n).items()}
+    acc = new_accumulator(n, s.transient, s.settling_tolerance)
+    out = _Outcome(logs, acc, np.zeros(n), np.zeros(n), "numpy")
+    state: dict[str, Any] = {
+        "a_prev": None, "u_prev": np.zeros(n), "residual": 0.0,
+        "q_neutral": pin.neutral(run.robot.model),
+    }  # fmt: skip
+    report_every = max(1, steps // 200)
+    start = time.perf_counter()
+    try:
+        for k in range(steps):
+            _numpy_step(run, out, state, k)
+            if out.divergence is not None or out.failure is not None:
+                break
+            if progress is not None and out.done % report_every == 0:
+                progress(out.done, steps)
+    except KeyboardInterrupt:
+        out.status = "interrupted"
+    out.wall = time.perf_counter() - start
+    out.extra["rnea_residual"] = state["residual"]
+    return out
+
+
+def _numpy_step(run: _Run, out: _Outcome, state: dict[str, Any], k: int) -> None:
+    """Control step ``k`` of the numpy loop: measure, control, act, integrate, score, log."""
+    model, plant, h = run.robot.model, run.plant, run.settings.dt
+    t = k * h
+    x, dx, ddx = run.reference.sample(t)
+    ref = ReferenceSample(pin.integrate(model, state["q_neutral"], x), dx, ddx)
+    q, v = plant.q, plant.v
+    meas = run.sensor.measure(t, q, v, ref, state["a_prev"])
+    try:
+        ctrl, u_cmd = _control(run.controller, meas, ref, run.robot.nv)
+    except _ControllerFailure as exc:
+        _record_failure(run, out, t, exc)
+        return
+    out.divergence = _check(t, u_cmd, run.settings.max_torque, "torque", run.robot)
+    if out.divergence is not None:
+        return
+    act = run.actuators.apply(u_cmd, t)
+    u = act.applied
+    a = plant.step(u, t, h)
+    run.sensor.record_command(act.reported)
+    if k:
+        out.torque_tv += np.abs(u - state["u_prev"])
+    np.maximum(out.torque_peak, np.abs(u), out=out.torque_peak)
+    err = pin.difference(model, ref.q, q)
+    tde = run.controller.alpha_key is not None
+    cond = plant.tde_condition(q, run.alpha * run.actuators.effectiveness(t), t) if tde else 0.0
+    psi_hat = None if ctrl.psi_hat is None else np.asarray(ctrl.psi_hat, dtype=float)
+    score_step(out.acc, k, t, err, a - act.reported / run.alpha, psi_hat, cond)
+    if k % run.settings.log_every == 0:
+        psi, residual = plant.lumped_truth(q, v, a, u, t, run.alpha, act.reported)
+        state["residual"] = max(state["residual"], residual)
+        row = {
+            "t": t, "q": q, "q_ref": ref.q, "dq": v, "dq_ref": dx, "ddq": a, "ddq_meas": meas.ddq,
+            "u": u, "psi": psi, "error": err, "rnea_residual": residual, "tde_condition": cond,
+            "u_cmd": u_cmd, "u_reported": act.reported, "q_meas": meas.q, "dq_meas": meas.dq,
+            "psi_hat": psi_hat, "s": ctrl.s,
+        }  # fmt: skip
+        for key, value in row.items():
+            if value is not None:
+                out.logs[key][out.rows] = value
+        out.rows += 1
+    out.done = k + 1
+    out.divergence = _check(t + h, plant.v, run.settings.max_velocity, "velocity", run.robot)
+    if out.divergence is None and not np.all(np.isfinite(plant.q)):
+        out.divergence = {"time": t + h, "joint": None, "cause": "non-finite configuration"}
+    state["a_prev"], state["u_prev"] = a, u
+
+
+def _record_failure(run: _Run, out: _Outcome, t: float, exc: _ControllerFailure) -> None:
+    """End the run as failed: one error line; the controller's own traceback at debug level."""
+    out.status = "failed"
+    out.failure = {"time": float(t), "cause": str(exc)}
+    raised = exc.__cause__ is not None
+    log.error(
+        "%s at t = %.6g s; the run stops as failed, keeping %d logged rows%s", exc, t, out.rows,
+        " (--debug shows the controller's traceback)" if raised else "",
+    )  # fmt: skip
+    if raised:
+        log.debug("the controller's traceback", exc_info=exc.__cause__)
+
+
+def _logged_arrays(
+    outcome: _Outcome,
+) -> tuple[dict[str, NDArray[np.float64]], dict[str, bool]]:
+    """The logged rows, and which optional outputs (Ψ̂, S) the controller gave."""
+    from .metrics import A_PSI_HAT
+
+    row = outcome.rows
+    arrays = {k: v[:row] for k, v in outcome.logs.items()}
     # Controllers without an estimate or a sliding variable log zeros (never NaN); the
     # summary says which columns are real.
-    provides = {k: bool(row) and not np.isnan(arrays[k]).all() for k in ("psi_hat", "s")}
+    provides = {
+        "psi_hat": bool(outcome.acc[A_PSI_HAT] > 0),
+        "s": bool(row) and not np.isnan(arrays["s"]).all(),
+    }
     for k in provides:
         arrays[k] = np.nan_to_num(arrays[k], nan=0.0, copy=False)
-    metrics = compute_metrics(
-        arrays,
-        dt=h,
-        transient=settings.transient,
-        settling_tolerance=settings.settling_tolerance,
-        torque_peak=torque_peak,
-        torque_total_variation=torque_tv,
-        wall_time_s=wall,
-        steps=done,
+    return arrays, provides
+
+
+def _score(run: _Run, outcome: _Outcome, provides: Mapping[str, bool]) -> dict[str, Any]:
+    """The metrics of the run, from the accumulator that every control step fed."""
+    robot, controller = run.robot, run.controller
+    residual = outcome.extra.get("rnea_residual")
+    if residual is None:  # the compiled loop: from its logged rows
+        logged = outcome.logs["rnea_residual"][: outcome.rows]
+        residual = float(np.max(logged)) if outcome.rows else 0.0
+    metrics = accumulated_metrics(
+        outcome.acc,
+        dt=run.settings.dt,
+        torque_peak=outcome.torque_peak,
+        torque_total_variation=outcome.torque_tv,
+        rnea_residual=residual,
+        wall_time_s=outcome.wall,
         effort_limit=robot.effort_limit,
     )
-    metrics.update(actuators.diagnostics())
-    if status != "ok":  # "for good" is unknown when the run stopped early
-        metrics["settling_time"] = [None] * n
+    metrics.update(run.actuators.diagnostics())
+    if outcome.status != "ok":  # "for good" is unknown when the run stopped early
+        metrics["settling_time"] = [None] * robot.nv
     if controller.alpha_key is None:
         metrics["tde_condition_max"] = None
     if not provides["psi_hat"]:  # no estimate: TDE errors would just be |Ψ|
         for key in [k for k in metrics if k.startswith("tde_") and k != "tde_condition_max"]:
-            metrics[key] = [None] * n
+            metrics[key] = [None] * robot.nv
     over = [
         name
         for name, ratio in zip(robot.joint_names, metrics["torque_to_effort_ratio"], strict=True)
@@ -263,39 +472,51 @@ def simulate(
             ", ".join(over),
         )
     metrics.update(controller.diagnostics())
+    return metrics
+
+
+def _summarise(
+    run: _Run, outcome: _Outcome, provides: Mapping[str, bool], metrics: dict[str, Any]
+) -> dict[str, Any]:
+    """The ``summary.json`` dict of the run."""
+    robot, controller, model, s = run.robot, run.controller, run.robot.model, run.settings
+    q_neutral = pin.neutral(model)
     summary = {
-        "status": status,
+        "status": outcome.status,
         "robot": robot.name,
         "robot_source": robot.source,
-        "n_dof": n,
-        "nq": nq,
-        "nv": n,
+        "n_dof": robot.nv,
+        "nq": model.nq,
+        "nv": robot.nv,
         "joint_names": robot.joint_names,
         "controller": controller.name or type(controller).__name__,
-        "scenario": scenario.name,
-        "dt": h,
-        "duration": settings.duration,
-        "simulated_time": done * h,
-        "steps": done,
-        "seed": settings.seed,
+        "scenario": run.scenario.name,
+        "dt": s.dt,
+        "duration": s.duration,
+        "simulated_time": outcome.done * s.dt,
+        "steps": outcome.done,
+        "seed": s.seed,
         "parameters": {
             "controller": _plain(controller.params),
-            "scenario": {**_plain(scenario.params), **plant.describe()},
-            "simulation": settings.to_dict(),
+            "scenario": {**_plain(run.scenario.params), **run.plant.describe()},
+            "simulation": s.to_dict(),
             "robot": {"gravity": robot.gravity, "armature": model.armature.tolist()},
-            "initial": {"q": pin.difference(model, q_neutral, q0).tolist(), "dq": dq0.tolist()},
-            "reference": reference.to_config(),
+            "initial": {"q": pin.difference(model, q_neutral, run.q0).tolist(),
+                        "dq": run.dq0.tolist()},  # fmt: skip
+            "reference": run.reference.to_config(),
         },
-        "divergence": divergence,
-        "controller_provides": provides,
-        "engine": "numba" if fast is not None else "numpy",
-        "tde_stability": stability,
+        "divergence": outcome.divergence,
+        "controller_provides": dict(provides),
+        "engine": outcome.engine,
+        "tde_stability": run.stability,
         "locked_joints": robot.locked,
         "effort_limit": robot.effort_limit,
         "versions": _versions(),
         "metrics": metrics,
     }
-    return SimulationResult(arrays=arrays, summary=_finite(summary))
+    if outcome.failure is not None:
+        summary["failure"] = outcome.failure
+    return summary
 
 
 def _scale_initial_error(

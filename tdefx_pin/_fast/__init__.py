@@ -9,6 +9,8 @@ elsewhere in the package; that code stays the reference the kernels are tested a
   (reference: :meth:`tdefx_pin.controllers.TDEFxFSMC.compute`).
 - :mod:`._rk4`: the plant's RK4 stage arithmetic and the paper's f̃ + d̃
   (reference: :meth:`tdefx_pin.plant.Plant.step`).
+- :mod:`._score`: one step of the run's metrics accumulator
+  (reference: :func:`tdefx_pin.metrics.score_step`).
 - :mod:`._loop`: the simulator's control loop with those kernels and the Pinocchio calls
   (reference: the loop in :func:`tdefx_pin.simulate`).
 
@@ -17,8 +19,8 @@ needed. Without it, or with the environment variable ``TDEFX_PIN_FAST=0``, every
 numpy code and gets the same numbers up to rounding. Kernels are compiled with ``cache=True``,
 so only the first run on a machine pays the compile time (see ``scripts/bench.py``). numba's
 cache checks only the source file of the function itself, not of the kernels it calls from
-other files; so the first import here drops the cached kernels whenever any kernel source
-changed (:func:`_drop_stale_cache`).
+other files; so the first import here drops the cached kernels whenever any kernel source (or
+the metrics accumulator layout they compile in) changed (:func:`_drop_stale_cache`).
 """
 
 from __future__ import annotations
@@ -50,7 +52,8 @@ def _drop_stale_cache() -> None:
     here = Path(__file__).parent
     cache = here / "__pycache__"
     digest = hashlib.sha256()
-    for src in sorted(here.glob("*.py")):
+    # the kernels also compile in the accumulator layout of tdefx_pin/metrics.py
+    for src in [*sorted(here.glob("*.py")), here.parent / "metrics.py"]:
         digest.update(src.name.encode() + src.read_bytes())
     stamp = cache / "kernels.sha256"
     try:

@@ -2,7 +2,7 @@
 
 Same steps, same numbers (to rounding) as the numpy loop in :mod:`tdefx_pin.simulator`::
 
-    sensor → controller → RK4 (4 × pin.aba) → pin.integrate → log row (RNEA truth) → checks
+    sensor → controller → RK4 (4 × pin.aba) → score → pin.integrate → log row (RNEA) → checks
 
 but each step makes only 4 kernel calls besides the Pinocchio calls, which are what remains
 of the cost (see ``scripts/bench.py``). To get there the work is regrouped, not changed:
@@ -13,7 +13,10 @@ of the cost (see ``scripts/bench.py``). To get there the work is regrouped, not 
   does the torque bookkeeping and sets up RK4 stage 1.
 - ``_rk4.stage`` (three calls) turns each stage's ABA acceleration into the next stage's
   state and torque; the third also forms the configuration increment for ``pin.integrate``.
-- The reference is sampled in chunks (vectorised), the Ψ truth only on logged rows.
+- ``_score.score`` (one call, after stage 1 gives the step's q̈) adds the step to the metrics
+  accumulator, with M(q)⁻¹ from ``pin.computeMinverse`` for ρ(I − M⁻¹ᾱ); the Ψ truth by
+  RNEA, the independent check, runs only on logged rows.
+- The reference is sampled in chunks (vectorised).
 
 The controller still sees only measurement and reference: :func:`_tdefxfsmc.law` gets ε, ε̇,
 q̈, u(t−z) and q̈_d, nothing of the plant.
@@ -31,7 +34,9 @@ from numba import njit
 from numpy.typing import NDArray
 
 from . import _workspace as ws
+from ..metrics import new_accumulator
 from ._rk4 import commit, stage1, stage2, stage3, torque_minus_uncertainty
+from ._score import score
 from ._tdefxfsmc import law
 from ._truth import LOG_COLUMNS, SCALAR_COLUMNS, log_row
 
@@ -156,6 +161,7 @@ class FastOutcome:
         interrupted: Ctrl-C stopped the run.
         torque_peak: max |u| per joint over every step.
         torque_total_variation: Σ |u_k − u_{k−1}| per joint.
+        acc: The metrics accumulator (:mod:`tdefx_pin.metrics` layout), fed every step.
     """
 
     logs: dict[str, NDArray[np.float64]]
@@ -165,6 +171,7 @@ class FastOutcome:
     interrupted: bool
     torque_peak: NDArray[np.float64]
     torque_total_variation: NDArray[np.float64]
+    acc: NDArray[np.float64]
 
 
 class FastLoop:
@@ -174,7 +181,8 @@ class FastLoop:
         plant: The plant, already reset to the initial state (its model and Data are used).
         controller: A controller whose ``compiled_law()`` returns its packed state.
         reference: The reference trajectory (joint coordinates).
-        settings: Simulation settings (dt, steps, log_every, bounds, acceleration).
+        settings: Simulation settings (dt, steps, log_every, bounds, acceleration, the
+            metrics' transient and settling tolerance).
         alpha: ᾱ of the Ψ truth.
     """
 
@@ -202,6 +210,7 @@ class FastLoop:
                          (ws.ALPHA, alpha), (ws.Q, plant.q), (ws.V, plant.v)):  # fmt: skip
             w[ws.rows_slice(n, r)] = value
         self.w = w
+        self.acc = new_accumulator(n, settings.transient, settings.settling_tolerance)
         self._views = {r: w[ws.rows_slice(n, r)] for r in (ws.Q, ws.V, ws.TAU, ws.QS, ws.VS, ws.DQ,
                                                          ws.A1, ws.U, ws.PEAK, ws.TV)}  # fmt: skip
         self._chunk = w[ws.ref_base(n) :].reshape(CHUNK, 3, n)
@@ -256,7 +265,8 @@ class FastLoop:
             "stage2": _entry_point(stage2, w, a),
             "stage3": _entry_point(stage3, w, a),
             "commit": _entry_point(commit, w, a, q_next),
-            "log_row": _entry_point(log_row, w, log, 0, 0, pin.rnea(model, data, q, v, a), minv),
+            "score": _entry_point(score, w, self.acc.copy(), 0, minv),
+            "log_row": _entry_point(log_row, w, log, 0, 0, pin.rnea(model, data, q, v, a)),
         }
 
     def run(self, progress: Callable[[int, int], None] | None = None) -> FastOutcome:
@@ -267,9 +277,10 @@ class FastLoop:
         q, v, tau, qs, vs, dq, a1 = (self._views[r] for r in (ws.Q, ws.V, ws.TAU, ws.QS, ws.VS,
                                                              ws.DQ, ws.A1))  # fmt: skip
         e = self._entry
-        control_step_, stage1_, stage2_, stage3_, log_row_ = (
-            e["control_step"], e["stage1"], e["stage2"], e["stage3"], e["log_row"]
+        control_step_, stage1_, stage2_, stage3_, score_, log_row_ = (
+            e["control_step"], e["stage1"], e["stage2"], e["stage3"], e["score"], e["log_row"]
         )  # fmt: skip
+        acc = self.acc
         a4 = q_next = np.zeros(self.n)
         stop, flag, k, row, interrupted = None, 0, 0, 0, False
         try:
@@ -281,6 +292,7 @@ class FastLoop:
                         break
                     a = aba(model, data, q, v, tau)
                     stage1_(w, a)
+                    score_(w, acc, k, minverse(model, data, q))
                     a = aba(model, data, qs, vs, tau)
                     stage2_(w, a)
                     a = aba(model, data, qs, vs, tau)
@@ -289,7 +301,7 @@ class FastLoop:
                     a4 = aba(model, data, qs, vs, tau)
                     if k % every == 0:
                         tau_rnea = rnea(model, data, q, v, a1)
-                        log_row_(w, log, row, k, tau_rnea, minverse(model, data, q))
+                        log_row_(w, log, row, k, tau_rnea)
                         row += 1
                 if flag:
                     break
@@ -312,6 +324,7 @@ class FastLoop:
             interrupted=interrupted,
             torque_peak=self._views[ws.PEAK].copy(),
             torque_total_variation=self._views[ws.TV].copy(),
+            acc=self.acc,
         )
 
     def _stop(self, flag: int, k: int) -> tuple[str, float, NDArray[np.float64]]:

@@ -2,7 +2,8 @@
 
 References: :meth:`tdefx_pin.plant.Plant.lumped_truth` and
 :func:`tdefx_pin.arm_defaults.tde_condition` (numpy ``eigvalsh``). The Pinocchio calls (RNEA,
-``computeMinverse``) are made by :mod:`._loop`; the symmetric eigenvalues are computed here by
+``computeMinverse``) are made by :mod:`._loop`; ρ is computed at every step by
+:func:`._score.score` (with :func:`tde_condition`), a logged row copies it; the symmetric eigenvalues are computed here by
 cyclic Jacobi rotations (LAPACK from numba would need scipy), which agree with LAPACK to
 ~1e-15 relative for these small, well-conditioned matrices.
 """
@@ -91,12 +92,11 @@ def log_row(
     r: int,
     k: int,
     tau_rnea: NDArray[np.float64],
-    minv: NDArray[np.float64],
 ) -> None:
     """Write log row ``r`` for control step ``k`` (columns: :data:`LOG_COLUMNS`).
 
-    ``tau_rnea`` = RNEA(q, q̇, a1) with the step's true acceleration a1, and ``minv`` = M(q)⁻¹
-    (upper triangle; overwritten), both at the step's start state.
+    ``tau_rnea`` = RNEA(q, q̇, a1) with the step's true acceleration a1 at the step's start
+    state; ρ(I − M⁻¹ᾱ) is the step's, left in ``w[COND]`` by ``_score.score``.
     """
     n = int(w[ws.N])
     q, v, a, u, alpha = (
@@ -124,5 +124,5 @@ def log_row(
                 w[u + i], psi, w[psi_hat + i], w[s + i], w[eps + i])  # fmt: skip
         for b in range(11):  # LOG_COLUMNS[1:12]
             log[r, 1 + b * n + i] = cols[b]
-    log[r, 1 + 11 * n] = tde_condition(minv, w, alpha)
+    log[r, 1 + 11 * n] = w[ws.COND]
     log[r, 2 + 11 * n] = residual

@@ -103,9 +103,9 @@ def _import(where: str, spec: str) -> Any:
             module_spec.loader.exec_module(module)
         except Exception as exc:
             del sys.modules[name]
-            raise ConfigError(
+            raise ConfigError(  # chained: --debug shows the plugin's own traceback
                 f"importing controller file {where!r} failed: {type(exc).__name__}: {exc}"
-            ) from None
+            ) from exc
         return module
     try:
         return importlib.import_module(where)
@@ -113,7 +113,11 @@ def _import(where: str, spec: str) -> Any:
         raise ConfigError(
             f"cannot import controller module {where!r} (from {spec!r}): {exc}. "
             "Give an importable module or a path to a .py file"
-        ) from None
+        ) from exc
+    except Exception as exc:  # the module itself fails while it is imported
+        raise ConfigError(
+            f"importing controller module {where!r} failed: {type(exc).__name__}: {exc}"
+        ) from exc
 
 
 def controller_params(
