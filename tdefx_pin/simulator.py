@@ -41,7 +41,7 @@ from .arm_defaults import (
     sample_poses,
     scaled_scenario_params,
 )
-from .controllers import ControlOutput, Controller
+from .controllers import Controller, ControlOutput
 from .exceptions import ConfigError, TdefxError
 from .measurement import ReferenceSample, Sensor
 from .metrics import accumulated_metrics, new_accumulator, score_step
@@ -287,7 +287,7 @@ def _run(run: _Run, progress: ProgressCallback | None) -> _Outcome:
     return outcome
 
 
-class _ControllerFailure(Exception):
+class _ControllerError(Exception):
     """The controller raised in ``compute()`` or broke its output contract."""
 
 
@@ -297,14 +297,14 @@ def _control(
     """``controller.compute``, checked against the output contract; the torque as floats.
 
     Raises:
-        _ControllerFailure: ``compute()`` raised (chained), or its output is not a
+        _ControllerError: ``compute()`` raised (chained), or its output is not a
             ``ControlOutput`` whose ``u`` (and ``psi_hat``, ``s`` if given) have shape (nv,).
     """
     name = controller.name or type(controller).__name__
     try:
         out = controller.compute(meas, ref)
     except Exception as exc:
-        raise _ControllerFailure(
+        raise _ControllerError(
             f"controller {name!r} raised {type(exc).__name__} in compute(): {exc}"
         ) from exc
     contract = (
@@ -312,7 +312,7 @@ def _control(
         f"is a float array of shape (nv,) = ({n},)"
     )
     if not isinstance(out, ControlOutput):
-        raise _ControllerFailure(f"controller {name!r}: {contract}; got {type(out).__name__}")
+        raise _ControllerError(f"controller {name!r}: {contract}; got {type(out).__name__}")
     for key in ("u", "psi_hat", "s"):
         value = getattr(out, key)
         if key != "u" and value is None:
@@ -323,7 +323,7 @@ def _control(
             arr = None
         if arr is None or arr.shape != (n,):
             got = "a non-numeric value" if arr is None else f"shape {arr.shape}"
-            raise _ControllerFailure(f"controller {name!r}: {contract}; got {key} of {got}")
+            raise _ControllerError(f"controller {name!r}: {contract}; got {key} of {got}")
     return out, np.asarray(out.u, dtype=float)
 
 
@@ -365,7 +365,7 @@ def _numpy_step(run: _Run, out: _Outcome, state: dict[str, Any], k: int) -> None
     meas = run.sensor.measure(t, q, v, ref, state["a_prev"])
     try:
         ctrl, u_cmd = _control(run.controller, meas, ref, run.robot.nv)
-    except _ControllerFailure as exc:
+    except _ControllerError as exc:
         _record_failure(run, out, t, exc)
         return
     out.divergence = _check(t, u_cmd, run.settings.max_torque, "torque", run.robot)
@@ -403,7 +403,7 @@ def _numpy_step(run: _Run, out: _Outcome, state: dict[str, Any], k: int) -> None
     state["a_prev"], state["u_prev"] = a, u
 
 
-def _record_failure(run: _Run, out: _Outcome, t: float, exc: _ControllerFailure) -> None:
+def _record_failure(run: _Run, out: _Outcome, t: float, exc: _ControllerError) -> None:
     """End the run as failed: one error line; the controller's own traceback at debug level."""
     out.status = "failed"
     out.failure = {"time": float(t), "cause": str(exc)}
@@ -501,8 +501,10 @@ def _summarise(
             "scenario": {**_plain(run.scenario.params), **run.plant.describe()},
             "simulation": s.to_dict(),
             "robot": {"gravity": robot.gravity, "armature": model.armature.tolist()},
-            "initial": {"q": pin.difference(model, q_neutral, run.q0).tolist(),
-                        "dq": run.dq0.tolist()},  # fmt: skip
+            "initial": {
+                "q": pin.difference(model, q_neutral, run.q0).tolist(),
+                "dq": run.dq0.tolist(),
+            },
             "reference": run.reference.to_config(),
         },
         "divergence": outcome.divergence,

@@ -33,8 +33,8 @@ import pinocchio as pin
 from numba import njit
 from numpy.typing import NDArray
 
-from . import _workspace as ws
 from ..metrics import new_accumulator
+from . import _workspace as ws
 from ._rk4 import commit, stage1, stage2, stage3, torque_minus_uncertainty
 from ._score import score
 from ._tdefxfsmc import law

@@ -31,7 +31,9 @@ def _peak(acc: NDArray[np.float64], n: int, r: int, i: int, x: float) -> None:
 
 
 @njit(cache=True)
-def score(w: NDArray[np.float64], acc: NDArray[np.float64], k: int, minv: NDArray[np.float64]) -> None:
+def score(
+    w: NDArray[np.float64], acc: NDArray[np.float64], k: int, minv: NDArray[np.float64]
+) -> None:
     """Add control step ``k`` to ``acc``; ``minv`` = M(q_k)⁻¹ (upper triangle; overwritten)."""
     n = int(w[ws.N])
     cond = tde_condition(minv, w, ws.at(w, ws.ALPHA))

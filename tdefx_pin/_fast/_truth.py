@@ -3,9 +3,9 @@
 References: :meth:`tdefx_pin.plant.Plant.lumped_truth` and
 :func:`tdefx_pin.arm_defaults.tde_condition` (numpy ``eigvalsh``). The Pinocchio calls (RNEA,
 ``computeMinverse``) are made by :mod:`._loop`; ρ is computed at every step by
-:func:`._score.score` (with :func:`tde_condition`), a logged row copies it; the symmetric eigenvalues are computed here by
-cyclic Jacobi rotations (LAPACK from numba would need scipy), which agree with LAPACK to
-~1e-15 relative for these small, well-conditioned matrices.
+:func:`._score.score` (with :func:`tde_condition`), and a logged row copies it. The symmetric
+eigenvalues are computed here by cyclic Jacobi rotations (LAPACK from numba would need
+scipy), which agree with LAPACK to ~1e-15 relative for these small, well-conditioned matrices.
 """
 
 from __future__ import annotations
