@@ -10,6 +10,8 @@ import tdefx_pin as tp
 from tdefx_pin.plant import Plant
 from tdefx_pin.scenarios import make_scenario
 
+from .conftest import ROOT
+
 CONTRACT = ("t", "q", "q_ref", "dq", "dq_ref", "ddq", "ddq_meas", "u", "psi", "psi_hat", "s")
 
 
@@ -119,3 +121,162 @@ def test_log_decimation(two_link, log_every):
     res = tp.simulate(two_link, tp.TDEFxFSMC(), duration=0.01, log_every=log_every)
     assert len(res.arrays["t"]) == -(-100 // log_every)
     assert res.summary["steps"] == 100
+
+
+# --- metrics over every control step (not the logged rows) -------------------------------
+
+VOLATILE = ("wall_time_s", "control_steps_per_s", "rnea_residual", "rnea_residual_relative")
+
+
+def assert_same_metrics(a, b, rtol=1e-9):
+    assert a.keys() == b.keys()
+    for key, value in b.items():
+        if key in VOLATILE:
+            continue
+        if isinstance(value, list) and value and isinstance(value[0], float):
+            np.testing.assert_allclose(np.array(a[key], dtype=float), np.array(value, dtype=float),
+                                       rtol=rtol, atol=1e-13, err_msg=key)  # fmt: skip
+        elif isinstance(value, float):
+            assert a[key] == pytest.approx(value, rel=rtol, abs=1e-13), key
+        else:
+            assert a[key] == value, key
+
+
+def independent_metrics(res, transient, tol, h=1e-4):
+    """The whole-run metrics, computed here from a log_every = 1 timeseries with plain numpy."""
+    a = res.arrays
+    t, err, d = a["t"], a["error"], a["psi"] - a["psi_hat"]
+    late, tde = t >= transient, t > 0.5 * h
+    outside = [np.flatnonzero(np.abs(err[:, j]) > tol) for j in range(err.shape[1])]
+    return {
+        "rms_error": np.sqrt(np.mean(err**2, axis=0)),
+        "rms_error_after_transient": np.sqrt(np.mean(err[late] ** 2, axis=0)),
+        "max_abs_error": np.max(np.abs(err), axis=0),
+        "settling_time": [t[o[-1] + 1] if o.size else 0.0 for o in outside],
+        "max_abs_torque": np.max(np.abs(a["u"]), axis=0),
+        "torque_total_variation": np.sum(np.abs(np.diff(a["u"], axis=0)), axis=0),
+        "tde_rms_error": np.sqrt(np.mean(d[tde] ** 2, axis=0)),
+        "tde_max_abs_error": np.max(np.abs(d[tde]), axis=0),
+        "tde_relative_error": np.linalg.norm(d[tde], axis=0)
+        / np.linalg.norm(a["psi"][tde], axis=0),
+        "tde_max_abs_error_after_transient": np.max(np.abs(d[tde & late]), axis=0),
+        "tde_condition_max": np.max(a["tde_condition"]),
+        "rnea_residual": np.max(a["rnea_residual"]),
+    }  # fmt: skip
+
+
+@pytest.mark.parametrize("engine", ["numba", "numpy"])
+def test_metrics_cover_every_step_whatever_log_every(two_link, monkeypatch, engine):
+    """Issue 11 item 10: the same run at log_every 1 and 10 scores the same; both equal an
+    independent computation over every step (log_every = 1), where decimated rows miss the
+    TDE error's early peaks (main gave 11.7 at 10 against 418 at 1 on the paper's run)."""
+    if engine == "numpy":
+        monkeypatch.setenv("TDEFX_PIN_FAST", "0")
+    else:
+        pytest.importorskip("numba")
+    kw = {"duration": 0.3, "transient": 0.1}
+    runs = {k: tp.simulate(two_link, tp.make_controller("tdefxfsmc"), log_every=k, **kw)
+            for k in (1, 10)}  # fmt: skip
+    assert runs[1].summary["engine"] == runs[10].summary["engine"] == engine
+    assert_same_metrics(runs[10].metrics, runs[1].metrics)
+    ind = independent_metrics(runs[1], 0.1, runs[1].metrics["settling_tolerance_rad"])
+    for key, value in ind.items():
+        run = runs[1 if key == "rnea_residual" else 10]  # the RNEA check is on logged rows
+        np.testing.assert_allclose(np.array(run.metrics[key], dtype=float), value,
+                                   rtol=1e-9, atol=1e-13, err_msg=key)  # fmt: skip
+    # the logged rows at log_every 10 miss the peak the metric now reports
+    logged = runs[10].arrays
+    rows = logged["t"] > 0
+    peak_logged = np.max(np.abs(logged["psi"] - logged["psi_hat"])[rows], axis=0)
+    assert np.all(np.array(runs[10].metrics["tde_max_abs_error"]) > 2 * peak_logged)
+
+
+def test_psi_truth_identity_matches_rnea_on_logged_rows(paper_run):
+    """Ψ scored at every step is q̈ − ᾱ⁻¹u; the logged Ψ by RNEA is its independent check."""
+    a = paper_run.arrays
+    np.testing.assert_allclose(a["psi"], a["ddq"] - a["u"] / 0.6, rtol=0, atol=1e-9)
+
+
+def test_a_log_too_large_for_memory_is_refused_with_the_log_every_that_fits(two_link):
+    from tdefx_pin.exceptions import ConfigError
+    from tdefx_pin.simulator import MAX_LOG_BYTES
+
+    with pytest.raises(ConfigError, match=r"26\.4 GB .* use --log-every 123 or more"):
+        tp.simulate(two_link, tp.make_controller("tdc"), duration=1e5)
+    steps, width = 10**9, 33  # the suggestion fits, one less does not
+    assert -(-steps // 123) * width * 8 <= MAX_LOG_BYTES < -(-steps // 122) * width * 8
+
+
+def test_peak_memory_of_the_loop_does_not_grow_with_the_run_apart_from_the_log(two_link):
+    import tracemalloc
+
+    extra = {}
+    for duration in (0.2, 1.0):
+        tracemalloc.start()
+        res = tp.simulate(two_link, tp.make_controller("tdefxfsmc"), duration=duration)
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        log_bytes = sum(v.nbytes for k, v in res.arrays.items() if k not in
+                        ("u_cmd", "u_reported", "q_meas", "dq_meas"))  # fmt: skip
+        extra[duration] = peak - log_bytes
+    # 5x the steps: anything the loop kept per step (a list of outputs, a per-step history)
+    # or a copy of the log would show as 1e5 more bytes or far more
+    assert abs(extra[1.0] - extra[0.2]) < 100_000, extra
+
+
+# --- plugin controllers that fail ---------------------------------------------------------
+
+
+class _Raises(tp.Controller):
+    name = "raises"
+
+    def reset(self, n_dof, dt, horizon):
+        self.k = 0
+
+    def compute(self, meas, ref):
+        self.k += 1
+        if self.k == 31:
+            raise ZeroDivisionError("plugin bug")
+        return tp.ControlOutput(u=-5.0 * meas.error, psi_hat=np.zeros(2))
+
+
+def test_a_controller_that_raises_ends_the_run_as_failed_and_keeps_its_rows(two_link):
+    res = tp.simulate(two_link, _Raises(), duration=0.01, log_every=1)
+    assert res.status == "failed"
+    assert res.summary["failure"] == {
+        "time": pytest.approx(30e-4),
+        "cause": "controller 'raises' raised ZeroDivisionError in compute(): plugin bug",
+    }
+    assert len(res.arrays["t"]) == 30 and res.summary["steps"] == 30
+    assert res.metrics["settling_time"] == [None, None]
+    assert res.summary["divergence"] is None
+
+
+def test_debug_shows_the_plugins_own_traceback(tmp_path):
+    import subprocess
+    import sys
+
+    plugin = tmp_path / "plug.py"
+    plugin.write_text(
+        "import tdefx_pin as tp\n"
+        "class P(tp.Controller):\n"
+        "    def reset(self, n, dt, horizon): pass\n"
+        "    def compute(self, meas, ref):\n"
+        "        return helper_that_breaks()\n"
+        "def helper_that_breaks():\n"
+        "    raise KeyError('deep inside')\n"
+    )
+    broken = tmp_path / "broken.py"
+    broken.write_text("def f():\n    raise RuntimeError('at import')\nf()\n")
+    urdf = str(ROOT / "robots" / "two_link.urdf")
+    for spec, code, frame in (("plug.py:P", 3, "helper_that_breaks"), ("broken.py:X", 2, "in f")):
+        for debug in (False, True):
+            out = subprocess.run(
+                [sys.executable, "-m", "tdefx_pin", urdf, "--controller", spec, "--duration",
+                 "0.001", *(["--debug"] if debug else [])],
+                cwd=tmp_path, capture_output=True, text=True, timeout=120, check=False,
+            )  # fmt: skip
+            assert ("Traceback" in out.stderr) == debug, out.stderr
+            assert (frame in out.stderr) == debug, out.stderr
+            if not debug or code == 3:  # (bad input under --debug: another item's exit code)
+                assert out.returncode == code, out.stderr
