@@ -75,13 +75,35 @@ def test_every_controller_is_finite_for_any_valid_input(two_link, name, data, st
             assert arr is None or np.all(np.isfinite(arr)), (name, eps, deps)
 
 
+def _alpha_bound(robot: tp.Robot) -> float:
+    """Largest scalar ᾱ with ρ(I − ᾱ M(q)⁻¹) < 1 at every pose: 2 min_q λ_min(M(q)).
+
+    The paper's arm's M depends on q2 only; a 1° grid over it, with 5 % margin for the grid.
+    """
+    import pinocchio as pin
+
+    from tdefx_pin._mass import mass_matrix
+
+    model, data = robot.model, robot.model.createData()
+    lowest = min(
+        np.linalg.eigvalsh(mass_matrix(model, data, pin.neutral(model) + np.array([0.0, q2])))[0]
+        for q2 in np.linspace(-math.pi, math.pi, 361)
+    )
+    return 0.95 * 2.0 * lowest
+
+
 @settings(max_examples=25, deadline=None)
 @given(
     q0=st.tuples(st.floats(-math.pi, math.pi), st.floats(-math.pi, math.pi)),
     offset=st.floats(-1.0, 1.0),
-    alpha=st.floats(0.3, 1.2),
+    fraction=st.floats(0.0, 1.0),
 )
-def test_closed_loop_stays_finite_from_any_start(two_link, q0, offset, alpha):
+def test_closed_loop_stays_finite_from_any_start(two_link, q0, offset, fraction):
+    """From any start, with any ᾱ that meets the TDE stability condition at every pose
+    (ρ(I − ᾱM⁻¹) < 1: ᾱ < 2 min λ_min(M), about 1.05 here), the paper's law runs the whole
+    20 ms without divergence: status ok, every step logged, every value finite. (Above that
+    bound runs do diverge, e.g. ᾱ = 1.15 from some starts; those are not drawn.)"""
+    alpha = 0.3 + fraction * (_alpha_bound(two_link) - 0.3)
     ref = tp.ExponentialReference(
         np.array([offset, -offset]), np.array([[0.3, -0.2]]), np.array([2.0])
     )
@@ -93,5 +115,8 @@ def test_closed_loop_stays_finite_from_any_start(two_link, q0, offset, alpha):
         initial={"q": list(q0), "dq": [0.0, 0.0]},
         log_every=1,
     )
-    for key in ("u", "psi", "psi_hat", "s", "q"):
-        assert np.all(np.isfinite(res.arrays[key]))
+    assert res.status == "ok", (alpha, q0, offset, res.summary["divergence"])
+    assert res.summary["steps"] == 200 and len(res.arrays["t"]) == 200
+    assert res.metrics["tde_condition_max"] < 1.0
+    for key in ("u", "psi", "psi_hat", "s", "q", "dq"):
+        assert np.all(np.isfinite(res.arrays[key])), key
