@@ -289,3 +289,59 @@ def test_everything_works_without_numba(tmp_path):
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["numpy", "ok", "None"]
+
+
+def test_compiled_scoring_matches_score_step():
+    """_score.score adds a step to the metrics accumulator exactly as metrics.score_step."""
+    from tdefx_pin import metrics
+    from tdefx_pin._fast import _score
+    from tdefx_pin._fast import _workspace as ws
+    from tdefx_pin._fast._truth import tde_condition
+
+    n, h = 3, 1e-3
+    rng = np.random.default_rng(4)
+    w = np.zeros(ws.size(n, 4))
+    w[ws.N], w[ws.H], w[ws.EVERY] = n, h, 7
+    w[ws.rows_slice(n, ws.ALPHA)] = [0.5, 0.9, 1.3]
+    alpha = w[ws.rows_slice(n, ws.ALPHA)].copy()
+    fast = _score.accumulator(n, transient=0.02, settling_tolerance=0.05)
+    ref = metrics.new_accumulator(n, transient=0.02, settling_tolerance=0.05)
+    for k in range(40):  # crosses the transient at k = 20; errors leave the band now and then
+        err = rng.normal(scale=0.2 if k < 30 else 0.01, size=n)
+        a1, u, psi_hat = rng.normal(size=n), rng.normal(size=n), rng.normal(size=n)
+        m = rng.normal(size=(n, n))
+        minv = m @ m.T + n * np.eye(n)
+        for r, value in ((ws.ERR, err), (ws.A1, a1), (ws.U, u), (ws.PSIH, psi_hat)):
+            w[ws.rows_slice(n, r)] = value
+        cond = tde_condition(minv.copy(), w, ws.at(w, ws.ALPHA))
+        _score.score(w, fast, k, minv.copy())
+        if k % 7 == 0:  # logged rows always get the exact ρ of their step
+            assert w[ws.COND] == cond
+        metrics.score_step(ref, k, k * h, err, a1 - u / alpha, psi_hat, cond)
+    np.testing.assert_allclose(fast[: len(ref)], ref, rtol=1e-14, atol=0)
+    assert fast[metrics.A_TDE] == 39 and fast[metrics.A_LATE] == 20
+
+
+def test_condition_max_skips_eigenvalues_only_where_they_cannot_raise_it(two_link):
+    """Along a smooth path the compiled ρ max equals the exact every-step max (numpy eigvalsh)
+    while most steps skip the eigenvalues (Weyl bound, see tdefx_pin._fast._score)."""
+    from tdefx_pin import metrics
+    from tdefx_pin._fast import _score
+    from tdefx_pin._fast import _workspace as ws
+    from tdefx_pin.arm_defaults import tde_condition
+
+    model, data = two_link.model, two_link.model.createData()
+    n, steps = 2, 3000
+    w = np.zeros(ws.size(n, 4))
+    w[ws.N], w[ws.H], w[ws.EVERY] = n, H, 10**6
+    alpha = np.array([0.6, 0.45])
+    w[ws.rows_slice(n, ws.ALPHA)] = alpha
+    acc = _score.accumulator(n, 1.0, 0.01)
+    exact = []
+    for k in range(steps):  # the elbow swings twice through its worst pose
+        q = np.array([0.3 * np.sin(k / 400), 2.5 * np.sin(k / 250)])
+        _score.score(w, acc, k, pin.computeMinverse(model, data, q).copy())
+        exact.append(tde_condition(model, data, q, alpha))
+    assert acc[metrics.A_COND] == pytest.approx(max(exact), rel=1e-12)
+    evaluations = acc[-1]
+    assert 1 <= evaluations < 0.5 * steps, evaluations

@@ -14,8 +14,9 @@ of the cost (see ``scripts/bench.py``). To get there the work is regrouped, not 
 - ``_rk4.stage`` (three calls) turns each stage's ABA acceleration into the next stage's
   state and torque; the third also forms the configuration increment for ``pin.integrate``.
 - ``_score.score`` (one call, after stage 1 gives the step's q̈) adds the step to the metrics
-  accumulator, with M(q)⁻¹ from ``pin.computeMinverse`` for ρ(I − M⁻¹ᾱ); the Ψ truth by
-  RNEA, the independent check, runs only on logged rows.
+  accumulator, with M(q)⁻¹ from ``pin.computeMinverse`` for ρ(I − M⁻¹ᾱ) (its eigenvalues
+  only where a bound says the step could raise the run's maximum); the Ψ truth by RNEA, the
+  independent check, runs only on logged rows.
 - The reference is sampled in chunks (vectorised).
 
 The controller still sees only measurement and reference: :func:`_tdefxfsmc.law` gets ε, ε̇,
@@ -33,10 +34,9 @@ import pinocchio as pin
 from numba import njit
 from numpy.typing import NDArray
 
-from ..metrics import new_accumulator
 from . import _workspace as ws
 from ._rk4 import commit, stage1, stage2, stage3, torque_minus_uncertainty
-from ._score import score
+from ._score import accumulator, score
 from ._tdefxfsmc import law
 from ._truth import LOG_COLUMNS, SCALAR_COLUMNS, log_row
 
@@ -203,6 +203,7 @@ class FastLoop:
         w[ws.N], w[ws.H] = n, settings.dt
         w[ws.MAX_TORQUE], w[ws.MAX_VELOCITY] = settings.max_torque, settings.max_velocity
         w[ws.FD] = 1.0 if settings.acceleration == "fd" else 0.0
+        w[ws.EVERY] = settings.log_every
         scen = plant.scenario
         w[ws.ACTIVE] = 1.0 if scen.active else 0.0
         for r, value in ((ws.VISC, scen.viscous), (ws.AMP, scen.position_amp),
@@ -210,7 +211,7 @@ class FastLoop:
                          (ws.ALPHA, alpha), (ws.Q, plant.q), (ws.V, plant.v)):  # fmt: skip
             w[ws.rows_slice(n, r)] = value
         self.w = w
-        self.acc = new_accumulator(n, settings.transient, settings.settling_tolerance)
+        self.acc = accumulator(n, settings.transient, settings.settling_tolerance)
         self._views = {r: w[ws.rows_slice(n, r)] for r in (ws.Q, ws.V, ws.TAU, ws.QS, ws.VS, ws.DQ,
                                                          ws.A1, ws.U, ws.PEAK, ws.TV)}  # fmt: skip
         self._chunk = w[ws.ref_base(n) :].reshape(CHUNK, 3, n)
@@ -324,7 +325,7 @@ class FastLoop:
             interrupted=interrupted,
             torque_peak=self._views[ws.PEAK].copy(),
             torque_total_variation=self._views[ws.TV].copy(),
-            acc=self.acc,
+            acc=self.acc[: self.acc.shape[0] - 2 - self.n * self.n],  # without score's memory
         )
 
     def _stop(self, flag: int, k: int) -> tuple[str, float, NDArray[np.float64]]:

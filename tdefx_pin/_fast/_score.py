@@ -4,6 +4,15 @@ The fast loop calls :func:`score` at every control step, once RK4's first stage 
 step's true acceleration: it adds ε, Ψ = q̈ − ᾱ⁻¹u (the exact truth identity; ideal drives, so
 the known torque is the applied one), Ψ̂ and ρ(I − ᾱ^½M⁻¹ᾱ^½) to the accumulator whose layout
 :mod:`tdefx_pin.metrics` defines, and leaves ρ in the workspace for a logged row.
+
+Only the maximum of ρ over the run is a metric, and the eigenvalues (cyclic Jacobi, a few µs on
+7 joints) are most of a step's scoring cost; so they are computed only where the step could
+raise the maximum. With B = ᾱ^½M⁻¹ᾱ^½ and ρ(I − B) = max(1 − λ_min(B), λ_max(B) − 1), Weyl's
+inequality gives |λ_i(B_k) − λ_i(B_a)| ≤ ‖B_k − B_a‖₂ ≤ ‖B_k − B_a‖_F, hence
+ρ_k ≤ ρ_a + ‖B_k − B_a‖_F for the last step a whose ρ was computed (the anchor). A step whose
+bound stays below the running maximum (less 1e-12) cannot change it and skips the eigenvalues;
+every other step, step 0 and every logged row compute ρ exactly and become the anchor. The
+maximum is therefore the every-step maximum (to 1e-12), at about the cost of M⁻¹ alone.
 """
 
 from __future__ import annotations
@@ -16,7 +25,7 @@ from .. import metrics as m
 from . import _workspace as ws
 from ._truth import tde_condition
 
-__all__ = ["score"]
+__all__ = ["accumulator", "score"]
 
 
 @njit(cache=True, inline="always")
@@ -30,20 +39,57 @@ def _peak(acc: NDArray[np.float64], n: int, r: int, i: int, x: float) -> None:
     acc[j] = max(acc[j], x)
 
 
+def accumulator(n: int, transient: float, settling_tolerance: float) -> NDArray[np.float64]:
+    """:func:`tdefx_pin.metrics.new_accumulator` plus :func:`score`'s memory at its end.
+
+    The memory: ρ at the anchor, then B at the anchor (n × n), then the number of exact
+    ρ evaluations (see the module docstring).
+    """
+    base = m.new_accumulator(n, transient, settling_tolerance)
+    return np.concatenate([base, np.zeros(2 + n * n)])
+
+
+@njit(cache=True)
+def _condition(
+    w: NDArray[np.float64], acc: NDArray[np.float64], k: int, minv: NDArray[np.float64]
+) -> None:
+    """ρ(I − ᾱ^½M⁻¹ᾱ^½) into ``w[COND]`` and the running max, or skipped where it cannot matter."""
+    n = int(w[ws.N])
+    alpha = ws.at(w, ws.ALPHA)
+    anchor = m.A_HEADER + m.A_ROWS * n  # ρ_a, then B_a (n × n), then the evaluation count
+    exact = k == 0 or k % int(w[ws.EVERY]) == 0
+    if not exact:
+        dist = 0.0
+        for i in range(n):
+            for j in range(i, n):
+                b = np.sqrt(w[alpha + i]) * minv[i, j] * np.sqrt(w[alpha + j])
+                d = b - acc[anchor + 1 + i * n + j]
+                dist += d * d if i == j else 2.0 * d * d
+        exact = acc[anchor] + np.sqrt(dist) + 1e-12 > acc[m.A_COND]
+    if not exact:
+        return
+    for i in range(n):
+        for j in range(i, n):
+            acc[anchor + 1 + i * n + j] = np.sqrt(w[alpha + i]) * minv[i, j] * np.sqrt(w[alpha + j])
+    cond = tde_condition(minv, w, alpha)
+    w[ws.COND] = cond
+    acc[anchor] = cond
+    acc[anchor + 1 + n * n] += 1.0
+    acc[m.A_COND] = max(acc[m.A_COND], cond)
+
+
 @njit(cache=True)
 def score(
     w: NDArray[np.float64], acc: NDArray[np.float64], k: int, minv: NDArray[np.float64]
 ) -> None:
     """Add control step ``k`` to ``acc``; ``minv`` = M(q_k)⁻¹ (upper triangle; overwritten)."""
     n = int(w[ws.N])
-    cond = tde_condition(minv, w, ws.at(w, ws.ALPHA))
-    w[ws.COND] = cond
+    _condition(w, acc, k, minv)
     t = k * w[ws.H]
     late = t >= acc[m.A_TRANSIENT]
     tol = acc[m.A_TOLERANCE]
     acc[m.A_STEPS] += 1.0
     acc[m.A_LAST_T] = t
-    acc[m.A_COND] = max(acc[m.A_COND], cond)
     acc[m.A_PSI_HAT] += 1.0
     if late:
         acc[m.A_LATE] += 1.0

@@ -22,7 +22,8 @@ from numpy.typing import NDArray
 # Scalar slots.
 N, H, MAX_TORQUE, MAX_VELOCITY, FD, ACTIVE, CHUNK_START = 0, 1, 2, 3, 4, 5, 6
 COND = 7  # ρ(I − M⁻¹ᾱ) of the current step (written by _score.score, read by log_row)
-HEADER = 8
+EVERY = 8  # log_every
+HEADER = 10
 
 # Vector rows (each n long).
 (
