@@ -35,8 +35,8 @@ from numba import njit
 from numpy.typing import NDArray
 
 from . import _workspace as ws
-from ._rk4 import commit, stage1, stage2, stage3, torque_minus_uncertainty
-from ._score import accumulator, score
+from ._rk4 import commit, stage2, stage3, torque_minus_uncertainty
+from ._score import accumulator, stage1_and_score
 from ._tdefxfsmc import law
 from ._truth import LOG_COLUMNS, SCALAR_COLUMNS, log_row
 
@@ -262,11 +262,10 @@ class FastLoop:
         minv = pin.computeMinverse(model, data, q)
         self._entry = {
             "control_step": _entry_point(control_step, w, state, 0, a, q_next),
-            "stage1": _entry_point(stage1, w, a),
+            "stage1_and_score": _entry_point(stage1_and_score, w, a, self.acc.copy(), 0, minv),
             "stage2": _entry_point(stage2, w, a),
             "stage3": _entry_point(stage3, w, a),
             "commit": _entry_point(commit, w, a, q_next),
-            "score": _entry_point(score, w, self.acc.copy(), 0, minv),
             "log_row": _entry_point(log_row, w, log, 0, 0, pin.rnea(model, data, q, v, a)),
         }
 
@@ -278,8 +277,8 @@ class FastLoop:
         q, v, tau, qs, vs, dq, a1 = (self._views[r] for r in (ws.Q, ws.V, ws.TAU, ws.QS, ws.VS,
                                                              ws.DQ, ws.A1))  # fmt: skip
         e = self._entry
-        control_step_, stage1_, stage2_, stage3_, score_, log_row_ = (
-            e["control_step"], e["stage1"], e["stage2"], e["stage3"], e["score"], e["log_row"]
+        control_step_, stage1_, stage2_, stage3_, log_row_ = (
+            e["control_step"], e["stage1_and_score"], e["stage2"], e["stage3"], e["log_row"]
         )  # fmt: skip
         acc = self.acc
         a4 = q_next = np.zeros(self.n)
@@ -292,8 +291,7 @@ class FastLoop:
                     if flag:
                         break
                     a = aba(model, data, q, v, tau)
-                    stage1_(w, a)
-                    score_(w, acc, k, minverse(model, data, q))
+                    stage1_(w, a, acc, k, minverse(model, data, q))
                     a = aba(model, data, qs, vs, tau)
                     stage2_(w, a)
                     a = aba(model, data, qs, vs, tau)

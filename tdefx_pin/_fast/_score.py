@@ -23,9 +23,10 @@ from numpy.typing import NDArray
 
 from .. import metrics as m
 from . import _workspace as ws
+from ._rk4 import stage
 from ._truth import tde_condition
 
-__all__ = ["accumulator", "score"]
+__all__ = ["accumulator", "score", "stage1_and_score"]
 
 
 @njit(cache=True, inline="always")
@@ -121,3 +122,16 @@ def score(
             _add(acc, n, m.R_DSS_LATE, i, d2)
             _add(acc, n, m.R_PSS_LATE, i, p2)
             _peak(acc, n, m.R_DMAX_LATE, i, ad)
+
+
+@njit(cache=True)
+def stage1_and_score(
+    w: NDArray[np.float64],
+    a: NDArray[np.float64],
+    acc: NDArray[np.float64],
+    k: int,
+    minv: NDArray[np.float64],
+) -> None:
+    """``_rk4.stage1`` then :func:`score`, in one call from Python (a call costs ~0.2 µs)."""
+    stage(w, a, 1)
+    score(w, acc, k, minv)
