@@ -34,10 +34,11 @@ A_TRANSIENT, A_TOLERANCE, A_STEPS, A_LATE, A_TDE, A_TDE_LATE, A_COND, A_LAST_T, 
 A_HEADER = 10
 # Per-joint rows (each n long): Σε², max|ε| (whole run, after the transient), the last step
 # with |ε| > tolerance (−1: none), Σ(Ψ − Ψ̂)², ΣΨ², max|Ψ − Ψ̂| (whole run from step 1, after
-# the transient).
+# the transient), max|u| and Σ|u_k − u_{k−1}| after the transient, u of the last step.
 (R_ESS, R_ESS_LATE, R_EMAX, R_EMAX_LATE, R_LAST_OUT,
- R_DSS, R_PSS, R_DMAX, R_DSS_LATE, R_PSS_LATE, R_DMAX_LATE) = range(11)  # fmt: skip
-A_ROWS = 11
+ R_DSS, R_PSS, R_DMAX, R_DSS_LATE, R_PSS_LATE, R_DMAX_LATE,
+ R_UMAX_LATE, R_TV_LATE, R_ULAST) = range(14)  # fmt: skip
+A_ROWS = 14
 
 
 def settling_time(
@@ -178,6 +179,7 @@ def score_step(
     k: int,
     t: float,
     err: NDArray[np.float64],
+    u: NDArray[np.float64],
     psi: NDArray[np.float64],
     psi_hat: NDArray[np.float64] | None,
     cond: float,
@@ -189,6 +191,7 @@ def score_step(
         k: Control step index (step 0 has no TDE sample and is left out of TDE metrics).
         t: Its time k h [s].
         err: True tracking error ε = q ⊖ q_d at t [rad].
+        u: Torque applied over [t, t + h) [N·m].
         psi: Truth Ψ at t [rad/s²].
         psi_hat: The controller's Ψ̂, or None (scored as 0; TDE metrics are then nulled).
         cond: ρ(I − M⁻¹ᾱ) at q(t) (0 without TDE).
@@ -206,6 +209,10 @@ def score_step(
         acc[A_LATE] += 1
         _add(acc, n, R_ESS_LATE, e2)
         _peak(acc, n, R_EMAX_LATE, ae)
+        _peak(acc, n, R_UMAX_LATE, np.abs(u))
+        if k:
+            _add(acc, n, R_TV_LATE, np.abs(u - acc[_row(n, R_ULAST)]))
+    acc[_row(n, R_ULAST)] = u
     if psi_hat is not None:
         acc[A_PSI_HAT] += 1
     if k == 0:
@@ -286,6 +293,8 @@ def accumulated_metrics(
             for peak, lim in zip(torque_peak, effort_limit or [None] * n, strict=True)
         ],
         "torque_total_variation": _lst(torque_total_variation),
+        "max_abs_torque_after_transient": _lst(row(R_UMAX_LATE) if late else nan),
+        "torque_total_variation_after_transient": _lst(row(R_TV_LATE) if late else nan),
         "tde_rms_error": _lst(mean_root(R_DSS, tde)),
         "tde_max_abs_error": _lst(row(R_DMAX) if tde else nan),
         "tde_relative_error": _lst(ratio(R_DSS, R_PSS, tde)),

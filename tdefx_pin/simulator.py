@@ -382,7 +382,7 @@ def _numpy_step(run: _Run, out: _Outcome, state: dict[str, Any], k: int) -> None
     tde = run.controller.alpha_key is not None
     cond = plant.tde_condition(q, run.alpha * run.actuators.effectiveness(t), t) if tde else 0.0
     psi_hat = None if ctrl.psi_hat is None else np.asarray(ctrl.psi_hat, dtype=float)
-    score_step(out.acc, k, t, err, a - act.reported / run.alpha, psi_hat, cond)
+    score_step(out.acc, k, t, err, u, a - act.reported / run.alpha, psi_hat, cond)
     if k % run.settings.log_every == 0:
         psi, residual = plant.lumped_truth(q, v, a, u, t, run.alpha, act.reported)
         state["residual"] = max(state["residual"], residual)

@@ -317,7 +317,7 @@ def test_compiled_scoring_matches_score_step():
         _score.score(w, fast, k, minv.copy())
         if k % 7 == 0:  # logged rows always get the exact ρ of their step
             assert w[ws.COND] == cond
-        metrics.score_step(ref, k, k * h, err, a1 - u / alpha, psi_hat, cond)
+        metrics.score_step(ref, k, k * h, err, u, a1 - u / alpha, psi_hat, cond)
     np.testing.assert_allclose(fast[: len(ref)], ref, rtol=1e-14, atol=0)
     assert fast[metrics.A_TDE] == 39 and fast[metrics.A_LATE] == 20
 

@@ -155,6 +155,10 @@ def independent_metrics(res, transient, tol, h=1e-4):
         "settling_time": [t[o[-1] + 1] if o.size else 0.0 for o in outside],
         "max_abs_torque": np.max(np.abs(a["u"]), axis=0),
         "torque_total_variation": np.sum(np.abs(np.diff(a["u"], axis=0)), axis=0),
+        "max_abs_torque_after_transient": np.max(np.abs(a["u"][late]), axis=0),
+        "torque_total_variation_after_transient": np.sum(
+            np.abs(np.diff(a["u"], axis=0))[late[1:]], axis=0
+        ),
         "tde_rms_error": np.sqrt(np.mean(d[tde] ** 2, axis=0)),
         "tde_max_abs_error": np.max(np.abs(d[tde]), axis=0),
         "tde_relative_error": np.linalg.norm(d[tde], axis=0)

@@ -107,12 +107,17 @@ def score(
         _peak(acc, n, m.R_EMAX, i, ae)
         if ae > tol:
             acc[m.A_HEADER + m.R_LAST_OUT * n + i] = k
+        ui = w[u + i]
         if late:
             _add(acc, n, m.R_ESS_LATE, i, e2)
             _peak(acc, n, m.R_EMAX_LATE, i, ae)
+            _peak(acc, n, m.R_UMAX_LATE, i, abs(ui))
+            if k > 0:
+                _add(acc, n, m.R_TV_LATE, i, abs(ui - acc[m.A_HEADER + m.R_ULAST * n + i]))
+        acc[m.A_HEADER + m.R_ULAST * n + i] = ui
         if k == 0:
             continue
-        psi = w[a1 + i] - w[u + i] / w[alpha + i]
+        psi = w[a1 + i] - ui / w[alpha + i]
         d = psi - w[psih + i]
         d2, p2, ad = d * d, psi * psi, abs(d)
         _add(acc, n, m.R_DSS, i, d2)
