@@ -257,7 +257,7 @@ def format_comparison(comparison: Comparison) -> str:
     footer = [""]
     for name, result in comparison.results.items():
         if result.status != "ok":
-            d = result.summary.get("divergence") or {}
+            d = result.summary.get("divergence") or result.summary.get("failure") or {}
             footer.append(f"{name}: {result.status} at t = {d.get('time', float('nan')):.4g} s "
                           f"({d.get('cause', 'stopped')})")  # fmt: skip
     return "\n".join(header + body + (footer if len(footer) > 1 else []))

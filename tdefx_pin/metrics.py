@@ -85,7 +85,7 @@ def compute_metrics(
     steps: int,
     effort_limit: list[float | None] | None = None,
 ) -> dict[str, Any]:
-    """Compute the metrics dict of ``summary.json``.
+    """The metrics of a timeseries, scored on its rows (= every step at ``log_every = 1``).
 
     Args:
         arrays: The logged time series (``t``, ``error``, ``u``, ``psi``, ``psi_hat``,
@@ -99,9 +99,7 @@ def compute_metrics(
         steps: Control steps simulated.
         effort_limit: URDF effort limit per joint (None where the URDF gives none).
     """
-    t, err = arrays["t"], arrays["error"]
-    # Logged times increase, so each window is a suffix of the rows: slices (views, where
-    # boolean masks would copy) keep the memory of long runs down.
+    t, err = arrays["t"], arrays["error"]  # times increase: each window is a suffix (a view)
     late = slice(int(np.searchsorted(t, transient, side="left")), None)  # t >= transient
     tde_rows = slice(int(np.searchsorted(t, 0.5 * dt, side="right")), None)  # t > dt / 2
     tde_err = arrays["psi"] - arrays["psi_hat"]

@@ -124,8 +124,9 @@ def outcome_row(
 
 def _divergence_text(summary: Mapping[str, Any]) -> str | None:
     d = summary.get("divergence")
-    if not d:
-        return None
+    if not d:  # a controller that failed (raised, or broke its output contract)
+        f = summary.get("failure")
+        return f"failed at t = {f['time']:.4g} s: {f['cause']}" if f else None
     return f"diverged at t = {d.get('time', float('nan')):.4g} s: {d.get('cause', '')}"
 
 
