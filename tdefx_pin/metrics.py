@@ -14,13 +14,14 @@ formulas on logged rows: with ``log_every = 1`` it equals the accumulated metric
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, MutableSequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "ConditionMax",
     "accumulated_metrics",
     "compute_metrics",
     "new_accumulator",
@@ -173,68 +174,78 @@ def _row(n: int, r: int) -> slice:
 
 
 def score_step(
-    acc: NDArray[np.float64],
+    acc: MutableSequence[float],
     k: int,
     t: float,
     err: NDArray[np.float64],
     u: NDArray[np.float64],
     psi: NDArray[np.float64],
     psi_hat: NDArray[np.float64] | None,
-    cond: float,
+    cond: float | None,
 ) -> None:
     """Add control step ``k`` (time ``t`` [s]) to ``acc``.
 
+    Scalar code over the layout (the numpy loop passes ``new_accumulator(...).tolist()``, which
+    is several times faster than numpy calls on 2–7 joints; the compiled twin is the same code).
+
     Args:
-        acc: From :func:`new_accumulator`.
+        acc: From :func:`new_accumulator` (an array, or its ``tolist()``).
         k: Control step index (step 0 has no TDE sample and is left out of TDE metrics).
         t: Its time k h [s].
         err: True tracking error ε = q ⊖ q_d at t [rad].
         u: Torque applied over [t, t + h) [N·m].
         psi: Truth Ψ at t [rad/s²].
         psi_hat: The controller's Ψ̂, or None (scored as 0; TDE metrics are then nulled).
-        cond: ρ(I − M⁻¹ᾱ) at q(t) (0 without TDE).
+        cond: ρ(I − M⁻¹ᾱ) at q(t), or None where it cannot raise the maximum.
     """
-    n = err.shape[0]
+    n = len(err)
     late = t >= acc[A_TRANSIENT]
+    tol = acc[A_TOLERANCE]
     acc[A_STEPS] += 1
     acc[A_LAST_T] = t
-    acc[A_COND] = max(acc[A_COND], cond)
-    e2, ae = err * err, np.abs(err)
-    _add(acc, n, R_ESS, e2)
-    _peak(acc, n, R_EMAX, ae)
-    acc[_row(n, R_LAST_OUT)][ae > acc[A_TOLERANCE]] = k
+    if cond is not None:
+        acc[A_COND] = max(acc[A_COND], cond)
     if late:
         acc[A_LATE] += 1
-        _add(acc, n, R_ESS_LATE, e2)
-        _peak(acc, n, R_EMAX_LATE, ae)
-        _peak(acc, n, R_UMAX_LATE, np.abs(u))
-        if k:
-            _add(acc, n, R_TV_LATE, np.abs(u - acc[_row(n, R_ULAST)]))
-    acc[_row(n, R_ULAST)] = u
     if psi_hat is not None:
         acc[A_PSI_HAT] += 1
-    if k == 0:
-        return
-    d = psi if psi_hat is None else psi - psi_hat
-    d2, p2, ad = d * d, psi * psi, np.abs(d)
-    acc[A_TDE] += 1
-    _add(acc, n, R_DSS, d2)
-    _add(acc, n, R_PSS, p2)
-    _peak(acc, n, R_DMAX, ad)
-    if late:
-        acc[A_TDE_LATE] += 1
-        _add(acc, n, R_DSS_LATE, d2)
-        _add(acc, n, R_PSS_LATE, p2)
-        _peak(acc, n, R_DMAX_LATE, ad)
+    tde = k > 0
+    if tde:
+        acc[A_TDE] += 1
+        if late:
+            acc[A_TDE_LATE] += 1
+    e_, u_, p_ = err.tolist(), u.tolist(), psi.tolist()
+    h_ = [0.0] * n if psi_hat is None else psi_hat.tolist()
+    for i in range(n):
+        e, ui = e_[i], u_[i]
+        ae = abs(e)
+        _acc_joint(acc, n, i, R_ESS, R_EMAX, e * e, ae)
+        if ae > tol:
+            acc[A_HEADER + R_LAST_OUT * n + i] = k
+        last = A_HEADER + R_ULAST * n + i
+        if late:
+            _acc_joint(acc, n, i, R_ESS_LATE, R_EMAX_LATE, e * e, ae)
+            j = A_HEADER + R_UMAX_LATE * n + i
+            acc[j] = max(acc[j], abs(ui))
+            if k:
+                acc[A_HEADER + R_TV_LATE * n + i] += abs(ui - acc[last])
+        acc[last] = ui
+        if tde:
+            d, p = p_[i] - h_[i], p_[i]
+            acc[A_HEADER + R_PSS * n + i] += p * p
+            _acc_joint(acc, n, i, R_DSS, R_DMAX, d * d, abs(d))
+            if late:
+                acc[A_HEADER + R_PSS_LATE * n + i] += p * p
+                _acc_joint(acc, n, i, R_DSS_LATE, R_DMAX_LATE, d * d, abs(d))
 
 
-def _add(acc: NDArray[np.float64], n: int, r: int, x: NDArray[np.float64]) -> None:
-    acc[_row(n, r)] += x
-
-
-def _peak(acc: NDArray[np.float64], n: int, r: int, x: NDArray[np.float64]) -> None:
-    view = acc[_row(n, r)]
-    np.maximum(view, x, out=view)
+def _acc_joint(
+    acc: MutableSequence[float], n: int, i: int, r_sum: int, r_max: int, sq: float, mag: float
+) -> None:
+    """Joint ``i``: add ``sq`` to row ``r_sum``, raise row ``r_max`` to ``mag``."""
+    acc[A_HEADER + r_sum * n + i] += sq
+    j = A_HEADER + r_max * n + i
+    acc[j] = max(acc[j], mag)
 
 
 def accumulated_metrics(
@@ -320,3 +331,42 @@ def _settling(last_out: NDArray[np.float64], steps: int, dt: float) -> list[floa
         else:
             out.append(float((k + 1) * dt))
     return out
+
+
+class ConditionMax:
+    """Running maximum of ρ(I − B) over control steps, B = ᾱ^½M⁻¹ᾱ^½ (the TDE condition).
+
+    The eigenvalues are computed only where a step could raise the maximum: by Weyl's
+    inequality ρ(I − B_k) ≤ ρ(I − B_a) + ‖B_k − B_a‖_F for the last step a whose ρ was computed
+    (the anchor); a step whose bound stays below the maximum (less 1e-12) is skipped. The
+    maximum is therefore the every-step maximum to 1e-12 (the compiled loop does the same in
+    ``tdefx_pin._fast._score``).
+
+    Args:
+        n: Joints.
+    """
+
+    def __init__(self, n: int) -> None:
+        self.maximum = 0.0
+        self.evaluations = 0
+        self._weights = np.triu(np.full((n, n), 2.0), 1) + np.eye(n)  # upper triangle of B
+        self._anchor: NDArray[np.float64] | None = None
+        self._rho = 0.0
+
+    def update(self, b: NDArray[np.float64], exact: bool = False) -> float | None:
+        """Take one step's B (upper triangle read); its ρ, or None if it cannot raise the max.
+
+        Args:
+            b: ᾱ^½ M(q)⁻¹ ᾱ^½ at the step (only the upper triangle is read).
+            exact: Compute ρ whatever the bound (a logged row, the first step).
+        """
+        if not exact and self._anchor is not None:
+            d = b - self._anchor
+            bound = self._rho + float(np.sqrt(np.sum(self._weights * d * d)))
+            if bound + 1e-12 <= self.maximum:
+                return None
+        rho = float(np.max(np.abs(1.0 - np.linalg.eigvalsh(b, UPLO="U"))))
+        self._anchor, self._rho = b, rho
+        self.maximum = max(self.maximum, rho)
+        self.evaluations += 1
+        return rho

@@ -191,6 +191,17 @@ class Plant:
         psi = -(lumped - alpha * a) / alpha
         return psi, float(np.max(np.abs(tau - u)))
 
+    def tde_operator(
+        self, q: NDArray[np.float64], alpha: NDArray[np.float64], t: float = 0.0
+    ) -> NDArray[np.float64]:
+        """B = ᾱ^½ M(q)⁻¹ ᾱ^½ (upper triangle; the lower one is not set), M in force at ``t``.
+
+        ρ(I − B) is :meth:`tde_condition`; :class:`tdefx_pin.metrics.ConditionMax` takes B.
+        """
+        model, data = self.dynamics_at(t)
+        root = np.sqrt(alpha)
+        return np.outer(root, root) * pin.computeMinverse(model, data, q)
+
     def tde_condition(
         self, q: NDArray[np.float64], alpha: NDArray[np.float64], t: float = 0.0
     ) -> float:

@@ -44,7 +44,7 @@ from .arm_defaults import (
 from .controllers import Controller, ControlOutput
 from .exceptions import ConfigError, TdefxError
 from .measurement import ReferenceSample, Sensor
-from .metrics import accumulated_metrics, new_accumulator, score_step
+from .metrics import ConditionMax, accumulated_metrics, new_accumulator, score_step
 from .nominal import build_nominal_model
 from .parameters import per_joint
 from .plant import Plant
@@ -333,11 +333,11 @@ def _numpy_loop(run: _Run, progress: ProgressCallback | None) -> _Outcome:
     steps, every = s.steps, s.log_every
     rows = -(-steps // every)
     logs = {k: np.full((rows, *shape), np.nan) for k, shape in _log_shapes(nq, n).items()}
-    acc = new_accumulator(n, s.transient, s.settling_tolerance)
-    out = _Outcome(logs, acc, np.zeros(n), np.zeros(n), "numpy")
+    acc = new_accumulator(n, s.transient, s.settling_tolerance).tolist()  # scalar code: faster
+    out = _Outcome(logs, acc, np.zeros(n), np.zeros(n), "numpy")  # type: ignore[arg-type]
     state: dict[str, Any] = {
         "a_prev": None, "u_prev": np.zeros(n), "residual": 0.0,
-        "q_neutral": pin.neutral(run.robot.model),
+        "q_neutral": pin.neutral(run.robot.model), "condition": ConditionMax(n),
     }  # fmt: skip
     report_every = max(1, steps // 200)
     start = time.perf_counter()
@@ -351,6 +351,7 @@ def _numpy_loop(run: _Run, progress: ProgressCallback | None) -> _Outcome:
     except KeyboardInterrupt:
         out.status = "interrupted"
     out.wall = time.perf_counter() - start
+    out.acc = np.array(out.acc, dtype=float)
     out.extra["rnea_residual"] = state["residual"]
     return out
 
@@ -379,11 +380,14 @@ def _numpy_step(run: _Run, out: _Outcome, state: dict[str, Any], k: int) -> None
         out.torque_tv += np.abs(u - state["u_prev"])
     np.maximum(out.torque_peak, np.abs(u), out=out.torque_peak)
     err = pin.difference(model, ref.q, q)
-    tde = run.controller.alpha_key is not None
-    cond = plant.tde_condition(q, run.alpha * run.actuators.effectiveness(t), t) if tde else 0.0
+    logged = k % run.settings.log_every == 0
+    cond: float | None = 0.0  # no TDE: no condition (the metric is null)
+    if run.controller.alpha_key is not None:
+        b = plant.tde_operator(q, run.alpha * run.actuators.effectiveness(t), t)
+        cond = state["condition"].update(b, exact=logged or k == 0)
     psi_hat = None if ctrl.psi_hat is None else np.asarray(ctrl.psi_hat, dtype=float)
-    score_step(out.acc, k, t, err, u, a - act.reported / run.alpha, psi_hat, cond)
-    if k % run.settings.log_every == 0:
+    score_step(out.acc, k, t, err, u, a - act.reported / run.alpha, psi_hat, cond)  # type: ignore[arg-type]
+    if logged:
         psi, residual = plant.lumped_truth(q, v, a, u, t, run.alpha, act.reported)
         state["residual"] = max(state["residual"], residual)
         row = {
