@@ -284,3 +284,20 @@ def test_debug_shows_the_plugins_own_traceback(tmp_path):
             assert (frame in out.stderr) == debug, out.stderr
             if not debug or code == 3:  # (bad input under --debug: another item's exit code)
                 assert out.returncode == code, out.stderr
+
+
+def test_condition_max_is_the_every_step_maximum_with_few_eigenvalue_evaluations(two_link):
+    from tdefx_pin.arm_defaults import tde_condition
+    from tdefx_pin.metrics import ConditionMax
+
+    plant = Plant(two_link.model, make_scenario("uncertain", 2))
+    alpha = np.array([0.6, 0.45])
+    tracker, exact = ConditionMax(2), []
+    for k in range(3000):  # the elbow swings twice through its worst pose
+        q = np.array([0.3 * np.sin(k / 400), 2.5 * np.sin(k / 250)])
+        rho = tracker.update(plant.tde_operator(q, alpha), exact=k % 1000 == 0)
+        exact.append(tde_condition(two_link.model, plant.data, q, alpha))
+        if rho is not None:
+            assert rho == pytest.approx(exact[-1], rel=1e-12)
+    assert tracker.maximum == pytest.approx(max(exact), rel=1e-12)
+    assert 3 <= tracker.evaluations < 1500, tracker.evaluations
