@@ -20,6 +20,8 @@ import pinocchio as pin
 
 from ._mass import mass_matrix
 from .exceptions import RobotLoadError, unknown_choice
+from .packaged import packaged_robot, packaged_robots
+from .reprs import robot_text
 from .toml_files import check_keys, read_toml
 
 __all__ = ["Robot", "available_robots", "load_robot"]
@@ -41,7 +43,7 @@ DEFAULT_LOCKS: dict[str, tuple[str, ...]] = {
 }
 
 
-@dataclass
+@dataclass(repr=False)
 class Robot:
     """A fixed-base arm ready for simulation.
 
@@ -67,6 +69,9 @@ class Robot:
     q_home: np.ndarray | None = None
     locked: dict[str, float] = field(default_factory=dict)
     full_model: pin.Model | None = None
+
+    def __repr__(self) -> str:
+        return robot_text(self.name, self.source, self.model, self.locked)
 
     @property
     def nq(self) -> int:
@@ -109,7 +114,11 @@ class Robot:
 
 
 def available_robots() -> list[str]:
-    """Names of the fixed-base example-robot-data robots that ``load_robot`` accepts."""
+    """Names ``load_robot`` accepts: the shipped robots, then example-robot-data's arms."""
+    return packaged_robots() + _example_robot_names()
+
+
+def _example_robot_names() -> list[str]:
     try:
         from example_robot_data.robots_loader import ROBOTS
     except ImportError:  # pragma: no cover - core dependency
@@ -143,7 +152,7 @@ def load_robot(
         RobotLoadError: The file or name cannot be loaded, or is not a fixed-base arm.
     """
     text = str(spec)
-    path = Path(text)
+    path = packaged_robot(text) or Path(text)
     if path.suffix.lower() == ".urdf" or path.exists() or "/" in text:
         name, urdf_path, model, q_home, mimic = _load_urdf_file(path)
         default_lock: tuple[str, ...] = ()

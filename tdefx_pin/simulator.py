@@ -43,6 +43,7 @@ from .arm_defaults import (
 )
 from .controllers import Controller, ControlOutput
 from .exceptions import ConfigError, TdefxError
+from .frames import coordinate_names, effort_units, joint_units
 from .measurement import ReferenceSample, Sensor
 from .metrics import ConditionMax, accumulated_metrics, new_accumulator, score_step
 from .nominal import build_nominal_model
@@ -493,6 +494,9 @@ def _summarise(
         "nq": model.nq,
         "nv": robot.nv,
         "joint_names": robot.joint_names,
+        "joint_units": joint_units(model),
+        "effort_units": effort_units(model),
+        "q_coordinates": coordinate_names(model),
         "controller": controller.name or type(controller).__name__,
         "scenario": run.scenario.name,
         "dt": s.dt,
