@@ -105,18 +105,11 @@ CASES = [
         kept="nothing: refused before the run, naming the log size and the --log-every that fits",
     ),
     Case(
-        id="run-log-tiny-dt",
-        what="--dt 1e-12: 1e13 control steps",
-        args=("{two_link}", "--dt", "1e-12"),
-        message="above the 2 GiB limit of the in-memory log",
-        kept="nothing: refused before the run",
-    ),
-    Case(
-        id="run-log-huge-duration",
-        what="--duration 1e9",
-        args=("{two_link}", "--duration", "1e9"),
-        message="2.64e+05 GB",
-        kept="nothing: refused before the run",
+        id="run-log-every-step-too-large",
+        what="--duration 1000 --log-every 1: a log of 1e7 rows x 33 values (2.64 GB)",
+        args=("{two_link}", "--duration", "1000", "--log-every", "1"),
+        message="use --log-every 2 or more",
+        kept="nothing: refused before the run (metrics do not depend on --log-every)",
     ),
     _plugin(
         "raises",
