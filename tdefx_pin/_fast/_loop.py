@@ -13,10 +13,11 @@ of the cost (see ``scripts/bench.py``). To get there the work is regrouped, not 
   does the torque bookkeeping and sets up RK4 stage 1.
 - ``_rk4.stage`` (three calls) turns each stage's ABA acceleration into the next stage's
   state and torque; the third also forms the configuration increment for ``pin.integrate``.
-- ``_score.score`` (one call, after stage 1 gives the step's q̈) adds the step to the metrics
-  accumulator, with M(q)⁻¹ from ``pin.computeMinverse`` for ρ(I − M⁻¹ᾱ) (its eigenvalues
-  only where a bound says the step could raise the run's maximum); the Ψ truth by RNEA, the
-  independent check, runs only on logged rows.
+- ``_score.score`` (in the same call as stage 1, ``_score.stage1_and_score``, once stage 1
+  has given the step's q̈) adds the step to the metrics accumulator, with M(q)⁻¹ from
+  ``pin.computeMinverse`` for ρ(I − M⁻¹ᾱ) (its eigenvalues only where a bound says the step
+  could raise the run's maximum); the Ψ truth by RNEA, the independent check, runs only on
+  logged rows.
 - The reference is sampled in chunks (vectorised).
 
 The controller still sees only measurement and reference: :func:`_tdefxfsmc.law` gets ε, ε̇,
