@@ -16,14 +16,11 @@ import csv
 import html
 import io
 import logging
-import math
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
-
-import numpy as np
 
 from .controllers import Controller
 from .exceptions import ConfigError
@@ -50,8 +47,8 @@ log = logging.getLogger(__name__)
 COMPARE_FILE = "compare.csv"
 
 #: Metric columns of compare.csv (after ``controller``, ``joint``, ``status``), with the label
-#: and unit of the printed table. ``max_abs_torque_after_transient`` is taken on the logged
-#: rows; every other one is the summary.json metric of the same name.
+#: and unit of the printed table; each is the summary.json metric of the same name (accumulated
+#: over every control step of the run).
 COMPARE_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("rms_error", "RMS e", "rad"),
     ("rms_error_after_transient", "RMS e late", "rad"),
@@ -115,13 +112,10 @@ class Comparison:
         for name, result in self.results.items():
             m, s = result.metrics, result.summary
             provides_tde = s.get("controller_provides", {}).get("psi_hat", True)
-            late_torque = _late_torque(result)
             for j, joint in enumerate(s["joint_names"]):
                 row: dict[str, Any] = {"controller": name, "joint": joint, "status": result.status}
                 for key, _, _ in COMPARE_COLUMNS:
-                    if key == "max_abs_torque_after_transient":
-                        value = late_torque[j]
-                    elif key in _TDE_COLUMNS and not provides_tde:
+                    if key in _TDE_COLUMNS and not provides_tde:
                         value = None
                     else:
                         value = (m.get(key) or [None] * (j + 1))[j]
@@ -187,16 +181,6 @@ class Comparison:
 
 def _csv_value(v: Any) -> str:
     return repr(float(v)) if isinstance(v, float) else str(v)
-
-
-def _late_torque(result: SimulationResult) -> list[float | None]:
-    """Max |u| over the logged rows with t >= the transient window's start."""
-    t, u = result.arrays["t"], result.arrays["u"]
-    start = result.metrics.get("transient_window_s", [math.inf])[0]
-    late = t >= start
-    if not late.any():
-        return [None] * u.shape[1]
-    return [float(v) for v in np.max(np.abs(u[late]), axis=0)]
 
 
 def _directory_name(controller: Controller, taken: set[str]) -> str:
