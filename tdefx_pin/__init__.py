@@ -41,6 +41,7 @@ from .exceptions import ConfigError, ParameterError, RobotLoadError, TdefxError
 from .fractional import FractionalOperator
 from .measurement import Measurement, ReferenceSample
 from .nominal import build_nominal_model, scaled_inertia
+from .progress import Progress, TqdmProgress
 from .references import ExponentialReference
 from .result import SimulationResult
 from .robot import Robot, available_robots, load_robot
@@ -68,6 +69,7 @@ __all__ = [
     "Measurement",
     "ModelBasedController",
     "ParameterError",
+    "Progress",
     "ReferenceSample",
     "Robot",
     "RobotLoadError",
@@ -77,6 +79,7 @@ __all__ = [
     "SimulationSettings",
     "TDEFxFSMC",
     "TdefxError",
+    "TqdmProgress",
     "__version__",
     "available_robots",
     "build_nominal_model",

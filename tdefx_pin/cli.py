@@ -14,7 +14,6 @@ import logging
 import os
 import signal
 import sys
-import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -26,6 +25,7 @@ from .controllers import CONTROLLERS, load_controller_class
 from .exceptions import ConfigError, TdefxError
 from .measurement import ACCELERATION_SOURCES
 from .overrides import ascii_float, ascii_int, split_sets
+from .progress import TqdmProgress
 from .report import format_summary
 from .result import SUMMARY_FILE, TIMESERIES_FILE, SimulationResult
 from .robot import Robot, available_robots
@@ -245,7 +245,7 @@ def _run(args: argparse.Namespace) -> int:
     robot, specs = _rerun(args) if args.rerun is not None else _resolve(args, names, config)
     if compare_mode:
         return _run_compare(args, robot, specs)
-    progress = _ProgressBar() if sys.stdout.isatty() and not args.quiet else None
+    progress = TqdmProgress() if sys.stderr.isatty() and not args.quiet else None
     result = run_spec(specs[0], robot, progress=progress)
     if progress is not None:
         progress.close()
@@ -264,11 +264,10 @@ def _run(args: argparse.Namespace) -> int:
 def _run_compare(args: argparse.Namespace, robot: Robot, specs: list[RunSpec]) -> int:
     from .compare import compare_specs, format_comparison
 
-    bar = _ProgressBar() if sys.stdout.isatty() and not args.quiet else None
-    progress = None if bar is None else (lambda name, done, total: bar(done, total))
+    progress = TqdmProgress() if sys.stderr.isatty() and not args.quiet else None
     comparison = compare_specs(specs, robot, progress=progress)
-    if bar is not None:
-        bar.close()
+    if progress is not None:
+        progress.close()
     if args.out is not None:
         comparison.save(args.out)
     if not args.quiet:
@@ -370,30 +369,6 @@ def _view(args: argparse.Namespace, robot: Robot, result: SimulationResult) -> N
                     viewer.hold()
     except KeyboardInterrupt:
         print("viewer interrupted", file=sys.stderr)
-
-
-class _ProgressBar:
-    """A one-line progress bar on a terminal, shown once a run has taken more than 2 s."""
-
-    def __init__(self) -> None:
-        self._start = time.perf_counter()
-        self._shown = False
-
-    def __call__(self, done: int, total: int) -> None:
-        elapsed = time.perf_counter() - self._start
-        if elapsed < 2.0 and not self._shown:
-            return
-        self._shown = True
-        frac = done / total
-        eta = elapsed * (1 - frac) / frac if frac > 0 else 0.0
-        bar = "#" * int(30 * frac)
-        sys.stdout.write(f"\r[{bar:<30}] {100 * frac:5.1f}%  {elapsed:5.1f} s, ETA {eta:5.1f} s")
-        sys.stdout.flush()
-
-    def close(self) -> None:
-        if self._shown:
-            sys.stdout.write("\n")
-            sys.stdout.flush()
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -13,17 +13,19 @@ laws that make no estimate of Ψ. On disk (``Comparison.save``)::
 from __future__ import annotations
 
 import csv
+import dataclasses
 import html
 import io
 import logging
 import re
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .controllers import Controller
 from .exceptions import ConfigError
+from .progress import ProgressCallback
 from .reprs import comparison_text
 from .result import SimulationResult, atomic_write
 from .robot import Robot
@@ -63,8 +65,6 @@ COMPARE_COLUMNS: tuple[tuple[str, str, str], ...] = (
 )
 
 _TDE_COLUMNS = ("tde_rms_error", "tde_rms_error_after_transient")
-
-ProgressCallback = Callable[[str, int, int], None]
 
 
 @dataclass(repr=False)
@@ -208,7 +208,8 @@ def compare(
         controllers: Controller instances, run in this order (each is reset by its run).
         scenario: Scenario name or resolved :class:`~tdefx_pin.scenarios.Scenario`.
         settings: Simulation settings shared by every run (default: the sidecar's).
-        progress: Called as ``progress(controller_name, step, total)`` during each run.
+        progress: Called with a :class:`~tdefx_pin.progress.Progress` during each run
+            (its ``task`` is the controller's name).
         **simulate_kwargs: Passed to :func:`tdefx_pin.simulate` (``scenario_params``,
             ``reference``, ``initial``, setting overrides such as ``duration=2.0``).
 
@@ -224,10 +225,10 @@ def compare(
     for controller in controllers:
         name = _directory_name(controller, taken)
         log.info("compare: running %s", name)
-        callback = None if progress is None else _bind(progress, name)
         results[name] = simulate(
-            robot, controller, scenario, settings, progress=callback, **simulate_kwargs
-        )
+            robot, controller, scenario, settings, progress=_named(progress, name),
+            **simulate_kwargs,
+        )  # fmt: skip
     return Comparison(results)
 
 
@@ -242,7 +243,8 @@ def compare_specs(
     Args:
         specs: From :func:`tdefx_pin.spec.resolve_spec`, one per controller, on one robot.
         robot: A loaded copy of the specs' robot (loaded once here if ``None``).
-        progress: Called as ``progress(controller_name, step, total)`` during each run.
+        progress: Called with a :class:`~tdefx_pin.progress.Progress` during each run
+            (its ``task`` is the controller's name).
 
     Raises:
         ConfigError: No specification given, or specifications of different robots.
@@ -263,14 +265,17 @@ def compare_specs(
         log.info("compare: running %s", name)
         result = simulate(robot, run.controller, run.scenario, run.settings,
                           reference=run.reference, initial=run.initial,
-                          progress=None if progress is None else _bind(progress, name))  # fmt: skip
+                          progress=_named(progress, name))  # fmt: skip
         result.summary["spec"] = spec.to_dict()
         results[name] = result
     return Comparison(results)
 
 
-def _bind(progress: ProgressCallback, name: str) -> Callable[[int, int], None]:
-    return lambda done, total: progress(name, done, total)
+def _named(progress: ProgressCallback | None, name: str) -> ProgressCallback | None:
+    """``progress`` with each report's task set to the comparison's directory name."""
+    if progress is None:
+        return None
+    return lambda report: progress(dataclasses.replace(report, task=name))
 
 
 def _fmt(v: Any) -> str:

@@ -49,6 +49,7 @@ from .metrics import ConditionMax, accumulated_metrics, new_accumulator, score_s
 from .nominal import build_nominal_model
 from .parameters import per_joint
 from .plant import Plant
+from .progress import Progress, ProgressCallback, step_reporter
 from .references import Reference
 from .result import SimulationResult
 from .robot import Robot
@@ -59,7 +60,6 @@ __all__ = ["MAX_LOG_BYTES", "simulate"]
 
 log = logging.getLogger(__name__)
 
-ProgressCallback = Callable[[int, int], None]
 
 #: Largest in-memory log a run may allocate [bytes] (2 GiB): longer runs need a larger
 #: ``log_every``; the message says which (metrics do not depend on it).
@@ -109,7 +109,8 @@ def simulate(
         initial: ``{"q": [...], "dq": [...]}`` joint coordinates; default: the sidecar's.
         nominal_model: For a model-based controller (``controller.needs_model``): the nominal
             model it gets; default: a fresh one from the URDF (:func:`build_nominal_model`).
-        progress: Called as ``progress(step, total)`` now and then during the run.
+        progress: Called with a :class:`~tdefx_pin.progress.Progress` now and then during the
+            run (``stage="preparing"`` first, while the compiled loop is built).
         **setting_overrides: Changes to ``settings`` by name (e.g. ``duration=2.0``).
 
     Raises:
@@ -256,11 +257,15 @@ def _check_log_size(settings: SimulationSettings, nq: int, n: int) -> None:
     )
 
 
-def _run(run: _Run, progress: ProgressCallback | None) -> _Outcome:
+def _run(run: _Run, callback: ProgressCallback | None) -> _Outcome:
     """The control loop: compiled if this run can use it, else the numpy reference loop."""
     s = run.settings
-    log.info("control loop started: %d steps of %g s", s.steps, s.dt)
+    task = run.controller.name or type(run.controller).__name__
+    if callback is not None:
+        callback(Progress(task, 0, s.steps, "step", stage="preparing"))
+    progress = step_reporter(callback, task)
     fast = _fast_loop(run.plant, run.sensor, run.controller, run.reference, s, run.alpha)
+    log.info("control loop started: %d steps of %g s", s.steps, s.dt)
     if fast is None:
         outcome = _numpy_loop(run, progress)
     else:
@@ -283,8 +288,8 @@ def _run(run: _Run, progress: ProgressCallback | None) -> _Outcome:
         outcome.status = "diverged"
         d = outcome.divergence
         log.warning("run diverged at t = %.4g s: %s", d["time"], d["cause"])
-    if progress is not None:
-        progress(outcome.done, s.steps)
+    if callback is not None:
+        callback(Progress(task, outcome.done, s.steps, "step", stage="done"))
     return outcome
 
 
@@ -328,7 +333,7 @@ def _control(
     return out, np.asarray(out.u, dtype=float)
 
 
-def _numpy_loop(run: _Run, progress: ProgressCallback | None) -> _Outcome:
+def _numpy_loop(run: _Run, progress: Callable[[int, int], None] | None) -> _Outcome:
     """The readable control loop (the reference of ``tdefx_pin._fast._loop``)."""
     s, n, nq = run.settings, run.robot.nv, run.robot.model.nq
     steps, every = s.steps, s.log_every

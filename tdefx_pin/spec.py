@@ -45,6 +45,7 @@ from .scenarios import Scenario, make_scenario, parse_scenario_names
 from .settings import SimulationSettings
 
 if TYPE_CHECKING:
+    from .progress import ProgressCallback
     from .references import Reference
     from .result import SimulationResult
     from .robot import Robot
@@ -589,14 +590,14 @@ def run_spec(
     spec: RunSpec,
     robot: Robot | None = None,
     *,
-    progress: Any = None,
+    progress: ProgressCallback | None = None,
 ) -> SimulationResult:
     """Run ``spec`` and return the result; its ``summary["spec"]`` is ``spec.to_dict()``.
 
     Args:
         spec: The run.
         robot: A loaded copy of ``spec.robot`` (loaded here if ``None``).
-        progress: Called as ``progress(step, total)`` now and then during the run.
+        progress: Called with a :class:`~tdefx_pin.progress.Progress` now and then.
     """
     from .simulator import simulate
 

@@ -14,7 +14,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +23,7 @@ from ..arm_defaults import MOTIONS
 from ..controllers import CONTROLLERS
 from ..exceptions import ConfigError, TdefxError
 from ..overrides import parse_assignment
+from ..progress import TqdmProgress
 from ..scenarios import SCENARIOS
 from ..toml_files import read_toml
 from .backends import BACKENDS, BackendLostError, default_workers
@@ -175,29 +176,6 @@ def get_argument_parser() -> argparse.ArgumentParser:
     return p
 
 
-class _ProgressBar:
-    """``[#####     ] 12/40 runs  ok 11 failed 1  30 s, ETA 70 s`` on a terminal."""
-
-    def __init__(self) -> None:
-        self._shown = False
-
-    def __call__(self, done: int, total: int, counts: Mapping[str, int], elapsed: float) -> None:
-        self._shown = True
-        frac = done / total if total else 1.0
-        eta = f"{elapsed * (total - done) / done:.0f} s" if done else "?"
-        status = " ".join(f"{k} {v}" for k, v in sorted(counts.items()))
-        bar = "#" * int(30 * frac)
-        sys.stdout.write(
-            f"\r[{bar:<30}] {done}/{total} runs  {status}  {elapsed:.0f} s, ETA {eta}  "
-        )
-        sys.stdout.flush()
-
-    def close(self) -> None:
-        if self._shown:
-            sys.stdout.write("\n")
-            sys.stdout.flush()
-
-
 def _spec(args: argparse.Namespace) -> SweepSpec:
     axes = [parse_axis(text) for text in args.vary]
     if any(a.is_random for a in axes) and args.samples is None:
@@ -256,7 +234,7 @@ def _run(args: argparse.Namespace) -> int:
         check_resume(args.out, plan.identity())  # before saying what it will run again
         if not args.quiet:
             _print_resume(args.out)
-    progress = _ProgressBar() if sys.stdout.isatty() and not args.quiet else None
+    progress = TqdmProgress(delay=0.0) if sys.stderr.isatty() and not args.quiet else None
     start = time.perf_counter()
     try:
         with _sigterm_stops():

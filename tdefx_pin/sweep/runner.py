@@ -13,13 +13,14 @@ from __future__ import annotations
 import logging
 import time
 from collections import Counter
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..controllers import load_controller_class
 from ..exceptions import ConfigError
+from ..progress import Progress, ProgressCallback
 from ..scenarios import parse_scenario_names
 from ..spec import load_run_robot, resolve_spec
 from .backends import make_backend
@@ -39,9 +40,6 @@ from .worker import RunTask
 __all__ = ["SweepPlan", "SweepReport", "SweepSpec", "plan_sweep", "run_sweep"]
 
 log = logging.getLogger(__name__)
-
-#: ``progress(done, total, counts, elapsed_s)`` after each recorded run of this session.
-ProgressCallback = Callable[[int, int, Mapping[str, int], float], None]
 
 
 @dataclass(frozen=True)
@@ -193,7 +191,8 @@ def run_sweep(
         workers: Worker processes (process pool, local Dask cluster); default: the cores.
         scheduler: ``tcp://host:port`` of a running Dask scheduler.
         resume: Continue the sweep already in ``out`` (same arguments required).
-        progress: Called after each recorded run.
+        progress: Called with a :class:`~tdefx_pin.progress.Progress` (task ``"sweep"``, unit
+            ``"run"``, the runs so far by status in ``counts``) after each recorded run.
 
     Raises:
         ConfigError: Bad input, ``out`` not usable, or a resume that does not match.
@@ -222,7 +221,7 @@ def run_sweep(
             description = be.describe()
             log.info("sweep of %d runs (%d to do) on %s", len(plan.tasks), len(todo), description)
             if progress is not None:
-                progress(0, len(todo), counts, 0.0)
+                progress(Progress("sweep", 0, len(todo), "run", counts=dict(counts)))
             for outcome in be.run(todo):
                 if outcome.status == "interrupted":
                     raise KeyboardInterrupt
@@ -231,7 +230,8 @@ def run_sweep(
                 table.append(outcome_row(outcome, run.seed, run.values, plan.n_dof))
                 counts[outcome.status] += 1
                 if progress is not None:
-                    progress(sum(counts.values()), len(todo), counts, time.perf_counter() - start)
+                    n = sum(counts.values())
+                    progress(Progress("sweep", n, len(todo), "run", counts=dict(counts)))
     finally:
         table.close()
     return SweepReport(

@@ -1,0 +1,94 @@
+"""Progress of runs, comparisons and sweeps: one report type, one callback signature.
+
+Every long call (:func:`tdefx_pin.simulate`, :func:`tdefx_pin.compare`,
+:func:`tdefx_pin.sweep.run_sweep`) takes ``progress``, a callable that receives one
+:class:`Progress` now and then. :class:`TqdmProgress` is a ready-made one that draws a
+``tqdm.auto`` bar (a widget in a notebook, a text bar on a terminal)::
+
+    bar = tp.TqdmProgress()
+    tp.simulate(robot, ctrl, progress=bar)
+    bar.close()
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+__all__ = ["Progress", "ProgressCallback", "TqdmProgress"]
+
+
+@dataclass(frozen=True)
+class Progress:
+    """One progress report.
+
+    Attributes:
+        task: What is running: a run's controller name, or ``"sweep"``.
+        done: Units done so far.
+        total: Units in all.
+        unit: ``"step"`` (control steps of a run) or ``"run"`` (runs of a sweep).
+        stage: ``"preparing"`` (e.g. compiling the loop's kernels, which happens once per
+            machine and takes seconds), ``"running"`` or ``"done"``.
+        counts: For a sweep, the runs recorded so far by status.
+    """
+
+    task: str
+    done: int
+    total: int
+    unit: str = "step"
+    stage: str = "running"
+    counts: Mapping[str, int] = field(default_factory=dict)
+
+
+#: The signature of every ``progress`` argument.
+ProgressCallback = Callable[[Progress], None]
+
+
+def step_reporter(
+    progress: ProgressCallback | None, task: str
+) -> Callable[[int, int], None] | None:
+    """Adapt ``progress`` to the loops' ``(done, total)`` calls for one run's steps."""
+    if progress is None:
+        return None
+    return lambda done, total: progress(Progress(task, done, total, "step"))
+
+
+class TqdmProgress:
+    """A :data:`ProgressCallback` that draws one ``tqdm.auto`` bar per task.
+
+    Args:
+        delay: Seconds before a bar appears (short runs show none).
+        leave: Keep finished bars on screen.
+        **tqdm_kwargs: Passed to ``tqdm`` (e.g. ``file=``, ``disable=``).
+    """
+
+    def __init__(self, delay: float = 2.0, leave: bool = False, **tqdm_kwargs: Any) -> None:
+        self._kwargs = {"delay": delay, "leave": leave, "dynamic_ncols": True, **tqdm_kwargs}
+        self._bars: dict[str, Any] = {}
+
+    def __call__(self, report: Progress) -> None:
+        """Draw ``report`` on its task's bar (created on the first report of a task)."""
+        bar = self._bars.get(report.task)
+        if bar is None:
+            from tqdm.auto import tqdm
+
+            bar = self._bars[report.task] = tqdm(
+                total=report.total, unit=report.unit, desc=report.task, **self._kwargs
+            )
+        if report.stage == "preparing":
+            bar.set_description_str(f"{report.task}: compiling kernels (first run on a machine)")
+        elif report.stage == "running":
+            bar.set_description_str(report.task)
+        if report.counts:
+            bar.set_postfix(dict(report.counts), refresh=False)
+        bar.update(report.done - bar.n)
+        if report.stage == "done" or report.done >= report.total:
+            bar.close()
+            del self._bars[report.task]
+
+    def close(self) -> None:
+        """Close every bar still open (e.g. after Ctrl-C)."""
+        for bar in self._bars.values():
+            bar.close()
+        self._bars.clear()
