@@ -17,7 +17,8 @@ pd = pytest.importorskip("pandas")
 def sweep_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("sw") / "s"
     spec = SweepSpec("two_link", [parse_axis("alpha=[0.5,0.6],0.4")], simulation={"duration": 0.05})
-    run_sweep(spec, out, backend="serial")
+    report = run_sweep(spec, out, backend="serial")
+    assert report.to_dataframe().equals(tp.load_sweep(out))
     return out
 
 

@@ -109,7 +109,16 @@ class SweepPlan:
 
 @dataclass
 class SweepReport:
-    """What a finished sweep did."""
+    """What a finished sweep did; :meth:`to_dataframe` gives its rows.
+
+    Attributes:
+        out: The sweep's folder.
+        total: Runs in the plan.
+        skipped: Runs already recorded before this call (``--resume``).
+        counts: Runs recorded by this call, by status.
+        wall_time_s: Wall time of this call [s].
+        backend: Where the runs executed.
+    """
 
     out: Path
     total: int
@@ -117,6 +126,12 @@ class SweepReport:
     counts: dict[str, int]
     wall_time_s: float
     backend: str
+
+    def to_dataframe(self) -> Any:
+        """Every row of ``out/summary.csv`` as a typed DataFrame (:func:`load_sweep`)."""
+        from .frame import load_sweep
+
+        return load_sweep(self.out)
 
 
 def _plain(v: Any) -> Any:
@@ -181,7 +196,7 @@ def run_sweep(
     """Run a sweep and record it in ``out`` (see :mod:`tdefx_pin.sweep.output`).
 
     Rows are appended to ``out/summary.csv`` as runs finish; a failed or diverged run is a row
-    with its status. Ctrl-C (``KeyboardInterrupt``) stops the sweep, keeps the rows written
+    with its status. ``run_sweep(...).to_dataframe()`` is the table as numbers. Ctrl-C (``KeyboardInterrupt``) stops the sweep, keeps the rows written
     and propagates; ``resume=True`` later runs only what is missing.
 
     Args:
