@@ -196,8 +196,9 @@ def run_sweep(
     """Run a sweep and record it in ``out`` (see :mod:`tdefx_pin.sweep.output`).
 
     Rows are appended to ``out/summary.csv`` as runs finish; a failed or diverged run is a row
-    with its status. ``run_sweep(...).to_dataframe()`` is the table as numbers. Ctrl-C (``KeyboardInterrupt``) stops the sweep, keeps the rows written
-    and propagates; ``resume=True`` later runs only what is missing.
+    with its status; ``run_sweep(...).to_dataframe()`` is the table as numbers. Ctrl-C
+    (``KeyboardInterrupt``) stops the sweep, keeps the rows written and propagates;
+    ``resume=True`` later runs only what is missing.
 
     Args:
         spec: What to sweep (or a plan from :func:`plan_sweep`).
