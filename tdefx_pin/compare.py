@@ -13,20 +13,19 @@ laws that make no estimate of Ψ. On disk (``Comparison.save``)::
 from __future__ import annotations
 
 import csv
+import dataclasses
 import html
 import io
 import logging
-import math
 import re
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from .controllers import Controller
 from .exceptions import ConfigError
+from .progress import ProgressCallback
 from .reprs import comparison_text
 from .result import SimulationResult, atomic_write
 from .robot import Robot
@@ -50,8 +49,8 @@ log = logging.getLogger(__name__)
 COMPARE_FILE = "compare.csv"
 
 #: Metric columns of compare.csv (after ``controller``, ``joint``, ``status``), with the label
-#: and unit of the printed table. ``max_abs_torque_after_transient`` is taken on the logged
-#: rows; every other one is the summary.json metric of the same name.
+#: and unit of the printed table; each is the summary.json metric of the same name (accumulated
+#: over every control step of the run).
 COMPARE_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("rms_error", "RMS e", "rad"),
     ("rms_error_after_transient", "RMS e late", "rad"),
@@ -66,8 +65,6 @@ COMPARE_COLUMNS: tuple[tuple[str, str, str], ...] = (
 )
 
 _TDE_COLUMNS = ("tde_rms_error", "tde_rms_error_after_transient")
-
-ProgressCallback = Callable[[str, int, int], None]
 
 
 @dataclass(repr=False)
@@ -115,13 +112,10 @@ class Comparison:
         for name, result in self.results.items():
             m, s = result.metrics, result.summary
             provides_tde = s.get("controller_provides", {}).get("psi_hat", True)
-            late_torque = _late_torque(result)
             for j, joint in enumerate(s["joint_names"]):
                 row: dict[str, Any] = {"controller": name, "joint": joint, "status": result.status}
                 for key, _, _ in COMPARE_COLUMNS:
-                    if key == "max_abs_torque_after_transient":
-                        value = late_torque[j]
-                    elif key in _TDE_COLUMNS and not provides_tde:
+                    if key in _TDE_COLUMNS and not provides_tde:
                         value = None
                     else:
                         value = (m.get(key) or [None] * (j + 1))[j]
@@ -189,16 +183,6 @@ def _csv_value(v: Any) -> str:
     return repr(float(v)) if isinstance(v, float) else str(v)
 
 
-def _late_torque(result: SimulationResult) -> list[float | None]:
-    """Max |u| over the logged rows with t >= the transient window's start."""
-    t, u = result.arrays["t"], result.arrays["u"]
-    start = result.metrics.get("transient_window_s", [math.inf])[0]
-    late = t >= start
-    if not late.any():
-        return [None] * u.shape[1]
-    return [float(v) for v in np.max(np.abs(u[late]), axis=0)]
-
-
 def _directory_name(controller: Controller, taken: set[str]) -> str:
     base = re.sub(r"[^A-Za-z0-9_.-]+", "_", controller.name or type(controller).__name__)
     name, k = base, 2
@@ -224,7 +208,8 @@ def compare(
         controllers: Controller instances, run in this order (each is reset by its run).
         scenario: Scenario name or resolved :class:`~tdefx_pin.scenarios.Scenario`.
         settings: Simulation settings shared by every run (default: the sidecar's).
-        progress: Called as ``progress(controller_name, step, total)`` during each run.
+        progress: Called with a :class:`~tdefx_pin.progress.Progress` during each run
+            (its ``task`` is the controller's name).
         **simulate_kwargs: Passed to :func:`tdefx_pin.simulate` (``scenario_params``,
             ``reference``, ``initial``, setting overrides such as ``duration=2.0``).
 
@@ -240,10 +225,10 @@ def compare(
     for controller in controllers:
         name = _directory_name(controller, taken)
         log.info("compare: running %s", name)
-        callback = None if progress is None else _bind(progress, name)
         results[name] = simulate(
-            robot, controller, scenario, settings, progress=callback, **simulate_kwargs
-        )
+            robot, controller, scenario, settings, progress=_named(progress, name),
+            **simulate_kwargs,
+        )  # fmt: skip
     return Comparison(results)
 
 
@@ -258,7 +243,8 @@ def compare_specs(
     Args:
         specs: From :func:`tdefx_pin.spec.resolve_spec`, one per controller, on one robot.
         robot: A loaded copy of the specs' robot (loaded once here if ``None``).
-        progress: Called as ``progress(controller_name, step, total)`` during each run.
+        progress: Called with a :class:`~tdefx_pin.progress.Progress` during each run
+            (its ``task`` is the controller's name).
 
     Raises:
         ConfigError: No specification given, or specifications of different robots.
@@ -279,14 +265,17 @@ def compare_specs(
         log.info("compare: running %s", name)
         result = simulate(robot, run.controller, run.scenario, run.settings,
                           reference=run.reference, initial=run.initial,
-                          progress=None if progress is None else _bind(progress, name))  # fmt: skip
+                          progress=_named(progress, name))  # fmt: skip
         result.summary["spec"] = spec.to_dict()
         results[name] = result
     return Comparison(results)
 
 
-def _bind(progress: ProgressCallback, name: str) -> Callable[[int, int], None]:
-    return lambda done, total: progress(name, done, total)
+def _named(progress: ProgressCallback | None, name: str) -> ProgressCallback | None:
+    """``progress`` with each report's task set to the comparison's directory name."""
+    if progress is None:
+        return None
+    return lambda report: progress(dataclasses.replace(report, task=name))
 
 
 def _fmt(v: Any) -> str:
@@ -337,7 +326,7 @@ def format_comparison(comparison: Comparison) -> str:
     footer = [""]
     for name, result in comparison.results.items():
         if result.status != "ok":
-            d = result.summary.get("divergence") or {}
+            d = result.summary.get("divergence") or result.summary.get("failure") or {}
             footer.append(f"{name}: {result.status} at t = {d.get('time', float('nan')):.4g} s "
                           f"({d.get('cause', 'stopped')})")  # fmt: skip
     return "\n".join(header + body + (footer if len(footer) > 1 else []))

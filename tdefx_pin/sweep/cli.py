@@ -1,34 +1,83 @@
 """``tdefx-sweep``: run many simulations over varied settings, locally or on a Dask cluster.
 
 Exit codes: 0 the sweep finished (every run has a row, whatever its status), 2 bad input (one
-line on stderr), 3 interrupted (the rows written so far are kept; ``--resume`` continues).
+line on stderr), 3 stopped before every run had a row — Ctrl-C, SIGTERM, or the Dask scheduler
+lost (the rows written so far are kept; ``--resume`` continues).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
+import signal
 import sys
+import threading
 import time
 import traceback
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 from .. import __version__
 from ..arm_defaults import MOTIONS
 from ..controllers import CONTROLLERS
 from ..exceptions import ConfigError, TdefxError
 from ..overrides import parse_assignment
+from ..progress import TqdmProgress
 from ..scenarios import SCENARIOS
 from ..toml_files import read_toml
-from .backends import BACKENDS, default_workers
-from .output import SUMMARY_CSV
+from .backends import BACKENDS, BackendLostError, default_workers
+from .output import RERUN_STATUSES, SUMMARY_CSV, check_resume, rows_to_rerun
 from .runner import SweepReport, SweepSpec, plan_sweep, run_sweep
 from .spec import parse_axis
 
 __all__ = ["get_argument_parser", "main"]
 
 EXIT_OK, EXIT_USAGE, EXIT_STOPPED = 0, 2, 3
+
+#: Loggers whose warnings show even without --debug: dropped torn lines, rerun runs.
+_SHOWN_LOGGERS = ("tdefx_pin.sweep.output", "tdefx_pin.sweep.backends")
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM: stop the sweep as Ctrl-C does (rows kept, workers ended, exit 3)."""
+
+
+class _NoForeignTracebacks(logging.Filter):
+    """Keep the message but not the traceback of other libraries' log records.
+
+    E.g. the Dask client's reconnection attempts when the scheduler is gone; ``--debug``
+    shows them.
+    """
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if not record.name.startswith("tdefx_pin"):
+            record.exc_info = None
+            record.exc_text = None
+            record.stack_info = None
+        return True
+
+
+_NO_FOREIGN_TRACEBACKS = _NoForeignTracebacks()
+
+
+def _on_sigterm(signum: int, frame: Any) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM ends the process at once
+    raise _Terminated
+
+
+@contextlib.contextmanager
+def _sigterm_stops() -> Iterator[None]:
+    """Make SIGTERM raise :class:`_Terminated` in this (main) thread while the sweep runs."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -115,36 +164,17 @@ def get_argument_parser() -> argparse.ArgumentParser:
         help="address of a running Dask scheduler (--backend dask)",
     )
     p.add_argument("--out", type=Path, required=True, help="output directory")
-    p.add_argument("--resume", action="store_true", help="run only what DIR/summary.csv lacks")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="run what DIR/summary.csv lacks, and its failed and crashed runs again",
+    )
     p.add_argument("--keep-series", action="store_true", help="also write runs/<id>/timeseries.npz")
     p.add_argument("--dry-run", action="store_true", help="list the runs and exit")
     p.add_argument("--quiet", action="store_true", help="print only errors")
     p.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
     p.add_argument("--version", action="version", version=f"tdefx-pin {__version__}")
     return p
-
-
-class _ProgressBar:
-    """``[#####     ] 12/40 runs  ok 11 failed 1  30 s, ETA 70 s`` on a terminal."""
-
-    def __init__(self) -> None:
-        self._shown = False
-
-    def __call__(self, done: int, total: int, counts: Mapping[str, int], elapsed: float) -> None:
-        self._shown = True
-        frac = done / total if total else 1.0
-        eta = f"{elapsed * (total - done) / done:.0f} s" if done else "?"
-        status = " ".join(f"{k} {v}" for k, v in sorted(counts.items()))
-        bar = "#" * int(30 * frac)
-        sys.stdout.write(
-            f"\r[{bar:<30}] {done}/{total} runs  {status}  {elapsed:.0f} s, ETA {eta}  "
-        )
-        sys.stdout.flush()
-
-    def close(self) -> None:
-        if self._shown:
-            sys.stdout.write("\n")
-            sys.stdout.flush()
 
 
 def _spec(args: argparse.Namespace) -> SweepSpec:
@@ -176,6 +206,19 @@ def _print_report(report: SweepReport) -> None:
     skipped = f" ({report.skipped} already done)" if report.skipped else ""
     print(f"{report.total} runs{skipped}: {counts}; {report.wall_time_s:.1f} s on {report.backend}")
     print(f"rows in {report.out / SUMMARY_CSV}")
+    if report.counts.get("crashed"):
+        print(
+            f"{report.counts['crashed']} crashed: the worker process died each time the run "
+            "started (memory? a crash in C code?); --resume runs them again"
+        )
+
+
+def _print_resume(out: Path) -> None:
+    """Say which rows ``--resume`` drops to run them again."""
+    rerun = rows_to_rerun(out)
+    if rerun:
+        what = " and ".join(f"{rerun[k]} {k}" for k in RERUN_STATUSES if k in rerun)
+        print(f"--resume: running the {what} runs again (their old rows are dropped)")
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -188,24 +231,34 @@ def _run(args: argparse.Namespace) -> int:
             print(f"{run.run_id} seed={run.seed} {values}")
         print(f"{len(plan.runs)} runs")
         return EXIT_OK
-    progress = _ProgressBar() if sys.stdout.isatty() and not args.quiet else None
+    if args.resume:
+        check_resume(args.out, plan.identity())  # before saying what it will run again
+        if not args.quiet:
+            _print_resume(args.out)
+    progress = TqdmProgress(delay=0.0) if sys.stderr.isatty() and not args.quiet else None
     start = time.perf_counter()
     try:
-        report = run_sweep(
-            plan,
-            args.out,
-            backend=args.backend,
-            workers=args.workers,
-            scheduler=args.scheduler,
-            resume=args.resume,
-            progress=progress,
-        )
-    except KeyboardInterrupt:
+        with _sigterm_stops():
+            report = run_sweep(
+                plan,
+                args.out,
+                backend=args.backend,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                resume=args.resume,
+                progress=progress,
+            )
+    except (KeyboardInterrupt, BackendLostError) as exc:
         if progress is not None:
             progress.close()
+        elapsed = f"after {time.perf_counter() - start:.1f} s"
+        why = {
+            _Terminated: f"terminated (SIGTERM) {elapsed}",
+            KeyboardInterrupt: f"interrupted {elapsed}",
+        }.get(type(exc), str(exc))
         print(
-            f"tdefx-sweep: interrupted after {time.perf_counter() - start:.1f} s; the rows "
-            f"written are in {args.out / SUMMARY_CSV}; rerun with --resume to finish",
+            f"tdefx-sweep: {why}; the rows written are in {args.out / SUMMARY_CSV}; rerun "
+            "with --resume to finish",
             file=sys.stderr,
         )
         return EXIT_STOPPED
@@ -224,13 +277,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         format="%(levelname)s %(name)s: %(message)s",
     )
     package_logger = logging.getLogger("tdefx_pin")
-    previous_level = package_logger.level
+    shown = [logging.getLogger(name) for name in (*_SHOWN_LOGGERS, "tdefx_pin")]
+    previous_levels = [lg.level for lg in shown]
     if not args.debug:
         # A sweep records each failed or diverged run as a row; don't repeat them as warnings.
         package_logger.setLevel(logging.ERROR)
+        for lg in shown[:-1]:
+            lg.setLevel(logging.WARNING)
         # dask.distributed sets INFO on its own loggers: filter at the handler instead.
         for handler in logging.getLogger().handlers:
             handler.setLevel(logging.WARNING)
+            handler.addFilter(_NO_FOREIGN_TRACEBACKS)
     try:
         return _run(args)
     except TdefxError as exc:
@@ -239,7 +296,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"tdefx-sweep: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     finally:
-        package_logger.setLevel(previous_level)  # main() may be called in-process (tests)
+        for handler in logging.getLogger().handlers:
+            handler.removeFilter(_NO_FOREIGN_TRACEBACKS)
+        for lg, level in zip(shown, previous_levels, strict=True):
+            lg.setLevel(level)  # main() may be called in-process (tests)
 
 
 if __name__ == "__main__":  # pragma: no cover
