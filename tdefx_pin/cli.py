@@ -1,7 +1,9 @@
 """``tdefx-sim``: run a controller on a robot and report how well it tracked and estimated.
 
 Exit codes: 0 success, 2 bad input (one line on stderr, no traceback; ``--debug`` shows it),
-3 the run diverged or was interrupted (partial results are still written with ``--out``).
+3 the run diverged or was interrupted (partial results are still written with ``--out``), or
+its results could not be written into ``--out`` (full disk: the previous result there is kept
+and the run is saved in the system's temporary folder instead, whose path is printed).
 """
 
 from __future__ import annotations
@@ -9,16 +11,17 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import shutil
 import signal
 import sys
+import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 from . import __version__
 from .arm_defaults import MOTIONS
-from .compare import COMPARE_FILE
 from .controllers import (
     CONTROLLERS,
     Controller,
@@ -31,8 +34,9 @@ from .exceptions import ConfigError, TdefxError
 from .measurement import ACCELERATION_SOURCES
 from .overrides import split_sets
 from .report import format_summary
-from .result import SUMMARY_FILE, TIMESERIES_FILE, SimulationResult
+from .result import SimulationResult
 from .robot import Robot, available_robots, load_robot
+from .run_dir import OutLock, ResultWriteError, prepare_out
 from .scenarios import SCENARIOS, parse_scenario_names
 from .settings import SimulationSettings
 from .toml_files import merge, read_toml
@@ -161,7 +165,7 @@ def _run(args: argparse.Namespace) -> int:
         raise ConfigError("--meshcat and --html show one run: drop them or --compare")
     _check_plot_path(args.plot)
     if args.out is not None:
-        _prepare_out(args.out, args.force)
+        args.out_lock = _prepare_out(args.out, args.force)
     _check_viewer_flags(args)
 
     lock = None if args.lock is None else [j.strip() for j in args.lock.split(",") if j.strip()]
@@ -197,12 +201,13 @@ def _run(args: argparse.Namespace) -> int:
     )
     if progress is not None:
         progress.close()
-    if args.out is not None:
-        result.save(args.out)
+    saved = _save_out(args, result.save)
     if not args.quiet:
         print(format_summary(result))
-        if args.out is not None:
+        if args.out is not None and saved:
             print(f"results written to {args.out}/summary.json and {args.out}/timeseries.npz")
+    if not saved:
+        return EXIT_STOPPED
     _save_plot(args, result.plot)
     if args.meshcat or args.html is not None:
         _view(args, robot, result)
@@ -220,12 +225,13 @@ def _run_compare(
                          reference=args.reference)  # fmt: skip
     if bar is not None:
         bar.close()
-    if args.out is not None:
-        comparison.save(args.out)
+    saved = _save_out(args, comparison.save)
     if not args.quiet:
         print(format_comparison(comparison))
-        if args.out is not None:
+        if args.out is not None and saved:
             print(f"results written to {args.out}/compare.csv and {args.out}/<controller>/")
+    if not saved:
+        return EXIT_STOPPED
     _save_plot(args, comparison.plot)
     return EXIT_OK if comparison.status == "ok" else EXIT_STOPPED
 
@@ -252,27 +258,34 @@ def _save_plot(args: argparse.Namespace, make_figure: Any) -> None:
         print(f"figure written to {args.plot}")
 
 
-def _prepare_out(out: Path, force: bool) -> None:
-    """Check before the run that ``out`` can take the results (nothing computed is lost)."""
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {str(out)!r} exists and is not a directory")
-    old = [f for f in (SUMMARY_FILE, TIMESERIES_FILE, COMPARE_FILE) if (out / f).exists()]
-    if out.is_dir():  # a comparison's per-controller runs: DIR/<controller>/summary.json
-        old += sorted(str(p.relative_to(out)) for p in out.glob(f"*/{SUMMARY_FILE}"))
-    if old and not force:
-        raise ConfigError(
-            f"--out {str(out)!r} already holds the results of a run ({', '.join(old)}); "
-            "choose another directory or add --force to overwrite them"
-        )
+def _prepare_out(out: Path, force: bool) -> OutLock:
+    """Lock ``out`` before the run and check that it can take the results (none is lost)."""
+    return prepare_out(out, force)
+
+
+def _save_out(args: argparse.Namespace, save: Callable[[Path], Path]) -> bool:
+    """Save into ``--out``; if that fails, into a new temporary folder (printed). True if saved."""
+    if args.out is None:
+        return True
     try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".tdefx-write-test"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as exc:
-        raise ConfigError(
-            f"--out {str(out)!r} is not writable ({exc.strerror or exc}); choose another directory"
-        ) from None
+        save(args.out)
+        return True
+    except ResultWriteError as exc:
+        rescue = Path(tempfile.mkdtemp(prefix="tdefx-run-"))
+        try:
+            save(rescue)
+            tail = f"this run was saved to {rescue} instead"
+        except ResultWriteError:
+            shutil.rmtree(rescue, ignore_errors=True)
+            tail = "this run could not be saved anywhere else either and is lost"
+        print(f"tdefx-sim: error: {exc}; {tail}", file=sys.stderr)
+        return False
+
+
+def _release_out(args: argparse.Namespace) -> None:
+    lock = getattr(args, "out_lock", None)
+    if lock is not None:
+        lock.release()
 
 
 def _raise_interrupt(signum: int, frame: Any) -> None:
@@ -360,6 +373,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"tdefx-sim: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     finally:
+        _release_out(args)
         signal.signal(signal.SIGTERM, previous)
 
 

@@ -26,8 +26,9 @@ import numpy as np
 
 from .controllers import Controller
 from .exceptions import ConfigError
-from .result import SimulationResult, atomic_write
+from .result import SimulationResult
 from .robot import Robot
+from .run_dir import write_file, write_run_dir
 from .scenarios import Scenario
 from .settings import SimulationSettings
 
@@ -109,21 +110,22 @@ class Comparison:
     def save(self, directory: str | Path) -> Path:
         """Write ``compare.csv`` and ``<controller>/summary.json`` + ``timeseries.npz``.
 
+        All of it is one unit (:func:`tdefx_pin.run_dir.write_run_dir`): the directory is
+        replaced as a whole, so no per-controller folder of an earlier comparison survives.
+
         Raises:
-            ConfigError: If the directory cannot be created or written.
+            ConfigError: If the directory is locked, holds other files, or cannot be written
+                (``ResultWriteError``; the directory is then unchanged).
         """
-        out = Path(directory)
-        for name, result in self.results.items():
-            result.save(out / name)
-        try:
-            text = self.to_csv()
-            atomic_write(out / COMPARE_FILE, lambda f: f.write(text.encode()))
-        except OSError as exc:
-            raise ConfigError(
-                f"cannot write {out / COMPARE_FILE}: {exc.strerror or exc}; "
-                "choose a writable --out directory"
-            ) from None
-        return out
+        text = self.to_csv()
+
+        def fill(folder: Path) -> None:
+            for name, result in self.results.items():
+                (folder / name).mkdir()
+                result.write_files(folder / name)
+            write_file(folder / COMPARE_FILE, lambda f: f.write(text.encode()))
+
+        return write_run_dir(directory, fill)
 
     @classmethod
     def load(cls, directory: str | Path) -> Comparison:

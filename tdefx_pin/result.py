@@ -1,12 +1,18 @@
 """The result of a run: logged arrays, metadata and metrics; saves and reloads itself.
 
 On disk (SPEC §8, a contract other tools read): ``summary.json`` and ``timeseries.npz``.
-Both are written to a temporary name and renamed, so a crash never leaves a half-written file.
+The two are one unit (:mod:`tdefx_pin.run_dir`): written into a temporary sibling directory
+and moved into place in one step, so a crash, a signal or a full disk never leaves a half file
+or files of two runs. Both carry the run's ``run_id`` (a digest of the logged arrays, so equal
+runs still give byte-identical files): ``summary.json`` as a key, ``timeseries.npz`` as its zip
+comment, and :meth:`SimulationResult.load` refuses a pair whose ids differ.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+import logging
 import os
 import tempfile
 import zipfile
@@ -18,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .exceptions import ConfigError
+from .run_dir import pause_point, write_file, write_run_dir
 
 __all__ = ["SUMMARY_FILE", "TIMESERIES_FILE", "SimulationResult"]
 
@@ -25,6 +32,11 @@ SUMMARY_FILE = "summary.json"
 TIMESERIES_FILE = "timeseries.npz"
 
 #: Arrays of timeseries.npz that the contract fixes (more may be present).
+log = logging.getLogger(__name__)
+
+#: Prefix of the zip comment of timeseries.npz that carries the run id.
+_RUN_ID_COMMENT = b"tdefx-pin run_id="
+
 CONTRACT_ARRAYS = ("t", "q", "q_ref", "dq", "dq_ref", "ddq", "ddq_meas", "u", "psi", "psi_hat", "s")
 
 
@@ -58,34 +70,49 @@ class SimulationResult:
         raise AttributeError(name)
 
     def save(self, directory: str | Path) -> Path:
-        """Write ``summary.json`` and ``timeseries.npz`` into ``directory`` (created if needed).
+        """Write ``summary.json`` and ``timeseries.npz`` as one unit into ``directory``.
+
+        The directory is created, or replaced as a whole if it holds an earlier result (it
+        must hold nothing else); ``summary["run_id"]`` is set to the id written into both.
 
         Raises:
-            ConfigError: If the directory cannot be created or written.
+            ConfigError: If the directory is locked by another run, holds other files, or
+                cannot be written (``ResultWriteError``; the directory is then unchanged).
         """
-        out = Path(directory)
-        text = json.dumps(self.summary, indent=2, allow_nan=False) + "\n"  # fails before writing
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-            atomic_write(out / TIMESERIES_FILE, lambda f: _write_npz(f, self.arrays))
-            atomic_write(out / SUMMARY_FILE, lambda f: f.write(text.encode()))
-        except OSError as exc:
-            raise ConfigError(
-                f"cannot write results to {str(out)!r}: {exc.strerror or exc}; "
-                "choose a writable --out directory"
-            ) from None
-        return out
+        return write_run_dir(directory, self.write_files)
+
+    def write_files(self, folder: Path) -> None:
+        """Write the two files into the empty ``folder`` (no atomicity: see :meth:`save`)."""
+        run_id = run_id_of(self.arrays)
+        summary = {**self.summary, "run_id": run_id}
+        text = json.dumps(summary, indent=2, allow_nan=False) + "\n"  # fails before writing
+        comment = _RUN_ID_COMMENT + run_id.encode()
+        write_file(folder / TIMESERIES_FILE, lambda f: _write_npz(f, self.arrays, comment))
+        pause_point("between-files")
+        write_file(folder / SUMMARY_FILE, lambda f: f.write(text.encode()))
+        self.summary = summary
 
     @classmethod
     def load(cls, directory: str | Path) -> SimulationResult:
-        """Read a result written by :meth:`save`."""
+        """Read a result written by :meth:`save`.
+
+        Raises:
+            ConfigError: A file is missing or unreadable, or the two files carry different run
+                ids (they do not come from one run). Files of versions before run ids (neither
+                carries one) are read as they are.
+        """
         d = Path(directory)
         try:
             summary = json.loads((d / SUMMARY_FILE).read_text())
+            if not isinstance(summary, dict):
+                raise ValueError(f"{SUMMARY_FILE} holds no JSON object")
+            with zipfile.ZipFile(d / TIMESERIES_FILE) as zf:
+                comment = zf.comment
             with np.load(d / TIMESERIES_FILE) as npz:
                 arrays = {k: npz[k] for k in npz.files}
-        except (OSError, ValueError) as exc:
+        except (OSError, ValueError, zipfile.BadZipFile) as exc:
             raise ConfigError(f"cannot read a result from {str(d)!r}: {exc}") from None
+        _check_one_run(d, summary.get("run_id"), comment)
         return cls(arrays=arrays, summary=summary)
 
     def plot(self, joints: list[int] | None = None) -> Any:
@@ -98,9 +125,37 @@ class SimulationResult:
         return plot_result(self, joints)
 
 
-def _write_npz(f: Any, arrays: dict[str, NDArray[np.float64]]) -> None:
+def run_id_of(arrays: dict[str, NDArray[np.float64]]) -> str:
+    """The id of a run: SHA-256 (32 hex digits) of its arrays' names, dtypes, shapes, bytes."""
+    digest = hashlib.sha256()
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        digest.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
+        digest.update(memoryview(a).cast("B") if a.size else b"")
+    return digest.hexdigest()[:32]
+
+
+def _check_one_run(d: Path, summary_id: Any, comment: bytes) -> None:
+    npz_id = (
+        comment[len(_RUN_ID_COMMENT) :].decode(errors="replace")
+        if comment.startswith(_RUN_ID_COMMENT)
+        else None
+    )
+    if summary_id is None and npz_id is None:
+        log.debug("%s: files without run ids (written before they existed)", d)
+        return
+    if summary_id != npz_id:
+        raise ConfigError(
+            f"{str(d)!r} holds files of two runs: {SUMMARY_FILE} is of run "
+            f"{summary_id or '(none)'} and {TIMESERIES_FILE} of run {npz_id or '(none)'}; "
+            "re-run into this directory with --force, or load another one"
+        )
+
+
+def _write_npz(f: Any, arrays: dict[str, NDArray[np.float64]], comment: bytes = b"") -> None:
     """``np.savez_compressed`` with fixed zip timestamps: same arrays, same bytes."""
     with zipfile.ZipFile(f, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        zf.comment = comment
         for name in sorted(arrays):
             info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
             info.compress_type = zipfile.ZIP_DEFLATED

@@ -1,0 +1,451 @@
+"""A run's directory written as one unit, and the lock that keeps a second run out of it.
+
+Guarantee (POSIX, the directory and its parent on one filesystem):
+
+* The files of a run are written into a temporary sibling ``.NAME.tdefx-new-XXXX``, flushed to
+  disk (files and directories ``fsync``-ed), and only then moved into place. On Linux one
+  ``renameat2(RENAME_EXCHANGE)`` swaps the new directory with the old one: at every instant
+  ``NAME`` is the whole previous result or the whole new one. Where the exchange is not
+  available (another OS, some network filesystems) the old directory is renamed aside, the new
+  one renamed in and the old one removed: ``NAME`` is then absent for the moment between the two
+  renames, but never holds files of two runs; the next writer restores the old directory if a
+  kill landed in that moment.
+* SIGINT and SIGTERM that arrive while the files are written are held until they are complete,
+  then delivered (a second Ctrl-C cannot cost the rows of an interrupted run).
+* SIGKILL, a power cut or a full disk leave at most ``.NAME.tdefx-*`` siblings; they are
+  recognised and removed by the next writer of ``NAME`` (which holds the lock, so none of them
+  belongs to a live run).
+* ``.NAME.tdefx-lock`` beside the directory is ``flock``-ed by the writer from the check before
+  the run until the files are in place: a second run on the same directory is refused at once.
+* The whole directory is replaced, so stale files of an earlier run (a comparison's
+  per-controller folders) cannot survive ``--force``. A directory that holds anything other
+  than a run's files is refused rather than deleted.
+
+Test hook: with ``TDEFX_PIN_PAUSE=POINT:FILE`` in the environment the writer creates ``FILE``
+when it reaches the named point and waits until ``FILE`` is removed, so tests can deliver a
+signal at a known point instead of after a sleep. Points: ``between-files`` (the first file is
+written in the temporary directory), ``before-commit``, ``after-aside`` (fallback only),
+``after-swap`` (the new result is in place, the old one not yet removed).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import errno
+import fcntl
+import logging
+import os
+import re
+import shutil
+import signal
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+from .exceptions import ConfigError
+
+__all__ = [
+    "OutLock",
+    "OutLockedError",
+    "ResultWriteError",
+    "deferred_signals",
+    "pause_point",
+    "prepare_out",
+    "write_file",
+    "write_run_dir",
+]
+
+log = logging.getLogger(__name__)
+
+#: The files a run (or a comparison) writes into its directory.
+RUN_FILES = ("summary.json", "timeseries.npz", "compare.csv")
+#: Temporaries of the per-file writer of earlier versions (``mkstemp`` names) and its probe.
+_LEGACY_TMP = re.compile(r"^\.(summary\.json|timeseries\.npz|compare\.csv)\.[A-Za-z0-9_]{8}$")
+_LEGACY_PROBE = ".tdefx-write-test"
+PAUSE_ENV = "TDEFX_PIN_PAUSE"
+_PAUSE_LIMIT_S = 600.0
+
+
+class OutLockedError(ConfigError):
+    """Another run holds the lock of the output directory."""
+
+
+class ResultWriteError(ConfigError):
+    """A computed result could not be written into its directory (which is left unchanged)."""
+
+
+def _lock_path(target: Path) -> Path:
+    return target.parent / f".{target.name}.tdefx-lock"
+
+
+def _resolve(directory: str | Path) -> Path:
+    """The real path of ``directory`` (symlinks followed; it need not exist)."""
+    return Path(os.path.realpath(Path(directory).expanduser()))
+
+
+_HELD: dict[str, tuple[int, int]] = {}  # lock path -> (thread id, depth), this process
+_HELD_GUARD = threading.Lock()
+
+
+class OutLock:
+    """An exclusive, non-blocking ``flock`` on ``.NAME.tdefx-lock`` beside a run directory.
+
+    Re-entrant in the thread that holds it (the CLI locks ``--out`` before the run and the
+    save inside it locks again). Released when the process dies, whatever the signal.
+    """
+
+    def __init__(self, directory: str | Path) -> None:
+        self.target = _resolve(directory)
+        self.path = _lock_path(self.target)
+        self._fd: int | None = None
+        self._reentered = False
+
+    def acquire(self) -> OutLock:
+        """Take the lock and remove temporaries that killed runs left beside the directory.
+
+        Raises:
+            OutLockedError: Another run (process or thread) is writing there.
+            OSError: The parent directory cannot be created or written.
+        """
+        key, me = str(self.path), threading.get_ident()
+        with _HELD_GUARD:
+            owner = _HELD.get(key)
+            if owner is not None and owner[0] == me:
+                _HELD[key] = (me, owner[1] + 1)
+                self._reentered = True
+                return self
+            if owner is not None:
+                raise self._locked("another thread of this process")
+        self.target.parent.mkdir(parents=True, exist_ok=True)
+        while True:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                holder = os.pread(fd, 64, 0).decode(errors="replace").strip()
+                os.close(fd)
+                raise self._locked(f"process {holder}" if holder else "another process") from None
+            try:  # the holder before us may have unlinked the file after we opened it
+                same = os.stat(self.path).st_ino == os.fstat(fd).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                break
+            os.close(fd)
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        self._fd = fd
+        with _HELD_GUARD:
+            _HELD[key] = (me, 1)
+        recover(self.target)
+        return self
+
+    def _locked(self, who: str) -> OutLockedError:
+        return OutLockedError(
+            f"another run is writing to {str(self.target)!r} ({who} holds "
+            f"{self.path.name}); wait for it to finish or choose another --out directory"
+        )
+
+    def release(self) -> None:
+        """Drop the lock (and its file, unless an outer holder in this thread keeps it)."""
+        key = str(self.path)
+        with _HELD_GUARD:
+            owner = _HELD.get(key)
+            if owner is None:
+                return
+            if owner[1] > 1:
+                _HELD[key] = (owner[0], owner[1] - 1)
+                return
+            del _HELD[key]
+        if self._fd is not None:
+            with contextlib.suppress(FileNotFoundError):
+                self.path.unlink()  # while still locked: a waiting opener re-checks the inode
+            os.close(self._fd)
+            self._fd = None
+
+    def __enter__(self) -> OutLock:
+        return self.acquire()
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
+
+
+def _siblings(target: Path, kind: str) -> list[Path]:
+    prefix = f".{target.name}.tdefx-{kind}-"
+    try:
+        return sorted(p for p in target.parent.iterdir() if p.name.startswith(prefix))
+    except OSError:
+        return []
+
+
+def recover(target: Path) -> int:
+    """Remove what killed writers of ``target`` left beside it (call with the lock held).
+
+    A ``-old-`` directory while ``target`` is missing is a kill between the two renames of the
+    fallback commit: it is renamed back, so the previous result comes back whole.
+
+    Returns:
+        How many temporaries were removed or restored.
+    """
+    count = 0
+    old = _siblings(target, "old")
+    if old and not os.path.lexists(target):
+        os.rename(old.pop(), target)
+        log.warning("restored the previous result in %s (an earlier save was killed)", target)
+        count += 1
+    for path in [*_siblings(target, "new"), *old]:
+        shutil.rmtree(path, ignore_errors=True)
+        count += 1
+    if count and not old:
+        log.warning("removed %d temporary folder(s) a killed earlier run left beside %s",
+                    count, target)  # fmt: skip
+    return count
+
+
+def survey(target: Path) -> tuple[list[str], list[str]]:
+    """What ``target`` holds: (a run's result files, entries that are not a run's).
+
+    A run's entries are ``summary.json``, ``timeseries.npz``, ``compare.csv``, per-controller
+    folders holding only the first two, and temporaries of earlier versions of the writer.
+    """
+    results: list[str] = []
+    foreign: list[str] = []
+    if not target.is_dir():
+        return results, foreign
+    for entry in sorted(target.iterdir()):
+        name = entry.name
+        if _LEGACY_TMP.match(name) or name == _LEGACY_PROBE:
+            continue
+        if name in RUN_FILES and entry.is_file() and not entry.is_symlink():
+            results.append(name)
+        elif entry.is_dir() and not entry.is_symlink() and _is_run_folder(entry):
+            first = RUN_FILES[0] if (entry / RUN_FILES[0]).exists() else RUN_FILES[1]
+            results.append(f"{name}/{first}")
+        else:
+            foreign.append(name)
+    return results, foreign
+
+
+def _is_run_folder(folder: Path) -> bool:
+    names = [p.name for p in folder.iterdir()]
+    kept = [n for n in names if not _LEGACY_TMP.match(n)]
+    return bool(kept) and all(n in RUN_FILES[:2] for n in kept)
+
+
+def _check_target(target: Path, label: str, exc: type[ConfigError], given: str) -> None:
+    """Refuse a directory that the run cannot replace as a whole (``given``: as named)."""
+    if os.path.lexists(target) and not target.is_dir():
+        raise exc(f"{label} {given!r} exists and is not a directory")
+    cwd = Path.cwd().resolve()
+    if target == cwd or target in cwd.parents:
+        raise exc(
+            f"{label} {given!r} is (or contains) the current directory; a run's results "
+            "replace their directory as a whole: give a directory of their own, e.g. run1"
+        )
+    _, foreign = survey(target)
+    if foreign:
+        shown = ", ".join(foreign[:5]) + (", ..." if len(foreign) > 5 else "")
+        raise exc(
+            f"{label} {given!r} holds files that are not a run's results ({shown}); a "
+            "run's directory is replaced as a whole: choose a new or empty directory"
+        )
+
+
+def prepare_out(directory: str | Path, force: bool, label: str = "--out") -> OutLock:
+    """Lock ``directory`` before a run and check that the run's results can replace it.
+
+    Nothing is created but the parent folders and the lock file: the directory itself appears
+    only when the results are complete.
+
+    Raises:
+        OutLockedError: Another run is writing there.
+        ConfigError: Not a directory, holds a result and ``force`` is false, holds other files,
+            is the current directory, or cannot be written.
+    """
+    lock = OutLock(directory)
+    try:
+        lock.acquire()
+    except OutLockedError:
+        raise
+    except OSError as exc:
+        raise ConfigError(
+            f"{label} {str(directory)!r} is not writable ({exc.strerror or exc}); "
+            "choose another directory"
+        ) from None
+    try:
+        _check_target(lock.target, label, ConfigError, str(directory))
+        old, _ = survey(lock.target)
+        if old and not force:
+            raise ConfigError(
+                f"{label} {str(directory)!r} already holds the results of a run "
+                f"({', '.join(old)}); choose another directory or add --force to replace them"
+            )
+    except BaseException:
+        lock.release()
+        raise
+    return lock
+
+
+def pause_point(point: str) -> None:
+    """Test hook: wait at ``point`` while the file named by ``TDEFX_PIN_PAUSE`` exists."""
+    spec = os.environ.get(PAUSE_ENV, "")
+    name, _, flag = spec.partition(":")
+    if name != point or not flag:
+        return
+    Path(flag).write_text(f"{os.getpid()}\n")
+    deadline = time.monotonic() + _PAUSE_LIMIT_S
+    while os.path.exists(flag) and time.monotonic() < deadline:
+        time.sleep(0.005)
+
+
+_DEFER_DEPTH = [0]
+
+
+@contextlib.contextmanager
+def deferred_signals() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM for the duration of the block, then deliver them.
+
+    Python-level handlers are swapped (so it works whichever thread the kernel picks); only
+    in the main thread, the only one that runs signal handlers. Nested uses are one block.
+    """
+    if threading.current_thread() is not threading.main_thread() or _DEFER_DEPTH[0]:
+        yield
+        return
+    held: list[int] = []
+
+    def hold(signum: int, frame: Any) -> None:
+        held.append(signum)
+        log.warning(
+            "%s received while the results are written: stopping once they are complete",
+            signal.Signals(signum).name,
+        )
+
+    previous = {s: signal.signal(s, hold) for s in (signal.SIGINT, signal.SIGTERM)}
+    _DEFER_DEPTH[0] += 1
+    try:
+        yield
+    finally:
+        _DEFER_DEPTH[0] -= 1
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        for s in dict.fromkeys(held):
+            signal.raise_signal(s)  # now with the handler the program had (KeyboardInterrupt)
+
+
+def write_file(path: Path, write: Callable[[Any], Any]) -> None:
+    """Create ``path`` (it must not exist), fill it through ``write(f)`` and flush it to disk."""
+    with open(path, "xb") as f:
+        write(f)
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def _fsync_dir(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+_RENAME_EXCHANGE = 2
+_AT_FDCWD = -100
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two paths in one step (Linux ``renameat2``); False where that is not available."""
+    try:
+        fn = ctypes.CDLL(None, use_errno=True).renameat2
+    except (AttributeError, OSError):
+        return False
+    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    if fn(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.EINVAL, errno.ENOSYS, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EXDEV):
+        return False
+    raise OSError(err, os.strerror(err), str(b))
+
+
+def _commit(new: Path, target: Path) -> Path | None:
+    """Move the complete ``new`` directory to ``target``; returns the old one to remove."""
+    pause_point("before-commit")
+    if not os.path.lexists(target):
+        os.rename(new, target)
+        return None
+    if _exchange(new, target):
+        return new  # it now holds the old result
+    old = new.with_name(new.name.replace(".tdefx-new-", ".tdefx-old-"))
+    os.rename(target, old)
+    pause_point("after-aside")
+    os.rename(new, target)
+    return old
+
+
+def write_run_dir(directory: str | Path, fill: Callable[[Path], None]) -> Path:
+    """Write a run's directory as one unit: ``fill(tmp)`` writes the files, then one commit.
+
+    Args:
+        directory: The run's directory; replaced as a whole if it holds an earlier result.
+        fill: Writes every file of the run into the (empty) folder it is given.
+
+    Returns:
+        The directory (as given).
+
+    Raises:
+        ResultWriteError: The directory is locked by another run, holds other files, or the
+            files cannot be written (full disk, permissions); the directory is left unchanged.
+    """
+    out = Path(directory)
+    with deferred_signals():
+        try:
+            lock = OutLock(out).acquire()
+        except ConfigError as exc:
+            raise ResultWriteError(str(exc)) from None
+        except OSError as exc:
+            raise _write_error(out, exc, existed=os.path.lexists(out)) from None
+        try:
+            target = lock.target
+            _check_target(target, "result directory", ResultWriteError, str(out))
+            existed = target.is_dir()
+            new: Path | None = None
+            try:
+                new = Path(tempfile.mkdtemp(prefix=f".{target.name}.tdefx-new-",
+                                            dir=target.parent))  # fmt: skip
+                mode = target.stat().st_mode & 0o7777 if existed else 0o777 & ~_umask()
+                os.chmod(new, mode)
+                fill(new)
+                for sub in [p for p in new.iterdir() if p.is_dir()] + [new]:
+                    _fsync_dir(sub)
+                old = _commit(new, target)
+                new = None
+                _fsync_dir(target.parent)
+                pause_point("after-swap")
+                if old is not None:
+                    shutil.rmtree(old, ignore_errors=True)
+            except OSError as exc:
+                raise _write_error(out, exc, existed) from None
+            finally:
+                if new is not None:
+                    shutil.rmtree(new, ignore_errors=True)
+        finally:
+            lock.release()
+    return out
+
+
+def _write_error(out: Path, exc: OSError, existed: bool) -> ResultWriteError:
+    kept = "the previous result there is unchanged" if existed else "nothing was written there"
+    return ResultWriteError(
+        f"cannot write results to {str(out)!r}: {exc.strerror or exc}; {kept}; "
+        "free some space or choose a writable --out directory"
+    )
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
