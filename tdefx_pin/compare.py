@@ -129,14 +129,27 @@ class Comparison:
 
     @classmethod
     def load(cls, directory: str | Path) -> Comparison:
-        """Read a comparison written by :meth:`save` (order of ``compare.csv``)."""
+        """Read a comparison written by :meth:`save` (order of ``compare.csv``).
+
+        Raises:
+            ConfigError: A file is missing or unreadable, or ``compare.csv`` is not the table
+                of the per-controller runs beside it (files of two comparisons).
+        """
         d = Path(directory)
         try:
-            with (d / COMPARE_FILE).open(newline="") as f:
-                names = list(dict.fromkeys(row["controller"] for row in csv.DictReader(f)))
-        except (OSError, KeyError) as exc:
+            text = (d / COMPARE_FILE).read_text()
+            rows = list(csv.DictReader(io.StringIO(text, newline="")))
+            names = list(dict.fromkeys(row["controller"] for row in rows))
+        except (OSError, KeyError, ValueError) as exc:
             raise ConfigError(f"cannot read a comparison from {str(d)!r}: {exc}") from None
-        return cls({name: SimulationResult.load(d / name) for name in names})
+        comparison = cls({name: SimulationResult.load(d / name) for name in names})
+        with_ids = all("run_id" in r.summary for r in comparison.results.values())
+        if with_ids and comparison.to_csv() != text:  # older files carry no run ids
+            raise ConfigError(
+                f"{str(d)!r} holds files of two comparisons: {COMPARE_FILE} is not the table "
+                "of the per-controller runs beside it; re-run into it with --force"
+            )
+        return comparison
 
     def plot(self, joints: list[int] | None = None) -> Any:
         """Positions, errors, torques and TDE of every controller; returns the figure."""

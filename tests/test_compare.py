@@ -203,3 +203,25 @@ def test_fixed_time_bound_rejects_what_the_proof_excludes():
     with pytest.raises(tp.ParameterError, match="scalar"):
         tp.fixed_time_bound({**tp.TDEFxFSMC().params, "k1": (0.1, 0.2)}, 2)
     assert math.isfinite(tp.fixed_time_bound(tp.TDEFxFSMC().params, 7).total)
+
+
+# --- output: compare.csv and the per-controller folders are one unit ----------------------
+
+
+def test_comparison_files_are_one_unit(two_link, tmp_path):
+    import shutil
+
+    out, other = tmp_path / "D", tmp_path / "other"
+    cmp = tp.compare(two_link, [tp.TDC(), tp.CTC()], "nominal", duration=0.02)
+    cmp.save(out)
+    loaded = tp.Comparison.load(out)
+    assert list(loaded.results) == ["tdc", "ctc"]
+    assert loaded.to_csv() == (out / "compare.csv").read_text()
+    tp.compare(two_link, [tp.TDC(kp=50.0)], "nominal", duration=0.02).save(other)
+    shutil.rmtree(out / "tdc")
+    shutil.copytree(other / "tdc", out / "tdc")  # each folder is a whole run, but not this table's
+    with pytest.raises(ConfigError, match="files of two comparisons"):
+        tp.Comparison.load(out)
+    cmp.save(out)  # saving again replaces the mixed directory as a whole
+    assert tp.Comparison.load(out).to_csv() == cmp.to_csv()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["D", "other"]

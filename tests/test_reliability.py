@@ -8,11 +8,13 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from tdefx_pin.run_dir import OutLock
+
+from .catalogue.run_files import signal_held, start_paused
 from .conftest import TWO_LINK
 
 
@@ -131,26 +133,230 @@ def test_same_seed_gives_bit_identical_files(tmp_path):
     assert s[0]["seed"] == 7 and s[0]["parameters"] == s[1]["parameters"]
 
 
-def test_no_half_written_files_after_a_crash(tmp_path, monkeypatch):
+def test_full_disk_in_python_keeps_the_old_result_and_no_temporary(tmp_path, monkeypatch):
     import tdefx_pin as tp
     from tdefx_pin import result as result_module
 
     robot = tp.load_robot(TWO_LINK)
     res = tp.simulate(robot, tp.TDEFxFSMC(), duration=0.01)
-    res.save(tmp_path)
-    before = (tmp_path / "summary.json").read_bytes()
+    out = tmp_path / "r"
+    res.save(out)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
 
-    def boom(f, arrays):
+    def boom(f, arrays, *comment):
         f.write(b"partial")
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(result_module, "_write_npz", boom)
-    with pytest.raises(tp.ConfigError, match="No space left"):
-        res.save(tmp_path)
-    assert (tmp_path / "summary.json").read_bytes() == before
-    assert sorted(p.name for p in Path(tmp_path).iterdir()) == ["summary.json", "timeseries.npz"]
-    with np.load(tmp_path / "timeseries.npz") as npz:
-        assert "t" in npz.files
+    with pytest.raises(tp.ConfigError, match=r"No space left.*previous result there is unchanged"):
+        res.save(out)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]  # no temporary, no lock file
+    tp.SimulationResult.load(out)
+
+
+def _mount_tmpfs(path, size):
+    path.mkdir()
+    if os.geteuid() != 0:
+        pytest.skip("mounting a small tmpfs needs root")
+    proc = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)],
+                          capture_output=True, text=True, check=False)  # fmt: skip
+    if proc.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {proc.stderr.strip()}")
+
+
+def test_full_disk_keeps_the_old_result_and_saves_the_run_elsewhere(tmp_path):
+    disk, rescue = tmp_path / "disk", tmp_path / "rescue"
+    rescue.mkdir()
+    _mount_tmpfs(disk, "200k")
+    try:
+        out = disk / "o"
+        assert run_cli(str(TWO_LINK), "--duration", "0.01", "--out", str(out)).returncode == 0
+        before = {p.name: p.read_bytes() for p in out.iterdir()}
+        proc = subprocess.run(
+            [sys.executable, "-m", "tdefx_pin", str(TWO_LINK), "--duration", "2", "--log-every",
+             "1", "--out", str(out), "--force", "--quiet"],
+            capture_output=True, text=True, timeout=300, check=False,
+            env={**os.environ, "TMPDIR": str(rescue)},
+        )  # fmt: skip
+        assert proc.returncode == 3, proc.stderr
+        assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
+        assert "No space left on device" in proc.stderr
+        assert "previous result there is unchanged" in proc.stderr
+        assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+        assert sorted(p.name for p in disk.iterdir()) == ["o"]  # no half file, no temporary
+        (saved,) = rescue.iterdir()
+        assert f"saved to {saved} instead" in proc.stderr
+        import tdefx_pin as tp
+
+        assert tp.SimulationResult.load(saved).summary["duration"] == 2.0
+    finally:
+        subprocess.run(["umount", str(disk)], check=False)
+
+
+def _temporaries(folder):
+    return sorted(p.name for p in folder.iterdir() if ".tdefx-" in p.name)
+
+
+def _cli(*argv):
+    return [sys.executable, "-m", "tdefx_pin", str(TWO_LINK), "--quiet", *argv]
+
+
+def test_sigkill_between_the_two_files_keeps_the_old_result_whole(tmp_path):
+    """Today's bug: a new timeseries.npz beside the old summary.json after --force."""
+    import tdefx_pin as tp
+
+    out = tmp_path / "o"
+    assert run_cli(str(TWO_LINK), "--duration", "0.01", "--out", str(out)).returncode == 0
+    old = tp.SimulationResult.load(out)
+    proc = start_paused(_cli("--duration", "0.02", "--out", str(out), "--force"),
+                        "between-files", tmp_path / "flag")  # fmt: skip
+    proc.kill()
+    proc.communicate(timeout=60)
+    kept = tp.SimulationResult.load(out)  # refuses files of two runs
+    assert kept.summary == old.summary
+    np.testing.assert_array_equal(kept.arrays["u"], old.arrays["u"])
+    assert len(_temporaries(tmp_path)) == 2  # .o.tdefx-new-XXXX and the lock file
+    (tmp_path / "flag").unlink()
+    assert run_cli(str(TWO_LINK), "--duration", "0.03", "--out", str(out), "--force",
+                   "--quiet").returncode == 0  # fmt: skip
+    assert _temporaries(tmp_path) == []
+    assert tp.SimulationResult.load(out).summary["duration"] == 0.03
+
+
+def test_sigkill_after_the_swap_leaves_the_new_result_and_a_temporary_the_next_run_removes(
+    tmp_path,
+):
+    import tdefx_pin as tp
+
+    out = tmp_path / "o"
+    assert run_cli(str(TWO_LINK), "--duration", "0.01", "--out", str(out)).returncode == 0
+    proc = start_paused(_cli("--duration", "0.02", "--out", str(out), "--force"),
+                        "after-swap", tmp_path / "flag")  # fmt: skip
+    proc.kill()
+    proc.communicate(timeout=60)
+    (tmp_path / "flag").unlink()
+    assert tp.SimulationResult.load(out).summary["duration"] == 0.02
+    assert _temporaries(tmp_path)
+    with OutLock(out):
+        pass
+    assert _temporaries(tmp_path) == []
+    assert tp.SimulationResult.load(out).summary["duration"] == 0.02
+
+
+FALLBACK = """
+import sys
+import tdefx_pin.run_dir as run_dir
+run_dir._exchange = lambda a, b: False  # as on a filesystem without renameat2
+from tdefx_pin.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_fallback_commit_killed_between_its_renames_gets_the_old_result_back(tmp_path):
+    import tdefx_pin as tp
+
+    out = tmp_path / "o"
+    assert run_cli(str(TWO_LINK), "--duration", "0.01", "--out", str(out)).returncode == 0
+    old = tp.SimulationResult.load(out).summary
+    argv = [sys.executable, "-c", FALLBACK, *_cli("--duration", "0.02", "--out", str(out),
+                                                  "--force")[3:]]  # fmt: skip
+    proc = start_paused(argv, "after-aside", tmp_path / "flag")
+    proc.kill()
+    proc.communicate(timeout=60)
+    (tmp_path / "flag").unlink()
+    assert not out.exists()  # the moment between the two renames
+    with OutLock(out):  # the next writer restores the old result first
+        assert tp.SimulationResult.load(out).summary == old
+    assert _temporaries(tmp_path) == []
+    proc = subprocess.run(argv, capture_output=True, text=True, timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr  # and the fallback commit itself works
+    assert tp.SimulationResult.load(out).summary["duration"] == 0.02
+    assert _temporaries(tmp_path) == []
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_during_the_save_costs_no_row(tmp_path, sig):
+    """Today a second Ctrl-C while an interrupted run is saved deletes every row."""
+    import tdefx_pin as tp
+
+    out = tmp_path / "o"
+    proc = start_paused(_cli("--duration", "0.05", "--log-every", "1", "--out", str(out)),
+                        "between-files", tmp_path / "flag")  # fmt: skip
+    signal_held(proc, sig)
+    proc.send_signal(signal.SIGINT)  # and another one
+    (tmp_path / "flag").unlink()
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 3, err
+    assert "Traceback" not in err
+    res = tp.SimulationResult.load(out)
+    assert res.summary["status"] == "ok" and len(res.arrays["t"]) == 500
+    assert _temporaries(tmp_path) == []
+
+
+def test_a_second_run_on_a_busy_out_is_refused(tmp_path):
+    import tdefx_pin as tp
+
+    out = tmp_path / "o"
+    first = start_paused(_cli("--duration", "0.02", "--out", str(out)), "before-commit",
+                         tmp_path / "flag")  # fmt: skip
+    second = run_cli(str(TWO_LINK), "--duration", "0.01", "--out", str(out), "--force")
+    assert_user_error(second, "another run is writing to")
+    assert f"process {first.pid}" in second.stderr
+    (tmp_path / "flag").unlink()
+    first.communicate(timeout=120)
+    assert first.returncode == 0
+    assert tp.SimulationResult.load(out).summary["duration"] == 0.02
+    assert _temporaries(tmp_path) == []
+
+
+def test_force_replaces_the_whole_previous_result(tmp_path):
+    from tdefx_pin.cli import main
+
+    out = tmp_path / "o"
+    base = [str(TWO_LINK), "--duration", "0.01", "--quiet", "--out", str(out)]
+    assert main([*base, "--controllers", "tdc,ctc,tdefxfsmc"]) == 0
+    assert main([*base, "--controllers", "tdc", "--force"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["compare.csv", "tdc"]
+    assert main([*base, "--force"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["summary.json", "timeseries.npz"]
+    assert _temporaries(tmp_path) == []
+
+
+def test_load_refuses_files_of_two_runs(two_link, tmp_path):
+    import shutil
+
+    import tdefx_pin as tp
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    tp.simulate(two_link, tp.TDC(), duration=0.01).save(a)
+    tp.simulate(two_link, tp.TDC(), duration=0.02).save(b)
+    shutil.copy(b / "timeseries.npz", a / "timeseries.npz")
+    with pytest.raises(tp.ConfigError, match="holds files of two runs"):
+        tp.SimulationResult.load(a)
+    summary = json.loads((b / "summary.json").read_text())
+    del summary["run_id"]  # an old summary (no id) beside a new timeseries
+    (b / "summary.json").write_text(json.dumps(summary))
+    with pytest.raises(tp.ConfigError, match=r"summary.json is of run \(none\)"):
+        tp.SimulationResult.load(b)
+
+
+def test_run_id_is_the_same_in_both_files_and_for_equal_runs(two_link, tmp_path):
+    import zipfile
+
+    import tdefx_pin as tp
+
+    ids = []
+    for name in ("a", "b"):
+        res = tp.simulate(two_link, tp.TDC(), duration=0.01, seed=3)
+        res.save(tmp_path / name)
+        with zipfile.ZipFile(tmp_path / name / "timeseries.npz") as zf:
+            assert zf.comment.decode().endswith(res.summary["run_id"])
+        ids.append(json.loads((tmp_path / name / "summary.json").read_text())["run_id"])
+    assert ids[0] == ids[1] and len(ids[0]) == 32
+    other = tp.simulate(two_link, tp.TDC(), duration=0.02, seed=3)
+    other.save(tmp_path / "c")
+    assert other.summary["run_id"] != ids[0]
 
 
 def test_subclassed_scenario_is_simulated_as_written(two_link):

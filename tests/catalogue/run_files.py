@@ -15,7 +15,9 @@ OUT_ARGS = ("{two_link}", "--duration", "0.01", "--quiet", "--out", "{tmp}/o")
 LONGER = ("{two_link}", "--duration", "0.02", "--quiet", "--out", "{tmp}/o")
 
 
-def start_paused(argv: list[str], point: str, flag: Path, cwd: Path | None = None) -> subprocess.Popen:
+def start_paused(
+    argv: list[str], point: str, flag: Path, cwd: Path | None = None
+) -> subprocess.Popen:
     """Start ``argv`` with the writer's test hook set to wait at ``point`` (see run_dir).
 
     Returns once the process waits there (``flag`` exists); it continues when ``flag`` is
@@ -29,7 +31,7 @@ def start_paused(argv: list[str], point: str, flag: Path, cwd: Path | None = Non
     while not flag.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.01)
     if not flag.exists():
-        out, err = proc.communicate(timeout=60)
+        _, err = proc.communicate(timeout=60)
         raise AssertionError(f"never reached {point!r} (exit {proc.returncode}): {err[-2000:]}")
     return proc
 
