@@ -165,7 +165,7 @@ def _run(args: argparse.Namespace) -> int:
         raise ConfigError("--meshcat and --html show one run: drop them or --compare")
     _check_plot_path(args.plot)
     if args.out is not None:
-        args.out_lock = _prepare_out(args.out, args.force)
+        _OUT_LOCKS.append(_prepare_out(args.out, args.force))
     _check_viewer_flags(args)
 
     lock = None if args.lock is None else [j.strip() for j in args.lock.split(",") if j.strip()]
@@ -282,10 +282,13 @@ def _save_out(args: argparse.Namespace, save: Callable[[Path], Path]) -> bool:
         return False
 
 
-def _release_out(args: argparse.Namespace) -> None:
-    lock = getattr(args, "out_lock", None)
-    if lock is not None:
-        lock.release()
+#: The --out lock of the running ``main`` (held from the check before the run to the save).
+_OUT_LOCKS: list[OutLock] = []
+
+
+def _release_out() -> None:
+    while _OUT_LOCKS:
+        _OUT_LOCKS.pop().release()
 
 
 def _raise_interrupt(signum: int, frame: Any) -> None:
@@ -373,7 +376,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"tdefx-sim: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     finally:
-        _release_out(args)
+        _release_out()
         signal.signal(signal.SIGTERM, previous)
 
 

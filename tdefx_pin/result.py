@@ -164,7 +164,11 @@ def _write_npz(f: Any, arrays: dict[str, NDArray[np.float64]], comment: bytes = 
 
 
 def atomic_write(path: Path, write: Any) -> None:
-    """Write ``path`` through ``write(f)`` on a temporary file, then rename it into place."""
+    """Write one file ``path`` through ``write(f)`` on a temporary file, then rename it in.
+
+    For single files (the sweep's tables); a run's files go through
+    :func:`tdefx_pin.run_dir.write_run_dir`, which makes them one unit.
+    """
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     umask = os.umask(0)
     os.umask(umask)
@@ -175,6 +179,11 @@ def atomic_write(path: Path, write: Any) -> None:
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
+        dir_fd = os.open(path.parent, os.O_RDONLY | os.O_DIRECTORY)
+        try:
+            os.fsync(dir_fd)  # the rename itself survives a power cut
+        finally:
+            os.close(dir_fd)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

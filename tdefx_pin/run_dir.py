@@ -2,7 +2,7 @@
 
 Guarantee (POSIX, the directory and its parent on one filesystem):
 
-* The files of a run are written into a temporary sibling ``.NAME.tdefx-new-XXXX``, flushed to
+* The files of a run are written into a temporary sibling ``.NAME.tdefx-tmp/new``, flushed to
   disk (files and directories ``fsync``-ed), and only then moved into place. On Linux one
   ``renameat2(RENAME_EXCHANGE)`` swaps the new directory with the old one: at every instant
   ``NAME`` is the whole previous result or the whole new one. Where the exchange is not
@@ -12,9 +12,9 @@ Guarantee (POSIX, the directory and its parent on one filesystem):
   kill landed in that moment.
 * SIGINT and SIGTERM that arrive while the files are written are held until they are complete,
   then delivered (a second Ctrl-C cannot cost the rows of an interrupted run).
-* SIGKILL, a power cut or a full disk leave at most ``.NAME.tdefx-*`` siblings; they are
-  recognised and removed by the next writer of ``NAME`` (which holds the lock, so none of them
-  belongs to a live run).
+* SIGKILL, a power cut or a full disk leave at most the siblings ``.NAME.tdefx-tmp`` and
+  ``.NAME.tdefx-lock``; they are recognised and removed by the next writer of ``NAME`` (which
+  holds the lock, so they belong to no live run; a fixed name, so the check costs one ``stat``).
 * ``.NAME.tdefx-lock`` beside the directory is ``flock``-ed by the writer from the check before
   the run until the files are in place: a second run on the same directory is refused at once.
 * The whole directory is replaced, so stale files of an earlier run (a comparison's
@@ -39,7 +39,6 @@ import os
 import re
 import shutil
 import signal
-import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -174,36 +173,32 @@ class OutLock:
         self.release()
 
 
-def _siblings(target: Path, kind: str) -> list[Path]:
-    prefix = f".{target.name}.tdefx-{kind}-"
-    try:
-        return sorted(p for p in target.parent.iterdir() if p.name.startswith(prefix))
-    except OSError:
-        return []
+def _work_dir(target: Path) -> Path:
+    """The writer's scratch folder beside ``target`` (``new`` and ``old`` go in it)."""
+    return target.parent / f".{target.name}.tdefx-tmp"
 
 
-def recover(target: Path) -> int:
-    """Remove what killed writers of ``target`` left beside it (call with the lock held).
+def recover(target: Path) -> bool:
+    """Remove what a killed writer of ``target`` left beside it (call with the lock held).
 
-    A ``-old-`` directory while ``target`` is missing is a kill between the two renames of the
-    fallback commit: it is renamed back, so the previous result comes back whole.
+    ``old`` in the scratch folder while ``target`` is missing is a kill between the two renames
+    of the fallback commit: it is renamed back, so the previous result comes back whole.
 
     Returns:
-        How many temporaries were removed or restored.
+        Whether there was anything to remove.
     """
-    count = 0
-    old = _siblings(target, "old")
-    if old and not os.path.lexists(target):
-        os.rename(old.pop(), target)
+    work = _work_dir(target)
+    if not os.path.lexists(work):
+        return False
+    if (work / "old").is_dir() and not os.path.lexists(target):
+        os.rename(work / "old", target)
         log.warning("restored the previous result in %s (an earlier save was killed)", target)
-        count += 1
-    for path in [*_siblings(target, "new"), *old]:
-        shutil.rmtree(path, ignore_errors=True)
-        count += 1
-    if count and not old:
-        log.warning("removed %d temporary folder(s) a killed earlier run left beside %s",
-                    count, target)  # fmt: skip
-    return count
+    else:
+        log.warning("removed the temporary folder %s that a killed earlier run left", work)
+    shutil.rmtree(work, ignore_errors=True)
+    if os.path.lexists(work):
+        raise OSError(errno.EEXIST, "cannot remove a killed run's temporary folder", str(work))
+    return True
 
 
 def survey(target: Path) -> tuple[list[str], list[str]]:
@@ -236,20 +231,26 @@ def _is_run_folder(folder: Path) -> bool:
     return bool(kept) and all(n in RUN_FILES[:2] for n in kept)
 
 
-def _check_target(target: Path, label: str, exc: type[ConfigError], given: str) -> None:
+def _check_target(target: Path, label: str, error: type[ConfigError], given: str) -> None:
     """Refuse a directory that the run cannot replace as a whole (``given``: as named)."""
     if os.path.lexists(target) and not target.is_dir():
-        raise exc(f"{label} {given!r} exists and is not a directory")
-    cwd = Path.cwd().resolve()
-    if target == cwd or target in cwd.parents:
-        raise exc(
+        raise error(f"{label} {given!r} exists and is not a directory")
+    try:
+        cwd: Path | None = Path.cwd().resolve()
+    except OSError:  # the current directory was removed: it cannot be the target
+        cwd = None
+    if cwd is not None and (target == cwd or target in cwd.parents):
+        raise error(
             f"{label} {given!r} is (or contains) the current directory; a run's results "
             "replace their directory as a whole: give a directory of their own, e.g. run1"
         )
-    _, foreign = survey(target)
+    try:
+        _, foreign = survey(target)
+    except OSError as exc:
+        raise error(f"{label} {given!r} cannot be read ({exc.strerror or exc})") from None
     if foreign:
         shown = ", ".join(foreign[:5]) + (", ..." if len(foreign) > 5 else "")
-        raise exc(
+        raise error(
             f"{label} {given!r} holds files that are not a run's results ({shown}); a "
             "run's directory is replaced as a whole: choose a new or empty directory"
         )
@@ -371,19 +372,20 @@ def _exchange(a: Path, b: Path) -> bool:
     raise OSError(err, os.strerror(err), str(b))
 
 
-def _commit(new: Path, target: Path) -> Path | None:
-    """Move the complete ``new`` directory to ``target``; returns the old one to remove."""
+def _commit(new: Path, target: Path) -> None:
+    """Move the complete ``new`` directory to ``target``; the old one ends in ``new``'s folder."""
     pause_point("before-commit")
     if not os.path.lexists(target):
         os.rename(new, target)
-        return None
-    if _exchange(new, target):
-        return new  # it now holds the old result
-    old = new.with_name(new.name.replace(".tdefx-new-", ".tdefx-old-"))
-    os.rename(target, old)
-    pause_point("after-aside")
-    os.rename(new, target)
-    return old
+    elif not _exchange(new, target):  # (after an exchange ``new`` holds the old result)
+        old = new.parent / "old"
+        os.rename(target, old)
+        pause_point("after-aside")
+        try:
+            os.rename(new, target)
+        except BaseException:
+            os.rename(old, target)
+            raise
 
 
 def write_run_dir(directory: str | Path, fill: Callable[[Path], None]) -> Path:
@@ -412,26 +414,22 @@ def write_run_dir(directory: str | Path, fill: Callable[[Path], None]) -> Path:
             target = lock.target
             _check_target(target, "result directory", ResultWriteError, str(out))
             existed = target.is_dir()
-            new: Path | None = None
             try:
-                new = Path(tempfile.mkdtemp(prefix=f".{target.name}.tdefx-new-",
-                                            dir=target.parent))  # fmt: skip
-                mode = target.stat().st_mode & 0o7777 if existed else 0o777 & ~_umask()
-                os.chmod(new, mode)
+                work = _work_dir(target)
+                work.mkdir()
+                new = work / "new"
+                new.mkdir()
+                os.chmod(new, target.stat().st_mode & 0o7777 if existed else 0o777 & ~_umask())
                 fill(new)
                 for sub in [p for p in new.iterdir() if p.is_dir()] + [new]:
                     _fsync_dir(sub)
-                old = _commit(new, target)
-                new = None
+                _commit(new, target)
                 _fsync_dir(target.parent)
                 pause_point("after-swap")
-                if old is not None:
-                    shutil.rmtree(old, ignore_errors=True)
             except OSError as exc:
                 raise _write_error(out, exc, existed) from None
             finally:
-                if new is not None:
-                    shutil.rmtree(new, ignore_errors=True)
+                shutil.rmtree(_work_dir(target), ignore_errors=True)  # old, or an unfinished new
         finally:
             lock.release()
     return out

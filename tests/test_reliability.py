@@ -216,7 +216,7 @@ def test_sigkill_between_the_two_files_keeps_the_old_result_whole(tmp_path):
     kept = tp.SimulationResult.load(out)  # refuses files of two runs
     assert kept.summary == old.summary
     np.testing.assert_array_equal(kept.arrays["u"], old.arrays["u"])
-    assert len(_temporaries(tmp_path)) == 2  # .o.tdefx-new-XXXX and the lock file
+    assert len(_temporaries(tmp_path)) == 2  # .o.tdefx-tmp (the unfinished run) and .o.tdefx-lock
     (tmp_path / "flag").unlink()
     assert run_cli(str(TWO_LINK), "--duration", "0.03", "--out", str(out), "--force",
                    "--quiet").returncode == 0  # fmt: skip

@@ -118,7 +118,7 @@ def _cleaned(tmp: Path) -> None:
 
 
 STALE = {
-    ".o.tdefx-new-abc123/timeseries.npz": b"half a file",
+    ".o.tdefx-tmp/new/timeseries.npz": b"half a file",
     ".o.tdefx-lock": b"4242\n",
     "o/.timeseries.npz.k3j2h1g0": b"half a file of an older version",
 }
