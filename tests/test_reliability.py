@@ -408,3 +408,52 @@ def test_stopped_runs_claim_no_settling_time_and_files_are_ordinary(tmp_path):
     os.umask(umask)
     for name in ("summary.json", "timeseries.npz"):
         assert (out / name).stat().st_mode & 0o777 == 0o666 & ~umask
+
+
+@pytest.mark.parametrize("full", ["out", "everywhere"])
+def test_a_run_out_cannot_take_is_saved_elsewhere_or_said_lost(tmp_path, monkeypatch, capsys, full):
+    import tempfile
+
+    import tdefx_pin as tp
+    from tdefx_pin import result as result_module
+    from tdefx_pin.cli import main
+
+    out, rescue = tmp_path / "o", tmp_path / "rescue"
+    rescue.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(rescue))
+    argv = [str(TWO_LINK), "--duration", "0.01", "--quiet", "--out", str(out)]
+    assert main(argv) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    real = result_module._write_npz
+    disk = str(tmp_path / ".o.tdefx-tmp") if full == "out" else "/"
+
+    def write(f, arrays, comment=b""):
+        if f.name.startswith(disk):
+            raise OSError(28, "No space left on device")
+        real(f, arrays, comment)
+
+    monkeypatch.setattr(result_module, "_write_npz", write)
+    capsys.readouterr()
+    assert main([*argv[:2], "0.02", *argv[3:], "--force"]) == 3
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1
+    assert "No space left on device; the previous result there is unchanged" in err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o", "rescue"]
+    if full == "out":
+        (saved,) = rescue.iterdir()
+        assert f"this run was saved to {saved} instead" in err
+        assert tp.SimulationResult.load(saved).summary["duration"] == 0.02
+    else:
+        assert "could not be saved anywhere else either and is lost" in err
+        assert list(rescue.iterdir()) == []
+
+
+def test_save_refuses_a_folder_with_other_files_and_leaves_them(two_link, tmp_path):
+    import tdefx_pin as tp
+
+    (tmp_path / "notes.txt").write_text("mine")
+    res = tp.simulate(two_link, tp.TDC(), duration=0.01)
+    with pytest.raises(tp.ConfigError, match=r"holds files that are not a run's results"):
+        res.save(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
