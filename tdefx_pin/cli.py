@@ -163,6 +163,7 @@ def _run(args: argparse.Namespace) -> int:
     parse_scenario_names(args.scenario)  # fail early, before loading the robot
     if compare_mode and (args.meshcat or args.html is not None):
         raise ConfigError("--meshcat and --html show one run: drop them or --compare")
+    _check_outside_out(args)
     _check_plot_path(args.plot)
     if args.out is not None:
         _OUT_LOCKS.append(_prepare_out(args.out, args.force))
@@ -261,6 +262,20 @@ def _save_plot(args: argparse.Namespace, make_figure: Any) -> None:
 def _prepare_out(out: Path, force: bool) -> OutLock:
     """Lock ``out`` before the run and check that it can take the results (none is lost)."""
     return prepare_out(out, force)
+
+
+def _check_outside_out(args: argparse.Namespace) -> None:
+    """``--plot`` and ``--html`` go beside ``--out``: a run's directory holds only its files."""
+    if args.out is None:
+        return
+    out = Path(os.path.realpath(args.out))
+    for flag, path in (("--plot", args.plot), ("--html", args.html)):
+        if path is not None and out in Path(os.path.realpath(path)).parents:
+            raise ConfigError(
+                f"{flag} {str(path)!r} is inside --out {str(args.out)!r}, which holds only the "
+                f"run's own files (it is replaced as a whole); write it beside it, e.g. "
+                f"{flag} {str(args.out).rstrip('/')}{path.suffix}"
+            )
 
 
 def _save_out(args: argparse.Namespace, save: Callable[[Path], Path]) -> bool:
