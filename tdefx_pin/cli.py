@@ -295,6 +295,8 @@ def _save_out(args: argparse.Namespace, save: Callable[[Path], Path]) -> bool:
             tail = "this run could not be saved anywhere else either and is lost"
         print(f"tdefx-sim: error: {exc}; {tail}", file=sys.stderr)
         return False
+    finally:
+        _release_out()  # the files are complete: a viewer serving them holds no lock
 
 
 #: The --out lock of the running ``main`` (held from the check before the run to the save).

@@ -101,7 +101,6 @@ class OutLock:
         self.target = _resolve(directory)
         self.path = _lock_path(self.target)
         self._fd: int | None = None
-        self._reentered = False
 
     def acquire(self) -> OutLock:
         """Take the lock and remove temporaries that killed runs left beside the directory.
@@ -115,7 +114,6 @@ class OutLock:
             owner = _HELD.get(key)
             if owner is not None and owner[0] == me:
                 _HELD[key] = (me, owner[1] + 1)
-                self._reentered = True
                 return self
             if owner is not None:
                 raise self._locked("another thread of this process")
@@ -140,7 +138,11 @@ class OutLock:
         self._fd = fd
         with _HELD_GUARD:
             _HELD[key] = (me, 1)
-        recover(self.target)
+        try:
+            recover(self.target)
+        except BaseException:
+            self.release()
+            raise
         return self
 
     def _locked(self, who: str) -> OutLockedError:

@@ -457,3 +457,19 @@ def test_save_refuses_a_folder_with_other_files_and_leaves_them(two_link, tmp_pa
     with pytest.raises(tp.ConfigError, match=r"holds files that are not a run's results"):
         res.save(tmp_path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+
+
+def test_the_out_lock_is_released_once_the_files_are_complete(tmp_path, monkeypatch):
+    """A viewer serving a finished run (until Ctrl-C) must not block the next run's --out."""
+    from tdefx_pin import cli
+
+    out, codes = tmp_path / "o", []
+
+    def view(args, robot, result):
+        codes.append(run_cli(str(TWO_LINK), "--duration", "0.01", "--out", str(out), "--force"))
+
+    monkeypatch.setattr(cli, "_view", view)
+    argv = [str(TWO_LINK), "--duration", "0.02", "--quiet", "--out", str(out),
+            "--html", str(tmp_path / "run.html")]  # fmt: skip
+    assert cli.main(argv) == 0
+    assert codes[0].returncode == 0, codes[0].stderr
