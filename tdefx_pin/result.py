@@ -10,6 +10,7 @@ comment, and :meth:`SimulationResult.load` refuses a pair whose ids differ.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import logging
@@ -167,9 +168,12 @@ def atomic_write(path: Path, write: Any) -> None:
     """Write one file ``path`` through ``write(f)`` on a temporary file, then rename it in.
 
     For single files (the sweep's tables); a run's files go through
-    :func:`tdefx_pin.run_dir.write_run_dir`, which makes them one unit.
+    :func:`tdefx_pin.run_dir.write_run_dir`, which makes them one unit. The temporary is
+    ``.NAME.tdefx-PID-XXXX``; one whose process no longer exists (a SIGKILLed writer on this
+    machine) is removed by the next write of ``NAME``.
     """
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    _remove_dead_temporaries(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.tdefx-{os.getpid()}-", dir=path.parent)
     umask = os.umask(0)
     os.umask(umask)
     os.fchmod(fd, 0o666 & ~umask)  # mkstemp makes 0600; results are ordinary files
@@ -187,3 +191,29 @@ def atomic_write(path: Path, write: Any) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _remove_dead_temporaries(path: Path) -> None:
+    """Remove ``.NAME.tdefx-PID-*`` beside ``path`` whose writer process has ended."""
+    prefix = f".{path.name}.tdefx-"
+    try:
+        names = [n for n in os.listdir(path.parent) if n.startswith(prefix)]
+    except OSError:
+        return
+    for name in names:
+        pid_text = name[len(prefix) :].split("-", 1)[0]
+        if not pid_text.isdigit() or _alive(int(pid_text)):
+            continue
+        with contextlib.suppress(OSError):
+            (path.parent / name).unlink()
+            log.warning("removed %s, left by a writer that was killed", path.parent / name)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # e.g. another user's process
+        return True
+    return True

@@ -473,3 +473,17 @@ def test_the_out_lock_is_released_once_the_files_are_complete(tmp_path, monkeypa
             "--html", str(tmp_path / "run.html")]  # fmt: skip
     assert cli.main(argv) == 0
     assert codes[0].returncode == 0, codes[0].stderr
+
+
+def test_atomic_write_removes_temporaries_of_killed_writers_only(tmp_path):
+    from tdefx_pin.result import atomic_write
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)  # fmt: skip
+    stale = tmp_path / f".summary.csv.tdefx-{dead.stdout.strip()}-abcd1234"
+    live = tmp_path / f".summary.csv.tdefx-{os.getppid()}-abcd1234"  # a running process
+    stale.write_bytes(b"half")
+    live.write_bytes(b"being written")
+    atomic_write(tmp_path / "summary.csv", lambda f: f.write(b"a,b\n"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == [live.name, "summary.csv"]
+    assert (tmp_path / "summary.csv").read_bytes() == b"a,b\n"
