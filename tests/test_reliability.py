@@ -97,11 +97,13 @@ def test_divergence_exits_3_with_finite_partial_results(tmp_path):
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_interruption_keeps_partial_results(tmp_path, sig):
-    out = tmp_path / "i"
+    """Ctrl-C (or SIGTERM) in the loop keeps the rows, and a second one during the save too."""
+    out, flag = tmp_path / "i", tmp_path / "flag"
     argv = [str(TWO_LINK), "--duration", "60", "--out", str(out), "--debug"]
     proc = subprocess.Popen(
         [sys.executable, "-m", "tdefx_pin", *argv],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+        env={**os.environ, "TDEFX_PIN_PAUSE": f"between-files:{flag}"},
     )  # fmt: skip
     lines = []
     for line in proc.stderr:  # wait until the control loop runs, whatever the machine's load
@@ -110,6 +112,14 @@ def test_interruption_keeps_partial_results(tmp_path, sig):
             break
     time.sleep(1.0)
     proc.send_signal(sig)
+    for line in proc.stderr:  # the run stops and starts writing its rows
+        lines.append(line)
+        if "run interrupted at" in line:
+            break
+    while not flag.exists() and proc.poll() is None:
+        time.sleep(0.01)
+    lines.append(signal_held(proc, sig))  # the second one, during the save
+    flag.unlink()
     stderr = "".join(lines) + proc.stderr.read()
     proc.wait(timeout=60)
     assert proc.returncode == 3, stderr
@@ -117,6 +127,9 @@ def test_interruption_keeps_partial_results(tmp_path, sig):
     assert s["status"] == "interrupted"
     assert 0 < s["simulated_time"] < 60
     assert "Traceback" not in stderr
+    from tdefx_pin import SimulationResult
+
+    assert len(SimulationResult.load(out).arrays["t"]) > 0  # the rows, of this very run
 
 
 def test_same_seed_gives_bit_identical_files(tmp_path):
