@@ -286,12 +286,14 @@ def _save_out(args: argparse.Namespace, save: Callable[[Path], Path]) -> bool:
         save(args.out)
         return True
     except ResultWriteError as exc:
-        rescue = Path(tempfile.mkdtemp(prefix="tdefx-run-"))
+        rescue = None
         try:
+            rescue = Path(tempfile.mkdtemp(prefix="tdefx-run-"))
             save(rescue)
             tail = f"this run was saved to {rescue} instead"
-        except ResultWriteError:
-            shutil.rmtree(rescue, ignore_errors=True)
+        except (OSError, ResultWriteError):
+            if rescue is not None:
+                shutil.rmtree(rescue, ignore_errors=True)
             tail = "this run could not be saved anywhere else either and is lost"
         print(f"tdefx-sim: error: {exc}; {tail}", file=sys.stderr)
         return False
