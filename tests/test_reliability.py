@@ -500,3 +500,15 @@ def test_atomic_write_removes_temporaries_of_killed_writers_only(tmp_path):
     atomic_write(tmp_path / "summary.csv", lambda f: f.write(b"a,b\n"))
     assert sorted(p.name for p in tmp_path.iterdir()) == [live.name, "summary.csv"]
     assert (tmp_path / "summary.csv").read_bytes() == b"a,b\n"
+
+
+def test_a_symlinked_out_stays_a_link_to_the_replaced_directory(two_link, tmp_path):
+    import tdefx_pin as tp
+
+    (tmp_path / "real").mkdir()
+    (tmp_path / "link").symlink_to("real")
+    for duration in (0.01, 0.02):
+        tp.simulate(two_link, tp.TDC(), duration=duration).save(tmp_path / "link")
+    assert (tmp_path / "link").is_symlink()
+    assert tp.SimulationResult.load(tmp_path / "real").summary["duration"] == 0.02
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link", "real"]
