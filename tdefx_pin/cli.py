@@ -1,9 +1,11 @@
 """``tdefx-sim``: run a controller on a robot and report how well it tracked and estimated.
 
 Exit codes: 0 success, 2 bad input (one line on stderr, no traceback; ``--debug`` shows it),
-3 the run diverged or was interrupted (partial results are still written with ``--out``), or
-its results could not be written into ``--out`` (full disk: the previous result there is kept
-and the run is saved in the system's temporary folder instead, whose path is printed).
+3 the run diverged, was interrupted or its controller failed (raised in ``compute()`` or broke
+its output contract; ``--debug`` shows the controller's traceback); partial results are still
+written with ``--out``. 3 also when the results could not be written into ``--out`` (full disk:
+the previous result there is kept and the run is saved in the system's temporary folder
+instead, whose path is printed).
 """
 
 from __future__ import annotations
