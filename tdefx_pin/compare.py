@@ -170,8 +170,8 @@ class Comparison:
         except (OSError, KeyError, ValueError) as exc:
             raise ConfigError(f"cannot read a comparison from {str(d)!r}: {exc}") from None
         comparison = cls({name: SimulationResult.load(d / name) for name in names})
-        with_ids = all("run_id" in r.summary for r in comparison.results.values())
-        if with_ids and comparison.to_csv() != text:  # older files carry no run ids
+        with_ids = all("run_digest" in r.summary for r in comparison.results.values())
+        if with_ids and comparison.to_csv() != text:  # older files carry no run digests
             raise ConfigError(
                 f"{str(d)!r} holds files of two comparisons: {COMPARE_FILE} is not the table "
                 "of the per-controller runs beside it; re-run into it with --force"

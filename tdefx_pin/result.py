@@ -3,9 +3,9 @@
 On disk (SPEC §8, a contract other tools read): ``summary.json`` and ``timeseries.npz``.
 The two are one unit (:mod:`tdefx_pin.run_dir`): written into a temporary sibling directory
 and moved into place in one step, so a crash, a signal or a full disk never leaves a half file
-or files of two runs. Both carry the run's ``run_id`` (a digest of the logged arrays, so equal
-runs still give byte-identical files): ``summary.json`` as a key, ``timeseries.npz`` as its zip
-comment, and :meth:`SimulationResult.load` refuses a pair whose ids differ.
+or files of two runs. Both carry the run's ``run_digest`` (SHA-256 of the logged arrays, so
+equal runs still give byte-identical files): ``summary.json`` as a key, ``timeseries.npz`` as
+its zip comment, and :meth:`SimulationResult.load` refuses a pair whose digests differ.
 """
 
 from __future__ import annotations
@@ -38,8 +38,8 @@ TIMESERIES_FILE = "timeseries.npz"
 #: Arrays of timeseries.npz that the contract fixes (more may be present).
 log = logging.getLogger(__name__)
 
-#: Prefix of the zip comment of timeseries.npz that carries the run id.
-_RUN_ID_COMMENT = b"tdefx-pin run_id="
+#: Prefix of the zip comment of timeseries.npz that carries the run digest.
+_DIGEST_COMMENT = b"tdefx-pin run_digest="
 
 CONTRACT_ARRAYS = ("t", "q", "q_ref", "dq", "dq_ref", "ddq", "ddq_meas", "u", "psi", "psi_hat", "s")
 
@@ -77,7 +77,7 @@ class SimulationResult:
         """Write ``summary.json`` and ``timeseries.npz`` as one unit into ``directory``.
 
         The directory is created, or replaced as a whole if it holds an earlier result (it
-        must hold nothing else); ``summary["run_id"]`` is set to the id written into both.
+        must hold nothing else); ``summary["run_digest"]`` is set to the id written into both.
 
         Raises:
             ConfigError: If the directory is locked by another run, holds other files, or
@@ -87,10 +87,10 @@ class SimulationResult:
 
     def write_files(self, folder: Path) -> None:
         """Write the two files into the empty ``folder`` (no atomicity: see :meth:`save`)."""
-        run_id = run_id_of(self.arrays)
-        summary = {**self.summary, "run_id": run_id}
+        digest = run_digest_of(self.arrays)
+        summary = {**self.summary, "run_digest": digest}
         text = json.dumps(summary, indent=2, allow_nan=False) + "\n"  # fails before writing
-        comment = _RUN_ID_COMMENT + run_id.encode()
+        comment = _DIGEST_COMMENT + digest.encode()
         write_file(folder / TIMESERIES_FILE, lambda f: _write_npz(f, self.arrays, comment))
         pause_point("between-files")
         write_file(folder / SUMMARY_FILE, lambda f: f.write(text.encode()))
@@ -102,8 +102,8 @@ class SimulationResult:
 
         Raises:
             ConfigError: A file is missing or unreadable, or the two files carry different run
-                ids (they do not come from one run). Files of versions before run ids (neither
-                carries one) are read as they are.
+                digests (they do not come from one run). Files of versions before run digests
+                (neither carries one) are read as they are.
         """
         d = Path(directory)
         try:
@@ -116,7 +116,7 @@ class SimulationResult:
                 arrays = {k: npz[k] for k in npz.files}
         except (OSError, ValueError, zipfile.BadZipFile) as exc:
             raise ConfigError(f"cannot read a result from {str(d)!r}: {exc}") from None
-        _check_one_run(d, summary.get("run_id"), comment)
+        _check_one_run(d, summary.get("run_digest"), comment)
         return cls(arrays=arrays, summary=summary)
 
     def __repr__(self) -> str:
@@ -175,7 +175,7 @@ class SimulationResult:
         return plot_result(self, joints, panels or DEFAULT_PANELS, t_max, axes=axes)
 
 
-def run_id_of(arrays: dict[str, NDArray[np.float64]]) -> str:
+def run_digest_of(arrays: dict[str, NDArray[np.float64]]) -> str:
     """The id of a run: SHA-256 (32 hex digits) of its arrays' names, dtypes, shapes, bytes."""
     digest = hashlib.sha256()
     for name in sorted(arrays):
@@ -187,12 +187,12 @@ def run_id_of(arrays: dict[str, NDArray[np.float64]]) -> str:
 
 def _check_one_run(d: Path, summary_id: Any, comment: bytes) -> None:
     npz_id = (
-        comment[len(_RUN_ID_COMMENT) :].decode(errors="replace")
-        if comment.startswith(_RUN_ID_COMMENT)
+        comment[len(_DIGEST_COMMENT) :].decode(errors="replace")
+        if comment.startswith(_DIGEST_COMMENT)
         else None
     )
     if summary_id is None and npz_id is None:
-        log.debug("%s: files without run ids (written before they existed)", d)
+        log.debug("%s: files without run digests (written before they existed)", d)
         return
     if summary_id != npz_id:
         raise ConfigError(

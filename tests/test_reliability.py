@@ -348,13 +348,13 @@ def test_load_refuses_files_of_two_runs(two_link, tmp_path):
     with pytest.raises(tp.ConfigError, match="holds files of two runs"):
         tp.SimulationResult.load(a)
     summary = json.loads((b / "summary.json").read_text())
-    del summary["run_id"]  # an old summary (no id) beside a new timeseries
+    del summary["run_digest"]  # an old summary (no id) beside a new timeseries
     (b / "summary.json").write_text(json.dumps(summary))
     with pytest.raises(tp.ConfigError, match=r"summary.json is of run \(none\)"):
         tp.SimulationResult.load(b)
 
 
-def test_run_id_is_the_same_in_both_files_and_for_equal_runs(two_link, tmp_path):
+def test_run_digest_is_the_same_in_both_files_and_for_equal_runs(two_link, tmp_path):
     import zipfile
 
     import tdefx_pin as tp
@@ -364,12 +364,12 @@ def test_run_id_is_the_same_in_both_files_and_for_equal_runs(two_link, tmp_path)
         res = tp.simulate(two_link, tp.TDC(), duration=0.01, seed=3)
         res.save(tmp_path / name)
         with zipfile.ZipFile(tmp_path / name / "timeseries.npz") as zf:
-            assert zf.comment.decode().endswith(res.summary["run_id"])
-        ids.append(json.loads((tmp_path / name / "summary.json").read_text())["run_id"])
+            assert zf.comment.decode().endswith(res.summary["run_digest"])
+        ids.append(json.loads((tmp_path / name / "summary.json").read_text())["run_digest"])
     assert ids[0] == ids[1] and len(ids[0]) == 32
     other = tp.simulate(two_link, tp.TDC(), duration=0.02, seed=3)
     other.save(tmp_path / "c")
-    assert other.summary["run_id"] != ids[0]
+    assert other.summary["run_digest"] != ids[0]
 
 
 def test_subclassed_scenario_is_simulated_as_written(two_link):
