@@ -110,7 +110,7 @@ def default_motion(
         size = np.minimum(0.2, quarter)
         goal = np.clip(goal, lo + size, hi - size)  # the sinusoid swings to both sides
         amp = direction * size
-        freq = 1.0 + 0.2 * np.arange(n)
+        freq = 1.0 + 0.2 * np.arange(n, dtype=np.float64)
         ref = SinusoidReference(goal, amp, freq, np.zeros(n))
         x0 = goal + direction * np.minimum(0.1, quarter)
     return ref, np.clip(x0, lo, hi)

@@ -151,7 +151,9 @@ class _Outcome:
     """What a control loop hands to scoring: logs, how it ended, the per-step accumulators."""
 
     logs: dict[str, NDArray[np.float64]]
-    acc: NDArray[np.float64]
+    #: A list while the numpy loop updates it element by element (faster than an array there),
+    #: an array once the loop has ended.
+    acc: NDArray[np.float64] | list[float]
     torque_peak: NDArray[np.float64]
     torque_tv: NDArray[np.float64]
     engine: str
@@ -340,7 +342,7 @@ def _numpy_loop(run: _Run, progress: Callable[[int, int], None] | None) -> _Outc
     rows = -(-steps // every)
     logs = {k: np.full((rows, *shape), np.nan) for k, shape in _log_shapes(nq, n).items()}
     acc = new_accumulator(n, s.transient, s.settling_tolerance).tolist()  # scalar code: faster
-    out = _Outcome(logs, acc, np.zeros(n), np.zeros(n), "numpy")  # type: ignore[arg-type]
+    out = _Outcome(logs, acc, np.zeros(n), np.zeros(n), "numpy")
     state: dict[str, Any] = {
         "a_prev": None, "u_prev": np.zeros(n), "residual": 0.0,
         "q_neutral": pin.neutral(run.robot.model), "condition": ConditionMax(n),
@@ -453,7 +455,7 @@ def _score(run: _Run, outcome: _Outcome, provides: Mapping[str, bool]) -> dict[s
         logged = outcome.logs["rnea_residual"][: outcome.rows]
         residual = float(np.max(logged)) if outcome.rows else 0.0
     metrics = accumulated_metrics(
-        outcome.acc,
+        np.asarray(outcome.acc, dtype=float),
         dt=run.settings.dt,
         torque_peak=outcome.torque_peak,
         torque_total_variation=outcome.torque_tv,

@@ -238,7 +238,7 @@ class FastLoop:
 
     def _fill_reference(self, k0: int) -> None:
         m = min(CHUNK, self.steps - k0)
-        t = np.arange(k0, k0 + m) * self.h
+        t = np.arange(k0, k0 + m, dtype=np.float64) * self.h
         x, dx, ddx = sample_block(self.reference, t)
         self._chunk[:m, ws.REF_Q] = self._q_neutral + x  # pin.integrate(neutral, x), vector space
         self._chunk[:m, ws.REF_DQ] = dx

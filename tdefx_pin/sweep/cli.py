@@ -251,10 +251,11 @@ def _run(args: argparse.Namespace) -> int:
         if progress is not None:
             progress.close()
         elapsed = f"after {time.perf_counter() - start:.1f} s"
-        why = {
+        why_by_type: dict[type[BaseException], str] = {
             _Terminated: f"terminated (SIGTERM) {elapsed}",
             KeyboardInterrupt: f"interrupted {elapsed}",
-        }.get(type(exc), str(exc))
+        }
+        why = why_by_type.get(type(exc), str(exc))
         print(
             f"tdefx-sweep: {why}; the rows written are in {args.out / SUMMARY_CSV}; rerun "
             "with --resume to finish",

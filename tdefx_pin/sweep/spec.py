@@ -93,7 +93,9 @@ def _number(text: str, what: str) -> float:
 
 def _split_top_level(text: str) -> list[str]:
     """Split on commas outside brackets: ``"0.5,[1,2],3"`` → ``["0.5", "[1,2]", "3"]``."""
-    parts, depth, current = [], 0, []
+    parts: list[str] = []
+    current: list[str] = []
+    depth = 0
     for ch in text:
         if ch == "[":
             depth += 1

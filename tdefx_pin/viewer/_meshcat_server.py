@@ -37,7 +37,8 @@ def main() -> None:
     warnings.simplefilter("ignore")  # zmq.eventloop deprecation from meshcat's import
     import tornado.web
 
-    tornado.web.Application.listen = functools.partialmethod(
+    # patching tornado's method is the point here: every server it starts binds to loopback
+    tornado.web.Application.listen = functools.partialmethod(  # type: ignore[method-assign,assignment]
         tornado.web.Application.listen, address="127.0.0.1"
     )
     from meshcat.servers.zmqserver import ZMQWebSocketBridge

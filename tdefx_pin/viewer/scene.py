@@ -161,6 +161,7 @@ def build_scene(
     _frame_camera(vis, model, data, [c[timeline.rows] for c in configs])
     anim = meshcat.animation.Animation(default_framerate=timeline.fps)
     for node, geom_model, ids, qs in tracks:
+        assert qs is not None  # the ghost arm exists only when q_ref does
         _add_tracks(anim, vis, model, data, geom_model, ids, node, qs, timeline)
     vis.set_animation(anim, play=True, repetitions=math.inf if opts.loop else 1)
 

@@ -135,7 +135,7 @@ class MeshcatConnection:
 
         self.zmq_url = zmq_url
         self._timeout_ms = int(timeout * 1000)
-        self._context = zmq.Context.instance()
+        self._context: Any = zmq.Context.instance()
         self._socket: Any = None
         self._connect()
 
