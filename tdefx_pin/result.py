@@ -181,7 +181,7 @@ def run_digest_of(arrays: dict[str, NDArray[np.float64]]) -> str:
     for name in sorted(arrays):
         a = np.ascontiguousarray(arrays[name])
         digest.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
-        digest.update(memoryview(a).cast("B") if a.size else b"")
+        digest.update(a.data)  # C-contiguous: the bytes, without a copy
     return digest.hexdigest()[:32]
 
 

@@ -333,10 +333,10 @@ def deferred_signals() -> Iterator[None]:
         yield
     finally:
         _DEFER_DEPTH[0] -= 1
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-        for s in dict.fromkeys(held):
-            signal.raise_signal(s)  # now with the handler the program had (KeyboardInterrupt)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        for number in dict.fromkeys(held):
+            signal.raise_signal(number)  # now with the program's own handler (KeyboardInterrupt)
 
 
 def write_file(path: Path, write: Callable[[Any], Any]) -> None:
