@@ -27,8 +27,9 @@ from .controllers import Controller
 from .exceptions import ConfigError
 from .progress import ProgressCallback
 from .reprs import comparison_text
-from .result import SimulationResult, atomic_write
+from .result import SimulationResult
 from .robot import Robot
+from .run_dir import write_file, write_run_dir
 from .scenarios import Scenario
 from .settings import SimulationSettings
 
@@ -136,32 +137,46 @@ class Comparison:
     def save(self, directory: str | Path) -> Path:
         """Write ``compare.csv`` and ``<controller>/summary.json`` + ``timeseries.npz``.
 
+        All of it is one unit (:func:`tdefx_pin.run_dir.write_run_dir`): the directory is
+        replaced as a whole, so no per-controller folder of an earlier comparison survives.
+
         Raises:
-            ConfigError: If the directory cannot be created or written.
+            ConfigError: If the directory is locked, holds other files, or cannot be written
+                (``ResultWriteError``; the directory is then unchanged).
         """
-        out = Path(directory)
-        for name, result in self.results.items():
-            result.save(out / name)
-        try:
-            text = self.to_csv()
-            atomic_write(out / COMPARE_FILE, lambda f: f.write(text.encode()))
-        except OSError as exc:
-            raise ConfigError(
-                f"cannot write {out / COMPARE_FILE}: {exc.strerror or exc}; "
-                "choose a writable --out directory"
-            ) from None
-        return out
+        text = self.to_csv()
+
+        def fill(folder: Path) -> None:
+            for name, result in self.results.items():
+                (folder / name).mkdir()
+                result.write_files(folder / name)
+            write_file(folder / COMPARE_FILE, lambda f: f.write(text.encode()))
+
+        return write_run_dir(directory, fill)
 
     @classmethod
     def load(cls, directory: str | Path) -> Comparison:
-        """Read a comparison written by :meth:`save` (order of ``compare.csv``)."""
+        """Read a comparison written by :meth:`save` (order of ``compare.csv``).
+
+        Raises:
+            ConfigError: A file is missing or unreadable, or ``compare.csv`` is not the table
+                of the per-controller runs beside it (files of two comparisons).
+        """
         d = Path(directory)
         try:
-            with (d / COMPARE_FILE).open(newline="") as f:
-                names = list(dict.fromkeys(row["controller"] for row in csv.DictReader(f)))
-        except (OSError, KeyError) as exc:
+            text = (d / COMPARE_FILE).read_text()
+            rows = list(csv.DictReader(io.StringIO(text, newline="")))
+            names = list(dict.fromkeys(row["controller"] for row in rows))
+        except (OSError, KeyError, ValueError) as exc:
             raise ConfigError(f"cannot read a comparison from {str(d)!r}: {exc}") from None
-        return cls({name: SimulationResult.load(d / name) for name in names})
+        comparison = cls({name: SimulationResult.load(d / name) for name in names})
+        with_ids = all("run_digest" in r.summary for r in comparison.results.values())
+        if with_ids and comparison.to_csv() != text:  # older files carry no run digests
+            raise ConfigError(
+                f"{str(d)!r} holds files of two comparisons: {COMPARE_FILE} is not the table "
+                "of the per-controller runs beside it; re-run into it with --force"
+            )
+        return comparison
 
     def plot(
         self,
