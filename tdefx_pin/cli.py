@@ -3,7 +3,9 @@
 Exit codes: 0 success, 2 bad input (one line on stderr, no traceback; ``--debug`` shows it),
 3 the run diverged, was interrupted or its controller failed (raised in ``compute()`` or broke
 its output contract; ``--debug`` shows the controller's traceback); partial results are still
-written with ``--out``.
+written with ``--out``. 3 also when the results could not be written into ``--out`` (full disk:
+the previous result there is kept and the run is saved in the system's temporary folder
+instead, whose path is printed).
 """
 
 from __future__ import annotations
@@ -12,11 +14,13 @@ import argparse
 import json
 import logging
 import os
+import shutil
 import signal
 import sys
+import tempfile
 import traceback
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,8 +33,9 @@ from .measurement import ACCELERATION_SOURCES
 from .overrides import ascii_float, ascii_int, split_sets
 from .progress import TqdmProgress
 from .report import format_summary
-from .result import SUMMARY_FILE, TIMESERIES_FILE, SimulationResult
+from .result import SUMMARY_FILE, SimulationResult
 from .robot import Robot, robot_statuses
+from .run_dir import OutLock, ResultWriteError, prepare_out
 from .scenarios import SCENARIOS, parse_scenario_names
 from .spec import RunSpec, load_run_robot, load_spec_robot, parse_lock, resolve_spec, run_spec
 from .toml_files import read_bounded, read_toml
@@ -240,23 +245,25 @@ def _run(args: argparse.Namespace) -> int:
     config = read_toml(args.config) if args.config is not None else {}
     if compare_mode and (args.meshcat or args.html is not None):
         raise ConfigError("--meshcat and --html show one run: drop them or --compare")
+    _check_outside_out(args)
     _check_plot_path(args.plot)
     _check_viewer_flags(args)
     robot, specs = _rerun(args) if args.rerun is not None else _resolve(args, names, config)
     if args.out is not None:  # only now: a failed load must not leave an empty --out behind
-        _prepare_out(args.out, args.force)
+        _OUT_LOCKS.append(_prepare_out(args.out, args.force))
     if compare_mode:
         return _run_compare(args, robot, specs)
     progress = TqdmProgress() if sys.stderr.isatty() and not args.quiet else None
     result = run_spec(specs[0], robot, progress=progress)
     if progress is not None:
         progress.close()
-    if args.out is not None:
-        result.save(args.out)
+    saved = _save_out(args, result.save)
     if not args.quiet:
         print(format_summary(result))
-        if args.out is not None:
+        if args.out is not None and saved:
             print(f"results written to {args.out}/summary.json and {args.out}/timeseries.npz")
+    if not saved:
+        return EXIT_STOPPED
     _save_plot(args, result.plot)
     if args.meshcat or args.html is not None:
         _view(args, robot, result)
@@ -270,12 +277,13 @@ def _run_compare(args: argparse.Namespace, robot: Robot, specs: list[RunSpec]) -
     comparison = compare_specs(specs, robot, progress=progress)
     if progress is not None:
         progress.close()
-    if args.out is not None:
-        comparison.save(args.out)
+    saved = _save_out(args, comparison.save)
     if not args.quiet:
         print(format_comparison(comparison))
-        if args.out is not None:
+        if args.out is not None and saved:
             print(f"results written to {args.out}/compare.csv and {args.out}/<controller>/")
+    if not saved:
+        return EXIT_STOPPED
     _save_plot(args, comparison.plot)
     return EXIT_OK if comparison.status == "ok" else EXIT_STOPPED
 
@@ -324,27 +332,55 @@ def _save_plot(args: argparse.Namespace, make_figure: Any) -> None:
         print(f"figure written to {args.plot}")
 
 
-def _prepare_out(out: Path, force: bool) -> None:
-    """Check before the run that ``out`` can take the results (nothing computed is lost)."""
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {str(out)!r} exists and is not a directory")
-    old = [f for f in (SUMMARY_FILE, TIMESERIES_FILE, COMPARE_FILE) if (out / f).exists()]
-    if out.is_dir():  # a comparison's per-controller runs: DIR/<controller>/summary.json
-        old += sorted(str(p.relative_to(out)) for p in out.glob(f"*/{SUMMARY_FILE}"))
-    if old and not force:
-        raise ConfigError(
-            f"--out {str(out)!r} already holds the results of a run ({', '.join(old)}); "
-            "choose another directory or add --force to overwrite them"
-        )
+def _prepare_out(out: Path, force: bool) -> OutLock:
+    """Lock ``out`` before the run and check that it can take the results (none is lost)."""
+    return prepare_out(out, force)
+
+
+def _check_outside_out(args: argparse.Namespace) -> None:
+    """``--plot`` and ``--html`` go beside ``--out``: a run's directory holds only its files."""
+    if args.out is None:
+        return
+    out = Path(os.path.realpath(args.out))
+    for flag, path in (("--plot", args.plot), ("--html", args.html)):
+        if path is not None and out in Path(os.path.realpath(path)).parents:
+            raise ConfigError(
+                f"{flag} {str(path)!r} is inside --out {str(args.out)!r}, which holds only the "
+                f"run's own files (it is replaced as a whole); write it beside it, e.g. "
+                f"{flag} {str(args.out).rstrip('/')}{path.suffix}"
+            )
+
+
+def _save_out(args: argparse.Namespace, save: Callable[[Path], Path]) -> bool:
+    """Save into ``--out``; if that fails, into a new temporary folder (printed). True if saved."""
+    if args.out is None:
+        return True
     try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".tdefx-write-test"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as exc:
-        raise ConfigError(
-            f"--out {str(out)!r} is not writable ({exc.strerror or exc}); choose another directory"
-        ) from None
+        save(args.out)
+        return True
+    except ResultWriteError as exc:
+        rescue = None
+        try:
+            rescue = Path(tempfile.mkdtemp(prefix="tdefx-run-"))
+            save(rescue)
+            tail = f"this run was saved to {rescue} instead"
+        except (OSError, ResultWriteError):
+            if rescue is not None:
+                shutil.rmtree(rescue, ignore_errors=True)
+            tail = "this run could not be saved anywhere else either and is lost"
+        print(f"tdefx-sim: error: {exc}; {tail}", file=sys.stderr)
+        return False
+    finally:
+        _release_out()  # the files are complete: a viewer serving them holds no lock
+
+
+#: The --out lock of the running ``main`` (held from the check before the run to the save).
+_OUT_LOCKS: list[OutLock] = []
+
+
+def _release_out() -> None:
+    while _OUT_LOCKS:
+        _OUT_LOCKS.pop().release()
 
 
 def _raise_interrupt(signum: int, frame: Any) -> None:
@@ -424,6 +460,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"tdefx-sim: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     finally:
+        _release_out()
         signal.signal(signal.SIGTERM, previous)
         package_logger.setLevel(previous_level)
 
