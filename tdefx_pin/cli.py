@@ -438,9 +438,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     level = logging.DEBUG if args.debug else logging.ERROR if args.quiet else logging.WARNING
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     package_logger = logging.getLogger("tdefx_pin")
-    previous_level = package_logger.level
+    # The answer to the user's own Ctrl-C during the save ("stopping once they are complete")
+    # is not a warning --quiet silences.
+    signal_logger = logging.getLogger("tdefx_pin.run_dir")
+    previous_levels = package_logger.level, signal_logger.level
     if args.quiet and not args.debug:  # also when main() runs where logging is set up already
         package_logger.setLevel(logging.ERROR)
+        signal_logger.setLevel(logging.WARNING)
     previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         with warnings.catch_warnings():
@@ -462,7 +466,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         _release_out()
         signal.signal(signal.SIGTERM, previous)
-        package_logger.setLevel(previous_level)
+        package_logger.setLevel(previous_levels[0])
+        signal_logger.setLevel(previous_levels[1])
 
 
 if __name__ == "__main__":  # pragma: no cover
