@@ -36,6 +36,7 @@ from .robot import Robot, available_robots
 from .run_dir import OutLock, ResultWriteError, prepare_out
 from .scenarios import SCENARIOS, parse_scenario_names
 from .spec import RunSpec, load_run_robot, load_spec_robot, parse_lock, resolve_spec, run_spec
+from .stop import clear_stop, request_stop
 from .toml_files import read_bounded, read_toml
 
 __all__ = ["get_argument_parser", "main"]
@@ -360,7 +361,12 @@ def _release_out() -> None:
 
 
 def _raise_interrupt(signum: int, frame: Any) -> None:
-    """SIGTERM behaves like Ctrl-C: the run stops and its partial results are kept."""
+    """SIGINT and SIGTERM stop the run; its partial results are kept.
+
+    The flag is the part that cannot be lost: Python drops the ``KeyboardInterrupt`` if it lands
+    in a destructor, and the control loops check the flag between chunks of steps.
+    """
+    request_stop()
     raise KeyboardInterrupt
 
 
@@ -415,7 +421,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         level=logging.DEBUG if args.debug else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
+    clear_stop()
     previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    previous_int = signal.signal(signal.SIGINT, _raise_interrupt)
     try:
         return _run(args)
     except KeyboardInterrupt:  # outside the control loop (loading, saving): nothing to keep
@@ -433,6 +441,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         _release_out()
         signal.signal(signal.SIGTERM, previous)
+        signal.signal(signal.SIGINT, previous_int)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -244,6 +244,8 @@ def compare(
             robot, controller, scenario, settings, progress=_named(progress, name),
             **simulate_kwargs,
         )  # fmt: skip
+        if _stopped(results[name], len(results), len(controllers)):
+            break
     return Comparison(results)
 
 
@@ -283,7 +285,18 @@ def compare_specs(
                           progress=_named(progress, name))  # fmt: skip
         result.summary["spec"] = spec.to_dict()
         results[name] = result
+        if _stopped(result, len(results), len(specs)):
+            break
     return Comparison(results)
+
+
+def _stopped(result: SimulationResult, done: int, total: int) -> bool:
+    """Whether Ctrl-C stopped this run: then the comparison stops too, keeping what ran."""
+    if result.status != "interrupted":
+        return False
+    if done < total:
+        log.warning("compare interrupted: %d of %d controllers not run", total - done, total)
+    return True
 
 
 def _named(progress: ProgressCallback | None, name: str) -> ProgressCallback | None:

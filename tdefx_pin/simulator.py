@@ -55,6 +55,7 @@ from .result import SimulationResult
 from .robot import Robot
 from .scenarios import Scenario, make_scenario
 from .settings import SimulationSettings
+from .stop import stop_requested
 
 __all__ = ["MAX_LOG_BYTES", "simulate"]
 
@@ -354,8 +355,11 @@ def _numpy_loop(run: _Run, progress: Callable[[int, int], None] | None) -> _Outc
             _numpy_step(run, out, state, k)
             if out.divergence is not None or out.failure is not None:
                 break
-            if progress is not None and out.done % report_every == 0:
-                progress(out.done, steps)
+            if out.done % report_every == 0:
+                if stop_requested():  # a stop whose KeyboardInterrupt was swallowed
+                    raise KeyboardInterrupt
+                if progress is not None:
+                    progress(out.done, steps)
     except KeyboardInterrupt:
         out.status = "interrupted"
     out.wall = time.perf_counter() - start

@@ -35,6 +35,7 @@ import pinocchio as pin
 from numba import njit
 from numpy.typing import NDArray
 
+from ..stop import stop_requested
 from . import _workspace as ws
 from ._rk4 import commit, stage2, stage3, torque_minus_uncertainty
 from ._score import accumulator, stage1_and_score
@@ -305,6 +306,8 @@ class FastLoop:
                         row += 1
                 if flag:
                     break
+                if stop_requested():  # a stop whose KeyboardInterrupt was swallowed
+                    raise KeyboardInterrupt
                 if progress is not None:
                     progress(k + 1, steps)
             else:
