@@ -3,7 +3,7 @@
 Study 1 sweeps ``initial_error_scale`` (the paper's ε(0) = [1.9, −0.7] rad times 1e-2 … 1e2)
 on the paper's 2-DOF arm (uncertain scenario) for each controller of ``--controllers`` that is
 registered (the others are skipped with a note) and compares the settling times with the
-paper's fixed-time bound T = T1 + T2 + T3 (SPEC §7). Study 2 sweeps the sampling period
+paper's fixed-time bound T = T1 + T2 + T3 (theory §7). Study 2 sweeps the sampling period
 z = dt from 1e-5 to 1e-2 s and records the TDE error Ψ − Ψ̂ and the tracking error after the
 transient. Both run through :func:`tdefx_pin.sweep.run_sweep`; the sweep directories are kept
 in ``--data`` (re-running the script resumes them). Writes ``docs/fixed_time.md``,
@@ -41,7 +41,7 @@ PAPER = dict(TDEFxFSMC().params)
 
 
 def paper_bound(p: dict[str, Any], n: int) -> dict[str, float]:
-    """T1, T2, T3 and T of SPEC §7 (:func:`tdefx_pin.bounds.fixed_time_bound`) at ω → 1.
+    """T1, T2, T3 and T of theory §7 (:func:`tdefx_pin.bounds.fixed_time_bound`) at ω → 1.
 
     T1 ∝ 1/ω and T2, T3 do not depend on ω, so ω → 1 gives the smallest bound the theorem
     allows; the paper does not fix ω.
@@ -256,7 +256,7 @@ def write_doc(ft, zs, checks, bound, args, wall: float, load: tuple[float, ...])
                   "bound with the initial error).", ""]  # fmt: skip
     b = bound
     lines += [
-        f"The paper's bound with its gains, n = 2 (SPEC §7): T1 = {b['T1']:.3g} s/ω, "
+        f"The paper's bound with its gains, n = 2 (theory §7): T1 = {b['T1']:.3g} s/ω, "
         f"T2 = {b['T2']:.4g} s, T3 = {b['T3']:.3g} s, so T ≥ {b['T']:.4g} s (ω → 1; any "
         "ω < 1 makes it larger). T2, the time for e to reach 0 once S = 0, dominates: it "
         "is set by K1 = K2 = 0.09.",

@@ -145,7 +145,7 @@ def report(runs: dict[str, tp.Comparison], wall: float, made: dict[str, str], du
     w(
         f"- Plant: `robots/two_link.urdf` + sidecar: l1 = l2 = 1 m, point masses m1 = m2 = "
         f"0.15 kg, rotor inertia I1 = I2 = {p['robot']['armature']} kg·m², g = "
-        f"{p['robot']['gravity']:g} m/s² (the paper's M, C, g exactly; SPEC §1)."
+        f"{p['robot']['gravity']:g} m/s² (the paper's M, C, g exactly; theory §1)."
     )
     w(
         f"- Start q(0) = {p['initial']['q']} rad, q̇(0) = 0; reference q1d = 0.35 e^(−4t) − "
@@ -164,7 +164,7 @@ def report(runs: dict[str, tp.Comparison], wall: float, made: dict[str, str], du
         "- Controllers at their package defaults: `tdefxfsmc` with the paper's gains; "
         "`afxsmc` and `aftfosmc` are **reconstructions** of the families of the paper's refs "
         "[41] and [42] (their published laws could not be read; see "
-        "`shared/research/baselines.md`), not the papers' laws; `tdc`, `tde-nftsmc`, `ctc` are "
+        "docs/theory.md §6), not the papers' laws; `tdc`, `tde-nftsmc`, `ctc` are "
         "the classic references. Model-based laws (`afxsmc`, `aftfosmc`, `ctc`) get the exact "
         "rigid-body model (model_error = 0) but not f̃, d̃."
     )
@@ -172,8 +172,8 @@ def report(runs: dict[str, tp.Comparison], wall: float, made: dict[str, str], du
         "- Fair tuning: each baseline has one speed knob, bisected by "
         "`scripts/tune_baselines.py` so that its slowest joint settles (|ε| ≤ 0.01 rad for good) "
         "at the time TDEFxFSMC does with the paper's gains on the uncertain run "
-        f"({f(max(m['settling_time']), 3)} s here). Every other gain is the research notes' "
-        "value; ᾱ = 0.6 for every TDE law.\n"
+        f"({f(max(m['settling_time']), 3)} s here). Exponents, boundary layers and adaptation "
+        "rates keep their package defaults; ᾱ = 0.6 for every TDE law.\n"
     )
 
     w("## The paper's RMS table beside the measured one (uncertain scenario)\n")
@@ -297,7 +297,7 @@ def report(runs: dict[str, tp.Comparison], wall: float, made: dict[str, str], du
         f"condition max ρ(I − M⁻¹ᾱ) = {f(m['tde_condition_max'])} < 1 holds.\n"
     )
 
-    w("## Settling time against the fixed-time bound (SPEC §7)\n")
+    w("## Settling time against the fixed-time bound (theory §7)\n")
     w(
         f"T = T1 + T2 + T3 with the paper's gains and n = 2 (`tdefx_pin.fixed_time_bound`): "
         f"T1 = {f(bound.t1)} s, T2 = {f(bound.t2)} s, T3 = {f(bound.t3)} s, **T = "

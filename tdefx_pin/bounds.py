@@ -1,4 +1,4 @@
-"""The paper's fixed-time settling bound T = T1 + T2 + T3 (its §3; SPEC §7).
+"""The paper's fixed-time settling bound T = T1 + T2 + T3 (its §3; theory §7).
 
 For n joints and 0 < ω < 1 (the paper's ϖ of Lemma 1, which it never gives a value)::
 

@@ -1,4 +1,4 @@
-"""Metrics of a run (SPEC §8), accumulated over every control step, independent of the log.
+"""Metrics of a run (theory §8), accumulated over every control step, independent of the log.
 
 Tracking metrics use the tangent-space error ε = q ⊖ q_d [rad]. TDE metrics compare the
 controller's estimate Ψ̂ with the truth Ψ from the second control step on (at t = 0 there is no

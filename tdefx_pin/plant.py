@@ -1,9 +1,9 @@
-"""The true plant: Pinocchio rigid-body dynamics plus the scenario's f̃ and d̃ (SPEC §1).
+"""The true plant: Pinocchio rigid-body dynamics plus the scenario's f̃ and d̃ (theory §1).
 
 Only the plant (and the truth/metrics code beside it) touches the true model. Forward dynamics
 by ABA, integration by RK4 on the configuration manifold (``pin.integrate``), zero-order hold of
 the torque over one control period. Inverse dynamics by RNEA gives the ground truth of the
-lumped TDE term Ψ (SPEC §4).
+lumped TDE term Ψ (theory §4).
 
 With a ``payload`` scenario the plant holds a second model, the arm with the point mass
 appended to its last link (:func:`with_payload`), and switches to it at a control instant:
@@ -179,7 +179,7 @@ class Plant:
         """Ground truth of Ψ by RNEA (model in force at ``t``), and the consistency residual.
 
         ``Ψ = −ᾱ⁻¹ [RNEA(q, v, a) + f̃ + d̃ + (u_known − u) − ᾱ a]`` with the true acceleration
-        ``a`` under the applied torque ``u`` (SPEC §4), i.e. ``Ψ = a − ᾱ⁻¹ u_known``:
+        ``a`` under the applied torque ``u`` (theory §4), i.e. ``Ψ = a − ᾱ⁻¹ u_known``:
         ``u_known`` is the torque the controller is told it applied (its next ``u_prev``;
         default ``u``). An actuator fault's lost torque ``u_known − u`` is then part of the
         lumped unknown term, as it is for the controller. The residual is

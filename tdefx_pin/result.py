@@ -1,6 +1,6 @@
 """The result of a run: logged arrays, metadata and metrics; saves and reloads itself.
 
-On disk (SPEC §8, a contract other tools read): ``summary.json`` and ``timeseries.npz``.
+On disk (theory §8, a contract other tools read): ``summary.json`` and ``timeseries.npz``.
 The two are one unit (:mod:`tdefx_pin.run_dir`): written into a temporary sibling directory
 and moved into place in one step, so a crash, a signal or a full disk never leaves a half file
 or files of two runs. Both carry the run's ``run_digest`` (SHA-256 of the logged arrays, so
@@ -49,7 +49,7 @@ class SimulationResult:
     """A finished (or stopped) run.
 
     Attributes:
-        arrays: Logged time series by name, first axis = logged row (see SPEC §8).
+        arrays: Logged time series by name, first axis = logged row (see theory §8).
         summary: Everything of ``summary.json``: run description, parameters, versions,
             ``status`` (``"ok"``, ``"diverged"``, ``"interrupted"``) and ``metrics``.
     """

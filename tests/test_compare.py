@@ -175,7 +175,7 @@ def test_tde_only_figure(paper_run):
     assert len(main_axes(plot_tde(paper_run))) == 2
 
 
-# --- the fixed-time bound of SPEC §7 -------------------------------------------------------
+# --- the fixed-time bound of theory §7 -------------------------------------------------------
 
 
 def test_fixed_time_bound_against_a_hand_computation():
@@ -192,7 +192,7 @@ def test_fixed_time_bound_against_a_hand_computation():
     assert b.t2 == pytest.approx(t2, rel=1e-12)
     assert b.t3 == pytest.approx(t3, rel=1e-12)
     assert b.total == pytest.approx(t1 + t2 + t3, rel=1e-12)
-    assert 150 < b.total < 160  # SPEC §7: "over 100 s" with the paper's gains
+    assert 150 < b.total < 160  # theory §7: "over 100 s" with the paper's gains
     half = tp.fixed_time_bound(tp.TDEFxFSMC().params, n_dof=2, omega=0.25)
     assert half.t1 == pytest.approx(2 * b.t1) and half.t2 == b.t2
 

@@ -1,4 +1,4 @@
-"""The URDF plant of the paper's arm equals the paper's closed form (SPEC §1)."""
+"""The URDF plant of the paper's arm equals the paper's closed form (theory §1)."""
 
 from __future__ import annotations
 

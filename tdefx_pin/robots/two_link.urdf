@@ -1,5 +1,5 @@
 <?xml version="1.0"?>
-<!-- The 2-DOF arm of the TDEFxFSMC paper (shared/SPEC.md section 1).
+<!-- The 2-DOF arm of the TDEFxFSMC paper (docs/theory.md §1).
      Planar arm in the vertical x-z plane, gravity along -z. q = 0 is horizontal (links along +x);
      positive q lifts the arm (joint axes along -y). l1 = l2 = 1 m, point masses m1 = m2 = 0.15 kg
      at the link tips, zero link inertia tensors. The paper's I1 = I2 = 0.5 kg m^2 enter only the
