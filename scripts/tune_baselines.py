@@ -3,8 +3,8 @@
 Rule: on the paper's arm and uncertain scenario (robots/two_link.urdf, dt = 1e-4 s), each
 baseline's slowest joint must settle (|ε| <= 0.01 rad for good) at the time TDEFxFSMC with the
 paper's gains does. Each law has one speed knob, a time-scale factor c applied to base gains
-(the values below at c = 1; the laws are in docs/theory.md §6) with the exponents that make c an exact time
-scaling of the law's nominal closed loop (ε(t) -> ε(c t)):
+(the values below at c = 1; the laws are in docs/theory.md §6) with the exponents that make c
+an exact time scaling of the law's nominal closed loop (ε(t) -> ε(c t)):
 
     tdc, ctc     K_P = c², K_D = 2c                    (critically damped PD target)
     tde-nftsmc   K2 = 0.1 c^(-λ2), K3 = 8 c², K4 = 20 c³
