@@ -1,13 +1,17 @@
 """Declared parameters: name, default, valid range, unit; validation with messages naming both.
 
-Controllers and scenarios declare their parameters as a tuple of :class:`ParamSpec`; values
-from TOML files, ``--set key=value`` and Python keywords all go through :func:`resolve_params`.
+Controllers and scenarios declare their parameters as a tuple of :class:`ParamSpec`, and rules
+between two parameters (e.g. ``λ1 > λ2``) as a tuple of :class:`Constraint`; values from TOML
+files, ``--set key=value`` and Python keywords all go through :func:`resolve_params`, which
+checks both. The declarations are the one rule: the error messages and the test strategies
+(which draw only valid inputs) are derived from them.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+import operator
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -15,7 +19,7 @@ import numpy as np
 
 from .exceptions import ConfigError, ParameterError, unknown_choice
 
-__all__ = ["ParamSpec", "parse_value", "resolve_params"]
+__all__ = ["Constraint", "ParamSpec", "parse_value", "resolve_params"]
 
 Value = float | tuple[float, ...]
 
@@ -94,6 +98,99 @@ class ParamSpec:
         return values
 
 
+_COMPARISONS: dict[str, Callable[[Any, Any], Any]] = {
+    ">": operator.gt,
+    ">=": operator.ge,
+    "<": operator.lt,
+    "<=": operator.le,
+}
+_MIRROR = {">": "<", ">=": "<=", "<": ">", "<=": ">="}
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """A declared rule between two parameters of one owner, e.g. ``λ1 > λ2``.
+
+    Written as text, ``Constraint("lambda1 > lambda2", "the NFTSM surface needs it")``: two
+    parameter names around one of ``>``, ``>=``, ``<``, ``<=``. For per-joint values the rule
+    must hold joint by joint (a scalar applies to every joint).
+
+    Attributes:
+        rule: ``"LEFT OP RIGHT"``.
+        doc: Why the law needs it (shown in the error message).
+    """
+
+    rule: str
+    doc: str = ""
+
+    def __post_init__(self) -> None:
+        parts = self.rule.split()
+        if len(parts) != 3 or parts[1] not in _COMPARISONS:
+            raise ValueError(
+                f"constraint {self.rule!r}: write 'NAME OP NAME' with OP one of "
+                f"{', '.join(_COMPARISONS)}"
+            )
+
+    @property
+    def left(self) -> str:
+        """Name of the parameter on the left of the comparison."""
+        return self.rule.split()[0]
+
+    @property
+    def op(self) -> str:
+        """The comparison: ``>``, ``>=``, ``<`` or ``<=``."""
+        return self.rule.split()[1]
+
+    @property
+    def right(self) -> str:
+        """Name of the parameter on the right of the comparison."""
+        return self.rule.split()[2]
+
+    @property
+    def names(self) -> tuple[str, str]:
+        """Both parameter names, left first."""
+        return self.left, self.right
+
+    def holds(self, values: Mapping[str, Value]) -> bool:
+        """Whether the rule holds for ``values`` (every joint, for per-joint values)."""
+        left = np.asarray(values[self.left], dtype=float)
+        right = np.asarray(values[self.right], dtype=float)
+        return bool(np.all(_COMPARISONS[self.op](left, right)))
+
+    def bound_on(self, name: str, other: float) -> tuple[str, float, bool]:
+        """What the rule says about ``name`` once the other parameter is ``other``.
+
+        Returns:
+            ``(side, value, open)``: ``side`` is ``"lower"`` or ``"upper"``, ``value`` the
+            bound, ``open`` whether the bound itself is excluded. E.g. for ``lambda1 > lambda2``,
+            ``bound_on("lambda1", 1.5)`` is ``("lower", 1.5, True)``.
+        """
+        if name == self.left:
+            op = self.op
+        elif name == self.right:
+            op = _MIRROR[self.op]
+        else:
+            raise KeyError(f"constraint {self.rule!r} does not involve {name!r}")
+        side = "lower" if op.startswith(">") else "upper"
+        return side, float(other), not op.endswith("=")
+
+    def check(self, values: Mapping[str, Value], owner: str) -> None:
+        """Raise :class:`ParameterError` naming the rule and both values unless it holds."""
+        if self.holds(values):
+            return
+        why = f" ({self.doc})" if self.doc else ""
+        raise ParameterError(
+            f"{owner} needs {self.rule}{why}, got {self.left} = {_show(values[self.left])} and "
+            f"{self.right} = {_show(values[self.right])}: change one of them"
+        )
+
+
+def _show(value: Value) -> str:
+    if isinstance(value, tuple):
+        return "[" + ", ".join(f"{v:g}" for v in value) + "]"
+    return f"{float(value):g}"
+
+
 def _as_float(v: Any, owner: str, name: str) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
         raise ParameterError(f"{owner} parameter {name!r} must be a number, got {v!r}")
@@ -113,13 +210,22 @@ def parse_value(text: str, what: str) -> float | tuple[float, ...]:
 
 
 def resolve_params(
-    specs: Sequence[ParamSpec], overrides: Mapping[str, Any], owner: str
+    specs: Sequence[ParamSpec],
+    overrides: Mapping[str, Any],
+    owner: str,
+    constraints: Sequence[Constraint] = (),
 ) -> dict[str, Value]:
     """Merge ``overrides`` into the defaults of ``specs``, validating every value.
 
+    Args:
+        specs: The declared parameters.
+        overrides: Values by name (numbers, per-joint sequences or text).
+        owner: Who owns them, for messages (e.g. ``"tde-nftsmc"``).
+        constraints: Declared rules between parameters, checked on the merged values.
+
     Raises:
         ConfigError: For an unknown key (the message lists the valid ones).
-        ParameterError: For a value outside its range.
+        ParameterError: For a value outside its range, or values that break a constraint.
     """
     by_name = {s.name: s for s in specs}
     values: dict[str, Value] = {s.name: s.default for s in specs}
@@ -127,6 +233,14 @@ def resolve_params(
         if key not in by_name:
             raise ConfigError(unknown_choice(f"{owner} parameter", key, by_name))
         values[key] = by_name[key].validate(value, owner)
+    for constraint in constraints:
+        missing = [name for name in constraint.names if name not in by_name]
+        if missing:
+            raise ConfigError(
+                f"{owner}: constraint {constraint.rule!r} names {missing[0]!r}, which is not "
+                "a declared parameter; declare it in PARAMS or fix the constraint"
+            )
+        constraint.check(values, owner)
     return values
 
 

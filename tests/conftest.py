@@ -3,11 +3,25 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, settings
 
 import tdefx_pin as tp
 
 ROOT = Path(__file__).resolve().parents[1]
 TWO_LINK = ROOT / "robots" / "two_link.urdf"
+
+# The property tests run on shared and loaded machines: no per-example deadline and no
+# too_slow health check (a slow example is not a bug), and a failure prints the blob that
+# reproduces it. Built on the profile Hypothesis chose (its "ci" one, derandomized, when CI is
+# set), so the README's test command draws fresh examples for users and fixed ones in CI.
+settings.register_profile(
+    "tdefx",
+    parent=settings.get_profile(settings.get_current_profile_name()),
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+    print_blob=True,
+)
+settings.load_profile("tdefx")
 
 
 @pytest.fixture(scope="session")

@@ -10,7 +10,8 @@ from hypothesis import strategies as st
 
 import tdefx_pin as tp
 from tdefx_pin.measurement import Measurement, ReferenceSample
-from tdefx_pin.parameters import ParamSpec
+
+from .strategies import params_for
 
 H = 1e-4
 N = 2
@@ -20,17 +21,6 @@ error = st.one_of(st.just(0.0), st.floats(-1e-12, 1e-12), st.floats(-50.0, 50.0)
 rate = st.one_of(st.just(0.0), st.floats(-1e3, 1e3))
 accel = st.floats(-1e5, 1e5)
 torque = st.floats(-1e6, 1e6)
-
-
-def value_in(spec: ParamSpec) -> st.SearchStrategy[float]:
-    lo = spec.lower if spec.lower is not None else -10.0
-    hi = spec.upper if spec.upper is not None else lo + 100.0
-    eps = 1e-6 * max(1.0, abs(hi - lo))
-    return st.floats(lo + eps if spec.lower_open else lo, hi - eps if spec.upper_open else hi)
-
-
-def params_for(cls: type[tp.Controller]) -> st.SearchStrategy[dict[str, float]]:
-    return st.fixed_dictionaries({s.name: value_in(s) for s in cls.PARAMS})
 
 
 def vec(elem: st.SearchStrategy[float]) -> st.SearchStrategy[np.ndarray]:

@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..measurement import Measurement, ReferenceSample
-from ..parameters import ParamSpec, Value, resolve_params
+from ..parameters import Constraint, ParamSpec, Value, resolve_params
 
 if TYPE_CHECKING:
     import pinocchio as pin
@@ -59,6 +59,8 @@ class Controller(ABC):
     Class attributes:
         name: CLI name (``--controller NAME``).
         PARAMS: Declared parameters with defaults and valid ranges.
+        CONSTRAINTS: Declared rules between two parameters (e.g. ``lambda1 > lambda2``),
+            checked with the ranges whenever the controller is created.
         alpha_key: Name of the parameter that is the TDE gain ᾱ, if the law has one (used by
             the simulator to compute the ground truth of Ψ in the controller's own convention).
         needs_model: Whether the law is model-based: then :meth:`bind_nominal_model` is called
@@ -67,13 +69,19 @@ class Controller(ABC):
 
     name: ClassVar[str] = ""
     PARAMS: ClassVar[tuple[ParamSpec, ...]] = ()
+    CONSTRAINTS: ClassVar[tuple[Constraint, ...]] = ()
     alpha_key: ClassVar[str | None] = None
     needs_model: ClassVar[bool] = False
 
     def __init__(self, **params: Any) -> None:
-        """Create the controller; unknown or out-of-range parameters raise ``ConfigError``."""
+        """Create the controller; unknown, out-of-range or inconsistent parameters raise.
+
+        Raises:
+            ConfigError: For an unknown parameter (``ParameterError``, a subclass, for a value
+                outside its range or values that break one of :attr:`CONSTRAINTS`).
+        """
         self.params: dict[str, Value] = resolve_params(
-            self.PARAMS, params, self.name or type(self).__name__
+            self.PARAMS, params, self.name or type(self).__name__, self.CONSTRAINTS
         )
         #: Where each parameter value came from: "default" or "given" (set by a caller that
         #: derives values, e.g. "proposed" for a model-based ᾱ proposal).

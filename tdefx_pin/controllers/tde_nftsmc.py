@@ -15,13 +15,12 @@ integrated by explicit Euler over the control period; φ → 0 gives the textboo
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
-from ..exceptions import ParameterError
 from ..measurement import Measurement, ReferenceSample
-from ..parameters import ParamSpec, per_joint
+from ..parameters import Constraint, ParamSpec, per_joint
 from ._math import sat, sig
 from .base import Controller, ControlOutput
 
@@ -55,15 +54,9 @@ class TDENFTSMC(Controller):
         ParamSpec("phi", 1e-3, 0.0, None, per_joint=True,
                   doc="φ > 0, boundary layer of sign(s) in the integral term"),
     )  # fmt: skip
-
-    def __init__(self, **params: Any) -> None:
-        """Create the controller; also checks λ1 > λ2 (the NFTSM surface needs it)."""
-        super().__init__(**params)
-        if not self.params["lambda1"] > self.params["lambda2"]:
-            raise ParameterError(
-                f"{self.name} needs lambda1 > lambda2, got lambda1 = {self.params['lambda1']:g}"
-                f" and lambda2 = {self.params['lambda2']:g}"
-            )
+    CONSTRAINTS: ClassVar[tuple[Constraint, ...]] = (
+        Constraint("lambda1 > lambda2", "the condition of the nonsingular fast terminal surface"),
+    )
 
     def reset(self, n_dof: int, dt: float, horizon: int) -> None:
         """Broadcast the gains and zero the super-twisting integrator ζ."""
