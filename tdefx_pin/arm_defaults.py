@@ -27,6 +27,7 @@ from ._mass import inverse_mass_matrix, mass_matrix
 from .exceptions import ConfigError, unknown_choice
 from .references import ExponentialReference, Reference, SinusoidReference, reference_from_config
 from .robot import Robot
+from .scenarios import PAPER_COEFFICIENTS
 
 __all__ = [
     "MOTIONS",
@@ -45,13 +46,6 @@ log = logging.getLogger(__name__)
 
 #: Generic reference shapes for arms without a sidecar reference (``--reference``).
 MOTIONS: tuple[str, ...] = ("exponential", "sinusoid")
-
-_PAPER_PATTERN = {  # the paper's per-joint coefficients, for joints of ~1 kg m^2
-    "viscous": (1.5, 1.3),
-    "position_amp": (0.5, 0.8),
-    "position_freq": (1.5, 2.0),
-    "disturbance_amp": (0.5, 1.1),
-}
 
 
 def joint_ranges(model: pin.Model) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -131,6 +125,8 @@ def robot_motion(robot: Robot, kind: str | None = None) -> tuple[Reference, NDAr
 def scaled_scenario_params(robot: Robot) -> dict[str, tuple[float, ...]]:
     """The paper's f̃/d̃ coefficients, joint pattern repeated, scaled by each M_ii(home).
 
+    The coefficients are :data:`tdefx_pin.scenarios.PAPER_COEFFICIENTS`.
+
     The paper's coefficients are for joints of about 1 kg·m² (its M has diagonal 0.65–1.25);
     for another arm each joint's torque coefficients are scaled by its inertia M_ii at the home
     pose [kg·m²], so the disturbance is as large *relative to the arm* as in the paper.
@@ -143,7 +139,7 @@ def scaled_scenario_params(robot: Robot) -> dict[str, tuple[float, ...]]:
     scale = np.diag(m).copy()
     n = model.nv
     out = {}
-    for key, pattern in _PAPER_PATTERN.items():
+    for key, pattern in PAPER_COEFFICIENTS.items():
         base = np.resize(np.asarray(pattern), n)
         out[key] = tuple(float(v) for v in (base if key == "position_freq" else base * scale))
     return out

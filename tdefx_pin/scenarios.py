@@ -12,7 +12,9 @@ told which scenario runs.
     f̃_i = b_i q̇_i + a_i sin(w_i q_i)      (uncertainty)          [N·m]
     d̃_i = c_i sin(q̇_i)                    (external disturbance)  [N·m]
 
-with the paper's coefficients (for n > 2 joints the two joint patterns repeat).
+with the paper's coefficients :data:`PAPER_COEFFICIENTS` (for n > 2 joints the two joint
+patterns repeat). That table is the package's one copy of them: the scenario defaults and
+:func:`tdefx_pin.arm_defaults.scaled_scenario_params` both read it.
 
 Beyond the paper (every parameter is a :class:`~tdefx_pin.parameters.ParamSpec`, ``--set``):
 
@@ -47,6 +49,7 @@ from .exceptions import ConfigError, ParameterError, unknown_choice
 from .parameters import ParamSpec, Value, per_joint, resolve_params
 
 __all__ = [
+    "PAPER_COEFFICIENTS",
     "SCENARIOS",
     "SCENARIO_PARAMS",
     "Fault",
@@ -59,12 +62,16 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-_PAPER = {
-    "viscous": (1.5, 1.3),
-    "position_amp": (0.5, 0.8),
-    "position_freq": (1.5, 2.0),
-    "disturbance_amp": (0.5, 1.1),
+#: The paper's f̃/d̃ coefficients per joint (its §4): f̃_i = b_i q̇_i + a_i sin(w_i q_i),
+#: d̃_i = c_i sin(q̇_i) with b = viscous, a = position_amp, w = position_freq,
+#: c = disturbance_amp.
+PAPER_COEFFICIENTS: dict[str, tuple[float, float]] = {
+    "viscous": (1.5, 1.3),  # [N m s/rad]
+    "position_amp": (0.5, 0.8),  # [N m]
+    "position_freq": (1.5, 2.0),  # [1/rad]
+    "disturbance_amp": (0.5, 1.1),  # [N m]
 }
+_PAPER = PAPER_COEFFICIENTS
 
 #: Parameters of the uncertainty/disturbance model (defaults: the paper's 2-joint values).
 _UNCERTAIN_PARAMS: tuple[ParamSpec, ...] = (

@@ -15,11 +15,10 @@ from tdefx_pin.controllers import tdefxfsmc
 from tdefx_pin.fractional import gl_weights
 from tdefx_pin.measurement import Measurement, ReferenceSample
 
+from .paper import GAINS
+
 H = 1e-4
-PAPER = dict(
-    varsigma1=0.7, varsigma2=1.1, lambda1=0.7, lambda2=1.1, mu1=0.9, mu2=1.1, k1=0.09, k2=0.09,
-    kbar1=30.5, kbar2=30.5, kappa1=5.05, kappa2=10.3, alpha=0.6, gamma=0.01,
-)  # fmt: skip
+PAPER = GAINS  # the paper's gains, transcribed once in tests/paper.py
 
 
 def sig(x, p):
@@ -92,6 +91,7 @@ def test_matches_literal_implementation(method, rtol):
 
 def test_paper_gains_are_the_defaults():
     assert {k: tp.TDEFxFSMC().params[k] for k in PAPER} == PAPER
+    assert tp.TDEFxFSMC().params["error_floor"] == 1e-6  # [rad], the README's documented floor
 
 
 def test_first_step_closed_form():

@@ -1,0 +1,170 @@
+"""Metric windows and definitions, exactly, on hand-built logs (tdefx_pin.metrics).
+
+Every row below has its own error, so a window that starts one row early or late, or a
+definition that uses ``>`` for ``>=``, changes the number. The expected values are computed
+here from the definitions (SPEC §8): after-transient = rows with t >= transient; TDE rows =
+t > dt/2 (no delayed sample at t = 0); settling time = first logged time after which
+|ε| <= tolerance for good.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tdefx_pin.metrics import compute_metrics, settling_time
+
+DT = 0.01
+T = np.round(np.arange(8) * DT, 12)  # 0, 0.01, ..., 0.07
+ERR = np.array(
+    [[0.9, -0.5], [-0.7, 0.4], [0.31, -0.3], [-0.2, 0.25], [0.11, -0.02], [-0.05, 0.03],
+     [0.04, -0.01], [0.03, 0.015]]
+)  # fmt: skip
+PSI = np.array(
+    [[100.0, -50.0], [3.0, 4.0], [2.0, -1.0], [-6.0, 2.5], [1.5, 0.5], [0.0, 1.0], [4.0, -2.0],
+     [1.0, 3.0]]
+)  # fmt: skip
+PSI_HAT = PSI + np.array(
+    [[90.0, 80.0], [0.5, -0.25], [-0.3, 0.2], [0.7, -0.1], [0.05, 0.6], [0.2, -0.4],
+     [-0.9, 0.15], [0.35, -0.05]]
+)  # fmt: skip
+U = np.array([[5.0, -3.0], [-40.0, 2.0], [1.0, 1.0], [0.0, -7.0], [2.0, 2.0], [1.0, 0.0],
+              [0.5, 0.5], [0.1, 0.2]])  # fmt: skip
+
+
+def arrays(**change):
+    base = {
+        "t": T, "error": ERR, "u": U, "psi": PSI, "psi_hat": PSI_HAT,
+        "rnea_residual": np.array([1e-9, 3e-9, 2e-9, 0.0, 5e-9, 1e-9, 0.0, 4e-9]),
+        "tde_condition": np.array([0.2, 0.3, 0.7, 0.65, 0.1, 0.4, 0.5, 0.3]),
+    }  # fmt: skip
+    return {**base, **change}
+
+
+def metrics(transient=0.03, tolerance=0.1, **change):
+    return compute_metrics(
+        arrays(**change), dt=DT, transient=transient, settling_tolerance=tolerance,
+        torque_peak=np.array([55.0, 8.0]), torque_total_variation=np.array([120.0, 30.0]),
+        wall_time_s=2.0, steps=700, effort_limit=[110.0, None],
+    )  # fmt: skip
+
+
+def rms(x):
+    return np.sqrt(np.mean(np.asarray(x) ** 2, axis=0))
+
+
+@pytest.mark.parametrize("transient", [0.03, 0.025, 0.035, 0.0, 0.07])
+def test_after_transient_window_is_t_at_or_after_transient(transient):
+    m = metrics(transient=transient)
+    rows = T >= transient
+    np.testing.assert_allclose(m["rms_error_after_transient"], rms(ERR[rows]), rtol=1e-15)
+    np.testing.assert_allclose(
+        m["max_abs_error_after_transient"], np.max(np.abs(ERR[rows]), axis=0), rtol=1e-15
+    )
+    assert m["transient_window_s"] == [transient, 0.07]
+
+
+def test_the_row_at_exactly_the_transient_time_is_inside_the_window():
+    m = metrics(transient=float(T[3]))  # 0.03 is a logged time
+    assert m["max_abs_error_after_transient"] == [0.2, 0.25]  # row 3's own values
+    np.testing.assert_allclose(m["rms_error_after_transient"], rms(ERR[3:]), rtol=1e-15)
+
+
+def test_whole_run_error_metrics_use_every_row():
+    m = metrics()
+    np.testing.assert_allclose(m["rms_error"], rms(ERR), rtol=1e-15)
+    assert m["max_abs_error"] == [0.9, 0.5]
+
+
+def test_tde_metrics_skip_the_first_row_only():
+    m = metrics(transient=0.0)
+    e = PSI - PSI_HAT
+    np.testing.assert_allclose(m["tde_rms_error"], rms(e[1:]), rtol=1e-14)
+    np.testing.assert_allclose(m["tde_max_abs_error"], np.max(np.abs(e[1:]), axis=0), rtol=1e-15)
+    rel = np.sqrt(np.sum(e[1:] ** 2, axis=0)) / np.sqrt(np.sum(PSI[1:] ** 2, axis=0))
+    np.testing.assert_allclose(m["tde_relative_error"], rel, rtol=1e-14)
+    # with the transient at 0 the after-transient TDE window is the whole TDE window
+    assert m["tde_rms_error_after_transient"] == m["tde_rms_error"]
+
+
+def test_tde_after_transient_window_is_the_intersection():
+    m = metrics(transient=0.04)
+    e = (PSI - PSI_HAT)[4:]
+    np.testing.assert_allclose(m["tde_rms_error_after_transient"], rms(e), rtol=1e-14)
+    np.testing.assert_allclose(
+        m["tde_max_abs_error_after_transient"], np.max(np.abs(e), axis=0), rtol=1e-15
+    )
+    rel = np.sqrt(np.sum(e**2, axis=0)) / np.sqrt(np.sum(PSI[4:] ** 2, axis=0))
+    np.testing.assert_allclose(m["tde_relative_error_after_transient"], rel, rtol=1e-14)
+
+
+def test_relative_tde_error_of_a_zero_truth_is_zero():
+    psi = PSI.copy()
+    psi[1:, 1] = 0.0
+    m = metrics(psi=psi, psi_hat=psi)
+    assert m["tde_relative_error"] == [0.0, 0.0]
+
+
+def test_peaks_ratios_and_rates():
+    m = metrics()
+    assert m["max_abs_torque"] == [55.0, 8.0]
+    assert m["torque_total_variation"] == [120.0, 30.0]
+    assert m["torque_to_effort_ratio"] == [0.5, None]
+    assert m["rnea_residual"] == 5e-9
+    assert m["rnea_residual_relative"] == 5e-9 / 40.0  # max |u| over the logged rows
+    assert m["tde_condition_max"] == 0.7
+    assert m["wall_time_s"] == 2.0
+    assert m["control_steps_per_s"] == 350.0
+    assert m["settling_tolerance_rad"] == 0.1
+
+
+def test_residual_is_relative_to_at_least_one_newton_metre():
+    m = metrics(u=U * 1e-3)  # max |u| = 0.04 N m: the scale is 1
+    assert m["rnea_residual_relative"] == 5e-9
+
+
+def test_no_wall_time_gives_no_rate():
+    m = compute_metrics(
+        arrays(), dt=DT, transient=0.03, settling_tolerance=0.1, torque_peak=np.ones(2),
+        torque_total_variation=np.ones(2), wall_time_s=0.0, steps=700,
+    )  # fmt: skip
+    assert m["control_steps_per_s"] is None
+    assert m["torque_to_effort_ratio"] == [None, None]
+
+
+def test_empty_window_gives_none_not_nan():
+    m = metrics(transient=0.5)  # after the last row
+    assert m["rms_error_after_transient"] == [None, None]
+    assert m["max_abs_error_after_transient"] == [None, None]
+    assert m["tde_max_abs_error_after_transient"] == [None, None]
+
+
+# --- settling time --------------------------------------------------------------------------
+
+
+def test_settling_time_is_the_row_after_the_last_excursion():
+    # joint 1 last outside 0.1 at row 4 (0.11): settled from t[5]; joint 2 last outside at row 3
+    assert settling_time(T, ERR, 0.1) == [float(T[5]), float(T[4])]
+
+
+def test_settling_band_includes_its_edge():
+    err = np.array([[0.5], [0.1], [0.1], [0.1]])
+    assert settling_time(T[:4], err, 0.1) == [float(T[1])]
+    assert settling_time(T[:4], err, 0.0999) == [None]
+
+
+def test_settling_time_none_if_last_row_is_outside_and_zero_if_never_outside():
+    err = np.array([[0.0, 0.5], [0.01, 0.0], [0.0, 0.2]])
+    assert settling_time(T[:3], err, 0.1) == [0.0, None]
+
+
+def test_settling_time_of_an_empty_log():
+    assert settling_time(np.zeros(0), np.zeros((0, 3)), 0.1) == [None, None, None]
+
+
+def test_settling_time_in_the_summary_uses_the_tolerance():
+    assert metrics(tolerance=0.1)["settling_time"] == [float(T[5]), float(T[4])]
+    assert metrics(tolerance=0.35)["settling_time"] == [float(T[2]), float(T[2])]
+    assert math.isclose(metrics(tolerance=1.0)["settling_time"][0], 0.0)

@@ -1,0 +1,83 @@
+"""The paper's numbers (tests/paper.py, transcribed from its text) against the package's sources.
+
+The f̃/d̃ coefficients live once in the package (``tdefx_pin.scenarios.PAPER_COEFFICIENTS``);
+the scenario defaults, the per-arm scaling and the paper's robot file must all agree with the
+paper, and so must the controller's default gains and the paper's experiment file.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import tomllib
+
+import tdefx_pin as tp
+from tdefx_pin import arm_defaults
+from tdefx_pin.scenarios import PAPER_COEFFICIENTS, make_scenario
+
+from . import paper
+from .conftest import ROOT, TWO_LINK
+
+
+def test_the_package_table_is_the_papers():
+    assert PAPER_COEFFICIENTS == paper.UNCERTAINTY
+
+
+def test_uncertain_scenario_defaults_are_the_papers_coefficients():
+    sc = make_scenario("uncertain", 2)
+    for key, expected in paper.UNCERTAINTY.items():
+        np.testing.assert_array_equal(getattr(sc, key), expected, err_msg=key)
+
+
+def test_default_uncertainty_is_the_papers_formula():
+    sc = make_scenario("uncertain", 2)
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        q, dq = rng.uniform(-3, 3, 2), rng.uniform(-4, 4, 2)
+        np.testing.assert_allclose(sc.uncertainty(q, dq, 0.0), paper.uncertainty(q, dq), rtol=1e-14)
+
+
+def test_more_joints_repeat_the_papers_two_joint_pattern():
+    sc = make_scenario("uncertain", 5)
+    for key, (first, second) in paper.UNCERTAINTY.items():
+        np.testing.assert_array_equal(getattr(sc, key), [first, second, first, second, first])
+
+
+def test_sidecar_of_the_papers_arm_holds_the_papers_experiment():
+    doc = tomllib.loads((ROOT / "robots" / "two_link.toml").read_text())
+    assert {k: tuple(v) for k, v in doc["scenario"].items()} == paper.UNCERTAINTY
+    gains = {**doc["controller"], **doc["controller"]["tdefxfsmc"]}
+    assert {k: gains[k] for k in paper.GAINS} == paper.GAINS
+    assert tuple(doc["initial"]["q"]) == paper.Q0
+    assert doc["simulation"]["dt"] == paper.DELAY
+    assert doc["robot"]["gravity"] == paper.ARM["g"]
+    assert doc["robot"]["armature"] == [paper.ARM["I1"], paper.ARM["I2"]]
+
+
+def test_the_papers_run_uses_the_papers_plant_and_start(two_link):
+    res = tp.simulate(two_link, tp.TDEFxFSMC(), "uncertain", duration=0.001, log_every=1)
+    params = res.summary["parameters"]["scenario"]
+    for key, expected in paper.UNCERTAINTY.items():
+        assert tuple(params[key]) == expected, key
+    np.testing.assert_allclose(res.arrays["q"][0], paper.Q0, rtol=0, atol=0)
+    np.testing.assert_allclose(res.arrays["q_ref"][0], paper.reference(0.0), rtol=1e-15)
+    assert res.summary["dt"] == paper.DELAY
+
+
+def test_controller_defaults_are_the_papers_gains():
+    params = tp.TDEFxFSMC().params
+    assert {k: params[k] for k in paper.GAINS} == paper.GAINS
+
+
+@pytest.mark.parametrize("n", [2, 3])
+def test_other_arms_get_the_papers_pattern_scaled_by_their_inertia(n):
+    robot = tp.load_robot(TWO_LINK if n == 2 else ROOT / "robots" / "planar_3link.urdf")
+    scaled = arm_defaults.scaled_scenario_params(robot)
+    model = robot.model
+    home = robot.q_home if robot.q_home is not None else pin.neutral(model)
+    m_diag = np.diag(pin.crba(model, model.createData(), home))
+    for key, pattern in paper.UNCERTAINTY.items():
+        base = np.resize(pattern, n)
+        expected = base if key == "position_freq" else base * m_diag
+        np.testing.assert_allclose(scaled[key], expected, rtol=1e-14, err_msg=key)
