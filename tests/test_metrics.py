@@ -168,3 +168,19 @@ def test_settling_time_in_the_summary_uses_the_tolerance():
     assert metrics(tolerance=0.1)["settling_time"] == [float(T[5]), float(T[4])]
     assert metrics(tolerance=0.35)["settling_time"] == [float(T[2]), float(T[2])]
     assert math.isclose(metrics(tolerance=1.0)["settling_time"][0], 0.0)
+
+
+def test_a_run_stopped_before_its_first_logged_row():
+    empty = {k: v[:0] for k, v in arrays().items()}
+    m = compute_metrics(
+        empty, dt=DT, transient=0.03, settling_tolerance=0.1, torque_peak=np.array([9.0, 1.0]),
+        torque_total_variation=np.zeros(2), wall_time_s=1.0, steps=1,
+    )  # fmt: skip
+    assert m["rms_error"] == m["max_abs_error"] == [None, None]
+    assert m["tde_rms_error"] == m["tde_relative_error"] == [None, None]
+    assert m["settling_time"] == [None, None]
+    assert m["transient_window_s"] == [0.03, 0.03]
+    assert m["rnea_residual"] == 0.0
+    assert m["rnea_residual_relative"] == 0.0
+    assert m["tde_condition_max"] is None
+    assert m["max_abs_torque"] == [9.0, 1.0]
