@@ -134,6 +134,7 @@ def test_no_wall_time_gives_no_rate():
     assert m["torque_to_effort_ratio"] == [None, None]
 
 
+@pytest.mark.filterwarnings("error")  # no "Mean of empty slice" from numpy either
 def test_empty_window_gives_none_not_nan():
     m = metrics(transient=0.5)  # after the last row
     assert m["rms_error_after_transient"] == [None, None]
@@ -170,6 +171,7 @@ def test_settling_time_in_the_summary_uses_the_tolerance():
     assert math.isclose(metrics(tolerance=1.0)["settling_time"][0], 0.0)
 
 
+@pytest.mark.filterwarnings("error")
 def test_a_run_stopped_before_its_first_logged_row():
     empty = {k: v[:0] for k, v in arrays().items()}
     m = compute_metrics(
