@@ -49,7 +49,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: The tests that must notice a change of each module (fastest and most targeted first).
+#: The tests that must notice a change of each module (fastest and most targeted first;
+#: ``file::test`` for single tests of a slow file).
 TESTS: dict[str, tuple[str, ...]] = {
     "tdefx_pin/controllers/tdefxfsmc.py": (
         "tests/test_law_oracle.py", "tests/test_controller.py", "tests/test_parameters.py",
@@ -64,18 +65,16 @@ TESTS: dict[str, tuple[str, ...]] = {
     "tdefx_pin/controllers/_adaptive.py": ("tests/test_law_oracle.py", "tests/test_baselines.py"),
     "tdefx_pin/controllers/_math.py": ("tests/test_law_oracle.py", "tests/test_controller.py"),
     "tdefx_pin/controllers/model_based.py": ("tests/test_baselines.py",),
-    "tdefx_pin/_fast/_tdefxfsmc.py": ("tests/test_law_oracle.py", "tests/test_fast.py"),
+    "tdefx_pin/_fast/_tdefxfsmc.py": (
+        "tests/test_law_oracle.py", "tests/test_fast.py::test_compiled_law_matches_compute",
+        "tests/test_fast.py::test_compiled_law_is_only_offered_where_it_is_the_same_law",
+    ),
     "tdefx_pin/parameters.py": (
         "tests/test_parameters.py", "tests/test_law_oracle.py", "tests/test_overrides.py",
-        "tests/test_scenarios.py",
     ),
-    "tdefx_pin/scenarios.py": (
-        "tests/test_paper_coefficients.py", "tests/test_scenarios.py",
-        "tests/test_simulation.py",
-    ),
-    "tdefx_pin/measurement.py": ("tests/test_sensor.py", "tests/test_scenarios.py",
-                                 "tests/test_simulation.py"),
-    "tdefx_pin/metrics.py": ("tests/test_metrics.py", "tests/test_simulation.py"),
+    "tdefx_pin/scenarios.py": ("tests/test_paper_coefficients.py", "tests/test_scenarios.py"),
+    "tdefx_pin/measurement.py": ("tests/test_sensor.py", "tests/test_scenarios.py"),
+    "tdefx_pin/metrics.py": ("tests/test_metrics.py",),
     "tdefx_pin/plant.py": ("tests/test_simulation.py", "tests/test_scenarios.py",
                            "tests/test_two_link_model.py"),
 }  # fmt: skip
@@ -289,7 +288,7 @@ def _copy_project(dest: Path) -> None:
 def _pytest(work: Path, tests: tuple[str, ...], timeout: float) -> tuple[str, str]:
     """Run ``tests`` in ``work``: ``("passed" | "failed" | "timeout", last line)``."""
     env = {**os.environ, "PYTHONPATH": str(work), "CI": "true", "PYTHONDONTWRITEBYTECODE": "1"}
-    present = [t for t in tests if (work / t).exists()]
+    present = [t for t in tests if (work / t.split("::")[0]).exists()]
     cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *present]
     try:
         proc = subprocess.run(

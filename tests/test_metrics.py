@@ -89,14 +89,15 @@ def test_tde_metrics_skip_the_first_row_only():
     assert m["tde_rms_error_after_transient"] == m["tde_rms_error"]
 
 
-def test_tde_after_transient_window_is_the_intersection():
-    m = metrics(transient=0.04)
-    e = (PSI - PSI_HAT)[4:]
+@pytest.mark.parametrize(("transient", "first"), [(0.04, 4), (0.07, 7), (0.065, 7)])
+def test_tde_after_transient_window_is_the_intersection(transient, first):
+    m = metrics(transient=transient)  # (0.07: a window of one row)
+    e = (PSI - PSI_HAT)[first:]
     np.testing.assert_allclose(m["tde_rms_error_after_transient"], rms(e), rtol=1e-14)
     np.testing.assert_allclose(
         m["tde_max_abs_error_after_transient"], np.max(np.abs(e), axis=0), rtol=1e-15
     )
-    rel = np.sqrt(np.sum(e**2, axis=0)) / np.sqrt(np.sum(PSI[4:] ** 2, axis=0))
+    rel = np.sqrt(np.sum(e**2, axis=0)) / np.sqrt(np.sum(PSI[first:] ** 2, axis=0))
     np.testing.assert_allclose(m["tde_relative_error_after_transient"], rel, rtol=1e-14)
 
 

@@ -68,7 +68,8 @@ def test_low_pass_is_the_documented_recursion(two_link):
     beta = 1.0 - math.exp(-2.0 * math.pi * fc * H)
     sensor = Sensor(two_link.model, H, accel_filter_hz=fc)
     q = np.zeros(2)
-    velocities = [np.array(v) for v in ([0.0, 0.0], [1.0, -1.0], [1.5, 0.0], [1.0, 2.0], [3.0, 2.0])]
+    rows = ([0.0, 0.0], [1.0, -1.0], [1.5, 0.0], [1.0, 2.0], [3.0, 2.0])
+    velocities = [np.array(v) for v in rows]
     sensor.measure(0.0, q, velocities[0], ref(), None)
     y = None
     for k in range(1, len(velocities)):
