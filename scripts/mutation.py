@@ -287,7 +287,7 @@ def _copy_project(dest: Path) -> None:
 
 def _pytest(work: Path, tests: tuple[str, ...], timeout: float) -> tuple[str, str]:
     """Run ``tests`` in ``work``: ``("passed" | "failed" | "timeout", last line)``."""
-    env = {**os.environ, "PYTHONPATH": str(work), "CI": "true", "PYTHONDONTWRITEBYTECODE": "1"}
+    env = {**os.environ, "PYTHONPATH": str(work), "CI": "true"}
     present = [t for t in tests if (work / t.split("::")[0]).exists()]
     cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *present]
     try:
@@ -300,6 +300,14 @@ def _pytest(work: Path, tests: tuple[str, ...], timeout: float) -> tuple[str, st
     return ("passed" if proc.returncode == 0 else "failed"), last
 
 
+def _write_module(path: Path, source: str) -> None:
+    """Write ``source`` to ``path`` and drop its cached bytecode (a same-size rewrite within
+    the same second would otherwise pass the timestamp check of a stale ``.pyc``)."""
+    path.write_text(source)
+    for cached in (path.parent / "__pycache__").glob(f"{path.stem}.*.pyc"):
+        cached.unlink()
+
+
 def run_mutant(mutant: Mutant, work: Path, timeout: float) -> Outcome:
     """Write the mutant into ``work``, run its tests, restore the module."""
     start = time.perf_counter()
@@ -310,10 +318,10 @@ def run_mutant(mutant: Mutant, work: Path, timeout: float) -> Outcome:
         return Outcome(mutant, "equivalent", 0.0, reason or "same bytecode")
     target = work / mutant.module
     try:
-        target.write_text(source)
+        _write_module(target, source)
         status, detail = _pytest(work, TESTS[mutant.module], timeout)
     finally:
-        target.write_text(original)
+        _write_module(target, original)
     verdict = {"passed": "survived", "failed": "killed", "timeout": "killed"}[status]
     return Outcome(mutant, verdict, time.perf_counter() - start, detail)
 

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import math
+import re
+
+import numpy as np
 import pytest
 from hypothesis import find, given
 from hypothesis import strategies as st
@@ -9,7 +13,7 @@ from hypothesis.errors import NoSuchExample
 
 import tdefx_pin as tp
 from tdefx_pin.exceptions import ConfigError, ParameterError
-from tdefx_pin.parameters import Constraint, ParamSpec, resolve_params
+from tdefx_pin.parameters import Constraint, ParamSpec, per_joint, resolve_params
 
 from .strategies import params_for, valid_params
 
@@ -135,3 +139,128 @@ def test_strategies_draw_only_what_every_controller_accepts(data):
 def test_closed_constraints_are_drawn_with_their_ends(values):
     assert values["y"] >= values["x"]
     assert 0.0 < values["x"] < 1.0
+
+
+# --- ranges, values and lists: exact behaviour of ParamSpec ----------------------------------
+
+
+@pytest.mark.parametrize(
+    ("spec", "text"),
+    [
+        (ParamSpec("x", 0.5, 0.0, 1.0), "(0, 1)"),
+        (ParamSpec("x", 0.5, 0.0, 1.0, lower_open=False), "[0, 1)"),
+        (ParamSpec("x", 0.5, 0.0, 1.0, upper_open=False), "(0, 1]"),
+        (ParamSpec("x", 0.5, 0.0, 1.0, lower_open=False, upper_open=False), "[0, 1]"),
+        (ParamSpec("x", 0.5, 0.25, None), "> 0.25"),
+        (ParamSpec("x", 0.5, 0.25, None, lower_open=False), ">= 0.25"),
+        (ParamSpec("x", 0.5, None, 2.0), "< 2"),
+        (ParamSpec("x", 0.5, None, 2.0, upper_open=False), "<= 2"),
+        (ParamSpec("x", 0.5), "any finite number"),
+    ],
+)
+def test_range_text(spec, text):
+    assert spec.range_text() == text
+
+
+@pytest.mark.parametrize(
+    ("lower_open", "upper_open", "accepted"),
+    [(True, True, (0.5,)), (False, True, (0.0, 0.5)), (True, False, (0.5, 1.0)),
+     (False, False, (0.0, 0.5, 1.0))],
+)  # fmt: skip
+def test_ends_of_a_range_are_in_or_out_as_declared(lower_open, upper_open, accepted):
+    spec = ParamSpec("x", 0.5, 0.0, 1.0, lower_open=lower_open, upper_open=upper_open)
+    for v in (0.0, 0.5, 1.0, -1e-12, 1 + 1e-12):
+        if v in accepted:
+            assert spec.validate(v, "law") == v
+        else:
+            with pytest.raises(ParameterError, match=f"'x' = {v:g} is outside its valid range"):
+                spec.validate(v, "law")
+
+
+def test_one_sided_ranges():
+    assert ParamSpec("x", 1.0, None, 2.0).validate(-1e9, "o") == -1e9
+    with pytest.raises(ParameterError):
+        ParamSpec("x", 1.0, None, 2.0).validate(2.0, "o")
+    assert ParamSpec("x", 1.0, None, 2.0, upper_open=False).validate(2.0, "o") == 2.0
+    assert ParamSpec("x", 1.0).validate(-3.5, "o") == -3.5
+    for bad in (math.inf, -math.inf, math.nan):
+        with pytest.raises(ParameterError):
+            ParamSpec("x", 1.0).validate(bad, "o")
+
+
+def test_values_lists_and_text():
+    scalar = ParamSpec("g", 0.5, 0.0, 1.0, unit="s", doc="the g")
+    joint = ParamSpec("a", 0.5, 0.0, None, per_joint=True)
+    assert scalar.validate("0.25", "o") == 0.25
+    assert isinstance(joint.validate(2, "o"), float)
+    assert scalar.validate(np.float32(0.5), "o") == 0.5
+    assert joint.validate([0.5, 0.7], "o") == (0.5, 0.7)
+    assert joint.validate(np.array([0.5, 0.7]), "o") == (0.5, 0.7)
+    assert joint.validate([0.5], "o") == (0.5,)  # a list stays a list
+    assert joint.validate("0.5,0.7", "o") == (0.5, 0.7)
+    assert joint.validate("[0.5, 0.7]", "o") == (0.5, 0.7)
+    with pytest.raises(ParameterError, match="'g' takes one number, got a list"):
+        scalar.validate([0.5, 0.6], "o")
+    with pytest.raises(ParameterError, match="'a': empty list"):
+        joint.validate([], "o")
+    with pytest.raises(ParameterError, match="must be a number, got True"):
+        joint.validate(True, "o")
+    with pytest.raises(ParameterError, match="must be a number, got 'x'"):
+        joint.validate([0.5, "x"], "o")
+    with pytest.raises(ParameterError, match=r"valid range \(0, 1\) s \(the g\)"):
+        scalar.validate(2.0, "o")
+    with pytest.raises(ParameterError, match="'a' = -1 is outside"):
+        joint.validate([0.5, -1.0], "o")
+    with pytest.raises(ConfigError, match="not a number or a comma-separated list"):
+        scalar.validate("fast", "o")
+
+
+def test_resolve_params_merges_defaults_and_lists_valid_keys():
+    assert resolve_params(SPECS, {}, "law") == {"a": 1.0, "b": 0.5}
+    assert resolve_params(SPECS, {"b": "0.25"}, "law") == {"a": 1.0, "b": 0.25}
+    with pytest.raises(ConfigError, match=r"unknown law parameter 'bb'\. Did you mean 'b'"):
+        resolve_params(SPECS, {"bb": 1.0}, "law")
+
+
+def test_per_joint_broadcasts_or_checks_the_length():
+    np.testing.assert_array_equal(per_joint(0.5, 3, "a", "o"), [0.5, 0.5, 0.5])
+    np.testing.assert_array_equal(per_joint((0.5,), 2, "a", "o"), [0.5, 0.5])
+    np.testing.assert_array_equal(per_joint((1.0, 2.0), 2, "a", "o"), [1.0, 2.0])
+    source = np.array([1.0, 2.0])
+    out = per_joint(source, 2, "a", "o")
+    out[0] = 9.0
+    assert source[0] == 1.0  # a copy
+    with pytest.raises(ParameterError, match="'a' has 3 values but the robot has 2 joints"):
+        per_joint((1.0, 2.0, 3.0), 2, "a", "o")
+
+
+_RANGE_IN_DOC = re.compile(r"(-?\d+(?:\.\d+)?) < \S+ < (-?\d+(?:\.\d+)?)")
+_BOUND_IN_DOC = re.compile(r"^\S+ (>=|>) (-?\d+(?:\.\d+)?)(?:,|$)")
+
+
+def _doc_range(doc):
+    """The range a parameter's doc states, as (lower, upper, lower_open), or None."""
+    both = _RANGE_IN_DOC.search(doc)
+    if both:
+        return float(both.group(1)), float(both.group(2)), True
+    one = _BOUND_IN_DOC.search(doc)
+    if one:
+        return float(one.group(2)), None, one.group(1) == ">"
+    return None
+
+
+def test_every_declared_range_is_the_one_its_doc_states():
+    """The docs are the paper's/law's conditions (e.g. "0 < ς1 < 1", "K1 > 0"): the declared
+    bounds must say the same, so a changed bound (K1 >= 0.01, λ2 < 2.02) is caught."""
+    checked = 0
+    for name, cls in sorted(tp.CONTROLLERS.items()):
+        for spec in cls.PARAMS:
+            stated = _doc_range(spec.doc)
+            if stated is None:
+                continue
+            lower, upper, lower_open = stated
+            assert (spec.lower, spec.lower_open) == (lower, lower_open), (name, spec.name)
+            if upper is not None:
+                assert (spec.upper, spec.upper_open) == (upper, True), (name, spec.name)
+            checked += 1
+    assert checked >= 40  # most parameters state their range
