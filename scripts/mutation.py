@@ -75,8 +75,8 @@ TESTS: dict[str, tuple[str, ...]] = {
     "tdefx_pin/scenarios.py": ("tests/test_paper_coefficients.py", "tests/test_scenarios.py"),
     "tdefx_pin/measurement.py": ("tests/test_sensor.py", "tests/test_scenarios.py"),
     "tdefx_pin/metrics.py": ("tests/test_metrics.py",),
-    "tdefx_pin/plant.py": ("tests/test_simulation.py", "tests/test_scenarios.py",
-                           "tests/test_two_link_model.py"),
+    "tdefx_pin/plant.py": ("tests/test_plant.py", "tests/test_simulation.py",
+                           "tests/test_scenarios.py", "tests/test_two_link_model.py"),
 }  # fmt: skip
 
 #: Mutants that cannot change behaviour, by (module, line, mutation): the reason.

@@ -81,3 +81,33 @@ def test_other_arms_get_the_papers_pattern_scaled_by_their_inertia(n):
         base = np.resize(pattern, n)
         expected = base if key == "position_freq" else base * m_diag
         np.testing.assert_allclose(scaled[key], expected, rtol=1e-14, err_msg=key)
+
+
+#: The scenario parameters as the README documents them: default and valid range.
+README_SCENARIO_TABLE = {
+    "payload_mass": (0.5, ">= 0"), "payload_time": (1.0, ">= 0"), "fault_joint": (1.0, ">= 1"),
+    "fault_loss": (0.5, "[0, 1]"), "fault_time": (1.0, ">= 0"), "noise_q": (1e-5, ">= 0"),
+    "noise_dq": (1e-3, ">= 0"), "torque_limit": (0.0, ">= 0"), "accel_filter_hz": (0.0, ">= 0"),
+}  # fmt: skip
+
+
+def test_scenario_defaults_and_ranges_are_the_documented_ones():
+    from tdefx_pin.scenarios import SCENARIO_PARAMS
+
+    declared = {s.name: (s.default, s.range_text()) for s in SCENARIO_PARAMS}
+    for key, expected in README_SCENARIO_TABLE.items():
+        assert declared[key] == expected, key
+    for key in paper.UNCERTAINTY:  # any finite value: a sign is the user's business
+        assert declared[key][1] == "any finite number", key
+
+
+@pytest.mark.parametrize(("joint", "ok"), [(1, True), (2, True), (3, False), (1.5, False)])
+def test_fault_joint_is_one_based_and_inside_the_arm(joint, ok):
+    from tdefx_pin.exceptions import ParameterError
+
+    if ok:
+        fault = make_scenario("fault", 2, {"fault_joint": joint}).fault
+        assert fault is not None and fault.joint == joint - 1
+    else:
+        with pytest.raises(ParameterError, match=r"give an integer in 1\.\.2"):
+            make_scenario("fault", 2, {"fault_joint": joint})

@@ -1,0 +1,126 @@
+"""The plant (tdefx_pin.plant.Plant) step by step against an independent RK4 and the paper's f̃ + d̃.
+
+The reference integrator is the classic RK4 on (q, v) written here, with the acceleration
+ABA(q, v, u − f̃ − d̃) and f̃ + d̃ from the paper's text (tests/paper.py); configurations are
+advanced with ``pin.integrate``. One step must agree to rounding, so a changed weight, a
+dropped stage or a stage at the wrong state changes the result.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from tdefx_pin.plant import Plant, with_payload
+from tdefx_pin.scenarios import make_scenario
+
+from . import paper
+
+
+def rk4(model, q, v, u, h, substeps=1, uncertainty=paper.uncertainty):
+    data = model.createData()
+
+    def acc(q, v):
+        return pin.aba(model, data, q, v, u - uncertainty(q, v))
+
+    dt = h / substeps
+    first = None
+    for _ in range(substeps):
+        k1 = acc(q, v)
+        first = k1 if first is None else first
+        k2 = acc(pin.integrate(model, q, dt / 2 * v), v + dt / 2 * k1)
+        v2 = v + dt / 2 * k1
+        k3 = acc(pin.integrate(model, q, dt / 2 * v2), v + dt / 2 * k2)
+        v3 = v + dt / 2 * k2
+        k4 = acc(pin.integrate(model, q, dt * v3), v + dt * k3)
+        v4 = v + dt * k3
+        q = pin.integrate(model, q, dt / 6 * (v + 2 * v2 + 2 * v3 + v4))
+        v = v + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return q, v, first
+
+
+@pytest.mark.parametrize("substeps", [1, 3])
+def test_one_step_is_classic_rk4_of_the_papers_plant(two_link, substeps):
+    model = two_link.model
+    plant = Plant(model, make_scenario("uncertain", 2), substeps)
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        q, v, u = rng.uniform(-2, 2, 2), rng.uniform(-3, 3, 2), rng.uniform(-20, 20, 2)
+        h = 0.02  # large enough that every stage and weight matters
+        plant.reset(q, v)
+        a0 = plant.step(u, 0.0, h)
+        q_ref, v_ref, a_ref = rk4(model, q, v, u, h, substeps)
+        np.testing.assert_allclose(plant.q, q_ref, rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(plant.v, v_ref, rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(a0, a_ref, rtol=1e-13, atol=1e-12)
+
+
+def test_nominal_plant_has_no_uncertainty(two_link):
+    model = two_link.model
+    plant = Plant(model, make_scenario("nominal", 2))
+    q, v, u = np.array([0.4, -1.1]), np.array([1.5, -0.5]), np.array([3.0, -2.0])
+    plant.reset(q, v)
+    plant.step(u, 0.0, 0.01)
+    q_ref, v_ref, _ = rk4(model, q, v, u, 0.01, uncertainty=lambda q, v: np.zeros(2))
+    np.testing.assert_allclose(plant.q, q_ref, rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(plant.v, v_ref, rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(
+        plant.acceleration(q, v, u, 0.0), pin.aba(model, model.createData(), q, v, u), rtol=1e-13
+    )
+
+
+def test_acceleration_and_uncertainty_are_the_papers(two_link):
+    model = two_link.model
+    plant = Plant(model, make_scenario("uncertain", 2))
+    q, v, u = np.array([0.4, -1.1]), np.array([1.5, -0.5]), np.array([3.0, -2.0])
+    np.testing.assert_allclose(plant.uncertainty(q, v, 0.0), paper.uncertainty(q, v), rtol=1e-14)
+    expected = pin.aba(model, model.createData(), q, v, u - paper.uncertainty(q, v))
+    np.testing.assert_allclose(plant.acceleration(q, v, u, 0.0), expected, rtol=1e-13)
+
+
+def test_lumped_truth_is_the_rnea_identity(two_link):
+    model = two_link.model
+    plant = Plant(model, make_scenario("uncertain", 2))
+    q, v, a = np.array([0.4, -1.1]), np.array([1.5, -0.5]), np.array([2.0, -7.0])
+    alpha = np.array([0.6, 0.45])
+    tau = pin.rnea(model, model.createData(), q, v, a) + paper.uncertainty(q, v)
+    u = tau + np.array([1e-3, -2e-3])  # a torque slightly off the equation of motion
+    psi, residual = plant.lumped_truth(q, v, a, u, 0.0, alpha)
+    np.testing.assert_allclose(psi, a - tau / alpha, rtol=1e-13)
+    assert residual == pytest.approx(2e-3, rel=1e-9)
+    u_known = u + np.array([0.5, 0.0])  # the drives report more than they applied (a fault)
+    psi_known, _ = plant.lumped_truth(q, v, a, u, 0.0, alpha, u_known)
+    np.testing.assert_allclose(psi_known, a - (tau + u_known - u) / alpha, rtol=1e-13)
+
+
+def test_payload_switches_at_its_time(two_link):
+    model = two_link.model
+    sc = make_scenario("payload", 2, {"payload_mass": 2.0, "payload_time": 0.5})
+    plant = Plant(model, sc)
+    loaded = with_payload(model, 2.0)
+    assert plant.dynamics_at(0.5 - 1e-6)[0] is model
+    assert plant.dynamics_at(0.5 - 1e-10)[0] is not model  # within the instant tolerance
+    assert plant.dynamics_at(0.5)[0] is not model
+    q, v, u = np.array([0.4, -1.1]), np.array([1.5, -0.5]), np.array([3.0, -2.0])
+    zero = lambda q, v: np.zeros(2)  # noqa: E731
+    for t, m in ((0.2, model), (0.7, loaded)):
+        plant.reset(q, v)
+        plant.step(u, t, 0.01)
+        _, v_ref, _ = rk4(m, q, v, u, 0.01, uncertainty=zero)
+        np.testing.assert_allclose(plant.v, v_ref, rtol=1e-13, atol=1e-13)
+    assert plant.describe() == {"payload_frame": "tip"}
+    assert Plant(model, make_scenario("uncertain", 2)).describe() == {}
+    alpha = np.array([0.6, 0.6])
+    from tdefx_pin.arm_defaults import tde_condition
+
+    assert plant.tde_condition(q, alpha, 0.7) == tde_condition(
+        loaded, loaded.createData(), q, alpha
+    )
+    assert plant.tde_condition(q, alpha, 0.0) == tde_condition(model, model.createData(), q, alpha)
+
+
+def test_zero_payload_mass_leaves_the_plant_alone(two_link):
+    plant = Plant(two_link.model, make_scenario("payload", 2, {"payload_mass": 0.0}))
+    assert plant.dynamics_at(10.0)[0] is two_link.model
+    assert plant.describe() == {}
