@@ -54,6 +54,7 @@ ROOT = Path(__file__).resolve().parents[1]
 TESTS: dict[str, tuple[str, ...]] = {
     "tdefx_pin/controllers/tdefxfsmc.py": (
         "tests/test_law_oracle.py", "tests/test_controller.py", "tests/test_parameters.py",
+        "tests/test_fast.py::test_compiled_law_is_only_offered_where_it_is_the_same_law",
     ),
     "tdefx_pin/controllers/tde_nftsmc.py": (
         "tests/test_law_oracle.py", "tests/test_baselines.py", "tests/test_parameters.py",

@@ -9,11 +9,16 @@ the package's law code; the measurements include exact zeros and errors below th
 
 from __future__ import annotations
 
+import importlib.util
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
 import tdefx_pin as tp
+from tdefx_pin.controllers._adaptive import adapt as package_adapt
+from tdefx_pin.controllers._math import SIG_CEILING, sat
+from tdefx_pin.controllers._math import sig as package_sig
 from tdefx_pin.measurement import Measurement, ReferenceSample
 
 from .test_controller import H, reference_law, run_controller
@@ -43,6 +48,8 @@ def sequence(steps=120, seed=3):
             eps[0] = 0.0  # exactly on the reference: the guarded factor
         if k % 23 == 7:
             eps[1] = 2e-6  # between 1e-6 (the default floor) and 3e-6 (DISTINCT's)
+        if k % 29 == 11:
+            eps[0] = -3e-6  # exactly on DISTINCT's floor: not below it, not counted
         deps = np.array([-52 * np.exp(-40 * t), 24 * np.sin(60 * t)]) + rng.normal(size=2)
         ddq = rng.normal(size=2) * 8 if k else np.zeros(2)
         u_prev = rng.normal(size=2) * 60 if k else np.zeros(2)
@@ -88,6 +95,8 @@ def compiled_run(seq, params):
     ctrl.reset(N, H, len(seq))
     state = ctrl.compiled_law()
     if state is None:
+        if importlib.util.find_spec("numba") is not None:
+            pytest.fail("numba is installed but TDEFxFSMC offers no compiled law")
         pytest.skip("numba is not installed: no compiled law")
     out = np.zeros(3 * N)
     rows = []
@@ -252,3 +261,48 @@ def test_aftfosmc_with_distinct_gains_and_full_memory_gl(two_link):
         np.testing.assert_allclose(out.s, s, rtol=1e-10, atol=1e-10)
         np.testing.assert_allclose(out.u, expected, rtol=1e-10, atol=1e-8)
     np.testing.assert_allclose(ctrl.diagnostics()["adaptive_gain_final"], rho, rtol=1e-12)
+
+
+def test_compiled_law_takes_over_the_guard_count_of_earlier_numpy_steps():
+    seq = sequence(40)
+    ctrl = tp.TDEFxFSMC(**DISTINCT)
+    run_controller(ctrl, seq[:20])  # the numpy law for 20 steps (resets the controller)
+    before = ctrl.diagnostics()["guard_activations"]
+    assert before == literal_guard_count(seq[:20], 3e-6) > 0
+    state = ctrl.compiled_law()
+    if state is None:
+        pytest.skip("numba is not installed: no compiled law")
+    from tdefx_pin._fast import _tdefxfsmc
+
+    out = np.zeros(3 * N)
+    for eps, deps, ddq, u_prev, ddq_d in seq[20:]:
+        _tdefxfsmc.law(state, np.concatenate([eps, deps, ddq, u_prev, ddq_d]), out)
+    ctrl.absorb_compiled_state(state)
+    assert ctrl.diagnostics()["guard_activations"] == literal_guard_count(seq, 3e-6)
+
+
+# --- shared helpers of the laws -------------------------------------------------------------
+
+
+def test_sig_is_signed_power_capped_at_the_ceiling():
+    x = np.array([-8.0, -0.25, 0.0, 0.25, 8.0])
+    np.testing.assert_array_equal(package_sig(x, 1.5), np.sign(x) * np.abs(x) ** 1.5)
+    assert SIG_CEILING == 1e100
+    np.testing.assert_array_equal(package_sig(np.array([1e60, -1e60]), 2.0), [1e100, -1e100])
+    np.testing.assert_array_equal(sat(np.array([-3.0, -1.0, -0.5, 0.0, 0.5, 1.0, 3.0])),
+                                  [-1.0, -1.0, -0.5, 0.0, 0.5, 1.0, 1.0])  # fmt: skip
+
+
+def test_adaptive_gain_is_euler_of_its_law_and_never_negative():
+    rho, s = np.array([0.0, 2.0, 0.5]), np.array([0.3, -0.1, 0.0])
+    eta, sigma = np.array([10.0, 4.0, 7.0]), np.array([0.0, 0.5, 3.0])
+    dt = 0.01
+    np.testing.assert_allclose(
+        package_adapt(rho, s, eta, sigma, dt), rho + dt * eta * (np.abs(s) - sigma * rho),
+        rtol=1e-15,
+    )  # fmt: skip
+    # at rest on s = 0 from zero, it stays exactly zero; a large leak stops at zero
+    np.testing.assert_array_equal(
+        package_adapt(np.zeros(2), np.zeros(2), eta[:2], sigma[:2], dt), 0
+    )
+    assert package_adapt(np.array([1.0]), np.zeros(1), np.array([50.0]), np.array([5.0]), 0.01) == 0
