@@ -235,7 +235,7 @@ def test_per_joint_broadcasts_or_checks_the_length():
 
 
 _RANGE_IN_DOC = re.compile(r"(-?\d+(?:\.\d+)?) < \S+ < (-?\d+(?:\.\d+)?)")
-_BOUND_IN_DOC = re.compile(r"^\S+ (>=|>) (-?\d+(?:\.\d+)?)(?:,|$)")
+_BOUND_IN_DOC = re.compile(r"^[^,]*? (>=|>) (-?\d+(?:\.\d+)?)(?:,|$)")
 
 
 def _doc_range(doc):
@@ -263,4 +263,47 @@ def test_every_declared_range_is_the_one_its_doc_states():
             if upper is not None:
                 assert (spec.upper, spec.upper_open) == (upper, True), (name, spec.name)
             checked += 1
-    assert checked >= 40  # most parameters state their range
+    assert checked >= 45, checked  # most parameters state their range
+
+
+def _readme_baseline_defaults():
+    """``{controller: {key: default}}`` from the README's list of baseline parameters."""
+    from .conftest import ROOT
+
+    text = (ROOT / "README.md").read_text()
+    block = text.split("Parameters (`--set key=value`", 1)[1].split("\n### ", 1)[0]
+    out, current = {}, None
+    for line in block.splitlines():
+        head = re.match(r"- `([a-z-]+)`:", line)
+        if head:
+            current = out.setdefault(head.group(1), {})
+            line = line[head.end() :]
+        if current is None:
+            continue
+        for key, value in re.findall(r"`([a-z_0-9]+)`\s+(?:[^\s`\d−-]+\s+)?(-?\d[\d.e+-]*)", line):
+            current[key] = float(value.rstrip("."))
+    return out
+
+
+def test_baseline_defaults_are_the_ones_the_readme_lists():
+    listed = _readme_baseline_defaults()
+    assert set(listed) == set(tp.CONTROLLERS) - {"tdefxfsmc"}
+    for name, values in listed.items():
+        declared = {s.name: s.default for s in tp.CONTROLLERS[name].PARAMS}
+        assert values == declared, name
+
+
+@pytest.mark.parametrize("name", ["ctc", "afxsmc", "aftfosmc"])
+def test_model_error_above_minus_one(name):
+    """nominal = (1 + model_error) x true: -1 would be a massless model."""
+    tp.make_controller(name, model_error=-0.99)
+    with pytest.raises(ParameterError, match="'model_error' = -1 is outside its valid range > -1"):
+        tp.make_controller(name, model_error=-1.0)
+
+
+def test_ranges_that_no_doc_states():
+    """λ1 of tde-nftsmc is bounded by λ2 (> 1) only; the |ε| floor is any positive length."""
+    tp.make_controller("tde-nftsmc", lambda1=1.005, lambda2=1.001)
+    tp.make_controller("tdefxfsmc", error_floor=1e-12)
+    with pytest.raises(ParameterError, match="'error_floor' = 0 is outside its valid range > 0"):
+        tp.make_controller("tdefxfsmc", error_floor=0.0)
