@@ -290,6 +290,8 @@ def _pytest(work: Path, tests: tuple[str, ...], timeout: float) -> tuple[str, st
     """Run ``tests`` in ``work``: ``("passed" | "failed" | "timeout", last line)``."""
     env = {**os.environ, "PYTHONPATH": str(work), "CI": "true"}
     present = [t for t in tests if (work / t.split("::")[0]).exists()]
+    if not present:
+        raise SystemExit(f"none of the mapped tests exist: {', '.join(tests)}; fix TESTS")
     cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *present]
     try:
         proc = subprocess.run(
