@@ -16,9 +16,10 @@ code compiles to the same bytecode as the original is skipped as equivalent, as 
 mutants listed in :data:`EQUIVALENT` (with the reason they cannot change behaviour).
 
 The mutated module is written into a private copy of the project (``tdefx_pin``, ``tests``,
-``robots``, ``pyproject.toml``), and the module's tests (:data:`TESTS`) run there with ``-x``
-and a timeout: a failure or a timeout kills the mutant; a pass means it survived. A seeded
-sample of at most ``--per-module`` mutants is drawn per module. Run from the project root::
+``robots``, ``docs``, ``pyproject.toml``, ``README.md``), and the module's tests
+(:data:`TESTS`) run there with ``-x`` and a timeout: a failure or a timeout kills the
+mutant; a pass means it survived. A seeded sample of at most ``--per-module`` mutants is drawn
+per module. Run from the project root::
 
     nice -n 19 python scripts/mutation.py                     # every module of TESTS, 40 each
     nice -n 19 python scripts/mutation.py --per-module 10 tdefx_pin/metrics.py
@@ -281,9 +282,10 @@ def _same_code(a: str, b: str) -> bool:
 
 def _copy_project(dest: Path) -> None:
     ignore = shutil.ignore_patterns(".hypothesis", "*.pyc", ".pytest_cache", "runs", "out")
-    for name in ("tdefx_pin", "tests", "robots"):
+    for name in ("tdefx_pin", "tests", "robots", "docs"):
         shutil.copytree(ROOT / name, dest / name, ignore=ignore)
-    shutil.copy2(ROOT / "pyproject.toml", dest / "pyproject.toml")
+    for name in ("pyproject.toml", "README.md"):  # tests check the README's tables
+        shutil.copy2(ROOT / name, dest / name)
 
 
 def _pytest(work: Path, tests: tuple[str, ...], timeout: float) -> tuple[str, str]:
