@@ -52,21 +52,27 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: The tests that must notice a change of each module (fastest and most targeted first;
 #: ``file::test`` for single tests of a slow file).
+_DECLARED = (  # declarations: defaults against the README, ranges against their docs
+    "tests/test_parameters.py::test_baseline_defaults_are_the_ones_the_readme_lists",
+    "tests/test_parameters.py::test_every_declared_range_is_the_one_its_doc_states",
+    "tests/test_parameters.py::test_model_error_above_minus_one",
+    "tests/test_parameters.py::test_ranges_that_no_doc_states",
+)
+_BASELINE = ("tests/test_law_oracle.py", *_DECLARED, "tests/test_baselines.py")
+
 TESTS: dict[str, tuple[str, ...]] = {
     "tdefx_pin/controllers/tdefxfsmc.py": (
         "tests/test_law_oracle.py", "tests/test_controller.py", "tests/test_parameters.py",
         "tests/test_fast.py::test_compiled_law_is_only_offered_where_it_is_the_same_law",
     ),
-    "tdefx_pin/controllers/tde_nftsmc.py": (
-        "tests/test_law_oracle.py", "tests/test_baselines.py", "tests/test_parameters.py",
-    ),
-    "tdefx_pin/controllers/tdc.py": ("tests/test_law_oracle.py", "tests/test_baselines.py"),
-    "tdefx_pin/controllers/ctc.py": ("tests/test_law_oracle.py", "tests/test_baselines.py"),
-    "tdefx_pin/controllers/afxsmc.py": ("tests/test_law_oracle.py", "tests/test_baselines.py"),
-    "tdefx_pin/controllers/aftfosmc.py": ("tests/test_law_oracle.py", "tests/test_baselines.py"),
-    "tdefx_pin/controllers/_adaptive.py": ("tests/test_law_oracle.py", "tests/test_baselines.py"),
+    "tdefx_pin/controllers/tde_nftsmc.py": (*_BASELINE, "tests/test_parameters.py"),
+    "tdefx_pin/controllers/tdc.py": _BASELINE,
+    "tdefx_pin/controllers/ctc.py": _BASELINE,
+    "tdefx_pin/controllers/afxsmc.py": _BASELINE,
+    "tdefx_pin/controllers/aftfosmc.py": _BASELINE,
+    "tdefx_pin/controllers/_adaptive.py": _BASELINE,
     "tdefx_pin/controllers/_math.py": ("tests/test_law_oracle.py", "tests/test_controller.py"),
-    "tdefx_pin/controllers/model_based.py": ("tests/test_baselines.py",),
+    "tdefx_pin/controllers/model_based.py": _BASELINE,
     "tdefx_pin/_fast/_tdefxfsmc.py": (
         "tests/test_law_oracle.py", "tests/test_fast.py::test_compiled_law_matches_compute",
         "tests/test_fast.py::test_compiled_law_is_only_offered_where_it_is_the_same_law",
