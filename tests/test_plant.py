@@ -124,3 +124,16 @@ def test_zero_payload_mass_leaves_the_plant_alone(two_link):
     plant = Plant(two_link.model, make_scenario("payload", 2, {"payload_mass": 0.0}))
     assert plant.dynamics_at(10.0)[0] is two_link.model
     assert plant.describe() == {}
+
+
+def test_payload_frame_of_a_tree_without_a_common_joint_is_the_last_joints():
+    """Two chains from the base share no joint: the payload goes on the last joint's frame."""
+    from tdefx_pin.plant import payload_frame
+
+    model = pin.Model()
+    for name in ("left", "right"):
+        j = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), name)
+        model.addJointFrame(j)
+        model.appendBodyToJoint(j, pin.Inertia.Random(), pin.SE3.Identity())
+    frame = model.frames[payload_frame(model)]
+    assert frame.parentJoint == 2 and frame.name == "right"
