@@ -53,7 +53,7 @@ ROOT = Path(__file__).resolve().parents[1]
 #: The tests that must notice a change of each module (fastest and most targeted first;
 #: ``file::test`` for single tests of a slow file).
 _DECLARED = (  # declarations: defaults against the README, ranges against their docs
-    "tests/test_parameters.py::test_baseline_defaults_are_the_ones_the_readme_lists",
+    "tests/test_parameters.py::test_baseline_defaults_are_the_ones_the_guide_lists",
     "tests/test_parameters.py::test_every_declared_range_is_the_one_its_doc_states",
     "tests/test_parameters.py::test_model_error_above_minus_one",
     "tests/test_parameters.py::test_ranges_that_no_doc_states",

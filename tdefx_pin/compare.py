@@ -13,6 +13,7 @@ laws that make no estimate of Ψ. On disk (``Comparison.save``)::
 from __future__ import annotations
 
 import csv
+import html
 import io
 import logging
 import math
@@ -20,18 +21,29 @@ import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .controllers import Controller
 from .exceptions import ConfigError
+from .reprs import comparison_text
 from .result import SimulationResult, atomic_write
 from .robot import Robot
 from .scenarios import Scenario
 from .settings import SimulationSettings
 
-__all__ = ["COMPARE_COLUMNS", "COMPARE_FILE", "Comparison", "compare", "format_comparison"]
+if TYPE_CHECKING:
+    from .spec import RunSpec
+
+__all__ = [
+    "COMPARE_COLUMNS",
+    "COMPARE_FILE",
+    "Comparison",
+    "compare",
+    "compare_specs",
+    "format_comparison",
+]
 
 log = logging.getLogger(__name__)
 
@@ -58,7 +70,7 @@ _TDE_COLUMNS = ("tde_rms_error", "tde_rms_error_after_transient")
 ProgressCallback = Callable[[str, int, int], None]
 
 
-@dataclass
+@dataclass(repr=False)
 class Comparison:
     """Results of several controllers on the same run set-up.
 
@@ -67,6 +79,27 @@ class Comparison:
     """
 
     results: dict[str, SimulationResult] = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        return comparison_text(self.results)
+
+    def _repr_html_(self) -> str:
+        try:
+            return str(self.to_dataframe().to_html(float_format=lambda v: f"{v:.4g}"))
+        except ConfigError:  # no pandas: the text summary, escaped
+            return f"<pre>{html.escape(repr(self))}</pre>"
+
+    def to_dataframe(self) -> Any:
+        """One row per controller x joint (index ``controller``, ``joint``), metrics as columns.
+
+        The columns are those of ``compare.csv`` (:data:`COMPARE_COLUMNS`), numeric. Needs
+        ``pip install 'tdefx-pin[data]'``.
+        """
+        from .frames import _require
+
+        pd = _require("pandas")
+        frame = pd.DataFrame(self.rows())
+        return frame.set_index(["controller", "joint"]) if len(frame) else frame
 
     @property
     def status(self) -> str:
@@ -136,11 +169,20 @@ class Comparison:
             raise ConfigError(f"cannot read a comparison from {str(d)!r}: {exc}") from None
         return cls({name: SimulationResult.load(d / name) for name in names})
 
-    def plot(self, joints: list[int] | None = None) -> Any:
-        """Positions, errors, torques and TDE of every controller; returns the figure."""
-        from ._plotting import plot_comparison
+    def plot(
+        self,
+        joints: list[int] | None = None,
+        panels: Sequence[str] | None = None,
+        *,
+        axes: Any = None,
+    ) -> Any:
+        """Positions, errors, torques and TDE error of every controller; returns the figure.
 
-        return plot_comparison(self.results, joints)
+        ``panels`` and ``axes`` as in :meth:`tdefx_pin.SimulationResult.plot`.
+        """
+        from .plotting import DEFAULT_PANELS, plot_comparison
+
+        return plot_comparison(self.results, joints, panels or DEFAULT_PANELS, axes=axes)
 
 
 def _csv_value(v: Any) -> str:
@@ -202,6 +244,44 @@ def compare(
         results[name] = simulate(
             robot, controller, scenario, settings, progress=callback, **simulate_kwargs
         )
+    return Comparison(results)
+
+
+def compare_specs(
+    specs: Sequence[RunSpec],
+    robot: Robot | None = None,
+    *,
+    progress: ProgressCallback | None = None,
+) -> Comparison:
+    """Run one resolved :class:`~tdefx_pin.spec.RunSpec` per controller (``--compare``).
+
+    Args:
+        specs: From :func:`tdefx_pin.spec.resolve_spec`, one per controller, on one robot.
+        robot: A loaded copy of the specs' robot (loaded once here if ``None``).
+        progress: Called as ``progress(controller_name, step, total)`` during each run.
+
+    Raises:
+        ConfigError: No specification given, or specifications of different robots.
+    """
+    from .simulator import simulate
+    from .spec import build_run, load_spec_robot
+
+    if not specs:
+        raise ConfigError("compare needs at least one controller")
+    if any(s.robot != specs[0].robot for s in specs):
+        raise ConfigError("compare runs every controller on one robot; the specs differ")
+    robot = load_spec_robot(specs[0]) if robot is None else robot
+    taken: set[str] = set()
+    results: dict[str, SimulationResult] = {}
+    for spec in specs:
+        run = build_run(spec, robot)
+        name = _directory_name(run.controller, taken)
+        log.info("compare: running %s", name)
+        result = simulate(robot, run.controller, run.scenario, run.settings,
+                          reference=run.reference, initial=run.initial,
+                          progress=None if progress is None else _bind(progress, name))  # fmt: skip
+        result.summary["spec"] = spec.to_dict()
+        results[name] = result
     return Comparison(results)
 
 

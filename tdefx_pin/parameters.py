@@ -147,6 +147,11 @@ class Constraint:
         return self.rule.split()[2]
 
     @property
+    def text(self) -> str:
+        """The rule with its reason, for docs: ``"lambda1 > lambda2 (why)"``."""
+        return f"{self.rule} ({self.doc})" if self.doc else self.rule
+
+    @property
     def names(self) -> tuple[str, str]:
         """Both parameter names, left first."""
         return self.left, self.right
@@ -200,6 +205,8 @@ def _as_float(v: Any, owner: str, name: str) -> float:
 def parse_value(text: str, what: str) -> float | tuple[float, ...]:
     """Parse ``"0.5"`` or a comma-separated per-joint list ``"0.5,0.7"`` into floats."""
     parts = [p.strip() for p in text.strip().strip("[]").split(",")]
+    if not text.isascii():  # float() also reads Arabic-Indic or full-width digits
+        raise ConfigError(f"{what}: {text!r} is not a number; write numbers with ASCII digits 0-9")
     try:
         values = tuple(float(p) for p in parts)
     except ValueError:

@@ -10,6 +10,7 @@ import json
 import os
 import tempfile
 import zipfile
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -18,6 +19,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .exceptions import ConfigError
+from .frames import to_dataframe, to_xarray
+from .reprs import result_html, result_text
 
 __all__ = ["SUMMARY_FILE", "TIMESERIES_FILE", "SimulationResult"]
 
@@ -28,7 +31,7 @@ TIMESERIES_FILE = "timeseries.npz"
 CONTRACT_ARRAYS = ("t", "q", "q_ref", "dq", "dq_ref", "ddq", "ddq_meas", "u", "psi", "psi_hat", "s")
 
 
-@dataclass
+@dataclass(eq=False, repr=False)
 class SimulationResult:
     """A finished (or stopped) run.
 
@@ -88,14 +91,60 @@ class SimulationResult:
             raise ConfigError(f"cannot read a result from {str(d)!r}: {exc}") from None
         return cls(arrays=arrays, summary=summary)
 
-    def plot(self, joints: list[int] | None = None) -> Any:
-        """Plot tracking error, torque, Ψ vs Ψ̂ and S; returns the matplotlib figure.
+    def __repr__(self) -> str:
+        return result_text(self.summary, len(self.arrays.get("t", ())))
 
-        Needs matplotlib (``pip install 'tdefx-pin[plot]'``); never calls ``show()``.
+    def _repr_html_(self) -> str:
+        return result_html(self.summary, len(self.arrays.get("t", ())))
+
+    def __eq__(self, other: object) -> bool:
+        """Equal when the summaries are equal and every array is equal (NaN equals NaN)."""
+        if not isinstance(other, SimulationResult):
+            return NotImplemented
+        return (
+            self.summary == other.summary
+            and self.arrays.keys() == other.arrays.keys()
+            and all(
+                np.array_equal(a, other.arrays[k], equal_nan=True) for k, a in self.arrays.items()
+            )
+        )
+
+    __hash__ = None  # type: ignore[assignment]  # mutable, compared by value
+
+    def to_dataframe(self) -> Any:
+        """The logged arrays as a pandas DataFrame indexed by ``t`` [s].
+
+        Columns ``<array>.<joint>`` (``q.joint1``, ``psi_hat.joint2``), scalar arrays by name;
+        units in ``df.attrs["units"]``. Needs ``pip install 'tdefx-pin[data]'``.
         """
-        from ._plotting import plot_result
+        return to_dataframe(self.arrays, self.summary)
 
-        return plot_result(self, joints)
+    def to_xarray(self) -> Any:
+        """The logged arrays as an xarray Dataset (dims ``t``, ``joint``, ``coordinate``).
+
+        Every variable has a ``units`` attribute; the run's description is in ``attrs``. Needs
+        ``pip install 'tdefx-pin[data]'``.
+        """
+        return to_xarray(self.arrays, self.summary)
+
+    def plot(
+        self,
+        joints: list[int] | None = None,
+        panels: Sequence[str] | None = None,
+        *,
+        axes: Any = None,
+        t_max: float | None = None,
+    ) -> Any:
+        """Plot the run, one column per joint; returns the matplotlib figure.
+
+        Rows: position vs reference, tracking error, torque, Ψ vs Ψ̂ by default; ``panels``
+        picks any of :data:`tdefx_pin.plotting.PANELS` (``"s"`` adds the sliding variable).
+        ``axes`` draws into your own Axes (``len(panels) x len(joints)``). Needs matplotlib
+        (``pip install 'tdefx-pin[plot]'``); never calls ``show()``.
+        """
+        from .plotting import DEFAULT_PANELS, plot_result
+
+        return plot_result(self, joints, panels or DEFAULT_PANELS, t_max, axes=axes)
 
 
 def _write_npz(f: Any, arrays: dict[str, NDArray[np.float64]]) -> None:

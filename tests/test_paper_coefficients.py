@@ -83,7 +83,7 @@ def test_other_arms_get_the_papers_pattern_scaled_by_their_inertia(n):
         np.testing.assert_allclose(scaled[key], expected, rtol=1e-14, err_msg=key)
 
 
-#: The scenario parameters as the README documents them: default and valid range.
+#: The scenario parameters as docs/guide/scenarios.md documents them: default and valid range.
 README_SCENARIO_TABLE = {
     "payload_mass": (0.5, ">= 0"), "payload_time": (1.0, ">= 0"), "fault_joint": (1.0, ">= 1"),
     "fault_loss": (0.5, "[0, 1]"), "fault_time": (1.0, ">= 0"), "noise_q": (1e-5, ">= 0"),

@@ -267,10 +267,10 @@ def test_every_declared_range_is_the_one_its_doc_states():
 
 
 def _readme_baseline_defaults():
-    """``{controller: {key: default}}`` from the README's list of baseline parameters."""
+    """``{controller: {key: default}}`` from the guide's list of baseline parameters."""
     from .conftest import ROOT
 
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "docs" / "guide" / "controllers.md").read_text()
     block = text.split("Parameters (`--set key=value`", 1)[1].split("\n### ", 1)[0]
     out, current = {}, None
     for line in block.splitlines():
@@ -285,7 +285,7 @@ def _readme_baseline_defaults():
     return out
 
 
-def test_baseline_defaults_are_the_ones_the_readme_lists():
+def test_baseline_defaults_are_the_ones_the_guide_lists():
     listed = _readme_baseline_defaults()
     assert set(listed) == set(tp.CONTROLLERS) - {"tdefxfsmc"}
     for name, values in listed.items():
