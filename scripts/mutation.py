@@ -109,13 +109,14 @@ class Mutant:
     module: str
     index: int
     line: int
+    column: int
     kind: str
     text: str
 
     @property
     def key(self) -> str:
-        """``module:line kind text`` (how it is printed and listed)."""
-        return f"{self.module}:{self.line} {self.kind}: {self.text}"
+        """``module:line:column kind: text`` (how it is printed, listed and given to --only)."""
+        return f"{self.module}:{self.line}:{self.column} {self.kind}: {self.text}"
 
 
 @dataclass
@@ -256,7 +257,7 @@ def enumerate_mutants(module: str) -> list[Mutant]:
     """Every mutant of ``module`` (a path relative to the project root)."""
     tree = ast.parse((ROOT / module).read_text())
     return [
-        Mutant(module, i, getattr(node, "lineno", 0), kind, text)
+        Mutant(module, i, getattr(node, "lineno", 0), getattr(node, "col_offset", 0), kind, text)
         for i, (node, kind, text, _) in enumerate(_candidates(tree))
     ]
 
