@@ -88,7 +88,12 @@ TESTS: dict[str, tuple[str, ...]] = {
 }  # fmt: skip
 
 #: Mutants that cannot change behaviour, by (module, line, mutation): the reason.
-EQUIVALENT: dict[tuple[str, int, str], str] = {}
+EQUIVALENT: dict[tuple[str, int, str], str] = {
+    ("tdefx_pin/controllers/model_based.py", 39, "0.0 -> 0.01"): (
+        "the fallback of params.get('model_error', 0.0): every model-based law declares "
+        "model_error, so params always holds it"
+    ),
+}
 
 _SWAP_COMPARE = {
     ast.Lt: ast.LtE, ast.LtE: ast.Lt, ast.Gt: ast.GtE, ast.GtE: ast.Gt,

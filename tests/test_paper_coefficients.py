@@ -111,3 +111,14 @@ def test_fault_joint_is_one_based_and_inside_the_arm(joint, ok):
     else:
         with pytest.raises(ParameterError, match=r"give an integer in 1\.\.2"):
             make_scenario("fault", 2, {"fault_joint": joint})
+
+
+def test_a_scenario_built_directly_adds_only_what_it_is_given():
+    from tdefx_pin.scenarios import Scenario
+
+    z = np.zeros(2)
+    sc = Scenario(name="uncertain", params={}, viscous=z, position_amp=z, position_freq=z,
+                  disturbance_amp=z)  # fmt: skip
+    assert sc.components == ("uncertain",)
+    assert sc.accel_filter_hz == 0.0
+    assert sc.payload is sc.fault is sc.noise is sc.torque_limit is None

@@ -148,3 +148,12 @@ def test_zero_cut_off_means_no_filter(two_link):
     sensor.measure(H, q, np.ones(2), ref(), np.zeros(2))
     m = sensor.measure(2 * H, q, np.ones(2), ref(), np.zeros(2))
     np.testing.assert_array_equal(m.ddq, [0.0, 0.0])  # unfiltered: the last difference only
+
+
+def test_default_seed_is_zero(two_link):
+    noise = Noise(q=np.array([1e-3, 1e-3]), dq=np.array([0.1, 0.1]))
+    q, dq = np.array([0.2, -0.3]), np.array([1.0, -1.0])
+    default = Sensor(two_link.model, H, noise=noise).measure(0.0, q, dq, ref(), None)
+    seeded = Sensor(two_link.model, H, noise=noise, seed=0).measure(0.0, q, dq, ref(), None)
+    np.testing.assert_array_equal(default.dq, seeded.dq)
+    assert Sensor(two_link.model, H).seed == 0
