@@ -258,18 +258,18 @@ def _apply(node: ast.AST, kind: str, how: object) -> None:
             node.attr = how  # type: ignore[attr-defined,assignment]
 
 
-def enumerate_mutants(module: str) -> list[Mutant]:
-    """Every mutant of ``module`` (a path relative to the project root)."""
-    tree = ast.parse((ROOT / module).read_text())
+def enumerate_mutants(module: str, root: Path = ROOT) -> list[Mutant]:
+    """Every mutant of ``module`` (a path relative to the project ``root``)."""
+    tree = ast.parse((root / module).read_text())
     return [
         Mutant(module, i, getattr(node, "lineno", 0), getattr(node, "col_offset", 0), kind, text)
         for i, (node, kind, text, _) in enumerate(_candidates(tree))
     ]
 
 
-def mutated_source(mutant: Mutant) -> str:
-    """The source of ``mutant.module`` with that one change."""
-    tree = ast.parse((ROOT / mutant.module).read_text())
+def mutated_source(mutant: Mutant, root: Path = ROOT) -> str:
+    """The source of ``mutant.module`` under ``root`` with that one change."""
+    tree = ast.parse((root / mutant.module).read_text())
     tree = copy.deepcopy(tree)
     for i, (node, kind, _, how) in enumerate(_candidates(tree)):
         if i == mutant.index:
@@ -328,9 +328,9 @@ def _write_module(path: Path, source: str) -> None:
 def run_mutant(mutant: Mutant, work: Path, timeout: float) -> Outcome:
     """Write the mutant into ``work``, run its tests, restore the module."""
     start = time.perf_counter()
-    original = (ROOT / mutant.module).read_text()
+    original = (work / mutant.module).read_text()  # the snapshot: edits to ROOT do not leak in
     reason = EQUIVALENT.get((mutant.module, mutant.line, mutant.text))
-    source = mutated_source(mutant)
+    source = mutated_source(mutant, work)
     if reason is not None or _same_code(source, ast.unparse(ast.parse(original))):
         return Outcome(mutant, "equivalent", 0.0, reason or "same bytecode")
     target = work / mutant.module
@@ -343,9 +343,9 @@ def run_mutant(mutant: Mutant, work: Path, timeout: float) -> Outcome:
     return Outcome(mutant, verdict, time.perf_counter() - start, detail)
 
 
-def sample(module: str, per_module: int, seed: int) -> list[Mutant]:
+def sample(module: str, per_module: int, seed: int, root: Path = ROOT) -> list[Mutant]:
     """A seeded sample of at most ``per_module`` mutants of ``module``, in file order."""
-    every = enumerate_mutants(module)
+    every = enumerate_mutants(module, root)
     rng = random.Random(f"{seed}:{module}")
     chosen = every if len(every) <= per_module else rng.sample(every, per_module)
     return sorted(chosen, key=lambda m: m.index)
@@ -390,18 +390,20 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [m for m in modules if m not in TESTS]
     if unknown:
         parser.error(f"no tests mapped for {unknown[0]!r}; known: {', '.join(TESTS)}")
-    mutants = [m for mod in modules for m in sample(mod, args.per_module, args.seed)]
-    if args.only is not None:
-        mutants = [m for m in mutants if m.key in set(args.only)]
     if args.list:
-        for m in mutants:
-            print(m.key)
+        for mod in modules:
+            for m in sample(mod, args.per_module, args.seed):
+                if args.only is None or m.key in set(args.only):
+                    print(m.key)
         return 0
     start = time.perf_counter()
     outcomes: list[Outcome] = []
     with tempfile.TemporaryDirectory(prefix="tdefx-mutation-") as tmp:
         work = Path(tmp)
-        _copy_project(work)
+        _copy_project(work)  # every mutant is made from and written into this snapshot
+        mutants = [m for mod in modules for m in sample(mod, args.per_module, args.seed, work)]
+        if args.only is not None:
+            mutants = [m for m in mutants if m.key in set(args.only)]
         tests = tuple(dict.fromkeys(t for m in modules for t in TESTS[m]))
         status, detail = _pytest(work, tests, args.timeout)  # unmutated, they must pass
         if status != "passed":
