@@ -93,6 +93,10 @@ EQUIVALENT: dict[tuple[str, int, str], str] = {
         "the fallback of params.get('model_error', 0.0): every model-based law declares "
         "model_error, so params always holds it"
     ),
+    ("tdefx_pin/_fast/_tdefxfsmc.py", 33, "20 -> 21"): (
+        "HEADER is only the length of the packed header (slots 0..18 used): pack and law "
+        "both place everything after it, so one more unused slot changes no number"
+    ),
 }
 
 _SWAP_COMPARE = {
