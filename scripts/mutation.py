@@ -82,7 +82,7 @@ TESTS: dict[str, tuple[str, ...]] = {
     ),
     "tdefx_pin/scenarios.py": ("tests/test_paper_coefficients.py", "tests/test_scenarios.py"),
     "tdefx_pin/measurement.py": ("tests/test_sensor.py", "tests/test_scenarios.py"),
-    "tdefx_pin/metrics.py": ("tests/test_metrics.py",),
+    "tdefx_pin/metrics.py": ("tests/test_metrics.py", "tests/test_simulation.py"),
     "tdefx_pin/plant.py": ("tests/test_plant.py", "tests/test_simulation.py",
                            "tests/test_scenarios.py", "tests/test_two_link_model.py"),
 }  # fmt: skip
@@ -96,6 +96,10 @@ EQUIVALENT: dict[tuple[str, int, str], str] = {
     ("tdefx_pin/_fast/_tdefxfsmc.py", 33, "20 -> 21"): (
         "HEADER is only the length of the packed header (slots 0..18 used): pack and law "
         "both place everything after it, so one more unused slot changes no number"
+    ),
+    ("tdefx_pin/plant.py", 156, "drop right term 0.5 * dt"): (
+        "the time of an RK4 stage only reaches Scenario.uncertainty, which does not depend "
+        "on t (f~ and d~ are functions of q and dq; the payload switches per control period)"
     ),
 }
 
