@@ -187,3 +187,52 @@ def test_a_run_stopped_before_its_first_logged_row():
     assert m["rnea_residual_relative"] == 0.0
     assert m["tde_condition_max"] is None
     assert m["max_abs_torque"] == [9.0, 1.0]
+
+
+# --- the same windows, accumulated over every control step (score_step) ---------------------
+
+
+def accumulated(transient=0.03, tolerance=0.1, err=ERR):
+    from tdefx_pin.metrics import accumulated_metrics, new_accumulator, score_step
+
+    acc = new_accumulator(2, transient, tolerance)
+    for k, t in enumerate(T):
+        score_step(acc, k, float(t), err[k], U[k], PSI[k], PSI_HAT[k], 0.1 * k)
+    return accumulated_metrics(
+        acc, dt=DT, torque_peak=np.array([40.0, 7.0]), torque_total_variation=np.ones(2),
+        rnea_residual=0.0, wall_time_s=1.0,
+    )  # fmt: skip
+
+
+WINDOWED = (
+    "rms_error", "rms_error_after_transient", "max_abs_error", "max_abs_error_after_transient",
+    "transient_window_s", "tde_rms_error", "tde_max_abs_error", "tde_relative_error",
+    "tde_rms_error_after_transient", "tde_max_abs_error_after_transient",
+    "tde_relative_error_after_transient",
+)  # fmt: skip
+
+
+@pytest.mark.parametrize("transient", [0.03, 0.025, 0.0, 0.07, 0.065])
+def test_accumulated_windows_are_the_logged_windows_at_every_step(transient):
+    """Logging every step, the per-step accumulator and the logged rows give the same metrics."""
+    acc, logged = accumulated(transient), metrics(transient=transient)
+    for key in WINDOWED:
+        np.testing.assert_allclose(np.array(acc[key], float), np.array(logged[key], float),
+                                   rtol=1e-14, err_msg=key)  # fmt: skip
+    rows = T >= transient
+    np.testing.assert_array_equal(acc["max_abs_torque_after_transient"],
+                                  np.max(np.abs(U[rows]), axis=0))  # fmt: skip
+    assert acc["tde_condition_max"] == pytest.approx(0.7)
+
+
+@pytest.mark.parametrize("tolerance", [0.1, 0.35, 1.0])
+def test_accumulated_settling_time_is_the_definition(tolerance):
+    assert accumulated(tolerance=tolerance)["settling_time"] == settling_time(T, ERR, tolerance)
+
+
+def test_accumulated_settling_when_only_the_first_step_is_outside():
+    err = np.full_like(ERR, 0.01)
+    err[0] = [0.5, 0.0]  # joint 1 out at t = 0 only: settled from the next step
+    assert accumulated(err=err)["settling_time"] == [float(T[1]), 0.0]
+    err[-1] = [0.0, 0.5]  # joint 2 out at the last step: not settled
+    assert accumulated(err=err)["settling_time"] == [float(T[1]), None]
