@@ -13,20 +13,23 @@ laws that make no estimate of Ψ. On disk (``Comparison.save``)::
 from __future__ import annotations
 
 import csv
+import dataclasses
 import html
 import io
 import logging
 import re
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .controllers import Controller
 from .exceptions import ConfigError
+from .progress import ProgressCallback
 from .reprs import comparison_text
-from .result import SimulationResult, atomic_write
+from .result import SimulationResult
 from .robot import Robot
+from .run_dir import write_file, write_run_dir
 from .scenarios import Scenario
 from .settings import SimulationSettings
 
@@ -63,8 +66,6 @@ COMPARE_COLUMNS: tuple[tuple[str, str, str], ...] = (
 )
 
 _TDE_COLUMNS = ("tde_rms_error", "tde_rms_error_after_transient")
-
-ProgressCallback = Callable[[str, int, int], None]
 
 
 @dataclass(repr=False)
@@ -136,32 +137,46 @@ class Comparison:
     def save(self, directory: str | Path) -> Path:
         """Write ``compare.csv`` and ``<controller>/summary.json`` + ``timeseries.npz``.
 
+        All of it is one unit (:func:`tdefx_pin.run_dir.write_run_dir`): the directory is
+        replaced as a whole, so no per-controller folder of an earlier comparison survives.
+
         Raises:
-            ConfigError: If the directory cannot be created or written.
+            ConfigError: If the directory is locked, holds other files, or cannot be written
+                (``ResultWriteError``; the directory is then unchanged).
         """
-        out = Path(directory)
-        for name, result in self.results.items():
-            result.save(out / name)
-        try:
-            text = self.to_csv()
-            atomic_write(out / COMPARE_FILE, lambda f: f.write(text.encode()))
-        except OSError as exc:
-            raise ConfigError(
-                f"cannot write {out / COMPARE_FILE}: {exc.strerror or exc}; "
-                "choose a writable --out directory"
-            ) from None
-        return out
+        text = self.to_csv()
+
+        def fill(folder: Path) -> None:
+            for name, result in self.results.items():
+                (folder / name).mkdir()
+                result.write_files(folder / name)
+            write_file(folder / COMPARE_FILE, lambda f: f.write(text.encode()))
+
+        return write_run_dir(directory, fill)
 
     @classmethod
     def load(cls, directory: str | Path) -> Comparison:
-        """Read a comparison written by :meth:`save` (order of ``compare.csv``)."""
+        """Read a comparison written by :meth:`save` (order of ``compare.csv``).
+
+        Raises:
+            ConfigError: A file is missing or unreadable, or ``compare.csv`` is not the table
+                of the per-controller runs beside it (files of two comparisons).
+        """
         d = Path(directory)
         try:
-            with (d / COMPARE_FILE).open(newline="") as f:
-                names = list(dict.fromkeys(row["controller"] for row in csv.DictReader(f)))
-        except (OSError, KeyError) as exc:
+            text = (d / COMPARE_FILE).read_text()
+            rows = list(csv.DictReader(io.StringIO(text, newline="")))
+            names = list(dict.fromkeys(row["controller"] for row in rows))
+        except (OSError, KeyError, ValueError) as exc:
             raise ConfigError(f"cannot read a comparison from {str(d)!r}: {exc}") from None
-        return cls({name: SimulationResult.load(d / name) for name in names})
+        comparison = cls({name: SimulationResult.load(d / name) for name in names})
+        with_ids = all("run_digest" in r.summary for r in comparison.results.values())
+        if with_ids and comparison.to_csv() != text:  # older files carry no run digests
+            raise ConfigError(
+                f"{str(d)!r} holds files of two comparisons: {COMPARE_FILE} is not the table "
+                "of the per-controller runs beside it; re-run into it with --force"
+            )
+        return comparison
 
     def plot(
         self,
@@ -208,7 +223,8 @@ def compare(
         controllers: Controller instances, run in this order (each is reset by its run).
         scenario: Scenario name or resolved :class:`~tdefx_pin.scenarios.Scenario`.
         settings: Simulation settings shared by every run (default: the sidecar's).
-        progress: Called as ``progress(controller_name, step, total)`` during each run.
+        progress: Called with a :class:`~tdefx_pin.progress.Progress` during each run
+            (its ``task`` is the controller's name).
         **simulate_kwargs: Passed to :func:`tdefx_pin.simulate` (``scenario_params``,
             ``reference``, ``initial``, setting overrides such as ``duration=2.0``).
 
@@ -224,10 +240,12 @@ def compare(
     for controller in controllers:
         name = _directory_name(controller, taken)
         log.info("compare: running %s", name)
-        callback = None if progress is None else _bind(progress, name)
         results[name] = simulate(
-            robot, controller, scenario, settings, progress=callback, **simulate_kwargs
-        )
+            robot, controller, scenario, settings, progress=_named(progress, name),
+            **simulate_kwargs,
+        )  # fmt: skip
+        if _stopped(results[name], len(results), len(controllers)):
+            break
     return Comparison(results)
 
 
@@ -242,7 +260,8 @@ def compare_specs(
     Args:
         specs: From :func:`tdefx_pin.spec.resolve_spec`, one per controller, on one robot.
         robot: A loaded copy of the specs' robot (loaded once here if ``None``).
-        progress: Called as ``progress(controller_name, step, total)`` during each run.
+        progress: Called with a :class:`~tdefx_pin.progress.Progress` during each run
+            (its ``task`` is the controller's name).
 
     Raises:
         ConfigError: No specification given, or specifications of different robots.
@@ -263,14 +282,28 @@ def compare_specs(
         log.info("compare: running %s", name)
         result = simulate(robot, run.controller, run.scenario, run.settings,
                           reference=run.reference, initial=run.initial,
-                          progress=None if progress is None else _bind(progress, name))  # fmt: skip
+                          progress=_named(progress, name))  # fmt: skip
         result.summary["spec"] = spec.to_dict()
         results[name] = result
+        if _stopped(result, len(results), len(specs)):
+            break
     return Comparison(results)
 
 
-def _bind(progress: ProgressCallback, name: str) -> Callable[[int, int], None]:
-    return lambda done, total: progress(name, done, total)
+def _stopped(result: SimulationResult, done: int, total: int) -> bool:
+    """Whether Ctrl-C stopped this run: then the comparison stops too, keeping what ran."""
+    if result.status != "interrupted":
+        return False
+    if done < total:
+        log.warning("compare interrupted: %d of %d controllers not run", total - done, total)
+    return True
+
+
+def _named(progress: ProgressCallback | None, name: str) -> ProgressCallback | None:
+    """``progress`` with each report's task set to the comparison's directory name."""
+    if progress is None:
+        return None
+    return lambda report: progress(dataclasses.replace(report, task=name))
 
 
 def _fmt(v: Any) -> str:

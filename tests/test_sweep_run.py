@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 import sys
 
 import numpy as np
@@ -11,9 +13,9 @@ import pytest
 import tdefx_pin.simulator
 from tdefx_pin.exceptions import ConfigError
 from tdefx_pin.spec import resolve_spec
-from tdefx_pin.sweep import SweepSpec, parse_axis, read_rows, run_sweep
+from tdefx_pin.sweep import SweepSpec, parse_axis, plan_sweep, read_rows, run_sweep
 from tdefx_pin.sweep.cli import main
-from tdefx_pin.sweep.output import TIMING_COLUMNS
+from tdefx_pin.sweep.output import TIMING_COLUMNS, SummaryCsv
 from tdefx_pin.sweep.worker import RunTask, run_task
 
 from .conftest import TWO_LINK
@@ -220,26 +222,107 @@ def test_missing_dask_names_the_install_command(monkeypatch, tmp_path, capsys):
 
 def crash_on_r0001(task):
     """Runs in a pool worker: kills the process for one run (like a segfault would)."""
-    import os
 
     if task.run_id == "r0001":
         os._exit(1)
     return run_task(task)
 
 
-@pytest.mark.slow
-def test_a_dying_worker_process_becomes_failed_rows_and_the_pool_restarts():
-    from tdefx_pin.sweep.backends import ProcessBackend
+def tiny_tasks(n):
+    """``n`` planned runs of 0.01 s (ids r0000, r0001, ...)."""
+    scales = ",".join(str(1.0 + i) for i in range(n))
+    axes = [parse_axis(f"initial_error_scale={scales}")]
+    return plan_sweep(SweepSpec(str(TWO_LINK), axes, simulation={"duration": 0.01})).tasks
 
-    tasks = [
-        RunTask(f"r{i:04d}", resolve_spec(TWO_LINK, flags={"duration": 0.01}, seed=i).to_dict())
-        for i in range(4)
-    ]
+
+@pytest.mark.slow
+def test_a_run_that_kills_its_worker_each_time_is_crashed_and_the_rest_go_on(caplog):
+    from tdefx_pin.sweep.backends import ATTEMPTS, ProcessBackend
+
     with ProcessBackend(1, task_fn=crash_on_r0001) as be:
-        outcomes = {o.run_id: o for o in be.run(tasks)}
+        outcomes = {o.run_id: o for o in be.run(tiny_tasks(4))}
     assert sorted(outcomes) == ["r0000", "r0001", "r0002", "r0003"]
-    assert outcomes["r0001"].status == "failed" and "worker process died" in outcomes["r0001"].error
+    crashed = outcomes["r0001"]
+    assert crashed.status == "crashed" and crashed.summary is None
+    assert f"died each of the {ATTEMPTS} times" in crashed.error and "exit 1" in crashed.error
     assert all(outcomes[r].status == "ok" for r in ("r0000", "r0002", "r0003"))
+    assert "running it again" in caplog.text  # the first death was retried
+
+
+HEADER = ["run_id", "status", "seed", "error"]
+
+
+def test_a_row_cut_inside_a_cell_loses_no_later_row(tmp_path, caplog):
+    """A line break inside an error text was a quoted multi-line cell: cut there, the file
+    swallowed every row appended after it."""
+    path = tmp_path / "summary.csv"
+    table = SummaryCsv(path, HEADER, resume=False)
+    table.append({"run_id": "r0", "status": "ok", "seed": "1", "error": ""})
+    table.append({"run_id": "r1", "status": "ok", "seed": "2", "error": 'a, "b"\nsecond\r\nthird'})
+    table.close()
+    lines = path.read_text().split("\n")
+    assert len(lines) == 4 and lines[-1] == ""  # header, two rows: no line break in a cell
+    assert read_rows(tmp_path)[1]["error"] == 'a, "b"\\nsecond\\nthird'
+    path.write_text(path.read_text()[: -len('cond\\nthird"\n')])  # a crash cuts r1 in its cell
+    table = SummaryCsv(path, HEADER, resume=True)
+    assert table.done_ids == {"r0"}
+    assert "dropped its last line, cut by a crash" in caplog.text
+    table.append({"run_id": "r1", "status": "ok", "seed": "2", "error": ""})
+    table.append({"run_id": "r2", "status": "ok", "seed": "3", "error": ""})
+    table.close()
+    assert [r["run_id"] for r in read_rows(tmp_path)] == ["r0", "r1", "r2"]
+
+
+def test_the_reader_drops_torn_and_malformed_lines_with_a_warning(tmp_path, caplog):
+    (tmp_path / "summary.csv").write_text(
+        'run_id,status,seed,error\nr0,ok,1,\nr1,ok\nr2,ok,3,"never closed\nr3,ok,4,\nr4,o'
+    )
+    assert [r["run_id"] for r in read_rows(tmp_path)] == ["r0", "r3"]
+    assert "dropped line 3" in caplog.text and "dropped line 4" in caplog.text
+    assert "dropped its last line" in caplog.text
+
+
+def test_resume_reruns_failed_and_crashed_rows_and_says_so(tmp_path, monkeypatch, capsys):
+    """--resume counted a failed row as done and never ran it again."""
+    real = tdefx_pin.simulator.simulate
+    broken = {2.0}
+
+    def flaky(robot, controller, scenario, settings, **kw):
+        if settings.initial_error_scale in broken:
+            raise RuntimeError("licence server down\ntry later")
+        return real(robot, controller, scenario, settings, **kw)
+
+    monkeypatch.setattr(tdefx_pin.simulator, "simulate", flaky)
+    out = tmp_path / "o"
+    argv = [str(TWO_LINK), "--vary", "initial_error_scale=0.5,1,2", "--duration", "0.02",
+            "--backend", "serial", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    assert "3 runs: 1 failed, 2 ok" in capsys.readouterr().out
+    text = (out / "summary.csv").read_text()
+    assert "licence server down\\ntry later" in text
+    first = {r["run_id"]: r for r in read_rows(out)}
+    crashed = first["r0001"]["seed"]
+    (out / "summary.csv").write_text(text.replace("r0001,ok,", "r0001,crashed,"))
+    broken.clear()
+    assert main([*argv, "--resume"]) == 0
+    said = capsys.readouterr().out
+    assert "--resume: running the 1 failed and 1 crashed runs again" in said
+    assert "3 runs (1 already done): 2 ok" in said
+    rows = read_rows(out)
+    assert sorted((r["run_id"], r["status"]) for r in rows) == [
+        ("r0000", "ok"), ("r0001", "ok"), ("r0002", "ok")
+    ]  # fmt: skip
+    assert {r["run_id"]: r["seed"] for r in rows}["r0001"] == crashed
+    js = json.loads((out / "runs" / "r0002" / "summary.json").read_text())
+    assert js["status"] == "ok"  # the rerun replaced the failed run's files
+
+
+def test_sigterm_handler_is_restored_after_the_sweep(tmp_path):
+    before = signal.getsignal(signal.SIGTERM)
+    argv = [str(TWO_LINK), "--duration", "0.01", "--backend", "serial", "--out",
+            str(tmp_path / "o"), "--quiet"]  # fmt: skip
+    assert main(argv) == 0
+    assert signal.getsignal(signal.SIGTERM) is before
 
 
 def test_a_sweep_run_is_the_tdefx_sim_run_with_the_same_settings(tmp_path):

@@ -35,6 +35,7 @@ import pinocchio as pin
 from numba import njit
 from numpy.typing import NDArray
 
+from ..stop import stop_requested
 from . import _workspace as ws
 from ._rk4 import commit, stage2, stage3, torque_minus_uncertainty
 from ._score import accumulator, stage1_and_score
@@ -238,7 +239,7 @@ class FastLoop:
 
     def _fill_reference(self, k0: int) -> None:
         m = min(CHUNK, self.steps - k0)
-        t = np.arange(k0, k0 + m) * self.h
+        t = np.arange(k0, k0 + m, dtype=np.float64) * self.h
         x, dx, ddx = sample_block(self.reference, t)
         self._chunk[:m, ws.REF_Q] = self._q_neutral + x  # pin.integrate(neutral, x), vector space
         self._chunk[:m, ws.REF_DQ] = dx
@@ -305,6 +306,8 @@ class FastLoop:
                         row += 1
                 if flag:
                     break
+                if stop_requested():  # a stop whose KeyboardInterrupt was swallowed
+                    raise KeyboardInterrupt
                 if progress is not None:
                     progress(k + 1, steps)
             else:
