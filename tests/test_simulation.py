@@ -215,6 +215,9 @@ def test_peak_memory_of_the_loop_does_not_grow_with_the_run_apart_from_the_log(t
     import tracemalloc
 
     extra = {}
+    # one-time costs (kernels loaded, operator coefficients cached, the first pose samples) are
+    # paid by a warm-up run, so that only per-run memory is compared
+    tp.simulate(two_link, tp.make_controller("tdefxfsmc"), duration=0.1)
     for duration in (0.2, 1.0):
         tracemalloc.start()
         res = tp.simulate(two_link, tp.make_controller("tdefxfsmc"), duration=duration)
