@@ -236,3 +236,34 @@ def test_accumulated_settling_when_only_the_first_step_is_outside():
     assert accumulated(err=err)["settling_time"] == [float(T[1]), 0.0]
     err[-1] = [0.0, 0.5]  # joint 2 out at the last step: not settled
     assert accumulated(err=err)["settling_time"] == [float(T[1]), None]
+
+
+def test_condition_max_equals_the_every_step_maximum_when_only_the_diagonal_moves():
+    """The Weyl bound must weigh the diagonal of B too: a step that changes only diag(B) and
+    raises ρ(I − B) above the running maximum must be evaluated, not skipped."""
+    from tdefx_pin.metrics import ConditionMax
+
+    steps = [np.diag([0.2, 0.5]), np.diag([0.5, 0.5]), np.diag([0.5, 0.05])]
+    rho = [float(np.max(np.abs(1.0 - np.linalg.eigvalsh(b)))) for b in steps]
+    cond = ConditionMax(2)
+    cond.update(steps[0], exact=True)
+    cond.update(steps[1], exact=True)  # the anchor now has ρ = 0.5 < the maximum 0.8
+    cond.update(steps[2])
+    assert cond.maximum == pytest.approx(max(rho)) == pytest.approx(0.95)
+
+
+def test_condition_max_on_a_random_walk_of_mass_matrices():
+    from tdefx_pin.metrics import ConditionMax
+
+    rng = np.random.default_rng(3)
+    n = 3
+    a = rng.normal(size=(n, n))
+    b = a @ a.T / n + 0.2 * np.eye(n)
+    cond, brute = ConditionMax(n), 0.0
+    for k in range(400):
+        step = rng.normal(scale=0.02, size=(n, n))
+        b = b + (step + step.T) / 2
+        brute = max(brute, float(np.max(np.abs(1.0 - np.linalg.eigvalsh(b)))))
+        cond.update(b, exact=k == 0)
+    assert cond.maximum == pytest.approx(brute, abs=1e-12)
+    assert cond.evaluations < 400  # the bound does skip steps
