@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .exceptions import ConfigError, ParameterError, unknown_choice
 
@@ -251,7 +252,7 @@ def resolve_params(
     return values
 
 
-def per_joint(value: Value, n: int, name: str, owner: str) -> np.ndarray:
+def per_joint(value: Value, n: int, name: str, owner: str) -> NDArray[np.float64]:
     """Broadcast a scalar or per-joint value to a length-``n`` array (checks the length)."""
     arr = np.atleast_1d(np.asarray(value, dtype=float))
     if arr.size == 1:

@@ -234,6 +234,18 @@ def test_per_joint_broadcasts_or_checks_the_length():
         per_joint((1.0, 2.0, 3.0), 2, "a", "o")
 
 
+def test_controller_accessors_type_the_parameters():
+    """scalar() reads one number as a float; per_joint() broadcasts through per_joint."""
+    ctrl = tp.TDENFTSMC(alpha=(0.5, 0.7), lambda1=3)
+    assert ctrl.scalar("lambda1") == 3.0 and type(ctrl.scalar("lambda1")) is float
+    np.testing.assert_array_equal(ctrl.per_joint("alpha", 2), [0.5, 0.7])
+    np.testing.assert_array_equal(ctrl.per_joint("k1", 2), [1.0, 1.0])
+    with pytest.raises(TypeError, match="'alpha' is per joint"):
+        ctrl.scalar("alpha")
+    with pytest.raises(ParameterError, match="'alpha' has 2 values but the robot has 3 joints"):
+        ctrl.per_joint("alpha", 3)
+
+
 _RANGE_IN_DOC = re.compile(r"(-?\d+(?:\.\d+)?) < \S+ < (-?\d+(?:\.\d+)?)")
 _BOUND_IN_DOC = re.compile(r"^[^,]*? (>=|>) (-?\d+(?:\.\d+)?)(?:,|$)")
 

@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..measurement import Measurement, ReferenceSample
-from ..parameters import Constraint, ParamSpec, Value, resolve_params
+from ..parameters import Constraint, ParamSpec, Value, per_joint, resolve_params
 
 if TYPE_CHECKING:
     import pinocchio as pin
@@ -88,6 +88,28 @@ class Controller(ABC):
         self.param_sources: dict[str, str] = {
             s.name: "given" if s.name in params else "default" for s in self.PARAMS
         }
+
+    def scalar(self, name: str) -> float:
+        """The value of the one-number parameter ``name`` (typed ``float`` for the laws).
+
+        Raises:
+            TypeError: If the value is per joint (use :meth:`per_joint` for those).
+        """
+        value = self.params[name]
+        if isinstance(value, tuple):
+            raise TypeError(
+                f"{self.name or type(self).__name__} parameter {name!r} is per joint "
+                f"({list(value)}); read it with per_joint(name, n_dof)"
+            )
+        return float(value)
+
+    def per_joint(self, name: str, n: int) -> NDArray[np.float64]:
+        """The parameter ``name`` broadcast to ``n`` joints (a new array; checks the length).
+
+        Raises:
+            ParameterError: If it has a number of values other than 1 or ``n``.
+        """
+        return per_joint(self.params[name], n, name, self.name)
 
     def bind_nominal_model(self, model: pin.Model) -> None:
         """Receive the nominal model of a model-based law (``needs_model = True``).
