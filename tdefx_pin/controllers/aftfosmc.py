@@ -27,17 +27,15 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-from ..fractional import FractionalOperator
+from ..fractional import FractionalOperator, Method
 from ..measurement import Measurement, ReferenceSample
-from ..parameters import ParamSpec, per_joint
+from ..parameters import ParamSpec
 from ._adaptive import ADAPTIVE_PARAMS, adapt
 from ._math import sat, sig
 from .base import ControlOutput
 from .model_based import MODEL_ERROR, ModelBasedController
 
 __all__ = ["AFtFoSMC"]
-
-_GAINS = ("k1", "k2", "k3", "k4", "eta", "sigma", "phi", "rho0")
 
 
 class AFtFoSMC(ModelBasedController):
@@ -63,7 +61,7 @@ class AFtFoSMC(ModelBasedController):
         MODEL_ERROR,
     )  # fmt: skip
 
-    def __init__(self, fractional_method: str = "soe", **params: Any) -> None:
+    def __init__(self, fractional_method: Method = "soe", **params: Any) -> None:
         """Create the controller.
 
         Args:
@@ -76,19 +74,26 @@ class AFtFoSMC(ModelBasedController):
     def reset(self, n_dof: int, dt: float, horizon: int) -> None:
         """Check the nominal model, create the two GL operators, start ρ̂ at ``rho0``."""
         self._check_bound(n_dof)
-        for key in _GAINS:
-            setattr(self, f"_{key}", per_joint(self.params[key], n_dof, key, self.name))
-        nu = float(self.params["fo_order"])
-        kw = {"method": self.fractional_method, "horizon": max(horizon, 1)}
-        self._integral = FractionalOperator(nu - 1.0, dt, n_dof, **kw)  # D^(ν−1)
-        self._derivative = FractionalOperator(nu, dt, n_dof, **kw)  # D^ν
+        self._k1 = self.per_joint("k1", n_dof)
+        self._k2 = self.per_joint("k2", n_dof)
+        self._k3 = self.per_joint("k3", n_dof)
+        self._k4 = self.per_joint("k4", n_dof)
+        self._eta = self.per_joint("eta", n_dof)
+        self._sigma = self.per_joint("sigma", n_dof)
+        self._phi = self.per_joint("phi", n_dof)
+        self._rho0 = self.per_joint("rho0", n_dof)
+        nu = self.scalar("fo_order")
+        method, steps = self.fractional_method, max(horizon, 1)
+        # D^(ν−1) and D^ν
+        self._integral = FractionalOperator(nu - 1.0, dt, n_dof, method=method, horizon=steps)
+        self._derivative = FractionalOperator(nu, dt, n_dof, method=method, horizon=steps)
         self._dt = dt
         self.rho_hat = self._rho0.copy()
 
     def compute(self, meas: Measurement, ref: ReferenceSample) -> ControlOutput:
         """One step of the law; ρ̂ is advanced by one period after use."""
         eps, deps = meas.error, meas.derror
-        x = sig(eps, float(self.params["power"]))
+        x = sig(eps, self.scalar("power"))
         s = deps + self._k1 * eps + self._k2 * self._integral.step(x)
         accel = (
             ref.ddq

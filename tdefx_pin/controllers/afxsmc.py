@@ -29,15 +29,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..measurement import Measurement, ReferenceSample
-from ..parameters import ParamSpec, per_joint
+from ..parameters import ParamSpec
 from ._adaptive import ADAPTIVE_PARAMS, adapt
 from ._math import sat, sig
 from .base import ControlOutput
 from .model_based import MODEL_ERROR, ModelBasedController
 
 __all__ = ["AFxSMC"]
-
-_GAINS = ("k1", "k2", "k3", "k4", "eta", "sigma", "phi", "rho0")
 
 
 class AFxSMC(ModelBasedController):
@@ -70,14 +68,20 @@ class AFxSMC(ModelBasedController):
     def reset(self, n_dof: int, dt: float, horizon: int) -> None:
         """Check the nominal model, broadcast the gains, start ρ̂ at ``rho0``."""
         self._check_bound(n_dof)
-        for key in _GAINS:
-            setattr(self, f"_{key}", per_joint(self.params[key], n_dof, key, self.name))
+        self._k1 = self.per_joint("k1", n_dof)
+        self._k2 = self.per_joint("k2", n_dof)
+        self._k3 = self.per_joint("k3", n_dof)
+        self._k4 = self.per_joint("k4", n_dof)
+        self._eta = self.per_joint("eta", n_dof)
+        self._sigma = self.per_joint("sigma", n_dof)
+        self._phi = self.per_joint("phi", n_dof)
+        self._rho0 = self.per_joint("rho0", n_dof)
         self._dt = dt
         self.rho_hat = self._rho0.copy()
 
     def _beta(self, eps: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """β(ε) and β′(ε), the C¹ patch of sig^a2 inside |ε| < ε_s."""
-        a2, es = float(self.params["a2"]), float(self.params["eps_s"])
+        a2, es = self.scalar("a2"), self.scalar("eps_s")
         l1, l2 = (2.0 - a2) * es ** (a2 - 1.0), (a2 - 1.0) * es ** (a2 - 2.0)
         abs_e = np.abs(eps)
         outside = abs_e >= es
@@ -88,8 +92,7 @@ class AFxSMC(ModelBasedController):
 
     def compute(self, meas: Measurement, ref: ReferenceSample) -> ControlOutput:
         """One step of the law; ρ̂ is advanced by one period after use."""
-        p = self.params
-        a1 = float(p["a1"])
+        a1 = self.scalar("a1")
         eps, deps = meas.error, meas.derror
         beta, dbeta = self._beta(eps)
         s = deps + self._k1 * sig(eps, a1) + self._k2 * beta
@@ -97,8 +100,8 @@ class AFxSMC(ModelBasedController):
             ref.ddq
             - self._k1 * a1 * np.abs(eps) ** (a1 - 1.0) * deps
             - self._k2 * dbeta * deps
-            - self._k3 * sig(s, float(p["b1"]))
-            - self._k4 * sig(s, float(p["b2"]))
+            - self._k3 * sig(s, self.scalar("b1"))
+            - self._k4 * sig(s, self.scalar("b2"))
             - self.rho_hat * sat(s / self._phi)
         )
         u = self._equivalent_torque(meas.q, meas.dq, accel)

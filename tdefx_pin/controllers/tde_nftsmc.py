@@ -20,7 +20,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..measurement import Measurement, ReferenceSample
-from ..parameters import Constraint, ParamSpec, per_joint
+from ..parameters import Constraint, ParamSpec
 from ._math import sat, sig
 from .base import Controller, ControlOutput
 
@@ -60,15 +60,18 @@ class TDENFTSMC(Controller):
 
     def reset(self, n_dof: int, dt: float, horizon: int) -> None:
         """Broadcast the gains and zero the super-twisting integrator ζ."""
-        p = self.params
-        for key in ("alpha", "k1", "k2", "k3", "k4", "phi"):
-            setattr(self, f"_{key}", per_joint(p[key], n_dof, key, self.name))
+        self._alpha = self.per_joint("alpha", n_dof)
+        self._k1 = self.per_joint("k1", n_dof)
+        self._k2 = self.per_joint("k2", n_dof)
+        self._k3 = self.per_joint("k3", n_dof)
+        self._k4 = self.per_joint("k4", n_dof)
+        self._phi = self.per_joint("phi", n_dof)
         self._dt = dt
         self._zeta = np.zeros(n_dof)
 
     def compute(self, meas: Measurement, ref: ReferenceSample) -> ControlOutput:
         """One step of the law; ζ is advanced by one period after use."""
-        l1, l2 = float(self.params["lambda1"]), float(self.params["lambda2"])
+        l1, l2 = self.scalar("lambda1"), self.scalar("lambda2")
         eps, deps = meas.error, meas.derror
         s = eps + self._k1 * sig(eps, l1) + self._k2 * sig(deps, l2)
         psi_hat = meas.ddq - meas.u_prev / self._alpha
