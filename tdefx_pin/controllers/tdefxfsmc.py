@@ -28,9 +28,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _fast
-from ..fractional import FractionalOperator
+from ..fractional import FractionalOperator, Method
 from ..measurement import Measurement, ReferenceSample
-from ..parameters import ParamSpec, per_joint
+from ..parameters import ParamSpec
 from ._math import SIG_CEILING, sig
 from .base import Controller, ControlOutput
 
@@ -76,7 +76,7 @@ class TDEFxFSMC(Controller):
                   doc="floor on |ε| in the singular factor |ε|^(ς1−1)"),
     )  # fmt: skip
 
-    def __init__(self, fractional_method: str = "soe", **params: Any) -> None:
+    def __init__(self, fractional_method: Method = "soe", **params: Any) -> None:
         """Create the controller.
 
         Args:
@@ -90,45 +90,49 @@ class TDEFxFSMC(Controller):
 
     def reset(self, n_dof: int, dt: float, horizon: int) -> None:
         """Create the fractional operators for ``n_dof`` joints and period ``dt`` [s]."""
-        p = self.params
         self.n = n_dof
-        self.alpha = per_joint(p["alpha"], n_dof, "alpha", self.name)
-        g = float(p["gamma"])
-        kw = {"method": self.fractional_method, "horizon": max(horizon, 1)}
-        self._d_gamma = FractionalOperator(g, dt, n_dof, **kw)  # D^γ e
-        self._d_gamma_m1 = FractionalOperator(g - 1.0, dt, 2 * n_dof, **kw)  # D^{γ−1}[sig^λ(e)]
-        self._d_m_gamma = FractionalOperator(-g, dt, 2 * n_dof, **kw)  # D^{−γ}[sig^μ(S)]
+        self.alpha = self.per_joint("alpha", n_dof)
+        g = self.scalar("gamma")
+        method, steps = self.fractional_method, max(horizon, 1)
+        # D^γ e, D^{γ−1}[sig^λ(e)] and D^{−γ}[sig^μ(S)]
+        self._d_gamma = FractionalOperator(g, dt, n_dof, method=method, horizon=steps)
+        self._d_gamma_m1 = FractionalOperator(g - 1.0, dt, 2 * n_dof, method=method, horizon=steps)
+        self._d_m_gamma = FractionalOperator(-g, dt, 2 * n_dof, method=method, horizon=steps)
         self._guard_steps = 0
 
     def compute(self, meas: Measurement, ref: ReferenceSample) -> ControlOutput:
         """One step of (2.9)–(2.11)."""
-        p, n, alpha = self.params, self.n, self.alpha
+        n, alpha = self.n, self.alpha
+        kappa1, kappa2 = self.scalar("kappa1"), self.scalar("kappa2")
+        varsigma1, varsigma2 = self.scalar("varsigma1"), self.scalar("varsigma2")
+        lambda1, lambda2 = self.scalar("lambda1"), self.scalar("lambda2")
+        mu1, mu2 = self.scalar("mu1"), self.scalar("mu2")
+        k1, k2 = self.scalar("k1"), self.scalar("k2")
+        kbar1, kbar2 = self.scalar("kbar1"), self.scalar("kbar2")
+        error_floor = self.scalar("error_floor")
         eps, deps = meas.error, meas.derror
         abs_eps = np.abs(eps)
 
-        e = deps + p["kappa1"] * sig(eps, p["varsigma1"]) + p["kappa2"] * sig(eps, p["varsigma2"])
-        sig_e1, sig_e2 = sig(e, p["lambda1"]), sig(e, p["lambda2"])
+        e = deps + kappa1 * sig(eps, varsigma1) + kappa2 * sig(eps, varsigma2)
+        sig_e1, sig_e2 = sig(e, lambda1), sig(e, lambda2)
         integral_e = self._d_gamma_m1.step(np.concatenate((sig_e1, sig_e2)))
-        s = self._d_gamma.step(e) + p["k1"] * integral_e[:n] + p["k2"] * integral_e[n:]  # (2.5)
+        s = self._d_gamma.step(e) + k1 * integral_e[:n] + k2 * integral_e[n:]  # (2.5)
 
         psi_hat = meas.ddq - meas.u_prev / alpha  # (2.14)
 
-        floored = abs_eps < p["error_floor"]
+        floored = abs_eps < error_floor
         if floored.any():
             self._guard_steps += 1
-        abs_eps_g = np.maximum(abs_eps, p["error_floor"])
+        abs_eps_g = np.maximum(abs_eps, error_floor)
         u_n = -alpha * (
             -ref.ddq
-            + p["kappa1"] * p["varsigma1"] * abs_eps_g ** (p["varsigma1"] - 1.0) * deps
-            + p["kappa2"]
-            * p["varsigma2"]
-            * np.minimum(abs_eps ** (p["varsigma2"] - 1.0), SIG_CEILING)
-            * deps
-            + p["k1"] * sig_e1
-            + p["k2"] * sig_e2
+            + kappa1 * varsigma1 * abs_eps_g ** (varsigma1 - 1.0) * deps
+            + kappa2 * varsigma2 * np.minimum(abs_eps ** (varsigma2 - 1.0), SIG_CEILING) * deps
+            + k1 * sig_e1
+            + k2 * sig_e2
         )  # (2.10)
-        reach = self._d_m_gamma.step(np.concatenate((sig(s, p["mu1"]), sig(s, p["mu2"]))))
-        u_e = -alpha * (psi_hat + p["kbar1"] * reach[:n] + p["kbar2"] * reach[n:])  # (2.11)
+        reach = self._d_m_gamma.step(np.concatenate((sig(s, mu1), sig(s, mu2))))
+        u_e = -alpha * (psi_hat + kbar1 * reach[:n] + kbar2 * reach[n:])  # (2.11)
         return ControlOutput(u=u_n + u_e, psi_hat=psi_hat, s=s)  # (2.9)
 
     def compiled_law(self) -> NDArray[np.float64] | None:
