@@ -36,7 +36,7 @@ class ModelBasedController(Controller):
 
     def bind_nominal_model(self, model: pin.Model) -> None:
         """Keep ``model`` with its inertial parameters scaled by ``1 + model_error``."""
-        factor = 1.0 + float(self.params.get("model_error", 0.0))  # type: ignore[arg-type]
+        factor = 1.0 + (self.scalar("model_error") if "model_error" in self.params else 0.0)
         self.nominal_model = scaled_inertia(model, factor) if factor != 1.0 else model
         self.nominal = NominalDynamics(self.nominal_model)
 
