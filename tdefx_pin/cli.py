@@ -20,7 +20,7 @@ import sys
 import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from . import __version__
 from .arm_defaults import MOTIONS
@@ -47,7 +47,7 @@ EXIT_OK, EXIT_USAGE, EXIT_STOPPED = 0, 2, 3
 class _Parser(argparse.ArgumentParser):
     """Argument errors as one line and exit 2, like every other user error."""
 
-    def error(self, message: str) -> None:  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
         self.exit(EXIT_USAGE, f"tdefx-sim: error: {message} (see tdefx-sim --help)\n")
 
 

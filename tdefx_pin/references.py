@@ -101,6 +101,8 @@ class SinusoidReference:
         self, t: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """:meth:`sample` at many times ``t`` (shape ``(k,)``): arrays ``(k, n)``, same values."""
+        # sample() is written with NumPy operations only, so a (k, 1) column of times broadcasts
+        # against the (n,) coefficients; its signature says float for the one-sample use
         return self.sample(np.asarray(t, dtype=float)[:, None])  # type: ignore[arg-type]
 
     def to_config(self) -> dict[str, Any]:

@@ -275,16 +275,24 @@ def make_scenario(name: str, n: int, overrides: dict[str, Any] | None = None) ->
             if "saturation" in components
             else None
         ),
-        accel_filter_hz=float(values["accel_filter_hz"]),  # type: ignore[arg-type]
+        accel_filter_hz=_scalar(values, "accel_filter_hz"),
     )
 
 
+def _scalar(values: dict[str, Value], key: str) -> float:
+    """A parameter declared scalar (not ``per_joint``): validation never gives it a tuple."""
+    value = values[key]
+    if isinstance(value, tuple):
+        raise TypeError(f"scenario parameter {key!r} is scalar, got {value!r}")
+    return float(value)
+
+
 def _payload(values: dict[str, Value]) -> Payload:
-    return Payload(mass=float(values["payload_mass"]), time=float(values["payload_time"]))  # type: ignore[arg-type]
+    return Payload(mass=_scalar(values, "payload_mass"), time=_scalar(values, "payload_time"))
 
 
 def _fault(values: dict[str, Value], n: int) -> Fault:
-    joint = float(values["fault_joint"])  # type: ignore[arg-type]
+    joint = _scalar(values, "fault_joint")
     if joint != int(joint) or not 1 <= joint <= n:
         raise ParameterError(
             f"scenario parameter 'fault_joint' = {joint:g} is not a joint of this robot: "
@@ -292,8 +300,8 @@ def _fault(values: dict[str, Value], n: int) -> Fault:
         )
     return Fault(
         joint=int(joint) - 1,
-        loss=float(values["fault_loss"]),  # type: ignore[arg-type]
-        time=float(values["fault_time"]),  # type: ignore[arg-type]
+        loss=_scalar(values, "fault_loss"),
+        time=_scalar(values, "fault_time"),
     )
 
 

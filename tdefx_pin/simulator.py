@@ -202,6 +202,7 @@ def _prepare(
     plant = Plant(model, scenario, settings.substeps)
     actuators = Actuators(scenario, model, robot.joint_names)
     sensor = Sensor(
+        # acceleration is one of ACCELERATION_SOURCES: SimulationSettings checked it
         model, settings.dt, settings.acceleration,  # type: ignore[arg-type]
         noise=scenario.noise, seed=settings.seed, accel_filter_hz=scenario.accel_filter_hz,
     )  # fmt: skip
@@ -398,6 +399,7 @@ def _numpy_step(run: _Run, out: _Outcome, state: dict[str, Any], k: int) -> None
         b = plant.tde_operator(q, run.alpha * run.actuators.effectiveness(t), t)
         cond = state["condition"].update(b, exact=logged or k == 0)
     psi_hat = None if ctrl.psi_hat is None else np.asarray(ctrl.psi_hat, dtype=float)
+    # out.acc is a list while the numpy loop runs (see _Outcome.acc); score_step indexes it only
     score_step(out.acc, k, t, err, u, a - act.reported / run.alpha, psi_hat, cond)  # type: ignore[arg-type]
     if logged:
         psi, residual = plant.lumped_truth(q, v, a, u, t, run.alpha, act.reported)

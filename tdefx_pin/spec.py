@@ -482,12 +482,12 @@ def _controller_values(
                                       known=classes)  # fmt: skip
     key = cls.alpha_key
     proposed = key is not None and key not in given
-    if proposed:
-        given[key] = _proposed_alpha(robot, ref, settings.duration, cache)  # type: ignore[index]
+    if key is not None and proposed:
+        given[key] = _proposed_alpha(robot, ref, settings.duration, cache)
     ctrl = cls(**given)
     sources = dict(ctrl.param_sources)
-    if proposed:
-        sources[key] = "proposed"  # type: ignore[index]
+    if key is not None and proposed:
+        sources[key] = "proposed"
     return dict(ctrl.params), sources
 
 

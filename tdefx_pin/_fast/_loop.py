@@ -200,6 +200,7 @@ class FastLoop:
         self.plant, self.controller, self.reference = plant, controller, reference
         self.h, self.steps, self.every = settings.dt, settings.steps, settings.log_every
         self.n = n
+        # only TDEFxFSMC has the compiled law (unsupported() sends every other law to numpy)
         self.state = controller.compiled_law()  # type: ignore[attr-defined]
         w = np.zeros(ws.size(n, CHUNK))
         w[ws.N], w[ws.H] = n, settings.dt
@@ -318,6 +319,7 @@ class FastLoop:
         if flag:
             stop = self._stop(flag, k)
         self.plant.reset(q, v)
+        # TDEFxFSMC only, as compiled_law() above
         self.controller.absorb_compiled_state(state)  # type: ignore[attr-defined]
         return FastOutcome(
             logs=self.logs,
@@ -364,4 +366,5 @@ def sample_block(
     if type(reference) in (ExponentialReference, SinusoidReference):
         return reference.sample_block(t)
     samples = [reference.sample(float(tk)) for tk in t]
-    return tuple(np.array([s[c] for s in samples]) for c in range(3))  # type: ignore[return-value]
+    x, dx, ddx = (np.array([s[c] for s in samples], dtype=float) for c in range(3))
+    return x, dx, ddx
