@@ -22,7 +22,7 @@ import traceback
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from . import __version__
 from .arm_defaults import MOTIONS
@@ -38,6 +38,7 @@ from .robot import Robot, robot_statuses
 from .run_dir import OutLock, ResultWriteError, prepare_out
 from .scenarios import SCENARIOS, parse_scenario_names
 from .spec import RunSpec, load_run_robot, load_spec_robot, parse_lock, resolve_spec, run_spec
+from .stop import clear_stop, request_stop
 from .toml_files import read_bounded, read_toml
 
 __all__ = ["get_argument_parser", "main"]
@@ -48,7 +49,7 @@ EXIT_OK, EXIT_USAGE, EXIT_STOPPED = 0, 2, 3
 class _Parser(argparse.ArgumentParser):
     """Argument errors as one line and exit 2, like every other user error."""
 
-    def error(self, message: str) -> None:  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
         self.exit(EXIT_USAGE, f"tdefx-sim: error: {message} (see tdefx-sim --help)\n")
 
 
@@ -384,7 +385,12 @@ def _release_out() -> None:
 
 
 def _raise_interrupt(signum: int, frame: Any) -> None:
-    """SIGTERM behaves like Ctrl-C: the run stops and its partial results are kept."""
+    """SIGINT and SIGTERM stop the run; its partial results are kept.
+
+    The flag is the part that cannot be lost: Python drops the ``KeyboardInterrupt`` if it lands
+    in a destructor, and the control loops check the flag between chunks of steps.
+    """
+    request_stop()
     raise KeyboardInterrupt
 
 
@@ -445,7 +451,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.quiet and not args.debug:  # also when main() runs where logging is set up already
         package_logger.setLevel(logging.ERROR)
         signal_logger.setLevel(logging.WARNING)
+    clear_stop()
     previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    previous_int = signal.signal(signal.SIGINT, _raise_interrupt)
     try:
         with warnings.catch_warnings():
             if args.quiet and not args.debug:  # --quiet: print only errors
@@ -466,6 +474,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         _release_out()
         signal.signal(signal.SIGTERM, previous)
+        signal.signal(signal.SIGINT, previous_int)
         package_logger.setLevel(previous_levels[0])
         signal_logger.setLevel(previous_levels[1])
 

@@ -55,6 +55,7 @@ from .result import SimulationResult
 from .robot import Robot
 from .scenarios import Scenario, make_scenario
 from .settings import SimulationSettings
+from .stop import stop_requested
 
 __all__ = ["MAX_LOG_BYTES", "simulate"]
 
@@ -201,6 +202,7 @@ def _prepare(
     plant = Plant(model, scenario, settings.substeps)
     actuators = Actuators(scenario, model, robot.joint_names)
     sensor = Sensor(
+        # acceleration is one of ACCELERATION_SOURCES: SimulationSettings checked it
         model, settings.dt, settings.acceleration,  # type: ignore[arg-type]
         noise=scenario.noise, seed=settings.seed, accel_filter_hz=scenario.accel_filter_hz,
     )  # fmt: skip
@@ -354,8 +356,11 @@ def _numpy_loop(run: _Run, progress: Callable[[int, int], None] | None) -> _Outc
             _numpy_step(run, out, state, k)
             if out.divergence is not None or out.failure is not None:
                 break
-            if progress is not None and out.done % report_every == 0:
-                progress(out.done, steps)
+            if out.done % report_every == 0:
+                if stop_requested():  # a stop whose KeyboardInterrupt was swallowed
+                    raise KeyboardInterrupt
+                if progress is not None:
+                    progress(out.done, steps)
     except KeyboardInterrupt:
         out.status = "interrupted"
     out.wall = time.perf_counter() - start
@@ -394,6 +399,7 @@ def _numpy_step(run: _Run, out: _Outcome, state: dict[str, Any], k: int) -> None
         b = plant.tde_operator(q, run.alpha * run.actuators.effectiveness(t), t)
         cond = state["condition"].update(b, exact=logged or k == 0)
     psi_hat = None if ctrl.psi_hat is None else np.asarray(ctrl.psi_hat, dtype=float)
+    # out.acc is a list while the numpy loop runs (see _Outcome.acc); score_step indexes it only
     score_step(out.acc, k, t, err, u, a - act.reported / run.alpha, psi_hat, cond)  # type: ignore[arg-type]
     if logged:
         psi, residual = plant.lumped_truth(q, v, a, u, t, run.alpha, act.reported)

@@ -35,6 +35,7 @@ import pinocchio as pin
 from numba import njit
 from numpy.typing import NDArray
 
+from ..stop import stop_requested
 from . import _workspace as ws
 from ._rk4 import commit, stage2, stage3, torque_minus_uncertainty
 from ._score import accumulator, stage1_and_score
@@ -199,6 +200,7 @@ class FastLoop:
         self.plant, self.controller, self.reference = plant, controller, reference
         self.h, self.steps, self.every = settings.dt, settings.steps, settings.log_every
         self.n = n
+        # only TDEFxFSMC has the compiled law (unsupported() sends every other law to numpy)
         self.state = controller.compiled_law()  # type: ignore[attr-defined]
         w = np.zeros(ws.size(n, CHUNK))
         w[ws.N], w[ws.H] = n, settings.dt
@@ -305,6 +307,8 @@ class FastLoop:
                         row += 1
                 if flag:
                     break
+                if stop_requested():  # a stop whose KeyboardInterrupt was swallowed
+                    raise KeyboardInterrupt
                 if progress is not None:
                     progress(k + 1, steps)
             else:
@@ -315,6 +319,7 @@ class FastLoop:
         if flag:
             stop = self._stop(flag, k)
         self.plant.reset(q, v)
+        # TDEFxFSMC only, as compiled_law() above
         self.controller.absorb_compiled_state(state)  # type: ignore[attr-defined]
         return FastOutcome(
             logs=self.logs,
@@ -361,4 +366,5 @@ def sample_block(
     if type(reference) in (ExponentialReference, SinusoidReference):
         return reference.sample_block(t)
     samples = [reference.sample(float(tk)) for tk in t]
-    return tuple(np.array([s[c] for s in samples]) for c in range(3))  # type: ignore[return-value]
+    x, dx, ddx = (np.array([s[c] for s in samples], dtype=float) for c in range(3))
+    return x, dx, ddx

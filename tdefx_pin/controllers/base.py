@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..measurement import Measurement, ReferenceSample
-from ..parameters import ParamSpec, Value, resolve_params
+from ..parameters import Constraint, ParamSpec, Value, per_joint, resolve_params
 
 if TYPE_CHECKING:
     import pinocchio as pin
@@ -59,6 +59,8 @@ class Controller(ABC):
     Class attributes:
         name: CLI name (``--controller NAME``).
         PARAMS: Declared parameters with defaults and valid ranges.
+        CONSTRAINTS: Declared rules between two parameters (e.g. ``lambda1 > lambda2``),
+            checked with the ranges whenever the controller is created.
         alpha_key: Name of the parameter that is the TDE gain ᾱ, if the law has one (used by
             the simulator to compute the ground truth of Ψ in the controller's own convention).
         needs_model: Whether the law is model-based: then :meth:`bind_nominal_model` is called
@@ -67,19 +69,47 @@ class Controller(ABC):
 
     name: ClassVar[str] = ""
     PARAMS: ClassVar[tuple[ParamSpec, ...]] = ()
+    CONSTRAINTS: ClassVar[tuple[Constraint, ...]] = ()
     alpha_key: ClassVar[str | None] = None
     needs_model: ClassVar[bool] = False
 
     def __init__(self, **params: Any) -> None:
-        """Create the controller; unknown or out-of-range parameters raise ``ConfigError``."""
+        """Create the controller; unknown, out-of-range or inconsistent parameters raise.
+
+        Raises:
+            ConfigError: For an unknown parameter (``ParameterError``, a subclass, for a value
+                outside its range or values that break one of :attr:`CONSTRAINTS`).
+        """
         self.params: dict[str, Value] = resolve_params(
-            self.PARAMS, params, self.name or type(self).__name__
+            self.PARAMS, params, self.name or type(self).__name__, self.CONSTRAINTS
         )
         #: Where each parameter value came from: "default" or "given" (set by a caller that
         #: derives values, e.g. "proposed" for a model-based ᾱ proposal).
         self.param_sources: dict[str, str] = {
             s.name: "given" if s.name in params else "default" for s in self.PARAMS
         }
+
+    def scalar(self, name: str) -> float:
+        """The value of the one-number parameter ``name`` (typed ``float`` for the laws).
+
+        Raises:
+            TypeError: If the value is per joint (use :meth:`per_joint` for those).
+        """
+        value = self.params[name]
+        if isinstance(value, tuple):
+            raise TypeError(
+                f"{self.name or type(self).__name__} parameter {name!r} is per joint "
+                f"({list(value)}); read it with per_joint(name, n_dof)"
+            )
+        return float(value)
+
+    def per_joint(self, name: str, n: int) -> NDArray[np.float64]:
+        """The parameter ``name`` broadcast to ``n`` joints (a new array; checks the length).
+
+        Raises:
+            ParameterError: If it has a number of values other than 1 or ``n``.
+        """
+        return per_joint(self.params[name], n, name, self.name)
 
     def bind_nominal_model(self, model: pin.Model) -> None:
         """Receive the nominal model of a model-based law (``needs_model = True``).
