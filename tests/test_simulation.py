@@ -211,24 +211,40 @@ def test_a_log_too_large_for_memory_is_refused_with_the_log_every_that_fits(two_
     assert -(-steps // 123) * width * 8 <= MAX_LOG_BYTES < -(-steps // 122) * width * 8
 
 
-def test_peak_memory_of_the_loop_does_not_grow_with_the_run_apart_from_the_log(two_link):
-    import tracemalloc
+_MEMORY_PROBE = """
+import json, sys, tracemalloc
+import tdefx_pin as tp
+robot = tp.load_robot(sys.argv[1])
+# one-time costs (kernels loaded, operator coefficients cached) are paid by a warm-up run
+tp.simulate(robot, tp.make_controller("tdefxfsmc"), duration=0.1)
+extra = {}
+for duration in (0.2, 1.0):
+    tracemalloc.start()
+    res = tp.simulate(robot, tp.make_controller("tdefxfsmc"), duration=duration)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    log_bytes = sum(v.nbytes for k, v in res.arrays.items()
+                    if k not in ("u_cmd", "u_reported", "q_meas", "dq_meas"))
+    extra[duration] = peak - log_bytes
+print(json.dumps(extra))
+"""
 
-    extra = {}
-    # one-time costs (kernels loaded, operator coefficients cached, the first pose samples) are
-    # paid by a warm-up run, so that only per-run memory is compared
-    tp.simulate(two_link, tp.make_controller("tdefxfsmc"), duration=0.1)
-    for duration in (0.2, 1.0):
-        tracemalloc.start()
-        res = tp.simulate(two_link, tp.make_controller("tdefxfsmc"), duration=duration)
-        peak = tracemalloc.get_traced_memory()[1]
-        tracemalloc.stop()
-        log_bytes = sum(v.nbytes for k, v in res.arrays.items() if k not in
-                        ("u_cmd", "u_reported", "q_meas", "dq_meas"))  # fmt: skip
-        extra[duration] = peak - log_bytes
+
+def test_peak_memory_of_the_loop_does_not_grow_with_the_run_apart_from_the_log():
+    # in a fresh interpreter: what other tests left in this one (caches, handlers, captured
+    # output) is not the loop's memory
+    import json
+    import subprocess
+    import sys
+
+    from .conftest import TWO_LINK
+
+    proc = subprocess.run([sys.executable, "-c", _MEMORY_PROBE, str(TWO_LINK)],
+                          capture_output=True, text=True, timeout=600, check=True)  # fmt: skip
+    extra = json.loads(proc.stdout.strip().splitlines()[-1])
     # 5x the steps: anything the loop kept per step (a list of outputs, a per-step history)
     # or a copy of the log would show as 1e5 more bytes or far more
-    assert abs(extra[1.0] - extra[0.2]) < 100_000, extra
+    assert abs(extra["1.0"] - extra["0.2"]) < 100_000, extra
 
 
 # --- plugin controllers that fail ---------------------------------------------------------
