@@ -51,12 +51,7 @@ def ascii_float(text: str, what: str = "value") -> float:
     Raises:
         ConfigError: Not a number written in ASCII.
     """
-    if not text.isascii():
-        raise ConfigError(f"{what}: {text!r} is not a number; write numbers with ASCII digits 0-9")
-    try:
-        return float(text)
-    except ValueError:
-        raise ConfigError(f"{what}: {text!r} is not a number") from None
+    return float(_ascii_number(text, what, float, "a number"))
 
 
 def ascii_int(text: str, what: str = "value") -> int:
@@ -65,12 +60,16 @@ def ascii_int(text: str, what: str = "value") -> int:
     Raises:
         ConfigError: Not an integer written in ASCII.
     """
+    return int(_ascii_number(text, what, int, "an integer"))
+
+
+def _ascii_number(text: str, what: str, kind: type[float] | type[int], noun: str) -> float:
     if not text.isascii():
-        raise ConfigError(f"{what}: {text!r} is not an integer; write it with ASCII digits 0-9")
+        raise ConfigError(f"{what}: {text!r} is not {noun}; write numbers with ASCII digits 0-9")
     try:
-        return int(text)
+        return kind(text)
     except ValueError:
-        raise ConfigError(f"{what}: {text!r} is not an integer") from None
+        raise ConfigError(f"{what}: {text!r} is not {noun}") from None
 
 
 def parse_assignment(item: str, flag: str = "--set") -> tuple[str, str]:

@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ..parameters import ParamSpec
+from ..parameters import ParamSpec, Value, per_joint
 
-__all__ = ["ADAPTIVE_PARAMS", "adapt"]
+__all__ = ["ADAPTIVE_PARAMS", "GAIN_NAMES", "adapt", "gains_per_joint"]
 
 #: Parameters of the adaptive gain and of the boundary layer it acts through.
 ADAPTIVE_PARAMS: tuple[ParamSpec, ...] = (
@@ -37,3 +37,14 @@ def adapt(
 ) -> NDArray[np.float64]:
     """One explicit-Euler step of dρ̂/dt = η (|s| − σ ρ̂), kept ≥ 0."""
     return np.maximum(rho_hat + dt * eta * (np.abs(s) - sigma * rho_hat), 0.0)
+
+
+#: The per-joint gains both reconstructed adaptive laws broadcast in ``reset`` (in this order).
+GAIN_NAMES = ("k1", "k2", "k3", "k4", "eta", "sigma", "phi", "rho0")
+
+
+def gains_per_joint(
+    params: dict[str, Value], n: int, owner: str
+) -> tuple[NDArray[np.float64], ...]:
+    """:data:`GAIN_NAMES` of ``params`` as n-vectors, in that order (a wrong length raises)."""
+    return tuple(per_joint(params[name], n, name, owner) for name in GAIN_NAMES)

@@ -30,7 +30,7 @@ from typing import Any, ClassVar
 from ..fractional import FractionalOperator, Method
 from ..measurement import Measurement, ReferenceSample
 from ..parameters import ParamSpec
-from ._adaptive import ADAPTIVE_PARAMS, adapt
+from ._adaptive import ADAPTIVE_PARAMS, adapt, gains_per_joint
 from ._math import sat, sig
 from .base import ControlOutput
 from .model_based import MODEL_ERROR, ModelBasedController
@@ -74,14 +74,8 @@ class AFtFoSMC(ModelBasedController):
     def reset(self, n_dof: int, dt: float, horizon: int) -> None:
         """Check the nominal model, create the two GL operators, start ρ̂ at ``rho0``."""
         self._check_bound(n_dof)
-        self._k1 = self.per_joint("k1", n_dof)
-        self._k2 = self.per_joint("k2", n_dof)
-        self._k3 = self.per_joint("k3", n_dof)
-        self._k4 = self.per_joint("k4", n_dof)
-        self._eta = self.per_joint("eta", n_dof)
-        self._sigma = self.per_joint("sigma", n_dof)
-        self._phi = self.per_joint("phi", n_dof)
-        self._rho0 = self.per_joint("rho0", n_dof)
+        (self._k1, self._k2, self._k3, self._k4, self._eta, self._sigma, self._phi,
+         self._rho0) = gains_per_joint(self.params, n_dof, self.name)  # fmt: skip
         nu = self.scalar("fo_order")
         method, steps = self.fractional_method, max(horizon, 1)
         # D^(ν−1) and D^ν

@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from ..measurement import Measurement, ReferenceSample
 from ..parameters import ParamSpec
-from ._adaptive import ADAPTIVE_PARAMS, adapt
+from ._adaptive import ADAPTIVE_PARAMS, adapt, gains_per_joint
 from ._math import sat, sig
 from .base import ControlOutput
 from .model_based import MODEL_ERROR, ModelBasedController
@@ -68,14 +68,8 @@ class AFxSMC(ModelBasedController):
     def reset(self, n_dof: int, dt: float, horizon: int) -> None:
         """Check the nominal model, broadcast the gains, start ρ̂ at ``rho0``."""
         self._check_bound(n_dof)
-        self._k1 = self.per_joint("k1", n_dof)
-        self._k2 = self.per_joint("k2", n_dof)
-        self._k3 = self.per_joint("k3", n_dof)
-        self._k4 = self.per_joint("k4", n_dof)
-        self._eta = self.per_joint("eta", n_dof)
-        self._sigma = self.per_joint("sigma", n_dof)
-        self._phi = self.per_joint("phi", n_dof)
-        self._rho0 = self.per_joint("rho0", n_dof)
+        (self._k1, self._k2, self._k3, self._k4, self._eta, self._sigma, self._phi,
+         self._rho0) = gains_per_joint(self.params, n_dof, self.name)  # fmt: skip
         self._dt = dt
         self.rho_hat = self._rho0.copy()
 
