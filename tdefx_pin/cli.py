@@ -18,6 +18,8 @@ import shutil
 import signal
 import sys
 import tempfile
+import traceback
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
@@ -32,7 +34,7 @@ from .overrides import ascii_float, ascii_int, split_sets
 from .progress import TqdmProgress
 from .report import format_summary
 from .result import SUMMARY_FILE, SimulationResult
-from .robot import Robot, available_robots
+from .robot import Robot, robot_statuses
 from .run_dir import OutLock, ResultWriteError, prepare_out
 from .scenarios import SCENARIOS, parse_scenario_names
 from .spec import RunSpec, load_run_robot, load_spec_robot, parse_lock, resolve_spec, run_spec
@@ -229,7 +231,7 @@ def _rerun(args: argparse.Namespace) -> tuple[Robot, list[RunSpec]]:
 
 def _run(args: argparse.Namespace) -> int:
     if args.list:
-        print("\n".join(available_robots()))
+        _print_robot_list()
         return EXIT_OK
     if args.rerun is not None:
         _check_rerun_args(args)
@@ -246,10 +248,10 @@ def _run(args: argparse.Namespace) -> int:
         raise ConfigError("--meshcat and --html show one run: drop them or --compare")
     _check_outside_out(args)
     _check_plot_path(args.plot)
-    if args.out is not None:
-        _OUT_LOCKS.append(_prepare_out(args.out, args.force))
     _check_viewer_flags(args)
     robot, specs = _rerun(args) if args.rerun is not None else _resolve(args, names, config)
+    if args.out is not None:  # only now: a failed load must not leave an empty --out behind
+        _OUT_LOCKS.append(_prepare_out(args.out, args.force))
     if compare_mode:
         return _run_compare(args, robot, specs)
     progress = TqdmProgress() if sys.stderr.isatty() and not args.quiet else None
@@ -287,6 +289,21 @@ def _run_compare(args: argparse.Namespace, robot: Robot, specs: list[RunSpec]) -
     return EXIT_OK if comparison.status == "ok" else EXIT_STOPPED
 
 
+def _print_robot_list() -> None:
+    """--list: the names that run as given, then those that need flags or do not run."""
+    rows, caveat = robot_statuses()
+    if caveat:
+        print(f"tdefx-sim: note: {caveat}", file=sys.stderr)
+    width = max((len(r[0]) for r in rows), default=0)
+    runs = [name for name, status, _, _ in rows if status == "runs"]
+    print("\n".join(runs))
+    for name, status, flags, note in rows:
+        if status == "needs":
+            print(f"{name:<{width}}  runs with {flags}  ({note})")
+        elif status != "runs":
+            print(f"{name:<{width}}  {'does not run' if status == 'fails' else status}: {note}")
+
+
 def _check_plot_path(path: Path | None) -> None:
     if path is None:
         return
@@ -294,6 +311,13 @@ def _check_plot_path(path: Path | None) -> None:
         raise ConfigError(f"--plot {str(path)!r}: give a .png, .pdf or .svg file name")
     if not path.parent.is_dir():
         raise ConfigError(f"--plot {str(path)!r}: directory {str(path.parent)!r} does not exist")
+    try:  # before the run, not after it
+        import matplotlib.figure  # noqa: F401
+    except ImportError:
+        raise ConfigError(
+            "--plot needs matplotlib, which is not installed: pip install 'tdefx-pin[plot]' "
+            "(or drop --plot)"
+        ) from None
 
 
 def _save_plot(args: argparse.Namespace, make_figure: Any) -> None:
@@ -417,15 +441,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``tdefx-sim``; returns the exit code."""
     parser = get_argument_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(
-        level=logging.DEBUG if args.debug else logging.WARNING,
-        format="%(levelname)s %(name)s: %(message)s",
-    )
+    level = logging.DEBUG if args.debug else logging.ERROR if args.quiet else logging.WARNING
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    package_logger = logging.getLogger("tdefx_pin")
+    # The answer to the user's own Ctrl-C during the save ("stopping once they are complete")
+    # is not a warning --quiet silences.
+    signal_logger = logging.getLogger("tdefx_pin.run_dir")
+    previous_levels = package_logger.level, signal_logger.level
+    if args.quiet and not args.debug:  # also when main() runs where logging is set up already
+        package_logger.setLevel(logging.ERROR)
+        signal_logger.setLevel(logging.WARNING)
     clear_stop()
     previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     previous_int = signal.signal(signal.SIGINT, _raise_interrupt)
     try:
-        return _run(args)
+        with warnings.catch_warnings():
+            if args.quiet and not args.debug:  # --quiet: print only errors
+                warnings.simplefilter("ignore")
+            return _run(args)
     except KeyboardInterrupt:  # outside the control loop (loading, saving): nothing to keep
         print("tdefx-sim: interrupted", file=sys.stderr)
         return EXIT_STOPPED
@@ -434,14 +467,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(devnull, sys.stdout.fileno())
         return EXIT_OK
     except TdefxError as exc:
-        if args.debug:
-            raise
+        if args.debug:  # the traceback, then the same line and exit code as without --debug
+            traceback.print_exc()
         print(f"tdefx-sim: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     finally:
         _release_out()
         signal.signal(signal.SIGTERM, previous)
         signal.signal(signal.SIGINT, previous_int)
+        package_logger.setLevel(previous_levels[0])
+        signal_logger.setLevel(previous_levels[1])
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -14,6 +14,7 @@ import signal
 import sys
 import threading
 import time
+import traceback
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
@@ -291,8 +292,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return _run(args)
     except TdefxError as exc:
-        if args.debug:
-            raise
+        if args.debug:  # the traceback, then the same line and exit code as without --debug
+            traceback.print_exc()
         print(f"tdefx-sweep: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     finally:
