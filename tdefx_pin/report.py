@@ -32,12 +32,22 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
+def _units(summary: dict) -> tuple[str, str]:
+    """The table's joint and effort units: rad and N m, m and N, or both for a mixed arm."""
+    xs = summary.get("joint_units") or ["rad"]
+    fs = summary.get("effort_units") or ["N m"]
+    x = xs[0] if len(set(xs)) == 1 else "rad|m"
+    f = fs[0] if len(set(fs)) == 1 else "N m|N"
+    return x, f
+
+
 def format_summary(result: SimulationResult) -> str:
     """Return the per-joint metrics table and the run's scalars as text."""
     s, m = result.summary, result.metrics
     names = s.get("joint_names") or [f"j{i + 1}" for i in range(s["n_dof"])]
+    x, f = _units(s)
     fill = {"transient": m["transient_window_s"][0], "tol": m["settling_tolerance_rad"]}
-    labels = [label.format(**fill) for _, label, _ in _ROWS]
+    labels = [label.format(**fill).replace(" rad)", f" {x})") for _, label, _ in _ROWS]
     width = max(len(lb) for lb in labels) + 2
     cols = [max(10, len(n) + 1) for n in names]
     lines = [
@@ -53,10 +63,13 @@ def format_summary(result: SimulationResult) -> str:
         values = m.get(key) or [None] * len(names)
         lines.append(
             label.ljust(width)
-            + unit.ljust(9)
+            + unit.replace("rad", x).replace("N m", f).ljust(9)
             + "".join(_fmt(v).rjust(c) for v, c in zip(values, cols, strict=True))
         )
     steps = m.get("control_steps_per_s")
+    if "|" in x:
+        prismatic = [n for n, u in zip(names, s["joint_units"], strict=True) if u == "m"]
+        lines.append(f"(rad|m, N m|N: m and N for the prismatic joints {', '.join(prismatic)})")
     lines.append("")
     stab = s.get("tde_stability")
     if stab:
@@ -75,7 +88,7 @@ def format_summary(result: SimulationResult) -> str:
             f"{_fmt(m.get('tde_condition_max'))}  (must stay < 1)"
         )
     lines.append(
-        f"RNEA consistency residual: {_fmt(m.get('rnea_residual'))} N m"
+        f"RNEA consistency residual: {_fmt(m.get('rnea_residual'))} {f}"
         f"  (relative {_fmt(m.get('rnea_residual_relative'))})"
     )
     if "guard_activations" in m:

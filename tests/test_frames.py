@@ -136,3 +136,13 @@ def test_robot_and_comparison_reprs(two_link):
     assert df["rms_error"].dtype.kind == "f"
     assert df.loc[("tdc", "joint2"), "rms_error"] == cmp.results["tdc"].metrics["rms_error"][1]
     assert "<table" in cmp._repr_html_()
+
+
+def test_console_report_units_follow_the_joint_type(tmp_path, paper_run):
+    from tdefx_pin.report import format_summary
+
+    mixed = format_summary(run_arm(tmp_path))
+    assert "max |error|                            rad|m" in mixed
+    assert "prismatic joints slider" in mixed and "(|error| <= 0.01 rad|m)" in mixed
+    paper = format_summary(paper_run)
+    assert "|m" not in paper and "max |torque|                         N m " in paper
