@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 from .controllers import Controller
 from .exceptions import ConfigError
 from .progress import ProgressCallback
+from .report import table_units as _units
 from .reprs import comparison_text
 from .result import SimulationResult
 from .robot import Robot
@@ -321,19 +322,20 @@ def format_comparison(comparison: Comparison) -> str:
     first = next(iter(comparison.results.values()))
     s, m = first.summary, first.metrics
     window = m.get("transient_window_s", [0.0, 0.0])
+    x, f = _units(s)
     header = [
         f"compare on {s['robot']} ({s['n_dof']} DOF), scenario {s['scenario']}, "
         f"dt = {s['dt']:g} s, duration {s['duration']:g} s",
         f"late = t >= {window[0]:g} s; settle = last entry into |e| <= "
-        f"{m.get('settling_tolerance_rad', 0.01):g} rad; TV(u) = sum |u_k - u_k-1| over every "
-        "step; max|u| late on logged rows; — = not applicable",
+        f"{m.get('settling_tolerance_rad', 0.01):g} {x}; every metric over every control step; "
+        "TV(u) = sum |u_k - u_k-1|; — = not applicable",
         "",
     ]
     rows = comparison.rows()
     cols = [("controller", "controller", ""), ("joint", "joint", ""), *COMPARE_COLUMNS]
     cells = [[_fmt(r[k]) for k, _, _ in cols] for r in rows]
     titles = [label for _, label, _ in cols]
-    units = [f"[{u}]" if u else "" for _, _, u in cols]
+    units = [f"[{u.replace('rad', x).replace('N m', f)}]" if u else "" for _, _, u in cols]
     widths = [
         max(len(t), len(u), *(len(c[i]) for c in cells))
         for i, (t, u) in enumerate(zip(titles, units, strict=True))
@@ -355,6 +357,7 @@ def format_comparison(comparison: Comparison) -> str:
     for name, result in comparison.results.items():
         if result.status != "ok":
             d = result.summary.get("divergence") or result.summary.get("failure") or {}
-            footer.append(f"{name}: {result.status} at t = {d.get('time', float('nan')):.4g} s "
-                          f"({d.get('cause', 'stopped')})")  # fmt: skip
+            at = d.get("time", result.summary.get("simulated_time"))
+            when = "" if at is None else f" at t = {at:.4g} s"
+            footer.append(f"{name}: {result.status}{when} ({d.get('cause', 'stopped')})")
     return "\n".join(header + body + (footer if len(footer) > 1 else []))

@@ -32,7 +32,7 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def _units(summary: dict) -> tuple[str, str]:
+def table_units(summary: dict) -> tuple[str, str]:
     """The table's joint and effort units: rad and N m, m and N, or both for a mixed arm."""
     xs = summary.get("joint_units") or ["rad"]
     fs = summary.get("effort_units") or ["N m"]
@@ -45,7 +45,7 @@ def format_summary(result: SimulationResult) -> str:
     """Return the per-joint metrics table and the run's scalars as text."""
     s, m = result.summary, result.metrics
     names = s.get("joint_names") or [f"j{i + 1}" for i in range(s["n_dof"])]
-    x, f = _units(s)
+    x, f = table_units(s)
     fill = {"transient": m["transient_window_s"][0], "tol": m["settling_tolerance_rad"]}
     labels = [label.format(**fill).replace(" rad)", f" {x})") for _, label, _ in _ROWS]
     width = max(len(lb) for lb in labels) + 2

@@ -225,3 +225,13 @@ def test_comparison_files_are_one_unit(two_link, tmp_path):
     cmp.save(out)  # saving again replaces the mixed directory as a whole
     assert tp.Comparison.load(out).to_csv() == cmp.to_csv()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["D", "other"]
+
+
+def test_footer_of_an_interrupted_run_says_when_it_stopped(two_link):
+    from tdefx_pin.compare import format_comparison
+
+    cmp = tp.compare(two_link, [tp.make_controller("tdc")], "nominal", duration=0.02)
+    summary = cmp.results["tdc"].summary
+    summary["status"], summary["divergence"] = "interrupted", None  # as Ctrl-C leaves it
+    text = format_comparison(cmp)
+    assert "tdc: interrupted at t = 0.02 s (stopped)" in text and "nan" not in text
