@@ -110,7 +110,7 @@ def main() -> None:
         "",
         "The TDE laws estimate Ψ from q̈(t−z), the finite difference of the noisy q̇, so their "
         "torque noise grows like σ_q̇/h; `--set accel_filter_hz=...` low-passes q̈ for every "
-        "controller alike (see the README's scenario section for its effect on TDEFxFSMC).",
+        "controller alike (see docs/guide/scenarios.md for its effect on TDEFxFSMC).",
     ]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines) + "\n")

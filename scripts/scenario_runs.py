@@ -5,7 +5,7 @@ Prints a Markdown table, per joint: settling time (|ε| ≤ 0.01 rad), RMS and m
 t = 1 s, the largest deviation of the true error from the plain ``uncertain`` run (the
 scenario's own effect on tracking), max |u| applied, torque total variation, TDE RMS error from
 t = 1 s, max ρ(I − M⁻¹Bᾱ) and the control steps in which the torque limit acted; then the wall
-time of all runs. The README's scenario numbers come from this script.
+time of all runs. The numbers in docs/guide/scenarios.md come from this script.
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ the rigid-body arm plus the payload, and ``uncertain,payload`` is the paper's pl
 told which scenario runs.
 
 ``uncertain`` is the paper's (2.1) ``M q̈ + C q̇ + g + f̃ + d̃ = u`` with, per joint i
-(SPEC §1)::
+(theory §1)::
 
     f̃_i = b_i q̇_i + a_i sin(w_i q_i)      (uncertainty)          [N·m]
     d̃_i = c_i sin(q̇_i)                    (external disturbance)  [N·m]

@@ -5,7 +5,7 @@ Family: adaptive finite-time fractional-order terminal SMC (model-based variant)
 The text of [42] (Ahmed, Wang, Tian, *Stud. Inform. Control* 27:55–64, 2018) is not stored
 anywhere we could read; its surface, fractional order, operator definition, adaptive law and
 values are unknown. This is a representative law of the family its acronym names, from the
-research notes (``shared/research/baselines.md`` §5), with every gain a parameter and
+docs/theory.md §6, with every gain a parameter and
 defaults of our own::
 
     s   = ε̇ + K1 ε + K2 D^(ν−1)[sig^γ(ε)]                       0 < ν < 1, 0 < γ < 1
@@ -41,8 +41,8 @@ __all__ = ["AFtFoSMC"]
 class AFtFoSMC(ModelBasedController):
     """Reconstruction of the family of [42]: adaptive fractional-order terminal SMC, model-based.
 
-    Defaults: orders and boundary layer from the research notes; the rate gains K1..K4 scaled
-    together to the common settling-time target (README, "How the baselines are tuned").
+    Defaults: orders and boundary layer are this package's choices; the rate gains K1..K4 scaled
+    together to the common settling-time target (docs/guide/controllers.md, "How the baselines are tuned").
 
     Example:
         >>> ctrl = AFtFoSMC(fo_order=0.8, power=0.8)

@@ -5,7 +5,7 @@ Family: adaptive non-singular fixed-time terminal SMC (model-based).
 The published equations of [41] (Ahmed, Azar, Tounsi, *Actuators* 11:353, 2022) could not be
 read; only the abstract could (non-singular fixed-time terminal SMC + an adaptive law, for
 uncertainty, disturbance and actuator faults). This is a representative law of that family,
-from the research notes (``shared/research/baselines.md`` §4), with every gain a parameter and
+from docs/theory.md §6, with every gain a parameter and
 defaults of our own (no "paper values" are known)::
 
     s   = ε̇ + K1 sig^a1(ε) + K2 β(ε)                            a1 > 1, 0 < a2 < 1
@@ -41,9 +41,9 @@ __all__ = ["AFxSMC"]
 class AFxSMC(ModelBasedController):
     """Reconstruction of the family of [41]: adaptive non-singular fixed-time SMC, model-based.
 
-    Defaults: exponents and boundary layers from the research notes; the rate gains K1..K4
-    scaled together to the common settling-time target (README, "How the baselines are
-    tuned"). The adaptive gain starts at ``rho0``.
+    Defaults: exponents and boundary layers are this package's choices; the rate gains K1..K4
+    scaled together to the common settling-time target (docs/guide/controllers.md, "How the
+    baselines are tuned"). The adaptive gain starts at ``rho0``.
 
     Example:
         >>> ctrl = AFxSMC(eta=10.0, model_error=0.2)

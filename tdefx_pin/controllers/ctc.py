@@ -26,7 +26,7 @@ class CTC(ModelBasedController):
     """Computed torque (inverse dynamics + PD) on a nominal model.
 
     Defaults: critically damped K_P = ω², K_D = 2ω with ω tuned to the common settling-time
-    target (README, "How the baselines are tuned").
+    target (docs/guide/controllers.md, "How the baselines are tuned").
 
     Example:
         >>> ctrl = CTC(kp=400.0, kd=40.0, model_error=0.2)

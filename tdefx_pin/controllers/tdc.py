@@ -1,7 +1,7 @@
 """Classic time-delay control (Youcef-Toumi & Ito 1990; Hsia & Gao 1990): TDE + PD target dynamics.
 
 With a constant diagonal inertia M̄ = ᾱ, the robot is written ᾱ q̈ + H = u and the lumped term
-is estimated from the previous control period (the paper's Ψ = −ᾱ⁻¹H convention, SPEC §4)::
+is estimated from the previous control period (the paper's Ψ = −ᾱ⁻¹H convention, theory §4)::
 
     Ψ̂  = q̈(t−z) − ᾱ⁻¹ u(t−z)
     u   = ᾱ ( q̈_d − K_D ε̇ − K_P ε − Ψ̂ )
@@ -26,7 +26,7 @@ class TDC(Controller):
 
     Defaults: ᾱ = 0.6 kg·m² (the paper's TDE gain, so every TDE law here has the same TDE
     error), critically damped target dynamics K_P = ω², K_D = 2ω with ω tuned to the common
-    settling-time target (README, "How the baselines are tuned").
+    settling-time target (docs/guide/controllers.md, "How the baselines are tuned").
 
     Example:
         >>> ctrl = TDC(kp=400.0, kd=40.0)

@@ -1,6 +1,6 @@
 """TDE with nonsingular fast terminal sliding mode control (the structure of Van, Ge & Ren 2016).
 
-The structure (research notes ``baselines.md`` §3; the paper's numeric gains and exact
+The structure (docs/theory.md §6; the paper's numeric gains and exact
 first-stage reaching law could not be read, so the defaults here are our own)::
 
     s    = ε + K1 sig^λ1(ε) + K2 sig^λ2(ε̇)                 1 < λ2 < 2,  λ1 > λ2
@@ -31,7 +31,7 @@ class TDENFTSMC(Controller):
     """TDE + nonsingular fast terminal SMC with a super-twisting reaching law (model-free).
 
     Defaults: ᾱ = 0.6 kg·m² (the paper's TDE gain); surface and reaching gains tuned to the
-    common settling-time target (README, "How the baselines are tuned").
+    common settling-time target (docs/guide/controllers.md, "How the baselines are tuned").
 
     Example:
         >>> ctrl = TDENFTSMC(k3=20.0, k4=50.0)

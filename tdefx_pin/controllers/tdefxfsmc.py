@@ -1,6 +1,6 @@
 """TDEFxFSMC: time-delay estimation with fractional-order fixed-time sliding mode control.
 
-The law of the paper, §2 (equation numbers are the paper's; SPEC §3)::
+The law of the paper, §2 (equation numbers are the paper's; theory §3)::
 
     e   = ε̇ + κ1 sig^ς1(ε) + κ2 sig^ς2(ε)
     S   = D^γ e + K1 D^{γ−1}[sig^λ1(e)] + K2 D^{γ−1}[sig^λ2(e)]                     (2.5)
