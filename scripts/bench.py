@@ -408,7 +408,7 @@ def print_report(r: dict[str, Any]) -> None:
 
 
 def markdown(r: dict[str, Any]) -> str:
-    """The Performance tables of docs/guide/performance.md, from the same numbers as :func:`print_report`."""
+    """docs/guide/performance.md's tables, from the same numbers as :func:`print_report`."""
     m, cl = r["machine"], r["closed_loop"]
     v = m["versions"]
     load = f"{m['load_average_start'][0]:.1f} → {m['load_average_end'][0]:.1f}"

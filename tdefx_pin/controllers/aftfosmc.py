@@ -42,7 +42,8 @@ class AFtFoSMC(ModelBasedController):
     """Reconstruction of the family of [42]: adaptive fractional-order terminal SMC, model-based.
 
     Defaults: orders and boundary layer are this package's choices; the rate gains K1..K4 scaled
-    together to the common settling-time target (docs/guide/controllers.md, "How the baselines are tuned").
+    together to the common settling-time target (docs/guide/controllers.md, "How the baselines
+    are tuned").
 
     Example:
         >>> ctrl = AFtFoSMC(fo_order=0.8, power=0.8)
