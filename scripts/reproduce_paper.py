@@ -334,8 +334,8 @@ def report(runs: dict[str, tp.Comparison], wall: float, made: dict[str, str], du
                  f"max u, t ≥ {window[0]:g} s", "TV(u) [N·m]",
                  f"TDE RMS, t ≥ {window[0]:g} s [rad/s²]"], rows))  # fmt: skip
         w(
-            '\nTV(u) = Σ|u_k − u_{k−1}| over every control step; "max u, t ≥ …" is on the logged '
-            "rows; TDE columns are empty for laws without a TDE estimate.\n"
+            "\nEvery column is over every control step (TV(u) = Σ|u_k − u_{k−1}|); TDE columns are "
+            "empty for laws without a TDE estimate.\n"
         )
 
     w("## Figures\n")
