@@ -434,7 +434,8 @@ def _load_example_robot(name: str) -> tuple[str, Path, pin.Model, np.ndarray, di
             "`pip install example-robot-data-loaders`"
         ) from exc
     if name not in ROBOTS:
-        raise RobotLoadError(unknown_choice("robot", name, available_robots()) + " (or give a .urdf path)")
+        choices = available_robots()
+        raise RobotLoadError(unknown_choice("robot", name, choices) + " (or give a .urdf path)")
     loader = ROBOTS[name]
     if name in _LOADER_FIXES:
         loader = getattr(robots_loader, _LOADER_FIXES[name], loader)
