@@ -46,7 +46,7 @@ import numpy as np
 import pinocchio as pin
 
 import tdefx_pin as tp
-from tdefx_pin import _fast
+from tdefx_pin import engine as _fast
 from tdefx_pin.fractional import FractionalOperator, grunwald_letnikov
 from tdefx_pin.measurement import Measurement, ReferenceSample
 
@@ -217,7 +217,7 @@ def controller_alone(repeats: int) -> dict[str, Any]:
                 t.append((time.perf_counter() - c0) / steps * 1e6)
             row["compute_numpy_us"] = med(t)
         with engine("numba"):
-            from tdefx_pin._fast._tdefxfsmc import law
+            from tdefx_pin.laws.tdefxfsmc import law
 
             ctrl = tp.TDEFxFSMC()
             ctrl.reset(n, H, steps)
@@ -495,7 +495,7 @@ def main() -> None:
     p.add_argument("--skip-compile", action="store_true")
     args = p.parse_args()
     logging.basicConfig(level=logging.ERROR)
-    if _fast.kernels("_loop") is None:
+    if _fast.kernels("loop") is None:
         sys.exit("bench.py compares both engines: install numba (pip install -e '.[fast]')")
     r: dict[str, Any] = {"machine": machine()}
     print("measuring (the machine's load is sampled at start and end):")

@@ -73,7 +73,7 @@ TESTS: dict[str, tuple[str, ...]] = {
     "tdefx_pin/controllers/_adaptive.py": _BASELINE,
     "tdefx_pin/controllers/_math.py": ("tests/test_law_oracle.py", "tests/test_controller.py"),
     "tdefx_pin/controllers/model_based.py": _BASELINE,
-    "tdefx_pin/_fast/_tdefxfsmc.py": (
+    "tdefx_pin/laws/tdefxfsmc.py": (
         "tests/test_law_oracle.py", "tests/test_fast.py::test_compiled_law_matches_compute",
         "tests/test_fast.py::test_compiled_law_is_only_offered_where_it_is_the_same_law",
     ),
@@ -93,7 +93,7 @@ EQUIVALENT: dict[tuple[str, int, str], str] = {
         "the fallback of params.get('model_error', 0.0): every model-based law declares "
         "model_error, so params always holds it"
     ),
-    ("tdefx_pin/_fast/_tdefxfsmc.py", 33, "20 -> 21"): (
+    ("tdefx_pin/laws/tdefxfsmc.py", 33, "20 -> 21"): (
         "HEADER is only the length of the packed header (slots 0..18 used): pack and law "
         "both place everything after it, so one more unused slot changes no number"
     ),

@@ -31,7 +31,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _fast
+from . import engine
 from .exceptions import ConfigError
 
 __all__ = ["FractionalOperator", "gl_weights", "grunwald_letnikov", "soe_weights"]
@@ -202,7 +202,7 @@ def _soe_weights(
 
 def _compiled_soe() -> Any:
     """The compiled SOE kernel module, compiled (or loaded) and tried once; None for numpy."""
-    kernels = _fast.kernels("_soe")
+    kernels = engine.kernels("soe")
     if kernels is None or _COMPILED_SOE_OK.get("ok") is False:
         return None
     if "ok" not in _COMPILED_SOE_OK:
@@ -250,7 +250,7 @@ class FractionalOperator:
             resolution: ``"soe"`` node spacing in ln s; 0.5 gives <= 6e-9 of peak vs exact.
 
         With numba installed (``pip install 'tdefx-pin[fast]'``), ``"soe"`` steps run as a
-        compiled kernel (:mod:`tdefx_pin._fast._soe`) that matches the numpy step to rounding;
+        compiled kernel (:mod:`tdefx_pin.engine.soe`) that matches the numpy step to rounding;
         ``TDEFX_PIN_FAST=0`` selects numpy.
         """
         if not -1.0 < order < 1.0:

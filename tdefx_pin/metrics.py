@@ -3,7 +3,7 @@
 Tracking metrics use the tangent-space error ε = q ⊖ q_d [rad]. TDE metrics compare the
 controller's estimate Ψ̂ with the truth Ψ from the second control step on (at t = 0 there is no
 delayed sample to estimate from). Both engines feed every control step into one accumulator
-(:func:`new_accumulator`, :func:`score_step`, its compiled twin in ``tdefx_pin._fast._score``)
+(:func:`new_accumulator`, :func:`score_step`, its compiled twin in ``tdefx_pin.engine.score``)
 and :func:`accumulated_metrics` turns it into the metrics dict, so ``log_every`` changes what
 is logged, never a metric. The Ψ truth scored at every step is the exact identity
 Ψ = q̈ − ᾱ⁻¹ u_known (q̈ = ABA under the applied torque, so RNEA(q̈) + f̃ + d̃ = u); the RNEA
@@ -340,7 +340,7 @@ class ConditionMax:
     inequality ρ(I − B_k) ≤ ρ(I − B_a) + ‖B_k − B_a‖_F for the last step a whose ρ was computed
     (the anchor); a step whose bound stays below the maximum (less 1e-12) is skipped. The
     maximum is therefore the every-step maximum to 1e-12 (the compiled loop does the same in
-    ``tdefx_pin._fast._score``).
+    ``tdefx_pin.engine.score``).
 
     Args:
         n: Joints.

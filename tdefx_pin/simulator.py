@@ -32,7 +32,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from . import __version__, _fast
+from . import __version__, engine
 from .actuation import Actuators
 from .arm_defaults import (
     check_alpha,
@@ -338,7 +338,7 @@ def _control(
 
 
 def _numpy_loop(run: _Run, progress: Callable[[int, int], None] | None) -> _Outcome:
-    """The readable control loop (the reference of ``tdefx_pin._fast._loop``)."""
+    """The readable control loop (the reference of ``tdefx_pin.engine.loop``)."""
     s, n, nq = run.settings, run.robot.nv, run.robot.model.nq
     steps, every = s.steps, s.log_every
     rows = -(-steps // every)
@@ -558,12 +558,12 @@ def _fast_loop(
     settings: SimulationSettings,
     alpha: NDArray[np.float64],
 ) -> Any:
-    """The compiled loop for this run (:class:`tdefx_pin._fast._loop.FastLoop`), or None.
+    """The compiled loop for this run (:class:`tdefx_pin.engine.loop.FastLoop`), or None.
 
     None (the numpy loop runs) without numba, with ``TDEFX_PIN_FAST=0``, or when the run uses
-    something the compiled loop does not implement (see ``_fast._loop.unsupported``).
+    something the compiled loop does not implement (see ``engine.loop.unsupported``).
     """
-    loop = _fast.kernels("_loop")
+    loop = engine.kernels("loop")
     if loop is None:
         return None
     reason = loop.unsupported(plant, sensor, controller, settings)

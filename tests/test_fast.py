@@ -17,7 +17,7 @@ import pinocchio as pin
 import pytest
 
 import tdefx_pin as tp
-from tdefx_pin import _fast
+from tdefx_pin import engine as _fast
 from tdefx_pin.fractional import FractionalOperator, grunwald_letnikov
 from tdefx_pin.measurement import Measurement, ReferenceSample
 from tdefx_pin.references import ExponentialReference, SinusoidReference
@@ -87,7 +87,7 @@ def law_inputs(n, steps, seed):
 
 @pytest.mark.parametrize(("n", "alpha"), [(2, 0.6), (7, (0.3, 0.5, 0.7, 0.9, 1.1, 1.3, 1.5))])
 def test_compiled_law_matches_compute(n, alpha):
-    from tdefx_pin._fast import _tdefxfsmc
+    from tdefx_pin.laws import tdefxfsmc as _tdefxfsmc
 
     seq = law_inputs(n, 3000, seed=n)
     ref_ctrl = tp.TDEFxFSMC(alpha=alpha, error_floor=1e-6)
@@ -128,7 +128,7 @@ def test_compiled_law_is_only_offered_where_it_is_the_same_law():
 
 
 def test_jacobi_eigenvalues_match_lapack():
-    from tdefx_pin._fast._truth import jacobi_eigenvalues
+    from tdefx_pin.engine.truth import jacobi_eigenvalues
 
     rng = np.random.default_rng(5)
     for n in range(1, 10):
@@ -261,7 +261,7 @@ def test_runs_the_fast_loop_does_not_implement_use_numpy(two_link):
 
 
 def test_fast_loop_refuses_continuous_joints():
-    from tdefx_pin._fast import _loop
+    from tdefx_pin.engine import loop as _loop
     from tdefx_pin.measurement import Sensor
     from tdefx_pin.plant import Plant
     from tdefx_pin.scenarios import make_scenario
@@ -294,9 +294,9 @@ def test_everything_works_without_numba(tmp_path):
 def test_compiled_scoring_matches_score_step():
     """_score.score adds a step to the metrics accumulator exactly as metrics.score_step."""
     from tdefx_pin import metrics
-    from tdefx_pin._fast import _score
-    from tdefx_pin._fast import _workspace as ws
-    from tdefx_pin._fast._truth import tde_condition
+    from tdefx_pin.engine import score as _score
+    from tdefx_pin.engine import workspace as ws
+    from tdefx_pin.engine.truth import tde_condition
 
     n, h = 3, 1e-3
     rng = np.random.default_rng(4)
@@ -324,11 +324,11 @@ def test_compiled_scoring_matches_score_step():
 
 def test_condition_max_skips_eigenvalues_only_where_they_cannot_raise_it(two_link):
     """Along a smooth path the compiled ρ max equals the exact every-step max (numpy eigvalsh)
-    while most steps skip the eigenvalues (Weyl bound, see tdefx_pin._fast._score)."""
+    while most steps skip the eigenvalues (Weyl bound, see tdefx_pin.engine.score)."""
     from tdefx_pin import metrics
-    from tdefx_pin._fast import _score
-    from tdefx_pin._fast import _workspace as ws
     from tdefx_pin.arm_defaults import tde_condition
+    from tdefx_pin.engine import score as _score
+    from tdefx_pin.engine import workspace as ws
 
     model, data = two_link.model, two_link.model.createData()
     n, steps = 2, 3000

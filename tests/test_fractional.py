@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from tdefx_pin import _fast
+from tdefx_pin import engine as _fast
 from tdefx_pin.exceptions import ConfigError
 from tdefx_pin.fractional import FractionalOperator, gl_weights, grunwald_letnikov, soe_weights
 
@@ -138,7 +138,7 @@ def test_orders_near_the_ends_of_the_range(order):
     assert np.all(dev <= 1e-10), dev
 
 
-@pytest.mark.skipif(_fast.kernels("_soe") is None, reason="needs numba (tdefx-pin[fast])")
+@pytest.mark.skipif(_fast.kernels("soe") is None, reason="needs numba (tdefx-pin[fast])")
 @pytest.mark.parametrize("order", [0.01, 0.3, 0.8, 0.9, 0.99, -0.3, -0.99])
 def test_numpy_and_compiled_steps_agree_to_rounding(order, monkeypatch):
     rng = np.random.default_rng(1)

@@ -89,7 +89,7 @@ def test_every_gain_of_tdefxfsmc_moves_the_torque():
 
 
 def compiled_run(seq, params):
-    from tdefx_pin._fast import _tdefxfsmc
+    from tdefx_pin.laws import tdefxfsmc as _tdefxfsmc
 
     ctrl = tp.TDEFxFSMC(**params)
     ctrl.reset(N, H, len(seq))
@@ -272,7 +272,7 @@ def test_compiled_law_takes_over_the_guard_count_of_earlier_numpy_steps():
     state = ctrl.compiled_law()
     if state is None:
         pytest.skip("numba is not installed: no compiled law")
-    from tdefx_pin._fast import _tdefxfsmc
+    from tdefx_pin.laws import tdefxfsmc as _tdefxfsmc
 
     out = np.zeros(3 * N)
     for eps, deps, ddq, u_prev, ddq_d in seq[20:]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 import tdefx_pin as tp
-from tdefx_pin import _fast
+from tdefx_pin import engine as _fast
 from tdefx_pin.stop import clear_stop, request_stop
 
 
@@ -18,7 +18,7 @@ def _clean_flag():
 
 @pytest.mark.parametrize("engine", ["numpy", "numba"])
 def test_a_requested_stop_ends_the_run_as_interrupted(two_link, engine, monkeypatch):
-    if engine == "numba" and _fast.kernels("_loop") is None:
+    if engine == "numba" and _fast.kernels("loop") is None:
         pytest.skip("numba not installed")
     if engine == "numpy":
         monkeypatch.setenv("TDEFX_PIN_FAST", "0")

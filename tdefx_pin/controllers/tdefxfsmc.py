@@ -27,7 +27,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import _fast
+from .. import engine
 from ..fractional import FractionalOperator, Method
 from ..measurement import Measurement, ReferenceSample
 from ..parameters import ParamSpec
@@ -138,14 +138,14 @@ class TDEFxFSMC(Controller):
     def compiled_law(self) -> NDArray[np.float64] | None:
         """State of this law for its compiled kernel, or None if there is none.
 
-        :func:`tdefx_pin._fast._tdefxfsmc.law` computes what :meth:`compute` computes, from
+        :func:`tdefx_pin.laws.tdefxfsmc.law` computes what :meth:`compute` computes, from
         the same inputs, over this packed copy of gains, ᾱ and operator states (the
         simulator's fast loop uses it; :meth:`reset` first). The operators of this object do
         not advance while the kernel runs; :meth:`absorb_compiled_state` takes back the
         guard count. None without numba, with ``fractional_method="exact"``, or in a subclass
         that overrides :meth:`compute`.
         """
-        kernels = _fast.kernels("_tdefxfsmc")
+        kernels = engine.kernels("tdefxfsmc")
         if kernels is None or self.fractional_method != "soe":
             return None
         if type(self).compute is not TDEFxFSMC.compute:
@@ -158,7 +158,7 @@ class TDEFxFSMC(Controller):
 
     def absorb_compiled_state(self, state: NDArray[np.float64]) -> None:
         """Take the guard count back from a state returned by :meth:`compiled_law`."""
-        from .._fast._tdefxfsmc import GUARD_STEPS
+        from ..laws.tdefxfsmc import GUARD_STEPS
 
         self._guard_steps = int(state[GUARD_STEPS])
 

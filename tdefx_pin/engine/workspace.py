@@ -16,8 +16,9 @@ The rows ERR..DDQ_REF form the controller's measurement block and U..S its outpu
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
+
+from .jit import kernel
 
 # Scalar slots.
 N, H, MAX_TORQUE, MAX_VELOCITY, FD, ACTIVE, CHUNK_START = 0, 1, 2, 3, 4, 5, 6
@@ -56,13 +57,13 @@ def rows_slice(n: int, r: int, count: int = 1) -> slice:
     return slice(HEADER + r * n, HEADER + (r + count) * n)
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def at(w: NDArray[np.float64], r: int) -> int:
     """Offset of vector row ``r``."""
     return HEADER + r * int(w[N])
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def ref_at(w: NDArray[np.float64], k: int, c: int) -> int:
     """Offset of reference entry ``c`` (REF_Q, REF_DQ, REF_DDQ) at control step ``k``."""
     n = int(w[N])

@@ -16,11 +16,11 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
-from ._soe import advance
-from ._soe import pack as pack_operator
+from ..engine.jit import kernel
+from ..engine.soe import advance
+from ..engine.soe import pack as pack_operator
 
 __all__ = ["GUARD_STEPS", "law", "pack"]
 
@@ -72,19 +72,19 @@ def pack(
     return np.concatenate(parts)
 
 
-@njit(cache=True)
+@kernel
 def _cap(v: float, ceiling: float) -> float:
     """``np.minimum(v, ceiling)`` (NaN stays NaN)."""
     return ceiling if v > ceiling else v
 
 
-@njit(cache=True)
+@kernel
 def _sig(x: float, p: float, ceiling: float) -> float:
     """sig^p(x) = |x|^p sign(x), capped, as ``np.minimum(np.abs(x) ** p, c) * np.sign(x)``."""
     return _cap(abs(x) ** p, ceiling) * np.sign(x)
 
 
-@njit(cache=True)
+@kernel
 def law(buf: NDArray[np.float64], meas: NDArray[np.float64], out: NDArray[np.float64]) -> None:
     """One step of (2.5), (2.9)–(2.11), (2.14).
 

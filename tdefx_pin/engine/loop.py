@@ -29,18 +29,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-import numba
 import numpy as np
 import pinocchio as pin
-from numba import njit
 from numpy.typing import NDArray
 
+from ..laws.tdefxfsmc import law
 from ..stop import stop_requested
-from . import _workspace as ws
-from ._rk4 import commit, stage2, stage3, torque_minus_uncertainty
-from ._score import accumulator, stage1_and_score
-from ._tdefxfsmc import law
-from ._truth import LOG_COLUMNS, SCALAR_COLUMNS, log_row
+from . import workspace as ws
+from .jit import kernel
+from .rk4 import commit, stage2, stage3, torque_minus_uncertainty
+from .score import accumulator, stage1_and_score
+from .truth import LOG_COLUMNS, SCALAR_COLUMNS, log_row
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -61,7 +60,7 @@ TORQUE_DIVERGED = 1
 CHUNK = 1024  # reference samples computed at once
 
 
-@njit(cache=True)
+@kernel
 def measure(w: NDArray[np.float64], k: int) -> None:
     """The Sensor: ε = q ⊖ q_d (= q − q_d here), ε̇ = q̇ − q̇_d, q̈ over the last period, q̈_d."""
     n = int(w[ws.N])
@@ -88,7 +87,7 @@ def measure(w: NDArray[np.float64], k: int) -> None:
         w[ddq_ref + i] = w[ddq_d + i]
 
 
-@njit(cache=True)
+@kernel
 def control_step(
     w: NDArray[np.float64],
     controller: NDArray[np.float64],
@@ -351,8 +350,10 @@ def _entry_point(kernel: Any, *args: Any) -> Any:
     """
     kernel(*args)
     try:
+        import numba
+
         return kernel.overloads[tuple(numba.typeof(a) for a in args)].entry_point
-    except (AttributeError, KeyError):  # pragma: no cover - numba internals changed
+    except (ImportError, AttributeError, KeyError):  # plain Python, or numba internals changed
         return kernel
 
 

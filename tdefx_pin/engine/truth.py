@@ -13,11 +13,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
-from . import _workspace as ws
-from ._rk4 import uncertainty
+from . import workspace as ws
+from .jit import kernel
+from .rk4 import uncertainty
 
 __all__ = ["LOG_COLUMNS", "SCALAR_COLUMNS", "jacobi_eigenvalues", "log_row", "tde_condition"]
 
@@ -30,7 +30,7 @@ LOG_COLUMNS = (
 SCALAR_COLUMNS = ("t", "tde_condition", "rnea_residual")
 
 
-@njit(cache=True)
+@kernel
 def jacobi_eigenvalues(a: NDArray[np.float64]) -> None:
     """Diagonalise the symmetric ``a`` in place: its eigenvalues end on the diagonal."""
     n = a.shape[0]
@@ -67,7 +67,7 @@ def jacobi_eigenvalues(a: NDArray[np.float64]) -> None:
                         a[k, r] = a[r, k] = s * akp + c * akr
 
 
-@njit(cache=True)
+@kernel
 def tde_condition(minv: NDArray[np.float64], w: NDArray[np.float64], alpha: int) -> float:
     """ρ(I − ᾱ^½ M⁻¹ ᾱ^½) from the upper triangle of ``minv`` (overwritten); ᾱ at ``w[alpha:]``."""
     n = minv.shape[0]
@@ -85,7 +85,7 @@ def tde_condition(minv: NDArray[np.float64], w: NDArray[np.float64], alpha: int)
     return rho
 
 
-@njit(cache=True)
+@kernel
 def log_row(
     w: NDArray[np.float64],
     log: NDArray[np.float64],

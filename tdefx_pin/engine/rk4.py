@@ -15,10 +15,10 @@ the two agree bit for bit. The step's final configuration still comes from ``pin
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
-from . import _workspace as ws
+from . import workspace as ws
+from .jit import kernel
 
 __all__ = [
     "commit",
@@ -34,7 +34,7 @@ __all__ = [
 VELOCITY_DIVERGED, CONFIGURATION_DIVERGED = 2, 3
 
 
-@njit(cache=True)
+@kernel
 def uncertainty(w: NDArray[np.float64], q: float, dq: float, i: int) -> float:
     """f̃_i + d̃_i = b_i q̇_i + a_i sin(w_i q_i) + c_i sin(q̇_i) (Scenario.uncertainty)."""
     b, a = w[ws.at(w, ws.VISC) + i], w[ws.at(w, ws.AMP) + i]
@@ -42,7 +42,7 @@ def uncertainty(w: NDArray[np.float64], q: float, dq: float, i: int) -> float:
     return b * dq + a * np.sin(f * q) + c * np.sin(dq)
 
 
-@njit(cache=True)
+@kernel
 def torque_minus_uncertainty(w: NDArray[np.float64], rq: int, rv: int) -> None:
     """TAU = u − f̃ − d̃ at (q, q̇) = rows (rq, rv): the torque ABA sees (Plant.acceleration)."""
     n, u, tau, q, v = int(w[ws.N]), ws.at(w, ws.U), ws.at(w, ws.TAU), ws.at(w, rq), ws.at(w, rv)
@@ -51,7 +51,7 @@ def torque_minus_uncertainty(w: NDArray[np.float64], rq: int, rv: int) -> None:
         w[tau + i] = w[u + i] - uncertainty(w, w[q + i], w[v + i], i) if active else w[u + i]
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def stage(w: NDArray[np.float64], a: NDArray[np.float64], i: int) -> None:
     """Take ABA's acceleration of RK4 stage ``i`` (1, 2, 3); set up stage ``i + 1``.
 
@@ -80,25 +80,25 @@ def stage(w: NDArray[np.float64], a: NDArray[np.float64], i: int) -> None:
     torque_minus_uncertainty(w, ws.QS, ws.VS)
 
 
-@njit(cache=True)
+@kernel
 def stage1(w: NDArray[np.float64], a: NDArray[np.float64]) -> None:
     """:func:`stage` 1 (one function per stage: an int argument costs a few % per call)."""
     stage(w, a, 1)
 
 
-@njit(cache=True)
+@kernel
 def stage2(w: NDArray[np.float64], a: NDArray[np.float64]) -> None:
     """:func:`stage` 2."""
     stage(w, a, 2)
 
 
-@njit(cache=True)
+@kernel
 def stage3(w: NDArray[np.float64], a: NDArray[np.float64]) -> None:
     """:func:`stage` 3."""
     stage(w, a, 3)
 
 
-@njit(cache=True)
+@kernel
 def commit(w: NDArray[np.float64], a4: NDArray[np.float64], q_next: NDArray[np.float64]) -> int:
     """End the step: v ← v + h/6 (a1 + 2 a2 + 2 a3 + a4), q ← ``q_next`` (pin.integrate).
 

@@ -18,23 +18,23 @@ maximum is therefore the every-step maximum (to 1e-12), at about the cost of Mâ
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 from .. import metrics as m
-from . import _workspace as ws
-from ._rk4 import stage
-from ._truth import tde_condition
+from . import workspace as ws
+from .jit import kernel
+from .rk4 import stage
+from .truth import tde_condition
 
 __all__ = ["accumulator", "score", "stage1_and_score"]
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def _add(acc: NDArray[np.float64], n: int, r: int, i: int, x: float) -> None:
     acc[m.A_HEADER + r * n + i] += x
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def _peak(acc: NDArray[np.float64], n: int, r: int, i: int, x: float) -> None:
     j = m.A_HEADER + r * n + i
     acc[j] = max(acc[j], x)
@@ -50,7 +50,7 @@ def accumulator(n: int, transient: float, settling_tolerance: float) -> NDArray[
     return np.concatenate([base, np.zeros(2 + n * n)])
 
 
-@njit(cache=True)
+@kernel
 def _condition(
     w: NDArray[np.float64], acc: NDArray[np.float64], k: int, minv: NDArray[np.float64]
 ) -> None:
@@ -79,7 +79,7 @@ def _condition(
     acc[m.A_COND] = max(acc[m.A_COND], cond)
 
 
-@njit(cache=True)
+@kernel
 def score(
     w: NDArray[np.float64], acc: NDArray[np.float64], k: int, minv: NDArray[np.float64]
 ) -> None:
@@ -129,7 +129,7 @@ def score(
             _peak(acc, n, m.R_DMAX_LATE, i, ad)
 
 
-@njit(cache=True)
+@kernel
 def stage1_and_score(
     w: NDArray[np.float64],
     a: NDArray[np.float64],

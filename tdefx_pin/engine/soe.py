@@ -23,8 +23,9 @@ from numpy is thus the summation order of Σ_j: results agree to rounding (~1e-1
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
+
+from .jit import kernel
 
 __all__ = ["advance", "pack", "packed_size", "soe_step"]
 
@@ -45,7 +46,7 @@ def pack(
     return buf
 
 
-@njit(cache=True, fastmath={"reassoc"})
+@kernel(fastmath={"reassoc"})
 def advance(
     buf: NDArray[np.float64],
     b: int,
@@ -69,7 +70,7 @@ def advance(
         y[yo + i] = scale * (xi + acc)
 
 
-@njit(cache=True)
+@kernel
 def soe_step(buf: NDArray[np.float64], x: NDArray[np.float64], y: NDArray[np.float64]) -> None:
     """Step the operator packed in ``buf`` on sample ``x``; write ``D^a x`` into ``y``."""
     advance(buf, 0, x, 0, y, 0)

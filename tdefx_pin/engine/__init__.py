@@ -1,0 +1,86 @@
+"""The engine: one control loop over kernels written once (:mod:`.jit` compiles or not).
+
+Modules (each kernel module is imported only when a run needs it):
+
+- :mod:`.jit`: the :func:`~.jit.kernel` decorator; numba when installed and not disabled
+  with ``TDEFX_PIN_FAST=0``, else the same functions as plain Python.
+- :mod:`.workspace`: the layout of the one float64 array the loop's kernels share.
+- :mod:`.soe`: one step of the sum-of-exponentials Grünwald–Letnikov operator.
+- :mod:`.rk4`: the plant's RK4 stage arithmetic and the scenario's f̃ + d̃.
+- :mod:`.score`: one step of the run's metrics accumulator.
+- :mod:`.truth`: logging of a row, the Ψ truth by RNEA and the TDE condition.
+- :mod:`.loop`: the control loop, with the Pinocchio calls between the kernels.
+
+The laws' kernels live beside them in :mod:`tdefx_pin.laws`. numba's cache checks only the
+source file of a function itself, not of the kernels it calls from other files; so the first
+import of a kernel module drops the cached kernels whenever any kernel source (or the metrics
+accumulator layout they compile in) changed (:func:`_drop_stale_cache`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import logging
+from pathlib import Path
+from types import ModuleType
+
+from .jit import ENV_VAR, _disabled_by_env, compiled
+
+__all__ = ["ENV_VAR", "compiled", "kernels"]
+
+log = logging.getLogger(__name__)
+
+_failed: dict[str, str] = {}
+_checked_cache: list[bool] = []
+
+#: Kernel modules by short name: the engine's own and the laws'.
+_MODULES = {
+    "loop": "tdefx_pin.engine.loop",
+    "rk4": "tdefx_pin.engine.rk4",
+    "score": "tdefx_pin.engine.score",
+    "soe": "tdefx_pin.engine.soe",
+    "truth": "tdefx_pin.engine.truth",
+    "workspace": "tdefx_pin.engine.workspace",
+    "tdefxfsmc": "tdefx_pin.laws.tdefxfsmc",
+}
+
+
+def _drop_stale_cache() -> None:
+    """Delete numba's cache files if any kernel source changed since they were written."""
+    here = Path(__file__).parent
+    sources = [*sorted(here.glob("*.py")), *sorted((here.parent / "laws").glob("*.py")),
+               here.parent / "metrics.py"]  # fmt: skip
+    digest = hashlib.sha256()
+    for src in sources:
+        digest.update(src.name.encode() + src.read_bytes())
+    stamp = here / "__pycache__" / "kernels.sha256"
+    try:
+        if stamp.exists() and stamp.read_text() == digest.hexdigest():
+            return
+        for folder in (here / "__pycache__", here.parent / "laws" / "__pycache__"):
+            for old in [*folder.glob("*.nbi"), *folder.glob("*.nbc")]:
+                old.unlink()
+        stamp.parent.mkdir(exist_ok=True)
+        stamp.write_text(digest.hexdigest())
+    except OSError:  # read-only install: numba uses its own cache folder, rebuilt on upgrade
+        pass
+
+
+def kernels(name: str) -> ModuleType | None:
+    """Return the compiled kernel module ``name`` (a key of ``_MODULES``), or None.
+
+    None when the kernels run as plain Python (no numba, or ``TDEFX_PIN_FAST=0``), or when
+    the module failed to import (logged once as a warning).
+    """
+    if _disabled_by_env() or not compiled() or name in _failed:
+        return None
+    if not _checked_cache:
+        _checked_cache.append(True)
+        _drop_stale_cache()
+    try:
+        return importlib.import_module(_MODULES[name])
+    except ImportError as exc:  # e.g. a numba that does not support the installed numpy
+        _failed[name] = str(exc)
+        log.warning("compiled kernels %s unavailable (%s); using numpy", name, exc)
+        return None

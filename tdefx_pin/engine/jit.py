@@ -1,0 +1,77 @@
+"""The one decorator of every engine kernel: compiled by numba when it can be, plain otherwise.
+
+Every kernel of the engine (laws, plant arithmetic, sensing, scoring) is written once, as a
+function over float64 arrays and scalars in the subset of Python that numba compiles. With
+numba installed (``pip install 'tdefx-pin[fast]'``) :func:`kernel` returns ``numba.njit`` of
+it, cached on disk (``cache=True``), so only the first run on a machine pays the compile time.
+Without numba, or with the environment variable ``TDEFX_PIN_FAST=0``, it returns the function
+itself: the same source then runs as plain Python and gives the same numbers (up to the
+rounding of ``math`` against numba's libm calls, ~1e-16 relative).
+
+The choice is made once per process, when the first kernel module is imported
+(:func:`compiled`).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+__all__ = ["ENV_VAR", "compiled", "kernel"]
+
+log = logging.getLogger(__name__)
+
+#: Set to ``0`` (or ``off``, ``false``, ``no``) to run the kernels as plain Python.
+ENV_VAR = "TDEFX_PIN_FAST"
+
+F = TypeVar("F", bound=Callable[..., Any])
+_mode: list[bool] = []
+
+
+def _disabled_by_env() -> bool:
+    return os.environ.get(ENV_VAR, "1").strip().lower() in {"0", "off", "false", "no"}
+
+
+def compiled() -> bool:
+    """Whether this process runs the kernels compiled (decided on the first call)."""
+    if not _mode:
+        if _disabled_by_env():
+            _mode.append(False)
+        else:
+            try:
+                import numba  # noqa: F401
+            except ImportError:
+                log.debug(
+                    "numba is not installed; kernels run as plain Python "
+                    "(pip install 'tdefx-pin[fast]' for the compiled engine)"
+                )
+                _mode.append(False)
+            else:
+                _mode.append(True)
+    return _mode[0]
+
+
+def kernel(fn: F | None = None, *, inline: bool = False, fastmath: Any = None) -> Any:
+    """Decorate an engine kernel: ``numba.njit(cache=True)`` of it, or the function itself.
+
+    Args:
+        fn: The kernel (when used as ``@kernel``).
+        inline: Ask numba to inline the kernel into its compiled callers (``inline="always"``).
+        fastmath: numba's ``fastmath`` flags (e.g. ``{"reassoc"}`` for a SIMD sum).
+    """
+
+    def wrap(f: F) -> F:
+        if not compiled():
+            return f
+        import numba
+
+        options: dict[str, Any] = {"cache": True}
+        if inline:
+            options["inline"] = "always"
+        if fastmath is not None:
+            options["fastmath"] = fastmath
+        return numba.njit(**options)(f)
+
+    return wrap if fn is None else wrap(fn)
