@@ -1,0 +1,353 @@
+"""Joint friction with stick–slip (issue 13 items 1–2): kernels against closed forms and references.
+
+The kernels of :mod:`tdefx_pin.engine.friction` are driven here by :func:`rk4_step`, the
+engine's order of calls for one control step (stage torque → ABA → stick/slip decision with
+M⁻¹ → three more stages with the hold correction → commit with the stop projection), on
+Pinocchio models. The references are independent of that state machine: closed forms for a
+block and a pendulum with Coulomb friction, an ODE solver with an event for Stribeck friction,
+and a fine-step Moreau time-stepping scheme (projected Gauss–Seidel on the friction torques) for
+a 2-DOF arm.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from scipy.integrate import solve_ivp
+
+from tdefx_pin.engine import friction as fr
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+# -- models and the driver ---------------------------------------------------------------------
+
+
+def block(mass: float = 2.0) -> pin.Model:
+    """A block of ``mass`` [kg] on a horizontal prismatic joint (no gravity along it)."""
+    model = pin.Model()
+    j = model.addJoint(0, pin.JointModelPX(), pin.SE3.Identity(), "slide")
+    model.appendBodyToJoint(j, pin.Inertia(mass, np.zeros(3), np.eye(3) * 1e-3), pin.SE3.Identity())
+    model.gravity.linear = np.array([0.0, 0.0, -9.81])  # orthogonal to the joint
+    return model
+
+
+def pendulum(mass: float = 1.0, length: float = 0.5) -> pin.Model:
+    """A point mass on a massless rod about a horizontal axis (q = 0: hanging down)."""
+    model = pin.Model()
+    j = model.addJoint(0, pin.JointModelRY(), pin.SE3.Identity(), "hinge")
+    inertia = pin.Inertia(mass, np.array([0.0, 0.0, -length]), np.zeros((3, 3)))
+    model.appendBodyToJoint(j, inertia, pin.SE3.Identity())
+    model.gravity.linear = np.array([0.0, 0.0, -9.81])
+    return model
+
+
+def two_link() -> pin.Model:
+    """A planar 2-link arm in a vertical plane, 1 m links, 1 kg each with some inertia."""
+    model = pin.Model()
+    parent = 0
+    for k in range(2):
+        place = pin.SE3(np.eye(3), np.array([0.0, 0.0, -1.0 if k else 0.0]))
+        j = model.addJoint(parent, pin.JointModelRY(), place, f"j{k + 1}")
+        inertia = pin.Inertia(1.0, np.array([0.0, 0.0, -0.5]), np.eye(3) * 0.08)
+        model.appendBodyToJoint(j, inertia, pin.SE3.Identity())
+        parent = j
+    model.gravity.linear = np.array([0.0, 0.0, -9.81])
+    return model
+
+
+def pack(n, damping=0.0, coulomb=0.0, stribeck=0.0, vs=1.0, viscous=0.0):
+    full = [np.full(n, x, dtype=float) if np.isscalar(x) else np.asarray(x, float)
+            for x in (damping, coulomb, stribeck, vs, viscous)]  # fmt: skip
+    return fr.pack_friction(n, *full)
+
+
+def rk4_step(model, data, fb, q, v, u, h):
+    """One control step of the engine with friction; returns (q, v, q̈ at the start, τ_f)."""
+    fr.begin_step(fb, v)
+
+    def accel(qs, vs):
+        tau = u.copy()
+        fr.stage_torque(fb, vs, tau)
+        return pin.aba(model, data, qs, vs, tau).copy()
+
+    a1 = accel(q, v)
+    minv = pin.computeMinverse(model, data, q).copy()
+    fr.decide(fb, minv, a1)
+    tau_f = fr.friction_log(fb).copy()
+    v2 = v + 0.5 * h * a1
+    a2 = accel(pin.integrate(model, q, 0.5 * h * v), v2)
+    fr.hold(fb, minv, a2)
+    v3 = v + 0.5 * h * a2
+    a3 = accel(pin.integrate(model, q, 0.5 * h * v2), v3)
+    fr.hold(fb, minv, a3)
+    v4 = v + h * a3
+    a4 = accel(pin.integrate(model, q, h * v3), v4)
+    fr.hold(fb, minv, a4)
+    q_next = pin.integrate(model, q, (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4))
+    v_next = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    fr.project(fb, minv, v_next)
+    return q_next, v_next, a1, tau_f
+
+
+def run(model, fb, q0, v0, u, h, steps):
+    """Trajectories (steps + 1 rows of q, v; steps rows of q̈ and τ_f at each step start)."""
+    data = model.createData()
+    q, v = np.array(q0, float), np.array(v0, float)
+    qs, vs, accs, taus = [q], [v], [], []
+    for k in range(steps):
+        uk = u(k * h, q, v) if callable(u) else np.asarray(u, float)
+        q, v, a, tf = rk4_step(model, data, fb, q, v, uk, h)
+        qs.append(q)
+        vs.append(v)
+        accs.append(a)
+        taus.append(tf)
+    return np.array(qs), np.array(vs), np.array(accs), np.array(taus)
+
+
+# -- the block: closed forms -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("fraction", [0.0, 0.5, 0.999, -0.999])
+def test_block_at_rest_under_a_force_below_coulomb_does_not_move(fraction):
+    force = 3.0
+    fb = pack(1, coulomb=force)
+    qs, vs, _, taus = run(block(), fb, [0.25], [0.0], [fraction * force], 1e-3, 500)
+    assert np.all(qs == 0.25) and np.all(vs == 0.0)  # exactly: not a slow creep
+    np.testing.assert_allclose(taus[:, 0], fraction * force, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_block_breaks_away_above_static_friction_and_slides_at_u_minus_f_over_m(sign):
+    mass, coulomb, stribeck, u, h = 2.0, 3.0, 1.0, 5.0, 1e-3
+    fb = pack(1, coulomb=coulomb, stribeck=stribeck, vs=1e-6)  # Stribeck gone once moving
+    qs, vs, accs, taus = run(block(mass), fb, [0.0], [0.0], [sign * u], h, 200)
+    # the first step starts at the static friction F_c + F_s, in the direction of the force
+    assert taus[0, 0] == pytest.approx(sign * (coulomb + stribeck), abs=1e-12)
+    assert accs[0, 0] == pytest.approx(sign * (u - coulomb - stribeck) / mass, rel=1e-12)
+    # from the second step on the friction is F_c (v_s is tiny): q̈ = sign (u − F_c)/m exactly
+    np.testing.assert_allclose(np.diff(vs[1:, 0]), sign * (u - coulomb) / mass * h, rtol=1e-9)
+    # the first step carries the static level at its start only (RK4 weight 1/6 of stage 1)
+    expected = sign * ((u - coulomb) / mass * h - stribeck / mass * h / 6.0)
+    assert vs[1, 0] == pytest.approx(expected, rel=1e-9)
+    assert np.all(np.diff(sign * qs[:, 0]) > 0)
+
+
+def test_block_decelerates_at_f_over_m_and_stops_at_m_v0_over_f():
+    mass, coulomb, v0, h = 2.0, 3.0, 1.0, 1e-3
+    fb = pack(1, coulomb=coulomb)
+    qs, vs, _, _ = run(block(mass), fb, [0.0], [v0], [0.0], h, 1000)
+    decel = coulomb / mass
+    t_stop = v0 / decel  # 0.6667 s
+    t = np.arange(1001) * h
+    moving = t < t_stop - h
+    np.testing.assert_allclose(vs[moving, 0], v0 - decel * t[moving], rtol=0, atol=1e-12)
+    assert np.any(vs[:, 0] == 0.0)
+    stop_step = int(np.argmax(vs[:, 0] == 0.0))
+    assert t[stop_step - 1] < t_stop <= t[stop_step]  # stops in the step that contains t*
+    assert np.all(vs[stop_step:, 0] == 0.0)  # and stays stopped: no reversal, no chatter
+    x_stop = v0**2 / (2.0 * decel)
+    assert abs(qs[-1, 0] - x_stop) <= 0.5 * decel * h**2 + 1e-12
+    assert np.all(qs[stop_step:, 0] == qs[-1, 0])
+    assert fb[fr.STOPS] == 1
+
+
+def test_block_with_stribeck_and_viscous_friction_stops_as_the_ode_says():
+    mass, b, fc, fs, vs_, v0, h = 1.5, 0.4, 1.0, 0.8, 0.2, 2.0, 1e-3
+    fb = pack(1, damping=0.1, coulomb=fc, stribeck=fs, vs=vs_, viscous=b - 0.1)
+
+    def rhs(_t, y):
+        v = y[1]
+        return [v, -(b * v + fc + fs * np.exp(-((v / vs_) ** 2))) / mass]
+
+    def stopped(_t, y):
+        return y[1]
+
+    stopped.terminal = True
+    ref = solve_ivp(rhs, (0, 5), [0.0, v0], events=stopped, rtol=1e-12, atol=1e-12,
+                    dense_output=True)  # fmt: skip
+    t_stop, x_stop = ref.t_events[0][0], ref.y_events[0][0][0]
+    qs, vs, _, taus = run(block(mass), fb, [0.0], [v0], [0.0], h, 2500)
+    t = np.arange(2501) * h
+    assert 2.0 < t_stop < 2.4 and np.any(vs[:, 0] == 0.0)
+    stop_step = int(np.argmax(vs[:, 0] == 0.0))
+    assert t[stop_step - 1] < t_stop <= t[stop_step]
+    assert abs(qs[-1, 0] - x_stop) < 2e-6
+    before = t < t_stop - h
+    np.testing.assert_allclose(vs[before, 0], ref.sol(t[before])[1], atol=1e-9)
+    assert np.all(vs[stop_step:, 0] == 0.0)
+    # sliding friction as the model states it, at every step start
+    v_start = vs[:-1, 0]
+    expected = b * v_start + np.sign(v_start) * (fc + fs * np.exp(-((v_start / vs_) ** 2)))
+    np.testing.assert_allclose(taus[v_start != 0, 0], expected[v_start != 0], atol=1e-12)
+
+
+# -- the pendulum: gravity against static friction ---------------------------------------------
+
+
+def test_pendulum_sticks_where_gravity_torque_is_within_static_friction_and_slides_beyond():
+    mass, length, static = 1.0, 0.5, 2.0  # |m g l sin q| < 2 N m for |q| < 24.06 deg
+    edge = np.arcsin(static / (mass * 9.81 * length))
+    model = pendulum(mass, length)
+    for q0 in (0.9 * edge, -0.9 * edge):
+        fb = pack(1, coulomb=static)
+        qs, vs, _, taus = run(model, fb, [q0], [0.0], [0.0], 1e-3, 300)
+        assert np.all(qs[:, 0] == q0) and np.all(vs == 0.0)
+        gravity = mass * 9.81 * length * np.sin(q0)
+        # the friction holds the gravity torque: RNEA(q, 0, 0) + τ_f = 0
+        np.testing.assert_allclose(taus[:, 0], -gravity, atol=1e-12)
+    fb = pack(1, coulomb=static)
+    qs, vs, _, _ = run(model, fb, [1.1 * edge], [0.0], [0.0], 1e-3, 3000)
+    assert qs[1, 0] < 1.1 * edge  # breaks away towards the bottom
+    # and comes to rest inside the sticking band, never beyond it
+    assert np.all(vs[-100:] == 0.0) and abs(qs[-1, 0]) <= edge
+
+
+# -- energy --------------------------------------------------------------------------------------
+
+
+def energy(model, data, q, v):
+    return pin.computeKineticEnergy(model, data, q, v) + pin.computePotentialEnergy(model, data, q)
+
+
+def test_friction_never_injects_energy_on_a_two_link_arm():
+    model = two_link()
+    data = model.createData()
+    fb = pack(2, damping=[0.05, 0.0], coulomb=[1.5, 0.8], stribeck=[0.5, 0.3], vs=[0.3, 0.1],
+              viscous=[0.1, 0.2])  # fmt: skip
+    qs, vs, _, taus = run(model, fb, [0.6, -0.4], [3.0, -4.0], [0.0, 0.0], 1e-3, 4000)
+    assert np.all(taus * vs[:-1] >= 0.0)  # τ_f · q̇ >= 0 at every step start
+    e = np.array([energy(model, data, q, v) for q, v in zip(qs, vs, strict=True)])
+    # non-increasing up to RK4's own error on the frictionless arm (measured below 1e-10 J)
+    assert np.all(np.diff(e) <= 1e-9)
+    assert e[-1] < e[0] - 1.0
+    assert fb[fr.STOPS] >= 2  # both joints stopped at least once: the projections were tested
+
+
+def test_stop_projection_is_the_inertia_consistent_impulse_and_dissipates():
+    rng = np.random.default_rng(3)
+    n = 4
+    for _ in range(50):
+        r = rng.normal(size=(n, n))
+        mass = r @ r.T + n * np.eye(n)
+        minv = np.linalg.inv(mass)
+        fb = pack(n, coulomb=[1.0, 1.0, 0.0, 1.0])
+        v0 = rng.normal(size=n)
+        fb[fr.HEADER + fr.DIR * n : fr.HEADER + (fr.DIR + 1) * n] = [1.0, -1.0, 1.0, 0.0]
+        v = v0.copy()
+        v[0], v[1], v[3] = -abs(v[0]), abs(v[1]), 0.0  # 0, 1 crossed zero, 3 stuck
+        v_before = v.copy()
+        assert fr.project(fb, np.triu(minv), v) == 2  # reads the upper triangle only
+        assert v[0] == v[1] == v[3] == 0.0
+        # Δq̇ = −M⁻¹ J^T (J M⁻¹ J^T)^{-1} J q̇ with J the rows of the constrained joints
+        c = [0, 1, 3]
+        expected = v_before - minv[:, c] @ np.linalg.solve(minv[np.ix_(c, c)], v_before[c])
+        np.testing.assert_allclose(v, expected, atol=1e-12)
+        assert v @ mass @ v <= v_before @ mass @ v_before + 1e-12
+
+
+def test_decision_holds_what_it_can_and_releases_the_rest_in_the_direction_of_the_torque():
+    rng = np.random.default_rng(5)
+    n = 3
+    for _ in range(200):
+        r = rng.normal(size=(n, n))
+        mass = r @ r.T + n * np.eye(n)
+        minv = np.linalg.inv(mass)
+        static = rng.uniform(0.1, 2.0, size=n)
+        fb = pack(n, coulomb=static)
+        fr.begin_step(fb, np.zeros(n))
+        a_free = rng.normal(scale=1.0, size=n)  # ABA's q̈ with zero friction in its input
+        a = a_free.copy()
+        fr.decide(fb, np.triu(minv), a)
+        tau_f = fr.friction_log(fb)
+        d = fb[fr.HEADER + fr.DIR * n : fr.HEADER + (fr.DIR + 1) * n]
+        # the result is the plant under exactly that friction (ABA is linear in τ)
+        np.testing.assert_allclose(a, a_free - minv @ tau_f, atol=1e-12)
+        stuck = d == 0
+        assert np.all(a[stuck] == 0.0)
+        assert np.all(np.abs(tau_f) <= static + 1e-12)
+        # released joints carry the static friction and move the way it opposes
+        np.testing.assert_allclose(tau_f[~stuck], d[~stuck] * static[~stuck], atol=1e-12)
+        assert np.all(a[~stuck] * d[~stuck] > 0)
+
+
+# -- 2-DOF: against a fine-step time-stepping reference ----------------------------------------
+
+
+def moreau_reference(model, q0, v0, u, coulomb, viscous, h, steps):
+    """Semi-implicit Euler with Coulomb friction by projected Gauss–Seidel (Moreau–Jean).
+
+    Each step finds |λ_i| ≤ F_i with v⁺ = v_free − h M⁻¹ λ and λ_i = F_i sign(v⁺_i) where
+    v⁺_i ≠ 0: a joint sticks when the impulse it needs is within its friction. Converges to the
+    exact trajectory at O(h); nothing in it is shared with the kernels.
+    """
+    data = model.createData()
+    q, v = np.array(q0, float), np.array(v0, float)
+    lam = np.zeros(len(v))
+    out = [q.copy()]
+    for _ in range(steps):
+        m = pin.crba(model, data, q)
+        m = np.triu(m) + np.triu(m, 1).T
+        minv = np.linalg.inv(m)
+        nle = pin.nonLinearEffects(model, data, q, v)
+        v_free = v + h * minv @ (u - nle - viscous * v)
+        a = h * minv
+        for _ in range(50):
+            for i in range(len(v)):
+                vi = v_free[i] - a[i] @ lam
+                lam[i] = np.clip(lam[i] + vi / a[i, i], -coulomb[i], coulomb[i])
+        v = v_free - a @ lam
+        q = pin.integrate(model, q, h * v)
+        out.append(q.copy())
+    return np.array(out)
+
+
+def test_two_link_stick_slip_matches_a_fine_time_stepping_reference():
+    model = two_link()
+    coulomb, viscous = np.array([4.0, 2.5]), np.array([0.3, 0.1])
+    q0, v0, u = [0.3, 0.2], [1.5, -2.0], np.array([2.0, 0.5])
+    h, steps, fine = 2e-3, 500, 40  # 1 s; the reference at h / 40
+    fb = pack(2, coulomb=coulomb, viscous=viscous)
+    qs, vs, _, _ = run(model, fb, q0, v0, u, h, steps)
+    ref = moreau_reference(model, q0, v0, u, coulomb, viscous, h / fine, steps * fine)[::fine]
+    assert fb[fr.STOPS] >= 1 and fb[fr.STUCK_STEPS] > 0  # the run sticks and slips
+    err = np.max(np.abs(qs - ref))
+    assert err < 1e-3, err  # 4.4e-4 measured (first order in h = 2 ms)
+    # where the reference is at rest over the last 0.2 s, so is the state machine, exactly
+    still = np.all(np.abs(np.diff(ref[-100:], axis=0)) < 1e-9, axis=0)
+    assert np.any(still)
+    assert np.all(vs[-100:, still] == 0.0)
+
+
+# -- both execution modes ----------------------------------------------------------------------
+
+_SCRIPT = """
+import json, numpy as np, sys
+sys.path.insert(0, {tests!r})
+import test_friction as t
+fb = t.pack(2, damping=[0.05, 0.0], coulomb=[1.5, 0.8], stribeck=[0.5, 0.3], vs=[0.3, 0.1])
+qs, vs, _, taus = t.run(t.two_link(), fb, [0.6, -0.4], [3.0, -4.0], [0.0, 0.0], 1e-3, 800)
+from tdefx_pin.engine.jit import compiled
+print(json.dumps({{"compiled": compiled(), "q": qs[-1].tolist(), "tau": taus.sum(0).tolist(),
+                  "stops": fb[t.fr.STOPS]}}))
+"""
+
+
+def test_plain_python_and_compiled_kernels_give_the_same_trajectory():
+    out = {}
+    for flag in ("0", "1"):
+        env = {**os.environ, "TDEFX_PIN_FAST": flag, "PYTHONPATH": ROOT}
+        script = _SCRIPT.format(tests=os.path.join(ROOT, "tests"))
+        proc = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                              text=True, timeout=300, check=True)  # fmt: skip
+        out[flag] = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["0"]["compiled"] is False and out["1"]["compiled"] is True
+    np.testing.assert_allclose(out["0"]["q"], out["1"]["q"], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(out["0"]["tau"], out["1"]["tau"], rtol=1e-12, atol=1e-12)
+    assert out["0"]["stops"] == out["1"]["stops"] > 0
