@@ -27,7 +27,7 @@ from ._mass import inverse_mass_matrix, mass_matrix
 from .exceptions import ConfigError, unknown_choice
 from .references import ExponentialReference, Reference, SinusoidReference, reference_from_config
 from .robot import Robot
-from .scenarios import PAPER_COEFFICIENTS
+from .scenarios import FRICTION_COEFFICIENTS, PAPER_COEFFICIENTS
 
 __all__ = [
     "MOTIONS",
@@ -131,6 +131,9 @@ def scaled_scenario_params(robot: Robot) -> dict[str, tuple[float, ...]]:
     for another arm each joint's torque coefficients are scaled by its inertia M_ii at the home
     pose [kg·m²], so the disturbance is as large *relative to the arm* as in the paper.
     The spatial frequency ``position_freq`` is not scaled.
+
+    The ``friction`` scenario's torques (:data:`tdefx_pin.scenarios.FRICTION_COEFFICIENTS`,
+    given for a joint of 1 kg·m²) are scaled the same way; ``stribeck_velocity`` is not.
     """
     model = robot.model
     data = model.createData()
@@ -142,6 +145,8 @@ def scaled_scenario_params(robot: Robot) -> dict[str, tuple[float, ...]]:
     for key, pattern in PAPER_COEFFICIENTS.items():
         base = np.resize(np.asarray(pattern), n)
         out[key] = tuple(float(v) for v in (base if key == "position_freq" else base * scale))
+    for key, value in FRICTION_COEFFICIENTS.items():
+        out[key] = tuple(float(v) for v in value * scale)
     return out
 
 

@@ -5,6 +5,11 @@ by ABA, integration by RK4 on the configuration manifold (``pin.integrate``), ze
 the torque over one control period. Inverse dynamics by RNEA gives the ground truth of the
 lumped TDE term Ψ (theory §4).
 
+Joint friction (theory §1, :mod:`tdefx_pin.engine.friction`): the URDF's ``<dynamics damping
+friction>`` (unless the scenario's ``urdf_dynamics`` is false) plus the ``friction`` scenario's
+Coulomb, Stribeck and viscous terms, with stick–slip; :meth:`Plant.friction_terms` gives the
+per-joint coefficients the engine packs.
+
 With a ``payload`` scenario the plant holds a second model, the arm with the point mass
 appended to its last link (:func:`with_payload`), and switches to it at a control instant:
 dynamics, RNEA truth and the TDE condition always use the model in force
@@ -14,6 +19,7 @@ dynamics, RNEA truth and the TDE condition always use the model in force
 from __future__ import annotations
 
 import logging
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -95,11 +101,48 @@ class Plant:
                 payload.time,
             )
 
-    def describe(self) -> dict[str, str]:
-        """What the plant resolved from the scenario, for the summary (the payload's frame)."""
-        if self._payload is None:
-            return {}
-        return {"payload_frame": str(self.model.frames[payload_frame(self.model)].name)}
+    def describe(self) -> dict[str, Any]:
+        """What the plant resolved from the scenario, for the summary.
+
+        The URDF damping [N·m·s/rad] and friction [N·m] per joint that act in the plant (zeros
+        with ``urdf_dynamics`` false), and the payload's frame if there is a payload.
+        """
+        damping, friction = self.urdf_dynamics()
+        out: dict[str, Any] = {"urdf_damping": damping.tolist(), "urdf_friction": friction.tolist()}
+        if self._payload is not None:
+            out["payload_frame"] = str(self.model.frames[payload_frame(self.model)].name)
+        return out
+
+    def urdf_dynamics(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """URDF ``<dynamics>`` damping [N·m·s/rad] and friction [N·m] per joint in force."""
+        if not self.scenario.urdf_dynamics:
+            return np.zeros(self.model.nv), np.zeros(self.model.nv)
+        return np.array(self.model.damping, dtype=float), np.array(self.model.friction, dtype=float)
+
+    def friction_terms(self) -> dict[str, NDArray[np.float64]]:
+        """Per-joint friction coefficients, the arguments of ``engine.friction.pack_friction``.
+
+        ``damping`` = URDF damping [N·m·s/rad], ``coulomb`` = URDF friction + the scenario's F_c
+        [N·m], ``stribeck`` F_s [N·m], ``stribeck_velocity`` v_s [rad/s], ``viscous`` = the
+        scenario's b [N·m·s/rad] (zeros for what is absent).
+        """
+        n = self.model.nv
+        damping, coulomb = self.urdf_dynamics()
+        extra = self.scenario.friction
+        out = {"damping": damping, "coulomb": coulomb, "stribeck": np.zeros(n),
+               "stribeck_velocity": np.ones(n), "viscous": np.zeros(n)}  # fmt: skip
+        if extra is not None:
+            out["coulomb"] = coulomb + extra.coulomb
+            out["stribeck"] = extra.stribeck.copy()
+            out["stribeck_velocity"] = extra.stribeck_velocity.copy()
+            out["viscous"] = extra.viscous.copy()
+        return out
+
+    @property
+    def has_friction(self) -> bool:
+        """Whether any joint friction acts (URDF terms in force or the ``friction`` scenario)."""
+        return any(bool(np.any(v > 0)) for k, v in self.friction_terms().items()
+                   if k != "stribeck_velocity")  # fmt: skip
 
     def dynamics_at(self, t: float) -> tuple[pin.Model, pin.Data]:
         """The model in force over the control period starting at ``t``, and its ``Data``."""

@@ -252,6 +252,7 @@ def load_robot(
         settings = _drop_locked(settings, kept, full_model.nv)
     _check_fixed_base(model, text)
     _check_inertias(model, text, q_home)
+    _check_dynamics(model, text)
     robot = Robot(
         name=name,
         source=text,
@@ -510,6 +511,23 @@ def _check_inertias(model: pin.Model, what: str, q_home: np.ndarray) -> None:
             f"{what}: the mass matrix is singular at the home pose (joint {weakest!r} moves no "
             "mass or inertia); add inertia to its links or a rotor armature in the sidecar"
         )
+
+
+def _check_dynamics(model: pin.Model, what: str) -> None:
+    """Refuse a negative or non-finite ``<dynamics damping friction>`` (it would inject energy).
+
+    Pinocchio's URDF parser fills ``model.damping`` and ``model.friction`` per joint; the plant
+    applies them as viscous and Coulomb friction (``urdf_dynamics``).
+    """
+    for key, unit in (("damping", "N m s/rad"), ("friction", "N m")):
+        values = np.asarray(getattr(model, key), dtype=float)
+        for j in model.joints[1:]:
+            for value in values[j.idx_v : j.idx_v + j.nv]:
+                if not np.isfinite(value) or value < 0:
+                    raise RobotLoadError(
+                        f'joint {model.names[j.id]!r} of {what} has <dynamics {key}="{value:g}">'
+                        f"; give a finite value >= 0 [{unit}] (friction never injects energy)"
+                    )
 
 
 def _check_fixed_base(model: pin.Model, what: str) -> None:

@@ -32,6 +32,17 @@ Beyond the paper (every parameter is a :class:`~tdefx_pin.parameters.ParamSpec`,
   URDF ``effort`` limits, ``model.effortLimit``); the drives report the clipped torque, which is
   the controller's ``u_prev``.
 
+- ``friction``: joint friction with stick–slip in the true plant, per joint: ``coulomb``
+  F_c [N·m], ``stribeck`` F_s [N·m], ``stribeck_velocity`` v_s [rad/s] and
+  ``viscous_friction`` b [N·m·s/rad], added to the URDF's ``<dynamics damping friction>``:
+  ``τ_f = (damping + b) q̇ + (friction + F_c + F_s exp(−(q̇/v_s)²)) sign(q̇)`` while sliding; a
+  joint at rest stays at rest while the torque that holds it is within
+  ``friction + F_c + F_s`` (:mod:`tdefx_pin.engine.friction`).
+
+``urdf_dynamics`` (true by default, every scenario): the URDF's ``<dynamics damping friction>``
+act in the true plant as the viscous and Coulomb terms above; ``--set urdf_dynamics=false``
+drops them (a URDF without ``<dynamics>`` has none).
+
 ``accel_filter_hz`` is sensor processing, not a plant effect: a first-order low-pass on the
 measured q̈ (0 = off, the default), the same for every controller whatever the scenario.
 """
@@ -39,6 +50,7 @@ measured q̈ (0 = off, the default), the same for every controller whatever the 
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -49,10 +61,12 @@ from .exceptions import ConfigError, ParameterError, unknown_choice
 from .parameters import ParamSpec, Value, per_joint, resolve_params
 
 __all__ = [
+    "FRICTION_COEFFICIENTS",
     "PAPER_COEFFICIENTS",
     "SCENARIOS",
     "SCENARIO_PARAMS",
     "Fault",
+    "Friction",
     "Noise",
     "Payload",
     "Scenario",
@@ -72,6 +86,19 @@ PAPER_COEFFICIENTS: dict[str, tuple[float, float]] = {
     "disturbance_amp": (0.5, 1.1),  # [N m]
 }
 _PAPER = PAPER_COEFFICIENTS
+
+#: Default friction torques of the ``friction`` scenario for a joint of 1 kg·m² (the paper's
+#: arm has M_ii of 0.65–1.25): :func:`tdefx_pin.arm_defaults.scaled_scenario_params` scales them
+#: by each joint's M_ii(home) like the paper's f̃/d̃ coefficients; ``stribeck_velocity`` is not
+#: scaled. Coulomb friction of 0.5 N·m is of the size of the paper's disturbance d̃.
+FRICTION_COEFFICIENTS: dict[str, float] = {
+    "coulomb": 0.5,  # [N m]
+    "stribeck": 0.3,  # [N m]
+    "viscous_friction": 0.2,  # [N m s/rad]
+}
+
+#: Text a true/false setting accepts (``--set urdf_dynamics=false``, TOML booleans too).
+_FLAG_WORDS = {"true": 1.0, "on": 1.0, "yes": 1.0, "false": 0.0, "off": 0.0, "no": 0.0}
 
 #: Parameters of the uncertainty/disturbance model (defaults: the paper's 2-joint values).
 _UNCERTAIN_PARAMS: tuple[ParamSpec, ...] = (
@@ -111,7 +138,26 @@ _EXTRA_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
         ParamSpec("torque_limit", 0.0, 0.0, None, lower_open=False, per_joint=True, unit="N m",
                   doc="|u| limit; 0 = the URDF effort limits"),
     ),
+    "friction": (
+        ParamSpec("coulomb", FRICTION_COEFFICIENTS["coulomb"], 0.0, None, lower_open=False,
+                  per_joint=True, unit="N m", doc="Coulomb friction F_c (added to URDF friction)"),
+        ParamSpec("stribeck", FRICTION_COEFFICIENTS["stribeck"], 0.0, None, lower_open=False,
+                  per_joint=True, unit="N m",
+                  doc="Stribeck excess F_s: static friction F_c + F_s, kinetic F_c at |dq| >> v_s"),
+        ParamSpec("stribeck_velocity", 0.1, 0.0, None, per_joint=True, unit="rad/s",
+                  doc="v_s in F_s exp(-(dq/v_s)^2)"),
+        ParamSpec("viscous_friction", FRICTION_COEFFICIENTS["viscous_friction"], 0.0, None,
+                  lower_open=False, per_joint=True, unit="N m s/rad",
+                  doc="viscous friction b (added to URDF damping)"),
+    ),
 }  # fmt: skip
+
+#: Parameters of the plant that every scenario has.
+_PLANT_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec("urdf_dynamics", 1.0, 0.0, 1.0, lower_open=False, upper_open=False,
+              doc="true (1): the URDF's <dynamics damping friction> act in the plant; "
+                  "false (0): dropped"),
+)  # fmt: skip
 
 _SENSOR_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("accel_filter_hz", 0.0, 0.0, None, lower_open=False, unit="Hz",
@@ -122,6 +168,7 @@ _SENSOR_PARAMS: tuple[ParamSpec, ...] = (
 SCENARIO_PARAMS: tuple[ParamSpec, ...] = (
     *_UNCERTAIN_PARAMS,
     *(spec for specs in _EXTRA_PARAMS.values() for spec in specs),
+    *_PLANT_PARAMS,
     *_SENSOR_PARAMS,
 )
 
@@ -133,6 +180,7 @@ SCENARIOS: dict[str, str] = {
     "fault": "actuator of fault_joint loses fault_loss of its effectiveness from fault_time",
     "noise": "Gaussian noise noise_q, noise_dq on measured q, dq (seeded by the run's seed)",
     "saturation": "torques clipped at torque_limit (0: the URDF effort limits)",
+    "friction": "joint Coulomb, Stribeck and viscous friction with stick-slip in the plant",
 }
 
 
@@ -162,6 +210,23 @@ class Noise:
 
 
 @dataclass(frozen=True)
+class Friction:
+    """The ``friction`` scenario's joint friction, per joint (added to the URDF's).
+
+    Attributes:
+        coulomb: F_c [N·m].
+        stribeck: F_s [N·m] (static friction F_c + F_s).
+        stribeck_velocity: v_s [rad/s].
+        viscous: b [N·m·s/rad].
+    """
+
+    coulomb: NDArray[np.float64]
+    stribeck: NDArray[np.float64]
+    stribeck_velocity: NDArray[np.float64]
+    viscous: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A scenario resolved for a robot with ``n`` joints.
 
@@ -180,6 +245,8 @@ class Scenario:
         torque_limit: |u| limit per joint [N·m] if ``saturation`` is a component; zeros
             stand for the URDF effort limits (resolved by the simulator against the model).
         accel_filter_hz: Cut-off of the low-pass on measured q̈ [Hz]; 0 = off.
+        friction: The extra joint friction, if ``friction`` is a component.
+        urdf_dynamics: Whether the URDF's ``<dynamics damping friction>`` act in the plant.
     """
 
     name: str
@@ -194,6 +261,8 @@ class Scenario:
     noise: Noise | None = None
     torque_limit: NDArray[np.float64] | None = None
     accel_filter_hz: float = 0.0
+    friction: Friction | None = None
+    urdf_dynamics: bool = True
 
     def __post_init__(self) -> None:
         if self.components is None:
@@ -243,21 +312,38 @@ def parse_scenario_names(name: str) -> tuple[str, ...]:
     return tuple(s for s in SCENARIOS if s in parts and s != "nominal")
 
 
-def make_scenario(name: str, n: int, overrides: dict[str, Any] | None = None) -> Scenario:
+def make_scenario(
+    name: str,
+    n: int,
+    overrides: dict[str, Any] | None = None,
+    *,
+    defaults: Mapping[str, Any] | None = None,
+) -> Scenario:
     """Resolve scenario ``name`` (one name or a comma-separated composition) for ``n`` joints.
 
     Per-joint defaults for n ≠ 2 repeat the paper's joint-1/joint-2 pattern.
+
+    Args:
+        name: Scenario name or composition.
+        n: Joints.
+        overrides: Values given by the user (a warning names those of an absent effect).
+        defaults: Arm-specific defaults under ``overrides``
+            (:func:`tdefx_pin.arm_defaults.scaled_scenario_params`), never warned about.
 
     Raises:
         ConfigError: For an unknown scenario or parameter name, or a value outside its range.
     """
     components = parse_scenario_names(name)
     overrides = dict(overrides or {})
-    values = resolve_params(SCENARIO_PARAMS, overrides, "scenario")
+    given = {**(defaults or {}), **overrides}
+    if "urdf_dynamics" in given:
+        given["urdf_dynamics"] = _flag_value(given["urdf_dynamics"])
+    values = resolve_params(SCENARIO_PARAMS, given, "scenario")
+    values["urdf_dynamics"] = _flag(values, "urdf_dynamics")
     vectors = {}
     for key in _PAPER:
         value = values[key]
-        if key not in overrides and n != 2:
+        if key not in given and n != 2:
             vectors[key] = np.resize(np.asarray(value, dtype=float), n)
         else:
             vectors[key] = per_joint(value, n, key, "scenario")
@@ -276,7 +362,44 @@ def make_scenario(name: str, n: int, overrides: dict[str, Any] | None = None) ->
             else None
         ),
         accel_filter_hz=_scalar(values, "accel_filter_hz"),
+        friction=_friction(values, n) if "friction" in components else None,
+        urdf_dynamics=bool(values["urdf_dynamics"]),
     )
+
+
+def _flag_value(value: Any) -> Any:
+    """A true/false setting as 1.0/0.0 from a bool or a word; anything else as given."""
+    if isinstance(value, (bool, np.bool_)):
+        return 1.0 if value else 0.0
+    if isinstance(value, str):
+        word = value.strip().lower()
+        if word in _FLAG_WORDS:
+            return _FLAG_WORDS[word]
+        if word not in ("0", "1", "0.0", "1.0"):
+            raise ParameterError(
+                f"scenario parameter 'urdf_dynamics' = {value!r} is not true or false: give "
+                "true or false (or 1 or 0)"
+            )
+    return value
+
+
+def _flag(values: dict[str, Value], key: str) -> bool:
+    """A validated true/false parameter (0 or 1 after :func:`_flag_value`) as a bool."""
+    value = values[key]
+    if value not in (0.0, 1.0):
+        raise ParameterError(
+            f"scenario parameter {key!r} = {value!r} is not true or false: give true or false "
+            "(or 1 or 0)"
+        )
+    return value == 1.0
+
+
+def _friction(values: dict[str, Value], n: int) -> Friction:
+    vec = {k: per_joint(values[k], n, k, "scenario") for k in
+           ("coulomb", "stribeck", "stribeck_velocity", "viscous_friction")}  # fmt: skip
+    return Friction(coulomb=vec["coulomb"], stribeck=vec["stribeck"],
+                    stribeck_velocity=vec["stribeck_velocity"],
+                    viscous=vec["viscous_friction"])  # fmt: skip
 
 
 def _scalar(values: dict[str, Value], key: str) -> float:

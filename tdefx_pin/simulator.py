@@ -186,12 +186,8 @@ def _prepare(
     model, n = robot.model, robot.nv
     _check_log_size(settings, model.nq, n)
     if isinstance(scenario, str):
-        params = {
-            **scaled_scenario_params(robot),
-            **sidecar.get("scenario", {}),
-            **(scenario_params or {}),
-        }
-        scenario = make_scenario(scenario, n, params)
+        params = {**sidecar.get("scenario", {}), **(scenario_params or {})}
+        scenario = make_scenario(scenario, n, params, defaults=scaled_scenario_params(robot))
     if reference is None or isinstance(reference, str):
         reference, x0 = robot_motion(robot, reference)
     else:

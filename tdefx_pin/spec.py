@@ -513,8 +513,7 @@ def _scenario_values(
     """The values of every parameter the scenario uses (given ones on the arm-scaled defaults)."""
     from .scenarios import _EXTRA_PARAMS
 
-    given = {**scaled, **_merged(sections, "scenario")}
-    scenario = make_scenario(name, n, given)
+    scenario = make_scenario(name, n, _merged(sections, "scenario"), defaults=scaled)
     components = parse_scenario_names(name)
     unused = {p.name for owner, ps in _EXTRA_PARAMS.items() if owner not in components for p in ps}
     return {k: v for k, v in scenario.params.items() if k not in unused}
