@@ -393,7 +393,9 @@ def _validate_urdf(path: Path) -> dict[str, str]:
     """
     import yourdfpy
 
-    check_urdf_tree(_check_xml(path), path)
+    root = _check_xml(path)
+    check_urdf_tree(root, path)
+    _check_tree_dynamics(root, path)
     try:
         urdf = yourdfpy.URDF.load(
             str(path),
@@ -513,21 +515,43 @@ def _check_inertias(model: pin.Model, what: str, q_home: np.ndarray) -> None:
         )
 
 
+#: The ``<dynamics>`` attributes of a joint and their units.
+_DYNAMICS_UNITS = {"damping": "N m s/rad", "friction": "N m"}
+
+
+def _dynamics_error(name: str, what: str, key: str, text: str) -> RobotLoadError:
+    return RobotLoadError(
+        f'joint {name!r} of {what} has <dynamics {key}="{text}">; give a finite value >= 0 '
+        f"[{_DYNAMICS_UNITS[key]}] (friction never injects energy)"
+    )
+
+
+def _check_tree_dynamics(root: Any, path: Path) -> None:
+    """Refuse a negative ``<dynamics damping friction>`` before Pinocchio reads the file.
+
+    (Pinocchio refuses a negative friction with a message about "dry friction" bounds and takes
+    a negative damping; the numbers are already known to be finite by ``check_urdf_tree``.)
+    """
+    for joint in root.findall("joint"):
+        for dynamics in joint.findall("dynamics"):
+            for key in _DYNAMICS_UNITS:
+                text = dynamics.get(key)
+                if text is not None and float(text) < 0:
+                    raise _dynamics_error(str(joint.get("name")), str(path), key, text.strip())
+
+
 def _check_dynamics(model: pin.Model, what: str) -> None:
     """Refuse a negative or non-finite ``<dynamics damping friction>`` (it would inject energy).
 
     Pinocchio's URDF parser fills ``model.damping`` and ``model.friction`` per joint; the plant
     applies them as viscous and Coulomb friction (``urdf_dynamics``).
     """
-    for key, unit in (("damping", "N m s/rad"), ("friction", "N m")):
+    for key in _DYNAMICS_UNITS:
         values = np.asarray(getattr(model, key), dtype=float)
         for j in model.joints[1:]:
             for value in values[j.idx_v : j.idx_v + j.nv]:
                 if not np.isfinite(value) or value < 0:
-                    raise RobotLoadError(
-                        f'joint {model.names[j.id]!r} of {what} has <dynamics {key}="{value:g}">'
-                        f"; give a finite value >= 0 [{unit}] (friction never injects energy)"
-                    )
+                    raise _dynamics_error(str(model.names[j.id]), what, key, f"{value:g}")
 
 
 def _check_fixed_base(model: pin.Model, what: str) -> None:

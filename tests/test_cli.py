@@ -70,7 +70,7 @@ def test_set_and_config_override_the_sidecar(tmp_path):
         ),
         (
             ["--scenario", "windy"],
-            "Valid choices: fault, noise, nominal, payload, saturation, uncertain",
+            "Valid choices: fault, friction, noise, nominal, payload, saturation, uncertain",
         ),
         (["--set", "kapa1=3"], "Did you mean 'kappa1'"),
         (["--set", "mu1=1.5"], "'mu1' = 1.5 is outside its valid range (0, 1)"),

@@ -351,3 +351,103 @@ def test_plain_python_and_compiled_kernels_give_the_same_trajectory():
     np.testing.assert_allclose(out["0"]["q"], out["1"]["q"], rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(out["0"]["tau"], out["1"]["tau"], rtol=1e-12, atol=1e-12)
     assert out["0"]["stops"] == out["1"]["stops"] > 0
+
+
+# -- the URDF's <dynamics>, the scenario and the settings ----------------------------------------
+
+_URDF = """<robot name="dyn">
+ <link name="base"/>
+ <link name="l1"><inertial><mass value="1"/><origin xyz="0.5 0 0"/>
+  <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+ <link name="l2"><inertial><mass value="1"/><origin xyz="0.5 0 0"/>
+  <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+ <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 1 0"/>
+  <limit lower="-3" upper="3" effort="100" velocity="10"/><dynamics damping="0.3" friction="0.7"/>
+ </joint>
+ <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="1 0 0"/>
+  <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="100" velocity="10"/>
+  <dynamics damping="0.1"/></joint>
+</robot>
+"""
+
+
+@pytest.fixture
+def dyn_urdf(tmp_path):
+    path = tmp_path / "dyn.urdf"
+    path.write_text(_URDF)
+    return path
+
+
+def test_load_robot_keeps_the_urdf_dynamics_also_with_a_locked_joint(dyn_urdf):
+    from tdefx_pin.robot import load_robot
+
+    robot = load_robot(dyn_urdf)
+    np.testing.assert_array_equal(robot.model.damping, [0.3, 0.1])
+    np.testing.assert_array_equal(robot.model.friction, [0.7, 0.0])
+    locked = load_robot(dyn_urdf, lock=["j1"])
+    np.testing.assert_array_equal(locked.model.damping, [0.1])
+    np.testing.assert_array_equal(locked.model.friction, [0.0])
+
+
+@pytest.mark.parametrize(
+    ("sets", "flag"),
+    [(None, True), (["urdf_dynamics=false"], False), (["urdf_dynamics=0"], False),
+     ({"urdf_dynamics": False}, False), (["urdf_dynamics=ON"], True),
+     ({"urdf_dynamics": True}, True)],
+)  # fmt: skip
+def test_urdf_dynamics_resolves_through_the_spec_and_reaches_the_plant(dyn_urdf, sets, flag):
+    from tdefx_pin.plant import Plant
+    from tdefx_pin.spec import RunSpec, build_run, resolve_spec
+
+    spec = resolve_spec(dyn_urdf, scenario="uncertain", sets=sets)
+    assert spec.scenario_params["urdf_dynamics"] is flag
+    again = RunSpec.from_dict(json.loads(json.dumps(spec.to_dict())))  # summary.json and back
+    assert again == spec
+    objects = build_run(again)
+    assert objects.scenario.urdf_dynamics is flag
+    plant = Plant(objects.robot.model, objects.scenario)
+    terms = plant.friction_terms()
+    np.testing.assert_array_equal(terms["damping"], [0.3, 0.1] if flag else [0.0, 0.0])
+    np.testing.assert_array_equal(terms["coulomb"], [0.7, 0.0] if flag else [0.0, 0.0])
+    assert plant.has_friction is flag
+    described = plant.describe()
+    assert described["urdf_damping"] == ([0.3, 0.1] if flag else [0.0, 0.0])
+    assert described["urdf_friction"] == ([0.7, 0.0] if flag else [0.0, 0.0])
+
+
+def test_friction_defaults_are_scaled_by_each_joints_inertia_and_add_to_the_urdf(dyn_urdf):
+    from tdefx_pin.plant import Plant
+    from tdefx_pin.robot import load_robot
+    from tdefx_pin.scenarios import FRICTION_COEFFICIENTS
+    from tdefx_pin.spec import build_run, resolve_spec
+
+    robot = load_robot(dyn_urdf)
+    spec = resolve_spec(robot, scenario="friction,uncertain")
+    inertia = np.diag(pin.crba(robot.model, robot.model.createData(), pin.neutral(robot.model)))
+    for key, base in FRICTION_COEFFICIENTS.items():
+        np.testing.assert_allclose(spec.scenario_params[key], base * inertia, rtol=1e-12)
+    assert spec.scenario_params["stribeck_velocity"] == 0.1  # not scaled
+    plant = Plant(robot.model, build_run(spec, robot).scenario)
+    terms = plant.friction_terms()
+    np.testing.assert_allclose(terms["coulomb"], [0.7, 0.0] + 0.5 * inertia, rtol=1e-12)
+    np.testing.assert_allclose(terms["damping"], [0.3, 0.1])
+    np.testing.assert_allclose(terms["viscous"], 0.2 * inertia, rtol=1e-12)
+    np.testing.assert_allclose(terms["stribeck"], 0.3 * inertia, rtol=1e-12)
+    # given values win over the scaled defaults, scalar or per joint
+    spec = resolve_spec(robot, scenario="friction", sets=["coulomb=1,2", "stribeck=0"])
+    assert spec.scenario_params["coulomb"] == (1.0, 2.0) and spec.scenario_params["stribeck"] == 0
+
+
+def test_arm_scaled_friction_defaults_never_warn_but_a_given_value_does(caplog):
+    import logging
+
+    from tdefx_pin.spec import resolve_spec
+
+    path = os.path.join(ROOT, "robots", "two_link.urdf")
+    with caplog.at_level(logging.WARNING, logger="tdefx_pin.scenarios"):
+        spec = resolve_spec(path, scenario="uncertain")
+    assert not caplog.records
+    assert "coulomb" not in spec.scenario_params  # an absent effect's values are not recorded
+    with caplog.at_level(logging.WARNING, logger="tdefx_pin.scenarios"):
+        resolve_spec(path, scenario="uncertain", sets=["coulomb=1"])
+    assert "--scenario uncertain,friction" in caplog.text
