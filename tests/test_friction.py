@@ -83,16 +83,16 @@ def rk4_step(model, data, fb, q, v, u, h):
     tau_f = fr.friction_log(fb).copy()
     v2 = v + 0.5 * h * a1
     a2 = accel(pin.integrate(model, q, 0.5 * h * v), v2)
-    fr.hold(fb, minv, a2)
+    fr.hold(fb, a2)
     v3 = v + 0.5 * h * a2
     a3 = accel(pin.integrate(model, q, 0.5 * h * v2), v3)
-    fr.hold(fb, minv, a3)
+    fr.hold(fb, a3)
     v4 = v + h * a3
     a4 = accel(pin.integrate(model, q, h * v3), v4)
-    fr.hold(fb, minv, a4)
+    fr.hold(fb, a4)
     q_next = pin.integrate(model, q, (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4))
     v_next = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-    fr.project(fb, minv, v_next)
+    fr.project(fb, v_next)
     return q_next, v_next, a1, tau_f
 
 
@@ -243,7 +243,8 @@ def test_stop_projection_is_the_inertia_consistent_impulse_and_dissipates():
         v = v0.copy()
         v[0], v[1], v[3] = -abs(v[0]), abs(v[1]), 0.0  # 0, 1 crossed zero, 3 stuck
         v_before = v.copy()
-        assert fr.project(fb, np.triu(minv), v) == 2  # reads the upper triangle only
+        fr.store_minv(fb, np.triu(minv))  # reads the upper triangle only
+        assert fr.project(fb, v) == 2
         assert v[0] == v[1] == v[3] == 0.0
         # Δq̇ = −M⁻¹ J^T (J M⁻¹ J^T)^{-1} J q̇ with J the rows of the constrained joints
         c = [0, 1, 3]

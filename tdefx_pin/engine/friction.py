@@ -45,9 +45,14 @@ So a joint stops within one control step of the exact stop time, friction never 
 energy (τ_f,i q̇_i ≥ 0 at every stage-1 state, the logged one), and a joint at rest under a
 torque within its static friction does not move at all.
 
-Buffer (:func:`pack_friction`): ``fb[0] = n``, then scalars, then rows of n values and a
-scratch area for the small SPD solves (no allocation in the kernels). ``M⁻¹`` is read from its
-upper triangle only (``pin.computeMinverse`` need not fill the lower one).
+With RK4 substeps (``substeps`` > 1) every substep is such a step, with the M⁻¹ of the
+control step's start (the engine computes M⁻¹ once per control step): the holding torque of
+a later substep is then exact to O(h) instead of to rounding; stuck joints still keep q̈ = 0.
+
+Buffer (:func:`pack_friction`): ``fb[0] = n``, then scalars, then rows of n values, the step's
+M⁻¹ (copied by :func:`decide`, read by :func:`hold` and :func:`project`) and a scratch matrix
+for the small SPD solves (no allocation in the kernels). ``M⁻¹`` is read from its upper
+triangle only (``pin.computeMinverse`` need not fill the lower one).
 """
 
 from __future__ import annotations
@@ -69,8 +74,10 @@ __all__ = [
     "hold",
     "pack_friction",
     "project",
+    "redecide",
     "sliding_torque",
     "stage_torque",
+    "store_minv",
 ]
 
 # Scalar slots.
@@ -117,7 +124,7 @@ def pack_friction(
     damp, coul, strib, vs, visc = cols
     if np.any((strib > 0) & (vs <= 0)):
         raise ValueError(f"stribeck_velocity must be > 0 where stribeck > 0, got {vs.tolist()}")
-    fb = np.zeros(HEADER + FRICTION_ROWS * n + n * n)
+    fb = np.zeros(HEADER + FRICTION_ROWS * n + 2 * n * n)
     fb[N] = n
     rows = {VISC: damp + visc, COUL: coul, STRIB: strib, VSTRIB: np.where(vs > 0, vs, 1.0),
             STATIC: coul + strib}  # fmt: skip
@@ -187,19 +194,32 @@ def stage_torque(fb: NDArray[np.float64], v: NDArray[np.float64], tau: NDArray[n
 
 
 @kernel(inline=True)
-def _minv(minv: NDArray[np.float64], i: int, j: int) -> float:
-    """M⁻¹_ij from the upper triangle."""
-    return minv[i, j] if i <= j else minv[j, i]
+def _minv(fb: NDArray[np.float64], i: int, j: int) -> float:
+    """M⁻¹_ij of the step (stored by :func:`store_minv`)."""
+    n = int(fb[N])
+    return fb[HEADER + FRICTION_ROWS * n + i * n + j]
 
 
 @kernel
-def _solve(fb: NDArray[np.float64], minv: NDArray[np.float64], m: int) -> None:
+def store_minv(fb: NDArray[np.float64], minv: NDArray[np.float64]) -> None:
+    """Copy the step's M⁻¹ from the upper triangle of ``minv`` (both triangles stored)."""
+    n = int(fb[N])
+    base = HEADER + FRICTION_ROWS * n
+    for i in range(n):
+        for j in range(i, n):
+            fb[base + i * n + j] = minv[i, j]
+            fb[base + j * n + i] = minv[i, j]
+
+
+@kernel
+def _solve(fb: NDArray[np.float64], m: int) -> None:
     """SOL[:m] = (M⁻¹_CC)⁻¹ RHS[:m] for C = IDX[:m], by Cholesky in the scratch matrix."""
     n = int(fb[N])
-    idx, rhs, sol, mat = _row(fb, IDX), _row(fb, RHS), _row(fb, SOL), HEADER + FRICTION_ROWS * n
+    idx, rhs, sol = _row(fb, IDX), _row(fb, RHS), _row(fb, SOL)
+    mat = HEADER + FRICTION_ROWS * n + n * n
     for a in range(m):
         for b in range(a + 1):
-            s = _minv(minv, int(fb[idx + a]), int(fb[idx + b]))
+            s = _minv(fb, int(fb[idx + a]), int(fb[idx + b]))
             for c in range(b):
                 s -= fb[mat + a * n + c] * fb[mat + b * n + c]
             fb[mat + a * n + b] = math.sqrt(s) if a == b else s / fb[mat + b * n + b]
@@ -229,18 +249,17 @@ def _stuck_set(fb: NDArray[np.float64]) -> int:
 
 
 @kernel
-def _hold_set(fb: NDArray[np.float64], minv: NDArray[np.float64], a: NDArray[np.float64],
-              m: int) -> None:  # fmt: skip
+def _hold_set(fb: NDArray[np.float64], a: NDArray[np.float64], m: int) -> None:
     """Hold IDX[:m] at rest: a += M⁻¹_{:,S} Δτ_S with Δτ_S = −(M⁻¹_SS)⁻¹ a_S; τ_f,S −= Δτ_S."""
     n = int(fb[N])
     idx, rhs, sol, tauf = _row(fb, IDX), _row(fb, RHS), _row(fb, SOL), _row(fb, TAUF)
     for c in range(m):
         fb[rhs + c] = a[int(fb[idx + c])]
-    _solve(fb, minv, m)  # SOL = −Δτ_S
+    _solve(fb, m)  # SOL = −Δτ_S
     for j in range(n):
         s = 0.0
         for c in range(m):
-            s += _minv(minv, j, int(fb[idx + c])) * fb[sol + c]
+            s += _minv(fb, j, int(fb[idx + c])) * fb[sol + c]
         a[j] -= s
     for c in range(m):
         i = int(fb[idx + c])
@@ -250,13 +269,25 @@ def _hold_set(fb: NDArray[np.float64], minv: NDArray[np.float64], a: NDArray[np.
 
 @kernel
 def decide(fb: NDArray[np.float64], minv: NDArray[np.float64], a: NDArray[np.float64]) -> None:
-    """Stick or slip at the step start; correct stage 1's ABA acceleration ``a`` in place.
+    """Stick or slip at the control step's start; correct stage 1's ABA ``a`` in place.
 
-    ``minv``: M⁻¹ at the step's q; ``a``: ABA's q̈ under the torque :func:`stage_torque` gave.
+    ``minv``: M⁻¹ at the step's q (upper triangle read, stored for the step's :func:`hold`
+    and :func:`project`); ``a``: ABA's q̈ under the torque :func:`stage_torque` gave.
     Releases the Coulomb joint at rest with the largest excess of its holding torque over its
     static friction until the rest can be held, then holds them (module docstring, step 1).
     Writes the stage-1 friction torque of every joint into the LOG row.
     """
+    store_minv(fb, minv)
+    redecide(fb, a)
+    n = int(fb[N])
+    tauf, log = _row(fb, TAUF), _row(fb, LOG)
+    for i in range(n):
+        fb[log + i] = fb[tauf + i]
+
+
+@kernel
+def redecide(fb: NDArray[np.float64], a: NDArray[np.float64]) -> None:
+    """:func:`decide` with the stored M⁻¹ and without logging (a later RK4 substep's start)."""
     n = int(fb[N])
     d, static, idx = _row(fb, DIR), _row(fb, STATIC), _row(fb, IDX)
     rhs, sol, tauf = _row(fb, RHS), _row(fb, SOL), _row(fb, TAUF)
@@ -266,7 +297,7 @@ def decide(fb: NDArray[np.float64], minv: NDArray[np.float64], a: NDArray[np.flo
             break
         for c in range(m):
             fb[rhs + c] = a[int(fb[idx + c])]
-        _solve(fb, minv, m)
+        _solve(fb, m)
         worst, excess, sign = -1, 0.0, 0.0
         for c in range(m):
             i = int(fb[idx + c])
@@ -275,36 +306,33 @@ def decide(fb: NDArray[np.float64], minv: NDArray[np.float64], a: NDArray[np.flo
             if over > excess:
                 worst, excess, sign = i, over, 1.0 if need > 0.0 else -1.0
         if worst < 0:
-            _hold_set(fb, minv, a, m)
+            _hold_set(fb, a, m)
             fb[STUCK_STEPS] += m
             break
         new = sign * fb[static + worst]  # breaks away with the static friction
         change = fb[tauf + worst] - new  # plant torque change: −(τ_new − τ_old)
         for j in range(n):
-            a[j] += _minv(minv, j, worst) * change
+            a[j] += _minv(fb, j, worst) * change
         fb[tauf + worst] = new
         fb[d + worst] = sign
         fb[BREAKAWAYS] += 1
-    log = _row(fb, LOG)
-    for i in range(n):
-        fb[log + i] = fb[tauf + i]
 
 
 @kernel
-def hold(fb: NDArray[np.float64], minv: NDArray[np.float64], a: NDArray[np.float64]) -> None:
+def hold(fb: NDArray[np.float64], a: NDArray[np.float64]) -> None:
     """Stages 2–4: correct ABA's ``a`` so that stuck joints keep q̈ = 0 (M⁻¹ of the step)."""
     m = _stuck_set(fb)
     if m > 0:
-        _hold_set(fb, minv, a, m)
+        _hold_set(fb, a, m)
 
 
 @kernel
-def project(fb: NDArray[np.float64], minv: NDArray[np.float64], v: NDArray[np.float64]) -> int:
+def project(fb: NDArray[np.float64], v: NDArray[np.float64]) -> int:
     """Commit: stop the sliding Coulomb joints whose q̇ reached or crossed zero in the step.
 
     ``v`` is the step's new velocity, changed in place by the impulse
     ``Δq̇ = −M⁻¹_{:,C} (M⁻¹_CC)⁻¹ q̇_C`` over C = stopped ∪ stuck joints (module docstring,
-    step 3); ``minv`` is M⁻¹ of the step. Returns the number of joints stopped.
+    step 3), with the step's M⁻¹. Returns the number of joints stopped.
     """
     n = int(fb[N])
     d, static, idx, rhs, sol = (_row(fb, DIR), _row(fb, STATIC), _row(fb, IDX), _row(fb, RHS),
@@ -321,11 +349,11 @@ def project(fb: NDArray[np.float64], minv: NDArray[np.float64], v: NDArray[np.fl
                 m += 1
     if stopped == 0:
         return 0
-    _solve(fb, minv, m)
+    _solve(fb, m)
     for j in range(n):
         s = 0.0
         for c in range(m):
-            s += _minv(minv, j, int(fb[idx + c])) * fb[sol + c]
+            s += _minv(fb, j, int(fb[idx + c])) * fb[sol + c]
         v[j] -= s
     for c in range(m):
         v[int(fb[idx + c])] = 0.0
