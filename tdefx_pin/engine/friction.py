@@ -72,6 +72,7 @@ __all__ = [
     "diagnostics",
     "friction_log",
     "hold",
+    "logged_torque",
     "pack_friction",
     "project",
     "redecide",
@@ -148,6 +149,12 @@ def diagnostics(fb: NDArray[np.float64]) -> dict[str, Any]:
         "friction_breakaways": int(fb[BREAKAWAYS]),
         "friction_stuck_joint_steps": int(fb[STUCK_STEPS]),
     }
+
+
+@kernel
+def logged_torque(fb: NDArray[np.float64], i: int) -> float:
+    """τ_f,i at the current step's start [N·m] (the logged ``tau_friction``)."""
+    return fb[HEADER + LOG * int(fb[N]) + i]
 
 
 @kernel
