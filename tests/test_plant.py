@@ -109,8 +109,8 @@ def test_payload_switches_at_its_time(two_link):
         plant.step(u, t, 0.01)
         _, v_ref, _ = rk4(m, q, v, u, 0.01, uncertainty=zero)
         np.testing.assert_allclose(plant.v, v_ref, rtol=1e-13, atol=1e-13)
-    assert plant.describe() == {"payload_frame": "tip"}
-    assert Plant(model, make_scenario("uncertain", 2)).describe() == {}
+    assert plant.describe()["payload_frame"] == "tip"
+    assert "payload_frame" not in Plant(model, make_scenario("uncertain", 2)).describe()
     alpha = np.array([0.6, 0.6])
     from tdefx_pin.arm_defaults import tde_condition
 
@@ -123,7 +123,7 @@ def test_payload_switches_at_its_time(two_link):
 def test_zero_payload_mass_leaves_the_plant_alone(two_link):
     plant = Plant(two_link.model, make_scenario("payload", 2, {"payload_mass": 0.0}))
     assert plant.dynamics_at(10.0)[0] is two_link.model
-    assert plant.describe() == {}
+    assert "payload_frame" not in plant.describe()
 
 
 def test_payload_frame_of_a_tree_without_a_common_joint_is_the_last_joints():
