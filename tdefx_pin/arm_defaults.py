@@ -16,6 +16,7 @@ gains give the same closed-loop error dynamics on any arm once ᾱ carries the a
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -110,14 +111,17 @@ def default_motion(
     return ref, np.clip(x0, lo, hi)
 
 
-def robot_motion(robot: Robot, kind: str | None = None) -> tuple[Reference, NDArray[np.float64]]:
-    """The run's reference and start: the sidecar's ``[reference]`` if any, else generic.
+def robot_motion(
+    robot: Robot, kind: str | None = None, table: Mapping[str, Any] | None = None
+) -> tuple[Reference, NDArray[np.float64]]:
+    """The run's reference and start: ``table`` (a ``[reference]`` table) if given, else generic.
 
-    With a sidecar reference the arm starts on the reference unless ``[initial]`` says otherwise.
+    ``kind`` (a generic reference, :data:`MOTIONS`) wins over ``table``. With a table the arm
+    starts on the reference unless ``[initial]`` says otherwise. The robot's sidecar table is
+    :func:`tdefx_pin.spec.sidecar_reference`'s business (the one reader of the sidecar).
     """
-    section = robot.settings.get("reference")
-    if section is not None and kind is None:
-        ref = reference_from_config(section, robot.nv)
+    if table is not None and kind is None:
+        ref = reference_from_config(dict(table), robot.nv)
         return ref, ref.sample(0.0)[0]
     return default_motion(robot, kind or "exponential")
 

@@ -199,8 +199,15 @@ def _csv_value(v: Any) -> str:
     return repr(float(v)) if isinstance(v, float) else str(v)
 
 
-def _directory_name(controller: Controller, taken: set[str]) -> str:
-    base = re.sub(r"[^A-Za-z0-9_.-]+", "_", controller.name or type(controller).__name__)
+def _spec_name(spec: RunSpec) -> str:
+    """The name of the controller of ``spec`` (its ``name``, else the class name)."""
+    from .controllers import controller_name, load_controller_class
+
+    return controller_name(load_controller_class(spec.controller))
+
+
+def _directory_name(label: str, taken: set[str]) -> str:
+    base = re.sub(r"[^A-Za-z0-9_.-]+", "_", label)
     name, k = base, 2
     while name in taken:
         name, k = f"{base}-{k}", k + 1
@@ -239,7 +246,7 @@ def compare(
     taken: set[str] = set()
     results: dict[str, SimulationResult] = {}
     for controller in controllers:
-        name = _directory_name(controller, taken)
+        name = _directory_name(controller.name or type(controller).__name__, taken)
         log.info("compare: running %s", name)
         results[name] = simulate(
             robot, controller, scenario, settings, progress=_named(progress, name),
@@ -267,8 +274,7 @@ def compare_specs(
     Raises:
         ConfigError: No specification given, or specifications of different robots.
     """
-    from .simulator import simulate
-    from .spec import build_run, load_spec_robot
+    from .spec import load_spec_robot, run_spec
 
     if not specs:
         raise ConfigError("compare needs at least one controller")
@@ -278,13 +284,9 @@ def compare_specs(
     taken: set[str] = set()
     results: dict[str, SimulationResult] = {}
     for spec in specs:
-        run = build_run(spec, robot)
-        name = _directory_name(run.controller, taken)
+        name = _directory_name(_spec_name(spec), taken)
         log.info("compare: running %s", name)
-        result = simulate(robot, run.controller, run.scenario, run.settings,
-                          reference=run.reference, initial=run.initial,
-                          progress=_named(progress, name))  # fmt: skip
-        result.summary["spec"] = spec.to_dict()
+        result = run_spec(spec, robot, progress=_named(progress, name))
         results[name] = result
         if _stopped(result, len(results), len(specs)):
             break

@@ -1,9 +1,11 @@
 """Loading a fixed-base robot arm: a URDF path or an example-robot-data name.
 
 The :class:`Robot` holds the *true* Pinocchio model of the plant (with the gravity and rotor
-armature that URDF cannot carry, from a TOML sidecar ``<urdf stem>.toml`` beside the URDF) and
-the sidecar's experiment defaults (initial state, reference, gains). Only the plant and the
-model-based parts of the tool (truth, metrics, references) read it; controllers never do.
+armature that URDF cannot carry, from the ``[robot]`` table of a TOML sidecar ``<urdf stem>.toml``
+beside the URDF), its names, limits and files. It carries no run configuration: the sidecar's
+other tables (initial state, reference, simulation, gains) are run settings, read by
+:mod:`tdefx_pin.spec` into the run specification. Only the plant and the model-based parts of
+the tool (truth, metrics, references) read the robot; controllers never do.
 """
 
 from __future__ import annotations
@@ -23,14 +25,11 @@ from ._mass import mass_matrix
 from .exceptions import RobotLoadError, unknown_choice
 from .packaged import packaged_robot, packaged_robots
 from .reprs import robot_text
-from .toml_files import check_keys, read_toml
 from .urdf_check import check_input_file, check_urdf_tree, read_input_file, xacro_message
 
 __all__ = ["Robot", "available_robots", "is_urdf_path", "load_robot", "robot_statuses"]
 
 log = logging.getLogger(__name__)
-
-_ROBOT_KEYS = ("gravity", "armature", "lock")
 
 #: example-robot-data arms whose loader adds a free flyer although they are table-mounted arms.
 _TABLE_MOUNTED = frozenset({"so100", "so101"})
@@ -55,8 +54,9 @@ class Robot:
         urdf_path: The URDF file the model was built from.
         model: The true plant model (gravity and armature applied, locked joints removed).
             Not for controllers.
-        settings: Sidecar sections other than ``[robot]`` (initial, reference, simulation,
-            controller, scenario), used as defaults by :func:`tdefx_pin.simulate`.
+        sidecar: The TOML sidecar beside the URDF, if there is one (its ``[robot]`` table is
+            applied to ``model``; its other tables are run settings, read by
+            :func:`tdefx_pin.spec.robot_sidecar`).
         q_home: A home configuration of ``model`` (example-robot-data reference posture, or
             neutral).
         locked: Locked joints of the URDF and the value each is locked at [rad or m].
@@ -67,7 +67,7 @@ class Robot:
     source: str
     urdf_path: Path
     model: pin.Model
-    settings: dict[str, dict[str, Any]] = field(default_factory=dict)
+    sidecar: Path | None = None
     q_home: np.ndarray | None = None
     locked: dict[str, float] = field(default_factory=dict)
     full_model: pin.Model | None = None
@@ -229,14 +229,10 @@ def load_robot(
             "the file)",
             text, text, text,
         )  # fmt: skip
-    sidecar = urdf_path.with_suffix(".toml") if path.suffix.lower() == ".urdf" else None
-    settings: dict[str, dict[str, Any]] = {}
-    robot_section: dict[str, Any] = {}
-    if sidecar is not None and sidecar.is_file():
-        settings = read_toml(sidecar)
-        robot_section = settings.pop("robot", {})
-        check_keys(robot_section, _ROBOT_KEYS, f"[robot] key in {sidecar.name}")
-        log.info("read robot sidecar %s", sidecar)
+    from .spec import sidecar_file, sidecar_robot_table
+
+    sidecar = sidecar_file(urdf_path) if path.suffix.lower() == ".urdf" else None
+    robot_section = sidecar_robot_table(sidecar)
     lock_names = tuple(lock if lock is not None else robot_section.get("lock", default_lock))
     # Gravity and armature refer to the URDF's joints: apply them before locking any.
     _apply_physics(
@@ -247,9 +243,6 @@ def load_robot(
     full_model = model
     model, q_home, locked = _lock_joints(model, q_home, lock_names, mimic, text)
     model.gravity = full_model.gravity
-    if locked:
-        kept = [full_model.joints[full_model.getJointId(n)].idx_v for n in model.names[1:]]
-        settings = _drop_locked(settings, kept, full_model.nv)
     _check_fixed_base(model, text)
     _check_inertias(model, text, q_home)
     robot = Robot(
@@ -257,7 +250,7 @@ def load_robot(
         source=text,
         urdf_path=urdf_path,
         model=model,
-        settings=settings,
+        sidecar=sidecar,
         q_home=q_home,
         locked=locked,
         full_model=full_model if locked else model,
@@ -270,18 +263,6 @@ def load_robot(
                 jname,
             )
     return robot
-
-
-def _drop_locked(obj: Any, kept: list[int], n_full: int) -> Any:
-    """Reduce every per-joint list of a sidecar (length = URDF DOF) to the unlocked joints."""
-    if isinstance(obj, dict):
-        return {k: _drop_locked(v, kept, n_full) for k, v in obj.items()}
-    if isinstance(obj, list):
-        numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in obj)
-        if numeric and len(obj) == n_full:
-            return [obj[i] for i in kept]
-        return [_drop_locked(v, kept, n_full) for v in obj]
-    return obj
 
 
 def _joint_config(joint: Any, value: float) -> np.ndarray:

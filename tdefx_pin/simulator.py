@@ -24,7 +24,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -34,13 +34,7 @@ from numpy.typing import NDArray
 
 from . import __version__, engine
 from .actuation import Actuators
-from .arm_defaults import (
-    check_alpha,
-    propose_alpha,
-    robot_motion,
-    sample_poses,
-    scaled_scenario_params,
-)
+from .arm_defaults import check_alpha, propose_alpha, scaled_scenario_params
 from .controllers import Controller, ControlOutput
 from .exceptions import ConfigError, TdefxError
 from .frames import coordinate_names, effort_units, joint_units
@@ -92,6 +86,7 @@ def simulate(
     initial: Mapping[str, Any] | None = None,
     nominal_model: pin.Model | None = None,
     progress: ProgressCallback | None = None,
+    poses: Sequence[NDArray[np.float64]] | None = None,
     **setting_overrides: Any,
 ) -> SimulationResult:
     """Run ``controller`` on ``robot`` and return the scored result.
@@ -102,7 +97,8 @@ def simulate(
         scenario: Scenario name (``"uncertain"``, ``"nominal"``, ``"payload"``, ... or a
             composition such as ``"uncertain,noise"``) or a resolved
             :class:`~tdefx_pin.scenarios.Scenario`.
-        settings: Simulation settings; default: the robot sidecar's ``[simulation]`` table.
+        settings: Simulation settings; default: the package's under the robot sidecar's
+            ``[simulation]`` table (:func:`tdefx_pin.spec.sidecar_settings`).
         scenario_params: Overrides of the scenario's parameters (on top of the sidecar's).
         reference: A reference trajectory, or a generic kind (``"exponential"``,
             ``"sinusoid"``, see :func:`tdefx_pin.arm_defaults.default_motion`); default: the
@@ -112,6 +108,9 @@ def simulate(
             model it gets; default: a fresh one from the URDF (:func:`build_nominal_model`).
         progress: Called with a :class:`~tdefx_pin.progress.Progress` now and then during the
             run (``stage="preparing"`` first, while the compiled loop is built).
+        poses: Configurations [nq] the TDE stability condition is checked on; default:
+            :func:`tdefx_pin.arm_defaults.sample_poses` over the reference and the duration
+            (:func:`tdefx_pin.run_spec` passes those its specification sampled).
         **setting_overrides: Changes to ``settings`` by name (e.g. ``duration=2.0``).
 
     Raises:
@@ -120,7 +119,7 @@ def simulate(
     """
     run = _prepare(
         robot, controller, scenario, settings, scenario_params, reference, initial,
-        nominal_model, setting_overrides,
+        nominal_model, setting_overrides, poses,
     )  # fmt: skip
     outcome = _run(run, progress)
     arrays, provides = _logged_arrays(outcome)
@@ -177,9 +176,16 @@ def _prepare(
     initial: Mapping[str, Any] | None,
     nominal_model: pin.Model | None,
     setting_overrides: Mapping[str, Any],
+    poses: Sequence[NDArray[np.float64]] | None = None,
 ) -> _Run:
-    """Resolve settings, scenario, reference and initial state; build plant, drives, sensor."""
-    sidecar = robot.settings
+    """Resolve settings, scenario, reference and initial state; build plant, drives, sensor.
+
+    What the caller leaves out comes from the package defaults under the robot's sidecar, as
+    :mod:`tdefx_pin.spec` resolves them (the only reader of the sidecar).
+    """
+    from . import spec
+
+    sidecar = spec.robot_sidecar(robot)
     if settings is None:
         settings = SimulationSettings().updated(**sidecar.get("simulation", {}))
     settings = settings.updated(**setting_overrides) if setting_overrides else settings
@@ -193,7 +199,7 @@ def _prepare(
         }
         scenario = make_scenario(scenario, n, params)
     if reference is None or isinstance(reference, str):
-        reference, x0 = robot_motion(robot, reference)
+        reference, x0 = spec.sidecar_reference(robot, reference, sidecar)
     else:
         x0 = reference.sample(0.0)[0]
     q0, dq0 = _initial_state(robot, initial or sidecar.get("initial", {}), x0)
@@ -213,7 +219,7 @@ def _prepare(
     _reset(controller, n, settings)
     alpha = _truth_alpha(controller, n)
     plant.reset(q0, dq0)
-    stability = _tde_stability(robot, controller, reference, settings, alpha)
+    stability = _tde_stability(robot, controller, reference, settings, alpha, poses)
     return _Run(robot, controller, scenario, settings, reference, plant, actuators, sensor,
                 alpha, q0, dq0, stability)  # fmt: skip
 
@@ -605,12 +611,20 @@ def _tde_stability(
     reference: Reference,
     settings: SimulationSettings,
     alpha: NDArray[np.float64],
+    poses: Sequence[NDArray[np.float64]] | None = None,
 ) -> dict[str, Any] | None:
-    """Check ᾱ against the TDE stability condition on sampled poses; warn if it fails."""
+    """Check ᾱ against the TDE stability condition on sampled poses; warn if it fails.
+
+    ``poses``: those the run's specification sampled (and the ᾱ proposal used); ``None``: sampled
+    here, once (seed 0, as the proposal: a model check, not a noise realisation).
+    """
+    from . import arm_defaults
+
     if controller.alpha_key is None:
         return None
-    # seed 0, as the proposal in build_controller: a model check, not a noise realisation
-    poses = sample_poses(robot, reference, settings.duration)
+    if poses is None:
+        poses = arm_defaults.sample_poses(robot, reference, settings.duration)
+    poses = list(poses)
     result = check_alpha(robot, alpha, poses)
     if result.condition_max >= 1.0:
         proposal = propose_alpha(robot, poses)

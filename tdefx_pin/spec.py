@@ -54,6 +54,7 @@ __all__ = [
     "ROBOT_KEYS",
     "SPEC_FORMAT",
     "FrozenDict",
+    "ModelSample",
     "RobotSpec",
     "RunObjects",
     "RunSpec",
@@ -62,7 +63,12 @@ __all__ = [
     "load_spec_robot",
     "parse_lock",
     "resolve_spec",
+    "robot_sidecar",
     "run_spec",
+    "sidecar_file",
+    "sidecar_reference",
+    "sidecar_robot_table",
+    "sidecar_settings",
 ]
 
 log = logging.getLogger(__name__)
@@ -146,6 +152,39 @@ class RobotSpec:
 
 
 @dataclass(frozen=True)
+class ModelSample:
+    """What resolving a run built from the arm's model, carried to the run so it is built once.
+
+    Not part of the specification: not in ``to_dict()``, not compared, and used by
+    :func:`build_run` only while it matches the spec (same robot, reference and duration); a spec
+    read back with ``from_dict()`` builds it again, once, in its run.
+
+    Attributes:
+        robot: The arm it was built on.
+        reference_table: The ``[reference]`` table of the reference.
+        duration: Simulated time the poses span [s].
+        reference: The reference object of ``reference_table``.
+        poses: The configurations of the TDE stability check and of the ᾱ proposal
+            (:func:`tdefx_pin.arm_defaults.sample_poses`); ``None`` for a controller without a
+            TDE gain.
+    """
+
+    robot: RobotSpec
+    reference_table: FrozenDict
+    duration: float
+    reference: Reference
+    poses: tuple[np.ndarray, ...] | None
+
+    def matches(self, spec: RunSpec) -> bool:
+        """Whether this sample was built for ``spec``'s robot, reference and duration."""
+        return (
+            self.robot == spec.robot
+            and self.reference_table == spec.reference
+            and self.duration == spec.simulation.duration
+        )
+
+
+@dataclass(frozen=True)
 class RunSpec:
     """One run, fully resolved (see the module docstring for the layers).
 
@@ -160,6 +199,8 @@ class RunSpec:
         reference: The reference trajectory, in its ``[reference]`` table form.
         initial: ``{"q": (...), "dq": (...)}``: joint coordinates [rad or m] and velocities.
         simulation: Simulation settings, the seed included.
+        model_sample: The reference and poses :func:`resolve_spec` built (not part of the
+            specification: see :class:`ModelSample`).
     """
 
     robot: RobotSpec
@@ -171,6 +212,7 @@ class RunSpec:
     reference: Mapping[str, Any]
     initial: Mapping[str, Any]
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
+    model_sample: ModelSample | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         for name in ("controller_params", "param_sources", "scenario_params", "reference",
@@ -337,6 +379,97 @@ def load_spec_robot(spec: RunSpec | RobotSpec) -> Robot:
     return load_robot(r.source, gravity=r.gravity, armature=list(r.armature), lock=r.lock)
 
 
+# -- the robot's sidecar -----------------------------------------------------------------------
+
+
+def sidecar_file(urdf_path: str | Path) -> Path | None:
+    """The sidecar ``<stem>.toml`` beside a ``.urdf`` file, or ``None`` (no such file)."""
+    path = Path(urdf_path)
+    if path.suffix.lower() != ".urdf":
+        return None
+    toml = path.with_suffix(".toml")
+    return toml if toml.is_file() else None
+
+
+def _read_sidecar(path: Path) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
+    """A sidecar's ``[robot]`` table (keys checked) and its other sections, as written."""
+    from .toml_files import check_keys, read_toml
+
+    sections = read_toml(path)
+    table = sections.pop("robot", {})
+    check_keys(table, ROBOT_KEYS, f"[robot] key in {path.name}")
+    return table, sections
+
+
+def sidecar_robot_table(path: Path | None) -> dict[str, Any]:
+    """The ``[robot]`` table (``gravity``, ``armature``, ``lock``) of a sidecar; ``{}`` if none.
+
+    :func:`tdefx_pin.load_robot` applies it to the model; every other section is a run setting,
+    read by :func:`robot_sidecar` into the run specification.
+
+    Raises:
+        ConfigError: The file is not valid TOML, or has an unknown section or ``[robot]`` key.
+    """
+    if path is None:
+        return {}
+    table, _ = _read_sidecar(path)
+    log.info("read robot sidecar %s", path)
+    return table
+
+
+def robot_sidecar(robot: Robot) -> dict[str, dict[str, Any]]:
+    """The sidecar's run settings for ``robot`` (a fresh dict; ``{}`` without a sidecar).
+
+    Every section but ``[robot]`` (``initial``, ``reference``, ``simulation``, ``controller``,
+    ``scenario``), with each per-joint list of the URDF's length reduced to the joints left
+    unlocked. This is layer 2 of :func:`resolve_spec`, and what :func:`tdefx_pin.simulate` and
+    :func:`tdefx_pin.make_controller` use for what their caller does not give.
+
+    Raises:
+        ConfigError: The sidecar is not valid TOML or has an unknown section.
+    """
+    path = getattr(robot, "sidecar", None)
+    if path is None:
+        return {}
+    _, sections = _read_sidecar(Path(path))
+    full = robot.full_model if robot.full_model is not None else robot.model
+    if full is robot.model or not robot.locked:
+        return sections
+    kept = [full.joints[full.getJointId(n)].idx_v for n in robot.model.names[1:]]
+    return {k: _drop_locked(v, kept, full.nv) for k, v in sections.items()}
+
+
+def _drop_locked(obj: Any, kept: Sequence[int], n_full: int) -> Any:
+    """Reduce every per-joint list of a sidecar (length = URDF DOF) to the unlocked joints."""
+    if isinstance(obj, dict):
+        return {k: _drop_locked(v, kept, n_full) for k, v in obj.items()}
+    if isinstance(obj, list):
+        numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in obj)
+        if numeric and len(obj) == n_full:
+            return [obj[i] for i in kept]
+        return [_drop_locked(v, kept, n_full) for v in obj]
+    return obj
+
+
+def sidecar_settings(robot: Robot) -> SimulationSettings:
+    """The package's simulation settings under the sidecar's ``[simulation]`` table."""
+    return SimulationSettings().updated(**robot_sidecar(robot).get("simulation", {}))
+
+
+def sidecar_reference(
+    robot: Robot,
+    kind: str | None = None,
+    sidecar: Mapping[str, Mapping[str, Any]] | None = None,
+) -> tuple[Reference, np.ndarray]:
+    """The reference of a run on ``robot`` and its start x0 (defaults < sidecar < ``kind``).
+
+    ``kind`` (``--reference``) picks a generic reference; without it the sidecar's
+    ``[reference]`` table, else the generic ``"exponential"``. ``sidecar``: the sections of
+    :func:`robot_sidecar`, if already read.
+    """
+    return _reference(robot, [robot_sidecar(robot) if sidecar is None else sidecar], kind)
+
+
 # -- resolving the layers ----------------------------------------------------------------------
 
 
@@ -425,20 +558,21 @@ def resolve_spec(
     top = _routed(vary, keys, "--vary")
     if seed is not None:
         top.setdefault("simulation", {})["seed"] = seed
+    cache = {} if cache is None else cache
+    if cache.get("robot", (None,))[0] is not arm:
+        cache["robot"] = (arm, _robot_spec(arm), scaled_scenario_params(arm), robot_sidecar(arm))
+    _, robot_spec, scaled, sidecar = cache["robot"]
     sections: list[Mapping[str, Any]] = [
-        arm.settings,
+        sidecar,
         {k: v for k, v in (config or {}).items() if k != "robot"},
         _routed(sets, keys, "--set"),
         _routed({k: v for k, v in (flags or {}).items() if v is not None}, keys, "--set"),
         top,
     ]
     settings = SimulationSettings().updated(**_merged(sections, "simulation"))
-    cache = {} if cache is None else cache
     ref, x0 = _reference(arm, sections, reference)
-    params, sources = _controller_values(cls, sections, classes, arm, ref, settings, cache)
-    if cache.get("robot", (None,))[0] is not arm:
-        cache["robot"] = (arm, _robot_spec(arm), scaled_scenario_params(arm))
-    _, robot_spec, scaled = cache["robot"]
+    sample = _model_sample(arm, robot_spec, ref, settings.duration, cls, cache)
+    params, sources = _controller_values(cls, sections, classes, arm, sample, cache)
     n = arm.nv
     return RunSpec(
         robot=robot_spec,
@@ -447,25 +581,46 @@ def resolve_spec(
         param_sources=sources,
         scenario=scenario,
         scenario_params=_scenario_values(scenario, n, scaled, sections),
-        reference=ref.to_config(),
+        reference=sample.reference_table,
         initial=_initial(_merged(sections, "initial"), x0, n),
         simulation=settings,
+        model_sample=sample,
     )
+
+
+def _model_sample(
+    robot: Robot,
+    robot_spec: RobotSpec,
+    ref: Reference,
+    duration: float,
+    cls: type[Controller],
+    cache: dict[Any, Any],
+) -> ModelSample:
+    """The reference built once, and the TDE check's poses if ``cls`` has a TDE gain.
+
+    The poses are sampled once per (robot, reference, duration) in ``cache``: a ``--compare``
+    or a sweep planner samples them once for all its runs.
+    """
+    from . import arm_defaults
+
+    table = FrozenDict(ref.to_config())
+    poses = None
+    if cls.alpha_key is not None:
+        token = ("poses", id(robot), table, duration)
+        if token not in cache:
+            cache[token] = tuple(arm_defaults.sample_poses(robot, ref, duration))
+        poses = cache[token]
+    return ModelSample(robot_spec, table, duration, ref, poses)
 
 
 def _reference(
     robot: Robot, sections: Sequence[Mapping[str, Any]], kind: str | None
 ) -> tuple[Reference, np.ndarray]:
     """The top ``[reference]`` table (whole), or the generic ``kind``; and the start x0."""
-    from .arm_defaults import default_motion
-    from .references import reference_from_config
+    from .arm_defaults import robot_motion
 
-    if kind is None:
-        for section in reversed(sections):
-            if "reference" in section:
-                ref = reference_from_config(dict(section["reference"]), robot.nv)
-                return ref, ref.sample(0.0)[0]
-    return default_motion(robot, kind or "exponential")
+    tables = [section["reference"] for section in sections if "reference" in section]
+    return robot_motion(robot, kind, tables[-1] if tables else None)
 
 
 def _controller_values(
@@ -473,9 +628,8 @@ def _controller_values(
     sections: Sequence[Mapping[str, Any]],
     classes: Sequence[type[Controller]],
     robot: Robot,
-    ref: Reference,
-    settings: SimulationSettings,
-    cache: dict[Any, Any] | None,
+    sample: ModelSample,
+    cache: dict[Any, Any],
 ) -> tuple[dict[str, Any], dict[str, str]]:
     """Every parameter value of ``cls`` and where it came from (ᾱ proposed if no layer sets it)."""
     given = layered_controller_params(cls, *(s.get("controller", {}) for s in sections),
@@ -483,7 +637,7 @@ def _controller_values(
     key = cls.alpha_key
     proposed = key is not None and key not in given
     if key is not None and proposed:
-        given[key] = _proposed_alpha(robot, ref, settings.duration, cache)
+        given[key] = _proposed_alpha(robot, sample, cache)
     ctrl = cls(**given)
     sources = dict(ctrl.param_sources)
     if key is not None and proposed:
@@ -491,20 +645,15 @@ def _controller_values(
     return dict(ctrl.params), sources
 
 
-def _proposed_alpha(
-    robot: Robot, ref: Reference, duration: float, cache: dict[Any, Any] | None
-) -> tuple[float, ...]:
-    """ᾱ from the arm's model over the run's reference and sampled poses (as the TDE check)."""
-    from .arm_defaults import propose_alpha, sample_poses
+def _proposed_alpha(robot: Robot, sample: ModelSample, cache: dict[Any, Any]) -> tuple[float, ...]:
+    """ᾱ from the arm's model over the run's sampled poses (those the TDE check uses)."""
+    from .arm_defaults import propose_alpha
 
-    token = ("alpha", id(robot), repr(ref.to_config()), duration)
-    if cache is not None and token in cache:
-        return cache[token]
-    proposal = propose_alpha(robot, sample_poses(robot, ref, duration))
-    value = tuple(float(a) for a in proposal.alpha)
-    if cache is not None:
-        cache[token] = value
-    return value
+    token = ("alpha", id(robot), sample.reference_table, sample.duration)
+    if token not in cache:
+        proposal = propose_alpha(robot, list(sample.poses or ()))
+        cache[token] = tuple(float(a) for a in proposal.alpha)
+    return cache[token]
 
 
 def _scenario_values(
@@ -546,7 +695,11 @@ def _initial(section: Mapping[str, Any], x0: np.ndarray, n: int) -> dict[str, tu
 
 @dataclass
 class RunObjects:
-    """What :func:`tdefx_pin.simulate` gets for a :class:`RunSpec`, built from it alone."""
+    """What :func:`tdefx_pin.simulate` gets for a :class:`RunSpec`, built from it alone.
+
+    ``poses``: the configurations of the TDE stability check, those the spec's resolution
+    sampled (``None``: the run samples them, once).
+    """
 
     robot: Robot
     controller: Controller
@@ -554,10 +707,14 @@ class RunObjects:
     reference: Reference
     initial: dict[str, list[float]]
     settings: SimulationSettings
+    poses: tuple[np.ndarray, ...] | None = None
 
 
 def build_run(spec: RunSpec, robot: Robot | None = None) -> RunObjects:
     """Build the run's objects from ``spec`` (``robot``: a loaded copy of ``spec.robot``).
+
+    The reference and the TDE check's poses :func:`resolve_spec` built are reused
+    (:class:`ModelSample`); a spec read back from JSON builds its reference here.
 
     Raises:
         ConfigError: A value of the spec is not valid, or ``robot`` is not the spec's arm.
@@ -576,13 +733,19 @@ def build_run(spec: RunSpec, robot: Robot | None = None) -> RunObjects:
     for key, value in spec.initial.items():
         if len(value) != n:
             raise ConfigError(f"initial {key} has {len(value)} values; the robot has {n} joints")
+    sample = spec.model_sample
+    if sample is not None and sample.matches(spec):
+        reference, poses = sample.reference, sample.poses
+    else:
+        reference, poses = reference_from_config(_thaw(spec.reference), n), None
     return RunObjects(
         robot=robot,
         controller=controller,
         scenario=make_scenario(spec.scenario, n, _thaw(spec.scenario_params)),
-        reference=reference_from_config(_thaw(spec.reference), n),
+        reference=reference,
         initial=_thaw(spec.initial),
         settings=spec.simulation,
+        poses=poses,
     )
 
 
@@ -610,6 +773,7 @@ def run_spec(
         reference=objects.reference,
         initial=objects.initial,
         progress=progress,
+        poses=objects.poses,
     )
     result.summary["spec"] = spec.to_dict()
     return result

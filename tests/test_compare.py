@@ -14,6 +14,7 @@ from tdefx_pin.cli import main
 from tdefx_pin.compare import COMPARE_COLUMNS
 from tdefx_pin.controllers import controller_params
 from tdefx_pin.exceptions import ConfigError
+from tdefx_pin.spec import robot_sidecar
 
 from .conftest import ROOT, TWO_LINK
 
@@ -74,7 +75,7 @@ def test_compare_flags_route_parameters_per_controller(tmp_path):
 
 def test_sidecar_gains_of_one_law_do_not_leak_into_another(two_link):
     # two_link.toml sets k1 = 0.09 for tdefxfsmc; afxsmc's k1 must keep its own default.
-    table = two_link.settings["controller"]
+    table = robot_sidecar(two_link)["controller"]
     assert controller_params(tp.AFxSMC, table) == {}
     assert controller_params(tp.TDEFxFSMC, table)["k1"] == 0.09
 

@@ -21,7 +21,15 @@ import tdefx_pin as tp
 from tdefx_pin.arm_defaults import scaled_scenario_params
 from tdefx_pin.cli import main as sim_main
 from tdefx_pin.exceptions import ConfigError
-from tdefx_pin.spec import FrozenDict, RunSpec, build_run, load_run_robot, resolve_spec, run_spec
+from tdefx_pin.spec import (
+    FrozenDict,
+    RunSpec,
+    build_run,
+    load_run_robot,
+    resolve_spec,
+    robot_sidecar,
+    run_spec,
+)
 from tdefx_pin.sweep.cli import main as sweep_main
 from tdefx_pin.toml_files import read_toml
 
@@ -279,14 +287,17 @@ def test_rerun_of_a_plugin_sweep_run_from_another_folder(layered, monkeypatch):
     assert _npz_bytes(run) == _npz_bytes(d / "re")
 
 
-def test_the_built_run_uses_nothing_of_the_robot_sidecar(two_link):
+def test_the_built_run_uses_nothing_of_the_robot_sidecar(two_link, tmp_path):
     spec = resolve_spec(two_link, flags={"duration": 0.02})
     before = run_spec(spec, two_link).arrays
-    robot = dataclasses.replace(two_link, settings={
-        "simulation": {"duration": 5.0, "dt": 1e-3}, "initial": {"q": [0.0, 0.0]},
-        "scenario": {"viscous": [99.0, 99.0]}, "controller": {"alpha": 3.0},
-        "reference": {"kind": "sinusoids", "offset": [0.0, 0.0]},
-    })  # fmt: skip
+    other = tmp_path / "other.toml"  # every run setting of the sidecar changed
+    other.write_text(
+        "[simulation]\nduration = 5.0\ndt = 1e-3\n[initial]\nq = [0.0, 0.0]\n"
+        "[scenario]\nviscous = [99.0, 99.0]\n[controller]\nalpha = 3.0\n"
+        '[reference]\nkind = "sinusoids"\noffset = [0.0, 0.0]\n'
+    )
+    robot = dataclasses.replace(two_link, sidecar=other)
+    assert robot_sidecar(robot)["controller"] == {"alpha": 3.0}  # read: the run ignores it
     after = run_spec(spec, robot).arrays
     assert before.keys() == after.keys()
     for key in before:

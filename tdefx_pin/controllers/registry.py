@@ -179,6 +179,7 @@ def build_controller(
     params: Mapping[str, Any],
     robot: Robot | None = None,
     reference: str | None = None,
+    duration: float | None = None,
 ) -> Controller:
     """``cls(**params)``; with a robot, a TDE gain ᾱ not in ``params`` is proposed for it.
 
@@ -190,15 +191,21 @@ def build_controller(
         cls: The controller class.
         params: Resolved parameter overrides (e.g. from :func:`controller_params`).
         robot: The robot the controller will run on, for the ᾱ proposal.
-        reference: Generic reference kind the ᾱ proposal samples (default: the robot's).
+        reference: Generic reference kind the ᾱ proposal samples (default: the robot's, as
+            :func:`tdefx_pin.spec.sidecar_reference` resolves it).
+        duration: Simulated time the sampled reference spans [s] (default: the sidecar's,
+            else the package's).
     """
     key = cls.alpha_key
     if robot is None or key is None or key in params:
         return cls(**params)
-    from ..arm_defaults import propose_alpha, robot_motion, sample_poses
+    from ..arm_defaults import propose_alpha, sample_poses
+    from ..spec import robot_sidecar, sidecar_reference, sidecar_settings
 
-    duration = float(robot.settings.get("simulation", {}).get("duration", 10.0))
-    ref, _ = robot_motion(robot, reference)
+    sidecar = robot_sidecar(robot)
+    if duration is None:
+        duration = sidecar_settings(robot).duration
+    ref, _ = sidecar_reference(robot, reference, sidecar)
     proposal = propose_alpha(robot, sample_poses(robot, ref, duration))
     ctrl = cls(**params, **{key: tuple(float(a) for a in proposal.alpha)})
     ctrl.param_sources[key] = "proposed"
@@ -212,13 +219,17 @@ def make_controller(
 
     Args:
         name: A key of :data:`CONTROLLERS`, ``module:Class`` or ``path/to/file.py:Class``.
-        robot: If given, the robot's ``[controller]`` table (plain keys it declares, its own
-            ``[controller.NAME]`` sub-table) fills parameters not in ``params``, and a TDE
-            gain ᾱ still unset is proposed from the robot's true model (:func:`build_controller`).
+        robot: If given, the robot's sidecar ``[controller]`` table (plain keys it declares,
+            its own ``[controller.NAME]`` sub-table; :func:`tdefx_pin.spec.robot_sidecar`) fills
+            parameters not in ``params``, and a TDE gain ᾱ still unset is proposed from the
+            robot's true model (:func:`build_controller`).
         reference: Generic reference kind the ᾱ proposal samples (default: the robot's).
         **params: Parameter overrides by name.
     """
     cls = load_controller_class(name)
     if robot is not None:
-        params = {**controller_params(cls, robot.settings.get("controller", {})), **params}
+        from ..spec import robot_sidecar
+
+        table = robot_sidecar(robot).get("controller", {})
+        params = {**controller_params(cls, table), **params}
     return build_controller(cls, params, robot, reference)
