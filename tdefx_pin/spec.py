@@ -8,7 +8,10 @@ key by key:
 1. built-in defaults: the declared parameters, the uncertainty coefficients scaled to the arm
    (:func:`tdefx_pin.arm_defaults.scaled_scenario_params`), the generic reference, and a TDE
    gain ᾱ proposed from the arm's model when no layer sets one;
-2. the robot's sidecar (``robots/NAME.toml``);
+2. the robot's sidecar (``robots/NAME.toml``), read here and nowhere else
+   (:func:`robot_sidecar`; the :class:`~tdefx_pin.robot.Robot` records only its path, and
+   :func:`tdefx_pin.load_robot` applies its ``[robot]`` table through
+   :func:`sidecar_robot_table`);
 3. a ``--config`` file: plain keys and ``[controller.NAME]`` tables (inside one file a
    ``[controller.NAME]`` entry wins over the plain key);
 4. ``--set`` and the flags (``--duration``, ``--dt``, ``--reference``, ``--lock`` ...);
@@ -23,6 +26,13 @@ locks, gravity and armature; the controller's name and every parameter value; th
 its values; the reference; the initial state; the simulation settings with the seed.
 ``to_dict()``/``from_dict()`` give plain JSON data; ``summary.json`` records it under ``spec``,
 and ``tdefx-sim --rerun DIR/summary.json`` rebuilds the run from it.
+
+What resolving builds from the arm's model for one run -- the reference object and the poses
+of the TDE stability check, which the ᾱ proposal also uses -- travels with the spec
+(:class:`ModelSample`, not part of the specification) to :func:`build_run` and the simulator,
+so a run builds them once; a ``cache`` shared by the specs of one ``--compare`` or sweep plan
+samples the poses once for all of them. A spec read back from JSON (a sweep worker,
+``--rerun``) builds them once in its run.
 """
 
 from __future__ import annotations

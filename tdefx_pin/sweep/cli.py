@@ -132,7 +132,10 @@ def get_argument_parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="a setting held fixed for every run (as tdefx-sim --set)",
     )
-    p.add_argument("--controller", default="tdefxfsmc", help=f"one of: {', '.join(CONTROLLERS)}")
+    p.add_argument("--controller", default="tdefxfsmc",
+                   help=f"one of: {', '.join(CONTROLLERS)}; or your own as module:Class or "
+                   "path/to/file.py:Class (every worker imports it: the module must be "
+                   "importable there, the file must exist at the same path)")  # fmt: skip
     p.add_argument(
         "--scenario",
         default="uncertain",
