@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 
 from . import __version__, engine
 from .actuation import Actuators
-from .arm_defaults import check_alpha, propose_alpha, scaled_scenario_params
+from .arm_defaults import check_alpha, propose_alpha
 from .controllers import Controller, ControlOutput
 from .exceptions import ConfigError, TdefxError
 from .frames import coordinate_names, effort_units, joint_units
@@ -47,7 +47,7 @@ from .progress import Progress, ProgressCallback, step_reporter
 from .references import Reference
 from .result import SimulationResult
 from .robot import Robot
-from .scenarios import Scenario, make_scenario
+from .scenarios import Scenario
 from .settings import SimulationSettings
 from .stop import stop_requested
 
@@ -187,17 +187,12 @@ def _prepare(
 
     sidecar = spec.robot_sidecar(robot)
     if settings is None:
-        settings = SimulationSettings().updated(**sidecar.get("simulation", {}))
+        settings = spec.sidecar_settings(robot, sidecar)
     settings = settings.updated(**setting_overrides) if setting_overrides else settings
     model, n = robot.model, robot.nv
     _check_log_size(settings, model.nq, n)
     if isinstance(scenario, str):
-        params = {
-            **scaled_scenario_params(robot),
-            **sidecar.get("scenario", {}),
-            **(scenario_params or {}),
-        }
-        scenario = make_scenario(scenario, n, params)
+        scenario = spec.sidecar_scenario(robot, scenario, scenario_params, sidecar)
     if reference is None or isinstance(reference, str):
         reference, x0 = spec.sidecar_reference(robot, reference, sidecar)
     else:

@@ -78,6 +78,7 @@ __all__ = [
     "sidecar_file",
     "sidecar_reference",
     "sidecar_robot_table",
+    "sidecar_scenario",
     "sidecar_settings",
 ]
 
@@ -461,9 +462,33 @@ def _drop_locked(obj: Any, kept: Sequence[int], n_full: int) -> Any:
     return obj
 
 
-def sidecar_settings(robot: Robot) -> SimulationSettings:
-    """The package's simulation settings under the sidecar's ``[simulation]`` table."""
-    return SimulationSettings().updated(**robot_sidecar(robot).get("simulation", {}))
+def sidecar_settings(
+    robot: Robot, sidecar: Mapping[str, Mapping[str, Any]] | None = None
+) -> SimulationSettings:
+    """The package's simulation settings under the sidecar's ``[simulation]`` table.
+
+    ``sidecar``: the sections of :func:`robot_sidecar`, if already read.
+    """
+    sidecar = robot_sidecar(robot) if sidecar is None else sidecar
+    return SimulationSettings().updated(**sidecar.get("simulation", {}))
+
+
+def sidecar_scenario(
+    robot: Robot,
+    name: str,
+    params: Mapping[str, Any] | None = None,
+    sidecar: Mapping[str, Mapping[str, Any]] | None = None,
+) -> Scenario:
+    """Scenario ``name`` on ``robot``: arm-scaled coefficients < the sidecar's < ``params``.
+
+    ``sidecar``: the sections of :func:`robot_sidecar`, if already read.
+
+    Raises:
+        ConfigError: An unknown scenario or parameter, or a bad value.
+    """
+    sidecar = robot_sidecar(robot) if sidecar is None else sidecar
+    values = {**scaled_scenario_params(robot), **sidecar.get("scenario", {}), **(params or {})}
+    return make_scenario(name, robot.nv, values)
 
 
 def sidecar_reference(
