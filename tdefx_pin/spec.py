@@ -406,7 +406,7 @@ def _read_sidecar(path: Path) -> tuple[dict[str, Any], dict[str, dict[str, Any]]
     """A sidecar's ``[robot]`` table (keys checked) and its other sections, as written."""
     from .toml_files import check_keys, read_toml
 
-    sections = read_toml(path)
+    sections = read_toml(path, "robot sidecar")
     table = sections.pop("robot", {})
     check_keys(table, ROBOT_KEYS, f"[robot] key in {path.name}")
     return table, sections

@@ -32,14 +32,17 @@ SECTIONS: tuple[str, ...] = (
 )
 
 
-def read_toml(path: str | Path) -> dict[str, Any]:
-    """Read a TOML file whose top level may only hold :data:`SECTIONS` tables."""
+def read_toml(path: str | Path, what: str = "config file") -> dict[str, Any]:
+    """Read a TOML file whose top level may only hold :data:`SECTIONS` tables.
+
+    ``what`` names the file in error messages (``"config file"``, ``"robot sidecar"``).
+    """
     path = Path(path)
-    raw = read_bounded(path, MAX_TOML_BYTES, "config file")
+    raw = read_bounded(path, MAX_TOML_BYTES, what)
     try:
         data = tomllib.loads(raw.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"config file {str(path)!r} is not valid TOML: {exc}") from None
+        raise ConfigError(f"{what} {str(path)!r} is not valid TOML: {exc}") from None
     check_keys(data, SECTIONS, f"section in {path.name}")
     for name, section in data.items():
         if not isinstance(section, dict):
