@@ -56,7 +56,7 @@ class Robot:
             Not for controllers.
         sidecar: The TOML sidecar beside the URDF, if there is one (its ``[robot]`` table is
             applied to ``model``; its other tables are run settings, read by
-            :func:`tdefx_pin.spec.robot_sidecar`).
+            :func:`tdefx_pin.spec.robot_sidecar`, when a run is resolved).
         q_home: A home configuration of ``model`` (example-robot-data reference posture, or
             neutral).
         locked: Locked joints of the URDF and the value each is locked at [rad or m].

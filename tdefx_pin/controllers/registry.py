@@ -204,7 +204,7 @@ def build_controller(
 
     sidecar = robot_sidecar(robot)
     if duration is None:
-        duration = sidecar_settings(robot).duration
+        duration = sidecar_settings(robot, sidecar).duration
     ref, _ = sidecar_reference(robot, reference, sidecar)
     proposal = propose_alpha(robot, sample_poses(robot, ref, duration))
     ctrl = cls(**params, **{key: tuple(float(a) for a in proposal.alpha)})
