@@ -83,7 +83,8 @@ def test_composition_is_canonical_and_nominal_stands_alone():
 def test_unknown_or_empty_names_list_the_valid_ones(name):
     with pytest.raises(ConfigError) as err:
         make_scenario(name, 2)
-    assert "Valid choices: fault, friction, noise, nominal, payload, saturation, uncertain" in str(err.value)
+    choices = "fault, friction, noise, nominal, payload, saturation, uncertain"
+    assert f"Valid choices: {choices}" in str(err.value)
 
 
 @pytest.mark.parametrize(
