@@ -23,16 +23,15 @@ from __future__ import annotations
 
 import logging
 import math
-import time
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from . import __version__, engine
+from . import __version__
 from .actuation import Actuators
 from .arm_defaults import (
     check_alpha,
@@ -41,11 +40,12 @@ from .arm_defaults import (
     sample_poses,
     scaled_scenario_params,
 )
-from .controllers import Controller, ControlOutput
+from .controllers import Controller
+from .engine.runner import RunOutcome
 from .exceptions import ConfigError, TdefxError
 from .frames import coordinate_names, effort_units, joint_units
-from .measurement import ReferenceSample, Sensor
-from .metrics import ConditionMax, accumulated_metrics, new_accumulator, score_step
+from .measurement import Sensor
+from .metrics import accumulated_metrics
 from .nominal import build_nominal_model
 from .parameters import per_joint
 from .plant import Plant
@@ -55,7 +55,6 @@ from .result import SimulationResult
 from .robot import Robot
 from .scenarios import Scenario, make_scenario
 from .settings import SimulationSettings
-from .stop import stop_requested
 
 __all__ = ["MAX_LOG_BYTES", "simulate"]
 
@@ -145,26 +144,7 @@ class _Run:
     q0: NDArray[np.float64]
     dq0: NDArray[np.float64]
     stability: dict[str, Any] | None
-
-
-@dataclass
-class _Outcome:
-    """What a control loop hands to scoring: logs, how it ended, the per-step accumulators."""
-
-    logs: dict[str, NDArray[np.float64]]
-    #: A list while the numpy loop updates it element by element (faster than an array there),
-    #: an array once the loop has ended.
-    acc: NDArray[np.float64] | list[float]
-    torque_peak: NDArray[np.float64]
-    torque_tv: NDArray[np.float64]
-    engine: str
-    rows: int = 0
-    done: int = 0
-    status: str = "ok"
     divergence: dict[str, Any] | None = None
-    failure: dict[str, Any] | None = None
-    wall: float = 0.0
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
 def _prepare(
@@ -261,173 +241,51 @@ def _check_log_size(settings: SimulationSettings, nq: int, n: int) -> None:
     )
 
 
-def _run(run: _Run, callback: ProgressCallback | None) -> _Outcome:
-    """The control loop: compiled if this run can use it, else the numpy reference loop."""
+def _run(run: _Run, callback: ProgressCallback | None) -> RunOutcome:
+    """The control loop of the engine (:mod:`tdefx_pin.engine`), compiled or plain."""
+    from .engine.runner import Engine
+
     s = run.settings
     task = run.controller.name or type(run.controller).__name__
     if callback is not None:
         callback(Progress(task, 0, s.steps, "step", stage="preparing"))
     progress = step_reporter(callback, task)
-    fast = _fast_loop(run.plant, run.sensor, run.controller, run.reference, s, run.alpha)
-    log.info("control loop started: %d steps of %g s", s.steps, s.dt)
-    if fast is None:
-        outcome = _numpy_loop(run, progress)
-    else:
-        start = time.perf_counter()
-        res = fast.run(progress)
-        outcome = _Outcome(
-            fast.logs, res.acc, res.torque_peak, res.torque_total_variation, "numba",
-            rows=res.rows, done=res.done, wall=time.perf_counter() - start,
-        )  # fmt: skip
-        run.actuators.peak_commanded[:] = res.torque_peak  # ideal drives: commanded = applied
-        outcome.divergence = _fast_divergence(res.stop, s, run.robot)
-        if res.interrupted:
-            outcome.status = "interrupted"
+    engine = Engine(run.plant, run.controller, run.reference, s, run.scenario,
+                    run.actuators.limit, run.alpha)  # fmt: skip
+    log.info("control loop started: %d steps of %g s (%s)", s.steps, s.dt, _engine_name())
+    outcome = engine.run(progress)
     if outcome.status == "interrupted":
         log.warning(
             "run interrupted at t = %.4f s; keeping %d logged rows", outcome.done * s.dt,
             outcome.rows,
         )  # fmt: skip
-    if outcome.divergence is not None:
+    if outcome.failure is not None:
+        _log_failure(outcome)
+    divergence = _divergence(outcome.stop, s, run.robot)
+    if divergence is not None:
         outcome.status = "diverged"
-        d = outcome.divergence
-        log.warning("run diverged at t = %.4g s: %s", d["time"], d["cause"])
+        log.warning("run diverged at t = %.4g s: %s", divergence["time"], divergence["cause"])
+    run.divergence = divergence
     if callback is not None:
         callback(Progress(task, outcome.done, s.steps, "step", stage="done"))
     return outcome
 
 
-class _ControllerError(Exception):
-    """The controller raised in ``compute()`` or broke its output contract."""
+def _engine_name() -> str:
+    """``"numba"`` when the kernels run compiled, else ``"python"``."""
+    from .engine.jit import compiled
+
+    return "numba" if compiled() else "python"
 
 
-def _control(
-    controller: Controller, meas: Any, ref: ReferenceSample, n: int
-) -> tuple[ControlOutput, NDArray[np.float64]]:
-    """``controller.compute``, checked against the output contract; the torque as floats.
-
-    Raises:
-        _ControllerError: ``compute()`` raised (chained), or its output is not a
-            ``ControlOutput`` whose ``u`` (and ``psi_hat``, ``s`` if given) have shape (nv,).
-    """
-    name = controller.name or type(controller).__name__
-    try:
-        out = controller.compute(meas, ref)
-    except Exception as exc:
-        raise _ControllerError(
-            f"controller {name!r} raised {type(exc).__name__} in compute(): {exc}"
-        ) from exc
-    contract = (
-        f"compute() must return a tdefx_pin.ControlOutput whose u (and psi_hat, s if given) "
-        f"is a float array of shape (nv,) = ({n},)"
-    )
-    if not isinstance(out, ControlOutput):
-        raise _ControllerError(f"controller {name!r}: {contract}; got {type(out).__name__}")
-    for key in ("u", "psi_hat", "s"):
-        value = getattr(out, key)
-        if key != "u" and value is None:
-            continue
-        try:
-            arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            arr = None
-        if arr is None or arr.shape != (n,):
-            got = "a non-numeric value" if arr is None else f"shape {arr.shape}"
-            raise _ControllerError(f"controller {name!r}: {contract}; got {key} of {got}")
-    return out, np.asarray(out.u, dtype=float)
-
-
-def _numpy_loop(run: _Run, progress: Callable[[int, int], None] | None) -> _Outcome:
-    """The readable control loop (the reference of ``tdefx_pin.engine.loop``)."""
-    s, n, nq = run.settings, run.robot.nv, run.robot.model.nq
-    steps, every = s.steps, s.log_every
-    rows = -(-steps // every)
-    logs = {k: np.full((rows, *shape), np.nan) for k, shape in _log_shapes(nq, n).items()}
-    acc = new_accumulator(n, s.transient, s.settling_tolerance).tolist()  # scalar code: faster
-    out = _Outcome(logs, acc, np.zeros(n), np.zeros(n), "numpy")
-    state: dict[str, Any] = {
-        "a_prev": None, "u_prev": np.zeros(n), "residual": 0.0,
-        "q_neutral": pin.neutral(run.robot.model), "condition": ConditionMax(n),
-    }  # fmt: skip
-    report_every = max(1, steps // 200)
-    start = time.perf_counter()
-    try:
-        for k in range(steps):
-            _numpy_step(run, out, state, k)
-            if out.divergence is not None or out.failure is not None:
-                break
-            if out.done % report_every == 0:
-                if stop_requested():  # a stop whose KeyboardInterrupt was swallowed
-                    raise KeyboardInterrupt
-                if progress is not None:
-                    progress(out.done, steps)
-    except KeyboardInterrupt:
-        out.status = "interrupted"
-    out.wall = time.perf_counter() - start
-    out.acc = np.array(out.acc, dtype=float)
-    out.extra["rnea_residual"] = state["residual"]
-    return out
-
-
-def _numpy_step(run: _Run, out: _Outcome, state: dict[str, Any], k: int) -> None:
-    """Control step ``k`` of the numpy loop: measure, control, act, integrate, score, log."""
-    model, plant, h = run.robot.model, run.plant, run.settings.dt
-    t = k * h
-    x, dx, ddx = run.reference.sample(t)
-    ref = ReferenceSample(pin.integrate(model, state["q_neutral"], x), dx, ddx)
-    q, v = plant.q, plant.v
-    meas = run.sensor.measure(t, q, v, ref, state["a_prev"])
-    try:
-        ctrl, u_cmd = _control(run.controller, meas, ref, run.robot.nv)
-    except _ControllerError as exc:
-        _record_failure(run, out, t, exc)
-        return
-    out.divergence = _check(t, u_cmd, run.settings.max_torque, "torque", run.robot)
-    if out.divergence is not None:
-        return
-    act = run.actuators.apply(u_cmd, t)
-    u = act.applied
-    a = plant.step(u, t, h)
-    run.sensor.record_command(act.reported)
-    if k:
-        out.torque_tv += np.abs(u - state["u_prev"])
-    np.maximum(out.torque_peak, np.abs(u), out=out.torque_peak)
-    err = pin.difference(model, ref.q, q)
-    logged = k % run.settings.log_every == 0
-    cond: float | None = 0.0  # no TDE: no condition (the metric is null)
-    if run.controller.alpha_key is not None:
-        b = plant.tde_operator(q, run.alpha * run.actuators.effectiveness(t), t)
-        cond = state["condition"].update(b, exact=logged or k == 0)
-    psi_hat = None if ctrl.psi_hat is None else np.asarray(ctrl.psi_hat, dtype=float)
-    # out.acc is a list while the numpy loop runs (see _Outcome.acc); score_step indexes it only
-    score_step(out.acc, k, t, err, u, a - act.reported / run.alpha, psi_hat, cond)  # type: ignore[arg-type]
-    if logged:
-        psi, residual = plant.lumped_truth(q, v, a, u, t, run.alpha, act.reported)
-        state["residual"] = max(state["residual"], residual)
-        row = {
-            "t": t, "q": q, "q_ref": ref.q, "dq": v, "dq_ref": dx, "ddq": a, "ddq_meas": meas.ddq,
-            "u": u, "psi": psi, "error": err, "rnea_residual": residual, "tde_condition": cond,
-            "u_cmd": u_cmd, "u_reported": act.reported, "q_meas": meas.q, "dq_meas": meas.dq,
-            "psi_hat": psi_hat, "s": ctrl.s,
-        }  # fmt: skip
-        for key, value in row.items():
-            if value is not None:
-                out.logs[key][out.rows] = value
-        out.rows += 1
-    out.done = k + 1
-    out.divergence = _check(t + h, plant.v, run.settings.max_velocity, "velocity", run.robot)
-    if out.divergence is None and not np.all(np.isfinite(plant.q)):
-        out.divergence = {"time": t + h, "joint": None, "cause": "non-finite configuration"}
-    state["a_prev"], state["u_prev"] = a, u
-
-
-def _record_failure(run: _Run, out: _Outcome, t: float, exc: _ControllerError) -> None:
-    """End the run as failed: one error line; the controller's own traceback at debug level."""
-    out.status = "failed"
-    out.failure = {"time": float(t), "cause": str(exc)}
+def _log_failure(outcome: RunOutcome) -> None:
+    """One error line for a failed run; the controller's own traceback at debug level."""
+    exc = outcome.failure
+    assert exc is not None
     raised = exc.__cause__ is not None
     log.error(
-        "%s at t = %.6g s; the run stops as failed, keeping %d logged rows%s", exc, t, out.rows,
+        "%s at step %d; the run stops as failed, keeping %d logged rows%s", exc, outcome.done,
+        outcome.rows,
         " (--debug shows the controller's traceback)" if raised else "",
     )  # fmt: skip
     if raised:
@@ -435,31 +293,24 @@ def _record_failure(run: _Run, out: _Outcome, t: float, exc: _ControllerError) -
 
 
 def _logged_arrays(
-    outcome: _Outcome,
+    outcome: RunOutcome,
 ) -> tuple[dict[str, NDArray[np.float64]], dict[str, bool]]:
     """The logged rows, and which optional outputs (Ψ̂, S) the controller gave."""
-    from .metrics import A_PSI_HAT
-
     row = outcome.rows
     arrays = {k: v[:row] for k, v in outcome.logs.items()}
     # Controllers without an estimate or a sliding variable log zeros (never NaN); the
     # summary says which columns are real.
-    provides = {
-        "psi_hat": bool(outcome.acc[A_PSI_HAT] > 0),
-        "s": bool(row) and not np.isnan(arrays["s"]).all(),
-    }
+    provides = dict(outcome.provides)
     for k in provides:
         arrays[k] = np.nan_to_num(arrays[k], nan=0.0, copy=False)
     return arrays, provides
 
 
-def _score(run: _Run, outcome: _Outcome, provides: Mapping[str, bool]) -> dict[str, Any]:
+def _score(run: _Run, outcome: RunOutcome, provides: Mapping[str, bool]) -> dict[str, Any]:
     """The metrics of the run, from the accumulator that every control step fed."""
     robot, controller = run.robot, run.controller
-    residual = outcome.extra.get("rnea_residual")
-    if residual is None:  # the compiled loop: from its logged rows
-        logged = outcome.logs["rnea_residual"][: outcome.rows]
-        residual = float(np.max(logged)) if outcome.rows else 0.0
+    logged = outcome.logs["rnea_residual"][: outcome.rows]  # the RNEA check: logged rows
+    residual = float(np.max(logged)) if outcome.rows else 0.0
     metrics = accumulated_metrics(
         np.asarray(outcome.acc, dtype=float),
         dt=run.settings.dt,
@@ -469,7 +320,7 @@ def _score(run: _Run, outcome: _Outcome, provides: Mapping[str, bool]) -> dict[s
         wall_time_s=outcome.wall,
         effort_limit=robot.effort_limit,
     )
-    metrics.update(run.actuators.diagnostics())
+    metrics.update(outcome.diagnostics)
     if outcome.status != "ok":  # "for good" is unknown when the run stopped early
         metrics["settling_time"] = [None] * robot.nv
     if controller.alpha_key is None:
@@ -494,7 +345,7 @@ def _score(run: _Run, outcome: _Outcome, provides: Mapping[str, bool]) -> dict[s
 
 
 def _summarise(
-    run: _Run, outcome: _Outcome, provides: Mapping[str, bool], metrics: dict[str, Any]
+    run: _Run, outcome: RunOutcome, provides: Mapping[str, bool], metrics: dict[str, Any]
 ) -> dict[str, Any]:
     """The ``summary.json`` dict of the run."""
     robot, controller, model, s = run.robot, run.controller, run.robot.model, run.settings
@@ -528,9 +379,9 @@ def _summarise(
             },
             "reference": run.reference.to_config(),
         },
-        "divergence": outcome.divergence,
+        "divergence": run.divergence,
         "controller_provides": dict(provides),
-        "engine": outcome.engine,
+        "engine": _engine_name(),
         "tde_stability": run.stability,
         "locked_joints": robot.locked,
         "effort_limit": robot.effort_limit,
@@ -538,7 +389,7 @@ def _summarise(
         "metrics": metrics,
     }
     if outcome.failure is not None:
-        summary["failure"] = outcome.failure
+        summary["failure"] = {"time": outcome.done * s.dt, "cause": str(outcome.failure)}
     return summary
 
 
@@ -550,39 +401,12 @@ def _scale_initial_error(
     return pin.integrate(model, qd0, scale * pin.difference(model, qd0, q0))
 
 
-def _fast_loop(
-    plant: Plant,
-    sensor: Sensor,
-    controller: Controller,
-    reference: Reference,
-    settings: SimulationSettings,
-    alpha: NDArray[np.float64],
-) -> Any:
-    """The compiled loop for this run (:class:`tdefx_pin.engine.loop.FastLoop`), or None.
-
-    None (the numpy loop runs) without numba, with ``TDEFX_PIN_FAST=0``, or when the run uses
-    something the compiled loop does not implement (see ``engine.loop.unsupported``).
-    """
-    loop = engine.kernels("loop")
-    if loop is None:
-        return None
-    reason = loop.unsupported(plant, sensor, controller, settings)
-    if reason is not None:
-        log.debug("numpy loop for this run: %s", reason)
-        return None
-    try:  # compiles the kernels on the first run on a machine
-        return loop.FastLoop(plant, controller, reference, settings, alpha)
-    except Exception as exc:  # e.g. a numba version that cannot compile them
-        log.warning("compiled loop unavailable (%s: %s); using numpy", type(exc).__name__, exc)
-        return None
-
-
-def _fast_divergence(
+def _divergence(
     stop: tuple[str, float, NDArray[np.float64]] | None,
     settings: SimulationSettings,
     robot: Robot,
 ) -> dict[str, Any] | None:
-    """The divergence record of a fast-loop stop, as the numpy loop writes it."""
+    """The divergence record of an engine stop: time, joint, cause."""
     if stop is None:
         return None
     what, t, x = stop

@@ -27,8 +27,8 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import engine
 from ..fractional import FractionalOperator, Method
+from ..laws import EngineLaw
 from ..measurement import Measurement, ReferenceSample
 from ..parameters import ParamSpec
 from ._math import SIG_CEILING, sig
@@ -135,29 +135,27 @@ class TDEFxFSMC(Controller):
         u_e = -alpha * (psi_hat + kbar1 * reach[:n] + kbar2 * reach[n:])  # (2.11)
         return ControlOutput(u=u_n + u_e, psi_hat=psi_hat, s=s)  # (2.9)
 
-    def compiled_law(self) -> NDArray[np.float64] | None:
-        """State of this law for its compiled kernel, or None if there is none.
+    def engine_law(self) -> EngineLaw | None:
+        """This law as an engine kernel (:func:`tdefx_pin.laws.tdefxfsmc.law`), packed for a run.
 
-        :func:`tdefx_pin.laws.tdefxfsmc.law` computes what :meth:`compute` computes, from
-        the same inputs, over this packed copy of gains, ᾱ and operator states (the
-        simulator's fast loop uses it; :meth:`reset` first). The operators of this object do
-        not advance while the kernel runs; :meth:`absorb_compiled_state` takes back the
-        guard count. None without numba, with ``fractional_method="exact"``, or in a subclass
-        that overrides :meth:`compute`.
+        The kernel computes what :meth:`compute` computes, from the same inputs, over a packed
+        copy of gains, ᾱ and operator states (:meth:`reset` first); :meth:`absorb_engine_state`
+        takes back the guard count. None with ``fractional_method="exact"`` or in a subclass
+        that overrides :meth:`compute` (the engine then calls ``compute()``).
         """
-        kernels = engine.kernels("tdefxfsmc")
-        if kernels is None or self.fractional_method != "soe":
-            return None
-        if type(self).compute is not TDEFxFSMC.compute:
+        from ..laws import TORQUE
+        from ..laws import tdefxfsmc as kernels
+
+        if self.fractional_method != "soe" or type(self).compute is not TDEFxFSMC.compute:
             return None
         ops = (self._d_gamma, self._d_gamma_m1, self._d_m_gamma)
         coefficients = [op.soe_coefficients() for op in ops]
         state = kernels.pack(self.params, self.alpha, coefficients, SIG_CEILING)
         state[kernels.GUARD_STEPS] = self._guard_steps
-        return state
+        return EngineLaw(kernels.law, state, TORQUE, provides_psi_hat=True, provides_s=True)
 
-    def absorb_compiled_state(self, state: NDArray[np.float64]) -> None:
-        """Take the guard count back from a state returned by :meth:`compiled_law`."""
+    def absorb_engine_state(self, state: NDArray[np.float64]) -> None:
+        """Take the guard count back from a state returned by :meth:`engine_law`."""
         from ..laws.tdefxfsmc import GUARD_STEPS
 
         self._guard_steps = int(state[GUARD_STEPS])

@@ -56,7 +56,7 @@ def _condition(
 ) -> None:
     """ρ(I − ᾱ^½M⁻¹ᾱ^½) into ``w[COND]`` and the running max, or skipped where it cannot matter."""
     n = int(w[ws.N])
-    alpha = ws.at(w, ws.ALPHA)
+    alpha = ws.at(w, ws.ALPHA_B)  # ᾱ B(t): the loop gain of TDE under a fault
     anchor = m.A_HEADER + m.A_ROWS * n  # ρ_a, then B_a (n × n), then the evaluation count
     exact = k == 0 or k % int(w[ws.EVERY]) == 0
     if not exact:
@@ -85,20 +85,22 @@ def score(
 ) -> None:
     """Add control step ``k`` to ``acc``; ``minv`` = M(q_k)⁻¹ (upper triangle; overwritten)."""
     n = int(w[ws.N])
-    _condition(w, acc, k, minv)
+    if w[ws.COND_ON] != 0.0:  # laws without TDE have no condition
+        _condition(w, acc, k, minv)
     t = k * w[ws.H]
     late = t >= acc[m.A_TRANSIENT]
     tol = acc[m.A_TOLERANCE]
     acc[m.A_STEPS] += 1.0
     acc[m.A_LAST_T] = t
-    acc[m.A_PSI_HAT] += 1.0
+    if w[ws.PSI_ON] != 0.0:
+        acc[m.A_PSI_HAT] += 1.0
     if late:
         acc[m.A_LATE] += 1.0
     if k > 0:
         acc[m.A_TDE] += 1.0
         if late:
             acc[m.A_TDE_LATE] += 1.0
-    err, a1, u = ws.at(w, ws.ERR), ws.at(w, ws.A1), ws.at(w, ws.U)
+    err, a1, u, urep = ws.at(w, ws.ETRUE), ws.at(w, ws.A1), ws.at(w, ws.UAPP), ws.at(w, ws.UREP)
     psih, alpha = ws.at(w, ws.PSIH), ws.at(w, ws.ALPHA)
     for i in range(n):
         e = w[err + i]
@@ -117,7 +119,7 @@ def score(
         acc[m.A_HEADER + m.R_ULAST * n + i] = ui
         if k == 0:
             continue
-        psi = w[a1 + i] - ui / w[alpha + i]
+        psi = w[a1 + i] - w[urep + i] / w[alpha + i]  # Ψ = q̈ − ᾱ⁻¹ u_reported (theory §4)
         d = psi - w[psih + i]
         d2, p2, ad = d * d, psi * psi, abs(d)
         _add(acc, n, m.R_DSS, i, d2)

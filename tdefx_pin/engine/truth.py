@@ -16,18 +16,24 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import workspace as ws
+from .geometry import joint_coordinate
 from .jit import kernel
 from .rk4 import uncertainty
 
-__all__ = ["LOG_COLUMNS", "SCALAR_COLUMNS", "jacobi_eigenvalues", "log_row", "tde_condition"]
+__all__ = ["LOG_COLUMNS", "jacobi_eigenvalues", "log_row", "log_width", "tde_condition"]
 
-#: Column blocks of the fast loop's log, in order (vector blocks are n wide; the scalar
-#: columns 1 wide). The simulator's logs are views of these blocks.
-LOG_COLUMNS = (
-    "t", "q", "q_ref", "dq", "dq_ref", "ddq", "ddq_meas", "u", "psi", "psi_hat", "s", "error",
-    "tde_condition", "rnea_residual",
+#: The logged arrays, in column order, with their width: "q" = nq, "n" = nv, "1" = scalar.
+LOG_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("t", "1"), ("q", "q"), ("q_ref", "q"), ("dq", "n"), ("dq_ref", "n"), ("ddq", "n"),
+    ("ddq_meas", "n"), ("u", "n"), ("psi", "n"), ("psi_hat", "n"), ("s", "n"), ("error", "n"),
+    ("tde_condition", "1"), ("rnea_residual", "1"), ("u_cmd", "n"), ("u_reported", "n"),
+    ("q_meas", "q"), ("dq_meas", "n"),
 )  # fmt: skip
-SCALAR_COLUMNS = ("t", "tde_condition", "rnea_residual")
+
+
+def log_width(n: int, nq: int) -> int:
+    """Values per log row."""
+    return sum({"1": 1, "n": n, "q": nq}[w] for _, w in LOG_COLUMNS)
 
 
 @kernel
@@ -85,6 +91,21 @@ def tde_condition(minv: NDArray[np.float64], w: NDArray[np.float64], alpha: int)
     return rho
 
 
+@kernel(inline=True)
+def _config_entries(w: NDArray[np.float64], log: NDArray[np.float64], r: int, col: int,
+                    theta: int) -> None:  # fmt: skip
+    """Write the configuration of joint coordinates ``w[theta:]`` at ``log[r, col:]``."""
+    n = int(w[ws.N])
+    kind, jq = ws.at(w, ws.JKIND), ws.at(w, ws.JQ)
+    for i in range(n):
+        j = col + int(w[jq + i])
+        if w[kind + i] == ws.LINE:
+            log[r, j] = w[theta + i]
+        else:
+            log[r, j] = math.cos(w[theta + i])
+            log[r, j + 1] = math.sin(w[theta + i])
+
+
 @kernel
 def log_row(
     w: NDArray[np.float64],
@@ -95,34 +116,38 @@ def log_row(
 ) -> None:
     """Write log row ``r`` for control step ``k`` (columns: :data:`LOG_COLUMNS`).
 
-    ``tau_rnea`` = RNEA(q, q̇, a1) with the step's true acceleration a1 at the step's start
-    state; ρ(I − M⁻¹ᾱ) is the step's, left in ``w[COND]`` by ``_score.score``.
+    ``tau_rnea`` = RNEA(q, q̇, a1) of the model in force, with the step's true acceleration a1
+    at the step's start state. The truth Ψ = −ᾱ⁻¹ [RNEA + f̃ + d̃ + (u_reported − u_applied) − ᾱ q̈]
+    (an actuator fault's lost torque is part of the lumped term, theory §4) and the residual
+    max |RNEA + f̃ + d̃ − u_applied|; ρ(I − M⁻¹ᾱ) is the step's, left in ``w[COND]`` by
+    :func:`tdefx_pin.engine.score.score`.
     """
-    n = int(w[ws.N])
-    q, v, a, u, alpha = (
-        ws.at(w, ws.Q),
-        ws.at(w, ws.V),
-        ws.at(w, ws.A1),
-        ws.at(w, ws.U),
-        ws.at(w, ws.ALPHA),
-    )
-    q_d, dq_d = ws.ref_at(w, k, ws.REF_Q), ws.ref_at(w, k, ws.REF_DQ)
-    ddq_meas, psi_hat, s, eps = (
-        ws.at(w, ws.MDDQ),
-        ws.at(w, ws.PSIH),
-        ws.at(w, ws.S),
-        ws.at(w, ws.ERR),
-    )
+    n, nq = int(w[ws.N]), int(w[ws.NQ])
+    q, v, a, alpha = ws.qat(w, ws.Q), ws.at(w, ws.V), ws.at(w, ws.A1), ws.at(w, ws.ALPHA)
+    u, urep, ucmd = ws.at(w, ws.UAPP), ws.at(w, ws.UREP), ws.at(w, ws.U)
+    theta_d = ws.ref_at(w, k, ws.REF_THETA)
     active = w[ws.ACTIVE] != 0.0
     log[r, 0] = k * w[ws.H]
+    for j in range(nq):
+        log[r, 1 + j] = w[q + j]
+        log[r, 1 + 2 * nq + 11 * n + 2 + j] = w[ws.qat(w, ws.QMEAS) + j]
+    _config_entries(w, log, r, 1 + nq, theta_d)
+    base = 1 + 2 * nq  # then dq .. error (9 vectors), 2 scalars, u_cmd, u_reported, q_meas, dq_meas
     residual = 0.0
     for i in range(n):
-        tau = tau_rnea[i] + uncertainty(w, w[q + i], w[v + i], i) if active else tau_rnea[i]
+        tau = tau_rnea[i]
+        if active:
+            tau += uncertainty(w, joint_coordinate(w, q, i), w[v + i], i)
         residual = max(residual, abs(tau - w[u + i]))
-        psi = -(tau - w[alpha + i] * w[a + i]) / w[alpha + i]  # −ᾱ⁻¹ [RNEA + f̃ + d̃ − ᾱ q̈]
-        cols = (w[q + i], w[q_d + i], w[v + i], w[dq_d + i], w[a + i], w[ddq_meas + i],
-                w[u + i], psi, w[psi_hat + i], w[s + i], w[eps + i])  # fmt: skip
-        for b in range(11):  # LOG_COLUMNS[1:12]
-            log[r, 1 + b * n + i] = cols[b]
-    log[r, 1 + 11 * n] = w[ws.COND]
-    log[r, 2 + 11 * n] = residual
+        lumped = tau + (w[urep + i] - w[u + i])
+        psi = -(lumped - w[alpha + i] * w[a + i]) / w[alpha + i]
+        cols = (w[v + i], w[ws.ref_at(w, k, ws.REF_DQ) + i], w[a + i], w[ws.at(w, ws.MDDQ) + i],
+                w[u + i], psi, w[ws.at(w, ws.PSIH) + i], w[ws.at(w, ws.S) + i],
+                w[ws.at(w, ws.ETRUE) + i])  # fmt: skip
+        for b in range(9):
+            log[r, base + b * n + i] = cols[b]
+        log[r, base + 9 * n + 2 + i] = w[ucmd + i]
+        log[r, base + 10 * n + 2 + i] = w[urep + i]
+        log[r, base + 11 * n + 2 + nq + i] = w[ws.at(w, ws.DQ_MEAS) + i]
+    log[r, base + 9 * n] = w[ws.COND]
+    log[r, base + 9 * n + 1] = residual

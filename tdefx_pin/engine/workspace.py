@@ -1,16 +1,26 @@
-"""Layout of the fast loop's workspace: one flat float64 array shared by its kernels.
+"""Layout of the engine's workspace: one flat float64 array shared by the loop's kernels.
 
-A numba call from Python costs ~0.2 µs plus ~0.1 µs per array argument, and array views
-passed between compiled functions cost more than the arithmetic on 2–7 joints; so the fast
-loop keeps everything its kernels read and write in one array ``w``, indexed directly::
+A kernel call from Python costs ~0.2 µs plus ~0.05 µs per array argument, and array views
+passed between compiled functions cost more than the arithmetic on 2–7 joints; so the loop
+keeps everything its kernels read and write in one array ``w``, indexed directly::
 
-    w[0:HEADER]                          scalars (slots below)
-    w[at(w, r) + i]                      joint i of vector row r (rows below, each n = nv long)
-    w[ref_at(w, k, c) + i]               reference entry c (REF_Q, REF_DQ, REF_DDQ) at step k
+    w[0:HEADER]                       scalars (slots below)
+    w[at(w, r) + i]                   joint i of vector row r (rows below, each n = nv long)
+    w[qat(w, r) + j]                  configuration entry j of config row r (each nq long)
+    w[ref_at(w, k, c) + i]            reference entry c (REF_THETA, REF_DQ, REF_DDQ) at step k
+    w[noise_at(w, k) + i]             the measurement noise of step k: q draws, then q̇ draws
+    w[w[SENSOR]:], w[w[ACTUATORS]:]   the sensing and actuation blocks (their own layouts)
 
-The rows ERR..DDQ_REF form the controller's measurement block and U..S its output block
-(contiguous, so the law gets two views). Pinocchio reads the same memory: the rows handed to
-``pin.aba`` are views of ``w`` made once per run.
+Slot H is the control period; DT_RK the RK4 step (h / substeps).
+
+The rows ERR..DDQ_REF form the law's measurement block and U..S its output block (contiguous,
+so a law gets two views). Pinocchio reads the same memory: the rows handed to ``pin.aba`` are
+views of ``w`` made once per run.
+
+Joint geometry: every joint is one of two kinds (row JKIND): a line (revolute with limits,
+prismatic: one coordinate, q = θ) or a circle (continuous revolute: q = (cos θ, sin θ)); row
+JQ holds each joint's first configuration index. Other joints (spherical, free...) are refused
+by the engine before a run starts.
 """
 
 from __future__ import annotations
@@ -21,40 +31,64 @@ from numpy.typing import NDArray
 from .jit import kernel
 
 # Scalar slots.
-N, H, MAX_TORQUE, MAX_VELOCITY, FD, ACTIVE, CHUNK_START = 0, 1, 2, 3, 4, 5, 6
-COND = 7  # ρ(I − M⁻¹ᾱ) of the current step (written by _score.score, read by log_row)
-EVERY = 8  # log_every
-HEADER = 10
+N, NQ, H, MAX_TORQUE, MAX_VELOCITY, ACTIVE, CHUNK_START, COND, EVERY = range(9)
+SENSOR, ACTUATORS, PSI_ON, CHUNK, COND_ON, DT_RK = 9, 10, 11, 12, 13, 14
+HEADER = 16
 
 # Vector rows (each n long).
 (
-    Q, V, TAU, QS, VS, ACCQ, ACCV, DQ, A1, DQPREV,  # plant state, RK4 stages, sensor memory
-    ERR, DERR, MDDQ, UPREV, DDQ_REF,  # measurement block: what the controller sees
-    U, PSIH, S,  # controller output block
-    PEAK, TV,  # torque bookkeeping
+    V, TAU, VS, ACCQ, ACCV, DQ, A1,  # plant state and RK4 stages
+    ERR, DERR, MDDQ, UPREV, DDQ_REF,  # measurement block: what the law sees
+    THETA_MEAS, DQ_MEAS,  # the rest of the sensor's output: measured joint coordinates, q̇
+    U, PSIH, S,  # the law's output block: u (or an acceleration command), Ψ̂, S
+    UREP, UAPP,  # reported (clipped) and applied (faulty) torque
+    THETA, ETRUE,  # joint coordinates of Q; the true tracking error θ ⊖ θ_d (what is scored)
+    PEAK, TV, ULAST,  # torque bookkeeping: peak |u|, Σ|u_k − u_{k−1}|, u_{k−1} (applied)
     VISC, AMP, FREQ, DIST,  # scenario: f~ = b dq + a sin(w q), d~ = c sin(dq)
-    ALPHA,  # ᾱ of the Ψ truth
-) = range(25)  # fmt: skip
-ROWS = 25
-MEAS_ROWS, OUT_ROWS = 5, 3
+    ALPHA, ALPHA_B,  # ᾱ of the Ψ truth; ᾱ times the actuators' effectiveness (TDE condition)
+    JKIND, JQ,  # joint geometry: 0 line, 1 circle; first configuration index
+) = range(32)  # fmt: skip
+ROWS = 32
+MEAS_ROWS, OUT_ROWS, SENSE_ROWS = 5, 3, 7  # sensor output = measurement block + THETA_MEAS, DQ_MEAS
 
-# Reference chunk entries per step.
-REF_Q, REF_DQ, REF_DDQ = 0, 1, 2
+# Configuration rows (each nq long).
+Q, QS, QMEAS = range(3)
+QROWS = 3
+
+# Reference chunk entries per step (each n long: joint coordinates, not configurations).
+REF_THETA, REF_DQ, REF_DDQ = 0, 1, 2
+
+LINE, CIRCLE = 0.0, 1.0
 
 
-def ref_base(n: int) -> int:
-    """Offset of the reference chunk in ``w``."""
+def qbase(n: int) -> int:
+    """Offset of the configuration rows."""
     return HEADER + ROWS * n
 
 
-def size(n: int, chunk: int) -> int:
-    """Length of ``w`` for ``n`` joints and a reference chunk of ``chunk`` steps."""
-    return ref_base(n) + 3 * chunk * n
+def ref_base(n: int, nq: int) -> int:
+    """Offset of the reference chunk."""
+    return qbase(n) + QROWS * nq
+
+
+def noise_base(n: int, nq: int, chunk: int) -> int:
+    """Offset of the noise chunk (2 n values per step)."""
+    return ref_base(n, nq) + 3 * chunk * n
+
+
+def size(n: int, nq: int, chunk: int) -> int:
+    """Length of ``w`` up to the end of the noise chunk (the blocks follow)."""
+    return noise_base(n, nq, chunk) + 2 * chunk * n
 
 
 def rows_slice(n: int, r: int, count: int = 1) -> slice:
     """Python-side slice of ``count`` vector rows from row ``r``."""
     return slice(HEADER + r * n, HEADER + (r + count) * n)
+
+
+def qrow_slice(n: int, nq: int, r: int) -> slice:
+    """Python-side slice of configuration row ``r``."""
+    return slice(qbase(n) + r * nq, qbase(n) + (r + 1) * nq)
 
 
 @kernel(inline=True)
@@ -64,7 +98,21 @@ def at(w: NDArray[np.float64], r: int) -> int:
 
 
 @kernel(inline=True)
+def qat(w: NDArray[np.float64], r: int) -> int:
+    """Offset of configuration row ``r``."""
+    return HEADER + ROWS * int(w[N]) + r * int(w[NQ])
+
+
+@kernel(inline=True)
 def ref_at(w: NDArray[np.float64], k: int, c: int) -> int:
-    """Offset of reference entry ``c`` (REF_Q, REF_DQ, REF_DDQ) at control step ``k``."""
+    """Offset of reference entry ``c`` (REF_THETA, REF_DQ, REF_DDQ) at control step ``k``."""
     n = int(w[N])
-    return HEADER + ROWS * n + (3 * (k - int(w[CHUNK_START])) + c) * n
+    return HEADER + ROWS * n + QROWS * int(w[NQ]) + (3 * (k - int(w[CHUNK_START])) + c) * n
+
+
+@kernel(inline=True)
+def noise_at(w: NDArray[np.float64], k: int) -> int:
+    """Offset of step ``k``'s noise draws (n for q, then n for q̇)."""
+    n = int(w[N])
+    base = HEADER + ROWS * n + QROWS * int(w[NQ]) + 3 * int(w[CHUNK]) * n
+    return base + 2 * (k - int(w[CHUNK_START])) * n

@@ -1,0 +1,421 @@
+"""One run on the engine: the workspace built from a prepared run, the step loop, the outcome.
+
+:class:`Engine` lays out the workspace (:mod:`.workspace`) from what the simulator prepared
+(plant, scenario, settings, controller), then :meth:`Engine.run` advances it step by step,
+with the Pinocchio calls between the kernels of :mod:`.loop`, :mod:`.rk4`, :mod:`.score`
+and :mod:`.truth`. Every run takes this loop: every law (a kernel, or a plugin's Python
+``compute()``), every scenario, continuous joints, substeps. Compiled or plain (see
+:mod:`.jit`), the loop and the kernels are the same code.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from ..exceptions import ConfigError
+from ..laws import ACCELERATION, EngineLaw
+from ..measurement import Measurement, ReferenceSample
+from ..stop import stop_requested
+from . import workspace as ws
+from .actuation import diagnostics as actuator_diagnostics
+from .actuation import pack_actuators
+from .boundary import ControllerError, checked_output
+from .loop import TORQUE_DIVERGED, act_step, control_step, sense_and_law, sense_step
+from .rk4 import CONFIGURATION_DIVERGED, commit, restart, stage2, stage3, substage1
+from .score import accumulator, stage1_and_score
+from .sensing import pack_sensor
+from .truth import LOG_COLUMNS, log_row, log_width
+
+if TYPE_CHECKING:
+    from ..controllers import Controller
+
+__all__ = ["CHUNK", "Engine", "RunOutcome"]
+
+CHUNK = 1024  # reference samples and noise draws made at once
+FAILED = 9  # a Python law raised or broke its contract
+_TIME_TOL = 1e-9  # an event at T acts from the first t_k >= T - _TIME_TOL
+
+
+@dataclass
+class RunOutcome:
+    """What a run of the engine hands to scoring.
+
+    Attributes:
+        logs: Logged arrays by name (views of one buffer), ``rows`` of them written.
+        rows: Rows written.
+        done: Control steps completed.
+        status: "ok", "interrupted" (Ctrl-C / SIGTERM) or "failed" (the controller).
+        stop: None, or ``(what, t, x)`` with what in "torque", "velocity", "configuration".
+        failure: The controller's error, for a failed run.
+        acc: The metrics accumulator (:mod:`tdefx_pin.metrics` layout), fed every step.
+        torque_peak: max |u_applied| per joint over every step [N·m].
+        torque_tv: Σ |u_k − u_{k−1}| of the applied torque per joint [N·m].
+        wall: Wall time of the loop [s].
+        provides: Whether the law gave Ψ̂ and S.
+        diagnostics: The drives' and the law's counters.
+    """
+
+    logs: dict[str, NDArray[np.float64]]
+    rows: int
+    done: int
+    status: str
+    stop: tuple[str, float, NDArray[np.float64]] | None
+    failure: ControllerError | None
+    acc: NDArray[np.float64]
+    torque_peak: NDArray[np.float64]
+    torque_tv: NDArray[np.float64]
+    wall: float
+    provides: dict[str, bool]
+    diagnostics: dict[str, Any] = field(default_factory=dict)
+
+
+def joint_geometry(model: pin.Model) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Rows JKIND and JQ of the workspace: each velocity's joint kind and configuration index.
+
+    Raises:
+        ConfigError: For a joint that is neither a line nor a circle (e.g. spherical, free).
+    """
+    n = model.nv
+    kind, jq = np.zeros(n), np.zeros(n)
+    for joint in model.joints[1:]:
+        if joint.nv == 1 and joint.nq in (1, 2):
+            kind[joint.idx_v] = ws.LINE if joint.nq == 1 else ws.CIRCLE
+            jq[joint.idx_v] = joint.idx_q
+            continue
+        raise ConfigError(
+            f"joint of type {joint.shortname()} (nq = {joint.nq}, nv = {joint.nv}) is not "
+            "supported: the engine simulates revolute, continuous and prismatic joints; lock it "
+            "with --lock NAME"
+        )
+    return kind, jq
+
+
+def engine_law_of(controller: Controller) -> EngineLaw | None:
+    """The controller's kernel (``engine_law()``), or None: its Python ``compute()`` runs."""
+    get = getattr(controller, "engine_law", None)
+    return None if get is None else get()
+
+
+class Engine:
+    """One run on the engine; construct (builds and warms up the kernels), then :meth:`run`.
+
+    Args:
+        plant: The plant, reset to the initial state (its model, Data and payload are used).
+        controller: The controller, reset for this run.
+        reference: The reference trajectory (joint coordinates).
+        settings: Simulation settings.
+        scenario: The resolved scenario (f̃ + d̃, noise, fault, sensor options).
+        torque_limit: The saturation limit per joint, resolved against the URDF, or None.
+        alpha: ᾱ of the Ψ truth and the TDE condition.
+    """
+
+    def __init__(self, plant: Any, controller: Controller, reference: Any, settings: Any,
+                 scenario: Any, torque_limit: NDArray[np.float64] | None,
+                 alpha: NDArray[np.float64]) -> None:  # fmt: skip
+        model = plant.model
+        self.plant, self.controller, self.reference, self.settings = (
+            plant, controller, reference, settings)  # fmt: skip
+        self.n, self.nq = model.nv, model.nq
+        self.h, self.steps, self.every = settings.dt, settings.steps, settings.log_every
+        self.law = engine_law_of(controller)
+        self.cond_on = controller.alpha_key is not None
+        self.w = self._workspace(plant, scenario, settings, torque_limit, alpha)
+        self.acc = accumulator(self.n, settings.transient, settings.settling_tolerance)
+        self._log = np.full((-(-self.steps // self.every), log_width(self.n, self.nq)), np.nan)
+        self.logs = self._log_views()
+        self._rng = np.random.default_rng(settings.seed)
+        self._noise = scenario.noise
+        self._q_neutral = pin.neutral(model)
+        self.provides = {
+            "psi_hat": bool(self.law and self.law.provides_psi_hat),
+            "s": bool(self.law and self.law.provides_s),
+        }
+        self.w[ws.PSI_ON] = 1.0 if self.provides["psi_hat"] else 0.0
+        self._views = {r: self.w[ws.rows_slice(self.n, r)] for r in range(ws.ROWS)}
+        self._qviews = {r: self.w[ws.qrow_slice(self.n, self.nq, r)] for r in range(ws.QROWS)}
+        self.failure: ControllerError | None = None
+        self._entry = self._warm_up()
+
+    def _workspace(self, plant: Any, scenario: Any, settings: Any,
+                   torque_limit: NDArray[np.float64] | None,
+                   alpha: NDArray[np.float64]) -> NDArray[np.float64]:  # fmt: skip
+        """The workspace of this run at t = 0."""
+        n, nq, params = self.n, self.nq, scenario.params
+        kind, jq = joint_geometry(plant.model)
+        sb = pack_sensor(
+            n, settings.dt, settings.acceleration, scenario.accel_filter_hz,
+            int(params.get("sensor_delay", 0)), int(params.get("tde_delay", 1)),
+            float(params.get("encoder_counts", 0)), kind,
+        )  # fmt: skip
+        fault = scenario.fault
+        ab = pack_actuators(n, torque_limit, -1 if fault is None else fault.joint,
+                            0.0 if fault is None else fault.loss,
+                            0.0 if fault is None else fault.time)  # fmt: skip
+        base = ws.size(n, nq, CHUNK)
+        w = np.zeros(base + len(sb) + len(ab))
+        w[base : base + len(sb)], w[base + len(sb) :] = sb, ab
+        w[ws.SENSOR], w[ws.ACTUATORS] = base, base + len(sb)
+        w[ws.N], w[ws.NQ], w[ws.H], w[ws.CHUNK] = n, nq, settings.dt, CHUNK
+        w[ws.DT_RK] = settings.dt / plant.substeps
+        w[ws.MAX_TORQUE], w[ws.MAX_VELOCITY] = settings.max_torque, settings.max_velocity
+        w[ws.EVERY], w[ws.ACTIVE] = settings.log_every, 1.0 if scenario.active else 0.0
+        w[ws.COND_ON] = 1.0 if self.cond_on else 0.0
+        for r, value in ((ws.VISC, scenario.viscous), (ws.AMP, scenario.position_amp),
+                         (ws.FREQ, scenario.position_freq), (ws.DIST, scenario.disturbance_amp),
+                         (ws.ALPHA, alpha), (ws.ALPHA_B, alpha), (ws.V, plant.v),
+                         (ws.JKIND, kind), (ws.JQ, jq)):  # fmt: skip
+            w[ws.rows_slice(n, r)] = value
+        w[ws.qrow_slice(n, nq, ws.Q)] = plant.q
+        return w
+
+    def _log_views(self) -> dict[str, NDArray[np.float64]]:
+        out, col = {}, 0
+        for key, width in LOG_COLUMNS:
+            size = {"1": 1, "n": self.n, "q": self.nq}[width]
+            out[key] = self._log[:, col] if width == "1" else self._log[:, col : col + size]
+            col += size
+        return out
+
+    def _fill_chunk(self, k0: int) -> None:
+        """Reference samples (joint coordinates) and noise draws of steps k0 .. k0 + CHUNK."""
+        n, m = self.n, min(CHUNK, self.steps - k0)
+        w, base = self.w, ws.ref_base(n, self.nq)
+        x, dx, ddx = sample_block(self.reference, np.arange(k0, k0 + m, dtype=float) * self.h)
+        chunk = w[base : base + 3 * CHUNK * n].reshape(CHUNK, 3, n)
+        chunk[:m, ws.REF_THETA], chunk[:m, ws.REF_DQ], chunk[:m, ws.REF_DDQ] = x, dx, ddx
+        if self._noise is not None:  # q then q̇ per step, as drawn one step at a time
+            z = self._rng.standard_normal((m, 2, n))
+            nb = ws.noise_base(n, self.nq, CHUNK)
+            noise = w[nb : nb + 2 * CHUNK * n].reshape(CHUNK, 2, n)
+            noise[:m, 0], noise[:m, 1] = self._noise.q * z[:, 0], self._noise.dq * z[:, 1]
+        w[ws.CHUNK_START] = k0
+
+    def _warm_up(self) -> dict[str, Any]:
+        """Compile the kernels (first run on a machine) or load them from numba's cache.
+
+        Done here, before the run's clock starts, on copies of the run's arrays and on real
+        Pinocchio outputs, so that the entry points kept for :meth:`run` are those of the exact
+        argument types the loop passes (plain Python: the functions themselves).
+        """
+        w, n = self.w.copy(), self.n
+        buf = self.law.buf.copy() if self.law else np.zeros(1)
+        law = self.law.kernel if self.law else None
+        model, data = self.plant.model, self.plant.data
+        q, v, zeros = w[ws.qrow_slice(n, self.nq, ws.Q)], w[ws.rows_slice(n, ws.V)], np.zeros(n)
+        a = pin.aba(model, data, q, v, zeros)
+        q_next = pin.integrate(model, q, zeros)
+        minv = pin.computeMinverse(model, data, q)
+        log, tau = np.zeros((1, self._log.shape[1])), pin.rnea(model, data, q, v, a)
+        entry = {
+            "sense_step": _entry_point(sense_step, w, 0, a, q_next),
+            "act_step": _entry_point(act_step, w, 0),
+            "stage1": _entry_point(stage1_and_score, w, a, self.acc.copy(), 0, minv),
+            "substage1": _entry_point(substage1, w, a),
+            "stage2": _entry_point(stage2, w, a),
+            "stage3": _entry_point(stage3, w, a),
+            "restart": _entry_point(restart, w, a, q_next),
+            "commit": _entry_point(commit, w, a, q_next),
+            "log_row": _entry_point(log_row, w, log, 0, 0, tau),
+        }
+        if law is not None:
+            fused = self.law.kind != ACCELERATION
+            step = control_step if fused else sense_and_law
+            entry["law_step"] = _entry_point(step, w, buf, 0, a, q_next, law)
+        return entry
+
+    def _payload_switch(self) -> tuple[int, Any, Any]:
+        """First step with the payload's model, and that model and Data (or never)."""
+        payload = getattr(self.plant, "_payload", None)
+        if payload is None:
+            return self.steps + 1, None, None
+        t, model, data = payload
+        k = max(0, math.ceil((t - _TIME_TOL) / self.h) - 1)
+        while k * self.h < t - _TIME_TOL:
+            k += 1
+        return k, model, data
+
+    def _split_step(self, k: int, a4: NDArray[np.float64], q_next: NDArray[np.float64]) -> int:
+        """A step whose law is a Python compute() or an acceleration command: sense, law, act."""
+        e = self._entry
+        if self.law is None:
+            flag = e["sense_step"](self.w, k, a4, q_next)
+            if flag == 0 and not self._python_law(k):
+                return FAILED
+        else:
+            flag = e["law_step"](self.w, self.law.buf, k, a4, q_next, self.law.kernel)
+            if flag == 0:
+                nominal, ndata = self._nominal
+                u = self._views[ws.U]
+                u[:] = pin.rnea(nominal, ndata, self._qviews[ws.QMEAS],
+                                self._views[ws.DQ_MEAS], u)  # fmt: skip
+        if flag != 0:
+            return int(flag)
+        return int(e["act_step"](self.w, k))
+
+    def _python_law(self, k: int) -> bool:
+        """Run the controller's ``compute()`` on copies of the measurement; False if it failed."""
+        v, model = self._views, self.plant.model
+        base, n = int(ws.ref_at(self.w, k, ws.REF_THETA)), self.n
+        ref_x, ref_dq, ref_ddq = (
+            self.w[base + c * n : base + (c + 1) * n].copy() for c in range(3)
+        )
+        ref = ReferenceSample(pin.integrate(model, self._q_neutral, ref_x), ref_dq, ref_ddq)
+        meas = Measurement(
+            t=k * self.h, q=self._qviews[ws.QMEAS].copy(), dq=v[ws.DQ_MEAS].copy(),
+            ddq=v[ws.MDDQ].copy(), error=v[ws.ERR].copy(), derror=v[ws.DERR].copy(),
+            u_prev=v[ws.UPREV].copy(),
+        )  # fmt: skip
+        try:
+            out, u = checked_output(self.controller, meas, ref, n)
+        except ControllerError as exc:
+            self.failure = exc
+            return False
+        v[ws.U][:] = u
+        for key, row in (("psi_hat", ws.PSIH), ("s", ws.S)):
+            value = getattr(out, key)
+            if value is not None:
+                v[row][:] = np.asarray(value, dtype=float)
+                if not self.provides[key]:
+                    self.provides[key] = True
+                    self.w[ws.PSI_ON] = 1.0 if self.provides["psi_hat"] else 0.0
+        return True
+
+    def run(self, progress: Callable[[int, int], None] | None = None) -> RunOutcome:
+        """Run all steps (or until divergence, failure, Ctrl-C); ``progress(done, total)``."""
+        aba, integrate, rnea, minverse = pin.aba, pin.integrate, pin.rnea, pin.computeMinverse
+        model, data, w, every, steps, log = (self.plant.model, self.plant.data, self.w,
+                                             self.every, self.steps, self._log)  # fmt: skip
+        q, qs = self._qviews[ws.Q], self._qviews[ws.QS]
+        v, tau, vs, dq, a1 = (self._views[r] for r in (ws.V, ws.TAU, ws.VS, ws.DQ, ws.A1))
+        e, acc, extra = self._entry, self.acc, self.plant.substeps - 1
+        stage1_, stage2_, stage3_, log_row_ = e["stage1"], e["stage2"], e["stage3"], e["log_row"]
+        split = self.law is None or self.law.kind == ACCELERATION
+        if self.law is not None and self.law.kind == ACCELERATION:
+            self._nominal = (self.law.nominal, self.law.nominal.createData())
+        law_step, law, buf = e.get("law_step"), self.law and self.law.kernel, (
+            self.law.buf if self.law else None)  # fmt: skip
+        switch, loaded, loaded_data = self._payload_switch()
+        no_minv = np.zeros((self.n, self.n))
+        a4 = q_next = np.zeros(self.n)
+        flag, k, row, status = 0, 0, 0, "ok"
+        start_time = time.perf_counter()
+        try:
+            for start in range(0, steps, CHUNK):
+                self._fill_chunk(start)
+                for k in range(start, min(start + CHUNK, steps)):
+                    if k == switch:
+                        model, data = loaded, loaded_data
+                    if split:
+                        flag = self._split_step(k, a4, q_next)
+                    else:
+                        flag = law_step(w, buf, k, a4, q_next, law)
+                    if flag:
+                        break
+                    a = aba(model, data, q, v, tau)
+                    stage1_(w, a, acc, k, minverse(model, data, q) if self.cond_on else no_minv)
+                    if k % every == 0:
+                        log_row_(w, log, row, k, rnea(model, data, q, v, a1))
+                        row += 1
+                    a = aba(model, data, qs, vs, tau)
+                    stage2_(w, a)
+                    a = aba(model, data, qs, vs, tau)
+                    stage3_(w, a)
+                    q_next = integrate(model, q, dq)
+                    a4 = aba(model, data, qs, vs, tau)
+                    if extra:
+                        a4, q_next = self._substeps(model, data, a4, q_next, extra)
+                if flag:
+                    break
+                if stop_requested():  # a stop whose KeyboardInterrupt was swallowed
+                    raise KeyboardInterrupt
+                if progress is not None:
+                    progress(k + 1, steps)
+            else:
+                k = steps
+                flag = e["commit"](w, a4, q_next)
+        except KeyboardInterrupt:
+            status = "interrupted"
+        return self._outcome(flag, k, row, status, time.perf_counter() - start_time)
+
+    def _substeps(self, model: Any, data: Any, a4: NDArray[np.float64],
+                  q_next: NDArray[np.float64], extra: int) -> tuple[Any, Any]:  # fmt: skip
+        """The RK4 steps after the first of a control period (``substeps`` > 1)."""
+        e, w = self._entry, self.w
+        q, qs = self._qviews[ws.Q], self._qviews[ws.QS]
+        v, tau, vs, dq = (self._views[r] for r in (ws.V, ws.TAU, ws.VS, ws.DQ))
+        for _ in range(extra):
+            e["restart"](w, a4, q_next)
+            e["substage1"](w, pin.aba(model, data, q, v, tau))
+            e["stage2"](w, pin.aba(model, data, qs, vs, tau))
+            e["stage3"](w, pin.aba(model, data, qs, vs, tau))
+            q_next = pin.integrate(model, q, dq)
+            a4 = pin.aba(model, data, qs, vs, tau)
+        return a4, q_next
+
+    def _outcome(self, flag: int, k: int, rows: int, status: str, wall: float) -> RunOutcome:
+        """The outcome of :meth:`run`; the plant and the controller take the final state back."""
+        stop = None
+        if flag == FAILED:
+            status = "failed"
+        elif flag:
+            stop = self._stop(flag, k)
+        self.plant.reset(self._qviews[ws.Q].copy(), self._views[ws.V].copy())
+        diagnostics = actuator_diagnostics(self.w[int(self.w[ws.ACTUATORS]) :])
+        if self.law is not None:
+            absorb = getattr(self.controller, "absorb_engine_state", None)
+            if absorb is not None:
+                absorb(self.law.buf)
+            diagnostics.update(self.law.diagnostics(self.law.buf))
+        n = self.n
+        return RunOutcome(
+            logs=self.logs, rows=rows, done=k, status=status, stop=stop, failure=self.failure,
+            acc=self.acc[: self.acc.shape[0] - 2 - n * n],  # without score's memory
+            torque_peak=self._views[ws.PEAK].copy(), torque_tv=self._views[ws.TV].copy(),
+            wall=wall, provides=dict(self.provides), diagnostics=diagnostics,
+        )  # fmt: skip
+
+    def _stop(self, flag: int, k: int) -> tuple[str, float, NDArray[np.float64]]:
+        """The stop record for a flag raised at step k (or by the final commit)."""
+        if flag == TORQUE_DIVERGED:
+            return "torque", k * self.h, self._views[ws.U].copy()
+        what = "configuration" if flag == CONFIGURATION_DIVERGED else "velocity"
+        return what, k * self.h, self._views[ws.V].copy()
+
+
+def _entry_point(kernel: Any, *args: Any) -> Any:
+    """Call ``kernel(*args)`` once; return its compiled entry point for these argument types.
+
+    Calling the entry point skips the dispatcher's per-call type lookup (~0.1 µs of the
+    ~0.25 µs a call costs). It is only valid for arguments of exactly the types of ``args``,
+    which is why :meth:`Engine._warm_up` passes the loop's own kinds of arrays. Plain Python
+    (no numba), or a numba that does not expose it: the kernel itself.
+    """
+    kernel(*args)
+    try:
+        import numba
+
+        return kernel.overloads[tuple(numba.typeof(a) for a in args)].entry_point
+    except (ImportError, AttributeError, KeyError):
+        return kernel
+
+
+def sample_block(
+    reference: Any, t: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """``(x, ẋ, ẍ)`` at the times ``t``, each ``(len(t), n)``: vectorised if the reference can."""
+    from ..references import ExponentialReference, SinusoidReference
+
+    # only the built-in references: a subclass may override sample() but not sample_block()
+    if type(reference) in (ExponentialReference, SinusoidReference):
+        return reference.sample_block(t)  # type: ignore[no-any-return]
+    samples = [reference.sample(float(tk)) for tk in t]
+    x, dx, ddx = (np.array([s[c] for s in samples], dtype=float) for c in range(3))
+    return x, dx, ddx
