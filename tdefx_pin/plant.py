@@ -1,9 +1,10 @@
 """The true plant: Pinocchio rigid-body dynamics plus the scenario's f̃ and d̃ (theory §1).
 
-Only the plant (and the truth/metrics code beside it) touches the true model. Forward dynamics
-by ABA, integration by RK4 on the configuration manifold (``pin.integrate``), zero-order hold of
-the torque over one control period. Inverse dynamics by RNEA gives the ground truth of the
-lumped TDE term Ψ (theory §4).
+Only the plant (and the engine's plant and truth kernels beside it) touches the true model.
+Forward dynamics by ABA, integration by RK4 on the configuration manifold (``pin.integrate``),
+zero-order hold of the torque over one control period (:mod:`tdefx_pin.engine.rk4`). Inverse
+dynamics by RNEA gives the ground truth of the lumped TDE term Ψ (:mod:`tdefx_pin.engine.truth`,
+theory §4). The :class:`Plant` holds the model, its ``Data``, the state and the payload's model.
 
 With a ``payload`` scenario the plant holds a second model, the arm with the point mass
 appended to its last link (:func:`with_payload`), and switches to it at a control instant:
@@ -19,7 +20,6 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .arm_defaults import tde_condition
 from .scenarios import Scenario
 
 __all__ = ["Plant", "payload_frame", "with_payload"]
@@ -112,102 +112,16 @@ class Plant:
         self.q = np.array(q, dtype=float)
         self.v = np.array(v, dtype=float)
 
-    def joint_coordinates(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Tangent coordinates of ``q`` from neutral (joint angles / positions, nv)."""
-        return q if self._angles_are_q else pin.difference(self.model, self._q_neutral, q)
-
-    def uncertainty(
-        self, q: NDArray[np.float64], v: NDArray[np.float64], t: float
-    ) -> NDArray[np.float64]:
-        """f̃ + d̃ [N·m] at state (q, v) and time t."""
-        return self.scenario.uncertainty(self.joint_coordinates(q), v, t)
-
-    def acceleration(
-        self, q: NDArray[np.float64], v: NDArray[np.float64], u: NDArray[np.float64], t: float
-    ) -> NDArray[np.float64]:
-        """True q̈ under applied torque ``u``: ABA(q, v, u − f̃ − d̃), model in force at ``t``."""
-        model, data = self.dynamics_at(t)
-        return pin.aba(model, data, q, v, u - self.uncertainty(q, v, t))
-
     def step(self, u: NDArray[np.float64], t: float, h: float) -> NDArray[np.float64]:
-        """Advance the state by one control period ``h`` holding torque ``u``.
+        """Advance the state by one control period ``h`` [s] holding the applied torque ``u``.
 
-        The model in force at ``t`` holds over the whole period (a payload switches only at
-        control instants).
+        Integrated by the engine's kernels (:mod:`tdefx_pin.engine.period`): RK4 with
+        ``substeps`` steps, ABA(q, v, u − f̃ − d̃) of the model in force at ``t`` (a payload
+        switches only at control instants).
 
         Returns:
             The true acceleration at the start of the period (time ``t``, torque ``u``).
         """
-        model, data = self.dynamics_at(t)
-        dt = h / self.substeps
-        q, v = self.q, self.v
-        a_start = None
+        from .engine.period import plant_period
 
-        def accel(q: NDArray[np.float64], v: NDArray[np.float64], ts: float) -> NDArray[np.float64]:
-            return pin.aba(model, data, q, v, u - self.uncertainty(q, v, ts))
-
-        for i in range(self.substeps):
-            ts = t + i * dt
-            a1 = accel(q, v, ts)
-            if a_start is None:
-                a_start = a1
-            v2 = v + 0.5 * dt * a1
-            q2 = pin.integrate(model, q, 0.5 * dt * v)
-            a2 = accel(q2, v2, ts + 0.5 * dt)
-            v3 = v + 0.5 * dt * a2
-            q3 = pin.integrate(model, q, 0.5 * dt * v2)
-            a3 = accel(q3, v3, ts + 0.5 * dt)
-            v4 = v + dt * a3
-            q4 = pin.integrate(model, q, dt * v3)
-            a4 = accel(q4, v4, ts + dt)
-            q = pin.integrate(model, q, (dt / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4))
-            v = v + (dt / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        self.q, self.v = q, v
-        assert a_start is not None
-        return a_start
-
-    def lumped_truth(
-        self,
-        q: NDArray[np.float64],
-        v: NDArray[np.float64],
-        a: NDArray[np.float64],
-        u: NDArray[np.float64],
-        t: float,
-        alpha: NDArray[np.float64],
-        u_known: NDArray[np.float64] | None = None,
-    ) -> tuple[NDArray[np.float64], float]:
-        """Ground truth of Ψ by RNEA (model in force at ``t``), and the consistency residual.
-
-        ``Ψ = −ᾱ⁻¹ [RNEA(q, v, a) + f̃ + d̃ + (u_known − u) − ᾱ a]`` with the true acceleration
-        ``a`` under the applied torque ``u`` (theory §4), i.e. ``Ψ = a − ᾱ⁻¹ u_known``:
-        ``u_known`` is the torque the controller is told it applied (its next ``u_prev``;
-        default ``u``). An actuator fault's lost torque ``u_known − u`` is then part of the
-        lumped unknown term, as it is for the controller. The residual is
-        ``max |RNEA(q, v, a) + f̃ + d̃ − u|`` [N·m].
-        """
-        model, data = self.dynamics_at(t)
-        tau = pin.rnea(model, data, q, v, a) + self.uncertainty(q, v, t)
-        lumped = tau if u_known is None else tau + (u_known - u)
-        psi = -(lumped - alpha * a) / alpha
-        return psi, float(np.max(np.abs(tau - u)))
-
-    def tde_operator(
-        self, q: NDArray[np.float64], alpha: NDArray[np.float64], t: float = 0.0
-    ) -> NDArray[np.float64]:
-        """B = ᾱ^½ M(q)⁻¹ ᾱ^½ (upper triangle; the lower one is not set), M in force at ``t``.
-
-        ρ(I − B) is :meth:`tde_condition`; :class:`tdefx_pin.metrics.ConditionMax` takes B.
-        """
-        model, data = self.dynamics_at(t)
-        root = np.sqrt(alpha)
-        return np.outer(root, root) * pin.computeMinverse(model, data, q)
-
-    def tde_condition(
-        self, q: NDArray[np.float64], alpha: NDArray[np.float64], t: float = 0.0
-    ) -> float:
-        """TDE stability condition ρ(I − M(q)⁻¹ ᾱ) < 1 (see :func:`arm_defaults.tde_condition`).
-
-        ``M`` is the model in force at ``t``; pass ``ᾱ`` times the actuators' effectiveness
-        under a fault (the loop gain of TDE is ``M⁻¹ B ᾱ`` with ``B`` the effectiveness).
-        """
-        return tde_condition(*self.dynamics_at(t), q, alpha)
+        return plant_period(self, np.asarray(u, dtype=float), t, h)

@@ -1,9 +1,9 @@
-"""The compiled fast paths against the straightforward numpy code they replace.
+"""The engine's kernels against independent references, and the engine's stops and variants.
 
-Each kernel is held against its readable reference (FractionalOperator's numpy step,
-TDEFxFSMC.compute, Plant.step, Plant.lumped_truth / numpy eigvalsh, the simulator's numpy
-loop) on the same inputs. They differ only in rounding (summation order, libm vs numpy SIMD
-transcendentals), so the tolerances are a few hundred ulps of the quantity's scale.
+Kernels: the SOE step against FractionalOperator's numpy step, the Jacobi eigenvalues against
+LAPACK, the scoring kernel against ``metrics.score_step``, the vectorised reference blocks
+against the per-sample reference. Runs: variants and every kind of stop against the oracle
+loop of ``tests/oracle_loop.py`` (tests/test_engine.py holds every controller and scenario).
 """
 
 from __future__ import annotations
@@ -19,7 +19,6 @@ import pytest
 import tdefx_pin as tp
 from tdefx_pin import engine as _fast
 from tdefx_pin.fractional import FractionalOperator, grunwald_letnikov
-from tdefx_pin.measurement import Measurement, ReferenceSample
 from tdefx_pin.references import ExponentialReference, SinusoidReference
 
 numba = pytest.importorskip("numba", reason="the compiled paths need numba (tdefx-pin[fast])")
@@ -69,64 +68,6 @@ def test_compiled_soe_step_checks_the_sample_shape():
         np.testing.assert_array_equal(a.step([1, 2, 3]), b.step(np.array([1.0, 2.0, 3.0])))
 
 
-def law_inputs(n, steps, seed):
-    """A measurement sequence that crosses ε = 0 and hits the |ε| floor now and then."""
-    rng = np.random.default_rng(seed)
-    t = np.arange(steps) * H
-    out = []
-    for k, tk in enumerate(t):
-        eps = 1.5 * np.exp(-20 * tk) * np.cos(30 * tk + np.arange(n)) + 1e-4 * rng.normal(size=n)
-        if k % 97 == 0:
-            eps[k % n] = 0.0 if k % 2 else 3e-7  # exactly zero / below the floor
-        deps = rng.normal(size=n) * 5
-        ddq = rng.normal(size=n) * 10 if k else np.zeros(n)
-        u_prev = rng.normal(size=n) * 100 if k else np.zeros(n)
-        out.append((eps, deps, ddq, u_prev, rng.normal(size=n)))
-    return out
-
-
-@pytest.mark.parametrize(("n", "alpha"), [(2, 0.6), (7, (0.3, 0.5, 0.7, 0.9, 1.1, 1.3, 1.5))])
-def test_compiled_law_matches_compute(n, alpha):
-    from tdefx_pin.laws import tdefxfsmc as _tdefxfsmc
-
-    seq = law_inputs(n, 3000, seed=n)
-    ref_ctrl = tp.TDEFxFSMC(alpha=alpha, error_floor=1e-6)
-    ref_ctrl.reset(n, H, len(seq))
-    fast_ctrl = tp.TDEFxFSMC(alpha=alpha, error_floor=1e-6)
-    fast_ctrl.reset(n, H, len(seq))
-    state = fast_ctrl.compiled_law()
-    assert state is not None
-    ref_out, fast_out = [], []
-    for k, (eps, deps, ddq, u_prev, ddq_d) in enumerate(seq):
-        meas = Measurement(k * H, eps, deps, ddq, eps, deps, u_prev)
-        o = ref_ctrl.compute(meas, ReferenceSample(np.zeros(n), np.zeros(n), ddq_d))
-        ref_out.append(np.concatenate([o.u, o.psi_hat, o.s]))
-        out = np.empty(3 * n)
-        _tdefxfsmc.law(state, np.concatenate([eps, deps, ddq, u_prev, ddq_d]), out)
-        fast_out.append(out)
-    ref_out, fast_out = np.array(ref_out), np.array(fast_out)
-    for j, what in enumerate(("u", "psi_hat", "s")):
-        block = slice(j * n, (j + 1) * n)
-        assert rel_dev(fast_out[:, block], ref_out[:, block]) < 1e-12, what
-    fast_ctrl.absorb_compiled_state(state)
-    assert ref_ctrl.diagnostics()["guard_activations"] > 0
-    assert fast_ctrl.diagnostics() == ref_ctrl.diagnostics()
-
-
-def test_compiled_law_is_only_offered_where_it_is_the_same_law():
-    ctrl = tp.TDEFxFSMC(fractional_method="exact")
-    ctrl.reset(2, H, 10)
-    assert ctrl.compiled_law() is None
-
-    class Changed(tp.TDEFxFSMC):
-        def compute(self, meas, ref):
-            return super().compute(meas, ref)
-
-    changed = Changed()
-    changed.reset(2, H, 10)
-    assert changed.compiled_law() is None
-
-
 def test_jacobi_eigenvalues_match_lapack():
     from tdefx_pin.engine.truth import jacobi_eigenvalues
 
@@ -159,126 +100,75 @@ def test_reference_blocks_equal_samples(reference):
         np.testing.assert_array_equal(block[c], [reference.sample(tk)[c] for tk in t])
 
 
-def both_engines(numpy_only, robot, scenario="uncertain", controller_params=None, **settings):
-    runs = {}
-    for engine in ("numba", "numpy"):
-        if engine == "numpy":
-            numpy_only()
-        ctrl = tp.make_controller("tdefxfsmc", robot=robot, **(controller_params or {}))
-        runs[engine] = tp.simulate(robot, ctrl, scenario, **settings)
-        assert runs[engine].summary["engine"] == engine
-    return runs["numba"], runs["numpy"]
+def same_as_oracle(robot, controller="tdefxfsmc", scenario="uncertain", params=None, **settings):
+    """Run the engine and the oracle loop on the same prepared run; return the engine's result."""
+    from tdefx_pin import simulator
+
+    from .oracle_loop import run_oracle
+    from .test_engine import assert_same
+
+    settings = {"log_every": 1, **settings}
+    reference = settings.pop("reference", None)
+    got = tp.simulate(robot, tp.make_controller(controller, robot, **(params or {})), scenario,
+                      reference=reference, **settings)  # fmt: skip
+    ctrl = tp.make_controller(controller, robot, **(params or {}))
+    ref = run_oracle(simulator._prepare(robot, ctrl, scenario, None, None, reference, None,
+                                        None, settings))  # fmt: skip
+    assert_same(got, ref, rtol=1e-6 if got.status == "diverged" else 1e-9)
+    return got
 
 
-def assert_same_run(fast, ref, rtol=1e-10):
-    assert fast.status == ref.status
-    for key in ("steps", "divergence", "controller_provides", "tde_stability"):
-        assert fast.summary[key] == ref.summary[key], key
-    assert fast.arrays.keys() == ref.arrays.keys()
-    for key, value in ref.arrays.items():
-        assert fast.arrays[key].shape == value.shape, key
-        if not len(value):
-            continue
-        if key == "rnea_residual":  # round-off itself (~1e-13 N m): compare its size only
-            assert np.max(fast.arrays[key]) < 1e-9 * max(1.0, np.max(np.abs(ref.arrays["u"])))
-        else:
-            assert rel_dev(fast.arrays[key], value) <= rtol, key
-    for key, value in ref.metrics.items():
-        if key in ("wall_time_s", "control_steps_per_s", "rnea_residual",
-                   "rnea_residual_relative"):  # fmt: skip
-            continue
-        if isinstance(value, list):
-            np.testing.assert_allclose(
-                np.array(fast.metrics[key], dtype=float), np.array(value, dtype=float),
-                rtol=1e-8, atol=1e-12, err_msg=key)  # fmt: skip
-        elif isinstance(value, float):
-            assert fast.metrics[key] == pytest.approx(value, rel=1e-8, abs=1e-12), key
-        else:
-            assert fast.metrics[key] == value, key
-
-
-def test_paper_run_is_the_same_on_both_engines(two_link, numpy_only):
-    fast, ref = both_engines(numpy_only, two_link, duration=0.3)  # 3000 steps: 3 ref chunks
-    assert_same_run(fast, ref)
-    assert fast.metrics["guard_activations"] == ref.metrics["guard_activations"]
+def test_paper_run_crosses_reference_chunks_like_the_oracle(two_link):
+    same_as_oracle(two_link, duration=0.21)  # 2100 steps: three reference chunks
 
 
 @pytest.mark.parametrize(
     ("scenario", "settings"),
-    [
-        ("nominal", {"acceleration": "exact", "log_every": 7}),
-        ("uncertain", {"log_every": 1, "reference": "sinusoid"}),
-    ],
+    [("nominal", {"acceleration": "exact"}), ("uncertain", {"reference": "sinusoid"})],
 )
-def test_variants_are_the_same_on_both_engines(two_link, numpy_only, scenario, settings):
-    fast, ref = both_engines(numpy_only, two_link, scenario, duration=0.05, **settings)
-    assert_same_run(fast, ref)
+def test_variants_equal_the_oracle(two_link, scenario, settings):
+    same_as_oracle(two_link, scenario=scenario, duration=0.05, **settings)
 
 
-def test_seven_joint_run_is_the_same_on_both_engines(numpy_only):
-    robot = tp.load_robot(os.path.join(ROBOTS, "planar_7link.urdf"))
-    fast, ref = both_engines(numpy_only, robot, duration=0.05, log_every=3)
-    assert_same_run(fast, ref)
+def test_seven_joint_run_equals_the_oracle():
+    same_as_oracle(tp.load_robot(os.path.join(ROBOTS, "planar_7link.urdf")), duration=0.03)
 
 
 @pytest.mark.parametrize(
     ("setting", "cause"),
     [({"max_torque": 1500.0}, "torque"), ({"max_velocity": 0.5}, "velocity")],
 )
-def test_stops_are_the_same_on_both_engines(two_link, numpy_only, setting, cause):
-    fast, ref = both_engines(numpy_only, two_link, duration=0.05, log_every=1, **setting)
-    assert fast.status == "diverged"
-    assert cause in fast.summary["divergence"]["cause"]
-    assert 0 < len(fast.arrays["t"]) < 500
-    assert_same_run(fast, ref)
+def test_stops_equal_the_oracle(two_link, setting, cause):
+    got = same_as_oracle(two_link, duration=0.05, **setting)
+    assert got.status == "diverged"
+    assert cause in got.summary["divergence"]["cause"]
+    assert 0 < len(got.arrays["t"]) < 500
 
 
-def test_stop_at_the_first_step_is_the_same_on_both_engines(two_link, numpy_only):
+def test_stop_at_the_first_step(two_link):
     """No row logged at all (the first torque is over the bound): metrics are null, no crash."""
-    fast, ref = both_engines(numpy_only, two_link, duration=0.01, max_torque=500.0)
-    assert fast.status == "diverged" and len(fast.arrays["t"]) == 0
-    assert fast.metrics["max_abs_error"] == [None, None]
-    assert_same_run(fast, ref)
+    got = same_as_oracle(two_link, duration=0.01, max_torque=500.0)
+    assert got.status == "diverged" and len(got.arrays["t"]) == 0
+    assert got.metrics["max_abs_error"] == [None, None]
 
 
-def test_diverging_arm_stops_the_same_on_both_engines(numpy_only):
+def test_diverging_arm_stops_like_the_oracle():
     robot = tp.load_robot("ur5")  # alpha = 0.6 violates the TDE condition on this arm
-    fast, ref = both_engines(
-        numpy_only, robot, duration=0.3, controller_params={"alpha": 0.6}, log_every=1
-    )
-    assert fast.status == "diverged"
-    assert_same_run(fast, ref, rtol=1e-6)  # the last rows before divergence grow fast
+    got = same_as_oracle(robot, params={"alpha": 0.6}, duration=0.3)
+    assert got.status == "diverged"
 
 
-def test_runs_the_fast_loop_does_not_implement_use_numpy(two_link):
-    for ctrl, settings in (
-        (tp.TDEFxFSMC(fractional_method="exact"), {}),
-        (tp.TDEFxFSMC(), {"substeps": 2}),
-    ):
-        res = tp.simulate(two_link, ctrl, duration=0.002, **settings)
-        assert res.summary["engine"] == "numpy"
-        assert res.status == "ok"
-
-
-def test_fast_loop_refuses_continuous_joints():
-    from tdefx_pin.engine import loop as _loop
-    from tdefx_pin.measurement import Sensor
-    from tdefx_pin.plant import Plant
-    from tdefx_pin.scenarios import make_scenario
-    from tdefx_pin.settings import SimulationSettings
+def test_a_joint_the_engine_cannot_simulate_is_refused_in_one_line():
+    from tdefx_pin.engine.runner import joint_geometry
 
     model = pin.Model()
-    model.addJoint(0, pin.JointModelRUBZ(), pin.SE3.Identity(), "wheel")  # nq = 2, nv = 1
-    model.appendBodyToJoint(1, pin.Inertia.Random(), pin.SE3.Identity())
-    ctrl = tp.TDEFxFSMC()
-    ctrl.reset(1, H, 10)
-    plant = Plant(model, make_scenario("nominal", 1))
-    reason = _loop.unsupported(plant, Sensor(model, H), ctrl, SimulationSettings())
-    assert reason is not None and "nq = 2" in reason
+    model.addJoint(0, pin.JointModelSpherical(), pin.SE3.Identity(), "ball")  # nq = 4, nv = 3
+    with pytest.raises(tp.ConfigError, match=r"nq = 4, nv = 3.*--lock"):
+        joint_geometry(model)
 
 
 def test_everything_works_without_numba(tmp_path):
-    """A fresh interpreter in which ``import numba`` fails runs the numpy path."""
+    """A fresh interpreter in which ``import numba`` fails runs the same kernels as Python."""
     code = (
         "import sys; sys.modules['numba'] = None\n"
         "import tdefx_pin as tp\n"
@@ -288,7 +178,7 @@ def test_everything_works_without_numba(tmp_path):
         "print(res.summary['engine'], res.status, op._kernel)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.split() == ["numpy", "ok", "None"]
+    assert out.stdout.split() == ["python", "ok", "None"]
 
 
 def test_compiled_scoring_matches_score_step():
@@ -300,9 +190,10 @@ def test_compiled_scoring_matches_score_step():
 
     n, h = 3, 1e-3
     rng = np.random.default_rng(4)
-    w = np.zeros(ws.size(n, 4))
-    w[ws.N], w[ws.H], w[ws.EVERY] = n, h, 7
-    w[ws.rows_slice(n, ws.ALPHA)] = [0.5, 0.9, 1.3]
+    w = np.zeros(ws.size(n, n, 4))
+    w[ws.N], w[ws.NQ], w[ws.H], w[ws.EVERY] = n, n, h, 7
+    w[ws.PSI_ON] = w[ws.COND_ON] = 1.0
+    w[ws.rows_slice(n, ws.ALPHA)] = w[ws.rows_slice(n, ws.ALPHA_B)] = [0.5, 0.9, 1.3]
     alpha = w[ws.rows_slice(n, ws.ALPHA)].copy()
     fast = _score.accumulator(n, transient=0.02, settling_tolerance=0.05)
     ref = metrics.new_accumulator(n, transient=0.02, settling_tolerance=0.05)
@@ -311,13 +202,15 @@ def test_compiled_scoring_matches_score_step():
         a1, u, psi_hat = rng.normal(size=n), rng.normal(size=n), rng.normal(size=n)
         m = rng.normal(size=(n, n))
         minv = m @ m.T + n * np.eye(n)
-        for r, value in ((ws.ERR, err), (ws.A1, a1), (ws.U, u), (ws.PSIH, psi_hat)):
+        u_rep = u + rng.normal(size=n)  # a fault: the drives report more than acts
+        for r, value in ((ws.ETRUE, err), (ws.A1, a1), (ws.UAPP, u), (ws.UREP, u_rep),
+                         (ws.PSIH, psi_hat)):  # fmt: skip
             w[ws.rows_slice(n, r)] = value
-        cond = tde_condition(minv.copy(), w, ws.at(w, ws.ALPHA))
+        cond = tde_condition(minv.copy(), w, ws.at(w, ws.ALPHA_B))
         _score.score(w, fast, k, minv.copy())
         if k % 7 == 0:  # logged rows always get the exact ρ of their step
             assert w[ws.COND] == cond
-        metrics.score_step(ref, k, k * h, err, u, a1 - u / alpha, psi_hat, cond)
+        metrics.score_step(ref, k, k * h, err, u, a1 - u_rep / alpha, psi_hat, cond)
     np.testing.assert_allclose(fast[: len(ref)], ref, rtol=1e-14, atol=0)
     assert fast[metrics.A_TDE] == 39 and fast[metrics.A_LATE] == 20
 
@@ -332,10 +225,10 @@ def test_condition_max_skips_eigenvalues_only_where_they_cannot_raise_it(two_lin
 
     model, data = two_link.model, two_link.model.createData()
     n, steps = 2, 3000
-    w = np.zeros(ws.size(n, 4))
-    w[ws.N], w[ws.H], w[ws.EVERY] = n, H, 10**6
+    w = np.zeros(ws.size(n, n, 4))
+    w[ws.N], w[ws.NQ], w[ws.H], w[ws.EVERY], w[ws.COND_ON] = n, n, H, 10**6, 1.0
     alpha = np.array([0.6, 0.45])
-    w[ws.rows_slice(n, ws.ALPHA)] = alpha
+    w[ws.rows_slice(n, ws.ALPHA)] = w[ws.rows_slice(n, ws.ALPHA_B)] = alpha
     acc = _score.accumulator(n, 1.0, 0.01)
     exact = []
     for k in range(steps):  # the elbow swings twice through its worst pose

@@ -9,8 +9,6 @@ the package's law code; the measurements include exact zeros and errors below th
 
 from __future__ import annotations
 
-import importlib.util
-
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -93,17 +91,13 @@ def compiled_run(seq, params):
 
     ctrl = tp.TDEFxFSMC(**params)
     ctrl.reset(N, H, len(seq))
-    state = ctrl.compiled_law()
-    if state is None:
-        if importlib.util.find_spec("numba") is not None:
-            pytest.fail("numba is installed but TDEFxFSMC offers no compiled law")
-        pytest.skip("numba is not installed: no compiled law")
+    state = ctrl.engine_law().buf
     out = np.zeros(3 * N)
     rows = []
     for eps, deps, ddq, u_prev, ddq_d in seq:
         _tdefxfsmc.law(state, np.concatenate([eps, deps, ddq, u_prev, ddq_d]), out)
         rows.append(out.copy())
-    ctrl.absorb_compiled_state(state)
+    ctrl.absorb_engine_state(state)
     return np.array(rows), ctrl
 
 
@@ -269,15 +263,13 @@ def test_compiled_law_takes_over_the_guard_count_of_earlier_numpy_steps():
     run_controller(ctrl, seq[:20])  # the numpy law for 20 steps (resets the controller)
     before = ctrl.diagnostics()["guard_activations"]
     assert before == literal_guard_count(seq[:20], 3e-6) > 0
-    state = ctrl.compiled_law()
-    if state is None:
-        pytest.skip("numba is not installed: no compiled law")
+    state = ctrl.engine_law().buf
     from tdefx_pin.laws import tdefxfsmc as _tdefxfsmc
 
     out = np.zeros(3 * N)
     for eps, deps, ddq, u_prev, ddq_d in seq[20:]:
         _tdefxfsmc.law(state, np.concatenate([eps, deps, ddq, u_prev, ddq_d]), out)
-    ctrl.absorb_compiled_state(state)
+    ctrl.absorb_engine_state(state)
     assert ctrl.diagnostics()["guard_activations"] == literal_guard_count(seq, 3e-6)
 
 

@@ -65,33 +65,32 @@ def test_nominal_plant_has_no_uncertainty(two_link):
     q_ref, v_ref, _ = rk4(model, q, v, u, 0.01, uncertainty=lambda q, v: np.zeros(2))
     np.testing.assert_allclose(plant.q, q_ref, rtol=1e-13, atol=1e-13)
     np.testing.assert_allclose(plant.v, v_ref, rtol=1e-13, atol=1e-13)
-    np.testing.assert_allclose(
-        plant.acceleration(q, v, u, 0.0), pin.aba(model, model.createData(), q, v, u), rtol=1e-13
-    )
 
 
-def test_acceleration_and_uncertainty_are_the_papers(two_link):
+def test_acceleration_at_the_start_is_aba_under_the_papers_uncertainty(two_link):
     model = two_link.model
     plant = Plant(model, make_scenario("uncertain", 2))
     q, v, u = np.array([0.4, -1.1]), np.array([1.5, -0.5]), np.array([3.0, -2.0])
-    np.testing.assert_allclose(plant.uncertainty(q, v, 0.0), paper.uncertainty(q, v), rtol=1e-14)
+    plant.reset(q, v)
     expected = pin.aba(model, model.createData(), q, v, u - paper.uncertainty(q, v))
-    np.testing.assert_allclose(plant.acceleration(q, v, u, 0.0), expected, rtol=1e-13)
+    np.testing.assert_allclose(plant.step(u, 0.0, 0.01), expected, rtol=1e-13)
 
 
-def test_lumped_truth_is_the_rnea_identity(two_link):
-    model = two_link.model
-    plant = Plant(model, make_scenario("uncertain", 2))
-    q, v, a = np.array([0.4, -1.1]), np.array([1.5, -0.5]), np.array([2.0, -7.0])
-    alpha = np.array([0.6, 0.45])
-    tau = pin.rnea(model, model.createData(), q, v, a) + paper.uncertainty(q, v)
-    u = tau + np.array([1e-3, -2e-3])  # a torque slightly off the equation of motion
-    psi, residual = plant.lumped_truth(q, v, a, u, 0.0, alpha)
-    np.testing.assert_allclose(psi, a - tau / alpha, rtol=1e-13)
-    assert residual == pytest.approx(2e-3, rel=1e-9)
-    u_known = u + np.array([0.5, 0.0])  # the drives report more than they applied (a fault)
-    psi_known, _ = plant.lumped_truth(q, v, a, u, 0.0, alpha, u_known)
-    np.testing.assert_allclose(psi_known, a - (tau + u_known - u) / alpha, rtol=1e-13)
+@pytest.mark.parametrize("scenario", ["uncertain", "uncertain,fault"])
+def test_logged_truth_is_the_rnea_identity(two_link, scenario):
+    """The Ψ logged (RNEA + f̃ + d̃ + the fault's lost torque, theory §4) equals the identity
+    Ψ = q̈ − ᾱ⁻¹ u_reported, and the residual RNEA + f̃ + d̃ − u_applied is rounding."""
+    import tdefx_pin as tp
+
+    ctrl = tp.TDEFxFSMC(alpha=(0.6, 0.45))
+    res = tp.simulate(two_link, ctrl, scenario, scenario_params={"fault_time": 0.01},
+                      duration=0.03, log_every=1)  # fmt: skip
+    a = res.arrays
+    identity = a["ddq"] - a["u_reported"] / np.array([0.6, 0.45])
+    np.testing.assert_allclose(a["psi"], identity, rtol=1e-9, atol=1e-9)
+    assert np.max(a["rnea_residual"]) < 1e-9
+    if "fault" in scenario:
+        assert np.any(a["u_reported"] != a["u"])
 
 
 def test_payload_switches_at_its_time(two_link):
@@ -111,13 +110,6 @@ def test_payload_switches_at_its_time(two_link):
         np.testing.assert_allclose(plant.v, v_ref, rtol=1e-13, atol=1e-13)
     assert plant.describe() == {"payload_frame": "tip"}
     assert Plant(model, make_scenario("uncertain", 2)).describe() == {}
-    alpha = np.array([0.6, 0.6])
-    from tdefx_pin.arm_defaults import tde_condition
-
-    assert plant.tde_condition(q, alpha, 0.7) == tde_condition(
-        loaded, loaded.createData(), q, alpha
-    )
-    assert plant.tde_condition(q, alpha, 0.0) == tde_condition(model, model.createData(), q, alpha)
 
 
 def test_zero_payload_mass_leaves_the_plant_alone(two_link):

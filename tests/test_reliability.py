@@ -372,11 +372,10 @@ def test_run_digest_is_the_same_in_both_files_and_for_equal_runs(two_link, tmp_p
     assert other.summary["run_digest"] != ids[0]
 
 
-def test_subclassed_scenario_is_simulated_as_written(two_link):
-    """The compiled engine hard-codes the paper's f~ + d~: a subclass must not take it."""
+def test_subclassed_scenario_is_refused_not_silently_replaced(two_link):
+    """The engine's plant kernels are the paper's f~ + d~ (and the declared scenario terms): a
+    subclass that overrides uncertainty() would silently not run, so it is refused."""
     import dataclasses
-
-    import pinocchio as pin
 
     import tdefx_pin as tp
     from tdefx_pin.scenarios import Scenario, make_scenario
@@ -387,13 +386,8 @@ def test_subclassed_scenario_is_simulated_as_written(two_link):
 
     base = make_scenario("uncertain", 2, {})
     gusty = Gusty(**{f.name: getattr(base, f.name) for f in dataclasses.fields(Scenario)})
-    res = tp.simulate(two_link, tp.TDEFxFSMC(), gusty, duration=0.05, log_every=1)
-    assert res.summary["engine"] == "numpy"
-    model, data = two_link.model, two_link.model.createData()
-    a = res.arrays
-    for t, q, dq, ddq, u in zip(a["t"], a["q"], a["dq"], a["ddq"], a["u"], strict=True):
-        tau = pin.rnea(model, data, q, dq, ddq) + gusty.uncertainty(q, dq, t)
-        assert np.max(np.abs(tau - u)) < 1e-9 * max(1.0, np.max(np.abs(u)))
+    with pytest.raises(tp.ConfigError, match="Gusty overrides uncertainty"):
+        tp.simulate(two_link, tp.TDEFxFSMC(), gusty, duration=0.05, log_every=1)
 
 
 def test_numpy_diagnostics_of_a_plugin_are_saved(two_link, tmp_path):

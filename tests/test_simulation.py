@@ -169,19 +169,13 @@ def independent_metrics(res, transient, tol, h=1e-4):
     }  # fmt: skip
 
 
-@pytest.mark.parametrize("engine", ["numba", "numpy"])
-def test_metrics_cover_every_step_whatever_log_every(two_link, monkeypatch, engine):
+def test_metrics_cover_every_step_whatever_log_every(two_link):
     """Issue 11 item 10: the same run at log_every 1 and 10 scores the same; both equal an
     independent computation over every step (log_every = 1), where decimated rows miss the
     TDE error's early peaks (main gave 11.7 at 10 against 418 at 1 on the paper's run)."""
-    if engine == "numpy":
-        monkeypatch.setenv("TDEFX_PIN_FAST", "0")
-    else:
-        pytest.importorskip("numba")
     kw = {"duration": 0.3, "transient": 0.1}
     runs = {k: tp.simulate(two_link, tp.make_controller("tdefxfsmc"), log_every=k, **kw)
             for k in (1, 10)}  # fmt: skip
-    assert runs[1].summary["engine"] == runs[10].summary["engine"] == engine
     assert_same_metrics(runs[10].metrics, runs[1].metrics)
     ind = independent_metrics(runs[1], 0.1, runs[1].metrics["settling_tolerance_rad"])
     for key, value in ind.items():
@@ -309,13 +303,14 @@ def test_condition_max_is_the_every_step_maximum_with_few_eigenvalue_evaluations
     from tdefx_pin.arm_defaults import tde_condition
     from tdefx_pin.metrics import ConditionMax
 
-    plant = Plant(two_link.model, make_scenario("uncertain", 2))
+    model, data = two_link.model, two_link.model.createData()
     alpha = np.array([0.6, 0.45])
     tracker, exact = ConditionMax(2), []
     for k in range(3000):  # the elbow swings twice through its worst pose
         q = np.array([0.3 * np.sin(k / 400), 2.5 * np.sin(k / 250)])
-        rho = tracker.update(plant.tde_operator(q, alpha), exact=k % 1000 == 0)
-        exact.append(tde_condition(two_link.model, plant.data, q, alpha))
+        b = np.outer(np.sqrt(alpha), np.sqrt(alpha)) * pin.computeMinverse(model, data, q)
+        rho = tracker.update(b, exact=k % 1000 == 0)
+        exact.append(tde_condition(model, data, q, alpha))
         if rho is not None:
             assert rho == pytest.approx(exact[-1], rel=1e-12)
     assert tracker.maximum == pytest.approx(max(exact), rel=1e-12)

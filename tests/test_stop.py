@@ -5,7 +5,6 @@ from __future__ import annotations
 import pytest
 
 import tdefx_pin as tp
-from tdefx_pin import engine as _fast
 from tdefx_pin.stop import clear_stop, request_stop
 
 
@@ -16,12 +15,7 @@ def _clean_flag():
     clear_stop()
 
 
-@pytest.mark.parametrize("engine", ["numpy", "numba"])
-def test_a_requested_stop_ends_the_run_as_interrupted(two_link, engine, monkeypatch):
-    if engine == "numba" and _fast.kernels("loop") is None:
-        pytest.skip("numba not installed")
-    if engine == "numpy":
-        monkeypatch.setenv("TDEFX_PIN_FAST", "0")
+def test_a_requested_stop_ends_the_run_as_interrupted(two_link):
     seen = []
 
     def progress(report):  # asks for a stop the way the CLI's signal handler does, no raise
@@ -31,7 +25,7 @@ def test_a_requested_stop_ends_the_run_as_interrupted(two_link, engine, monkeypa
 
     res = tp.simulate(two_link, tp.make_controller("tdefxfsmc"), "uncertain", duration=2.0,
                       progress=progress)  # fmt: skip
-    assert res.status == "interrupted" and res.summary["engine"] == engine
+    assert res.status == "interrupted"
     assert 2000 <= res.summary["steps"] < 20000
     assert len(res.arrays["t"]) == -(-res.summary["steps"] // 10)  # every row of what ran kept
 

@@ -94,6 +94,12 @@ def stage(w: NDArray[np.float64], a: NDArray[np.float64], i: int) -> None:
 
 
 @kernel
+def stage1(w: NDArray[np.float64], a: NDArray[np.float64]) -> None:
+    """:func:`stage` 1 alone (the loop's is fused with scoring: ``score.stage1_and_score``)."""
+    stage(w, a, 1)
+
+
+@kernel
 def substage1(w: NDArray[np.float64], a: NDArray[np.float64]) -> None:
     """:func:`stage` 1 of a substep after the first (``substeps`` > 1)."""
     stage(w, a, 0)

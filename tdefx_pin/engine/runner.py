@@ -98,6 +98,19 @@ def joint_geometry(model: pin.Model) -> tuple[NDArray[np.float64], NDArray[np.fl
     return kind, jq
 
 
+def _check_scenario(scenario: Any) -> None:
+    """Refuse a Scenario subclass whose Python terms the plant kernels would not run."""
+    from ..scenarios import Scenario
+
+    cls = type(scenario)
+    if cls is not Scenario and cls.uncertainty is not Scenario.uncertainty:
+        raise ConfigError(
+            f"scenario class {cls.__name__} overrides uncertainty(), which the engine does not "
+            "call (its plant kernels compute the declared scenario terms); express the term "
+            "with the scenario parameters (docs/reference/parameters.md) or a built-in scenario"
+        )
+
+
 def engine_law_of(controller: Controller) -> EngineLaw | None:
     """The controller's kernel (``engine_law()``), or None: its Python ``compute()`` runs."""
     get = getattr(controller, "engine_law", None)
@@ -120,6 +133,7 @@ class Engine:
     def __init__(self, plant: Any, controller: Controller, reference: Any, settings: Any,
                  scenario: Any, torque_limit: NDArray[np.float64] | None,
                  alpha: NDArray[np.float64]) -> None:  # fmt: skip
+        _check_scenario(scenario)
         model = plant.model
         self.plant, self.controller, self.reference, self.settings = (
             plant, controller, reference, settings)  # fmt: skip

@@ -1,0 +1,116 @@
+"""The engine against the independent oracle loop, for every controller and scenario, in both modes.
+
+``tests/oracle_loop.py`` is a literal numpy transcription of a control step (sensor, drives,
+RK4 with pin.integrate, the RNEA truth); the engine must give the same logged rows and the same
+metrics on the same prepared run. The plain mode (kernels as Python, ``TDEFX_PIN_FAST=0``) runs
+in a subprocess, since the mode is chosen once per process, and must give the compiled mode's
+numbers to rounding.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tdefx_pin as tp
+from tdefx_pin import simulator
+from tdefx_pin.engine.jit import compiled
+
+from .oracle_loop import run_oracle
+
+ROOT = Path(__file__).resolve().parents[1]
+TWO_LINK = str(ROOT / "robots" / "two_link.urdf")
+CONTROLLERS = ("tdefxfsmc", "tdc", "tde-nftsmc", "ctc", "afxsmc", "aftfosmc")
+SCENARIOS = ("nominal", "uncertain", "uncertain,payload,fault,noise,saturation")
+#: Short runs that still cross the payload and fault times.
+SHORT = {"duration": 0.03, "log_every": 1}
+EVENTS = {"payload_time": 0.01, "fault_time": 0.02, "payload_mass": 0.3, "fault_loss": 0.4}
+
+
+def engine_and_oracle(robot, name, scenario, **settings):
+    params = EVENTS if "payload" in scenario else {}
+    got = tp.simulate(robot, tp.make_controller(name, robot), scenario, scenario_params=params,
+                      **settings)  # fmt: skip
+    run = simulator._prepare(robot, tp.make_controller(name, robot), scenario, None, params,
+                             None, None, None, settings)  # fmt: skip
+    return got, run_oracle(run)
+
+
+def assert_same(got, ref, rtol=1e-9):
+    logs, steps = ref["logs"], ref["steps"]
+    assert got.summary["steps"] == steps
+    for key, expected in logs.items():
+        actual = np.asarray(got.arrays[key])[:steps]
+        scale = max(float(np.max(np.abs(expected))), 1.0)
+        np.testing.assert_allclose(actual, expected, rtol=0, atol=rtol * scale, err_msg=key)
+    m = got.summary["metrics"]
+    for key in ("rms_error", "max_abs_error", "max_abs_torque", "torque_total_variation",
+                "tde_rms_error", "tde_condition_max", "rnea_residual_max"):  # fmt: skip
+        if m.get(key) is None or None in np.atleast_1d(np.array(m[key], dtype=object)):
+            continue  # not defined for this law (no TDE): the summary says null
+        np.testing.assert_allclose(m[key], ref["metrics"][key], rtol=1e-7, atol=1e-12, err_msg=key)
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_every_controller_and_scenario_equals_the_oracle_loop(two_link, name, scenario):
+    got, ref = engine_and_oracle(two_link, name, scenario, **SHORT)
+    assert_same(got, ref)
+
+
+@pytest.mark.parametrize("name", ["tdefxfsmc", "tdc"])
+def test_continuous_joints_equal_the_oracle_loop(name):
+    """kinova has continuous joints (nq = 2 per joint): stage configurations on the circle."""
+    robot = tp.load_robot("kinova")
+    assert robot.model.nq > robot.model.nv
+    got, ref = engine_and_oracle(robot, name, "uncertain", duration=0.01, log_every=1)
+    assert_same(got, ref)
+
+
+def test_substeps_and_filtered_exact_acceleration_equal_the_oracle_loop(two_link):
+    got, ref = engine_and_oracle(two_link, "tdefxfsmc", "uncertain", substeps=3,
+                                 acceleration="exact", **SHORT)  # fmt: skip
+    assert_same(got, ref)
+
+
+def _plain_runs(tmp_path):
+    """The engine's runs of the matrix in a plain-Python subprocess: {case: npz path}."""
+    script = tmp_path / "plain.py"
+    script.write_text(
+        "import sys, json, numpy as np, tdefx_pin as tp\n"
+        "from tdefx_pin.engine.jit import compiled\n"
+        "assert not compiled()\n"
+        f"robot = tp.load_robot({TWO_LINK!r})\n"
+        f"for name in {CONTROLLERS!r}:\n"
+        f"    r = tp.simulate(robot, tp.make_controller(name, robot), {SCENARIOS[2]!r},\n"
+        f"                    scenario_params={EVENTS!r}, **{SHORT!r})\n"
+        "    np.savez(sys.argv[1] + '/' + name + '.npz', **r.arrays)\n"
+        "    json.dump(r.summary['metrics'], open(sys.argv[1] + '/' + name + '.json', 'w'))\n"
+    )
+    env = {**os.environ, "TDEFX_PIN_FAST": "0", "PYTHONPATH": str(ROOT)}
+    subprocess.run([sys.executable, str(script), str(tmp_path)], check=True, env=env,
+                   timeout=600)  # fmt: skip
+
+
+@pytest.mark.skipif(not compiled(), reason="the compiled mode needs numba (tdefx-pin[fast])")
+def test_plain_python_gives_the_compiled_numbers(two_link, tmp_path):
+    _plain_runs(tmp_path)
+    for name in CONTROLLERS:
+        got = tp.simulate(two_link, tp.make_controller(name, two_link), SCENARIOS[2],
+                          scenario_params=EVENTS, **SHORT)  # fmt: skip
+        plain = np.load(tmp_path / f"{name}.npz")
+        for key in plain.files:
+            expected = plain[key]
+            scale = max(float(np.max(np.abs(expected))), 1.0) if expected.size else 1.0
+            # the residual is itself rounding (~1e-12 N m): compare it at its own scale
+            tol = 1e-10 if key == "rnea_residual" else 1e-12 * scale
+            np.testing.assert_allclose(got.arrays[key], expected, rtol=0, atol=tol,
+                                       err_msg=f"{name}: {key}")  # fmt: skip
+        metrics = json.loads((tmp_path / f"{name}.json").read_text())
+        assert metrics["rms_error"] == pytest.approx(got.summary["metrics"]["rms_error"], rel=1e-10)
