@@ -19,11 +19,11 @@ the nominal model's RNEA (:data:`tdefx_pin.laws.ACCELERATION`, model-based laws)
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ..laws import tdefxfsmc
 from . import workspace as ws
 from .actuation import actuate, effectiveness
 from .geometry import joint_coordinate, set_configuration
@@ -31,10 +31,20 @@ from .jit import kernel
 from .rk4 import commit, plant_torque
 from .sensing import sense
 
-__all__ = ["TORQUE_DIVERGED", "act_step", "control_step", "sense_and_law", "sense_step"]
+__all__ = [
+    "BUILTIN_LAWS",
+    "TORQUE_DIVERGED",
+    "act_step",
+    "control_step",
+    "sense_and_law",
+    "sense_step",
+]
 
 #: Results of the step kernels besides 0 (and rk4's VELOCITY/CONFIGURATION_DIVERGED).
 TORQUE_DIVERGED = 1
+
+#: The built-in laws :func:`run_law` switches over, by number.
+BUILTIN_LAWS = ("tdefx_pin.laws.tdefxfsmc",)
 
 
 @kernel
@@ -110,20 +120,32 @@ def act_step(w: NDArray[np.float64], k: int) -> int:
 
 
 @kernel
+def run_law(law: int, buf: NDArray[np.float64], w: NDArray[np.float64]) -> None:
+    """Built-in law number ``law`` (:data:`BUILTIN_LAWS`) on the measurement block.
+
+    A switch rather than the law's kernel as an argument: numba's disk cache cannot hold a
+    function compiled for another function's type, and every process would recompile.
+    """
+    n, e0, u0 = int(w[ws.N]), ws.at(w, ws.ERR), ws.at(w, ws.U)
+    meas, out = w[e0 : e0 + ws.MEAS_ROWS * n], w[u0 : u0 + ws.OUT_ROWS * n]
+    if law == 0:
+        tdefxfsmc.law(buf, meas, out)
+
+
+@kernel
 def control_step(
     w: NDArray[np.float64],
     buf: NDArray[np.float64],
     k: int,
     a4: NDArray[np.float64],
     q_next: NDArray[np.float64],
-    law: Any,
+    law: int,
 ) -> int:
-    """Finish step k − 1, then sense, run the torque law ``law(buf, meas, out)``, actuate."""
+    """Finish step k − 1, then sense, run built-in torque law ``law``, actuate."""
     flag = sense_step(w, k, a4, q_next)
     if flag != 0:
         return flag
-    n, e0, u0 = int(w[ws.N]), ws.at(w, ws.ERR), ws.at(w, ws.U)
-    law(buf, w[e0 : e0 + ws.MEAS_ROWS * n], w[u0 : u0 + ws.OUT_ROWS * n])
+    run_law(law, buf, w)
     return act_step(w, k)
 
 
@@ -134,12 +156,11 @@ def sense_and_law(
     k: int,
     a4: NDArray[np.float64],
     q_next: NDArray[np.float64],
-    law: Any,
+    law: int,
 ) -> int:
     """:func:`control_step` up to the law (for laws whose output the loop completes)."""
     flag = sense_step(w, k, a4, q_next)
     if flag != 0:
         return flag
-    n, e0, u0 = int(w[ws.N]), ws.at(w, ws.ERR), ws.at(w, ws.U)
-    law(buf, w[e0 : e0 + ws.MEAS_ROWS * n], w[u0 : u0 + ws.OUT_ROWS * n])
+    run_law(law, buf, w)
     return 0

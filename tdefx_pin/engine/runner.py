@@ -117,6 +117,20 @@ def engine_law_of(controller: Controller) -> EngineLaw | None:
     return None if get is None else get()
 
 
+def builtin_law_id(law: EngineLaw | None) -> int:
+    """The number of a built-in law's kernel in :data:`.loop.BUILTIN_LAWS`, else −1."""
+    import importlib
+
+    from .loop import BUILTIN_LAWS
+
+    if law is None:
+        return -1
+    for i, name in enumerate(BUILTIN_LAWS):
+        if importlib.import_module(name).law is law.kernel:
+            return i
+    return -1
+
+
 class Engine:
     """One run on the engine; construct (builds and warms up the kernels), then :meth:`run`.
 
@@ -140,6 +154,7 @@ class Engine:
         self.n, self.nq = model.nv, model.nq
         self.h, self.steps, self.every = settings.dt, settings.steps, settings.log_every
         self.law = engine_law_of(controller)
+        self.law_id = builtin_law_id(self.law)
         self.cond_on = controller.alpha_key is not None
         self.w = self._workspace(plant, scenario, settings, torque_limit, alpha)
         self.acc = accumulator(self.n, settings.transient, settings.settling_tolerance)
@@ -155,6 +170,9 @@ class Engine:
         self.w[ws.PSI_ON] = 1.0 if self.provides["psi_hat"] else 0.0
         self._views = {r: self.w[ws.rows_slice(self.n, r)] for r in range(ws.ROWS)}
         self._qviews = {r: self.w[ws.qrow_slice(self.n, self.nq, r)] for r in range(ws.QROWS)}
+        n = self.n
+        self._meas_block = self.w[ws.rows_slice(n, ws.ERR, ws.MEAS_ROWS)]
+        self._out_block = self.w[ws.rows_slice(n, ws.U, ws.OUT_ROWS)]
         self.failure: ControllerError | None = None
         self._entry = self._warm_up()
 
@@ -239,10 +257,13 @@ class Engine:
             "commit": _entry_point(commit, w, a, q_next),
             "log_row": _entry_point(log_row, w, log, 0, 0, tau),
         }
-        if law is not None:
+        if self.law_id >= 0:
             fused = self.law.kind != ACCELERATION
             step = control_step if fused else sense_and_law
-            entry["law_step"] = _entry_point(step, w, buf, 0, a, q_next, law)
+            entry["law_step"] = _entry_point(step, w, buf, 0, a, q_next, self.law_id)
+        elif law is not None:  # a plugin's own kernel, called from Python
+            n5, e0, u0 = 5 * n, ws.HEADER + ws.ERR * n, ws.HEADER + ws.U * n
+            law(buf, w[e0 : e0 + n5], w[u0 : u0 + 3 * n])
         return entry
 
     def _payload_switch(self) -> tuple[int, Any, Any]:
@@ -264,8 +285,13 @@ class Engine:
             if flag == 0 and not self._python_law(k):
                 return FAILED
         else:
-            flag = e["law_step"](self.w, self.law.buf, k, a4, q_next, self.law.kernel)
-            if flag == 0:
+            if self.law_id >= 0:
+                flag = e["law_step"](self.w, self.law.buf, k, a4, q_next, self.law_id)
+            else:
+                flag = e["sense_step"](self.w, k, a4, q_next)
+                if flag == 0:
+                    self.law.kernel(self.law.buf, self._meas_block, self._out_block)
+            if flag == 0 and self.law.kind == ACCELERATION:
                 nominal, ndata = self._nominal
                 u = self._views[ws.U]
                 u[:] = pin.rnea(nominal, ndata, self._qviews[ws.QMEAS],
@@ -311,11 +337,11 @@ class Engine:
         v, tau, vs, dq, a1 = (self._views[r] for r in (ws.V, ws.TAU, ws.VS, ws.DQ, ws.A1))
         e, acc, extra = self._entry, self.acc, self.plant.substeps - 1
         stage1_, stage2_, stage3_, log_row_ = e["stage1"], e["stage2"], e["stage3"], e["log_row"]
-        split = self.law is None or self.law.kind == ACCELERATION
+        split = self.law is None or self.law.kind == ACCELERATION or self.law_id < 0
         if self.law is not None and self.law.kind == ACCELERATION:
-            self._nominal = (self.law.nominal, self.law.nominal.createData())
-        law_step, law, buf = e.get("law_step"), self.law and self.law.kernel, (
-            self.law.buf if self.law else None)  # fmt: skip
+            nominal = self.controller.nominal_model  # bound by the simulator (needs_model)
+            self._nominal = (nominal, nominal.createData())
+        law_step, law, buf = e.get("law_step"), self.law_id, self.law and self.law.buf
         switch, loaded, loaded_data = self._payload_switch()
         no_minv = np.zeros((self.n, self.n))
         a4 = q_next = np.zeros(self.n)
