@@ -137,14 +137,20 @@ def test_afxsmc_reaching_law_with_exact_model(two_link):
 
 
 def test_afxsmc_patch_is_c1_at_the_band_edge():
-    ctrl = tp.AFxSMC(a2=0.6, eps_s=0.02)
-    es = 0.02
+    from tdefx_pin.laws._math import c1_patch, patch_coefficients
+
+    a2, es = 0.6, 0.02
+    l1, l2 = patch_coefficients(a2, es)
+
+    def beta(x):
+        return np.array([c1_patch(xi, a2, es, l1, l2) for xi in x]).T
+
     inside = np.array([es * (1 - 1e-9), -es * (1 - 1e-9)])
     outside = np.array([es * (1 + 1e-9), -es * (1 + 1e-9)])
-    (b_in, db_in), (b_out, db_out) = ctrl._beta(inside), ctrl._beta(outside)
+    (b_in, db_in), (b_out, db_out) = beta(inside), beta(outside)
     np.testing.assert_allclose(b_in, b_out, rtol=1e-7)
     np.testing.assert_allclose(db_in, db_out, rtol=1e-7)
-    b0, db0 = ctrl._beta(np.zeros(2))
+    b0, db0 = beta(np.zeros(2))
     assert np.all(b0 == 0) and np.all(np.isfinite(db0))
 
 

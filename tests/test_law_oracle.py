@@ -3,22 +3,34 @@
 The paper's gains have K1 = K2 and K̄1 = K̄2, so a law that swapped them would pass any test run
 with the defaults. Here every gain, exponent and per-joint value differs from every other one
 (and joint 1 from joint 2), so a swapped, dropped or mis-signed term changes the torque. The
-transcriptions are written from the module docstrings (SPEC §3 for TDEFxFSMC) without calling
-the package's law code; the measurements include exact zeros and errors below the |ε| floor.
+transcriptions are written from the module docstrings (docs/theory.md §3 for TDEFxFSMC)
+without calling the package's law code; the measurements include exact zeros and errors below
+the |ε| floor.
+
+Each law is written once, as a kernel (tdefx_pin/laws/*.py); a controller's ``compute`` runs
+that kernel. The kernel section below holds every law's kernel against its oracle over several
+steps (fractional and adaptive state), for n = 2 and 7, compiled in this process and as plain
+Python in a subprocess (``TDEFX_PIN_FAST=0``: the mode is fixed per process), to 1e-12.
 """
 
 from __future__ import annotations
 
-import importlib.util
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
 import tdefx_pin as tp
-from tdefx_pin.controllers._adaptive import adapt as package_adapt
-from tdefx_pin.controllers._math import SIG_CEILING, sat
-from tdefx_pin.controllers._math import sig as package_sig
+from tdefx_pin.engine.jit import compiled
+from tdefx_pin.fractional import gl_weights, soe_weights
+from tdefx_pin.laws import ACCELERATION, LAWS, TORQUE, EngineLaw, load
+from tdefx_pin.laws import _math as km
 from tdefx_pin.measurement import Measurement, ReferenceSample
 
 from .test_controller import H, reference_law, run_controller
@@ -88,34 +100,32 @@ def test_every_gain_of_tdefxfsmc_moves_the_torque():
         assert np.max(np.abs(nudged - base)) > 1e-8 * np.max(np.abs(base)), key
 
 
-def compiled_run(seq, params):
-    from tdefx_pin.laws import tdefxfsmc as _tdefxfsmc
-
+def engine_run(seq, params):
+    """The engine's way: the kernel of engine_law() on its buffer, then absorb_engine_state."""
     ctrl = tp.TDEFxFSMC(**params)
     ctrl.reset(N, H, len(seq))
-    state = ctrl.compiled_law()
-    if state is None:
-        if importlib.util.find_spec("numba") is not None:
-            pytest.fail("numba is installed but TDEFxFSMC offers no compiled law")
-        pytest.skip("numba is not installed: no compiled law")
+    law = ctrl.engine_law()
+    assert isinstance(law, EngineLaw) and law.kind == TORQUE
+    buf = law.buf.copy()  # the engine may advance a copy: absorb_engine_state takes it back
     out = np.zeros(3 * N)
     rows = []
     for eps, deps, ddq, u_prev, ddq_d in seq:
-        _tdefxfsmc.law(state, np.concatenate([eps, deps, ddq, u_prev, ddq_d]), out)
+        law.kernel(buf, np.concatenate([eps, deps, ddq, u_prev, ddq_d]), out)
         rows.append(out.copy())
-    ctrl.absorb_compiled_state(state)
+    assert ctrl.diagnostics()["guard_activations"] == 0  # its own buffer did not move
+    ctrl.absorb_engine_state(buf)
     return np.array(rows), ctrl
 
 
-def test_compiled_law_with_distinct_gains_matches_the_literal_law():
+def test_engine_law_with_distinct_gains_matches_the_literal_law():
     seq = sequence()
     params = {**DISTINCT, "alpha": np.array(DISTINCT["alpha"])}
     expected = reference_law(seq, params, floor=3e-6)
-    rows, ctrl = compiled_run(seq, DISTINCT)
+    rows, ctrl = engine_run(seq, DISTINCT)
     u = rows[:, :N]
     np.testing.assert_allclose(u, expected, rtol=1e-7, atol=1e-7 * np.abs(expected).max())
-    numpy_u = run_controller(tp.TDEFxFSMC(**DISTINCT), seq)  # same operators: to rounding
-    np.testing.assert_allclose(u, numpy_u, rtol=1e-11, atol=1e-11 * np.abs(numpy_u).max())
+    compute_u = run_controller(tp.TDEFxFSMC(**DISTINCT), seq)  # the same kernel: bit for bit
+    np.testing.assert_array_equal(u, compute_u)
     psi_hat = np.array([ddq - u_prev / np.array(DISTINCT["alpha"]) for _, _, ddq, u_prev, _ in seq])
     np.testing.assert_allclose(rows[:, N : 2 * N], psi_hat, rtol=1e-14, atol=1e-12)
     assert ctrl.diagnostics()["guard_activations"] == literal_guard_count(seq, 3e-6)
@@ -263,46 +273,387 @@ def test_aftfosmc_with_distinct_gains_and_full_memory_gl(two_link):
     np.testing.assert_allclose(ctrl.diagnostics()["adaptive_gain_final"], rho, rtol=1e-12)
 
 
-def test_compiled_law_takes_over_the_guard_count_of_earlier_numpy_steps():
+def test_engine_steps_continue_the_state_of_earlier_compute_steps():
+    """20 steps of compute(), then 20 of the engine's kernel on the same buffer: the guard
+    count and the operators' memory run on, as in one 40-step run of compute()."""
     seq = sequence(40)
     ctrl = tp.TDEFxFSMC(**DISTINCT)
-    run_controller(ctrl, seq[:20])  # the numpy law for 20 steps (resets the controller)
+    run_controller(ctrl, seq[:20])  # resets, with a horizon of 20 steps
     before = ctrl.diagnostics()["guard_activations"]
     assert before == literal_guard_count(seq[:20], 3e-6) > 0
-    state = ctrl.compiled_law()
-    if state is None:
-        pytest.skip("numba is not installed: no compiled law")
-    from tdefx_pin.laws import tdefxfsmc as _tdefxfsmc
-
-    out = np.zeros(3 * N)
+    law = ctrl.engine_law()
+    out, rows = np.zeros(3 * N), []
     for eps, deps, ddq, u_prev, ddq_d in seq[20:]:
-        _tdefxfsmc.law(state, np.concatenate([eps, deps, ddq, u_prev, ddq_d]), out)
-    ctrl.absorb_compiled_state(state)
+        law.kernel(law.buf, np.concatenate([eps, deps, ddq, u_prev, ddq_d]), out)
+        rows.append(out[:N].copy())
+    ctrl.absorb_engine_state(law.buf)
     assert ctrl.diagnostics()["guard_activations"] == literal_guard_count(seq, 3e-6)
+    whole = tp.TDEFxFSMC(**DISTINCT)
+    whole.reset(N, H, 20)  # the same operators (horizon 20), one run of 40 steps
+    z = np.zeros(N)
+    for k, (eps, deps, ddq, u_prev, ddq_d) in enumerate(seq):
+        u = whole.compute(Measurement(k * H, eps, deps, ddq, eps, deps, u_prev),
+                          ReferenceSample(z, z, ddq_d)).u  # fmt: skip
+        if k >= 20:
+            np.testing.assert_array_equal(rows[k - 20], u)
 
 
-# --- shared helpers of the laws -------------------------------------------------------------
+def test_engine_law_is_only_offered_where_it_is_the_same_law():
+    ctrl = tp.TDEFxFSMC()
+    assert ctrl.engine_law() is None  # before reset: nothing packed
+    assert ctrl.diagnostics() == {"guard_activations": 0}
+
+    class Changed(tp.TDEFxFSMC):
+        def compute(self, meas, ref):
+            return super().compute(meas, ref)
+
+    changed = Changed()
+    changed.reset(2, H, 10)
+    assert changed.engine_law() is None  # the engine must call its compute
+    assert tp.Controller.engine_law(changed) is None  # the base: plugins default to compute
 
 
-def test_sig_is_signed_power_capped_at_the_ceiling():
-    x = np.array([-8.0, -0.25, 0.0, 0.25, 8.0])
-    np.testing.assert_array_equal(package_sig(x, 1.5), np.sign(x) * np.abs(x) ** 1.5)
-    assert SIG_CEILING == 1e100
-    np.testing.assert_array_equal(package_sig(np.array([1e60, -1e60]), 2.0), [1e100, -1e100])
-    np.testing.assert_array_equal(sat(np.array([-3.0, -1.0, -0.5, 0.0, 0.5, 1.0, 3.0])),
-                                  [-1.0, -1.0, -0.5, 0.0, 0.5, 1.0, 1.0])  # fmt: skip
+def test_absorb_engine_state_checks_the_buffer():
+    ctrl = tp.TDC()
+    ctrl.reset(2, H, 10)
+    with pytest.raises(ValueError, match="shape"):
+        ctrl.absorb_engine_state(np.zeros(3))
 
 
-def test_adaptive_gain_is_euler_of_its_law_and_never_negative():
-    rho, s = np.array([0.0, 2.0, 0.5]), np.array([0.3, -0.1, 0.0])
-    eta, sigma = np.array([10.0, 4.0, 7.0]), np.array([0.0, 0.5, 3.0])
+def test_compute_before_reset_says_what_to_do():
+    with pytest.raises(tp.ConfigError, match=r"call reset\(n_dof, dt, horizon\)"):
+        tp.TDC().compute(*states(1)[0])
+
+
+def test_unknown_fractional_method_is_refused_with_the_choices():
+    for cls in (tp.TDEFxFSMC, tp.AFtFoSMC):
+        with pytest.raises(
+            tp.ConfigError, match=r"Did you mean 'exact'.*Valid choices: exact, soe"
+        ):
+            cls(fractional_method="exakt")
+
+
+def test_exact_operator_refuses_steps_beyond_its_horizon():
+    ctrl = tp.TDEFxFSMC(fractional_method="exact")
+    ctrl.reset(2, H, 3)
+    meas, ref = states(1)[0]
+    for _ in range(3):
+        ctrl.compute(meas, ref)
+    with pytest.raises(ValueError, match="more steps than its horizon"):
+        ctrl.compute(meas, ref)
+
+
+# --- shared kernel helpers of the laws --------------------------------------------------------
+
+
+def plain(fn):
+    """The Python function of a kernel (numba's py_func; the function itself when plain)."""
+    return getattr(fn, "py_func", fn)
+
+
+@pytest.mark.parametrize("mode", [lambda f: f, plain], ids=["kernel", "python"])
+def test_sig_is_signed_power_capped_at_the_ceiling(mode):
+    for x in (-8.0, -0.25, 0.0, 0.25, 8.0):
+        assert mode(km.sig)(x, 1.5) == np.sign(x) * abs(x) ** 1.5
+    assert km.CEILING == 1e100
+    assert mode(km.sig)(1e60, 2.0) == 1e100 and mode(km.sig)(-1e60, 2.0) == -1e100
+    # where x**p overflows (Python's float pow raises OverflowError), inf, capped by sig
+    assert mode(km.power)(1e250, 1.5) == math.inf and mode(km.power)(1e5, 80.0) == math.inf
+    assert mode(km.power)(1e5, 61.0) == 1e5**61.0  # just below the overflow
+    assert mode(km.sig)(-1e250, 1.7) == -1e100
+    assert math.isnan(mode(km.sig)(math.nan, 1.5))
+    for x, y in ((-3.0, -1.0), (-1.0, -1.0), (-0.5, -0.5), (0.0, 0.0), (0.5, 0.5), (3.0, 1.0)):
+        assert mode(km.sat)(x) == y
+
+
+@pytest.mark.parametrize("mode", [lambda f: f, plain], ids=["kernel", "python"])
+def test_adaptive_gain_is_euler_of_its_law_and_never_negative(mode):
     dt = 0.01
-    np.testing.assert_allclose(
-        package_adapt(rho, s, eta, sigma, dt), rho + dt * eta * (np.abs(s) - sigma * rho),
-        rtol=1e-15,
-    )  # fmt: skip
+    for rho, s, eta, sigma in ((0.0, 0.3, 10.0, 0.0), (2.0, -0.1, 4.0, 0.5), (0.5, 0.0, 7.0, 3.0)):
+        assert mode(km.adapt)(rho, s, eta, sigma, dt) == max(
+            rho + dt * eta * (abs(s) - sigma * rho), 0.0
+        )
     # at rest on s = 0 from zero, it stays exactly zero; a large leak stops at zero
-    np.testing.assert_array_equal(
-        package_adapt(np.zeros(2), np.zeros(2), eta[:2], sigma[:2], dt), 0
+    assert mode(km.adapt)(0.0, 0.0, 10.0, 0.5, dt) == 0.0
+    assert mode(km.adapt)(1.0, 0.0, 50.0, 5.0, 0.01) == 0.0
+
+
+# --- every law's kernel against its oracle, compiled and plain ----------------------------------
+
+ROOT = Path(__file__).resolve().parents[1]
+STEPS = 60
+SIZES = (2, 7)
+
+
+def spread(base, n, step=0.11):
+    """n distinct positive per-joint values around ``base``."""
+    return tuple(base * (1.0 + step * j + 0.013 * j * j) for j in range(n))
+
+
+def case_params(law, n):
+    """Valid parameters with distinct gains, per joint where the law allows it."""
+    if law == "tdefxfsmc":
+        return {**DISTINCT, "alpha": spread(0.55, n)}
+    if law == "tdc":
+        return dict(alpha=spread(0.45, n), kp=spread(310.0, n, 0.3), kd=spread(27.0, n, 0.2))
+    if law == "ctc":
+        return dict(kp=spread(610.0, n, -0.07), kd=spread(47.0, n, 0.13), model_error=0.17)
+    if law == "tde_nftsmc":
+        return dict(alpha=spread(0.5, n), k1=spread(1.3, n, -0.05), lambda1=2.3,
+                    k2=spread(0.21, n), lambda2=1.45, k3=spread(7.0, n), k4=spread(11.0, n),
+                    phi=spread(0.3, n))  # fmt: skip
+    adaptive = dict(eta=spread(12.0, n), sigma=spread(0.2, n), phi=spread(0.3, n),
+                    rho0=spread(0.8, n), model_error=-0.12)  # fmt: skip
+    if law == "afxsmc":
+        return dict(k1=spread(2.0, n), a1=1.55, k2=spread(3.1, n), a2=0.64, eps_s=0.05,
+                    k3=spread(4.2, n), b1=1.3, k4=spread(6.1, n), b2=0.71, **adaptive)  # fmt: skip
+    assert law == "aftfosmc"
+    return dict(fo_order=0.72, power=0.66, k1=spread(30.0, n), k2=spread(50.0, n),
+                k3=spread(33.0, n), k4=spread(47.0, n), **adaptive)  # fmt: skip
+
+
+CLASSES = {"tdefxfsmc": tp.TDEFxFSMC, "tdc": tp.TDC, "ctc": tp.CTC, "tde_nftsmc": tp.TDENFTSMC,
+           "afxsmc": tp.AFxSMC, "aftfosmc": tp.AFtFoSMC}  # fmt: skip
+#: (law, fractional method or None) for every kernel configuration.
+CASES = [("tdefxfsmc", "soe"), ("tdefxfsmc", "exact"), ("tdc", None), ("ctc", None),
+         ("tde_nftsmc", None), ("afxsmc", None), ("aftfosmc", "soe"),
+         ("aftfosmc", "exact")]  # fmt: skip
+
+
+def case_id(law, method, n):
+    return f"{law}-{method}-{n}" if method else f"{law}-{n}"
+
+
+def measurements(n, steps=STEPS, seed=0):
+    """Rows of the 5n block [ε, ε̇, q̈, u(t − z), q̈_d]: exact zeros, errors at the |ε| floors,
+    inside and outside AFxSMC's patch band."""
+    rng = np.random.default_rng(seed + n)
+    rows = []
+    for k in range(steps):
+        eps = rng.uniform(-0.3, 0.3, n) * np.exp(-k / 40)
+        if k % 7 == 3:
+            eps[k % n] = 0.0
+        if k % 11 == 5:
+            eps[(k + 1) % n] = 2e-6  # below DISTINCT's floor 3e-6
+        deps = rng.uniform(-4, 4, n)
+        if k % 13 == 6:
+            deps[k % n] = 0.0
+        ddq = rng.uniform(-8, 8, n) if k else np.zeros(n)
+        u_prev = rng.uniform(-60, 60, n) if k else np.zeros(n)
+        rows.append(np.concatenate([eps, deps, ddq, u_prev, rng.uniform(-2, 2, n)]))
+    return np.array(rows)
+
+
+def kernel_outputs(law, method, n):
+    """The law module's pack + kernel over measurements(n): (outputs (steps, 3n), diagnostics)."""
+    module = load(law)
+    options = {"method": method} if method else {}
+    buf = module.pack(CLASSES[law](**case_params(law, n)).params, n, H, STEPS, **options)
+    rows = []
+    for block in measurements(n):
+        out = np.full(3 * n, np.nan)  # the kernel must write every entry
+        module.law(buf, block, out)
+        rows.append(out)
+    return np.array(rows), module.diagnostics(buf)
+
+
+def dump_all(path):
+    """Every case's kernel outputs into an npz (run by the plain-Python subprocess)."""
+    arrays, diags = {}, {}
+    for law, method in CASES:
+        for n in SIZES:
+            key = case_id(law, method, n)
+            arrays[key], diags[key] = kernel_outputs(law, method, n)
+    np.savez(path, **arrays)
+    Path(str(path) + ".json").write_text(json.dumps({"compiled": compiled(), "diag": diags}))
+
+
+class SoeOracle:
+    """D^a by the SOE recursion on its coefficients: y = h^-a (x + c·S), S ← d S + x."""
+
+    def __init__(self, order, m):
+        self.c, self.d = soe_weights(order, STEPS)
+        self.scale, self.state = H**-order, np.zeros((len(self.c), m))
+
+    def step(self, x):
+        y = self.scale * (x + self.c @ self.state)
+        self.state = self.d[:, None] * self.state + x
+        return y
+
+
+class GlOracle:
+    """D^a by the full-memory Grünwald–Letnikov sum of the samples so far."""
+
+    def __init__(self, order, m):
+        self.order, self.hist = order, []
+
+    def step(self, x):
+        self.hist.append(x)
+        w = gl_weights(self.order, len(self.hist))
+        return H**-self.order * (w[:, None] * np.array(self.hist)[::-1]).sum(axis=0)
+
+
+def oracle_outputs(law, method, n, params=None):
+    """The literal law (numpy, from the docstrings) over measurements(n)."""
+    given = case_params(law, n) if params is None else params
+    p = {k: np.array(v) if isinstance(v, tuple) else v for k, v in given.items()}
+    op = {"soe": SoeOracle, "exact": GlOracle}.get(method)
+    rows, zero = [], np.zeros(n)
+    state = {"rho": p.get("rho0"), "zeta": np.zeros(n), "guard": 0}
+    ops = {}
+    if law == "tdefxfsmc":
+        g = p["gamma"]
+        ops = {"d": op(g, n), "i": op(g - 1, 2 * n), "r": op(-g, 2 * n)}
+    elif law == "aftfosmc":
+        ops = {"i": op(p["fo_order"] - 1, n), "d": op(p["fo_order"], n)}
+    for block in measurements(n):
+        eps, deps, ddq, u_prev, ddq_d = block.reshape(5, n)
+        first, psi, s = ORACLES[law](p, eps, deps, ddq, u_prev, ddq_d, ops, state)
+        rows.append(np.concatenate([first, zero if psi is None else psi, zero if s is None else s]))
+    diag = {"tdefxfsmc": {"guard_activations": state["guard"]},
+            "afxsmc": {"adaptive_gain_final": state["rho"]},
+            "aftfosmc": {"adaptive_gain_final": state["rho"]}}.get(law, {})  # fmt: skip
+    return np.array(rows), diag
+
+
+def oracle_tdefxfsmc(p, eps, deps, ddq, u_prev, ddq_d, ops, state):
+    a, n = p["alpha"], len(eps)
+    e = deps + p["kappa1"] * sig(eps, p["varsigma1"]) + p["kappa2"] * sig(eps, p["varsigma2"])
+    se1, se2 = sig(e, p["lambda1"]), sig(e, p["lambda2"])
+    integral = ops["i"].step(np.concatenate([se1, se2]))
+    s = ops["d"].step(e) + p["k1"] * integral[:n] + p["k2"] * integral[n:]
+    reach = ops["r"].step(np.concatenate([sig(s, p["mu1"]), sig(s, p["mu2"])]))
+    psi = ddq - u_prev / a
+    state["guard"] += bool(np.any(np.abs(eps) < p["error_floor"]))
+    ae = np.maximum(np.abs(eps), p["error_floor"])
+    u_n = -a * (-ddq_d + p["kappa1"] * p["varsigma1"] * ae ** (p["varsigma1"] - 1) * deps
+                + p["kappa2"] * p["varsigma2"] * np.abs(eps) ** (p["varsigma2"] - 1) * deps
+                + p["k1"] * se1 + p["k2"] * se2)  # fmt: skip
+    u_e = -a * (psi + p["kbar1"] * reach[:n] + p["kbar2"] * reach[n:])
+    return u_n + u_e, psi, s
+
+
+def oracle_tdc(p, eps, deps, ddq, u_prev, ddq_d, ops, state):
+    psi = ddq - u_prev / p["alpha"]
+    return p["alpha"] * (ddq_d - p["kd"] * deps - p["kp"] * eps - psi), psi, None
+
+
+def oracle_ctc(p, eps, deps, ddq, u_prev, ddq_d, ops, state):
+    return ddq_d - p["kd"] * deps - p["kp"] * eps, None, None
+
+
+def oracle_tde_nftsmc(p, eps, deps, ddq, u_prev, ddq_d, ops, state):
+    l1, l2, k1, k2 = p["lambda1"], p["lambda2"], p["k1"], p["k2"]
+    s = eps + k1 * sig(eps, l1) + k2 * sig(deps, l2)
+    psi = ddq - u_prev / p["alpha"]
+    u_r = -p["k3"] * sig(s, 0.5) + state["zeta"]
+    eq = (1 + k1 * l1 * np.abs(eps) ** (l1 - 1)) * sig(deps, 2 - l2) / (k2 * l2)
+    state["zeta"] = state["zeta"] - H * p["k4"] * np.clip(s / p["phi"], -1, 1)
+    return p["alpha"] * (ddq_d - eq + u_r - psi), psi, s
+
+
+def oracle_afxsmc(p, eps, deps, ddq, u_prev, ddq_d, ops, state):
+    a1, a2, es, rho = p["a1"], p["a2"], p["eps_s"], state["rho"]
+    l1, l2 = (2 - a2) * es ** (a2 - 1), (a2 - 1) * es ** (a2 - 2)
+    inside = np.abs(eps) < es
+    beta = np.where(inside, l1 * eps + l2 * eps * np.abs(eps), sig(eps, a2))
+    dbeta = np.where(inside, l1 + 2 * l2 * np.abs(eps),
+                     a2 * np.abs(np.where(inside, 1, eps)) ** (a2 - 1))  # fmt: skip
+    s = deps + p["k1"] * sig(eps, a1) + p["k2"] * beta
+    accel = (ddq_d - p["k1"] * a1 * np.abs(eps) ** (a1 - 1) * deps - p["k2"] * dbeta * deps
+             - p["k3"] * sig(s, p["b1"]) - p["k4"] * sig(s, p["b2"])
+             - rho * np.clip(s / p["phi"], -1, 1))  # fmt: skip
+    state["rho"] = np.maximum(rho + H * p["eta"] * (np.abs(s) - p["sigma"] * rho), 0.0)
+    return accel, None, s
+
+
+def oracle_aftfosmc(p, eps, deps, ddq, u_prev, ddq_d, ops, state):
+    x, rho = sig(eps, p["power"]), state["rho"]
+    s = deps + p["k1"] * eps + p["k2"] * ops["i"].step(x)
+    accel = (ddq_d - p["k1"] * deps - p["k2"] * ops["d"].step(x) - p["k3"] * s
+             - (rho + p["k4"]) * np.clip(s / p["phi"], -1, 1))  # fmt: skip
+    state["rho"] = np.maximum(rho + H * p["eta"] * (np.abs(s) - p["sigma"] * rho), 0.0)
+    return accel, None, s
+
+
+ORACLES = {"tdefxfsmc": oracle_tdefxfsmc, "tdc": oracle_tdc, "ctc": oracle_ctc,
+           "tde_nftsmc": oracle_tde_nftsmc, "afxsmc": oracle_afxsmc,
+           "aftfosmc": oracle_aftfosmc}  # fmt: skip
+
+
+def assert_same(got, expected, n, rtol=1e-12):
+    """Per output column, max |got − expected| <= rtol max |expected| (exact zeros stay zero)."""
+    assert not np.isnan(got).any(), "the kernel left an output entry unwritten"
+    scale = np.abs(expected).max(axis=0)
+    dev = np.abs(got - expected).max(axis=0)
+    bad = dev > rtol * scale
+    assert not bad.any(), (
+        f"columns {np.flatnonzero(bad).tolist()} of [u, psi, s] (n = {n}) off by "
+        f"{(dev[bad] / np.where(scale[bad] > 0, scale[bad], 1)).tolist()} relative"
     )
-    assert package_adapt(np.array([1.0]), np.zeros(1), np.array([50.0]), np.array([5.0]), 0.01) == 0
+
+
+def assert_same_diagnostics(got, expected):
+    assert got.keys() == expected.keys()
+    for key, value in expected.items():
+        np.testing.assert_allclose(got[key], value, rtol=1e-12, atol=0)
+
+
+@pytest.fixture(scope="module")
+def plain_outputs(tmp_path_factory):
+    """dump_all run as plain Python (TDEFX_PIN_FAST=0) in a fresh interpreter."""
+    path = tmp_path_factory.mktemp("plain") / "kernels.npz"
+    path_var = os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])
+    env = {**os.environ, "TDEFX_PIN_FAST": "0", "PYTHONPATH": path_var}
+    code = f"from tests.test_law_oracle import dump_all; dump_all({str(path)!r})"
+    subprocess.run([sys.executable, "-c", code], env=env, cwd=ROOT, check=True, timeout=900)
+    meta = json.loads(Path(str(path) + ".json").read_text())
+    assert meta["compiled"] is False  # the subprocess really ran the plain functions
+    with np.load(path) as data:
+        return {key: data[key] for key in data.files}, meta["diag"]
+
+
+PARAMS = [pytest.param(law, method, n, id=case_id(law, method, n))
+          for law, method in CASES for n in SIZES]  # fmt: skip
+
+
+@pytest.mark.parametrize(("law", "method", "n"), PARAMS)
+def test_kernel_matches_its_oracle_in_process(law, method, n):
+    got, diag = kernel_outputs(law, method, n)
+    expected, expected_diag = oracle_outputs(law, method, n)
+    assert_same(got, expected, n)
+    assert_same_diagnostics(diag, expected_diag)
+
+
+@pytest.mark.parametrize(("law", "method", "n"), PARAMS)
+def test_plain_python_kernel_matches_its_oracle_and_the_compiled_one(law, method, n, plain_outputs):
+    arrays, diags = plain_outputs
+    key = case_id(law, method, n)
+    expected, expected_diag = oracle_outputs(law, method, n)
+    assert_same(arrays[key], expected, n)
+    assert_same_diagnostics(diags[key], expected_diag)
+    assert_same(arrays[key], kernel_outputs(law, method, n)[0], n)
+
+
+def test_every_law_module_follows_the_protocol():
+    for name in LAWS:
+        module = load(name)
+        assert module.KIND in (TORQUE, ACCELERATION), name
+        assert isinstance(module.PROVIDES_PSI_HAT, bool) and isinstance(module.PROVIDES_S, bool)
+        cls = CLASSES[name]
+        assert (module.KIND == ACCELERATION) == cls.needs_model, name
+        assert module.PROVIDES_PSI_HAT == (cls.alpha_key is not None), name
+        assert module.pack(cls().params, 3, H, 10)[0] == 3, name
+
+
+def test_oracle_cases_cover_every_law():
+    assert {law for law, _ in CASES} == set(LAWS) == set(CLASSES)
+    # and the oracles see every gain: nudging any per-joint gain of any law moves its output
+    for law, method in CASES:
+        base = oracle_outputs(law, method, 2)[0]
+        for key, value in case_params(law, 2).items():
+            if not isinstance(value, tuple) or key == "model_error":
+                continue
+            nudged = {**case_params(law, 2), key: tuple(v * 1.01 for v in value)}
+            moved = oracle_outputs(law, method, 2, nudged)[0]
+            assert np.abs(moved - base).max() > 1e-9 * np.abs(base).max(), (law, key)

@@ -4,7 +4,9 @@
 
     dρ̂/dt = η (|s| − σ ρ̂),   ρ̂ ≥ 0,   ρ̂(0) = rho0
 
-integrated by explicit Euler over the control period, after it is used.
+integrated by explicit Euler over the control period, after it is used (the kernel helper
+:func:`tdefx_pin.laws._math.adapt`). This module holds the parameter declarations and reads
+ρ̂ out of a law buffer.
 """
 
 from __future__ import annotations
@@ -12,9 +14,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ..parameters import ParamSpec, Value, per_joint
+from ..laws import load
+from ..parameters import ParamSpec
 
-__all__ = ["ADAPTIVE_PARAMS", "GAIN_NAMES", "adapt", "gains_per_joint"]
+__all__ = ["ADAPTIVE_PARAMS", "adaptive_gain"]
 
 #: Parameters of the adaptive gain and of the boundary layer it acts through.
 ADAPTIVE_PARAMS: tuple[ParamSpec, ...] = (
@@ -28,23 +31,9 @@ ADAPTIVE_PARAMS: tuple[ParamSpec, ...] = (
 )  # fmt: skip
 
 
-def adapt(
-    rho_hat: NDArray[np.float64],
-    s: NDArray[np.float64],
-    eta: NDArray[np.float64],
-    sigma: NDArray[np.float64],
-    dt: float,
-) -> NDArray[np.float64]:
-    """One explicit-Euler step of dρ̂/dt = η (|s| − σ ρ̂), kept ≥ 0."""
-    return np.maximum(rho_hat + dt * eta * (np.abs(s) - sigma * rho_hat), 0.0)
-
-
-#: The per-joint gains both reconstructed adaptive laws broadcast in ``reset`` (in this order).
-GAIN_NAMES = ("k1", "k2", "k3", "k4", "eta", "sigma", "phi", "rho0")
-
-
-def gains_per_joint(
-    params: dict[str, Value], n: int, owner: str
-) -> tuple[NDArray[np.float64], ...]:
-    """:data:`GAIN_NAMES` of ``params`` as n-vectors, in that order (a wrong length raises)."""
-    return tuple(per_joint(params[name], n, name, owner) for name in GAIN_NAMES)
+def adaptive_gain(buf: NDArray[np.float64], law: str) -> NDArray[np.float64]:
+    """ρ̂ per joint [rad/s²] (a copy) from the buffer of law module ``law`` (``afxsmc``, ...)."""
+    module = load(law)
+    n = int(buf[0])
+    start = module.HEADER + module.RHO * n
+    return buf[start : start + n].copy()

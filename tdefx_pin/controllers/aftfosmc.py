@@ -27,18 +27,19 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-from ..fractional import FractionalOperator, Method
-from ..measurement import Measurement, ReferenceSample
+import numpy as np
+from numpy.typing import NDArray
+
+from ..fractional import Method
 from ..parameters import ParamSpec
-from ._adaptive import ADAPTIVE_PARAMS, adapt, gains_per_joint
-from ._math import sat, sig
-from .base import ControlOutput
+from ._adaptive import ADAPTIVE_PARAMS, adaptive_gain
+from ._kernel import KernelController, check_method
 from .model_based import MODEL_ERROR, ModelBasedController
 
 __all__ = ["AFtFoSMC"]
 
 
-class AFtFoSMC(ModelBasedController):
+class AFtFoSMC(KernelController, ModelBasedController):
     """Reconstruction of the family of [42]: adaptive fractional-order terminal SMC, model-based.
 
     Defaults: orders and boundary layer are this package's choices; the rate gains K1..K4 scaled
@@ -50,6 +51,8 @@ class AFtFoSMC(ModelBasedController):
     """
 
     name: ClassVar[str] = "aftfosmc"
+    LAW: ClassVar[str] = "aftfosmc"
+    NO_RUN_DIAGNOSTICS: ClassVar[dict[str, Any]] = {"adaptive_gain_final": []}
     PARAMS: ClassVar[tuple[ParamSpec, ...]] = (
         ParamSpec("fo_order", 0.8, 0.0, 1.0, doc="ν, 0 < ν < 1, fractional order of the surface"),
         ParamSpec("power", 0.8, 0.0, 1.0, doc="γ, 0 < γ < 1, terminal exponent sig^γ(ε)"),
@@ -66,41 +69,22 @@ class AFtFoSMC(ModelBasedController):
         """Create the controller.
 
         Args:
-            fractional_method: ``"soe"`` (O(1) per step, default) or ``"exact"``.
+            fractional_method: ``"soe"`` (O(1) per step, default) or ``"exact"`` (the
+                full-memory GL sums, the reference; O(k) per step).
             **params: Overrides of :attr:`PARAMS` by name.
+
+        Raises:
+            ConfigError: For an unknown ``fractional_method`` or parameter.
         """
         super().__init__(**params)
-        self.fractional_method = fractional_method
+        self.fractional_method: Method = check_method(fractional_method)
 
     def reset(self, n_dof: int, dt: float, horizon: int) -> None:
-        """Check the nominal model, create the two GL operators, start ρ̂ at ``rho0``."""
+        """Check the nominal model, pack the gains and two fresh GL operators, ρ̂ = ``rho0``."""
         self._check_bound(n_dof)
-        (self._k1, self._k2, self._k3, self._k4, self._eta, self._sigma, self._phi,
-         self._rho0) = gains_per_joint(self.params, n_dof, self.name)  # fmt: skip
-        nu = self.scalar("fo_order")
-        method, steps = self.fractional_method, max(horizon, 1)
-        # D^(ν−1) and D^ν
-        self._integral = FractionalOperator(nu - 1.0, dt, n_dof, method=method, horizon=steps)
-        self._derivative = FractionalOperator(nu, dt, n_dof, method=method, horizon=steps)
-        self._dt = dt
-        self.rho_hat = self._rho0.copy()
+        self._pack(n_dof, dt, horizon, method=self.fractional_method)
 
-    def compute(self, meas: Measurement, ref: ReferenceSample) -> ControlOutput:
-        """One step of the law; ρ̂ is advanced by one period after use."""
-        eps, deps = meas.error, meas.derror
-        x = sig(eps, self.scalar("power"))
-        s = deps + self._k1 * eps + self._k2 * self._integral.step(x)
-        accel = (
-            ref.ddq
-            - self._k1 * deps
-            - self._k2 * self._derivative.step(x)
-            - self._k3 * s
-            - (self.rho_hat + self._k4) * sat(s / self._phi)
-        )
-        u = self._equivalent_torque(meas.q, meas.dq, accel)
-        self.rho_hat = adapt(self.rho_hat, s, self._eta, self._sigma, self._dt)
-        return ControlOutput(u=u, s=s)
-
-    def diagnostics(self) -> dict[str, list[float]]:
-        """``adaptive_gain_final``: ρ̂ per joint at the end of the run."""
-        return {"adaptive_gain_final": [float(x) for x in getattr(self, "rho_hat", ())]}
+    @property
+    def rho_hat(self) -> NDArray[np.float64]:
+        """The adaptive gain ρ̂ per joint now [rad/s²] (a copy)."""
+        return adaptive_gain(self.law_buffer, self.LAW)

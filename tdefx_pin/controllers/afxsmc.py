@@ -23,22 +23,20 @@ Euler over the control period, after it is used.
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..measurement import Measurement, ReferenceSample
 from ..parameters import ParamSpec
-from ._adaptive import ADAPTIVE_PARAMS, adapt, gains_per_joint
-from ._math import sat, sig
-from .base import ControlOutput
+from ._adaptive import ADAPTIVE_PARAMS, adaptive_gain
+from ._kernel import KernelController
 from .model_based import MODEL_ERROR, ModelBasedController
 
 __all__ = ["AFxSMC"]
 
 
-class AFxSMC(ModelBasedController):
+class AFxSMC(KernelController, ModelBasedController):
     """Reconstruction of the family of [41]: adaptive non-singular fixed-time SMC, model-based.
 
     Defaults: exponents and boundary layers are this package's choices; the rate gains K1..K4
@@ -50,6 +48,8 @@ class AFxSMC(ModelBasedController):
     """
 
     name: ClassVar[str] = "afxsmc"
+    LAW: ClassVar[str] = "afxsmc"
+    NO_RUN_DIAGNOSTICS: ClassVar[dict[str, Any]] = {"adaptive_gain_final": []}
     PARAMS: ClassVar[tuple[ParamSpec, ...]] = (
         ParamSpec("k1", 7.24, 0.0, None, per_joint=True, doc="K1 > 0, gain of sig^a1(ε) in s"),
         ParamSpec("a1", 1.5, 1.0, None, doc="a1 > 1, exponent of the fast term"),
@@ -66,42 +66,11 @@ class AFxSMC(ModelBasedController):
     )  # fmt: skip
 
     def reset(self, n_dof: int, dt: float, horizon: int) -> None:
-        """Check the nominal model, broadcast the gains, start ρ̂ at ``rho0``."""
+        """Check the nominal model, pack the gains, start ρ̂ at ``rho0``."""
         self._check_bound(n_dof)
-        (self._k1, self._k2, self._k3, self._k4, self._eta, self._sigma, self._phi,
-         self._rho0) = gains_per_joint(self.params, n_dof, self.name)  # fmt: skip
-        self._dt = dt
-        self.rho_hat = self._rho0.copy()
+        self._pack(n_dof, dt, horizon)
 
-    def _beta(self, eps: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """β(ε) and β′(ε), the C¹ patch of sig^a2 inside |ε| < ε_s."""
-        a2, es = self.scalar("a2"), self.scalar("eps_s")
-        l1, l2 = (2.0 - a2) * es ** (a2 - 1.0), (a2 - 1.0) * es ** (a2 - 2.0)
-        abs_e = np.abs(eps)
-        outside = abs_e >= es
-        safe = np.where(outside, abs_e, es)  # no negative power of a small |ε|
-        beta = np.where(outside, sig(eps, a2), l1 * eps + l2 * abs_e * eps)
-        dbeta = np.where(outside, a2 * safe ** (a2 - 1.0), l1 + 2.0 * l2 * abs_e)
-        return beta, dbeta
-
-    def compute(self, meas: Measurement, ref: ReferenceSample) -> ControlOutput:
-        """One step of the law; ρ̂ is advanced by one period after use."""
-        a1 = self.scalar("a1")
-        eps, deps = meas.error, meas.derror
-        beta, dbeta = self._beta(eps)
-        s = deps + self._k1 * sig(eps, a1) + self._k2 * beta
-        accel = (
-            ref.ddq
-            - self._k1 * a1 * np.abs(eps) ** (a1 - 1.0) * deps
-            - self._k2 * dbeta * deps
-            - self._k3 * sig(s, self.scalar("b1"))
-            - self._k4 * sig(s, self.scalar("b2"))
-            - self.rho_hat * sat(s / self._phi)
-        )
-        u = self._equivalent_torque(meas.q, meas.dq, accel)
-        self.rho_hat = adapt(self.rho_hat, s, self._eta, self._sigma, self._dt)
-        return ControlOutput(u=u, s=s)
-
-    def diagnostics(self) -> dict[str, list[float]]:
-        """``adaptive_gain_final``: ρ̂ per joint at the end of the run."""
-        return {"adaptive_gain_final": [float(x) for x in getattr(self, "rho_hat", ())]}
+    @property
+    def rho_hat(self) -> NDArray[np.float64]:
+        """The adaptive gain ρ̂ per joint now [rad/s²] (a copy)."""
+        return adaptive_gain(self.law_buffer, self.LAW)

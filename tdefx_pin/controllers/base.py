@@ -18,6 +18,24 @@ What a controller needs is declared on the class:
 * ``alpha_key``: if the law estimates the lumped term by TDE with a constant gain ᾱ (= M̄),
   the name of that parameter; the simulator then logs the truth Ψ = q̈ − ᾱ⁻¹u beside the
   controller's ``psi_hat``. Laws without TDE leave it ``None`` and return no ``psi_hat``.
+
+How the engine runs a controller (the engine-law protocol):
+
+* :meth:`Controller.engine_law` returns ``None`` (the default, every plugin that only writes
+  ``compute``): the engine calls :meth:`Controller.compute` once per control step, a Python
+  call with a :class:`~tdefx_pin.measurement.Measurement`.
+* Or it returns a :class:`tdefx_pin.laws.EngineLaw`: a kernel ``kernel(buf, meas, out)``
+  (a ``@tdefx_pin.engine.jit.kernel`` or ``numba.njit`` function), the float64 buffer ``buf``
+  it advances in place (gains and state, packed in :meth:`Controller.reset`), ``kind``
+  (``TORQUE``: ``out[0:n]`` is u [N m]; ``ACCELERATION``: an acceleration command [rad/s²]
+  that the engine turns into u = M₀(q) a + C₀(q, q̇) q̇ + g₀(q) with the controller's nominal
+  model), which of Ψ̂ and S it provides, and ``diagnostics(buf)``. Each step the kernel gets
+  ``meas`` = [ε, ε̇, q̈(t − z), u(t − z), q̈_d] (5n: the fields of the Measurement, in that
+  order, and the reference's q̈) and writes ``out`` = [u or a, Ψ̂, S] (3n, zeros where not
+  provided). The engine then calls the kernel inside its compiled loop, with no Python call
+  per step; after the run it calls :meth:`Controller.absorb_engine_state` with the advanced
+  buffer. The built-in laws are written this way (:mod:`tdefx_pin.laws`), and their
+  ``compute`` runs the same kernel; ``scripts/example_controller.py`` shows both ways.
 """
 
 from __future__ import annotations
@@ -34,6 +52,8 @@ from ..parameters import Constraint, ParamSpec, Value, per_joint, resolve_params
 
 if TYPE_CHECKING:
     import pinocchio as pin
+
+    from ..laws import EngineLaw
 
 __all__ = ["ControlOutput", "Controller"]
 
@@ -127,6 +147,22 @@ class Controller(ABC):
     @abstractmethod
     def compute(self, meas: Measurement, ref: ReferenceSample) -> ControlOutput:
         """Return the torque for this control instant."""
+
+    def engine_law(self) -> EngineLaw | None:
+        """The law as a kernel the engine runs in its loop, or None to be called by compute.
+
+        The default is None: the engine calls :meth:`compute` every step. Return a
+        :class:`~tdefx_pin.laws.EngineLaw` (after :meth:`reset`) to hand the engine a kernel
+        and its buffer instead (see the module docstring for the protocol).
+        """
+        return None
+
+    def absorb_engine_state(self, buf: NDArray[np.float64]) -> None:  # noqa: B027
+        """Take back the buffer of :meth:`engine_law` after the engine advanced it.
+
+        The default does nothing (the engine advanced the very array :meth:`engine_law`
+        handed out); override if the controller keeps its state elsewhere.
+        """
 
     def diagnostics(self) -> dict[str, Any]:
         """Counters worth reporting after a run (e.g. how often a guard acted)."""

@@ -14,15 +14,14 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-from ..measurement import Measurement, ReferenceSample
-from ..parameters import ParamSpec, per_joint
-from .base import ControlOutput
+from ..parameters import ParamSpec
+from ._kernel import KernelController
 from .model_based import MODEL_ERROR, ModelBasedController
 
 __all__ = ["CTC"]
 
 
-class CTC(ModelBasedController):
+class CTC(KernelController, ModelBasedController):
     """Computed torque (inverse dynamics + PD) on a nominal model.
 
     Defaults: critically damped K_P = ω², K_D = 2ω with ω tuned to the common settling-time
@@ -33,6 +32,7 @@ class CTC(ModelBasedController):
     """
 
     name: ClassVar[str] = "ctc"
+    LAW: ClassVar[str] = "ctc"
     PARAMS: ClassVar[tuple[ParamSpec, ...]] = (
         ParamSpec("kp", 707.6, 0.0, None, per_joint=True, unit="1/s^2",
                   doc="K_P > 0, target stiffness"),
@@ -42,12 +42,6 @@ class CTC(ModelBasedController):
     )  # fmt: skip
 
     def reset(self, n_dof: int, dt: float, horizon: int) -> None:
-        """Check the nominal model and broadcast the gains."""
+        """Check the nominal model and pack the gains (:mod:`tdefx_pin.laws.ctc`)."""
         self._check_bound(n_dof)
-        self.kp = per_joint(self.params["kp"], n_dof, "kp", self.name)
-        self.kd = per_joint(self.params["kd"], n_dof, "kd", self.name)
-
-    def compute(self, meas: Measurement, ref: ReferenceSample) -> ControlOutput:
-        """``u = M₀ (q̈_d − K_D ε̇ − K_P ε) + C₀q̇ + g₀``."""
-        accel = ref.ddq - self.kd * meas.derror - self.kp * meas.error
-        return ControlOutput(u=self._equivalent_torque(meas.q, meas.dq, accel))
+        self._pack(n_dof, dt, horizon)

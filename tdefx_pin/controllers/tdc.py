@@ -14,14 +14,13 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-from ..measurement import Measurement, ReferenceSample
-from ..parameters import ParamSpec, per_joint
-from .base import Controller, ControlOutput
+from ..parameters import ParamSpec
+from ._kernel import KernelController
 
 __all__ = ["TDC"]
 
 
-class TDC(Controller):
+class TDC(KernelController):
     """Time-delay control with PD target dynamics (model-free).
 
     Defaults: ᾱ = 0.6 kg·m² (the paper's TDE gain, so every TDE law here has the same TDE
@@ -33,6 +32,7 @@ class TDC(Controller):
     """
 
     name: ClassVar[str] = "tdc"
+    LAW: ClassVar[str] = "tdc"
     alpha_key: ClassVar[str | None] = "alpha"
     PARAMS: ClassVar[tuple[ParamSpec, ...]] = (
         ParamSpec("alpha", 0.6, 0.0, None, per_joint=True, unit="kg m^2",
@@ -44,14 +44,5 @@ class TDC(Controller):
     )  # fmt: skip
 
     def reset(self, n_dof: int, dt: float, horizon: int) -> None:
-        """Broadcast the gains to ``n_dof`` joints."""
-        p = self.params
-        self.alpha = per_joint(p["alpha"], n_dof, "alpha", self.name)
-        self.kp = per_joint(p["kp"], n_dof, "kp", self.name)
-        self.kd = per_joint(p["kd"], n_dof, "kd", self.name)
-
-    def compute(self, meas: Measurement, ref: ReferenceSample) -> ControlOutput:
-        """``u = ᾱ (q̈_d − K_D ε̇ − K_P ε − Ψ̂)``."""
-        psi_hat = meas.ddq - meas.u_prev / self.alpha
-        target = ref.ddq - self.kd * meas.derror - self.kp * meas.error
-        return ControlOutput(u=self.alpha * (target - psi_hat), psi_hat=psi_hat)
+        """Pack the gains for ``n_dof`` joints (:mod:`tdefx_pin.laws.tdc`)."""
+        self._pack(n_dof, dt, horizon)

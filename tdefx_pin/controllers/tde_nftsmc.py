@@ -18,16 +18,15 @@ from __future__ import annotations
 from typing import ClassVar
 
 import numpy as np
+from numpy.typing import NDArray
 
-from ..measurement import Measurement, ReferenceSample
 from ..parameters import Constraint, ParamSpec
-from ._math import sat, sig
-from .base import Controller, ControlOutput
+from ._kernel import KernelController
 
 __all__ = ["TDENFTSMC"]
 
 
-class TDENFTSMC(Controller):
+class TDENFTSMC(KernelController):
     """TDE + nonsingular fast terminal SMC with a super-twisting reaching law (model-free).
 
     Defaults: ᾱ = 0.6 kg·m² (the paper's TDE gain); surface and reaching gains tuned to the
@@ -38,6 +37,7 @@ class TDENFTSMC(Controller):
     """
 
     name: ClassVar[str] = "tde-nftsmc"
+    LAW: ClassVar[str] = "tde_nftsmc"
     alpha_key: ClassVar[str | None] = "alpha"
     PARAMS: ClassVar[tuple[ParamSpec, ...]] = (
         ParamSpec("alpha", 0.6, 0.0, None, per_joint=True, unit="kg m^2",
@@ -59,24 +59,12 @@ class TDENFTSMC(Controller):
     )
 
     def reset(self, n_dof: int, dt: float, horizon: int) -> None:
-        """Broadcast the gains and zero the super-twisting integrator ζ."""
-        self._alpha = self.per_joint("alpha", n_dof)
-        self._k1 = self.per_joint("k1", n_dof)
-        self._k2 = self.per_joint("k2", n_dof)
-        self._k3 = self.per_joint("k3", n_dof)
-        self._k4 = self.per_joint("k4", n_dof)
-        self._phi = self.per_joint("phi", n_dof)
-        self._dt = dt
-        self._zeta = np.zeros(n_dof)
+        """Pack the gains and ζ = 0 (:mod:`tdefx_pin.laws.tde_nftsmc`)."""
+        self._pack(n_dof, dt, horizon)
 
-    def compute(self, meas: Measurement, ref: ReferenceSample) -> ControlOutput:
-        """One step of the law; ζ is advanced by one period after use."""
-        l1, l2 = self.scalar("lambda1"), self.scalar("lambda2")
-        eps, deps = meas.error, meas.derror
-        s = eps + self._k1 * sig(eps, l1) + self._k2 * sig(deps, l2)
-        psi_hat = meas.ddq - meas.u_prev / self._alpha
-        u_r = -self._k3 * sig(s, 0.5) + self._zeta
-        equivalent = (1.0 + self._k1 * l1 * np.abs(eps) ** (l1 - 1.0)) * sig(deps, 2.0 - l2)
-        accel = ref.ddq - equivalent / (self._k2 * l2) + u_r
-        self._zeta = self._zeta - self._dt * self._k4 * sat(s / self._phi)
-        return ControlOutput(u=self._alpha * (accel - psi_hat), psi_hat=psi_hat, s=s)
+    @property
+    def zeta(self) -> NDArray[np.float64]:
+        """The super-twisting integrator ζ per joint (a copy)."""
+        law, buf = self._packed()
+        start = law.HEADER + law.ZETA * self.n
+        return buf[start : start + self.n].copy()

@@ -10,14 +10,15 @@ The law of the paper, §2 (equation numbers are the paper's; theory §3)::
     u   = u_n + u_e                                                                   (2.9)
 
 with sig^p(x) = |x|^p sign(x) element-wise. The fractional operators are online
-Grünwald–Letnikov operators (:mod:`tdefx_pin.fractional`) started at t = 0.
+Grünwald–Letnikov operators (:mod:`tdefx_pin.fractional`) started at t = 0. The law is the
+kernel :func:`tdefx_pin.laws.tdefxfsmc.law`: :meth:`TDEFxFSMC.compute` and the engine run it.
 
 Singular term: ``|ε|^{ς1−1}`` (ς1 < 1) is unbounded at ε = 0; the paper sets it to 0 at ε = 0
 exactly. Here ``|ε|`` is floored at ``error_floor`` [rad] in that factor only, which keeps the
 term finite and continuous in ε̇; every step in which the floor acted on some joint is counted
 (``guard_activations`` in the results). With exponents > 1 a diverging state could overflow
-``sig^p`` to inf, so its magnitude is capped at ``SIG_CEILING`` (1e100): the run is then stopped
-as diverged by the simulator's torque bound, never fed NaN/Inf.
+``sig^p`` to inf, so its magnitude is capped at 1e100 (``tdefx_pin.laws._math.CEILING``):
+the run is then stopped as diverged by the simulator's torque bound, never fed NaN/Inf.
 """
 
 from __future__ import annotations
@@ -27,12 +28,9 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import engine
-from ..fractional import FractionalOperator, Method
-from ..measurement import Measurement, ReferenceSample
+from ..fractional import Method
 from ..parameters import ParamSpec
-from ._math import SIG_CEILING, sig
-from .base import Controller, ControlOutput
+from ._kernel import KernelController, check_method
 
 __all__ = ["TDEFxFSMC"]
 
@@ -47,7 +45,7 @@ def _exponent(name: str, default: float, below_one: bool, doc: str) -> ParamSpec
     return ParamSpec(name, default, 1.0, None, doc=doc)
 
 
-class TDEFxFSMC(Controller):
+class TDEFxFSMC(KernelController):
     """The paper's model-free controller; defaults are the paper's gains (its §4).
 
     Example:
@@ -55,6 +53,8 @@ class TDEFxFSMC(Controller):
     """
 
     name: ClassVar[str] = "tdefxfsmc"
+    LAW: ClassVar[str] = "tdefxfsmc"
+    NO_RUN_DIAGNOSTICS: ClassVar[dict[str, Any]] = {"guard_activations": 0}
     alpha_key: ClassVar[str | None] = "alpha"
     PARAMS: ClassVar[tuple[ParamSpec, ...]] = (
         _exponent("varsigma1", 0.7, True, "ς1, 0 < ς1 < 1"),
@@ -80,88 +80,37 @@ class TDEFxFSMC(Controller):
         """Create the controller.
 
         Args:
-            fractional_method: ``"soe"`` (O(1) per step, default) or ``"exact"`` (full memory,
-                the reference; O(n) per step).
+            fractional_method: ``"soe"`` (O(1) per step, default) or ``"exact"`` (the
+                full-memory GL sums, the reference; O(k) per step, k steps of history).
             **params: Overrides of :attr:`PARAMS` by name.
+
+        Raises:
+            ConfigError: For an unknown ``fractional_method`` or parameter.
         """
         super().__init__(**params)
-        self.fractional_method = fractional_method
-        self._guard_steps = 0
+        self.fractional_method: Method = check_method(fractional_method)
 
     def reset(self, n_dof: int, dt: float, horizon: int) -> None:
-        """Create the fractional operators for ``n_dof`` joints and period ``dt`` [s]."""
-        self.n = n_dof
+        """Pack gains, ᾱ and the three fractional operators for ``n_dof`` joints, period ``dt``.
+
+        The operators' lower terminal is the next step (:mod:`tdefx_pin.laws.tdefxfsmc`).
+        """
         self.alpha = self.per_joint("alpha", n_dof)
-        g = self.scalar("gamma")
-        method, steps = self.fractional_method, max(horizon, 1)
-        # D^γ e, D^{γ−1}[sig^λ(e)] and D^{−γ}[sig^μ(S)]
-        self._d_gamma = FractionalOperator(g, dt, n_dof, method=method, horizon=steps)
-        self._d_gamma_m1 = FractionalOperator(g - 1.0, dt, 2 * n_dof, method=method, horizon=steps)
-        self._d_m_gamma = FractionalOperator(-g, dt, 2 * n_dof, method=method, horizon=steps)
-        self._guard_steps = 0
-
-    def compute(self, meas: Measurement, ref: ReferenceSample) -> ControlOutput:
-        """One step of (2.9)–(2.11)."""
-        n, alpha = self.n, self.alpha
-        kappa1, kappa2 = self.scalar("kappa1"), self.scalar("kappa2")
-        varsigma1, varsigma2 = self.scalar("varsigma1"), self.scalar("varsigma2")
-        lambda1, lambda2 = self.scalar("lambda1"), self.scalar("lambda2")
-        mu1, mu2 = self.scalar("mu1"), self.scalar("mu2")
-        k1, k2 = self.scalar("k1"), self.scalar("k2")
-        kbar1, kbar2 = self.scalar("kbar1"), self.scalar("kbar2")
-        error_floor = self.scalar("error_floor")
-        eps, deps = meas.error, meas.derror
-        abs_eps = np.abs(eps)
-
-        e = deps + kappa1 * sig(eps, varsigma1) + kappa2 * sig(eps, varsigma2)
-        sig_e1, sig_e2 = sig(e, lambda1), sig(e, lambda2)
-        integral_e = self._d_gamma_m1.step(np.concatenate((sig_e1, sig_e2)))
-        s = self._d_gamma.step(e) + k1 * integral_e[:n] + k2 * integral_e[n:]  # (2.5)
-
-        psi_hat = meas.ddq - meas.u_prev / alpha  # (2.14)
-
-        floored = abs_eps < error_floor
-        if floored.any():
-            self._guard_steps += 1
-        abs_eps_g = np.maximum(abs_eps, error_floor)
-        u_n = -alpha * (
-            -ref.ddq
-            + kappa1 * varsigma1 * abs_eps_g ** (varsigma1 - 1.0) * deps
-            + kappa2 * varsigma2 * np.minimum(abs_eps ** (varsigma2 - 1.0), SIG_CEILING) * deps
-            + k1 * sig_e1
-            + k2 * sig_e2
-        )  # (2.10)
-        reach = self._d_m_gamma.step(np.concatenate((sig(s, mu1), sig(s, mu2))))
-        u_e = -alpha * (psi_hat + kbar1 * reach[:n] + kbar2 * reach[n:])  # (2.11)
-        return ControlOutput(u=u_n + u_e, psi_hat=psi_hat, s=s)  # (2.9)
+        self._pack(n_dof, dt, horizon, method=self.fractional_method)
 
     def compiled_law(self) -> NDArray[np.float64] | None:
-        """State of this law for its compiled kernel, or None if there is none.
+        """TRANSITIONAL (until the engine's loop calls :meth:`engine_law`): the live buffer.
 
-        :func:`tdefx_pin.laws.tdefxfsmc.law` computes what :meth:`compute` computes, from
-        the same inputs, over this packed copy of gains, ᾱ and operator states (the
-        simulator's fast loop uses it; :meth:`reset` first). The operators of this object do
-        not advance while the kernel runs; :meth:`absorb_compiled_state` takes back the
-        guard count. None without numba, with ``fractional_method="exact"``, or in a subclass
-        that overrides :meth:`compute`.
+        The buffer :meth:`engine_law` hands out, when the kernels are compiled, the
+        operators are SOE and :meth:`compute` is not overridden; else None.
         """
-        kernels = engine.kernels("tdefxfsmc")
-        if kernels is None or self.fractional_method != "soe":
+        from .. import engine
+
+        law = self.engine_law()
+        if law is None or self.fractional_method != "soe" or engine.kernels(self.LAW) is None:
             return None
-        if type(self).compute is not TDEFxFSMC.compute:
-            return None
-        ops = (self._d_gamma, self._d_gamma_m1, self._d_m_gamma)
-        coefficients = [op.soe_coefficients() for op in ops]
-        state = kernels.pack(self.params, self.alpha, coefficients, SIG_CEILING)
-        state[kernels.GUARD_STEPS] = self._guard_steps
-        return state
+        return law.buf
 
     def absorb_compiled_state(self, state: NDArray[np.float64]) -> None:
-        """Take the guard count back from a state returned by :meth:`compiled_law`."""
-        from ..laws.tdefxfsmc import GUARD_STEPS
-
-        self._guard_steps = int(state[GUARD_STEPS])
-
-    def diagnostics(self) -> dict[str, Any]:
-        """``guard_activations``: steps in which the |ε| floor acted on at least one joint."""
-        return {"guard_activations": self._guard_steps}
+        """TRANSITIONAL: :meth:`absorb_engine_state` under its former name."""
+        self.absorb_engine_state(state)

@@ -25,6 +25,7 @@ import logging
 from pathlib import Path
 from types import ModuleType
 
+from ..laws import LAWS
 from .jit import ENV_VAR, _disabled_by_env, compiled
 
 __all__ = ["ENV_VAR", "compiled", "kernels"]
@@ -42,7 +43,7 @@ _MODULES = {
     "soe": "tdefx_pin.engine.soe",
     "truth": "tdefx_pin.engine.truth",
     "workspace": "tdefx_pin.engine.workspace",
-    "tdefxfsmc": "tdefx_pin.laws.tdefxfsmc",
+    **{name: f"tdefx_pin.laws.{name}" for name in LAWS},
 }
 
 

@@ -1,6 +1,90 @@
 """The built-in control laws as engine kernels: each written once, over float64 arrays.
 
-A law module holds ``pack`` (gains and state laid out in one array) and ``law(buf, meas,
-out)``, the law's step on the measurement block (see :mod:`tdefx_pin.engine.workspace`); the
-:class:`~tdefx_pin.controllers.Controller` classes around them hold the parameters.
+One module per law (``tdefxfsmc``, ``tdc``, ``tde_nftsmc``, ``ctc``, ``afxsmc``, ``aftfosmc``),
+each with the same protocol::
+
+    KIND: int                  # TORQUE: out[0:n] is the torque u [N m]
+                               # ACCELERATION: out[0:n] is an acceleration command a_cmd
+                               #   [rad/s^2]; u = RNEA_nominal(q_meas, dq_meas, a_cmd)
+    PROVIDES_PSI_HAT: bool     # out[n:2n] is the law's estimate Ψ̂ of the lumped term
+    PROVIDES_S: bool           # out[2n:3n] is its sliding variable S
+    def pack(params, n, dt, horizon) -> NDArray   # gains + state in one array, buf[0] = n
+    @kernel
+    def law(buf, meas, out) -> None               # one control step, advances buf in place
+    def diagnostics(buf) -> dict[str, Any]        # counters after a run
+
+``meas`` is the 5n measurement block [ε, ε̇, q̈(t − z), u(t − z), q̈_d] (ε = q_meas ⊖ q_d in
+the tangent space [rad]); ``out`` the 3n output block [u or a_cmd, Ψ̂, S], every entry written
+(0.0 where the law provides nothing). Shared kernel helpers (sig, sat, the adaptive gain
+step, the C¹ patch, the fractional operator step) are in :mod:`._math`.
+
+The :class:`~tdefx_pin.controllers.Controller` classes around the modules hold the parameter
+declarations; :meth:`~tdefx_pin.controllers.Controller.engine_law` hands the engine an
+:class:`EngineLaw`: the module's kernel with a buffer packed at reset.
 """
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["ACCELERATION", "LAWS", "TORQUE", "EngineLaw", "load"]
+
+#: ``out[0:n]`` of the law is the joint torque u [N m].
+TORQUE = 0
+#: ``out[0:n]`` is an acceleration command a_cmd [rad/s²]; the engine applies
+#: u = M₀(q) a_cmd + C₀(q, q̇) q̇ + g₀(q) of the controller's nominal model (RNEA at the
+#: measured q, q̇).
+ACCELERATION = 1
+
+#: Law modules by short name (the module names under ``tdefx_pin.laws``).
+LAWS = ("tdefxfsmc", "tdc", "tde_nftsmc", "ctc", "afxsmc", "aftfosmc")
+
+
+@dataclass
+class EngineLaw:
+    """A law as the engine runs it: a kernel, its packed buffer and what its output holds.
+
+    Attributes:
+        kernel: ``kernel(buf, meas, out)``: one control step on the 5n measurement block,
+            writing the 3n output block and advancing ``buf`` in place. A ``@kernel``
+            (numba-compiled when available) or any callable of that signature.
+        buf: The law's gains and state (float64, ``buf[0] = n``), fresh at t = 0 after
+            ``reset``; the engine advances it and hands it back through
+            ``absorb_engine_state``.
+        kind: :data:`TORQUE` or :data:`ACCELERATION` (the meaning of ``out[0:n]``).
+        provides_psi_hat: Whether ``out[n:2n]`` is an estimate Ψ̂ (else zeros, not logged).
+        provides_s: Whether ``out[2n:3n]`` is a sliding variable (else zeros, not logged).
+        diagnostics: ``diagnostics(buf)``: the law's counters after a run.
+    """
+
+    kernel: Callable[[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]], None]
+    buf: NDArray[np.float64]
+    kind: int
+    provides_psi_hat: bool
+    provides_s: bool
+    diagnostics: Callable[[NDArray[np.float64]], dict[str, Any]]
+
+
+def load(name: str) -> ModuleType:
+    """Import the law module ``name`` (one of :data:`LAWS`), compiled or plain.
+
+    Compiled, it goes through :func:`tdefx_pin.engine.kernels`, which first drops numba's
+    cached kernels if any kernel source changed (numba checks only a function's own file,
+    not the helpers it calls from :mod:`._math`).
+
+    Raises:
+        ValueError: For a name that is not in :data:`LAWS`.
+    """
+    if name not in LAWS:
+        raise ValueError(f"unknown law module {name!r}; the laws are {', '.join(LAWS)}")
+    from .. import engine
+
+    module = engine.kernels(name)
+    return module if module is not None else importlib.import_module(f"{__name__}.{name}")

@@ -1,35 +1,39 @@
-"""Compiled TDEFxFSMC law over one packed state array (the simulator's fast path).
+"""TDEFxFSMC law kernel: the paper's (2.5), (2.9)–(2.11), (2.14), written once.
 
-The reference is :meth:`tdefx_pin.controllers.TDEFxFSMC.compute`; :func:`law` is the same
-arithmetic, joint by joint, in the same order, so the two agree to rounding (numpy's SIMD
-``pow`` and BLAS against libm and loops; see ``tests/test_fast.py``). Like ``compute``, it
-sees only what a controller may see: the measurement block ``meas`` = [ε, ε̇, q̈ over the last
-period, its own u(t − z), q̈_d], each n long.
+The equations are in :class:`tdefx_pin.controllers.TDEFxFSMC`'s docstring (theory §3). The
+kernel sees only what a controller may see: the measurement block ``meas`` = [ε, ε̇, q̈ over
+the last period, its own u(t − z), q̈_d], each n long.
 
-Everything the law keeps (gains, ᾱ, the three SOE operators of :mod:`._soe`, scratch
-vectors) lives in one float64 array laid out by :func:`pack`; one array argument is what
-makes a numba call from Python cheap (each array argument costs ~0.1 µs to unbox).
+Everything the law keeps (gains, ᾱ, the three fractional operators D^γ, D^{γ−1}, D^{−γ},
+scratch vectors) lives in one float64 array laid out by :func:`pack`; one array argument is
+what makes a numba call from Python cheap (each array argument costs ~0.1 µs to unbox).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..engine.jit import kernel
-from ..engine.soe import advance
-from ..engine.soe import pack as pack_operator
+from ..parameters import Value
+from . import TORQUE
+from ._math import CEILING, cap, joint_vectors, layout, operator_step, pack_operator, power, sig
 
-__all__ = ["GUARD_STEPS", "law", "pack"]
+__all__ = ["GUARD_STEPS", "KIND", "PROVIDES_PSI_HAT", "PROVIDES_S", "diagnostics", "law", "pack"]
+
+NAME = "tdefxfsmc"
+KIND = TORQUE
+PROVIDES_PSI_HAT = True
+PROVIDES_S = True
 
 # Header slots of the packed state.
 N, GUARD_STEPS = 0, 1
 KAPPA1, KAPPA2, VARSIGMA1, VARSIGMA2, LAMBDA1, LAMBDA2 = 2, 3, 4, 5, 6, 7
 MU1, MU2, K1, K2, KBAR1, KBAR2, FLOOR = 8, 9, 10, 11, 12, 13, 14
 OP_D_GAMMA, OP_D_GAMMA_M1, OP_D_M_GAMMA = 15, 16, 17  # offsets of the packed operators
-CEILING = 18  # cap on |sig^p| and |ε|^{ς2−1} (TDEFxFSMC's SIG_CEILING)
 HEADER = 20  # then ᾱ (n), scratch (10 n), the three operators
 
 _PARAM_SLOTS = {
@@ -43,45 +47,28 @@ _E, _SIG_E, _D_GAMMA, _INTEGRAL_E, _SIG_S, _REACH = 0, 1, 3, 4, 6, 8
 
 
 def pack(
-    params: Mapping[str, float],
-    alpha: NDArray[np.float64],
-    operators: Sequence[tuple[NDArray[np.float64], NDArray[np.float64], float]],
-    ceiling: float,
+    params: Mapping[str, Value], n: int, dt: float, horizon: int, method: str = "soe"
 ) -> NDArray[np.float64]:
-    """Lay out the law's state in one array, operators at a fresh lower terminal.
+    """Gains, ᾱ and three fresh operators (lower terminal at the first step) in one array.
 
     Args:
-        params: The controller's parameters (at least the keys of ``_PARAM_SLOTS``).
-        alpha: ᾱ per joint (n).
-        operators: ``(c, d, h^-a)`` of D^γ (on n values), D^{γ−1} and D^{−γ} (on 2n).
-        ceiling: Cap on |sig^p(x)| and on |ε|^{ς2−1}.
+        params: The controller's parameters (the keys of ``_PARAM_SLOTS``, ``alpha``, ``gamma``).
+        n: Joints.
+        dt: Control period h [s].
+        horizon: Steps of the run (the operators are accurate over it).
+        method: ``"soe"`` operators (default) or ``"exact"`` full-memory GL sums.
+
+    Raises:
+        ParameterError: If ``alpha`` has a number of values other than 1 or n.
     """
-    n = len(alpha)
-    head = np.zeros(HEADER + 11 * n)
-    head[N], head[CEILING] = n, ceiling
-    for key, slot in _PARAM_SLOTS.items():
-        head[slot] = float(params[key])
-    head[HEADER : HEADER + n] = alpha
-    parts, offset = [head], len(head)
-    for slot, (c, decay, scale), m in zip(
-        (OP_D_GAMMA, OP_D_GAMMA_M1, OP_D_M_GAMMA), operators, (n, 2 * n, 2 * n), strict=True
-    ):
-        head[slot] = offset
-        parts.append(pack_operator(c, decay, scale, m))
-        offset += len(parts[-1])
-    return np.concatenate(parts)
-
-
-@kernel
-def _cap(v: float, ceiling: float) -> float:
-    """``np.minimum(v, ceiling)`` (NaN stays NaN)."""
-    return ceiling if v > ceiling else v
-
-
-@kernel
-def _sig(x: float, p: float, ceiling: float) -> float:
-    """sig^p(x) = |x|^p sign(x), capped, as ``np.minimum(np.abs(x) ** p, c) * np.sign(x)``."""
-    return _cap(abs(x) ** p, ceiling) * np.sign(x)
+    g = float(params["gamma"])
+    ops = [pack_operator(g, dt, n, horizon, method),  # D^γ e
+           pack_operator(g - 1.0, dt, 2 * n, horizon, method),  # D^{γ−1}[sig^λ(e)]
+           pack_operator(-g, dt, 2 * n, horizon, method)]  # D^{−γ}[sig^μ(S)]  # fmt: skip
+    scalars = {slot: float(params[key]) for key, slot in _PARAM_SLOTS.items()}
+    buf, offsets = layout(n, HEADER, scalars, joint_vectors(params, ["alpha"], n, NAME), 10, ops)
+    buf[OP_D_GAMMA], buf[OP_D_GAMMA_M1], buf[OP_D_M_GAMMA] = offsets
+    return buf
 
 
 @kernel
@@ -102,22 +89,22 @@ def law(buf: NDArray[np.float64], meas: NDArray[np.float64], out: NDArray[np.flo
     integral_e, sig_s, reach = o + _INTEGRAL_E * n, o + _SIG_S * n, o + _REACH * n
     kappa1, kappa2 = buf[KAPPA1], buf[KAPPA2]
     varsigma1, varsigma2 = buf[VARSIGMA1], buf[VARSIGMA2]
-    k1, k2, floor, cap = buf[K1], buf[K2], buf[FLOOR], buf[CEILING]
+    k1, k2, floor = buf[K1], buf[K2], buf[FLOOR]
 
     for i in range(n):  # e = ε̇ + κ1 sig^ς1(ε) + κ2 sig^ς2(ε); sig_e = [sig^λ1(e), sig^λ2(e)]
         x = meas[eps + i]
-        ei = meas[deps + i] + kappa1 * _sig(x, varsigma1, cap) + kappa2 * _sig(x, varsigma2, cap)
+        ei = meas[deps + i] + kappa1 * sig(x, varsigma1) + kappa2 * sig(x, varsigma2)
         buf[e + i] = ei
-        buf[sig_e + i] = _sig(ei, buf[LAMBDA1], cap)
-        buf[sig_e + n + i] = _sig(ei, buf[LAMBDA2], cap)
-    advance(buf, int(buf[OP_D_GAMMA_M1]), buf, sig_e, buf, integral_e)  # D^{γ−1}[sig^λ(e)]
-    advance(buf, int(buf[OP_D_GAMMA]), buf, e, buf, d_gamma)  # D^γ e
+        buf[sig_e + i] = sig(ei, buf[LAMBDA1])
+        buf[sig_e + n + i] = sig(ei, buf[LAMBDA2])
+    operator_step(buf, int(buf[OP_D_GAMMA_M1]), buf, sig_e, buf, integral_e)  # D^{γ−1}[sig^λ(e)]
+    operator_step(buf, int(buf[OP_D_GAMMA]), buf, e, buf, d_gamma)  # D^γ e
     for i in range(n):  # (2.5)
         si = buf[d_gamma + i] + k1 * buf[integral_e + i] + k2 * buf[integral_e + n + i]
         out[s + i] = si
-        buf[sig_s + i] = _sig(si, buf[MU1], cap)
-        buf[sig_s + n + i] = _sig(si, buf[MU2], cap)
-    advance(buf, int(buf[OP_D_M_GAMMA]), buf, sig_s, buf, reach)  # D^{−γ}[sig^μ(S)]
+        buf[sig_s + i] = sig(si, buf[MU1])
+        buf[sig_s + n + i] = sig(si, buf[MU2])
+    operator_step(buf, int(buf[OP_D_M_GAMMA]), buf, sig_s, buf, reach)  # D^{−γ}[sig^μ(S)]
 
     guarded = False
     for i in range(n):
@@ -130,8 +117,8 @@ def law(buf: NDArray[np.float64], meas: NDArray[np.float64], out: NDArray[np.flo
         de = meas[deps + i]
         u_n = -a * (
             -meas[ddq_ref + i]
-            + kappa1 * varsigma1 * abs_eps_g ** (varsigma1 - 1.0) * de
-            + kappa2 * varsigma2 * _cap(abs_eps ** (varsigma2 - 1.0), cap) * de
+            + kappa1 * varsigma1 * power(abs_eps_g, varsigma1 - 1.0) * de
+            + kappa2 * varsigma2 * cap(power(abs_eps, varsigma2 - 1.0), CEILING) * de
             + k1 * buf[sig_e + i]
             + k2 * buf[sig_e + n + i]
         )  # (2.10)
@@ -139,3 +126,8 @@ def law(buf: NDArray[np.float64], meas: NDArray[np.float64], out: NDArray[np.flo
         out[u + i] = u_n + u_e  # (2.9)
     if guarded:
         buf[GUARD_STEPS] += 1.0
+
+
+def diagnostics(buf: NDArray[np.float64]) -> dict[str, Any]:
+    """``guard_activations``: steps in which the |ε| floor acted on at least one joint."""
+    return {"guard_activations": int(buf[GUARD_STEPS])}

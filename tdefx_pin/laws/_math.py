@@ -1,0 +1,223 @@
+"""Kernel helpers shared by the laws: sig, sat, the adaptive gain, the C¹ patch, GL operators.
+
+Scalar functions in numba's subset (one value in, one out), so a law's kernel calls them per
+joint at no cost when compiled; plain Python runs the same source. Python's ``float ** float``
+raises on overflow where numba returns inf, so every power goes through :func:`power`, which
+returns inf in both modes (and :func:`sig` then caps it at :data:`CEILING`).
+
+The fractional operators of a law are packed into its buffer by :func:`pack_operator`:
+``"soe"`` (the sum-of-exponentials operator of :mod:`tdefx_pin.engine.soe`, O(1) per step)
+or ``"exact"`` (the full-memory Grünwald–Letnikov sum over a history of ``horizon`` samples,
+O(k) per step: the reference of :class:`tdefx_pin.fractional.FractionalOperator`).
+:func:`operator_step` steps either.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..engine.jit import kernel
+from ..engine.soe import advance
+from ..engine.soe import pack as pack_soe
+from ..exceptions import ConfigError
+from ..fractional import METHODS, gl_weights, soe_weights
+from ..parameters import Value, per_joint
+
+__all__ = [
+    "CEILING", "EXACT", "adapt", "c1_patch", "cap", "layout", "operator_step", "pack_operator",
+    "power", "sat", "sig", "sign",
+]  # fmt: skip
+
+#: Ceiling on |sig^p(x)|: with exponents > 1 a diverging state would overflow to inf; capped,
+#: the run is stopped by the simulator's torque bound instead of being fed NaN/Inf.
+CEILING = 1e100
+
+#: ln of the largest float64: x**p overflows iff p ln x exceeds it.
+_LOG_MAX = math.log(np.finfo(np.float64).max)
+#: Below this base x**p can overflow only for p > _LOG_MAX / ln(_BIG_BASE) = _BIG_POWER.
+_BIG_BASE = 1e4
+_BIG_POWER = _LOG_MAX / math.log(_BIG_BASE)
+
+#: First slot of a packed exact operator (a packed SOE operator starts with P >= 1).
+EXACT = -1.0
+
+
+@kernel
+def power(x: float, p: float) -> float:
+    """``x**p`` for x >= 0, with ``inf`` where it overflows (Python's float pow raises)."""
+    if (x > _BIG_BASE or p > _BIG_POWER) and x > 1.0 and p * math.log(x) > _LOG_MAX:
+        return math.inf
+    return x**p
+
+
+@kernel
+def cap(v: float, ceiling: float) -> float:
+    """``min(v, ceiling)`` with NaN kept (as ``np.minimum``)."""
+    return ceiling if v > ceiling else v
+
+
+@kernel
+def sign(x: float) -> float:
+    """``np.sign(x)``: −1, 0 or 1 (NaN stays NaN)."""
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    return x
+
+
+@kernel
+def sig(x: float, p: float) -> float:
+    """sig^p(x) = |x|^p sign(x), magnitude capped at :data:`CEILING` (sig(0) = 0)."""
+    return cap(power(abs(x), p), CEILING) * sign(x)
+
+
+@kernel
+def sat(x: float) -> float:
+    """``clip(x, −1, 1)``: the boundary-layer replacement of ``sign`` (NaN stays NaN)."""
+    if x > 1.0:
+        return 1.0
+    if x < -1.0:
+        return -1.0
+    return x
+
+
+@kernel
+def adapt(rho: float, s: float, eta: float, sigma: float, dt: float) -> float:
+    """One explicit-Euler step of dρ̂/dt = η (|s| − σ ρ̂), kept >= 0 (NaN stays NaN)."""
+    v = rho + dt * eta * (abs(s) - sigma * rho)
+    return 0.0 if v < 0.0 else v
+
+
+@kernel
+def c1_patch(x: float, a: float, width: float, l1: float, l2: float) -> tuple[float, float]:
+    """β(x) and β′(x): sig^a(x) for |x| >= width, else l1 x + l2 sig²(x) (C¹ at the edge).
+
+    With l1 = (2 − a) width^(a−1) and l2 = (a − 1) width^(a−2) (:func:`patch_coefficients`)
+    the two pieces agree in value and slope at |x| = width; β′ has no negative power of a
+    small |x|.
+    """
+    ax = abs(x)
+    if ax >= width:
+        return sig(x, a), a * power(ax, a - 1.0)
+    return l1 * x + l2 * ax * x, l1 + 2.0 * l2 * ax
+
+
+def patch_coefficients(a: float, width: float) -> tuple[float, float]:
+    """``(l1, l2)`` of :func:`c1_patch` for exponent ``a`` and half-width ``width``."""
+    return (2.0 - a) * width ** (a - 1.0), (a - 1.0) * width ** (a - 2.0)
+
+
+@kernel
+def _exact_step(
+    buf: NDArray[np.float64],
+    b: int,
+    x: NDArray[np.float64],
+    xo: int,
+    y: NDArray[np.float64],
+    yo: int,
+) -> None:
+    """Full-memory GL step: store x, then ``y = h^-a Σ_{k<=count} w_k x_{count-k}``."""
+    m, scale, cap_n, count = int(buf[b + 1]), buf[b + 2], int(buf[b + 3]), int(buf[b + 4])
+    if count >= cap_n:
+        raise ValueError("exact fractional operator: more steps than its horizon")
+    w0 = b + 5
+    h0 = w0 + cap_n  # history, one row of m per sample
+    for i in range(m):
+        buf[h0 + count * m + i] = x[xo + i]
+    for i in range(m):
+        acc = 0.0
+        for k in range(count + 1):
+            acc += buf[w0 + k] * buf[h0 + (count - k) * m + i]
+        y[yo + i] = scale * acc
+    buf[b + 4] = count + 1
+
+
+@kernel
+def operator_step(
+    buf: NDArray[np.float64],
+    b: int,
+    x: NDArray[np.float64],
+    xo: int,
+    y: NDArray[np.float64],
+    yo: int,
+) -> None:
+    """Step the operator packed at ``buf[b:]`` on ``x[xo : xo + m]``; write ``y[yo : yo + m]``."""
+    if buf[b] == EXACT:
+        _exact_step(buf, b, x, xo, y, yo)
+    else:
+        advance(buf, b, x, xo, y, yo)
+
+
+def pack_operator(order: float, dt: float, m: int, horizon: int, method: str) -> NDArray:
+    """A fresh (lower terminal at the next sample) GL operator ``D^order`` on m values.
+
+    Args:
+        order: Order a, −1 < a < 1 (derivative for a > 0, integral for a < 0).
+        dt: Control period h [s].
+        m: Length of the signal.
+        horizon: Steps the run lasts (the SOE is accurate over it; the exact operator holds
+            that many samples).
+        method: ``"soe"`` (as :class:`~tdefx_pin.fractional.FractionalOperator`'s default,
+            resolution 0.5) or ``"exact"``.
+    """
+    if method not in METHODS:
+        raise ConfigError(
+            f"unknown fractional method {method!r}. Valid choices: {', '.join(METHODS)}"
+        )
+    steps = max(int(horizon), 1)
+    scale = dt ** (-order)
+    if method == "soe":
+        c, decay = soe_weights(order, steps)
+        return pack_soe(c, decay, scale, m)
+    head = np.array([EXACT, m, scale, steps, 0.0])
+    return np.concatenate((head, gl_weights(order, steps), np.zeros(steps * m)))
+
+
+def layout(
+    n: int,
+    header: int,
+    scalars: Mapping[int, float],
+    vectors: Sequence[NDArray[np.float64]],
+    state: int,
+    tail: Sequence[NDArray[np.float64]] = (),
+) -> tuple[NDArray[np.float64], list[int]]:
+    """One law buffer: header, per-joint vectors, ``state`` zeroed n-rows, then ``tail`` arrays.
+
+    Args:
+        n: Joints (``buf[0]``).
+        header: Header length (slots ``0 .. header − 1``).
+        scalars: Header values by slot.
+        vectors: n-vectors laid out from ``header``, in order (vector j at header + j n).
+        state: Further n-rows after the vectors, zeroed (scratch and state).
+        tail: Arrays appended after everything (e.g. packed operators).
+
+    Returns:
+        The buffer and the offset of each ``tail`` array.
+    """
+    body = np.zeros(header + (len(vectors) + state) * n)
+    body[0] = n
+    for slot, value in scalars.items():
+        body[slot] = value
+    for j, vec in enumerate(vectors):
+        body[header + j * n : header + (j + 1) * n] = vec
+    offsets, at = [], len(body)
+    for part in tail:
+        offsets.append(at)
+        at += len(part)
+    return np.concatenate((body, *tail)), offsets
+
+
+def joint_vectors(
+    params: Mapping[str, Value], names: Sequence[str], n: int, owner: str
+) -> list[NDArray[np.float64]]:
+    """``params[name]`` broadcast to n joints for each name (a wrong length raises).
+
+    Raises:
+        ParameterError: If a value has a number of entries other than 1 or n.
+    """
+    return [per_joint(params[name], n, name, owner) for name in names]
