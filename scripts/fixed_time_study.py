@@ -28,8 +28,8 @@ import numpy as np
 from tdefx_pin import __version__
 from tdefx_pin.bounds import fixed_time_bound
 from tdefx_pin.controllers import CONTROLLERS, TDEFxFSMC
-from tdefx_pin.controllers._math import sig
 from tdefx_pin.exceptions import TdefxError
+from tdefx_pin.laws._math import sig as _sig
 from tdefx_pin.metrics import settling_time
 from tdefx_pin.sweep import Axis, SweepSpec, parse_axis, read_rows, run_sweep
 
@@ -64,6 +64,10 @@ def run(spec: SweepSpec, out: Path, args: argparse.Namespace) -> list[dict[str, 
 
 def _f(text: str) -> float:
     return float(text) if text else math.nan
+
+
+#: The laws' sig^p (a scalar kernel), element-wise over logged arrays.
+sig = np.vectorize(_sig, otypes=[float])
 
 
 def surface_e(a: dict[str, np.ndarray]) -> np.ndarray:

@@ -71,12 +71,14 @@ TESTS: dict[str, tuple[str, ...]] = {
     "tdefx_pin/controllers/afxsmc.py": _BASELINE,
     "tdefx_pin/controllers/aftfosmc.py": _BASELINE,
     "tdefx_pin/controllers/_adaptive.py": _BASELINE,
-    "tdefx_pin/controllers/_math.py": ("tests/test_law_oracle.py", "tests/test_controller.py"),
     "tdefx_pin/controllers/model_based.py": _BASELINE,
     "tdefx_pin/laws/tdefxfsmc.py": (
         "tests/test_law_oracle.py", "tests/test_fast.py::test_compiled_law_matches_compute",
         "tests/test_fast.py::test_compiled_law_is_only_offered_where_it_is_the_same_law",
     ),
+    "tdefx_pin/laws/_math.py": ("tests/test_law_oracle.py", "tests/test_controller.py"),
+    **{f"tdefx_pin/laws/{law}.py": ("tests/test_law_oracle.py",)
+       for law in ("tdc", "tde_nftsmc", "ctc", "afxsmc", "aftfosmc")},
     "tdefx_pin/parameters.py": (
         "tests/test_parameters.py", "tests/test_law_oracle.py", "tests/test_overrides.py",
     ),
@@ -93,8 +95,8 @@ EQUIVALENT: dict[tuple[str, int, str], str] = {
         "the fallback of params.get('model_error', 0.0): every model-based law declares "
         "model_error, so params always holds it"
     ),
-    ("tdefx_pin/laws/tdefxfsmc.py", 33, "20 -> 21"): (
-        "HEADER is only the length of the packed header (slots 0..18 used): pack and law "
+    ("tdefx_pin/laws/tdefxfsmc.py", 37, "20 -> 21"): (
+        "HEADER is only the length of the packed header (slots 0..17 used): pack and law "
         "both place everything after it, so one more unused slot changes no number"
     ),
     ("tdefx_pin/plant.py", 156, "drop right term 0.5 * dt"): (

@@ -599,12 +599,17 @@ def assert_same_diagnostics(got, expected):
         np.testing.assert_allclose(got[key], value, rtol=1e-12, atol=0)
 
 
+def subprocess_env(**extra):
+    """This environment, with this checkout first on the path, and ``extra``."""
+    path_var = os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])
+    return {**os.environ, "PYTHONPATH": path_var, **extra}
+
+
 @pytest.fixture(scope="module")
 def plain_outputs(tmp_path_factory):
     """dump_all run as plain Python (TDEFX_PIN_FAST=0) in a fresh interpreter."""
     path = tmp_path_factory.mktemp("plain") / "kernels.npz"
-    path_var = os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])
-    env = {**os.environ, "TDEFX_PIN_FAST": "0", "PYTHONPATH": path_var}
+    env = subprocess_env(TDEFX_PIN_FAST="0")
     code = f"from tests.test_law_oracle import dump_all; dump_all({str(path)!r})"
     subprocess.run([sys.executable, "-c", code], env=env, cwd=ROOT, check=True, timeout=900)
     meta = json.loads(Path(str(path) + ".json").read_text())
@@ -657,3 +662,45 @@ def test_oracle_cases_cover_every_law():
             nudged = {**case_params(law, 2), key: tuple(v * 1.01 for v in value)}
             moved = oracle_outputs(law, method, 2, nudged)[0]
             assert np.abs(moved - base).max() > 1e-9 * np.abs(base).max(), (law, key)
+
+
+def test_example_plugin_kernel_is_the_same_law_as_its_compute():
+    """scripts/example_controller.py: PDTDE (Python compute) and PDTDEKernel (engine_law)."""
+    example = ROOT / "scripts" / "example_controller.py"
+    python_cls = tp.load_controller_class(f"{example}:PDTDE")
+    kernel_cls = tp.load_controller_class(f"{example}:PDTDEKernel")
+    p = dict(alpha=(0.45, 0.9), kp=310.0, kd=27.0)
+    by_python, by_kernel = python_cls(**p), kernel_cls(**p)
+    seq = states()
+    for ctrl in (by_python, by_kernel):
+        ctrl.reset(N, H, len(seq))
+    law = by_kernel.engine_law()
+    assert law.kind == TORQUE and law.provides_psi_hat and not law.provides_s
+    out = np.empty(3 * N)
+    for m, r in seq:
+        a, b = by_python.compute(m, r), by_kernel.compute(m, r)
+        np.testing.assert_allclose(b.u, a.u, rtol=1e-14, atol=1e-12)
+        np.testing.assert_allclose(b.psi_hat, a.psi_hat, rtol=1e-14, atol=1e-12)
+        law.kernel(law.buf, np.concatenate([m.error, m.derror, m.ddq, m.u_prev, r.ddq]), out)
+        np.testing.assert_array_equal(out, np.concatenate([b.u, b.psi_hat, np.zeros(N)]))
+
+
+def test_a_plugin_kernel_loads_from_numbas_cache_in_a_later_process(tmp_path):
+    """The plugin's module gets the same name in every process, so the second process can load
+    the kernel numba cached in the first (it re-imports the module by that name)."""
+    plugin = tmp_path / "my_plugin.py"
+    plugin.write_text((ROOT / "scripts" / "example_controller.py").read_text())
+    code = (
+        "import numpy as np, tdefx_pin as tp\n"
+        f"cls = tp.load_controller_class({str(plugin)!r} + ':PDTDEKernel')\n"
+        "c = cls(); c.reset(2, 1e-4, 10); law = c.engine_law(); out = np.zeros(6)\n"
+        "law.kernel(law.buf, np.arange(10.0), out); print(cls.__module__, out[0])\n"
+    )
+    runs = []
+    for seed in ("1", "2"):  # str hashes differ between these two processes
+        env = subprocess_env(PYTHONHASHSEED=seed)
+        proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                              text=True, timeout=600)  # fmt: skip
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        runs.append(proc.stdout.split())
+    assert runs[0] == runs[1]

@@ -11,6 +11,7 @@ or a sub-table ``[controller.tdc]``) to that controller only, and wins over a pl
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import importlib.util
 import inspect
@@ -91,7 +92,10 @@ def _import(where: str, spec: str) -> Any:
     if where.endswith(".py") or "/" in where or "\\" in where:
         if not path.is_file():
             raise ConfigError(f"controller file {where!r} (from {spec!r}) does not exist")
-        name = f"tdefx_user_{path.stem}_{abs(hash(str(path.resolve())))}"
+        # The same name in every process (hash() of a str is salted per process): numba's
+        # on-disk cache of a plugin's kernels re-imports their module by this name.
+        digest = hashlib.sha256(str(path.resolve()).encode()).hexdigest()[:16]
+        name = f"tdefx_user_{path.stem}_{digest}"
         if name in sys.modules:
             return sys.modules[name]
         module_spec = importlib.util.spec_from_file_location(name, path)
