@@ -704,3 +704,20 @@ def test_a_plugin_kernel_loads_from_numbas_cache_in_a_later_process(tmp_path):
         assert proc.returncode == 0, proc.stderr[-2000:]
         runs.append(proc.stdout.split())
     assert runs[0] == runs[1]
+
+
+def test_a_reset_controller_pickles_and_its_copy_continues_the_same(two_link):
+    import pickle
+
+    seq = states(12)
+    for cls in (tp.TDEFxFSMC, tp.AFtFoSMC, tp.TDENFTSMC):
+        ctrl = cls()
+        if ctrl.needs_model:
+            ctrl.bind_nominal_model(tp.build_nominal_model(two_link))
+        ctrl.reset(N, H, len(seq))
+        for m, r in seq[:6]:
+            ctrl.compute(m, r)
+        twin = pickle.loads(pickle.dumps(ctrl))
+        for m, r in seq[6:]:
+            np.testing.assert_array_equal(twin.compute(m, r).u, ctrl.compute(m, r).u)
+        assert twin.diagnostics() == ctrl.diagnostics()

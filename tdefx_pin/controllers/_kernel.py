@@ -48,22 +48,21 @@ class KernelController(Controller):
     #: What :meth:`diagnostics` reports before any reset.
     NO_RUN_DIAGNOSTICS: ClassVar[dict[str, Any]] = {}
 
-    _module: ModuleType | None = None
     _buf: NDArray[np.float64] | None = None
 
     def _pack(self, n_dof: int, dt: float, horizon: int, **options: Any) -> None:
         """Pack a fresh buffer of the law for ``n_dof`` joints, period ``dt`` [s], ``horizon``."""
-        module = load(self.LAW)
+        module = load(self.LAW)  # the instance keeps arrays only (it stays picklable)
         self._buf = module.pack(self.params, n_dof, dt, max(int(horizon), 1), **options)
-        self._module, self.n = module, n_dof
+        self.n = n_dof
         self._block = np.empty(5 * n_dof)
 
     def _packed(self) -> tuple[ModuleType, NDArray[np.float64]]:
-        if self._module is None or self._buf is None:
+        if self._buf is None:
             raise ConfigError(
                 f"controller {self.name!r}: call reset(n_dof, dt, horizon) before compute()"
             )
-        return self._module, self._buf
+        return load(self.LAW), self._buf
 
     @property
     def law_buffer(self) -> NDArray[np.float64]:
@@ -124,6 +123,6 @@ class KernelController(Controller):
 
     def diagnostics(self) -> dict[str, Any]:
         """The law's counters (its module's ``diagnostics`` of the buffer)."""
-        if self._module is None or self._buf is None:
+        if self._buf is None:
             return dict(self.NO_RUN_DIAGNOSTICS)
-        return self._module.diagnostics(self._buf)
+        return load(self.LAW).diagnostics(self._buf)

@@ -82,9 +82,15 @@ def load(name: str) -> ModuleType:
     Raises:
         ValueError: For a name that is not in :data:`LAWS`.
     """
-    if name not in LAWS:
-        raise ValueError(f"unknown law module {name!r}; the laws are {', '.join(LAWS)}")
-    from .. import engine
+    module = _loaded.get(name)
+    if module is None:
+        if name not in LAWS:
+            raise ValueError(f"unknown law module {name!r}; the laws are {', '.join(LAWS)}")
+        from .. import engine
 
-    module = engine.kernels(name)
-    return module if module is not None else importlib.import_module(f"{__name__}.{name}")
+        module = engine.kernels(name) or importlib.import_module(f"{__name__}.{name}")
+        _loaded[name] = module
+    return module
+
+
+_loaded: dict[str, ModuleType] = {}
