@@ -23,13 +23,13 @@ from numpy.typing import NDArray
 from ..engine.jit import kernel
 from ..engine.soe import advance
 from ..engine.soe import pack as pack_soe
-from ..exceptions import ConfigError
+from ..exceptions import ConfigError, ParameterError
 from ..fractional import METHODS, gl_weights, soe_weights
 from ..parameters import Value, per_joint
 
 __all__ = [
     "CEILING", "EXACT", "adapt", "c1_patch", "cap", "layout", "operator_step", "pack_operator",
-    "power", "sat", "sig", "sign",
+    "power", "sat", "scalar", "sig", "sign",
 ]  # fmt: skip
 
 #: Ceiling on |sig^p(x)|: with exponents > 1 a diverging state would overflow to inf; capped,
@@ -210,6 +210,20 @@ def layout(
         offsets.append(at)
         at += len(part)
     return np.concatenate((body, *tail)), offsets
+
+
+def scalar(params: Mapping[str, Value], name: str, owner: str) -> float:
+    """The one-number parameter ``name`` as a float.
+
+    Raises:
+        ParameterError: If it holds several values (only per-joint parameters may).
+    """
+    value = params[name]
+    if isinstance(value, tuple):
+        raise ParameterError(
+            f"{owner} parameter {name!r} takes one value, got {len(value)}: {list(value)}"
+        )
+    return float(value)
 
 
 def joint_vectors(

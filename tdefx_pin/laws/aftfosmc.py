@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from ..engine.jit import kernel
 from ..parameters import Value
 from . import ACCELERATION
-from ._math import adapt, joint_vectors, layout, operator_step, pack_operator, sat, sig
+from ._math import adapt, joint_vectors, layout, operator_step, pack_operator, sat, scalar, sig
 
 __all__ = ["KIND", "PROVIDES_PSI_HAT", "PROVIDES_S", "diagnostics", "law", "pack"]
 
@@ -55,13 +55,13 @@ def pack(
     Raises:
         ParameterError: If a gain has a number of values other than 1 or n.
     """
-    nu = float(params["fo_order"])
+    nu = scalar(params, "fo_order", NAME)
     ops = [
         pack_operator(nu - 1.0, dt, n, horizon, method),
         pack_operator(nu, dt, n, horizon, method),
     ]
     vectors = joint_vectors(params, GAINS, n, NAME)
-    scalars = {POWER: float(params["power"]), DT: dt}
+    scalars = {POWER: scalar(params, "power", NAME), DT: dt}
     buf, offsets = layout(n, HEADER, scalars, [*vectors, vectors[_RHO0]], 3, ops)
     buf[OP_INTEGRAL], buf[OP_DERIVATIVE] = offsets
     return buf

@@ -22,7 +22,17 @@ from numpy.typing import NDArray
 from ..engine.jit import kernel
 from ..parameters import Value
 from . import ACCELERATION
-from ._math import adapt, c1_patch, joint_vectors, layout, patch_coefficients, power, sat, sig
+from ._math import (
+    adapt,
+    c1_patch,
+    joint_vectors,
+    layout,
+    patch_coefficients,
+    power,
+    sat,
+    scalar,
+    sig,
+)
 
 __all__ = ["KIND", "PROVIDES_PSI_HAT", "PROVIDES_S", "diagnostics", "law", "pack"]
 
@@ -43,10 +53,10 @@ def pack(params: Mapping[str, Value], n: int, dt: float, horizon: int) -> NDArra
     Raises:
         ParameterError: If a gain has a number of values other than 1 or n.
     """
-    a2, width = float(params["a2"]), float(params["eps_s"])
+    a2, width = scalar(params, "a2", NAME), scalar(params, "eps_s", NAME)
     l1, l2 = patch_coefficients(a2, width)
-    scalars = {A1: float(params["a1"]), A2: a2, EPS_S: width, B1: float(params["b1"]),
-               B2: float(params["b2"]), DT: dt, L1: l1, L2: l2}  # fmt: skip
+    a1, b1, b2 = (scalar(params, key, NAME) for key in ("a1", "b1", "b2"))
+    scalars = {A1: a1, A2: a2, EPS_S: width, B1: b1, B2: b2, DT: dt, L1: l1, L2: l2}
     vectors = joint_vectors(params, GAINS, n, NAME)
     buf = layout(n, HEADER, scalars, [*vectors, vectors[_RHO0]], 0)[0]
     return buf

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from ..engine.jit import kernel
 from ..parameters import Value
 from . import TORQUE
-from ._math import joint_vectors, layout, power, sat, sig
+from ._math import joint_vectors, layout, power, sat, scalar, sig
 
 __all__ = ["KIND", "PROVIDES_PSI_HAT", "PROVIDES_S", "diagnostics", "law", "pack"]
 
@@ -42,7 +42,11 @@ def pack(params: Mapping[str, Value], n: int, dt: float, horizon: int) -> NDArra
     Raises:
         ParameterError: If a gain has a number of values other than 1 or n.
     """
-    scalars = {LAMBDA1: float(params["lambda1"]), LAMBDA2: float(params["lambda2"]), DT: dt}
+    scalars = {
+        LAMBDA1: scalar(params, "lambda1", NAME),
+        LAMBDA2: scalar(params, "lambda2", NAME),
+        DT: dt,
+    }
     return layout(n, HEADER, scalars, joint_vectors(params, _GAINS, n, NAME), 1)[0]
 
 

@@ -20,7 +20,17 @@ from numpy.typing import NDArray
 from ..engine.jit import kernel
 from ..parameters import Value
 from . import TORQUE
-from ._math import CEILING, cap, joint_vectors, layout, operator_step, pack_operator, power, sig
+from ._math import (
+    CEILING,
+    cap,
+    joint_vectors,
+    layout,
+    operator_step,
+    pack_operator,
+    power,
+    scalar,
+    sig,
+)
 
 __all__ = ["GUARD_STEPS", "KIND", "PROVIDES_PSI_HAT", "PROVIDES_S", "diagnostics", "law", "pack"]
 
@@ -61,11 +71,11 @@ def pack(
     Raises:
         ParameterError: If ``alpha`` has a number of values other than 1 or n.
     """
-    g = float(params["gamma"])
+    g = scalar(params, "gamma", NAME)
     ops = [pack_operator(g, dt, n, horizon, method),  # D^γ e
            pack_operator(g - 1.0, dt, 2 * n, horizon, method),  # D^{γ−1}[sig^λ(e)]
            pack_operator(-g, dt, 2 * n, horizon, method)]  # D^{−γ}[sig^μ(S)]  # fmt: skip
-    scalars = {slot: float(params[key]) for key, slot in _PARAM_SLOTS.items()}
+    scalars = {slot: scalar(params, key, NAME) for key, slot in _PARAM_SLOTS.items()}
     buf, offsets = layout(n, HEADER, scalars, joint_vectors(params, ["alpha"], n, NAME), 10, ops)
     buf[OP_D_GAMMA], buf[OP_D_GAMMA_M1], buf[OP_D_M_GAMMA] = offsets
     return buf
