@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -721,3 +722,29 @@ def test_a_reset_controller_pickles_and_its_copy_continues_the_same(two_link):
         for m, r in seq[6:]:
             np.testing.assert_array_equal(twin.compute(m, r).u, ctrl.compute(m, r).u)
         assert twin.diagnostics() == ctrl.diagnostics()
+
+
+def test_engine_law_check_names_what_is_wrong_in_one_line():
+    ctrl = tp.TDC()
+    ctrl.reset(2, H, 10)
+    law = ctrl.engine_law()
+    law.check("tdc", 2, needs_model=False)  # a built-in's law passes
+    for built_in in (tp.TDEFxFSMC(), tp.TDENFTSMC()):
+        built_in.reset(3, H, 10)
+        built_in.engine_law().check(built_in.name, 3, needs_model=False)
+    cases = [
+        (dict(kernel=None), "kernel is not callable"),
+        (dict(buf=law.buf.astype(np.float32)), "contiguous 1-D float64"),
+        (dict(buf=np.zeros((2, 3))), "contiguous 1-D float64"),
+        (dict(buf=law.buf[::2]), "contiguous 1-D float64"),
+        (dict(buf=np.zeros(0)), "contiguous 1-D float64"),
+        (dict(kind=2), "use tdefx_pin.laws.TORQUE (0) or ACCELERATION (1)"),
+        (dict(kind=ACCELERATION), "needs_model = True"),
+    ]
+    for change, message in cases:
+        bad = EngineLaw(**{**vars(law), **change})
+        with pytest.raises(tp.ConfigError, match=re.escape(message)) as info:
+            bad.check("mine", 2, needs_model=False)
+        assert "\n" not in str(info.value) and "'mine'" in str(info.value)
+    with pytest.raises(tp.ConfigError, match="buf\\[0\\] is 2, the robot has 7 joints"):
+        law.check("mine", 7, needs_model=False)

@@ -71,6 +71,41 @@ class EngineLaw:
     provides_s: bool
     diagnostics: Callable[[NDArray[np.float64]], dict[str, Any]]
 
+    def check(self, owner: str, n: int, needs_model: bool) -> None:
+        """Raise a one-line ConfigError unless the engine can run this law on n joints.
+
+        Args:
+            owner: The controller's name (for the message).
+            n: Joints of the robot.
+            needs_model: Whether the controller gets a nominal model (``ACCELERATION``
+                laws need one for u = RNEA(q, q̇, a_cmd)).
+
+        Raises:
+            ConfigError: For a kernel that is not callable, a buffer that is not a
+                contiguous 1-D float64 array starting with n, an unknown ``kind``, or an
+                ``ACCELERATION`` law without a nominal model.
+        """
+        from ..exceptions import ConfigError
+
+        where = f"controller {owner!r}: engine_law()"
+        buf = self.buf
+        if not callable(self.kernel):
+            raise ConfigError(f"{where}.kernel is not callable: give kernel(buf, meas, out)")
+        if not (isinstance(buf, np.ndarray) and buf.dtype == np.float64 and buf.ndim == 1
+                and buf.flags.c_contiguous and buf.size > 0):  # fmt: skip
+            raise ConfigError(f"{where}.buf must be a contiguous 1-D float64 numpy array")
+        if buf[0] != n:
+            raise ConfigError(f"{where}.buf[0] is {buf[0]:g}, the robot has {n} joints")
+        if self.kind not in (TORQUE, ACCELERATION):
+            raise ConfigError(
+                f"{where}.kind is {self.kind!r}: use tdefx_pin.laws.TORQUE (0) or ACCELERATION (1)"
+            )
+        if self.kind == ACCELERATION and not needs_model:
+            raise ConfigError(
+                f"{where}.kind is ACCELERATION but the controller has no nominal model: set "
+                "needs_model = True (or subclass tdefx_pin.ModelBasedController)"
+            )
+
 
 def load(name: str) -> ModuleType:
     """Import the law module ``name`` (one of :data:`LAWS`), compiled or plain.
