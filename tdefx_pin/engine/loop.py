@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from ..laws import tdefxfsmc
+from ..laws import LAWS, aftfosmc, afxsmc, ctc, tdc, tde_nftsmc, tdefxfsmc
 from . import workspace as ws
 from .actuation import actuate, effectiveness
 from .geometry import joint_coordinate, set_configuration
@@ -44,7 +44,7 @@ __all__ = [
 TORQUE_DIVERGED = 1
 
 #: The built-in laws :func:`run_law` switches over, by number.
-BUILTIN_LAWS = ("tdefx_pin.laws.tdefxfsmc",)
+BUILTIN_LAWS = tuple(f"tdefx_pin.laws.{name}" for name in LAWS)
 
 
 @kernel
@@ -130,6 +130,16 @@ def run_law(law: int, buf: NDArray[np.float64], w: NDArray[np.float64]) -> None:
     meas, out = w[e0 : e0 + ws.MEAS_ROWS * n], w[u0 : u0 + ws.OUT_ROWS * n]
     if law == 0:
         tdefxfsmc.law(buf, meas, out)
+    elif law == 1:
+        tdc.law(buf, meas, out)
+    elif law == 2:
+        tde_nftsmc.law(buf, meas, out)
+    elif law == 3:
+        ctc.law(buf, meas, out)
+    elif law == 4:
+        afxsmc.law(buf, meas, out)
+    elif law == 5:
+        aftfosmc.law(buf, meas, out)
 
 
 @kernel

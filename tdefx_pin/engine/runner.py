@@ -155,6 +155,9 @@ class Engine:
         self.h, self.steps, self.every = settings.dt, settings.steps, settings.log_every
         self.law = engine_law_of(controller)
         self.law_id = builtin_law_id(self.law)
+        if self.law is not None and self.law_id < 0:  # a plugin's kernel: check what it gave
+            owner = controller.name or type(controller).__name__
+            self.law.check(owner, model.nv, controller.needs_model)
         self.cond_on = controller.alpha_key is not None
         self.w = self._workspace(plant, scenario, settings, torque_limit, alpha)
         self.acc = accumulator(self.n, settings.transient, settings.settling_tolerance)
