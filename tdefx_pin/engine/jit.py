@@ -53,18 +53,27 @@ def compiled() -> bool:
     return _mode[0]
 
 
-def kernel(fn: F | None = None, *, inline: bool = False, fastmath: Any = None) -> Any:
+def kernel(
+    fn: F | None = None,
+    *,
+    inline: bool = False,
+    fastmath: Any = None,
+    plain: Callable[..., Any] | None = None,
+) -> Any:
     """Decorate an engine kernel: ``numba.njit(cache=True)`` of it, or the function itself.
 
     Args:
         fn: The kernel (when used as ``@kernel``).
         inline: Ask numba to inline the kernel into its compiled callers (``inline="always"``).
         fastmath: numba's ``fastmath`` flags (e.g. ``{"reassoc"}`` for a SIMD sum).
+        plain: The body to run as plain Python instead of ``fn``: the same arithmetic as
+            whole-array numpy operations, for the one kernel whose scalar loops would be too
+            slow uncompiled (the SOE step, :func:`tdefx_pin.engine.soe.advance`); tested equal.
     """
 
     def wrap(f: F) -> F:
         if not compiled():
-            return f
+            return plain if plain is not None else f  # type: ignore[return-value]
         import numba
 
         options: dict[str, Any] = {"cache": True}

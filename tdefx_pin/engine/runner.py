@@ -28,6 +28,7 @@ from . import workspace as ws
 from .actuation import diagnostics as actuator_diagnostics
 from .actuation import pack_actuators
 from .boundary import ControllerError, checked_output
+from .jit import compiled
 from .loop import TORQUE_DIVERGED, act_step, control_step, sense_and_law, sense_step
 from .rk4 import CONFIGURATION_DIVERGED, commit, restart, stage2, stage3, substage1
 from .score import accumulator, stage1_and_score
@@ -346,7 +347,7 @@ class Engine:
             self._nominal = (nominal, nominal.createData())
         law_step, law, buf = e.get("law_step"), self.law_id, self.law and self.law.buf
         switch, loaded, loaded_data = self._payload_switch()
-        no_minv = np.zeros((self.n, self.n))
+        no_minv, cond_on, world = np.zeros((self.n, self.n)), self.cond_on, pin.Convention.WORLD
         a4 = q_next = np.zeros(self.n)
         flag, k, row, status = 0, 0, 0, "ok"
         start_time = time.perf_counter()
@@ -362,8 +363,9 @@ class Engine:
                         flag = law_step(w, buf, k, a4, q_next, law)
                     if flag:
                         break
-                    a = aba(model, data, q, v, tau)
-                    stage1_(w, a, acc, k, minverse(model, data, q) if self.cond_on else no_minv)
+                    # WORLD: computeMinverse(model, data) then reuses this ABA's forward pass
+                    a = aba(model, data, q, v, tau, world)
+                    stage1_(w, a, acc, k, minverse(model, data) if cond_on else no_minv)
                     if k % every == 0:
                         log_row_(w, log, row, k, rnea(model, data, q, v, a1))
                         row += 1
@@ -442,6 +444,8 @@ def _entry_point(kernel: Any, *args: Any) -> Any:
     (no numba), or a numba that does not expose it: the kernel itself.
     """
     kernel(*args)
+    if not compiled():
+        return kernel
     try:
         import numba
 

@@ -46,7 +46,30 @@ def pack(
     return buf
 
 
-@kernel(fastmath={"reassoc"})
+def _advance_vectorised(
+    buf: NDArray[np.float64],
+    b: int,
+    x: NDArray[np.float64],
+    xo: int,
+    y: NDArray[np.float64],
+    yo: int,
+) -> None:
+    """:func:`advance` as whole-array numpy operations: its body where kernels run as Python.
+
+    The same sums, over the same packed state, in numpy's order (a matrix-vector product for
+    Σ_j c_j S_j): plain Python loops over the P ≈ 50 exponentials of every component would
+    cost a few hundred µs per step, this ~10 µs.
+    """
+    p, m, scale = int(buf[b]), int(buf[b + 1]), buf[b + 2]
+    c, d = buf[b + 3 : b + 3 + p], buf[b + 3 + p : b + 3 + 2 * p]
+    s = buf[b + 3 + 2 * p : b + 3 + 2 * p + m * p].reshape(m, p)
+    xi = x[xo : xo + m]
+    y[yo : yo + m] = scale * (xi + s @ c)
+    s *= d
+    s += xi[:, None]
+
+
+@kernel(fastmath={"reassoc"}, plain=_advance_vectorised)
 def advance(
     buf: NDArray[np.float64],
     b: int,
