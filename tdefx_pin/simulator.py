@@ -218,7 +218,7 @@ def _log_shapes(nq: int, n: int) -> dict[str, tuple[int, ...]]:
         "t": (), "q": (nq,), "q_ref": (nq,), "dq": (n,), "dq_ref": (n,), "ddq": (n,),
         "ddq_meas": (n,), "u": (n,), "psi": (n,), "psi_hat": (n,), "s": (n,), "error": (n,),
         "tde_condition": (), "rnea_residual": (), "u_cmd": (n,), "u_reported": (n,),
-        "q_meas": (nq,), "dq_meas": (n,),
+        "q_meas": (nq,), "dq_meas": (n,), "tau_friction": (n,),
     }  # fmt: skip
 
 

@@ -452,3 +452,148 @@ def test_arm_scaled_friction_defaults_never_warn_but_a_given_value_does(caplog):
     with caplog.at_level(logging.WARNING, logger="tdefx_pin.scenarios"):
         resolve_spec(path, scenario="uncertain", sets=["coulomb=1"])
     assert "--scenario uncertain,friction" in caplog.text
+
+
+# -- end to end: the engine's logged rows ------------------------------------------------------
+
+
+class ConstantTorque:
+    """Factory of a plugin controller that applies a constant torque (no TDE, no model)."""
+
+    @staticmethod
+    def make(torque):
+        import tdefx_pin as tp
+
+        class Constant(tp.Controller):
+            name = "constant"
+            PARAMS = ()
+
+            def reset(self, n_dof, dt, horizon):
+                self.u = np.resize(np.asarray(torque, dtype=float), n_dof)
+
+            def compute(self, meas, ref):
+                return tp.ControlOutput(u=self.u.copy())
+
+        return Constant()
+
+
+def _two_link_paper():
+    import tdefx_pin as tp
+
+    return tp.load_robot(os.path.join(ROOT, "robots", "two_link.urdf"))
+
+
+def _rnea_identity(robot, result):
+    """max |RNEA(q, q̇, q̈) + τ_f − u| over the logged rows (f̃ = d̃ = 0), by Pinocchio here."""
+    a = result.arrays
+    model = robot.model
+    data = model.createData()
+    worst = 0.0
+    for k in range(len(a["t"])):
+        tau = pin.rnea(model, data, a["q"][k], a["dq"][k], a["ddq"][k])
+        worst = max(worst, float(np.max(np.abs(tau + a["tau_friction"][k] - a["u"][k]))))
+    return worst
+
+
+def test_logged_rows_obey_the_plant_equation_with_tau_friction_and_dissipate():
+    import tdefx_pin as tp
+
+    robot = _two_link_paper()
+    result = tp.simulate(robot, tp.make_controller("tdefxfsmc"), "friction",
+                         scenario_params={"coulomb": [2.0, 1.0], "stribeck": [1.0, 0.5]},
+                         duration=1.0, log_every=1)  # fmt: skip
+    a = result.arrays
+    tf, dq = a["tau_friction"], a["dq"]
+    assert np.any(tf != 0.0)
+    # nominal scenario part: f̃ = d̃ = 0, so RNEA(q, q̇, q̈) + τ_f = u on every row
+    assert _rnea_identity(robot, result) < 1e-9
+    assert result.summary["metrics"]["rnea_residual"] < 1e-9
+    assert np.all(tf * dq >= 0.0)  # friction never injects energy
+    # sliding rows carry the model's torque, from the values the summary records
+    p = result.summary["parameters"]["scenario"]
+    b, fc = np.array(p["viscous_friction"]), np.array(p["coulomb"])
+    fs, vs = np.array(p["stribeck"]), p["stribeck_velocity"]
+    slide = dq != 0.0
+    model = b * dq + np.sign(dq) * (fc + fs * np.exp(-((dq / vs) ** 2)))
+    np.testing.assert_allclose(tf[slide], model[slide], rtol=1e-12, atol=1e-12)
+    assert np.any(~slide)  # and the arm was at rest at some rows (t = 0 at least)
+
+
+def test_a_joint_at_rest_under_torque_within_static_friction_does_not_move():
+    import tdefx_pin as tp
+
+    robot = tp.load_robot(os.path.join(ROOT, "robots", "two_link.urdf"), gravity=0.0)
+    params = {"coulomb": [1.0, 0.8], "stribeck": [0.5, 0.2], "viscous_friction": 0.0}
+    q0 = [0.4, -0.3]
+    stuck = tp.simulate(robot, ConstantTorque.make([1.4, -0.9]), "friction",
+                        scenario_params=params, initial={"q": q0, "dq": [0.0, 0.0]},
+                        duration=0.3, log_every=1)  # fmt: skip
+    a = stuck.arrays
+    assert np.all(a["q"] == q0) and np.all(a["dq"] == 0.0)  # exactly: no creep
+    np.testing.assert_allclose(a["tau_friction"], [[1.4, -0.9]] * len(a["t"]), atol=1e-10)
+    assert stuck.summary["metrics"]["friction_stuck_joint_steps"] == 2 * 3000
+    # above the static friction of joint 1 (1.5 N m) it breaks away; joint 2 stays
+    slides = tp.simulate(robot, ConstantTorque.make([1.6, -0.9]), "friction",
+                         scenario_params=params, initial={"q": q0, "dq": [0.0, 0.0]},
+                         duration=0.3, log_every=1)  # fmt: skip
+    a = slides.arrays
+    assert a["q"][-1, 0] > q0[0] and np.all(a["dq"][1:, 0] > 0)
+    assert _rnea_identity(robot, slides) < 1e-9
+
+
+def test_urdf_dynamics_act_in_the_run_and_the_switch_drops_them(dyn_urdf):
+    import tdefx_pin as tp
+
+    robot = tp.load_robot(dyn_urdf)
+    runs = {}
+    for flag in (True, False):
+        runs[flag] = tp.simulate(robot, ConstantTorque.make([0.0, 0.0]), "nominal",
+                                 scenario_params={"urdf_dynamics": flag},
+                                 initial={"q": [0.5, 0.2], "dq": [0.0, 0.0]},
+                                 duration=0.5, log_every=1)  # fmt: skip
+    on, off = runs[True].arrays, runs[False].arrays
+    assert np.all(off["tau_friction"] == 0.0)
+    assert np.any(on["tau_friction"] != 0.0)
+    assert not np.allclose(on["q"], off["q"])
+    assert _rnea_identity(robot, runs[True]) < 1e-9
+    assert np.all(on["tau_friction"] * on["dq"] >= 0.0)
+    assert runs[True].summary["parameters"]["scenario"]["urdf_friction"] == [0.7, 0.0]
+
+
+def test_substeps_keep_a_stuck_joint_stuck_and_the_plant_equation():
+    import tdefx_pin as tp
+
+    robot = tp.load_robot(os.path.join(ROOT, "robots", "two_link.urdf"), gravity=0.0)
+    params = {"coulomb": [1.0, 0.8], "stribeck": [0.5, 0.2]}
+    result = tp.simulate(robot, ConstantTorque.make([1.4, 1.5]), "friction",
+                         scenario_params=params, initial={"q": [0.4, -0.3], "dq": [0.0, 0.0]},
+                         duration=0.3, log_every=1, substeps=4)  # fmt: skip
+    a = result.arrays
+    assert np.all(a["q"][:, 0] == 0.4) and np.all(a["dq"][:, 0] == 0.0)  # joint 1 held
+    assert a["q"][-1, 1] > -0.3  # joint 2 (1.5 N m > 1.0 N m static) slides
+    assert _rnea_identity(robot, result) < 1e-9
+
+
+_ENGINE_SCRIPT = """
+import json, numpy as np, tdefx_pin as tp
+robot = tp.load_robot({urdf!r})
+r = tp.simulate(robot, tp.make_controller("tdefxfsmc"), "uncertain,friction", duration=0.3)
+from tdefx_pin.engine.jit import compiled
+a, m = r.arrays, r.summary["metrics"]
+print(json.dumps({{"compiled": compiled(), "tau": a["tau_friction"].tolist(),
+                  "q": a["q"][-1].tolist(), "stops": m["friction_stops"]}}))
+"""
+
+
+def test_the_engine_with_friction_gives_the_same_run_compiled_and_plain():
+    out = {}
+    script = _ENGINE_SCRIPT.format(urdf=os.path.join(ROOT, "robots", "two_link.urdf"))
+    for flag in ("0", "1"):
+        env = {**os.environ, "TDEFX_PIN_FAST": flag, "PYTHONPATH": ROOT}
+        proc = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                              text=True, timeout=600, check=True)  # fmt: skip
+        out[flag] = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["0"]["compiled"] is False and out["1"]["compiled"] is True
+    np.testing.assert_allclose(out["0"]["tau"], out["1"]["tau"], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(out["0"]["q"], out["1"]["q"], rtol=1e-9, atol=1e-12)
+    assert out["0"]["stops"] == out["1"]["stops"]

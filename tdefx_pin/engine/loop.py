@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 from ..laws import LAWS, aftfosmc, afxsmc, ctc, tdc, tde_nftsmc, tdefxfsmc
 from . import workspace as ws
 from .actuation import actuate, effectiveness
+from .friction import begin_step
 from .geometry import joint_coordinate, set_configuration
 from .jit import kernel
 from .rk4 import commit, plant_torque
@@ -115,7 +116,10 @@ def act_step(w: NDArray[np.float64], k: int) -> int:
         w[peak + i] = max(w[peak + i], abs(ui))
         w[last + i] = ui
         w[alpha_b + i] = w[alpha + i] * effectiveness(w[a0:], t, i)
-    plant_torque(w, ws.qat(w, ws.Q), ws.at(w, ws.V))
+    f0, v = int(w[ws.FRICTION]), ws.at(w, ws.V)
+    if f0 != 0:
+        begin_step(w[f0:], w[v : v + n])  # each joint's friction mode for this step
+    plant_torque(w, ws.qat(w, ws.Q), v)
     return 0
 
 

@@ -10,8 +10,10 @@ update) are made by :mod:`.loop`, between these kernels. One control period h is
     a4 = ABA(q4, v4, τ(q4, v4))
     q ← q ⊕ h/6 (v + 2 v2 + 2 v3 + v4),   v ← v + h/6 (a1 + 2 a2 + 2 a3 + a4)
 
-with τ = u_applied − f̃ − d̃ (:func:`plant_torque`) and ⊕ = ``pin.integrate``
-(:func:`tdefx_pin.engine.geometry.advance_configuration` for the stages).
+with τ = u_applied − f̃ − d̃ − τ_f (:func:`plant_torque`) and ⊕ = ``pin.integrate``
+(:func:`tdefx_pin.engine.geometry.advance_configuration` for the stages). With joint friction
+(:mod:`.friction`) the stuck joints' stage accelerations are corrected to zero (``hold``) and
+the commit stops the joints whose velocity reached zero (``project``).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import workspace as ws
+from .friction import begin_step, hold, project, redecide, stage_torque
 from .geometry import advance_configuration, joint_coordinate
 from .jit import kernel
 
@@ -50,15 +53,18 @@ def uncertainty(w: NDArray[np.float64], theta: float, dq: float, i: int) -> floa
 
 @kernel
 def plant_torque(w: NDArray[np.float64], qrow: int, vrow: int) -> None:
-    """TAU = u_applied − f̃ − d̃ at the configuration ``w[qrow:]``, velocity ``w[vrow:]``."""
+    """TAU = u_applied − f̃ − d̃ − τ_f at the configuration ``w[qrow:]``, velocity ``w[vrow:]``."""
     n, u, tau = int(w[ws.N]), ws.at(w, ws.UAPP), ws.at(w, ws.TAU)
     if w[ws.ACTIVE] == 0.0:
         for i in range(n):
             w[tau + i] = w[u + i]
-        return
-    for i in range(n):
-        theta = joint_coordinate(w, qrow, i)
-        w[tau + i] = w[u + i] - uncertainty(w, theta, w[vrow + i], i)
+    else:
+        for i in range(n):
+            theta = joint_coordinate(w, qrow, i)
+            w[tau + i] = w[u + i] - uncertainty(w, theta, w[vrow + i], i)
+    f0 = int(w[ws.FRICTION])
+    if f0 != 0:
+        stage_torque(w[f0:], w[vrow : vrow + n], w[tau : tau + n])
 
 
 @kernel(inline=True)
@@ -76,6 +82,12 @@ def stage(w: NDArray[np.float64], a: NDArray[np.float64], i: int) -> None:
     accq, accv, a1, dq = ws.at(w, ws.ACCQ), ws.at(w, ws.ACCV), ws.at(w, ws.A1), ws.at(w, ws.DQ)
     c = h if i == 3 else 0.5 * h
     first = i <= 1  # stage 1; i = 0: stage 1 of a later substep (keeps the step's a1)
+    f0 = int(w[ws.FRICTION])
+    if f0 != 0 and i != 1:  # stage 1 of the control step: friction.decide (score.py)
+        if i == 0:
+            redecide(w[f0:], a)
+        else:
+            hold(w[f0:], a)
     advance_configuration(w, ws.qat(w, ws.Q), v if first else vs, c, ws.qat(w, ws.QS))
     for j in range(n):
         if first:
@@ -109,6 +121,10 @@ def substage1(w: NDArray[np.float64], a: NDArray[np.float64]) -> None:
 def restart(w: NDArray[np.float64], a4: NDArray[np.float64], q_next: NDArray[np.float64]) -> None:
     """End a substep (:func:`commit`, checks left to the step's end); τ at the new state."""
     commit(w, a4, q_next)
+    f0 = int(w[ws.FRICTION])
+    if f0 != 0:
+        n, v = int(w[ws.N]), ws.at(w, ws.V)
+        begin_step(w[f0:], w[v : v + n])
     plant_torque(w, ws.qat(w, ws.Q), ws.at(w, ws.V))
 
 
@@ -133,9 +149,15 @@ def commit(w: NDArray[np.float64], a4: NDArray[np.float64], q_next: NDArray[np.f
     """
     n, nq, h, bound = int(w[ws.N]), int(w[ws.NQ]), w[ws.DT_RK], w[ws.MAX_VELOCITY]
     q, v, accv = ws.qat(w, ws.Q), ws.at(w, ws.V), ws.at(w, ws.ACCV)
-    bad = False
+    f0 = int(w[ws.FRICTION])
+    if f0 != 0:
+        hold(w[f0:], a4)
     for j in range(n):
         w[v + j] = w[v + j] + (h / 6.0) * (w[accv + j] + a4[j])
+    if f0 != 0:
+        project(w[f0:], w[v : v + n])
+    bad = False
+    for j in range(n):
         bad = bad or not abs(w[v + j]) <= bound
     for j in range(nq):
         w[q + j] = q_next[j]

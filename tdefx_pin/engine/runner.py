@@ -28,6 +28,8 @@ from . import workspace as ws
 from .actuation import diagnostics as actuator_diagnostics
 from .actuation import pack_actuators
 from .boundary import ControllerError, checked_output
+from .friction import diagnostics as friction_diagnostics
+from .friction import pack_friction
 from .jit import compiled
 from .loop import TORQUE_DIVERGED, act_step, control_step, sense_and_law, sense_step
 from .rk4 import CONFIGURATION_DIVERGED, commit, restart, stage2, stage3, substage1
@@ -161,6 +163,7 @@ class Engine:
             self.law.check(owner, model.nv, controller.needs_model)
         self.cond_on = controller.alpha_key is not None
         self.w = self._workspace(plant, scenario, settings, torque_limit, alpha)
+        self.minv_on = self.cond_on or self.w[ws.FRICTION] != 0  # friction needs M⁻¹ too
         self.acc = accumulator(self.n, settings.transient, settings.settling_tolerance)
         self._log = np.full((-(-self.steps // self.every), log_width(self.n, self.nq)), np.nan)
         self.logs = self._log_views()
@@ -195,10 +198,14 @@ class Engine:
         ab = pack_actuators(n, torque_limit, -1 if fault is None else fault.joint,
                             0.0 if fault is None else fault.loss,
                             0.0 if fault is None else fault.time)  # fmt: skip
+        fb = pack_friction(n, **plant.friction_terms()) if plant.has_friction else np.zeros(0)
         base = ws.size(n, nq, CHUNK)
-        w = np.zeros(base + len(sb) + len(ab))
-        w[base : base + len(sb)], w[base + len(sb) :] = sb, ab
+        w = np.zeros(base + len(sb) + len(ab) + len(fb))
+        w[base : base + len(sb)], w[base + len(sb) : base + len(sb) + len(ab)] = sb, ab
         w[ws.SENSOR], w[ws.ACTUATORS] = base, base + len(sb)
+        if len(fb):
+            w[base + len(sb) + len(ab) :] = fb
+            w[ws.FRICTION] = base + len(sb) + len(ab)
         w[ws.N], w[ws.NQ], w[ws.H], w[ws.CHUNK] = n, nq, settings.dt, CHUNK
         w[ws.DT_RK] = settings.dt / plant.substeps
         w[ws.MAX_TORQUE], w[ws.MAX_VELOCITY] = settings.max_torque, settings.max_velocity
@@ -347,7 +354,7 @@ class Engine:
             self._nominal = (nominal, nominal.createData())
         law_step, law, buf = e.get("law_step"), self.law_id, self.law and self.law.buf
         switch, loaded, loaded_data = self._payload_switch()
-        no_minv, cond_on, world = np.zeros((self.n, self.n)), self.cond_on, pin.Convention.WORLD
+        no_minv, minv_on, world = np.zeros((self.n, self.n)), self.minv_on, pin.Convention.WORLD
         a4 = q_next = np.zeros(self.n)
         flag, k, row, status = 0, 0, 0, "ok"
         start_time = time.perf_counter()
@@ -365,7 +372,7 @@ class Engine:
                         break
                     # WORLD: computeMinverse(model, data) then reuses this ABA's forward pass
                     a = aba(model, data, q, v, tau, world)
-                    stage1_(w, a, acc, k, minverse(model, data) if cond_on else no_minv)
+                    stage1_(w, a, acc, k, minverse(model, data) if minv_on else no_minv)
                     if k % every == 0:
                         log_row_(w, log, row, k, rnea(model, data, q, v, a1))
                         row += 1
@@ -414,6 +421,8 @@ class Engine:
             stop = self._stop(flag, k)
         self.plant.reset(self._qviews[ws.Q].copy(), self._views[ws.V].copy())
         diagnostics = actuator_diagnostics(self.w[int(self.w[ws.ACTUATORS]) :])
+        if self.w[ws.FRICTION] != 0:
+            diagnostics.update(friction_diagnostics(self.w[int(self.w[ws.FRICTION]) :]))
         if self.law is not None:
             absorb = getattr(self.controller, "absorb_engine_state", None)
             if absorb is not None:

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from .. import metrics as m
 from . import workspace as ws
+from .friction import decide
 from .jit import kernel
 from .rk4 import stage
 from .truth import tde_condition
@@ -139,6 +140,13 @@ def stage1_and_score(
     k: int,
     minv: NDArray[np.float64],
 ) -> None:
-    """``_rk4.stage1`` then :func:`score`, in one call from Python (a call costs ~0.2 µs)."""
+    """``_rk4.stage1`` then :func:`score`, in one call from Python (a call costs ~0.2 µs).
+
+    With joint friction, ``friction.decide`` first turns ABA's ``a`` into the stage-1
+    acceleration with the stuck joints held (``minv``: M⁻¹ at q, which ``score`` overwrites).
+    """
+    f0 = int(w[ws.FRICTION])
+    if f0 != 0:
+        decide(w[f0:], minv, a)
     stage(w, a, 1)
     score(w, acc, k, minv)

@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import workspace as ws
+from .friction import logged_torque
 from .geometry import joint_coordinate
 from .jit import kernel
 from .rk4 import uncertainty
@@ -27,7 +28,7 @@ LOG_COLUMNS: tuple[tuple[str, str], ...] = (
     ("t", "1"), ("q", "q"), ("q_ref", "q"), ("dq", "n"), ("dq_ref", "n"), ("ddq", "n"),
     ("ddq_meas", "n"), ("u", "n"), ("psi", "n"), ("psi_hat", "n"), ("s", "n"), ("error", "n"),
     ("tde_condition", "1"), ("rnea_residual", "1"), ("u_cmd", "n"), ("u_reported", "n"),
-    ("q_meas", "q"), ("dq_meas", "n"),
+    ("q_meas", "q"), ("dq_meas", "n"), ("tau_friction", "n"),
 )  # fmt: skip
 
 
@@ -117,27 +118,31 @@ def log_row(
     """Write log row ``r`` for control step ``k`` (columns: :data:`LOG_COLUMNS`).
 
     ``tau_rnea`` = RNEA(q, q̇, a1) of the model in force, with the step's true acceleration a1
-    at the step's start state. The truth Ψ = −ᾱ⁻¹ [RNEA + f̃ + d̃ + (u_reported − u_applied) − ᾱ q̈]
-    (an actuator fault's lost torque is part of the lumped term, theory §4) and the residual
-    max |RNEA + f̃ + d̃ − u_applied|; ρ(I − M⁻¹ᾱ) is the step's, left in ``w[COND]`` by
-    :func:`tdefx_pin.engine.score.score`.
+    at the step's start state. The truth
+    Ψ = −ᾱ⁻¹ [RNEA + f̃ + d̃ + τ_f + (u_reported − u_applied) − ᾱ q̈] (an actuator fault's lost
+    torque is part of the lumped term, theory §4; τ_f the joint friction of the step's start,
+    logged as ``tau_friction``) and the residual max |RNEA + f̃ + d̃ + τ_f − u_applied|;
+    ρ(I − M⁻¹ᾱ) is the step's, left in ``w[COND]`` by :func:`tdefx_pin.engine.score.score`.
     """
     n, nq = int(w[ws.N]), int(w[ws.NQ])
     q, v, a, alpha = ws.qat(w, ws.Q), ws.at(w, ws.V), ws.at(w, ws.A1), ws.at(w, ws.ALPHA)
     u, urep, ucmd = ws.at(w, ws.UAPP), ws.at(w, ws.UREP), ws.at(w, ws.U)
     theta_d = ws.ref_at(w, k, ws.REF_THETA)
-    active = w[ws.ACTIVE] != 0.0
+    active, f0 = w[ws.ACTIVE] != 0.0, int(w[ws.FRICTION])
     log[r, 0] = k * w[ws.H]
     for j in range(nq):
         log[r, 1 + j] = w[q + j]
         log[r, 1 + 2 * nq + 11 * n + 2 + j] = w[ws.qat(w, ws.QMEAS) + j]
     _config_entries(w, log, r, 1 + nq, theta_d)
-    base = 1 + 2 * nq  # then dq .. error (9 vectors), 2 scalars, u_cmd, u_reported, q_meas, dq_meas
+    base = 1 + 2 * nq  # dq .. error (9 vectors), 2 scalars, u_cmd, u_reported, q_meas, dq_meas,
+    # tau_friction
     residual = 0.0
     for i in range(n):
         tau = tau_rnea[i]
         if active:
             tau += uncertainty(w, joint_coordinate(w, q, i), w[v + i], i)
+        tau_f = logged_torque(w[f0:], i) if f0 != 0 else 0.0
+        tau += tau_f
         residual = max(residual, abs(tau - w[u + i]))
         lumped = tau + (w[urep + i] - w[u + i])
         psi = -(lumped - w[alpha + i] * w[a + i]) / w[alpha + i]
@@ -149,5 +154,6 @@ def log_row(
         log[r, base + 9 * n + 2 + i] = w[ucmd + i]
         log[r, base + 10 * n + 2 + i] = w[urep + i]
         log[r, base + 11 * n + 2 + nq + i] = w[ws.at(w, ws.DQ_MEAS) + i]
+        log[r, base + 12 * n + 2 + nq + i] = tau_f
     log[r, base + 9 * n] = w[ws.COND]
     log[r, base + 9 * n + 1] = residual

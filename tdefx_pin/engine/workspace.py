@@ -10,6 +10,7 @@ keeps everything its kernels read and write in one array ``w``, indexed directly
     w[ref_at(w, k, c) + i]            reference entry c (REF_THETA, REF_DQ, REF_DDQ) at step k
     w[noise_at(w, k) + i]             the measurement noise of step k: q draws, then q̇ draws
     w[w[SENSOR]:], w[w[ACTUATORS]:]   the sensing and actuation blocks (their own layouts)
+    w[w[FRICTION]:]                   the joint friction block, if any (engine/friction.py)
 
 Slot H is the control period; DT_RK the RK4 step (h / substeps).
 
@@ -33,6 +34,7 @@ from .jit import kernel
 # Scalar slots.
 N, NQ, H, MAX_TORQUE, MAX_VELOCITY, ACTIVE, CHUNK_START, COND, EVERY = range(9)
 SENSOR, ACTUATORS, PSI_ON, CHUNK, COND_ON, DT_RK = 9, 10, 11, 12, 13, 14
+FRICTION = 15  # offset of the joint friction block (engine/friction.py); 0 = no friction
 HEADER = 16
 
 # Vector rows (each n long).
