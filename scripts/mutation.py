@@ -63,7 +63,6 @@ _BASELINE = ("tests/test_law_oracle.py", *_DECLARED, "tests/test_baselines.py")
 TESTS: dict[str, tuple[str, ...]] = {
     "tdefx_pin/controllers/tdefxfsmc.py": (
         "tests/test_law_oracle.py", "tests/test_controller.py", "tests/test_parameters.py",
-        "tests/test_fast.py::test_compiled_law_is_only_offered_where_it_is_the_same_law",
     ),
     "tdefx_pin/controllers/tde_nftsmc.py": (*_BASELINE, "tests/test_parameters.py"),
     "tdefx_pin/controllers/tdc.py": _BASELINE,
@@ -72,10 +71,7 @@ TESTS: dict[str, tuple[str, ...]] = {
     "tdefx_pin/controllers/aftfosmc.py": _BASELINE,
     "tdefx_pin/controllers/_adaptive.py": _BASELINE,
     "tdefx_pin/controllers/model_based.py": _BASELINE,
-    "tdefx_pin/laws/tdefxfsmc.py": (
-        "tests/test_law_oracle.py", "tests/test_fast.py::test_compiled_law_matches_compute",
-        "tests/test_fast.py::test_compiled_law_is_only_offered_where_it_is_the_same_law",
-    ),
+    "tdefx_pin/laws/tdefxfsmc.py": ("tests/test_law_oracle.py", "tests/test_engine.py"),
     "tdefx_pin/laws/_math.py": ("tests/test_law_oracle.py", "tests/test_controller.py"),
     **{f"tdefx_pin/laws/{law}.py": ("tests/test_law_oracle.py",)
        for law in ("tdc", "tde_nftsmc", "ctc", "afxsmc", "aftfosmc")},
@@ -87,6 +83,9 @@ TESTS: dict[str, tuple[str, ...]] = {
     "tdefx_pin/metrics.py": ("tests/test_metrics.py", "tests/test_simulation.py"),
     "tdefx_pin/plant.py": ("tests/test_plant.py", "tests/test_simulation.py",
                            "tests/test_scenarios.py", "tests/test_two_link_model.py"),
+    **{f"tdefx_pin/engine/{m}.py": ("tests/test_engine.py", "tests/test_fast.py",
+                                    "tests/test_plant.py")
+       for m in ("loop", "rk4", "geometry", "truth", "score", "runner")},
 }  # fmt: skip
 
 #: Mutants that cannot change behaviour, by (module, line, mutation): the reason.

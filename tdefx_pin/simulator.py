@@ -11,7 +11,8 @@ One control step at t_k = k h::
     log row   → every ``log_every`` steps, with Ψ truth by RNEA (the independent check)
 
 :func:`simulate` runs in four steps: prepare (settings, scenario, reference, plant, sensor,
-actuators, controller), run (the compiled or the numpy loop), score (metrics from the
+actuators, controller), run (:class:`tdefx_pin.engine.runner.Engine`, the one loop every run
+takes, compiled or plain), score (metrics from the
 accumulator every step fed) and summarise (``summary.json``). A non-finite or exploding state
 or torque stops the run as ``"diverged"``, a controller that raises or breaks its output
 contract as ``"failed"``, Ctrl-C as ``"interrupted"``; the rows logged so far are kept and
@@ -212,19 +213,11 @@ def _reset(controller: Controller, n: int, settings: SimulationSettings) -> None
         ) from exc
 
 
-def _log_shapes(nq: int, n: int) -> dict[str, tuple[int, ...]]:
-    """Shape of one row of each logged array (the numpy loop's log)."""
-    return {
-        "t": (), "q": (nq,), "q_ref": (nq,), "dq": (n,), "dq_ref": (n,), "ddq": (n,),
-        "ddq_meas": (n,), "u": (n,), "psi": (n,), "psi_hat": (n,), "s": (n,), "error": (n,),
-        "tde_condition": (), "rnea_residual": (), "u_cmd": (n,), "u_reported": (n,),
-        "q_meas": (nq,), "dq_meas": (n,),
-    }  # fmt: skip
-
-
 def _check_log_size(settings: SimulationSettings, nq: int, n: int) -> None:
     """Refuse a run whose in-memory log would exceed :data:`MAX_LOG_BYTES`."""
-    width = sum(math.prod(shape) for shape in _log_shapes(nq, n).values())
+    from .engine.truth import log_width
+
+    width = log_width(n, nq)
     steps, every = settings.steps, settings.log_every
     rows = -(-steps // every)
     size = rows * width * 8
