@@ -99,14 +99,14 @@ def _plugin(id: str, cls: str, message: str, exit: int, **kw) -> Case:
 CASES = [
     Case(
         id="run-log-too-large",
-        what="--duration 1e5 --controller tdc: a log of 1e8 rows x 33 values (26 GB)",
+        what="--duration 1e5 --controller tdc: a log of 1e8 rows x 35 values (28 GB)",
         args=("{two_link}", "--duration", "1e5", "--controller", "tdc"),
-        message="use --log-every 123 or more",
+        message="use --log-every 131 or more",
         kept="nothing: refused before the run, naming the log size and the --log-every that fits",
     ),
     Case(
         id="run-log-every-step-too-large",
-        what="--duration 1000 --log-every 1: a log of 1e7 rows x 33 values (2.64 GB)",
+        what="--duration 1000 --log-every 1: a log of 1e7 rows x 35 values (2.8 GB)",
         args=("{two_link}", "--duration", "1000", "--log-every", "1"),
         message="use --log-every 2 or more",
         kept="nothing: refused before the run (metrics do not depend on --log-every)",
