@@ -62,6 +62,8 @@ COMPARE_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("max_abs_torque", "max|u|", "N m"),
     ("max_abs_torque_after_transient", "max|u| late", "N m"),
     ("torque_total_variation", "TV(u)", "N m"),
+    ("torque_total_variation_after_transient", "TV(u) late", "N m"),
+    ("torque_hf_power_fraction", "HF frac late", "-"),
     ("tde_rms_error", "TDE RMS", "rad/s^2"),
     ("tde_rms_error_after_transient", "TDE RMS late", "rad/s^2"),
 )
@@ -328,7 +330,8 @@ def format_comparison(comparison: Comparison) -> str:
         f"dt = {s['dt']:g} s, duration {s['duration']:g} s",
         f"late = t >= {window[0]:g} s; settle = last entry into |e| <= "
         f"{m.get('settling_tolerance_rad', 0.01):g} {x}; every metric over every control step; "
-        "TV(u) = sum |u_k - u_k-1|; — = not applicable",
+        "TV(u) = sum |u_k - u_k-1|; HF frac = share of Var(u) above "
+        f"{m.get('torque_hf_cutoff_hz') or 50:g} Hz; — = not applicable",
         "",
     ]
     rows = comparison.rows()

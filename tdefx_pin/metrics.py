@@ -14,6 +14,7 @@ formulas on logged rows: with ``log_every = 1`` it equals the accumulated metric
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, MutableSequence
 from typing import Any
 
@@ -21,25 +22,110 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "HF_CUTOFF_HZ",
+    "HF_NYQUIST_SHARE",
     "ConditionMax",
     "accumulated_metrics",
     "compute_metrics",
+    "hf_cutoff",
+    "hf_filter_coefficients",
+    "hf_power_fraction",
     "new_accumulator",
     "score_step",
     "settling_time",
 ]
 
 # Accumulator layout: one flat float64 array (both engines write it the same way).
-# Scalar slots: settings, counts, maxima.
+# Scalar slots: settings, counts, maxima; then the cut-off f_c [Hz] of the torque's high-pass
+# filter and its coefficients (two biquads b0, b1, b2, a1, a2), set at step 1 from h = t_1.
 A_TRANSIENT, A_TOLERANCE, A_STEPS, A_LATE, A_TDE, A_TDE_LATE, A_COND, A_LAST_T, A_PSI_HAT = range(9)
-A_HEADER = 10
+A_HF_FC = 9
+A_HF_COEF = 10  # 10 slots: section 1 (b0, b1, b2, a1, a2), section 2 (the same)
+A_HEADER = 20
 # Per-joint rows (each n long): Σε², max|ε| (whole run, after the transient), the last step
 # with |ε| > tolerance (−1: none), Σ(Ψ − Ψ̂)², ΣΨ², max|Ψ − Ψ̂| (whole run from step 1, after
-# the transient), max|u| and Σ|u_k − u_{k−1}| after the transient, u of the last step.
+# the transient), max|u| and Σ|u_k − u_{k−1}| after the transient, u of the last step; then the
+# chattering rows: Welford's running mean and sum of squared deviations of u and of its
+# high-passed y after the transient, and the filter's state (2 per biquad, transposed form II).
 (R_ESS, R_ESS_LATE, R_EMAX, R_EMAX_LATE, R_LAST_OUT,
  R_DSS, R_PSS, R_DMAX, R_DSS_LATE, R_PSS_LATE, R_DMAX_LATE,
- R_UMAX_LATE, R_TV_LATE, R_ULAST) = range(14)  # fmt: skip
-A_ROWS = 14
+ R_UMAX_LATE, R_TV_LATE, R_ULAST,
+ R_UMEAN, R_UM2, R_YMEAN, R_YM2, R_HF1, R_HF2, R_HF3, R_HF4) = range(22)  # fmt: skip
+A_ROWS = 22
+
+#: Cut-off of the chattering metric ``torque_hf_power_fraction`` [Hz] (theory §8): 10× above
+#: the closed-loop bandwidth of the paper's gains (≈ 5 Hz), 100× below the Nyquist frequency
+#: of its control period (5 kHz at 1e-4 s).
+HF_CUTOFF_HZ = 50.0
+#: The cut-off never exceeds this share of the Nyquist frequency 1/(2h) (long control periods).
+HF_NYQUIST_SHARE = 0.25
+#: Order of the Butterworth high-pass (two biquad sections).
+HF_ORDER = 4
+
+
+def hf_cutoff(dt: float) -> float:
+    """The cut-off f_c [Hz] used at control period ``dt`` [s]: min(50 Hz, 0.25 / (2 dt))."""
+    return min(HF_CUTOFF_HZ, HF_NYQUIST_SHARE * 0.5 / dt)
+
+
+def hf_filter_coefficients(dt: float, cutoff_hz: float | None = None) -> list[float]:
+    """The 4th-order Butterworth high-pass as two biquads, by the bilinear transform.
+
+    Prewarped at f_c (K = tan(π f_c h)); section j has Q_j = 1 / (2 cos θ_j), θ_j = π/8, 3π/8:
+    b = [1, −2, 1] / D, a1 = 2 (K² − 1) / D, a2 = (1 − K/Q_j + K²) / D, D = 1 + K/Q_j + K²
+    (scipy.signal.butter(4, f_c, "highpass", fs=1/h, output="sos") gives the same sections).
+
+    Args:
+        dt: Control period h [s].
+        cutoff_hz: f_c [Hz]; default :func:`hf_cutoff` (dt).
+
+    Returns:
+        Ten numbers: (b0, b1, b2, a1, a2) of section 1, then of section 2.
+    """
+    fc = hf_cutoff(dt) if cutoff_hz is None else cutoff_hz
+    k = math.tan(math.pi * fc * dt)
+    out: list[float] = []
+    for j in range(HF_ORDER // 2):
+        inv_q = 2.0 * math.cos(math.pi * (2 * j + 1) / (2 * HF_ORDER))
+        norm = 1.0 / (1.0 + k * inv_q + k * k)
+        a1, a2 = 2.0 * (k * k - 1.0) * norm, (1.0 - k * inv_q + k * k) * norm
+        out += [norm, -2.0 * norm, norm, a1, a2]
+    return out
+
+
+def _hf_start(acc: MutableSequence[float], n: int, dt: float) -> None:
+    """Step 1: the filter's cut-off and coefficients, its state at rest at u_0 (y_0 = 0)."""
+    acc[A_HF_FC] = hf_cutoff(dt)
+    coef = hf_filter_coefficients(dt)
+    for c in range(10):
+        acc[A_HF_COEF + c] = coef[c]
+    for i in range(n):
+        u0 = acc[A_HEADER + R_ULAST * n + i]  # a constant u_0 in, y = 0 out (b0 + b1 + b2 = 0)
+        acc[A_HEADER + R_HF1 * n + i] = -coef[0] * u0
+        acc[A_HEADER + R_HF2 * n + i] = coef[2] * u0
+        acc[A_HEADER + R_HF3 * n + i] = 0.0
+        acc[A_HEADER + R_HF4 * n + i] = 0.0
+
+
+def _hf_step(acc: MutableSequence[float], n: int, i: int, x: float) -> float:
+    """Joint ``i``: advance the high-pass by one input sample ``x`` [N·m]; its output y."""
+    for sec in range(2):
+        c = A_HEADER + (R_HF1 + 2 * sec) * n + i  # s1; s2 is one row (n slots) further
+        b0, b1, b2, a1, a2 = (acc[A_HF_COEF + 5 * sec + j] for j in range(5))
+        y = b0 * x + acc[c]
+        acc[c] = b1 * x - a1 * y + acc[c + n]
+        acc[c + n] = b2 * x - a2 * y
+        x = y
+    return x
+
+
+def _welford(acc: MutableSequence[float], n: int, i: int, r_mean: int, x: float, count: float
+             ) -> None:  # fmt: skip
+    """Welford's update of the running mean (row r_mean) and Σ(x − mean)² (the next row)."""
+    j = A_HEADER + r_mean * n + i
+    delta = x - acc[j]
+    acc[j] += delta / count
+    acc[j + n] += delta * (x - acc[j])
 
 
 def settling_time(
@@ -216,6 +302,8 @@ def score_step(
             acc[A_TDE_LATE] += 1
     e_, u_, p_ = err.tolist(), u.tolist(), psi.tolist()
     h_ = [0.0] * n if psi_hat is None else psi_hat.tolist()
+    if k == 1:
+        _hf_start(acc, n, t)  # t_1 = h
     for i in range(n):
         e, ui = e_[i], u_[i]
         ae = abs(e)
@@ -223,12 +311,15 @@ def score_step(
         if ae > tol:
             acc[A_HEADER + R_LAST_OUT * n + i] = k
         last = A_HEADER + R_ULAST * n + i
+        y = _hf_step(acc, n, i, ui) if k else 0.0
         if late:
             _acc_joint(acc, n, i, R_ESS_LATE, R_EMAX_LATE, e * e, ae)
             j = A_HEADER + R_UMAX_LATE * n + i
             acc[j] = max(acc[j], abs(ui))
             if k:
                 acc[A_HEADER + R_TV_LATE * n + i] += abs(ui - acc[last])
+            _welford(acc, n, i, R_UMEAN, ui, acc[A_LATE])
+            _welford(acc, n, i, R_YMEAN, y, acc[A_LATE])
         acc[last] = ui
         if tde:
             d, p = p_[i] - h_[i], p_[i]
@@ -304,6 +395,7 @@ def accumulated_metrics(
         "torque_total_variation": _lst(torque_total_variation),
         "max_abs_torque_after_transient": _lst(row(R_UMAX_LATE) if late else nan),
         "torque_total_variation_after_transient": _lst(row(R_TV_LATE) if late else nan),
+        **_chattering(acc, n, late),
         "tde_rms_error": _lst(mean_root(R_DSS, tde)),
         "tde_max_abs_error": _lst(row(R_DMAX) if tde else nan),
         "tde_relative_error": _lst(ratio(R_DSS, R_PSS, tde)),
@@ -316,6 +408,53 @@ def accumulated_metrics(
         "wall_time_s": float(wall_time_s),
         "control_steps_per_s": float(steps / wall_time_s) if wall_time_s > 0 else None,
     }
+
+
+def _chattering(acc: NDArray[np.float64], n: int, late: int) -> dict[str, Any]:
+    """``torque_hf_power_fraction`` and ``torque_hf_rms_after_transient`` from the Welford rows.
+
+    The fraction is Var(y) / Var(u) over the steps after the transient (y: u high-passed at
+    f_c); None for a joint whose torque has no variance there, or with fewer than 2 steps.
+    """
+    var_u = acc[_row(n, R_UM2)]
+    var_y = acc[_row(n, R_YM2)]
+    ok = late >= 2 and acc[A_HF_FC] > 0
+    frac = [float(y / v) if ok and v > 0 else None for y, v in zip(var_y, var_u, strict=True)]
+    rms = [float(math.sqrt(y / late)) if ok else None for y in var_y]
+    return {
+        "torque_hf_power_fraction": frac,
+        "torque_hf_rms_after_transient": rms,
+        "torque_hf_cutoff_hz": float(acc[A_HF_FC]) if ok else None,
+    }
+
+
+def hf_power_fraction(
+    u: NDArray[np.float64], dt: float, start: int = 0
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The chattering metric of a torque sampled every ``dt``: :func:`score_step`'s filter.
+
+    Args:
+        u: Torque samples (k, n) [N·m], one per control period (a log_every = 1 series).
+        dt: Their period h [s] (sets f_c = :func:`hf_cutoff` (h)).
+        start: First sample of the window (the filter runs from sample 0).
+
+    Returns:
+        Per joint, Var(y) / Var(u) over samples ``start:`` (NaN where Var(u) = 0) and the RMS
+        of y there [N·m], y = u high-passed at f_c with the filter at rest at u_0.
+    """
+    u = np.asarray(u, dtype=float)
+    k, n = u.shape
+    acc = new_accumulator(n, 0.0, 1.0).tolist()
+    acc[_row(n, R_ULAST)] = u[0].tolist() if k else [0.0] * n
+    if k > 1:
+        _hf_start(acc, n, dt)
+    y = np.zeros_like(u)
+    for step in range(1, k):
+        for i in range(n):
+            y[step, i] = _hf_step(acc, n, i, float(u[step, i]))
+    var_u, var_y = np.var(u[start:], axis=0), np.var(y[start:], axis=0)
+    frac = np.where(var_u > 0, var_y / np.where(var_u > 0, var_u, 1.0), np.nan)
+    return frac, np.sqrt(var_y)
 
 
 def _settling(last_out: NDArray[np.float64], steps: int, dt: float) -> list[float | None]:

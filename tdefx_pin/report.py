@@ -17,6 +17,12 @@ _ROWS: tuple[tuple[str, str, str], ...] = (
     ("max_abs_torque", "max |torque|", "N m"),
     ("torque_to_effort_ratio", "max |torque| / URDF effort limit", "-"),
     ("torque_total_variation", "torque total variation", "N m"),
+    (
+        "torque_total_variation_after_transient",
+        "torque total variation, t >= {transient:g} s",
+        "N m",
+    ),
+    ("torque_hf_power_fraction", "Var(u) share > {fc} Hz, t >= {transient:g} s", "-"),
     ("tde_rms_error", "TDE RMS error", "rad/s^2"),
     ("tde_max_abs_error", "TDE max |error|", "rad/s^2"),
     ("tde_relative_error", "TDE relative error", "-"),
@@ -46,7 +52,9 @@ def format_summary(result: SimulationResult) -> str:
     s, m = result.summary, result.metrics
     names = s.get("joint_names") or [f"j{i + 1}" for i in range(s["n_dof"])]
     x, f = table_units(s)
-    fill = {"transient": m["transient_window_s"][0], "tol": m["settling_tolerance_rad"]}
+    fc = m.get("torque_hf_cutoff_hz")
+    fill = {"transient": m["transient_window_s"][0], "tol": m["settling_tolerance_rad"],
+            "fc": "f_c" if fc is None else f"{fc:g}"}  # fmt: skip
     labels = [label.format(**fill).replace(" rad)", f" {x})") for _, label, _ in _ROWS]
     width = max(len(lb) for lb in labels) + 2
     cols = [max(10, len(n) + 1) for n in names]

@@ -267,3 +267,149 @@ def test_condition_max_on_a_random_walk_of_mass_matrices():
         cond.update(b, exact=k == 0)
     assert cond.maximum == pytest.approx(brute, abs=1e-12)
     assert cond.evaluations < 400  # the bound does skip steps
+
+
+# --- the chattering metric: torque_hf_power_fraction (theory §8) ----------------------------
+
+
+def hf_accumulated(u, dt, transient):
+    """Feed the torque samples ``u`` (k, n) through score_step; the accumulated metrics."""
+    from tdefx_pin.metrics import accumulated_metrics, new_accumulator, score_step
+
+    n = u.shape[1]
+    acc = new_accumulator(n, transient, 1.0).tolist()
+    zero = np.zeros(n)
+    for k in range(u.shape[0]):
+        score_step(acc, k, k * dt, zero, u[k], zero, zero, None)
+    return accumulated_metrics(
+        np.array(acc), dt=dt, torque_peak=np.max(np.abs(u), axis=0),
+        torque_total_variation=np.zeros(n), rnea_residual=0.0, wall_time_s=1.0,
+    )  # fmt: skip
+
+
+def butterworth_gain2(f, fc, dt):
+    """|H|² of the bilinear 4th-order Butterworth high-pass at frequency f [Hz]."""
+    ratio = math.tan(math.pi * fc * dt) / math.tan(math.pi * f * dt)
+    return 1.0 / (1.0 + ratio**8)
+
+
+def test_hf_filter_is_scipys_butterworth():
+    signal = pytest.importorskip("scipy.signal")
+    from tdefx_pin.metrics import hf_filter_coefficients
+
+    for dt in (1e-4, 1e-3, 2.5e-3):
+        fc = min(50.0, 0.25 / (2 * dt))
+        sos = signal.butter(4, fc, "highpass", fs=1 / dt, output="sos")
+        mine = np.array(hf_filter_coefficients(dt)).reshape(2, 5)
+        # scipy's sections carry the gain differently; the cascade's response is the same
+        _, h_ref = signal.sosfreqz(sos, worN=512)
+        mine_sos = np.hstack([mine[:, :3], np.ones((2, 1)), mine[:, 3:]])
+        _, h_mine = signal.sosfreqz(mine_sos, worN=512)
+        np.testing.assert_allclose(h_mine, h_ref, atol=1e-12)
+        np.testing.assert_allclose(np.sort(mine[:, 4]), np.sort(sos[:, 5]), rtol=1e-12)
+
+
+def test_hf_cutoff_is_50_hz_or_a_quarter_of_nyquist():
+    from tdefx_pin.metrics import hf_cutoff
+
+    assert hf_cutoff(1e-4) == 50.0  # the paper's period: f_N = 5 kHz
+    assert hf_cutoff(1e-3) == 50.0
+    assert hf_cutoff(5e-3) == pytest.approx(25.0)  # f_N = 100 Hz: capped at f_N / 4
+
+
+@pytest.mark.parametrize(("ratio", "upper"), [(0.1, 2e-8), (0.5, 5e-3)])
+def test_a_sine_below_the_cutoff_has_almost_no_hf_power(ratio, upper):
+    dt, fc = 1e-3, 50.0
+    f = ratio * fc
+    t = np.arange(40000) * dt
+    u = (3.0 + 2.0 * np.sin(2 * np.pi * f * t + 0.3))[:, None]
+    m = hf_accumulated(u, dt, transient=1.0)  # 1 s = 50 filter time constants at f_c
+    frac = m["torque_hf_power_fraction"][0]
+    expected = butterworth_gain2(f, fc, dt)
+    assert frac == pytest.approx(expected, rel=0.02)  # the filter's own |H|², in the window
+    assert frac < upper
+    assert m["torque_hf_cutoff_hz"] == 50.0
+
+
+@pytest.mark.parametrize("ratio", [2.0, 5.0])
+def test_a_sine_above_the_cutoff_is_all_hf_power(ratio):
+    dt, fc = 1e-3, 50.0
+    t = np.arange(20000) * dt
+    u = (-7.0 + 0.5 * np.sin(2 * np.pi * ratio * fc * t))[:, None]
+    frac = hf_accumulated(u, dt, transient=1.0)["torque_hf_power_fraction"][0]
+    assert frac == pytest.approx(butterworth_gain2(ratio * fc, fc, dt), abs=2e-4)
+    assert frac > 0.996
+
+
+def test_white_noise_fraction_is_one_minus_cutoff_over_nyquist():
+    """Ideal filter: 1 − f_c/f_N. This 4th-order Butterworth lets through 1 − 1.026 f_c/f_N
+    (its noise bandwidth is (π/8)/sin(π/8) f_c); the tolerance adds 4σ of a 2e5-sample
+    variance ratio (σ ≈ 1e-3)."""
+    dt = 2.5e-3  # f_N = 200 Hz, f_c = 50 Hz: f_c / f_N = 1/4
+    rng = np.random.default_rng(7)
+    u = 100.0 + rng.normal(size=(200_000, 2))
+    m = hf_accumulated(u, dt, transient=0.5)
+    for frac in m["torque_hf_power_fraction"]:
+        assert frac == pytest.approx(1 - 1.026 * 0.25, abs=0.004)
+        assert abs(frac - 0.75) <= 0.03 * 0.25 + 0.004
+
+
+def test_hf_fraction_ignores_dc_trends_and_the_transient():
+    """A large offset plus a ramp (a trend the 4th-order high-pass removes), a chattering
+    burst before the transient, and a small sine above f_c after it: the fraction is the
+    sine's share of the window's variance, computed here in closed form."""
+    dt, fc = 1e-3, 50.0
+    t = np.arange(30000) * dt
+    ramp, amp, f = 0.3 * t, 0.05, 200.0
+    u = 1000.0 + ramp + amp * np.sin(2 * np.pi * f * t)
+    u[t < 1.0] += 40.0 * (-1.0) ** np.arange(int(np.sum(t < 1.0)))  # period-2 chatter early
+    m = hf_accumulated(u[:, None], dt, transient=2.0)
+    late = t >= 2.0
+    var_ramp, var_sine = np.var(ramp[late]), amp**2 / 2
+    expected = butterworth_gain2(f, fc, dt) * var_sine / (var_ramp + var_sine)
+    assert m["torque_hf_power_fraction"][0] == pytest.approx(expected, rel=2e-3)
+    assert m["torque_hf_rms_after_transient"][0] == pytest.approx(amp / math.sqrt(2), rel=2e-3)
+
+
+def test_hf_fraction_of_a_constant_torque_is_none():
+    m = hf_accumulated(np.full((500, 2), 4.0), 1e-3, transient=0.1)
+    assert m["torque_hf_power_fraction"] == [None, None]
+    assert m["torque_hf_rms_after_transient"] == [0.0, 0.0]
+
+
+def test_hf_power_fraction_helper_is_the_accumulator():
+    from tdefx_pin.metrics import hf_power_fraction
+
+    rng = np.random.default_rng(1)
+    u = np.cumsum(rng.normal(size=(3000, 3)), axis=0)  # a random walk: mostly low frequency
+    dt, transient = 1e-3, 0.7
+    frac, rms_y = hf_power_fraction(u, dt, start=700)
+    m = hf_accumulated(u, dt, transient)
+    np.testing.assert_allclose(frac, m["torque_hf_power_fraction"], rtol=1e-9)
+    np.testing.assert_allclose(rms_y, m["torque_hf_rms_after_transient"], rtol=1e-9)
+    assert np.all(frac < 0.05)
+
+
+@pytest.mark.parametrize("engine", ["numba", "numpy"])
+def test_simulated_hf_fraction_is_the_scipy_filter_of_the_torque(two_link, monkeypatch, engine):
+    """Both twins (the compiled score kernel, score_step) against scipy's sosfilt of the
+    logged torque of a log_every = 1 run."""
+    signal = pytest.importorskip("scipy.signal")
+    import tdefx_pin as tp
+
+    if engine == "numpy":
+        monkeypatch.setenv("TDEFX_PIN_FAST", "0")
+    else:
+        pytest.importorskip("numba")
+    res = tp.simulate(two_link, tp.make_controller("tdefxfsmc"), duration=0.3, transient=0.1,
+                      log_every=1)  # fmt: skip
+    assert res.summary["engine"] == engine
+    u, t = res.arrays["u"], res.arrays["t"]
+    sos = signal.butter(4, 50.0, "highpass", fs=1e4, output="sos")
+    zi = signal.sosfilt_zi(sos)
+    y = np.stack([signal.sosfilt(sos, u[:, j], zi=zi * u[0, j])[0] for j in range(2)], axis=1)
+    late = t >= 0.1
+    expected = np.var(y[late], axis=0) / np.var(u[late], axis=0)
+    np.testing.assert_allclose(res.metrics["torque_hf_power_fraction"], expected, rtol=1e-6)
+    np.testing.assert_allclose(res.metrics["torque_hf_rms_after_transient"],
+                               np.std(y[late], axis=0), rtol=1e-6)  # fmt: skip

@@ -3,7 +3,10 @@
 The fast loop calls :func:`score` at every control step, once RK4's first stage has given the
 step's true acceleration: it adds ε, Ψ = q̈ − ᾱ⁻¹u (the exact truth identity; ideal drives, so
 the known torque is the applied one), Ψ̂ and ρ(I − ᾱ^½M⁻¹ᾱ^½) to the accumulator whose layout
-:mod:`tdefx_pin.metrics` defines, and leaves ρ in the workspace for a logged row.
+:mod:`tdefx_pin.metrics` defines, and leaves ρ in the workspace for a logged row. The chattering
+metric runs the torque of every step through a 4th-order Butterworth high-pass at f_c
+(:func:`tdefx_pin.metrics.hf_filter_coefficients`, set at step 1 from h, the filter at rest at
+u_0) and keeps Welford's running variance of u and of the filter's output after the transient.
 
 Only the maximum of ρ over the run is a metric, and the eigenvalues (cyclic Jacobi, a few µs on
 7 joints) are most of a step's scoring cost; so they are computed only where the step could
@@ -16,6 +19,8 @@ maximum is therefore the every-step maximum (to 1e-12), at about the cost of M�
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numpy.typing import NDArray
@@ -38,6 +43,48 @@ def _add(acc: NDArray[np.float64], n: int, r: int, i: int, x: float) -> None:
 def _peak(acc: NDArray[np.float64], n: int, r: int, i: int, x: float) -> None:
     j = m.A_HEADER + r * n + i
     acc[j] = max(acc[j], x)
+
+
+@kernel
+def _hf_start(acc: NDArray[np.float64], n: int, h: float) -> None:
+    """:func:`tdefx_pin.metrics._hf_start`: f_c, the Butterworth sections, state at rest at u_0."""
+    fc = min(m.HF_CUTOFF_HZ, m.HF_NYQUIST_SHARE * 0.5 / h)
+    acc[m.A_HF_FC] = fc
+    k = math.tan(math.pi * fc * h)
+    for j in range(m.HF_ORDER // 2):
+        inv_q = 2.0 * math.cos(math.pi * (2 * j + 1) / (2 * m.HF_ORDER))
+        norm = 1.0 / (1.0 + k * inv_q + k * k)
+        c = m.A_HF_COEF + 5 * j
+        acc[c], acc[c + 1], acc[c + 2] = norm, -2.0 * norm, norm
+        acc[c + 3] = 2.0 * (k * k - 1.0) * norm
+        acc[c + 4] = (1.0 - k * inv_q + k * k) * norm
+    for i in range(n):
+        u0 = acc[m.A_HEADER + m.R_ULAST * n + i]
+        acc[m.A_HEADER + m.R_HF1 * n + i] = -acc[m.A_HF_COEF] * u0
+        acc[m.A_HEADER + m.R_HF2 * n + i] = acc[m.A_HF_COEF + 2] * u0
+        acc[m.A_HEADER + m.R_HF3 * n + i] = 0.0
+        acc[m.A_HEADER + m.R_HF4 * n + i] = 0.0
+
+
+@kernel(inline=True)
+def _hf_step(acc: NDArray[np.float64], n: int, i: int, x: float) -> float:
+    """Joint ``i``: one sample through the two biquads (transposed direct form II); y."""
+    for sec in range(2):
+        c = m.A_HEADER + (m.R_HF1 + 2 * sec) * n + i
+        q = m.A_HF_COEF + 5 * sec
+        y = acc[q] * x + acc[c]
+        acc[c] = acc[q + 1] * x - acc[q + 3] * y + acc[c + n]
+        acc[c + n] = acc[q + 2] * x - acc[q + 4] * y
+        x = y
+    return x
+
+
+@kernel(inline=True)
+def _welford(acc: NDArray[np.float64], n: int, r: int, i: int, x: float, count: float) -> None:
+    j = m.A_HEADER + r * n + i
+    delta = x - acc[j]
+    acc[j] += delta / count
+    acc[j + n] += delta * (x - acc[j])
 
 
 def accumulator(n: int, transient: float, settling_tolerance: float) -> NDArray[np.float64]:
@@ -100,6 +147,8 @@ def score(
             acc[m.A_TDE_LATE] += 1.0
     err, a1, u = ws.at(w, ws.ERR), ws.at(w, ws.A1), ws.at(w, ws.U)
     psih, alpha = ws.at(w, ws.PSIH), ws.at(w, ws.ALPHA)
+    if k == 1:
+        _hf_start(acc, n, w[ws.H])
     for i in range(n):
         e = w[err + i]
         e2, ae = e * e, abs(e)
@@ -108,12 +157,15 @@ def score(
         if ae > tol:
             acc[m.A_HEADER + m.R_LAST_OUT * n + i] = k
         ui = w[u + i]
+        y = _hf_step(acc, n, i, ui) if k > 0 else 0.0
         if late:
             _add(acc, n, m.R_ESS_LATE, i, e2)
             _peak(acc, n, m.R_EMAX_LATE, i, ae)
             _peak(acc, n, m.R_UMAX_LATE, i, abs(ui))
             if k > 0:
                 _add(acc, n, m.R_TV_LATE, i, abs(ui - acc[m.A_HEADER + m.R_ULAST * n + i]))
+            _welford(acc, n, m.R_UMEAN, i, ui, acc[m.A_LATE])
+            _welford(acc, n, m.R_YMEAN, i, y, acc[m.A_LATE])
         acc[m.A_HEADER + m.R_ULAST * n + i] = ui
         if k == 0:
             continue

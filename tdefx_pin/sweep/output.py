@@ -63,6 +63,8 @@ PER_JOINT_METRICS: tuple[str, ...] = (
     "max_abs_error_after_transient",
     "max_abs_torque",
     "torque_total_variation",
+    "torque_total_variation_after_transient",
+    "torque_hf_power_fraction",
     "tde_rms_error",
     "tde_max_abs_error",
     "tde_relative_error",
@@ -71,6 +73,7 @@ PER_JOINT_METRICS: tuple[str, ...] = (
 )
 #: Scalar metrics that become columns.
 SCALAR_METRICS: tuple[str, ...] = (
+    "torque_hf_cutoff_hz",
     "tde_condition_max",
     "rnea_residual",
     "guard_activations",
