@@ -11,7 +11,7 @@ from the runs this script makes through the public API (:func:`tdefx_pin.simulat
 :func:`tdefx_pin.compare`); the page and figures are written atomically.
 
 Usage: python scripts/claims.py [--docs docs] [--duration 10]
-(about 25 runs of 1e5 control steps: ~5 min on a 2-core machine)
+(23 runs, most of 1e5 control steps: ~5 min on a loaded 2-core machine)
 """
 
 from __future__ import annotations
@@ -200,7 +200,8 @@ def make_runs(duration: float, fixed_time: float) -> tuple[Runs, dict[str, Any]]
     strong = {k: [10.0 * v for v in base[k]] for k in UNCERTAIN_KEYS}
     out: dict[str, Any] = {
         "every_step": r.simulate("tdefxfsmc, uncertain, every step logged", log_every=1),
-        "uncertain": r.compare("uncertain, 6 laws", LAWS, "uncertain", log_every=10),
+        # odd log_every: a torque that alternates every period shows as one on the logged rows
+        "uncertain": r.compare("uncertain, 6 laws", LAWS, "uncertain", log_every=5),
         "nominal": r.compare("nominal, 4 laws", ("tdefxfsmc", "afxsmc", "aftfosmc", "ctc"),
                              "nominal", log_every=10),
         "strong": r.compare("uncertain x10, 2 laws", ("tdefxfsmc", "ctc"), "uncertain",
@@ -252,7 +253,8 @@ def claim_fixed_time(runs: dict[str, Any]) -> Claim:
     growth = max(finite) / min(finite) if len(finite) > 1 else math.nan
     if all(s is not None and s <= t_min for s in settled):
         verdict = "holds on the tested range"
-        why = (f"every run settles (|ε| ≤ 0.01 rad for good) before T ≥ {fmt(t_min, 4)} s; "
+        why = (f"every run settles (|ε| ≤ 0.01 rad for good) long before T (≥ {fmt(t_min, 4)} s "
+               "for any ω); "
                f"the settling time still grows {fmt(growth)}× from the smallest to the largest "
                "initial error (no plateau), and a finite set of runs cannot show a bound uniform "
                "in ε(0)")  # fmt: skip
@@ -303,6 +305,7 @@ def claim_chattering(runs: dict[str, Any]) -> Claim:
            f"does see chattering: TDE-NFTSMC, whose sig^½ terms switch at the control rate, "
            f"scores {joints(nftsmc)}")  # fmt: skip
     nz = noise["tdefxfsmc"].metrics["torque_hf_power_fraction"]
+    dt = noise["tdefxfsmc"].summary["dt"]
     details = [
         f"Metric (theory §9): share of Var(u) above f_c = {fc:g} Hz (4th-order Butterworth "
         "high-pass), its RMS, and TV(u) = Σ|u_k − u_{k−1}|, over every control step of the window. "
@@ -311,16 +314,16 @@ def claim_chattering(runs: dict[str, Any]) -> Claim:
         table(["scenario", "controller", "HF share, t ≥ 1 s", "HF RMS, t ≥ 1 s [N·m]",
                "TV(u), t ≥ 1 s [N·m]", "TV(u), whole run [N·m]"], rows),
         f"\nBeyond the paper: with the `noise` scenario's sensor noise (σ_q = 1e-5 rad, "
-        f"σ_q̇ = 1e-3 rad/s) TDEFxFSMC's share is {joints(nz)}: the TDE feeds the noise of the "
-        "differentiated q̇ straight into u, so a chattering-free torque is a property of the "
-        "noise-free simulation.\n",
-        "![late torques and their high-frequency part](figures/claims_chattering.png)\n",
+        f"σ_q̇ = 1e-3 rad/s) TDEFxFSMC's share is {joints(nz)}: the q̈ its TDE uses is the "
+        f"backward difference of the noisy q̇ (noise × 1/h = {1 / dt:g}), so the chattering-free "
+        "torque above is a property of noise-free sensing.\n",
+        "![torques after the transient](figures/claims_chattering.png)\n",
     ]  # fmt: skip
     return Claim(
         'Chattering-free ("non-chatter", "smooth") control inputs',
         "abstract; §4.1, §4.2 (Figures 7–8, 13–14); §5; §6",
         f"share of the torque's variance above {fc:g} Hz, its RMS, TV(u)",
-        f"after the transient {_late(m)} (and the whole run)",
+        f"after the transient {_late(m)} (TV(u) also over the whole run)",
         verdict,
         why,
         details,
@@ -438,7 +441,7 @@ def claim_tde(runs: dict[str, Any], tde: dict[str, Any]) -> list[Claim]:
 def claim_robustness(runs: dict[str, Any]) -> Claim:
     nom, unc, strong = (runs[k].results for k in ("nominal", "uncertain", "strong"))
     rows = []
-    for name in ("tdefxfsmc", "ctc", "tdc"):
+    for name in ("tdefxfsmc", "ctc"):
         cells = [f"`{name}`"]
         for res in (nom, unc, strong):
             cells.append(joints(res[name].metrics["rms_error_after_transient"])
@@ -611,8 +614,8 @@ def figures(runs: dict[str, Any], tde: dict[str, Any], fig_dir: Path) -> None:
         e0.append(np.max(np.abs(a["error"][0])))
         st.append(max(x if x is not None else math.nan for x in res.metrics["settling_time"]))
     ax1.loglog(e0, st, "o-", label="measured settling (|ε| ≤ 0.01 rad)")
-    for w in OMEGAS:
-        ax1.axhline(tp.fixed_time_bound(params, 2, omega=w).total, ls="--", lw=1,
+    for w, color in zip(OMEGAS, ("tab:red", "tab:green"), strict=False):
+        ax1.axhline(tp.fixed_time_bound(params, 2, omega=w).total, ls="--", lw=1, color=color,
                     label=f"bound T, ω = {w:g}")  # fmt: skip
     ax1.set(xlabel="max |ε(0)| [rad]", ylabel="settling time [s]", title="Settling against T")
     ax1.legend(fontsize=8)
@@ -659,16 +662,18 @@ def _tde_figure(tde: dict[str, Any], fig_dir: Path) -> None:
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
     t, step = tde["t"], max(len(tde["t"]) // 20000, 1)  # thinned for the picture only
     ax1.semilogy(t[1::step], np.linalg.norm(tde["dgf"], axis=1)[1::step], lw=0.6,
-                 label="‖D^γ(Ψ − Ψ̂)‖₂")  # fmt: skip
-    ax1.axhline(tde["xi_whole"], color="r", ls="--", lw=1, label="Ξ over the run")
-    ax1.axhline(tde["xi_late"], color="g", ls="--", lw=1, label="Ξ after the transient")
-    ax1.set(ylabel="[rad/s^(2+γ)]", title="Assumption 1: the fractional TDE error")
+                 label=r"$\|D^\gamma(\Psi - \hat\Psi)\|_2$")  # fmt: skip
+    ax1.axhline(tde["xi_whole"], color="r", ls="--", lw=1, label=r"$\Xi$ over the run")
+    ax1.axhline(tde["xi_late"], color="g", ls="--", lw=1, label=r"$\Xi$ after the transient")
+    ax1.set(ylabel=r"[rad/s$^{2+\gamma}$]", title="Assumption 1: the fractional TDE error")
     ax1.legend(fontsize=8)
-    ax2.semilogy(t[::step], tde["v1"][::step], lw=0.8, label="V1 = ½ Σ S_i²")
+    ax2.semilogy(t[::step], tde["v1"][::step], lw=0.8,
+                 label=r"$V_1 = \frac{1}{2}\sum_i S_i^2$")  # fmt: skip
     r0 = tde["regions"][OMEGAS[0]]
     ax2.axhline(r0["whole"], color="r", ls="--", lw=1,
-                label=f"region (3.14), ω = {OMEGAS[0]:g}, Υ over the run")  # fmt: skip
-    ax2.axhline(r0["late"], color="g", ls="--", lw=1, label="region, Υ after the transient")
+                label=f"region (3.14), ω = {OMEGAS[0]:g}, " + r"$\Upsilon$ of the run")  # fmt: skip
+    ax2.axhline(r0["late"], color="g", ls="--", lw=1,
+                label=r"region, $\Upsilon$ after the transient")  # fmt: skip
     ax2.axvline(r0["T1"], color="r", ls=":", lw=1, label=f"T1 (ω = {OMEGAS[0]:g})")
     ax2.axvline(tde["transient"] + r0["T1"], color="g", ls=":", lw=1,
                 label=f"{tde['transient']:g} s + T1")  # fmt: skip
