@@ -390,26 +390,57 @@ def test_hf_power_fraction_helper_is_the_accumulator():
     assert np.all(frac < 0.05)
 
 
-@pytest.mark.parametrize("engine", ["numba", "numpy"])
-def test_simulated_hf_fraction_is_the_scipy_filter_of_the_torque(two_link, monkeypatch, engine):
-    """Both twins (the compiled score kernel, score_step) against scipy's sosfilt of the
-    logged torque of a log_every = 1 run."""
-    signal = pytest.importorskip("scipy.signal")
-    import tdefx_pin as tp
-
-    if engine == "numpy":
-        monkeypatch.setenv("TDEFX_PIN_FAST", "0")
-    else:
-        pytest.importorskip("numba")
-    res = tp.simulate(two_link, tp.make_controller("tdefxfsmc"), duration=0.3, transient=0.1,
-                      log_every=1)  # fmt: skip
-    assert res.summary["engine"] == engine
-    u, t = res.arrays["u"], res.arrays["t"]
+def _hf_oracle(signal, res):
+    """scipy's sosfilt of the logged torque (at rest at u_0): Var(y)/Var(u) and std(y), t >= 0.1."""
+    u, t = res["u"], res["t"]
     sos = signal.butter(4, 50.0, "highpass", fs=1e4, output="sos")
     zi = signal.sosfilt_zi(sos)
     y = np.stack([signal.sosfilt(sos, u[:, j], zi=zi * u[0, j])[0] for j in range(2)], axis=1)
     late = t >= 0.1
-    expected = np.var(y[late], axis=0) / np.var(u[late], axis=0)
-    np.testing.assert_allclose(res.metrics["torque_hf_power_fraction"], expected, rtol=1e-6)
-    np.testing.assert_allclose(res.metrics["torque_hf_rms_after_transient"],
-                               np.std(y[late], axis=0), rtol=1e-6)  # fmt: skip
+    return np.var(y[late], axis=0) / np.var(u[late], axis=0), np.std(y[late], axis=0)
+
+
+_PLAIN_RUN = """
+import json, sys, numpy as np, tdefx_pin as tp
+from tdefx_pin.engine.jit import compiled
+assert not compiled()
+res = tp.simulate(tp.load_robot(sys.argv[1]), tp.make_controller("tdefxfsmc"), duration=0.3,
+                  transient=0.1, log_every=1)
+np.savez(sys.argv[2] + "/run.npz", t=res.arrays["t"], u=res.arrays["u"])
+json.dump(res.metrics, open(sys.argv[2] + "/metrics.json", "w"))
+"""
+
+
+@pytest.mark.parametrize("mode", ["compiled", "plain"])
+def test_simulated_hf_fraction_is_the_scipy_filter_of_the_torque(two_link, tmp_path, mode):
+    """The score kernel, compiled (in process) and as plain Python (TDEFX_PIN_FAST=0, in a
+    subprocess: the mode is chosen once per process), against scipy's sosfilt of the logged
+    torque of a log_every = 1 run."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    signal = pytest.importorskip("scipy.signal")
+    import tdefx_pin as tp
+    from tdefx_pin.engine.jit import compiled
+
+    if mode == "compiled":
+        if not compiled():
+            pytest.skip("the compiled mode needs numba (tdefx-pin[fast])")
+        res = tp.simulate(two_link, tp.make_controller("tdefxfsmc"), duration=0.3,
+                          transient=0.1, log_every=1)  # fmt: skip
+        arrays, metrics = res.arrays, res.metrics
+    else:
+        root = Path(__file__).resolve().parents[1]
+        env = {**os.environ, "TDEFX_PIN_FAST": "0", "PYTHONPATH": str(root)}
+        urdf = str(root / "robots" / "two_link.urdf")
+        subprocess.run([sys.executable, "-c", _PLAIN_RUN, urdf, str(tmp_path)], check=True,
+                       env=env, timeout=600)  # fmt: skip
+        arrays = dict(np.load(tmp_path / "run.npz"))
+        metrics = json.loads((tmp_path / "metrics.json").read_text())
+    frac, rms_y = _hf_oracle(signal, arrays)
+    np.testing.assert_allclose(metrics["torque_hf_power_fraction"], frac, rtol=1e-6)
+    np.testing.assert_allclose(metrics["torque_hf_rms_after_transient"], rms_y, rtol=1e-6)
+    assert metrics["torque_hf_cutoff_hz"] == 50.0
