@@ -11,7 +11,7 @@ from the runs this script makes through the public API (:func:`tdefx_pin.simulat
 :func:`tdefx_pin.compare`); the page and figures are written atomically.
 
 Usage: python scripts/claims.py [--docs docs] [--duration 10]
-(23 runs, most of 1e5 control steps: ~5 min on a loaded 2-core machine)
+(23 runs, most of 1e5 control steps: 83 s on a shared 2-core machine)
 """
 
 from __future__ import annotations
