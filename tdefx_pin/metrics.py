@@ -2,10 +2,10 @@
 
 Tracking metrics use the tangent-space error ε = q ⊖ q_d [rad]. TDE metrics compare the
 controller's estimate Ψ̂ with the truth Ψ from the second control step on (at t = 0 there is no
-delayed sample to estimate from). Both engines feed every control step into one accumulator
-(:func:`new_accumulator`, :func:`score_step`, its compiled twin in ``tdefx_pin.engine.score``)
-and :func:`accumulated_metrics` turns it into the metrics dict, so ``log_every`` changes what
-is logged, never a metric. The Ψ truth scored at every step is the exact identity
+delayed sample to estimate from). The engine feeds every control step into one accumulator
+(:func:`new_accumulator`, laid out here, filled by ``tdefx_pin.engine.score``) and
+:func:`accumulated_metrics` turns it into the metrics dict, so ``log_every`` changes what is
+logged, never a metric. The Ψ truth scored at every step is the exact identity
 Ψ = q̈ − ᾱ⁻¹ u_known (q̈ = ABA under the applied torque, so RNEA(q̈) + f̃ + d̃ = u); the RNEA
 computation of Ψ itself runs on the logged rows, and ``rnea_residual`` is that independent
 check, over the logged rows. :func:`compute_metrics` scores a timeseries directly (the same
@@ -15,7 +15,7 @@ formulas on logged rows: with ``log_every = 1`` it equals the accumulated metric
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, MutableSequence
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -24,14 +24,12 @@ from numpy.typing import NDArray
 __all__ = [
     "HF_CUTOFF_HZ",
     "HF_NYQUIST_SHARE",
-    "ConditionMax",
     "accumulated_metrics",
     "compute_metrics",
     "hf_cutoff",
     "hf_filter_coefficients",
     "hf_power_fraction",
     "new_accumulator",
-    "score_step",
     "settling_time",
 ]
 
@@ -91,41 +89,6 @@ def hf_filter_coefficients(dt: float, cutoff_hz: float | None = None) -> list[fl
         a1, a2 = 2.0 * (k * k - 1.0) * norm, (1.0 - k * inv_q + k * k) * norm
         out += [norm, -2.0 * norm, norm, a1, a2]
     return out
-
-
-def _hf_start(acc: MutableSequence[float], n: int, dt: float) -> None:
-    """Step 1: the filter's cut-off and coefficients, its state at rest at u_0 (y_0 = 0)."""
-    acc[A_HF_FC] = hf_cutoff(dt)
-    coef = hf_filter_coefficients(dt)
-    for c in range(10):
-        acc[A_HF_COEF + c] = coef[c]
-    for i in range(n):
-        u0 = acc[A_HEADER + R_ULAST * n + i]  # a constant u_0 in, y = 0 out (b0 + b1 + b2 = 0)
-        acc[A_HEADER + R_HF1 * n + i] = -coef[0] * u0
-        acc[A_HEADER + R_HF2 * n + i] = coef[2] * u0
-        acc[A_HEADER + R_HF3 * n + i] = 0.0
-        acc[A_HEADER + R_HF4 * n + i] = 0.0
-
-
-def _hf_step(acc: MutableSequence[float], n: int, i: int, x: float) -> float:
-    """Joint ``i``: advance the high-pass by one input sample ``x`` [N·m]; its output y."""
-    for sec in range(2):
-        c = A_HEADER + (R_HF1 + 2 * sec) * n + i  # s1; s2 is one row (n slots) further
-        b0, b1, b2, a1, a2 = (acc[A_HF_COEF + 5 * sec + j] for j in range(5))
-        y = b0 * x + acc[c]
-        acc[c] = b1 * x - a1 * y + acc[c + n]
-        acc[c + n] = b2 * x - a2 * y
-        x = y
-    return x
-
-
-def _welford(acc: MutableSequence[float], n: int, i: int, r_mean: int, x: float, count: float
-             ) -> None:  # fmt: skip
-    """Welford's update of the running mean (row r_mean) and Σ(x − mean)² (the next row)."""
-    j = A_HEADER + r_mean * n + i
-    delta = x - acc[j]
-    acc[j] += delta / count
-    acc[j + n] += delta * (x - acc[j])
 
 
 def settling_time(
@@ -259,86 +222,6 @@ def _row(n: int, r: int) -> slice:
     return slice(A_HEADER + r * n, A_HEADER + (r + 1) * n)
 
 
-def score_step(
-    acc: MutableSequence[float],
-    k: int,
-    t: float,
-    err: NDArray[np.float64],
-    u: NDArray[np.float64],
-    psi: NDArray[np.float64],
-    psi_hat: NDArray[np.float64] | None,
-    cond: float | None,
-) -> None:
-    """Add control step ``k`` (time ``t`` [s]) to ``acc``.
-
-    Scalar code over the layout (the numpy loop passes ``new_accumulator(...).tolist()``, which
-    is several times faster than numpy calls on 2–7 joints; the compiled twin is the same code).
-
-    Args:
-        acc: From :func:`new_accumulator` (an array, or its ``tolist()``).
-        k: Control step index (step 0 has no TDE sample and is left out of TDE metrics).
-        t: Its time k h [s].
-        err: True tracking error ε = q ⊖ q_d at t [rad].
-        u: Torque applied over [t, t + h) [N·m].
-        psi: Truth Ψ at t [rad/s²].
-        psi_hat: The controller's Ψ̂, or None (scored as 0; TDE metrics are then nulled).
-        cond: ρ(I − M⁻¹ᾱ) at q(t), or None where it cannot raise the maximum.
-    """
-    n = len(err)
-    late = t >= acc[A_TRANSIENT]
-    tol = acc[A_TOLERANCE]
-    acc[A_STEPS] += 1
-    acc[A_LAST_T] = t
-    if cond is not None:
-        acc[A_COND] = max(acc[A_COND], cond)
-    if late:
-        acc[A_LATE] += 1
-    if psi_hat is not None:
-        acc[A_PSI_HAT] += 1
-    tde = k > 0
-    if tde:
-        acc[A_TDE] += 1
-        if late:
-            acc[A_TDE_LATE] += 1
-    e_, u_, p_ = err.tolist(), u.tolist(), psi.tolist()
-    h_ = [0.0] * n if psi_hat is None else psi_hat.tolist()
-    if k == 1:
-        _hf_start(acc, n, t)  # t_1 = h
-    for i in range(n):
-        e, ui = e_[i], u_[i]
-        ae = abs(e)
-        _acc_joint(acc, n, i, R_ESS, R_EMAX, e * e, ae)
-        if ae > tol:
-            acc[A_HEADER + R_LAST_OUT * n + i] = k
-        last = A_HEADER + R_ULAST * n + i
-        y = _hf_step(acc, n, i, ui) if k else 0.0
-        if late:
-            _acc_joint(acc, n, i, R_ESS_LATE, R_EMAX_LATE, e * e, ae)
-            j = A_HEADER + R_UMAX_LATE * n + i
-            acc[j] = max(acc[j], abs(ui))
-            if k:
-                acc[A_HEADER + R_TV_LATE * n + i] += abs(ui - acc[last])
-            _welford(acc, n, i, R_UMEAN, ui, acc[A_LATE])
-            _welford(acc, n, i, R_YMEAN, y, acc[A_LATE])
-        acc[last] = ui
-        if tde:
-            d, p = p_[i] - h_[i], p_[i]
-            acc[A_HEADER + R_PSS * n + i] += p * p
-            _acc_joint(acc, n, i, R_DSS, R_DMAX, d * d, abs(d))
-            if late:
-                acc[A_HEADER + R_PSS_LATE * n + i] += p * p
-                _acc_joint(acc, n, i, R_DSS_LATE, R_DMAX_LATE, d * d, abs(d))
-
-
-def _acc_joint(
-    acc: MutableSequence[float], n: int, i: int, r_sum: int, r_max: int, sq: float, mag: float
-) -> None:
-    """Joint ``i``: add ``sq`` to row ``r_sum``, raise row ``r_max`` to ``mag``."""
-    acc[A_HEADER + r_sum * n + i] += sq
-    j = A_HEADER + r_max * n + i
-    acc[j] = max(acc[j], mag)
-
-
 def accumulated_metrics(
     acc: NDArray[np.float64],
     *,
@@ -352,7 +235,7 @@ def accumulated_metrics(
     """The metrics dict of ``summary.json`` from an accumulator filled over every step.
 
     Args:
-        acc: The accumulator (:func:`score_step` or the compiled loop filled it).
+        acc: The accumulator the engine filled (``tdefx_pin.engine.score``).
         dt: Control period [s].
         torque_peak: max |u| per joint over every control step [N·m].
         torque_total_variation: Σ_k |u_k − u_{k−1}| per joint over every step [N·m].
@@ -431,7 +314,7 @@ def _chattering(acc: NDArray[np.float64], n: int, late: int) -> dict[str, Any]:
 def hf_power_fraction(
     u: NDArray[np.float64], dt: float, start: int = 0
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The chattering metric of a torque sampled every ``dt``: :func:`score_step`'s filter.
+    """The chattering metric of a torque sampled every ``dt``: the engine's scoring filter.
 
     Args:
         u: Torque samples (k, n) [N·m], one per control period (a log_every = 1 series).
@@ -442,16 +325,18 @@ def hf_power_fraction(
         Per joint, Var(y) / Var(u) over samples ``start:`` (NaN where Var(u) = 0) and the RMS
         of y there [N·m], y = u high-passed at f_c with the filter at rest at u_0.
     """
+    from .engine import score as kernels  # the filter the runs are scored with
+
     u = np.asarray(u, dtype=float)
     k, n = u.shape
-    acc = new_accumulator(n, 0.0, 1.0).tolist()
-    acc[_row(n, R_ULAST)] = u[0].tolist() if k else [0.0] * n
+    acc = new_accumulator(n, 0.0, 1.0)
+    acc[_row(n, R_ULAST)] = u[0] if k else 0.0
     if k > 1:
-        _hf_start(acc, n, dt)
+        kernels._hf_start(acc, n, dt)
     y = np.zeros_like(u)
     for step in range(1, k):
         for i in range(n):
-            y[step, i] = _hf_step(acc, n, i, float(u[step, i]))
+            y[step, i] = kernels._hf_step(acc, n, i, float(u[step, i]))
     var_u, var_y = np.var(u[start:], axis=0), np.var(y[start:], axis=0)
     frac = np.where(var_u > 0, var_y / np.where(var_u > 0, var_u, 1.0), np.nan)
     return frac, np.sqrt(var_y)
@@ -470,42 +355,3 @@ def _settling(last_out: NDArray[np.float64], steps: int, dt: float) -> list[floa
         else:
             out.append(float((k + 1) * dt))
     return out
-
-
-class ConditionMax:
-    """Running maximum of ρ(I − B) over control steps, B = ᾱ^½M⁻¹ᾱ^½ (the TDE condition).
-
-    The eigenvalues are computed only where a step could raise the maximum: by Weyl's
-    inequality ρ(I − B_k) ≤ ρ(I − B_a) + ‖B_k − B_a‖_F for the last step a whose ρ was computed
-    (the anchor); a step whose bound stays below the maximum (less 1e-12) is skipped. The
-    maximum is therefore the every-step maximum to 1e-12 (the compiled loop does the same in
-    ``tdefx_pin.engine.score``).
-
-    Args:
-        n: Joints.
-    """
-
-    def __init__(self, n: int) -> None:
-        self.maximum = 0.0
-        self.evaluations = 0
-        self._weights = np.triu(np.full((n, n), 2.0), 1) + np.eye(n)  # upper triangle of B
-        self._anchor: NDArray[np.float64] | None = None
-        self._rho = 0.0
-
-    def update(self, b: NDArray[np.float64], exact: bool = False) -> float | None:
-        """Take one step's B (upper triangle read); its ρ, or None if it cannot raise the max.
-
-        Args:
-            b: ᾱ^½ M(q)⁻¹ ᾱ^½ at the step (only the upper triangle is read).
-            exact: Compute ρ whatever the bound (a logged row, the first step).
-        """
-        if not exact and self._anchor is not None:
-            d = b - self._anchor
-            bound = self._rho + float(np.sqrt(np.sum(self._weights * d * d)))
-            if bound + 1e-12 <= self.maximum:
-                return None
-        rho = float(np.max(np.abs(1.0 - np.linalg.eigvalsh(b, UPLO="U"))))
-        self._anchor, self._rho = b, rho
-        self.maximum = max(self.maximum, rho)
-        self.evaluations += 1
-        return rho

@@ -26,7 +26,9 @@ import pinocchio as pin
 
 from tdefx_pin.arm_defaults import tde_condition
 from tdefx_pin.measurement import Measurement, ReferenceSample
-from tdefx_pin.metrics import accumulated_metrics, new_accumulator, score_step
+from tdefx_pin.metrics import accumulated_metrics, new_accumulator
+
+from .oracle_metrics import score_step
 
 TIME_TOL = 1e-9
 

@@ -182,11 +182,13 @@ def test_everything_works_without_numba(tmp_path):
 
 
 def test_compiled_scoring_matches_score_step():
-    """_score.score adds a step to the metrics accumulator exactly as metrics.score_step."""
+    """_score.score adds a step to the metrics accumulator exactly as the plain oracle."""
     from tdefx_pin import metrics
     from tdefx_pin.engine import score as _score
     from tdefx_pin.engine import workspace as ws
     from tdefx_pin.engine.truth import tde_condition
+
+    from .oracle_metrics import score_step
 
     n, h = 3, 1e-3
     rng = np.random.default_rng(4)
@@ -210,7 +212,7 @@ def test_compiled_scoring_matches_score_step():
         _score.score(w, fast, k, minv.copy())
         if k % 7 == 0:  # logged rows always get the exact ρ of their step
             assert w[ws.COND] == cond
-        metrics.score_step(ref, k, k * h, err, u, a1 - u_rep / alpha, psi_hat, cond)
+        score_step(ref, k, k * h, err, u, a1 - u_rep / alpha, psi_hat, cond)
     np.testing.assert_allclose(fast[: len(ref)], ref, rtol=1e-14, atol=0)
     assert fast[metrics.A_TDE] == 39 and fast[metrics.A_LATE] == 20
 

@@ -193,7 +193,9 @@ def test_a_run_stopped_before_its_first_logged_row():
 
 
 def accumulated(transient=0.03, tolerance=0.1, err=ERR):
-    from tdefx_pin.metrics import accumulated_metrics, new_accumulator, score_step
+    from tdefx_pin.metrics import accumulated_metrics, new_accumulator
+
+    from .oracle_metrics import score_step
 
     acc = new_accumulator(2, transient, tolerance)
     for k, t in enumerate(T):
@@ -241,7 +243,7 @@ def test_accumulated_settling_when_only_the_first_step_is_outside():
 def test_condition_max_equals_the_every_step_maximum_when_only_the_diagonal_moves():
     """The Weyl bound must weigh the diagonal of B too: a step that changes only diag(B) and
     raises ρ(I − B) above the running maximum must be evaluated, not skipped."""
-    from tdefx_pin.metrics import ConditionMax
+    from .oracle_metrics import ConditionMax
 
     steps = [np.diag([0.2, 0.5]), np.diag([0.5, 0.5]), np.diag([0.5, 0.05])]
     rho = [float(np.max(np.abs(1.0 - np.linalg.eigvalsh(b)))) for b in steps]
@@ -253,7 +255,7 @@ def test_condition_max_equals_the_every_step_maximum_when_only_the_diagonal_move
 
 
 def test_condition_max_on_a_random_walk_of_mass_matrices():
-    from tdefx_pin.metrics import ConditionMax
+    from .oracle_metrics import ConditionMax
 
     rng = np.random.default_rng(3)
     n = 3
@@ -274,7 +276,9 @@ def test_condition_max_on_a_random_walk_of_mass_matrices():
 
 def hf_accumulated(u, dt, transient):
     """Feed the torque samples ``u`` (k, n) through score_step; the accumulated metrics."""
-    from tdefx_pin.metrics import accumulated_metrics, new_accumulator, score_step
+    from tdefx_pin.metrics import accumulated_metrics, new_accumulator
+
+    from .oracle_metrics import score_step
 
     n = u.shape[1]
     acc = new_accumulator(n, transient, 1.0).tolist()

@@ -301,7 +301,8 @@ def test_debug_shows_the_plugins_own_traceback(tmp_path):
 
 def test_condition_max_is_the_every_step_maximum_with_few_eigenvalue_evaluations(two_link):
     from tdefx_pin.arm_defaults import tde_condition
-    from tdefx_pin.metrics import ConditionMax
+
+    from .oracle_metrics import ConditionMax
 
     model, data = two_link.model, two_link.model.createData()
     alpha = np.array([0.6, 0.45])

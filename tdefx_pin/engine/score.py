@@ -1,8 +1,8 @@
-"""Compiled scoring of one control step: the twin of :func:`tdefx_pin.metrics.score_step`.
+"""Scoring of one control step into the metrics accumulator (its oracle: tests/oracle_metrics.py).
 
-The fast loop calls :func:`score` at every control step, once RK4's first stage has given the
-step's true acceleration: it adds ε, Ψ = q̈ − ᾱ⁻¹u (the exact truth identity; ideal drives, so
-the known torque is the applied one), Ψ̂ and ρ(I − ᾱ^½M⁻¹ᾱ^½) to the accumulator whose layout
+The loop calls :func:`score` at every control step, once RK4's first stage has given the step's
+true acceleration: it adds the true ε, Ψ = q̈ − ᾱ⁻¹ u_reported (the exact truth identity), Ψ̂,
+the applied torque and ρ(I − ᾱ^½M⁻¹ᾱ^½) to the accumulator whose layout
 :mod:`tdefx_pin.metrics` defines, and leaves ρ in the workspace for a logged row. The chattering
 metric runs the torque of every step through a 4th-order Butterworth high-pass at f_c
 (:func:`tdefx_pin.metrics.hf_filter_coefficients`, set at step 1 from h, the filter at rest at
