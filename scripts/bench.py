@@ -20,7 +20,8 @@ load of a shared machine affects both sides alike:
 - **Peers** (``--peers``, needs ``pip install 'tdefx-pin[bench]'``): the same closed loop in
   MuJoCo (the same URDF, RK4, timestep 1e-4 s, no contacts or limits) with the tdc law written
   in Python, interleaved with the project's tdc run on scenario ``nominal`` (MuJoCo's plant has
-  no model error) and the floor; the two trajectories are compared to show it is the same loop.
+  no model error) and the floor; also the same loop hand-written over Pinocchio (RK4 by 4 ×
+  ``pin.aba`` in Python). The trajectories are compared to show it is the same loop.
 - **Fractional operators**: µs per ``FractionalOperator.step`` on a 7-vector for the orders the
   laws use and their deviation from the exact full-memory GL sum (both modes).
 - **Controller alone**: µs per TDEFxFSMC step for n = 2 and 7 (``compute()``, and the law's
@@ -259,8 +260,9 @@ def controller_alone(repeats: int) -> dict[str, Any]:
     for n in (2, 7):
         rng = np.random.default_rng(n)
         steps = 5000
-        meas = [Measurement(k * H, z, z, rng.normal(size=n), rng.normal(size=n) * 0.1,
-                            rng.normal(size=n), rng.normal(size=n) * 10)
+        meas = [Measurement(t=k * H, q=z, dq=z, ddq=rng.normal(size=n),
+                            error=rng.normal(size=n) * 0.1, derror=rng.normal(size=n),
+                            u_prev=rng.normal(size=n) * 10)
                 for k, z in enumerate(rng.normal(size=(steps, n)))]  # fmt: skip
         ref = ReferenceSample(np.zeros(n), np.zeros(n), np.ones(n))
         ctrl = tp.TDEFxFSMC()
@@ -498,6 +500,14 @@ def aba_agreement(robot: Any, m: Any, qadr: np.ndarray, dadr: np.ndarray) -> flo
     return worst
 
 
+def tdc_inputs(p: dict[str, Any], n: int) -> tuple[np.ndarray, ...]:
+    """The reference sampled for the whole run (q_d, q̇_d, q̈_d) and the gains ᾱ, K_P, K_D."""
+    ref = reference_from_config(p["reference"], n).sample_block(np.arange(p["steps"]) * H)
+    c = p["controller"]
+    gains = (np.broadcast_to(np.asarray(c[k], float), (n,)) for k in ("alpha", "kp", "kd"))
+    return (*ref, *gains)
+
+
 def mujoco_tdc(m: Any, qadr: np.ndarray, dadr: np.ndarray, p: dict[str, Any],
                every: int) -> tuple[float, np.ndarray]:  # fmt: skip
     """The tdc closed loop in MuJoCo, the law in Python: (µs per step, q every ``every`` steps).
@@ -509,9 +519,7 @@ def mujoco_tdc(m: Any, qadr: np.ndarray, dadr: np.ndarray, p: dict[str, Any],
     import mujoco
 
     n, steps = len(qadr), p["steps"]
-    qd, dqd, ddqd = reference_from_config(p["reference"], n).sample_block(np.arange(steps) * H)
-    c = p["controller"]
-    alpha, kp, kd = (np.broadcast_to(np.asarray(c[k], float), (n,)) for k in ("alpha", "kp", "kd"))
+    qd, dqd, ddqd, alpha, kp, kd = tdc_inputs(p, n)
     d = mujoco.MjData(m)
     d.qpos[qadr], d.qvel[dadr] = p["initial"]["q"], p["initial"]["dq"]
     step, qpos, qvel, qfrc = mujoco.mj_step, d.qpos, d.qvel, d.qfrc_applied
@@ -527,6 +535,37 @@ def mujoco_tdc(m: Any, qadr: np.ndarray, dadr: np.ndarray, p: dict[str, Any],
         qfrc[dadr] = u
         step(m, d)
         dq_prev, u_prev = dq, u
+    return (time.perf_counter() - start) / steps * 1e6, np.array(logged)
+
+
+def pinocchio_tdc(model: pin.Model, p: dict[str, Any], every: int) -> tuple[float, np.ndarray]:
+    """The same tdc loop hand-written over Pinocchio: RK4 by 4 × ``pin.aba`` in Python.
+
+    What a user would write without tdefx_pin (revolute/prismatic joints, nq = nv): the law as
+    in :func:`mujoco_tdc`, the torque held over the step, stage configurations and the final
+    update by ``pin.integrate``. Returns (µs per step, q every ``every`` steps).
+    """
+    n, steps = model.nv, p["steps"]
+    qd, dqd, ddqd, alpha, kp, kd = tdc_inputs(p, n)
+    data, aba, integrate = model.createData(), pin.aba, pin.integrate
+    q, v = np.array(p["initial"]["q"], float), np.array(p["initial"]["dq"], float)
+    logged, u_prev, v_prev, h2, h6 = [], np.zeros(n), None, H / 2, H / 6
+    start = time.perf_counter()
+    for k in range(steps):
+        ddq = np.zeros(n) if v_prev is None else (v - v_prev) / H
+        u = alpha * (ddqd[k] - kd * (v - dqd[k]) - kp * (q - qd[k]) - (ddq - u_prev / alpha))
+        if k % every == 0:
+            logged.append(q)
+        a1 = aba(model, data, q, v, u).copy()
+        v2 = v + h2 * a1
+        a2 = aba(model, data, integrate(model, q, h2 * v), v2, u).copy()
+        v3 = v + h2 * a2
+        a3 = aba(model, data, integrate(model, q, h2 * v2), v3, u).copy()
+        v4 = v + H * a3
+        a4 = aba(model, data, integrate(model, q, H * v3), v4, u)
+        v_prev, u_prev = v, u
+        q = integrate(model, q, h6 * (v + 2 * v2 + 2 * v3 + v4))
+        v = v + h6 * (a1 + 2 * a2 + 2 * a3 + a4)
     return (time.perf_counter() - start) / steps * 1e6, np.array(logged)
 
 
@@ -559,9 +598,10 @@ def peers(repeats: int, duration: float) -> dict[str, Any]:
             every = int(p["simulation"]["log_every"])
             mj_us, q_mj = mujoco_tdc(m, qadr, dadr, p, every)
             bare = mujoco_bare(m, p["steps"])
+            pin_us, q_pin = pinocchio_tdc(robot.model, p, every)
             f2 = floor_us(robot.model, home(robot), iters)[0]
             ours = res.metrics["wall_time_s"] / p["steps"] * 1e6
-            rows.append((ours, mj_us, bare, (f1 + f2) / 2))
+            rows.append((ours, mj_us, bare, (f1 + f2) / 2, pin_us))
         q_ours = res.arrays["q"][: len(q_mj)]
         cols = [med(list(c)) for c in zip(*rows, strict=True)]
         out[arm] = {
@@ -569,6 +609,8 @@ def peers(repeats: int, duration: float) -> dict[str, Any]:
             "mujoco_rk4_python_tdc_us": cols[1], "mujoco_rk4_mj_step_us": cols[2],
             "floor_us": cols[3], "ratio_mujoco_over_ours": cols[1] / cols[0],
             "max_abs_q_difference_rad": float(np.max(np.abs(q_mj - q_ours))),
+            "pinocchio_rk4_python_tdc_us": cols[4],
+            "pinocchio_max_abs_q_difference_rad": float(np.max(np.abs(q_pin - q_ours))),
             "qacc_rel_difference": aba_agreement(robot, m, qadr, dadr),
             "steps": p["steps"], "repeats": repeats,
         }  # fmt: skip
@@ -688,18 +730,18 @@ def print_others(r: dict[str, Any]) -> None:
               f"{c['process_s']:.1f} s): {runs}")  # fmt: skip
     if "peers" in r:
         print("\npeers: the tdc closed loop (scenario nominal), us per 1e-4 s step")
-        print(
-            f"{'arm':9s} {'tdefx_pin':>10s} {'MuJoCo RK4 + Python tdc':>24s} "
-            f"{'mj_step alone':>14s} {'floor':>6s} {'max|dq| rad':>12s} {'qacc dev':>9s}"
-        )
+        print(f"{'arm':9s} {'tdefx_pin':>10s} {'MuJoCo RK4+Py tdc':>18s} {'mj_step':>8s} "
+              f"{'pin RK4+Py tdc':>15s} {'floor':>6s} {'dq MuJoCo':>10s} {'dq pin':>8s} "
+              f"{'qacc dev':>9s}")  # fmt: skip
         for arm, p in r["peers"].items():
-            print(
-                f"{arm:9s} {p['tdefx_pin_tdc_us']:10.2f} {p['mujoco_rk4_python_tdc_us']:24.2f} "
-                f"{p['mujoco_rk4_mj_step_us']:14.2f} {p['floor_us']:6.2f} "
-                f"{p['max_abs_q_difference_rad']:12.1e} {p['qacc_rel_difference']:9.1e}"
-            )
-        print("(max|dq|: largest joint-angle difference of the two trajectories on logged rows;"
-              " qacc dev: MuJoCo's forward dynamics vs pin.aba, relative)")  # fmt: skip
+            print(f"{arm:9s} {p['tdefx_pin_tdc_us']:10.2f} {p['mujoco_rk4_python_tdc_us']:18.2f} "
+                  f"{p['mujoco_rk4_mj_step_us']:8.2f} {p['pinocchio_rk4_python_tdc_us']:15.2f} "
+                  f"{p['floor_us']:6.2f} {p['max_abs_q_difference_rad']:10.1e} "
+                  f"{p['pinocchio_max_abs_q_difference_rad']:8.1e} "
+                  f"{p['qacc_rel_difference']:9.1e}")  # fmt: skip
+        print("(mj_step: MuJoCo's step alone; pin RK4+Py tdc: the same loop hand-written over "
+              "pin.aba; dq: largest joint-angle difference [rad] from tdefx_pin's trajectory on "
+              "logged rows; qacc dev: MuJoCo's forward dynamics vs pin.aba, relative)")  # fmt: skip
     fr, pf = r["fractional"], r["plain"]["fractional"]
     print("\nfractional operators, 7-vector (deviation: max |err| / max |exact GL|, worst of 7)")
     print(f"{'order':>6s} {'P':>3s} {'state B':>7s} {'compiled us':>11s} {'plain us':>9s} "
@@ -798,17 +840,21 @@ def markdown_peers(r: dict[str, Any]) -> list[str]:
     out = [
         "",
         "The tdc closed loop (scenario `nominal`, 1e-4 s steps) beside MuJoCo in the same run "
-        "(`bench.py --peers`: same URDF, RK4, no contacts, the law in Python):",
+        "(`bench.py --peers`: same URDF, RK4, no contacts, the law in Python) and hand-written "
+        "over Pinocchio (RK4 by 4 × `pin.aba` in Python); the last column is the largest "
+        "joint-angle difference of each trajectory from tdefx_pin's:",
         "",
-        "| arm | tdefx_pin tdc | MuJoCo RK4 + Python tdc | MuJoCo `mj_step` alone | floor | "
-        "trajectories differ by |",
-        "|---|---|---|---|---|---|",
+        "| arm | tdefx_pin tdc | MuJoCo RK4 + Python tdc | MuJoCo `mj_step` alone | "
+        "Pinocchio RK4 + Python tdc | floor | trajectories differ by (MuJoCo, Pinocchio) |",
+        "|---|---|---|---|---|---|---|",
     ]
     for arm, p in r["peers"].items():
         out.append(
             f"| {arm} | **{p['tdefx_pin_tdc_us']:.2f} µs** ({p['engine']}) | "
             f"{p['mujoco_rk4_python_tdc_us']:.2f} µs | {p['mujoco_rk4_mj_step_us']:.2f} µs | "
-            f"{p['floor_us']:.2f} µs | {p['max_abs_q_difference_rad']:.1e} rad |"
+            f"{p['pinocchio_rk4_python_tdc_us']:.2f} µs | {p['floor_us']:.2f} µs | "
+            f"{p['max_abs_q_difference_rad']:.1e}, "
+            f"{p['pinocchio_max_abs_q_difference_rad']:.1e} rad |"
         )
     return out
 
