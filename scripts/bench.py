@@ -947,6 +947,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         args.repeats = 3 if args.quick else 7
     if args.repeats < 1:
         p.error(f"--repeats must be >= 1, got {args.repeats}")
+    if args.worker_out is None and (args.duration is not None or args.accuracy is not None):
+        p.error("--duration and --accuracy are the plain-mode child's; use --quick instead")
+    if args.worker_out is not None and (args.duration is None or args.accuracy is None):
+        p.error("--worker needs --duration and --accuracy")
     return args
 
 
