@@ -333,9 +333,17 @@ def plain_mode(repeats: int, duration: float, accuracy: int, quick: bool) -> dic
 
 
 def compare_runs(repeats: int) -> dict[str, Any]:
-    """``tdefx-sim robots/two_link.urdf --compare --duration 10``: the six runs' loop time."""
-    totals, process, runs = [], [], {}
+    """``tdefx-sim robots/two_link.urdf --compare --duration 10``: the six runs' loop time.
+
+    The target is on the loop time itself; the floor of the paper's arm, measured here right
+    before and after the child, times the six runs' steps (``floor_time_s``) says what the
+    machine's load allowed.
+    """
+    robot = tp.load_robot(ARMS["two_link"])
+    iters = floor_iters(robot.model, home(robot), 0.1)
+    totals, process, floors, runs = [], [], [], {}
     for _ in range(repeats):
+        f1 = floor_us(robot.model, home(robot), iters)[0]
         with tempfile.TemporaryDirectory() as d:
             start = time.perf_counter()
             cmd = [sys.executable, "-m", "tdefx_pin", ARMS["two_link"], "--compare",
@@ -348,10 +356,16 @@ def compare_runs(repeats: int) -> dict[str, Any]:
             for path in sorted(Path(d).glob("*/summary.json")):
                 s = json.loads(path.read_text())
                 runs[path.parent.name] = {"wall_time_s": s["metrics"]["wall_time_s"],
-                                          "engine": s["engine"], "status": s["status"]}  # fmt: skip
-            totals.append(sum(v["wall_time_s"] for v in runs.values()))
+                                          "engine": s["engine"], "status": s["status"],
+                                          "steps": s["steps"]}  # fmt: skip
+        floors.append((f1 + floor_us(robot.model, home(robot), iters)[0]) / 2)
+        totals.append(sum(v["wall_time_s"] for v in runs.values()))
+    steps = sum(v["steps"] for v in runs.values())
+    ratios = [t / (f * 1e-6 * steps) for t, f in zip(totals, floors, strict=True)]
     return {"loop_total_s": med(totals), "loop_total_range_s": [min(totals), max(totals)],
-            "process_s": med(process), "runs": runs, "repeats": repeats}  # fmt: skip
+            "process_s": med(process), "runs": runs, "repeats": repeats,
+            "floor_us": med(floors), "floor_time_s": med(floors) * 1e-6 * steps,
+            "ratio": med(ratios)}  # fmt: skip
 
 
 # ``tdefx-sim ARGS`` (cli.main) in a fresh interpreter that reports its own peak RSS. VmHWM is
@@ -727,7 +741,8 @@ def print_others(r: dict[str, Any]) -> None:
                          for k, v in c["runs"].items())  # fmt: skip
         print(f"\ntdefx-sim two_link --compare --duration 10: loop time of the six runs "
               f"{c['loop_total_s']:.2f} s (median of {c['repeats']}; process "
-              f"{c['process_s']:.1f} s): {runs}")  # fmt: skip
+              f"{c['process_s']:.1f} s; the floor around it, {c['floor_us']:.2f} us, times their "
+              f"steps: {c['floor_time_s']:.2f} s, ratio {c['ratio']:.2f}): {runs}")  # fmt: skip
     if "peers" in r:
         print("\npeers: the tdc closed loop (scenario nominal), us per 1e-4 s step")
         print(f"{'arm':9s} {'tdefx_pin':>10s} {'MuJoCo RK4+Py tdc':>18s} {'mj_step':>8s} "
@@ -828,7 +843,9 @@ def markdown_loop(r: dict[str, Any]) -> list[str]:
         t = by_what["two_link --compare --duration 10: loop time of the six runs"]
         out += ["", f"`tdefx-sim robots/two_link.urdf --compare --duration 10`: loop time of the "
                 f"six runs **{c['loop_total_s']:.2f} s** (bar ≤ {COMPARE_BAR_S:g} s: "
-                f"{t.verdict(COMPARE_BAR_S)}; engines: "
+                f"{t.verdict(COMPARE_BAR_S)}; the floor measured around it, "
+                f"{c['floor_us']:.2f} µs, times their steps is {c['floor_time_s']:.2f} s, "
+                f"ratio {c['ratio']:.2f}; engines: "
                 + ", ".join(f"{k} {v['engine']} {v['wall_time_s']:.2f} s"
                             for k, v in c["runs"].items()) + ")."]  # fmt: skip
     return out
