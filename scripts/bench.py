@@ -926,6 +926,7 @@ def markdown(r: dict[str, Any]) -> str:
     v = m["versions"]
     load = f"{m['load_average_start'][0]:.1f} → {m['load_average_end'][0]:.1f}"
     bars = [t.verdict(t.bar) for t in r["targets"] if t.issue12]
+    goals = [t.verdict(t.goal) for t in r["targets"] if t.goal is not None]
     out = [
         f"Printed by `python scripts/bench.py{' --quick' if r['quick'] else ''}"
         f"{' --peers' if 'peers' in r else ''}` at commit {m['git_commit']} on {m['cpu']}, "
@@ -935,8 +936,8 @@ def markdown(r: dict[str, Any]) -> str:
         + f". Per 1e-4 s control step; floor = 4 × `pin.aba` + `pin.integrate` measured in the "
         f"same process; medians of {r['repeats']} interleaved repeats of "
         f"{r['duration']:g} s runs ({r['plain_duration']:g} s with {engine.ENV_VAR}=0); "
-        f"composition = `{SCENARIOS[1]}`. Issue 12 targets met: "
-        f"{bars.count('PASS')} of {len(bars)}.",
+        f"composition = `{SCENARIOS[1]}`. Issue 12's bars met: {bars.count('PASS')} of "
+        f"{len(bars)}; the 1.5× goal: {goals.count('PASS')} of {len(goals)}.",
         "",
     ]
     out += markdown_loop(r) + markdown_peers(r) + markdown_rest(r)
