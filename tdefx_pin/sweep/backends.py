@@ -61,6 +61,7 @@ log = logging.getLogger(__name__)
 BACKENDS: dict[str, str] = {
     "serial": "one run after the other in this process",
     "process": "a pool of local worker processes (default)",
+    "batch": "runs of one robot in lock-step, one batch per worker process (compiled laws)",
     "dask": "dask.distributed: a cluster given by --scheduler, or a local cluster",
 }
 
@@ -213,6 +214,8 @@ class ProcessBackend(Backend):
     """
 
     name = "process"
+    #: What a worker sends back for one task (a subclass may run other kinds of task).
+    result_type: type = RunOutcome
 
     def __init__(
         self, workers: int | None = None, task_fn: Callable[[RunTask], RunOutcome] = run_task
@@ -280,7 +283,7 @@ class ProcessBackend(Backend):
             )
             for worker in busy:
                 outcome = self._collect(worker)
-                if isinstance(outcome, RunOutcome):
+                if isinstance(outcome, self.result_type):
                     yield outcome
                 elif outcome is _GONE or not worker.process.is_alive():
                     yield from self._lost(worker, queue, attempts)
@@ -464,4 +467,8 @@ def make_backend(name: str, workers: int | None = None, scheduler: str | None = 
         return SerialBackend()
     if name == "process":
         return ProcessBackend(workers)
+    if name == "batch":
+        from .batch import BatchBackend
+
+        return BatchBackend(workers)
     return DaskBackend(workers, scheduler)

@@ -1,0 +1,279 @@
+"""The ``batch`` sweep backend: runs of one robot advanced in lock-step, one batch per process.
+
+A sweep's runs are cut into shards, one per worker (``--workers``, default: the cores). A
+shard prepares each of its runs exactly as :func:`tdefx_pin.spec.run_spec` does (same
+specification, same objects, same initial state), then advances every run that the compiled
+loop supports, and that shares the shard's robot, together in one
+:class:`~tdefx_pin.engine.batch.BatchLoop`: Pinocchio's ``ModelPool`` + ``abaInParallel`` for
+the dynamics of all runs at once and one compiled call per stage over all of them. Each run is
+then scored and summarised on its own, as the other backends do, so its row is the same (same
+seed, same numbers, to the rounding of Pinocchio's batched calls). A run that diverges drops
+out of its batch and keeps its rows.
+
+Runs that cannot batch — a controller without a compiled law, a scenario term, a plugin, a
+continuous joint, or the kernels running as plain Python (``TDEFX_PIN_FAST=0``, no numba) —
+run on the process backend once the batches are done; one log line per reason says how many.
+
+Timing columns: a batched run's ``wall_time_s`` (control loop) is its share of its batch's
+loop time, in proportion to its control steps; ``task_time_s`` adds its own preparation and
+scoring. Their sum over the runs of a batch is the batch's time.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import os
+import socket
+import time
+from collections import Counter
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .backends import ATTEMPTS, Backend, ProcessBackend, default_workers
+from .worker import RunOutcome, RunTask, _robot
+
+__all__ = ["MAX_BATCH", "BatchBackend", "BatchShard", "ShardResult", "run_shard"]
+
+log = logging.getLogger(__name__)
+
+#: Most runs in one lock-step batch.
+MAX_BATCH = 256
+#: Log memory one batch may hold [bytes]; longer runs make smaller batches.
+BATCH_LOG_BYTES = 512 * 2**20
+
+
+@dataclass(frozen=True)
+class BatchShard:
+    """The runs one worker advances (in batches of one robot each).
+
+    Attributes:
+        run_id: A name for messages (``r0000..r0031``).
+        tasks: The runs.
+        threads: Threads of Pinocchio's batched calls.
+    """
+
+    run_id: str
+    tasks: tuple[RunTask, ...]
+    threads: int = 1
+
+
+@dataclass
+class ShardResult:
+    """What a shard hands back: outcomes of the runs it ran, and the runs it could not batch."""
+
+    outcomes: list[RunOutcome] = field(default_factory=list)
+    deferred: list[tuple[RunTask, str]] = field(default_factory=list)
+
+
+@dataclass
+class _Member:
+    """One prepared run of a batch."""
+
+    task: RunTask
+    spec: Any  # RunSpec
+    run: Any  # tdefx_pin.simulator._Run
+    fast: Any  # tdefx_pin.engine.loop.FastLoop
+    seconds: float  # preparation time [s]
+
+
+def _worker_name() -> str:
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def _failed(task: RunTask, exc: Exception, seconds: float) -> RunOutcome:
+    """A run whose own input failed (as :func:`~tdefx_pin.sweep.worker.run_task` records it)."""
+    log.warning("run %s failed: %s: %s", task.run_id, type(exc).__name__, exc)
+    return RunOutcome(run_id=task.run_id, status="failed", error=f"{type(exc).__name__}: {exc}",
+                      worker=_worker_name(), wall_time_s=seconds)  # fmt: skip
+
+
+def _prepare(task: RunTask) -> _Member | str:
+    """Prepare ``task`` as ``run_spec`` would; the member, or why it cannot batch.
+
+    Raises:
+        Exception: The run's own input is bad (recorded as a failed run).
+    """
+    from .. import engine
+    from .. import simulator as sim
+    from ..engine.batch import batchable
+    from ..spec import RunSpec, build_run
+
+    start = time.perf_counter()
+    spec = RunSpec.from_dict(task.spec)
+    objects = build_run(spec, _robot(spec))
+    run = sim._prepare(objects.robot, objects.controller, objects.scenario, objects.settings,
+                       None, objects.reference, objects.initial, None, {})  # fmt: skip
+    loop = engine.kernels("loop")
+    if loop is None:
+        return "the kernels run as plain Python (TDEFX_PIN_FAST=0 or no numba)"
+    why = loop.unsupported(run.plant, run.sensor, run.controller, run.settings)
+    why = why or batchable(run.plant.model)
+    if why is not None:
+        return why
+    fast = sim._fast_loop(run.plant, run.sensor, run.controller, run.reference, run.settings,
+                          run.alpha)  # fmt: skip
+    if fast is None:
+        return "the compiled loop is unavailable"
+    return _Member(task, spec, run, fast, time.perf_counter() - start)
+
+
+def _finish(member: _Member, res: Any, wall: float) -> RunOutcome:
+    """Score and summarise one batched run as ``simulate`` does after its fast loop."""
+    from .. import simulator as sim
+    from ..result import SimulationResult
+
+    start = time.perf_counter()
+    run, s = member.run, member.run.settings
+    outcome = sim._Outcome(member.fast.logs, res.acc, res.torque_peak,
+                           res.torque_total_variation, "numba", rows=res.rows, done=res.done,
+                           wall=wall)  # fmt: skip
+    run.actuators.peak_commanded[:] = res.torque_peak  # ideal drives: commanded = applied
+    outcome.divergence = sim._fast_divergence(res.stop, s, run.robot)
+    if outcome.divergence is not None:
+        outcome.status = "diverged"
+        d = outcome.divergence
+        log.warning("run diverged at t = %.4g s: %s", d["time"], d["cause"])
+    arrays, provides = sim._logged_arrays(outcome)
+    metrics = sim._score(run, outcome, provides)
+    summary = sim._finite(sim._summarise(run, outcome, provides, metrics))
+    result = SimulationResult(arrays=arrays, summary=summary)
+    result.summary["spec"] = member.spec.to_dict()
+    err = result.arrays["error"]
+    return RunOutcome(
+        run_id=member.task.run_id,
+        status=result.status,
+        summary=result.summary,
+        arrays=result.arrays if member.task.keep_series else None,
+        initial_error=float(np.max(np.abs(err[0]))) if len(err) else None,
+        worker=_worker_name(),
+        wall_time_s=member.seconds + wall + time.perf_counter() - start,
+    )
+
+
+def _batch_size(member: _Member) -> int:
+    """How many runs like ``member`` one batch may hold (:data:`BATCH_LOG_BYTES`)."""
+    per_run = member.fast._log.nbytes + member.fast.w.nbytes
+    return max(1, min(MAX_BATCH, BATCH_LOG_BYTES // max(per_run, 1)))
+
+
+def _run_batch(members: Sequence[_Member], threads: int) -> list[RunOutcome]:
+    """Advance ``members`` (one robot) in lock-step; score each."""
+    from ..engine.batch import BatchLoop
+
+    loop = BatchLoop([m.fast for m in members], threads)
+    res = loop.run()
+    total = max(res.run_steps, 1)
+    log.info("batch of %d runs: %d run-steps in %.3f s (%.0f run-steps/s)", len(members),
+             res.run_steps, res.wall, res.run_steps / max(res.wall, 1e-9))  # fmt: skip
+    return [_finish(m, out, res.wall * out.done / total)
+            for m, out in zip(members, res.outcomes, strict=True)]  # fmt: skip
+
+
+def run_shard(shard: BatchShard) -> ShardResult:
+    """Prepare the shard's runs, advance the batchable ones in lock-step, defer the others.
+
+    Never raises for a run's own bad input (that run becomes a ``"failed"`` outcome).
+    """
+    result = ShardResult()
+    groups: dict[Any, list[_Member]] = {}
+    for task in shard.tasks:
+        start = time.perf_counter()
+        try:
+            member = _prepare(task)
+        except Exception as exc:  # a sweep records every failure of a run as a row
+            result.outcomes.append(_failed(task, exc, time.perf_counter() - start))
+            continue
+        if isinstance(member, str):
+            result.deferred.append((task, member))
+            continue
+        group = groups.setdefault(id(member.fast.plant.model), [])
+        group.append(member)
+        if len(group) >= _batch_size(member):
+            result.outcomes += _run_batch(group, shard.threads)
+            group.clear()
+    for group in groups.values():
+        if group:
+            result.outcomes += _run_batch(group, shard.threads)
+    return result
+
+
+class _ShardPool(ProcessBackend):
+    """The process pool with one :class:`BatchShard` per task.
+
+    A shard whose worker dies is run again, then handed back whole for the process backend
+    (one run per worker process, which isolates the run that crashes).
+    """
+
+    result_type = ShardResult
+
+    def _lost(self, worker: Any, queue: Any, attempts: dict[str, int]) -> Iterator[Any]:
+        shard = worker.task
+        code = worker.process.exitcode
+        self._discard(worker)
+        attempts[shard.run_id] = attempts.get(shard.run_id, 0) + 1
+        if attempts[shard.run_id] < ATTEMPTS:
+            log.warning("the worker running the batch %s died (exit %s); running it again",
+                        shard.run_id, code)  # fmt: skip
+            queue.appendleft(shard)
+            return
+        why = f"its batch worker died {ATTEMPTS} times (exit {code})"
+        yield ShardResult(deferred=[(t, why) for t in shard.tasks])
+
+
+def _shards(tasks: Sequence[RunTask], count: int, threads: int) -> list[BatchShard]:
+    """Cut ``tasks`` into ``count`` shards of consecutive runs (about equal sizes)."""
+    count = max(1, min(count, len(tasks)))
+    bounds = np.linspace(0, len(tasks), count + 1).round().astype(int)
+    out = []
+    for a, b in itertools.pairwise(bounds.tolist()):
+        part = tuple(tasks[a:b])
+        if part:
+            name = part[0].run_id if len(part) == 1 else f"{part[0].run_id}..{part[-1].run_id}"
+            out.append(BatchShard(name, part, threads))
+    return out
+
+
+class BatchBackend(Backend):
+    """Lock-step batches of runs of one robot: one shard of the runs per worker process.
+
+    Args:
+        workers: Worker processes, each advancing its shard in lock-step (1: in this process);
+            default: the cores.
+        threads: Threads of Pinocchio's batched calls in each worker.
+    """
+
+    name = "batch"
+
+    def __init__(self, workers: int | None = None, threads: int = 1) -> None:
+        self.workers = workers or default_workers()
+        self.threads = threads
+
+    def describe(self) -> str:
+        """E.g. ``batch (2 workers)``."""
+        return f"batch ({self.workers} worker{'s' if self.workers != 1 else ''})"
+
+    def run(self, tasks: Iterable[RunTask]) -> Iterator[RunOutcome]:
+        """Yield outcomes: each shard's batched runs as the shard ends, then the deferred."""
+        shards = _shards(list(tasks), self.workers, self.threads)
+        deferred: list[tuple[RunTask, str]] = []
+        if self.workers == 1 or len(shards) <= 1:
+            for shard in shards:
+                res = run_shard(shard)
+                deferred += res.deferred
+                yield from res.outcomes
+        else:
+            with _ShardPool(min(self.workers, len(shards)), task_fn=run_shard) as pool:
+                for res in pool.run(shards):  # type: ignore[arg-type]
+                    deferred += res.deferred  # type: ignore[attr-defined]
+                    yield from res.outcomes  # type: ignore[attr-defined]
+        if not deferred:
+            return
+        for why, count in Counter(why for _, why in deferred).items():
+            log.warning("%d run%s not batched (%s): on the process backend", count,
+                        "" if count == 1 else "s", why)  # fmt: skip
+        with ProcessBackend(self.workers) as pool:
+            yield from pool.run([t for t, _ in deferred])
