@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from .backends import ATTEMPTS, Backend, ProcessBackend, default_workers
+from .backends import ATTEMPTS, Backend, ProcessBackend
 from .worker import RunOutcome, RunTask, _robot
 
 __all__ = ["MAX_BATCH", "BatchBackend", "BatchShard", "ShardResult", "run_shard"]
@@ -241,15 +241,15 @@ class BatchBackend(Backend):
     """Lock-step batches of runs of one robot: one shard of the runs per worker process.
 
     Args:
-        workers: Worker processes, each advancing its shard in lock-step (1: in this process);
-            default: the cores.
+        workers: Worker processes, each advancing its shard of the runs in lock-step; default
+            1: every run in one batch in this process.
         threads: Threads of Pinocchio's batched calls in each worker.
     """
 
     name = "batch"
 
     def __init__(self, workers: int | None = None, threads: int = 1) -> None:
-        self.workers = workers or default_workers()
+        self.workers = workers or 1
         self.threads = threads
 
     def describe(self) -> str:

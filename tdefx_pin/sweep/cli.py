@@ -37,7 +37,7 @@ __all__ = ["get_argument_parser", "main"]
 EXIT_OK, EXIT_USAGE, EXIT_STOPPED = 0, 2, 3
 
 #: Loggers whose warnings show even without --debug: dropped torn lines, rerun runs.
-_SHOWN_LOGGERS = ("tdefx_pin.sweep.output", "tdefx_pin.sweep.backends")
+_SHOWN_LOGGERS = ("tdefx_pin.sweep.output", "tdefx_pin.sweep.backends", "tdefx_pin.sweep.batch")
 
 
 class _Terminated(KeyboardInterrupt):
@@ -156,7 +156,8 @@ def get_argument_parser() -> argparse.ArgumentParser:
         "--workers",
         type=int,
         default=None,
-        help=f"worker processes (default: the cores, here {default_workers()})",
+        help=f"worker processes (default: the cores, here {default_workers()}; "
+        "--backend batch: 1, every run in one lock-step batch)",
     )
     p.add_argument(
         "--scheduler",
