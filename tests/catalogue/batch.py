@@ -1,0 +1,96 @@
+"""Batched sweeps (tdefx-sweep --backend batch): bad options, diverged runs, fallbacks, crashes."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+from pathlib import Path
+
+from . import Case, Outcome
+from .sweeps import csv_rows, held_sweep, started, wait_for
+
+_SWEEP = ("{two_link}", "--duration", "0.02", "--out", "{tmp}/o")
+
+
+def _diverged_row_kept(tmp: Path) -> None:
+    """r0000 (alpha 0.6) ran to the end; r0001 (alpha 5) diverged early and has its row."""
+    rows = {r["run_id"]: r for r in csv_rows(tmp / "o" / "summary.csv")}
+    assert rows["r0000"]["status"] == "ok", rows["r0000"]
+    div = rows["r0001"]
+    assert div["status"] == "diverged" and float(div["simulated_time"]) < 0.05, div
+    assert div["error"].startswith("diverged at t = "), div["error"]
+    summary = json.loads((tmp / "o" / "runs" / "r0001" / "summary.json").read_text())
+    assert summary["status"] == "diverged" and summary["divergence"]["cause"], summary
+
+
+def _all_ok(count: int):
+    def check(tmp: Path) -> None:
+        rows = csv_rows(tmp / "o" / "summary.csv")
+        assert sorted(r["status"] for r in rows) == ["ok"] * count, rows
+
+    return check
+
+
+def _shard_kill_driver(case: Case, tmp: Path) -> Outcome:
+    """SIGKILL the worker holding the batch r0000..r0001 (while r0002..r0003 runs), then go."""
+    start = time.perf_counter()
+    proc, hold = held_sweep(tmp, "--workers", "2", "--backend", "batch", runs="0.5,1,2,3")
+    try:
+        victim = wait_for("the first batch to start", lambda: started(hold, "r0000..r0001"))
+        wait_for("the second batch to start", lambda: started(hold, "r0002..r0003"))
+        os.kill(victim, signal.SIGKILL)
+        again = wait_for("the first batch to start again",
+                         lambda: started(hold, "r0000..r0001", {victim}))  # fmt: skip
+        (tmp / "pids.json").write_text(json.dumps({"victim": victim, "again": again}))
+        (hold / "all.go").touch()
+        out, err = proc.communicate(timeout=240)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            out, err = proc.communicate()
+    return Outcome(proc.returncode, out, err, time.perf_counter() - start)
+
+
+def _rerun_batch(tmp: Path) -> None:
+    """Every run is ok; r0000 and r0001 come from the worker that ran their batch again."""
+    pids = json.loads((tmp / "pids.json").read_text())
+    rows = {r["run_id"]: r for r in csv_rows(tmp / "o" / "summary.csv")}
+    assert {k: r["status"] for k, r in rows.items()} == dict.fromkeys(
+        ("r0000", "r0001", "r0002", "r0003"), "ok"
+    ), rows
+    for rid in ("r0000", "r0001"):
+        assert rows[rid]["worker"].endswith(f":{pids['again']}"), rows[rid]["worker"]
+
+
+CASES = [
+    Case(id="batch-backend-typo", program="tdefx-sweep",
+         what="--backend batchh (a typo of batch)",
+         args=(*_SWEEP, "--backend", "batchh"), message="Did you mean 'batch'?"),
+    Case(id="batch-with-scheduler", program="tdefx-sweep",
+         what="--backend batch with a Dask --scheduler address",
+         args=(*_SWEEP, "--backend", "batch", "--scheduler", "tcp://127.0.0.1:8786"),
+         message="--scheduler is for --backend dask"),
+    Case(id="batch-zero-workers", program="tdefx-sweep",
+         what="--backend batch --workers 0",
+         args=(*_SWEEP, "--backend", "batch", "--workers", "0"),
+         message="--workers must be >= 1, got 0"),
+    Case(id="batch-diverged-run", program="tdefx-sweep", exit=0,
+         what="a run of a batch diverges early (alpha = 5 violates the TDE condition)",
+         args=("{two_link}", "--vary", "alpha=0.6,5", "--duration", "0.05", "--backend",
+               "batch", "--out", "{tmp}/o"),
+         kept="the diverged run leaves the batch and keeps its row and summary.json; the "
+              "other runs go on to the end", check=_diverged_row_kept),
+    Case(id="batch-unbatchable-controller", program="tdefx-sweep", exit=0,
+         what="--backend batch with a controller that has no compiled law (tdc)",
+         args=(*_SWEEP, "--vary", "initial_error_scale=0.5,2", "--controller", "tdc",
+               "--backend", "batch"),
+         message="2 runs not batched (controller 'tdc' has no compiled law): on the process "
+                 "backend",
+         kept="every run has its row, run on the process backend", check=_all_ok(2)),
+    Case(id="batch-killed-worker", program="tdefx-sweep", exit=0,
+         what="the worker process of one batch is killed (SIGKILL) mid-sweep",
+         message="running it again", driver=_shard_kill_driver, check=_rerun_batch,
+         kept="that batch runs again on a new worker; every run has one row", timeout=300),
+]  # fmt: skip
