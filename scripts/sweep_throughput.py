@@ -229,7 +229,7 @@ def report(args, results, diffs, parts, load_before, load_after) -> str:
         f"The sweep: the paper's 2-DOF arm, uncertain scenario, tdefxfsmc, {args.runs} runs "
         f"(`--vary initial_error_scale=logspace:0.1:10:{args.runs}`), each {args.duration:g} s "
         f"simulated at dt = 1e-4 s ({steps} control steps): {args.runs * steps} run-steps. "
-        "Wall time is the whole `run_sweep` call (planning aside): starting workers, preparing, "
+        "Wall time is the whole `run_sweep` call: planning, starting workers, preparing, "
         "running, scoring and writing every row. CPU time is this process's and its workers'. "
         f"Each configuration ran {args.repeats} times, interleaved with the others; medians "
         "(wall also min–max).",

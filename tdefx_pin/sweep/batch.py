@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from .backends import ATTEMPTS, Backend, ProcessBackend
+from .backends import ATTEMPTS, Backend, ProcessBackend, _hold
 from .worker import RunOutcome, RunTask, _robot
 
 __all__ = ["MAX_BATCH", "BatchBackend", "BatchShard", "ShardResult", "run_shard"]
@@ -155,8 +155,11 @@ def _finish(member: _Member, res: Any, wall: float) -> RunOutcome:
 
 
 def _batch_size(member: _Member) -> int:
-    """How many runs like ``member`` one batch may hold (:data:`BATCH_LOG_BYTES`)."""
-    per_run = member.fast._log.nbytes + member.fast.w.nbytes
+    """How many runs like ``member`` one batch may hold (:data:`BATCH_LOG_BYTES`).
+
+    A batched run holds its log twice until the batch ends (its FastLoop's and the batch's).
+    """
+    per_run = 2 * member.fast._log.nbytes + member.fast.w.nbytes
     return max(1, min(MAX_BATCH, BATCH_LOG_BYTES // max(per_run, 1)))
 
 
@@ -262,6 +265,7 @@ class BatchBackend(Backend):
         deferred: list[tuple[RunTask, str]] = []
         if self.workers == 1 or len(shards) <= 1:
             for shard in shards:
+                _hold(shard.run_id)
                 res = run_shard(shard)
                 deferred += res.deferred
                 yield from res.outcomes

@@ -53,6 +53,29 @@ def _shard_kill_driver(case: Case, tmp: Path) -> Outcome:
     return Outcome(proc.returncode, out, err, time.perf_counter() - start)
 
 
+def _interrupt_driver(case: Case, tmp: Path) -> Outcome:
+    """Ctrl-C (SIGINT) the sweep while its one in-process batch is running."""
+    start = time.perf_counter()
+    proc, hold = held_sweep(tmp, "--backend", "batch", "--duration", "20")
+    try:
+        wait_for("the batch to start", lambda: started(hold, "r0000..r0002"))
+        (hold / "all.go").touch()
+        time.sleep(1.0)  # inside the lock-step loop (3 runs x 200000 steps take far longer)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=240)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            out, err = proc.communicate()
+    return Outcome(proc.returncode, out, err, time.perf_counter() - start)
+
+
+def _no_row_yet(tmp: Path) -> None:
+    """The batch ended before any of its runs finished: the header only, --resume runs all."""
+    assert (tmp / "o" / "summary.csv").exists()
+    assert csv_rows(tmp / "o" / "summary.csv") == []
+
+
 def _rerun_batch(tmp: Path) -> None:
     """Every run is ok; r0000 and r0001 come from the worker that ran their batch again."""
     pids = json.loads((tmp / "pids.json").read_text())
@@ -89,6 +112,11 @@ CASES = [
          message="2 runs not batched (controller 'tdc' has no compiled law): on the process "
                  "backend",
          kept="every run has its row, run on the process backend", check=_all_ok(2)),
+    Case(id="batch-interrupted", program="tdefx-sweep", exit=3,
+         what="Ctrl-C while the runs advance in one in-process batch",
+         message="interrupted after", driver=_interrupt_driver, check=_no_row_yet,
+         kept="summary.csv (no row: no run of the batch had finished); --resume runs them",
+         timeout=300),
     Case(id="batch-killed-worker", program="tdefx-sweep", exit=0,
          what="the worker process of one batch is killed (SIGKILL) mid-sweep",
          message="running it again", driver=_shard_kill_driver, check=_rerun_batch,
