@@ -45,6 +45,12 @@ def rows_of(spec: SweepSpec, out, backend: str, workers: int = 1) -> dict[str, d
     return {r["run_id"]: r for r in read_rows(out)}
 
 
+def assert_batched_here(rows: dict[str, dict]) -> None:
+    """Every row came from this process: the runs were batched, not sent to the fallback."""
+    here = f"{os.uname().nodename}:{os.getpid()}"
+    assert {r["worker"] for r in rows.values()} == {here}
+
+
 def assert_same_rows(ref: dict[str, dict], got: dict[str, dict]) -> None:
     assert sorted(ref) == sorted(got)
     for rid, row in ref.items():
@@ -79,7 +85,9 @@ def test_batch_gives_the_serial_rows_including_a_diverged_run(mixed, tmp_path):
     spec, serial = mixed
     statuses = sorted(r["status"] for r in serial.values())
     assert statuses == ["diverged", "diverged", "ok", "ok"]  # the test covers both kinds
-    assert_same_rows(serial, rows_of(spec, tmp_path, "batch"))
+    batch = rows_of(spec, tmp_path, "batch")
+    assert_batched_here(batch)
+    assert_same_rows(serial, batch)
 
 
 @compiled_only
@@ -125,7 +133,9 @@ def test_a_diverged_run_drops_out_and_keeps_its_logged_rows():
 def test_runs_of_different_length_and_logging_share_a_batch(tmp_path):
     spec = sweep_spec("duration=0.02,0.05;log_every=1,7", simulation={})
     serial = rows_of(spec, tmp_path / "s", "serial")
-    assert_same_rows(serial, rows_of(spec, tmp_path / "b", "batch"))
+    batch = rows_of(spec, tmp_path / "b", "batch")
+    assert_batched_here(batch)
+    assert_same_rows(serial, batch)
     assert sorted(float(r["simulated_time"]) for r in serial.values()) == [0.02, 0.02, 0.05, 0.05]
 
 
@@ -261,3 +271,14 @@ def test_without_numba_every_run_falls_back_and_says_why(tmp_path):
     assert "2 runs not batched (the kernels run as plain Python" in proc.stderr
     rows = read_rows(tmp_path / "o")
     assert sorted(r["status"] for r in rows) == ["ok", "ok"]
+
+
+@compiled_only
+def test_a_seven_joint_arm_gives_the_serial_rows(tmp_path):
+    """n = 7: the stacked layouts (n copies of q per run, M⁻¹ blocks) beyond the paper's arm."""
+    arm = str(ROOT / "robots" / "planar_7link.urdf")
+    spec = sweep_spec("initial_error_scale=0.5,2,8", robot=arm, simulation={"duration": 0.02})
+    serial = rows_of(spec, tmp_path / "s", "serial")
+    batch = rows_of(spec, tmp_path / "b", "batch")
+    assert_batched_here(batch)
+    assert_same_rows(serial, batch)
