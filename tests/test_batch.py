@@ -7,6 +7,7 @@ rounding-level check, ~1e-14 of the torque) to 1e-9 of the run's peak torque.
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 import os
@@ -88,6 +89,12 @@ def test_batch_gives_the_serial_rows_including_a_diverged_run(mixed, tmp_path):
     batch = rows_of(spec, tmp_path, "batch")
     assert_batched_here(batch)
     assert_same_rows(serial, batch)
+    shares = [json.loads((tmp_path / "runs" / rid / "summary.json").read_text()) for rid in batch]
+    info = shares[0]["batch"]
+    assert info["runs"] == 4 and all(s["batch"] == info for s in shares)
+    assert info["run_steps"] == sum(s["steps"] for s in shares)
+    loop = sum(s["metrics"]["wall_time_s"] for s in shares)
+    assert loop == pytest.approx(info["wall_time_s"], rel=1e-9)  # the shares add up
 
 
 @compiled_only

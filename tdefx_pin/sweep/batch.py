@@ -121,8 +121,12 @@ def _prepare(task: RunTask) -> _Member | str:
     return _Member(task, spec, run, fast, time.perf_counter() - start)
 
 
-def _finish(member: _Member, res: Any, wall: float) -> RunOutcome:
-    """Score and summarise one batched run as ``simulate`` does after its fast loop."""
+def _finish(member: _Member, res: Any, wall: float, batch: dict[str, Any]) -> RunOutcome:
+    """Score and summarise one batched run as ``simulate`` does after its fast loop.
+
+    ``wall`` is the run's share of the batch's loop time [s]; ``batch`` (its size, loop time
+    and run-steps) goes to ``summary["batch"]``, so the summary says how the share came about.
+    """
     from .. import simulator as sim
     from ..result import SimulationResult
 
@@ -142,6 +146,7 @@ def _finish(member: _Member, res: Any, wall: float) -> RunOutcome:
     summary = sim._finite(sim._summarise(run, outcome, provides, metrics))
     result = SimulationResult(arrays=arrays, summary=summary)
     result.summary["spec"] = member.spec.to_dict()
+    result.summary["batch"] = batch
     err = result.arrays["error"]
     return RunOutcome(
         run_id=member.task.run_id,
@@ -172,7 +177,8 @@ def _run_batch(members: Sequence[_Member], threads: int) -> list[RunOutcome]:
     total = max(res.run_steps, 1)
     log.info("batch of %d runs: %d run-steps in %.3f s (%.0f run-steps/s)", len(members),
              res.run_steps, res.wall, res.run_steps / max(res.wall, 1e-9))  # fmt: skip
-    return [_finish(m, out, res.wall * out.done / total)
+    batch = {"runs": len(members), "wall_time_s": res.wall, "run_steps": res.run_steps}
+    return [_finish(m, out, res.wall * out.done / total, batch)
             for m, out in zip(members, res.outcomes, strict=True)]  # fmt: skip
 
 
