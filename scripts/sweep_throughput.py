@@ -99,8 +99,9 @@ def breakdown(runs: int, repeats: int = 300) -> dict[str, float]:
 
     from tdefx_pin import simulator as sim
     from tdefx_pin.engine.batch import BatchLoop
-    from tdefx_pin.spec import RunSpec, build_run
+    from tdefx_pin.spec import RunSpec
     from tdefx_pin.sweep import plan_sweep
+    from tdefx_pin.sweep.batch import prepare_run
     from tdefx_pin.sweep.worker import _robot
 
     spec = SweepSpec(str(ROOT / "robots" / "two_link.urdf"),
@@ -109,9 +110,7 @@ def breakdown(runs: int, repeats: int = 300) -> dict[str, float]:
     loops = []
     for task in plan_sweep(spec).tasks:
         rs = RunSpec.from_dict(task.spec)
-        o = build_run(rs, _robot(rs))
-        run = sim._prepare(o.robot, o.controller, o.scenario, o.settings, None, o.reference,
-                           o.initial, None, {})  # fmt: skip
+        run = prepare_run(rs, _robot(rs))
         loops.append(sim._fast_loop(run.plant, run.sensor, run.controller, run.reference,
                                     run.settings, run.alpha))  # fmt: skip
     b = BatchLoop(loops)

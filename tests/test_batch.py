@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 from tdefx_pin import engine
 from tdefx_pin.sweep import SweepSpec, parse_axis, plan_sweep, read_rows, run_sweep
 from tdefx_pin.sweep.backends import BACKENDS, make_backend
-from tdefx_pin.sweep.batch import BatchBackend, _shards, run_shard
+from tdefx_pin.sweep.batch import BatchBackend, _shards, prepare_run, run_shard
 from tdefx_pin.sweep.output import TIMING_COLUMNS
 
 from .conftest import ROOT, TWO_LINK
@@ -77,13 +77,13 @@ def assert_same_rows(ref: dict[str, dict], got: dict[str, dict]) -> None:
 def mixed(tmp_path_factory):
     """Runs that settle, one whose error is huge, and one that diverges early (alpha = 5)."""
     spec = sweep_spec("initial_error_scale=0.5,30;alpha=0.6,5")
-    serial = rows_of(spec, tmp_path_factory.mktemp("serial"), "serial")
-    return spec, serial
+    out = tmp_path_factory.mktemp("serial")
+    return spec, rows_of(spec, out, "serial"), out
 
 
 @compiled_only
 def test_batch_gives_the_serial_rows_including_a_diverged_run(mixed, tmp_path):
-    spec, serial = mixed
+    spec, serial, serial_dir = mixed
     statuses = sorted(r["status"] for r in serial.values())
     assert statuses == ["diverged", "diverged", "ok", "ok"]  # the test covers both kinds
     batch = rows_of(spec, tmp_path, "batch")
@@ -95,6 +95,10 @@ def test_batch_gives_the_serial_rows_including_a_diverged_run(mixed, tmp_path):
     assert info["run_steps"] == sum(s["steps"] for s in shares)
     loop = sum(s["metrics"]["wall_time_s"] for s in shares)
     assert loop == pytest.approx(info["wall_time_s"], rel=1e-9)  # the shares add up
+    for rid, got in zip(batch, shares, strict=True):  # summary.json: the run alone's
+        ref = json.loads((serial_dir / "runs" / rid / "summary.json").read_text())
+        for key in ("status", "spec", "parameters", "tde_stability", "divergence", "steps"):
+            assert got[key] == ref[key], (rid, key)
 
 
 @compiled_only
@@ -102,7 +106,7 @@ def test_a_diverged_run_drops_out_and_keeps_its_logged_rows():
     """Engine level: the diverged run stops where it stops alone; the others run on."""
     from tdefx_pin import simulator as sim
     from tdefx_pin.engine.batch import BatchLoop
-    from tdefx_pin.spec import RunSpec, build_run
+    from tdefx_pin.spec import RunSpec
     from tdefx_pin.sweep.worker import _robot
 
     plan = plan_sweep(sweep_spec("alpha=0.6,5,0.5"))
@@ -111,9 +115,7 @@ def test_a_diverged_run_drops_out_and_keeps_its_logged_rows():
         out = []
         for task in plan.tasks:
             spec = RunSpec.from_dict(task.spec)
-            o = build_run(spec, _robot(spec))
-            run = sim._prepare(o.robot, o.controller, o.scenario, o.settings, None,
-                               o.reference, o.initial, None, {})  # fmt: skip
+            run = prepare_run(spec, _robot(spec))
             out.append(sim._fast_loop(run.plant, run.sensor, run.controller, run.reference,
                                       run.settings, run.alpha))  # fmt: skip
         return out
@@ -203,7 +205,7 @@ def test_shards_cover_every_run_once_in_order():
 @compiled_only
 @pytest.mark.slow
 def test_two_worker_processes_give_the_serial_rows(mixed, tmp_path):
-    spec, serial = mixed
+    spec, serial, _ = mixed
     batch = rows_of(spec, tmp_path, "batch", workers=2)
     assert_same_rows(serial, batch)
     assert len({r["worker"] for r in batch.values()}) == 2  # one shard per worker

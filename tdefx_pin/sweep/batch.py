@@ -36,7 +36,7 @@ import numpy as np
 from .backends import ATTEMPTS, Backend, ProcessBackend, _hold
 from .worker import RunOutcome, RunTask, _robot
 
-__all__ = ["MAX_BATCH", "BatchBackend", "BatchShard", "ShardResult", "run_shard"]
+__all__ = ["MAX_BATCH", "BatchBackend", "BatchShard", "ShardResult", "prepare_run", "run_shard"]
 
 log = logging.getLogger(__name__)
 
@@ -91,6 +91,19 @@ def _failed(task: RunTask, exc: Exception, seconds: float) -> RunOutcome:
                       worker=_worker_name(), wall_time_s=seconds)  # fmt: skip
 
 
+def prepare_run(spec: Any, robot: Any) -> Any:
+    """The simulator's prepared run of ``spec`` (a RunSpec), built as ``run_spec`` builds it.
+
+    The same objects, initial state and sampled TDE poses (:func:`tdefx_pin.spec.run_spec`).
+    """
+    from .. import simulator as sim
+    from ..spec import build_run
+
+    o = build_run(spec, robot)
+    return sim._prepare(o.robot, o.controller, o.scenario, o.settings, None, o.reference,
+                        o.initial, None, {}, o.poses)  # fmt: skip
+
+
 def _prepare(task: RunTask) -> _Member | str:
     """Prepare ``task`` as ``run_spec`` would; the member, or why it cannot batch.
 
@@ -100,13 +113,11 @@ def _prepare(task: RunTask) -> _Member | str:
     from .. import engine
     from .. import simulator as sim
     from ..engine.batch import batchable
-    from ..spec import RunSpec, build_run
+    from ..spec import RunSpec
 
     start = time.perf_counter()
     spec = RunSpec.from_dict(task.spec)
-    objects = build_run(spec, _robot(spec))
-    run = sim._prepare(objects.robot, objects.controller, objects.scenario, objects.settings,
-                       None, objects.reference, objects.initial, None, {})  # fmt: skip
+    run = prepare_run(spec, _robot(spec))
     loop = engine.kernels("loop")
     if loop is None:
         return "the kernels run as plain Python (TDEFX_PIN_FAST=0 or no numba)"
