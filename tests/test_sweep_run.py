@@ -196,7 +196,7 @@ def test_cli_runs_a_sweep(tmp_path, capsys):
         (["--vary", "alpha=1,2", "--set", "alpha=3"], "both varied"),
         (["--vary", "duration=1,2", "--duration", "3"], "both varied"),
         (["--vary", "log_every=2.5"], "'log_every' must be an integer"),
-        (["--backend", "mpi"], "Valid choices: dask, process, serial"),
+        (["--backend", "mpi"], "Valid choices: batch, dask, process, serial"),
         (["--scheduler", "tcp://x:1"], "--scheduler is for --backend dask"),
         (["--workers", "0"], "--workers must be >= 1"),
         (
