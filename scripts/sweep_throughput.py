@@ -218,6 +218,9 @@ def report(args, results, diffs, parts, load_before, load_after) -> str:
     best = max((r for k, r in results.items() if k[0] == "batch"), key=lambda r: r["per_s"])
     ratio = best["per_s"] / proc["per_s"]
     cpu_ratio = best["per_cpu_s"] / proc["per_cpu_s"]
+    serial, batch1 = results["serial", 1], results["batch", 1]
+    speedup = batch1["per_cpu_s"] / serial["per_cpu_s"]
+    startup = proc["cpu"] - serial["cpu"]
     lines = [
         "# Sweep throughput: serial, process pool, lock-step batch",
         "",
@@ -253,6 +256,18 @@ def report(args, results, diffs, parts, load_before, load_after) -> str:
         f"Target (issue 12): batch >= {TARGET:g}x the throughput of the process backend. Here the "
         f"best batch configuration reached {ratio:.2f}x in wall time ({met}) and {cpu_ratio:.2f}x "
         "per CPU second.",
+        "",
+        f"Reading: per CPU second one batch does {speedup:.2f}x the work of the single-run loop "
+        f"(serial), and the process pool spent {startup:.1f} CPU s more than serial on the same "
+        "runs: starting its workers (spawned interpreters that import Pinocchio and load the "
+        "compiled kernels) and shipping results. The batch's lead in wall time therefore depends "
+        "on the load and on the sweep's size. On a machine whose cores are shared (the load "
+        "above), "
+        "the pool's workers get no more CPU than one process does, and the batch wins by its "
+        "CPU efficiency. Estimated from the CPU numbers (not measured here): on "
+        f"{args.workers} free cores with runs long enough to hide the pool's start-up, the pool "
+        f"approaches {args.workers}x serial, one batch process {speedup / args.workers:.2f}x "
+        f"of the pool, and `--workers {args.workers}` batches about {speedup:.2f}x.",
         "",
         f"Where a batched run-step goes (CPU µs per run of each call, {args.runs} runs in one "
         "batch, measured after the sweeps): a step makes 4 ABA calls, one M⁻¹ call (for the "
