@@ -97,11 +97,10 @@ def breakdown(runs: int, repeats: int = 300) -> dict[str, float]:
     import numpy as np
     import pinocchio as pin
 
-    from tdefx_pin import simulator as sim
     from tdefx_pin.engine.batch import BatchLoop
     from tdefx_pin.spec import RunSpec
     from tdefx_pin.sweep import plan_sweep
-    from tdefx_pin.sweep.batch import prepare_run
+    from tdefx_pin.sweep.batch import prepare_engine
     from tdefx_pin.sweep.worker import _robot
 
     spec = SweepSpec(str(ROOT / "robots" / "two_link.urdf"),
@@ -110,23 +109,21 @@ def breakdown(runs: int, repeats: int = 300) -> dict[str, float]:
     loops = []
     for task in plan_sweep(spec).tasks:
         rs = RunSpec.from_dict(task.spec)
-        run = prepare_run(rs, _robot(rs))
-        loops.append(sim._fast_loop(run.plant, run.sensor, run.controller, run.reference,
-                                    run.settings, run.alpha))  # fmt: skip
-    b = BatchLoop(loops)
-    b._fill_reference(0, b.W, range(b.R))
+        loops.append(prepare_engine(rs, _robot(rs))[1])
+    b = BatchLoop(loops)  # its warm-up fills the first chunk
     e, m, k = b._entry, b.R, 5
     qb, vb, tb, ab, qr, zr, er, mv, *_ = b._views(m)
     calls = {
         "ABA (one stage)": lambda: pin.abaInParallel(1, b.pool, qb, vb, tb, ab),
         "M⁻¹ (unit-torque ABA)": lambda: pin.abaInParallel(1, b.pool0, qr, zr, er, mv),
         "control kernel (commit, sense, law)": lambda: e["control"](
-            b.W, b.S, k, b.idx, m, b.steps, b.flags, b.done, b.AB, b.QN, b.QB, b.VB, b.TB, b.QR),
+            b.W, b.S, k, b.idx, m, b.steps, b.laws, b.flags, b.done, b.AB, b.QN, b.QB, b.VB, b.TB,
+            b.QR),
         "stage-1 + score kernel": lambda: e["stage1"](
-            b.W, b.idx, m, b.AB, b.ACC, k, b.MINV, b.QB, b.VB, b.TB),
+            b.W, b.idx, m, b.AB, b.ACC, k, b.MINV, b.QB, b.VB, b.TB, False, b.LQ, b.LV, b.LA),
         "stage-2 kernel": lambda: e["stage2"](b.W, b.idx, m, b.AB, b.QB, b.VB, b.TB),
         "stage-3 kernel": lambda: e["stage3"](
-            b.W, b.idx, m, b.AB, b.QB, b.VB, b.TB, b.QN, False, b.LQ, b.LV, b.LA),
+            b.W, b.idx, m, b.AB, b.QB, b.VB, b.TB, b.QN),
     }  # fmt: skip
     out = {}
     for name, call in calls.items():

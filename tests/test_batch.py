@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 from tdefx_pin import engine
 from tdefx_pin.sweep import SweepSpec, parse_axis, plan_sweep, read_rows, run_sweep
 from tdefx_pin.sweep.backends import BACKENDS, make_backend
-from tdefx_pin.sweep.batch import BatchBackend, _shards, prepare_run, run_shard
+from tdefx_pin.sweep.batch import BatchBackend, _shards, prepare_engine, run_shard
 from tdefx_pin.sweep.output import TIMING_COLUMNS
 
 from .conftest import ROOT, TWO_LINK
@@ -104,7 +104,6 @@ def test_batch_gives_the_serial_rows_including_a_diverged_run(mixed, tmp_path):
 @compiled_only
 def test_a_diverged_run_drops_out_and_keeps_its_logged_rows():
     """Engine level: the diverged run stops where it stops alone; the others run on."""
-    from tdefx_pin import simulator as sim
     from tdefx_pin.engine.batch import BatchLoop
     from tdefx_pin.spec import RunSpec
     from tdefx_pin.sweep.worker import _robot
@@ -115,9 +114,7 @@ def test_a_diverged_run_drops_out_and_keeps_its_logged_rows():
         out = []
         for task in plan.tasks:
             spec = RunSpec.from_dict(task.spec)
-            run = prepare_run(spec, _robot(spec))
-            out.append(sim._fast_loop(run.plant, run.sensor, run.controller, run.reference,
-                                      run.settings, run.alpha))  # fmt: skip
+            out.append(prepare_engine(spec, _robot(spec))[1])
         return out
 
     alone = [lp.run() for lp in loops()]
@@ -166,12 +163,14 @@ def test_keep_series_writes_the_serial_time_series(tmp_path):
 
 @compiled_only
 def test_runs_it_cannot_batch_go_to_the_process_backend_with_a_log_line(tmp_path, caplog):
-    spec = sweep_spec("initial_error_scale=0.5,2", controller="tdc", simulation={"duration": 0.02})
+    spec = sweep_spec("initial_error_scale=0.5,2", controller="ctc", simulation={"duration": 0.02})
     serial = rows_of(spec, tmp_path / "s", "serial")
     with caplog.at_level(logging.WARNING, logger="tdefx_pin.sweep.batch"):
         batch = rows_of(spec, tmp_path / "b", "batch")
     assert_same_rows(serial, batch)
-    assert "2 runs not batched (controller 'tdc' has no compiled law)" in caplog.text
+    assert "2 runs not batched (a model-based law (the nominal model's RNEA each step))" in (
+        caplog.text
+    )
     assert {r["worker"] for r in batch.values()} != {f"{os.uname().nodename}:{os.getpid()}"}
 
 
@@ -181,14 +180,14 @@ def test_a_shard_keeps_bad_runs_as_failed_rows_and_defers_the_unbatchable():
     good, other = plan.tasks
     broken = type(good)(good.run_id, {**good.spec, "robot": {**good.spec["robot"],
                                       "source": "/nonexistent/arm.urdf"}})  # fmt: skip
-    tdc = plan_sweep(sweep_spec("initial_error_scale=1", controller="tdc")).tasks[0]
+    tdc = plan_sweep(sweep_spec("initial_error_scale=1", controller="ctc")).tasks[0]
     tdc = type(tdc)("r0009", tdc.spec)
     res = run_shard(_shards([broken, other, tdc], 1, 1)[0])
     by_id = {o.run_id: o for o in res.outcomes}
     assert by_id["r0000"].status == "failed" and "does not exist" in by_id["r0000"].error
     assert by_id["r0001"].status == "ok"
     assert [(t.run_id, why) for t, why in res.deferred] == [
-        ("r0009", "controller 'tdc' has no compiled law")
+        ("r0009", "a model-based law (the nominal model's RNEA each step)")
     ]
 
 
@@ -220,36 +219,40 @@ def test_the_backend_is_registered_and_defaults_to_one_process():
 
 @given(seed=st.integers(0, 2**32 - 1), scale=st.sampled_from([1e-6, 1.0, 1e3]))
 def test_batch_stage3_writes_pin_integrate_of_its_own_step(two_link, seed, scale):
-    """The kernel's QN (q + dq) is pin.integrate(q, dq) of the step's own increment, bit for bit."""
+    """The kernel's QN (q + dq) is pin.integrate(q, dq) of the step's own increment, bit for bit,
+    and row j of its outputs is run idx[j]'s."""
     from tdefx_pin.engine import workspace as ws
     from tdefx_pin.engine.batch import batch_stage3
 
     n, rng = 2, np.random.default_rng(seed)
-    W = np.zeros((2, ws.size(n, 1)))
-    W[:, ws.N], W[:, ws.H] = n, 1e-3
+    W = np.zeros((2, ws.size(n, n, 1)))
+    W[:, ws.N], W[:, ws.NQ], W[:, ws.CHUNK] = n, n, 1
+    W[:, ws.H] = W[:, ws.DT_RK] = 1e-3
     for r in range(2):
-        for row in (ws.Q, ws.V, ws.VS, ws.ACCQ, ws.ACCV):
+        W[r, ws.rows_slice(n, ws.JQ)] = np.arange(n)  # JKIND = 0: lines
+        W[r, ws.qrow_slice(n, n, ws.Q)] = rng.uniform(-3, 3, n) * scale
+        for row in (ws.V, ws.VS, ws.ACCQ, ws.ACCV):
             W[r, ws.rows_slice(n, row)] = rng.uniform(-3, 3, n) * scale
     AB = rng.uniform(-50, 50, (2, n)) * scale
-    QN = np.zeros((2, n))
-    idx = np.array([1, 0], dtype=np.int64)  # row j of the outputs is run idx[j]
-    lq, lv, la = (np.zeros((2, n)) for _ in range(3))
-    batch_stage3(W, idx, 2, AB, *(np.zeros((2, n)) for _ in range(3)), QN, True, lq, lv, la)
+    QN, QB, VB, TB = (np.zeros((2, n)) for _ in range(4))
+    idx = np.array([1, 0], dtype=np.int64)
+    batch_stage3(W, idx, 2, AB, QB, VB, TB, QN)
     for j, r in enumerate(idx):
-        q, dq = W[r, ws.rows_slice(n, ws.Q)], W[r, ws.rows_slice(n, ws.DQ)]
+        q, dq = W[r, ws.qrow_slice(n, n, ws.Q)], W[r, ws.rows_slice(n, ws.DQ)]
         assert np.array_equal(QN[j], pin.integrate(two_link.model, q, dq))
-        assert np.array_equal(lq[j], q) and np.array_equal(lv[j], W[r, ws.rows_slice(n, ws.V)])
-        assert np.array_equal(la[j], W[r, ws.rows_slice(n, ws.A1)])
+        assert np.array_equal(QB[j], W[r, ws.qrow_slice(n, n, ws.QS)])
+        assert np.array_equal(VB[j], W[r, ws.rows_slice(n, ws.VS)])
 
 
 def test_a_continuous_joint_cannot_batch():
+    """The batch forms pin.integrate as q + dq: only line joints (a continuous one is a circle)."""
+    from types import SimpleNamespace
+
     from tdefx_pin.engine.batch import batchable
 
     model = pin.Model()
     model.addJoint(0, pin.JointModelRUBZ(), pin.SE3.Identity(), "wheel")
-    assert "not a line" in batchable(model)
-    line = pin.buildModelFromUrdf(str(TWO_LINK))
-    assert batchable(line) is None
+    assert "not a line" in batchable(SimpleNamespace(plant=SimpleNamespace(model=model)))
 
 
 def test_unit_torque_aba_is_computeminverse():
@@ -291,3 +294,14 @@ def test_a_seven_joint_arm_gives_the_serial_rows(tmp_path):
     batch = rows_of(spec, tmp_path / "b", "batch")
     assert_batched_here(batch)
     assert_same_rows(serial, batch)
+
+
+@compiled_only
+@pytest.mark.parametrize("controller", ["tdc", "tde-nftsmc"])
+def test_every_torque_law_batches_and_gives_the_serial_rows(tmp_path, controller):
+    spec = sweep_spec("initial_error_scale=0.5,4", controller=controller,
+                      scenario="uncertain,noise", simulation={"duration": 0.02})  # fmt: skip
+    serial = rows_of(spec, tmp_path / "s", "serial")
+    batch = rows_of(spec, tmp_path / "b", "batch")
+    assert_batched_here(batch)
+    assert_same_rows(serial, batch)  # seeded sensor noise: the engine's own draws per run

@@ -36,7 +36,15 @@ import numpy as np
 from .backends import ATTEMPTS, Backend, ProcessBackend, _hold
 from .worker import RunOutcome, RunTask, _robot
 
-__all__ = ["MAX_BATCH", "BatchBackend", "BatchShard", "ShardResult", "prepare_run", "run_shard"]
+__all__ = [
+    "MAX_BATCH",
+    "BatchBackend",
+    "BatchShard",
+    "ShardResult",
+    "prepare_engine",
+    "prepare_run",
+    "run_shard",
+]
 
 log = logging.getLogger(__name__)
 
@@ -76,7 +84,7 @@ class _Member:
     task: RunTask
     spec: Any  # RunSpec
     run: Any  # tdefx_pin.simulator._Run
-    fast: Any  # tdefx_pin.engine.loop.FastLoop
+    engine: Any  # tdefx_pin.engine.runner.Engine
     seconds: float  # preparation time [s]
 
 
@@ -104,54 +112,57 @@ def prepare_run(spec: Any, robot: Any) -> Any:
                         o.initial, None, {}, o.poses)  # fmt: skip
 
 
+def prepare_engine(spec: Any, robot: Any) -> tuple[Any, Any]:
+    """``(run, engine)``: :func:`prepare_run` and the run's engine, not run yet.
+
+    The :class:`~tdefx_pin.engine.runner.Engine` is built as ``simulate`` builds it.
+    """
+    from ..engine.runner import Engine
+
+    run = prepare_run(spec, robot)
+    engine = Engine(run.plant, run.controller, run.reference, run.settings, run.scenario,
+                    run.actuators.limit, run.alpha)  # fmt: skip
+    return run, engine
+
+
 def _prepare(task: RunTask) -> _Member | str:
     """Prepare ``task`` as ``run_spec`` would; the member, or why it cannot batch.
 
     Raises:
         Exception: The run's own input is bad (recorded as a failed run).
     """
-    from .. import engine
-    from .. import simulator as sim
     from ..engine.batch import batchable
+    from ..engine.jit import compiled
     from ..spec import RunSpec
 
     start = time.perf_counter()
-    spec = RunSpec.from_dict(task.spec)
-    run = prepare_run(spec, _robot(spec))
-    loop = engine.kernels("loop")
-    if loop is None:
+    if not compiled():
         return "the kernels run as plain Python (TDEFX_PIN_FAST=0 or no numba)"
-    why = loop.unsupported(run.plant, run.sensor, run.controller, run.settings)
-    why = why or batchable(run.plant.model)
+    spec = RunSpec.from_dict(task.spec)
+    run, engine = prepare_engine(spec, _robot(spec))
+    why = batchable(engine)
     if why is not None:
         return why
-    fast = sim._fast_loop(run.plant, run.sensor, run.controller, run.reference, run.settings,
-                          run.alpha)  # fmt: skip
-    if fast is None:
-        return "the compiled loop is unavailable"
-    return _Member(task, spec, run, fast, time.perf_counter() - start)
+    return _Member(task, spec, run, engine, time.perf_counter() - start)
 
 
-def _finish(member: _Member, res: Any, wall: float, batch: dict[str, Any]) -> RunOutcome:
-    """Score and summarise one batched run as ``simulate`` does after its fast loop.
+def _finish(member: _Member, outcome: Any, batch: dict[str, Any]) -> RunOutcome:
+    """Score and summarise one batched run as ``simulate`` does after its engine ran.
 
-    ``wall`` is the run's share of the batch's loop time [s]; ``batch`` (its size, loop time
-    and run-steps) goes to ``summary["batch"]``, so the summary says how the share came about.
+    ``outcome.wall`` is the run's share of the batch's loop time [s]; ``batch`` (its size,
+    loop time and run-steps) goes to ``summary["batch"]``, so the summary says how the share
+    came about.
     """
     from .. import simulator as sim
     from ..result import SimulationResult
 
     start = time.perf_counter()
     run, s = member.run, member.run.settings
-    outcome = sim._Outcome(member.fast.logs, res.acc, res.torque_peak,
-                           res.torque_total_variation, "numba", rows=res.rows, done=res.done,
-                           wall=wall)  # fmt: skip
-    run.actuators.peak_commanded[:] = res.torque_peak  # ideal drives: commanded = applied
-    outcome.divergence = sim._fast_divergence(res.stop, s, run.robot)
-    if outcome.divergence is not None:
+    divergence = sim._divergence(outcome.stop, s, run.robot)
+    if divergence is not None:
         outcome.status = "diverged"
-        d = outcome.divergence
-        log.warning("run diverged at t = %.4g s: %s", d["time"], d["cause"])
+        log.warning("run diverged at t = %.4g s: %s", divergence["time"], divergence["cause"])
+    run.divergence = divergence
     arrays, provides = sim._logged_arrays(outcome)
     metrics = sim._score(run, outcome, provides)
     summary = sim._finite(sim._summarise(run, outcome, provides, metrics))
@@ -166,16 +177,16 @@ def _finish(member: _Member, res: Any, wall: float, batch: dict[str, Any]) -> Ru
         arrays=result.arrays if member.task.keep_series else None,
         initial_error=float(np.max(np.abs(err[0]))) if len(err) else None,
         worker=_worker_name(),
-        wall_time_s=member.seconds + wall + time.perf_counter() - start,
+        wall_time_s=member.seconds + outcome.wall + time.perf_counter() - start,
     )
 
 
 def _batch_size(member: _Member) -> int:
     """How many runs like ``member`` one batch may hold (:data:`BATCH_LOG_BYTES`).
 
-    A batched run holds its log twice until the batch ends (its FastLoop's and the batch's).
+    A batched run holds its log twice until the batch ends (its engine's and the batch's).
     """
-    per_run = 2 * member.fast._log.nbytes + member.fast.w.nbytes
+    per_run = 2 * member.engine._log.nbytes + member.engine.w.nbytes
     return max(1, min(MAX_BATCH, BATCH_LOG_BYTES // max(per_run, 1)))
 
 
@@ -183,14 +194,11 @@ def _run_batch(members: Sequence[_Member], threads: int) -> list[RunOutcome]:
     """Advance ``members`` (one robot) in lock-step; score each."""
     from ..engine.batch import BatchLoop
 
-    loop = BatchLoop([m.fast for m in members], threads)
-    res = loop.run()
-    total = max(res.run_steps, 1)
+    res = BatchLoop([m.engine for m in members], threads).run()
     log.info("batch of %d runs: %d run-steps in %.3f s (%.0f run-steps/s)", len(members),
              res.run_steps, res.wall, res.run_steps / max(res.wall, 1e-9))  # fmt: skip
     batch = {"runs": len(members), "wall_time_s": res.wall, "run_steps": res.run_steps}
-    return [_finish(m, out, res.wall * out.done / total, batch)
-            for m, out in zip(members, res.outcomes, strict=True)]  # fmt: skip
+    return [_finish(m, out, batch) for m, out in zip(members, res.outcomes, strict=True)]
 
 
 def run_shard(shard: BatchShard) -> ShardResult:
@@ -210,7 +218,7 @@ def run_shard(shard: BatchShard) -> ShardResult:
         if isinstance(member, str):
             result.deferred.append((task, member))
             continue
-        group = groups.setdefault(id(member.fast.plant.model), [])
+        group = groups.setdefault(id(member.engine.plant.model), [])
         group.append(member)
         if len(group) >= _batch_size(member):
             result.outcomes += _run_batch(group, shard.threads)
