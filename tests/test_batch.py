@@ -305,3 +305,14 @@ def test_every_torque_law_batches_and_gives_the_serial_rows(tmp_path, controller
     batch = rows_of(spec, tmp_path / "b", "batch")
     assert_batched_here(batch)
     assert_same_rows(serial, batch)  # seeded sensor noise: the engine's own draws per run
+
+
+@compiled_only
+def test_the_composed_scenario_batches_and_gives_the_serial_rows(tmp_path):
+    """Drive fault, saturation and seeded noise run in the batch as in the run alone."""
+    spec = sweep_spec("initial_error_scale=0.5,4", scenario="uncertain,fault,noise,saturation",
+                      sets={"fault_time": 0.01}, simulation={"duration": 0.03})  # fmt: skip
+    serial = rows_of(spec, tmp_path / "s", "serial")
+    batch = rows_of(spec, tmp_path / "b", "batch")
+    assert_batched_here(batch)
+    assert_same_rows(serial, batch)
