@@ -131,7 +131,7 @@ def breakdown(runs: int, repeats: int = 300) -> dict[str, float]:
         for _ in range(repeats):
             call()
         out[name] = (time.process_time() - start) / repeats / m * 1e6
-    model, data = b.loops[0].plant.model, b.loops[0].plant.data
+    model, data = b.engines[0].plant.model, b.engines[0].plant.data
     q, v, tau = (np.ascontiguousarray(a[0]) for a in (b.QB, b.VB, b.TB))
     start = time.process_time()
     for _ in range(repeats * 10):
