@@ -113,14 +113,16 @@ def breakdown(runs: int, repeats: int = 300) -> dict[str, float]:
     b = BatchLoop(loops)  # its warm-up fills the first chunk
     e, m, k = b._entry, b.R, 5
     qb, vb, tb, ab, qr, zr, er, mv, *_ = b._views(m)
+    pin.rneaInParallel(1, b.pool0, qr, zr, er, mv)
+    minv = b.MINV  # M; each timed call inverts it in place (M, M⁻¹, M, ...: all SPD)
     calls = {
         "ABA (one stage)": lambda: pin.abaInParallel(1, b.pool, qb, vb, tb, ab),
-        "M⁻¹ (unit-torque ABA)": lambda: pin.abaInParallel(1, b.pool0, qr, zr, er, mv),
+        "M (unit-acceleration RNEA, g = 0)": lambda: pin.rneaInParallel(1, b.pool0, qr, zr, er, mv),
         "control kernel (commit, sense, law)": lambda: e["control"](
             b.W, b.S, k, b.idx, m, b.steps, b.laws, b.flags, b.done, b.AB, b.QN, b.QB, b.VB, b.TB,
             b.QR),
-        "stage-1 + score kernel": lambda: e["stage1"](
-            b.W, b.idx, m, b.AB, b.ACC, k, b.MINV, b.QB, b.VB, b.TB, False, b.LQ, b.LV, b.LA),
+        "M⁻¹ + stage-1 + score kernel": lambda: e["stage1"](
+            b.W, b.idx, m, b.AB, b.ACC, k, minv, True, b.QB, b.VB, b.TB, False, b.LQ, b.LV, b.LA),
         "stage-2 kernel": lambda: e["stage2"](b.W, b.idx, m, b.AB, b.QB, b.VB, b.TB),
         "stage-3 kernel": lambda: e["stage3"](
             b.W, b.idx, m, b.AB, b.QB, b.VB, b.TB, b.QN),
@@ -267,8 +269,9 @@ def report(args, results, diffs, parts, load_before, load_after) -> str:
         f"of the pool, and `--workers {args.workers}` batches about {speedup:.2f}x.",
         "",
         f"Where a batched run-step goes (CPU µs per run of each call, {args.runs} runs in one "
-        "batch, measured after the sweeps): a step makes 4 ABA calls, one M⁻¹ call (for the "
-        "every-step TDE condition) and one of each kernel, plus an RNEA call on logged steps.",
+        "batch, measured after the sweeps): a step makes 4 ABA calls, one RNEA call for M (the "
+        "stage-1 kernel inverts it for the every-step TDE condition) and one of each kernel, "
+        "plus an RNEA call on logged steps.",
         "",
         "| call | µs per run |",
         "|---|---|",

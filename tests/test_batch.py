@@ -255,8 +255,11 @@ def test_a_continuous_joint_cannot_batch():
     assert "not a line" in batchable(SimpleNamespace(plant=SimpleNamespace(model=model)))
 
 
-def test_unit_torque_aba_is_computeminverse():
-    """The batch's M⁻¹ (ABA at v = 0 under unit torques, no gravity) equals computeMinverse."""
+def test_the_batch_inverse_mass_matrix_is_computeminverse():
+    """The batch's M⁻¹ (RNEA at v = 0 under unit accelerations, no gravity, inverted in place by
+    spd_inverse) equals computeMinverse to rounding, on a 7-joint arm at random poses."""
+    from tdefx_pin.engine.batch import spd_inverse
+
     model = pin.buildModelFromUrdf(str(ROOT / "robots" / "planar_7link.urdf"))
     n, R = model.nv, 5
     free = model.copy()
@@ -264,12 +267,17 @@ def test_unit_torque_aba_is_computeminverse():
     pool = pin.ModelPool(free, 1)
     q = np.random.default_rng(0).uniform(-3, 3, (R, n))
     QR, out = np.repeat(q, n, axis=0), np.zeros((R * n, n))
-    pin.abaInParallel(1, pool, QR.T, np.zeros((R * n, n)).T, np.tile(np.eye(n), (R, 1)).T, out.T)
+    pin.rneaInParallel(1, pool, QR.T, np.zeros((R * n, n)).T, np.tile(np.eye(n), (R, 1)).T, out.T)
     data = model.createData()
     for r in range(R):
+        mass = out.reshape(R, n, n)[r]
+        crba = pin.crba(model, data, q[r])
+        crba = np.triu(crba) + np.triu(crba, 1).T
+        np.testing.assert_allclose(mass, crba, rtol=0, atol=1e-12 * np.abs(crba).max())
+        spd_inverse(mass)
         ref = pin.computeMinverse(model, data, q[r])
         ref = np.triu(ref) + np.triu(ref, 1).T
-        np.testing.assert_allclose(out.reshape(R, n, n)[r], ref, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(mass, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
 
 
 def test_without_numba_every_run_falls_back_and_says_why(tmp_path):

@@ -7,8 +7,8 @@ advances them together, one control step of every run at a time, in the order of
 
     batch_control   (1 call)   per run: commit step k-1, sense, law, actuate (control_step)
     abaInParallel   (1 call)   stage-1 accelerations of every run (ModelPool, Fortran arrays)
-    abaInParallel   (1 call)   M(q)^-1 of every run: ABA at v = 0 under unit torques, g = 0
-    batch_stage1    (1 call)   per run: RK4 stage 1 + the step's metrics
+    rneaInParallel  (1 call)   M(q) of every run: RNEA at v = 0, unit accelerations, g = 0
+    batch_stage1    (1 call)   per run: M⁻¹ (in-place Gauss-Jordan), RK4 stage 1, metrics
     rneaInParallel + batch_log (on logged steps only)
     abaInParallel / batch_stage2 / abaInParallel / batch_stage3 / abaInParallel
 
@@ -17,8 +17,9 @@ single-run loop calls (:func:`~tdefx_pin.engine.loop.control_step`,
 :func:`~tdefx_pin.engine.score.stage1_and_score`, :func:`~tdefx_pin.engine.rk4.stage2`, ...)
 on that run's rows of the stacked arrays ``W[r]`` (workspace), ``S[r]`` (law state) and
 ``ACC[r]`` (metrics accumulator): same arithmetic, same order, so every run's numbers are
-those of its single run (to the rounding of Pinocchio's batched calls, which are the same
-algorithms: ``abaInParallel`` is ``pin.aba`` and the unit-torque ABA is ``computeMinverse``).
+those of its single run, to rounding: ``abaInParallel`` is ``pin.aba``, and M⁻¹ (which only
+feeds the TDE condition ρ(I − M⁻¹ᾱ)) is inverted from M instead of ``computeMinverse``
+(~1e-15 relative on these small, well-conditioned matrices).
 Each run's workspace *is* its row of ``W`` (the engine's arrays are re-pointed there), so the
 engine's own chunk filling (reference samples, seeded noise draws) and outcome are used as
 they are.
@@ -118,7 +119,7 @@ def batch_control(
     :func:`~tdefx_pin.engine.loop.control_step` with its law ``laws[r]``. A run that stops
     records its flag and the steps done (``flags[r]``, ``done[r]``, as ``Engine.run``) and
     leaves ``idx``; the others move to the front and get their stage-1 state in ``QB``,
-    ``VB``, ``TB`` and n copies of q in ``QR`` (the unit-torque ABA for M⁻¹).
+    ``VB``, ``TB`` and n copies of q in ``QR`` (the unit-acceleration RNEA for M).
     """
     n = int(W[0, ws.N])
     kept = 0
@@ -144,6 +145,26 @@ def batch_control(
     return kept
 
 
+@kernel(inline=True)
+def spd_inverse(a: NDArray[np.float64]) -> None:
+    """Invert the symmetric positive definite ``a`` in place (Gauss-Jordan, no pivoting).
+
+    Pivots of an SPD matrix are positive, so no pivoting is needed; M(q) of an arm is SPD.
+    """
+    n = a.shape[0]
+    for p in range(n):
+        piv = a[p, p]
+        a[p, p] = 1.0
+        for j in range(n):
+            a[p, j] /= piv
+        for i in range(n):
+            if i != p:
+                f = a[i, p]
+                a[i, p] = 0.0
+                for j in range(n):
+                    a[i, j] -= f * a[p, j]
+
+
 @kernel
 def batch_stage1(
     W: NDArray[np.float64],
@@ -153,6 +174,7 @@ def batch_stage1(
     ACC: NDArray[np.float64],
     k: int,
     MINV: NDArray[np.float64],
+    cond_on: bool,
     QB: NDArray[np.float64],
     VB: NDArray[np.float64],
     TB: NDArray[np.float64],
@@ -163,11 +185,14 @@ def batch_stage1(
 ) -> None:
     """RK4 stage 1 and the step's metrics of every running run; gather the stage-2 state.
 
-    With ``logged``, (q, q̇, q̈ of the step) go to ``LQ``, ``LV``, ``LA`` for the Ψ truth.
+    ``MINV[j]`` holds M(q) of run idx[j] (or nothing, with ``cond_on`` False) and is inverted
+    here. With ``logged``, (q, q̇, q̈ of the step) go to ``LQ``, ``LV``, ``LA`` for the Ψ truth.
     """
     for j in range(m):
         r = idx[j]
         w = W[r]
+        if cond_on:
+            spd_inverse(MINV[j])
         stage1_and_score(w, AB[j], ACC[r], k, MINV[j])
         _gather(w, ws.QS, ws.VS, QB[j], VB[j], TB[j])
         if logged:
@@ -301,9 +326,9 @@ class BatchLoop:
         )
         self.QR = np.zeros((R * n, n))  # n copies of each run's q
         self.ZR = np.zeros((R * n, n))  # v = 0
-        self.ER = np.tile(np.eye(n), (R, 1))  # unit torques: ABA = the columns of M⁻¹
+        self.ER = np.tile(np.eye(n), (R, 1))  # unit accelerations: RNEA = the columns of M
         self.MV = np.zeros((R * n, n))
-        self.MINV = self.MV.reshape(R, n, n)  # a view: MINV[j] = M(q_j)⁻¹ (symmetric)
+        self.MINV = self.MV.reshape(R, n, n)  # a view: MINV[j] = M(q_j), then its inverse
         self.cond_on = any(e.cond_on for e in engines)
         gravity_free = model.copy()
         gravity_free.gravity = pin.Motion.Zero()
@@ -342,7 +367,22 @@ class BatchLoop:
                 QR,
             ),
             "stage1": _entry_point(
-                batch_stage1, W, idx, R, AB, ACC, 0, self.MINV.copy(), QB, VB, TB, True, LQ, LV, LA
+                batch_stage1,
+                W,
+                idx,
+                R,
+                AB,
+                ACC,
+                0,
+                np.tile(np.eye(self.n), (R, 1, 1)),
+                True,
+                QB,
+                VB,
+                TB,
+                True,
+                LQ,
+                LV,
+                LA,
             ),
             "stage2": _entry_point(batch_stage2, W, idx, R, AB, QB, VB, TB),
             "stage3": _entry_point(batch_stage3, W, idx, R, AB, QB, VB, TB, QN),
@@ -395,9 +435,9 @@ class BatchLoop:
             qb, vb, tb, ab, qr, zr, er, mv, lq, lv, la, tr = views
             aba(threads, pool, qb, vb, tb, ab)
             if cond_on:
-                aba(threads, pool0, qr, zr, er, mv)
+                rnea(threads, pool0, qr, zr, er, mv)
             logged = logs_at[k - k0]  # a Python bool
-            stage1(W, idx, m, AB, ACC, k, MINV, QB, VB, TB, logged, LQ, LV, LA)
+            stage1(W, idx, m, AB, ACC, k, MINV, cond_on, QB, VB, TB, logged, LQ, LV, LA)
             if logged:
                 rnea(threads, pool, lq, lv, la, tr)
                 log_(W, LOG, idx, m, k, every, TR)
