@@ -2,10 +2,10 @@
 
 Tracking metrics use the tangent-space error ε = q ⊖ q_d [rad]. TDE metrics compare the
 controller's estimate Ψ̂ with the truth Ψ from the second control step on (at t = 0 there is no
-delayed sample to estimate from). Both engines feed every control step into one accumulator
-(:func:`new_accumulator`, :func:`score_step`, its compiled twin in ``tdefx_pin.engine.score``)
-and :func:`accumulated_metrics` turns it into the metrics dict, so ``log_every`` changes what
-is logged, never a metric. The Ψ truth scored at every step is the exact identity
+delayed sample to estimate from). The engine feeds every control step into one accumulator
+(:func:`new_accumulator`, laid out here, filled by ``tdefx_pin.engine.score``) and
+:func:`accumulated_metrics` turns it into the metrics dict, so ``log_every`` changes what is
+logged, never a metric. The Ψ truth scored at every step is the exact identity
 Ψ = q̈ − ᾱ⁻¹ u_known (q̈ = ABA under the applied torque, so RNEA(q̈) + f̃ + d̃ = u); the RNEA
 computation of Ψ itself runs on the logged rows, and ``rnea_residual`` is that independent
 check, over the logged rows. :func:`compute_metrics` scores a timeseries directly (the same
@@ -14,32 +14,81 @@ formulas on logged rows: with ``log_every = 1`` it equals the accumulated metric
 
 from __future__ import annotations
 
-from collections.abc import Mapping, MutableSequence
+import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
-    "ConditionMax",
+    "HF_CUTOFF_HZ",
+    "HF_NYQUIST_SHARE",
     "accumulated_metrics",
     "compute_metrics",
+    "hf_cutoff",
+    "hf_filter_coefficients",
+    "hf_power_fraction",
     "new_accumulator",
-    "score_step",
     "settling_time",
 ]
 
 # Accumulator layout: one flat float64 array (both engines write it the same way).
-# Scalar slots: settings, counts, maxima.
+# Scalar slots: settings, counts, maxima; then the cut-off f_c [Hz] of the torque's high-pass
+# filter and its coefficients (two biquads b0, b1, b2, a1, a2), set at step 1 from h = t_1.
 A_TRANSIENT, A_TOLERANCE, A_STEPS, A_LATE, A_TDE, A_TDE_LATE, A_COND, A_LAST_T, A_PSI_HAT = range(9)
-A_HEADER = 10
+A_HF_FC = 9
+A_HF_COEF = 10  # 10 slots: section 1 (b0, b1, b2, a1, a2), section 2 (the same)
+A_HEADER = 20
 # Per-joint rows (each n long): Σε², max|ε| (whole run, after the transient), the last step
 # with |ε| > tolerance (−1: none), Σ(Ψ − Ψ̂)², ΣΨ², max|Ψ − Ψ̂| (whole run from step 1, after
-# the transient), max|u| and Σ|u_k − u_{k−1}| after the transient, u of the last step.
+# the transient), max|u| and Σ|u_k − u_{k−1}| after the transient, u of the last step; then the
+# chattering rows: Welford's running mean and sum of squared deviations of u and of its
+# high-passed y after the transient, and the filter's state (2 per biquad, transposed form II).
 (R_ESS, R_ESS_LATE, R_EMAX, R_EMAX_LATE, R_LAST_OUT,
  R_DSS, R_PSS, R_DMAX, R_DSS_LATE, R_PSS_LATE, R_DMAX_LATE,
- R_UMAX_LATE, R_TV_LATE, R_ULAST) = range(14)  # fmt: skip
-A_ROWS = 14
+ R_UMAX_LATE, R_TV_LATE, R_ULAST,
+ R_UMEAN, R_UM2, R_YMEAN, R_YM2, R_HF1, R_HF2, R_HF3, R_HF4) = range(22)  # fmt: skip
+A_ROWS = 22
+
+#: Cut-off of the chattering metric ``torque_hf_power_fraction`` [Hz] (theory §8): 10× above
+#: the closed-loop bandwidth of the paper's gains (≈ 5 Hz), 100× below the Nyquist frequency
+#: of its control period (5 kHz at 1e-4 s).
+HF_CUTOFF_HZ = 50.0
+#: The cut-off never exceeds this share of the Nyquist frequency 1/(2h) (long control periods).
+HF_NYQUIST_SHARE = 0.25
+#: Order of the Butterworth high-pass (two biquad sections).
+HF_ORDER = 4
+
+
+def hf_cutoff(dt: float) -> float:
+    """The cut-off f_c [Hz] used at control period ``dt`` [s]: min(50 Hz, 0.25 / (2 dt))."""
+    return min(HF_CUTOFF_HZ, HF_NYQUIST_SHARE * 0.5 / dt)
+
+
+def hf_filter_coefficients(dt: float, cutoff_hz: float | None = None) -> list[float]:
+    """The 4th-order Butterworth high-pass as two biquads, by the bilinear transform.
+
+    Prewarped at f_c (K = tan(π f_c h)); section j has Q_j = 1 / (2 cos θ_j), θ_j = π/8, 3π/8:
+    b = [1, −2, 1] / D, a1 = 2 (K² − 1) / D, a2 = (1 − K/Q_j + K²) / D, D = 1 + K/Q_j + K²
+    (scipy.signal.butter(4, f_c, "highpass", fs=1/h, output="sos") gives the same sections).
+
+    Args:
+        dt: Control period h [s].
+        cutoff_hz: f_c [Hz]; default :func:`hf_cutoff` (dt).
+
+    Returns:
+        Ten numbers: (b0, b1, b2, a1, a2) of section 1, then of section 2.
+    """
+    fc = hf_cutoff(dt) if cutoff_hz is None else cutoff_hz
+    k = math.tan(math.pi * fc * dt)
+    out: list[float] = []
+    for j in range(HF_ORDER // 2):
+        inv_q = 2.0 * math.cos(math.pi * (2 * j + 1) / (2 * HF_ORDER))
+        norm = 1.0 / (1.0 + k * inv_q + k * k)
+        a1, a2 = 2.0 * (k * k - 1.0) * norm, (1.0 - k * inv_q + k * k) * norm
+        out += [norm, -2.0 * norm, norm, a1, a2]
+    return out
 
 
 def settling_time(
@@ -173,81 +222,6 @@ def _row(n: int, r: int) -> slice:
     return slice(A_HEADER + r * n, A_HEADER + (r + 1) * n)
 
 
-def score_step(
-    acc: MutableSequence[float],
-    k: int,
-    t: float,
-    err: NDArray[np.float64],
-    u: NDArray[np.float64],
-    psi: NDArray[np.float64],
-    psi_hat: NDArray[np.float64] | None,
-    cond: float | None,
-) -> None:
-    """Add control step ``k`` (time ``t`` [s]) to ``acc``.
-
-    Scalar code over the layout (the numpy loop passes ``new_accumulator(...).tolist()``, which
-    is several times faster than numpy calls on 2–7 joints; the compiled twin is the same code).
-
-    Args:
-        acc: From :func:`new_accumulator` (an array, or its ``tolist()``).
-        k: Control step index (step 0 has no TDE sample and is left out of TDE metrics).
-        t: Its time k h [s].
-        err: True tracking error ε = q ⊖ q_d at t [rad].
-        u: Torque applied over [t, t + h) [N·m].
-        psi: Truth Ψ at t [rad/s²].
-        psi_hat: The controller's Ψ̂, or None (scored as 0; TDE metrics are then nulled).
-        cond: ρ(I − M⁻¹ᾱ) at q(t), or None where it cannot raise the maximum.
-    """
-    n = len(err)
-    late = t >= acc[A_TRANSIENT]
-    tol = acc[A_TOLERANCE]
-    acc[A_STEPS] += 1
-    acc[A_LAST_T] = t
-    if cond is not None:
-        acc[A_COND] = max(acc[A_COND], cond)
-    if late:
-        acc[A_LATE] += 1
-    if psi_hat is not None:
-        acc[A_PSI_HAT] += 1
-    tde = k > 0
-    if tde:
-        acc[A_TDE] += 1
-        if late:
-            acc[A_TDE_LATE] += 1
-    e_, u_, p_ = err.tolist(), u.tolist(), psi.tolist()
-    h_ = [0.0] * n if psi_hat is None else psi_hat.tolist()
-    for i in range(n):
-        e, ui = e_[i], u_[i]
-        ae = abs(e)
-        _acc_joint(acc, n, i, R_ESS, R_EMAX, e * e, ae)
-        if ae > tol:
-            acc[A_HEADER + R_LAST_OUT * n + i] = k
-        last = A_HEADER + R_ULAST * n + i
-        if late:
-            _acc_joint(acc, n, i, R_ESS_LATE, R_EMAX_LATE, e * e, ae)
-            j = A_HEADER + R_UMAX_LATE * n + i
-            acc[j] = max(acc[j], abs(ui))
-            if k:
-                acc[A_HEADER + R_TV_LATE * n + i] += abs(ui - acc[last])
-        acc[last] = ui
-        if tde:
-            d, p = p_[i] - h_[i], p_[i]
-            acc[A_HEADER + R_PSS * n + i] += p * p
-            _acc_joint(acc, n, i, R_DSS, R_DMAX, d * d, abs(d))
-            if late:
-                acc[A_HEADER + R_PSS_LATE * n + i] += p * p
-                _acc_joint(acc, n, i, R_DSS_LATE, R_DMAX_LATE, d * d, abs(d))
-
-
-def _acc_joint(
-    acc: MutableSequence[float], n: int, i: int, r_sum: int, r_max: int, sq: float, mag: float
-) -> None:
-    """Joint ``i``: add ``sq`` to row ``r_sum``, raise row ``r_max`` to ``mag``."""
-    acc[A_HEADER + r_sum * n + i] += sq
-    j = A_HEADER + r_max * n + i
-    acc[j] = max(acc[j], mag)
-
-
 def accumulated_metrics(
     acc: NDArray[np.float64],
     *,
@@ -261,7 +235,7 @@ def accumulated_metrics(
     """The metrics dict of ``summary.json`` from an accumulator filled over every step.
 
     Args:
-        acc: The accumulator (:func:`score_step` or the compiled loop filled it).
+        acc: The accumulator the engine filled (``tdefx_pin.engine.score``).
         dt: Control period [s].
         torque_peak: max |u| per joint over every control step [N·m].
         torque_total_variation: Σ_k |u_k − u_{k−1}| per joint over every step [N·m].
@@ -304,6 +278,7 @@ def accumulated_metrics(
         "torque_total_variation": _lst(torque_total_variation),
         "max_abs_torque_after_transient": _lst(row(R_UMAX_LATE) if late else nan),
         "torque_total_variation_after_transient": _lst(row(R_TV_LATE) if late else nan),
+        **_chattering(acc, n, late),
         "tde_rms_error": _lst(mean_root(R_DSS, tde)),
         "tde_max_abs_error": _lst(row(R_DMAX) if tde else nan),
         "tde_relative_error": _lst(ratio(R_DSS, R_PSS, tde)),
@@ -316,6 +291,55 @@ def accumulated_metrics(
         "wall_time_s": float(wall_time_s),
         "control_steps_per_s": float(steps / wall_time_s) if wall_time_s > 0 else None,
     }
+
+
+def _chattering(acc: NDArray[np.float64], n: int, late: int) -> dict[str, Any]:
+    """``torque_hf_power_fraction`` and ``torque_hf_rms_after_transient`` from the Welford rows.
+
+    The fraction is Var(y) / Var(u) over the steps after the transient (y: u high-passed at
+    f_c); None for a joint whose torque has no variance there, or with fewer than 2 steps.
+    """
+    var_u = acc[_row(n, R_UM2)]
+    var_y = acc[_row(n, R_YM2)]
+    ok = late >= 2 and acc[A_HF_FC] > 0
+    frac = [float(y / v) if ok and v > 0 else None for y, v in zip(var_y, var_u, strict=True)]
+    rms = [float(math.sqrt(y / late)) if ok else None for y in var_y]
+    return {
+        "torque_hf_power_fraction": frac,
+        "torque_hf_rms_after_transient": rms,
+        "torque_hf_cutoff_hz": float(acc[A_HF_FC]) if ok else None,
+    }
+
+
+def hf_power_fraction(
+    u: NDArray[np.float64], dt: float, start: int = 0
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The chattering metric of a torque sampled every ``dt``: the engine's scoring filter.
+
+    Args:
+        u: Torque samples (k, n) [N·m], one per control period (a log_every = 1 series).
+        dt: Their period h [s] (sets f_c = :func:`hf_cutoff` (h)).
+        start: First sample of the window (the filter runs from sample 0).
+
+    Returns:
+        Per joint, Var(y) / Var(u) over samples ``start:`` (NaN where Var(u) = 0) and the RMS
+        of y there [N·m], y = u high-passed at f_c with the filter at rest at u_0.
+    """
+    from .engine import score as kernels  # the filter the runs are scored with
+
+    u = np.asarray(u, dtype=float)
+    k, n = u.shape
+    acc = new_accumulator(n, 0.0, 1.0)
+    acc[_row(n, R_ULAST)] = u[0] if k else 0.0
+    if k > 1:
+        kernels._hf_start(acc, n, dt)
+    y = np.zeros_like(u)
+    for step in range(1, k):
+        for i in range(n):
+            y[step, i] = kernels._hf_step(acc, n, i, float(u[step, i]))
+    var_u, var_y = np.var(u[start:], axis=0), np.var(y[start:], axis=0)
+    frac = np.where(var_u > 0, var_y / np.where(var_u > 0, var_u, 1.0), np.nan)
+    return frac, np.sqrt(var_y)
 
 
 def _settling(last_out: NDArray[np.float64], steps: int, dt: float) -> list[float | None]:
@@ -331,42 +355,3 @@ def _settling(last_out: NDArray[np.float64], steps: int, dt: float) -> list[floa
         else:
             out.append(float((k + 1) * dt))
     return out
-
-
-class ConditionMax:
-    """Running maximum of ρ(I − B) over control steps, B = ᾱ^½M⁻¹ᾱ^½ (the TDE condition).
-
-    The eigenvalues are computed only where a step could raise the maximum: by Weyl's
-    inequality ρ(I − B_k) ≤ ρ(I − B_a) + ‖B_k − B_a‖_F for the last step a whose ρ was computed
-    (the anchor); a step whose bound stays below the maximum (less 1e-12) is skipped. The
-    maximum is therefore the every-step maximum to 1e-12 (the compiled loop does the same in
-    ``tdefx_pin.engine.score``).
-
-    Args:
-        n: Joints.
-    """
-
-    def __init__(self, n: int) -> None:
-        self.maximum = 0.0
-        self.evaluations = 0
-        self._weights = np.triu(np.full((n, n), 2.0), 1) + np.eye(n)  # upper triangle of B
-        self._anchor: NDArray[np.float64] | None = None
-        self._rho = 0.0
-
-    def update(self, b: NDArray[np.float64], exact: bool = False) -> float | None:
-        """Take one step's B (upper triangle read); its ρ, or None if it cannot raise the max.
-
-        Args:
-            b: ᾱ^½ M(q)⁻¹ ᾱ^½ at the step (only the upper triangle is read).
-            exact: Compute ρ whatever the bound (a logged row, the first step).
-        """
-        if not exact and self._anchor is not None:
-            d = b - self._anchor
-            bound = self._rho + float(np.sqrt(np.sum(self._weights * d * d)))
-            if bound + 1e-12 <= self.maximum:
-                return None
-        rho = float(np.max(np.abs(1.0 - np.linalg.eigvalsh(b, UPLO="U"))))
-        self._anchor, self._rho = b, rho
-        self.maximum = max(self.maximum, rho)
-        self.evaluations += 1
-        return rho
