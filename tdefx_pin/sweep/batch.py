@@ -10,7 +10,8 @@ then scored and summarised on its own, as the other backends do, so its row is t
 seed, same numbers, to the rounding of Pinocchio's batched calls). A run that diverges drops
 out of its batch and keeps its rows.
 
-Runs that cannot batch — a controller without a compiled law, a scenario term, a plugin, a
+Runs that cannot batch (:func:`tdefx_pin.engine.batch.batchable`) — a plugin law, a
+model-based law (its nominal RNEA each step), a payload that switches the model, substeps, a
 continuous joint, or the kernels running as plain Python (``TDEFX_PIN_FAST=0``, no numba) —
 run on the process backend once the batches are done; one log line per reason says how many.
 
