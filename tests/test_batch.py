@@ -163,14 +163,13 @@ def test_keep_series_writes_the_serial_time_series(tmp_path):
 
 @compiled_only
 def test_runs_it_cannot_batch_go_to_the_process_backend_with_a_log_line(tmp_path, caplog):
-    spec = sweep_spec("initial_error_scale=0.5,2", controller="ctc", simulation={"duration": 0.02})
+    spec = sweep_spec("initial_error_scale=0.5,2", sets={"substeps": 2},
+                      simulation={"duration": 0.02})  # fmt: skip
     serial = rows_of(spec, tmp_path / "s", "serial")
     with caplog.at_level(logging.WARNING, logger="tdefx_pin.sweep.batch"):
         batch = rows_of(spec, tmp_path / "b", "batch")
     assert_same_rows(serial, batch)
-    assert "2 runs not batched (a model-based law (the nominal model's RNEA each step))" in (
-        caplog.text
-    )
+    assert "2 runs not batched (substeps > 1): on the process backend" in caplog.text
     assert {r["worker"] for r in batch.values()} != {f"{os.uname().nodename}:{os.getpid()}"}
 
 
@@ -180,15 +179,13 @@ def test_a_shard_keeps_bad_runs_as_failed_rows_and_defers_the_unbatchable():
     good, other = plan.tasks
     broken = type(good)(good.run_id, {**good.spec, "robot": {**good.spec["robot"],
                                       "source": "/nonexistent/arm.urdf"}})  # fmt: skip
-    tdc = plan_sweep(sweep_spec("initial_error_scale=1", controller="ctc")).tasks[0]
+    tdc = plan_sweep(sweep_spec("initial_error_scale=1", sets={"substeps": 2})).tasks[0]
     tdc = type(tdc)("r0009", tdc.spec)
     res = run_shard(_shards([broken, other, tdc], 1, 1)[0])
     by_id = {o.run_id: o for o in res.outcomes}
     assert by_id["r0000"].status == "failed" and "does not exist" in by_id["r0000"].error
     assert by_id["r0001"].status == "ok"
-    assert [(t.run_id, why) for t, why in res.deferred] == [
-        ("r0009", "a model-based law (the nominal model's RNEA each step)")
-    ]
+    assert [(t.run_id, why) for t, why in res.deferred] == [("r0009", "substeps > 1")]
 
 
 def test_shards_cover_every_run_once_in_order():
@@ -305,8 +302,9 @@ def test_a_seven_joint_arm_gives_the_serial_rows(tmp_path):
 
 
 @compiled_only
-@pytest.mark.parametrize("controller", ["tdc", "tde-nftsmc"])
-def test_every_torque_law_batches_and_gives_the_serial_rows(tmp_path, controller):
+@pytest.mark.parametrize("controller", ["tdc", "tde-nftsmc", "ctc", "afxsmc", "aftfosmc"])
+def test_every_built_in_law_batches_and_gives_the_serial_rows(tmp_path, controller):
+    """Torque laws, and acceleration laws with their nominal RNEA batched in between."""
     spec = sweep_spec("initial_error_scale=0.5,4", controller=controller,
                       scenario="uncertain,noise", simulation={"duration": 0.02})  # fmt: skip
     serial = rows_of(spec, tmp_path / "s", "serial")

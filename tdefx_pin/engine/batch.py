@@ -1,11 +1,13 @@
 """Many runs of one robot in lock-step: the per-run kernels over stacked workspaces.
 
 :class:`BatchLoop` takes runs already set up as :class:`~tdefx_pin.engine.runner.Engine`
-objects (same robot, every joint a line, a built-in torque law, see :func:`batchable`) and
-advances them together, one control step of every run at a time, in the order of
-``Engine.run``::
+objects (same robot, every joint a line, a built-in law, see :func:`batchable`; acceleration
+laws also one nominal model, :func:`batch_key`) and advances them together, one control
+step of every run at a time, in the order of ``Engine.run``::
 
     batch_control   (1 call)   per run: commit step k-1, sense, law, actuate (control_step)
+                               (acceleration laws: batch_sense_law, the nominal model's
+                               rneaInParallel, batch_act)
     abaInParallel   (1 call)   stage-1 accelerations of every run (ModelPool, Fortran arrays)
     rneaInParallel  (1 call)   M(q) of every run: RNEA at v = 0, unit accelerations, g = 0
     batch_stage1    (1 call)   per run: M⁻¹ (in-place Gauss-Jordan), RK4 stage 1, metrics
@@ -50,7 +52,7 @@ from numpy.typing import NDArray
 from ..stop import stop_requested
 from . import workspace as ws
 from .jit import kernel
-from .loop import control_step
+from .loop import act_step, control_step, sense_and_law
 from .rk4 import commit, stage2, stage3
 from .runner import CHUNK, RunOutcome, _entry_point
 from .score import stage1_and_score
@@ -73,13 +75,30 @@ def batchable(engine: Engine) -> str | None:
     if engine.law is None or engine.law_id < 0:
         name = engine.controller.name or type(engine.controller).__name__
         return f"controller {name!r} has no built-in engine law"
-    if engine.law.kind == ACCELERATION:
-        return "a model-based law (the nominal model's RNEA each step)"
+    if (
+        engine.law.kind == ACCELERATION
+        and getattr(engine.controller, "nominal_model", None) is None
+    ):
+        return "a model-based law without its nominal model"
     if engine.plant.substeps != 1:
         return "substeps > 1"
     if getattr(engine.plant, "_payload", None) is not None:
         return "a payload that switches the model during the run"
     return None
+
+
+def batch_key(engine: Engine) -> tuple[Any, ...]:
+    """What runs of one batch share: the plant model, the law's kind, the nominal model."""
+    from ..laws import ACCELERATION
+
+    kind = engine.law.kind
+    if kind != ACCELERATION:
+        return (id(engine.plant.model), kind, None)
+    nominal = engine.controller.nominal_model
+    parts = [np.asarray(nominal.gravity.vector), np.asarray(nominal.armature)]
+    parts += [np.asarray(y.toDynamicParameters()) for y in nominal.inertias]
+    parts += [np.asarray(p.homogeneous).ravel() for p in nominal.jointPlacements]
+    return (id(engine.plant.model), kind, np.concatenate(parts).tobytes())
 
 
 @kernel(inline=True)
@@ -131,6 +150,89 @@ def batch_control(
             done[r] = k
             continue
         flag = control_step(w, S[r], k, AB[j], QN[j], laws[r])
+        if flag != 0:
+            flags[r] = flag
+            done[r] = k
+            continue
+        idx[kept] = r
+        _gather(w, ws.Q, ws.V, QB[kept], VB[kept], TB[kept])
+        q = ws.qat(w, ws.Q)
+        for c in range(n):
+            for i in range(n):
+                QR[kept * n + c, i] = w[q + i]
+        kept += 1
+    return kept
+
+
+@kernel
+def batch_sense_law(
+    W: NDArray[np.float64],
+    S: NDArray[np.float64],
+    k: int,
+    idx: NDArray[np.int64],
+    m: int,
+    steps: NDArray[np.int64],
+    laws: NDArray[np.int64],
+    flags: NDArray[np.int64],
+    done: NDArray[np.int64],
+    AB: NDArray[np.float64],
+    QN: NDArray[np.float64],
+    NQ: NDArray[np.float64],
+    NV: NDArray[np.float64],
+    NA: NDArray[np.float64],
+) -> int:
+    """:func:`batch_control` up to the law, for acceleration laws (``sense_and_law``).
+
+    The runs still running get (q_meas, q̇_meas, a_cmd) in ``NQ``, ``NV``, ``NA``: the input of
+    the nominal model's RNEA, u = M0 a_cmd + C0 q̇ + g0, which :func:`batch_act` applies.
+    """
+    kept = 0
+    for j in range(m):
+        r = idx[j]
+        w = W[r]
+        if k == steps[r]:
+            flags[r] = commit(w, AB[j], QN[j])
+            done[r] = k
+            continue
+        flag = sense_and_law(w, S[r], k, AB[j], QN[j], laws[r])
+        if flag != 0:
+            flags[r] = flag
+            done[r] = k
+            continue
+        idx[kept] = r
+        q, v, u = ws.qat(w, ws.QMEAS), ws.at(w, ws.DQ_MEAS), ws.at(w, ws.U)
+        for i in range(int(w[ws.N])):
+            NQ[kept, i] = w[q + i]
+            NV[kept, i] = w[v + i]
+            NA[kept, i] = w[u + i]
+        kept += 1
+    return kept
+
+
+@kernel
+def batch_act(
+    W: NDArray[np.float64],
+    k: int,
+    idx: NDArray[np.int64],
+    m: int,
+    flags: NDArray[np.int64],
+    done: NDArray[np.int64],
+    NT: NDArray[np.float64],
+    QB: NDArray[np.float64],
+    VB: NDArray[np.float64],
+    TB: NDArray[np.float64],
+    QR: NDArray[np.float64],
+) -> int:
+    """Torque u = ``NT[j]`` (the nominal RNEA), then ``act_step``; compacts as batch_control."""
+    n = int(W[0, ws.N])
+    kept = 0
+    for j in range(m):
+        r = idx[j]
+        w = W[r]
+        u = ws.at(w, ws.U)
+        for i in range(n):
+            w[u + i] = NT[j, i]
+        flag = act_step(w, k)
         if flag != 0:
             flags[r] = flag
             done[r] = k
@@ -299,11 +401,12 @@ class BatchLoop:
     def __init__(self, engines: Sequence[Engine], threads: int = 1) -> None:
         if not engines:
             raise ValueError("a batch needs at least one run")
-        model = engines[0].plant.model
+        model, key = engines[0].plant.model, batch_key(engines[0])
         for e in engines:
             why = batchable(e)
-            if why is not None or e.plant.model is not model:
+            if why is not None or batch_key(e) != key:
                 raise ValueError(f"this run cannot join the batch: {why or 'another model'}")
+        self.accel = key[2] is not None  # acceleration laws: the nominal RNEA in between
         self.engines, self.threads = list(engines), max(1, int(threads))
         R, n = len(engines), engines[0].n
         self.R, self.n = R, n
@@ -334,6 +437,9 @@ class BatchLoop:
         gravity_free.gravity = pin.Motion.Zero()
         self.pool = pin.ModelPool(model, self.threads)
         self.pool0 = pin.ModelPool(gravity_free, self.threads)
+        self.NQ, self.NV, self.NA, self.NT = (np.zeros((R, n)) for _ in range(4))
+        if self.accel:
+            self.pool_nominal = pin.ModelPool(engines[0].controller.nominal_model, self.threads)
         self._entry = self._warm_up()
 
     def _warm_up(self) -> dict[str, Any]:
@@ -384,6 +490,37 @@ class BatchLoop:
                 LV,
                 LA,
             ),
+            "sense_law": _entry_point(
+                batch_sense_law,
+                W,
+                S.copy(),
+                0,
+                idx.copy(),
+                R,
+                steps,
+                self.laws,
+                flags.copy(),
+                done.copy(),
+                AB,
+                QN,
+                self.NQ.copy(),
+                self.NV.copy(),
+                self.NA.copy(),
+            ),
+            "act": _entry_point(
+                batch_act,
+                W,
+                0,
+                idx.copy(),
+                R,
+                flags.copy(),
+                done.copy(),
+                self.NT.copy(),
+                QB,
+                VB,
+                TB,
+                QR,
+            ),
             "stage2": _entry_point(batch_stage2, W, idx, R, AB, QB, VB, TB),
             "stage3": _entry_point(batch_stage3, W, idx, R, AB, QB, VB, TB, QN),
             "log": _entry_point(batch_log, W, LOG, idx, R, 0, self.every, TR),
@@ -427,7 +564,10 @@ class BatchLoop:
         logs_at, cond_on = _logging_steps(self.every, k0, k1), self.cond_on
         m, views = self._m, self._views(self._m)
         for k in range(k0, k1):
-            m_new = control(W, S, k, idx, m, steps, laws, flags, done, AB, QN, QB, VB, TB, QR)
+            if self.accel:
+                m_new = self._sense_law_act(k, m)
+            else:
+                m_new = control(W, S, k, idx, m, steps, laws, flags, done, AB, QN, QB, VB, TB, QR)
             if m_new != m:
                 m, views = m_new, self._views(m_new)
                 if m == 0:
@@ -448,6 +588,18 @@ class BatchLoop:
             aba(threads, pool, qb, vb, tb, ab)
         self._m = m
         return m > 0
+
+    def _sense_law_act(self, k: int, m: int) -> int:
+        """Step k up to RK4 stage 1 for acceleration laws: law, nominal RNEA, actuation."""
+        e = self._entry
+        m = e["sense_law"](self.W, self.S, k, self.idx, m, self.steps, self.laws, self.flags,
+                           self.done, self.AB, self.QN, self.NQ, self.NV, self.NA)  # fmt: skip
+        if m == 0:
+            return 0
+        pin.rneaInParallel(self.threads, self.pool_nominal, self.NQ[:m].T, self.NV[:m].T,
+                           self.NA[:m].T, self.NT[:m].T)  # fmt: skip
+        return int(e["act"](self.W, k, self.idx, m, self.flags, self.done, self.NT, self.QB,
+                            self.VB, self.TB, self.QR))  # fmt: skip
 
     def _views(self, m: int) -> tuple[NDArray[np.float64], ...]:
         """The Fortran-ordered ``(n, m)`` views Pinocchio's batched calls read and write."""

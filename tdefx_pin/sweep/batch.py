@@ -10,10 +10,10 @@ then scored and summarised on its own, as the other backends do, so its row is t
 seed, same numbers, to the rounding of Pinocchio's batched calls). A run that diverges drops
 out of its batch and keeps its rows.
 
-Runs that cannot batch (:func:`tdefx_pin.engine.batch.batchable`) — a plugin law, a
-model-based law (its nominal RNEA each step), a payload that switches the model, substeps, a
-continuous joint, or the kernels running as plain Python (``TDEFX_PIN_FAST=0``, no numba) —
-run on the process backend once the batches are done; one log line per reason says how many.
+Runs that cannot batch (:func:`tdefx_pin.engine.batch.batchable`) — a plugin law, a payload
+that switches the model, substeps, a continuous joint, or the kernels running as plain
+Python (``TDEFX_PIN_FAST=0``, no numba) — run on the process backend once the batches are
+done; one log line per reason says how many.
 
 Timing columns: a batched run's ``wall_time_s`` (control loop) is its share of its batch's
 loop time, in proportion to its control steps; ``task_time_s`` adds its own preparation and
@@ -207,6 +207,8 @@ def run_shard(shard: BatchShard) -> ShardResult:
 
     Never raises for a run's own bad input (that run becomes a ``"failed"`` outcome).
     """
+    from ..engine.batch import batch_key
+
     result = ShardResult()
     groups: dict[Any, list[_Member]] = {}
     for task in shard.tasks:
@@ -219,7 +221,7 @@ def run_shard(shard: BatchShard) -> ShardResult:
         if isinstance(member, str):
             result.deferred.append((task, member))
             continue
-        group = groups.setdefault(id(member.engine.plant.model), [])
+        group = groups.setdefault(batch_key(member.engine), [])  # robot, law kind, nominal
         group.append(member)
         if len(group) >= _batch_size(member):
             result.outcomes += _run_batch(group, shard.threads)

@@ -106,11 +106,10 @@ CASES = [
          kept="the diverged run leaves the batch and keeps its row and summary.json; the "
               "other runs go on to the end", check=_diverged_row_kept),
     Case(id="batch-unbatchable-controller", program="tdefx-sweep", exit=0,
-         what="--backend batch with a model-based law (ctc: the nominal RNEA each step)",
-         args=(*_SWEEP, "--vary", "initial_error_scale=0.5,2", "--controller", "ctc",
+         what="--backend batch with runs it cannot batch (--set substeps=2)",
+         args=(*_SWEEP, "--vary", "initial_error_scale=0.5,2", "--set", "substeps=2",
                "--backend", "batch"),
-         message="2 runs not batched (a model-based law (the nominal model's RNEA each step)): "
-                 "on the process backend",
+         message="2 runs not batched (substeps > 1): on the process backend",
          kept="every run has its row, run on the process backend", check=_all_ok(2)),
     Case(id="batch-interrupted", program="tdefx-sweep", exit=3,
          what="Ctrl-C while the runs advance in one in-process batch",
