@@ -1,0 +1,642 @@
+"""Many runs of one robot in lock-step: the per-run kernels over stacked workspaces.
+
+:class:`BatchLoop` takes runs already set up as :class:`~tdefx_pin.engine.runner.Engine`
+objects (same robot, every joint a line, a built-in law, see :func:`batchable`; acceleration
+laws also one nominal model, :func:`batch_key`) and advances them together, one control
+step of every run at a time, in the order of ``Engine.run``::
+
+    batch_control   (1 call)   per run: commit step k-1, sense, law, actuate (control_step)
+                               (acceleration laws: batch_sense_law, the nominal model's
+                               rneaInParallel, batch_act)
+    abaInParallel   (1 call)   stage-1 accelerations of every run (ModelPool, Fortran arrays)
+    rneaInParallel  (1 call)   M(q) of every run: RNEA at v = 0, unit accelerations, g = 0
+    batch_stage1    (1 call)   per run: M⁻¹ (in-place Gauss-Jordan), RK4 stage 1, metrics
+    rneaInParallel + batch_log (on logged steps only)
+    abaInParallel / batch_stage2 / abaInParallel / batch_stage3 / abaInParallel
+
+Each ``batch_*`` kernel loops over the runs still running and calls the very kernels the
+single-run loop calls (:func:`~tdefx_pin.engine.loop.control_step`,
+:func:`~tdefx_pin.engine.score.stage1_and_score`, :func:`~tdefx_pin.engine.rk4.stage2`, ...)
+on that run's rows of the stacked arrays ``W[r]`` (workspace), ``S[r]`` (law state) and
+``ACC[r]`` (metrics accumulator): same arithmetic, same order, so every run's numbers are
+those of its single run, to rounding: ``abaInParallel`` is ``pin.aba``, and M⁻¹ (which only
+feeds the TDE condition ρ(I − M⁻¹ᾱ)) is inverted from M instead of ``computeMinverse``
+(~1e-15 relative on these small, well-conditioned matrices).
+Each run's workspace *is* its row of ``W`` (the engine's arrays are re-pointed there), so the
+engine's own chunk filling (reference samples, seeded noise draws) and outcome are used as
+they are.
+
+Pinocchio reads and writes C-ordered ``(runs, n)`` arrays as their Fortran-ordered ``(n,
+runs)`` transposes, which is the layout its batched calls want; the kernels gather each run's
+stage state into row ``j`` of them. The runs still running are ``idx[:m]``; a run that
+diverges or ends drops out in :func:`batch_control`, which compacts ``idx`` (and the gathered
+rows) in place, so Pinocchio only ever sees running runs and a diverged run keeps its rows.
+
+The configuration update: on a line joint ``pin.integrate(q, dq)`` is the floating-point sum
+``q + dq`` (see :mod:`.rk4`), which :func:`batch_stage3` forms; :func:`batchable` refuses
+anything else.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from ..stop import stop_requested
+from . import workspace as ws
+from .jit import kernel
+from .loop import act_step, control_step, sense_and_law
+from .rk4 import commit, stage2, stage3
+from .runner import CHUNK, RunOutcome, _entry_point
+from .score import stage1_and_score
+from .truth import log_row
+
+if TYPE_CHECKING:
+    from .runner import Engine
+
+__all__ = ["BatchLoop", "BatchResult", "batchable"]
+
+log = logging.getLogger(__name__)
+
+
+def batchable(engine: Engine) -> str | None:
+    """Why this run cannot join a batch, or None if it can."""
+    from ..laws import ACCELERATION
+
+    if any(j.nq != 1 or j.nv != 1 for j in engine.plant.model.joints[1:]):
+        return "a joint whose configuration space is not a line (pin.integrate is not q + dq)"
+    if engine.law is None or engine.law_id < 0:
+        name = engine.controller.name or type(engine.controller).__name__
+        return f"controller {name!r} has no built-in engine law"
+    if (
+        engine.law.kind == ACCELERATION
+        and getattr(engine.controller, "nominal_model", None) is None
+    ):
+        return "a model-based law without its nominal model"
+    if engine.plant.substeps != 1:
+        return "substeps > 1"
+    if getattr(engine.plant, "_payload", None) is not None:
+        return "a payload that switches the model during the run"
+    return None
+
+
+def batch_key(engine: Engine) -> tuple[Any, ...]:
+    """What runs of one batch share: the plant model, the law's kind, the nominal model."""
+    from ..laws import ACCELERATION
+
+    kind = engine.law.kind
+    if kind != ACCELERATION:
+        return (id(engine.plant.model), kind, None)
+    nominal = engine.controller.nominal_model
+    parts = [np.asarray(nominal.gravity.vector), np.asarray(nominal.armature)]
+    parts += [np.asarray(y.toDynamicParameters()) for y in nominal.inertias]
+    parts += [np.asarray(p.homogeneous).ravel() for p in nominal.jointPlacements]
+    return (id(engine.plant.model), kind, np.concatenate(parts).tobytes())
+
+
+@kernel(inline=True)
+def _gather(w: NDArray[np.float64], rq: int, rv: int, qb: NDArray[np.float64],
+            vb: NDArray[np.float64], tb: NDArray[np.float64]) -> None:  # fmt: skip
+    """Copy rows (rq, rv, TAU) of one run's workspace into its rows of the ABA inputs."""
+    n = int(w[ws.N])
+    q, v, tau = ws.qat(w, rq), ws.at(w, rv), ws.at(w, ws.TAU)
+    for i in range(n):
+        qb[i] = w[q + i]
+        vb[i] = w[v + i]
+        tb[i] = w[tau + i]
+
+
+@kernel
+def batch_control(
+    W: NDArray[np.float64],
+    S: NDArray[np.float64],
+    k: int,
+    idx: NDArray[np.int64],
+    m: int,
+    steps: NDArray[np.int64],
+    laws: NDArray[np.int64],
+    flags: NDArray[np.int64],
+    done: NDArray[np.int64],
+    AB: NDArray[np.float64],
+    QN: NDArray[np.float64],
+    QB: NDArray[np.float64],
+    VB: NDArray[np.float64],
+    TB: NDArray[np.float64],
+    QR: NDArray[np.float64],
+) -> int:
+    """Step k of every running run up to RK4 stage 1; returns how many still run.
+
+    Run ``r = idx[j]`` ends step k − 1 with ``AB[j]`` (its last stage's acceleration) and
+    ``QN[j]`` (its next configuration); then, at k = steps[r], it is done; else
+    :func:`~tdefx_pin.engine.loop.control_step` with its law ``laws[r]``. A run that stops
+    records its flag and the steps done (``flags[r]``, ``done[r]``, as ``Engine.run``) and
+    leaves ``idx``; the others move to the front and get their stage-1 state in ``QB``,
+    ``VB``, ``TB`` and n copies of q in ``QR`` (the unit-acceleration RNEA for M).
+    """
+    n = int(W[0, ws.N])
+    kept = 0
+    for j in range(m):
+        r = idx[j]
+        w = W[r]
+        if k == steps[r]:
+            flags[r] = commit(w, AB[j], QN[j])
+            done[r] = k
+            continue
+        flag = control_step(w, S[r], k, AB[j], QN[j], laws[r])
+        if flag != 0:
+            flags[r] = flag
+            done[r] = k
+            continue
+        idx[kept] = r
+        _gather(w, ws.Q, ws.V, QB[kept], VB[kept], TB[kept])
+        q = ws.qat(w, ws.Q)
+        for c in range(n):
+            for i in range(n):
+                QR[kept * n + c, i] = w[q + i]
+        kept += 1
+    return kept
+
+
+@kernel
+def batch_sense_law(
+    W: NDArray[np.float64],
+    S: NDArray[np.float64],
+    k: int,
+    idx: NDArray[np.int64],
+    m: int,
+    steps: NDArray[np.int64],
+    laws: NDArray[np.int64],
+    flags: NDArray[np.int64],
+    done: NDArray[np.int64],
+    AB: NDArray[np.float64],
+    QN: NDArray[np.float64],
+    NQ: NDArray[np.float64],
+    NV: NDArray[np.float64],
+    NA: NDArray[np.float64],
+) -> int:
+    """:func:`batch_control` up to the law, for acceleration laws (``sense_and_law``).
+
+    The runs still running get (q_meas, q̇_meas, a_cmd) in ``NQ``, ``NV``, ``NA``: the input of
+    the nominal model's RNEA, u = M0 a_cmd + C0 q̇ + g0, which :func:`batch_act` applies.
+    """
+    kept = 0
+    for j in range(m):
+        r = idx[j]
+        w = W[r]
+        if k == steps[r]:
+            flags[r] = commit(w, AB[j], QN[j])
+            done[r] = k
+            continue
+        flag = sense_and_law(w, S[r], k, AB[j], QN[j], laws[r])
+        if flag != 0:
+            flags[r] = flag
+            done[r] = k
+            continue
+        idx[kept] = r
+        q, v, u = ws.qat(w, ws.QMEAS), ws.at(w, ws.DQ_MEAS), ws.at(w, ws.U)
+        for i in range(int(w[ws.N])):
+            NQ[kept, i] = w[q + i]
+            NV[kept, i] = w[v + i]
+            NA[kept, i] = w[u + i]
+        kept += 1
+    return kept
+
+
+@kernel
+def batch_act(
+    W: NDArray[np.float64],
+    k: int,
+    idx: NDArray[np.int64],
+    m: int,
+    flags: NDArray[np.int64],
+    done: NDArray[np.int64],
+    NT: NDArray[np.float64],
+    QB: NDArray[np.float64],
+    VB: NDArray[np.float64],
+    TB: NDArray[np.float64],
+    QR: NDArray[np.float64],
+) -> int:
+    """Torque u = ``NT[j]`` (the nominal RNEA), then ``act_step``; compacts as batch_control."""
+    n = int(W[0, ws.N])
+    kept = 0
+    for j in range(m):
+        r = idx[j]
+        w = W[r]
+        u = ws.at(w, ws.U)
+        for i in range(n):
+            w[u + i] = NT[j, i]
+        flag = act_step(w, k)
+        if flag != 0:
+            flags[r] = flag
+            done[r] = k
+            continue
+        idx[kept] = r
+        _gather(w, ws.Q, ws.V, QB[kept], VB[kept], TB[kept])
+        q = ws.qat(w, ws.Q)
+        for c in range(n):
+            for i in range(n):
+                QR[kept * n + c, i] = w[q + i]
+        kept += 1
+    return kept
+
+
+@kernel(inline=True)
+def spd_inverse(a: NDArray[np.float64]) -> None:
+    """Invert the symmetric positive definite ``a`` in place (Gauss-Jordan, no pivoting).
+
+    Pivots of an SPD matrix are positive, so no pivoting is needed; M(q) of an arm is SPD.
+    """
+    n = a.shape[0]
+    for p in range(n):
+        piv = a[p, p]
+        a[p, p] = 1.0
+        for j in range(n):
+            a[p, j] /= piv
+        for i in range(n):
+            if i != p:
+                f = a[i, p]
+                a[i, p] = 0.0
+                for j in range(n):
+                    a[i, j] -= f * a[p, j]
+
+
+@kernel
+def batch_stage1(
+    W: NDArray[np.float64],
+    idx: NDArray[np.int64],
+    m: int,
+    AB: NDArray[np.float64],
+    ACC: NDArray[np.float64],
+    k: int,
+    MINV: NDArray[np.float64],
+    cond_on: bool,
+    QB: NDArray[np.float64],
+    VB: NDArray[np.float64],
+    TB: NDArray[np.float64],
+    logged: bool,
+    LQ: NDArray[np.float64],
+    LV: NDArray[np.float64],
+    LA: NDArray[np.float64],
+) -> None:
+    """RK4 stage 1 and the step's metrics of every running run; gather the stage-2 state.
+
+    ``MINV[j]`` holds M(q) of run idx[j] (or nothing, with ``cond_on`` False) and is inverted
+    here. With ``logged``, (q, q̇, q̈ of the step) go to ``LQ``, ``LV``, ``LA`` for the Ψ truth.
+    """
+    for j in range(m):
+        r = idx[j]
+        w = W[r]
+        if cond_on:
+            spd_inverse(MINV[j])
+        stage1_and_score(w, AB[j], ACC[r], k, MINV[j])
+        _gather(w, ws.QS, ws.VS, QB[j], VB[j], TB[j])
+        if logged:
+            _gather(w, ws.Q, ws.V, LQ[j], LV[j], LA[j])
+            a1 = ws.at(w, ws.A1)
+            for i in range(int(w[ws.N])):
+                LA[j, i] = w[a1 + i]
+
+
+@kernel
+def batch_stage2(
+    W: NDArray[np.float64],
+    idx: NDArray[np.int64],
+    m: int,
+    AB: NDArray[np.float64],
+    QB: NDArray[np.float64],
+    VB: NDArray[np.float64],
+    TB: NDArray[np.float64],
+) -> None:
+    """RK4 stage 2 of every running run; gather the stage-3 state."""
+    for j in range(m):
+        r = idx[j]
+        stage2(W[r], AB[j])
+        _gather(W[r], ws.QS, ws.VS, QB[j], VB[j], TB[j])
+
+
+@kernel
+def batch_stage3(
+    W: NDArray[np.float64],
+    idx: NDArray[np.int64],
+    m: int,
+    AB: NDArray[np.float64],
+    QB: NDArray[np.float64],
+    VB: NDArray[np.float64],
+    TB: NDArray[np.float64],
+    QN: NDArray[np.float64],
+) -> None:
+    """RK4 stage 3; gather the stage-4 state and the next configuration.
+
+    ``QN[j] = q + dq``: ``pin.integrate`` on line joints (see the module docstring).
+    """
+    for j in range(m):
+        r = idx[j]
+        w = W[r]
+        stage3(w, AB[j])
+        _gather(w, ws.QS, ws.VS, QB[j], VB[j], TB[j])
+        q, dq = ws.qat(w, ws.Q), ws.at(w, ws.DQ)
+        for i in range(int(w[ws.N])):
+            QN[j, i] = w[q + i] + w[dq + i]
+
+
+@kernel
+def batch_log(
+    W: NDArray[np.float64],
+    LOG: NDArray[np.float64],
+    idx: NDArray[np.int64],
+    m: int,
+    k: int,
+    every: NDArray[np.int64],
+    TR: NDArray[np.float64],
+) -> None:
+    """Log row k // every[r] of each running run r that logs at step k (``TR[j]``: its RNEA)."""
+    for j in range(m):
+        r = idx[j]
+        if k % every[r] == 0:
+            log_row(W[r], LOG[r], k // every[r], k, TR[j])
+
+
+@dataclass
+class BatchResult:
+    """What :meth:`BatchLoop.run` hands back.
+
+    Attributes:
+        outcomes: One :class:`~tdefx_pin.engine.runner.RunOutcome` per run, in input order;
+            each ``wall`` is the run's share of the loop time, in proportion to its steps.
+        wall: Wall time of the lock-step loop [s] (all runs together).
+        run_steps: Control steps done, summed over the runs.
+    """
+
+    outcomes: list[RunOutcome]
+    wall: float
+    run_steps: int
+
+
+def _stack(rows: Sequence[NDArray[np.float64]]) -> NDArray[np.float64]:
+    """``rows`` as the rows of one array, zero-padded to the longest."""
+    out = np.zeros((len(rows), max(len(r) for r in rows)))
+    for r, row in enumerate(rows):
+        out[r, : len(row)] = row
+    return out
+
+
+class BatchLoop:
+    """Runs of one robot advanced in lock-step; construct, then :meth:`run` once.
+
+    Args:
+        engines: The runs, each a fresh :class:`~tdefx_pin.engine.runner.Engine` on the same
+            Pinocchio model that :func:`batchable` accepts. Their workspaces become rows of
+            the batch's arrays; their outcomes come from their own ``_outcome``.
+        threads: Threads of Pinocchio's batched calls (1: no OpenMP hand-off; on a shared
+            machine more threads than free cores only wait for each other).
+    """
+
+    def __init__(self, engines: Sequence[Engine], threads: int = 1) -> None:
+        if not engines:
+            raise ValueError("a batch needs at least one run")
+        model, key = engines[0].plant.model, batch_key(engines[0])
+        for e in engines:
+            why = batchable(e)
+            if why is not None or batch_key(e) != key:
+                raise ValueError(f"this run cannot join the batch: {why or 'another model'}")
+        self.accel = key[2] is not None  # acceleration laws: the nominal RNEA in between
+        self.engines, self.threads = list(engines), max(1, int(threads))
+        R, n = len(engines), engines[0].n
+        self.R, self.n = R, n
+        self.W = _stack([e.w for e in engines])
+        for r, e in enumerate(engines):
+            _rebind(e, self.W[r, : len(e.w)])
+        self.S = _stack([e.law.buf for e in engines])  # a law reads its offsets from its buffer
+        self.ACC = np.stack([e.acc for e in engines])
+        self.steps = np.array([e.steps for e in engines], dtype=np.int64)
+        self.every = np.array([e.every for e in engines], dtype=np.int64)
+        self.laws = np.array([e.law_id for e in engines], dtype=np.int64)
+        rows = max(e._log.shape[0] for e in engines)
+        self.LOG = np.full((R, rows, engines[0]._log.shape[1]), np.nan)
+        self.idx = np.arange(R, dtype=np.int64)  # the running runs are idx[:_m]
+        self._m = R
+        self.flags = np.zeros(R, dtype=np.int64)
+        self.done = np.zeros(R, dtype=np.int64)
+        self.AB, self.QN, self.QB, self.VB, self.TB, self.LQ, self.LV, self.LA, self.TR = (
+            np.zeros((R, n)) for _ in range(9)
+        )
+        self.QR = np.zeros((R * n, n))  # n copies of each run's q
+        self.ZR = np.zeros((R * n, n))  # v = 0
+        self.ER = np.tile(np.eye(n), (R, 1))  # unit accelerations: RNEA = the columns of M
+        self.MV = np.zeros((R * n, n))
+        self.MINV = self.MV.reshape(R, n, n)  # a view: MINV[j] = M(q_j), then its inverse
+        self.cond_on = any(e.cond_on for e in engines)
+        gravity_free = model.copy()
+        gravity_free.gravity = pin.Motion.Zero()
+        self.pool = pin.ModelPool(model, self.threads)
+        self.pool0 = pin.ModelPool(gravity_free, self.threads)
+        self.NQ, self.NV, self.NA, self.NT = (np.zeros((R, n)) for _ in range(4))
+        if self.accel:
+            self.pool_nominal = pin.ModelPool(engines[0].controller.nominal_model, self.threads)
+        self._entry = self._warm_up()
+
+    def _warm_up(self) -> dict[str, Any]:
+        """Compile (or load) the batch kernels on copies, before the clock starts."""
+        W, S, ACC, LOG = self.W.copy(), self.S.copy(), self.ACC.copy(), self.LOG[:, :1].copy()
+        idx, flags, done = self.idx.copy(), self.flags.copy(), self.done.copy()
+        AB, QN, QB, VB, TB, QR = (a.copy() for a in (self.AB, self.QN, self.QB, self.VB,
+                                                     self.TB, self.QR))  # fmt: skip
+        LQ, LV, LA, TR = (a.copy() for a in (self.LQ, self.LV, self.LA, self.TR))
+        steps, R = np.full_like(self.steps, 2), self.R
+        for e in self.engines:
+            e._fill_chunk(0)  # the runs' first chunk, in W (also what the copy W holds)
+        W[:] = self.W
+        return {
+            "control": _entry_point(
+                batch_control,
+                W,
+                S,
+                0,
+                idx,
+                R,
+                steps,
+                self.laws,
+                flags,
+                done,
+                AB,
+                QN,
+                QB,
+                VB,
+                TB,
+                QR,
+            ),
+            "stage1": _entry_point(
+                batch_stage1,
+                W,
+                idx,
+                R,
+                AB,
+                ACC,
+                0,
+                np.tile(np.eye(self.n), (R, 1, 1)),
+                True,
+                QB,
+                VB,
+                TB,
+                True,
+                LQ,
+                LV,
+                LA,
+            ),
+            "sense_law": _entry_point(
+                batch_sense_law,
+                W,
+                S.copy(),
+                0,
+                idx.copy(),
+                R,
+                steps,
+                self.laws,
+                flags.copy(),
+                done.copy(),
+                AB,
+                QN,
+                self.NQ.copy(),
+                self.NV.copy(),
+                self.NA.copy(),
+            ),
+            "act": _entry_point(
+                batch_act,
+                W,
+                0,
+                idx.copy(),
+                R,
+                flags.copy(),
+                done.copy(),
+                self.NT.copy(),
+                QB,
+                VB,
+                TB,
+                QR,
+            ),
+            "stage2": _entry_point(batch_stage2, W, idx, R, AB, QB, VB, TB),
+            "stage3": _entry_point(batch_stage3, W, idx, R, AB, QB, VB, TB, QN),
+            "log": _entry_point(batch_log, W, LOG, idx, R, 0, self.every, TR),
+        }
+
+    def run(self) -> BatchResult:
+        """Run every run to its end or its divergence.
+
+        Raises:
+            KeyboardInterrupt: Ctrl-C, or a stop request (checked once per chunk of steps);
+                the runs of the batch are then abandoned (a sweep records no row for them).
+        """
+        start = time.perf_counter()
+        last = int(self.steps.max())  # step ``steps`` only commits the step before it
+        for k0 in range(0, last + 1, CHUNK):
+            if k0 > 0:  # chunk 0 was filled by the warm-up (noise draws: once per chunk)
+                for r in self.idx[: self._m].tolist():
+                    if k0 < self.engines[r].steps:
+                        self.engines[r]._fill_chunk(k0)
+            if not self._chunk(k0, min(k0 + CHUNK, last + 1)):
+                break
+            if stop_requested():
+                raise KeyboardInterrupt
+        wall = time.perf_counter() - start
+        total = max(int(self.done.sum()), 1)
+        outcomes = [self._outcome(r, wall * int(self.done[r]) / total) for r in range(self.R)]
+        return BatchResult(outcomes, wall, int(self.done.sum()))
+
+    def _chunk(self, k0: int, k1: int) -> bool:
+        """Steps k0 … k1 − 1 of the running runs; False once none runs."""
+        aba, rnea, threads, pool, pool0 = (pin.abaInParallel, pin.rneaInParallel, self.threads,
+                                           self.pool, self.pool0)  # fmt: skip
+        e = self._entry
+        control, stage1, stage2_, stage3_, log_ = (e["control"], e["stage1"], e["stage2"],
+                                                   e["stage3"], e["log"])  # fmt: skip
+        W, S, ACC, LOG, idx, steps, laws, flags, done, every = (
+            self.W, self.S, self.ACC, self.LOG, self.idx, self.steps, self.laws, self.flags,
+            self.done, self.every)  # fmt: skip
+        AB, QN, QB, VB, TB, QR = self.AB, self.QN, self.QB, self.VB, self.TB, self.QR
+        LQ, LV, LA, TR, MINV = self.LQ, self.LV, self.LA, self.TR, self.MINV
+        logs_at, cond_on = _logging_steps(self.every, k0, k1), self.cond_on
+        m, views = self._m, self._views(self._m)
+        for k in range(k0, k1):
+            if self.accel:
+                m_new = self._sense_law_act(k, m)
+            else:
+                m_new = control(W, S, k, idx, m, steps, laws, flags, done, AB, QN, QB, VB, TB, QR)
+            if m_new != m:
+                m, views = m_new, self._views(m_new)
+                if m == 0:
+                    break
+            qb, vb, tb, ab, qr, zr, er, mv, lq, lv, la, tr = views
+            aba(threads, pool, qb, vb, tb, ab)
+            if cond_on:
+                rnea(threads, pool0, qr, zr, er, mv)
+            logged = logs_at[k - k0]  # a Python bool
+            stage1(W, idx, m, AB, ACC, k, MINV, cond_on, QB, VB, TB, logged, LQ, LV, LA)
+            if logged:
+                rnea(threads, pool, lq, lv, la, tr)
+                log_(W, LOG, idx, m, k, every, TR)
+            aba(threads, pool, qb, vb, tb, ab)
+            stage2_(W, idx, m, AB, QB, VB, TB)
+            aba(threads, pool, qb, vb, tb, ab)
+            stage3_(W, idx, m, AB, QB, VB, TB, QN)
+            aba(threads, pool, qb, vb, tb, ab)
+        self._m = m
+        return m > 0
+
+    def _sense_law_act(self, k: int, m: int) -> int:
+        """Step k up to RK4 stage 1 for acceleration laws: law, nominal RNEA, actuation."""
+        e = self._entry
+        m = e["sense_law"](self.W, self.S, k, self.idx, m, self.steps, self.laws, self.flags,
+                           self.done, self.AB, self.QN, self.NQ, self.NV, self.NA)  # fmt: skip
+        if m == 0:
+            return 0
+        pin.rneaInParallel(self.threads, self.pool_nominal, self.NQ[:m].T, self.NV[:m].T,
+                           self.NA[:m].T, self.NT[:m].T)  # fmt: skip
+        return int(e["act"](self.W, k, self.idx, m, self.flags, self.done, self.NT, self.QB,
+                            self.VB, self.TB, self.QR))  # fmt: skip
+
+    def _views(self, m: int) -> tuple[NDArray[np.float64], ...]:
+        """The Fortran-ordered ``(n, m)`` views Pinocchio's batched calls read and write."""
+        n = self.n
+        rows = (self.QB, self.VB, self.TB, self.AB)
+        stacked = (self.QR, self.ZR, self.ER, self.MV)
+        logged = (self.LQ, self.LV, self.LA, self.TR)
+        return (*(a[:m].T for a in rows), *(a[: m * n].T for a in stacked),
+                *(a[:m].T for a in logged))  # fmt: skip
+
+    def _outcome(self, r: int, wall: float) -> RunOutcome:
+        """Hand run r's law state, metrics and log back to its engine; its own outcome."""
+        e = self.engines[r]
+        e.law.buf[:] = self.S[r, : len(e.law.buf)]
+        e.acc[:] = self.ACC[r]
+        e._log = self.LOG[r, : e._log.shape[0]]
+        e.logs = e._log_views()
+        done = int(self.done[r])
+        rows = -(-done // e.every)  # steps 0, every, 2 every, ... before ``done``
+        return e._outcome(int(self.flags[r]), done, rows, "ok", wall)
+
+
+def _rebind(engine: Engine, row: NDArray[np.float64]) -> None:
+    """Make ``row`` (a copy of the engine's workspace) the engine's workspace, views and all."""
+    n, nq = engine.n, engine.nq
+    row[:] = engine.w
+    engine.w = row
+    engine._views = {r: row[ws.rows_slice(n, r)] for r in range(ws.ROWS)}
+    engine._qviews = {r: row[ws.qrow_slice(n, nq, r)] for r in range(ws.QROWS)}
+    engine._meas_block = row[ws.rows_slice(n, ws.ERR, ws.MEAS_ROWS)]
+    engine._out_block = row[ws.rows_slice(n, ws.U, ws.OUT_ROWS)]
+
+
+def _logging_steps(every: NDArray[np.int64], k0: int, k1: int) -> list[bool]:
+    """Which steps k0 … k1 − 1 some run logs at (k a multiple of its log_every)."""
+    out = np.zeros(k1 - k0, dtype=bool)
+    for e in np.unique(every):
+        first = -(-k0 // int(e)) * int(e)
+        out[first - k0 :: int(e)] = True
+    return out.tolist()
