@@ -597,3 +597,25 @@ def test_the_engine_with_friction_gives_the_same_run_compiled_and_plain():
     np.testing.assert_allclose(out["0"]["tau"], out["1"]["tau"], rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(out["0"]["q"], out["1"]["q"], rtol=1e-9, atol=1e-12)
     assert out["0"]["stops"] == out["1"]["stops"]
+
+
+@pytest.mark.parametrize("controller", ["ctc", "tdc"])  # ctc has no TDE gain: no M⁻¹ otherwise
+def test_batched_friction_runs_give_the_serial_rows(tmp_path, controller):
+    from tdefx_pin import engine
+
+    if not engine.compiled():
+        pytest.skip("the batch loop needs numba")
+    from .test_batch import assert_batched_here, assert_same_rows, rows_of, sweep_spec
+
+    spec = sweep_spec("coulomb=0.5,4;stribeck=0,1", controller=controller,
+                      scenario="uncertain,friction", simulation={"duration": 0.3})  # fmt: skip
+    serial = rows_of(spec, tmp_path / "s", "serial")
+    batch = rows_of(spec, tmp_path / "b", "batch")
+    assert_batched_here(batch)
+    assert_same_rows(serial, batch)
+    keys = ("friction_stops", "friction_breakaways", "friction_stuck_joint_steps")
+    for rid in batch:
+        got, ref = (json.loads((tmp_path / d / "runs" / rid / "summary.json").read_text())
+                    ["metrics"] for d in ("b", "s"))  # fmt: skip
+        assert {k: got[k] for k in keys} == {k: ref[k] for k in keys}
+        assert got["friction_breakaways"] > 0  # the arm starts at rest: friction decided

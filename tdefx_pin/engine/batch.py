@@ -432,7 +432,7 @@ class BatchLoop:
         self.ER = np.tile(np.eye(n), (R, 1))  # unit accelerations: RNEA = the columns of M
         self.MV = np.zeros((R * n, n))
         self.MINV = self.MV.reshape(R, n, n)  # a view: MINV[j] = M(q_j), then its inverse
-        self.cond_on = any(e.cond_on for e in engines)
+        self.cond_on = any(e.minv_on for e in engines)  # M⁻¹ for the TDE condition or friction
         gravity_free = model.copy()
         gravity_free.gravity = pin.Motion.Zero()
         self.pool = pin.ModelPool(model, self.threads)
