@@ -67,8 +67,9 @@ def kernel(
         inline: Ask numba to inline the kernel into its compiled callers (``inline="always"``).
         fastmath: numba's ``fastmath`` flags (e.g. ``{"reassoc"}`` for a SIMD sum).
         plain: The body to run as plain Python instead of ``fn``: the same arithmetic as
-            whole-array numpy operations, for the one kernel whose scalar loops would be too
-            slow uncompiled (the SOE step, :func:`tdefx_pin.engine.soe.advance`); tested equal.
+            whole-array numpy operations, for the kernels whose scalar loops would be too slow
+            uncompiled (the SOE step, :func:`tdefx_pin.engine.soe.advance`, and the symmetric
+            eigenvalues of :func:`tdefx_pin.engine.truth.tde_condition`); tested equal.
     """
 
     def wrap(f: F) -> F:

@@ -73,7 +73,22 @@ def jacobi_eigenvalues(a: NDArray[np.float64]) -> None:
                         a[k, r] = a[r, k] = s * akp + c * akr
 
 
-@kernel
+def _tde_condition_vectorised(
+    minv: NDArray[np.float64], w: NDArray[np.float64], alpha: int
+) -> float:
+    """:func:`tde_condition` with LAPACK's ``eigvalsh``: its body where kernels run as Python.
+
+    The same ρ of the same symmetric matrix (Jacobi and LAPACK agree to ~1e-15 relative);
+    cyclic Jacobi rotations written as Python loops would cost more than the rest of a step.
+    """
+    n = minv.shape[0]
+    root = np.sqrt(w[alpha : alpha + n])
+    b = np.triu(minv)
+    b = b + np.triu(b, 1).T
+    return float(np.max(np.abs(1.0 - np.linalg.eigvalsh(np.outer(root, root) * b))))
+
+
+@kernel(plain=_tde_condition_vectorised)
 def tde_condition(minv: NDArray[np.float64], w: NDArray[np.float64], alpha: int) -> float:
     """ρ(I − ᾱ^½ M⁻¹ ᾱ^½) from the upper triangle of ``minv`` (overwritten); ᾱ at ``w[alpha:]``."""
     n = minv.shape[0]
