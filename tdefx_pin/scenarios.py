@@ -32,8 +32,15 @@ Beyond the paper (every parameter is a :class:`~tdefx_pin.parameters.ParamSpec`,
   URDF ``effort`` limits, ``model.effortLimit``); the drives report the clipped torque, which is
   the controller's ``u_prev``.
 
-``accel_filter_hz`` is sensor processing, not a plant effect: a first-order low-pass on the
-measured q̈ (0 = off, the default), the same for every controller whatever the scenario.
+Sensor processing and timing are not plant effects; they act the same on every controller
+whatever the scenario (defaults: off, the ideal sensor of the paper; see
+:mod:`tdefx_pin.engine.sensing`):
+
+- ``accel_filter_hz``: a first-order low-pass on the measured q̈ (0 = off);
+- ``sensor_delay`` d: the controller at step k sees q, q̇ (and q̈) measured at step k − d;
+- ``tde_delay`` z ≥ 1: TDE uses q̈ and u from z control periods ago (1 = the last period);
+- ``encoder_counts`` c: revolute angles quantised to 2π/c, q̇ and q̈ derived from the
+  quantised angle by backward differences (0 = exact angles).
 """
 
 from __future__ import annotations
@@ -113,10 +120,27 @@ _EXTRA_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
     ),
 }  # fmt: skip
 
+#: Upper bound of sensor_delay and tde_delay [control periods] (the sensor keeps that many).
+MAX_DELAY_PERIODS = 1_000_000
+#: Upper bound of encoder_counts (finer grids are below the rounding of an angle).
+MAX_ENCODER_COUNTS = 1e12
+
+#: Sensor processing and timing, whatever the scenario (tdefx_pin.engine.sensing).
 _SENSOR_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("accel_filter_hz", 0.0, 0.0, None, lower_open=False, unit="Hz",
               doc="cut-off of the first-order low-pass on measured ddq; 0 = off"),
+    ParamSpec("sensor_delay", 0.0, 0.0, MAX_DELAY_PERIODS, lower_open=False, upper_open=False,
+              unit="control periods",
+              doc="latency: the controller at step k sees q, dq measured at step k - delay"),
+    ParamSpec("tde_delay", 1.0, 1.0, MAX_DELAY_PERIODS, lower_open=False, upper_open=False,
+              unit="control periods",
+              doc="z: TDE uses ddq and u from z control periods ago; 1 = the last period"),
+    ParamSpec("encoder_counts", 0.0, 0.0, MAX_ENCODER_COUNTS, lower_open=False,
+              upper_open=False, unit="counts/rev",
+              doc="encoder resolution: revolute angles quantised to 2 pi/counts; 0 = exact"),
 )  # fmt: skip
+#: The sensor parameters that count something: whole numbers only.
+_WHOLE_PARAMS = ("sensor_delay", "tde_delay", "encoder_counts")
 
 #: Every scenario parameter (``--set`` keys), with defaults and valid ranges.
 SCENARIO_PARAMS: tuple[ParamSpec, ...] = (
@@ -180,6 +204,10 @@ class Scenario:
         torque_limit: |u| limit per joint [N·m] if ``saturation`` is a component; zeros
             stand for the URDF effort limits (resolved by the simulator against the model).
         accel_filter_hz: Cut-off of the low-pass on measured q̈ [Hz]; 0 = off.
+        sensor_delay: Measurement latency d [control periods]: the controller at step k sees
+            the reading of step k − d.
+        tde_delay: Age z ≥ 1 of TDE's q̈ and u [control periods]; 1 = the last period.
+        encoder_counts: Counts per revolution of the angle encoders; 0 = exact angles.
     """
 
     name: str
@@ -194,6 +222,9 @@ class Scenario:
     noise: Noise | None = None
     torque_limit: NDArray[np.float64] | None = None
     accel_filter_hz: float = 0.0
+    sensor_delay: int = 0
+    tde_delay: int = 1
+    encoder_counts: int = 0
 
     def __post_init__(self) -> None:
         if self.components is None:
@@ -276,6 +307,7 @@ def make_scenario(name: str, n: int, overrides: dict[str, Any] | None = None) ->
             else None
         ),
         accel_filter_hz=_scalar(values, "accel_filter_hz"),
+        **_sensor_timing(values, components),
     )
 
 
@@ -285,6 +317,32 @@ def _scalar(values: dict[str, Value], key: str) -> float:
     if isinstance(value, tuple):
         raise TypeError(f"scenario parameter {key!r} is scalar, got {value!r}")
     return float(value)
+
+
+def _sensor_timing(values: dict[str, Value], components: tuple[str, ...]) -> dict[str, int]:
+    """sensor_delay, tde_delay and encoder_counts as ints (their ranges are checked already).
+
+    Raises:
+        ParameterError: For a value that is not a whole number.
+    """
+    out = {}
+    for key in _WHOLE_PARAMS:
+        value = _scalar(values, key)
+        if value != int(value):
+            spec = next(s for s in _SENSOR_PARAMS if s.name == key)
+            raise ParameterError(
+                f"scenario parameter {key!r} = {value:g} is not a whole number: give an integer "
+                f"in {spec.range_text()} [{spec.unit}] ({spec.doc})"
+            )
+        out[key] = int(value)
+    if out["encoder_counts"] and "noise" in components:
+        log.warning(
+            "encoder_counts = %d: revolute joints' velocity is the backward difference of the "
+            "quantised angle, so noise_dq has no effect on them (noise_q still acts before the "
+            "encoder)",
+            out["encoder_counts"],
+        )
+    return out
 
 
 def _payload(values: dict[str, Value]) -> Payload:

@@ -1,0 +1,494 @@
+"""The sensing and actuation kernels (tdefx_pin.engine.sensing / .actuation) against definitions.
+
+Three kinds of reference, none of them the kernel's code:
+
+- :func:`oracle`: the documented definitions written out over whole trajectories with numpy
+  (readings, quantisation, backward differences, the low-pass recursion, index arithmetic of
+  the delays), the literal oracle of the sensor;
+- each option on its own, on kernel outputs over a synthetic trajectory: the delay is an exact
+  shift, the TDE pair comes from z periods ago, encoder angles lie on the 2π/c grid with q̇ their
+  backward difference, the low-pass has its closed-form step response;
+- at the defaults, today's :class:`tdefx_pin.measurement.Sensor` and
+  :class:`tdefx_pin.actuation.Actuators`, bit for bit on random inputs, while they exist.
+
+Both execution modes: this process runs the kernels compiled (when numba is installed), and
+a subprocess with TDEFX_PIN_FAST=0 runs the same source as plain Python.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import subprocess
+import sys
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import tdefx_pin as tp
+from tdefx_pin.engine import actuation as act
+from tdefx_pin.engine import sensing as sen
+from tdefx_pin.engine.jit import compiled
+from tdefx_pin.exceptions import ConfigError, ParameterError
+from tdefx_pin.scenarios import Fault, Noise, make_scenario
+
+from .conftest import ROOT, TWO_LINK
+
+H = 1e-3
+#: continuous, prismatic, revolute: every kind of joint the sensor treats differently
+MIXED = """<robot name="mixed"><link name="base"/>
+<link name="l1"><inertial><mass value="1"/>
+<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+<link name="l2"><inertial><mass value="1"/>
+<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+<link name="l3"><inertial><mass value="1"/>
+<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+<joint name="yaw" type="continuous"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+</joint>
+<joint name="slide" type="prismatic"><parent link="l1"/><child link="l2"/><axis xyz="1 0 0"/>
+<limit lower="-1" upper="1" effort="50" velocity="1"/></joint>
+<joint name="pitch" type="revolute"><parent link="l2"/><child link="l3"/><axis xyz="0 1 0"/>
+<limit lower="-3" upper="3" effort="50" velocity="5"/></joint></robot>"""
+
+
+@dataclass
+class Trajectory:
+    """Inputs of K sensor steps (each array (K, n)); see :func:`tdefx_pin.engine.sensing.sense`."""
+
+    theta: np.ndarray
+    v: np.ndarray
+    a_prev: np.ndarray
+    u_prev: np.ndarray
+    theta_ref: np.ndarray
+    dq_ref: np.ndarray
+    ddq_ref: np.ndarray
+    noise: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 0)))
+
+    @property
+    def steps(self) -> int:
+        return self.theta.shape[0]
+
+    def noise_at(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        if self.noise.size == 0:
+            z = np.zeros(self.theta.shape[1])
+            return z, z
+        return self.noise[k, 0], self.noise[k, 1]
+
+
+def synthetic(steps: int = 60, n: int = 3, seed: int = 1, noise: float = 0.0) -> Trajectory:
+    """A smooth motion with random offsets; joint 0 sweeps through ±π (for continuous joints)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(steps)[:, None] * H
+    w = rng.uniform(5.0, 40.0, n)
+    phase, amp = rng.uniform(-1, 1, n), rng.uniform(0.2, 1.0, n)
+    theta = amp * np.sin(w * t + phase)
+    theta[:, 0] = math.pi - 0.02 + 3.0 * t[:, 0]  # crosses +π after ~7 steps
+    theta[:, 0] = np.arctan2(np.sin(theta[:, 0]), np.cos(theta[:, 0]))
+    v = amp * w * np.cos(w * t + phase)
+    v[:, 0] = 3.0
+    traj = Trajectory(
+        theta=theta, v=v, a_prev=rng.standard_normal((steps, n)),
+        u_prev=np.vstack([np.zeros((1, n)), rng.standard_normal((steps - 1, n)) * 10]),
+        theta_ref=theta + rng.normal(0, 0.05, (steps, n)), dq_ref=rng.standard_normal((steps, n)),
+        ddq_ref=rng.standard_normal((steps, n)),
+    )  # fmt: skip
+    if noise:
+        traj.noise = sen.draw_noise(rng, np.full(n, noise), np.full(n, 10 * noise), steps)
+    return traj
+
+
+def run_kernel(traj: Trajectory, **options) -> np.ndarray:
+    """The kernel's output block (K, 7, n) over ``traj``."""
+    n = traj.theta.shape[1]
+    sb = sen.pack_sensor(n, H, **options)
+    out = np.zeros((traj.steps, sen.OUT_ROWS * n))
+    for k in range(traj.steps):
+        nq, ndq = traj.noise_at(k)
+        sen.sense(sb, k, traj.theta[k], traj.v[k], traj.a_prev[k], traj.u_prev[k],
+                  traj.theta_ref[k], traj.dq_ref[k], traj.ddq_ref[k], nq, ndq, out[k])  # fmt: skip
+    return out.reshape(traj.steps, sen.OUT_ROWS, n)
+
+
+def wrapped(x: np.ndarray) -> np.ndarray:
+    """x wrapped to (−π, π] (numpy's complex angle, an independent formula)."""
+    y = np.angle(np.exp(1j * x))
+    return np.where(y <= -math.pi, y + 2 * math.pi, y)
+
+
+def oracle(traj: Trajectory, acceleration="fd", accel_filter_hz=0.0, sensor_delay=0,
+           tde_delay=1, encoder_counts=0, wrap=None, angular=None) -> np.ndarray:  # fmt: skip
+    """The definitions of the module docstring over the whole trajectory, (K, 7, n)."""
+    steps, n = traj.theta.shape
+    wrap = np.zeros(n, bool) if wrap is None else np.asarray(wrap, bool)
+    angular = np.ones(n, bool) if angular is None else np.asarray(angular, bool)
+    noise = traj.noise if traj.noise.size else np.zeros((steps, 2, n))
+    theta_m, dq_m = traj.theta + noise[:, 0], traj.v + noise[:, 1]
+    if encoder_counts:
+        grid = 2 * math.pi / encoder_counts
+        theta_m[:, angular] = grid * np.floor(theta_m[:, angular] / grid + 0.5)
+        diff = np.diff(theta_m, axis=0)
+        diff[:, wrap] = wrapped(diff[:, wrap])
+        dq_m[:, angular] = np.vstack([np.zeros((1, n)), diff / H])[:, angular]
+    ddq = np.zeros((steps, n))
+    ddq[1:] = np.diff(dq_m, axis=0) / H if acceleration == "fd" else traj.a_prev[1:]
+    if accel_filter_hz:
+        beta = 1 - math.exp(-2 * math.pi * accel_filter_hz * H)
+        for k in range(2, steps):
+            ddq[k] = ddq[k - 1] + beta * (ddq[k] - ddq[k - 1])
+    seen = np.maximum(np.arange(steps) - sensor_delay, 0)
+    tde = np.maximum(np.arange(steps) - tde_delay + 1, 0)
+    ddq_seen = ddq[seen]
+    eps = theta_m[seen] - traj.theta_ref
+    eps[:, wrap] = wrapped(eps[:, wrap])
+    return np.stack([eps, dq_m[seen] - traj.dq_ref, ddq_seen[tde], traj.u_prev[tde],
+                     traj.ddq_ref, theta_m[seen], dq_m[seen]], axis=1)  # fmt: skip
+
+
+def mixed_model() -> pin.Model:
+    return pin.buildModelFromXML(MIXED)
+
+
+# --- the oracle, over every combination of options ---------------------------------------
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    acceleration=st.sampled_from(["fd", "exact"]),
+    accel_filter_hz=st.sampled_from([0.0, 30.0, 200.0]),
+    sensor_delay=st.integers(0, 7),
+    tde_delay=st.integers(1, 6),
+    encoder_counts=st.sampled_from([0, 360, 4096, 2**20]),
+    noise=st.sampled_from([0.0, 1e-3]),
+    seed=st.integers(0, 100),
+)
+def test_kernel_is_the_definitions_on_a_mixed_arm(
+    acceleration, accel_filter_hz, sensor_delay, tde_delay, encoder_counts, noise, seed
+):
+    wrap, angular = sen.joint_masks(mixed_model())
+    traj = synthetic(seed=seed, noise=noise)
+    opts = dict(acceleration=acceleration, accel_filter_hz=accel_filter_hz,
+                sensor_delay=sensor_delay, tde_delay=tde_delay, encoder_counts=encoder_counts,
+                wrap=wrap, angular=angular)  # fmt: skip
+    got, want = run_kernel(traj, **opts), oracle(traj, **opts)
+    # on the continuous joint the wrap formulas differ (floor against the complex angle):
+    # the rounding of 2π, ~1e-13 rad in an encoder difference, /h in q̈
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(got[:, :, 1:], want[:, :, 1:])  # other joints: bit for bit
+
+
+def test_joint_masks_mark_continuous_and_angular_joints():
+    wrap, angular = sen.joint_masks(mixed_model())
+    np.testing.assert_array_equal(wrap, [1, 0, 0])
+    np.testing.assert_array_equal(angular, [1, 0, 1])
+
+
+@pytest.mark.parametrize("x", [0.0, 1.0, math.pi, -math.pi, 3.5, -3.5, 7.0, -20.0, 1e3])
+def test_wrap_angle_lands_in_the_half_open_interval(x):
+    y = sen.wrap_angle(x)
+    assert -math.pi < y <= math.pi
+    assert abs(math.remainder(x - y, 2 * math.pi)) < 1e-12
+    if -math.pi < x <= math.pi:
+        assert y == x
+
+
+# --- each option against its definition ---------------------------------------------------
+
+
+def test_sensor_delay_is_an_exact_shift_of_the_readings():
+    traj = synthetic(steps=50, noise=1e-3)
+    base = run_kernel(traj, accel_filter_hz=100.0)
+    for d in (1, 4):
+        late = run_kernel(traj, accel_filter_hz=100.0, sensor_delay=d)
+        src = np.maximum(np.arange(traj.steps) - d, 0)
+        np.testing.assert_array_equal(late[:, 5:], base[src, 5:])  # θ_m, q̇_m of step k − d
+        np.testing.assert_array_equal(late[:, 2], base[src, 2])  # the q̈ reading too
+        # the error is against the reference of *now*
+        np.testing.assert_array_equal(late[:, 0], base[src, 5] - traj.theta_ref)
+        np.testing.assert_array_equal(late[:, 1], base[src, 6] - traj.dq_ref)
+        np.testing.assert_array_equal(late[:, 3:5], base[:, 3:5])  # u_prev, q̈_d: not delayed
+
+
+@pytest.mark.parametrize("acceleration", ["fd", "exact"])
+def test_tde_delay_takes_ddq_and_u_from_z_periods_ago(acceleration):
+    traj = synthetic(steps=40)
+    one = run_kernel(traj, acceleration=acceleration)
+    for z in (2, 5):
+        old = run_kernel(traj, acceleration=acceleration, tde_delay=z)
+        src = np.maximum(np.arange(traj.steps) - z + 1, 0)
+        np.testing.assert_array_equal(old[:, 2], one[src, 2])
+        # u reported at step k − z (= u_prev of step k − z + 1); zero before the first step
+        np.testing.assert_array_equal(old[:, 3], traj.u_prev[src])
+        assert np.all(old[:z, 3] == 0.0)
+        np.testing.assert_array_equal(old[:, [0, 1, 4, 5, 6]], one[:, [0, 1, 4, 5, 6]])
+    # z = 1 is the plain measurement: the q̈ over the last period and u_prev
+    np.testing.assert_array_equal(one[1:, 3], traj.u_prev[1:])
+    if acceleration == "fd":
+        np.testing.assert_array_equal(one[1:, 2], np.diff(traj.v, axis=0) / H)
+
+
+def test_encoder_angles_are_on_the_grid_and_velocity_is_their_difference():
+    wrap, angular = sen.joint_masks(mixed_model())
+    traj = synthetic(steps=80)
+    c = 4096
+    grid = 2 * math.pi / c
+    out = run_kernel(traj, encoder_counts=c, wrap=wrap, angular=angular)
+    theta_m, dq_m, ddq_m = out[:, 5], out[:, 6], out[:, 2]
+    counts = theta_m[:, [0, 2]] / grid
+    np.testing.assert_allclose(counts, np.round(counts), rtol=0, atol=1e-6)
+    assert np.all(np.abs(theta_m[:, [0, 2]] - traj.theta[:, [0, 2]]) <= grid / 2 * (1 + 1e-9))
+    np.testing.assert_array_equal(theta_m[:, 1], traj.theta[:, 1])  # prismatic: exact
+    np.testing.assert_array_equal(dq_m[:, 1], traj.v[:, 1])
+    np.testing.assert_array_equal(dq_m[0, [0, 2]], [0.0, 0.0])  # no history at step 0
+    np.testing.assert_array_equal(dq_m[1:, 2], np.diff(theta_m[:, 2]) / H)
+    # the continuous joint crosses ±π: the difference is taken on the circle
+    assert np.ptp(theta_m[:, 0]) > 6.0
+    np.testing.assert_allclose(dq_m[1:, 0], wrapped(np.diff(theta_m[:, 0])) / H, atol=1e-9)
+    assert np.all(np.abs(dq_m[1:, 0] - 3.0) <= grid / H * (1 + 1e-6))  # within one count/h
+    np.testing.assert_array_equal(ddq_m[1:], np.diff(dq_m, axis=0) / H)  # q̈ from them too
+
+
+def test_low_pass_has_the_closed_form_step_response():
+    """q̇ still for m steps, then a constant acceleration A: y_k = A (1 − (1 − β)^(k − m))."""
+    n, m, steps, accel, fc = 2, 5, 40, np.array([2.0, -3.0]), 50.0
+    traj = synthetic(steps=steps, n=n)
+    k = np.arange(steps)[:, None]
+    traj.v = np.where(k > m, (k - m) * H * accel, 0.0) + 0.5
+    beta = 1 - math.exp(-2 * math.pi * fc * H)
+    y = run_kernel(traj, accel_filter_hz=fc)[:, 2]
+    expect = np.where(k > m, accel * (1 - (1 - beta) ** np.maximum(k - m, 0)), 0.0)
+    np.testing.assert_allclose(y, expect, rtol=1e-9, atol=1e-9)
+    # started at the first difference sample: a constant input passes with no lag from zero
+    traj.v = 0.5 + k * H * accel
+    np.testing.assert_allclose(run_kernel(traj, accel_filter_hz=fc)[1:, 2], accel + 0 * k[1:],
+                               rtol=1e-9)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("options", "needle"),
+    [({"acceleration": "spline"}, "unknown acceleration source 'spline'"),
+     ({"accel_filter_hz": -1.0}, "accel_filter_hz must be >= 0"),
+     ({"sensor_delay": -1}, "sensor_delay must be a whole number in 0..1e+06"),
+     ({"sensor_delay": 1.5}, "sensor_delay must be a whole number"),
+     ({"tde_delay": 0}, "tde_delay must be a whole number in 1..1e+06"),
+     ({"encoder_counts": math.inf}, "encoder_counts must be a whole number")],
+)  # fmt: skip
+def test_pack_sensor_refuses_bad_options(options, needle):
+    with pytest.raises(ConfigError, match=re.escape(needle)):
+        sen.pack_sensor(2, H, **options)
+
+
+# --- today's Sensor and Actuators, bit for bit at the defaults -----------------------------
+
+
+class _Ref:
+    def __init__(self, q, dq, ddq):
+        self.q, self.dq, self.ddq = q, dq, ddq
+
+
+@pytest.mark.parametrize(("acceleration", "fc", "noisy"),
+                         [("fd", 0.0, False), ("exact", 0.0, False), ("fd", 80.0, True),
+                          ("exact", 80.0, True)])  # fmt: skip
+def test_defaults_are_todays_sensor_bit_for_bit(two_link, acceleration, fc, noisy):
+    from tdefx_pin.measurement import ReferenceSample, Sensor
+
+    if not hasattr(Sensor, "measure"):
+        pytest.skip("the numpy Sensor is gone; the oracle tests above hold the definitions")
+    n, seed = two_link.nv, 7
+    sigma = (np.array([1e-3, 2e-3]), np.array([0.1, 0.3]))
+    sensor = Sensor(two_link.model, H, acceleration, accel_filter_hz=fc, seed=seed,
+                    noise=Noise(*sigma) if noisy else None)  # fmt: skip
+    traj = synthetic(steps=30, n=n, seed=3)
+    if noisy:
+        traj.noise = sen.draw_noise(np.random.default_rng(seed), *sigma, traj.steps)
+    got = run_kernel(traj, acceleration=acceleration, accel_filter_hz=fc)
+    for k in range(traj.steps):
+        sensor.record_command(traj.u_prev[k])
+        ref = ReferenceSample(traj.theta_ref[k], traj.dq_ref[k], traj.ddq_ref[k])
+        m = sensor.measure(k * H, traj.theta[k], traj.v[k], ref, None if k == 0 else traj.a_prev[k])
+        want = [m.error, m.derror, m.ddq, m.u_prev, traj.ddq_ref[k], m.q, m.dq]
+        np.testing.assert_array_equal(got[k], np.array(want), err_msg=f"step {k}")
+
+
+def test_noise_chunks_continue_one_stream():
+    rng, sigma = np.random.default_rng(5), (np.array([1.0, 2.0]), np.array([3.0, 4.0]))
+    whole = sen.draw_noise(rng, *sigma, 10)
+    rng = np.random.default_rng(5)
+    parts = np.concatenate([sen.draw_noise(rng, *sigma, 3), sen.draw_noise(rng, *sigma, 7)])
+    np.testing.assert_array_equal(whole, parts)
+    rng = np.random.default_rng(5)  # and they are today's per-step draws: q, then dq
+    for k in range(10):
+        np.testing.assert_array_equal(whole[k, 0], sigma[0] * rng.standard_normal(2))
+        np.testing.assert_array_equal(whole[k, 1], sigma[1] * rng.standard_normal(2))
+
+
+def test_continuous_joint_error_is_pinocchios_tangent_difference():
+    model = mixed_model()
+    wrap, angular = sen.joint_masks(model)
+    traj = synthetic(steps=30)
+    out = run_kernel(traj, wrap=wrap, angular=angular)
+    neutral = pin.neutral(model)
+    for k in range(traj.steps):
+        q = pin.integrate(model, neutral, traj.theta[k])
+        q_d = pin.integrate(model, neutral, traj.theta_ref[k])
+        np.testing.assert_allclose(out[k, 0], pin.difference(model, q_d, q), atol=1e-12)
+
+
+def _actuators_case(rng, n, saturate, fault):
+    from tdefx_pin.scenarios import Scenario
+
+    z = np.zeros(n)
+    limit = rng.uniform(1.0, 5.0, n) if saturate else None
+    flt = Fault(joint=int(rng.integers(n)), loss=float(rng.uniform()), time=0.01) if fault else None
+    comps = ("saturation",) * saturate + ("fault",) * fault
+    return Scenario(name=",".join(comps) or "nominal", params={}, viscous=z, position_amp=z,
+                    position_freq=z, disturbance_amp=z, components=comps, fault=flt,
+                    torque_limit=limit)  # fmt: skip
+
+
+@pytest.mark.parametrize(("saturate", "fault"), [(0, 0), (1, 0), (0, 1), (1, 1)])
+def test_actuation_is_todays_actuators_bit_for_bit(two_link, saturate, fault):
+    from tdefx_pin.actuation import Actuators
+
+    rng = np.random.default_rng(11 + 2 * saturate + fault)
+    model, names, n = two_link.model, two_link.joint_names, two_link.nv
+    scenario = _actuators_case(rng, n, saturate, fault)
+    ab = act.pack_scenario(scenario, model, names)
+    old = Actuators(scenario, model, names) if hasattr(Actuators, "apply") else None
+    rep, app = np.zeros(n), np.zeros(n)
+    steps = 40
+    for k in range(steps):
+        t = k * 5e-4 + (1e-9 * 0.5 if k == 20 else 0.0)  # 0.01 - 5e-10: inside the tolerance
+        u = rng.normal(0, 4.0, n)
+        act.actuate(ab, t, u, rep, app)
+        if scenario.torque_limit is not None:
+            np.testing.assert_array_equal(rep, np.clip(u, -scenario.torque_limit,
+                                                       scenario.torque_limit))  # fmt: skip
+        eff = np.ones(n)
+        if scenario.fault is not None and t >= scenario.fault.time - 1e-9:
+            eff[scenario.fault.joint] = 1 - scenario.fault.loss
+        np.testing.assert_array_equal(app, rep * eff)
+        assert [act.effectiveness(ab, t, i) for i in range(n)] == list(eff)
+        if old is not None:
+            a = old.apply(u, t)
+            np.testing.assert_array_equal(rep, a.reported)
+            np.testing.assert_array_equal(app, a.applied)
+    diag = act.diagnostics(ab)
+    if old is not None:
+        assert diag == old.diagnostics()
+    if saturate:
+        assert sum(diag["saturated_steps"]) > 0
+
+
+def test_actuation_counts_clipped_steps_and_peak_command():
+    ab = act.pack_actuators(2, np.array([1.0, 2.0]))
+    rep, app = np.zeros(2), np.zeros(2)
+    for u in ([0.5, 3.0], [-1.5, 1.0], [1.0, -2.0], [0.2, -7.0]):
+        act.actuate(ab, 0.0, np.array(u), rep, app)
+    assert act.diagnostics(ab) == {"saturated_steps": [1, 2], "torque_limit": [1.0, 2.0],
+                                   "max_abs_torque_commanded": [1.5, 7.0]}  # fmt: skip
+    np.testing.assert_array_equal(rep, [0.2, -2.0])
+    assert act.diagnostics(act.pack_actuators(2))["torque_limit"] is None
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [((2, np.array([1.0, 0.0])), "torque limit must be 2 values > 0"),
+     ((2, None, 2), "fault joint 2 is not a joint index in 0..1"),
+     ((2, None, 0, 1.5), r"fault loss must be in \[0, 1\]")],
+)  # fmt: skip
+def test_pack_actuators_refuses_bad_values(args, needle):
+    with pytest.raises(ConfigError, match=needle):
+        act.pack_actuators(*args)
+
+
+# --- both execution modes ----------------------------------------------------------------
+
+_PLAIN = """
+import json, sys
+import numpy as np
+from tests.test_sensing import both_modes_outputs
+from tdefx_pin.engine import sensing
+assert not hasattr(sensing.sense, "py_func"), "kernels compiled despite TDEFX_PIN_FAST=0"
+np.save(sys.argv[1], both_modes_outputs())
+"""
+
+
+def both_modes_outputs() -> np.ndarray:
+    """Sensor and drive outputs over a fixed trajectory with every option on."""
+    wrap, angular = sen.joint_masks(mixed_model())
+    traj = synthetic(steps=40, seed=9, noise=1e-3)
+    out = run_kernel(traj, accel_filter_hz=120.0, sensor_delay=3, tde_delay=2,
+                     encoder_counts=1024, wrap=wrap, angular=angular)  # fmt: skip
+    ab = act.pack_actuators(3, np.array([1.0, 2.0, 0.5]), 1, 0.3, 0.01)
+    rep, app = np.zeros(3), np.zeros(3)
+    drives = []
+    for k in range(traj.steps):
+        act.actuate(ab, k * H, traj.u_prev[k], rep, app)
+        drives.append(np.concatenate([rep, app]))
+    return np.concatenate([out.ravel(), np.ravel(drives), ab])
+
+
+def test_compiled_and_plain_python_give_the_same_numbers(tmp_path):
+    if compiled():
+        assert hasattr(sen.sense, "py_func") and hasattr(act.actuate, "py_func")
+    path = tmp_path / "plain.npy"
+    env = {**os.environ, "TDEFX_PIN_FAST": "0", "PYTHONPATH": str(ROOT)}
+    subprocess.run([sys.executable, "-c", _PLAIN, str(path)], cwd=ROOT, env=env, check=True,
+                   timeout=120)  # fmt: skip
+    np.testing.assert_array_equal(both_modes_outputs(), np.load(path))
+
+
+# --- the settings: scenario parameters, --set, summary.json -------------------------------
+
+
+def test_sensor_options_are_scenario_parameters_resolved_to_integers():
+    sc = make_scenario("uncertain", 2, {"sensor_delay": "3", "tde_delay": 2.0,
+                                        "encoder_counts": "4096"})  # fmt: skip
+    assert (sc.sensor_delay, sc.tde_delay, sc.encoder_counts) == (3, 2, 4096)
+    assert all(isinstance(v, int) for v in (sc.sensor_delay, sc.tde_delay, sc.encoder_counts))
+    default = make_scenario("nominal", 2)
+    assert (default.sensor_delay, default.tde_delay, default.encoder_counts) == (0, 1, 0)
+
+
+@pytest.mark.parametrize(
+    ("params", "needle"),
+    [({"sensor_delay": 2.5}, "'sensor_delay' = 2.5 is not a whole number: give an integer in "
+                             "[0, 1e+06]"),
+     ({"tde_delay": 0}, "'tde_delay' = 0 is outside its valid range [1, 1e+06]"),
+     ({"encoder_counts": 100.5}, "'encoder_counts' = 100.5 is not a whole number"),
+     ({"encoder_counts": -1}, "'encoder_counts' = -1 is outside its valid range")],
+)  # fmt: skip
+def test_bad_sensor_options_are_one_clear_error(params, needle):
+    with pytest.raises(ParameterError) as err:
+        make_scenario("uncertain", 2, params)
+    assert needle in str(err.value) and "\n" not in str(err.value)
+
+
+def test_encoder_with_noise_warns_that_noise_dq_is_unused(caplog):
+    make_scenario("noise", 2, {"encoder_counts": 1000})
+    assert "noise_dq has no effect" in caplog.text
+
+
+def test_set_sensor_delay_is_recorded_in_the_summary(tmp_path):
+    from tdefx_pin.cli import main
+
+    out = tmp_path / "o"
+    argv = [str(TWO_LINK), "--duration", "0.01", "--set", "sensor_delay=3", "--set",
+            "tde_delay=2", "--set", "encoder_counts=65536", "--out", str(out),
+            "--quiet"]  # fmt: skip
+    assert main(argv) == 0
+    scen = json.loads((out / "summary.json").read_text())["parameters"]["scenario"]
+    assert (scen["sensor_delay"], scen["tde_delay"], scen["encoder_counts"]) == (3, 2, 65536)
+
+
+def test_python_api_takes_the_sensor_options(two_link):
+    sc = make_scenario("uncertain", two_link.nv, {"sensor_delay": 2})
+    ctrl = tp.make_controller("tdefxfsmc", robot=two_link)
+    res = tp.simulate(two_link, ctrl, sc, duration=0.005)
+    assert res.summary["parameters"]["scenario"]["sensor_delay"] == 2
