@@ -332,7 +332,7 @@ def _sensor_timing(values: dict[str, Value], components: tuple[str, ...]) -> dic
             spec = next(s for s in _SENSOR_PARAMS if s.name == key)
             raise ParameterError(
                 f"scenario parameter {key!r} = {value:g} is not a whole number: give an integer "
-                f"in {spec.range_text()} [{spec.unit}] ({spec.doc})"
+                f"in {spec.range_text()} {spec.unit} ({spec.doc})"
             )
         out[key] = int(value)
     if out["encoder_counts"] and "noise" in components:
