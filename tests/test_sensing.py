@@ -492,3 +492,16 @@ def test_python_api_takes_the_sensor_options(two_link):
     ctrl = tp.make_controller("tdefxfsmc", robot=two_link)
     res = tp.simulate(two_link, ctrl, sc, duration=0.005)
     assert res.summary["parameters"]["scenario"]["sensor_delay"] == 2
+
+
+def test_every_sensor_parameter_has_a_row_in_the_scenarios_guide():
+    from tdefx_pin.scenarios import _SENSOR_PARAMS
+
+    guide = (ROOT / "docs" / "guide" / "scenarios.md").read_text()
+    theory = (ROOT / "docs" / "theory.md").read_text()
+    for spec in _SENSOR_PARAMS:
+        rows = [line for line in guide.splitlines() if line.startswith(f"| `{spec.name}` |")]
+        assert len(rows) == 1, spec.name
+        default = f"{spec.default:g}"
+        assert rows[0].rsplit("|", 2)[1].strip().startswith(default), (spec.name, default)
+        assert f"`{spec.name}`" in theory, spec.name
