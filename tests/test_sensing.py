@@ -505,3 +505,119 @@ def test_every_sensor_parameter_has_a_row_in_the_scenarios_guide():
         default = f"{spec.default:g}"
         assert rows[0].rsplit("|", 2)[1].strip().startswith(default), (spec.name, default)
         assert f"`{spec.name}`" in theory, spec.name
+
+
+# --- end to end: the logged rows of real runs (the one engine loop) ------------------------
+
+_E2E_H = 1e-4
+
+
+def _logged_run(controller="tdefxfsmc", scenario="uncertain", duration=0.004, **params):
+    robot = tp.load_robot(TWO_LINK)
+    ctrl = tp.make_controller(controller, robot=robot)
+    sc = make_scenario(scenario, robot.nv, params)
+    res = tp.simulate(robot, ctrl, sc, duration=duration, log_every=1)
+    assert res.status == "ok", res.summary.get("divergence")
+    return res, ctrl
+
+
+def _fd(x: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """(x[k] − x[k − 1]) / h on rows k ≥ 1, 0 where k = 0."""
+    out = np.zeros((len(k), x.shape[1]))
+    pos = k > 0
+    out[pos] = (x[k[pos]] - x[k[pos] - 1]) / _E2E_H
+    return out
+
+
+@pytest.mark.parametrize("d", [1, 3])
+def test_logged_measurements_are_the_true_state_d_steps_ago(d):
+    res, _ = _logged_run(sensor_delay=d)
+    a = res.arrays
+    k = np.maximum(np.arange(len(a["t"])) - d, 0)
+    np.testing.assert_array_equal(a["q_meas"], a["q"][k])
+    np.testing.assert_array_equal(a["dq_meas"], a["dq"][k])
+    np.testing.assert_array_equal(a["ddq_meas"], _fd(a["dq"], k))
+    assert res.summary["parameters"]["scenario"]["sensor_delay"] == d
+
+
+@pytest.mark.parametrize("z", [2, 4])
+def test_logged_tde_pair_is_from_z_periods_ago(z):
+    res, ctrl = _logged_run(tde_delay=z)
+    a = res.arrays
+    steps = len(a["t"])
+    np.testing.assert_array_equal(a["q_meas"], a["q"])  # no latency: q, q̇ of now
+    src = np.maximum(np.arange(steps) - z + 1, 0)
+    np.testing.assert_array_equal(a["ddq_meas"], _fd(a["dq"], src))
+    # ψ̂ = q̈(t − z) − u(t − z)/ᾱ (2.14): the torque inside is the one reported z steps ago
+    alpha = np.asarray(ctrl.params["alpha"], dtype=float)
+    u_tde = alpha * (a["ddq_meas"] - a["psi_hat"])
+    reported = np.vstack([np.zeros((1, 2)), a["u_reported"]])[src]
+    np.testing.assert_allclose(u_tde, reported, rtol=1e-9, atol=1e-9 * np.abs(a["u"]).max())
+
+
+def test_logged_encoder_angles_are_on_the_grid_with_velocity_their_difference():
+    c = 2**16
+    res, _ = _logged_run(encoder_counts=c)
+    a = res.arrays
+    grid = 2 * math.pi / c
+    counts = a["q_meas"] / grid
+    np.testing.assert_allclose(counts, np.round(counts), rtol=0, atol=1e-6)
+    assert np.all(np.abs(a["q_meas"] - a["q"]) <= grid / 2 * (1 + 1e-9))
+    k = np.arange(len(a["t"]))
+    np.testing.assert_array_equal(a["dq_meas"], _fd(a["q_meas"], k))
+    np.testing.assert_array_equal(a["ddq_meas"], _fd(a["dq_meas"], k))
+
+
+def test_logged_torques_are_clipped_then_scaled_by_the_fault():
+    res, _ = _logged_run(scenario="uncertain,saturation,fault", torque_limit=(300.0, 50.0),
+                         fault_joint=1, fault_loss=0.25, fault_time=0.002)  # fmt: skip
+    a = res.arrays
+    reported = np.clip(a["u_cmd"], [-300.0, -50.0], [300.0, 50.0])
+    np.testing.assert_array_equal(a["u_reported"], reported)
+    assert np.any(a["u_reported"] != a["u_cmd"])  # the limit did bind
+    eff = np.where(a["t"][:, None] >= 0.002 - 1e-9, [0.75, 1.0], 1.0)
+    np.testing.assert_array_equal(a["u"], reported * eff)
+    clipped = (a["u_reported"] != a["u_cmd"]).sum(axis=0)
+    assert res.summary["metrics"]["saturated_steps"] == [int(v) for v in clipped]
+
+
+_PLAIN_RUN = """
+import sys
+import numpy as np
+from tests.test_sensing import _logged_run
+res, _ = _logged_run(scenario="uncertain,noise", sensor_delay=2, tde_delay=2,
+                     encoder_counts=2**18, accel_filter_hz=300.0)
+np.savez(sys.argv[1], **res.arrays)
+"""
+
+
+def test_a_run_with_every_timing_option_is_the_same_in_both_modes(tmp_path):
+    path = tmp_path / "plain.npz"
+    env = {**os.environ, "TDEFX_PIN_FAST": "0", "PYTHONPATH": str(ROOT)}
+    subprocess.run([sys.executable, "-c", _PLAIN_RUN, str(path)], cwd=ROOT, env=env,
+                   check=True, timeout=300)  # fmt: skip
+    res, _ = _logged_run(scenario="uncertain,noise", sensor_delay=2, tde_delay=2,
+                         encoder_counts=2**18, accel_filter_hz=300.0)  # fmt: skip
+    plain = np.load(path)
+    for key, value in res.arrays.items():
+        np.testing.assert_allclose(value, plain[key], rtol=1e-9, atol=1e-9, err_msg=key)
+
+
+def test_encoder_on_a_mixed_arm_quantises_angles_only(tmp_path):
+    """Regression: the engine must tell the sensor which joints are angles (not prismatic)."""
+    path = tmp_path / "mixed.urdf"
+    path.write_text(MIXED)
+    robot = tp.load_robot(path)
+    ctrl = tp.make_controller("tdc", robot=robot)
+    c = 1024
+    sc = make_scenario("nominal", robot.nv, {"encoder_counts": c})
+    a = tp.simulate(robot, ctrl, sc, duration=0.01, log_every=1).arrays
+    grid = 2 * math.pi / c
+    # q = (cos yaw, sin yaw, slide, pitch): nq = 4 for nv = 3
+    yaw = np.arctan2(a["q_meas"][:, 1], a["q_meas"][:, 0]) / grid
+    np.testing.assert_allclose(yaw, np.round(yaw), rtol=0, atol=1e-6)
+    pitch = a["q_meas"][:, 3] / grid
+    np.testing.assert_allclose(pitch, np.round(pitch), rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(a["q_meas"][:, 2], a["q"][:, 2])  # the slide: exact
+    np.testing.assert_array_equal(a["dq_meas"][:, 1], a["dq"][:, 1])
+    assert np.any(a["q"][:, 2] != np.round(a["q"][:, 2] / grid) * grid)  # it is off the grid
