@@ -621,3 +621,26 @@ def test_encoder_on_a_mixed_arm_quantises_angles_only(tmp_path):
     np.testing.assert_array_equal(a["q_meas"][:, 2], a["q"][:, 2])  # the slide: exact
     np.testing.assert_array_equal(a["dq_meas"][:, 1], a["dq"][:, 1])
     assert np.any(a["q"][:, 2] != np.round(a["q"][:, 2] / grid) * grid)  # it is off the grid
+
+
+def test_a_python_controller_sees_the_delayed_measurement():
+    """The Python compute() path gets the sensor's block too: q, q̇ of k − d, u from k − z."""
+    pdtde = tp.load_controller_class(str(ROOT / "scripts" / "example_controller.py:PDTDE"))
+    seen: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+
+    class Recording(pdtde):  # type: ignore[misc, valid-type]
+        def compute(self, meas, ref):
+            seen.append((meas.q.copy(), meas.dq.copy(), meas.u_prev.copy()))
+            return super().compute(meas, ref)
+
+    robot = tp.load_robot(TWO_LINK)
+    ctrl = Recording(alpha=0.3)
+    sc = make_scenario("uncertain", robot.nv, {"sensor_delay": 2, "tde_delay": 3})
+    a = tp.simulate(robot, ctrl, sc, duration=0.003, log_every=1).arrays
+    steps = len(a["t"])
+    k = np.maximum(np.arange(steps) - 2, 0)
+    np.testing.assert_array_equal(np.array([s[0] for s in seen]), a["q"][k])
+    np.testing.assert_array_equal(np.array([s[1] for s in seen]), a["dq"][k])
+    src = np.maximum(np.arange(steps) - 3 + 1, 0)
+    reported = np.vstack([np.zeros((1, 2)), a["u_reported"]])[src]
+    np.testing.assert_array_equal(np.array([s[2] for s in seen]), reported)
