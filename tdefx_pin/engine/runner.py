@@ -32,7 +32,7 @@ from .jit import compiled
 from .loop import TORQUE_DIVERGED, act_step, control_step, sense_and_law, sense_step
 from .rk4 import CONFIGURATION_DIVERGED, commit, restart, stage2, stage3, substage1
 from .score import accumulator, stage1_and_score
-from .sensing import pack_sensor
+from .sensing import joint_masks, pack_sensor
 from .truth import LOG_COLUMNS, log_row, log_width
 
 if TYPE_CHECKING:
@@ -184,12 +184,12 @@ class Engine:
                    torque_limit: NDArray[np.float64] | None,
                    alpha: NDArray[np.float64]) -> NDArray[np.float64]:  # fmt: skip
         """The workspace of this run at t = 0."""
-        n, nq, params = self.n, self.nq, scenario.params
+        n, nq = self.n, self.nq
         kind, jq = joint_geometry(plant.model)
         sb = pack_sensor(
             n, settings.dt, settings.acceleration, scenario.accel_filter_hz,
-            int(params.get("sensor_delay", 0)), int(params.get("tde_delay", 1)),
-            float(params.get("encoder_counts", 0)), kind,
+            scenario.sensor_delay, scenario.tde_delay, scenario.encoder_counts, kind,
+            joint_masks(plant.model)[1],  # the encoder quantises angles, not prismatic joints
         )  # fmt: skip
         fault = scenario.fault
         ab = pack_actuators(n, torque_limit, -1 if fault is None else fault.joint,
