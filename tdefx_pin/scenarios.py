@@ -31,7 +31,6 @@ Beyond the paper (every parameter is a :class:`~tdefx_pin.parameters.ParamSpec`,
 - ``saturation``: commanded torques clipped at ``torque_limit`` (0, the default, means the
   URDF ``effort`` limits, ``model.effortLimit``); the drives report the clipped torque, which is
   the controller's ``u_prev``.
-
 - ``friction``: joint friction with stick–slip in the true plant, per joint: ``coulomb``
   F_c [N·m], ``stribeck`` F_s [N·m], ``stribeck_velocity`` v_s [rad/s] and
   ``viscous_friction`` b [N·m·s/rad], added to the URDF's ``<dynamics damping friction>``:
@@ -43,8 +42,15 @@ Beyond the paper (every parameter is a :class:`~tdefx_pin.parameters.ParamSpec`,
 act in the true plant as the viscous and Coulomb terms above; ``--set urdf_dynamics=false``
 drops them (a URDF without ``<dynamics>`` has none).
 
-``accel_filter_hz`` is sensor processing, not a plant effect: a first-order low-pass on the
-measured q̈ (0 = off, the default), the same for every controller whatever the scenario.
+Sensor processing and timing are not plant effects; they act the same on every controller
+whatever the scenario (defaults: off, the ideal sensor of the paper; see
+:mod:`tdefx_pin.engine.sensing`):
+
+- ``accel_filter_hz``: a first-order low-pass on the measured q̈ (0 = off);
+- ``sensor_delay`` d: the controller at step k sees q, q̇ (and q̈) measured at step k − d;
+- ``tde_delay`` z ≥ 1: TDE uses q̈ and u from z control periods ago (1 = the last period);
+- ``encoder_counts`` c: revolute angles quantised to 2π/c, q̇ and q̈ derived from the
+  quantised angle by backward differences (0 = exact angles).
 """
 
 from __future__ import annotations
@@ -159,10 +165,27 @@ _PLANT_PARAMS: tuple[ParamSpec, ...] = (
                   "false (0): dropped"),
 )  # fmt: skip
 
+#: Upper bound of sensor_delay and tde_delay [control periods] (the sensor keeps that many).
+MAX_DELAY_PERIODS = 1_000_000
+#: Upper bound of encoder_counts (finer grids are below the rounding of an angle).
+MAX_ENCODER_COUNTS = 1e12
+
+#: Sensor processing and timing, whatever the scenario (tdefx_pin.engine.sensing).
 _SENSOR_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("accel_filter_hz", 0.0, 0.0, None, lower_open=False, unit="Hz",
               doc="cut-off of the first-order low-pass on measured ddq; 0 = off"),
+    ParamSpec("sensor_delay", 0.0, 0.0, MAX_DELAY_PERIODS, lower_open=False, upper_open=False,
+              unit="control periods",
+              doc="latency: the controller at step k sees q, dq measured at step k - delay"),
+    ParamSpec("tde_delay", 1.0, 1.0, MAX_DELAY_PERIODS, lower_open=False, upper_open=False,
+              unit="control periods",
+              doc="z: TDE uses ddq and u from z control periods ago; 1 = the last period"),
+    ParamSpec("encoder_counts", 0.0, 0.0, MAX_ENCODER_COUNTS, lower_open=False,
+              upper_open=False, unit="counts/rev",
+              doc="encoder resolution: revolute angles quantised to 2 pi/counts; 0 = exact"),
 )  # fmt: skip
+#: The sensor parameters that count something: whole numbers only.
+_WHOLE_PARAMS = ("sensor_delay", "tde_delay", "encoder_counts")
 
 #: Every scenario parameter (``--set`` keys), with defaults and valid ranges.
 SCENARIO_PARAMS: tuple[ParamSpec, ...] = (
@@ -247,6 +270,10 @@ class Scenario:
         accel_filter_hz: Cut-off of the low-pass on measured q̈ [Hz]; 0 = off.
         friction: The extra joint friction, if ``friction`` is a component.
         urdf_dynamics: Whether the URDF's ``<dynamics damping friction>`` act in the plant.
+        sensor_delay: Measurement latency d [control periods]: the controller at step k sees
+            the reading of step k − d.
+        tde_delay: Age z ≥ 1 of TDE's q̈ and u [control periods]; 1 = the last period.
+        encoder_counts: Counts per revolution of the angle encoders; 0 = exact angles.
     """
 
     name: str
@@ -263,6 +290,9 @@ class Scenario:
     accel_filter_hz: float = 0.0
     friction: Friction | None = None
     urdf_dynamics: bool = True
+    sensor_delay: int = 0
+    tde_delay: int = 1
+    encoder_counts: int = 0
 
     def __post_init__(self) -> None:
         if self.components is None:
@@ -364,6 +394,7 @@ def make_scenario(
         accel_filter_hz=_scalar(values, "accel_filter_hz"),
         friction=_friction(values, n) if "friction" in components else None,
         urdf_dynamics=bool(values["urdf_dynamics"]),
+        **_sensor_timing(values, components),
     )
 
 
@@ -408,6 +439,32 @@ def _scalar(values: dict[str, Value], key: str) -> float:
     if isinstance(value, tuple):
         raise TypeError(f"scenario parameter {key!r} is scalar, got {value!r}")
     return float(value)
+
+
+def _sensor_timing(values: dict[str, Value], components: tuple[str, ...]) -> dict[str, int]:
+    """sensor_delay, tde_delay and encoder_counts as ints (their ranges are checked already).
+
+    Raises:
+        ParameterError: For a value that is not a whole number.
+    """
+    out = {}
+    for key in _WHOLE_PARAMS:
+        value = _scalar(values, key)
+        if value != int(value):
+            spec = next(s for s in _SENSOR_PARAMS if s.name == key)
+            raise ParameterError(
+                f"scenario parameter {key!r} = {value:g} is not a whole number: give an integer "
+                f"in {spec.range_text()} {spec.unit} ({spec.doc})"
+            )
+        out[key] = int(value)
+    if out["encoder_counts"] and "noise" in components:
+        log.warning(
+            "encoder_counts = %d: revolute joints' velocity is the backward difference of the "
+            "quantised angle, so noise_dq has no effect on them (noise_q still acts before the "
+            "encoder)",
+            out["encoder_counts"],
+        )
+    return out
 
 
 def _payload(values: dict[str, Value]) -> Payload:
