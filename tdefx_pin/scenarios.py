@@ -381,7 +381,7 @@ def make_scenario(
     return Scenario(
         name=",".join(components) or "nominal",
         params=values,
-        **vectors,
+        **vectors,  # type: ignore[arg-type]  # the four per-joint coefficient arrays
         components=components,
         payload=_payload(values) if "payload" in components else None,
         fault=_fault(values, n) if "fault" in components else None,
@@ -394,7 +394,7 @@ def make_scenario(
         accel_filter_hz=_scalar(values, "accel_filter_hz"),
         friction=_friction(values, n) if "friction" in components else None,
         urdf_dynamics=bool(values["urdf_dynamics"]),
-        **_sensor_timing(values, components),
+        **_sensor_timing(values, components),  # type: ignore[arg-type]  # three int fields
     )
 
 

@@ -91,6 +91,7 @@ def batch_key(engine: Engine) -> tuple[Any, ...]:
     """What runs of one batch share: the plant model, the law's kind, the nominal model."""
     from ..laws import ACCELERATION
 
+    assert engine.law is not None  # only engines with a kernel law batch
     kind = engine.law.kind
     if kind != ACCELERATION:
         return (id(engine.plant.model), kind, None)
@@ -413,7 +414,8 @@ class BatchLoop:
         self.W = _stack([e.w for e in engines])
         for r, e in enumerate(engines):
             _rebind(e, self.W[r, : len(e.w)])
-        self.S = _stack([e.law.buf for e in engines])  # a law reads its offsets from its buffer
+        # a law reads its offsets from its buffer
+        self.S = _stack([e.law.buf for e in engines if e.law is not None])
         self.ACC = np.stack([e.acc for e in engines])
         self.steps = np.array([e.steps for e in engines], dtype=np.int64)
         self.every = np.array([e.every for e in engines], dtype=np.int64)
@@ -613,6 +615,7 @@ class BatchLoop:
     def _outcome(self, r: int, wall: float) -> RunOutcome:
         """Hand run r's law state, metrics and log back to its engine; its own outcome."""
         e = self.engines[r]
+        assert e.law is not None
         e.law.buf[:] = self.S[r, : len(e.law.buf)]
         e.acc[:] = self.ACC[r]
         e._log = self.LOG[r, : e._log.shape[0]]

@@ -268,7 +268,7 @@ class Engine:
             "commit": _entry_point(commit, w, a, q_next),
             "log_row": _entry_point(log_row, w, log, 0, 0, tau),
         }
-        if self.law_id >= 0:
+        if self.law is not None and self.law_id >= 0:
             fused = self.law.kind != ACCELERATION
             step = control_step if fused else sense_and_law
             entry["law_step"] = _entry_point(step, w, buf, 0, a, q_next, self.law_id)
@@ -367,7 +367,7 @@ class Engine:
                     if split:
                         flag = self._split_step(k, a4, q_next)
                     else:
-                        flag = law_step(w, buf, k, a4, q_next, law)
+                        flag = law_step(w, buf, k, a4, q_next, law)  # type: ignore[misc]
                     if flag:
                         break
                     # WORLD: computeMinverse(model, data) then reuses this ABA's forward pass
@@ -471,7 +471,7 @@ def sample_block(
 
     # only the built-in references: a subclass may override sample() but not sample_block()
     if type(reference) in (ExponentialReference, SinusoidReference):
-        return reference.sample_block(t)  # type: ignore[no-any-return]
+        return reference.sample_block(t)
     samples = [reference.sample(float(tk)) for tk in t]
     x, dx, ddx = (np.array([s[c] for s in samples], dtype=float) for c in range(3))
     return x, dx, ddx

@@ -284,7 +284,7 @@ class ProcessBackend(Backend):
             for worker in busy:
                 outcome = self._collect(worker)
                 if isinstance(outcome, self.result_type):
-                    yield outcome
+                    yield outcome  # type: ignore[misc]  # result_type: RunOutcome or a shard's
                 elif outcome is _GONE or not worker.process.is_alive():
                     yield from self._lost(worker, queue, attempts)
 

@@ -298,10 +298,12 @@ class BatchBackend(Backend):
                 deferred += res.deferred
                 yield from res.outcomes
         else:
-            with _ShardPool(min(self.workers, len(shards)), task_fn=run_shard) as pool:
-                for res in pool.run(shards):  # type: ignore[arg-type]
-                    deferred += res.deferred  # type: ignore[attr-defined]
-                    yield from res.outcomes  # type: ignore[attr-defined]
+            pool_fn: Any = run_shard  # the pool runs shards here, not single runs
+            with _ShardPool(min(self.workers, len(shards)), task_fn=pool_fn) as pool:
+                shard_results: Any = pool.run(shards)  # type: ignore[arg-type]
+                for res in shard_results:
+                    deferred += res.deferred
+                    yield from res.outcomes
         if not deferred:
             return
         for why, count in Counter(why for _, why in deferred).items():
