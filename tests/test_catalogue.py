@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import pytest
 
+from tdefx_pin.engine.jit import compiled
+
 from .catalogue import all_cases, problems, run_case
 
 CASES = all_cases()
@@ -11,6 +13,8 @@ CASES = all_cases()
 
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
 def test_catalogue_case(case, tmp_path):
+    if case.compiled_only and not compiled():
+        pytest.skip("a case of the compiled engine (TDEFX_PIN_FAST=0 or no numba here)")
     outcome = run_case(case, tmp_path)
     found = problems(case, outcome, tmp_path)
     assert not found, f"{case.what}: {'; '.join(found)}\nstderr:\n{outcome.stderr[-2000:]}"

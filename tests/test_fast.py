@@ -18,6 +18,7 @@ import pytest
 
 import tdefx_pin as tp
 from tdefx_pin import engine as _fast
+from tdefx_pin.engine.jit import compiled
 from tdefx_pin.fractional import FractionalOperator, grunwald_letnikov
 from tdefx_pin.references import ExponentialReference, SinusoidReference
 
@@ -42,6 +43,7 @@ def rel_dev(a, b):
     return float(np.max(np.abs(np.asarray(a) - b)) / max(np.max(np.abs(b)), 1e-300))
 
 
+@pytest.mark.skipif(not compiled(), reason="compares the compiled step (TDEFX_PIN_FAST=0 here)")
 @pytest.mark.parametrize("order", [0.01, -0.01, -0.99, 0.5])
 @pytest.mark.parametrize("size", [1, 3, 7])
 def test_compiled_soe_step_matches_numpy_step(order, size, numpy_only):

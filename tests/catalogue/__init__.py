@@ -56,6 +56,8 @@ class Case:
         driver: Runs the case itself (signals, races, concurrent runs) and returns its
             :class:`Outcome`; default: run the command line once and wait.
         timeout: Seconds before the case counts as a hang.
+        compiled_only: The case is about the compiled engine (the batch backend batches only
+            compiled kernels; plain Python sends every run to the process backend).
     """
 
     id: str
@@ -69,6 +71,7 @@ class Case:
     check: Callable[[Path], None] | None = None
     driver: Callable[[Case, Path], Outcome] | None = None
     timeout: float = 120.0
+    compiled_only: bool = False
 
     def argv(self, tmp: Path) -> list[str]:
         """The full command line of this case in folder ``tmp``."""

@@ -110,7 +110,8 @@ CASES = [
          args=(*_SWEEP, "--vary", "initial_error_scale=0.5,2", "--set", "substeps=2",
                "--backend", "batch"),
          message="2 runs not batched (substeps > 1): on the process backend",
-         kept="every run has its row, run on the process backend", check=_all_ok(2)),
+         kept="every run has its row, run on the process backend", check=_all_ok(2),
+         compiled_only=True),
     Case(id="batch-interrupted", program="tdefx-sweep", exit=3,
          what="Ctrl-C while the runs advance in one in-process batch",
          message="interrupted after", driver=_interrupt_driver, check=_no_row_yet,
@@ -119,5 +120,6 @@ CASES = [
     Case(id="batch-killed-worker", program="tdefx-sweep", exit=0,
          what="the worker process of one batch is killed (SIGKILL) mid-sweep",
          message="running it again", driver=_shard_kill_driver, check=_rerun_batch,
-         kept="that batch runs again on a new worker; every run has one row", timeout=300),
+         kept="that batch runs again on a new worker; every run has one row", timeout=300,
+         compiled_only=True),
 ]  # fmt: skip
