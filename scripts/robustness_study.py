@@ -506,6 +506,10 @@ def page(results: list[CellResult], missing: dict[str, str], opts: Mapping[str, 
         "the band). `holds to x`: tracks at every level tried; `fails at x`: breaks already "
         "at the mildest level. † = a more severe grid level tracked again (not monotone).",
         "- Each knob is changed alone from the default run (noise, friction etc. off).",
+        f"- Cost: {opts['duration']:g} s runs, grids of 5–8 levels and {opts['steps']} "
+        "bisection steps were chosen to keep the whole atlas near 15 min on a 2-core "
+        "machine; each worker process loads the compiled kernels once before its first cell "
+        "(not counted in the cells' wall times).",
         "",
         "| knob | grid (mild → severe) | typical real-arm level | source of the typical level |",
         "|---|---|---|---|",
@@ -515,25 +519,40 @@ def page(results: list[CellResult], missing: dict[str, str], opts: Mapping[str, 
                         for a, x in k.typical.items())  # fmt: skip
         grid = ", ".join(fmt_level(x, k) for x in k.grid)
         lines.append(f"| {k.label} | {grid} | {typ} | {k.typical_note} |")
-    lines += ["", "## Baseline (no non-ideality)", "",
-              "| arm | law | status | max abs ε, t ≥ transient [rad] | max abs u [N·m] | "
-              "wall [s] |", "|---|---|---|---|---|---|"]  # fmt: skip
-    for arm in opts["arms"]:
-        for law in opts["laws"]:
-            r = cells.get((arm, law, None))
-            if r is None or not r.runs:
-                lines.append(f"| {arm} | {law} | {r.error if r else 'not run'} | | | |")
-                continue
-            x = r.runs[0]
-            lines.append(f"| {arm} | {law} | {x['status']} | {x['max_err']:.3g} | "
-                         f"{x['max_u']:.3g} | {r.wall_s:.1f} |")  # fmt: skip
+    lines += _baseline(cells, opts)
     lines += _atlas_tables(cells, ks, missing, opts)
     lines += _first_to_break(cells, ks, opts)
+    lines += _at_typical(cells, ks, opts)
     lines += ["## Figures", ""]
     for name, caption in meta["figures"]:
         lines += [f"![{caption}](figures/{name})", "", f"*{caption}*", ""]
     lines += _commands(cells, ks, opts)
     return "\n".join(lines) + "\n"
+
+
+def _baseline(cells, opts) -> list[str]:
+    lines = ["", "## Baseline (no non-ideality)", "",
+             "| arm | law | status | max abs ε, t ≥ transient [rad] | in band | max abs u [N·m] "
+             "| wall [s] |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+    broken = []
+    for arm in opts["arms"]:
+        for law in opts["laws"]:
+            r = cells.get((arm, law, None))
+            if r is None or not r.runs:
+                lines.append(f"| {arm} | {law} | {r.error if r else 'not run'} | | | | |")
+                continue
+            x = r.runs[0]
+            lines.append(f"| {arm} | {law} | {x['status']} | {x['max_err']:.3g} | "
+                         f"{'yes' if x['tracks'] else 'no'} | {x['max_u']:.3g} | "
+                         f"{r.wall_s:.1f} |")  # fmt: skip
+            if not x["tracks"]:
+                broken.append(f"{law} on {Path(arm).stem} ({x['max_err']:.3g} rad)")
+    if broken:
+        lines += ["", f"Already out of the band without any non-ideality, with the law's "
+                  f"default gains: {', '.join(broken)}. Those pairs get no knob cells "
+                  "(*baseline breaks*): a breaking point needs a run that tracks "
+                  "first."]  # fmt: skip
+    return lines
 
 
 def _atlas_tables(cells, ks: Mapping[str, Knob], missing: Mapping[str, str], opts) -> list[str]:
@@ -548,6 +567,8 @@ def _atlas_tables(cells, ks: Mapping[str, Knob], missing: Mapping[str, str], opt
                     row.append(f"not measured: {k.key} not available")
                 elif k.laws is not None and law not in k.laws:
                     row.append(f"n/a ({k.na_reason})")
+                elif not _tracks(cells, arm, law):
+                    row.append("— (baseline breaks)")
                 else:
                     r = cells.get((arm, law, k.name))
                     row.append("not run" if r is None else _cell_text(r, k, k.grid[-1]))
@@ -557,6 +578,11 @@ def _atlas_tables(cells, ks: Mapping[str, Knob], missing: Mapping[str, str], opt
         lines += [f"- **{name}**: not measured: {ks[name].key} not available in this build "
                   f"({why})" for name, why in missing.items()]  # fmt: skip
     return [*lines, ""]
+
+
+def _tracks(cells, arm: str, law: str) -> bool:
+    r = cells.get((arm, law, None))
+    return r is not None and bool(r.runs) and r.runs[0]["tracks"]
 
 
 def _first_to_break(cells, ks: Mapping[str, Knob], opts) -> list[str]:
@@ -581,9 +607,27 @@ def _first_to_break(cells, ks: Mapping[str, Knob], opts) -> list[str]:
             broken = [(v[0], n) for n, v in ratios.items() if v is not None and v[0] < math.inf]
             first = min(broken)[1] if broken else "none within the grids"
             first_text = f"{first} ({ratios[first][1]})" if broken else first
+            if not _tracks(cells, arm, law):
+                first_text = "baseline breaks"
             row = " | ".join("—" if v is None else v[1] for v in ratios.values())
             lines.append(f"| {Path(arm).stem} | {law} | {first_text} | {row} |")
     return [*lines, ""]
+
+
+def _at_typical(cells, ks: Mapping[str, Knob], opts) -> list[str]:
+    """The cells that break at or below the typical real-arm level (ratio <= 1)."""
+    hits = []
+    for arm in opts["arms"]:
+        for law in opts["laws"]:
+            for name, k in ks.items():
+                r = cells.get((arm, law, name))
+                ratio = None if r is None else _ratio(r, k)
+                if ratio is not None and ratio[0] <= 1.0:
+                    typ = fmt_level(k.typical_for(arm), k)
+                    hits.append(f"- {Path(arm).stem}, {law}: {k.label} breaks at "
+                                f"{fmt_level(r.bad, k)} (typical {typ})")  # fmt: skip
+    head = ["**Breaks at a typical real-arm level or below (ratio ≤ 1):**", ""]
+    return [*head, *(hits or ["- none of the measured cells."]), ""]
 
 
 def _commands(cells, ks: Mapping[str, Knob], opts) -> list[str]:
@@ -739,14 +783,33 @@ def _error_panel(ax: Any, k: Knob, arm: str, cells, opts, colours) -> None:
 # --------------------------------------------------------------------------- main
 
 
-def plan(opts: Mapping[str, Any], missing: Mapping[str, str]) -> list[Cell]:
-    """Every cell to run, the slowest (big arms, full-rate knobs) first."""
+def plan(opts: Mapping[str, Any], missing: Mapping[str, str],
+         tracking: Callable[[str, str], bool]) -> list[Cell]:  # fmt: skip
+    """The knob cells to run (arm × law pairs whose baseline tracks), the slowest first."""
     ks = [k for k in knobs() if k.name in opts["knobs"] and k.name not in missing]
-    cells = [Cell(a, law, None) for a in opts["arms"] for law in opts["laws"]]
-    cells += [Cell(a, law, k.name) for a in opts["arms"] for law in opts["laws"] for k in ks
-              if k.laws is None or law in k.laws]  # fmt: skip
+    cells = [Cell(a, law, k.name) for a in opts["arms"] for law in opts["laws"] for k in ks
+             if (k.laws is None or law in k.laws) and tracking(a, law)]  # fmt: skip
     cost = {PAPER_ARM: 1.0}
     return sorted(cells, key=lambda c: -(cost.get(c.arm, 3.0) * (0.3 if c.knob == "dt" else 1)))
+
+
+def run_cells(pool: cf.Executor, cells: list[Cell], opts: Mapping[str, Any]) -> list[CellResult]:
+    """Run cells on the pool, printing each as it finishes."""
+    futures = [pool.submit(run_cell, c, opts) for c in cells]
+    results = []
+    for n, fut in enumerate(cf.as_completed(futures), 1):
+        r = fut.result()
+        results.append(r)
+        print(f"[{n}/{len(cells)}] {Path(r.arm).stem} {r.law} {r.knob or 'baseline'}: "
+              f"good={r.good} bad={r.bad} {r.error} ({r.wall_s:.1f} s, {len(r.runs)} runs)",
+              flush=True)  # fmt: skip
+    return results
+
+
+def baseline_tracks(results: Sequence[CellResult]) -> dict[tuple[str, str], bool]:
+    """Whether each arm × law baseline run tracks within the band."""
+    return {(r.arm, r.law): bool(r.runs) and r.runs[0]["tracks"] for r in results
+            if r.knob is None}  # fmt: skip
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
@@ -810,24 +873,21 @@ def main(argv: Sequence[str] | None = None) -> None:
     for k in knobs():
         if k.name in opts["knobs"]:
             law = (k.laws or LAWS)[0]
-            why = knob_available(k, PAPER_ARM, law, opts["duration"])
+            why = knob_available(k, PAPER_ARM, law, opts["duration"]).split(". Valid")[0]
             if why:
                 missing[k.name] = why
                 print(f"not measured: {k.key} not available ({why})")
-    cells = plan(opts, missing)
-    print(f"{len(cells)} cells on {opts['workers']} workers")
-    results = []
     ctx = multiprocessing.get_context("spawn")
     with cf.ProcessPoolExecutor(
         opts["workers"], mp_context=ctx, initializer=warm_up, initargs=(opts["laws"],)
     ) as pool:
-        futures = {pool.submit(run_cell, c, opts): c for c in cells}
-        for n, fut in enumerate(cf.as_completed(futures), 1):
-            r = fut.result()
-            results.append(r)
-            print(f"[{n}/{len(cells)}] {Path(r.arm).stem} {r.law} {r.knob or 'baseline'}: "
-                  f"good={r.good} bad={r.bad} {r.error} ({r.wall_s:.1f} s, {len(r.runs)} runs)",
-                  flush=True)  # fmt: skip
+        base = [Cell(a, law, None) for a in opts["arms"] for law in opts["laws"]]
+        print(f"{len(base)} baseline runs on {opts['workers']} workers")
+        results = run_cells(pool, base, opts)
+        ok = baseline_tracks(results)
+        cells = plan(opts, missing, lambda arm, law: ok.get((arm, law), False))
+        print(f"{len(cells)} cells on {opts['workers']} workers")
+        results += run_cells(pool, cells, opts)
     wall = time.perf_counter() - start
     meta = {
         "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
