@@ -210,6 +210,7 @@ class Knob:
         typical: A typical level on a real arm (per arm where it depends on the arm).
         typical_note: Where the typical level comes from.
         na_reason: Why it does not apply to the laws outside ``laws``.
+        reference: ``tdefx-sweep --reference`` for this knob (``None``: each arm's default).
     """
 
     name: str
@@ -225,6 +226,7 @@ class Knob:
     typical: Mapping[str, float] = field(default_factory=dict)
     typical_note: str = ""
     na_reason: str = ""
+    reference: str | None = None
 
     def typical_for(self, arm: str) -> float | None:
         """The typical level for ``arm`` (``"*"`` is every arm)."""
@@ -241,10 +243,10 @@ def knobs() -> list[Knob]:
              (1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0), "noise", {"noise_q": 0.0},
              typical={"*": 1e-2}, typical_note="1e-5 rad differentiated over 1 ms"),
         Knob("sensor_delay", "sensor delay [control periods of 1e-4 s]", "sensor_delay",
-             (1, 3, 10, 30, 100, 300), integer=True,
+             (0, 1, 3, 10, 30, 100, 300, 1000), integer=True,
              typical={"*": 10}, typical_note="1 ms of bus and filter latency"),
         Knob("tde_delay", "TDE delay z [control periods of 1e-4 s]", "tde_delay",
-             (2, 5, 10, 30, 100, 300), laws=TDE_LAWS, integer=True,
+             (1, 3, 10, 30, 100, 300, 1000), laws=TDE_LAWS, integer=True,
              typical={"*": 10}, typical_note="q̈ and u 1 ms old",
              na_reason="ctc has no TDE"),
         Knob("encoder_counts", "encoder counts per revolution", "encoder_counts",
@@ -255,6 +257,12 @@ def knobs() -> list[Knob]:
              {"stribeck": 0.0, "viscous_friction": 0.0},
              typical={PAPER_ARM: 1.0, "ur5": 5.0, "panda": 2.0},
              typical_note="order of identified joint friction (an assumption)"),
+        Knob("coulomb_sine", "Coulomb friction per joint [N·m], sinusoidal reference "
+             "(velocity reversals; Stribeck and viscous 0)", "coulomb",
+             (0.01, 0.1, 1.0, 10.0, 100.0, 1000.0), "friction",
+             {"stribeck": 0.0, "viscous_friction": 0.0}, reference="sinusoid",
+             typical={PAPER_ARM: 1.0, "ur5": 5.0, "panda": 2.0},
+             typical_note="as above"),
         Knob("dt", "control period dt [s] (= TDE delay for tde_delay = 1)", "dt",
              (2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2),
              typical={"*": 1e-3}, typical_note="1 kHz, the Panda's FCI rate"),
@@ -282,13 +290,14 @@ def snapper(knob: Knob, duration: float) -> Callable[[float], float] | None:
     return None
 
 
-def fmt_level(v: float | None, knob: Knob) -> str:
-    """A knob level as the page prints it."""
+def fmt_level(v: float | None, knob: Knob, pow2: bool = False) -> str:
+    """A knob level as the page prints it (``pow2``: encoder counts as 2^n where exact)."""
     if v is None:
         return "—"
     if knob.integer:
         n = round(v)
-        return f"2^{n.bit_length() - 1}" if knob.descending and n & (n - 1) == 0 else str(n)
+        exact = pow2 and knob.descending and n > 0 and n & (n - 1) == 0
+        return f"2^{n.bit_length() - 1}" if exact else str(n)
     return f"{v:.3g}"
 
 
@@ -332,6 +341,7 @@ def sweep_command(cell: Cell, knob: Knob | None, levels: Sequence[float], opts: 
     words += ["--set", f"transient={opts['transient']:g}"]
     if knob is not None:
         words += [w for k, v in knob.sets.items() for w in ("--set", f"{k}={v:g}")]
+        words += ["--reference", knob.reference] if knob.reference else []
         values = ",".join(f"{int(v)}" if knob.integer else repr(float(v)) for v in levels)
         words += ["--vary", f"{knob.key}={values}"]
     return shlex.join([*words, "--out", out])
@@ -353,7 +363,8 @@ def _sweep(cell: Cell, knob: Knob | None, levels: list[float], opts: Mapping[str
         axes = [parse_axis(f"{knob.key}={values}")]
     spec = SweepSpec(str(ROOT / cell.arm) if cell.arm.endswith(".urdf") else cell.arm, axes,
                      controller=cell.law, scenario=_scenario(knob), sets=sets,
-                     simulation={"duration": opts["duration"]})  # fmt: skip
+                     simulation={"duration": opts["duration"]},
+                     reference=knob.reference if knob is not None else None)  # fmt: skip
     start = time.perf_counter()
     run_sweep(spec, out, backend="serial")
     res.wall_s += time.perf_counter() - start
@@ -426,7 +437,8 @@ def knob_available(knob: Knob, arm: str, law: str, duration: float) -> str:
     try:
         plan_sweep(SweepSpec(str(ROOT / arm) if arm.endswith(".urdf") else arm,
                              [parse_axis(text)], controller=law, scenario=_scenario(knob),
-                             sets=dict(knob.sets), simulation={"duration": duration}))  # fmt: skip
+                             sets=dict(knob.sets), simulation={"duration": duration},
+                             reference=knob.reference))  # fmt: skip
     except TdefxError as exc:
         return str(exc)
     return ""
@@ -515,9 +527,9 @@ def page(results: list[CellResult], missing: dict[str, str], opts: Mapping[str, 
         "|---|---|---|---|",
     ]
     for k in ks.values():
-        typ = ", ".join(f"{fmt_level(x, k)} ({Path(a).stem if a != '*' else 'all'})"
+        typ = ", ".join(f"{fmt_level(x, k, pow2=True)} ({Path(a).stem if a != '*' else 'all'})"
                         for a, x in k.typical.items())  # fmt: skip
-        grid = ", ".join(fmt_level(x, k) for x in k.grid)
+        grid = ", ".join(fmt_level(x, k, pow2=True) for x in k.grid)
         lines.append(f"| {k.label} | {grid} | {typ} | {k.typical_note} |")
     lines += _baseline(cells, opts)
     lines += _atlas_tables(cells, ks, missing, opts)
