@@ -79,7 +79,7 @@ TESTS: dict[str, tuple[str, ...]] = {
         "tests/test_parameters.py", "tests/test_law_oracle.py", "tests/test_overrides.py",
     ),
     "tdefx_pin/scenarios.py": ("tests/test_paper_coefficients.py", "tests/test_scenarios.py"),
-    "tdefx_pin/measurement.py": ("tests/test_sensor.py", "tests/test_scenarios.py"),
+    "tdefx_pin/engine/sensing.py": ("tests/test_sensing.py", "tests/test_engine.py"),
     "tdefx_pin/metrics.py": ("tests/test_metrics.py", "tests/test_simulation.py"),
     "tdefx_pin/plant.py": ("tests/test_plant.py", "tests/test_simulation.py",
                            "tests/test_scenarios.py", "tests/test_two_link_model.py"),

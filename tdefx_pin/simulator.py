@@ -33,13 +33,12 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from . import __version__
-from .actuation import Actuators
+from .actuation import resolve_torque_limit
 from .arm_defaults import check_alpha, propose_alpha
 from .controllers import Controller
 from .engine.runner import RunOutcome
 from .exceptions import ConfigError, TdefxError
 from .frames import coordinate_names, effort_units, joint_units
-from .measurement import Sensor
 from .metrics import accumulated_metrics
 from .nominal import build_nominal_model
 from .parameters import per_joint
@@ -138,8 +137,7 @@ class _Run:
     settings: SimulationSettings
     reference: Reference
     plant: Plant
-    actuators: Actuators
-    sensor: Sensor
+    torque_limit: NDArray[np.float64] | None  # saturation's limit, resolved against the URDF
     alpha: NDArray[np.float64]
     q0: NDArray[np.float64]
     dq0: NDArray[np.float64]
@@ -182,12 +180,9 @@ def _prepare(
     if settings.initial_error_scale != 1.0:
         q0 = _scale_initial_error(model, reference, q0, settings.initial_error_scale)
     plant = Plant(model, scenario, settings.substeps)
-    actuators = Actuators(scenario, model, robot.joint_names)
-    sensor = Sensor(
-        # acceleration is one of ACCELERATION_SOURCES: SimulationSettings checked it
-        model, settings.dt, settings.acceleration,  # type: ignore[arg-type]
-        noise=scenario.noise, seed=settings.seed, accel_filter_hz=scenario.accel_filter_hz,
-    )  # fmt: skip
+    torque_limit = None
+    if scenario.torque_limit is not None:
+        torque_limit = resolve_torque_limit(scenario.torque_limit, model, robot.joint_names)
     if controller.needs_model:
         controller.bind_nominal_model(
             build_nominal_model(robot) if nominal_model is None else nominal_model
@@ -196,7 +191,7 @@ def _prepare(
     alpha = _truth_alpha(controller, n)
     plant.reset(q0, dq0)
     stability = _tde_stability(robot, controller, reference, settings, alpha, poses)
-    return _Run(robot, controller, scenario, settings, reference, plant, actuators, sensor,
+    return _Run(robot, controller, scenario, settings, reference, plant, torque_limit,
                 alpha, q0, dq0, stability)  # fmt: skip
 
 
@@ -245,7 +240,7 @@ def _run(run: _Run, callback: ProgressCallback | None) -> RunOutcome:
         callback(Progress(task, 0, s.steps, "step", stage="preparing"))
     progress = step_reporter(callback, task)
     engine = Engine(run.plant, run.controller, run.reference, s, run.scenario,
-                    run.actuators.limit, run.alpha)  # fmt: skip
+                    run.torque_limit, run.alpha)  # fmt: skip
     log.info("control loop started: %d steps of %g s (%s)", s.steps, s.dt, _engine_name())
     outcome = engine.run(progress)
     if outcome.status == "interrupted":

@@ -123,7 +123,7 @@ def run_oracle(run: Any) -> dict[str, Any]:
         u_cmd = np.asarray(out.u, dtype=float)
         if not np.all(np.abs(u_cmd) <= s.max_torque):
             break
-        reported, u, b = drives(sc, run.actuators.limit, u_cmd, t)
+        reported, u, b = drives(sc, run.torque_limit, u_cmd, t)
         q_next, v_next, a = rk4(m, d, sc, q, v, u, h, run.plant.substeps)
         sensor.u_prev = reported.copy()
         tv += np.abs(u - u_last) if k else 0.0

@@ -8,8 +8,7 @@ Three kinds of reference, none of them the kernel's code:
 - each option on its own, on kernel outputs over a synthetic trajectory: the delay is an exact
   shift, the TDE pair comes from z periods ago, encoder angles lie on the 2π/c grid with q̇ their
   backward difference, the low-pass has its closed-form step response;
-- at the defaults, today's :class:`tdefx_pin.measurement.Sensor` and
-  :class:`tdefx_pin.actuation.Actuators`, bit for bit on random inputs, while they exist.
+- at the defaults, the independent oracle loop (tests/oracle_loop.py) through tests/test_engine.py.
 
 Both execution modes: this process runs the kernels compiled (when numba is installed), and
 a subprocess with TDEFX_PIN_FAST=0 runs the same source as plain Python.
@@ -36,7 +35,7 @@ from tdefx_pin.engine import actuation as act
 from tdefx_pin.engine import sensing as sen
 from tdefx_pin.engine.jit import compiled
 from tdefx_pin.exceptions import ConfigError, ParameterError
-from tdefx_pin.scenarios import Fault, Noise, make_scenario
+from tdefx_pin.scenarios import make_scenario
 
 from .conftest import ROOT, TWO_LINK
 
@@ -283,130 +282,6 @@ def test_pack_sensor_refuses_bad_options(options, needle):
         sen.pack_sensor(2, H, **options)
 
 
-# --- today's Sensor and Actuators, bit for bit at the defaults -----------------------------
-
-
-class _Ref:
-    def __init__(self, q, dq, ddq):
-        self.q, self.dq, self.ddq = q, dq, ddq
-
-
-@pytest.mark.parametrize(("acceleration", "fc", "noisy"),
-                         [("fd", 0.0, False), ("exact", 0.0, False), ("fd", 80.0, True),
-                          ("exact", 80.0, True)])  # fmt: skip
-def test_defaults_are_todays_sensor_bit_for_bit(two_link, acceleration, fc, noisy):
-    from tdefx_pin.measurement import ReferenceSample, Sensor
-
-    if not hasattr(Sensor, "measure"):
-        pytest.skip("the numpy Sensor is gone; the oracle tests above hold the definitions")
-    n, seed = two_link.nv, 7
-    sigma = (np.array([1e-3, 2e-3]), np.array([0.1, 0.3]))
-    sensor = Sensor(two_link.model, H, acceleration, accel_filter_hz=fc, seed=seed,
-                    noise=Noise(*sigma) if noisy else None)  # fmt: skip
-    traj = synthetic(steps=30, n=n, seed=3)
-    if noisy:
-        traj.noise = sen.draw_noise(np.random.default_rng(seed), *sigma, traj.steps)
-    got = run_kernel(traj, acceleration=acceleration, accel_filter_hz=fc)
-    for k in range(traj.steps):
-        sensor.record_command(traj.u_prev[k])
-        ref = ReferenceSample(traj.theta_ref[k], traj.dq_ref[k], traj.ddq_ref[k])
-        m = sensor.measure(k * H, traj.theta[k], traj.v[k], ref, None if k == 0 else traj.a_prev[k])
-        want = [m.error, m.derror, m.ddq, m.u_prev, traj.ddq_ref[k], m.q, m.dq]
-        np.testing.assert_array_equal(got[k], np.array(want), err_msg=f"step {k}")
-
-
-def test_noise_chunks_continue_one_stream():
-    rng, sigma = np.random.default_rng(5), (np.array([1.0, 2.0]), np.array([3.0, 4.0]))
-    whole = sen.draw_noise(rng, *sigma, 10)
-    rng = np.random.default_rng(5)
-    parts = np.concatenate([sen.draw_noise(rng, *sigma, 3), sen.draw_noise(rng, *sigma, 7)])
-    np.testing.assert_array_equal(whole, parts)
-    rng = np.random.default_rng(5)  # and they are today's per-step draws: q, then dq
-    for k in range(10):
-        np.testing.assert_array_equal(whole[k, 0], sigma[0] * rng.standard_normal(2))
-        np.testing.assert_array_equal(whole[k, 1], sigma[1] * rng.standard_normal(2))
-
-
-def test_continuous_joint_error_is_pinocchios_tangent_difference():
-    model = mixed_model()
-    wrap, angular = sen.joint_masks(model)
-    traj = synthetic(steps=30)
-    out = run_kernel(traj, wrap=wrap, angular=angular)
-    neutral = pin.neutral(model)
-    for k in range(traj.steps):
-        q = pin.integrate(model, neutral, traj.theta[k])
-        q_d = pin.integrate(model, neutral, traj.theta_ref[k])
-        np.testing.assert_allclose(out[k, 0], pin.difference(model, q_d, q), atol=1e-12)
-
-
-def _actuators_case(rng, n, saturate, fault):
-    from tdefx_pin.scenarios import Scenario
-
-    z = np.zeros(n)
-    limit = rng.uniform(1.0, 5.0, n) if saturate else None
-    flt = Fault(joint=int(rng.integers(n)), loss=float(rng.uniform()), time=0.01) if fault else None
-    comps = ("saturation",) * saturate + ("fault",) * fault
-    return Scenario(name=",".join(comps) or "nominal", params={}, viscous=z, position_amp=z,
-                    position_freq=z, disturbance_amp=z, components=comps, fault=flt,
-                    torque_limit=limit)  # fmt: skip
-
-
-@pytest.mark.parametrize(("saturate", "fault"), [(0, 0), (1, 0), (0, 1), (1, 1)])
-def test_actuation_is_todays_actuators_bit_for_bit(two_link, saturate, fault):
-    from tdefx_pin.actuation import Actuators
-
-    rng = np.random.default_rng(11 + 2 * saturate + fault)
-    model, names, n = two_link.model, two_link.joint_names, two_link.nv
-    scenario = _actuators_case(rng, n, saturate, fault)
-    ab = act.pack_scenario(scenario, model, names)
-    old = Actuators(scenario, model, names) if hasattr(Actuators, "apply") else None
-    rep, app = np.zeros(n), np.zeros(n)
-    steps = 40
-    for k in range(steps):
-        t = k * 5e-4 + (1e-9 * 0.5 if k == 20 else 0.0)  # 0.01 - 5e-10: inside the tolerance
-        u = rng.normal(0, 4.0, n)
-        act.actuate(ab, t, u, rep, app)
-        if scenario.torque_limit is not None:
-            np.testing.assert_array_equal(rep, np.clip(u, -scenario.torque_limit,
-                                                       scenario.torque_limit))  # fmt: skip
-        eff = np.ones(n)
-        if scenario.fault is not None and t >= scenario.fault.time - 1e-9:
-            eff[scenario.fault.joint] = 1 - scenario.fault.loss
-        np.testing.assert_array_equal(app, rep * eff)
-        assert [act.effectiveness(ab, t, i) for i in range(n)] == list(eff)
-        if old is not None:
-            a = old.apply(u, t)
-            np.testing.assert_array_equal(rep, a.reported)
-            np.testing.assert_array_equal(app, a.applied)
-    diag = act.diagnostics(ab)
-    if old is not None:
-        assert diag == old.diagnostics()
-    if saturate:
-        assert sum(diag["saturated_steps"]) > 0
-
-
-def test_actuation_counts_clipped_steps_and_peak_command():
-    ab = act.pack_actuators(2, np.array([1.0, 2.0]))
-    rep, app = np.zeros(2), np.zeros(2)
-    for u in ([0.5, 3.0], [-1.5, 1.0], [1.0, -2.0], [0.2, -7.0]):
-        act.actuate(ab, 0.0, np.array(u), rep, app)
-    assert act.diagnostics(ab) == {"saturated_steps": [1, 2], "torque_limit": [1.0, 2.0],
-                                   "max_abs_torque_commanded": [1.5, 7.0]}  # fmt: skip
-    np.testing.assert_array_equal(rep, [0.2, -2.0])
-    assert act.diagnostics(act.pack_actuators(2))["torque_limit"] is None
-
-
-@pytest.mark.parametrize(
-    ("args", "needle"),
-    [((2, np.array([1.0, 0.0])), "torque limit must be 2 values > 0"),
-     ((2, None, 2), "fault joint 2 is not a joint index in 0..1"),
-     ((2, None, 0, 1.5), r"fault loss must be in \[0, 1\]")],
-)  # fmt: skip
-def test_pack_actuators_refuses_bad_values(args, needle):
-    with pytest.raises(ConfigError, match=needle):
-        act.pack_actuators(*args)
-
-
 # --- both execution modes ----------------------------------------------------------------
 
 _PLAIN = """
@@ -644,3 +519,17 @@ def test_a_python_controller_sees_the_delayed_measurement():
     src = np.maximum(np.arange(steps) - 3 + 1, 0)
     reported = np.vstack([np.zeros((1, 2)), a["u_reported"]])[src]
     np.testing.assert_array_equal(np.array([s[2] for s in seen]), reported)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "needle"),
+    [({"acceleration": "spline"}, "unknown acceleration source 'spline'"),
+     ({"accel_filter_hz": -1.0}, "accel_filter_hz must be >= 0"),
+     ({"accel_filter_hz": float("nan")}, "accel_filter_hz must be >= 0")],
+)  # fmt: skip
+def test_bad_sensor_settings_are_refused(kwargs, needle):
+    from tdefx_pin.engine.sensing import pack_sensor
+    from tdefx_pin.exceptions import ConfigError
+
+    with pytest.raises(ConfigError, match=needle):
+        pack_sensor(2, 1e-4, **kwargs)

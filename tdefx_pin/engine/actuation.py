@@ -1,6 +1,6 @@
 """The drives between controller and plant as engine kernels: saturation and actuator faults.
 
-Same semantics as :class:`tdefx_pin.actuation.Actuators` (whose module docstring defines the
+The drives of :mod:`tdefx_pin.actuation` (whose module docstring defines the
 three torques): per control step, :func:`actuate` turns the commanded torque into the reported
 one, ``clip(u_cmd, ±limit)`` under saturation (else ``u_cmd`` itself), and that into the
 applied one, ``B(t) u_reported`` with ``B(t)_ii`` = :func:`effectiveness` (``1 − λ`` on the

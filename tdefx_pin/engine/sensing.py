@@ -23,7 +23,7 @@ prismatic joints, ``atan2(sin, cos)`` for a continuous joint). Per control step 
    step k − z + 1 (the mean acceleration over period k − z in ``"fd"``) and the torque the drives
    reported at step k − z (the controller's u_prev is z = 1); zeros before step 0.
 
-Defaults (d = 0, z = 1, c = 0, no filter) are :class:`tdefx_pin.measurement.Sensor` exactly.
+Defaults (d = 0, z = 1, c = 0, no filter) are the package's sensor before these options, exactly.
 
 Everything the sensor keeps lives in one float64 array laid out by :func:`pack_sensor`::
 
@@ -154,7 +154,7 @@ def draw_noise(
 ) -> NDArray[np.float64]:
     """This many steps of noise, ``(steps, 2, n)``: [k, 0] on θ, [k, 1] on q̇, scaled by σ.
 
-    The draws are those of :class:`tdefx_pin.measurement.Sensor` (q then q̇ per step from one
+    The draws are those of one step at a time (q then q̇ per step from one
     ``Generator``), so consecutive chunks continue one stream.
     """
     n = len(sigma_q)

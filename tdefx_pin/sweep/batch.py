@@ -122,7 +122,7 @@ def prepare_engine(spec: Any, robot: Any) -> tuple[Any, Any]:
 
     run = prepare_run(spec, robot)
     engine = Engine(run.plant, run.controller, run.reference, run.settings, run.scenario,
-                    run.actuators.limit, run.alpha)  # fmt: skip
+                    run.torque_limit, run.alpha)  # fmt: skip
     return run, engine
 
 
