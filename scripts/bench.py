@@ -74,6 +74,10 @@ GOAL, BAR, PLAIN_BAR, COMPARE_BAR_S = 1.5, 2.0, 30.0, 5.0
 INSTALL_PEERS = "bench.py --peers needs MuJoCo: pip install 'tdefx-pin[bench]' (or 'mujoco>=3')"
 
 
+#: The peers' plants have no joint friction: the project's run drops the URDF's <dynamics> too.
+_NO_FRICTION = {"urdf_dynamics": False}
+
+
 def med(xs: list[float]) -> float:
     return float(np.median(xs))
 
@@ -603,11 +607,13 @@ def peers(repeats: int, duration: float) -> dict[str, Any]:
         ctrl = tp.make_controller("tdc", robot=robot)
         m, qadr, dadr = mujoco_model(robot)
         iters = floor_iters(robot.model, home(robot), 0.03)
-        tp.simulate(robot, ctrl, "nominal", duration=20 * H)
+        tp.simulate(robot, ctrl, "nominal", duration=20 * H, scenario_params=_NO_FRICTION)
         rows = []
         for _ in range(repeats):
             f1 = floor_us(robot.model, home(robot), iters)[0]
-            res = tp.simulate(robot, ctrl, "nominal", duration=duration)
+            res = tp.simulate(
+                robot, ctrl, "nominal", duration=duration, scenario_params=_NO_FRICTION
+            )
             p = {**res.summary["parameters"], "steps": int(res.summary["steps"])}
             every = int(p["simulation"]["log_every"])
             mj_us, q_mj = mujoco_tdc(m, qadr, dadr, p, every)

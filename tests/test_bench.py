@@ -71,7 +71,9 @@ def test_peers_without_mujoco_says_how_to_install():
 
 def _project_tdc(robot, duration):
     ctrl = tp.make_controller("tdc", robot=robot)
-    res = tp.simulate(robot, ctrl, "nominal", duration=duration)
+    res = tp.simulate(
+        robot, ctrl, "nominal", duration=duration, scenario_params={"urdf_dynamics": False}
+    )  # the peers have no friction
     p = {**res.summary["parameters"], "steps": int(res.summary["steps"])}
     return res, p, int(p["simulation"]["log_every"])
 
