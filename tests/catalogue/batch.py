@@ -5,10 +5,11 @@ from __future__ import annotations
 import json
 import os
 import signal
+import subprocess
 import time
 from pathlib import Path
 
-from . import Case, Outcome
+from . import PROGRAMS, TWO_LINK, Case, Outcome
 from .sweeps import csv_rows, held_sweep, started, wait_for
 
 _SWEEP = ("{two_link}", "--duration", "0.02", "--out", "{tmp}/o")
@@ -54,7 +55,17 @@ def _shard_kill_driver(case: Case, tmp: Path) -> Outcome:
 
 
 def _interrupt_driver(case: Case, tmp: Path) -> Outcome:
-    """Ctrl-C (SIGINT) the sweep while its one in-process batch is running."""
+    """Ctrl-C (SIGINT) the sweep while its one in-process batch is running.
+
+    A short batch sweep first fills numba's cache, so that the signal lands in the lock-step
+    loop and not in the one-off compile of a fresh install (a Ctrl-C there is not measured
+    by this case).
+    """
+    warm = tmp / "warm"
+    warm.mkdir()
+    subprocess.run([*PROGRAMS["tdefx-sweep"], str(TWO_LINK), "--vary", "initial_error_scale=1,2",
+                    "--duration", "0.002", "--backend", "batch", "--out", str(warm / "o")],
+                   cwd=warm, capture_output=True, timeout=600, check=True)  # fmt: skip
     start = time.perf_counter()
     proc, hold = held_sweep(tmp, "--backend", "batch", "--duration", "20")
     try:
