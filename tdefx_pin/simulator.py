@@ -26,7 +26,7 @@ import logging
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -36,7 +36,6 @@ from . import __version__
 from .actuation import resolve_torque_limit
 from .arm_defaults import check_alpha, propose_alpha
 from .controllers import Controller
-from .engine.runner import RunOutcome
 from .exceptions import ConfigError, TdefxError
 from .frames import coordinate_names, effort_units, joint_units
 from .metrics import accumulated_metrics
@@ -49,6 +48,9 @@ from .result import SimulationResult
 from .robot import Robot
 from .scenarios import Scenario
 from .settings import SimulationSettings
+
+if TYPE_CHECKING:  # the engine (and numba) load when a run starts, not on import
+    from .engine.runner import RunOutcome
 
 __all__ = ["MAX_LOG_BYTES", "simulate"]
 
