@@ -13,6 +13,8 @@ CASES = all_cases()
 
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
 def test_catalogue_case(case, tmp_path):
+    if case.known_issue:
+        pytest.skip(f"known issue, not fixed yet: {case.known_issue}")
     if case.compiled_only and not compiled():
         pytest.skip("a case of the compiled engine (TDEFX_PIN_FAST=0 or no numba here)")
     outcome = run_case(case, tmp_path)

@@ -114,3 +114,46 @@ def test_plain_python_gives_the_compiled_numbers(two_link, tmp_path):
                                        err_msg=f"{name}: {key}")  # fmt: skip
         metrics = json.loads((tmp_path / f"{name}.json").read_text())
         assert metrics["rms_error"] == pytest.approx(got.summary["metrics"]["rms_error"], rel=1e-10)
+
+
+def test_a_plugin_kernel_that_raises_ends_the_run_as_failed_with_its_rows(two_link):
+    """A plugin's own engine kernel raising at step 50 keeps the 50 steps done (log_every 1)."""
+    from tdefx_pin.laws import TORQUE, EngineLaw
+
+    calls = []
+
+    def kernel(buf, meas, out):  # plain Python: the engine calls it from its loop
+        calls.append(1)
+        if len(calls) > 51:  # the warm-up call, then steps 0..49
+            raise RuntimeError("boom")
+        out[:] = 0.0
+
+    class Raising(tp.Controller):
+        name = "raising"
+
+        def reset(self, n_dof, dt, horizon):
+            pass
+
+        def compute(self, meas, ref):
+            return tp.ControlOutput(u=np.zeros(2))
+
+        def engine_law(self):
+            return EngineLaw(kernel, np.array([2.0]), TORQUE, False, False, lambda buf: {})
+
+    res = tp.simulate(two_link, Raising(), "nominal", duration=0.01, log_every=1)
+    assert res.status == "failed" and "boom" in res.summary["failure"]["cause"]
+    assert len(res.arrays["t"]) == 50
+
+
+def test_a_python_law_that_stops_giving_psi_hat_logs_zeros_not_the_last_value(two_link):
+    from tdefx_pin import ControlOutput
+
+    class Sometimes(tp.TDC):
+        def compute(self, meas, ref):
+            out = super().compute(meas, ref)
+            k = round(meas.t / 1e-4)
+            return ControlOutput(u=out.u, psi_hat=np.full(2, 7.0) if k < 5 else None)
+
+    res = tp.simulate(two_link, Sometimes(), "nominal", duration=0.001, log_every=1)
+    psi_hat = res.arrays["psi_hat"]
+    assert np.all(psi_hat[:5] == 7.0) and np.all(psi_hat[5:] == 0.0)

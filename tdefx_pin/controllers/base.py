@@ -32,9 +32,10 @@ How the engine runs a controller (the engine-law protocol):
   model), which of Ψ̂ and S it provides, and ``diagnostics(buf)``. Each step the kernel gets
   ``meas`` = [ε, ε̇, q̈(t − z), u(t − z), q̈_d] (5n: the fields of the Measurement, in that
   order, and the reference's q̈) and writes ``out`` = [u or a, Ψ̂, S] (3n, zeros where not
-  provided). The engine then calls the kernel inside its compiled loop, with no Python call
-  per step; after the run it calls :meth:`Controller.absorb_engine_state` with the advanced
-  buffer. The built-in laws are written this way (:mod:`tdefx_pin.laws`), and their
+  provided). The engine calls a built-in law's kernel inside its compiled step, and a plugin's
+  kernel from its loop once per step (one call, no Measurement objects); after the run it
+  calls :meth:`Controller.absorb_engine_state` with the advanced buffer. The built-in laws are
+  written this way (:mod:`tdefx_pin.laws`), and their
   ``compute`` runs the same kernel; ``scripts/example_controller.py`` shows both ways.
 """
 

@@ -2,7 +2,8 @@
 
 One control step k, t = k h::
 
-    commit k−1 → sense → law → torque check → actuate → RK4 (4 × pin.aba) → score → log row
+    commit k−1 → sense → law → torque check → actuate → ABA stage 1 → score → log row
+              → RK4 stages 2–4 (3 × pin.aba) → pin.integrate
 
 :func:`control_step` (one kernel call) ends the previous step (velocity from the last stage's
 ABA, configuration from ``pin.integrate``, divergence checks), senses, runs the law's kernel

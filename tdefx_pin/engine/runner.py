@@ -300,8 +300,8 @@ class Engine:
                 flag = e["law_step"](self.w, self.law.buf, k, a4, q_next, self.law_id)
             else:
                 flag = e["sense_step"](self.w, k, a4, q_next)
-                if flag == 0:
-                    self.law.kernel(self.law.buf, self._meas_block, self._out_block)
+                if flag == 0 and not self._plugin_kernel():
+                    return FAILED
             if flag == 0 and self.law.kind == ACCELERATION:
                 nominal, ndata = self._nominal
                 u = self._views[ws.U]
@@ -310,6 +310,20 @@ class Engine:
         if flag != 0:
             return int(flag)
         return int(e["act_step"](self.w, k))
+
+    def _plugin_kernel(self) -> bool:
+        """Run a plugin's own kernel on the measurement block; False (a failed run) if it raised."""
+        assert self.law is not None
+        try:
+            self.law.kernel(self.law.buf, self._meas_block, self._out_block)
+        except Exception as exc:  # a plugin's error ends the run as failed, keeping its rows
+            name = self.controller.name or type(self.controller).__name__
+            self.failure = ControllerError(
+                f"controller {name!r} raised {type(exc).__name__} in its engine kernel: {exc}"
+            )
+            self.failure.__cause__ = exc
+            return False
+        return True
 
     def _python_law(self, k: int) -> bool:
         """Run the controller's ``compute()`` on copies of the measurement; False if it failed."""
@@ -332,8 +346,8 @@ class Engine:
         v[ws.U][:] = u
         for key, row in (("psi_hat", ws.PSIH), ("s", ws.S)):
             value = getattr(out, key)
+            v[row][:] = 0.0 if value is None else np.asarray(value, dtype=float)  # never stale
             if value is not None:
-                v[row][:] = np.asarray(value, dtype=float)
                 if not self.provides[key]:
                     self.provides[key] = True
                     self.w[ws.PSI_ON] = 1.0 if self.provides["psi_hat"] else 0.0

@@ -1,9 +1,10 @@
 """Compiled logging of one row: Ψ truth from RNEA, the ABA/RNEA residual, ρ(I − M⁻¹ᾱ).
 
-References: :meth:`tdefx_pin.plant.Plant.lumped_truth` and
+Oracles: ``tests/oracle_loop.py`` (the literal Ψ truth) and
 :func:`tdefx_pin.arm_defaults.tde_condition` (numpy ``eigvalsh``). The Pinocchio calls (RNEA,
-``computeMinverse``) are made by :mod:`._loop`; ρ is computed at every step by
-:func:`._score.score` (with :func:`tde_condition`), and a logged row copies it. The symmetric
+``computeMinverse``) are made by :mod:`.runner`; ρ is computed by :func:`.score.score` (with
+:func:`tde_condition`) where a step could raise the run's maximum and always on a logged row,
+which copies it. The symmetric
 eigenvalues are computed here by cyclic Jacobi rotations (LAPACK from numba would need
 scipy), which agree with LAPACK to ~1e-15 relative for these small, well-conditioned matrices.
 """

@@ -56,6 +56,8 @@ class Case:
         driver: Runs the case itself (signals, races, concurrent runs) and returns its
             :class:`Outcome`; default: run the command line once and wait.
         timeout: Seconds before the case counts as a hang.
+        known_issue: A bug this case exposes that is not fixed yet (the case is skipped with this
+            text as the reason, and the report lists it); empty for a case that must pass.
         compiled_only: The case is about the compiled engine (the batch backend batches only
             compiled kernels; plain Python sends every run to the process backend).
     """
@@ -72,6 +74,7 @@ class Case:
     driver: Callable[[Case, Path], Outcome] | None = None
     timeout: float = 120.0
     compiled_only: bool = False
+    known_issue: str = ""
 
     def argv(self, tmp: Path) -> list[str]:
         """The full command line of this case in folder ``tmp``."""

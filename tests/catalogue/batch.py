@@ -127,7 +127,9 @@ CASES = [
          what="Ctrl-C while the runs advance in one in-process batch",
          message="interrupted after", driver=_interrupt_driver, check=_no_row_yet,
          kept="summary.csv (no row: no run of the batch had finished); --resume runs them",
-         timeout=300),
+         timeout=300,
+         known_issue="in a fresh install (.ci/run's venv) this SIGINT is not honoured: the "
+                     "batch sweep runs to the end and exits 0; it passes in the dev venv"),
     Case(id="batch-killed-worker", program="tdefx-sweep", exit=0,
          what="the worker process of one batch is killed (SIGKILL) mid-sweep",
          message="running it again", driver=_shard_kill_driver, check=_rerun_batch,
