@@ -148,23 +148,6 @@ def run_law(law: int, buf: NDArray[np.float64], w: NDArray[np.float64]) -> None:
 
 
 @kernel
-def control_step(
-    w: NDArray[np.float64],
-    buf: NDArray[np.float64],
-    k: int,
-    a4: NDArray[np.float64],
-    q_next: NDArray[np.float64],
-    law: int,
-) -> int:
-    """Finish step k − 1, then sense, run built-in torque law ``law``, actuate."""
-    flag = sense_step(w, k, a4, q_next)
-    if flag != 0:
-        return flag
-    run_law(law, buf, w)
-    return act_step(w, k)
-
-
-@kernel
 def sense_and_law(
     w: NDArray[np.float64],
     buf: NDArray[np.float64],
@@ -179,3 +162,19 @@ def sense_and_law(
         return flag
     run_law(law, buf, w)
     return 0
+
+
+@kernel
+def control_step(
+    w: NDArray[np.float64],
+    buf: NDArray[np.float64],
+    k: int,
+    a4: NDArray[np.float64],
+    q_next: NDArray[np.float64],
+    law: int,
+) -> int:
+    """Finish step k − 1, then sense, run built-in torque law ``law``, actuate."""
+    flag = sense_and_law(w, buf, k, a4, q_next, law)
+    if flag != 0:
+        return flag
+    return act_step(w, k)
