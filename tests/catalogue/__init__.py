@@ -16,16 +16,29 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 TWO_LINK = ROOT / "robots" / "two_link.urdf"
 
-PROGRAMS = {
-    "tdefx-sim": [sys.executable, "-m", "tdefx_pin"],
-    "tdefx-sweep": [sys.executable, "-m", "tdefx_pin.sweep.cli"],
-}
+MODULES = {"tdefx-sim": "tdefx_pin", "tdefx-sweep": "tdefx_pin.sweep.cli"}
+PROGRAMS = {name: [sys.executable, "-m", module] for name, module in MODULES.items()}
+
+# ``python -m MODULE ARGS`` as runpy does it (the same __main__, sys.argv and exit code), and at
+# the end a note in the file OUT: "engine" when the run chose the kernels' mode (compiled or plain
+# Python: tdefx_pin.engine.jit decides it when the first kernel module loads), "none" when it
+# ended before that, so that TDEFX_PIN_FAST cannot have changed what it did.
+_PROBE = """
+import runpy, sys
+out, module = sys.argv.pop(1), sys.argv.pop(1)
+try:
+    runpy.run_module(module, run_name="__main__", alter_sys=True)
+finally:
+    jit = sys.modules.get("tdefx_pin.engine.jit")
+    with open(out, "w") as f:
+        f.write("engine" if jit is not None and jit._mode else "none")
+"""
 
 
 @dataclass(frozen=True)
@@ -60,6 +73,10 @@ class Case:
             text as the reason, and the report lists it); empty for a case that must pass.
         compiled_only: The case is about the compiled engine (the batch backend batches only
             compiled kernels; plain Python sends every run to the process backend).
+        before_engine: The tool finds the fault before any engine kernel loads (while reading
+            the command line, files and settings), so the case does the same with and without
+            numba: the ``TDEFX_PIN_FAST=0`` suite skips it, and the compiled suite checks that
+            it really never loads a kernel. Set by :func:`ends_before_the_engine`.
     """
 
     id: str
@@ -75,30 +92,59 @@ class Case:
     timeout: float = 120.0
     compiled_only: bool = False
     known_issue: str = ""
+    before_engine: bool = False
 
-    def argv(self, tmp: Path) -> list[str]:
-        """The full command line of this case in folder ``tmp``."""
+    def argv(self, tmp: Path, probe: Path | None = None) -> list[str]:
+        """The full command line of this case in folder ``tmp``.
+
+        With ``probe``, the same program run through :data:`_PROBE`, which writes to the file
+        ``probe`` whether the run loaded the engine's kernels.
+        """
         fill = {"tmp": str(tmp), "two_link": str(TWO_LINK)}
-        return [*PROGRAMS[self.program], *(a.format(**fill) for a in self.args)]
+        args = [a.format(**fill) for a in self.args]
+        if probe is None:
+            return [*PROGRAMS[self.program], *args]
+        return [sys.executable, "-c", _PROBE, str(probe), MODULES[self.program], *args]
 
 
-def run_command(case: Case, tmp: Path) -> Outcome:
-    """Run ``case``'s command line once in ``tmp`` (the default driver)."""
+def run_command(case: Case, tmp: Path, probe: Path | None = None) -> Outcome:
+    """Run ``case``'s command line once in ``tmp`` (the default driver); ``probe``: see argv."""
     start = time.perf_counter()
     proc = subprocess.run(
-        case.argv(tmp), cwd=tmp, capture_output=True, text=True, timeout=case.timeout,
+        case.argv(tmp, probe), cwd=tmp, capture_output=True, text=True, timeout=case.timeout,
         check=False, env={**os.environ, "COLUMNS": "200"},
     )  # fmt: skip
     return Outcome(proc.returncode, proc.stdout, proc.stderr, time.perf_counter() - start)
 
 
-def run_case(case: Case, tmp: Path) -> Outcome:
-    """Create the case's files in ``tmp``, run it, and return what happened."""
+def run_case(case: Case, tmp: Path, probe: Path | None = None) -> Outcome:
+    """Create the case's files in ``tmp``, run it, and return what happened.
+
+    ``probe`` (a case run by the default driver only): see :meth:`Case.argv`.
+    """
     for name, content in case.files.items():
         path = tmp / name
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_bytes(content)
+    if probe is not None:
+        if case.driver is not None:
+            raise ValueError(f"case {case.id} has its own driver: it cannot be probed")
+        return run_command(case, tmp, probe)
     return (case.driver or run_command)(case, tmp)
+
+
+def ends_before_the_engine(cases: list[Case], *, but: tuple[str, ...] = ()) -> list[Case]:
+    """Mark ``cases`` as :attr:`Case.before_engine`, but for the ids in ``but`` and the cases
+    with a driver of their own (signals, races: they always run in both modes).
+
+    Raises:
+        ValueError: An id in ``but`` is not one of ``cases``.
+    """
+    unknown = sorted(set(but) - {c.id for c in cases})
+    if unknown:
+        raise ValueError(f"ends_before_the_engine: no case {unknown} here")
+    return [c if c.id in but or c.driver is not None else replace(c, before_engine=True)
+            for c in cases]  # fmt: skip
 
 
 def problems(case: Case, outcome: Outcome, tmp: Path) -> list[str]:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from . import Case
+from . import Case, ends_before_the_engine
 
 
 def bad_args(id: str, args: tuple[str, ...], message: str, what: str = "") -> Case:
@@ -38,3 +38,8 @@ CASES = [
     bad_args("unknown-lock", ("--lock", "elbow"), "Valid choices: joint1, joint2"),
     bad_args("missing-config", ("--config", "/nonexistent.toml"), "does not exist"),
 ]  # fmt: skip
+# The cases found before any kernel loads (the plain suite skips them), but these, which load it:
+CASES = ends_before_the_engine(
+    CASES,
+    but=("arg-per-joint-count",),
+)

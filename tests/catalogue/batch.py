@@ -9,7 +9,7 @@ import subprocess
 import time
 from pathlib import Path
 
-from . import PROGRAMS, TWO_LINK, Case, Outcome
+from . import PROGRAMS, TWO_LINK, Case, Outcome, ends_before_the_engine
 from .sweeps import csv_rows, held_sweep, started, wait_for
 
 _SWEEP = ("{two_link}", "--duration", "0.02", "--out", "{tmp}/o")
@@ -136,3 +136,11 @@ CASES = [
          kept="that batch runs again on a new worker; every run has one row", timeout=300,
          compiled_only=True),
 ]  # fmt: skip
+# The cases found before any kernel loads (the plain suite skips them), but these, which load it:
+CASES = ends_before_the_engine(
+    CASES,
+    but=(
+        "batch-diverged-run",
+        "batch-unbatchable-controller",
+    ),
+)

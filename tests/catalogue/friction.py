@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from . import Case
+from . import Case, ends_before_the_engine
 
 _LINK = (
     '<link name="{name}"><inertial><mass value="1"/><origin xyz="0.5 0 0"/>'
@@ -77,3 +77,12 @@ CASES = [
          check=_recorded(False, [0.0], [0.0]),
          kept="the run; summary.json records urdf_dynamics = false and zero damping, friction"),
 ]  # fmt: skip
+# The cases found before any kernel loads (the plain suite skips them), but these, which load it:
+CASES = ends_before_the_engine(
+    CASES,
+    but=(
+        "friction-param-without-scenario",
+        "friction-urdf-dynamics-recorded",
+        "friction-urdf-dynamics-dropped",
+    ),
+)

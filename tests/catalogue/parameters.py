@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from . import Case
+from . import Case, ends_before_the_engine
 
 
 def bad_param(id: str, args: tuple[str, ...], message: str, what: str = "") -> Case:
@@ -46,3 +46,5 @@ CASES = [
     bad_param("nan-in-list", ("--set", "alpha=0.5,nan"),
               "'alpha' = nan is outside its valid range"),
 ]  # fmt: skip
+# The cases found before any kernel loads (the plain suite skips them): all of them.
+CASES = ends_before_the_engine(CASES)

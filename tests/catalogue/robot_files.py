@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from . import Case
+from . import Case, ends_before_the_engine
 
 URDF_OK = """<robot name="x"><link name="a"/><link name="b"><inertial><mass value="MASS"/>
 <inertia ixx="IXX" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
@@ -62,3 +62,5 @@ CASES = [
     bad_file("floating", "a floating joint",
              urdf().replace('type="revolute"', 'type="floating"').encode(), "floating base"),
 ]  # fmt: skip
+# The cases found before any kernel loads (the plain suite skips them): all of them.
+CASES = ends_before_the_engine(CASES)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from . import Case, Outcome, run_command
+from . import Case, Outcome, ends_before_the_engine, run_command
 
 LINK = (
     '<link name="{name}"><inertial><origin xyz="0 0 0.1" rpy="0 0 0"/><mass value="1"/>'
@@ -168,3 +168,8 @@ CASES = [
          args=("{tmp}/loop.urdf", "--out", "{tmp}/res"), files={"loop.urdf": LOOP},
          message="closed loop", check=_no_entry("res"), kept="nothing: --out is not created"),
 ]  # fmt: skip
+# The cases found before any kernel loads (the plain suite skips them), but these, which load it:
+CASES = ends_before_the_engine(
+    CASES,
+    but=("name-out-same-name",),
+)

@@ -9,7 +9,7 @@ import subprocess
 import time
 from pathlib import Path
 
-from . import Case, Outcome, run_command
+from . import Case, Outcome, ends_before_the_engine, run_command
 
 OUT_ARGS = ("{two_link}", "--duration", "0.01", "--quiet", "--out", "{tmp}/o")
 LONGER = ("{two_link}", "--duration", "0.02", "--quiet", "--out", "{tmp}/o")
@@ -157,3 +157,8 @@ CASES = [
          driver=killed_then_rerun, check=_new_whole_result,
          kept="the old result stays whole; the rerun removes the killed run's temporaries"),
 ]  # fmt: skip
+# The cases found before any kernel loads (the plain suite skips them), but these, which load it:
+CASES = ends_before_the_engine(
+    CASES,
+    but=("out-stale-temporaries",),
+)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import Case
+from . import Case, ends_before_the_engine
 
 PLUGIN = b'''
 import numpy as np
@@ -154,3 +154,15 @@ CASES = [
         message="importing controller file 'broken.py' failed: RuntimeError: broken at import",
     ),
 ]
+# The cases found before any kernel loads (the plain suite skips them), but these, which load it:
+CASES = ends_before_the_engine(
+    CASES,
+    but=(
+        "run-log-too-large",
+        "run-log-every-step-too-large",
+        "run-plugin-raises",
+        "run-plugin-wrong-shape",
+        "run-plugin-not-an-output",
+        "run-plugin-reset-raises",
+    ),
+)

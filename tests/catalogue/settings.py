@@ -6,7 +6,7 @@ import json
 import os
 from pathlib import Path
 
-from . import Case, Outcome, run_command
+from . import Case, Outcome, ends_before_the_engine, run_command
 
 
 def config(id: str, toml: str, message: str, program: str = "tdefx-sim",
@@ -116,3 +116,5 @@ CASES = [
          args=("--rerun", "{tmp}/summary.json", "--set", "alpha=1"),
          files={"summary.json": SUMMARY_NO_SPEC}, message="drop --set"),
 ]  # fmt: skip
+# The cases found before any kernel loads (the plain suite skips them): all of them.
+CASES = ends_before_the_engine(CASES)

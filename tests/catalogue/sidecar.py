@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from . import TWO_LINK, Case
+from . import TWO_LINK, Case, ends_before_the_engine
 
 _URDF = TWO_LINK.read_bytes()
 
@@ -51,3 +51,5 @@ CASES = [
     sidecar("reference-unknown-kind", '[reference]\nkind = "spline"\n',
             "unknown reference kind 'spline'. Valid choices: exponentials, sinusoids"),
 ]  # fmt: skip
+# The cases found before any kernel loads (the plain suite skips them): all of them.
+CASES = ends_before_the_engine(CASES)

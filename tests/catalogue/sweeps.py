@@ -11,7 +11,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from . import PROGRAMS, TWO_LINK, Case, Outcome, run_command
+from . import PROGRAMS, TWO_LINK, Case, Outcome, ends_before_the_engine, run_command
 
 #: The test hook of tdefx_pin.sweep.backends (a run waits for ``<dir>/<run_id>.go``).
 HOLD_ENV = "TDEFX_SWEEP_TEST_HOLD"
@@ -322,3 +322,5 @@ CASES = [
          kept="the finished rows, no 'failed' row for the lost runs; --resume finishes",
          driver=_scheduler_kill_driver, check=_left_for_resume, timeout=WAIT_S),
 ]  # fmt: skip
+# The cases found before any kernel loads (the plain suite skips them): all of them.
+CASES = ends_before_the_engine(CASES)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from . import Case
+from . import Case, ends_before_the_engine
 
 
 def _nothing_written(tmp: Path) -> None:
@@ -66,3 +66,5 @@ CASES = [
          message="(sensor_delay=2.5): scenario parameter 'sensor_delay' = 2.5 is not a whole",
          kept="nothing: the plan is checked before any run starts", check=_no_sweep_folder),
 ]  # fmt: skip
+# The cases found before any kernel loads (the plain suite skips them): all of them.
+CASES = ends_before_the_engine(CASES)

@@ -11,7 +11,7 @@ import subprocess
 import time
 from pathlib import Path
 
-from . import TWO_LINK, Case, Outcome, run_command
+from . import TWO_LINK, Case, Outcome, ends_before_the_engine, run_command
 
 SECRET = b"TDEFX-CATALOGUE-SECRET-do-not-publish!!"[:36]
 OLD_PAGE = b"<!DOCTYPE html><title>the previous page</title>\n"
@@ -153,3 +153,11 @@ CASES = [
           {"secret.stl": _binary_stl(SECRET), **_robot("meshes/link.stl")},
           "meshes/link.stl (outside", driver=_symlink_out),
 ]  # fmt: skip
+# The cases found before any kernel loads (the plain suite skips them), but these, which load it:
+CASES = ends_before_the_engine(
+    CASES,
+    but=(
+        "viewer-dae-texture-traversal",
+        "viewer-mesh-outside",
+    ),
+)
