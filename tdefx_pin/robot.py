@@ -372,11 +372,11 @@ def _validate_urdf(path: Path) -> dict[str, str]:
     Returns:
         The mimic joints of the file: ``{joint: joint it mimics}``.
     """
-    import yourdfpy
-
     root = _check_xml(path)
     check_urdf_tree(root, path)
     _check_tree_dynamics(root, path)
+    import yourdfpy  # after the checks above: its import (trimesh, scipy) takes ~1 s
+
     try:
         urdf = yourdfpy.URDF.load(
             str(path),

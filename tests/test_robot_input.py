@@ -209,3 +209,26 @@ def test_list_after_an_example_robot_data_upgrade(monkeypatch, capsys):
     lines = captured.out.splitlines()
     assert "ur5" in lines and "ur3" not in lines
     assert any(line.startswith("ur3 ") and "not checked" in line for line in lines)
+
+
+def test_a_broken_tree_is_refused_before_yourdfpy_is_imported(tmp_path):
+    # yourdfpy's import (trimesh, scipy) costs ~1 s; the checks of our own come first, so a
+    # missing file or a broken tree is refused in a fraction of that
+    (tmp_path / "loop.urdf").write_bytes(LOOP)
+    code = (
+        "import sys, tdefx_pin as tp\n"
+        "for path in sys.argv[1:]:\n"
+        "    try:\n"
+        "        tp.load_robot(path)\n"
+        "    except tp.RobotLoadError as exc:\n"
+        "        print(type(exc).__name__)\n"
+        "print('yourdfpy' in sys.modules)\n"
+    )
+    paths = [str(tmp_path / "loop.urdf"), str(tmp_path / "missing.urdf")]
+    proc = subprocess.run([sys.executable, "-c", code, *paths], capture_output=True, text=True,
+                          timeout=120, check=True)  # fmt: skip
+    assert proc.stdout.split() == ["RobotLoadError", "RobotLoadError", "False"], proc.stdout
+    # and a good file still goes through yourdfpy's reader
+    proc = subprocess.run([sys.executable, "-c", code, str(TWO_LINK)], capture_output=True,
+                          text=True, timeout=120, check=True)  # fmt: skip
+    assert proc.stdout.split() == ["True"], proc.stdout
