@@ -23,9 +23,10 @@ EXAMPLE = ROOT / "scripts" / "example_controller.py"
 
 @pytest.mark.slow
 def test_compare_all_six_writes_table_csv_dirs_and_figure(tmp_path, capsys):
-    """The acceptance run, shortened: all six settle and stay below 1e-2 rad after t = 2 s."""
+    """The acceptance run, shortened: all six settle and stay below 1e-2 rad after t = 1.2 s
+    (the largest is ctc's 1.7e-3; 2 s and 2.1 s, the run this was, give 1.1e-3)."""
     out, fig = tmp_path / "D", tmp_path / "cmp.png"
-    argv = [str(TWO_LINK), "--compare", "--duration", "2.1", "--set", "transient=2",
+    argv = [str(TWO_LINK), "--compare", "--duration", "1.3", "--set", "transient=1.2",
             "--out", str(out), "--plot", str(fig)]  # fmt: skip
     assert main(argv) == 0
     text = capsys.readouterr().out

@@ -187,7 +187,8 @@ def test_full_disk_keeps_the_old_result_and_saves_the_run_elsewhere(tmp_path):
         assert run_cli(str(TWO_LINK), "--duration", "0.01", "--out", str(out)).returncode == 0
         before = {p.name: p.read_bytes() for p in out.iterdir()}
         proc = subprocess.run(
-            [sys.executable, "-m", "tdefx_pin", str(TWO_LINK), "--duration", "2", "--log-every",
+            # 0.5 s logged at every step: a 1.1 MB timeseries.npz for the 200 kB disk
+            [sys.executable, "-m", "tdefx_pin", str(TWO_LINK), "--duration", "0.5", "--log-every",
              "1", "--out", str(out), "--force", "--quiet"],
             capture_output=True, text=True, timeout=300, check=False,
             env={**os.environ, "TMPDIR": str(rescue)},
@@ -202,7 +203,7 @@ def test_full_disk_keeps_the_old_result_and_saves_the_run_elsewhere(tmp_path):
         assert f"saved to {saved} instead" in proc.stderr
         import tdefx_pin as tp
 
-        assert tp.SimulationResult.load(saved).summary["duration"] == 2.0
+        assert tp.SimulationResult.load(saved).summary["duration"] == 0.5
     finally:
         subprocess.run(["umount", str(disk)], check=False)
 
