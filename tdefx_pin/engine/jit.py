@@ -10,6 +10,13 @@ rounding of ``math`` against numba's libm calls, ~1e-16 relative).
 
 The choice is made once per process, when the first kernel module is imported
 (:func:`compiled`).
+
+Compiled kernels run without numba's reference counting of arrays (its ``_nrt`` option off)
+unless they declare ``allocates=True``. Every slice a kernel takes or passes on is then a
+plain view: with reference counting each one costs an atomic increment and decrement, and
+the sensor's eleven views alone took 0.5 µs of a 2-DOF step (0.09 µs without). The rule
+this sets: a kernel never creates an array (``np.empty``, ``np.zeros``, a copy); it works in
+the arrays its caller passes.
 """
 
 from __future__ import annotations
@@ -53,12 +60,20 @@ def compiled() -> bool:
     return _mode[0]
 
 
+def _without_refcounts() -> dict[str, Any]:
+    """numba's option that compiles a kernel without array reference counting, if it has it."""
+    from numba.core import cpu
+
+    return {"_nrt": False} if hasattr(cpu.CPUTargetOptions, "_nrt") else {}
+
+
 def kernel(
     fn: F | None = None,
     *,
     inline: bool = False,
     fastmath: Any = None,
     plain: Callable[..., Any] | None = None,
+    allocates: bool = False,
 ) -> Any:
     """Decorate an engine kernel: ``numba.njit(cache=True)`` of it, or the function itself.
 
@@ -70,6 +85,8 @@ def kernel(
             whole-array numpy operations, for the kernels whose scalar loops would be too slow
             uncompiled (the SOE step, :func:`tdefx_pin.engine.soe.advance`, and the symmetric
             eigenvalues of :func:`tdefx_pin.engine.truth.tde_condition`); tested equal.
+        allocates: The kernel creates arrays, so it keeps numba's reference counting (slower
+            views; see the module docstring). Call it from Python, not from another kernel.
     """
 
     def wrap(f: F) -> F:
@@ -82,6 +99,8 @@ def kernel(
             options["inline"] = "always"
         if fastmath is not None:
             options["fastmath"] = fastmath
+        if not allocates:
+            options.update(_without_refcounts())
         return numba.njit(**options)(f)
 
     return wrap if fn is None else wrap(fn)
