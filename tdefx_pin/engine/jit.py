@@ -61,7 +61,7 @@ def compiled() -> bool:
 
 
 def _without_refcounts() -> dict[str, Any]:
-    """numba's option that compiles a kernel without array reference counting, if it has it."""
+    """The numba option that compiles a kernel without array reference counting, if any."""
     from numba.core import cpu
 
     return {"_nrt": False} if hasattr(cpu.CPUTargetOptions, "_nrt") else {}

@@ -29,7 +29,7 @@ from ..parameters import Value, per_joint
 
 __all__ = [
     "CEILING", "EXACT", "adapt", "c1_patch", "cap", "layout", "operator_step", "pack_operator",
-    "power", "sat", "scalar", "sig", "sign",
+    "power", "power_less_one", "power_pair", "sat", "scalar", "sig", "sig_pair", "sign",
 ]  # fmt: skip
 
 #: Ceiling on |sig^p(x)|: with exponents > 1 a diverging state would overflow to inf; capped,
@@ -46,12 +46,56 @@ _BIG_POWER = _LOG_MAX / math.log(_BIG_BASE)
 EXACT = -1.0
 
 
+#: The smallest normal float64: below it x^p has lost precision (or underflowed to 0).
+_TINY = float(np.finfo(np.float64).tiny)
+#: ln CEILING: exp(t) is capped at CEILING for t above it.
+_LOG_CEILING = math.log(CEILING)
+
+
 @kernel
 def power(x: float, p: float) -> float:
-    """``x**p`` for x >= 0, with ``inf`` where it overflows (Python's float pow raises)."""
+    """``x**p`` for x >= 0, with ``inf`` where it overflows or for 0 to a negative power.
+
+    Both are IEEE ``pow`` (numba's); Python's float ``**`` raises OverflowError and
+    ZeroDivisionError there instead, so plain mode takes these branches.
+    """
     if (x > _BIG_BASE or p > _BIG_POWER) and x > 1.0 and p * math.log(x) > _LOG_MAX:
         return math.inf
+    if x == 0.0 and p < 0.0:
+        return math.inf
     return x**p
+
+
+@kernel
+def power_pair(x: float, p1: float, p2: float) -> tuple[float, float]:
+    """``(min(x^p1, CEILING), min(x^p2, CEILING))`` for x >= 0 from one logarithm.
+
+    x^p = exp(p ln x): one ``log`` and two ``exp`` cost about 30 ns against 46 ns for two
+    ``pow``; the results agree with :func:`power` to a few ulp (the rounding of p ln x, at
+    most |p ln x| · 2⁻⁵² relative). 0^p is 0 for p > 0 and CEILING for p < 0; NaN stays NaN.
+    """
+    if not x > 0.0:
+        if x == 0.0:
+            return cap(power(0.0, p1), CEILING), cap(power(0.0, p2), CEILING)
+        return x, x  # NaN
+    lx = math.log(x)
+    t1, t2 = p1 * lx, p2 * lx
+    return (
+        CEILING if t1 > _LOG_CEILING else cap(math.exp(t1), CEILING),
+        CEILING if t2 > _LOG_CEILING else cap(math.exp(t2), CEILING),
+    )
+
+
+@kernel
+def power_less_one(x: float, xp: float, p: float) -> float:
+    """``x^(p − 1)`` given ``xp`` = min(x^p, CEILING): xp / x, or :func:`power` where that fails.
+
+    The division is exact to rounding for 0 < x with xp a normal float below the cap; at x = 0,
+    a capped xp or one that underflowed it falls back to ``power(x, p − 1)``.
+    """
+    if 0.0 < x and _TINY <= xp < CEILING:
+        return xp / x
+    return power(x, p - 1.0)
 
 
 @kernel
@@ -74,6 +118,14 @@ def sign(x: float) -> float:
 def sig(x: float, p: float) -> float:
     """sig^p(x) = |x|^p sign(x), magnitude capped at :data:`CEILING` (sig(0) = 0)."""
     return cap(power(abs(x), p), CEILING) * sign(x)
+
+
+@kernel
+def sig_pair(x: float, p1: float, p2: float) -> tuple[float, float]:
+    """``(sig^p1(x), sig^p2(x))`` through :func:`power_pair` (one logarithm for both)."""
+    m1, m2 = power_pair(abs(x), p1, p2)
+    sgn = sign(x)
+    return m1 * sgn, m2 * sgn
 
 
 @kernel

@@ -28,8 +28,11 @@ from ._math import (
     operator_step,
     pack_operator,
     power,
+    power_less_one,
+    power_pair,
     scalar,
-    sig,
+    sig_pair,
+    sign,
 )
 
 __all__ = ["GUARD_STEPS", "KIND", "PROVIDES_PSI_HAT", "PROVIDES_S", "diagnostics", "law", "pack"]
@@ -44,7 +47,7 @@ N, GUARD_STEPS = 0, 1
 KAPPA1, KAPPA2, VARSIGMA1, VARSIGMA2, LAMBDA1, LAMBDA2 = 2, 3, 4, 5, 6, 7
 MU1, MU2, K1, K2, KBAR1, KBAR2, FLOOR = 8, 9, 10, 11, 12, 13, 14
 OP_D_GAMMA, OP_D_GAMMA_M1, OP_D_M_GAMMA = 15, 16, 17  # offsets of the packed operators
-HEADER = 20  # then ᾱ (n), scratch (10 n), the three operators
+HEADER = 20  # then ᾱ (n), scratch (_SCRATCH n), the three operators
 
 _PARAM_SLOTS = {
     "kappa1": KAPPA1, "kappa2": KAPPA2, "varsigma1": VARSIGMA1, "varsigma2": VARSIGMA2,
@@ -53,7 +56,8 @@ _PARAM_SLOTS = {
 }  # fmt: skip
 
 # Scratch vectors, offsets in units of n after HEADER + n.
-_E, _SIG_E, _D_GAMMA, _INTEGRAL_E, _SIG_S, _REACH = 0, 1, 3, 4, 6, 8
+_E, _SIG_E, _D_GAMMA, _INTEGRAL_E, _SIG_S, _REACH, _SLOPE = 0, 1, 3, 4, 6, 8, 10
+_SCRATCH = 12
 
 
 def pack(
@@ -76,7 +80,8 @@ def pack(
            pack_operator(g - 1.0, dt, 2 * n, horizon, method),  # D^{γ−1}[sig^λ(e)]
            pack_operator(-g, dt, 2 * n, horizon, method)]  # D^{−γ}[sig^μ(S)]  # fmt: skip
     scalars = {slot: scalar(params, key, NAME) for key, slot in _PARAM_SLOTS.items()}
-    buf, offsets = layout(n, HEADER, scalars, joint_vectors(params, ["alpha"], n, NAME), 10, ops)
+    alpha = joint_vectors(params, ["alpha"], n, NAME)
+    buf, offsets = layout(n, HEADER, scalars, alpha, _SCRATCH, ops)
     buf[OP_D_GAMMA], buf[OP_D_GAMMA_M1], buf[OP_D_M_GAMMA] = offsets
     return buf
 
@@ -97,38 +102,43 @@ def law(buf: NDArray[np.float64], meas: NDArray[np.float64], out: NDArray[np.flo
     o = HEADER + n  # scratch
     e, sig_e, d_gamma = o + _E * n, o + _SIG_E * n, o + _D_GAMMA * n
     integral_e, sig_s, reach = o + _INTEGRAL_E * n, o + _SIG_S * n, o + _REACH * n
+    slope = o + _SLOPE * n  # |ε|_g^(ς1−1), min(|ε|^(ς2−1), CEILING): ε's slopes in (2.10)
     kappa1, kappa2 = buf[KAPPA1], buf[KAPPA2]
     varsigma1, varsigma2 = buf[VARSIGMA1], buf[VARSIGMA2]
     k1, k2, floor = buf[K1], buf[K2], buf[FLOOR]
 
+    guarded = False
     for i in range(n):  # e = ε̇ + κ1 sig^ς1(ε) + κ2 sig^ς2(ε); sig_e = [sig^λ1(e), sig^λ2(e)]
         x = meas[eps + i]
-        ei = meas[deps + i] + kappa1 * sig(x, varsigma1) + kappa2 * sig(x, varsigma2)
+        ax = abs(x)
+        m1, m2 = power_pair(ax, varsigma1, varsigma2)  # |ε|^ς1, |ε|^ς2
+        sgn = sign(x)
+        ei = meas[deps + i] + kappa1 * (m1 * sgn) + kappa2 * (m2 * sgn)
         buf[e + i] = ei
-        buf[sig_e + i] = sig(ei, buf[LAMBDA1])
-        buf[sig_e + n + i] = sig(ei, buf[LAMBDA2])
+        buf[sig_e + i], buf[sig_e + n + i] = sig_pair(ei, buf[LAMBDA1], buf[LAMBDA2])
+        guarded = guarded or ax < floor  # |ε| below the floor: ς1's slope at the floor
+        if ax >= floor:
+            buf[slope + i] = power_less_one(ax, m1, varsigma1)
+        else:
+            buf[slope + i] = power(max(ax, floor), varsigma1 - 1.0)
+        buf[slope + n + i] = cap(power_less_one(ax, m2, varsigma2), CEILING)
     operator_step(buf, int(buf[OP_D_GAMMA_M1]), buf, sig_e, buf, integral_e)  # D^{γ−1}[sig^λ(e)]
     operator_step(buf, int(buf[OP_D_GAMMA]), buf, e, buf, d_gamma)  # D^γ e
     for i in range(n):  # (2.5)
         si = buf[d_gamma + i] + k1 * buf[integral_e + i] + k2 * buf[integral_e + n + i]
         out[s + i] = si
-        buf[sig_s + i] = sig(si, buf[MU1])
-        buf[sig_s + n + i] = sig(si, buf[MU2])
+        buf[sig_s + i], buf[sig_s + n + i] = sig_pair(si, buf[MU1], buf[MU2])
     operator_step(buf, int(buf[OP_D_M_GAMMA]), buf, sig_s, buf, reach)  # D^{−γ}[sig^μ(S)]
 
-    guarded = False
     for i in range(n):
         a = buf[alpha + i]
         ph = meas[ddq + i] - meas[u_prev + i] / a  # (2.14)
         out[psi_hat + i] = ph
-        abs_eps = abs(meas[eps + i])
-        guarded = guarded or abs_eps < floor
-        abs_eps_g = max(abs_eps, floor)
         de = meas[deps + i]
         u_n = -a * (
             -meas[ddq_ref + i]
-            + kappa1 * varsigma1 * power(abs_eps_g, varsigma1 - 1.0) * de
-            + kappa2 * varsigma2 * cap(power(abs_eps, varsigma2 - 1.0), CEILING) * de
+            + kappa1 * varsigma1 * buf[slope + i] * de
+            + kappa2 * varsigma2 * buf[slope + n + i] * de
             + k1 * buf[sig_e + i]
             + k2 * buf[sig_e + n + i]
         )  # (2.10)
