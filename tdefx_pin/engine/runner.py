@@ -181,6 +181,7 @@ class Engine:
         self._meas_block = self.w[ws.rows_slice(n, ws.ERR, ws.MEAS_ROWS)]
         self._out_block = self.w[ws.rows_slice(n, ws.U, ws.OUT_ROWS)]
         self.failure: ControllerError | None = None
+        self._buf = self.law.buf if self.law is not None else None
         self._entry = self._warm_up()
 
     def _workspace(self, plant: Any, scenario: Any, settings: Any,
@@ -289,26 +290,17 @@ class Engine:
         return k, model, data
 
     def _split_step(self, k: int, a4: NDArray[np.float64], q_next: NDArray[np.float64]) -> int:
-        """A step whose law is a Python compute() or an acceleration command: sense, law, act."""
+        """A step whose law runs from Python (``compute()`` or a plugin kernel): sense, law, act."""
         e = self._entry
-        if self.law is None:
-            flag = e["sense_step"](self.w, k, a4, q_next)
-            if flag == 0 and not self._python_law(k):
-                return FAILED
-        else:
-            if self.law_id >= 0:
-                flag = e["law_step"](self.w, self.law.buf, k, a4, q_next, self.law_id)
-            else:
-                flag = e["sense_step"](self.w, k, a4, q_next)
-                if flag == 0 and not self._plugin_kernel():
-                    return FAILED
-            if flag == 0 and self.law.kind == ACCELERATION:
-                nominal, ndata = self._nominal
-                u = self._views[ws.U]
-                u[:] = pin.rnea(nominal, ndata, self._qviews[ws.QMEAS],
-                                self._views[ws.DQ_MEAS], u)  # fmt: skip
+        flag = e["sense_step"](self.w, k, a4, q_next)
         if flag != 0:
             return int(flag)
+        if not (self._python_law(k) if self.law is None else self._plugin_kernel()):
+            return FAILED
+        if self.law is not None and self.law.kind == ACCELERATION:
+            nominal, ndata = self._nominal
+            u = self._views[ws.U]
+            u[:] = pin.rnea(nominal, ndata, self._qviews[ws.QMEAS], self._views[ws.DQ_MEAS], u)
         return int(e["act_step"](self.w, k))
 
     def _plugin_kernel(self) -> bool:
@@ -354,19 +346,24 @@ class Engine:
         return True
 
     def run(self, progress: Callable[[int, int], None] | None = None) -> RunOutcome:
-        """Run all steps (or until divergence, failure, Ctrl-C); ``progress(done, total)``."""
+        """Run all steps (or until divergence, failure, Ctrl-C); ``progress(done, total)``.
+
+        The hot loop: everything it touches is a local, and each kind of law has its own
+        branch: a built-in torque law is one kernel call (sense, law, act), a built-in
+        acceleration law adds the nominal model's RNEA between its law and act kernels, and a
+        Python law (or a plugin's kernel) goes through :meth:`_split_step`.
+        """
         aba, integrate, rnea, minverse = pin.aba, pin.integrate, pin.rnea, pin.computeMinverse
         model, data, w, every, steps, log = (self.plant.model, self.plant.data, self.w,
                                              self.every, self.steps, self._log)  # fmt: skip
-        q, qs = self._qviews[ws.Q], self._qviews[ws.QS]
-        v, tau, vs, dq, a1 = (self._views[r] for r in (ws.V, ws.TAU, ws.VS, ws.DQ, ws.A1))
+        q, qs, qmeas = (self._qviews[r] for r in (ws.Q, ws.QS, ws.QMEAS))
+        v, tau, vs, dq, a1, u, dqmeas = (
+            self._views[r] for r in (ws.V, ws.TAU, ws.VS, ws.DQ, ws.A1, ws.U, ws.DQ_MEAS)
+        )
         e, acc, extra = self._entry, self.acc, self.plant.substeps - 1
         stage1_, stage2_, stage3_, log_row_ = e["stage1"], e["stage2"], e["stage3"], e["log_row"]
-        split = self.law is None or self.law.kind == ACCELERATION or self.law_id < 0
-        if self.law is not None and self.law.kind == ACCELERATION:
-            nominal = self.controller.nominal_model  # bound by the simulator (needs_model)
-            self._nominal = (nominal, nominal.createData())
-        law_step, law, buf = e.get("law_step"), self.law_id, self.law and self.law.buf
+        law_step, act_step_, law, buf = e.get("law_step"), e["act_step"], self.law_id, self._buf
+        split, accel, (nominal, ndata) = self._law_path()
         switch, loaded, loaded_data = self._payload_switch()
         no_minv, minv_on, world = np.zeros((self.n, self.n)), self.minv_on, pin.Convention.WORLD
         a4 = q_next = np.zeros(self.n)
@@ -382,6 +379,9 @@ class Engine:
                         flag = self._split_step(k, a4, q_next)
                     else:
                         flag = law_step(w, buf, k, a4, q_next, law)  # type: ignore[misc]
+                        if accel and flag == 0:
+                            u[:] = rnea(nominal, ndata, qmeas, dqmeas, u)
+                            flag = act_step_(w, k)
                     if flag:
                         break
                     # WORLD: computeMinverse(model, data) then reuses this ABA's forward pass
@@ -410,6 +410,19 @@ class Engine:
         except KeyboardInterrupt:
             status = "interrupted"
         return self._outcome(flag, k, row, status, time.perf_counter() - start_time)
+
+    def _law_path(self) -> tuple[bool, bool, tuple[Any, Any]]:
+        """``(split, accel, (nominal model, its Data))`` of :meth:`run`'s step.
+
+        split: the law runs from Python (:meth:`_split_step`); accel: a built-in acceleration
+        law, whose command the nominal model's RNEA turns into torque (model-based laws).
+        """
+        is_accel = self.law is not None and self.law.kind == ACCELERATION
+        if is_accel:
+            nominal = self.controller.nominal_model  # bound by the simulator (needs_model)
+            self._nominal = (nominal, nominal.createData())
+        split = self.law is None or self.law_id < 0
+        return split, is_accel and not split, self._nominal if is_accel else (None, None)
 
     def _substeps(self, model: Any, data: Any, a4: NDArray[np.float64],
                   q_next: NDArray[np.float64], extra: int) -> tuple[Any, Any]:  # fmt: skip
