@@ -23,10 +23,14 @@ __all__ = ["advance_configuration", "joint_coordinate", "set_configuration"]
 
 
 @kernel(inline=True)
-def joint_coordinate(w: NDArray[np.float64], qrow: int, i: int) -> float:
-    """θ_i of the configuration at ``w[qrow:]`` (joint i's angle or position)."""
-    j = qrow + int(w[ws.at(w, ws.JQ) + i])
-    if w[ws.at(w, ws.JKIND) + i] == ws.LINE:
+def joint_coordinate(w: NDArray[np.float64], kind: int, jq: int, qrow: int, i: int) -> float:
+    """θ_i of the configuration at ``w[qrow:]`` (joint i's angle or position).
+
+    ``kind``, ``jq``: the offsets of rows JKIND and JQ (``ws.at(w, ws.JKIND)``, ...), which
+    the caller looks up once for all joints.
+    """
+    j = qrow + int(w[jq + i])
+    if w[kind + i] == ws.LINE:
         return w[j]
     return math.atan2(w[j + 1], w[j])
 

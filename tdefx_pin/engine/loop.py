@@ -79,9 +79,9 @@ def _true_error(w: NDArray[np.float64], k: int) -> None:
     """THETA = joint coordinates of Q; ETRUE = θ ⊖ θ_d (wrapped to (−π, π] on circles)."""
     n = int(w[ws.N])
     theta, etrue, kind = ws.at(w, ws.THETA), ws.at(w, ws.ETRUE), ws.at(w, ws.JKIND)
-    q, ref = ws.qat(w, ws.Q), ws.ref_at(w, k, ws.REF_THETA)
+    q, ref, jq = ws.qat(w, ws.Q), ws.ref_at(w, k, ws.REF_THETA), ws.at(w, ws.JQ)
     for i in range(n):
-        th = joint_coordinate(w, q, i)
+        th = joint_coordinate(w, kind, jq, q, i)
         w[theta + i] = th
         e = th - w[ref + i]
         if w[kind + i] != ws.LINE:

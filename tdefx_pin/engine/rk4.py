@@ -44,11 +44,18 @@ VELOCITY_DIVERGED, CONFIGURATION_DIVERGED = 2, 3
 
 
 @kernel
-def uncertainty(w: NDArray[np.float64], theta: float, dq: float, i: int) -> float:
-    """f̃_i + d̃_i = b_i q̇_i + a_i sin(w_i θ_i) + c_i sin(q̇_i) [N·m] (theory §1)."""
-    b, a = w[ws.at(w, ws.VISC) + i], w[ws.at(w, ws.AMP) + i]
-    f, c = w[ws.at(w, ws.FREQ) + i], w[ws.at(w, ws.DIST) + i]
-    return b * dq + a * math.sin(f * theta) + c * math.sin(dq)
+def uncertainty(w: NDArray[np.float64], qrow: int, vrow: int, out: int) -> None:
+    """``w[out + i]`` = f̃_i + d̃_i = b_i q̇_i + a_i sin(w_i θ_i) + c_i sin(q̇_i) [N·m] (theory §1).
+
+    For every joint i at the configuration ``w[qrow:]`` (θ its joint coordinates) and the
+    velocity ``w[vrow:]``; b, a, w, c are the rows VISC, AMP, FREQ, DIST.
+    """
+    n = int(w[ws.N])
+    kind, jq = ws.at(w, ws.JKIND), ws.at(w, ws.JQ)
+    b, a, f, c = ws.at(w, ws.VISC), ws.at(w, ws.AMP), ws.at(w, ws.FREQ), ws.at(w, ws.DIST)
+    for i in range(n):
+        theta, dq = joint_coordinate(w, kind, jq, qrow, i), w[vrow + i]
+        w[out + i] = w[b + i] * dq + w[a + i] * math.sin(w[f + i] * theta) + w[c + i] * math.sin(dq)
 
 
 @kernel
@@ -59,9 +66,9 @@ def plant_torque(w: NDArray[np.float64], qrow: int, vrow: int) -> None:
         for i in range(n):
             w[tau + i] = w[u + i]
     else:
+        uncertainty(w, qrow, vrow, tau)
         for i in range(n):
-            theta = joint_coordinate(w, qrow, i)
-            w[tau + i] = w[u + i] - uncertainty(w, theta, w[vrow + i], i)
+            w[tau + i] = w[u + i] - w[tau + i]
     f0 = int(w[ws.FRICTION])
     if f0 != 0:
         stage_torque(w[f0:], w[vrow : vrow + n], w[tau : tau + n])

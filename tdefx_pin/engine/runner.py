@@ -181,7 +181,9 @@ class Engine:
         self._meas_block = self.w[ws.rows_slice(n, ws.ERR, ws.MEAS_ROWS)]
         self._out_block = self.w[ws.rows_slice(n, ws.U, ws.OUT_ROWS)]
         self.failure: ControllerError | None = None
-        self._buf = self.law.buf if self.law is not None else None
+        # what the kernels are handed: the arrays, or in plain mode memoryviews of them
+        self._kw, self._kacc = kernel_array(self.w), kernel_array(self.acc)
+        self._buf = kernel_array(self.law.buf) if self.law is not None else None
         self._entry = self._warm_up()
 
     def _workspace(self, plant: Any, scenario: Any, settings: Any,
@@ -292,7 +294,7 @@ class Engine:
     def _split_step(self, k: int, a4: NDArray[np.float64], q_next: NDArray[np.float64]) -> int:
         """A step whose law runs from Python (``compute()`` or a plugin kernel): sense, law, act."""
         e = self._entry
-        flag = e["sense_step"](self.w, k, a4, q_next)
+        flag = e["sense_step"](self._kw, k, a4, q_next)
         if flag != 0:
             return int(flag)
         if not (self._python_law(k) if self.law is None else self._plugin_kernel()):
@@ -301,7 +303,7 @@ class Engine:
             nominal, ndata = self._nominal
             u = self._views[ws.U]
             u[:] = pin.rnea(nominal, ndata, self._qviews[ws.QMEAS], self._views[ws.DQ_MEAS], u)
-        return int(e["act_step"](self.w, k))
+        return int(e["act_step"](self._kw, k))
 
     def _plugin_kernel(self) -> bool:
         """Run a plugin's own kernel on the measurement block; False (a failed run) if it raised."""
@@ -354,13 +356,13 @@ class Engine:
         Python law (or a plugin's kernel) goes through :meth:`_split_step`.
         """
         aba, integrate, rnea, minverse = pin.aba, pin.integrate, pin.rnea, pin.computeMinverse
-        model, data, w, every, steps, log = (self.plant.model, self.plant.data, self.w,
+        model, data, w, every, steps, log = (self.plant.model, self.plant.data, self._kw,
                                              self.every, self.steps, self._log)  # fmt: skip
         q, qs, qmeas = (self._qviews[r] for r in (ws.Q, ws.QS, ws.QMEAS))
         v, tau, vs, dq, a1, u, dqmeas = (
             self._views[r] for r in (ws.V, ws.TAU, ws.VS, ws.DQ, ws.A1, ws.U, ws.DQ_MEAS)
         )
-        e, acc, extra = self._entry, self.acc, self.plant.substeps - 1
+        e, acc, extra = self._entry, self._kacc, self.plant.substeps - 1
         stage1_, stage2_, stage3_, log_row_ = e["stage1"], e["stage2"], e["stage3"], e["log_row"]
         law_step, act_step_, law, buf = e.get("law_step"), e["act_step"], self.law_id, self._buf
         split, accel, (nominal, ndata) = self._law_path()
@@ -427,7 +429,7 @@ class Engine:
     def _substeps(self, model: Any, data: Any, a4: NDArray[np.float64],
                   q_next: NDArray[np.float64], extra: int) -> tuple[Any, Any]:  # fmt: skip
         """The RK4 steps after the first of a control period (``substeps`` > 1)."""
-        e, w = self._entry, self.w
+        e, w = self._entry, self._kw
         q, qs = self._qviews[ws.Q], self._qviews[ws.QS]
         v, tau, vs, dq = (self._views[r] for r in (ws.V, ws.TAU, ws.VS, ws.DQ))
         for _ in range(extra):
@@ -469,6 +471,18 @@ class Engine:
             return "torque", k * self.h, self._views[ws.U].copy()
         what = "configuration" if flag == CONFIGURATION_DIVERGED else "velocity"
         return what, k * self.h, self._views[ws.V].copy()
+
+
+def kernel_array(x: NDArray[np.float64]) -> Any:
+    """``x`` as the loop hands it to the kernels: itself, or a memoryview of it in plain mode.
+
+    Plain Python kernels index their arrays element by element; a memoryview of the same
+    memory returns and takes Python floats (about twice as fast as numpy's scalar indexing,
+    and Python float arithmetic is faster than numpy's float64 scalars), with the same IEEE
+    double values. Slices of it are views as well. The vectorised plain bodies
+    (``plain=`` in :mod:`.jit`) take ``np.asarray`` of what they get.
+    """
+    return x if compiled() else memoryview(x)
 
 
 def _entry_point(kernel: Any, *args: Any) -> Any:

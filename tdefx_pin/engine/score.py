@@ -35,17 +35,6 @@ from .truth import tde_condition
 __all__ = ["accumulator", "score", "stage1_and_score"]
 
 
-@kernel(inline=True)
-def _add(acc: NDArray[np.float64], n: int, r: int, i: int, x: float) -> None:
-    acc[m.A_HEADER + r * n + i] += x
-
-
-@kernel(inline=True)
-def _peak(acc: NDArray[np.float64], n: int, r: int, i: int, x: float) -> None:
-    j = m.A_HEADER + r * n + i
-    acc[j] = max(acc[j], x)
-
-
 @kernel
 def _hf_start(acc: NDArray[np.float64], n: int, h: float) -> None:
     """:func:`tdefx_pin.metrics._hf_start`: f_c, the Butterworth sections, state at rest at u_0."""
@@ -110,16 +99,18 @@ def _condition(
     if not exact:
         dist = 0.0
         for i in range(n):
+            root_i = math.sqrt(w[alpha + i])
             for j in range(i, n):
-                b = np.sqrt(w[alpha + i]) * minv[i, j] * np.sqrt(w[alpha + j])
+                b = root_i * minv[i, j] * math.sqrt(w[alpha + j])
                 d = b - acc[anchor + 1 + i * n + j]
                 dist += d * d if i == j else 2.0 * d * d
-        exact = acc[anchor] + np.sqrt(dist) + 1e-12 > acc[m.A_COND]
+        exact = acc[anchor] + math.sqrt(dist) + 1e-12 > acc[m.A_COND]
     if not exact:
         return
     for i in range(n):
+        root_i = math.sqrt(w[alpha + i])
         for j in range(i, n):
-            acc[anchor + 1 + i * n + j] = np.sqrt(w[alpha + i]) * minv[i, j] * np.sqrt(w[alpha + j])
+            acc[anchor + 1 + i * n + j] = root_i * minv[i, j] * math.sqrt(w[alpha + j])
     cond = tde_condition(minv, w, alpha)
     w[ws.COND] = cond
     acc[anchor] = cond
@@ -152,36 +143,45 @@ def score(
     psih, alpha = ws.at(w, ws.PSIH), ws.at(w, ws.ALPHA)
     if k == 1:
         _hf_start(acc, n, w[ws.H])
+    # the accumulator's rows (tdefx_pin.metrics), looked up once for all joints
+    r0 = m.A_HEADER
+    ess, emax, last_out = r0 + m.R_ESS * n, r0 + m.R_EMAX * n, r0 + m.R_LAST_OUT * n
+    ulast = r0 + m.R_ULAST * n
+    ess_late, emax_late = r0 + m.R_ESS_LATE * n, r0 + m.R_EMAX_LATE * n
+    umax_late, tv_late = r0 + m.R_UMAX_LATE * n, r0 + m.R_TV_LATE * n
+    dss, pss, dmax = r0 + m.R_DSS * n, r0 + m.R_PSS * n, r0 + m.R_DMAX * n
+    dss_late, pss_late = r0 + m.R_DSS_LATE * n, r0 + m.R_PSS_LATE * n
+    dmax_late = r0 + m.R_DMAX_LATE * n
     for i in range(n):
         e = w[err + i]
         e2, ae = e * e, abs(e)
-        _add(acc, n, m.R_ESS, i, e2)
-        _peak(acc, n, m.R_EMAX, i, ae)
+        acc[ess + i] += e2
+        acc[emax + i] = max(acc[emax + i], ae)
         if ae > tol:
-            acc[m.A_HEADER + m.R_LAST_OUT * n + i] = k
+            acc[last_out + i] = k
         ui = w[u + i]
         y = _hf_step(acc, n, i, ui) if k > 0 else 0.0
         if late:
-            _add(acc, n, m.R_ESS_LATE, i, e2)
-            _peak(acc, n, m.R_EMAX_LATE, i, ae)
-            _peak(acc, n, m.R_UMAX_LATE, i, abs(ui))
+            acc[ess_late + i] += e2
+            acc[emax_late + i] = max(acc[emax_late + i], ae)
+            acc[umax_late + i] = max(acc[umax_late + i], abs(ui))
             if k > 0:
-                _add(acc, n, m.R_TV_LATE, i, abs(ui - acc[m.A_HEADER + m.R_ULAST * n + i]))
+                acc[tv_late + i] += abs(ui - acc[ulast + i])
             _welford(acc, n, m.R_UMEAN, i, ui, acc[m.A_LATE])
             _welford(acc, n, m.R_YMEAN, i, y, acc[m.A_LATE])
-        acc[m.A_HEADER + m.R_ULAST * n + i] = ui
+        acc[ulast + i] = ui
         if k == 0:
             continue
         psi = w[a1 + i] - w[urep + i] / w[alpha + i]  # Ψ = q̈ − ᾱ⁻¹ u_reported (theory §4)
         d = psi - w[psih + i]
         d2, p2, ad = d * d, psi * psi, abs(d)
-        _add(acc, n, m.R_DSS, i, d2)
-        _add(acc, n, m.R_PSS, i, p2)
-        _peak(acc, n, m.R_DMAX, i, ad)
+        acc[dss + i] += d2
+        acc[pss + i] += p2
+        acc[dmax + i] = max(acc[dmax + i], ad)
         if late:
-            _add(acc, n, m.R_DSS_LATE, i, d2)
-            _add(acc, n, m.R_PSS_LATE, i, p2)
-            _peak(acc, n, m.R_DMAX_LATE, i, ad)
+            acc[dss_late + i] += d2
+            acc[pss_late + i] += p2
+            acc[dmax_late + i] = max(acc[dmax_late + i], ad)
 
 
 @kernel

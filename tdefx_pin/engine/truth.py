@@ -18,7 +18,6 @@ from numpy.typing import NDArray
 
 from . import workspace as ws
 from .friction import logged_torque
-from .geometry import joint_coordinate
 from .jit import kernel
 from .rk4 import uncertainty
 
@@ -84,7 +83,7 @@ def _tde_condition_vectorised(
     cyclic Jacobi rotations written as Python loops would cost more than the rest of a step.
     """
     n = minv.shape[0]
-    root = np.sqrt(w[alpha : alpha + n])
+    root = np.sqrt(np.asarray(w[alpha : alpha + n]))  # the loop may pass a memoryview
     b = np.triu(minv)
     b = b + np.triu(b, 1).T
     return float(np.max(np.abs(1.0 - np.linalg.eigvalsh(np.outer(root, root) * b))))
@@ -152,11 +151,13 @@ def log_row(
     _config_entries(w, log, r, 1 + nq, theta_d)
     base = 1 + 2 * nq  # dq .. error (9 vectors), 2 scalars, u_cmd, u_reported, q_meas, dq_meas,
     # tau_friction
-    residual = 0.0
+    residual, unc = 0.0, ws.at(w, ws.UNC)
+    if active:
+        uncertainty(w, q, v, unc)
     for i in range(n):
         tau = tau_rnea[i]
         if active:
-            tau += uncertainty(w, joint_coordinate(w, q, i), w[v + i], i)
+            tau += w[unc + i]
         tau_f = logged_torque(w[f0:], i) if f0 != 0 else 0.0
         tau += tau_f
         residual = max(residual, abs(tau - w[u + i]))

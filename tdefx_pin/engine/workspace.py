@@ -46,11 +46,12 @@ HEADER = 16
     UREP, UAPP,  # reported (clipped) and applied (faulty) torque
     THETA, ETRUE,  # joint coordinates of Q; the true tracking error θ ⊖ θ_d (what is scored)
     PEAK, TV, ULAST,  # torque bookkeeping: peak |u|, Σ|u_k − u_{k−1}|, u_{k−1} (applied)
-    VISC, AMP, FREQ, DIST,  # scenario: f~ = b dq + a sin(w q), d~ = c sin(dq)
+    VISC, AMP, FREQ, DIST,  # scenario: f~ = b dq + a sin(w q), d~ = c sin(dq) (kept in a row)
     ALPHA, ALPHA_B,  # ᾱ of the Ψ truth; ᾱ times the actuators' effectiveness (TDE condition)
     JKIND, JQ,  # joint geometry: 0 line, 1 circle; first configuration index
-) = range(32)  # fmt: skip
-ROWS = 32
+    UNC,  # scratch: f~ + d~ of the logged row (engine/truth.py)
+) = range(33)  # fmt: skip
+ROWS = 33
 MEAS_ROWS, OUT_ROWS, SENSE_ROWS = 5, 3, 7  # sensor output = measurement block + THETA_MEAS, DQ_MEAS
 
 # Configuration rows (each nq long).
