@@ -482,7 +482,7 @@ def kernel_array(x: NDArray[np.float64]) -> Any:
     double values. Slices of it are views as well. The vectorised plain bodies
     (``plain=`` in :mod:`.jit`) take ``np.asarray`` of what they get.
     """
-    return x if compiled() else memoryview(x)
+    return x if compiled() else memoryview(x)  # type: ignore[arg-type]
 
 
 def _entry_point(kernel: Any, *args: Any) -> Any:
