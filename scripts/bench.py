@@ -926,8 +926,8 @@ def markdown_rest(r: dict[str, Any]) -> list[str]:
     return out
 
 
-def markdown(r: dict[str, Any]) -> str:
-    """The README's Performance table and the guide's tables, from the printed numbers."""
+def markdown(r: dict[str, Any], rest: bool = True) -> str:
+    """The README's Performance table and (``rest``) the guide's tables, from the numbers."""
     m = r["machine"]
     v = m["versions"]
     load = f"{m['load_average_start'][0]:.1f} → {m['load_average_end'][0]:.1f}"
@@ -946,7 +946,7 @@ def markdown(r: dict[str, Any]) -> str:
         f"{len(bars)}; the 1.5× goal: {goals.count('PASS')} of {len(goals)}.",
         "",
     ]
-    out += markdown_loop(r) + markdown_peers(r) + markdown_rest(r)
+    out += markdown_loop(r) + markdown_peers(r) + (markdown_rest(r) if rest else [])
     return "\n".join(out) + "\n"
 
 
@@ -955,6 +955,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--json", type=Path, help="also write every number here")
     p.add_argument("--markdown", type=Path,
                    help="also write the README's Performance table (markdown) here")  # fmt: skip
+    p.add_argument("--update-docs", action="store_true",
+                   help="also replace the measured block of README.md's Performance section and "
+                   "of docs/guide/performance.md with these numbers")  # fmt: skip
     p.add_argument("--repeats", type=int, default=None, help="interleaved repeats (default 7, "
                    "3 with --quick)")  # fmt: skip
     p.add_argument("--quick", action="store_true", help="shorter runs and fewer repeats")
@@ -1015,6 +1018,29 @@ def write(path: Path, text: str) -> None:
     tmp.replace(path)
 
 
+#: The measured block of a page that ``--update-docs`` replaces lies between these lines.
+BEGIN, END = (
+    "<!-- measured by scripts/bench.py: begin -->",
+    "<!-- measured by scripts/bench.py: end -->",
+)
+
+
+def update_docs(blocks: dict[str, str], root: Path = ROOT) -> list[Path]:
+    """Put ``blocks[page]`` between :data:`BEGIN` and :data:`END` of each page (relative path).
+
+    Raises:
+        SystemExit: A page without both markers (nothing is written then).
+    """
+    pages = {root / name: ((root / name).read_text(), block) for name, block in blocks.items()}
+    for path, (text, _) in pages.items():
+        if text.count(BEGIN) != 1 or text.count(END) != 1 or text.index(BEGIN) > text.index(END):
+            raise SystemExit(f"{path}: needs one {BEGIN!r} line before one {END!r} line")
+    for path, (text, block) in pages.items():
+        head, tail = text.split(BEGIN)
+        write(path, head + BEGIN + "\n" + block + END + tail.split(END, 1)[1])
+    return list(pages)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     if args.worker_out is not None:
@@ -1042,6 +1068,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.markdown:
         write(args.markdown, markdown(r))
         print(f"written {args.markdown}")
+    if args.update_docs:
+        blocks = {"README.md": markdown(r, rest=False), "docs/guide/performance.md": markdown(r)}
+        for page in update_docs(blocks):
+            print(f"updated {page}")
     return 0
 
 

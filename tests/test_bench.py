@@ -97,3 +97,26 @@ def test_mujoco_model_is_the_project_plant_and_loop(bench, arm):
     res, p, every = _project_tdc(robot, 0.03)
     _, q = bench.mujoco_tdc(m, qadr, dadr, p, every)
     np.testing.assert_allclose(q, res.arrays["q"], rtol=0, atol=1e-9)
+
+
+def test_update_docs_replaces_only_the_measured_block(bench, tmp_path):
+    page = tmp_path / "page.md"
+    page.write_text(f"intro\n{bench.BEGIN}\nold numbers\n{bench.END}\noutro\n")
+    bench.update_docs({"page.md": "new numbers\n"}, root=tmp_path)
+    assert page.read_text() == f"intro\n{bench.BEGIN}\nnew numbers\n{bench.END}\noutro\n"
+
+
+def test_update_docs_refuses_a_page_without_markers_and_writes_nothing(bench, tmp_path):
+    good, bad = tmp_path / "good.md", tmp_path / "bad.md"
+    good.write_text(f"{bench.BEGIN}\nold\n{bench.END}\n")
+    bad.write_text("no markers\n")
+    with pytest.raises(SystemExit, match=r"bad\.md"):
+        bench.update_docs({"good.md": "new\n", "bad.md": "new\n"}, root=tmp_path)
+    assert good.read_text() == f"{bench.BEGIN}\nold\n{bench.END}\n"
+
+
+def test_the_pages_bench_updates_have_their_markers(bench):
+    for name in ("README.md", "docs/guide/performance.md"):
+        text = (ROOT / name).read_text()
+        assert text.count(bench.BEGIN) == 1 and text.count(bench.END) == 1, name
+        assert text.index(bench.BEGIN) < text.index(bench.END)
