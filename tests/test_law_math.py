@@ -105,3 +105,18 @@ def test_power_less_one_is_the_next_lower_power(
 def test_power_less_one_at_zero(power_less_one: Callable[..., float]) -> None:
     assert power_less_one(0.0, 0.0, 0.5) == math.inf  # 0^(−0.5)
     assert power_less_one(0.0, 0.0, 2.0) == 0.0  # 0^1
+
+
+@pytest.mark.parametrize("sig", _modes("sig"))
+@given(x=st.floats(min_value=-1e300, max_value=1e300, allow_nan=False), p=exponents)
+def test_sig_is_the_capped_signed_power(sig: Callable[..., float], x: float, p: float) -> None:
+    want = math.copysign(_reference_power(abs(x), p), x) if x != 0 else 0.0
+    got = sig(x, p)
+    assert got == want or abs(got - want) <= 2.0**-51 * abs(want), (x, p, got, want)
+
+
+@pytest.mark.parametrize("sig", _modes("sig"))
+def test_sig_at_signed_zero_and_nan(sig: Callable[..., float]) -> None:
+    assert math.copysign(1.0, sig(-0.0, 0.5)) == -1.0 and sig(-0.0, 0.5) == 0.0
+    assert sig(0.0, -0.5) == 0.0  # 0^(−0.5) is capped, times sign(0) = 0
+    assert math.isnan(sig(math.nan, 0.5))

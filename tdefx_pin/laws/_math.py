@@ -116,8 +116,19 @@ def sign(x: float) -> float:
 
 @kernel
 def sig(x: float, p: float) -> float:
-    """sig^p(x) = |x|^p sign(x), magnitude capped at :data:`CEILING` (sig(0) = 0)."""
-    return cap(power(abs(x), p), CEILING) * sign(x)
+    """sig^p(x) = |x|^p sign(x), magnitude capped at :data:`CEILING` (sig(0) = 0).
+
+    ``cap(power(|x|, p), CEILING) * sign(x)`` with the cap and the sign written out (one
+    call fewer each where the kernels run as plain Python); ±0 and NaN come out as there.
+    """
+    v = power(abs(x), p)
+    if v > CEILING:
+        v = CEILING
+    if x > 0.0:
+        return v
+    if x < 0.0:
+        return -v
+    return v * x  # ±0 (v finite: 0^p is 0 or capped), or NaN
 
 
 @kernel
