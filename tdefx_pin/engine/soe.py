@@ -60,7 +60,11 @@ def _advance_vectorised(
     Σ_j c_j S_j): plain Python loops over the P ≈ 50 exponentials of every component would
     cost a few hundred µs per step, this ~10 µs.
     """
-    buf, x, y = np.asarray(buf), np.asarray(x), np.asarray(y)  # the loop may pass memoryviews
+    # the loop may pass memoryviews (a law passes its own buffer as x and y: one conversion)
+    whole = np.asarray(buf)
+    x = whole if x is buf else np.asarray(x)
+    y = whole if y is buf else np.asarray(y)
+    buf = whole
     p, m, scale = int(buf[b]), int(buf[b + 1]), buf[b + 2]
     c, d = buf[b + 3 : b + 3 + p], buf[b + 3 + p : b + 3 + 2 * p]
     s = buf[b + 3 + 2 * p : b + 3 + 2 * p + m * p].reshape(m, p)
