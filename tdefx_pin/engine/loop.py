@@ -37,6 +37,7 @@ __all__ = [
     "BUILTIN_LAWS",
     "TORQUE_DIVERGED",
     "act_step",
+    "act_torque",
     "control_step",
     "sense_and_law",
     "sense_step",
@@ -122,6 +123,15 @@ def act_step(w: NDArray[np.float64], k: int) -> int:
         begin_step(w[f0:], w[v : v + n])  # each joint's friction mode for this step
     plant_torque(w, ws.qat(w, ws.Q), v)
     return 0
+
+
+@kernel
+def act_torque(w: NDArray[np.float64], k: int, u: NDArray[np.float64]) -> int:
+    """:func:`act_step` with the commanded torque ``u`` (the nominal RNEA of a model-based law)."""
+    n, row = int(w[ws.N]), ws.at(w, ws.U)
+    for i in range(n):
+        w[row + i] = u[i]
+    return act_step(w, k)
 
 
 @kernel

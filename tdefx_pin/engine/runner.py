@@ -31,7 +31,7 @@ from .boundary import ControllerError, checked_output
 from .friction import diagnostics as friction_diagnostics
 from .friction import pack_friction
 from .jit import compiled
-from .loop import TORQUE_DIVERGED, act_step, control_step, sense_and_law, sense_step
+from .loop import TORQUE_DIVERGED, act_step, act_torque, control_step, sense_and_law, sense_step
 from .rk4 import CONFIGURATION_DIVERGED, commit, restart, stage2, stage3, substage1
 from .score import accumulator, stage1_and_score
 from .sensing import joint_masks, pack_sensor
@@ -263,6 +263,7 @@ class Engine:
         entry = {
             "sense_step": _entry_point(sense_step, w, 0, a, q_next),
             "act_step": _entry_point(act_step, w, 0),
+            "act_torque": _entry_point(act_torque, w, 0, tau),
             "stage1": _entry_point(stage1_and_score, w, a, self.acc.copy(), 0, minv),
             "substage1": _entry_point(substage1, w, a),
             "stage2": _entry_point(stage2, w, a),
@@ -364,7 +365,7 @@ class Engine:
         )
         e, acc, extra = self._entry, self._kacc, self.plant.substeps - 1
         stage1_, stage2_, stage3_, log_row_ = e["stage1"], e["stage2"], e["stage3"], e["log_row"]
-        law_step, act_step_, law, buf = e.get("law_step"), e["act_step"], self.law_id, self._buf
+        law_step, act_torque_, law, buf = e.get("law_step"), e["act_torque"], self.law_id, self._buf
         split, accel, (nominal, ndata) = self._law_path()
         switch, loaded, loaded_data = self._payload_switch()
         no_minv, minv_on, world = np.zeros((self.n, self.n)), self.minv_on, pin.Convention.WORLD
@@ -381,9 +382,8 @@ class Engine:
                         flag = self._split_step(k, a4, q_next)
                     else:
                         flag = law_step(w, buf, k, a4, q_next, law)  # type: ignore[misc]
-                        if accel and flag == 0:
-                            u[:] = rnea(nominal, ndata, qmeas, dqmeas, u)
-                            flag = act_step_(w, k)
+                        if accel and flag == 0:  # U holds the acceleration command
+                            flag = act_torque_(w, k, rnea(nominal, ndata, qmeas, dqmeas, u))
                     if flag:
                         break
                     # WORLD: computeMinverse(model, data) then reuses this ABA's forward pass
