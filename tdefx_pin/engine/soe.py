@@ -69,7 +69,7 @@ def _advance_vectorised(
     c, d = buf[b + 3 : b + 3 + p], buf[b + 3 + p : b + 3 + 2 * p]
     s = buf[b + 3 + 2 * p : b + 3 + 2 * p + m * p].reshape(m, p)
     xi = x[xo : xo + m]
-    y[yo : yo + m] = scale * (xi + s @ c)
+    y[yo : yo + m] = scale * (xi + s.dot(c))  # ndarray.dot: half the overhead of @ here
     s *= d
     s += xi[:, None]
 
