@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import fcntl
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -32,13 +34,24 @@ USER_SESSION = textwrap.dedent(
 )
 
 
-@pytest.fixture(scope="module")
-def wheel(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("wheel")
-    subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", "-w", str(out), str(ROOT)],
-        check=True, capture_output=True, timeout=600,
-    )  # fmt: skip
+@pytest.fixture(scope="session")
+def wheel(tmp_path_factory, worker_id) -> Path:
+    """The wheel, built once per pytest run: the first xdist worker to get here builds it in
+    the folder the workers share, under a lock, and the others wait for it."""
+    shared = tmp_path_factory.getbasetemp()
+    if worker_id != "master":  # each worker's basetemp is a folder of this run's one
+        shared = shared.parent
+    out = shared / "wheel"
+    with (shared / "wheel.lock").open("w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not out.is_dir():
+            building = shared / "wheel.building"
+            shutil.rmtree(building, ignore_errors=True)
+            subprocess.run(
+                [sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", "-w",
+                 str(building), str(ROOT)], check=True, capture_output=True, timeout=600,
+            )  # fmt: skip
+            building.rename(out)
     (path,) = out.glob("tdefx_pin-*.whl")
     return path
 
