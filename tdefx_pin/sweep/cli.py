@@ -26,6 +26,7 @@ from ..exceptions import ConfigError, TdefxError
 from ..overrides import parse_assignment
 from ..progress import TqdmProgress
 from ..scenarios import SCENARIOS
+from ..stop import clear_stop, request_stop
 from ..toml_files import read_toml
 from .backends import BACKENDS, BackendLostError, default_workers
 from .output import RERUN_STATUSES, SUMMARY_CSV, check_resume, rows_to_rerun
@@ -63,21 +64,38 @@ _NO_FOREIGN_TRACEBACKS = _NoForeignTracebacks()
 
 
 def _on_sigterm(signum: int, frame: Any) -> None:
+    request_stop()
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM ends the process at once
     raise _Terminated
 
 
+def _on_sigint(signum: int, frame: Any) -> None:
+    """Ctrl-C: the flag (which a destructor cannot swallow), then ``KeyboardInterrupt``."""
+    request_stop()
+    raise KeyboardInterrupt
+
+
 @contextlib.contextmanager
-def _sigterm_stops() -> Iterator[None]:
-    """Make SIGTERM raise :class:`_Terminated` in this (main) thread while the sweep runs."""
+def _signals_stop() -> Iterator[None]:
+    """Make SIGINT and SIGTERM stop the sweep in this (main) thread while it runs.
+
+    Both are installed whatever the process inherited: a shell script's background job
+    (``tdefx-sweep ... &``, and so a test suite started that way) starts with SIGINT ignored,
+    and Python then never raises ``KeyboardInterrupt``, so a Ctrl-C or ``kill -INT`` would
+    let the sweep run to its end. The handlers also set the stop flag
+    (:mod:`tdefx_pin.stop`), which the control loops check between chunks of steps.
+    """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    clear_stop()
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    previous_int = signal.signal(signal.SIGINT, _on_sigint)
     try:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+        signal.signal(signal.SIGINT, previous_int)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -242,7 +260,7 @@ def _run(args: argparse.Namespace) -> int:
     progress = TqdmProgress(delay=0.0) if sys.stderr.isatty() and not args.quiet else None
     start = time.perf_counter()
     try:
-        with _sigterm_stops():
+        with _signals_stop():
             report = run_sweep(
                 plan,
                 args.out,

@@ -6,7 +6,9 @@ import json
 import os
 import signal
 import subprocess
+import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from . import PROGRAMS, TWO_LINK, Case, Outcome
@@ -54,31 +56,51 @@ def _shard_kill_driver(case: Case, tmp: Path) -> Outcome:
     return Outcome(proc.returncode, out, err, time.perf_counter() - start)
 
 
-def _interrupt_driver(case: Case, tmp: Path) -> Outcome:
-    """Ctrl-C (SIGINT) the sweep while its one in-process batch is running.
+#: Runs the command line after it with SIGINT ignored, as a shell script's background job
+#: (``tdefx-sweep ... &``) starts: the ignored signal is inherited through exec.
+SIGINT_IGNORED = (
+    sys.executable,
+    "-c",
+    "import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_IGN); "
+    "os.execv(sys.argv[1], sys.argv[1:])",
+)
+
+
+def interrupt_driver(
+    sig: signal.Signals = signal.SIGINT, ignored_at_start: bool = False
+) -> Callable[[Case, Path], Outcome]:
+    """Send ``sig`` to the sweep while its one in-process batch is running.
 
     A short batch sweep first fills numba's cache, so that the signal lands in the lock-step
-    loop and not in the one-off compile of a fresh install (a Ctrl-C there is not measured
-    by this case).
+    loop and not in the one-off compile of a fresh install (a signal there is not measured
+    by this case). ``ignored_at_start``: the sweep starts with SIGINT ignored, as
+    ``tdefx-sweep ... &`` in a script (and a test suite run that way) starts it; Python then
+    turns no SIGINT into ``KeyboardInterrupt`` unless the program installs its own handler.
     """
-    warm = tmp / "warm"
-    warm.mkdir()
-    subprocess.run([*PROGRAMS["tdefx-sweep"], str(TWO_LINK), "--vary", "initial_error_scale=1,2",
-                    "--duration", "0.002", "--backend", "batch", "--out", str(warm / "o")],
-                   cwd=warm, capture_output=True, timeout=600, check=True)  # fmt: skip
-    start = time.perf_counter()
-    proc, hold = held_sweep(tmp, "--backend", "batch", "--duration", "20")
-    try:
-        wait_for("the batch to start", lambda: started(hold, "r0000..r0002"))
-        (hold / "all.go").touch()
-        time.sleep(1.0)  # inside the lock-step loop (3 runs x 200000 steps take far longer)
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=240)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            out, err = proc.communicate()
-    return Outcome(proc.returncode, out, err, time.perf_counter() - start)
+
+    def drive(case: Case, tmp: Path) -> Outcome:
+        warm = tmp / "warm"
+        warm.mkdir()
+        subprocess.run([*PROGRAMS["tdefx-sweep"], str(TWO_LINK), "--vary",
+                        "initial_error_scale=1,2", "--duration", "0.002", "--backend", "batch",
+                        "--out", str(warm / "o")],
+                       cwd=warm, capture_output=True, timeout=600, check=True)  # fmt: skip
+        start = time.perf_counter()
+        launcher = SIGINT_IGNORED if ignored_at_start else ()
+        proc, hold = held_sweep(tmp, "--backend", "batch", "--duration", "20", launcher=launcher)
+        try:
+            wait_for("the batch to start", lambda: started(hold, "r0000..r0002"))
+            (hold / "all.go").touch()
+            time.sleep(1.0)  # inside the lock-step loop (3 runs x 200000 steps take far longer)
+            proc.send_signal(sig)
+            out, err = proc.communicate(timeout=240)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                out, err = proc.communicate()
+        return Outcome(proc.returncode, out, err, time.perf_counter() - start)
+
+    return drive
 
 
 def _no_row_yet(tmp: Path) -> None:
@@ -125,11 +147,9 @@ CASES = [
          compiled_only=True),
     Case(id="batch-interrupted", program="tdefx-sweep", exit=3,
          what="Ctrl-C while the runs advance in one in-process batch",
-         message="interrupted after", driver=_interrupt_driver, check=_no_row_yet,
+         message="interrupted after", driver=interrupt_driver(), check=_no_row_yet,
          kept="summary.csv (no row: no run of the batch had finished); --resume runs them",
-         timeout=300,
-         known_issue="in a fresh install (.ci/run's venv) this SIGINT is not honoured: the "
-                     "batch sweep runs to the end and exits 0; it passes in the dev venv"),
+         timeout=300),
     Case(id="batch-killed-worker", program="tdefx-sweep", exit=0,
          what="the worker process of one batch is killed (SIGKILL) mid-sweep",
          message="running it again", driver=_shard_kill_driver, check=_rerun_batch,

@@ -8,7 +8,7 @@ import os
 import signal
 import subprocess
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from . import PROGRAMS, TWO_LINK, Case, Outcome, run_command
@@ -71,12 +71,18 @@ def csv_rows(path: Path) -> list[dict[str, str]]:
     return list(csv.DictReader(text[: text.rfind("\n") + 1].splitlines()))
 
 
-def held_sweep(tmp: Path, *extra: str, runs: str = "0.5,1,2") -> tuple[subprocess.Popen, Path]:
-    """Start ``tdefx-sweep`` with the test hook on: every run waits for its ``.go`` file."""
+def held_sweep(
+    tmp: Path, *extra: str, runs: str = "0.5,1,2", launcher: Sequence[str] = ()
+) -> tuple[subprocess.Popen, Path]:
+    """Start ``tdefx-sweep`` with the test hook on: every run waits for its ``.go`` file.
+
+    ``launcher``: a command that runs the sweep's command line given after it.
+    """
     hold = tmp / "hold"
     hold.mkdir(exist_ok=True)
-    argv = [*PROGRAMS["tdefx-sweep"], str(TWO_LINK), "--vary", f"initial_error_scale={runs}",
-            "--duration", "0.02", "--out", str(tmp / "o"), *extra]  # fmt: skip
+    argv = [*launcher, *PROGRAMS["tdefx-sweep"], str(TWO_LINK), "--vary",
+            f"initial_error_scale={runs}", "--duration", "0.02", "--out", str(tmp / "o"),
+            *extra]  # fmt: skip
     env = {**os.environ, HOLD_ENV: str(hold), "COLUMNS": "200"}
     proc = subprocess.Popen(
         argv, cwd=tmp, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
