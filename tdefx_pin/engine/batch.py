@@ -5,9 +5,9 @@ objects (same robot, every joint a line, a built-in law, see :func:`batchable`; 
 laws also one nominal model, :func:`batch_key`) and advances them together, one control
 step of every run at a time, in the order of ``Engine.run``::
 
-    batch_control   (1 call)   per run: commit step k-1, sense, law, actuate (control_step)
-                               (acceleration laws: batch_sense_law, the nominal model's
-                               rneaInParallel, batch_act)
+    batch_step      (1 call)   per run: commit step k-1, sense, law, actuate (control_step)
+                               (acceleration laws: batch_step up to the law, the nominal
+                               model's rneaInParallel, batch_step's actuation)
     abaInParallel   (1 call)   stage-1 accelerations of every run (ModelPool, Fortran arrays)
     rneaInParallel  (1 call)   M(q) of every run: RNEA at v = 0, unit accelerations, g = 0
     batch_stage1    (1 call)   per run: M⁻¹ (in-place Gauss-Jordan), RK4 stage 1, metrics
@@ -29,7 +29,7 @@ they are.
 Pinocchio reads and writes C-ordered ``(runs, n)`` arrays as their Fortran-ordered ``(n,
 runs)`` transposes, which is the layout its batched calls want; the kernels gather each run's
 stage state into row ``j`` of them. The runs still running are ``idx[:m]``; a run that
-diverges or ends drops out in :func:`batch_control`, which compacts ``idx`` (and the gathered
+diverges or ends drops out in :func:`batch_step`, which compacts ``idx`` (and the gathered
 rows) in place, so Pinocchio only ever sees running runs and a diverged run keeps its rows.
 
 The configuration update: on a line joint ``pin.integrate(q, dq)`` is the floating-point sum
@@ -102,71 +102,47 @@ def batch_key(engine: Engine) -> tuple[Any, ...]:
     return (id(engine.plant.model), kind, np.concatenate(parts).tobytes())
 
 
+#: The phases of :func:`batch_step`: the whole control step (torque laws); up to the law
+#: (acceleration laws, whose nominal RNEA comes next); the actuation of that RNEA's torque.
+CONTROL, SENSE_LAW, ACT = 0, 1, 2
+
+
 @kernel(inline=True)
-def _gather(w: NDArray[np.float64], rq: int, rv: int, qb: NDArray[np.float64],
+def _gather(w: NDArray[np.float64], rq: int, rv: int, rt: int, qb: NDArray[np.float64],
             vb: NDArray[np.float64], tb: NDArray[np.float64]) -> None:  # fmt: skip
-    """Copy rows (rq, rv, TAU) of one run's workspace into its rows of the ABA inputs."""
+    """Copy q-row ``rq`` and rows ``rv``, ``rt`` of one run's workspace into qb, vb, tb."""
     n = int(w[ws.N])
-    q, v, tau = ws.qat(w, rq), ws.at(w, rv), ws.at(w, ws.TAU)
+    q, v, t = ws.qat(w, rq), ws.at(w, rv), ws.at(w, rt)
     for i in range(n):
         qb[i] = w[q + i]
         vb[i] = w[v + i]
-        tb[i] = w[tau + i]
+        tb[i] = w[t + i]
 
 
-@kernel
-def batch_control(
-    W: NDArray[np.float64],
-    S: NDArray[np.float64],
+@kernel(inline=True)
+def _phase(
+    w: NDArray[np.float64],
+    buf: NDArray[np.float64],
     k: int,
-    idx: NDArray[np.int64],
-    m: int,
-    steps: NDArray[np.int64],
-    laws: NDArray[np.int64],
-    flags: NDArray[np.int64],
-    done: NDArray[np.int64],
-    AB: NDArray[np.float64],
-    QN: NDArray[np.float64],
-    QB: NDArray[np.float64],
-    VB: NDArray[np.float64],
-    TB: NDArray[np.float64],
-    QR: NDArray[np.float64],
+    a4: NDArray[np.float64],
+    q_next: NDArray[np.float64],
+    law: int,
+    phase: int,
+    nt: NDArray[np.float64],
 ) -> int:
-    """Step k of every running run up to RK4 stage 1; returns how many still run.
-
-    Run ``r = idx[j]`` ends step k − 1 with ``AB[j]`` (its last stage's acceleration) and
-    ``QN[j]`` (its next configuration); then, at k = steps[r], it is done; else
-    :func:`~tdefx_pin.engine.loop.control_step` with its law ``laws[r]``. A run that stops
-    records its flag and the steps done (``flags[r]``, ``done[r]``, as ``Engine.run``) and
-    leaves ``idx``; the others move to the front and get their stage-1 state in ``QB``,
-    ``VB``, ``TB`` and n copies of q in ``QR`` (the unit-acceleration RNEA for M).
-    """
-    n = int(W[0, ws.N])
-    kept = 0
-    for j in range(m):
-        r = idx[j]
-        w = W[r]
-        if k == steps[r]:
-            flags[r] = commit(w, AB[j], QN[j])
-            done[r] = k
-            continue
-        flag = control_step(w, S[r], k, AB[j], QN[j], laws[r])
-        if flag != 0:
-            flags[r] = flag
-            done[r] = k
-            continue
-        idx[kept] = r
-        _gather(w, ws.Q, ws.V, QB[kept], VB[kept], TB[kept])
-        q = ws.qat(w, ws.Q)
-        for c in range(n):
-            for i in range(n):
-                QR[kept * n + c, i] = w[q + i]
-        kept += 1
-    return kept
+    """One run's part of :func:`batch_step`: the kernels ``Engine.run`` calls, by ``phase``."""
+    if phase == ACT:
+        u = ws.at(w, ws.U)
+        for i in range(int(w[ws.N])):
+            w[u + i] = nt[i]
+        return act_step(w, k)
+    if phase == SENSE_LAW:
+        return sense_and_law(w, buf, k, a4, q_next, law)
+    return control_step(w, buf, k, a4, q_next, law)
 
 
 @kernel
-def batch_sense_law(
+def batch_step(
     W: NDArray[np.float64],
     S: NDArray[np.float64],
     k: int,
@@ -178,72 +154,51 @@ def batch_sense_law(
     done: NDArray[np.int64],
     AB: NDArray[np.float64],
     QN: NDArray[np.float64],
+    phase: int,
     NQ: NDArray[np.float64],
     NV: NDArray[np.float64],
     NA: NDArray[np.float64],
-) -> int:
-    """:func:`batch_control` up to the law, for acceleration laws (``sense_and_law``).
-
-    The runs still running get (q_meas, q̇_meas, a_cmd) in ``NQ``, ``NV``, ``NA``: the input of
-    the nominal model's RNEA, u = M0 a_cmd + C0 q̇ + g0, which :func:`batch_act` applies.
-    """
-    kept = 0
-    for j in range(m):
-        r = idx[j]
-        w = W[r]
-        if k == steps[r]:
-            flags[r] = commit(w, AB[j], QN[j])
-            done[r] = k
-            continue
-        flag = sense_and_law(w, S[r], k, AB[j], QN[j], laws[r])
-        if flag != 0:
-            flags[r] = flag
-            done[r] = k
-            continue
-        idx[kept] = r
-        q, v, u = ws.qat(w, ws.QMEAS), ws.at(w, ws.DQ_MEAS), ws.at(w, ws.U)
-        for i in range(int(w[ws.N])):
-            NQ[kept, i] = w[q + i]
-            NV[kept, i] = w[v + i]
-            NA[kept, i] = w[u + i]
-        kept += 1
-    return kept
-
-
-@kernel
-def batch_act(
-    W: NDArray[np.float64],
-    k: int,
-    idx: NDArray[np.int64],
-    m: int,
-    flags: NDArray[np.int64],
-    done: NDArray[np.int64],
     NT: NDArray[np.float64],
     QB: NDArray[np.float64],
     VB: NDArray[np.float64],
     TB: NDArray[np.float64],
     QR: NDArray[np.float64],
 ) -> int:
-    """Torque u = ``NT[j]`` (the nominal RNEA), then ``act_step``; compacts as batch_control."""
+    """Step k of every running run up to RK4 stage 1 (or part of it); returns how many run on.
+
+    Run ``r = idx[j]`` ends step k − 1 with ``AB[j]`` (its last stage's acceleration) and
+    ``QN[j]`` (its next configuration); at k = steps[r] that commit is all and the run is done.
+    Else, by ``phase``: :data:`CONTROL`, :func:`~tdefx_pin.engine.loop.control_step` with its
+    law ``laws[r]``; :data:`SENSE_LAW`, ``sense_and_law``, which leaves (q_meas, q̇_meas, a_cmd)
+    in ``NQ``, ``NV``, ``NA`` for the nominal model's RNEA u = M0 a_cmd + C0 q̇ + g0; :data:`ACT`,
+    u = ``NT[j]`` (that RNEA) then ``act_step``. A run that stops records its flag and the
+    steps done (``flags[r]``, ``done[r]``, as ``Engine.run``) and leaves ``idx``; the others
+    move to the front and (but after SENSE_LAW) get their stage-1 state in ``QB``, ``VB``,
+    ``TB`` and n copies of q in ``QR`` (the unit-acceleration RNEA for M).
+    """
     n = int(W[0, ws.N])
     kept = 0
     for j in range(m):
         r = idx[j]
         w = W[r]
-        u = ws.at(w, ws.U)
-        for i in range(n):
-            w[u + i] = NT[j, i]
-        flag = act_step(w, k)
+        if phase != ACT and k == steps[r]:
+            flags[r] = commit(w, AB[j], QN[j])
+            done[r] = k
+            continue
+        flag = _phase(w, S[r], k, AB[j], QN[j], laws[r], phase, NT[j])
         if flag != 0:
             flags[r] = flag
             done[r] = k
             continue
         idx[kept] = r
-        _gather(w, ws.Q, ws.V, QB[kept], VB[kept], TB[kept])
-        q = ws.qat(w, ws.Q)
-        for c in range(n):
-            for i in range(n):
-                QR[kept * n + c, i] = w[q + i]
+        if phase == SENSE_LAW:
+            _gather(w, ws.QMEAS, ws.DQ_MEAS, ws.U, NQ[kept], NV[kept], NA[kept])
+        else:
+            _gather(w, ws.Q, ws.V, ws.TAU, QB[kept], VB[kept], TB[kept])
+            q = ws.qat(w, ws.Q)
+            for c in range(n):
+                for i in range(n):
+                    QR[kept * n + c, i] = w[q + i]
         kept += 1
     return kept
 
@@ -297,12 +252,9 @@ def batch_stage1(
         if cond_on:
             spd_inverse(MINV[j])
         stage1_and_score(w, AB[j], ACC[r], k, MINV[j])
-        _gather(w, ws.QS, ws.VS, QB[j], VB[j], TB[j])
+        _gather(w, ws.QS, ws.VS, ws.TAU, QB[j], VB[j], TB[j])
         if logged:
-            _gather(w, ws.Q, ws.V, LQ[j], LV[j], LA[j])
-            a1 = ws.at(w, ws.A1)
-            for i in range(int(w[ws.N])):
-                LA[j, i] = w[a1 + i]
+            _gather(w, ws.Q, ws.V, ws.A1, LQ[j], LV[j], LA[j])
 
 
 @kernel
@@ -319,7 +271,7 @@ def batch_stage2(
     for j in range(m):
         r = idx[j]
         stage2(W[r], AB[j])
-        _gather(W[r], ws.QS, ws.VS, QB[j], VB[j], TB[j])
+        _gather(W[r], ws.QS, ws.VS, ws.TAU, QB[j], VB[j], TB[j])
 
 
 @kernel
@@ -341,7 +293,7 @@ def batch_stage3(
         r = idx[j]
         w = W[r]
         stage3(w, AB[j])
-        _gather(w, ws.QS, ws.VS, QB[j], VB[j], TB[j])
+        _gather(w, ws.QS, ws.VS, ws.TAU, QB[j], VB[j], TB[j])
         q, dq = ws.qat(w, ws.Q), ws.at(w, ws.DQ)
         for i in range(int(w[ws.N])):
             QN[j, i] = w[q + i] + w[dq + i]
@@ -378,6 +330,11 @@ class BatchResult:
     outcomes: list[RunOutcome]
     wall: float
     run_steps: int
+
+
+#: The batch's arrays that the kernels write (the warm-up runs them on copies).
+_STATE = ("W", "S", "ACC", "idx", "flags", "done", "AB", "QN", "QB", "VB", "TB", "QR", "LQ",
+          "LV", "LA", "TR", "NQ", "NV", "NA", "NT")  # fmt: skip
 
 
 def _stack(rows: Sequence[NDArray[np.float64]]) -> NDArray[np.float64]:
@@ -442,91 +399,32 @@ class BatchLoop:
         self.NQ, self.NV, self.NA, self.NT = (np.zeros((R, n)) for _ in range(4))
         if self.accel:
             self.pool_nominal = pin.ModelPool(engines[0].controller.nominal_model, self.threads)
+        self._arrays = {name: getattr(self, name) for name in _STATE}
+        self._arrays["steps"] = self.steps
         self._entry = self._warm_up()
 
     def _warm_up(self) -> dict[str, Any]:
         """Compile (or load) the batch kernels on copies, before the clock starts."""
-        W, S, ACC, LOG = self.W.copy(), self.S.copy(), self.ACC.copy(), self.LOG[:, :1].copy()
-        idx, flags, done = self.idx.copy(), self.flags.copy(), self.done.copy()
-        AB, QN, QB, VB, TB, QR = (a.copy() for a in (self.AB, self.QN, self.QB, self.VB,
-                                                     self.TB, self.QR))  # fmt: skip
-        LQ, LV, LA, TR = (a.copy() for a in (self.LQ, self.LV, self.LA, self.TR))
-        steps, R = np.full_like(self.steps, 2), self.R
         for e in self.engines:
-            e._fill_chunk(0)  # the runs' first chunk, in W (also what the copy W holds)
-        W[:] = self.W
+            e._fill_chunk(0)  # the runs' first chunk, in W (also what the copy holds)
+        c = {name: getattr(self, name).copy() for name in _STATE}
+        c["LOG"], c["steps"] = self.LOG[:, :1].copy(), np.full_like(self.steps, 2)
+        R, eye = self.R, np.tile(np.eye(self.n), (self.R, 1, 1))
+        W, idx, AB, QB, VB, TB = c["W"], c["idx"], c["AB"], c["QB"], c["VB"], c["TB"]
+        s1 = (W, idx, R, AB, c["ACC"], 0, eye, True, QB, VB, TB, True, c["LQ"], c["LV"], c["LA"])
         return {
-            "control": _entry_point(
-                batch_control,
-                W,
-                S,
-                0,
-                idx,
-                R,
-                steps,
-                self.laws,
-                flags,
-                done,
-                AB,
-                QN,
-                QB,
-                VB,
-                TB,
-                QR,
-            ),
-            "stage1": _entry_point(
-                batch_stage1,
-                W,
-                idx,
-                R,
-                AB,
-                ACC,
-                0,
-                np.tile(np.eye(self.n), (R, 1, 1)),
-                True,
-                QB,
-                VB,
-                TB,
-                True,
-                LQ,
-                LV,
-                LA,
-            ),
-            "sense_law": _entry_point(
-                batch_sense_law,
-                W,
-                S.copy(),
-                0,
-                idx.copy(),
-                R,
-                steps,
-                self.laws,
-                flags.copy(),
-                done.copy(),
-                AB,
-                QN,
-                self.NQ.copy(),
-                self.NV.copy(),
-                self.NA.copy(),
-            ),
-            "act": _entry_point(
-                batch_act,
-                W,
-                0,
-                idx.copy(),
-                R,
-                flags.copy(),
-                done.copy(),
-                self.NT.copy(),
-                QB,
-                VB,
-                TB,
-                QR,
-            ),
+            "step": _entry_point(batch_step, *self._step_args(c, 0, R, CONTROL)),
+            "stage1": _entry_point(batch_stage1, *s1),
             "stage2": _entry_point(batch_stage2, W, idx, R, AB, QB, VB, TB),
-            "stage3": _entry_point(batch_stage3, W, idx, R, AB, QB, VB, TB, QN),
-            "log": _entry_point(batch_log, W, LOG, idx, R, 0, self.every, TR),
+            "stage3": _entry_point(batch_stage3, W, idx, R, AB, QB, VB, TB, c["QN"]),
+            "log": _entry_point(batch_log, W, c["LOG"], idx, R, 0, self.every, c["TR"]),
         }
+
+    def _step_args(self, a: dict[str, Any], k: int, m: int, phase: int) -> tuple[Any, ...]:
+        """The arguments of :func:`batch_step` over the arrays ``a`` (by attribute name)."""
+        return (a["W"], a["S"], k, a["idx"], m, a["steps"], self.laws, a["flags"], a["done"],
+                a["AB"], a["QN"], phase, a["NQ"], a["NV"], a["NA"], a["NT"], a["QB"], a["VB"],
+                a["TB"], a["QR"])  # fmt: skip
 
     def run(self) -> BatchResult:
         """Run every run to its end or its divergence.
@@ -556,20 +454,14 @@ class BatchLoop:
         aba, rnea, threads, pool, pool0 = (pin.abaInParallel, pin.rneaInParallel, self.threads,
                                            self.pool, self.pool0)  # fmt: skip
         e = self._entry
-        control, stage1, stage2_, stage3_, log_ = (e["control"], e["stage1"], e["stage2"],
-                                                   e["stage3"], e["log"])  # fmt: skip
-        W, S, ACC, LOG, idx, steps, laws, flags, done, every = (
-            self.W, self.S, self.ACC, self.LOG, self.idx, self.steps, self.laws, self.flags,
-            self.done, self.every)  # fmt: skip
-        AB, QN, QB, VB, TB, QR = self.AB, self.QN, self.QB, self.VB, self.TB, self.QR
+        stage1, stage2_, stage3_, log_ = e["stage1"], e["stage2"], e["stage3"], e["log"]
+        W, ACC, LOG, idx, every = self.W, self.ACC, self.LOG, self.idx, self.every
+        AB, QN, QB, VB, TB = self.AB, self.QN, self.QB, self.VB, self.TB
         LQ, LV, LA, TR, MINV = self.LQ, self.LV, self.LA, self.TR, self.MINV
         logs_at, cond_on = _logging_steps(self.every, k0, k1), self.cond_on
         m, views = self._m, self._views(self._m)
         for k in range(k0, k1):
-            if self.accel:
-                m_new = self._sense_law_act(k, m)
-            else:
-                m_new = control(W, S, k, idx, m, steps, laws, flags, done, AB, QN, QB, VB, TB, QR)
+            m_new = self._control(k, m)
             if m_new != m:
                 m, views = m_new, self._views(m_new)
                 if m == 0:
@@ -591,17 +483,21 @@ class BatchLoop:
         self._m = m
         return m > 0
 
-    def _sense_law_act(self, k: int, m: int) -> int:
-        """Step k up to RK4 stage 1 for acceleration laws: law, nominal RNEA, actuation."""
-        e = self._entry
-        m = e["sense_law"](self.W, self.S, k, self.idx, m, self.steps, self.laws, self.flags,
-                           self.done, self.AB, self.QN, self.NQ, self.NV, self.NA)  # fmt: skip
+    def _control(self, k: int, m: int) -> int:
+        """Step k of the ``m`` running runs up to RK4 stage 1; how many run on.
+
+        Torque laws: one :func:`batch_step`. Acceleration laws: up to the law, the nominal
+        model's RNEA of every run at once, then the actuation.
+        """
+        step, a = self._entry["step"], self._arrays
+        if not self.accel:
+            return int(step(*self._step_args(a, k, m, CONTROL)))
+        m = int(step(*self._step_args(a, k, m, SENSE_LAW)))
         if m == 0:
             return 0
         pin.rneaInParallel(self.threads, self.pool_nominal, self.NQ[:m].T, self.NV[:m].T,
                            self.NA[:m].T, self.NT[:m].T)  # fmt: skip
-        return int(e["act"](self.W, k, self.idx, m, self.flags, self.done, self.NT, self.QB,
-                            self.VB, self.TB, self.QR))  # fmt: skip
+        return int(step(*self._step_args(a, k, m, ACT)))
 
     def _views(self, m: int) -> tuple[NDArray[np.float64], ...]:
         """The Fortran-ordered ``(n, m)`` views Pinocchio's batched calls read and write."""
