@@ -42,6 +42,7 @@ __all__ = [
     "BatchBackend",
     "BatchShard",
     "ShardResult",
+    "iter_shard",
     "prepare_engine",
     "prepare_run",
     "run_shard",
@@ -202,33 +203,43 @@ def _run_batch(members: Sequence[_Member], threads: int) -> list[RunOutcome]:
     return [_finish(m, out, batch) for m, out in zip(members, res.outcomes, strict=True)]
 
 
-def run_shard(shard: BatchShard) -> ShardResult:
-    """Prepare the shard's runs, advance the batchable ones in lock-step, defer the others.
+def iter_shard(shard: BatchShard, deferred: list[tuple[RunTask, str]]) -> Iterator[RunOutcome]:
+    """Prepare the shard's runs and advance the batchable ones in lock-step, batch by batch.
 
-    Never raises for a run's own bad input (that run becomes a ``"failed"`` outcome).
+    Yields each batch's outcomes as that batch ends (and a run's own bad input, as a
+    ``"failed"`` outcome, at once), so that a stop in a later batch keeps the rows of the
+    earlier ones. The runs it cannot batch go to ``deferred`` with the reason.
     """
     from ..engine.batch import batch_key
 
-    result = ShardResult()
     groups: dict[Any, list[_Member]] = {}
     for task in shard.tasks:
         start = time.perf_counter()
         try:
             member = _prepare(task)
         except Exception as exc:  # a sweep records every failure of a run as a row
-            result.outcomes.append(_failed(task, exc, time.perf_counter() - start))
+            yield _failed(task, exc, time.perf_counter() - start)
             continue
         if isinstance(member, str):
-            result.deferred.append((task, member))
+            deferred.append((task, member))
             continue
         group = groups.setdefault(batch_key(member.engine), [])  # robot, law kind, nominal
         group.append(member)
         if len(group) >= _batch_size(member):
-            result.outcomes += _run_batch(group, shard.threads)
+            yield from _run_batch(group, shard.threads)
             group.clear()
     for group in groups.values():
         if group:
-            result.outcomes += _run_batch(group, shard.threads)
+            yield from _run_batch(group, shard.threads)
+
+
+def run_shard(shard: BatchShard) -> ShardResult:
+    """:func:`iter_shard` as one result (what a pool worker sends back).
+
+    Never raises for a run's own bad input (that run becomes a ``"failed"`` outcome).
+    """
+    result = ShardResult()
+    result.outcomes = list(iter_shard(shard, result.deferred))
     return result
 
 
@@ -256,8 +267,13 @@ class _ShardPool(ProcessBackend):
 
 
 def _shards(tasks: Sequence[RunTask], count: int, threads: int) -> list[BatchShard]:
-    """Cut ``tasks`` into ``count`` shards of consecutive runs (about equal sizes)."""
-    count = max(1, min(count, len(tasks)))
+    """Cut ``tasks`` into ``count`` shards of consecutive runs (about equal sizes).
+
+    More shards where ``count`` would give one more than :data:`MAX_BATCH` runs: a worker
+    sends a shard's rows back when the whole shard ends, so a stop loses at most one batch
+    per worker.
+    """
+    count = max(1, min(max(count, -(-len(tasks) // MAX_BATCH)), len(tasks)))
     bounds = np.linspace(0, len(tasks), count + 1).round().astype(int)
     out = []
     for a, b in itertools.pairwise(bounds.tolist()):
@@ -294,9 +310,7 @@ class BatchBackend(Backend):
         if self.workers == 1 or len(shards) <= 1:
             for shard in shards:
                 _hold(shard.run_id)
-                res = run_shard(shard)
-                deferred += res.deferred
-                yield from res.outcomes
+                yield from iter_shard(shard, deferred)
         else:
             pool_fn: Any = run_shard  # the pool runs shards here, not single runs
             with _ShardPool(min(self.workers, len(shards)), task_fn=pool_fn) as pool:
