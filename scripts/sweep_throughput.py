@@ -97,7 +97,7 @@ def breakdown(runs: int, repeats: int = 300) -> dict[str, float]:
     import numpy as np
     import pinocchio as pin
 
-    from tdefx_pin.engine.batch import BatchLoop
+    from tdefx_pin.engine.batch import CONTROL, BatchLoop
     from tdefx_pin.spec import RunSpec
     from tdefx_pin.sweep import plan_sweep
     from tdefx_pin.sweep.batch import prepare_engine
@@ -118,9 +118,8 @@ def breakdown(runs: int, repeats: int = 300) -> dict[str, float]:
     calls = {
         "ABA (one stage)": lambda: pin.abaInParallel(1, b.pool, qb, vb, tb, ab),
         "M (unit-acceleration RNEA, g = 0)": lambda: pin.rneaInParallel(1, b.pool0, qr, zr, er, mv),
-        "control kernel (commit, sense, law)": lambda: e["control"](
-            b.W, b.S, k, b.idx, m, b.steps, b.laws, b.flags, b.done, b.AB, b.QN, b.QB, b.VB, b.TB,
-            b.QR),
+        "step kernel (commit, sense, law, actuate)": lambda: e["step"](
+            *b._step_args(b._arrays, k, m, CONTROL)),
         "M⁻¹ + stage-1 + score kernel": lambda: e["stage1"](
             b.W, b.idx, m, b.AB, b.ACC, k, minv, True, b.QB, b.VB, b.TB, False, b.LQ, b.LV, b.LA),
         "stage-2 kernel": lambda: e["stage2"](b.W, b.idx, m, b.AB, b.QB, b.VB, b.TB),

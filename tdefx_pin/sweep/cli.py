@@ -170,6 +170,13 @@ def get_argument_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=_float, help="simulated time of each run [s]")
     p.add_argument("--dt", type=_float, help="control period = TDE delay z [s]")
     p.add_argument("--config", type=Path, help="TOML file with [simulation], [controller], ...")
+    _add_execution_arguments(p)
+    p.add_argument("--version", action="version", version=f"tdefx-pin {__version__}")
+    return p
+
+
+def _add_execution_arguments(p: argparse.ArgumentParser) -> None:
+    """Where and how the sweep runs, and what it writes and prints."""
     p.add_argument(
         "--backend", default="process", help=f"one of: {', '.join(BACKENDS)} (default process)"
     )
@@ -195,8 +202,6 @@ def get_argument_parser() -> argparse.ArgumentParser:
     p.add_argument("--dry-run", action="store_true", help="list the runs and exit")
     p.add_argument("--quiet", action="store_true", help="print only errors")
     p.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
-    p.add_argument("--version", action="version", version=f"tdefx-pin {__version__}")
-    return p
 
 
 def _spec(args: argparse.Namespace) -> SweepSpec:
