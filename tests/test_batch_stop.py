@@ -76,3 +76,15 @@ def test_the_sweep_handlers_stop_even_where_sigint_was_ignored(sig, no_stop):
         assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN  # restored after the sweep
     finally:
         signal.signal(signal.SIGINT, before)
+
+
+def test_the_shard_pool_forks_only_where_no_other_thread_runs(monkeypatch):
+    """A forked worker starts warm; it is safe only where no other thread can hold a lock."""
+    import threading
+
+    from tdefx_pin.sweep.batch import _ShardPool
+
+    monkeypatch.setattr(threading, "active_count", lambda: 1)
+    assert _ShardPool(2)._ctx.get_start_method() == "fork"
+    monkeypatch.setattr(threading, "active_count", lambda: 2)
+    assert _ShardPool(2)._ctx.get_start_method() == "spawn"

@@ -176,6 +176,7 @@ def _worker_main(
 ) -> None:
     """A pool worker: run each task received on ``conn`` and send its outcome back."""
     _die_with_parent(parent_pid)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a forked worker has the sweep's handler
     install_worker_signal_handler(log_level)
     while True:
         try:
@@ -224,9 +225,13 @@ class ProcessBackend(Backend):
         self.workers = workers or default_workers()
         if self.workers < 1:
             raise ConfigError(f"--workers must be >= 1, got {self.workers}")
-        self._ctx = multiprocessing.get_context("spawn")
+        self._ctx: Any = multiprocessing.get_context(self._start_method())
         self._pool: list[_Worker] = []
         self._aborted = False
+
+    def _start_method(self) -> str:
+        """How workers start: ``spawn``, a fresh interpreter that inherits no state."""
+        return "spawn"
 
     def describe(self) -> str:
         """E.g. ``process (2 workers)``."""

@@ -1,6 +1,9 @@
 """The ``batch`` sweep backend: runs of one robot advanced in lock-step, one batch per process.
 
-A sweep's runs are cut into shards, one per worker (``--workers``, default: the cores). A
+A sweep's runs are cut into shards, one per worker (``--workers``, default 1) and at most
+:data:`MAX_BATCH` runs each. With more than one worker the shards run in worker processes,
+forked from the sweep's process (after it has loaded the robot and the compiled kernels once)
+where that process runs no other thread, else spawned. A
 shard prepares each of its runs exactly as :func:`tdefx_pin.spec.run_spec` does (same
 specification, same objects, same initial state), then advances every run that the compiled
 loop supports, and that shares the shard's robot, together in one
@@ -24,8 +27,10 @@ from __future__ import annotations
 
 import itertools
 import logging
+import multiprocessing
 import os
 import socket
+import threading
 import time
 from collections import Counter
 from collections.abc import Iterable, Iterator, Sequence
@@ -243,6 +248,18 @@ def run_shard(shard: BatchShard) -> ShardResult:
     return result
 
 
+def _warm_parent(task: RunTask) -> None:
+    """Load ``task``'s robot and the batch's compiled kernels here, for forked workers."""
+    from ..engine.batch import BatchLoop
+
+    try:
+        member = _prepare(task)
+    except Exception:  # the run's own bad input: its shard records it as a failed row
+        return
+    if isinstance(member, _Member):
+        BatchLoop([member.engine])  # its warm-up loads the kernels; it does not run
+
+
 class _ShardPool(ProcessBackend):
     """The process pool with one :class:`BatchShard` per task.
 
@@ -251,6 +268,17 @@ class _ShardPool(ProcessBackend):
     """
 
     result_type = ShardResult
+
+    def _start_method(self) -> str:
+        """``fork`` where this process runs no other thread (none can hold a lock), else spawn.
+
+        A forked worker starts with what :func:`_warm_parent` loaded here (the robot, the
+        compiled kernels): ~0.05 s instead of ~1.5 s of CPU for a spawned interpreter that
+        imports Pinocchio, validates the URDF and loads the kernels, once per worker.
+        """
+        if threading.active_count() == 1 and "fork" in multiprocessing.get_all_start_methods():
+            return "fork"
+        return "spawn"
 
     def _lost(self, worker: Any, queue: Any, attempts: dict[str, int]) -> Iterator[Any]:
         shard = worker.task
@@ -313,7 +341,10 @@ class BatchBackend(Backend):
                 yield from iter_shard(shard, deferred)
         else:
             pool_fn: Any = run_shard  # the pool runs shards here, not single runs
-            with _ShardPool(min(self.workers, len(shards)), task_fn=pool_fn) as pool:
+            pool = _ShardPool(min(self.workers, len(shards)), task_fn=pool_fn)
+            with pool:
+                if pool._ctx.get_start_method() == "fork":
+                    _warm_parent(shards[0].tasks[0])
                 shard_results: Any = pool.run(shards)  # type: ignore[arg-type]
                 for res in shard_results:
                     deferred += res.deferred
@@ -323,5 +354,5 @@ class BatchBackend(Backend):
         for why, count in Counter(why for _, why in deferred).items():
             log.warning("%d run%s not batched (%s): on the process backend", count,
                         "" if count == 1 else "s", why)  # fmt: skip
-        with ProcessBackend(self.workers) as pool:
-            yield from pool.run([t for t, _ in deferred])
+        with ProcessBackend(self.workers) as fallback:
+            yield from fallback.run([t for t, _ in deferred])

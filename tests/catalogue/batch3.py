@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import json
+import os
 import signal
 import time
 from pathlib import Path
 
 from . import Case, Outcome
 from .batch import SIGINT_IGNORED, _no_row_yet, interrupt_driver
-from .sweeps import WAIT_S, csv_rows, held_sweep, started, wait_for
+from .sweeps import GONE_S, WAIT_S, alive, csv_rows, held_sweep, started, wait_for
 
 
 def _pool_interrupt_driver(case: Case, tmp: Path) -> Outcome:
@@ -27,6 +29,43 @@ def _pool_interrupt_driver(case: Case, tmp: Path) -> Outcome:
             proc.kill()
             out, err = proc.communicate()
     return Outcome(proc.returncode, out, err, time.perf_counter() - start)
+
+
+def _workers_sigterm_driver(case: Case, tmp: Path) -> Outcome:
+    """SIGTERM to a ``--workers 2`` batch sweep while both of its worker processes hold a shard.
+
+    The sweep's process runs no other thread, so its workers are forked (they start with the
+    sweep's own signal handlers, which each worker must drop: the pool ends busy workers with
+    SIGTERM).
+    """
+    start = time.perf_counter()
+    proc, hold = held_sweep(tmp, "--backend", "batch", "--workers", "2", runs="0.5,1,2,3")
+    try:
+        pids = [wait_for(f"the batch {r} to start", lambda r=r: started(hold, r))
+                for r in ("r0000..r0001", "r0002..r0003")]  # fmt: skip
+        (tmp / "pids.json").write_text(json.dumps(pids))
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=WAIT_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            out, err = proc.communicate()
+    return Outcome(proc.returncode, out, err, time.perf_counter() - start)
+
+
+def _workers_gone_no_row(tmp: Path) -> None:
+    """Both workers are gone within :data:`GONE_S`; no batch had finished, so no row."""
+    pids = json.loads((tmp / "pids.json").read_text())
+    deadline = time.monotonic() + GONE_S
+    while time.monotonic() < deadline and any(alive(p) for p in pids):
+        time.sleep(0.05)
+    left = [p for p in pids if alive(p)]
+    try:
+        assert not left, f"worker processes {left} outlived the sweep by {GONE_S:.0f} s"
+    finally:
+        for p in left:
+            os.kill(p, signal.SIGKILL)
+    _no_row_yet(tmp)
 
 
 def _only_the_first_row(tmp: Path) -> None:
@@ -53,4 +92,9 @@ CASES = [
          message="interrupted after", driver=_pool_interrupt_driver,
          check=_only_the_first_row, timeout=WAIT_S,
          kept="the finished run's row; --resume runs the others"),
+    Case(id="batch-workers-sigterm", program="tdefx-sweep", exit=3,
+         what="SIGTERM to a --workers 2 batch sweep while both worker processes hold a batch",
+         message="terminated (SIGTERM)", driver=_workers_sigterm_driver,
+         check=_workers_gone_no_row, timeout=WAIT_S, compiled_only=True,
+         kept="summary.csv (no row); both workers end with the sweep, without a traceback"),
 ]  # fmt: skip
