@@ -219,6 +219,16 @@ def report(args, results, diffs, parts, load_before, load_after) -> str:
     serial, batch1 = results["serial", 1], results["batch", 1]
     speedup = batch1["per_cpu_s"] / serial["per_cpu_s"]
     startup = proc["cpu"] - serial["cpu"]
+    extra = results["batch", args.workers]["cpu"] - batch1["cpu"]
+    busiest = max(load_before[0], load_after[0])
+    quiet = (
+        f"The machine was quiet (1-min load at most {busiest:.2f} on {os.cpu_count()} cores), so "
+        "the workers had free cores."
+        if busiest < 1.0
+        else f"The machine was not quiet (1-min load up to {busiest:.2f} on {os.cpu_count()} "
+        "cores): other jobs took CPU from every configuration, and most from those with more "
+        "processes, so the wall-time ratios above are this load's, not those of free cores."
+    )
     lines = [
         "# Sweep throughput: serial, process pool, lock-step batch",
         "",
@@ -256,16 +266,12 @@ def report(args, results, diffs, parts, load_before, load_after) -> str:
         "per CPU second.",
         "",
         f"Reading: per CPU second one batch does {speedup:.2f}x the work of the single-run loop "
-        f"(serial), and the process pool spent {startup:.1f} CPU s more than serial on the same "
-        "runs: starting its workers (spawned interpreters that import Pinocchio and load the "
-        "compiled kernels) and shipping results. The batch's lead in wall time therefore depends "
-        "on the load and on the sweep's size. On a machine whose cores are shared (the load "
-        "above), "
-        "the pool's workers get no more CPU than one process does, and the batch wins by its "
-        "CPU efficiency. Estimated from the CPU numbers (not measured here): on "
-        f"{args.workers} free cores with runs long enough to hide the pool's start-up, the pool "
-        f"approaches {args.workers}x serial, one batch process {speedup / args.workers:.2f}x "
-        f"of the pool, and `--workers {args.workers}` batches about {speedup:.2f}x.",
+        f"(serial). The process pool spent {startup:.1f} CPU s more than serial on the same "
+        "runs: each of its spawned workers imports Pinocchio, validates the URDF and loads the "
+        "compiled kernels before its first run. The batch backend's workers are forked from the "
+        "sweep's process once it has loaded them (where it runs no other thread): "
+        f"`--workers {args.workers}` spent {extra:.1f} CPU s more than one batch. "
+        f"{quiet}",
         "",
         f"Where a batched run-step goes (CPU µs per run of each call, {args.runs} runs in one "
         "batch, measured after the sweeps): a step makes 4 ABA calls, one RNEA call for M (the "

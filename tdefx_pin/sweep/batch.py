@@ -3,10 +3,10 @@
 A sweep's runs are cut into shards, one per worker (``--workers``, default 1) and at most
 :data:`MAX_BATCH` runs each. With more than one worker the shards run in worker processes,
 forked from the sweep's process (after it has loaded the robot and the compiled kernels once)
-where that process runs no other thread, else spawned. A
-shard prepares each of its runs exactly as :func:`tdefx_pin.spec.run_spec` does (same
-specification, same objects, same initial state), then advances every run that the compiled
-loop supports, and that shares the shard's robot, together in one
+where that process runs no other thread, else spawned. A shard prepares each of its runs
+exactly as :func:`tdefx_pin.spec.run_spec` does (same specification, same objects, same
+initial state), then advances every run that the compiled loop supports, and that shares the
+shard's robot, together in one
 :class:`~tdefx_pin.engine.batch.BatchLoop`: Pinocchio's ``ModelPool`` + ``abaInParallel`` for
 the dynamics of all runs at once and one compiled call per stage over all of them. Each run is
 then scored and summarised on its own, as the other backends do, so its row is the same (same

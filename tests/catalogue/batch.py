@@ -12,7 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from . import PROGRAMS, TWO_LINK, Case, Outcome
-from .sweeps import csv_rows, held_sweep, started, wait_for
+from .sweeps import WAIT_S, csv_rows, held_sweep, started, wait_for
 
 _SWEEP = ("{two_link}", "--duration", "0.02", "--out", "{tmp}/o")
 
@@ -88,19 +88,33 @@ def interrupt_driver(
         start = time.perf_counter()
         launcher = SIGINT_IGNORED if ignored_at_start else ()
         proc, hold = held_sweep(tmp, "--backend", "batch", "--duration", "20", launcher=launcher)
-        try:
+
+        def ready() -> None:
             wait_for("the batch to start", lambda: started(hold, "r0000..r0002"))
             (hold / "all.go").touch()
             time.sleep(1.0)  # inside the lock-step loop (3 runs x 200000 steps take far longer)
-            proc.send_signal(sig)
-            out, err = proc.communicate(timeout=240)
-        finally:
-            if proc.poll() is None:
-                proc.kill()
-                out, err = proc.communicate()
-        return Outcome(proc.returncode, out, err, time.perf_counter() - start)
+
+        return signal_when(proc, start, ready, sig)
 
     return drive
+
+
+def signal_when(
+    proc: subprocess.Popen, start: float, ready: Callable[[], object], sig: signal.Signals
+) -> Outcome:
+    """``ready()`` (the driver's waits), then ``sig`` to the sweep; its outcome once it ends.
+
+    The sweep is killed if a wait fails or it outlives :data:`~.sweeps.WAIT_S` after the signal.
+    """
+    try:
+        ready()
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=WAIT_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            out, err = proc.communicate()
+    return Outcome(proc.returncode, out, err, time.perf_counter() - start)
 
 
 def _no_row_yet(tmp: Path) -> None:

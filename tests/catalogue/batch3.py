@@ -3,32 +3,27 @@
 from __future__ import annotations
 
 import json
-import os
 import signal
 import time
 from pathlib import Path
 
 from . import Case, Outcome
-from .batch import SIGINT_IGNORED, _no_row_yet, interrupt_driver
-from .sweeps import GONE_S, WAIT_S, alive, csv_rows, held_sweep, started, wait_for
+from .batch import SIGINT_IGNORED, _no_row_yet, interrupt_driver, signal_when
+from .sweeps import WAIT_S, assert_gone, csv_rows, held_sweep, started, wait_for
 
 
 def _pool_interrupt_driver(case: Case, tmp: Path) -> Outcome:
     """Process pool started with SIGINT ignored: r0000 finishes, then SIGINT to the sweep."""
     start = time.perf_counter()
     proc, hold = held_sweep(tmp, "--workers", "2", launcher=SIGINT_IGNORED)
-    try:
+
+    def ready() -> None:
         (hold / "r0000.go").touch()
         wait_for("r0000's row", lambda: len(csv_rows(tmp / "o" / "summary.csv")) == 1)
         for run in ("r0001", "r0002"):
             wait_for(f"{run} to start", lambda run=run: started(hold, run))
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=WAIT_S)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            out, err = proc.communicate()
-    return Outcome(proc.returncode, out, err, time.perf_counter() - start)
+
+    return signal_when(proc, start, ready, signal.SIGINT)
 
 
 def _workers_sigterm_driver(case: Case, tmp: Path) -> Outcome:
@@ -40,31 +35,18 @@ def _workers_sigterm_driver(case: Case, tmp: Path) -> Outcome:
     """
     start = time.perf_counter()
     proc, hold = held_sweep(tmp, "--backend", "batch", "--workers", "2", runs="0.5,1,2,3")
-    try:
+
+    def ready() -> None:
         pids = [wait_for(f"the batch {r} to start", lambda r=r: started(hold, r))
                 for r in ("r0000..r0001", "r0002..r0003")]  # fmt: skip
         (tmp / "pids.json").write_text(json.dumps(pids))
-        proc.send_signal(signal.SIGTERM)
-        out, err = proc.communicate(timeout=WAIT_S)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            out, err = proc.communicate()
-    return Outcome(proc.returncode, out, err, time.perf_counter() - start)
+
+    return signal_when(proc, start, ready, signal.SIGTERM)
 
 
 def _workers_gone_no_row(tmp: Path) -> None:
-    """Both workers are gone within :data:`GONE_S`; no batch had finished, so no row."""
-    pids = json.loads((tmp / "pids.json").read_text())
-    deadline = time.monotonic() + GONE_S
-    while time.monotonic() < deadline and any(alive(p) for p in pids):
-        time.sleep(0.05)
-    left = [p for p in pids if alive(p)]
-    try:
-        assert not left, f"worker processes {left} outlived the sweep by {GONE_S:.0f} s"
-    finally:
-        for p in left:
-            os.kill(p, signal.SIGKILL)
+    """Both workers are gone within a few seconds; no batch had finished, so no row."""
+    assert_gone(json.loads((tmp / "pids.json").read_text()))
     _no_row_yet(tmp)
 
 

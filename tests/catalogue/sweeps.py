@@ -119,6 +119,13 @@ def _nothing_left(tmp: Path) -> None:
     """Every process of the stopped sweep is gone within :data:`GONE_S`; r0000's row is kept."""
     family = json.loads((tmp / "pids.json").read_text())
     assert len(family) >= 2, f"expected the two workers among {family}"
+    assert_gone(family)
+    rows = csv_rows(tmp / "o" / "summary.csv")
+    assert [(r["run_id"], r["status"]) for r in rows] == [("r0000", "ok")], rows
+
+
+def assert_gone(family: list[int]) -> None:
+    """Every process in ``family`` is gone within :data:`GONE_S` (those left are killed)."""
     deadline = time.monotonic() + GONE_S
     while time.monotonic() < deadline and any(alive(p) for p in family):
         time.sleep(0.05)
@@ -128,8 +135,6 @@ def _nothing_left(tmp: Path) -> None:
     finally:
         for p in left:
             os.kill(p, signal.SIGKILL)
-    rows = csv_rows(tmp / "o" / "summary.csv")
-    assert [(r["run_id"], r["status"]) for r in rows] == [("r0000", "ok")], rows
 
 
 def _finish(proc: subprocess.Popen, start: float) -> Outcome:
