@@ -52,7 +52,7 @@ from numpy.typing import NDArray
 from ..stop import stop_requested
 from . import workspace as ws
 from .jit import kernel
-from .loop import act_step, control_step, sense_and_law
+from .loop import act_torque, control_step, sense_and_law
 from .rk4 import commit, stage2, stage3
 from .runner import CHUNK, RunOutcome, _entry_point
 from .score import stage1_and_score
@@ -132,10 +132,7 @@ def _phase(
 ) -> int:
     """One run's part of :func:`batch_step`: the kernels ``Engine.run`` calls, by ``phase``."""
     if phase == ACT:
-        u = ws.at(w, ws.U)
-        for i in range(int(w[ws.N])):
-            w[u + i] = nt[i]
-        return act_step(w, k)
+        return act_torque(w, k, nt)
     if phase == SENSE_LAW:
         return sense_and_law(w, buf, k, a4, q_next, law)
     return control_step(w, buf, k, a4, q_next, law)
