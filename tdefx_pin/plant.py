@@ -89,6 +89,7 @@ class Plant:
         self._angles_are_q = model.nq == model.nv
         self.q = self._q_neutral.copy()
         self.v = np.zeros(model.nv)
+        self._friction: NDArray[np.float64] | None = None  # the friction block between steps
         self._payload: tuple[float, pin.Model, pin.Data] | None = None
         payload = scenario.payload
         if payload is not None and payload.mass > 0:
@@ -150,20 +151,52 @@ class Plant:
             return self._payload[1], self._payload[2]
         return self.model, self.data
 
-    def reset(self, q: NDArray[np.float64], v: NDArray[np.float64]) -> None:
-        """Set the state (configuration ``q`` (nq), velocity ``v`` (nv))."""
+    def reset(
+        self,
+        q: NDArray[np.float64],
+        v: NDArray[np.float64],
+        friction: NDArray[np.float64] | None = None,
+    ) -> None:
+        """Set the state (configuration ``q`` (nq), velocity ``v`` (nv)).
+
+        Args:
+            q: Configuration (nq).
+            v: Velocity (nv) [rad/s or m/s].
+            friction: The joint friction block to continue from (what :meth:`step` leaves);
+                None starts it afresh, as a run starts.
+        """
         self.q = np.array(q, dtype=float)
         self.v = np.array(v, dtype=float)
+        self._friction = None if friction is None else np.array(friction, dtype=float)
+
+    def friction_state(self) -> NDArray[np.float64]:
+        """A copy of the joint friction block :meth:`step` continues from (empty: no friction).
+
+        The block of ``tdefx_pin.engine.friction``: the stuck joints' holding torque and the
+        counters of stops, breakaways and stuck joint-steps since the last :meth:`reset`.
+        """
+        if self._friction is None:
+            from .engine.period import friction_block
+
+            return friction_block(self)
+        return self._friction.copy()
 
     def step(self, u: NDArray[np.float64], t: float, h: float) -> NDArray[np.float64]:
         """Advance the state by one control period ``h`` [s] holding the applied torque ``u``.
 
-        Integrated by the engine's kernels (:mod:`tdefx_pin.engine.period`): RK4 with
-        ``substeps`` steps, ABA(q, v, u − f̃ − d̃) of the model in force at ``t`` (a payload
-        switches only at control instants).
+        Integrated by the engine's kernels (:mod:`tdefx_pin.engine.period`), exactly as a run
+        integrates a control period: RK4 with ``substeps`` steps, ABA(q, v, u − f̃ − d̃ − τ_f)
+        of the model in force at ``t`` (a payload switches only at control instants), the
+        joint friction τ_f with stick–slip (:meth:`friction_terms`).
+
+        Args:
+            u: Applied torque (nv) [N·m], held over the period.
+            t: Time at the start of the period [s].
+            h: Control period [s].
 
         Returns:
-            The true acceleration at the start of the period (time ``t``, torque ``u``).
+            The true acceleration at the start of the period (time ``t``, torque ``u``)
+            [rad/s²].
         """
         from .engine.period import plant_period
 

@@ -129,3 +129,110 @@ def test_payload_frame_of_a_tree_without_a_common_joint_is_the_last_joints():
         model.appendBodyToJoint(j, pin.Inertia.Random(), pin.SE3.Identity())
     frame = model.frames[payload_frame(model)]
     assert frame.parentJoint == 2 and frame.name == "right"
+
+
+# -- Plant.step by hand against a run's logged states, with joint friction --------------------
+
+_DYN_URDF = """<robot name="dyn">
+ <link name="base"/>
+ <link name="l1"><inertial><mass value="1"/><origin xyz="0.5 0 0"/>
+  <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+ <link name="l2"><inertial><mass value="1"/><origin xyz="0.5 0 0"/>
+  <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+ <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 1 0"/>
+  <limit lower="-3" upper="3" effort="100" velocity="10"/><dynamics damping="0.3" friction="0.7"/>
+ </joint>
+ <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="1 0 0"/>
+  <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="100" velocity="10"/>
+  <dynamics damping="0.1" friction="0.4"/></joint>
+</robot>
+"""
+
+
+def _sine_torque(amplitude, hz):
+    """A plugin controller applying u = amplitude sin(2π hz t) [N·m] (no TDE, no model)."""
+    import tdefx_pin as tp
+
+    class Sine(tp.Controller):
+        name = "sine"
+        PARAMS = ()
+
+        def reset(self, n_dof, dt, horizon):
+            self.amp = np.resize(np.asarray(amplitude, dtype=float), n_dof)
+
+        def compute(self, meas, ref):
+            return tp.ControlOutput(u=self.amp * np.sin(2 * np.pi * hz * meas.t))
+
+    return Sine()
+
+
+def _replay(robot, scenario, result, substeps):
+    """Step a fresh Plant by hand with the run's applied torques; its states, row by row."""
+    a = result.arrays
+    h = result.summary["dt"]
+    plant = Plant(robot.model, scenario, substeps)
+    plant.reset(a["q"][0], a["dq"][0])
+    q, v, acc = [plant.q.copy()], [plant.v.copy()], []
+    for k in range(len(a["t"]) - 1):
+        acc.append(plant.step(a["u"][k], a["t"][k], h))
+        q.append(plant.q.copy())
+        v.append(plant.v.copy())
+    return np.array(q), np.array(v), np.array(acc), plant
+
+
+@pytest.mark.parametrize("substeps", [1, 2])
+def test_stepping_by_hand_integrates_what_a_run_integrates_with_joint_friction(tmp_path, substeps):
+    """URDF <dynamics damping friction> plus the friction scenario's Coulomb/Stribeck terms:
+    the states of Plant.step driven by a run's applied torques are the run's logged states,
+    through stick-slip (joints that stop, stick and break away)."""
+    import tdefx_pin as tp
+
+    path = tmp_path / "dyn.urdf"
+    path.write_text(_DYN_URDF)
+    robot = tp.load_robot(path, gravity=0.0)
+    scenario = make_scenario("friction,uncertain", 2,
+                             {"coulomb": [0.5, 0.3], "stribeck": [0.2, 0.1]})  # fmt: skip
+    result = tp.simulate(robot, _sine_torque([2.0, 1.2], 2.0), scenario, duration=0.6,
+                         log_every=1, substeps=substeps)  # fmt: skip
+    m = result.summary["metrics"]
+    assert m["friction_stops"] > 0 and m["friction_stuck_joint_steps"] > 0  # stick-slip ran
+    q, v, acc, plant = _replay(robot, scenario, result, substeps)
+    a = result.arrays
+    # the same kernels and Pinocchio calls in the same order: equal to the last bit
+    np.testing.assert_array_equal(q, a["q"])
+    np.testing.assert_array_equal(v, a["dq"])
+    np.testing.assert_array_equal(acc, a["ddq"][:-1])
+    assert m["friction_breakaways"] > 0
+    fb = plant.friction_state()
+    from tdefx_pin.engine import friction
+
+    counts = friction.diagnostics(fb)
+    assert 0 < counts["friction_stops"] <= m["friction_stops"]  # the last step is not replayed
+
+
+def test_reset_continues_or_restarts_the_friction_block():
+    """reset() with a friction block continues from it; reset() without starts afresh."""
+    import tdefx_pin as tp
+
+    from .conftest import TWO_LINK
+
+    robot = tp.load_robot(TWO_LINK, gravity=0.0)
+    scenario = make_scenario("friction", 2, {"coulomb": [0.5, 0.3], "stribeck": [0.2, 0.1]})
+    plant = Plant(robot.model, scenario)
+    assert plant.friction_state().size > 0
+    fresh = plant.friction_state()
+    plant.reset(np.array([0.1, 0.2]), np.zeros(2), fresh)
+    for k in range(3):  # within static friction: stays stuck
+        plant.step(np.array([0.1, 0.1]), 0.01 * k, 0.01)
+    np.testing.assert_array_equal(plant.v, [0.0, 0.0])
+    assert plant.friction_state()[friction_index("STUCK_STEPS")] == 2 * 3
+    plant.reset(plant.q, plant.v, plant.friction_state())
+    assert plant.friction_state()[friction_index("STUCK_STEPS")] == 2 * 3
+    plant.reset(plant.q, plant.v)
+    assert plant.friction_state()[friction_index("STUCK_STEPS")] == 0  # reset starts afresh
+
+
+def friction_index(name):
+    from tdefx_pin.engine import friction
+
+    return getattr(friction, name)

@@ -1,8 +1,13 @@
 """One control period of the true plant on the engine's kernels, for :meth:`Plant.step`.
 
-The same kernels as the control loop (:mod:`.rk4`, :mod:`.geometry`) with the same Pinocchio
-calls between them, on a workspace holding only the plant's rows: so stepping a
-:class:`~tdefx_pin.plant.Plant` by hand integrates exactly what a run integrates.
+The same kernels as the control loop (:mod:`.rk4`, :mod:`.geometry`, :mod:`.friction`) with
+the same Pinocchio calls between them (stage 1's ABA in the WORLD convention, then M⁻¹ from
+its forward pass for the joint friction's stick–slip decision), on a workspace holding only
+the plant's rows and its friction block: so stepping a :class:`~tdefx_pin.plant.Plant` by
+hand integrates exactly what a run integrates, URDF ``<dynamics damping friction>`` and the
+``friction`` scenario included. The friction block (each stuck joint's holding torque, the
+stop and breakaway counters) lives on the plant between periods, as it lives in a run's
+workspace between steps; :meth:`Plant.reset` starts it afresh.
 """
 
 from __future__ import annotations
@@ -14,15 +19,26 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from . import workspace as ws
+from .friction import begin_step, decide, pack_friction
 from .rk4 import commit, plant_torque, restart, stage1, stage2, stage3, substage1
 from .runner import joint_geometry
 
-__all__ = ["plant_period"]
+__all__ = ["friction_block", "plant_period"]
 
 
-def _workspace(plant: Any, h: float) -> NDArray[np.float64]:
+def friction_block(plant: Any) -> NDArray[np.float64]:
+    """The plant's joint friction block (:func:`.friction.pack_friction`), or an empty array."""
+    if not plant.has_friction:
+        return np.zeros(0)
+    return pack_friction(plant.model.nv, **plant.friction_terms())
+
+
+def _workspace(plant: Any, h: float, fb: NDArray[np.float64]) -> NDArray[np.float64]:
     n, nq, sc = plant.model.nv, plant.model.nq, plant.scenario
-    w = np.zeros(ws.size(n, nq, 1))
+    base = ws.size(n, nq, 1)
+    w = np.zeros(base + len(fb))
+    if len(fb):
+        w[base:], w[ws.FRICTION] = fb, base
     kind, jq = joint_geometry(plant.model)
     w[ws.N], w[ws.NQ], w[ws.H], w[ws.DT_RK] = n, nq, h, h / plant.substeps
     w[ws.MAX_VELOCITY], w[ws.ACTIVE] = np.inf, 1.0 if sc.active else 0.0
@@ -34,27 +50,37 @@ def _workspace(plant: Any, h: float) -> NDArray[np.float64]:
 
 
 def plant_period(plant: Any, u: NDArray[np.float64], t: float, h: float) -> NDArray[np.float64]:
-    """Advance ``plant`` by one control period ``h`` [s] holding the applied torque ``u``.
+    """Advance ``plant`` by one control period ``h`` [s] holding the applied torque ``u`` [N·m].
 
     Returns:
-        The true acceleration at the start of the period (nv) [rad/s²].
+        The true acceleration at the start of the period (nv) [rad/s²], with the stuck
+        joints' held at zero as in a run.
     """
     model, data = plant.dynamics_at(t)
     n, nq = model.nv, model.nq
-    w = _workspace(plant, h)
+    w = _workspace(plant, h, plant.friction_state())
+    f0 = int(w[ws.FRICTION])
     q, qs = w[ws.qrow_slice(n, nq, ws.Q)], w[ws.qrow_slice(n, nq, ws.QS)]
     v, vs, tau, dq = (w[ws.rows_slice(n, r)] for r in (ws.V, ws.VS, ws.TAU, ws.DQ))
     q[:], v[:], w[ws.rows_slice(n, ws.UAPP)] = plant.q, plant.v, u
+    if f0:
+        begin_step(w[f0:], v)  # as loop.act_step: each joint's friction mode for this step
     plant_torque(w, ws.qbase(n) + ws.Q * nq, ws.HEADER + ws.V * n)
-    a4 = q_next = np.zeros(n)
-    for s in range(plant.substeps):
-        if s:
-            restart(w, a4, q_next)
-        (substage1 if s else stage1)(w, pin.aba(model, data, q, v, tau))
+    a = pin.aba(model, data, q, v, tau, pin.Convention.WORLD)  # as Engine.run's stage 1
+    if f0:
+        decide(w[f0:], pin.computeMinverse(model, data), a)  # as score.stage1_and_score
+    stage1(w, a)
+    stage2(w, pin.aba(model, data, qs, vs, tau))
+    stage3(w, pin.aba(model, data, qs, vs, tau))
+    q_next = pin.integrate(model, q, dq)
+    a4 = pin.aba(model, data, qs, vs, tau)
+    for _ in range(plant.substeps - 1):  # as Engine._substeps
+        restart(w, a4, q_next)
+        substage1(w, pin.aba(model, data, q, v, tau))
         stage2(w, pin.aba(model, data, qs, vs, tau))
         stage3(w, pin.aba(model, data, qs, vs, tau))
         q_next = pin.integrate(model, q, dq)
         a4 = pin.aba(model, data, qs, vs, tau)
     commit(w, a4, q_next)
-    plant.reset(q.copy(), v.copy())
+    plant.reset(q.copy(), v.copy(), w[f0:] if f0 else None)
     return w[ws.rows_slice(n, ws.A1)].copy()

@@ -433,7 +433,9 @@ class Engine:
             status = "failed"
         elif flag:
             stop = self._stop(flag, k)
-        self.plant.reset(self._qviews[ws.Q].copy(), self._views[ws.V].copy())
+        f0 = int(self.w[ws.FRICTION])  # Plant.step continues from the run's friction block
+        self.plant.reset(self._qviews[ws.Q].copy(), self._views[ws.V].copy(),
+                         self.w[f0:].copy() if f0 else None)  # fmt: skip
         diagnostics = actuator_diagnostics(self.w[int(self.w[ws.ACTUATORS]) :])
         if self.w[ws.FRICTION] != 0:
             diagnostics.update(friction_diagnostics(self.w[int(self.w[ws.FRICTION]) :]))
