@@ -119,6 +119,13 @@ def _rms(x: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.sqrt(np.mean(x**2, axis=0))
 
 
+def _condition_max(cond: NDArray[np.float64] | None, rows: int) -> float | None:
+    """max of the logged ρ(I − M⁻¹ᾱ); None without rows or without the column (no TDE)."""
+    if cond is None or not rows or np.all(np.isnan(cond)):
+        return None
+    return float(np.nanmax(cond))
+
+
 def _lst(x: NDArray[np.float64]) -> list[float | None]:
     return [None if not np.isfinite(v) else float(v) for v in np.asarray(x, dtype=float)]
 
@@ -139,7 +146,8 @@ def compute_metrics(
 
     Args:
         arrays: The logged time series (``t``, ``error``, ``u``, ``psi``, ``psi_hat``,
-            ``rnea_residual``, ``tde_condition``).
+            ``rnea_residual``, and ``tde_condition`` for a law with TDE: absent or NaN for
+            one without, whose ``tde_condition_max`` is then None).
         dt: Control period [s].
         transient: Start of the "after transient" window [s].
         settling_tolerance: Band for the settling time [rad].
@@ -198,7 +206,7 @@ def compute_metrics(
         "tde_relative_error_after_transient": after["rel"],
         "rnea_residual": residual,
         "rnea_residual_relative": residual / u_scale,
-        "tde_condition_max": float(np.max(arrays["tde_condition"])) if len(t) else None,
+        "tde_condition_max": _condition_max(arrays.get("tde_condition"), len(t)),
         "wall_time_s": float(wall_time_s),
         "control_steps_per_s": float(steps / wall_time_s) if wall_time_s > 0 else None,
     }

@@ -294,6 +294,8 @@ def _logged_arrays(
     provides = dict(outcome.provides)
     for k in provides:
         arrays[k] = np.nan_to_num(arrays[k], nan=0.0, copy=False)
+    if not outcome.condition:  # no TDE, no ρ: absent, as tde_condition_max is null (never 0)
+        del arrays["tde_condition"]
     return arrays, provides
 
 

@@ -140,6 +140,8 @@ def run_oracle(run: Any) -> dict[str, Any]:
         row = {"q": q, "dq": v, "ddq": a, "u": u, "u_cmd": u_cmd, "u_reported": reported,
                "ddq_meas": meas.ddq, "error": err, "psi": psi, "tde_condition": cond,
                "q_meas": meas.q, "dq_meas": meas.dq}  # fmt: skip
+        if run.controller.alpha_key is None:  # no TDE: no ρ logged (the summary's is null)
+            del row["tde_condition"]
         for key, value in row.items():
             rows.setdefault(key, []).append(np.array(value, dtype=float))
         q, v, a_prev, u_last, steps = q_next, v_next, a, u, k + 1

@@ -63,6 +63,9 @@ class RunOutcome:
         torque_tv: Σ |u_k − u_{k−1}| of the applied torque per joint [N·m].
         wall: Wall time of the loop [s].
         provides: Whether the law gave Ψ̂ and S.
+        condition: Whether the law has a TDE condition ρ(I − ᾱ^½M⁻¹ᾱ^½) (its ``alpha_key``);
+            without one the logged ``tde_condition`` is NaN (never computed) and the
+            simulator leaves the column out, as the summary's ``tde_condition_max`` is null.
         diagnostics: The drives' and the law's counters.
     """
 
@@ -78,6 +81,7 @@ class RunOutcome:
     wall: float
     provides: dict[str, bool]
     diagnostics: dict[str, Any] = field(default_factory=dict)
+    condition: bool = True
 
 
 def joint_geometry(model: pin.Model) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -211,6 +215,7 @@ class Engine:
         w[ws.MAX_TORQUE], w[ws.MAX_VELOCITY] = settings.max_torque, settings.max_velocity
         w[ws.EVERY], w[ws.ACTIVE] = settings.log_every, 1.0 if scenario.active else 0.0
         w[ws.COND_ON] = 1.0 if self.cond_on else 0.0
+        w[ws.COND] = 0.0 if self.cond_on else np.nan  # a law without TDE logs no ρ, not ρ = 0
         for r, value in ((ws.VISC, scenario.viscous), (ws.AMP, scenario.position_amp),
                          (ws.FREQ, scenario.position_freq), (ws.DIST, scenario.disturbance_amp),
                          (ws.ALPHA, alpha), (ws.ALPHA_B, alpha), (ws.V, plant.v),
@@ -450,6 +455,7 @@ class Engine:
             acc=self.acc[: self.acc.shape[0] - 2 - n * n],  # without score's memory
             torque_peak=self._views[ws.PEAK].copy(), torque_tv=self._views[ws.TV].copy(),
             wall=wall, provides=dict(self.provides), diagnostics=diagnostics,
+            condition=self.cond_on,
         )  # fmt: skip
 
     def _stop(self, flag: int, k: int) -> tuple[str, float, NDArray[np.float64]]:
