@@ -120,7 +120,7 @@ def _rms(x: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def _condition_max(cond: NDArray[np.float64] | None, rows: int) -> float | None:
-    """max of the logged ρ(I − M⁻¹ᾱ); None without rows or without the column (no TDE)."""
+    """The max of the logged ρ(I − M⁻¹ᾱ); None without rows or without the column (no TDE)."""
     if cond is None or not rows or np.all(np.isnan(cond)):
         return None
     return float(np.nanmax(cond))
