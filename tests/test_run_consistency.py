@@ -71,3 +71,76 @@ def test_metrics_of_a_series_without_a_condition_are_null(ctc_and_tde):
     tde = ctc_and_tde.results["tdefxfsmc"]
     got = compute_metrics(tde.arrays, **kw)["tde_condition_max"]
     assert got == pytest.approx(float(np.max(tde.arrays["tde_condition"])))
+
+
+# -- Ctrl-C at any point of a step ------------------------------------------------------------
+
+DT, EVERY = 1e-3, 3
+
+
+class _Cut:
+    """Wraps a Pinocchio function so that its ``at``-th call in the run raises Ctrl-C.
+
+    Counting starts when the run reports "preparing" (before the engine warms up), so the
+    calls of the run's set-up do not count.
+    """
+
+    def __init__(self, monkeypatch, name, at):
+        import pinocchio
+
+        self.real, self.at, self.calls, self.armed = getattr(pinocchio, name), at, 0, False
+        monkeypatch.setattr(pinocchio, name, self)
+
+    def __call__(self, *args):
+        if self.armed:
+            self.calls += 1
+            if self.calls == self.at:
+                raise KeyboardInterrupt
+        return self.real(*args)
+
+    def progress(self, p):
+        if p.stage == "preparing":
+            self.armed = True
+
+
+def _check_agrees(result):
+    """The summary's steps, the metrics' steps and the logged rows are the same steps."""
+    steps, m, t = result.summary["steps"], result.metrics, result.arrays["t"]
+    assert result.status == "interrupted"
+    assert result.summary["simulated_time"] == pytest.approx(steps * DT)
+    assert len(t) == -(-steps // EVERY)  # rows of steps 0, EVERY, 2 EVERY, ... before `steps`
+    if steps:
+        assert m["transient_window_s"][1] == pytest.approx((steps - 1) * DT)  # last step scored
+        assert t[-1] == pytest.approx((steps - 1) // EVERY * EVERY * DT)
+        assert np.all(np.isfinite(result.arrays["u"]))
+    return steps
+
+
+@pytest.mark.parametrize("name", ["aba", "rnea", "integrate", "computeMinverse"])
+def test_ctrl_c_inside_a_step_reports_the_steps_it_scored_and_logged(two_link, monkeypatch, name):
+    """Ctrl-C lands between any two calls of a step (here: in place of one Pinocchio call of
+    steps 3 to 7); the run then counts, scores and logs the same steps."""
+    per_step = {"aba": 4, "rnea": 1, "integrate": 1, "computeMinverse": 1}[name]
+    seen = set()
+    for at in range(1 + 3 * per_step, 1 + 8 * per_step):
+        with monkeypatch.context() as mp:
+            cut = _Cut(mp, name, at)
+            res = tp.simulate(two_link, tp.make_controller("tdefxfsmc"), "uncertain",
+                              duration=0.02, dt=DT, log_every=EVERY,
+                              progress=cut.progress)  # fmt: skip
+        seen.add(_check_agrees(res))
+    assert len(seen) >= 4  # the cuts fell in different steps
+
+
+def test_ctrl_c_at_a_progress_report_counts_the_last_step(two_link):
+    """The progress callback runs after a chunk of steps, all scored and logged."""
+
+    def progress(p):
+        if p.stage == "running":
+            raise KeyboardInterrupt
+
+    res = tp.simulate(two_link, tp.make_controller("tdefxfsmc"), "uncertain", duration=1.5,
+                      dt=DT, log_every=EVERY, progress=progress)  # fmt: skip
+    from tdefx_pin.engine.runner import CHUNK
+
+    assert _check_agrees(res) == CHUNK

@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from ..exceptions import ConfigError
 from ..laws import ACCELERATION, EngineLaw
 from ..measurement import Measurement, ReferenceSample
+from ..metrics import A_STEPS
 from ..stop import stop_requested
 from . import workspace as ws
 from .actuation import diagnostics as actuator_diagnostics
@@ -54,7 +55,8 @@ class RunOutcome:
     Attributes:
         logs: Logged arrays by name (views of one buffer), ``rows`` of them written.
         rows: Rows written.
-        done: Control steps completed.
+        done: Control steps done: each was scored into ``acc`` (after a Ctrl-C, the last one
+            may not have been integrated: see :meth:`Engine._cut_step`).
         status: "ok", "interrupted" (Ctrl-C / SIGTERM) or "failed" (the controller).
         stop: None, or ``(what, t, x)`` with what in "torque", "velocity", "configuration".
         failure: The controller's error, for a failed run.
@@ -414,7 +416,29 @@ class Engine:
                 flag = e["commit"](w, a4, q_next)
         except KeyboardInterrupt:
             status = "interrupted"
+            k, row = self._cut_step(k, row, model, data)
         return self._outcome(flag, k, row, status, time.perf_counter() - start_time)
+
+    def _cut_step(self, k: int, row: int, model: Any, data: Any) -> tuple[int, int]:
+        """Steps done and rows logged after a Ctrl-C that landed in or after step ``k``.
+
+        A step is scored at RK4's first stage, before its row is logged and its integration
+        ends; a Ctrl-C after that point (a later stage, the row's RNEA, the chunk's progress
+        report) leaves step ``k`` scored. It then counts as done, and its row is logged here
+        if it is a logged step whose row was not written yet (the state, a1 and the law's
+        outputs are still those of step ``k``: only the commit changes them). The plant keeps
+        the state at the start of step ``k``. So the steps done, the metrics' steps and the
+        rows always agree.
+        """
+        if int(self.acc[A_STEPS]) <= k:  # step k was not scored: k steps done
+            return k, row
+        if k % self.every == 0 and row <= k // self.every:
+            n = self.n
+            q, v = self._qviews[ws.Q], self._views[ws.V]
+            a1 = self.w[ws.rows_slice(n, ws.A1)]
+            log_row(self.w, self._log, k // self.every, k, pin.rnea(model, data, q, v, a1))
+            row = k // self.every + 1
+        return k + 1, row
 
     def _substeps(self, model: Any, data: Any, a4: NDArray[np.float64],
                   q_next: NDArray[np.float64], extra: int) -> tuple[Any, Any]:  # fmt: skip
