@@ -219,6 +219,15 @@ def _compiled_soe() -> Any:
 _COMPILED_SOE_OK: dict[str, bool] = {}
 
 
+def _plain_soe_step(
+    buf: NDArray[np.float64], x: NDArray[np.float64], y: NDArray[np.float64]
+) -> None:
+    """The engine's SOE step as plain numpy (its ``plain`` body): where nothing is compiled."""
+    from .engine.soe import _advance_vectorised
+
+    _advance_vectorised(buf, 0, x, 0, y, 0)
+
+
 class FractionalOperator:
     """Causal online GL operator ``D^order`` on a vector signal sampled every ``dt``.
 
@@ -249,9 +258,9 @@ class FractionalOperator:
             horizon: Steps over which ``"soe"`` is accurate (beyond it, it degrades slowly).
             resolution: ``"soe"`` node spacing in ln s; 0.5 gives <= 6e-9 of peak vs exact.
 
-        With numba installed (``pip install 'tdefx-pin[fast]'``), ``"soe"`` steps run as a
-        compiled kernel (:mod:`tdefx_pin.engine.soe`) that matches the numpy step to rounding;
-        ``TDEFX_PIN_FAST=0`` selects numpy.
+        A ``"soe"`` step is the engine's (:func:`tdefx_pin.engine.soe.advance`, the one the
+        control laws run): compiled with numba installed (``pip install 'tdefx-pin[fast]'``),
+        else (or with ``TDEFX_PIN_FAST=0``) its numpy body, which matches it to rounding.
         """
         if not -1.0 < order < 1.0:
             raise ConfigError(f"fractional order must be in (-1, 1), got {order}")
@@ -268,9 +277,8 @@ class FractionalOperator:
         self._scale = self.dt ** (-self.order)  # h^-a
         if method == "soe":
             self._c, self._x = soe_weights(self.order, horizon, resolution)
-            self._xcol = self._x[:, None]
-            self._weights = self._scale * np.append(self._c, 1.0)  # h^-a [c_0 .. c_{P-1}, 1]
         self._kernel = _compiled_soe() if method == "soe" else None
+        self._soe_step = _plain_soe_step if self._kernel is None else self._kernel.soe_step
         self.reset()
 
     @property
@@ -289,12 +297,10 @@ class FractionalOperator:
 
     def reset(self) -> None:
         """Forget the history: the next sample becomes the lower terminal t = 0."""
-        if self._kernel is not None:  # coefficients and state packed for the kernel
-            self._packed = self._kernel.pack(self._c, self._x, self._scale, self.size)
-        elif self.method == "soe":
-            # rows S_0 .. S_{P-1}, then a row for the current sample (see step)
-            self._augmented = np.zeros((len(self._c) + 1, self.size))
-            self._state = self._augmented[:-1]
+        if self.method == "soe":  # coefficients and state packed for the engine's SOE step
+            from .engine.soe import pack
+
+            self._packed = pack(self._c, self._x, self._scale, self.size)
         else:
             self._hist = np.zeros((1024, self.size))
             self._w = gl_weights(self.order, 1024)
@@ -302,21 +308,14 @@ class FractionalOperator:
 
     def step(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """Feed sample ``x`` (shape ``(size,)``) and return ``D^order x`` at this sample."""
-        if self._kernel is not None:
+        if self.method == "soe":
+            # state_j = Σ_{k≥1} d_j^(k-1) x_{n-k};  y_n = h^-a (x_n + Σ_j c_j state_j): the
+            # engine's step (tdefx_pin.engine.soe.advance), compiled or its numpy body
             x = np.ascontiguousarray(x, dtype=np.float64)
             if x.shape != (self.size,):
                 raise ValueError(f"expected a sample of shape ({self.size},), got {x.shape}")
             y = np.empty(self.size)
-            self._kernel.soe_step(self._packed, x, y)
-            self._n += 1
-            return y
-        if self.method == "soe":
-            # state_j = Σ_{k≥1} x_j^(k-1) x_{n-k};  y_n = h^-a (x_n + Σ_j c_j state_j)
-            # as one matvec: h^-a [c, 1] @ [S; x_n] (one numpy call less per step)
-            self._augmented[-1] = x
-            y = self._weights @ self._augmented
-            self._state *= self._xcol
-            self._state += x
+            self._soe_step(self._packed, x, y)
             self._n += 1
             return y
         return self._step_exact(x)

@@ -208,3 +208,46 @@ def test_invalid_arguments_raise_config_error():
         FractionalOperator(0.1, H, 1, method="fft")  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="dt"):
         FractionalOperator(0.1, 0.0, 1)
+
+
+@pytest.mark.parametrize("numpy_mode", [False, True])
+@pytest.mark.parametrize("order", [0.4, -0.7])
+def test_the_operator_steps_with_the_engines_soe_kernel(order, numpy_mode, monkeypatch):
+    """One source: FractionalOperator.step is the engine's SOE step (compiled, or its numpy
+    body), to the bit, on the operator's own coefficients."""
+    from tdefx_pin.engine import soe
+
+    if numpy_mode:
+        monkeypatch.setenv(_fast.ENV_VAR, "0")
+    op = FractionalOperator(order, H, 3, horizon=2000)
+    c, d, scale = op.soe_coefficients()
+    buf = soe.pack(c, d, scale, 3)
+    compiled_step = op._kernel is not None
+    assert compiled_step is (not numpy_mode and _fast.kernels("soe") is not None)
+    rng = np.random.default_rng(3)
+    for x in rng.normal(size=(300, 3)):
+        y = np.empty(3)
+        if compiled_step:
+            soe.soe_step(buf, x, y)
+        else:
+            soe._advance_vectorised(buf, 0, x, 0, y, 0)
+        np.testing.assert_array_equal(op.step(x), y)
+
+
+def test_the_numpy_step_is_the_engines_plain_body(monkeypatch):
+    """Without the compiled kernel every step goes through engine.soe's numpy body."""
+    from tdefx_pin.engine import soe
+
+    calls = []
+    real = soe._advance_vectorised
+
+    def counted(*args):
+        calls.append(args[1])
+        real(*args)
+
+    monkeypatch.setenv(_fast.ENV_VAR, "0")
+    monkeypatch.setattr(soe, "_advance_vectorised", counted)
+    op = FractionalOperator(-0.5, H, 2)
+    for _ in range(5):
+        op.step(np.array([1.0, 2.0]))
+    assert calls == [0] * 5
