@@ -36,6 +36,7 @@ from . import __version__
 from .actuation import resolve_torque_limit
 from .arm_defaults import check_alpha, propose_alpha
 from .controllers import Controller
+from .controllers.registry import kept_poses
 from .exceptions import ConfigError, TdefxError
 from .frames import coordinate_names, effort_units, joint_units
 from .metrics import accumulated_metrics
@@ -433,6 +434,8 @@ def _tde_stability(
 
     if controller.alpha_key is None:
         return None
+    if poses is None:  # those make_controller(robot=...) sampled for its ᾱ proposal, if they fit
+        poses = kept_poses(controller, robot, reference, settings.duration)
     if poses is None:
         poses = arm_defaults.sample_poses(robot, reference, settings.duration)
     poses = list(poses)

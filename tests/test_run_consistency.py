@@ -5,6 +5,8 @@
   0 would read as a perfectly conditioned TDE); every consumer of a result takes that.
 * A run stopped by Ctrl-C at any point of a step reports as many steps as it scored, and
   logged the rows of exactly those steps.
+* A controller made for an arm (its ᾱ proposed over sampled poses) lends those poses to the
+  run's TDE check on that arm, reference and duration: sampled once, not twice.
 """
 
 from __future__ import annotations
@@ -144,3 +146,65 @@ def test_ctrl_c_at_a_progress_report_counts_the_last_step(two_link):
     from tdefx_pin.engine.runner import CHUNK
 
     assert _check_agrees(res) == CHUNK
+
+
+# -- the TDE check's poses, sampled once per controller made for the arm ----------------------
+
+
+@pytest.fixture
+def short_arm(tmp_path):
+    """The paper's arm with a sidecar of 0.05 s runs and no ᾱ (so one is proposed)."""
+    from .conftest import TWO_LINK
+
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(TWO_LINK.read_text())
+    (tmp_path / "arm.toml").write_text("[simulation]\nduration = 0.05\n")
+    return tp.load_robot(urdf)
+
+
+@pytest.fixture
+def sampled(monkeypatch):
+    """Counts the calls of arm_defaults.sample_poses (the proposal's and the check's)."""
+    from tdefx_pin import arm_defaults
+
+    calls = []
+    real = arm_defaults.sample_poses
+
+    def counted(*args, **kwargs):
+        calls.append(args[2] if len(args) > 2 else kwargs.get("duration"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(arm_defaults, "sample_poses", counted)
+    return calls
+
+
+def test_a_controller_made_for_the_arm_lends_the_run_its_poses(short_arm, sampled):
+    ctrl = tp.make_controller("tdefxfsmc", robot=short_arm)
+    assert ctrl.param_sources["alpha"] == "proposed" and len(sampled) == 1
+    res = tp.simulate(short_arm, ctrl, "uncertain")
+    assert len(sampled) == 1  # the run's TDE check used the proposal's poses
+    stability = res.summary["tde_stability"]
+    assert stability["alpha_source"] == "proposed" and stability["poses"] > 0
+    # the same record as a run that samples its own poses for the same ᾱ
+    given = tp.make_controller("tdefxfsmc", alpha=ctrl.params["alpha"])
+    again = tp.simulate(short_arm, given, "uncertain")
+    assert len(sampled) == 2
+    ours = {k: v for k, v in stability.items() if k != "alpha_source"}
+    assert ours == {k: v for k, v in again.summary["tde_stability"].items()
+                    if k != "alpha_source"}  # fmt: skip
+
+
+def test_a_run_on_another_set_up_samples_its_own_poses(short_arm, sampled):
+    ctrl = tp.make_controller("tdefxfsmc", robot=short_arm)
+    tp.simulate(short_arm, ctrl, "uncertain", duration=0.04)  # another duration
+    assert sampled == [0.05, 0.04]
+    tp.simulate(short_arm, ctrl, "uncertain", reference="sinusoid")  # another reference
+    assert len(sampled) == 3
+    other = tp.load_robot(short_arm.urdf_path)  # the same URDF, another model object
+    tp.simulate(other, ctrl, "uncertain")
+    assert len(sampled) == 4
+    import pickle
+
+    copy = pickle.loads(pickle.dumps(ctrl))  # what it keeps stays picklable
+    assert tp.simulate(short_arm, copy, "uncertain").status == "ok"
+    assert len(sampled) == 4  # and the copy still lends its poses on the same arm

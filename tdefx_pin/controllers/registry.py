@@ -30,6 +30,9 @@ from .tde_nftsmc import TDENFTSMC
 from .tdefxfsmc import TDEFxFSMC
 
 if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
+
     from ..robot import Robot
 
 __all__ = [
@@ -37,6 +40,7 @@ __all__ = [
     "build_controller",
     "controller_name",
     "controller_params",
+    "kept_poses",
     "load_controller_class",
     "make_controller",
 ]
@@ -204,16 +208,48 @@ def build_controller(
     if robot is None or key is None or key in params:
         return cls(**params)
     from ..arm_defaults import propose_alpha, sample_poses
-    from ..spec import robot_sidecar, sidecar_reference, sidecar_settings
+    from ..spec import (
+        FrozenDict,
+        ModelSample,
+        _robot_spec,
+        robot_sidecar,
+        sidecar_reference,
+        sidecar_settings,
+    )
 
     sidecar = robot_sidecar(robot)
     if duration is None:
         duration = sidecar_settings(robot, sidecar).duration
     ref, _ = sidecar_reference(robot, reference, sidecar)
-    proposal = propose_alpha(robot, sample_poses(robot, ref, duration))
+    poses = tuple(sample_poses(robot, ref, duration))
+    proposal = propose_alpha(robot, list(poses))
     ctrl = cls(**params, **{key: tuple(float(a) for a in proposal.alpha)})
     ctrl.param_sources[key] = "proposed"
+    sample = ModelSample(_robot_spec(robot), FrozenDict(ref.to_config()), float(duration), ref,
+                         poses)  # fmt: skip
+    ctrl.model_sample = (id(robot.model), sample)
     return ctrl
+
+
+def kept_poses(
+    controller: Controller, robot: Robot, reference: Any, duration: float
+) -> tuple[NDArray[np.float64], ...] | None:
+    """The poses :func:`build_controller` sampled for ``controller``, if made for this run.
+
+    They are those :func:`tdefx_pin.arm_defaults.sample_poses` would sample again: the same
+    arm (the same model object, and the same :class:`tdefx_pin.spec.RobotSpec`), the same
+    reference (its ``to_config()`` table) and the same duration [s]. Else None.
+    """
+    kept = getattr(controller, "model_sample", None)
+    if kept is None:
+        return None
+    from ..spec import FrozenDict, _robot_spec
+
+    model_id, sample = kept
+    same = (model_id == id(robot.model) and sample.duration == float(duration)
+            and sample.reference_table == FrozenDict(reference.to_config())
+            and sample.robot == _robot_spec(robot))  # fmt: skip
+    return sample.poses if same else None
 
 
 def make_controller(
