@@ -219,13 +219,11 @@ def _compiled_soe() -> Any:
 _COMPILED_SOE_OK: dict[str, bool] = {}
 
 
-def _plain_soe_step(
-    buf: NDArray[np.float64], x: NDArray[np.float64], y: NDArray[np.float64]
-) -> None:
+def _plain_soe_step() -> Any:
     """The engine's SOE step as plain numpy (its ``plain`` body): where nothing is compiled."""
     from .engine.soe import _advance_vectorised
 
-    _advance_vectorised(buf, 0, x, 0, y, 0)
+    return lambda buf, x, y: _advance_vectorised(buf, 0, x, 0, y, 0)
 
 
 class FractionalOperator:
@@ -278,7 +276,7 @@ class FractionalOperator:
         if method == "soe":
             self._c, self._x = soe_weights(self.order, horizon, resolution)
         self._kernel = _compiled_soe() if method == "soe" else None
-        self._soe_step = _plain_soe_step if self._kernel is None else self._kernel.soe_step
+        self._soe_step = _plain_soe_step() if self._kernel is None else self._kernel.soe_step
         self.reset()
 
     @property
