@@ -32,7 +32,7 @@ from .boundary import ControllerError, checked_output
 from .friction import diagnostics as friction_diagnostics
 from .friction import pack_friction
 from .jit import compiled
-from .loop import TORQUE_DIVERGED, act_step, control_step, sense_and_law, sense_step
+from .loop import TORQUE_DIVERGED, act_step, act_torque, control_step, sense_and_law, sense_step
 from .rk4 import CONFIGURATION_DIVERGED, commit, restart, stage2, stage3, substage1
 from .score import accumulator, stage1_and_score
 from .sensing import joint_masks, pack_sensor
@@ -187,6 +187,9 @@ class Engine:
         self._meas_block = self.w[ws.rows_slice(n, ws.ERR, ws.MEAS_ROWS)]
         self._out_block = self.w[ws.rows_slice(n, ws.U, ws.OUT_ROWS)]
         self.failure: ControllerError | None = None
+        # what the kernels are handed: the arrays, or in plain mode memoryviews of them
+        self._kw, self._kacc = kernel_array(self.w), kernel_array(self.acc)
+        self._buf = kernel_array(self.law.buf) if self.law is not None else None
         self._entry = self._warm_up()
 
     def _workspace(self, plant: Any, scenario: Any, settings: Any,
@@ -267,6 +270,7 @@ class Engine:
         entry = {
             "sense_step": _entry_point(sense_step, w, 0, a, q_next),
             "act_step": _entry_point(act_step, w, 0),
+            "act_torque": _entry_point(act_torque, w, 0, tau),
             "stage1": _entry_point(stage1_and_score, w, a, self.acc.copy(), 0, minv),
             "substage1": _entry_point(substage1, w, a),
             "stage2": _entry_point(stage2, w, a),
@@ -296,27 +300,18 @@ class Engine:
         return k, model, data
 
     def _split_step(self, k: int, a4: NDArray[np.float64], q_next: NDArray[np.float64]) -> int:
-        """A step whose law is a Python compute() or an acceleration command: sense, law, act."""
+        """A step whose law runs from Python (``compute()`` or a plugin kernel): sense, law, act."""
         e = self._entry
-        if self.law is None:
-            flag = e["sense_step"](self.w, k, a4, q_next)
-            if flag == 0 and not self._python_law(k):
-                return FAILED
-        else:
-            if self.law_id >= 0:
-                flag = e["law_step"](self.w, self.law.buf, k, a4, q_next, self.law_id)
-            else:
-                flag = e["sense_step"](self.w, k, a4, q_next)
-                if flag == 0 and not self._plugin_kernel():
-                    return FAILED
-            if flag == 0 and self.law.kind == ACCELERATION:
-                nominal, ndata = self._nominal
-                u = self._views[ws.U]
-                u[:] = pin.rnea(nominal, ndata, self._qviews[ws.QMEAS],
-                                self._views[ws.DQ_MEAS], u)  # fmt: skip
+        flag = e["sense_step"](self._kw, k, a4, q_next)
         if flag != 0:
             return int(flag)
-        return int(e["act_step"](self.w, k))
+        if not (self._python_law(k) if self.law is None else self._plugin_kernel()):
+            return FAILED
+        if self.law is not None and self.law.kind == ACCELERATION:
+            nominal, ndata = self._nominal
+            u = self._views[ws.U]
+            u[:] = pin.rnea(nominal, ndata, self._qviews[ws.QMEAS], self._views[ws.DQ_MEAS], u)
+        return int(e["act_step"](self._kw, k))
 
     def _plugin_kernel(self) -> bool:
         """Run a plugin's own kernel on the measurement block; False (a failed run) if it raised."""
@@ -361,19 +356,24 @@ class Engine:
         return True
 
     def run(self, progress: Callable[[int, int], None] | None = None) -> RunOutcome:
-        """Run all steps (or until divergence, failure, Ctrl-C); ``progress(done, total)``."""
+        """Run all steps (or until divergence, failure, Ctrl-C); ``progress(done, total)``.
+
+        The hot loop: everything it touches is a local, and each kind of law has its own
+        branch: a built-in torque law is one kernel call (sense, law, act), a built-in
+        acceleration law adds the nominal model's RNEA between its law and act kernels, and a
+        Python law (or a plugin's kernel) goes through :meth:`_split_step`.
+        """
         aba, integrate, rnea, minverse = pin.aba, pin.integrate, pin.rnea, pin.computeMinverse
-        model, data, w, every, steps, log = (self.plant.model, self.plant.data, self.w,
+        model, data, w, every, steps, log = (self.plant.model, self.plant.data, self._kw,
                                              self.every, self.steps, self._log)  # fmt: skip
-        q, qs = self._qviews[ws.Q], self._qviews[ws.QS]
-        v, tau, vs, dq, a1 = (self._views[r] for r in (ws.V, ws.TAU, ws.VS, ws.DQ, ws.A1))
-        e, acc, extra = self._entry, self.acc, self.plant.substeps - 1
+        q, qs, qmeas = (self._qviews[r] for r in (ws.Q, ws.QS, ws.QMEAS))
+        v, tau, vs, dq, a1, u, dqmeas = (
+            self._views[r] for r in (ws.V, ws.TAU, ws.VS, ws.DQ, ws.A1, ws.U, ws.DQ_MEAS)
+        )
+        e, acc, extra = self._entry, self._kacc, self.plant.substeps - 1
         stage1_, stage2_, stage3_, log_row_ = e["stage1"], e["stage2"], e["stage3"], e["log_row"]
-        split = self.law is None or self.law.kind == ACCELERATION or self.law_id < 0
-        if self.law is not None and self.law.kind == ACCELERATION:
-            nominal = self.controller.nominal_model  # bound by the simulator (needs_model)
-            self._nominal = (nominal, nominal.createData())
-        law_step, law, buf = e.get("law_step"), self.law_id, self.law and self.law.buf
+        law_step, act_torque_, law, buf = e.get("law_step"), e["act_torque"], self.law_id, self._buf
+        split, accel, (nominal, ndata) = self._law_path()
         switch, loaded, loaded_data = self._payload_switch()
         no_minv, minv_on, world = np.zeros((self.n, self.n)), self.minv_on, pin.Convention.WORLD
         a4 = q_next = np.zeros(self.n)
@@ -389,6 +389,8 @@ class Engine:
                         flag = self._split_step(k, a4, q_next)
                     else:
                         flag = law_step(w, buf, k, a4, q_next, law)  # type: ignore[misc]
+                        if accel and flag == 0:  # U holds the acceleration command
+                            flag = act_torque_(w, k, rnea(nominal, ndata, qmeas, dqmeas, u))
                     if flag:
                         break
                     # WORLD: computeMinverse(model, data) then reuses this ABA's forward pass
@@ -436,14 +438,27 @@ class Engine:
             n = self.n
             q, v = self._qviews[ws.Q], self._views[ws.V]
             a1 = self.w[ws.rows_slice(n, ws.A1)]
-            log_row(self.w, self._log, k // self.every, k, pin.rnea(model, data, q, v, a1))
+            log_row(self._kw, self._log, k // self.every, k, pin.rnea(model, data, q, v, a1))
             row = k // self.every + 1
         return k + 1, row
+
+    def _law_path(self) -> tuple[bool, bool, tuple[Any, Any]]:
+        """``(split, accel, (nominal model, its Data))`` of :meth:`run`'s step.
+
+        split: the law runs from Python (:meth:`_split_step`); accel: a built-in acceleration
+        law, whose command the nominal model's RNEA turns into torque (model-based laws).
+        """
+        is_accel = self.law is not None and self.law.kind == ACCELERATION
+        if is_accel:
+            nominal = self.controller.nominal_model  # bound by the simulator (needs_model)
+            self._nominal = (nominal, nominal.createData())
+        split = self.law is None or self.law_id < 0
+        return split, is_accel and not split, self._nominal if is_accel else (None, None)
 
     def _substeps(self, model: Any, data: Any, a4: NDArray[np.float64],
                   q_next: NDArray[np.float64], extra: int) -> tuple[Any, Any]:  # fmt: skip
         """The RK4 steps after the first of a control period (``substeps`` > 1)."""
-        e, w = self._entry, self.w
+        e, w = self._entry, self._kw
         q, qs = self._qviews[ws.Q], self._qviews[ws.QS]
         v, tau, vs, dq = (self._views[r] for r in (ws.V, ws.TAU, ws.VS, ws.DQ))
         for _ in range(extra):
@@ -488,6 +503,18 @@ class Engine:
             return "torque", k * self.h, self._views[ws.U].copy()
         what = "configuration" if flag == CONFIGURATION_DIVERGED else "velocity"
         return what, k * self.h, self._views[ws.V].copy()
+
+
+def kernel_array(x: NDArray[np.float64]) -> Any:
+    """``x`` as the loop hands it to the kernels: itself, or a memoryview of it in plain mode.
+
+    Plain Python kernels index their arrays element by element; a memoryview of the same
+    memory returns and takes Python floats (about twice as fast as numpy's scalar indexing,
+    and Python float arithmetic is faster than numpy's float64 scalars), with the same IEEE
+    double values. Slices of it are views as well. The vectorised plain bodies
+    (``plain=`` in :mod:`.jit`) take ``np.asarray`` of what they get.
+    """
+    return x if compiled() else memoryview(x)  # type: ignore[arg-type]
 
 
 def _entry_point(kernel: Any, *args: Any) -> Any:
