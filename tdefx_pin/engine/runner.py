@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from ..exceptions import ConfigError
 from ..laws import ACCELERATION, EngineLaw
 from ..measurement import Measurement, ReferenceSample
+from ..metrics import A_STEPS
 from ..stop import stop_requested
 from . import workspace as ws
 from .actuation import diagnostics as actuator_diagnostics
@@ -54,7 +55,8 @@ class RunOutcome:
     Attributes:
         logs: Logged arrays by name (views of one buffer), ``rows`` of them written.
         rows: Rows written.
-        done: Control steps completed.
+        done: Control steps done: each was scored into ``acc`` (after a Ctrl-C, the last one
+            may not have been integrated: see :meth:`Engine._cut_step`).
         status: "ok", "interrupted" (Ctrl-C / SIGTERM) or "failed" (the controller).
         stop: None, or ``(what, t, x)`` with what in "torque", "velocity", "configuration".
         failure: The controller's error, for a failed run.
@@ -63,6 +65,9 @@ class RunOutcome:
         torque_tv: Σ |u_k − u_{k−1}| of the applied torque per joint [N·m].
         wall: Wall time of the loop [s].
         provides: Whether the law gave Ψ̂ and S.
+        condition: Whether the law has a TDE condition ρ(I − ᾱ^½M⁻¹ᾱ^½) (its ``alpha_key``);
+            without one the logged ``tde_condition`` is NaN (never computed) and the
+            simulator leaves the column out, as the summary's ``tde_condition_max`` is null.
         diagnostics: The drives' and the law's counters.
     """
 
@@ -78,6 +83,7 @@ class RunOutcome:
     wall: float
     provides: dict[str, bool]
     diagnostics: dict[str, Any] = field(default_factory=dict)
+    condition: bool = True
 
 
 def joint_geometry(model: pin.Model) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -214,6 +220,7 @@ class Engine:
         w[ws.MAX_TORQUE], w[ws.MAX_VELOCITY] = settings.max_torque, settings.max_velocity
         w[ws.EVERY], w[ws.ACTIVE] = settings.log_every, 1.0 if scenario.active else 0.0
         w[ws.COND_ON] = 1.0 if self.cond_on else 0.0
+        w[ws.COND] = 0.0 if self.cond_on else np.nan  # a law without TDE logs no ρ, not ρ = 0
         for r, value in ((ws.VISC, scenario.viscous), (ws.AMP, scenario.position_amp),
                          (ws.FREQ, scenario.position_freq), (ws.DIST, scenario.disturbance_amp),
                          (ws.ALPHA, alpha), (ws.ALPHA_B, alpha), (ws.V, plant.v),
@@ -411,7 +418,29 @@ class Engine:
                 flag = e["commit"](w, a4, q_next)
         except KeyboardInterrupt:
             status = "interrupted"
+            k, row = self._cut_step(k, row, model, data)
         return self._outcome(flag, k, row, status, time.perf_counter() - start_time)
+
+    def _cut_step(self, k: int, row: int, model: Any, data: Any) -> tuple[int, int]:
+        """Steps done and rows logged after a Ctrl-C that landed in or after step ``k``.
+
+        A step is scored at RK4's first stage, before its row is logged and its integration
+        ends; a Ctrl-C after that point (a later stage, the row's RNEA, the chunk's progress
+        report) leaves step ``k`` scored. It then counts as done, and its row is logged here
+        if it is a logged step whose row was not written yet (the state, a1 and the law's
+        outputs are still those of step ``k``: only the commit changes them). The plant keeps
+        the state at the start of step ``k``. So the steps done, the metrics' steps and the
+        rows always agree.
+        """
+        if int(self.acc[A_STEPS]) <= k:  # step k was not scored: k steps done
+            return k, row
+        if k % self.every == 0 and row <= k // self.every:
+            n = self.n
+            q, v = self._qviews[ws.Q], self._views[ws.V]
+            a1 = self.w[ws.rows_slice(n, ws.A1)]
+            log_row(self._kw, self._log, k // self.every, k, pin.rnea(model, data, q, v, a1))
+            row = k // self.every + 1
+        return k + 1, row
 
     def _law_path(self) -> tuple[bool, bool, tuple[Any, Any]]:
         """``(split, accel, (nominal model, its Data))`` of :meth:`run`'s step.
@@ -448,7 +477,9 @@ class Engine:
             status = "failed"
         elif flag:
             stop = self._stop(flag, k)
-        self.plant.reset(self._qviews[ws.Q].copy(), self._views[ws.V].copy())
+        f0 = int(self.w[ws.FRICTION])  # Plant.step continues from the run's friction block
+        self.plant.reset(self._qviews[ws.Q].copy(), self._views[ws.V].copy(),
+                         self.w[f0:].copy() if f0 else None)  # fmt: skip
         diagnostics = actuator_diagnostics(self.w[int(self.w[ws.ACTUATORS]) :])
         if self.w[ws.FRICTION] != 0:
             diagnostics.update(friction_diagnostics(self.w[int(self.w[ws.FRICTION]) :]))
@@ -463,6 +494,7 @@ class Engine:
             acc=self.acc[: self.acc.shape[0] - 2 - n * n],  # without score's memory
             torque_peak=self._views[ws.PEAK].copy(), torque_tv=self._views[ws.TV].copy(),
             wall=wall, provides=dict(self.provides), diagnostics=diagnostics,
+            condition=self.cond_on,
         )  # fmt: skip
 
     def _stop(self, flag: int, k: int) -> tuple[str, float, NDArray[np.float64]]:
