@@ -1,9 +1,14 @@
-"""Compiled step of the sum-of-exponentials GL operator (see :mod:`tdefx_pin.fractional`).
+"""The step of the sum-of-exponentials GL operator (see :mod:`tdefx_pin.fractional`): one source.
 
-Same arithmetic as the numpy :meth:`~tdefx_pin.fractional.FractionalOperator.step`::
+The laws' operators and :meth:`~tdefx_pin.fractional.FractionalOperator.step` both run
+:func:`advance`::
 
-    y     = h^-a (x_n + Σ_j c_j S_j)        (numpy: c @ S, a BLAS matvec)
-    S_j  ← d_j S_j + x_n                   (numpy: S *= d[:, None]; S += x)
+    y     = h^-a (x_n + Σ_j c_j S_j)
+    S_j  ← d_j S_j + x_n
+
+compiled, or where kernels run as plain Python its declared vectorised body
+(:func:`_advance_vectorised`: Σ_j as one matrix-vector product, the update as two in-place
+array operations), tested equal.
 
 An operator is packed in one float64 array (a numba call from Python pays per array
 argument), at some offset ``b``::
@@ -16,8 +21,8 @@ decay ``d_j = 0`` is allowed (derivatives have one: its state is the previous sa
 The state is stored transposed (one row of P per signal component), so that Σ_j is a
 contiguous inner loop, and that loop may reassociate its sum (LLVM ``reassoc`` only: SIMD
 partial sums, about twice as fast; nothing else is relaxed). The only numerical difference
-from numpy is thus the summation order of Σ_j: results agree to rounding (~1e-16 relative to
-Σ_j |c_j S_j|).
+between the two bodies is thus the summation order of Σ_j: results agree to rounding
+(~1e-16 relative to Σ_j |c_j S_j|).
 """
 
 from __future__ import annotations
