@@ -1,9 +1,12 @@
 """The ``batch`` sweep backend: runs of one robot advanced in lock-step, one batch per process.
 
-A sweep's runs are cut into shards, one per worker (``--workers``, default: the cores). A
-shard prepares each of its runs exactly as :func:`tdefx_pin.spec.run_spec` does (same
-specification, same objects, same initial state), then advances every run that the compiled
-loop supports, and that shares the shard's robot, together in one
+A sweep's runs are cut into shards, one per worker (``--workers``, default 1) and at most
+:data:`MAX_BATCH` runs each. With more than one worker the shards run in worker processes,
+forked from the sweep's process (after it has loaded the robot and the compiled kernels once)
+where that process runs no other thread, else spawned. A shard prepares each of its runs
+exactly as :func:`tdefx_pin.spec.run_spec` does (same specification, same objects, same
+initial state), then advances every run that the compiled loop supports, and that shares the
+shard's robot, together in one
 :class:`~tdefx_pin.engine.batch.BatchLoop`: Pinocchio's ``ModelPool`` + ``abaInParallel`` for
 the dynamics of all runs at once and one compiled call per stage over all of them. Each run is
 then scored and summarised on its own, as the other backends do, so its row is the same (same
@@ -24,8 +27,10 @@ from __future__ import annotations
 
 import itertools
 import logging
+import multiprocessing
 import os
 import socket
+import threading
 import time
 from collections import Counter
 from collections.abc import Iterable, Iterator, Sequence
@@ -42,6 +47,7 @@ __all__ = [
     "BatchBackend",
     "BatchShard",
     "ShardResult",
+    "iter_shard",
     "prepare_engine",
     "prepare_run",
     "run_shard",
@@ -202,34 +208,56 @@ def _run_batch(members: Sequence[_Member], threads: int) -> list[RunOutcome]:
     return [_finish(m, out, batch) for m, out in zip(members, res.outcomes, strict=True)]
 
 
-def run_shard(shard: BatchShard) -> ShardResult:
-    """Prepare the shard's runs, advance the batchable ones in lock-step, defer the others.
+def iter_shard(shard: BatchShard, deferred: list[tuple[RunTask, str]]) -> Iterator[RunOutcome]:
+    """Prepare the shard's runs and advance the batchable ones in lock-step, batch by batch.
 
-    Never raises for a run's own bad input (that run becomes a ``"failed"`` outcome).
+    Yields each batch's outcomes as that batch ends (and a run's own bad input, as a
+    ``"failed"`` outcome, at once), so that a stop in a later batch keeps the rows of the
+    earlier ones. The runs it cannot batch go to ``deferred`` with the reason.
     """
     from ..engine.batch import batch_key
 
-    result = ShardResult()
     groups: dict[Any, list[_Member]] = {}
     for task in shard.tasks:
         start = time.perf_counter()
         try:
             member = _prepare(task)
         except Exception as exc:  # a sweep records every failure of a run as a row
-            result.outcomes.append(_failed(task, exc, time.perf_counter() - start))
+            yield _failed(task, exc, time.perf_counter() - start)
             continue
         if isinstance(member, str):
-            result.deferred.append((task, member))
+            deferred.append((task, member))
             continue
         group = groups.setdefault(batch_key(member.engine), [])  # robot, law kind, nominal
         group.append(member)
         if len(group) >= _batch_size(member):
-            result.outcomes += _run_batch(group, shard.threads)
+            yield from _run_batch(group, shard.threads)
             group.clear()
     for group in groups.values():
         if group:
-            result.outcomes += _run_batch(group, shard.threads)
+            yield from _run_batch(group, shard.threads)
+
+
+def run_shard(shard: BatchShard) -> ShardResult:
+    """:func:`iter_shard` as one result (what a pool worker sends back).
+
+    Never raises for a run's own bad input (that run becomes a ``"failed"`` outcome).
+    """
+    result = ShardResult()
+    result.outcomes = list(iter_shard(shard, result.deferred))
     return result
+
+
+def _warm_parent(task: RunTask) -> None:
+    """Load ``task``'s robot and the batch's compiled kernels here, for forked workers."""
+    from ..engine.batch import BatchLoop
+
+    try:
+        member = _prepare(task)
+    except Exception:  # the run's own bad input: its shard records it as a failed row
+        return
+    if isinstance(member, _Member):
+        BatchLoop([member.engine])  # its warm-up loads the kernels; it does not run
 
 
 class _ShardPool(ProcessBackend):
@@ -240,6 +268,17 @@ class _ShardPool(ProcessBackend):
     """
 
     result_type = ShardResult
+
+    def _start_method(self) -> str:
+        """``fork`` where this process runs no other thread (none can hold a lock), else spawn.
+
+        A forked worker starts with what :func:`_warm_parent` loaded here (the robot, the
+        compiled kernels): ~0.05 s instead of ~1.5 s of CPU for a spawned interpreter that
+        imports Pinocchio, validates the URDF and loads the kernels, once per worker.
+        """
+        if threading.active_count() == 1 and "fork" in multiprocessing.get_all_start_methods():
+            return "fork"
+        return "spawn"
 
     def _lost(self, worker: Any, queue: Any, attempts: dict[str, int]) -> Iterator[Any]:
         shard = worker.task
@@ -256,8 +295,13 @@ class _ShardPool(ProcessBackend):
 
 
 def _shards(tasks: Sequence[RunTask], count: int, threads: int) -> list[BatchShard]:
-    """Cut ``tasks`` into ``count`` shards of consecutive runs (about equal sizes)."""
-    count = max(1, min(count, len(tasks)))
+    """Cut ``tasks`` into ``count`` shards of consecutive runs (about equal sizes).
+
+    More shards where ``count`` would give one more than :data:`MAX_BATCH` runs: a worker
+    sends a shard's rows back when the whole shard ends, so a stop loses at most one batch
+    per worker.
+    """
+    count = max(1, min(max(count, -(-len(tasks) // MAX_BATCH)), len(tasks)))
     bounds = np.linspace(0, len(tasks), count + 1).round().astype(int)
     out = []
     for a, b in itertools.pairwise(bounds.tolist()):
@@ -294,12 +338,13 @@ class BatchBackend(Backend):
         if self.workers == 1 or len(shards) <= 1:
             for shard in shards:
                 _hold(shard.run_id)
-                res = run_shard(shard)
-                deferred += res.deferred
-                yield from res.outcomes
+                yield from iter_shard(shard, deferred)
         else:
             pool_fn: Any = run_shard  # the pool runs shards here, not single runs
-            with _ShardPool(min(self.workers, len(shards)), task_fn=pool_fn) as pool:
+            pool = _ShardPool(min(self.workers, len(shards)), task_fn=pool_fn)
+            with pool:
+                if pool._ctx.get_start_method() == "fork":
+                    _warm_parent(shards[0].tasks[0])
                 shard_results: Any = pool.run(shards)  # type: ignore[arg-type]
                 for res in shard_results:
                     deferred += res.deferred
@@ -309,5 +354,5 @@ class BatchBackend(Backend):
         for why, count in Counter(why for _, why in deferred).items():
             log.warning("%d run%s not batched (%s): on the process backend", count,
                         "" if count == 1 else "s", why)  # fmt: skip
-        with ProcessBackend(self.workers) as pool:
-            yield from pool.run([t for t, _ in deferred])
+        with ProcessBackend(self.workers) as fallback:
+            yield from fallback.run([t for t, _ in deferred])
