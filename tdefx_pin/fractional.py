@@ -219,11 +219,14 @@ def _compiled_soe() -> Any:
 _COMPILED_SOE_OK: dict[str, bool] = {}
 
 
-def _plain_soe_step() -> Any:
-    """The engine's SOE step as plain numpy (its ``plain`` body): where nothing is compiled."""
-    from .engine.soe import _advance_vectorised
+def _plain_soe_step(op: FractionalOperator) -> Any:
+    """The engine's vectorised SOE step on the views ``op`` keeps: where nothing is compiled.
 
-    return lambda buf, x, y: _advance_vectorised(buf, 0, x, 0, y, 0)
+    That is :func:`tdefx_pin.engine.soe.update`, the arithmetic of the kernel's plain body.
+    """
+    from .engine.soe import update
+
+    return lambda buf, x, y: update(*op._views, x, y)
 
 
 class FractionalOperator:
@@ -276,7 +279,7 @@ class FractionalOperator:
         if method == "soe":
             self._c, self._x = soe_weights(self.order, horizon, resolution)
         self._kernel = _compiled_soe() if method == "soe" else None
-        self._soe_step = _plain_soe_step() if self._kernel is None else self._kernel.soe_step
+        self._soe_step = _plain_soe_step(self) if self._kernel is None else self._kernel.soe_step
         self.reset()
 
     @property
@@ -296,9 +299,10 @@ class FractionalOperator:
     def reset(self) -> None:
         """Forget the history: the next sample becomes the lower terminal t = 0."""
         if self.method == "soe":  # coefficients and state packed for the engine's SOE step
-            from .engine.soe import pack
+            from .engine.soe import pack, views
 
             self._packed = pack(self._c, self._x, self._scale, self.size)
+            self._views = views(self._packed, 0)  # the plain step's (engine.soe.update)
         else:
             self._hist = np.zeros((1024, self.size))
             self._w = gl_weights(self.order, 1024)

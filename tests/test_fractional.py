@@ -235,19 +235,20 @@ def test_the_operator_steps_with_the_engines_soe_kernel(order, numpy_mode, monke
 
 
 def test_the_numpy_step_is_the_engines_plain_body(monkeypatch):
-    """Without the compiled kernel every step goes through engine.soe's numpy body."""
+    """Without the compiled kernel every step goes through engine.soe's numpy arithmetic
+    (``update``, what the kernel's plain body runs), on views of the operator's own buffer."""
     from tdefx_pin.engine import soe
 
     calls = []
-    real = soe._advance_vectorised
+    real = soe.update
 
-    def counted(*args):
-        calls.append(args[1])
-        real(*args)
+    def counted(s, c, d, scale, x, y):
+        calls.append(s.base is not None and np.shares_memory(s, op._packed))
+        real(s, c, d, scale, x, y)
 
     monkeypatch.setenv(_fast.ENV_VAR, "0")
-    monkeypatch.setattr(soe, "_advance_vectorised", counted)
+    monkeypatch.setattr(soe, "update", counted)
     op = FractionalOperator(-0.5, H, 2)
     for _ in range(5):
         op.step(np.array([1.0, 2.0]))
-    assert calls == [0] * 5
+    assert calls == [True] * 5

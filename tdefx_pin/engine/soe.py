@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from .jit import kernel
 
-__all__ = ["advance", "pack", "packed_size", "soe_step"]
+__all__ = ["advance", "pack", "packed_size", "soe_step", "update", "views"]
 
 
 def packed_size(p: int, m: int) -> int:
@@ -69,14 +69,37 @@ def _advance_vectorised(
     whole = np.asarray(buf)
     x = whole if x is buf else np.asarray(x)
     y = whole if y is buf else np.asarray(y)
-    buf = whole
-    p, m, scale = int(buf[b]), int(buf[b + 1]), buf[b + 2]
+    s, c, d, scale = views(whole, b)
+    m = s.shape[0]
+    update(s, c, d, scale, x[xo : xo + m], y[yo : yo + m])
+
+
+def views(
+    buf: NDArray[np.float64], b: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float]:
+    """``(S (m × P), c, d, h^-a)`` of the operator packed at ``buf[b:]``, as numpy views."""
+    p, m = int(buf[b]), int(buf[b + 1])
     c, d = buf[b + 3 : b + 3 + p], buf[b + 3 + p : b + 3 + 2 * p]
-    s = buf[b + 3 + 2 * p : b + 3 + 2 * p + m * p].reshape(m, p)
-    xi = x[xo : xo + m]
-    y[yo : yo + m] = scale * (xi + s.dot(c))  # ndarray.dot: half the overhead of @ here
+    return buf[b + 3 + 2 * p : b + 3 + 2 * p + m * p].reshape(m, p), c, d, float(buf[b + 2])
+
+
+def update(
+    s: NDArray[np.float64],
+    c: NDArray[np.float64],
+    d: NDArray[np.float64],
+    scale: float,
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+) -> None:
+    """``y = h^-a (x + S c)``, then ``S ← S d + x`` in place: the vectorised step's arithmetic.
+
+    :func:`_advance_vectorised` calls it on the views of a packed operator, and
+    :class:`tdefx_pin.fractional.FractionalOperator` on views it keeps from one step to the
+    next (so a plain-mode step does not slice its buffer again).
+    """
+    y[:] = scale * (x + s.dot(c))  # ndarray.dot: half the overhead of @ on these sizes
     s *= d
-    s += xi[:, None]
+    s += x[:, None]
 
 
 @kernel(fastmath={"reassoc"}, plain=_advance_vectorised)
