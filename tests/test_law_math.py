@@ -49,6 +49,24 @@ def test_power_is_ieee_pow_at_zero_and_on_overflow(power: Callable[..., float]) 
     assert power(0.0, 0.5) == 0.0
     assert power(1e300, 3.0) == math.inf  # Python's 1e300 ** 3.0 raises OverflowError
     assert power(4.0, 0.5) == 2.0
+    assert power(1e-320, -0.99) == math.inf  # a tiny base to a negative power overflows too
+    assert power(0.5, -2000.0) == math.inf
+    assert power(1e-300, -0.5) == 1e150
+    assert power(math.inf, -0.5) == 0.0
+    assert math.isnan(power(math.nan, 0.5))
+
+
+@pytest.mark.parametrize("power", _modes("power"))
+@given(x=st.floats(min_value=0.0, max_value=1e308), p=st.floats(min_value=-1e3, max_value=1e3))
+def test_power_never_raises_and_is_ieee_pow(
+    power: Callable[..., float], x: float, p: float
+) -> None:
+    got = power(x, p)
+    try:
+        want = x**p
+    except (OverflowError, ZeroDivisionError):
+        want = math.inf
+    assert got == want or abs(got - want) <= 1e-15 * abs(want), (x, p, got, want)
 
 
 @pytest.mark.parametrize("power_pair", _modes("power_pair"))

@@ -59,9 +59,13 @@ def power(x: float, p: float) -> float:
     Both are IEEE ``pow`` (numba's); Python's float ``**`` raises OverflowError and
     ZeroDivisionError there instead, so plain mode takes these branches.
     """
-    if (x > _BIG_BASE or p > _BIG_POWER) and x > 1.0 and p * math.log(x) > _LOG_MAX:
-        return math.inf
-    if x == 0.0 and p < 0.0:
+    if x == 0.0:
+        return math.inf if p < 0.0 else x**p
+    # x^p overflows iff p ln x > ln(max float): only for a large base or exponent, or a tiny
+    # base to a negative power (cheap tests first; the log only where it could)
+    if (x > _BIG_BASE or abs(p) > _BIG_POWER or (p < 0.0 and x < 1.0 / _BIG_BASE)) and (
+        p * math.log(x) > _LOG_MAX
+    ):
         return math.inf
     return x**p
 
