@@ -73,6 +73,9 @@ class TqdmProgress:
         if bar is None:
             from tqdm.auto import tqdm
 
+            # no monitor thread: a sweep forks its batch workers only from a process that
+            # runs no other thread (tdefx_pin.sweep.batch), and the bars here never stall
+            tqdm.monitor_interval = 0
             bar = self._bars[report.task] = tqdm(
                 total=report.total, unit=report.unit, desc=report.task, **self._kwargs
             )

@@ -197,10 +197,17 @@ def _batch_size(member: _Member) -> int:
     return max(1, min(MAX_BATCH, BATCH_LOG_BYTES // max(per_run, 1)))
 
 
+#: Whether this process ran Pinocchio's batched calls on several threads (an OpenMP pool,
+#: which a forked child must not inherit: :meth:`_ShardPool._start_method`).
+_THREADED: list[bool] = []
+
+
 def _run_batch(members: Sequence[_Member], threads: int) -> list[RunOutcome]:
     """Advance ``members`` (one robot) in lock-step; score each."""
     from ..engine.batch import BatchLoop
 
+    if threads > 1:
+        _THREADED.append(True)
     res = BatchLoop([m.engine for m in members], threads).run()
     log.info("batch of %d runs: %d run-steps in %.3f s (%.0f run-steps/s)", len(members),
              res.run_steps, res.wall, res.run_steps / max(res.wall, 1e-9))  # fmt: skip
@@ -272,11 +279,15 @@ class _ShardPool(ProcessBackend):
     def _start_method(self) -> str:
         """``fork`` where this process runs no other thread (none can hold a lock), else spawn.
 
+        Other threads: Python's (``threading``), and an OpenMP pool left by batched calls
+        run here on several threads (``threads`` > 1), which ``threading`` does not see.
+
         A forked worker starts with what :func:`_warm_parent` loaded here (the robot, the
         compiled kernels): ~0.05 s instead of ~1.5 s of CPU for a spawned interpreter that
         imports Pinocchio, validates the URDF and loads the kernels, once per worker.
         """
-        if threading.active_count() == 1 and "fork" in multiprocessing.get_all_start_methods():
+        alone = threading.active_count() == 1 and not _THREADED
+        if alone and "fork" in multiprocessing.get_all_start_methods():
             return "fork"
         return "spawn"
 
