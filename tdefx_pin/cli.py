@@ -123,6 +123,15 @@ def get_argument_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--force", action="store_true", help="overwrite the results of an earlier run in --out"
     )
+    _viewer_arguments(p)
+    p.add_argument("--quiet", action="store_true", help="print only errors")
+    p.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
+    p.add_argument("--version", action="version", version=f"tdefx-pin {__version__}")
+    return p
+
+
+def _viewer_arguments(p: argparse.ArgumentParser) -> None:
+    """The viewer's options of ``tdefx-sim`` (an argument group)."""
     v = p.add_argument_group("viewer (after the run, once results are saved)")
     v.add_argument("--meshcat", action="store_true",
                    help="animate the run in a Meshcat server on 127.0.0.1, print its URL, "
@@ -133,10 +142,6 @@ def get_argument_parser() -> argparse.ArgumentParser:
     v.add_argument("--no-hold", action="store_true", help="with --meshcat: return after sending")
     v.add_argument("--zmq-url", metavar="URL",
                    help="with --meshcat: use this running meshcat-server")  # fmt: skip
-    p.add_argument("--quiet", action="store_true", help="print only errors")
-    p.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
-    p.add_argument("--version", action="version", version=f"tdefx-pin {__version__}")
-    return p
 
 
 def _float(text: str) -> float:
