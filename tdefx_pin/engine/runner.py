@@ -307,10 +307,11 @@ class Engine:
             return int(flag)
         if not (self._python_law(k) if self.law is None else self._plugin_kernel()):
             return FAILED
-        if self.law is not None and self.law.kind == ACCELERATION:
+        if self.law is not None and self.law.kind == ACCELERATION:  # as run()'s built-in path
             nominal, ndata = self._nominal
-            u = self._views[ws.U]
-            u[:] = pin.rnea(nominal, ndata, self._qviews[ws.QMEAS], self._views[ws.DQ_MEAS], u)
+            u = pin.rnea(nominal, ndata, self._qviews[ws.QMEAS], self._views[ws.DQ_MEAS],
+                         self._views[ws.U])  # fmt: skip
+            return int(e["act_torque"](self._kw, k, u))
         return int(e["act_step"](self._kw, k))
 
     def _plugin_kernel(self) -> bool:
