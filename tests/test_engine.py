@@ -9,6 +9,7 @@ numbers to rounding.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -20,7 +21,8 @@ import pytest
 
 import tdefx_pin as tp
 from tdefx_pin import simulator
-from tdefx_pin.engine.jit import compiled
+from tdefx_pin.engine.jit import compiled, kernel
+from tdefx_pin.laws import ctc as ctc_law
 
 from .oracle_loop import run_oracle
 
@@ -157,3 +159,23 @@ def test_a_python_law_that_stops_giving_psi_hat_logs_zeros_not_the_last_value(tw
     res = tp.simulate(two_link, Sometimes(), "nominal", duration=0.001, log_every=1)
     psi_hat = res.arrays["psi_hat"]
     assert np.all(psi_hat[:5] == 7.0) and np.all(psi_hat[5:] == 0.0)
+
+
+@kernel
+def _ctc_as_plugin(buf, meas, out):
+    """ctc's kernel under another name: the engine runs it as a plugin's (a Python call)."""
+    ctc_law.law(buf, meas, out)
+
+
+def test_a_plugin_acceleration_kernel_runs_like_the_built_in_law(two_link):
+    """A plugin's acceleration kernel goes through the split step (law from Python, nominal
+    RNEA, actuation), the built-in through the hot loop's inline path: the same run."""
+    ref = tp.simulate(two_link, tp.make_controller("ctc", robot=two_link), "uncertain",
+                      duration=0.02, log_every=1)  # fmt: skip
+    plugin = tp.make_controller("ctc", robot=two_link)
+    own = plugin.engine_law
+    plugin.engine_law = lambda: dataclasses.replace(own(), kernel=_ctc_as_plugin)
+    got = tp.simulate(two_link, plugin, "uncertain", duration=0.02, log_every=1)
+    assert got.status == ref.status == "ok"
+    for key in ("q", "dq", "u", "u_cmd"):
+        np.testing.assert_array_equal(got.arrays[key], ref.arrays[key], err_msg=key)
