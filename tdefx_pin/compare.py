@@ -17,7 +17,9 @@ import dataclasses
 import html
 import io
 import logging
+import os
 import re
+import stat
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,7 +36,7 @@ from .reprs import comparison_text
 from .result import MAX_SUMMARY_BYTES, SimulationResult
 from .robot import Robot
 from .run_dir import write_file, write_run_dir
-from .safe_io import read_regular_file
+from .safe_io import file_kind, read_regular_file
 from .scenarios import Scenario
 from .settings import SimulationSettings
 from .stop import sigterm_stops_the_call
@@ -63,6 +65,24 @@ COMPARE_FILE = "compare.csv"
 COMPARE_COLUMNS: tuple[tuple[str, str, str], ...] = tuple(
     (m.name, str(m.column), m.unit) for m in compare_metrics()
 )
+
+
+def _check_run_folder(d: Path, name: Any) -> None:
+    """Refuse a ``compare.csv`` controller that is not a real folder directly inside ``d``.
+
+    Raises:
+        ValueError: Not a plain folder name (empty, ``.``/``..``, a separator, a NUL), or not
+            a directory there (a symbolic link included).
+    """
+    plain = isinstance(name, str) and name not in {"", ".", ".."}
+    if not plain or any(c in name for c in ("/", "\\", "\0")):
+        raise ValueError(f"{COMPARE_FILE} names controller {name!r}, which is no folder name")
+    try:
+        mode = os.lstat(d / name).st_mode
+    except FileNotFoundError:
+        raise ValueError(f"{COMPARE_FILE} names controller {name!r}, which has no folder") from None
+    if not stat.S_ISDIR(mode):
+        raise ValueError(f"{name!r} is {file_kind(mode)}, not the folder of a run")
 
 
 @dataclass(repr=False)
@@ -161,16 +181,26 @@ class Comparison:
     def load(cls, directory: str | Path) -> Comparison:
         """Read a comparison written by :meth:`save` (order of ``compare.csv``).
 
+        The folder may come from elsewhere: ``compare.csv`` and every file under it are read
+        as untrusted (never through a symbolic link, bounded), and a controller of
+        ``compare.csv`` must name a real folder directly inside it (not ``..``, a path, or a
+        link, which could lead a reader anywhere).
+
         Raises:
-            ConfigError: A file is missing or unreadable, or ``compare.csv`` is not the table
-                of the per-controller runs beside it (files of two comparisons).
+            ConfigError: A file is missing, unreadable or a link, a controller names no
+                folder of the comparison, or ``compare.csv`` is not the table of the
+                per-controller runs beside it (files of two comparisons).
         """
         d = Path(directory)
-        try:  # a regular file, bounded (a FIFO would block, /dev/zero never end)
-            text = read_regular_file(d / COMPARE_FILE, MAX_SUMMARY_BYTES, COMPARE_FILE).decode()
+        try:  # a regular file, bounded, not a link (a FIFO would block, /dev/zero never end)
+            text = read_regular_file(
+                d / COMPARE_FILE, MAX_SUMMARY_BYTES, COMPARE_FILE, follow=False
+            ).decode()
             rows = list(csv.DictReader(io.StringIO(text, newline="")))
             names = list(dict.fromkeys(row["controller"] for row in rows))
-        except (OSError, KeyError, ValueError) as exc:
+            for name in names:
+                _check_run_folder(d, name)
+        except (OSError, KeyError, TypeError, ValueError) as exc:
             raise ConfigError(f"cannot read a comparison from {str(d)!r}: {exc}") from None
         comparison = cls({name: SimulationResult.load(d / name) for name in names})
         with_ids = all("run_digest" in r.summary for r in comparison.results.values())

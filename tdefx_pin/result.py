@@ -106,22 +106,26 @@ class SimulationResult:
     def load(cls, directory: str | Path) -> SimulationResult:
         """Read a result written by :meth:`save`.
 
-        ``summary.json`` is read bounded (:func:`tdefx_pin.safe_io.read_json_file`: a regular
-        file of at most :data:`MAX_SUMMARY_BYTES`, nested at most 64 deep), and the digest of
-        the arrays read is computed again and compared with the recorded ``run_digest``.
+        The folder may come from elsewhere, so its files are read as untrusted:
+        ``summary.json`` bounded (:func:`tdefx_pin.safe_io.read_json_file`: a regular file of
+        at most :data:`MAX_SUMMARY_BYTES`, nested at most 64 deep), ``timeseries.npz`` as
+        :func:`read_series` reads it, neither through a symbolic link (the folder itself may
+        be one: the caller named it). The digest of the arrays read is computed again and
+        compared with the recorded ``run_digest``.
 
         Raises:
-            ConfigError: A file is missing, unreadable, not a regular file, too large or too
-                deeply nested; the two files carry different run digests (they do not come
-                from one run); the arrays are not the ones the digest names (changed after
-                the run); or a key of ``summary.json`` has the wrong type or does not fit the
-                arrays (:func:`check_summary_fields`, the key named). Files of versions
-                before run digests (neither carries one) are read as they are.
+            ConfigError: A file is missing, unreadable, a symbolic link, not a regular file,
+                too large or too deeply nested; the two files carry different run digests
+                (they do not come from one run); the arrays are not the ones the digest
+                names (changed after the run); or a key of ``summary.json`` has the wrong
+                type or does not fit the arrays (:func:`check_summary_fields`, the key
+                named). Files of versions before run digests (neither carries one) are read
+                as they are.
         """
         d = Path(directory)
         try:
             summary = read_json_file(d / SUMMARY_FILE, max_bytes=MAX_SUMMARY_BYTES,
-                                     what="result file")  # fmt: skip
+                                     what="result file", follow=False)  # fmt: skip
         except ConfigError as exc:
             raise ConfigError(f"cannot read a result from {str(d)!r}: {exc}") from None
         try:
@@ -129,13 +133,7 @@ class SimulationResult:
                 raise ValueError(f"{SUMMARY_FILE} holds no JSON object")
             npz_path = d / TIMESERIES_FILE
             _check_series_kept(d, summary, npz_path)
-            mode = os.stat(npz_path).st_mode
-            if not stat.S_ISREG(mode):  # a FIFO would block, a device never end
-                raise ValueError(f"{TIMESERIES_FILE} is {file_kind(mode)}, not a regular file")
-            with zipfile.ZipFile(npz_path) as zf:
-                comment = zf.comment
-            with np.load(npz_path, allow_pickle=False) as npz:
-                arrays = {k: npz[k] for k in npz.files}
+            arrays, comment = read_series(npz_path)
         except (OSError, ValueError, zipfile.BadZipFile) as exc:
             raise ConfigError(f"cannot read a result from {str(d)!r}: {exc}") from None
         _check_one_run(d, summary.get("run_digest"), comment)
@@ -347,6 +345,54 @@ def run_digest_of(arrays: dict[str, NDArray[np.float64]]) -> str:
         digest.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
         digest.update(a.data)  # C-contiguous: the bytes, without a copy
     return digest.hexdigest()[:32]
+
+
+#: The ``O_*`` flags of a no-follow, non-blocking read (a FIFO would hang the reader).
+_READ_FLAGS = (os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0)
+               | getattr(os, "O_CLOEXEC", 0))  # fmt: skip
+
+
+def memory_bytes() -> int | None:
+    """This machine's physical memory [bytes], or None where the OS does not say."""
+    try:
+        return int(os.sysconf("SC_PHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def read_series(npz_path: Path) -> tuple[dict[str, NDArray[Any]], bytes]:
+    """The arrays of a result's ``timeseries.npz`` and its zip comment, read as untrusted.
+
+    Only a regular file, never through a symbolic link, opened without blocking; its
+    members may unpack to at most this machine's physical memory (a small file can
+    declare gigabytes: the zip reader stops at each member's declared size, so their sum
+    bounds what is unpacked). No pickled objects (``allow_pickle=False``).
+
+    Raises:
+        ValueError: A link, not a regular file, or too large unpacked.
+        OSError, zipfile.BadZipFile: Missing, unreadable, or not a zip file.
+    """
+    mode = os.lstat(npz_path).st_mode
+    if not stat.S_ISREG(mode):  # a link could point anywhere, a FIFO block, a device never end
+        raise ValueError(f"{TIMESERIES_FILE} is {file_kind(mode)}, not a regular file")
+    with os.fdopen(os.open(npz_path, _READ_FLAGS), "rb") as f:
+        if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):  # replaced since the lstat
+            raise ValueError(f"{TIMESERIES_FILE} is not a regular file")
+        with zipfile.ZipFile(f) as zf:
+            comment, unpacked = zf.comment, sum(info.file_size for info in zf.infolist())
+        limit = memory_bytes()
+        if limit is not None and unpacked > limit:
+            raise ValueError(
+                f"{TIMESERIES_FILE} unpacks to {unpacked / 1e9:.3g} GB, more than this "
+                f"machine's {limit / 1e9:.3g} GB of memory; it is not a result of this tool"
+            )
+        f.seek(0)
+        try:
+            with np.load(f, allow_pickle=False) as npz:
+                arrays = {k: npz[k] for k in npz.files}
+        except MemoryError:  # an array header that declares more than its member holds
+            raise ValueError(f"{TIMESERIES_FILE} declares arrays larger than memory") from None
+    return arrays, comment
 
 
 def _check_series_kept(d: Path, summary: dict[str, Any], npz_path: Path) -> None:
