@@ -147,6 +147,7 @@ def read_recorded_run(path: Path) -> tuple[dict[str, Any], RunSpec]:
         ConfigError: Not a bounded, regular JSON file holding a run specification.
     """
     from .spec import RunSpec
+    from .spec.data import TRUSTED_DATA
 
     raw = read_regular_file(path, MAX_SUMMARY_BYTES, "--rerun file")
     try:
@@ -158,7 +159,8 @@ def read_recorded_run(path: Path) -> tuple[dict[str, Any], RunSpec]:
             f"--rerun {str(path)!r} holds no run specification ('spec'); give the "
             "summary.json of a run of this version"
         )
-    return data, RunSpec.from_dict(data["spec"])
+    # the caller checks a plugin against --allow-plugin (check_plugin_allowed), in its words
+    return data, RunSpec.from_dict(data["spec"], allow_plugin=TRUSTED_DATA)
 
 
 def is_plugin(controller: str) -> bool:

@@ -30,10 +30,12 @@ if TYPE_CHECKING:
 
 __all__ = [
     "SPEC_FORMAT",
+    "TRUSTED_DATA",
     "FrozenDict",
     "ModelSample",
     "RobotSpec",
     "RunSpec",
+    "check_plugin_named",
     "class_ref",
     "controller_ref",
     "freeze",
@@ -238,12 +240,34 @@ class RunSpec:
         }
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> RunSpec:
+    def from_dict(
+        cls, data: Mapping[str, Any], *, allow_plugin: str | Iterable[str] | object = ()
+    ) -> RunSpec:
         """Read :meth:`to_dict` data back (values are checked again when the run is built).
 
+        Such data usually comes from a file (a ``summary.json``'s ``spec``), and a controller
+        that is a plugin (``path/file.py:Class`` or ``module:Class``) is code: running the spec
+        would import it. So a plugin controller is refused unless ``allow_plugin`` names it
+        (the Python twin of ``tdefx-sim --rerun ... --allow-plugin``): a file plugin by its
+        path (compared as an absolute path), a module plugin as ``module:Class``. Nothing is
+        imported here either way. Registered controllers need no permission.
+
+        Args:
+            data: :meth:`to_dict` data.
+            allow_plugin: The plugin controllers you trust, one or several.
+
         Raises:
-            ConfigError: Data that is not a run specification of this format.
+            ConfigError: Data that is not a run specification of this format, or a plugin
+                controller that ``allow_plugin`` does not name.
         """
+        spec = cls._from_data(data)
+        if allow_plugin is not TRUSTED_DATA:
+            check_plugin_named(spec.controller, allow_plugin)  # type: ignore[arg-type]
+        return spec
+
+    @classmethod
+    def _from_data(cls, data: Mapping[str, Any]) -> RunSpec:
+        """:meth:`from_dict` without its plugin check."""
         try:
             if isinstance(data, Mapping) and data.get("format") != SPEC_FORMAT:
                 raise ConfigError(f"format {data.get('format')!r}, expected {SPEC_FORMAT}")
@@ -343,6 +367,33 @@ def _table(v: Any, what: str) -> dict[str, Any]:
     if not isinstance(v, Mapping):
         raise ConfigError(f"{what} must be a table, got {v!r}")
     return dict(v)
+
+
+#: ``RunSpec.from_dict(data, allow_plugin=TRUSTED_DATA)``: data the package made itself in this
+#: process from its caller's own arguments (a sweep's planned runs), or read only for its
+#: robot (the viewer), or checked against ``--allow-plugin`` by the caller (``--rerun``).
+#: Never for data read from a file and then run.
+TRUSTED_DATA: object = object()
+
+
+def check_plugin_named(controller: str, allowed: str | Iterable[str]) -> None:
+    """Refuse the plugin ``controller`` of a spec from data unless ``allowed`` names it.
+
+    Raises:
+        ConfigError: ``controller`` is a plugin and not one of ``allowed``.
+    """
+    if controller in CONTROLLERS:
+        return
+    names = [allowed] if isinstance(allowed, str) else list(allowed)
+    if not all(isinstance(a, str) for a in names):
+        raise ConfigError("allow_plugin= takes plugin names ('path/file.py:Class', 'module:Class')")
+    if controller in {controller_ref(a) for a in names}:
+        return
+    raise ConfigError(
+        f"the specification's controller is the plugin {controller!r}: running it would import "
+        f"and run that code; if you trust it, pass allow_plugin={controller!r} to "
+        "RunSpec.from_dict"
+    )
 
 
 def controller_ref(name: str | type[Controller]) -> str:

@@ -126,11 +126,12 @@ def _prepare(task: RunTask) -> _Member | str:
     from ..engine.batch import batchable
     from ..engine.jit import compiled
     from ..spec import RunSpec
+    from ..spec.data import TRUSTED_DATA
 
     start = time.perf_counter()
     if not compiled():
         return "the kernels run as plain Python (TDEFX_PIN_FAST=0 or no numba)"
-    spec = RunSpec.from_dict(task.spec)
+    spec = RunSpec.from_dict(task.spec, allow_plugin=TRUSTED_DATA)  # planned from the caller's
     run, engine = prepare_engine(spec, spec_robot(spec))
     why = batchable(engine)
     if why is not None:

@@ -103,8 +103,10 @@ def run_task(task: RunTask) -> RunOutcome:
     try:
         from ..simulator import run_spec
         from ..spec import RunSpec
+        from ..spec.data import TRUSTED_DATA
 
-        spec = RunSpec.from_dict(task.spec)
+        # planned in the sweep's own process from its caller's arguments (runner.plan_sweep)
+        spec = RunSpec.from_dict(task.spec, allow_plugin=TRUSTED_DATA)
         robot = spec_robot(spec)
         _RUNNING = True
         try:

@@ -15,6 +15,7 @@ from ..result import SimulationResult, atomic_write
 from ..robot import Robot, load_robot
 from ..run_dir import os_error_text, space_remedy
 from ..spec import RunSpec, load_spec_robot
+from ..spec.data import TRUSTED_DATA
 from ..stop import clear_stop
 from .scene import Scene, SceneOptions, build_scene
 from .server import MeshcatConnection, MeshcatServer
@@ -220,7 +221,8 @@ def _robot_of(result: SimulationResult) -> Robot:
     """The run's arm as it ran: its spec's (locks, gravity, armature), else ``robot_source``."""
     spec = result.summary.get("spec")
     if isinstance(spec, dict) and spec.get("robot"):
-        return load_spec_robot(RunSpec.from_dict(spec))
+        # read for its robot only: the controller is never built here
+        return load_spec_robot(RunSpec.from_dict(spec, allow_plugin=TRUSTED_DATA))
     source = result.summary.get("robot_source")
     if not source:
         raise ConfigError(
