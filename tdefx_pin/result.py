@@ -19,7 +19,7 @@ import os
 import stat
 import tempfile
 import zipfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -32,6 +32,7 @@ from .frames import to_dataframe, to_xarray
 from .reprs import result_html, result_text
 from .run_dir import pause_point, write_file, write_run_dir
 from .safe_io import file_kind, read_json_file
+from .wording import command_line
 
 __all__ = ["MAX_SUMMARY_BYTES", "SUMMARY_FILE", "TIMESERIES_FILE", "SimulationResult"]
 
@@ -133,10 +134,15 @@ class SimulationResult:
                 raise ValueError(f"{SUMMARY_FILE} holds no JSON object")
             npz_path = d / TIMESERIES_FILE
             _check_series_kept(d, summary, npz_path)
-            arrays, comment = read_series(npz_path)
+            arrays, _ = read_series(
+                npz_path,
+                max_array_bytes=max_array_bytes(summary),
+                check_comment=lambda comment: _check_one_run(d, summary.get("run_digest"), comment),
+            )
+        except ConfigError:  # of two runs (the comment's digest): refused unread, as it is
+            raise
         except (OSError, ValueError, zipfile.BadZipFile) as exc:
             raise ConfigError(f"cannot read a result from {str(d)!r}: {exc}") from None
-        _check_one_run(d, summary.get("run_digest"), comment)
         _check_arrays(d, summary.get("run_digest"), arrays)
         try:
             check_summary_fields(summary, arrays)
@@ -360,16 +366,24 @@ def memory_bytes() -> int | None:
         return None
 
 
-def read_series(npz_path: Path) -> tuple[dict[str, NDArray[Any]], bytes]:
+def read_series(
+    npz_path: Path,
+    *,
+    max_array_bytes: int | None = None,
+    check_comment: Callable[[bytes], None] | None = None,
+) -> tuple[dict[str, NDArray[Any]], bytes]:
     """The arrays of a result's ``timeseries.npz`` and its zip comment, read as untrusted.
 
-    Only a regular file, never through a symbolic link, opened without blocking; its
-    members may unpack to at most this machine's physical memory (a small file can
-    declare gigabytes: the zip reader stops at each member's declared size, so their sum
-    bounds what is unpacked). No pickled objects (``allow_pickle=False``).
+    Only a regular file, never through a symbolic link, opened without blocking, with no
+    pickled objects (``allow_pickle=False``). Before any array is unpacked:
+    ``check_comment`` sees the zip comment (the run digest, so that a file of another run is
+    refused unread), and each member's ``.npy`` header is read: the array it declares may
+    not exceed ``max_array_bytes`` (what the run's summary allows), this machine's physical
+    memory, or the bytes the member holds (the zip reader stops at each member's declared
+    size, so a small file cannot unpack to more than it declares).
 
     Raises:
-        ValueError: A link, not a regular file, or too large unpacked.
+        ValueError: A link, not a regular file, a refused comment, or an array too large.
         OSError, zipfile.BadZipFile: Missing, unreadable, or not a zip file.
     """
     mode = os.lstat(npz_path).st_mode
@@ -379,20 +393,50 @@ def read_series(npz_path: Path) -> tuple[dict[str, NDArray[Any]], bytes]:
         if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):  # replaced since the lstat
             raise ValueError(f"{TIMESERIES_FILE} is not a regular file")
         with zipfile.ZipFile(f) as zf:
-            comment, unpacked = zf.comment, sum(info.file_size for info in zf.infolist())
-        limit = memory_bytes()
-        if limit is not None and unpacked > limit:
-            raise ValueError(
-                f"{TIMESERIES_FILE} unpacks to {unpacked / 1e9:.3g} GB, more than this "
-                f"machine's {limit / 1e9:.3g} GB of memory; it is not a result of this tool"
-            )
+            comment = zf.comment
+            if check_comment is not None:
+                check_comment(comment)
+            limits = [b for b in (max_array_bytes, memory_bytes()) if b is not None]
+            for info in zf.infolist():
+                _check_member(zf, info, min(limits) if limits else None)
         f.seek(0)
-        try:
-            with np.load(f, allow_pickle=False) as npz:
-                arrays = {k: npz[k] for k in npz.files}
-        except MemoryError:  # an array header that declares more than its member holds
-            raise ValueError(f"{TIMESERIES_FILE} declares arrays larger than memory") from None
+        with np.load(f, allow_pickle=False) as npz:
+            arrays = {k: npz[k] for k in npz.files}
     return arrays, comment
+
+
+def _check_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, limit: int | None) -> None:
+    """Refuse a member whose ``.npy`` header declares more bytes than it holds or ``limit``."""
+    with zf.open(info) as member:
+        version = np.lib.format.read_magic(member)
+        read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                       else np.lib.format.read_array_header_2_0)  # fmt: skip
+        shape, _, dtype = read_header(member)
+    declared = int(np.prod(shape, dtype=np.float64)) * dtype.itemsize
+    if declared > info.file_size:
+        raise ValueError(
+            f"{TIMESERIES_FILE}: {info.filename} declares {declared:.3g} bytes but holds "
+            f"{info.file_size}; it is not a file this tool wrote"
+        )
+    if limit is not None and declared > limit:
+        raise ValueError(
+            f"{TIMESERIES_FILE}: {info.filename} holds {declared / 1e9:.3g} GB, more than "
+            f"its run can have logged ({limit / 1e9:.3g} GB); it is not a file of this run"
+        )
+
+
+def max_array_bytes(summary: dict[str, Any]) -> int | None:
+    """The most bytes one logged array of the run ``summary`` describes can hold, if it says.
+
+    A run logs at most one row per control step plus the initial one (``steps`` + 1 rows)
+    of at most max(``nq``, ``nv``) float64 columns; None when the summary lacks these.
+    """
+    counts = [summary.get(k) for k in ("steps", "nq", "nv")]
+    ints = [c for c in counts if isinstance(c, int) and not isinstance(c, bool) and c >= 0]
+    if len(ints) != len(counts):
+        return None
+    steps, nq, nv = ints
+    return (steps + 1) * max(nq, nv, 1) * 8
 
 
 def _check_series_kept(d: Path, summary: dict[str, Any], npz_path: Path) -> None:
@@ -419,10 +463,11 @@ def _check_one_run(d: Path, summary_id: Any, comment: bytes) -> None:
         log.debug("%s: files without run digests (written before they existed)", d)
         return
     if summary_id != npz_id:
+        fix = "re-run into this directory with --force" if command_line() else "save a run into it"
         raise ConfigError(
             f"{str(d)!r} holds files of two runs: {SUMMARY_FILE} is of run "
             f"{summary_id or '(none)'} and {TIMESERIES_FILE} of run {npz_id or '(none)'}; "
-            "re-run into this directory with --force, or load another one"
+            f"{fix}, or load another one"
         )
 
 

@@ -89,19 +89,60 @@ def test_a_compare_row_naming_a_folder_outside_is_refused(
         tp.Comparison.load(copy)
 
 
-def test_a_series_that_unpacks_beyond_memory_is_refused(
+def _largest_array_bytes(npz: Path) -> int:
+    with np.load(npz) as arrays:
+        return max(arrays[k].nbytes for k in arrays.files)
+
+
+def test_a_series_larger_than_memory_is_refused(
     saved: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     copy = _copy(saved, tmp_path)
-    npz = copy / "tdc" / "timeseries.npz"
-    with zipfile.ZipFile(npz) as zf:
-        unpacked = sum(info.file_size for info in zf.infolist())
-    # the machine's memory as the bound: just below what this file unpacks to, then at it
-    monkeypatch.setattr(result_module, "memory_bytes", lambda: unpacked - 1)
-    with pytest.raises(ConfigError, match="more than this machine's"):
+    largest = _largest_array_bytes(copy / "tdc" / "timeseries.npz")
+    # the machine's memory as the bound: just below the largest array, then at it
+    monkeypatch.setattr(result_module, "memory_bytes", lambda: largest - 1)
+    with pytest.raises(ConfigError, match="more than its run can have logged"):
         tp.SimulationResult.load(copy / "tdc")
-    monkeypatch.setattr(result_module, "memory_bytes", lambda: unpacked)
+    monkeypatch.setattr(result_module, "memory_bytes", lambda: largest)
     assert tp.SimulationResult.load(copy / "tdc").summary["controller"] == "tdc"
+
+
+def _replace_member(npz: Path, name: str, array: np.ndarray) -> None:
+    """Rewrite ``npz`` with member ``name`` holding ``array`` (deflated), the comment kept."""
+    with zipfile.ZipFile(npz) as zf:
+        members = {i.filename: zf.read(i) for i in zf.infolist()}
+        comment = zf.comment
+    forged = npz.with_suffix(".npy")
+    np.save(forged, array)
+    members[name] = forged.read_bytes()
+    os.unlink(npz)
+    with zipfile.ZipFile(npz, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        zf.comment = comment
+        for member, data in members.items():
+            zf.writestr(member, data)
+
+
+def test_an_array_larger_than_the_run_logged_is_refused_unpacked(
+    saved: Path, tmp_path: Path
+) -> None:
+    """A deflated 80 MB of zeros (about 80 kB on disk) for a run of a few rows."""
+    copy = _copy(saved, tmp_path)
+    npz = copy / "tdc" / "timeseries.npz"
+    _replace_member(npz, "q.npy", np.zeros((10**7,)))
+    assert npz.stat().st_size < 2_000_000
+    with pytest.raises(ConfigError, match=r"q\.npy holds 0\.08 GB, more than its run can have"):
+        tp.SimulationResult.load(copy / "tdc")
+
+
+def test_a_series_of_another_run_is_refused_before_it_is_unpacked(
+    saved: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    copy = _copy(saved, tmp_path)
+    shutil.copy(copy / "ctc" / "timeseries.npz", copy / "tdc" / "timeseries.npz")
+    monkeypatch.setattr(np, "load", lambda *a, **k: pytest.fail("an array was unpacked"))
+    with pytest.raises(ConfigError, match="holds files of two runs") as err:
+        tp.SimulationResult.load(copy / "tdc")
+    assert "save a run into it" in str(err.value) and "--force" not in str(err.value)
 
 
 def test_an_array_header_larger_than_its_member_is_refused(saved: Path, tmp_path: Path) -> None:
