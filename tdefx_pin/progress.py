@@ -3,7 +3,7 @@
 Every long call (:func:`tdefx_pin.simulate`, :func:`tdefx_pin.compare`,
 :func:`tdefx_pin.sweep.run_sweep`) takes ``progress``, a callable that receives one
 :class:`Progress` now and then. :class:`TqdmProgress` is a ready-made one that draws a
-``tqdm.auto`` bar (a widget in a notebook, a text bar on a terminal)::
+``tqdm`` bar (a widget in a notebook with ipywidgets installed, else a text bar)::
 
     bar = tp.TqdmProgress()
     tp.simulate(robot, ctrl, progress=bar)
@@ -12,6 +12,7 @@ Every long call (:func:`tdefx_pin.simulate`, :func:`tdefx_pin.compare`,
 
 from __future__ import annotations
 
+import importlib.util as importlib_util
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -55,8 +56,24 @@ def step_reporter(
     return lambda done, total: progress(Progress(task, done, total, "step"))
 
 
+def tqdm_class() -> Any:
+    """``tqdm.auto.tqdm`` (a widget in a notebook) when ipywidgets is there, else a text bar.
+
+    Without ipywidgets, ``tqdm.auto`` in a notebook warns ("IProgress not found") into the
+    cell and falls back to text anyway; the text bar is taken directly instead.
+    """
+    if importlib_util.find_spec("ipywidgets") is None:
+        from tqdm.std import tqdm
+    else:
+        from tqdm.auto import tqdm
+    return tqdm
+
+
 class TqdmProgress:
-    """A :data:`ProgressCallback` that draws one ``tqdm.auto`` bar per task.
+    """A :data:`ProgressCallback` that draws one ``tqdm`` bar per task.
+
+    In a notebook the bar is a widget when ipywidgets is installed (``tqdm.auto``), else a
+    text bar (:func:`tqdm_class`).
 
     Args:
         delay: Seconds before a bar appears (short runs show none).
@@ -67,13 +84,21 @@ class TqdmProgress:
     def __init__(self, delay: float = 2.0, leave: bool = False, **tqdm_kwargs: Any) -> None:
         self._kwargs = {"delay": delay, "leave": leave, "dynamic_ncols": True, **tqdm_kwargs}
         self._bars: dict[str, Any] = {}
+        self._finished: set[str] = set()  # tasks whose bar closed at their total, before "done"
 
     def __call__(self, report: Progress) -> None:
-        """Draw ``report`` on its task's bar (created on the first report of a task)."""
+        """Draw ``report`` on its task's bar (created on the first report of a task).
+
+        A bar closes when its task reaches its total or reports ``"done"``; the ``"done"``
+        report that follows a finished task's last step draws nothing (no second bar).
+        """
+        if report.task in self._finished:
+            self._finished.discard(report.task)
+            if report.stage == "done":
+                return
         bar = self._bars.get(report.task)
         if bar is None:
-            from tqdm.auto import tqdm
-
+            tqdm = tqdm_class()
             # no monitor thread: a sweep forks its batch workers only from a process that
             # runs no other thread (tdefx_pin.sweep.batch), and the bars here never stall
             tqdm.monitor_interval = 0
@@ -91,9 +116,12 @@ class TqdmProgress:
         if report.stage == "done" or report.done >= report.total:
             bar.close()
             del self._bars[report.task]
+            if report.stage != "done":
+                self._finished.add(report.task)
 
     def close(self) -> None:
         """Close every bar still open (e.g. after Ctrl-C)."""
         for bar in self._bars.values():
             bar.close()
         self._bars.clear()
+        self._finished.clear()
