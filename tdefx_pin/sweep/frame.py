@@ -32,7 +32,7 @@ from ..metric_table import METRICS, unit_in
 from ..report import table_units
 from ..result import MAX_SUMMARY_BYTES
 from .files import read_json
-from .output import RUNS_DIR, read_rows
+from .output import RUNS_DIR, read_header, read_rows
 
 log = logging.getLogger(__name__)
 
@@ -98,9 +98,11 @@ def load_sweep(directory: str | Path) -> Any:
 
     pd = require_module("pandas")
     rows = read_rows(directory)
-    if not rows:
-        empty = pd.DataFrame().rename_axis("run_id")
-        empty.attrs["units"] = {}
+    if not rows:  # a sweep stopped before its first row: no rows, its columns all the same
+        header = read_header(directory)
+        empty = pd.DataFrame(columns=header[1:], index=pd.Index([], name="run_id"))
+        units = column_units(None, _n_joints(header))  # no run says its joints' units yet
+        empty.attrs["units"] = {c: u for c, u in units.items() if c in empty.columns}
         return empty
     header = list(rows[0])
     n = _n_joints(header)

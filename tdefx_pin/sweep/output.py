@@ -60,6 +60,7 @@ __all__ = [
     "SweepWriteError",
     "columns",
     "outcome_row",
+    "read_header",
     "read_rows",
     "write_run_files",
 ]
@@ -480,6 +481,19 @@ def read_rows(directory: str | Path) -> list[dict[str, str]]:
     """
     path = Path(directory) / SUMMARY_CSV
     return _parse(_read_text(path), path, None, plan=recorded_plan(Path(directory)))
+
+
+def read_header(directory: str | Path) -> list[str]:
+    """The columns of ``directory/summary.csv``'s header line; empty if it has none yet.
+
+    For a sweep stopped before its first row: its rows are none, its columns still these.
+
+    Raises:
+        ConfigError: The file cannot be read or is not a regular file of text.
+    """
+    first, complete, _ = _read_text(Path(directory) / SUMMARY_CSV).partition("\n")
+    cells = _cells(first) if complete else None  # a header cut by a crash is no header
+    return cells if cells and cells[0] == "run_id" else []
 
 
 #: A grid value that ``sweep.json`` does not record (a linked axis records its point count).
