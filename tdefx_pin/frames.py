@@ -31,6 +31,7 @@ __all__ = [
     "require_module",
     "to_dataframe",
     "to_xarray",
+    "without_absent_outputs",
 ]
 
 #: Arrays indexed by configuration coordinate (nq columns); every other 2-D array is per joint.
@@ -149,14 +150,35 @@ def require_module(module: str) -> Any:
         ) from None
 
 
+def without_absent_outputs(
+    arrays: Mapping[str, NDArray[np.float64]], summary: Mapping[str, Any]
+) -> dict[str, NDArray[np.float64]]:
+    """``arrays`` with NaN for the outputs the controller does not give (Ψ̂, S).
+
+    A law without an estimate or a sliding variable logs zeros there (a result file holds no
+    NaN), and ``summary["controller_provides"]`` says which are real; in a table, a zero
+    would read as an estimate Ψ̂ = 0 (for CTC, AFxSMC, AFTFOSMC) or S = 0 (for TDC).
+    """
+    provides = summary.get("controller_provides")
+    out = dict(arrays)
+    if isinstance(provides, Mapping):
+        for name, given in provides.items():
+            if given is False and name in out:
+                out[name] = np.full(np.shape(out[name]), np.nan)
+    return out
+
+
 def to_dataframe(arrays: Mapping[str, NDArray[np.float64]], summary: Mapping[str, Any]) -> Any:
     """The logged arrays as one pandas DataFrame indexed by ``t`` [s].
 
     Columns are ``<array>.<joint>`` (``q.joint1``, ``psi_hat.joint2``; a continuous joint's
     configuration gives ``q.<joint>.cos`` and ``q.<joint>.sin``) and scalar arrays by name. The
-    units of every column are in ``df.attrs["units"]``.
+    units of every column are in ``df.attrs["units"]``. An output the controller does not
+    give (``psi_hat`` of a law without TDE, ``s`` of one without a sliding variable) is NaN
+    (:func:`without_absent_outputs`).
     """
     pd = require_module("pandas")
+    arrays = without_absent_outputs(arrays, summary)
     layout, columns, units = _Layout(summary, arrays), {}, {}
     for name in sorted(k for k in arrays if k != "t"):
         values = np.asarray(arrays[name])
@@ -188,9 +210,12 @@ def to_xarray(arrays: Mapping[str, NDArray[np.float64]], summary: Mapping[str, A
     ``joint_units`` (``rad``/``m``) and ``effort_units`` (``N m``/``N``) coordinates; a variable
     whose unit then differs between joints has no ``units`` but ``units_per_joint``, its unit in
     terms of them (``"joint_units/s"``). The run's description (robot, controller, scenario,
-    status, dt, seed) is in ``ds.attrs``.
+    status, dt, seed) is in ``ds.attrs``. An output the controller does not give (``psi_hat``
+    of a law without TDE, ``s`` of one without a sliding variable) is NaN
+    (:func:`without_absent_outputs`).
     """
     xr = require_module("xarray")
+    arrays = without_absent_outputs(arrays, summary)
     layout = _Layout(summary, arrays)
     continuous = _continuous_joints(layout)
     data: dict[str, Any] = {}
@@ -232,8 +257,9 @@ def comparison_to_xarray(results: Mapping[str, Any]) -> Any:
     Each run's Dataset (:func:`to_xarray`) is stacked along ``controller`` (the comparison's
     names, in its order), aligned on ``t``: a run that stopped early (diverged, interrupted)
     is NaN after its last row, and a variable a controller does not log (``tde_condition``
-    of a law without TDE) is NaN for it. Each run's ``status`` is a coordinate on
-    ``controller``; ``attrs`` keeps what every run shares (robot, scenario, dt, ...).
+    of a law without TDE) or does not give (``psi_hat``, ``s``) is NaN for it. Each run's
+    ``status`` is a coordinate on ``controller``; ``attrs`` keeps what every run shares
+    (robot, scenario, dt, ...).
     """
     xr = require_module("xarray")
     if not results:
