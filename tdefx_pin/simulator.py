@@ -42,6 +42,7 @@ from .actuation import resolve_torque_limit
 from .api_checks import check_simulate_args
 from .arm_defaults import check_alpha, propose_alpha, sample_poses
 from .controllers import Controller
+from .controllers.in_use import running
 from .controllers.registry import controller_label
 from .engine.boundary import PLUGIN_ERRORS, merge_counters
 from .engine.jit import notice_compiles
@@ -175,9 +176,9 @@ def simulate(
                         reference=reference, initial=initial)  # fmt: skip
     call = CallLayer(scenario, settings, scenario_params=scenario_params, reference=reference,
                      initial=initial, overrides=setting_overrides)  # fmt: skip
-    with sigterm_stops_the_call():  # SIGTERM raises RunInterrupted, as the docs say
+    with sigterm_stops_the_call(), running(controller):  # SIGTERM raises RunInterrupted
         spec = resolve_call(robot, controller, call, poses=poses)
-        return run_spec(spec, robot, progress=progress, nominal_model=nominal_model)
+        return _run_held(spec, robot, progress, nominal_model)
 
 
 def run_spec(
@@ -199,6 +200,18 @@ def run_spec(
         nominal_model: For a model-based controller: the nominal model it gets (default: a
             fresh one from the URDF); not part of the spec.
     """
+    sample = spec.model_sample
+    with running(sample.built_controller(spec) if sample is not None else None):
+        return _run_held(spec, robot, progress, nominal_model)
+
+
+def _run_held(
+    spec: RunSpec,
+    robot: Robot | None,
+    progress: ProgressCallback | None,
+    nominal_model: pin.Model | None,
+) -> SimulationResult:
+    """:func:`run_spec` once its controller object is held (:func:`controllers.in_use.running`)."""
     with sigterm_stops_the_call():
         run = prepare_run(spec, robot, nominal_model)
         outcome = run_engine(run, progress)
