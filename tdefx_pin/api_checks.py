@@ -60,10 +60,27 @@ def check_simulate_args(
     for name, value in (("scenario_params", scenario_params), ("initial", initial)):
         if value is not None and not isinstance(value, Mapping):
             raise ConfigError(f"simulate() takes {name} as a dict, got {_kind(value)}")
-    samples = callable(getattr(reference, "sample", None))
-    if reference is not None and not isinstance(reference, str) and not samples:
-        raise ConfigError(f"simulate() takes reference as a kind (e.g. 'sinusoid') or a "
-                          f"reference with sample(t), got {_kind(reference)}")  # fmt: skip
+    _check_reference(reference)
+
+
+def _check_reference(reference: Any) -> None:
+    """Refuse a ``reference=`` the run cannot record: only a kind or a package reference.
+
+    A run records its reference in its specification (``to_config()``) and samples it in
+    blocks (``sample_block``); an object of the user's own with ``sample(t)`` has neither.
+    """
+    from .references import ExponentialReference, SinusoidReference
+
+    if reference is None or isinstance(reference, (str, ExponentialReference, SinusoidReference)):
+        return
+    own = callable(getattr(reference, "sample", None))
+    raise ConfigError(
+        "simulate() takes reference as a kind ('exponential', 'sinusoid') or "
+        f"tdefx_pin.ExponentialReference(...) or tdefx_pin.references.SinusoidReference(...), got "
+        f"{_kind(reference)}"
+        + ("; a reference of your own is not supported: a run records its reference so that "
+           "it can be run again" if own else "")
+    )  # fmt: skip
 
 
 def _kind(value: Any) -> str:
