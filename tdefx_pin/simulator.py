@@ -145,7 +145,9 @@ def simulate(
         settings: Simulation settings; default: the package's under the robot sidecar's
             ``[simulation]`` table.
         scenario_params: Overrides of the scenario's parameters (on top of the sidecar's).
-        reference: A reference trajectory, or a generic kind (``"exponential"``,
+        reference: A reference trajectory (:class:`~tdefx_pin.references.ExponentialReference`
+            or :class:`~tdefx_pin.references.SinusoidReference`: a run records it, so an
+            object of your own is refused), or a generic kind (``"exponential"``,
             ``"sinusoid"``, see :func:`tdefx_pin.arm_defaults.default_motion`); default: the
             sidecar's ``[reference]``, else ``"exponential"``.
         initial: ``{"q": [...], "dq": [...]}`` joint coordinates; default: the sidecar's, else
