@@ -13,7 +13,7 @@ from typing import Any
 
 from .metric_table import brief_metrics, unit_in
 
-__all__ = ["comparison_text", "result_html", "result_text", "robot_text"]
+__all__ = ["comparison_text", "result_html", "result_text", "robot_text", "stop_cause"]
 
 _MAX_JOINTS = 8  # wider arms show the first ones and say how many are left out
 
@@ -53,10 +53,23 @@ def _rows(summary: Mapping[str, Any]) -> list[tuple[str, str, list[str]]]:
     return out
 
 
+def stop_cause(summary: Mapping[str, Any]) -> str | None:
+    """Why a failed or diverged run stopped: ``"failed at t = 0.0101 s: ..."``, else None."""
+    for key, verb in (("failure", "failed"), ("divergence", "diverged")):
+        record = summary.get(key)
+        if isinstance(record, Mapping) and record.get("cause"):
+            joint = f" ({record['joint']})" if record.get("joint") else ""
+            return f"{verb} at t = {_num(record.get('time'))} s{joint}: {record['cause']}"
+    return None
+
+
 def result_text(summary: Mapping[str, Any], n_rows: int) -> str:
-    """``SimulationResult(...)``: the headline, the logged row count and the key metrics."""
+    """``SimulationResult(...)``: the headline, why it stopped, the row count, key metrics."""
     joints = list(summary.get("joint_names") or [])
     lines = [f"SimulationResult({_headline(summary)}, {n_rows} logged rows"]
+    cause = stop_cause(summary)
+    if cause:
+        lines.append(f"  {cause}")
     if joints:
         more = f" (+{len(joints) - _MAX_JOINTS} more)" if len(joints) > _MAX_JOINTS else ""
         lines.append(f"  joints: {', '.join(joints[:_MAX_JOINTS])}{more}")
@@ -76,8 +89,11 @@ def result_html(summary: Mapping[str, Any], n_rows: int) -> str:
         + "</tr>"
         for label, unit, values in _rows(summary)
     )
+    cause = stop_cause(summary)
+    why = f"<p>{esc(cause)}</p>" if cause else ""
     return (
         f"<div><p><b>SimulationResult</b>: {esc(_headline(summary))}, {n_rows} logged rows</p>"
+        f"{why}"
         f"<table><thead><tr><th>metric</th><th>unit</th>{head}</tr></thead>"
         f"<tbody>{body}</tbody></table></div>"
     )
