@@ -27,6 +27,7 @@ extensions = [
     "sphinx.ext.napoleon",
     "sphinx.ext.mathjax",
     "paramtables",
+    "public_names",
 ]
 
 source_suffix = {".md": "myst-nb", ".rst": "restructuredtext"}

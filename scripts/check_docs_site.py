@@ -7,8 +7,9 @@ shows raw ``.. py:class::`` text and documents nothing), so this looks at what w
 
 * no HTML page contains a raw reStructuredText directive (``.. py:...::``, ``.. auto...::``);
 * ``objects.inv`` holds a Python entry for every public object: the names of ``tdefx_pin``'s and
-  ``tdefx_pin.sweep``'s ``__all__`` (under any module that exports them), every public method
-  and property of the classes among them, every exception and the plotting functions.
+  ``tdefx_pin.sweep``'s ``__all__`` under those very names (``tdefx_pin.simulate``, an alias
+  of the documented ``tdefx_pin.simulator.simulate``), every public method and property of the
+  classes among them, every exception and the plotting functions.
 
 * the executed notebook pages show what the reader is promised (tutorial 06: a figure, a
   table, the inline 3-D view) and no tutorial shows an error or a traceback.
@@ -26,6 +27,8 @@ import types
 from collections.abc import Iterable
 from pathlib import Path
 
+#: The packages users import from: each name of their ``__all__`` is an entry under it.
+PUBLIC = ("tdefx_pin", "tdefx_pin.sweep")
 RAW_DIRECTIVE = re.compile(r"\.\. (?:py:[a-z]+|auto[a-z]+)::")
 # The objects the issue names, beside everything the top-level package exports.
 NAMED = [
@@ -133,11 +136,13 @@ def required() -> dict[str, list[str]]:
         obj = getattr(module, name)
         if not (inspect.isclass(obj) or inspect.isfunction(obj)):
             continue  # constants (CONTROLLERS, SCENARIOS) are data, not API objects
-        homes = _homes(obj, name)
-        needed[f"{module.__name__}.{name}"] = homes
+        public_name = f"{module.__name__}.{name}"
+        # the names users import (tdefx_pin.X, tdefx_pin.sweep.X) must be entries themselves
+        homes = [public_name] if module.__name__ in PUBLIC else _homes(obj, name)
+        needed[public_name] = homes
         if inspect.isclass(obj):
             for member in _members(obj):
-                needed[f"{module.__name__}.{name}.{member}"] = [f"{h}.{member}" for h in homes]
+                needed[f"{public_name}.{member}"] = [f"{h}.{member}" for h in homes]
     # SimulationResult's whole public surface (view() and whatever comes next), by name.
     for member in _members(tdefx_pin.SimulationResult):
         needed[f"tdefx_pin.result.SimulationResult.{member}"] = [

@@ -92,6 +92,10 @@ def test_the_required_objects_cover_the_issue_list_and_every_export(checker):
     assert "tdefx_pin.exceptions.ViewerError" in needed
     assert "tdefx_pin.exceptions.RunInterrupted" in needed
     assert "tdefx_pin.result.SimulationResult.to_xarray" in needed
-    # one home of a re-exported function is the module that defines it
-    assert f"{tp.simulate.__module__}.simulate" in needed["tdefx_pin.simulate"]
+    # a name users import is an entry under that name (an alias of the documented object)
+    assert needed["tdefx_pin.simulate"] == ["tdefx_pin.simulate"]
+    assert needed["tdefx_pin.SimulationResult.plot"] == ["tdefx_pin.SimulationResult.plot"]
+    # an exception is documented under the module that defines it
+    assert "tdefx_pin.exceptions.ConfigError" in needed["tdefx_pin.exceptions.ConfigError"]
+    assert tp.simulate.__module__ == "tdefx_pin.simulator"
     assert "tdefx_pin.TDEFxFSMC.reset" in needed
