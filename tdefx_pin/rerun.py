@@ -60,7 +60,7 @@ log = logging.getLogger(__name__)
 DESCRIPTION_KEYS = (
     "robot", "nq", "nv", "joint_names", "controller", "scenario", "dt",
     "duration", "seed", "parameters", "locked_joints", "effort_limit", "engine", "versions",
-    "inputs",
+    "inputs", "model_edited_after_load",
 )  # fmt: skip
 #: Top-level keys of ``summary.json`` that are not numbers a rerun measures again: the
 #: description (above), the spec it ran from, the digest itself, the path as the user typed it,

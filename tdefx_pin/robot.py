@@ -30,6 +30,7 @@ from .mimic import (
     read_mimic_joints,
     without_mimic,
 )
+from .model_edits import fingerprint
 from .packaged import packaged_robot, packaged_robots
 from .parameters import ParamSpec
 from .reprs import robot_text
@@ -85,6 +86,8 @@ class Robot:
             neutral).
         locked: Locked joints of the URDF and the value each is locked at [rad or m].
         full_model: The model before locking (for viewers; ``model`` when nothing is locked).
+        loaded_fingerprint: :func:`tdefx_pin.model_edits.fingerprint` of ``model`` as loaded:
+            a run says which parts were changed in place since (its spec cannot record them).
     """
 
     name: str
@@ -95,6 +98,7 @@ class Robot:
     q_home: np.ndarray | None = None
     locked: dict[str, float] = field(default_factory=dict)
     full_model: pin.Model | None = None
+    loaded_fingerprint: dict[str, str] = field(default_factory=dict, repr=False)
 
     def __repr__(self) -> str:
         return robot_text(self.name, self.source, self.model, self.locked)
@@ -328,6 +332,7 @@ def load_robot(
         q_home=q_home,
         locked=locked,
         full_model=full_model if locked else model,
+        loaded_fingerprint=fingerprint(model),
     )
     for jname, effort in zip(robot.joint_names, model.effortLimit, strict=True):
         if effort == 0:

@@ -58,6 +58,7 @@ from .integrity import (
 )
 from .metric_table import estimate_metrics
 from .metrics import accumulated_metrics
+from .model_edits import changed_parts
 from .nominal import build_nominal_model
 from .parameters import per_joint
 from .plant import Plant
@@ -609,7 +610,23 @@ def _summarise(
     }
     if outcome.failure is not None:
         summary["failure"] = {"time": outcome.done * s.dt, "cause": str(outcome.failure)}
+    _note_model_edits(summary, robot)
     return summary
+
+
+def _note_model_edits(summary: dict[str, Any], robot: Robot) -> None:
+    """Record (and warn of) the parts of ``robot.model`` changed in place since it was loaded."""
+    edited = changed_parts(robot.model, robot.loaded_fingerprint)
+    if not edited:
+        return
+    summary["model_edited_after_load"] = edited
+    log.warning(
+        "robot.model was changed after load_robot (%s): this run used the changed arm, but its "
+        "spec records the one %s loads, so running the spec again (run_spec, tdefx-sim "
+        "--rerun) runs the unchanged arm; write the change into the URDF or its sidecar to "
+        "make it part of the record",
+        ", ".join(edited), robot.source,
+    )  # fmt: skip
 
 
 def _scale_initial_error(
