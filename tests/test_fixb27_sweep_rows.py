@@ -18,23 +18,13 @@ from tdefx_pin.exceptions import ConfigError
 from tdefx_pin.sweep import load_sweep
 from tdefx_pin.sweep.cli import main
 
+from .catalogue.sweeps import set_summary_cell
 from .conftest import SWEEP_ARGS, copy_of
-
-
-def _edit_row(out, rid, column, value):
-    lines = (out / "summary.csv").read_text().splitlines()
-    header = lines[0].split(",")
-    for i, line in enumerate(lines):
-        cells = line.split(",")
-        if cells[0] == rid:
-            cells[header.index(column)] = value
-            lines[i] = ",".join(cells)
-    (out / "summary.csv").write_text("\n".join(lines) + "\n")
 
 
 def test_a_row_with_a_status_no_sweep_writes_is_dropped_and_rerun(finished, tmp_path, caplog):
     out = copy_of(finished, tmp_path)
-    _edit_row(out, "r0001", "status", "bogus")
+    set_summary_cell(out, "r0001", "status", "bogus")
     with caplog.at_level(logging.WARNING):
         df = load_sweep(out)
     assert list(df.index) == ["r0000", "r0002"]
@@ -48,7 +38,7 @@ def test_a_row_with_a_status_no_sweep_writes_is_dropped_and_rerun(finished, tmp_
 @pytest.mark.parametrize("status", ["ok", "untrusted", "diverged", "failed", "crashed"])
 def test_every_status_a_sweep_writes_is_a_row(finished, tmp_path, status):
     out = copy_of(finished, tmp_path)
-    _edit_row(out, "r0001", "status", status)
+    set_summary_cell(out, "r0001", "status", status)
     assert list(load_sweep(out).index) == ["r0000", "r0001", "r0002"]
 
 
@@ -65,7 +55,7 @@ def test_every_status_a_sweep_writes_is_a_row(finished, tmp_path, status):
 def test_junk_in_sweep_json_refuses_the_folder_in_one_line(finished, tmp_path, key, value,
                                                            said):  # fmt: skip
     out = copy_of(finished, tmp_path)
-    _edit_row(out, "r0001", "initial_error_scale", "99.0")  # a tampered row it must not pass
+    set_summary_cell(out, "r0001", "initial_error_scale", "99.0")  # a tampered row it must not pass
     recorded = json.loads((out / "sweep.json").read_text())
     recorded["identity"][key] = value
     (out / "sweep.json").write_text(json.dumps(recorded))
@@ -78,5 +68,5 @@ def test_junk_in_sweep_json_refuses_the_folder_in_one_line(finished, tmp_path, k
 
 def test_an_honest_folder_still_drops_only_the_tampered_row(finished, tmp_path):
     out = copy_of(finished, tmp_path)
-    _edit_row(out, "r0001", "initial_error_scale", "99.0")
+    set_summary_cell(out, "r0001", "initial_error_scale", "99.0")
     assert list(load_sweep(out).index) == ["r0000", "r0002"]

@@ -17,25 +17,13 @@ from lxml import etree
 from tdefx_pin.exceptions import RobotLoadError
 from tdefx_pin.urdf_check import MAX_DOF, check_urdf_tree
 
+from .catalogue.robot_trees import deep_chain
 from .conftest import _two_gigabytes_of_memory
-
-
-def _chain(n: int, kind: str = "revolute") -> str:
-    parts = ['<?xml version="1.0"?><robot name="deep"><link name="l0"/>']
-    for i in range(1, n + 1):
-        parts.append(
-            f'<joint name="j{i}" type="{kind}"><parent link="l{i - 1}"/><child link="l{i}"/>'
-            '<origin xyz="0.01 0 0"/><axis xyz="0 0 1"/>'
-            '<limit lower="-3" upper="3" effort="10" velocity="10"/></joint>'
-            f'<link name="l{i}"><inertial><mass value="0.01"/><inertia ixx="1e-5" ixy="0" '
-            'ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial></link>'
-        )
-    return "".join(parts) + "</robot>"
 
 
 def test_a_900_link_chain_is_one_line_in_bounded_memory(tmp_path):
     urdf = tmp_path / "deep900.urdf"
-    urdf.write_text(_chain(900))
+    urdf.write_bytes(deep_chain(900))
     code = (
         "import sys, tdefx_pin as tp\n"
         "try:\n    tp.load_robot(sys.argv[1])\n"
@@ -52,7 +40,7 @@ def test_a_900_link_chain_is_one_line_in_bounded_memory(tmp_path):
 
 
 def _check(n: int, kind: str = "revolute") -> None:
-    check_urdf_tree(etree.fromstring(_chain(n, kind).encode()), Path("x.urdf"))
+    check_urdf_tree(etree.fromstring(deep_chain(n, kind)), Path("x.urdf"))
 
 
 def test_the_cap_counts_degrees_of_freedom_not_links():

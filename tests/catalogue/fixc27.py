@@ -10,19 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from . import Case, Outcome, ends_before_the_engine
-
-
-def _chain(n: int) -> bytes:
-    parts = ['<?xml version="1.0"?><robot name="deep"><link name="l0"/>']
-    for i in range(1, n + 1):
-        parts.append(
-            f'<joint name="j{i}" type="revolute"><parent link="l{i - 1}"/><child link="l{i}"/>'
-            '<origin xyz="0.01 0 0"/><axis xyz="0 0 1"/>'
-            '<limit lower="-3" upper="3" effort="10" velocity="10"/></joint>'
-            f'<link name="l{i}"><inertial><mass value="0.01"/><inertia ixx="1e-5" ixy="0" '
-            'ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial></link>'
-        )
-    return ("".join(parts) + "</robot>").encode()
+from .robot_trees import deep_chain
 
 
 def _in_two_gigabytes(case: Case, tmp: Path) -> Outcome:
@@ -49,7 +37,7 @@ def _nothing_written(name: str) -> Callable[[Path], None]:
 CASES = ends_before_the_engine([
     Case(id="fixc27-chain-900-dof", what="a 900-link chain URDF (under the link limit; its "
          "Pinocchio data would need ~47 GB)", args=("{tmp}/deep900.urdf", "--duration", "0.01"),
-         files={"deep900.urdf": _chain(900)}, driver=_in_two_gigabytes,
+         files={"deep900.urdf": deep_chain(900)}, driver=_in_two_gigabytes,
          message="has 900 joint degrees of freedom; at most 150 are supported", timeout=120),
     Case(id="fixc27-plot-html-one-file", what="`--plot F --html F`: two outputs, one file",
          args=("{two_link}", "--duration", "0.01", "--plot", "{tmp}/same.png", "--html",

@@ -31,6 +31,21 @@ def robot(links: str, joints: list[str], base: str = '<link name="base"/>') -> b
     return f'<robot name="t">{base}{body}{"".join(joints)}</robot>'.encode()
 
 
+def deep_chain(n: int, kind: str = "revolute") -> bytes:
+    """A URDF chain ``l0 -> l1 -> ... -> ln`` of ``n`` joints ``j1..jn`` of type ``kind``, each
+    link 10 g, 1 cm on from the one before (a long, light arm for the size limits)."""
+    parts = ['<?xml version="1.0"?><robot name="deep"><link name="l0"/>']
+    for i in range(1, n + 1):
+        parts.append(
+            f'<joint name="j{i}" type="{kind}"><parent link="l{i - 1}"/><child link="l{i}"/>'
+            '<origin xyz="0.01 0 0"/><axis xyz="0 0 1"/>'
+            '<limit lower="-3" upper="3" effort="10" velocity="10"/></joint>'
+            f'<link name="l{i}"><inertial><mass value="0.01"/><inertia ixx="1e-5" ixy="0" '
+            'ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial></link>'
+        )
+    return ("".join(parts) + "</robot>").encode()
+
+
 def chain(**kw: str) -> bytes:
     """base -> a -> b, both joints revolute; keywords change the second joint."""
     return robot("a b", [joint("j1", "base", "a"), joint("j2", "a", "b", **kw)])

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 from . import Case
-from .sweeps import csv_rows
+from .sweeps import csv_rows, set_summary_cell
 from .trust_sweep import _TINY, _after, _tiny_sweep
 
 
@@ -28,17 +29,7 @@ def _billion_runs(out: Path) -> None:
 
 
 def _cell(run: str, column: str, value: str) -> Callable[[Path], None]:
-    def change(out: Path) -> None:
-        lines = (out / "summary.csv").read_text().splitlines()
-        header = lines[0].split(",")
-        for i, line in enumerate(lines):
-            cells = line.split(",")
-            if cells[0] == run:
-                cells[header.index(column)] = value
-                lines[i] = ",".join(cells)
-        (out / "summary.csv").write_text("\n".join(lines) + "\n")
-
-    return change
+    return partial(set_summary_cell, run=run, column=column, value=value)
 
 
 def _garbage_line(out: Path) -> None:

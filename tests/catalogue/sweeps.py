@@ -71,6 +71,26 @@ def csv_rows(path: Path) -> list[dict[str, str]]:
     return list(csv.DictReader(text[: text.rfind("\n") + 1].splitlines()))
 
 
+def set_summary_cell(out: Path, run: str, column: str, value: str) -> None:
+    """Set one cell of ``out/summary.csv`` (the row of ``run``, the column ``column``) as a
+    hand edit would: the plain comma-split text, nothing else changed.
+
+    Fails when the file has no such column or not exactly one row of ``run``, so that a test
+    tampering with a row cannot pass for a row it never changed.
+    """
+    lines = (out / "summary.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    if column not in header:
+        raise AssertionError(f"summary.csv has no column {column!r} (it has {header})")
+    rows = [i for i, line in enumerate(lines[1:], 1) if line.split(",")[0] == run]
+    if len(rows) != 1:
+        raise AssertionError(f"summary.csv has {len(rows)} rows of {run!r}, not one")
+    cells = lines[rows[0]].split(",")
+    cells[header.index(column)] = value
+    lines[rows[0]] = ",".join(cells)
+    (out / "summary.csv").write_text("\n".join(lines) + "\n")
+
+
 def held_sweep(
     tmp: Path, *extra: str, runs: str = "0.5,1,2", launcher: Sequence[str] = ()
 ) -> tuple[subprocess.Popen, Path]:
