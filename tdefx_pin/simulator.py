@@ -72,7 +72,7 @@ from .wording import controller_hint, label, scenario_hint, setting_hint
 
 if TYPE_CHECKING:  # the engine (and numba) load when a run starts, not on import
     from .engine.runner import Engine, RunOutcome
-    from .spec import RunSpec
+    from .spec import RobotSpec, RunSpec
 
 __all__ = [
     "MAX_LOG_BYTES",
@@ -269,13 +269,21 @@ def prepare_run(
     )  # fmt: skip
 
 
-def check_run(spec: RunSpec, robot: Robot, checked: set[str] | None = None) -> None:
+def check_run(
+    spec: RunSpec,
+    robot: Robot,
+    checked: set[str] | None = None,
+    nominal_models: dict[RobotSpec, pin.Model] | None = None,
+) -> None:
     """Every check :func:`prepare_run` makes before a run starts, without preparing it.
 
     A sweep validates each planned run with it before the first starts. The plant's checks
     (RK4's stability on the sampled poses, the delays; ~25 ms) depend on everything but the
     controller: ``checked`` holds the plant parts already checked, so runs that vary only the
-    controller check it once. Warnings are left to the run itself.
+    controller check it once. ``nominal_models`` holds the nominal model of each arm already
+    built (:func:`build_nominal_model` depends on the arm alone: URDF, locks, gravity,
+    armature), so a model-based controller is bound to a copy of it instead of the URDF
+    parsed again for every run. Warnings are left to the run itself.
 
     Raises:
         ConfigError: As :func:`prepare_run` (a delay as long as the run, a damping beyond
@@ -285,7 +293,7 @@ def check_run(spec: RunSpec, robot: Robot, checked: set[str] | None = None) -> N
 
     o = build_run(spec, robot)
     q0, dq0 = _checked_start(o)
-    _checked_controller(o, None)
+    _checked_controller(o, _planned_nominal(o, spec.robot, nominal_models))
     part = spec.to_dict()
     part.pop("controller", None)
     part["simulation"] = {k: v for k, v in part["simulation"].items() if k != "seed"}
@@ -295,6 +303,23 @@ def check_run(spec: RunSpec, robot: Robot, checked: set[str] | None = None) -> N
             _checked_plant(o, q0, dq0)
         if checked is not None:
             checked.add(key)
+
+
+def _planned_nominal(
+    o: Any, arm: RobotSpec, models: dict[RobotSpec, pin.Model] | None
+) -> pin.Model | None:
+    """A copy of ``arm``'s nominal model from ``models`` (built there the first time), or None.
+
+    For a built run ``o`` whose controller needs one (None: it does not, or there is no
+    ``models``; the controller's model is then built from the URDF). A copy each time: a
+    controller may change the model it is given (its own business), and the next run's check
+    must not see that.
+    """
+    if models is None or not o.controller.needs_model:
+        return None
+    if arm not in models:
+        models[arm] = build_nominal_model(o.robot)
+    return pin.Model(models[arm])
 
 
 @contextmanager

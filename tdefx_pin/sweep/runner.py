@@ -210,11 +210,12 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
 
     checked: set[str] = set()
     arms = {robot_spec_of(robot): robot}  # a run varying the arm (armature) checks its own
+    nominal_models: dict[Any, Any] = {}  # and its own nominal model: one per arm
     for run, run_spec in zip(runs, specs, strict=True):
         with _naming(run):
             if run_spec.robot not in arms:
                 arms[run_spec.robot] = load_spec_robot(run_spec)
-            check_run(run_spec, arms[run_spec.robot], checked)
+            check_run(run_spec, arms[run_spec.robot], checked, nominal_models)
     return SweepPlan(spec, ref or str(spec.robot), n, varied, runs, tasks, columns(varied, n))
 
 
