@@ -327,7 +327,7 @@ def _interrupted(
     The interrupted run's rows (``stop.result``) join the results; a stop before any run
     logged a row (while the first one was prepared) has nothing to keep and stays as it is.
     """
-    cut = isinstance(stop, RunInterrupted)
+    cut = isinstance(stop, RunInterrupted) and stop.result.status == "interrupted"
     if isinstance(stop, RunInterrupted):
         results[name] = stop.result
     if not results:

@@ -38,8 +38,10 @@ class RunInterrupted(KeyboardInterrupt):
     Raised by :func:`tdefx_pin.simulate`, :func:`tdefx_pin.run_spec`, :func:`tdefx_pin.compare`
     and :func:`tdefx_pin.sweep.run_sweep`, so an interrupt stops a loop of runs as it stops any
     Python loop; what was computed is not lost: :attr:`result` holds it, with status
-    ``"interrupted"``. Not a :class:`TdefxError` (nothing was wrong with the input); a subclass
-    of ``KeyboardInterrupt``, so ``except Exception`` does not swallow it. The command line
+    ``"interrupted"`` (a stop that came after the control loop, while the result was scored,
+    waits until it is complete: the result then has the status the run earned). Not a
+    :class:`TdefxError` (nothing was wrong with the input); a subclass of
+    ``KeyboardInterrupt``, so ``except Exception`` does not swallow it. The command line
     catches it, saves :attr:`result` and exits with code 3.
 
     Attributes:

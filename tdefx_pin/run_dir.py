@@ -444,11 +444,12 @@ _DEFER_DEPTH = [0]
 
 
 @contextlib.contextmanager
-def deferred_signals() -> Iterator[None]:
+def deferred_signals(doing: str = "the results are written") -> Iterator[None]:
     """Hold SIGINT, SIGTERM and SIGHUP for the duration of the block, then deliver them.
 
     Python-level handlers are swapped (so it works whichever thread the kernel picks); only
     in the main thread, the only one that runs signal handlers. Nested uses are one block.
+    ``doing``: what the block does, in the warning a held signal logs.
     """
     if threading.current_thread() is not threading.main_thread() or _DEFER_DEPTH[0]:
         yield
@@ -458,9 +459,9 @@ def deferred_signals() -> Iterator[None]:
     def hold(signum: int, frame: Any) -> None:
         held.append(signum)
         log.warning(
-            "%s received while the results are written: stopping once they are complete",
-            signal.Signals(signum).name,
-        )
+            "%s received while %s: stopping once they are complete",
+            signal.Signals(signum).name, doing,
+        )  # fmt: skip
 
     stops = [getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n)]
     previous = {s: signal.signal(s, hold) for s in stops}

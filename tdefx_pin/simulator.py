@@ -202,7 +202,35 @@ def run_spec(
     with sigterm_stops_the_call():
         run = prepare_run(spec, robot, nominal_model)
         outcome = run_engine(run, progress)
-        return _raise_if_interrupted(finish(run, outcome))
+        return _raise_if_interrupted(_finish_holding_stops(run, outcome))
+
+
+def _finish_holding_stops(run: PreparedRun, outcome: RunOutcome) -> SimulationResult:
+    """:func:`finish` with Ctrl-C / SIGTERM / SIGHUP held until the result is complete.
+
+    A stop that lands after the control loop, while the result is scored (divergence,
+    arrays, metrics), would otherwise escape as a bare ``KeyboardInterrupt`` and lose the
+    whole run. It is delivered once the result is complete, to the handler the program has
+    (so the command line still hears it and exits 3), and answered with
+    :class:`RunInterrupted` carrying that result, with the status the run earned.
+    """
+    from .run_dir import deferred_signals
+
+    result: SimulationResult | None = None
+    try:
+        with deferred_signals("the finished run is scored"):
+            result = finish(run, outcome)
+    except KeyboardInterrupt:
+        if result is None:  # not the held stop: the scoring itself was stopped otherwise
+            raise
+        if result.status == "interrupted":  # the loop was stopped too: said as such
+            return result
+        raise RunInterrupted(
+            f"stopped after the control loop, while its result was scored; the complete "
+            f"result (status {result.status!r}) is in this exception's .result",
+            result,
+        ) from None
+    return result
 
 
 def _raise_if_interrupted(result: SimulationResult) -> SimulationResult:
