@@ -628,30 +628,42 @@ def main(argv: Sequence[str] | None = None) -> int:
     # The answer to the user's own Ctrl-C during the save ("stopping once they are complete")
     # is not a warning --quiet silences.
     signal_logger = logging.getLogger("tdefx_pin.run_dir")
-    previous_levels = package_logger.level, signal_logger.level
+    loggers = {package_logger: package_logger.level, signal_logger: signal_logger.level}
     if args.quiet and not args.debug:  # also when main() runs where logging is set up already
         package_logger.setLevel(logging.ERROR)
         signal_logger.setLevel(logging.WARNING)
     clear_stop()
     _SIGNALS.clear()
-    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
-    previous_int = signal.signal(signal.SIGINT, _raise_interrupt)
-    previous_hup = signal.signal(signal.SIGHUP, _raise_interrupt)  # the terminal closed
+    previous = {s: signal.signal(s, _raise_interrupt) for s in _STOP_SIGNALS}
+    try:
+        code = _answer(args)
+    except KeyboardInterrupt:  # a second stop while the answer to the first was printed
+        code = _said_stop("")
+    finally:
+        late = _clean_up(previous, loggers)
+    if late and code == EXIT_OK:  # a stop while main cleaned up: everything was written
+        print(f"tdefx-sim: {stop_reason(late[-1])} after the run finished; what it wrote is "
+              "complete", file=sys.stderr)  # fmt: skip
+        return EXIT_STOPPED
+    return code
+
+
+#: The signals that stop tdefx-sim (the terminal's Ctrl-C, a kill, the terminal closed).
+_STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)
+
+
+def _answer(args: argparse.Namespace) -> int:
+    """Run ``args`` and answer: the exit code, one line on stderr for an error or a stop."""
     try:
         with warnings.catch_warnings(), command_line_wording():  # messages name the flags
             if args.quiet and not args.debug:  # --quiet: print only errors
                 warnings.simplefilter("ignore")
             code = _run(args)
         if code == EXIT_OK and stop_requested():  # a stop swallowed after the loop: said too
-            why = stop_reason(_SIGNALS[-1]) if _SIGNALS else "interrupted"
-            print(f"tdefx-sim: {why} after the run finished; what it wrote is complete",
-                  file=sys.stderr)  # fmt: skip
-            return EXIT_STOPPED
+            return _said_stop(" after the run finished; what it wrote is complete")
         return code
     except KeyboardInterrupt:  # outside the control loop (loading, saving): nothing to keep
-        why = stop_reason(_SIGNALS[-1]) if _SIGNALS else "interrupted"
-        print(f"tdefx-sim: {why}", file=sys.stderr)
-        return EXIT_STOPPED
+        return _said_stop("")
     except BrokenPipeError:  # e.g. `tdefx-sim ... | head`: the reader left; not an error
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
@@ -661,14 +673,31 @@ def main(argv: Sequence[str] | None = None) -> int:
             traceback.print_exc()
         print(f"tdefx-sim: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    finally:
-        _release_out()
-        clear_stop()  # this run's stop is answered: later runs in this process start afresh
-        signal.signal(signal.SIGTERM, previous)
-        signal.signal(signal.SIGINT, previous_int)
-        signal.signal(signal.SIGHUP, previous_hup)
-        package_logger.setLevel(previous_levels[0])
-        signal_logger.setLevel(previous_levels[1])
+
+
+def _said_stop(tail: str) -> int:
+    """``tdefx-sim: terminated (SIGTERM){tail}`` (the last stop signal) on stderr; exit 3."""
+    why = stop_reason(_SIGNALS[-1]) if _SIGNALS else "interrupted"
+    print(f"tdefx-sim: {why}{tail}", file=sys.stderr)
+    return EXIT_STOPPED
+
+
+def _clean_up(previous: dict[int, Any], loggers: dict[logging.Logger, int]) -> list[int]:
+    """Release ``--out``, forget the stop, give back the signal handlers and logging levels.
+
+    A stop signal that arrives meanwhile is noted, not raised (a ``KeyboardInterrupt`` here
+    would end main with a traceback); returns the signals noted, which main says (exit 3).
+    """
+    late: list[int] = []
+    for signum in _STOP_SIGNALS:
+        signal.signal(signum, lambda signum, frame: late.append(signum))
+    _release_out()
+    clear_stop()  # this run's stop is answered: later runs in this process start afresh
+    for logger, level in loggers.items():
+        logger.setLevel(level)
+    for signum, handler in previous.items():
+        signal.signal(signum, handler)
+    return late
 
 
 if __name__ == "__main__":  # pragma: no cover
