@@ -4,7 +4,8 @@ A profile is a TOML file ``<arm>_<name>.toml`` in this folder. ``[profile]`` nam
 is for (``robot``, an example-robot-data name), its ``name`` (``tdefx-sim panda --profile
 real``), a one-line ``description`` and the scenario ``components`` its values need (e.g.
 ``friction``, added to the run's scenario) and the ``joints`` its per-joint lists are for, in
-order (a list's values are mapped onto a run's joints by these names). Every other table is a
+order (a list's values are mapped onto a run's joints by these names; a file with a per-joint
+list needs them, and each list has one value per joint named). Every other table is a
 section of run settings (``[robot]``, ``[scenario]``, ``[simulation]``) whose keys are tables of
 a ``value`` and its ``source`` ("assumed: why" where nothing is published)::
 
@@ -94,9 +95,42 @@ def _read(path: Path) -> Profile:
                                   "a non-empty source")  # fmt: skip
             sections.setdefault(section, {})[key] = entry["value"]
             sources[f"{section}.{key}"] = entry["source"]
+    joints = tuple(str(j) for j in head.get("joints", ()))
+    _check_per_joint_lists(path.name, sections, joints)
     return Profile(str(head.get("robot", "")), str(head.get("name", "")),
                    str(head.get("description", "")), tuple(head.get("components", ())),
-                   tuple(str(j) for j in head.get("joints", ())), sections, sources)  # fmt: skip
+                   joints, sections, sources)  # fmt: skip
+
+
+def _check_per_joint_lists(
+    file: str, sections: dict[str, dict[str, Any]], joints: tuple[str, ...]
+) -> None:
+    """Refuse a per-joint list without ``[profile] joints`` or of another length than it.
+
+    A list is mapped onto a run's joints by the names of ``[profile] joints``; without them
+    a list would fall on whichever joints the run moves, in their order, and a run with
+    other joints locked would take another joint's values.
+
+    Raises:
+        ConfigError: Naming the file, the entry and ``[profile] joints``.
+    """
+    for section, table in sections.items():
+        for key, value in table.items():
+            if not isinstance(value, list):
+                continue
+            if not joints:
+                raise ConfigError(
+                    f"profile {file}: [{section}.{key}] is a per-joint list ({len(value)} "
+                    'values) but [profile] has no joints: add joints = ["...", ...] naming '
+                    "the joints its lists are for, in order (lists are mapped onto a run's "
+                    "joints by these names), or give one number for every joint"
+                )
+            if len(value) != len(joints):
+                raise ConfigError(
+                    f"profile {file}: [{section}.{key}] has {len(value)} values but "
+                    f"[profile] joints names {len(joints)}: give one value per joint named "
+                    "there, in that order, or one number for every joint"
+                )
 
 
 def list_profiles() -> list[Profile]:
