@@ -117,8 +117,20 @@ class ResultPlot:
 
 
 def _grid_of(ax: Any, rows: int, cols: int) -> Any:
-    """The caller's Axes (one, or an array of any shape) as a rows x cols array."""
+    """The caller's Axes (one, or an array of any shape) as a rows x cols array.
+
+    Raises:
+        ParameterError: Something that is not a matplotlib Axes, or another number of them.
+    """
     grid = np.asarray(ax, dtype=object)
+    wrong = [a for a in grid.flat if not _is_axes(a)]
+    if wrong:
+        what = f"{type(wrong[0]).__name__} {wrong[0]!r}"
+        raise ParameterError(
+            f"ax= (or axes=) takes matplotlib Axes, one or an array of them (e.g. "
+            f"plt.subplots({rows}, {cols})[1] for {rows} panel rows x {cols} joint columns, or "
+            f"an earlier plot's .axes), not {what[:80]}"
+        )
     if grid.size != rows * cols:
         raise ParameterError(
             f"ax has {grid.size} Axes but the figure needs {rows} panel rows x {cols} "
@@ -126,6 +138,15 @@ def _grid_of(ax: Any, rows: int, cols: int) -> Any:
             "or choose panels= and joints= to fit"
         )
     return grid.reshape(rows, cols)
+
+
+def _is_axes(obj: Any) -> bool:
+    """Whether ``obj`` is a matplotlib Axes (False without matplotlib: nothing can be one)."""
+    try:
+        from matplotlib.axes import Axes
+    except ImportError:
+        return False
+    return isinstance(obj, Axes)
 
 
 def _figure(rows: int, cols: int, axes: Any = None) -> tuple[Any, Any, bool]:

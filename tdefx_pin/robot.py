@@ -41,7 +41,7 @@ from .urdf_check import (
     read_input_file,
     xacro_message,
 )
-from .wording import command_line, lock_hint
+from .wording import command_line, lock_hint, robot_list_hint
 
 __all__ = [
     "Robot",
@@ -575,7 +575,7 @@ def _load_example_robot(name: str) -> _Loaded:
     if getattr(loader, "free_flyer", False) and name not in _TABLE_MOUNTED:
         raise RobotLoadError(
             f"robot {name!r} has a floating base, which is not supported yet: "
-            "choose a fixed-base arm (tdefx-sim --list shows them)"
+            f"choose a fixed-base arm ({robot_list_hint()})"
         )
     if not getattr(loader, "urdf_filename", ""):
         raise RobotLoadError(f"robot {name!r} is described by SDF only; give a URDF arm")

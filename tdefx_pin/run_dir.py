@@ -55,6 +55,7 @@ from typing import Any
 
 from .exceptions import ConfigError
 from .safe_io import SymlinkRefusedError, file_kind, open_no_follow
+from .wording import out_directory
 
 __all__ = [
     "OutLock",
@@ -167,7 +168,7 @@ class OutLock:
     def _locked(self, who: str) -> OutLockedError:
         return OutLockedError(
             f"another run is writing to {str(self.target)!r} ({who} holds "
-            f"{self.path.name}); wait for it to finish or choose another --out directory"
+            f"{self.path.name}); wait for it to finish or choose another {out_directory()}"
         )
 
     def release(self) -> None:
@@ -202,13 +203,13 @@ def _check_lock_file(path: Path, st: os.stat_result) -> None:
     if not stat.S_ISREG(st.st_mode):
         raise ConfigError(
             f"lock file {str(path)!r} is {file_kind(st.st_mode)}, not a file this tool made; "
-            "remove it or choose another --out directory"
+            f"remove it or choose another {out_directory()}"
         )
     if st.st_nlink > 1:
         raise ConfigError(
             f"lock file {str(path)!r} is a hard link to another file ({st.st_nlink} names), "
             "which this tool never makes and never writes through; remove it or choose "
-            "another --out directory"
+            f"another {out_directory()}"
         )
 
 
@@ -264,14 +265,14 @@ def _check_scratch(work: Path, st: os.stat_result) -> bool:
     def refuse(why: str) -> ConfigError:
         return ConfigError(
             f"{str(work)!r} {why}, so it is not a scratch folder this tool made; it is left as "
-            "it is: remove it after a look, or choose another --out directory"
+            f"it is: remove it after a look, or choose another {out_directory()}"
         )
 
     if stat.S_ISLNK(st.st_mode):
         raise SymlinkRefusedError(
             f"scratch folder {str(work)!r} is a symbolic link, which this tool never creates; "
             "it is left as it is (and its target untouched): remove the link, or choose "
-            "another --out directory"
+            f"another {out_directory()}"
         )
     if not stat.S_ISDIR(st.st_mode):
         raise refuse(f"is {file_kind(st.st_mode)}")
@@ -615,11 +616,11 @@ def _write_error(out: Path, exc: OSError, existed: bool) -> ResultWriteError:
     if remedy is not None:
         return ResultWriteError(
             f"cannot write results to {str(out)!r}: {exc.strerror or exc}; {kept}; "
-            f"{remedy} or choose another --out directory"
+            f"{remedy} or choose another {out_directory()}"
         )
     return ResultWriteError(
         f"cannot write results to {str(out)!r}: {os_error_text(exc)}; {kept}; "
-        "choose a writable --out directory"
+        f"choose a writable {out_directory()}"
     )
 
 

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from .exceptions import ConfigError
+from .wording import out_directory
 
 __all__ = [
     "MAX_JSON_DEPTH",
@@ -71,7 +72,7 @@ def _symlink_error(path: str | Path, what: str) -> SymlinkRefusedError:
     return SymlinkRefusedError(
         f"{what} {str(path)!r} is a symbolic link, which this tool never creates and never "
         "writes through; remove the link (its target is left untouched) or choose another "
-        "--out directory"
+        f"{out_directory()}"
     )
 
 

@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from .exceptions import RobotLoadError, unknown_choice
+from .wording import robot_list_hint
 
 __all__ = [
     "MAX_BODY_VALUE",
@@ -158,8 +159,7 @@ def check_input_file(path: Path, what: str = "URDF file", limit: int = MAX_URDF_
     kind = describe_file_kind(path)
     if kind == "missing":
         hint = (
-            "Give a path to a .urdf file or an example-robot-data name (tdefx-sim --list shows "
-            "them)"
+            f"Give a path to a .urdf file or an example-robot-data name ({robot_list_hint()})"
             if what == "URDF file"
             else "Reinstall the package that provides it"
         )

@@ -9,6 +9,7 @@ everywhere else (a script, a notebook) a message names the keyword arguments::
     controller_hint("alpha", "0.5,0.5")   # alpha=[0.5, 0.5]         | --set alpha=0.5,0.5
     scenario_param_hint("torque_limit")   # scenario_params={'torque_limit': VALUE} | --set ...
     scenario_hint("saturation")           # scenario="...,saturation" | --scenario ...,saturation
+    out_directory()                       # directory                | --out directory
 """
 
 from __future__ import annotations
@@ -24,6 +25,9 @@ __all__ = [
     "controller_hint",
     "label",
     "lock_hint",
+    "out_directory",
+    "out_flag",
+    "robot_list_hint",
     "scenario_hint",
     "scenario_param_hint",
     "setting_hint",
@@ -50,6 +54,21 @@ def command_line() -> bool:
 def label(flag: str, keyword: str) -> str:
     """``flag`` on the command line, else ``keyword`` (e.g. ``"--set"`` / ``"sets"``)."""
     return flag if command_line() else keyword
+
+
+def out_flag() -> str:
+    """A sweep's folder: ``--out`` on the command line, else ``out`` (``run_sweep``'s argument)."""
+    return label("--out", "out")
+
+
+def out_directory() -> str:
+    """A result's folder: ``--out directory``, else ``directory`` (``SimulationResult.save``)."""
+    return label("--out directory", "directory")
+
+
+def robot_list_hint() -> str:
+    """Where the runnable arms are listed: ``tdefx-sim --list`` or ``available_robots()``."""
+    return label("tdefx-sim --list shows them", "tdefx_pin.available_robots() lists them")
 
 
 def _number_list(value: Any) -> str:

@@ -41,7 +41,7 @@ def test_another_write_error_says_what_it_is_and_asks_for_no_space(
         paper_run.save(tmp_path / "o")
     text = str(err.value)
     assert f"{os.strerror(code)} ({errno.errorcode[code]})" in text
-    assert "space" not in text and "choose a writable --out directory" in text
+    assert "space" not in text and "choose a writable directory" in text  # save(directory)
     assert not (tmp_path / "o" / "summary.json").exists()
 
 

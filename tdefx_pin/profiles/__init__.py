@@ -27,6 +27,7 @@ from typing import Any
 
 from ..exceptions import ConfigError
 from ..toml_files import read_bounded
+from ..wording import label
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -152,8 +153,13 @@ def load_profile(name: str, robot: str) -> Profile:
     if matching:
         arms = ", ".join(sorted({p.robot for p in matching}))
         raise ConfigError(f"profile {name!r} is for {arms}, not {robot!r}; give one of those arms "
-                          "or drop --profile (see tdefx-sim --list-profiles)")  # fmt: skip
+                          f"or drop {label('--profile', 'profile=')} ({_see_list()})")  # fmt: skip
     names = {p.name for p in profiles} | {f"{p.robot}_{p.name}" for p in profiles}
     known = ", ".join(sorted(names))
     raise ConfigError(f"unknown profile {name!r}. Valid choices: {known} "
-                      "(see tdefx-sim --list-profiles)")  # fmt: skip
+                      f"({_see_list()})")  # fmt: skip
+
+
+def _see_list() -> str:
+    """Where the profiles are listed: ``tdefx-sim --list-profiles`` or ``list_profiles()``."""
+    return label("see tdefx-sim --list-profiles", "see tdefx_pin.profiles.list_profiles()")

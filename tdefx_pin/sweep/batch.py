@@ -53,6 +53,9 @@ __all__ = [
 ]
 
 log = logging.getLogger(__name__)
+#: ``extra=`` of a warning about how the sweep runs, not about its results (the rows are the
+#: same either way): ``tdefx-sweep --quiet`` leaves such a note out.
+ROUTINE = {"routine": True}
 
 #: Most runs in one lock-step batch.
 MAX_BATCH = 256
@@ -338,6 +341,6 @@ class BatchBackend(Backend):
             return
         for why, count in Counter(why for _, why in deferred).items():
             log.warning("%d run%s not batched (%s): on the process backend", count,
-                        "" if count == 1 else "s", why)  # fmt: skip
+                        "" if count == 1 else "s", why, extra=ROUTINE)  # fmt: skip
         with ProcessBackend(self.workers) as fallback:
             yield from fallback.run([t for t, _ in deferred])

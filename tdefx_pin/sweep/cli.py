@@ -75,6 +75,20 @@ class _NoForeignTracebacks(logging.Filter):
 _NO_FOREIGN_TRACEBACKS = _NoForeignTracebacks()
 
 
+class _NoRoutineNotes(logging.Filter):
+    """--quiet: leave out the warnings marked routine; real warnings still show.
+
+    Routine (``extra=tdefx_pin.sweep.batch.ROUTINE``): how the sweep runs (runs not batched),
+    not what it found.
+    """
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not getattr(record, "routine", False)
+
+
+_NO_ROUTINE_NOTES = _NoRoutineNotes()
+
+
 #: The last stop signal received (a run stopped in this process says only "interrupted").
 _RECEIVED: list[int] = []
 
@@ -393,6 +407,8 @@ def _main(argv: Sequence[str] | None) -> int:
         for handler in logging.getLogger().handlers:
             handler.setLevel(logging.WARNING)
             handler.addFilter(_NO_FOREIGN_TRACEBACKS)
+            if args.quiet:
+                handler.addFilter(_NO_ROUTINE_NOTES)
     try:
         with command_line_wording():  # messages name the flags
             return _run(args)
@@ -404,6 +420,7 @@ def _main(argv: Sequence[str] | None) -> int:
     finally:
         for handler in logging.getLogger().handlers:
             handler.removeFilter(_NO_FOREIGN_TRACEBACKS)
+            handler.removeFilter(_NO_ROUTINE_NOTES)
         for lg, level in zip(shown, previous_levels, strict=True):
             lg.setLevel(level)  # main() may be called in-process (tests)
 
