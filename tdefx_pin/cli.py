@@ -20,7 +20,7 @@ import sys
 import tempfile
 import traceback
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -682,21 +682,23 @@ def _said_stop(tail: str) -> int:
     return EXIT_STOPPED
 
 
-def _clean_up(previous: dict[int, Any], loggers: dict[logging.Logger, int]) -> list[int]:
+def _clean_up(
+    previous: Mapping[signal.Signals, Any], loggers: dict[logging.Logger, int]
+) -> list[int]:
     """Release ``--out``, forget the stop, give back the signal handlers and logging levels.
 
     A stop signal that arrives meanwhile is noted, not raised (a ``KeyboardInterrupt`` here
     would end main with a traceback); returns the signals noted, which main says (exit 3).
     """
     late: list[int] = []
-    for signum in _STOP_SIGNALS:
-        signal.signal(signum, lambda signum, frame: late.append(signum))
+    for stop in _STOP_SIGNALS:
+        signal.signal(stop, lambda signum, frame: late.append(signum))
     _release_out()
     clear_stop()  # this run's stop is answered: later runs in this process start afresh
     for logger, level in loggers.items():
         logger.setLevel(level)
-    for signum, handler in previous.items():
-        signal.signal(signum, handler)
+    for stop, handler in previous.items():
+        signal.signal(stop, handler)
     return late
 
 
