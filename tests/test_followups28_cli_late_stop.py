@@ -8,29 +8,29 @@ clean-up (or the writer) raise a real SIGTERM, and runs ``main``.
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
 import textwrap
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
 import tdefx_pin as tp
 
+from .conftest import ROOT
+
 _DRIVER = """
 import signal, sys
 import tdefx_pin.cli as cli
 import tdefx_pin.result as result
+from tests.test_followups28_cli_late_stop import signal_in_clean_up
 where = sys.argv.pop(1)
-if where == "clean-up":  # the second release: main's own, after the answer
-    real_release, calls = cli._release_out, []
-    def release():
-        calls.append(1)
-        if len(calls) == 2:
-            signal.raise_signal(signal.SIGTERM)
-        real_release()
-    cli._release_out = release
+if where == "clean-up":
+    signal_in_clean_up(cli)
 elif where == "writer":
     real_write = result.SimulationResult.write_files
     def write(self, folder):
@@ -41,10 +41,25 @@ sys.exit(cli.main(sys.argv[1:]))
 """
 
 
+def signal_in_clean_up(cli: Any) -> None:
+    """Make ``cli``'s second release of ``--out`` (main's own, in its clean-up after the
+    answer) raise a real SIGTERM first."""
+    real_release, calls = cli._release_out, []
+
+    def release() -> None:
+        calls.append(1)
+        if len(calls) == 2:
+            signal.raise_signal(signal.SIGTERM)
+        real_release()
+
+    cli._release_out = release
+
+
 def _tdefx_sim(where: str, out: Path) -> subprocess.CompletedProcess[str]:
     args = ["two_link", "--duration", "0.05", "--out", str(out)]
     return subprocess.run([sys.executable, "-c", textwrap.dedent(_DRIVER), where, *args],
-                          capture_output=True, text=True, timeout=300, check=False)  # fmt: skip
+                          capture_output=True, text=True, timeout=300, check=False, cwd=ROOT,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})  # fmt: skip
 
 
 def _complete(out: Path) -> None:
@@ -78,21 +93,12 @@ def test_sigterm_while_writing_keeps_the_files_whole(tmp_path):
 def test_main_gives_back_the_handlers_and_leaves_no_stop_behind(tmp_path, monkeypatch, late):
     """In-process: after main, the handlers are the caller's again and no stop is pending
     (a later simulate() in the same process runs to the end)."""
-    import signal
-
     import tdefx_pin.cli as cli
     from tdefx_pin.stop import stop_requested
 
     if late:
-        real_release, calls = cli._release_out, []
-
-        def release():
-            calls.append(1)
-            if len(calls) == 2:
-                signal.raise_signal(signal.SIGTERM)
-            real_release()
-
-        monkeypatch.setattr(cli, "_release_out", release)
+        monkeypatch.setattr(cli, "_release_out", cli._release_out)  # given back after the test
+        signal_in_clean_up(cli)
     before = {s: signal.getsignal(s) for s in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)}
     code = cli.main(["two_link", "--duration", "0.01", "--out", str(tmp_path / "o"), "--quiet"])
     assert code == (3 if late else 0)
