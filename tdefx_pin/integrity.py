@@ -36,9 +36,11 @@ kinetic energies at both ends + |ΔV|), above :data:`ENERGY_TOLERANCE` marks the
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import logging
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -142,16 +144,49 @@ def linear_modes(model: pin.Model, poses: Sequence[NDArray[np.float64]],
     [N·m·s/rad] and ``stiffness`` K [N·m/rad] on the diagonal (what RK4's stability and
     accuracy are judged on).
     """
-    n, data = model.nv, model.createData()
+    n, data, reused = model.nv, model.createData(), _POSE_MODES.get()
+    rates = (
+        np.asarray(damping, dtype=float).tobytes(),
+        np.asarray(stiffness, dtype=float).tobytes(),
+    )
     out = []
     for q in poses:
+        key = (id(model), np.asarray(q, dtype=float).tobytes(), *rates)
+        if reused is not None and key in reused:
+            out.append(reused[key][1])
+            continue
         minv = np.linalg.inv(mass_matrix(model, data, q))
         jac = np.zeros((2 * n, 2 * n))
         jac[:n, n:] = np.eye(n)
         jac[n:, :n] = -minv * stiffness[None, :]
         jac[n:, n:] = -minv * damping[None, :]
         out.append(np.linalg.eigvals(jac))
+        if reused is not None:  # the model kept with them: its id cannot name another model
+            reused[key] = (model, out[-1])
     return np.concatenate(out) if out else np.zeros(0, dtype=complex)
+
+
+#: The modes :func:`linear_modes` computed inside :func:`reused_pose_modes`, by model, pose and
+#: rates (None outside it).
+_POSE_MODES: contextvars.ContextVar[dict[tuple[Any, ...], Any] | None] = contextvars.ContextVar(
+    "tdefx_pin_pose_modes", default=None
+)
+
+
+@contextlib.contextmanager
+def reused_pose_modes() -> Iterator[None]:
+    """Inside the block, :func:`linear_modes` computes the modes of each pose once.
+
+    For a sweep's plan, which checks every run on the same sampled poses (only the start pose
+    differs): a pose's modes depend on the model, the pose and the damping and stiffness
+    alone, so the verdict is the one computed afresh, bit for bit. A model must not be
+    changed in place while the block holds (the plan's arms are not).
+    """
+    token = _POSE_MODES.set({})
+    try:
+        yield
+    finally:
+        _POSE_MODES.reset(token)
 
 
 def _fitting_substeps(mu: NDArray[np.complex128], dt: float, scale: float) -> int | None:

@@ -92,3 +92,52 @@ def test_a_changed_model_does_not_reach_the_next_check(monkeypatch):
 def test_a_bad_model_error_is_still_refused_naming_its_run():
     with pytest.raises(ConfigError, match=r"run r0001 \(model_error=-1\.5\)"):
         _plan("model_error=0,-1.5")
+
+
+# The plant's check of every run (RK4's stability on the start pose and the sampled poses):
+# before, the modes of the same sampled poses were computed again for every run (~80 % of a
+# 300-run --dry-run). Now once per pose, rates and arm; only the start pose is new per run.
+
+
+def _eigvals_calls(monkeypatch, *axes: str) -> int:
+    calls = [0]
+    real = np.linalg.eigvals
+
+    def counted(a):
+        calls[0] += 1
+        return real(a)
+
+    monkeypatch.setattr(np.linalg, "eigvals", counted)
+    _plan(*axes)
+    monkeypatch.setattr(np.linalg, "eigvals", real)
+    return calls[0]
+
+
+def test_the_sampled_poses_modes_are_computed_once_per_plan(monkeypatch):
+    one = _eigvals_calls(monkeypatch, "initial_error_scale=0.5")
+    four = _eigvals_calls(monkeypatch, "initial_error_scale=0.5,1,2,3")
+    assert one > 100  # the start pose and the sampled poses
+    assert four == one + 3  # was 4 * one: each further run adds only its own start pose
+
+
+def test_reused_modes_are_the_modes_computed_afresh():
+    from tdefx_pin import load_robot
+    from tdefx_pin.arm_defaults import sample_poses
+    from tdefx_pin.integrity import linear_modes, reused_pose_modes
+    from tdefx_pin.references import reference_from_config
+
+    robot = load_robot(TWO_LINK)
+    poses = sample_poses(robot, reference_from_config({}, robot.nv), 1.0)
+    rates = [(np.array([0.5, 0.2]), np.zeros(2)), (np.array([3.0, 1.0]), np.array([10.0, 0.0]))]
+    fresh = [linear_modes(robot.model, poses, d, k) for d, k in rates]
+    with reused_pose_modes():
+        for _ in range(2):  # the second round is all reused
+            again = [linear_modes(robot.model, poses, d, k) for d, k in rates]
+            assert all(np.array_equal(a, b) for a, b in zip(again, fresh, strict=True))
+
+
+def test_a_run_whose_damping_differs_is_still_refused_naming_it():
+    """Runs r0000 and r0001 fill the reused modes on the same poses with viscous = 10."""
+    with pytest.raises(ConfigError, match=r"run r0002 \(viscous=1000000\.0, "
+                       r"initial_error_scale=1\.0\): the plant's damping"):  # fmt: skip
+        _plan("viscous=10,1e6", "initial_error_scale=1,2")

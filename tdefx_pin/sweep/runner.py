@@ -206,16 +206,18 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
         specs.append(run_spec)
         tasks.append(RunTask(run.run_id, run_spec.to_dict(), spec.keep_series))
     # then what a single run refuses before it starts (this loads the engine: after the above)
+    from ..integrity import reused_pose_modes
     from ..simulator import check_run
 
     checked: set[str] = set()
     arms = {robot_spec_of(robot): robot}  # a run varying the arm (armature) checks its own
     nominal_models: dict[Any, Any] = {}  # and its own nominal model: one per arm
-    for run, run_spec in zip(runs, specs, strict=True):
-        with _naming(run):
-            if run_spec.robot not in arms:
-                arms[run_spec.robot] = load_spec_robot(run_spec)
-            check_run(run_spec, arms[run_spec.robot], checked, nominal_models)
+    with reused_pose_modes():  # every run checks RK4 on the same sampled poses
+        for run, run_spec in zip(runs, specs, strict=True):
+            with _naming(run):
+                if run_spec.robot not in arms:
+                    arms[run_spec.robot] = load_spec_robot(run_spec)
+                check_run(run_spec, arms[run_spec.robot], checked, nominal_models)
     return SweepPlan(spec, ref or str(spec.robot), n, varied, runs, tasks, columns(varied, n))
 
 
