@@ -201,24 +201,28 @@ def run_spec(
     """
     with sigterm_stops_the_call():
         run = prepare_run(spec, robot, nominal_model)
-        outcome = run_engine(run, progress)
-        return _raise_if_interrupted(_finish_holding_stops(run, outcome))
+        outcome = _control_loop(run, progress)
+        return _raise_if_interrupted(_finish_holding_stops(run, outcome, progress))
 
 
-def _finish_holding_stops(run: PreparedRun, outcome: RunOutcome) -> SimulationResult:
-    """:func:`finish` with Ctrl-C / SIGTERM / SIGHUP held until the result is complete.
+def _finish_holding_stops(
+    run: PreparedRun, outcome: RunOutcome, callback: ProgressCallback | None
+) -> SimulationResult:
+    """:func:`run_engine`'s end and :func:`finish`, Ctrl-C / SIGTERM / SIGHUP held meanwhile.
 
-    A stop that lands after the control loop, while the result is scored (divergence,
-    arrays, metrics), would otherwise escape as a bare ``KeyboardInterrupt`` and lose the
-    whole run. It is delivered once the result is complete, to the handler the program has
-    (so the command line still hears it and exits 3), and answered with
-    :class:`RunInterrupted` carrying that result, with the status the run earned.
+    A stop that lands after the control loop, while its end is logged and reported
+    (``callback``'s ``stage="done"``) or the result is scored (divergence, arrays, metrics),
+    would otherwise escape as a bare ``KeyboardInterrupt`` and lose the whole run. It is
+    delivered once the result is complete, to the handler the program has (so the command
+    line still hears it and exits 3), and answered with :class:`RunInterrupted` carrying that
+    result, with the status the run earned.
     """
     from .run_dir import deferred_signals
 
     result: SimulationResult | None = None
     try:
         with deferred_signals("the finished run is scored"):
+            _after_loop(run, outcome, callback)
             result = finish(run, outcome)
     except KeyboardInterrupt:
         if result is None:  # not the held stop: the scoring itself was stopped otherwise
@@ -456,6 +460,13 @@ def run_engine(run: PreparedRun, callback: ProgressCallback | None = None) -> Ru
     loads and warms up then), ``stage="compiling"`` once if numba compiles a kernel then (not
     when every kernel comes from its cache), the steps as they run, and ``stage="done"``.
     """
+    outcome = _control_loop(run, callback)
+    _after_loop(run, outcome, callback)
+    return outcome
+
+
+def _control_loop(run: PreparedRun, callback: ProgressCallback | None) -> RunOutcome:
+    """:func:`run_engine` up to the end of its control loop (``callback``: as there)."""
     s = run.settings
     task = controller_label(run.controller)
     if callback is not None:
@@ -464,7 +475,12 @@ def run_engine(run: PreparedRun, callback: ProgressCallback | None = None) -> Ru
     with notice_compiles(lambda: _compiling(task, s.steps, callback)):
         engine = make_engine(run)
     log.info("control loop started: %d steps of %g s (%s)", s.steps, s.dt, _engine_name())
-    outcome = engine.run(progress)
+    return engine.run(progress)
+
+
+def _after_loop(run: PreparedRun, outcome: RunOutcome, callback: ProgressCallback | None) -> None:
+    """:func:`run_engine` after its loop: an interrupt or failure logged, ``stage="done"``."""
+    s = run.settings
     if outcome.status == "interrupted":
         log.warning(
             "run interrupted at t = %.4f s; keeping %d logged rows", outcome.done * s.dt,
@@ -473,8 +489,8 @@ def run_engine(run: PreparedRun, callback: ProgressCallback | None = None) -> Ru
     if outcome.failure is not None:
         _log_failure(outcome)
     if callback is not None:
+        task = controller_label(run.controller)
         callback(Progress(task, outcome.done, s.steps, "step", stage="done"))
-    return outcome
 
 
 def finish(run: PreparedRun, outcome: RunOutcome) -> SimulationResult:

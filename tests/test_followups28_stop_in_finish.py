@@ -103,3 +103,24 @@ def test_the_command_line_saves_the_complete_run_and_exits_3(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "ok" and abs(summary["simulated_time"] - 0.05) < 1e-9
     assert (out / "timeseries.npz").is_file()
+
+
+def test_sigterm_in_the_progress_callbacks_done_stage_keeps_the_run():
+    """The loop's end is reported (``stage="done"``) after the loop, before the scoring."""
+    proc = _child("""
+        simulator._score = real_score
+        def progress(p):
+            if p.stage == "done":
+                signal.raise_signal(signal.SIGTERM)
+        try:
+            tp.simulate(robot, tp.TDC(), duration=0.05, progress=progress)
+            print("finished")
+        except tp.RunInterrupted as stop:
+            print("RunInterrupted", stop.result.status, stop.result.summary["simulated_time"])
+        except KeyboardInterrupt as exc:
+            print("bare", type(exc).__name__)
+    """)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    said, status, t = proc.stdout.split()
+    assert (said, status) == ("RunInterrupted", "ok"), proc.stdout  # was: bare TerminatedCall
+    assert abs(float(t) - 0.05) < 1e-9
