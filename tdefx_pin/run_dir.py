@@ -55,6 +55,7 @@ from typing import Any
 
 from .exceptions import ConfigError
 from .safe_io import SymlinkRefusedError, file_kind, open_no_follow
+from .wording import out_directory
 
 __all__ = [
     "OutLock",
@@ -167,7 +168,7 @@ class OutLock:
     def _locked(self, who: str) -> OutLockedError:
         return OutLockedError(
             f"another run is writing to {str(self.target)!r} ({who} holds "
-            f"{self.path.name}); wait for it to finish or choose another --out directory"
+            f"{self.path.name}); wait for it to finish or choose another {out_directory()}"
         )
 
     def release(self) -> None:
@@ -202,13 +203,13 @@ def _check_lock_file(path: Path, st: os.stat_result) -> None:
     if not stat.S_ISREG(st.st_mode):
         raise ConfigError(
             f"lock file {str(path)!r} is {file_kind(st.st_mode)}, not a file this tool made; "
-            "remove it or choose another --out directory"
+            f"remove it or choose another {out_directory()}"
         )
     if st.st_nlink > 1:
         raise ConfigError(
             f"lock file {str(path)!r} is a hard link to another file ({st.st_nlink} names), "
             "which this tool never makes and never writes through; remove it or choose "
-            "another --out directory"
+            f"another {out_directory()}"
         )
 
 
@@ -264,14 +265,14 @@ def _check_scratch(work: Path, st: os.stat_result) -> bool:
     def refuse(why: str) -> ConfigError:
         return ConfigError(
             f"{str(work)!r} {why}, so it is not a scratch folder this tool made; it is left as "
-            "it is: remove it after a look, or choose another --out directory"
+            f"it is: remove it after a look, or choose another {out_directory()}"
         )
 
     if stat.S_ISLNK(st.st_mode):
         raise SymlinkRefusedError(
             f"scratch folder {str(work)!r} is a symbolic link, which this tool never creates; "
             "it is left as it is (and its target untouched): remove the link, or choose "
-            "another --out directory"
+            f"another {out_directory()}"
         )
     if not stat.S_ISDIR(st.st_mode):
         raise refuse(f"is {file_kind(st.st_mode)}")
@@ -444,11 +445,12 @@ _DEFER_DEPTH = [0]
 
 
 @contextlib.contextmanager
-def deferred_signals() -> Iterator[None]:
+def deferred_signals(doing: str = "the results are written") -> Iterator[None]:
     """Hold SIGINT, SIGTERM and SIGHUP for the duration of the block, then deliver them.
 
     Python-level handlers are swapped (so it works whichever thread the kernel picks); only
     in the main thread, the only one that runs signal handlers. Nested uses are one block.
+    ``doing``: what the block does, in the warning a held signal logs.
     """
     if threading.current_thread() is not threading.main_thread() or _DEFER_DEPTH[0]:
         yield
@@ -458,9 +460,9 @@ def deferred_signals() -> Iterator[None]:
     def hold(signum: int, frame: Any) -> None:
         held.append(signum)
         log.warning(
-            "%s received while the results are written: stopping once they are complete",
-            signal.Signals(signum).name,
-        )
+            "%s received while %s: stopping once they are complete",
+            signal.Signals(signum).name, doing,
+        )  # fmt: skip
 
     stops = [getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n)]
     previous = {s: signal.signal(s, hold) for s in stops}
@@ -614,11 +616,11 @@ def _write_error(out: Path, exc: OSError, existed: bool) -> ResultWriteError:
     if remedy is not None:
         return ResultWriteError(
             f"cannot write results to {str(out)!r}: {exc.strerror or exc}; {kept}; "
-            f"{remedy} or choose another --out directory"
+            f"{remedy} or choose another {out_directory()}"
         )
     return ResultWriteError(
         f"cannot write results to {str(out)!r}: {os_error_text(exc)}; {kept}; "
-        "choose a writable --out directory"
+        f"choose a writable {out_directory()}"
     )
 
 

@@ -74,7 +74,7 @@ from .wording import controller_hint, label, scenario_hint, setting_hint
 
 if TYPE_CHECKING:  # the engine (and numba) load when a run starts, not on import
     from .engine.runner import Engine, RunOutcome
-    from .spec import RunSpec
+    from .spec import RobotSpec, RunSpec
 
 __all__ = [
     "MAX_LOG_BYTES",
@@ -217,8 +217,40 @@ def _run_held(
     """:func:`run_spec` once its controller object is held (:func:`controllers.in_use.running`)."""
     with sigterm_stops_the_call():
         run = prepare_run(spec, robot, nominal_model)
-        outcome = run_engine(run, progress)
-        return _raise_if_interrupted(finish(run, outcome))
+        outcome = _control_loop(run, progress)
+        return _raise_if_interrupted(_finish_holding_stops(run, outcome, progress))
+
+
+def _finish_holding_stops(
+    run: PreparedRun, outcome: RunOutcome, callback: ProgressCallback | None
+) -> SimulationResult:
+    """:func:`run_engine`'s end and :func:`finish`, Ctrl-C / SIGTERM / SIGHUP held meanwhile.
+
+    A stop that lands after the control loop, while its end is logged and reported
+    (``callback``'s ``stage="done"``) or the result is scored (divergence, arrays, metrics),
+    would otherwise escape as a bare ``KeyboardInterrupt`` and lose the whole run. It is
+    delivered once the result is complete, to the handler the program has (so the command
+    line still hears it and exits 3), and answered with :class:`RunInterrupted` carrying that
+    result, with the status the run earned.
+    """
+    from .run_dir import deferred_signals
+
+    result: SimulationResult | None = None
+    try:
+        with deferred_signals("the finished run is scored"):
+            _after_loop(run, outcome, callback)
+            result = finish(run, outcome)
+    except KeyboardInterrupt:
+        if result is None:  # not the held stop: the scoring itself was stopped otherwise
+            raise
+        if result.status == "interrupted":  # the loop was stopped too: said as such
+            return result
+        raise RunInterrupted(
+            f"stopped after the control loop, while its result was scored; the complete "
+            f"result (status {result.status!r}) is in this exception's .result",
+            result,
+        ) from None
+    return result
 
 
 def _raise_if_interrupted(result: SimulationResult) -> SimulationResult:
@@ -285,13 +317,21 @@ def prepare_run(
     )  # fmt: skip
 
 
-def check_run(spec: RunSpec, robot: Robot, checked: set[str] | None = None) -> None:
+def check_run(
+    spec: RunSpec,
+    robot: Robot,
+    checked: set[str] | None = None,
+    nominal_models: dict[RobotSpec, pin.Model] | None = None,
+) -> None:
     """Every check :func:`prepare_run` makes before a run starts, without preparing it.
 
     A sweep validates each planned run with it before the first starts. The plant's checks
     (RK4's stability on the sampled poses, the delays; ~25 ms) depend on everything but the
     controller: ``checked`` holds the plant parts already checked, so runs that vary only the
-    controller check it once. Warnings are left to the run itself.
+    controller check it once. ``nominal_models`` holds the nominal model of each arm already
+    built (:func:`build_nominal_model` depends on the arm alone: URDF, locks, gravity,
+    armature), so a model-based controller is bound to a copy of it instead of the URDF
+    parsed again for every run. Warnings are left to the run itself.
 
     Raises:
         ConfigError: As :func:`prepare_run` (a delay as long as the run, a damping beyond
@@ -301,7 +341,7 @@ def check_run(spec: RunSpec, robot: Robot, checked: set[str] | None = None) -> N
 
     o = build_run(spec, robot)
     q0, dq0 = _checked_start(o)
-    _checked_controller(o, None)
+    _checked_controller(o, _planned_nominal(o, spec.robot, nominal_models))
     part = spec.to_dict()
     part.pop("controller", None)
     part["simulation"] = {k: v for k, v in part["simulation"].items() if k != "seed"}
@@ -311,6 +351,23 @@ def check_run(spec: RunSpec, robot: Robot, checked: set[str] | None = None) -> N
             _checked_plant(o, q0, dq0)
         if checked is not None:
             checked.add(key)
+
+
+def _planned_nominal(
+    o: Any, arm: RobotSpec, models: dict[RobotSpec, pin.Model] | None
+) -> pin.Model | None:
+    """A copy of ``arm``'s nominal model from ``models`` (built there the first time), or None.
+
+    For a built run ``o`` whose controller needs one (None: it does not, or there is no
+    ``models``; the controller's model is then built from the URDF). A copy each time: a
+    controller may change the model it is given (its own business), and the next run's check
+    must not see that.
+    """
+    if models is None or not o.controller.needs_model:
+        return None
+    if arm not in models:
+        models[arm] = build_nominal_model(o.robot)
+    return pin.Model(models[arm])
 
 
 @contextmanager
@@ -419,6 +476,13 @@ def run_engine(run: PreparedRun, callback: ProgressCallback | None = None) -> Ru
     loads and warms up then), ``stage="compiling"`` once if numba compiles a kernel then (not
     when every kernel comes from its cache), the steps as they run, and ``stage="done"``.
     """
+    outcome = _control_loop(run, callback)
+    _after_loop(run, outcome, callback)
+    return outcome
+
+
+def _control_loop(run: PreparedRun, callback: ProgressCallback | None) -> RunOutcome:
+    """:func:`run_engine` up to the end of its control loop (``callback``: as there)."""
     s = run.settings
     task = controller_label(run.controller)
     if callback is not None:
@@ -427,7 +491,12 @@ def run_engine(run: PreparedRun, callback: ProgressCallback | None = None) -> Ru
     with notice_compiles(lambda: _compiling(task, s.steps, callback)):
         engine = make_engine(run)
     log.info("control loop started: %d steps of %g s (%s)", s.steps, s.dt, _engine_name())
-    outcome = engine.run(progress)
+    return engine.run(progress)
+
+
+def _after_loop(run: PreparedRun, outcome: RunOutcome, callback: ProgressCallback | None) -> None:
+    """:func:`run_engine` after its loop: an interrupt or failure logged, ``stage="done"``."""
+    s = run.settings
     if outcome.status == "interrupted":
         log.warning(
             "run interrupted at t = %.4f s; keeping %d logged rows", outcome.done * s.dt,
@@ -436,8 +505,8 @@ def run_engine(run: PreparedRun, callback: ProgressCallback | None = None) -> Ru
     if outcome.failure is not None:
         _log_failure(outcome)
     if callback is not None:
+        task = controller_label(run.controller)
         callback(Progress(task, outcome.done, s.steps, "step", stage="done"))
-    return outcome
 
 
 def finish(run: PreparedRun, outcome: RunOutcome) -> SimulationResult:
