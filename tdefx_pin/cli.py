@@ -444,10 +444,12 @@ def _check_plot_path(path: Path | None) -> None:
 def _save_plot(args: argparse.Namespace, make_figure: Any) -> None:
     if args.plot is None:
         return
+    from .plotting import headless_figures
     from .result import atomic_write
 
     try:
-        figure = make_figure()
+        with headless_figures():  # a bare Figure: no pyplot, no GUI backend, nothing to close
+            figure = make_figure()
         kind = args.plot.suffix.lower()[1:]
         _check_plot_path(args.plot)  # again: a link may have been planted during the run
         atomic_write(args.plot, lambda f: figure.savefig(f, format=kind, dpi=110))

@@ -1,17 +1,24 @@
 """Matplotlib figures of results, in the spirit of the paper's Figures 3–16 (public API).
 
 matplotlib is an optional extra (``pip install 'tdefx-pin[plot]'``) and is imported lazily.
-Without ``ax`` a function builds its own :class:`matplotlib.figure.Figure` (no pyplot state,
-no GUI backend); with ``ax`` (an Axes, or an array of them; ``axes=`` is the same) it draws
-into the caller's Axes (e.g. from ``plt.subplots(len(panels), n_joints)`` in a notebook).
-Either way it returns a :class:`ResultPlot`: the figure, the grid of Axes, the lines drawn
-per Axes, the zoom insets and the legend. It never calls ``show()``; a notebook shows the
-handle as the figure, and ``plot.savefig("file.png")`` saves it.
+Without ``ax`` a function makes its figure through pyplot (``plt.figure``, as python-control
+and pandas do), so the matplotlib habits work: ``result.plot(); plt.savefig("x.png")``,
+``plt.show()`` in a script, and a notebook's inline backend shows the figure at the end of the
+cell even when the handle is assigned (``p = result.plot()``). With ``ax`` (an Axes, or an
+array of them; ``axes=`` is the same) it draws into the caller's Axes (e.g. from
+``plt.subplots(len(panels), n_joints)``). Either way it returns a :class:`ResultPlot`: the
+figure, the grid of Axes, the lines drawn per Axes, the zoom insets and the legend. It never
+calls ``show()``; ``plot.savefig("file.png")`` saves it. Inside :func:`headless_figures`
+(what ``tdefx-sim --plot`` uses) the figure is a bare :class:`matplotlib.figure.Figure`:
+no pyplot, no GUI backend, nothing to close.
 
 Overlays: plotting another result into the Axes of an earlier plot (``ax=plot.axes``) adds
 its lines to the same zoom inset of each Axes (one inset per Axes, rescaled to every line it
-holds) and its entry to the same legend. ``label=`` names a result in the legend (default: its
-controller); a label already on the Axes gets a number, so every result has its own entry.
+holds) and its entry to the same legend; every handle's ``legend``, ``lines`` and ``insets``
+are read live from the figure, so the earlier handle sees the overlay too, and the title of
+a figure of ours stops naming one law once it holds several. ``label=`` names a result in
+the legend (default: its controller); a label already on the Axes gets a number, so every
+result has its own entry.
 
 Joints: ``joints=["joint2"]`` by name, ``joints=[1]`` by index (from 0), or one of either; an
 unknown name raises :class:`~tdefx_pin.exceptions.ParameterError` with the close matches.
@@ -40,8 +47,10 @@ Example::
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import io
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -58,6 +67,7 @@ __all__ = [
     "PANELS",
     "Joints",
     "ResultPlot",
+    "headless_figures",
     "plot_comparison",
     "plot_result",
     "plot_tde",
@@ -67,6 +77,10 @@ __all__ = [
 Joints = str | int | Sequence[str | int] | None
 _INSET_GID = "tdefx_pin.zoom"
 _LEGEND_GID = "tdefx_pin.legend"
+_TITLE_ATTR = "_tdefx_pin_title"  # (suptitle Text, title without the law) on a figure of ours
+_HEADLESS: contextvars.ContextVar[bool] = contextvars.ContextVar(
+    "tdefx_pin_headless", default=False
+)
 
 #: Every panel row a figure can have.
 PANELS: tuple[str, ...] = ("q", "error", "u", "tde", "s")
@@ -80,40 +94,101 @@ _COLORS = dict(zip(CONTROLLERS, _PALETTE, strict=False))
 _SPARE = ("tab:brown", "tab:pink", "tab:olive", "tab:cyan")
 
 
-@dataclass
+@dataclass(repr=False)
 class ResultPlot:
     """What a plot drew (as python-control's ``ControlPlot``): figure, Axes, lines, legend.
 
-    A notebook shows it as the figure (``_repr_png_``); :meth:`savefig` saves it.
+    ``lines``, ``insets`` and ``legend`` are read from the figure when asked, so a handle
+    stays true after another result is overlaid into its Axes. In a notebook the inline
+    backend shows a pyplot figure at the end of the cell; a handle of a figure outside
+    pyplot (one made inside :func:`headless_figures`, or drawn into such Axes) shows itself
+    (``_repr_png_``). :meth:`savefig` saves it.
 
     Attributes:
         figure: The matplotlib ``Figure`` (the caller's when ``ax`` was given).
         axes: The main Axes, an array ``[panel row, joint column]``.
-        lines: Same shape: the list of ``Line2D`` on each main Axes (every result drawn into
-            it so far, the reference included; not the insets' copies).
+        panels: The panel of each row (see :data:`PANELS`).
+        joints: The joint index (from 0) of each column.
+        lines: Same shape as ``axes``: the list of ``Line2D`` on each main Axes (every result
+            drawn into it so far, the reference included; not the insets' copies).
         insets: Same shape: the zoom inset of each Axes, or ``None`` where it has none.
         legend: The legend of the results (a figure legend on a figure of our own, else
             one in the first Axes), or ``None``.
-        panels: The panel of each row (see :data:`PANELS`).
-        joints: The joint index (from 0) of each column.
     """
 
     figure: Any
     axes: Any
-    lines: Any
-    insets: Any
-    legend: Any
     panels: tuple[str, ...]
     joints: tuple[int, ...]
+
+    @property
+    def lines(self) -> Any:
+        """The ``Line2D`` list of each main Axes, as they are now."""
+        lines = np.empty(self.axes.shape, dtype=object)
+        for index, axis in np.ndenumerate(self.axes):
+            lines[index] = list(axis.lines)
+        return lines
+
+    @property
+    def insets(self) -> Any:
+        """The zoom inset of each main Axes (``None`` where it has none)."""
+        insets = np.empty(self.axes.shape, dtype=object)
+        for index, axis in np.ndenumerate(self.axes):
+            insets[index] = _existing_inset(axis)
+        return insets
+
+    @property
+    def legend(self) -> Any:
+        """The results' legend now on the figure (after an overlay: the rebuilt one), or None."""
+        return _our_legend(self.figure, self.axes)
 
     def savefig(self, fname: Any, **kwargs: Any) -> None:
         """``figure.savefig(fname, **kwargs)``."""
         self.figure.savefig(fname, **kwargs)
 
-    def _repr_png_(self) -> bytes:
+    def __repr__(self) -> str:
+        return (f"<ResultPlot: panels {', '.join(self.panels)}; joints "
+                f"{', '.join(str(j) for j in self.joints)}>")  # fmt: skip
+
+    def _repr_png_(self) -> bytes | None:
+        if _shown_by_pyplot(self.figure):
+            return None  # the inline backend shows it once at the end of the cell
         buffer = io.BytesIO()
         self.figure.savefig(buffer, format="png", dpi=90)
         return buffer.getvalue()
+
+
+@contextlib.contextmanager
+def headless_figures() -> Iterator[None]:
+    """Within this block, plots without ``ax`` build a bare ``Figure``: no pyplot, no GUI.
+
+    For saving figures in a program with no display (``tdefx-sim --plot`` uses it): the
+    figure is never registered with pyplot, so nothing has to be closed and no backend is
+    chosen.
+    """
+    token = _HEADLESS.set(True)
+    try:
+        yield
+    finally:
+        _HEADLESS.reset(token)
+
+
+def _shown_by_pyplot(figure: Any) -> bool:
+    """Whether a notebook's inline backend will show ``figure`` (a live pyplot figure there)."""
+    import sys
+
+    pyplot = sys.modules.get("matplotlib.pyplot")
+    if pyplot is None or not pyplot.fignum_exists(getattr(figure, "number", -1)):
+        return False
+    return "inline" in str(pyplot.get_backend()).lower()
+
+
+def _our_legend(fig: Any, grid: Any) -> Any:
+    """The legend :func:`_legend` put on ``fig`` (or its first Axes), if there is one now."""
+    for legend in (*fig.legends, grid[0, 0].get_legend()):
+        if legend is not None and legend.get_gid() == _LEGEND_GID:
+            return legend
+    return None
 
 
 def _grid_of(ax: Any, rows: int, cols: int) -> Any:
@@ -133,11 +208,18 @@ def _figure(rows: int, cols: int, axes: Any = None) -> tuple[Any, Any, bool]:
     if axes is not None:
         grid = _grid_of(axes, rows, cols)
         return grid[0, 0].figure, grid, False
+    size = (5.2 * cols + 0.6, 2.6 * rows + 0.8)
     try:
-        from matplotlib.figure import Figure
+        if _HEADLESS.get():
+            from matplotlib.figure import Figure
+
+            fig = Figure(figsize=size, layout="constrained")
+        else:
+            import matplotlib.pyplot as plt
+
+            fig = plt.figure(figsize=size, layout="constrained")
     except ImportError as exc:
         raise ImportError("plotting needs matplotlib: pip install 'tdefx-pin[plot]'") from exc
-    fig = Figure(figsize=(5.2 * cols + 0.6, 2.6 * rows + 0.8), layout="constrained")
     grid = np.atleast_2d(fig.subplots(rows, cols, sharex=True, squeeze=False))
     return fig, grid, True
 
@@ -386,20 +468,29 @@ def plot_comparison(
     if t_max is not None:
         for axis in grid.flat:
             axis.set_xlim(0.0, t_max)
-    legend = _legend(fig, grid, own, single and panels[0] in ("tde", "s"))
+    _legend(fig, grid, own, single and panels[0] in ("tde", "s"))
+    _title(fig, own, title, first, list(results))
+    return ResultPlot(fig, grid, tuple(panels), tuple(j for j, _ in cols))
+
+
+def _title(
+    fig: Any, own: bool, title: str | None, first: SimulationResult, labels: list[str]
+) -> None:
+    """The figure's title: robot and scenario, and the law when it shows one result.
+
+    On a figure of ours that an overlay adds results to, the law is dropped from the title
+    (the legend names every result); a caller's figure and a given ``title`` are left alone.
+    """
     if own:
         s = first.summary
-        fig.suptitle(
-            title
-            or f"{s.get('robot', '')}: scenario {s.get('scenario', '')}, dt = {s.get('dt', 0):g} s"
-            + (f", {next(iter(results))}" if single else ""),
-            fontsize="medium",
-        )
-    lines = np.empty(grid.shape, dtype=object)
-    insets = np.empty(grid.shape, dtype=object)
-    for index, axis in np.ndenumerate(grid):
-        lines[index], insets[index] = list(axis.lines), _existing_inset(axis)
-    return ResultPlot(fig, grid, lines, insets, legend, tuple(panels), tuple(j for j, _ in cols))
+        base = f"{s.get('robot', '')}: scenario {s.get('scenario', '')}, dt = {s.get('dt', 0):g} s"
+        text = title or (base + (f", {labels[0]}" if len(labels) == 1 else ""))
+        artist = fig.suptitle(text, fontsize="medium")
+        setattr(fig, _TITLE_ATTR, (artist, None if title else base))
+        return
+    ours = getattr(fig, _TITLE_ATTR, None)
+    if ours is not None and ours[1] is not None:
+        ours[0].set_text(ours[1])
 
 
 def _labels_on(grid: Any) -> set[str]:

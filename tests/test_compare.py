@@ -167,7 +167,8 @@ def test_single_run_figure_has_the_paper_panels(paper_run, tmp_path):
     tde = axes[6]
     assert {line.get_label() for line in tde.lines} >= {r"$\Psi$ (truth, RNEA)"}
     fig.savefig(tmp_path / "f.png")
-    assert plt.get_fignums() == []  # no pyplot figure was opened, nothing to show()
+    assert fig.number in plt.get_fignums()  # made through pyplot: plt.show()/savefig() see it
+    plt.close(fig)
 
 
 def test_tde_only_figure(paper_run):
