@@ -634,6 +634,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.quiet and not args.debug:  # also when main() runs where logging is set up already
         package_logger.setLevel(logging.ERROR)
         signal_logger.setLevel(logging.WARNING)
+    notice = _CompileNotice()  # the compile notice as our own line (--quiet: none)
+    logging.getLogger("tdefx_pin.compile").addHandler(notice)
+    logging.getLogger("tdefx_pin.compile").propagate = False
     clear_stop()
     _SIGNALS.clear()
     previous = signal.signal(signal.SIGTERM, _raise_interrupt)
@@ -671,6 +674,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         signal.signal(signal.SIGHUP, previous_hup)
         package_logger.setLevel(previous_levels[0])
         signal_logger.setLevel(previous_levels[1])
+        logging.getLogger("tdefx_pin.compile").removeHandler(notice)
+        logging.getLogger("tdefx_pin.compile").propagate = True
+
+
+class _CompileNotice(logging.Handler):
+    """Prints the engine's compile notice once, as ``tdefx-sim: compiling ...`` on stderr.
+
+    The notice is a record of logger ``tdefx_pin.compile``; under ``--quiet`` the package's
+    loggers stop at ERROR, so it never reaches this handler. A TTY's or a pipe's stderr alike.
+    """
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.said = False
+
+    def emit(self, record: logging.LogRecord) -> None:
+        if not self.said:
+            self.said = True
+            print(f"tdefx-sim: {record.getMessage()}", file=sys.stderr, flush=True)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -389,9 +389,20 @@ def make_engine(run: PreparedRun) -> Engine:
                   run.torque_limit, run.alpha)  # fmt: skip
 
 
+#: Said (a WARNING of logger ``tdefx_pin.compile``) when numba really compiles a kernel of a
+#: run, never when every kernel loads from its cache: logging's last-resort handler shows it
+#: in a script or notebook with no logging set up; ``logging.getLogger("tdefx_pin")
+#: .setLevel("ERROR")`` silences it. ``tdefx-sim`` prints it as its own line.
+COMPILE_NOTICE = (
+    "compiling the engine's kernels for this run's path (first run on this machine or after "
+    "an update; about 15 CPU s, cached for later runs)"
+)
+compile_log = logging.getLogger("tdefx_pin.compile")
+
+
 def _compiling(task: str, steps: int, callback: ProgressCallback | None) -> None:
     """Say that the engine's kernels are being compiled (not loaded from numba's cache)."""
-    log.info("compiling the engine's kernels (first run on this machine or after an update)")
+    compile_log.warning(COMPILE_NOTICE)
     if callback is not None:
         callback(Progress(task, 0, steps, "step", stage="compiling"))
 
