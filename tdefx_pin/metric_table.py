@@ -224,6 +224,12 @@ def sweep_metrics(per_joint: bool) -> tuple[str, ...]:
     return (*first, *(n for n in names if n not in first))
 
 
+def kind_dependent_metrics() -> tuple[str, ...]:
+    """The sweep's per-joint metrics whose unit depends on the joint's kind (rad/m, N m/N)."""
+    return tuple(m.name for m in METRICS if m.sweep and m.per_joint
+                 and unit_in(m.unit, "m", "N") != m.unit)  # fmt: skip
+
+
 def estimate_metrics() -> tuple[str, ...]:
     """The metrics that score Ψ̂ (null for a law that makes no estimate)."""
     return tuple(m.name for m in METRICS if m.scores_estimate)

@@ -8,7 +8,7 @@ import shutil
 import pytest
 
 import tdefx_pin as tp
-from tdefx_pin.metric_table import METRICS, metric
+from tdefx_pin.metric_table import METRICS, kind_dependent_metrics, metric
 from tdefx_pin.sweep import SweepSpec, run_sweep
 
 from .test_frames import MIXED
@@ -39,14 +39,18 @@ def test_every_metric_column_has_the_metric_tables_unit_for_its_joint(mixed):
         if m.per_joint:
             assert units[f"{m.name}_j1"] == m.unit, m.name  # revolute: as written
             assert units[f"{m.name}_j2"] == m.unit.replace("rad", "m").replace("N m", "N")
-            assert units[m.name] == m.unit.replace("rad", "rad|m").replace("N m", "N m|N")
+            if m.name in kind_dependent_metrics():  # no max over rad and m: one per kind
+                assert m.name not in units and units[f"{m.name}_revolute"] == m.unit
+                assert units[f"{m.name}_prismatic"] == units[f"{m.name}_j2"]
+            else:
+                assert units[m.name] == m.unit, m.name
         else:
             assert units[m.name] == m.unit, m.name
     assert units["rms_error_j2"] == "m" and units["max_abs_torque_j2"] == "N"
     assert units["settling_time_j1"] == metric("settling_time").unit == "s"
-    assert units["initial_error"] == "rad|m" and units["simulated_time"] == "s"
+    assert "initial_error" not in units and units["simulated_time"] == "s"
     assert set(units) <= set(df.columns)
-    numeric = {c for c in df.columns if df[c].dtype.kind == "f"} - {"seed"}
+    numeric = {c for c in df.columns if df[c].dtype.kind == "f"} - {"seed", *df.attrs["notes"]}
     assert {c for c in numeric if c.startswith(tuple(m.name for m in swept))} <= set(units)
 
 

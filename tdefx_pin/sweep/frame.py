@@ -12,9 +12,15 @@ Units: ``df.attrs["units"]`` maps each metric column (and ``initial_error``,
 ``simulated_time``, ``task_time_s``) to its unit, from the metric table
 (:mod:`tdefx_pin.metric_table`), as :meth:`~tdefx_pin.result.SimulationResult.to_dataframe`
 does for a run: ``rms_error_j2`` in ``rad`` (``m`` on a prismatic joint), the worst-joint
-column ``rms_error`` in ``rad`` (``rad|m`` on an arm with both kinds). The joint kinds are
-read from the first run's ``runs/<id>/summary.json`` that records them; without one, the
+column ``rms_error`` in ``rad`` (``m`` on an all-prismatic arm). The joint kinds are read from
+the first run's ``runs/<id>/summary.json`` that records them; without one, the
 joint-dependent columns have no unit entry (never a guessed one).
+
+An arm with revolute and prismatic joints: a worst joint over radians and metres is no
+number, so a metric whose unit depends on the kind gets one worst-joint column per kind,
+``rms_error_revolute`` (revolute and continuous joints, ``rad``) and ``rms_error_prismatic``
+(``m``), each with one unit; ``rms_error`` itself (empty in ``summary.csv``) and
+``initial_error`` are NaN with no unit, and ``df.attrs["notes"]`` says why.
 """
 
 from __future__ import annotations
@@ -28,11 +34,11 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import ConfigError
-from ..metric_table import METRICS, unit_in
+from ..metric_table import METRICS, kind_dependent_metrics, unit_in
 from ..report import table_units
 from ..result import MAX_SUMMARY_BYTES
 from .files import read_json
-from .output import RUNS_DIR, read_rows
+from .output import RUNS_DIR, mixed_kinds, read_rows
 
 log = logging.getLogger(__name__)
 
@@ -111,9 +117,56 @@ def load_sweep(directory: str | Path) -> Any:
         frame[column] = frame[column].astype("int64" if whole else "Int64")
     order = sorted(range(len(frame)), key=lambda i: _run_order(str(frame["run_id"].iloc[i])))
     frame = frame.iloc[order].set_index("run_id")
-    units = column_units(_recorded_joint_units(Path(directory), rows), n)
+    joints = _recorded_joint_units(Path(directory), rows)
+    units = column_units(joints, n)
+    notes = _per_kind_worst(frame, joints[0], units) if joints and mixed_kinds(joints[0]) else {}
     frame.attrs["units"] = {c: u for c, u in units.items() if c in frame.columns}
+    if notes:
+        frame.attrs["notes"] = notes
     return frame
+
+
+#: The column suffix of each joint kind's worst joint on a mixed arm, by joint unit.
+KIND_SUFFIX = {"rad": "revolute", "m": "prismatic"}
+_EFFORT = {"rad": "N m", "m": "N"}
+
+
+def _per_kind_worst(
+    frame: Any, joint_units: Sequence[str], units: dict[str, str]
+) -> dict[str, str]:
+    """On an arm with revolute and prismatic joints: the worst joint of each kind.
+
+    A metric whose unit depends on the kind gets ``<metric>_revolute`` (revolute and
+    continuous joints, unit with rad / N m) and ``<metric>_prismatic`` (m / N) beside its
+    per-joint columns; its own worst-joint column (a max over radians and metres) and
+    ``initial_error`` are NaN with no unit. Returns the note of each such column.
+    """
+    notes: dict[str, str] = {}
+    for name in kind_dependent_metrics():
+        if name not in frame.columns:
+            continue
+        at = frame.columns.get_loc(name) + 1
+        for unit, kind in KIND_SUFFIX.items():
+            cols = [f"{name}_j{j + 1}" for j, u in enumerate(joint_units) if u == unit]
+            cols = [c for c in cols if c in frame.columns]
+            if not cols:
+                continue
+            frame.insert(at, f"{name}_{kind}", frame[cols].max(axis=1, skipna=False))
+            units[f"{name}_{kind}"] = units.get(cols[0], "")
+            at += 1
+        frame[name] = float("nan")
+        units.pop(name, None)
+        notes[name] = (
+            f"NaN: the arm has revolute and prismatic joints, and a max over radians and metres "
+            f"is no number; see {name}_revolute and {name}_prismatic"
+        )
+    if "initial_error" in frame.columns:
+        frame["initial_error"] = float("nan")
+        units.pop("initial_error", None)
+        notes["initial_error"] = (
+            "NaN: the arm has revolute and prismatic joints (max_i |e_i(0)| would mix rad and m)"
+        )
+    return notes
 
 
 def column_units(joints: tuple[list[str], list[str]] | None, n: int) -> dict[str, str]:

@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigError
-from ..metric_table import sweep_metrics, timing_metrics
+from ..metric_table import kind_dependent_metrics, sweep_metrics, timing_metrics
 from ..result import atomic_write
 from ..run_dir import space_remedy
 from ..safe_io import open_no_follow
@@ -95,6 +95,16 @@ def is_disk_full(exc: OSError) -> bool:
     return exc.errno in _DISK_FULL
 
 
+def mixed_kinds(joint_units: Any) -> bool:
+    """Whether ``joint_units`` (a run summary's) holds both ``rad`` and ``m`` joints.
+
+    On such an arm the worst-joint cell of a metric whose unit depends on the joint's kind
+    (:func:`~tdefx_pin.metric_table.kind_dependent_metrics`) and ``initial_error`` are left
+    empty: a max over radians and metres is no number.
+    """
+    return isinstance(joint_units, list) and {"rad", "m"} <= set(joint_units)
+
+
 def columns(varied: Sequence[str], n_dof: int) -> list[str]:
     """The header of ``summary.csv`` for a sweep varying ``varied`` on an ``n_dof`` arm."""
     metric_cols: list[str] = []
@@ -127,18 +137,21 @@ def outcome_row(
     row.update(values)
     summary = outcome.summary or {}
     metrics = summary.get("metrics", {})
+    mixed = mixed_kinds(summary.get("joint_units"))
     for m in sweep_metrics(per_joint=True):
         per = list(metrics.get(m) or [None] * n_dof)
         if m == "settling_time" and outcome.status != "ok":
             per = [None] * n_dof
         finite = [v for v in per if v is not None]
         row[m] = max(finite) if finite and len(finite) == len(per) else None
+        if mixed and m in kind_dependent_metrics():  # no max of radians and metres: an empty cell
+            row[m] = None
         for j in range(n_dof):
             row[f"{m}_j{j + 1}"] = per[j] if j < len(per) else None
     for m in sweep_metrics(per_joint=False):
         row[m] = metrics.get(m)
     row["task_time_s"] = outcome.wall_time_s
-    row["initial_error"] = outcome.initial_error
+    row["initial_error"] = None if mixed else outcome.initial_error
     row["simulated_time"] = summary.get("simulated_time")
     row["worker"] = outcome.worker
     row["error"] = outcome.error or _divergence_text(summary)
