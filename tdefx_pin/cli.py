@@ -329,6 +329,8 @@ def _run(args: argparse.Namespace) -> int:
     try:
         result = run_spec(specs[0], robot, progress=progress)
     except RunInterrupted as stop:  # the run so far is saved and printed; exit 3
+        if stop.result is None:  # stopped while prepared: nothing to save (main says it)
+            raise
         result = stop.result
     if progress is not None:
         progress.close()
@@ -366,6 +368,8 @@ def _run_compare(args: argparse.Namespace, robot: Robot, specs: list[RunSpec]) -
     try:
         comparison = compare_specs(specs, robot, progress=progress)
     except RunInterrupted as stop:  # the runs so far are saved and printed; exit 3
+        if stop.result is None:  # stopped while the first run was prepared: nothing to save
+            raise
         comparison = stop.result
     if progress is not None:
         progress.close()

@@ -324,12 +324,14 @@ def _interrupted(
 ) -> KeyboardInterrupt:
     """What a comparison stopped during the run ``name`` raises: the runs so far, if any.
 
-    The interrupted run's rows (``stop.result``) join the results; a stop before any run
-    logged a row (while the first one was prepared) has nothing to keep and stays as it is.
+    The interrupted run's rows (``stop.result``) join the results (a run stopped while it was
+    prepared has none); a stop before any run logged a row (while the first one was
+    prepared) has nothing to keep and stays as it is (``RunInterrupted`` with ``result=None``).
     """
-    cut = isinstance(stop, RunInterrupted)
-    if isinstance(stop, RunInterrupted):
-        results[name] = stop.result
+    kept = stop.result if isinstance(stop, RunInterrupted) else None  # None: in preparation
+    cut = kept is not None
+    if kept is not None:
+        results[name] = kept
     if not results:
         return stop
     not_run = total - len(results)

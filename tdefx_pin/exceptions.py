@@ -47,7 +47,8 @@ class RunInterrupted(KeyboardInterrupt):
             :class:`~tdefx_pin.result.SimulationResult` (the rows logged so far, every step
             done scored), a :class:`~tdefx_pin.compare.Comparison` (the runs so far, the last
             one interrupted) or a :class:`~tdefx_pin.sweep.SweepReport` (the rows recorded so
-            far in ``summary.csv``).
+            far in ``summary.csv``); ``None`` when the stop came before anything was computed
+            (while ``simulate``/``run_spec`` prepared the run, or ``compare`` its first one).
     """
 
     def __init__(self, message: str, result: Any) -> None:

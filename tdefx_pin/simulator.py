@@ -67,7 +67,7 @@ from .result import SimulationResult
 from .robot import Robot
 from .scenarios import Scenario
 from .settings import SimulationSettings
-from .stop import sigterm_stops_the_call
+from .stop import TerminatedCall, sigterm_stops_the_call
 from .wording import controller_hint, label, scenario_hint, setting_hint
 
 if TYPE_CHECKING:  # the engine (and numba) load when a run starts, not on import
@@ -165,9 +165,10 @@ def simulate(
             ``controller``: :func:`tdefx_pin.api_checks.check_simulate_args`), bad settings,
             scenario or initial state, or a log above
             :data:`MAX_LOG_BYTES` (the message names the ``log_every`` that fits).
-        RunInterrupted: Ctrl-C or SIGTERM stopped the control loop; its ``result`` is the
-            run so far (status ``"interrupted"``). A ``KeyboardInterrupt``, so a loop of
-            runs stops too.
+        RunInterrupted: Ctrl-C or SIGTERM stopped the call; its ``result`` is the run so far
+            (status ``"interrupted"``), or ``None`` when the stop came while the run was
+            prepared (settings resolved, kernels loaded or compiled): nothing was computed.
+            A ``KeyboardInterrupt``, so a loop of runs stops too.
     """
     from .spec import CallLayer, resolve_call
 
@@ -176,7 +177,8 @@ def simulate(
     call = CallLayer(scenario, settings, scenario_params=scenario_params, reference=reference,
                      initial=initial, overrides=setting_overrides)  # fmt: skip
     with sigterm_stops_the_call():  # SIGTERM raises RunInterrupted, as the docs say
-        spec = resolve_call(robot, controller, call, poses=poses)
+        with _stops_before_the_loop():
+            spec = resolve_call(robot, controller, call, poses=poses)
         return run_spec(spec, robot, progress=progress, nominal_model=nominal_model)
 
 
@@ -200,9 +202,32 @@ def run_spec(
             fresh one from the URDF); not part of the spec.
     """
     with sigterm_stops_the_call():
-        run = prepare_run(spec, robot, nominal_model)
-        outcome = run_engine(run, progress)
+        with _stops_before_the_loop():
+            run = prepare_run(spec, robot, nominal_model)
+            outcome = run_engine(run, progress)
         return _raise_if_interrupted(finish(run, outcome))
+
+
+@contextmanager
+def _stops_before_the_loop() -> Iterator[None]:
+    """Ctrl-C or SIGTERM while a run is prepared (its kernels load or compile) is RunInterrupted.
+
+    The control loop answers an interrupt itself (status ``"interrupted"``, rows kept); one
+    that escapes the block came before the loop ran a step: nothing was computed, so the
+    :class:`RunInterrupted` carries ``result=None``.
+    """
+    try:
+        yield
+    except RunInterrupted:
+        raise
+    except KeyboardInterrupt as stop:
+        why = "terminated (SIGTERM)" if isinstance(stop, TerminatedCall) else "interrupted"
+        raise RunInterrupted(
+            f"run {why} while it was being prepared (settings resolved, kernels loaded or "
+            "compiled), before its first step: nothing was computed (this exception's .result "
+            "is None)",
+            None,
+        ) from None
 
 
 def _raise_if_interrupted(result: SimulationResult) -> SimulationResult:

@@ -110,6 +110,8 @@ def run_task(task: RunTask) -> RunOutcome:
         try:
             result = run_spec(spec, robot)
         except RunInterrupted as stop:  # an "interrupted" outcome: the sweep stops on it
+            if stop.result is None:  # stopped while prepared: no row, the stop goes on up
+                raise
             result = stop.result
         finally:
             _RUNNING = False
