@@ -35,6 +35,7 @@ __all__ = [
     "MimicJoint",
     "check_mimic_joints",
     "controlled_joints",
+    "fixed_mimic_joints",
     "forward_dynamics",
     "has_mimic",
     "is_mimic",
@@ -69,6 +70,17 @@ class MimicJoint:
     leader_kind: str
     multiplier: float
     offset: float
+
+
+def fixed_mimic_joints(root: Any) -> list[str]:
+    """The ``type="fixed"`` joints of a URDF that carry a ``<mimic>`` element.
+
+    A fixed joint cannot move, so its ``<mimic>`` is moot (Pinocchio merges the joint into its
+    parent link): the loaders drop the element (:func:`without_mimic`) rather than refuse the
+    arm (talos_arm's gripper has six such joints).
+    """
+    return [str(j.get("name")) for j in root.findall("joint")
+            if j.get("type") == "fixed" and j.find("mimic") is not None]  # fmt: skip
 
 
 def read_mimic_joints(root: Any) -> dict[str, MimicJoint]:

@@ -27,6 +27,7 @@ from .mimic import (
     MimicJoint,
     check_mimic_joints,
     controlled_joints,
+    fixed_mimic_joints,
     read_mimic_joints,
     without_mimic,
 )
@@ -500,6 +501,10 @@ def _validate_urdf(path: Path) -> tuple[dict[str, MimicJoint], Any]:
     check_urdf_tree(root, path)
     check_urdf_complete(root, path)
     _check_tree_dynamics(root, path)
+    moot = fixed_mimic_joints(root)
+    if moot:  # a joint that cannot move follows nothing
+        log.debug("%s: <mimic> of fixed joints %s ignored", path, ", ".join(moot))
+        root = without_mimic(root, moot)
     return read_mimic_joints(root), root
 
 
