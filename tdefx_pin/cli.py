@@ -329,6 +329,8 @@ def _run(args: argparse.Namespace) -> int:
     try:
         result = run_spec(specs[0], robot, progress=progress)
     except RunInterrupted as stop:  # the run so far is saved and printed; exit 3
+        if stop.result is None:  # stopped while prepared: nothing to save (main says it)
+            raise
         result = stop.result
     if progress is not None:
         progress.close()
@@ -366,6 +368,8 @@ def _run_compare(args: argparse.Namespace, robot: Robot, specs: list[RunSpec]) -
     try:
         comparison = compare_specs(specs, robot, progress=progress)
     except RunInterrupted as stop:  # the runs so far are saved and printed; exit 3
+        if stop.result is None:  # stopped while the first run was prepared: nothing to save
+            raise
         comparison = stop.result
     if progress is not None:
         progress.close()
@@ -444,10 +448,12 @@ def _check_plot_path(path: Path | None) -> None:
 def _save_plot(args: argparse.Namespace, make_figure: Any) -> None:
     if args.plot is None:
         return
+    from .plotting import headless_figures
     from .result import atomic_write
 
     try:
-        figure = make_figure()
+        with headless_figures():  # a bare Figure: no pyplot, no GUI backend, nothing to close
+            figure = make_figure()
         kind = args.plot.suffix.lower()[1:]
         _check_plot_path(args.plot)  # again: a link may have been planted during the run
         atomic_write(args.plot, lambda f: figure.savefig(f, format=kind, dpi=110))
@@ -632,6 +638,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.quiet and not args.debug:  # also when main() runs where logging is set up already
         package_logger.setLevel(logging.ERROR)
         signal_logger.setLevel(logging.WARNING)
+    notice = _CompileNotice()  # the compile notice as our own line (--quiet: none)
+    logging.getLogger("tdefx_pin.compile").addHandler(notice)
+    logging.getLogger("tdefx_pin.compile").propagate = False
     clear_stop()
     _SIGNALS.clear()
     previous = {s: signal.signal(s, _raise_interrupt) for s in _STOP_SIGNALS}
@@ -641,6 +650,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         code = _said_stop("")
     finally:
         late = _clean_up(previous, loggers)
+        logging.getLogger("tdefx_pin.compile").removeHandler(notice)
+        logging.getLogger("tdefx_pin.compile").propagate = True
     if late and code == EXIT_OK:  # a stop while main cleaned up: everything was written
         print(f"tdefx-sim: {stop_reason(late[-1])} after the run finished; what it wrote is "
               "complete", file=sys.stderr)  # fmt: skip
@@ -700,6 +711,23 @@ def _clean_up(
     for stop, handler in previous.items():
         signal.signal(stop, handler)
     return late
+
+
+class _CompileNotice(logging.Handler):
+    """Prints the engine's compile notice once, as ``tdefx-sim: compiling ...`` on stderr.
+
+    The notice is a record of logger ``tdefx_pin.compile``; under ``--quiet`` the package's
+    loggers stop at ERROR, so it never reaches this handler. A TTY's or a pipe's stderr alike.
+    """
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.said = False
+
+    def emit(self, record: logging.LogRecord) -> None:
+        if not self.said:
+            self.said = True
+            print(f"tdefx-sim: {record.getMessage()}", file=sys.stderr, flush=True)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -69,7 +69,7 @@ from .result import SimulationResult
 from .robot import Robot
 from .scenarios import Scenario
 from .settings import SimulationSettings
-from .stop import sigterm_stops_the_call
+from .stop import TerminatedCall, sigterm_stops_the_call
 from .wording import controller_hint, label, scenario_hint, setting_hint
 
 if TYPE_CHECKING:  # the engine (and numba) load when a run starts, not on import
@@ -169,9 +169,10 @@ def simulate(
             ``controller``: :func:`tdefx_pin.api_checks.check_simulate_args`), bad settings,
             scenario or initial state, or a log above
             :data:`MAX_LOG_BYTES` (the message names the ``log_every`` that fits).
-        RunInterrupted: Ctrl-C or SIGTERM stopped the control loop; its ``result`` is the
-            run so far (status ``"interrupted"``). A ``KeyboardInterrupt``, so a loop of
-            runs stops too.
+        RunInterrupted: Ctrl-C or SIGTERM stopped the call; its ``result`` is the run so far
+            (status ``"interrupted"``), or ``None`` when the stop came while the run was
+            prepared (settings resolved, kernels loaded or compiled): nothing was computed.
+            A ``KeyboardInterrupt``, so a loop of runs stops too.
     """
     from .spec import CallLayer, resolve_call
 
@@ -180,7 +181,8 @@ def simulate(
     call = CallLayer(scenario, settings, scenario_params=scenario_params, reference=reference,
                      initial=initial, overrides=setting_overrides)  # fmt: skip
     with sigterm_stops_the_call(), running(controller):  # SIGTERM raises RunInterrupted
-        spec = resolve_call(robot, controller, call, poses=poses)
+        with _stops_before_the_loop():
+            spec = resolve_call(robot, controller, call, poses=poses)
         return _run_held(spec, robot, progress, nominal_model)
 
 
@@ -216,8 +218,9 @@ def _run_held(
 ) -> SimulationResult:
     """:func:`run_spec` once its controller object is held (:func:`controllers.in_use.running`)."""
     with sigterm_stops_the_call():
-        run = prepare_run(spec, robot, nominal_model)
-        outcome = _control_loop(run, progress)
+        with _stops_before_the_loop():
+            run = prepare_run(spec, robot, nominal_model)
+            outcome = _control_loop(run, progress)
         return _raise_if_interrupted(_finish_holding_stops(run, outcome, progress))
 
 
@@ -251,6 +254,28 @@ def _finish_holding_stops(
             result,
         ) from None
     return result
+
+
+@contextmanager
+def _stops_before_the_loop() -> Iterator[None]:
+    """Ctrl-C or SIGTERM while a run is prepared (its kernels load or compile) is RunInterrupted.
+
+    The control loop answers an interrupt itself (status ``"interrupted"``, rows kept); one
+    that escapes the block came before the loop ran a step: nothing was computed, so the
+    :class:`RunInterrupted` carries ``result=None``.
+    """
+    try:
+        yield
+    except RunInterrupted:
+        raise
+    except KeyboardInterrupt as stop:
+        why = "terminated (SIGTERM)" if isinstance(stop, TerminatedCall) else "interrupted"
+        raise RunInterrupted(
+            f"run {why} while it was being prepared (settings resolved, kernels loaded or "
+            "compiled), before its first step: nothing was computed (this exception's .result "
+            "is None)",
+            None,
+        ) from None
 
 
 def _raise_if_interrupted(result: SimulationResult) -> SimulationResult:
@@ -462,9 +487,20 @@ def make_engine(run: PreparedRun) -> Engine:
                   run.torque_limit, run.alpha)  # fmt: skip
 
 
+#: Said (a WARNING of logger ``tdefx_pin.compile``) when numba really compiles a kernel of a
+#: run, never when every kernel loads from its cache: logging's last-resort handler shows it
+#: in a script or notebook with no logging set up; ``logging.getLogger("tdefx_pin")
+#: .setLevel("ERROR")`` silences it. ``tdefx-sim`` prints it as its own line.
+COMPILE_NOTICE = (
+    "compiling the engine's kernels for this run's path (first run on this machine or after "
+    "an update; about 15 CPU s, cached for later runs)"
+)
+compile_log = logging.getLogger("tdefx_pin.compile")
+
+
 def _compiling(task: str, steps: int, callback: ProgressCallback | None) -> None:
     """Say that the engine's kernels are being compiled (not loaded from numba's cache)."""
-    log.info("compiling the engine's kernels (first run on this machine or after an update)")
+    compile_log.warning(COMPILE_NOTICE)
     if callback is not None:
         callback(Progress(task, 0, steps, "step", stage="compiling"))
 
