@@ -22,6 +22,9 @@ result has its own entry.
 
 Joints: ``joints=["joint2"]`` by name, ``joints=[1]`` by index (from 0), or one of either; an
 unknown name raises :class:`~tdefx_pin.exceptions.ParameterError` with the close matches.
+By default every joint up to :data:`MAX_DEFAULT_JOINTS`; a wider arm shows its first ones,
+with a warning naming ``joints=`` (a 48-joint arm would be a figure 250 inches wide), and the
+columns narrow so that the figure stays within :data:`MAX_WIDTH` inches.
 
 Layout: one column per joint; one row per panel of :data:`PANELS`, in the order asked:
 
@@ -50,6 +53,7 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import io
+import logging
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -229,7 +233,7 @@ def _figure(rows: int, cols: int, axes: Any = None) -> tuple[Any, Any, bool]:
     if axes is not None:
         grid = _grid_of(axes, rows, cols)
         return grid[0, 0].figure, grid, False
-    size = (5.2 * cols + 0.6, 2.6 * rows + 0.8)
+    size = (min(5.2, (MAX_WIDTH - 0.6) / cols) * cols + 0.6, 2.6 * rows + 0.8)
     try:
         if _HEADLESS.get():
             from matplotlib.figure import Figure
@@ -336,13 +340,29 @@ def _panel_names(panels: Any) -> tuple[str, ...]:
     return asked
 
 
+#: The most joints a plot shows when ``joints=`` is not given (one column each).
+MAX_DEFAULT_JOINTS = 8
+#: The widest figure of ours [in]; with many joints the columns narrow to fit.
+MAX_WIDTH = 24.0
+log = logging.getLogger(__name__)
+
+
 def _joint_names(result: SimulationResult, joints: Joints) -> list[tuple[int, str]]:
-    """(index, column title) of each joint asked for, by name or index (all by default)."""
+    """(index, column title) of each joint asked for, by name or index.
+
+    By default all of them, up to :data:`MAX_DEFAULT_JOINTS` (the first ones, with a warning).
+    """
     names = result.summary.get("joint_names") or [
         f"joint{j + 1}" for j in range(result.arrays["u"].shape[1])
     ]
     if joints is None:
-        chosen: list[int] = list(range(len(names)))
+        chosen: list[int] = list(range(min(len(names), MAX_DEFAULT_JOINTS)))
+        if len(names) > MAX_DEFAULT_JOINTS:
+            log.warning(
+                "plotting the first %d of the %d joints; joints= chooses others (e.g. "
+                "joints=range(%d, %d))", MAX_DEFAULT_JOINTS, len(names), MAX_DEFAULT_JOINTS,
+                min(len(names), 2 * MAX_DEFAULT_JOINTS),
+            )  # fmt: skip
     else:
         try:
             asked = [joints] if isinstance(joints, (str, int, np.integer)) else list(joints)
