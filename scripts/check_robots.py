@@ -9,7 +9,9 @@ massless joint to lock), the flag is added and the name tried again, so the reco
 command runs; and whether the model that runs is an arm (one serial chain) or a branching
 tree (hands, two arms, a mobile base), with its degrees of freedom. A name that loads but
 whose default run is refused before it starts (a URDF damping beyond RK4 at the default step)
-is recorded as ``fails`` with the refusal in tdefx-sim's words. The result is written as a
+is recorded as ``fails`` with the refusal in tdefx-sim's words; one whose default run is
+``untrusted`` for a damped mode RK4 does not resolve at one substep is tried again with the
+substeps it advises and recorded as needing them (``--substeps N``). The result is written as a
 small Python module that ``tdefx-sim --list`` reads
 (``--list`` stays instant; rerun this script after upgrading example-robot-data). Given
 NAMEs, only their records change; the others are kept.
@@ -69,19 +71,40 @@ def check(name: str, duration: float, tries: int = 6) -> tuple[str, str, str]:
                 return "fails", "", text.split(": ", 1)[-1] if text.startswith("/") else text
             continue
         try:
-            with command_line_wording():  # a refusal is recorded as tdefx-sim NAME says it
-                ctrl = tp.make_controller("tdefxfsmc", robot=robot)
-                result = tp.simulate(robot, ctrl, "uncertain", duration=duration)
+            result, substeps = _default_run(robot, duration)
         except tp.TdefxError as exc:  # refused before it runs (e.g. PlantStabilityError)
             return "fails", "", f"loads, but the default run is refused: {exc}"
         if result.status != "ok":
             return "fails", "", f"loads, but a {duration:g} s default run ended {result.status}"
         if massless:
             reasons.append(f"{', '.join(massless)} move(s) no mass: singular mass matrix")
+        flags = [f"--lock {','.join(lock)}"] if reasons else []
+        if substeps > 1:
+            flags.append(f"--substeps {substeps}")
+            reasons.append(f"damped joints RK4 resolves only at {substeps} substeps (else the "
+                           "run is untrusted)")  # fmt: skip
         if not reasons:
             return "runs", "", ""
-        return "needs", f"--lock {','.join(lock)}", "; ".join(dict.fromkeys(reasons))
+        return "needs", " ".join(flags), "; ".join(dict.fromkeys(reasons))
     return "fails", "", f"still not loadable after locking {', '.join(lock)}"
+
+
+def _default_run(robot: tp.Robot, duration: float) -> tuple[tp.SimulationResult, int]:
+    """The default run of ``robot`` and its substeps: 1, or those an untrusted run advises.
+
+    A run marked untrusted for a damped mode RK4 does not resolve names the substeps that
+    would (``unresolved_mode.fitting_substeps``); the run is tried again with them.
+    """
+    substeps = 1
+    for _ in range(2):
+        with command_line_wording():  # a refusal is recorded as tdefx-sim NAME says it
+            ctrl = tp.make_controller("tdefxfsmc", robot=robot)
+            result = tp.simulate(robot, ctrl, "uncertain", duration=duration, substeps=substeps)
+        advice = (result.summary.get("unresolved_mode") or {}).get("fitting_substeps")
+        if result.status != "untrusted" or not isinstance(advice, int) or advice <= substeps:
+            return result, substeps
+        substeps = advice
+    return result, substeps
 
 
 def kind(name: str, status: tuple[str, str, str]) -> tuple[str, int]:
@@ -89,8 +112,8 @@ def kind(name: str, status: tuple[str, str, str]) -> tuple[str, int]:
     does not load (a name that loads but whose run is refused or fails keeps its kind)."""
     if status[0] == "fails" and not status[2].startswith("loads"):
         return "", 0
-    flags = status[1]
-    lock = flags.removeprefix("--lock ").split(",") if flags else None
+    named = re.search(r"--lock (\S+)", status[1])
+    lock = named.group(1).split(",") if named else None
     with command_line_wording():
         robot = tp.load_robot(name, lock=lock)
     return joint_tree_kind(robot.model), robot.nv

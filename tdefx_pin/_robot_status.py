@@ -46,8 +46,8 @@ STATUS: dict[str, tuple[str, str, str]] = {
     "ur5": ("runs", "", ""),
     "ur5_gripper": ("runs", "", ""),
     "ur5_limited": ("runs", "", ""),
-    "xarm7": ("runs", "", ""),
-    "z1": ("runs", "", ""),
+    "xarm7": ("needs", "--substeps 5", "damped joints RK4 resolves only at 5 substeps (else the run is untrusted)"),
+    "z1": ("needs", "--substeps 2", "damped joints RK4 resolves only at 2 substeps (else the run is untrusted)"),
 }
 
 #: name -> (kind, degrees of freedom) of the model that runs: kind is arm (one serial
