@@ -22,6 +22,7 @@ __all__ = [
     "SECTIONS",
     "TEXT_KEYS",
     "check_keys",
+    "check_sections",
     "check_value_types",
     "read_bounded",
     "read_toml",
@@ -52,12 +53,31 @@ def read_toml(path: str | Path, what: str = "config file") -> dict[str, Any]:
         data = tomllib.loads(raw.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{what} {str(path)!r} is not valid TOML: {exc}") from None
-    check_keys(data, SECTIONS, f"section in {path.name}")
+    check_sections(data, f"section in {path.name}", f"{path.name}: [{{}}] must be a table")
     for name, section in data.items():
-        if not isinstance(section, dict):
-            raise ConfigError(f"{path.name}: [{name}] must be a table, got {section!r}")
         check_value_types(section, name, path.name)
     return data
+
+
+def check_sections(data: Mapping[str, Any], what: str, not_table: str) -> None:
+    """The one check of a config's top level: only :data:`SECTIONS`, each a table.
+
+    Used for a ``--config`` file (:func:`read_toml`) and for the ``config=`` tables of
+    :func:`tdefx_pin.resolve_spec`, so a misspelt table (``[simulaton]``) is refused in both,
+    never silently ignored.
+
+    Args:
+        data: The tables by name.
+        what: What a name is, for the message (``"section in run.toml"``).
+        not_table: The message's start for a value that is not a table, ``{}`` the name.
+
+    Raises:
+        ConfigError: An unknown name ("Did you mean"), or a value that is not a table.
+    """
+    check_keys(data, SECTIONS, what)
+    for name, section in data.items():
+        if not isinstance(section, Mapping):
+            raise ConfigError(f"{not_table.format(name)}, got {section!r}")
 
 
 #: Keys whose TOML value is text (a list of text for ``[robot] lock``), by section: checked

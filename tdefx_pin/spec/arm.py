@@ -9,6 +9,7 @@ from typing import Any
 from ..exceptions import ConfigError, unknown_choice
 from ..robot import Robot, load_robot
 from ..sidecar import ROBOT_KEYS
+from ..wording import label
 from .data import RobotSpec, RunSpec
 
 __all__ = ["load_run_robot", "load_spec_robot", "parse_lock", "robot_spec_of"]
@@ -51,7 +52,8 @@ def load_run_robot(
     table = dict((config or {}).get("robot", {}))
     for key in table:
         if key not in ROBOT_KEYS:
-            raise ConfigError(unknown_choice("[robot] key in --config", key, ROBOT_KEYS))
+            what = label("[robot] key in --config", "config= [robot] key")
+            raise ConfigError(unknown_choice(what, key, ROBOT_KEYS))
     if lock is None and "lock" in table:
         lock = parse_lock(_lock_list(table["lock"]), "[robot] lock")
     elif lock is not None:

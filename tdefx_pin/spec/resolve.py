@@ -35,6 +35,7 @@ from ..scenarios import (
 )
 from ..settings import SimulationSettings
 from ..sidecar import robot_sidecar, sidecar_robot_table
+from ..toml_files import check_sections
 from ..wording import label
 from .arm import load_run_robot, robot_spec_of
 from .data import FrozenDict, RobotSpec, RunSpec, controller_ref, freeze, thaw
@@ -132,8 +133,10 @@ def resolve_spec(
             layer just above the built-in defaults; its scenario components are added.
 
     Raises:
-        ConfigError: Unknown names or keys, malformed or out-of-range values.
+        ConfigError: Unknown names or keys (a misspelt ``config`` table too), malformed or
+            out-of-range values.
     """
+    _check_config(config)
     if isinstance(robot, (str, Path)):
         robot = load_run_robot(robot, config, lock)
     cls = load_controller_class(controller) if isinstance(controller, str) else controller
@@ -148,6 +151,23 @@ def resolve_spec(
     )  # fmt: skip
     return _resolved(arm, choice, _sections(prof_sections, arm.sidecar, config, given), cache,
                      record)  # fmt: skip
+
+
+def _check_config(config: Mapping[str, Mapping[str, Any]] | None) -> None:
+    """Refuse a ``config`` that is not tables of :data:`~tdefx_pin.toml_files.SECTIONS`.
+
+    The same check as a ``--config`` file's (:func:`~tdefx_pin.toml_files.check_sections`):
+    a misspelt table would otherwise be ignored and the run use the defaults without a word.
+    """
+    if config is None:
+        return
+    if not isinstance(config, Mapping):
+        raise ConfigError(f"config= takes a dict of tables such as {{'simulation': "
+                          f"{{'duration': 2.0}}}}, got {type(config).__name__} "
+                          f"{config!r:.60}")  # fmt: skip
+    what = label("section in --config", "config= table")
+    not_table = label("--config: [{}] must be a table", "config= table {!r} must be a dict")
+    check_sections(config, what, not_table)
 
 
 @dataclass(frozen=True)
