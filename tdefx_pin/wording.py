@@ -19,11 +19,14 @@ from collections.abc import Iterator, Sequence
 from typing import Any
 
 __all__ = [
+    "another_out",
     "command_line",
     "command_line_wording",
     "controller_hint",
     "label",
     "lock_hint",
+    "resume_hint",
+    "resume_words",
     "scenario_hint",
     "scenario_param_hint",
     "setting_hint",
@@ -94,3 +97,20 @@ def scenario_hint(component: str) -> str:
     if command_line():
         return f"--scenario ...,{component}"
     return f'scenario="...,{component}"'
+
+
+def another_out() -> str:
+    """Where else a sweep may go: ``another --out`` or ``another folder`` (``run_sweep(out=)``)."""
+    return "another --out" if command_line() else "another folder"
+
+
+def resume_words() -> str:
+    """How to continue a sweep: ``--resume`` or ``resume=True`` (``run_sweep``)."""
+    return "--resume" if command_line() else "resume=True"
+
+
+def resume_hint() -> str:
+    """How to finish an interrupted sweep: ``--resume`` or ``run_sweep(..., resume=True)``."""
+    if command_line():
+        return "run the same command with --resume"
+    return "call run_sweep again with resume=True"

@@ -120,7 +120,7 @@ def test_resume_runs_only_what_is_missing(serial_sweep, tmp_path, monkeypatch):
 
 def test_existing_sweep_needs_resume_and_the_same_arguments(serial_sweep):
     out, _ = serial_sweep
-    with pytest.raises(ConfigError, match="pass --resume"):
+    with pytest.raises(ConfigError, match="pass resume=True"):
         run_sweep(spec(), out, backend="serial")
     with pytest.raises(ConfigError, match="different 'seed'"):
         run_sweep(spec(seed=12), out, backend="serial", resume=True)

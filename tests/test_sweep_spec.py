@@ -100,5 +100,5 @@ def test_no_axis_means_samples_repetitions():
     runs = expand([], samples=3, seed=0)
     assert [r.values for r in runs] == [{}, {}, {}]
     assert len({r.seed for r in runs}) == 3
-    with pytest.raises(ConfigError, match="--samples"):
+    with pytest.raises(ConfigError, match="samples= must be an integer >= 1"):
         expand([], samples=0)

@@ -56,8 +56,10 @@ __all__ = [
     "adopt_resolved",
     "build_controller",
     "callers_params",
+    "check_config",
     "make_controller",
     "marked_profile",
+    "override_keys",
     "profile_record",
     "resolve_call",
     "resolve_spec",
@@ -65,7 +67,7 @@ __all__ = [
 ]
 
 
-def _override_keys(classes: Sequence[type[Controller]]) -> list[str]:
+def override_keys(classes: Sequence[type[Controller]]) -> list[str]:
     """Controller keys an override may name: ``key`` and ``name.key`` of each class."""
     keys = []
     for cls in classes:
@@ -136,12 +138,12 @@ def resolve_spec(
         ConfigError: Unknown names or keys (a misspelt ``config`` table too), malformed or
             out-of-range values.
     """
-    _check_config(config)
+    check_config(config)
     if isinstance(robot, (str, Path)):
         robot = load_run_robot(robot, config, lock)
     cls = load_controller_class(controller) if isinstance(controller, str) else controller
     classes = (cls, *(load_controller_class(k) for k in known))
-    given = _given_layers(_override_keys(classes), api, sets, flags, vary, seed)
+    given = _given_layers(override_keys(classes), api, sets, flags, vary, seed)
     cache = {} if cache is None else cache
     prof_sections, components, record = _profile_layer(robot, profile, config)
     arm = _arm_of(robot, merged([prof_sections, *given], "robot"), cache)
@@ -153,7 +155,7 @@ def resolve_spec(
                      record)  # fmt: skip
 
 
-def _check_config(config: Mapping[str, Mapping[str, Any]] | None) -> None:
+def check_config(config: Mapping[str, Mapping[str, Any]] | None) -> None:
     """Refuse a ``config`` that is not tables of :data:`~tdefx_pin.toml_files.SECTIONS`.
 
     The same check as a ``--config`` file's (:func:`~tdefx_pin.toml_files.check_sections`):

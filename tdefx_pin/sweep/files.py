@@ -19,6 +19,7 @@ from typing import Any
 
 from ..exceptions import ConfigError
 from ..safe_io import MAX_JSON_DEPTH, file_kind, json_depth, read_regular_file
+from ..wording import another_out
 from .spec import MAX_RUNS
 
 __all__ = [
@@ -42,7 +43,10 @@ MAX_SUMMARY_CSV_LINE_CHARS = 1_000_000
 #: The largest ``sweep.json`` read [bytes] (it holds the sweep's arguments: a few kB).
 MAX_SWEEP_JSON_BYTES = 20_000_000
 
-_FIX = "move it away or choose another --out"
+
+def _fix() -> str:
+    """What to do about a file that is not the sweep's: ``move it away or choose another ...``."""
+    return f"move it away or choose {another_out()}"
 
 
 def read_own(path: Path, limit: int) -> bytes:
@@ -61,7 +65,7 @@ def read_own(path: Path, limit: int) -> bytes:
     if not stat.S_ISREG(mode):
         raise ConfigError(
             f"cannot read {path}: it is {file_kind(mode)}, not a file written by "
-            f"tdefx-sweep; {_FIX}"
+            f"tdefx-sweep; {_fix()}"
         )
     return read_regular_file(path, limit, path.name, follow=False)
 
@@ -79,13 +83,13 @@ def read_json(path: Path, limit: int) -> Any:
     if depth > MAX_JSON_DEPTH:
         raise ConfigError(
             f"{path} is not a {path.name} written by tdefx-sweep (nested {depth} deep, more "
-            f"than the {MAX_JSON_DEPTH} read); {_FIX}"
+            f"than the {MAX_JSON_DEPTH} read); {_fix()}"
         )
     try:
         return json.loads(data.decode("utf-8"))
     except (UnicodeDecodeError, ValueError, RecursionError):
         raise ConfigError(
-            f"{path} is not a {path.name} written by tdefx-sweep (not JSON); {_FIX}"
+            f"{path} is not a {path.name} written by tdefx-sweep (not JSON); {_fix()}"
         ) from None
 
 
@@ -105,6 +109,6 @@ def own_dir(path: Path) -> Path:
     if not stat.S_ISDIR(mode):
         raise ConfigError(
             f"{path} is {file_kind(mode)}, not a folder written by tdefx-sweep (a run's files "
-            f"would go there); {_FIX}"
+            f"would go there); {_fix()}"
         )
     return path

@@ -40,6 +40,7 @@ from ..metric_table import sweep_metrics, timing_metrics
 from ..result import atomic_write
 from ..run_dir import space_remedy
 from ..safe_io import open_no_follow
+from ..wording import another_out, command_line, label, resume_hint, resume_words
 from .files import (
     MAX_SUMMARY_CSV_BYTES,
     MAX_SUMMARY_CSV_LINE_CHARS,
@@ -195,8 +196,8 @@ class SummaryCsv:
         text = _read_text(path, missing_ok=True)
         if text.strip().count("\n") and not resume:  # a header alone records no run
             raise ConfigError(
-                f"{path} already holds a sweep; pass --resume to continue it or choose "
-                "another --out"
+                f"{path} already holds a sweep; pass {resume_words()} to continue it or "
+                f"choose {another_out()}"
             )
         rows = _parse(text, path, self.header, plan=run_ids) if text.strip() else []
         self.rows = [r for r in rows if r["status"] not in RERUN_STATUSES]
@@ -212,7 +213,7 @@ class SummaryCsv:
             if is_disk_full(exc):
                 raise SweepWriteError(
                     f"cannot write {path}: {exc.strerror or exc}; {space_remedy(exc)}, then "
-                    "run the same command with --resume"
+                    f"{resume_hint()}"
                 ) from None
             raise ConfigError(f"cannot write {path}: {exc.strerror or exc}") from None
 
@@ -273,7 +274,7 @@ def _read_text(path: Path, missing_ok: bool = False) -> str:
     except UnicodeDecodeError:
         raise ConfigError(
             f"{path} is not a summary.csv written by tdefx-sweep (not UTF-8 text); move it "
-            "away or choose another --out"
+            f"away or choose {another_out()}"
         ) from None
 
 
@@ -308,8 +309,8 @@ def _parse(
     if breaks > MAX_SUMMARY_CSV_LINES:
         raise ConfigError(
             f"{path} is not a {SUMMARY_CSV} written by tdefx-sweep ({breaks} lines, more than "
-            f"the {MAX_SUMMARY_CSV_LINES} of a sweep's rows); move it away or choose another "
-            "--out"
+            f"the {MAX_SUMMARY_CSV_LINES} of a sweep's rows); move it away or choose "
+            f"{another_out()}"
         )
     lines = text.split("\n")
     if lines[-1] and warn:
@@ -321,14 +322,14 @@ def _parse(
     if header is not None and found != list(header):
         raise ConfigError(
             f"{path} has other columns than this sweep; resume with the same arguments or "
-            "choose another --out"
+            f"choose {another_out()}"
         )
     columns_ = list(header) if header is not None else (found or [])
     if not columns_ or columns_[0] != "run_id":
         raise ConfigError(
             f"{path} is not a {SUMMARY_CSV} written by tdefx-sweep (its first column is "
             f"{_flat(columns_[0] if columns_ else '')[:40]!r}, not 'run_id'); move it away or "
-            "choose another --out"
+            f"choose {another_out()}"
         )
     rows: dict[str, dict[str, str]] = {}
     seen: dict[str, int] = {}  # run id -> its line
@@ -400,7 +401,7 @@ def _check_duplicate(
             f"{path} holds two different rows of run {rid!r} (lines {a} and {b}: "
             f"{differ[0]!r} is {old.get(differ[0])!r} and {new[differ[0]]!r}); two sweeps "
             "wrote into this folder at once, so its rows are not one sweep: run the sweep "
-            "again into a new --out"
+            f"again into {'a new --out' if command_line() else 'a new folder'}"
         )
     if warn:
         log.warning(
@@ -640,7 +641,7 @@ def recorded_run_count(directory: Path, identity: Mapping[str, Any]) -> int:
         raise ConfigError(
             f"{directory / SWEEP_JSON} is not a {SWEEP_JSON} written by tdefx-sweep (it records "
             f"{total} runs, more than the {MAX_RUNS} a sweep may have); move it away or choose "
-            "another --out"
+            f"{another_out()}"
         )
     return total
 
@@ -658,7 +659,7 @@ def _recorded_identity(directory: Path, missing_ok: bool) -> dict[str, Any] | No
     if not isinstance(old, dict):
         raise ConfigError(
             f"{sweep_file} is not a {SWEEP_JSON} written by tdefx-sweep (damaged?); "
-            "move the folder away to start again, or choose another --out"
+            f"move the folder away to start again, or choose {another_out()}"
         )
     return old
 
@@ -689,13 +690,13 @@ def check_resume(directory: Path, identity: Mapping[str, Any]) -> None:
     try:
         old = _recorded_identity(directory, missing_ok=True)
     except ConfigError as exc:
-        raise ConfigError(f"--resume: {exc}") from None
+        raise ConfigError(f"{resume_words()}: {exc}") from None
     if old is None:
         if _read_text(table, missing_ok=True).count("\n") > 1:  # a header and a row
             raise ConfigError(
-                f"--resume: {directory} has a {SUMMARY_CSV} but no {SWEEP_JSON}, so its "
-                "arguments cannot be checked against these; move the folder away to start "
-                "again, or choose another --out"
+                f"{resume_words()}: {directory} has a {SUMMARY_CSV} but no {SWEEP_JSON}, so "
+                "its arguments cannot be checked against these; move the folder away to start "
+                f"again, or choose {another_out()}"
             )
         return
     # both ways: a key only the recorded sweep has (its --profile) is an argument dropped now
@@ -704,14 +705,19 @@ def check_resume(directory: Path, identity: Mapping[str, Any]) -> None:
     if diff and diff[0] == "profile":
         there, now = old.get("profile"), identity.get("profile")
         raise ConfigError(
-            f"--resume: {directory} holds a sweep run with "
-            f"{f'--profile {there}' if there else 'no --profile'}, "
-            f"{f'--profile {now}' if now else 'none'} now; pass the same --profile "
-            "or another --out"
+            f"{resume_words()}: {directory} holds a sweep run with "
+            f"{_profile_words(there) if there else 'no ' + label('--profile', 'profile=')}, "
+            f"{_profile_words(now) if now else 'none'} now; pass the same "
+            f"{label('--profile', 'profile=')} or {another_out()}"
         )
     if diff:
         raise ConfigError(
-            f"--resume: {directory} holds a sweep with a different {diff[0]!r} "
+            f"{resume_words()}: {directory} holds a sweep with a different {diff[0]!r} "
             f"({old.get(diff[0])!r} there, {identity.get(diff[0])!r} now); give the same "
-            "arguments or another --out"
+            f"arguments or {another_out()}"
         )
+
+
+def _profile_words(name: Any) -> str:
+    """``--profile real`` or ``profile='real'``, for a message."""
+    return f"--profile {name}" if command_line() else f"profile={name!r}"

@@ -11,6 +11,7 @@ alone (see :mod:`tdefx_pin.sweep.worker`), so a row reports exactly what its run
 from __future__ import annotations
 
 import logging
+import os
 import time
 from collections import Counter
 from collections.abc import Iterator, Mapping, Sequence
@@ -34,8 +35,9 @@ from ..run_dir import (
 from ..scenarios import parse_scenario_names
 from ..spec import load_run_robot, load_spec_robot, resolve_spec, robot_spec_of
 from ..stop import sigterm_stops_the_call, stop_requested
-from ..wording import command_line
-from .factory import make_backend
+from ..wording import command_line, label, resume_hint
+from .checks import check_sweep_spec
+from .factory import check_backend, make_backend
 from .files import own_dir
 from .output import (
     RUNS_DIR,
@@ -92,6 +94,10 @@ class SweepSpec:
     reference: str | None = None
     lock: tuple[str, ...] | None = None
     profile: str | None = None
+
+    def __post_init__(self) -> None:
+        """Refuse, before any run or folder, what no sweep could run (:mod:`.checks`)."""
+        check_sweep_spec(self)
 
 
 @dataclass
@@ -178,18 +184,11 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
         ConfigError: Unknown names, keys or out-of-range values, naming the run and the key.
         RobotLoadError: The robot cannot be loaded.
     """
+    if not isinstance(spec, SweepSpec):
+        raise ConfigError(f"plan_sweep takes a SweepSpec, got {type(spec).__name__}")
     load_controller_class(spec.controller)
     parse_scenario_names(spec.scenario)
-    varied = [k for a in spec.axes for k in a.keys]
-    if "seed" in varied or "seed" in spec.sets:
-        raise ConfigError(
-            "the sweep derives every run's seed from --seed; use --samples N for "
-            "repetitions instead of varying or setting 'seed'"
-        )
-    for fixed, flag in ((spec.sets, "--set"), (spec.simulation, "a common flag")):
-        both = [k for k in varied if k in fixed]
-        if both:
-            raise ConfigError(f"{both[0]!r} is both varied (--vary) and given by {flag}; drop one")
+    varied = [k for a in spec.axes for k in a.keys]  # their keys: checked by SweepSpec
     robot = load_run_robot(spec.robot, spec.config, spec.lock)
     n = robot.nv
     runs = expand(spec.axes, spec.samples, spec.seed)
@@ -264,15 +263,8 @@ def _write_error(
     return SweepWriteError(
         f"cannot write {what} ({why}); the {rows} row{'s' if rows != 1 else ''} written "
         f"before are kept in {path.parent / SUMMARY_CSV}; {remedy}, then "
-        f"{_resume_hint()} to finish"
+        f"{resume_hint()} to finish"
     )
-
-
-def _resume_hint() -> str:
-    """How to finish an interrupted sweep: ``--resume`` or ``run_sweep(..., resume=True)``."""
-    if command_line():
-        return "run the same command with --resume"
-    return "call run_sweep again with resume=True"
 
 
 def _setup_error(path: Path, exc: OSError) -> SweepWriteError | ConfigError:
@@ -282,7 +274,8 @@ def _setup_error(path: Path, exc: OSError) -> SweepWriteError | ConfigError:
             f"cannot write {path} ({exc.strerror}) before the first run; {space_remedy(exc)}, "
             "then run the same command again"
         )
-    return ConfigError(f"cannot write {path}: {exc.strerror or exc}; choose a writable --out")
+    where = label("--out", "folder (out=)")
+    return ConfigError(f"cannot write {path}: {exc.strerror or exc}; choose a writable {where}")
 
 
 def run_sweep(
@@ -323,6 +316,7 @@ def run_sweep(
         SweepWriteError: The disk filled up (the rows written are kept; resume later).
         RunInterrupted: Ctrl-C or SIGTERM (``__cause__`` is the interrupt that stopped it).
     """
+    _check_run_args(spec, out, backend, workers, scheduler, resume, progress)
     plan = spec if isinstance(spec, SweepPlan) else plan_sweep(spec)
     out = Path(out)
     lock = _locked(out)
@@ -331,6 +325,29 @@ def run_sweep(
             return _run_locked(plan, out, backend, workers, scheduler, resume, progress)
     finally:
         lock.release()
+
+
+def _check_run_args(
+    spec: Any, out: Any, backend: Any, workers: Any, scheduler: Any, resume: Any, progress: Any
+) -> None:
+    """Refuse an argument of :func:`run_sweep` of the wrong type, before any folder is made.
+
+    Raises:
+        ConfigError: Naming the argument and what it takes.
+    """
+    if not isinstance(spec, (SweepSpec, SweepPlan)):
+        hint = ": build it with SweepSpec(robot, axes, ...)" if isinstance(spec, Mapping) else ""
+        raise ConfigError(f"run_sweep takes a SweepSpec (or a plan_sweep plan), got "
+                          f"{type(spec).__name__}{hint}")  # fmt: skip
+    if not isinstance(out, (str, os.PathLike)):
+        raise ConfigError(f"run_sweep takes out as a folder path, got {type(out).__name__} "
+                          f"{out!r:.60}")  # fmt: skip
+    check_backend(backend, workers, scheduler)
+    if not isinstance(resume, bool):
+        raise ConfigError(f"run_sweep takes resume as True or False, got {resume!r:.60}")
+    if progress is not None and not callable(progress):
+        raise ConfigError(f"run_sweep takes progress as a callable (e.g. tdefx_pin.TqdmProgress()) "
+                          f"or None, got {type(progress).__name__} {progress!r:.60}")  # fmt: skip
 
 
 def _locked(out: Path) -> OutLock:
@@ -347,8 +364,8 @@ def _locked(out: Path) -> OutLock:
         raise
     except OSError as exc:
         raise ConfigError(
-            f"--out {str(out)!r}: cannot take its lock ({exc.strerror or exc}); choose "
-            "another directory"
+            f"{label('--out ', 'out=')}{str(out)!r}: cannot take its lock "
+            f"({exc.strerror or exc}); choose another directory"
         ) from None
     return lock
 

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..exceptions import ConfigError
 from ..parameters import parse_value
+from ..wording import label
 
 __all__ = [
     "MAX_RUNS",
@@ -156,13 +157,18 @@ def parse_axis(text: str) -> Axis:
     ``--samples``).
 
     Raises:
-        ConfigError: With a message naming the malformed part.
+        ConfigError: With a message naming the malformed part (in Python, not text).
     """
+    if not isinstance(text, str):
+        raise ConfigError(f"parse_axis takes text such as 'alpha=0.5,0.6', got "
+                          f"{type(text).__name__} {text!r:.60}")  # fmt: skip
     key, sep, rhs = text.partition("=")
     key, rhs = key.strip(), rhs.strip()
-    what = f"--vary {key}"
+    what = label(f"--vary {key}", f"axis {key!r}")
     if not sep or not key or not rhs:
-        raise ConfigError(f"--vary expects KEY=VALUES, got {text!r}")
+        form = label("--vary expects KEY=VALUES", "parse_axis expects KEY=VALUES (e.g. "
+                     "'alpha=0.5,0.6' or 'alpha=linspace:0.3:0.9:4')")  # fmt: skip
+        raise ConfigError(f"{form}, got {text!r}")
     kind, _, rest = rhs.partition(":")
     if kind in GRID_KINDS + RANDOM_KINDS:
         parts = rest.split(":")
@@ -260,14 +266,19 @@ class Layout:
 def layout(axes: Sequence[Axis], samples: int = 1, seed: int = 0) -> Layout:
     """The :class:`Layout` of a sweep (see :func:`expand` for the arguments and errors)."""
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
-        raise ConfigError(f"--samples must be an integer >= 1, got {samples!r}")
+        raise ConfigError(f"{label('--samples', 'samples=')} must be an integer >= 1, got "
+                          f"{samples!r}")  # fmt: skip
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(f"--seed must be an integer >= 0, got {seed!r}")
+        raise ConfigError(f"{label('--seed', 'seed=')} must be an integer >= 0, got {seed!r}")
     seen: set[str] = set()
     for axis in axes:
         for key in axis.keys:
             if key in seen:
-                raise ConfigError(f"--vary {key} is given twice; give all its values in one --vary")
+                raise ConfigError(label(
+                    f"--vary {key} is given twice; give all its values in one --vary",
+                    f"axis key {key!r} is given twice (in two axes); give all its values in "
+                    "one parse_axis",
+                ))  # fmt: skip
             seen.add(key)
     if len(seen) > MAX_VARIED:
         raise ConfigError(
@@ -283,6 +294,7 @@ def layout(axes: Sequence[Axis], samples: int = 1, seed: int = 0) -> Layout:
         shape = " x ".join([*parts, *([f"{samples} samples"] if samples > 1 else [])])
         raise ConfigError(
             f"the sweep has {total} runs ({shape}); the limit is {MAX_RUNS} runs per sweep: "
-            "use fewer values or samples, or split it into several sweeps (e.g. by --seed)"
+            "use fewer values or samples, or split it into several sweeps (e.g. by "
+            f"{label('--seed', 'seed=')})"
         )
     return Layout(grid, random_axes, samples, seed, total)
