@@ -12,7 +12,7 @@ from typing import Any
 
 from .exceptions import ConfigError
 
-__all__ = ["check_simulate_args"]
+__all__ = ["check_poses", "check_progress", "check_simulate_args"]
 
 
 def check_simulate_args(
@@ -24,6 +24,7 @@ def check_simulate_args(
     scenario_params: Any = None,
     reference: Any = None,
     initial: Any = None,
+    progress: Any = None,
 ) -> None:
     """Refuse an argument of :func:`tdefx_pin.simulate` of the wrong type, saying what fits.
 
@@ -32,7 +33,8 @@ def check_simulate_args(
             :class:`~tdefx_pin.Controller`, ``scenario`` neither a name nor a
             :class:`~tdefx_pin.scenarios.Scenario`, ``settings`` not
             :class:`~tdefx_pin.SimulationSettings`, or ``scenario_params`` / ``initial`` not
-            a mapping (``initial``: of ``q`` and ``dq``), ``reference`` no reference.
+            a mapping (``initial``: of ``q`` and ``dq``), ``reference`` no reference,
+            or ``progress`` not callable (``poses``: :func:`check_poses`, in ``resolve_spec``).
     """
     from .controllers import Controller
     from .robot import Robot
@@ -64,6 +66,44 @@ def check_simulate_args(
     if reference is not None and not isinstance(reference, str) and not samples:
         raise ConfigError(f"simulate() takes reference as a kind (e.g. 'sinusoid') or a "
                           f"reference with sample(t), got {_kind(reference)}")  # fmt: skip
+    check_progress(progress, "simulate()")
+
+
+def check_progress(progress: Any, where: str) -> None:
+    """Refuse a ``progress`` that is neither ``None`` nor callable (it is called mid-run).
+
+    Raises:
+        ConfigError: Naming ``where`` (``"simulate()"``) and what fits.
+    """
+    if progress is not None and not callable(progress):
+        raise ConfigError(f"{where} takes progress as a callable that receives a "
+                          f"tdefx_pin.Progress (e.g. tdefx_pin.TqdmProgress()) or None, got "
+                          f"{_kind(progress)}")  # fmt: skip
+
+
+def check_poses(robot: Any, poses: Any) -> None:
+    """Refuse ``poses`` that are not finite configurations of ``robot`` (``nq`` values each).
+
+    Raises:
+        ConfigError: Not a list of poses, or a pose of another width or not finite.
+    """
+    import numpy as np
+
+    if poses is None:
+        return
+    if isinstance(poses, (str, bytes, Mapping)) or not hasattr(poses, "__iter__"):
+        raise ConfigError(f"poses= takes a list of configurations [nq], got {_kind(poses)}")
+    nq = robot.nq
+    for i, pose in enumerate(poses):
+        try:
+            q = np.asarray(pose, dtype=float)
+        except (TypeError, ValueError):
+            raise ConfigError(f"poses= [{i}] is not a list of numbers: {_kind(pose)}") from None
+        if q.shape != (nq,):
+            raise ConfigError(f"poses= [{i}] has shape {q.shape}, but {robot.name} needs {nq} "
+                              f"coordinates (robot.nq) per pose")  # fmt: skip
+        if not np.all(np.isfinite(q)):
+            raise ConfigError(f"poses= [{i}] is not finite: {q.tolist()}")
 
 
 def _kind(value: Any) -> str:

@@ -15,6 +15,7 @@ error; it says nothing about how fast the error actually settles.
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -47,6 +48,16 @@ def _pair(g1: float, g2: float, p1: float, p2: float, n: int) -> float:
     return 1.0 / (big1 * (1.0 - (p1 + 1.0) / 2.0)) + 1.0 / (big2 * ((p2 + 1.0) / 2.0 - 1.0))
 
 
+#: The gains and exponents the bound is a function of.
+_GAINS = ("k1", "k2", "kbar1", "kbar2", "kappa1", "kappa2", "lambda1", "lambda2", "mu1", "mu2",
+          "varsigma1", "varsigma2")  # fmt: skip
+
+
+def _real(value: Any) -> bool:
+    """A real number (an ``int``, ``float`` or numpy scalar), never a boolean."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
 def fixed_time_bound(params: Mapping[str, Any], n_dof: int, omega: float = 0.5) -> FixedTimeBound:
     """The fixed-time bound of TDEFxFSMC for gains ``params`` on an ``n_dof``-joint arm.
 
@@ -60,16 +71,26 @@ def fixed_time_bound(params: Mapping[str, Any], n_dof: int, omega: float = 0.5) 
     Raises:
         ParameterError: A gain or exponent outside the paper's valid ranges, or a bad ω or n.
     """
-    if not 0.0 < omega < 1.0:
-        raise ParameterError(f"omega must be in (0, 1), got {omega!r}")
-    if n_dof < 1:
-        raise ParameterError(f"n_dof must be >= 1, got {n_dof!r}")
+    if not _real(omega) or not 0.0 < omega < 1.0:
+        raise ParameterError(f"omega must be a number in (0, 1), got {omega!r}")
+    if isinstance(n_dof, bool) or not isinstance(n_dof, numbers.Integral) or n_dof < 1:
+        raise ParameterError(f"n_dof must be an integer >= 1, got {n_dof!r}")
+    if not isinstance(params, Mapping):
+        raise ParameterError(f"fixed_time_bound takes params as a dict of gains, e.g. "
+                             f"TDEFxFSMC().params, got {type(params).__name__}")  # fmt: skip
+    missing = [k for k in _GAINS if k not in params]
+    if missing:
+        raise ParameterError(
+            f"fixed_time_bound needs the TDEFxFSMC gains {', '.join(_GAINS)}; params lacks "
+            f"{', '.join(missing)} (pass TDEFxFSMC().params)"
+        )
     p = {}
-    for key in ("k1", "k2", "kbar1", "kbar2", "kappa1", "kappa2", "lambda1", "lambda2", "mu1",
-                "mu2", "varsigma1", "varsigma2"):  # fmt: skip
+    for key in _GAINS:
         value = params[key]
         if isinstance(value, (tuple, list)):
             raise ParameterError(f"fixed_time_bound needs scalar {key!r}, got {value!r}")
+        if not _real(value):
+            raise ParameterError(f"fixed_time_bound needs a number for {key!r}, got {value!r}")
         p[key] = float(value)
     for low, high in (("lambda1", "lambda2"), ("mu1", "mu2"), ("varsigma1", "varsigma2")):
         if not (0.0 < p[low] < 1.0 < p[high]):

@@ -18,7 +18,7 @@ import html
 import io
 import logging
 import re
-from collections.abc import Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -246,7 +246,9 @@ def compare(
 
     Args:
         robot: From :func:`tdefx_pin.load_robot`.
-        controllers: Controller instances, run in this order (each is reset by its run).
+        controllers: A list of Controller instances, run in this order (each is reset by its
+            run). One controller alone is refused (``compare(robot, [c])`` or ``simulate``);
+            so are names: build them with :func:`tdefx_pin.make_controller`.
         scenario: Scenario name or resolved :class:`~tdefx_pin.scenarios.Scenario`.
         settings: Simulation settings shared by every run (default: the sidecar's).
         progress: Called with a :class:`~tdefx_pin.progress.Progress` during each run
@@ -255,15 +257,14 @@ def compare(
             ``reference``, ``initial``, setting overrides such as ``duration=2.0``).
 
     Raises:
-        ConfigError: No controller given.
+        ConfigError: No controller given, or not a list of Controller instances.
         RunInterrupted: Ctrl-C or SIGTERM stopped a run; its ``result`` is the
             :class:`Comparison` of the runs so far (the last one interrupted), the later
             controllers not run.
     """
     from .simulator import simulate
 
-    if not controllers:
-        raise ConfigError("compare needs at least one controller")
+    controllers = _controller_list(controllers)
     taken: set[str] = set()
     results: dict[str, SimulationResult] = {}
     with sigterm_stops_the_call():  # one handler for the whole comparison
@@ -278,6 +279,39 @@ def compare(
             except KeyboardInterrupt as stop:
                 raise _interrupted(results, name, stop, len(controllers)) from None
     return Comparison(results)
+
+
+def _controller_list(controllers: Any) -> list[Controller]:
+    """``controllers`` as a list of :class:`Controller` instances, or one line saying what fits.
+
+    One law alone is refused (a comparison is of several, as python-control's functions take
+    a list of systems): ``simulate`` runs one. Names are refused with the hint ``simulate``
+    gives: build each with :func:`tdefx_pin.make_controller`.
+
+    Raises:
+        ConfigError: Not a list, empty, or an item that is not a Controller instance.
+    """
+    if isinstance(controllers, Controller):
+        raise ConfigError(f"compare() takes a list of controllers, e.g. [tdefx_pin.TDC(), "
+                          f"tdefx_pin.TDEFxFSMC()], got one {type(controllers).__name__}: "
+                          "compare(robot, [controller]) or simulate(robot, controller) runs "
+                          "it alone")  # fmt: skip
+    if isinstance(controllers, (str, Mapping)) or not isinstance(controllers, Iterable):
+        raise ConfigError(f"compare() takes a list of Controller instances, got "
+                          f"{type(controllers).__name__} {controllers!r:.60}")  # fmt: skip
+    items = list(controllers)
+    if not items:
+        raise ConfigError("compare needs at least one controller")
+    names = [c for c in items if isinstance(c, str)]
+    if names:
+        built = ", ".join(f"tdefx_pin.make_controller({n!r})" for n in items if isinstance(n, str))
+        raise ConfigError(f"compare() takes Controller instances, got the name {names[0]!r}: "
+                          f"build them first, [{built}]")  # fmt: skip
+    for i, c in enumerate(items):
+        if not isinstance(c, Controller):
+            raise ConfigError(f"compare() takes Controller instances, got {type(c).__name__} "
+                              f"{c!r:.60} at position {i}")  # fmt: skip
+    return items
 
 
 def compare_specs(

@@ -89,7 +89,8 @@ class ParamSpec:
             values = (_as_float(value, owner, self.name),)
         for v in values:
             if not self._in_range(v):
-                unit = f" {self.unit}" if self.unit else ""
+                # "-" (dimensionless) would read as a minus sign after the range: no unit
+                unit = f" {self.unit}" if self.unit not in ("", "-") else ""
                 raise ParameterError(
                     f"{owner} parameter {self.name!r} = {v:g} is outside its valid range "
                     f"{self.range_text()}{unit} ({self.doc})"

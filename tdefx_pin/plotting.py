@@ -302,8 +302,12 @@ def plot_result(
         The :class:`ResultPlot` (figure, Axes, lines, insets, legend).
 
     Raises:
-        ParameterError: An unknown panel or joint, or ``ax`` with the wrong number of Axes.
+        ParameterError: An unknown panel or joint, ``ax`` with the wrong number of Axes, or
+            a ``label`` that is not text.
     """
+    if label is not None and not isinstance(label, str):
+        raise ParameterError(f"plot() takes label as text (the run's name in the legend), "
+                             f"got {type(label).__name__} {label!r:.60}")  # fmt: skip
     name = label or str(result.summary.get("controller", "run"))
     return plot_comparison({name: result}, joints, panels, single=True, t_max=t_max, ax=ax,
                            axes=axes)  # fmt: skip

@@ -55,16 +55,43 @@ def step_reporter(
     return lambda done, total: progress(Progress(task, done, total, "step"))
 
 
+#: ``tqdm`` keywords a :class:`TqdmProgress` sets itself for each task's bar.
+_PER_TASK = ("total", "unit", "desc")
+
+
+def _check_tqdm_kwargs(kwargs: Mapping[str, Any]) -> None:
+    """Refuse a keyword ``tqdm`` would refuse when the first bar is drawn (mid-run)."""
+    import inspect
+
+    from tqdm.std import tqdm
+
+    from .exceptions import ConfigError, unknown_choice
+
+    taken = set(inspect.signature(tqdm.__init__).parameters) - {"self", "iterable", "kwargs"}
+    valid = (taken | {"display"}) - set(_PER_TASK)  # display: the notebook bar's own
+    for key in kwargs:
+        if key in _PER_TASK:
+            raise ConfigError(f"TqdmProgress sets {key}= itself for each task's bar; drop it")
+        if key not in valid:
+            raise ConfigError(unknown_choice("tqdm argument of TqdmProgress", key, valid))
+
+
 class TqdmProgress:
     """A :data:`ProgressCallback` that draws one ``tqdm.auto`` bar per task.
 
     Args:
         delay: Seconds before a bar appears (short runs show none).
         leave: Keep finished bars on screen.
-        **tqdm_kwargs: Passed to ``tqdm`` (e.g. ``file=``, ``disable=``).
+        **tqdm_kwargs: Passed to ``tqdm`` (e.g. ``file=``, ``disable=``); checked here, not
+            when the first bar is drawn mid-run.
+
+    Raises:
+        ConfigError: A keyword ``tqdm`` does not take, or one set per task (``total``,
+            ``unit``, ``desc``).
     """
 
     def __init__(self, delay: float = 2.0, leave: bool = False, **tqdm_kwargs: Any) -> None:
+        _check_tqdm_kwargs(tqdm_kwargs)
         self._kwargs = {"delay": delay, "leave": leave, "dynamic_ncols": True, **tqdm_kwargs}
         self._bars: dict[str, Any] = {}
 

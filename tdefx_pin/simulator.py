@@ -172,7 +172,7 @@ def simulate(
     from .spec import CallLayer, resolve_call
 
     check_simulate_args(robot, controller, scenario, settings, scenario_params=scenario_params,
-                        reference=reference, initial=initial)  # fmt: skip
+                        reference=reference, initial=initial, progress=progress)  # fmt: skip
     call = CallLayer(scenario, settings, scenario_params=scenario_params, reference=reference,
                      initial=initial, overrides=setting_overrides)  # fmt: skip
     with sigterm_stops_the_call():  # SIGTERM raises RunInterrupted, as the docs say

@@ -65,10 +65,11 @@ class AFtFoSMC(KernelController, ModelBasedController):
         MODEL_ERROR,
     )  # fmt: skip
 
-    def __init__(self, fractional_method: Method = "soe", **params: Any) -> None:
+    def __init__(self, *args: Any, fractional_method: Method = "soe", **params: Any) -> None:
         """Create the controller.
 
         Args:
+            *args: None (parameters are keywords; a positional one is refused).
             fractional_method: ``"soe"`` (O(1) per step, default) or ``"exact"`` (the
                 full-memory GL sums, the reference; O(k) per step).
             **params: Overrides of :attr:`PARAMS` by name.
@@ -76,7 +77,7 @@ class AFtFoSMC(KernelController, ModelBasedController):
         Raises:
             ConfigError: For an unknown ``fractional_method`` or parameter.
         """
-        super().__init__(**params)
+        super().__init__(*args, **params)  # a positional argument is refused there
         self.fractional_method: Method = check_method(fractional_method)
 
     def reset(self, n_dof: int, dt: float, horizon: int) -> None:

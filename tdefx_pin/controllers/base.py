@@ -48,6 +48,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from ..exceptions import ConfigError
 from ..measurement import Measurement, ReferenceSample
 from ..parameters import Constraint, ParamSpec, Value, per_joint, resolve_params
 
@@ -94,13 +95,23 @@ class Controller(ABC):
     alpha_key: ClassVar[str | None] = None
     needs_model: ClassVar[bool] = False
 
-    def __init__(self, **params: Any) -> None:
+    def __init__(self, *args: Any, **params: Any) -> None:
         """Create the controller; unknown, out-of-range or inconsistent parameters raise.
 
+        Parameters are keyword arguments only (``TDEFxFSMC(alpha=0.5)``): a positional value
+        names no parameter, so it is refused rather than taken for the first one.
+
         Raises:
-            ConfigError: For an unknown parameter (``ParameterError``, a subclass, for a value
-                outside its range or values that break one of :attr:`CONSTRAINTS`).
+            ConfigError: For a positional argument, an unknown parameter (``ParameterError``,
+                a subclass, for a value outside its range or values that break one of
+                :attr:`CONSTRAINTS`).
         """
+        if args:
+            who, names = type(self).__name__, [p.name for p in self.PARAMS]
+            key = "alpha" if "alpha" in names else (names or ["name"])[0]
+            raise ConfigError(f"{who} takes its parameters by keyword, e.g. {who}({key}=...) "
+                              f"({who}.PARAMS lists them), got the positional argument "
+                              f"{args[0]!r:.60}")  # fmt: skip
         self.params: dict[str, Value] = resolve_params(
             self.PARAMS, params, self.name or type(self).__name__, self.CONSTRAINTS
         )

@@ -73,10 +73,11 @@ class TDEFxFSMC(KernelController):
                   doc="floor on |ε| in the singular factor |ε|^(ς1−1)"),
     )  # fmt: skip
 
-    def __init__(self, fractional_method: Method = "soe", **params: Any) -> None:
+    def __init__(self, *args: Any, fractional_method: Method = "soe", **params: Any) -> None:
         """Create the controller.
 
         Args:
+            *args: None (parameters are keywords; a positional one is refused).
             fractional_method: ``"soe"`` (O(1) per step, default) or ``"exact"`` (the
                 full-memory GL sums, the reference; O(k) per step, k steps of history).
             **params: Overrides of :attr:`PARAMS` by name.
@@ -84,7 +85,7 @@ class TDEFxFSMC(KernelController):
         Raises:
             ConfigError: For an unknown ``fractional_method`` or parameter.
         """
-        super().__init__(**params)
+        super().__init__(*args, **params)  # a positional argument is refused there
         self.fractional_method: Method = check_method(fractional_method)
 
     def reset(self, n_dof: int, dt: float, horizon: int) -> None:

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from ..api_checks import check_poses
 from ..arm_defaults import scaled_scenario_params
 from ..controllers import Controller, controller_name, load_controller_class
 from ..exceptions import ConfigError
@@ -80,8 +81,14 @@ def override_keys(classes: Sequence[type[Controller]]) -> list[str]:
 def _routed(
     values: Sequence[str] | Mapping[str, Any] | None, keys: Sequence[str], flag: str
 ) -> dict[str, dict[str, Any]]:
+    if isinstance(values, (str, bytes)):  # iterated, it would be one item per character
+        raise ConfigError(f"{flag} takes a list of 'KEY=VALUE' items or a dict, got the text "
+                          f"{values!r:.60}: write {flag}[{values!r:.60}]")  # fmt: skip
     if not values:
         return {}
+    if not isinstance(values, (Mapping, Sequence)):
+        raise ConfigError(f"{flag} takes a list of 'KEY=VALUE' items or a dict, got "
+                          f"{type(values).__name__} {values!r:.60}")  # fmt: skip
     pairs = (
         values.items()
         if isinstance(values, Mapping)
@@ -141,6 +148,7 @@ def resolve_spec(
     check_config(config)
     if isinstance(robot, (str, Path)):
         robot = load_run_robot(robot, config, lock)
+    check_poses(robot, poses)
     cls = load_controller_class(controller) if isinstance(controller, str) else controller
     classes = (cls, *(load_controller_class(k) for k in known))
     given = _given_layers(override_keys(classes), api, sets, flags, vary, seed)
@@ -223,6 +231,9 @@ def _given_layers(
     top = _routed(vary, keys, label("--vary", "vary="))
     if seed is not None:
         top.setdefault("simulation", {})["seed"] = seed
+    if flags is not None and not isinstance(flags, Mapping):
+        raise ConfigError(f"flags= takes a dict of settings such as {{'duration': 2.0}}, got "
+                          f"{type(flags).__name__} {flags!r:.60}")  # fmt: skip
     given_flags = {k: v for k, v in (flags or {}).items() if v is not None}
     return [
         dict(api or {}),
@@ -623,5 +634,12 @@ def make_controller(
             :func:`build_controller`).
         reference: Generic reference kind the ᾱ proposal samples (default: the robot's).
         **params: Parameter overrides by name.
+
+    Raises:
+        ConfigError: ``name`` is not text or names no controller, or a bad parameter.
     """
+    if not isinstance(name, str):
+        raise ConfigError(f"make_controller takes a controller's name such as 'tdc' or "
+                          f"'tdefxfsmc' (tdefx_pin.CONTROLLERS), got {type(name).__name__} "
+                          f"{name!r:.60}")  # fmt: skip
     return build_controller(load_controller_class(name), params, robot, reference)
