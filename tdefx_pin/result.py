@@ -136,6 +136,8 @@ class SimulationResult:
                 comment = zf.comment
             with np.load(npz_path, allow_pickle=False) as npz:
                 arrays = {k: npz[k] for k in npz.files}
+        except ConfigError:  # already says "cannot read a result from ..." (a ValueError too)
+            raise
         except (OSError, ValueError, zipfile.BadZipFile) as exc:
             raise ConfigError(f"cannot read a result from {str(d)!r}: {exc}") from None
         _check_one_run(d, summary.get("run_digest"), comment)
@@ -246,8 +248,10 @@ class SimulationResult:
             height: Height of the inline frame [CSS pixels].
 
         Raises:
-            ConfigError: A bad option, or the run names no robot and ``robot`` is not given.
-            ViewerError: meshcat is not installed, or ``q`` does not fit the robot.
+            ConfigError: A bad option, or the run names no robot (or its URDF file is gone)
+                and ``robot`` is not given.
+            ViewerError: meshcat is not installed, or ``robot``'s joints are not the ones the
+                run records (by name), or ``q`` does not fit the robot.
         """
         # the viewer is one layer up (it reads results): looked up on use, never at import
         inline = importlib.import_module("tdefx_pin.viewer.inline")

@@ -10,9 +10,9 @@ from pathlib import Path
 from types import FrameType, TracebackType
 from typing import Any
 
-from ..exceptions import ConfigError
+from ..exceptions import ConfigError, ViewerError
 from ..result import SimulationResult, atomic_write
-from ..robot import Robot, load_robot
+from ..robot import Robot, is_urdf_path, load_robot
 from ..run_dir import os_error_text, space_remedy
 from ..spec import RunSpec, load_spec_robot
 from ..stop import clear_stop
@@ -54,6 +54,7 @@ class RunViewer:
     ) -> None:
         self.result = result
         self.robot = robot if robot is not None else _robot_of(result)
+        _check_same_arm(result, self.robot)
         self.options = options or SceneOptions()
         self._scene: Scene | None = None
         self._server: MeshcatServer | None = None
@@ -217,17 +218,56 @@ def check_html_path(path: str | Path) -> Path:
 
 
 def _robot_of(result: SimulationResult) -> Robot:
-    """The run's arm as it ran: its spec's (locks, gravity, armature), else ``robot_source``."""
+    """The run's arm as it ran: its spec's (locks, gravity, armature), else ``robot_source``.
+
+    Raises:
+        ConfigError: The result names no robot, or its URDF file is gone (the message names
+            ``view(robot=...)``, where the arm can be given).
+    """
     spec = result.summary.get("spec")
     if isinstance(spec, dict) and spec.get("robot"):
-        return load_spec_robot(RunSpec.from_dict(spec))
+        run_spec = RunSpec.from_dict(spec)
+        _refuse_gone_urdf(run_spec.robot.source)
+        return load_spec_robot(run_spec)
     source = result.summary.get("robot_source")
     if not source:
         raise ConfigError(
             "the result does not name its robot (no robot_source in summary.json); "
             "pass robot= (a Robot, URDF path or example-robot-data name)"
         )
+    _refuse_gone_urdf(source)
     return load_robot(source)
+
+
+def _refuse_gone_urdf(source: str) -> None:
+    """Refuse a recorded URDF path that no longer exists, saying where to give the arm."""
+    if is_urdf_path(source) and not Path(source).expanduser().exists():
+        raise ConfigError(
+            f"the run's URDF file {source!r} no longer exists; give the arm it ran on as "
+            "result.view(robot=...) (a Robot, URDF path or example-robot-data name)"
+        )
+
+
+def _check_same_arm(result: SimulationResult, robot: Robot) -> None:
+    """Refuse to animate ``result`` on an arm whose joints are not the run's (by name).
+
+    Raises:
+        ViewerError: The result records other joint names than ``robot`` has.
+    """
+    names = result.summary.get("joint_names")
+    if not isinstance(names, list) or list(names) == list(robot.joint_names):
+        return
+    ran = result.summary.get("robot", "its arm")
+    raise ViewerError(
+        f"the result is a run of {ran} (joints {_names(names)}), not of {robot.name} (joints "
+        f"{_names(robot.joint_names)}): give the arm it ran on as view(robot=...)"
+    )
+
+
+def _names(names: Any) -> str:
+    """A list of joint names for a message, at most about 120 characters."""
+    text = ", ".join(str(n) for n in names)
+    return text if len(text) <= 120 else text[:117] + "..."
 
 
 def _delete_root() -> Any:
