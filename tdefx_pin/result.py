@@ -250,8 +250,10 @@ class SimulationResult:
             height: Height of the inline frame [CSS pixels].
 
         Raises:
-            ConfigError: A bad option, or the run names no robot and ``robot`` is not given.
-            ViewerError: meshcat is not installed, or ``q`` does not fit the robot.
+            ConfigError: A bad option, or the run names no robot (or its URDF file is gone)
+                and ``robot`` is not given.
+            ViewerError: meshcat is not installed, or ``robot``'s joints are not the ones the
+                run records (by name), or ``q`` does not fit the robot.
         """
         # the viewer is one layer up (it reads results): looked up on use, never at import
         inline = importlib.import_module("tdefx_pin.viewer.inline")

@@ -79,7 +79,7 @@ def test_a_sweep_folder_in_use_names_out_and_resume(tmp_path):
     with pytest.raises(ConfigError) as err:
         run_sweep(spec, out, backend="serial")
     _python_words(str(err.value))
-    assert "pass resume=True to continue it or choose another out" in str(err.value)
+    assert "pass resume=True to continue it or choose another folder" in str(err.value)
     (out / "summary.csv").write_bytes(b"\xff\xfe not text")
     with pytest.raises(ConfigError) as bad:
         load_sweep(out)

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from ..api_checks import check_poses
 from ..arm_defaults import scaled_scenario_params
 from ..controllers import Controller, controller_name, load_controller_class
 from ..exceptions import ConfigError
@@ -35,6 +36,7 @@ from ..scenarios import (
 )
 from ..settings import SimulationSettings
 from ..sidecar import robot_sidecar, sidecar_robot_table
+from ..toml_files import check_sections
 from ..wording import label
 from .arm import load_run_robot, robot_spec_of
 from .data import FrozenDict, RobotSpec, RunSpec, controller_ref, freeze, thaw
@@ -55,8 +57,10 @@ __all__ = [
     "adopt_resolved",
     "build_controller",
     "callers_params",
+    "check_config",
     "make_controller",
     "marked_profile",
+    "override_keys",
     "profile_record",
     "resolve_call",
     "resolve_spec",
@@ -64,7 +68,7 @@ __all__ = [
 ]
 
 
-def _override_keys(classes: Sequence[type[Controller]]) -> list[str]:
+def override_keys(classes: Sequence[type[Controller]]) -> list[str]:
     """Controller keys an override may name: ``key`` and ``name.key`` of each class."""
     keys = []
     for cls in classes:
@@ -77,8 +81,14 @@ def _override_keys(classes: Sequence[type[Controller]]) -> list[str]:
 def _routed(
     values: Sequence[str] | Mapping[str, Any] | None, keys: Sequence[str], flag: str
 ) -> dict[str, dict[str, Any]]:
+    if isinstance(values, (str, bytes)):  # iterated, it would be one item per character
+        raise ConfigError(f"{flag} takes a list of 'KEY=VALUE' items or a dict, got the text "
+                          f"{values!r:.60}: write {flag}[{values!r:.60}]")  # fmt: skip
     if not values:
         return {}
+    if not isinstance(values, (Mapping, Sequence)):
+        raise ConfigError(f"{flag} takes a list of 'KEY=VALUE' items or a dict, got "
+                          f"{type(values).__name__} {values!r:.60}")  # fmt: skip
     pairs = (
         values.items()
         if isinstance(values, Mapping)
@@ -132,13 +142,16 @@ def resolve_spec(
             layer just above the built-in defaults; its scenario components are added.
 
     Raises:
-        ConfigError: Unknown names or keys, malformed or out-of-range values.
+        ConfigError: Unknown names or keys (a misspelt ``config`` table too), malformed or
+            out-of-range values.
     """
+    check_config(config)
     if isinstance(robot, (str, Path)):
         robot = load_run_robot(robot, config, lock)
+    check_poses(robot, poses)
     cls = load_controller_class(controller) if isinstance(controller, str) else controller
     classes = (cls, *(load_controller_class(k) for k in known))
-    given = _given_layers(_override_keys(classes), api, sets, flags, vary, seed)
+    given = _given_layers(override_keys(classes), api, sets, flags, vary, seed)
     cache = {} if cache is None else cache
     prof_sections, components, record = _profile_layer(robot, profile, config)
     arm = _arm_of(robot, merged([prof_sections, *given], "robot"), cache)
@@ -148,6 +161,23 @@ def resolve_spec(
     )  # fmt: skip
     return _resolved(arm, choice, _sections(prof_sections, arm.sidecar, config, given), cache,
                      record)  # fmt: skip
+
+
+def check_config(config: Mapping[str, Mapping[str, Any]] | None) -> None:
+    """Refuse a ``config`` that is not tables of :data:`~tdefx_pin.toml_files.SECTIONS`.
+
+    The same check as a ``--config`` file's (:func:`~tdefx_pin.toml_files.check_sections`):
+    a misspelt table would otherwise be ignored and the run use the defaults without a word.
+    """
+    if config is None:
+        return
+    if not isinstance(config, Mapping):
+        raise ConfigError(f"config= takes a dict of tables such as {{'simulation': "
+                          f"{{'duration': 2.0}}}}, got {type(config).__name__} "
+                          f"{config!r:.60}")  # fmt: skip
+    what = label("section in --config", "config= table")
+    not_table = label("--config: [{}] must be a table", "config= table {!r} must be a dict")
+    check_sections(config, what, not_table)
 
 
 @dataclass(frozen=True)
@@ -201,6 +231,9 @@ def _given_layers(
     top = _routed(vary, keys, label("--vary", "vary="))
     if seed is not None:
         top.setdefault("simulation", {})["seed"] = seed
+    if flags is not None and not isinstance(flags, Mapping):
+        raise ConfigError(f"flags= takes a dict of settings such as {{'duration': 2.0}}, got "
+                          f"{type(flags).__name__} {flags!r:.60}")  # fmt: skip
     given_flags = {k: v for k, v in (flags or {}).items() if v is not None}
     return [
         dict(api or {}),
@@ -601,5 +634,12 @@ def make_controller(
             :func:`build_controller`).
         reference: Generic reference kind the ᾱ proposal samples (default: the robot's).
         **params: Parameter overrides by name.
+
+    Raises:
+        ConfigError: ``name`` is not text or names no controller, or a bad parameter.
     """
+    if not isinstance(name, str):
+        raise ConfigError(f"make_controller takes a controller's name such as 'tdc' or "
+                          f"'tdefxfsmc' (tdefx_pin.CONTROLLERS), got {type(name).__name__} "
+                          f"{name!r:.60}")  # fmt: skip
     return build_controller(load_controller_class(name), params, robot, reference)

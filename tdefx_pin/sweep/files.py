@@ -19,7 +19,7 @@ from typing import Any
 
 from ..exceptions import ConfigError
 from ..safe_io import MAX_JSON_DEPTH, file_kind, json_depth, read_regular_file
-from ..wording import out_flag
+from ..wording import another_out
 from .spec import MAX_RUNS
 
 __all__ = [
@@ -45,8 +45,8 @@ MAX_SWEEP_JSON_BYTES = 20_000_000
 
 
 def _fix() -> str:
-    """What to do with a sweep file this tool did not write (``--out`` / ``out``)."""
-    return f"move it away or choose another {out_flag()}"
+    """What to do about a file that is not the sweep's: ``move it away or choose another ...``."""
+    return f"move it away or choose {another_out()}"
 
 
 def read_own(path: Path, limit: int) -> bytes:
