@@ -86,6 +86,8 @@ def _ascii_number(text: str, what: str, kind: type[float] | type[int], noun: str
 
 def parse_assignment(item: str, flag: str = "--set") -> tuple[str, str]:
     """Split ``"key=value"`` into its stripped key and its value text."""
+    if not isinstance(item, str):
+        raise ConfigError(f"{flag} expects KEY=VALUE text, got {type(item).__name__} {item!r:.60}")
     key, sep, value = item.partition("=")
     key = key.strip()
     if not sep or not key:

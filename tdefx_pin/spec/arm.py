@@ -57,9 +57,24 @@ def load_run_robot(
     if lock is None and "lock" in table:
         lock = parse_lock(_lock_list(table["lock"]), "[robot] lock")
     elif lock is not None:
-        lock = parse_lock(list(lock))
+        lock = parse_lock(_lock_names(lock))
     return load_robot(source, gravity=table.get("gravity"), armature=table.get("armature"),
                       lock=lock)  # fmt: skip
+
+
+def _lock_names(lock: Any) -> list[str]:
+    """``lock=`` as names: one name alone is one joint (as ``load_robot`` takes it).
+
+    Raises:
+        ConfigError: Not a name or a list of names.
+    """
+    if isinstance(lock, str):
+        return [lock]
+    names = list(lock) if isinstance(lock, (list, tuple)) else None
+    if names is None or not all(isinstance(j, str) for j in names):
+        what = label("--lock", "lock=")
+        raise ConfigError(f"{what} takes joint names (e.g. ['joint1']), got {lock!r:.60}")
+    return names
 
 
 def _lock_list(value: Any) -> list[Any]:
