@@ -276,6 +276,13 @@ class FractionalOperator:
             raise ConfigError(
                 f"unknown fractional method {method!r}. Valid choices: {', '.join(METHODS)}"
             )
+        whole = isinstance(size, (int, np.integer)) and not isinstance(size, bool)
+        if not whole or size < 1:
+            raise ConfigError(f"fractional operator size must be a whole number >= 1 (the "
+                              f"signal's length), got {size!r}")  # fmt: skip
+        for name, value in (("horizon", horizon), ("resolution", resolution)):
+            if not (isinstance(value, (int, float, np.integer, np.floating)) and value > 0):
+                raise ConfigError(f"fractional operator {name} must be > 0, got {value!r}")
         self.order = float(order)
         self.dt = float(dt)
         self.size = int(size)
