@@ -28,6 +28,13 @@ class ParameterError(ConfigError):
     """A controller or scenario parameter is outside its valid range."""
 
 
+class MissingExtraError(TdefxError, ImportError):
+    """An optional extra (``plot``: matplotlib) is not installed; the message names the pip command.
+
+    Also an ``ImportError``, so code that catches a missing library that way still does.
+    """
+
+
 class ViewerError(TdefxError):
     """The Meshcat viewer cannot start, connect to its server, or write its output."""
 

@@ -61,7 +61,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .controllers.registry import CONTROLLERS
-from .exceptions import ParameterError, unknown_choice
+from .exceptions import MissingExtraError, ParameterError, unknown_choice
 
 if TYPE_CHECKING:
     from .result import SimulationResult
@@ -244,7 +244,9 @@ def _figure(rows: int, cols: int, axes: Any = None) -> tuple[Any, Any, bool]:
 
             fig = plt.figure(figsize=size, layout="constrained")
     except ImportError as exc:
-        raise ImportError("plotting needs matplotlib: pip install 'tdefx-pin[plot]'") from exc
+        raise MissingExtraError(
+            "plotting needs matplotlib, which is not installed: pip install 'tdefx-pin[plot]'"
+        ) from exc
     grid = np.atleast_2d(fig.subplots(rows, cols, sharex=True, squeeze=False))
     return fig, grid, True
 
