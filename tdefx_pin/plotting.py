@@ -113,11 +113,11 @@ class ResultPlot:
         axes: The main Axes, an array ``[panel row, joint column]``.
         panels: The panel of each row (see :data:`PANELS`).
         joints: The joint index (from 0) of each column.
-        lines: Same shape as ``axes``: the list of ``Line2D`` on each main Axes (every result
-            drawn into it so far, the reference included; not the insets' copies).
-        insets: Same shape: the zoom inset of each Axes, or ``None`` where it has none.
-        legend: The legend of the results (a figure legend on a figure of our own, else
-            one in the first Axes), or ``None``.
+
+    Its properties: ``lines`` (same shape as ``axes``: the list of ``Line2D`` on each main
+    Axes, every result drawn into it so far, the reference included; not the insets'
+    copies), ``insets`` (the zoom inset of each Axes, or ``None``) and ``legend`` (the
+    results' legend: a figure legend on a figure of our own, else one in the first Axes).
     """
 
     figure: Any
