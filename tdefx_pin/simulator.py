@@ -493,7 +493,7 @@ def make_engine(run: PreparedRun) -> Engine:
 #: .setLevel("ERROR")`` silences it. ``tdefx-sim`` prints it as its own line.
 COMPILE_NOTICE = (
     "compiling the engine's kernels for this run's path (first run on this machine or after "
-    "an update; about 15 CPU s, cached for later runs)"
+    "an update; about 14 CPU s for the paper's run, cached for later runs)"
 )
 compile_log = logging.getLogger("tdefx_pin.compile")
 
