@@ -98,6 +98,7 @@ def machine() -> str:
 
 def report(m: dict[str, tuple[float, float]], repeats: int) -> str:
     """The markdown section (without the markers)."""
+    from tdefx_pin.simulator import COMPILE_NOTICE
     ratio_load, ratio_cold = m["load"][0] / m["pin"][0], m["cold"][0] / m["warm"][0]
     rows = [
         ("`import pinocchio, example_robot_data`", "pin"),
@@ -126,8 +127,12 @@ warm with the one the cold run filled. Wall times stretch with the machine's loa
 
 Loading a robot checks the URDF in Python (the XML, the tree, every number, the completeness
 rules yourdfpy's validation applies) without importing yourdfpy, whose trimesh and scipy cost
-about 0.7 CPU s. A run warms up only the loop's entry points its path calls, and says
-"compiling kernels" only when numba really compiles one (never on a cache load).
+about 0.7 CPU s. A run warms up only the loop's entry points its path calls, and says so
+only when numba really compiles one (never on a cache load): one line, "{COMPILE_NOTICE}".
+In Python it is a WARNING of logger `tdefx_pin.compile`, which logging's last-resort handler
+prints to stderr in a script or notebook with no logging set up
+(`logging.getLogger("tdefx_pin").setLevel("ERROR")` silences it); `tdefx-sim` prints it as
+`tdefx-sim: compiling ...` on stderr, a terminal or a pipe alike, except under `--quiet`.
 
 A run compiles only the parts of the engine it uses. The loop's entry kernels are compiled
 per run path (`tdefx_pin.engine.loop.path_entries`: the law, and whether the run has joint
