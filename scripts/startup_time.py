@@ -99,6 +99,7 @@ def machine() -> str:
 def report(m: dict[str, tuple[float, float]], repeats: int) -> str:
     """The markdown section (without the markers)."""
     from tdefx_pin.simulator import COMPILE_NOTICE
+
     ratio_load, ratio_cold = m["load"][0] / m["pin"][0], m["cold"][0] / m["warm"][0]
     rows = [
         ("`import pinocchio, example_robot_data`", "pin"),
