@@ -18,6 +18,7 @@ import pytest
 
 import tdefx_pin as tp
 from tdefx_pin import run_dir
+from tdefx_pin.engine.jit import compiled
 from tdefx_pin.exceptions import ConfigError, ParameterError, RobotLoadError
 from tdefx_pin.sweep import SweepSpec, load_sweep, parse_axis, run_sweep
 from tdefx_pin.wording import command_line_wording
@@ -115,8 +116,10 @@ def test_the_not_batched_note_is_routine_under_quiet(tmp_path, quiet):
     proc = _sweep(tmp_path, "--set", "substeps=2", "--backend", "batch",
                   *(["--quiet"] if quiet else []))  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-2000:]
-    note = "2 runs not batched (substeps > 1): on the process backend"
+    why = "substeps > 1" if compiled() else "the kernels run as plain Python"  # the first reason
+    note = f"2 runs not batched ({why}"
     assert (note in proc.stderr) is not quiet, proc.stderr
+    assert ("on the process backend" in proc.stderr) is not quiet
 
 
 def test_quiet_still_shows_a_real_warning(tmp_path):
