@@ -429,7 +429,7 @@ def _run_locked(
                 if progress is not None:
                     n = sum(counts.values())
                     progress(Progress("sweep", n, len(todo), "run", counts=dict(counts)))
-                if stop_requested():
+                if outcome.stopped or stop_requested():  # a stop after that run's last step
                     raise KeyboardInterrupt
     except KeyboardInterrupt as stop:
         recorded = sum(counts.values())

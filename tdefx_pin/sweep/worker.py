@@ -60,6 +60,8 @@ class RunOutcome:
         initial_error: ``max_i |ε_i(0)|`` [rad], the largest initial tracking error.
         worker: ``host:pid`` of the process that ran it.
         wall_time_s: Wall time of the whole task in the worker, loading included [s].
+        stopped: A stop (Ctrl-C, SIGTERM) came after the run's last step, while it was
+            scored: the run is complete and recorded, then the sweep stops.
     """
 
     run_id: str
@@ -70,6 +72,7 @@ class RunOutcome:
     initial_error: float | None = None
     worker: str = ""
     wall_time_s: float = 0.0
+    stopped: bool = False
 
 
 def spec_robot(spec: Any) -> Any:
@@ -108,13 +111,13 @@ def run_task(task: RunTask) -> RunOutcome:
         # planned in the sweep's own process from its caller's arguments (runner.plan_sweep)
         spec = RunSpec.from_dict(task.spec, allow_plugin=TRUSTED_DATA)
         robot = spec_robot(spec)
-        _RUNNING = True
+        _RUNNING, stopped = True, False
         try:
             result = run_spec(spec, robot)
         except RunInterrupted as stop:  # an "interrupted" outcome: the sweep stops on it
             if stop.result is None:  # stopped while prepared: no row, the stop goes on up
                 raise
-            result = stop.result
+            result, stopped = stop.result, True  # a complete result (scored): a row, then stop
         finally:
             _RUNNING = False
         err = result.arrays["error"]
@@ -127,6 +130,7 @@ def run_task(task: RunTask) -> RunOutcome:
             initial_error=initial,
             worker=worker,
             wall_time_s=time.perf_counter() - start,
+            stopped=stopped,
         )
     except Exception as exc:  # a sweep records every failure as a row
         log.warning("run %s failed: %s: %s", task.run_id, type(exc).__name__, exc)
