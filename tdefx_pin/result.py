@@ -382,7 +382,8 @@ def read_series(
     refused unread), and each member's ``.npy`` header is read: the array it declares may
     not exceed ``max_array_bytes`` (what the run's summary allows), this machine's physical
     memory, or the bytes the member holds (the zip reader stops at each member's declared
-    size, so a small file cannot unpack to more than it declares).
+    size, so a small file cannot unpack to more than it declares); all of them together at
+    most physical memory, and at most :data:`MAX_SERIES_ARRAYS` of them.
 
     Raises:
         ValueError: A link, not a regular file, a refused comment, or an array too large.
@@ -398,17 +399,31 @@ def read_series(
             comment = zf.comment
             if check_comment is not None:
                 check_comment(comment)
-            limits = [b for b in (max_array_bytes, memory_bytes()) if b is not None]
-            for info in zf.infolist():
-                _check_member(zf, info, min(limits) if limits else None)
+            members, memory = zf.infolist(), memory_bytes()
+            if len(members) > MAX_SERIES_ARRAYS:
+                raise ValueError(
+                    f"{TIMESERIES_FILE} holds {len(members)} arrays, more than the "
+                    f"{MAX_SERIES_ARRAYS} a run logs; it is not a file this tool wrote"
+                )
+            limits = [b for b in (max_array_bytes, memory) if b is not None]
+            total = sum(_check_member(zf, i, min(limits) if limits else None) for i in members)
+            if memory is not None and total > memory:
+                raise ValueError(
+                    f"{TIMESERIES_FILE} holds {total / 1e9:.3g} GB of arrays, more than this "
+                    f"machine's {memory / 1e9:.3g} GB of memory; it is not a file of this run"
+                )
         f.seek(0)
         with np.load(f, allow_pickle=False) as npz:
             arrays = {k: npz[k] for k in npz.files}
     return arrays, comment
 
 
-def _check_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, limit: int | None) -> None:
-    """Refuse a member whose ``.npy`` header declares more bytes than it holds or ``limit``."""
+#: The most arrays a ``timeseries.npz`` may hold (a run logs about 25).
+MAX_SERIES_ARRAYS = 64
+
+
+def _check_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, limit: int | None) -> int:
+    """The bytes a member's ``.npy`` header declares; refused above what it holds or ``limit``."""
     with zf.open(info) as member:
         version = np.lib.format.read_magic(member)
         read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
@@ -423,8 +438,10 @@ def _check_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, limit: int | None)
     if limit is not None and declared > limit:
         raise ValueError(
             f"{TIMESERIES_FILE}: {info.filename} holds {declared / 1e9:.3g} GB, more than "
-            f"its run can have logged ({limit / 1e9:.3g} GB); it is not a file of this run"
+            f"the {limit / 1e9:.3g} GB its run can have logged or this machine's memory "
+            "holds; it is not a file of this run"
         )
+    return declared
 
 
 def max_array_bytes(summary: dict[str, Any]) -> int | None:

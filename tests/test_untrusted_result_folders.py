@@ -101,9 +101,11 @@ def test_a_series_larger_than_memory_is_refused(
     largest = _largest_array_bytes(copy / "tdc" / "timeseries.npz")
     # the machine's memory as the bound: just below the largest array, then at it
     monkeypatch.setattr(result_module, "memory_bytes", lambda: largest - 1)
-    with pytest.raises(ConfigError, match="more than its run can have logged"):
+    with pytest.raises(ConfigError, match="GB its run can have logged or this machine's memory"):
         tp.SimulationResult.load(copy / "tdc")
-    monkeypatch.setattr(result_module, "memory_bytes", lambda: largest)
+    with np.load(copy / "tdc" / "timeseries.npz") as arrays:
+        total = sum(arrays[k].nbytes for k in arrays.files)
+    monkeypatch.setattr(result_module, "memory_bytes", lambda: total)  # all of it fits
     assert tp.SimulationResult.load(copy / "tdc").summary["controller"] == "tdc"
 
 
@@ -130,7 +132,8 @@ def test_an_array_larger_than_the_run_logged_is_refused_unpacked(
     npz = copy / "tdc" / "timeseries.npz"
     _replace_member(npz, "q.npy", np.zeros((10**7,)))
     assert npz.stat().st_size < 2_000_000
-    with pytest.raises(ConfigError, match=r"q\.npy holds 0\.08 GB, more than its run can have"):
+    refused = r"q\.npy holds 0\.08 GB, more than the [0-9.e-]+ GB its run can have logged"
+    with pytest.raises(ConfigError, match=refused):
         tp.SimulationResult.load(copy / "tdc")
 
 
@@ -168,3 +171,39 @@ def test_an_array_header_larger_than_its_member_is_refused(saved: Path, tmp_path
     with pytest.raises(ConfigError, match="cannot read a result") as err:
         tp.SimulationResult.load(copy / "tdc")
     assert "\n" not in str(err.value)
+
+
+def test_many_planted_arrays_are_refused_before_any_is_unpacked(
+    saved: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Each member under the per-array bound, but more of them than a run logs, or than memory."""
+    copy = _copy(saved, tmp_path)
+    npz = copy / "tdc" / "timeseries.npz"
+    with np.load(npz) as arrays:
+        total = sum(arrays[k].nbytes for k in arrays.files)
+    with zipfile.ZipFile(npz) as zf:
+        members = {i.filename: zf.read(i) for i in zf.infolist()}
+        comment = zf.comment
+    small = npz.with_suffix(".npy")
+    np.save(small, np.zeros(8))
+    planted = dict(members)
+    for k in range(result_module.MAX_SERIES_ARRAYS):
+        planted[f"extra{k}.npy"] = small.read_bytes()
+    os.unlink(npz)
+    with zipfile.ZipFile(npz, "w") as zf:
+        zf.comment = comment
+        for member, data in planted.items():
+            zf.writestr(member, data)
+    monkeypatch.setattr(np, "load", lambda *a, **k: pytest.fail("an array was unpacked"))
+    with pytest.raises(ConfigError, match="more than the 64 a run logs"):
+        tp.SimulationResult.load(copy / "tdc")
+    # the run's own arrays, but more than memory together (memory just below their sum,
+    # above the largest): refused as a whole, still before any is unpacked
+    os.unlink(npz)
+    with zipfile.ZipFile(npz, "w") as zf:
+        zf.comment = comment
+        for member, data in members.items():
+            zf.writestr(member, data)
+    monkeypatch.setattr(result_module, "memory_bytes", lambda: total - 1)
+    with pytest.raises(ConfigError, match="GB of arrays, more than this machine's"):
+        tp.SimulationResult.load(copy / "tdc")
