@@ -98,20 +98,26 @@ def check_progress(progress: Any, where: str) -> None:
                           f"{_kind(progress)}")  # fmt: skip
 
 
-def check_poses(robot: Any, poses: Any) -> None:
-    """Refuse ``poses`` that are not finite configurations of ``robot`` (``nq`` values each).
+def check_poses(robot: Any, poses: Any) -> tuple[Any, ...] | None:
+    """``poses`` as a tuple of finite configurations of ``robot`` (``nq`` values each).
+
+    An iterator or generator is read once, here: the tuple is what the run gets.
 
     Raises:
-        ConfigError: Not a list of poses, or a pose of another width or not finite.
+        ConfigError: Not a list of poses, empty, or a pose of another width or not finite.
     """
     import numpy as np
 
     if poses is None:
-        return
+        return None
     if isinstance(poses, (str, bytes, Mapping)) or not hasattr(poses, "__iter__"):
         raise ConfigError(f"poses= takes a list of configurations [nq], got {_kind(poses)}")
+    taken = tuple(poses)
+    if not taken:
+        raise ConfigError("poses= is empty: give one or more configurations [nq], or None for "
+                          "the sampled ones")  # fmt: skip
     nq = robot.nq
-    for i, pose in enumerate(poses):
+    for i, pose in enumerate(taken):
         try:
             q = np.asarray(pose, dtype=float)
         except (TypeError, ValueError):
@@ -121,6 +127,7 @@ def check_poses(robot: Any, poses: Any) -> None:
                               f"coordinates (robot.nq) per pose")  # fmt: skip
         if not np.all(np.isfinite(q)):
             raise ConfigError(f"poses= [{i}] is not finite: {q.tolist()}")
+    return taken
 
 
 def _kind(value: Any) -> str:

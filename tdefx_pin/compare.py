@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from .api_checks import check_progress
 from .controllers import Controller
 from .controllers.registry import controller_label
 from .exceptions import ConfigError, RunInterrupted
@@ -294,6 +295,7 @@ def compare(
     """
     from .simulator import simulate
 
+    check_progress(progress, "compare()")  # before it is wrapped per run (_named)
     controllers = _controller_list(controllers)
     taken: set[str] = set()
     results: dict[str, SimulationResult] = {}
@@ -365,6 +367,7 @@ def compare_specs(
     from .simulator import run_spec
     from .spec import load_spec_robot
 
+    check_progress(progress, "compare_specs()")
     if not specs:
         raise ConfigError("compare needs at least one controller")
     if any(s.robot != specs[0].robot for s in specs):

@@ -281,8 +281,10 @@ class FractionalOperator:
             raise ConfigError(f"fractional operator size must be a whole number >= 1 (the "
                               f"signal's length), got {size!r}")  # fmt: skip
         for name, value in (("horizon", horizon), ("resolution", resolution)):
-            if not (isinstance(value, (int, float, np.integer, np.floating)) and value > 0):
-                raise ConfigError(f"fractional operator {name} must be > 0, got {value!r}")
+            number = isinstance(value, (int, float, np.integer, np.floating))
+            if not (number and math.isfinite(value) and value > 0):
+                raise ConfigError(f"fractional operator {name} must be finite and > 0, got "
+                                  f"{value!r}")  # fmt: skip
         self.order = float(order)
         self.dt = float(dt)
         self.size = int(size)

@@ -15,9 +15,12 @@ def test_a_size_that_is_no_signal_length_is_refused(size: object) -> None:
         tp.FractionalOperator(0.5, 1e-4, size)  # type: ignore[arg-type]
 
 
-@pytest.mark.parametrize(("key", "value"), [("horizon", 0), ("resolution", -0.5)])
+@pytest.mark.parametrize(
+    ("key", "value"),
+    [("horizon", 0), ("resolution", -0.5), ("resolution", float("inf")), ("horizon", float("inf"))],
+)
 def test_a_bad_soe_setting_is_refused(key: str, value: float) -> None:
-    with pytest.raises(ConfigError, match=f"{key} must be > 0"):
+    with pytest.raises(ConfigError, match=f"{key} must be finite and > 0"):
         tp.FractionalOperator(0.5, 1e-4, 2, **{key: value})
 
 

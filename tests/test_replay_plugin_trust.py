@@ -89,3 +89,11 @@ def test_a_plugin_allow_plugin_names_replays(
 def test_allow_plugin_takes_names(recorded: dict) -> None:
     with pytest.raises(ConfigError, match="allow_plugin= takes plugin names"):
         tp.RunSpec.from_dict(_with_controller(recorded, "/x/y.py:Z"), allow_plugin=[3])
+
+
+@pytest.mark.parametrize("allowed", [None, 5, Path("/x/y.py")])
+def test_allow_plugin_of_no_name_refuses_in_one_line(recorded: dict, allowed: object) -> None:
+    data = _with_controller(recorded, "/x/y.py:Z")
+    with pytest.raises(ConfigError) as err:
+        tp.RunSpec.from_dict(data, allow_plugin=allowed)
+    assert "\n" not in str(err.value) and "allow_plugin" in str(err.value)

@@ -376,15 +376,24 @@ def _table(v: Any, what: str) -> dict[str, Any]:
 TRUSTED_DATA: object = object()
 
 
-def check_plugin_named(controller: str, allowed: str | Iterable[str]) -> None:
+def check_plugin_named(controller: str, allowed: str | Iterable[str] | None) -> None:
     """Refuse the plugin ``controller`` of a spec from data unless ``allowed`` names it.
 
     Raises:
-        ConfigError: ``controller`` is a plugin and not one of ``allowed``.
+        ConfigError: ``controller`` is a plugin and not one of ``allowed`` (None: none), or
+            ``allowed`` holds something that is not a plugin name.
     """
     if controller in CONTROLLERS:
         return
-    names = [allowed] if isinstance(allowed, str) else list(allowed)
+    if allowed is None:
+        allowed = ()
+    names: list[Any]
+    if isinstance(allowed, str):
+        names = [allowed]
+    elif isinstance(allowed, (list, tuple, set, frozenset)):
+        names = list(allowed)
+    else:
+        names = [allowed]  # refused below: not a name
     if not all(isinstance(a, str) for a in names):
         raise ConfigError("allow_plugin= takes plugin names ('path/file.py:Class', 'module:Class')")
     if controller in {controller_ref(a) for a in names}:

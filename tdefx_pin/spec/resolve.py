@@ -148,7 +148,7 @@ def resolve_spec(
     check_config(config)
     if isinstance(robot, (str, Path)):
         robot = load_run_robot(robot, config, lock)
-    check_poses(robot, poses)
+    poses = check_poses(robot, poses)
     cls = load_controller_class(controller) if isinstance(controller, str) else controller
     classes = (cls, *(load_controller_class(k) for k in known))
     given = _given_layers(override_keys(classes), api, sets, flags, vary, seed)
