@@ -291,7 +291,8 @@ def compare(
         ConfigError: No controller given, or not a list of Controller instances.
         RunInterrupted: Ctrl-C or SIGTERM stopped a run; its ``result`` is the
             :class:`Comparison` of the runs so far (the last one interrupted), the later
-            controllers not run.
+            controllers not run, or None when the stop came while the first run was
+            prepared (nothing computed yet).
     """
     from .simulator import simulate
 

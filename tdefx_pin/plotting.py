@@ -62,6 +62,7 @@ import numpy as np
 
 from .controllers.registry import CONTROLLERS
 from .exceptions import MissingExtraError, ParameterError, unknown_choice
+from .wording import command_line
 
 if TYPE_CHECKING:
     from .result import SimulationResult
@@ -360,11 +361,12 @@ def _joint_names(result: SimulationResult, joints: Joints) -> list[tuple[int, st
     if joints is None:
         chosen: list[int] = list(range(min(len(names), MAX_DEFAULT_JOINTS)))
         if len(names) > MAX_DEFAULT_JOINTS:
-            log.warning(
-                "plotting the first %d of the %d joints; joints= chooses others (e.g. "
-                "joints=range(%d, %d))", MAX_DEFAULT_JOINTS, len(names), MAX_DEFAULT_JOINTS,
-                min(len(names), 2 * MAX_DEFAULT_JOINTS),
-            )  # fmt: skip
+            upto = min(len(names), 2 * MAX_DEFAULT_JOINTS)
+            others = f"joints=range({MAX_DEFAULT_JOINTS}, {upto})"
+            how = (f"in Python, SimulationResult.load(DIR).plot({others}) draws others"
+                   if command_line() else f"joints= chooses others (e.g. {others})")  # fmt: skip
+            log.warning("plotting the first %d of the %d joints; %s", MAX_DEFAULT_JOINTS,
+                        len(names), how)  # fmt: skip
     else:
         try:
             asked = [joints] if isinstance(joints, (str, int, np.integer)) else list(joints)

@@ -450,6 +450,7 @@ def deferred_signals(doing: str = "the results are written") -> Iterator[None]:
 
     Python-level handlers are swapped (so it works whichever thread the kernel picks); only
     in the main thread, the only one that runs signal handlers. Nested uses are one block.
+    A signal the program ignores (``SIG_IGN``) is left as it is.
     ``doing``: what the block does, in the warning a held signal logs.
     """
     if threading.current_thread() is not threading.main_thread() or _DEFER_DEPTH[0]:
@@ -465,6 +466,8 @@ def deferred_signals(doing: str = "the results are written") -> Iterator[None]:
         )  # fmt: skip
 
     stops = [getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n)]
+    # an ignored signal stays ignored (nohup, a supervisor): nothing to hold or deliver
+    stops = [s for s in stops if signal.getsignal(s) is not signal.SIG_IGN]
     previous = {s: signal.signal(s, hold) for s in stops}
     _DEFER_DEPTH[0] += 1
     try:

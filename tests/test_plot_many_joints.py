@@ -41,3 +41,15 @@ def test_an_arm_within_the_limit_is_drawn_whole(paper_run: tp.SimulationResult) 
     plot = paper_run.plot()
     assert plot.axes.shape[1] == 2
     assert plot.figure.get_size_inches()[0] == pytest.approx(5.2 * 2 + 0.6)
+
+
+def test_the_command_line_names_no_python_keyword_alone(
+    wide: tp.SimulationResult, caplog: pytest.LogCaptureFixture
+) -> None:
+    from tdefx_pin.wording import command_line_wording
+
+    with caplog.at_level(logging.WARNING, logger="tdefx_pin.plotting"), command_line_wording():
+        wide.plot()
+    assert "in Python, SimulationResult.load(DIR).plot(joints=range(8, 12)) draws others" in (
+        caplog.text
+    )
