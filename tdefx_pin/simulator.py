@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 
 from ._version import package_versions
 from .actuation import resolve_torque_limit
-from .api_checks import check_simulate_args
+from .api_checks import check_progress, check_simulate_args
 from .arm_defaults import check_alpha, propose_alpha, sample_poses
 from .controllers import Controller
 from .controllers.in_use import running
@@ -205,6 +205,7 @@ def run_spec(
         nominal_model: For a model-based controller: the nominal model it gets (default: a
             fresh one from the URDF); not part of the spec.
     """
+    check_progress(progress, "run_spec()")
     sample = spec.model_sample
     with running(sample.built_controller(spec) if sample is not None else None):
         return _run_held(spec, robot, progress, nominal_model)

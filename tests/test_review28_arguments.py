@@ -32,3 +32,9 @@ def test_empty_poses_are_one_line(robot: tp.Robot, poses: object) -> None:
 def test_compare_refuses_a_progress_that_is_not_callable(robot: tp.Robot) -> None:
     with pytest.raises(ConfigError, match=r"compare\(\) takes progress as a callable"):
         tp.compare(robot, [tp.TDC(), tp.CTC()], "nominal", duration=0.01, progress=5)
+
+
+def test_run_spec_refuses_a_progress_that_is_not_callable() -> None:
+    spec = tp.resolve_spec("two_link", controller="tdc")
+    with pytest.raises(ConfigError, match=r"run_spec\(\) takes progress as a callable"):
+        tp.run_spec(spec, progress=5)  # type: ignore[arg-type]
