@@ -55,6 +55,15 @@ def test_view_of_a_result_whose_urdf_is_gone_names_view_robot(tmp_path):
     assert "result.view(robot=...)" in text and "--list" not in text
 
 
+def test_view_of_a_shipped_robot_by_name_works_from_any_folder(tmp_path, monkeypatch):
+    """The docs' tutorial: load_robot("two_link") runs, then view() from the docs folder."""
+    pytest.importorskip("meshcat")
+    run = tp.simulate(tp.load_robot("two_link"), tp.TDC(), duration=0.02)
+    assert run.summary["spec"]["robot"]["source"] == "two_link"  # a name, not a file here
+    monkeypatch.chdir(tmp_path)
+    assert run.view() is not None
+
+
 def test_a_sweep_run_without_series_says_cannot_read_once(tmp_path):
     spec = SweepSpec(TWO_LINK, [parse_axis("initial_error_scale=1")],
                      simulation={"duration": 0.02})  # fmt: skip

@@ -11,6 +11,7 @@ from types import FrameType, TracebackType
 from typing import Any
 
 from ..exceptions import ConfigError, ViewerError
+from ..packaged import packaged_robot
 from ..result import SimulationResult, atomic_write
 from ..robot import Robot, is_urdf_path, load_robot
 from ..run_dir import os_error_text, space_remedy
@@ -242,7 +243,13 @@ def _robot_of(result: SimulationResult) -> Robot:
 
 
 def _refuse_gone_urdf(source: str) -> None:
-    """Refuse a recorded URDF path that no longer exists, saying where to give the arm."""
+    """Refuse a recorded URDF path that no longer exists, saying where to give the arm.
+
+    A shipped robot's name (``two_link``) is a URDF path to :func:`is_urdf_path` but no file
+    of the working folder: it is loaded by name, never refused here.
+    """
+    if packaged_robot(source) is not None:
+        return
     if is_urdf_path(source) and not Path(source).expanduser().exists():
         raise ConfigError(
             f"the run's URDF file {source!r} no longer exists; give the arm it ran on as "
