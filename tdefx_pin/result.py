@@ -31,7 +31,7 @@ from .exceptions import ConfigError
 from .frames import to_dataframe, to_xarray
 from .reprs import result_html, result_text
 from .run_dir import pause_point, write_file, write_run_dir
-from .safe_io import file_kind, read_json_file
+from .safe_io import file_kind, open_no_follow, read_json_file
 from .wording import command_line
 
 __all__ = ["MAX_SUMMARY_BYTES", "SUMMARY_FILE", "TIMESERIES_FILE", "SimulationResult"]
@@ -355,11 +355,6 @@ def run_digest_of(arrays: dict[str, NDArray[np.float64]]) -> str:
     return digest.hexdigest()[:32]
 
 
-#: The ``O_*`` flags of a no-follow, non-blocking read (a FIFO would hang the reader).
-_READ_FLAGS = (os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0)
-               | getattr(os, "O_CLOEXEC", 0))  # fmt: skip
-
-
 def memory_bytes() -> int | None:
     """This machine's physical memory [bytes], or None where the OS does not say."""
     try:
@@ -392,7 +387,8 @@ def read_series(
     mode = os.lstat(npz_path).st_mode
     if not stat.S_ISREG(mode):  # a link could point anywhere, a FIFO block, a device never end
         raise ValueError(f"{TIMESERIES_FILE} is {file_kind(mode)}, not a regular file")
-    with os.fdopen(os.open(npz_path, _READ_FLAGS), "rb") as f:
+    nonblocking = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0)  # a FIFO would hang the reader
+    with os.fdopen(open_no_follow(npz_path, nonblocking, what=TIMESERIES_FILE), "rb") as f:
         if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):  # replaced since the lstat
             raise ValueError(f"{TIMESERIES_FILE} is not a regular file")
         with zipfile.ZipFile(f) as zf:

@@ -57,24 +57,25 @@ def load_run_robot(
     if lock is None and "lock" in table:
         lock = parse_lock(_lock_list(table["lock"]), "[robot] lock")
     elif lock is not None:
-        lock = parse_lock(_lock_names(lock))
+        lock = parse_lock(_lock_names(lock), label("--lock", "lock="))
     return load_robot(source, gravity=table.get("gravity"), armature=table.get("armature"),
                       lock=lock)  # fmt: skip
 
 
-def _lock_names(lock: Any) -> list[str]:
-    """``lock=`` as names: one name alone is one joint (as ``load_robot`` takes it).
+def _lock_names(lock: Any) -> list[Any]:
+    """``lock=`` as a list: one name alone is one joint (as ``load_robot`` takes it).
+
+    Its items are checked by :func:`parse_lock`.
 
     Raises:
-        ConfigError: Not a name or a list of names.
+        ConfigError: Neither a name nor a list or tuple of them.
     """
     if isinstance(lock, str):
         return [lock]
-    names = list(lock) if isinstance(lock, (list, tuple)) else None
-    if names is None or not all(isinstance(j, str) for j in names):
+    if not isinstance(lock, (list, tuple)):
         what = label("--lock", "lock=")
         raise ConfigError(f"{what} takes joint names (e.g. ['joint1']), got {lock!r:.60}")
-    return names
+    return list(lock)
 
 
 def _lock_list(value: Any) -> list[Any]:
