@@ -204,7 +204,7 @@ def batch_arrays(W: NDArray[np.float64], S: NDArray[np.float64], ACC: NDArray[np
                        MINV=np.zeros((R, n, n)), **ints, **rows)  # fmt: skip
 
 
-@kernel(inline=True)
+@kernel
 def _gather(w: NDArray[np.float64], rq: int, rv: int, rt: int, qb: NDArray[np.float64],
             vb: NDArray[np.float64], tb: NDArray[np.float64]) -> None:  # fmt: skip
     """Copy q-row ``rq`` and rows ``rv``, ``rt`` of one run's workspace into qb, vb, tb."""
@@ -216,7 +216,7 @@ def _gather(w: NDArray[np.float64], rq: int, rv: int, rt: int, qb: NDArray[np.fl
         tb[i] = w[t + i]
 
 
-@kernel(inline=True)
+@kernel
 def _phase(
     w: NDArray[np.float64],
     buf: NDArray[np.float64],
@@ -277,7 +277,7 @@ def batch_step(B: BatchArrays, k: int, m: int, phase: int) -> int:
     return kept
 
 
-@kernel(inline=True)
+@kernel
 def spd_inverse(a: NDArray[np.float64]) -> None:
     """Invert the symmetric positive definite ``a`` in place (Gauss-Jordan, no pivoting).
 

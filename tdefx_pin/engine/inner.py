@@ -1,17 +1,41 @@
-"""The numba dispatcher of an inner kernel: compiled without numba's Python wrapper.
+"""The numba dispatcher of an inner kernel: LLVM IR for its callers, no code of its own.
 
-numba compiles, for every signature of a kernel, two wrappers besides the kernel: one that
-Python calls (unboxing every argument from a Python object, boxing the result) and one
-callable from C (``cfunc``). A kernel that only other kernels call needs neither: its callers
-call the kernel's own function. The package's kernels other than the loop's entry points are
-such inner kernels (:func:`tdefx_pin.engine.jit.kernel`, ``entry``), and skipping their
-Python wrappers spares a first run the typing, lowering and machine code of ~40 of them.
+numba compiles, for every signature of a kernel, the kernel and two wrappers: one that Python
+calls (unboxing every argument from a Python object, boxing the result) and one callable from
+C (``cfunc``). A kernel that only other kernels call needs neither: its callers call the
+kernel's own function. The package's kernels other than the loop's entry points are such
+inner kernels (:func:`tdefx_pin.engine.jit.kernel`, ``entry``), compiled without the wrappers.
+
+Nor do they need machine code of their own. numba gives every kernel a code library, and
+finalises each one on its own: its callees' IR linked in, the module optimised, machine code
+emitted. Every caller then links that IR into its own library and optimises and emits it
+again, so an inner kernel k levels below an entry kernel was optimised k + 1 times and
+emitted into machine code k + 1 times, of which only the entry's copy ever runs. An inner
+kernel's library here is a :class:`LinkOnlyLibrary`: finalising it links its callees' IR and
+stops. The entry kernel that links it optimises the whole call tree once and emits it once
+(measured on the paper's run: LLVM's share of the first run's compile went from ~6.5 to
+~2.5 CPU s; ``scripts/startup_time.py``).
+
+An inner kernel still needs what numba's runtime looks up by name: the *environment* global
+each compiled function reads (``set_env`` writes its address when the kernel is compiled or
+loaded). So a link-only library adds to numba's execution engine a module holding only those
+globals, a few bytes and no function; entry modules that link the kernel's IR resolve their
+copies of the globals to it (common symbols, the first definition wins), as they resolve
+them to the kernel's own module under numba's usual scheme. It is cached on disk in numba's
+own ``object`` form: the "object code" is that globals module's, the linkable bitcode is the
+kernel's IR, so loading it from the cache costs no code generation either.
 
 numba itself would crash the process on a Python call of a kernel compiled without its
-wrapper, so :class:`InnerKernel` answers a call from Python (a test, a user's session) with a
-*twin*: the same function compiled with its wrapper, not cached on disk (numba's cache is
-keyed by the function and signature, not by these options, so the twin would load the inner
-kernel's machine code), compiled on its first call from Python. It gives the same numbers.
+wrapper (and a link-only kernel has no code at all), so :class:`InnerKernel` answers a call
+from Python (a test, a user's session) with a *twin*: the same function compiled by numba's
+usual pipeline with its wrapper, not cached on disk (numba's cache is keyed by the function
+and signature, not by these options, so the twin would load the inner kernel's library),
+compiled on its first call from Python. It gives the same numbers.
+
+:class:`LinkOnlyLibrary` builds on private members of numba's CPU code library (written
+against numba 0.68): :func:`link_only_supported` checks that they are there, and where they
+are not the inner kernels go through numba's usual pipeline (each finalised on its own: the
+same numbers, a slower first run).
 
 This module imports numba: :mod:`.jit` imports it only in the compiled mode.
 """
@@ -21,10 +45,95 @@ from __future__ import annotations
 import logging
 from typing import Any
 
+import llvmlite.binding as llvm
 import numba
+from numba.core import compiler
+from numba.core.codegen import JITCodeLibrary
+from numba.core.compiler_lock import require_global_compiler_lock
 from numba.core.registry import CPUDispatcher
 
 log = logging.getLogger("tdefx_pin.engine.jit")
+
+#: The prefix of numba's environment globals (``NumbaEnv`` in its Itanium-style mangling).
+ENV_PREFIX = "_ZN08NumbaEnv"
+
+#: The private members of numba's code library :class:`LinkOnlyLibrary` uses.
+_LIBRARY_MEMBERS = (
+    "_linking_libraries", "_final_module", "_get_module_for_linking", "_reload_init",
+    "_finalize_dynamic_globals", "_raise_if_finalized", "_ensure_finalized", "_finalized",
+    "_codegen", "enable_object_caching",
+)  # fmt: skip
+#: ... and of its codegen (the target machine, the execution engine).
+_CODEGEN_MEMBERS = ("_tm", "_engine")
+
+
+class LinkOnlyLibrary(JITCodeLibrary):
+    """The code library of an inner kernel: its IR, linked by its callers, never emitted alone."""
+
+    _globals_object: bytes | None = None
+
+    def finalize(self) -> None:
+        """Link the callees' IR in and stop: no optimisation, no machine code (the caller's job)."""
+        require_global_compiler_lock()
+        self._raise_if_finalized()
+        seen: set[Any] = set()
+        for library in self._linking_libraries:
+            if library not in seen:
+                seen.add(library)
+                self._reload_init.update(library._reload_init)
+                self._final_module.link_in(library._get_module_for_linking(), preserve=True)
+        self._finalize_dynamic_globals()
+        self._globals_object = self._define_env_globals()
+        self._finalized = True
+
+    def _define_env_globals(self) -> bytes:
+        """Add a module of the library's environment globals to numba's engine; its object code."""
+        module_globals = self._final_module.global_variables
+        names = [g.name for g in module_globals if g.name.startswith(ENV_PREFIX)]
+        module = llvm.parse_assembly("".join(f'@"{n}" = common global i8* null\n' for n in names))
+        module.triple = self._final_module.triple
+        module.data_layout = self._final_module.data_layout
+        obj = bytes(self._codegen._tm.emit_object(module))
+        self._codegen._engine.add_module(module)
+        self._codegen._engine.finalize_object()
+        return obj
+
+    def get_pointer_to_function(self, name: str) -> int:
+        """0 (numba's "not defined"): a link-only library has no machine code of its own."""
+        self._ensure_finalized()
+        return 0
+
+    def serialize_using_object_code(self) -> tuple[str, str, tuple[bytes, bytes]]:
+        """The cached form (numba's ``object`` kind): the globals' object code, the linkable IR."""
+        self._ensure_finalized()
+        assert self._globals_object is not None  # set by finalize()
+        ir = self._get_module_for_linking().as_bitcode()
+        return (self.name, "object", (self._globals_object, ir))
+
+
+class InnerCompiler(compiler.Compiler):
+    """numba's pipeline, lowering an inner kernel into a :class:`LinkOnlyLibrary`."""
+
+    def compile_extra(self, func: Any) -> Any:
+        """Compile ``func`` with a link-only library (numba makes a usual one when none is set)."""
+        if self.state.library is None:
+            library = LinkOnlyLibrary(self.state.targetctx.codegen(), func.__qualname__)
+            library.enable_object_caching()
+            self.state.library = library
+        return super().compile_extra(func)
+
+
+def link_only_supported() -> bool:
+    """Whether numba's code library has the members :class:`LinkOnlyLibrary` builds on."""
+    from numba.core.registry import cpu_target
+
+    codegen = cpu_target.target_context.codegen()
+    library = codegen.create_library("tdefx_pin.engine.inner.probe")
+    return (
+        isinstance(library, JITCodeLibrary)
+        and all(hasattr(library, m) for m in _LIBRARY_MEMBERS)
+        and all(hasattr(codegen, m) for m in _CODEGEN_MEMBERS)
+    )
 
 
 class InnerKernel(CPUDispatcher):
@@ -43,11 +152,19 @@ class InnerKernel(CPUDispatcher):
         return twin(*args, **kwargs)
 
 
+_SUPPORTED: list[bool] = []
+
+
 def inner_kernel(fn: Any, options: dict[str, Any]) -> InnerKernel:
     """``numba.njit(**options)(fn)`` as an :class:`InnerKernel`, cached on disk as njit's is."""
+    if not _SUPPORTED:
+        _SUPPORTED.append(link_only_supported())
+        if not _SUPPORTED[0]:
+            log.debug("numba %s: inner kernels finalised on their own", numba.__version__)
     targetoptions = {k: v for k, v in options.items() if k != "cache"}
     targetoptions.update(nopython=True, no_cpython_wrapper=True)
-    disp = InnerKernel(py_func=fn, locals={}, targetoptions=targetoptions)
+    pipeline = InnerCompiler if _SUPPORTED[0] else compiler.Compiler
+    disp = InnerKernel(py_func=fn, locals={}, targetoptions=targetoptions, pipeline_class=pipeline)
     if options.get("cache"):
         disp.enable_caching()
     return disp

@@ -32,9 +32,12 @@ time. :func:`tdefx_pin.engine.loop.path_entries` gives the loop its entry kernel
 path.
 
 Only the kernels Python calls (``entry=True``: the loop's and the batch's entry kernels, the
-SOE step) get numba's Python wrapper; the package's other kernels, which only kernels call,
-are compiled without it (:mod:`.inner`), and no kernel gets numba's C-callable wrapper: each
-wrapper is one more function per signature to type, lower and emit on a first run.
+SOE step) get numba's Python wrapper and machine code of their own; the package's other
+kernels, which only kernels call, are compiled without the wrapper and kept as LLVM IR that
+the entry kernels link, optimise and emit once (:mod:`.inner`). No kernel gets numba's
+C-callable wrapper: each wrapper is one more function per signature to type, lower and emit
+on a first run. Kernels are not numba-inlined (``inline``): LLVM inlines the linked IR into
+the entry kernel, while numba's inlining types and lowers a callee again at every call site.
 """
 
 from __future__ import annotations
@@ -254,7 +257,8 @@ def kernel(
 
     Args:
         fn: The kernel (when used as ``@kernel``).
-        inline: Ask numba to inline the kernel into its compiled callers (``inline="always"``).
+        inline: Ask numba to inline the kernel into its compiled callers (``inline="always"``):
+            rarely worth it (see the module docstring); the package's kernels do not.
         fastmath: numba's ``fastmath`` flags (e.g. ``{"reassoc"}`` for a SIMD sum).
         plain: The body to run as plain Python instead of ``fn``: the same arithmetic as
             whole-array numpy operations, for the kernels whose scalar loops would be too slow

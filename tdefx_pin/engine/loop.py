@@ -167,7 +167,7 @@ def act_torque(
     return act_step(w, k, with_friction, with_elastic, with_stages)
 
 
-@kernel(inline=True)
+@kernel
 def run_law(law: int, buf: NDArray[np.float64], w: NDArray[np.float64]) -> None:
     """Built-in law number ``law`` (:data:`BUILTIN_LAWS`) on the measurement block.
 
@@ -249,7 +249,7 @@ if compiled():
              jit_options=without_refcounts())(_law_by_number_typed)  # type: ignore[arg-type]  # fmt: skip
 
 
-@kernel(inline=True)
+@kernel
 def sense_and_law(
     w: NDArray[np.float64],
     buf: NDArray[np.float64],
@@ -268,7 +268,7 @@ def sense_and_law(
     return 0
 
 
-@kernel(inline=True)
+@kernel
 def control_step(
     w: NDArray[np.float64],
     buf: NDArray[np.float64],

@@ -118,7 +118,7 @@ def work(w: NDArray[np.float64], vrow: int, weight: float,
     w[e + ws.WORK_GROSS] += c * abs(p)
 
 
-@kernel(inline=True)
+@kernel
 def stage(w: NDArray[np.float64], a: NDArray[np.float64], i: int, with_friction: bool | None = WITH,
           with_elastic: bool | None = WITH) -> None:  # fmt: skip
     """Take ABA's acceleration of RK4 stage ``i`` (1, 2, 3); set up stage ``i + 1``.
@@ -165,14 +165,14 @@ def stage(w: NDArray[np.float64], a: NDArray[np.float64], i: int, with_friction:
 @kernel
 def stage1(w: NDArray[np.float64], a: NDArray[np.float64]) -> None:
     """:func:`stage` 1 alone (the loop's is fused with scoring: ``score.stage1_and_score``)."""
-    stage(w, a, 1)
+    stage(w, a, np.int64(1))
 
 
-@kernel(inline=True)
+@kernel
 def substage1(w: NDArray[np.float64], a: NDArray[np.float64], with_friction: bool | None = WITH,
               with_elastic: bool | None = WITH) -> None:  # fmt: skip
     """:func:`stage` 1 of a substep after the first (``substeps`` > 1)."""
-    stage(w, a, 0, with_friction, with_elastic)
+    stage(w, a, np.int64(0), with_friction, with_elastic)
 
 
 @kernel
@@ -192,18 +192,18 @@ def restart(
     plant_torque(w, ws.qat(w, ws.Q), ws.at(w, ws.V), with_friction, with_elastic)
 
 
-@kernel(inline=True)
+@kernel
 def stage2(w: NDArray[np.float64], a: NDArray[np.float64], with_friction: bool | None = WITH,
            with_elastic: bool | None = WITH) -> None:  # fmt: skip
     """:func:`stage` 2 (one function per stage: an int argument costs a few % per call)."""
-    stage(w, a, 2, with_friction, with_elastic)
+    stage(w, a, np.int64(2), with_friction, with_elastic)
 
 
-@kernel(inline=True)
+@kernel
 def stage3(w: NDArray[np.float64], a: NDArray[np.float64], with_friction: bool | None = WITH,
            with_elastic: bool | None = WITH) -> None:  # fmt: skip
     """:func:`stage` 3."""
-    stage(w, a, 3, with_friction, with_elastic)
+    stage(w, a, np.int64(3), with_friction, with_elastic)
 
 
 @kernel

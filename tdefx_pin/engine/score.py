@@ -184,7 +184,7 @@ def score(
             acc[dmax_late + i] = max(acc[dmax_late + i], ad)
 
 
-@kernel(inline=True)
+@kernel
 def stage1_and_score(
     w: NDArray[np.float64],
     a: NDArray[np.float64],
@@ -203,5 +203,5 @@ def stage1_and_score(
     f0 = int(w[ws.FRICTION])
     if with_friction is not None and f0 != 0:
         decide(w[f0:], minv, a)
-    stage(w, a, 1, with_friction, with_elastic)
+    stage(w, a, np.int64(1), with_friction, with_elastic)
     score(w, acc, k, minv)

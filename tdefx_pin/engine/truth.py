@@ -119,7 +119,7 @@ def tde_condition(minv: NDArray[np.float64], w: NDArray[np.float64], alpha: int)
     return rho
 
 
-@kernel(inline=True)
+@kernel
 def _config_entries(w: NDArray[np.float64], log: NDArray[np.float64], r: int, col: int,
                     theta: int) -> None:  # fmt: skip
     """Write the configuration of joint coordinates ``w[theta:]`` at ``log[r, col:]``."""
@@ -134,7 +134,7 @@ def _config_entries(w: NDArray[np.float64], log: NDArray[np.float64], r: int, co
             log[r, j + 1] = math.sin(w[theta + i])
 
 
-@kernel(inline=True)
+@kernel
 def log_row(
     w: NDArray[np.float64],
     log: NDArray[np.float64],
@@ -199,7 +199,7 @@ def log_row(
         _motor_columns(w, log, r, base + 13 * n + 2 + nq, e0)
 
 
-@kernel(inline=True)
+@kernel
 def _motor_columns(w: NDArray[np.float64], log: NDArray[np.float64], r: int, col: int,
                    e0: int) -> None:  # fmt: skip
     """``q_motor``, ``dq_motor``, ``tau_spring`` (τ_s at the step's start) from ``log[r, col:]``."""

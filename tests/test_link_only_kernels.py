@@ -1,0 +1,131 @@
+"""Inner kernels are link-only: IR their entry kernels optimise and emit (issue 22 item 6).
+
+An inner kernel's code library (:class:`tdefx_pin.engine.inner.LinkOnlyLibrary`) holds IR and
+the environment globals numba's runtime reads, no machine code; the entry kernels that link
+it emit it. Checked in fresh processes on empty ``NUMBA_CACHE_DIR`` folders: a run's inner
+kernels have no code of their own while its entries do; the environment reaches an inner
+kernel called from an entry, compiled and loaded from the cache; a new run path compiled
+over cached inner kernels gives the arrays of the same path compiled from scratch, bit for
+bit; and no kernel is compiled twice on the paper's run (a literal argument would
+specialise it once per value).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tdefx_pin.engine.jit import compiled
+
+from .conftest import ROOT
+
+pytestmark = pytest.mark.skipif(not compiled(), reason="needs the compiled engine (numba)")
+
+
+def _python(code: str, cache: Path, *args: str, cwd: Path = ROOT) -> str:
+    """Run ``code`` in a fresh interpreter on the kernel cache ``cache``; its stdout."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+    proc = subprocess.run(
+        [sys.executable, "-c", code, *args], env=env, cwd=cwd, capture_output=True, text=True,
+        timeout=900, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc.stdout
+
+
+#: An inner kernel that reads its environment (print boxes its argument), two entries.
+_ENV_MODULE = """
+import numba
+from tdefx_pin.engine.inner import inner_kernel
+
+def _shout(x):
+    print("inner sees", x)
+    return x + 1.0
+
+shout = inner_kernel(_shout, {"cache": True, "no_cfunc_wrapper": True})
+
+@numba.njit(cache=True)
+def twice(x):
+    return shout(x) * 2.0
+
+@numba.njit(cache=True)
+def less(x):
+    return shout(x) - 1.0
+"""
+
+
+def test_the_environment_reaches_an_inner_kernel_compiled_and_loaded(tmp_path: Path) -> None:
+    (tmp_path / "envmod.py").write_text(_ENV_MODULE)
+    cache = tmp_path / "cache"
+    first = _python("import envmod; print(envmod.twice(1.5))", cache, cwd=tmp_path)
+    assert first.split() == ["inner", "sees", "1.5", "5.0"]
+    code = "import envmod; print(envmod.less(1.5)); print(envmod.shout.stats.cache_hits.total())"
+    second = _python(code, cache, cwd=tmp_path)  # `less` compiled over the cached `shout`
+    assert second.split() == ["inner", "sees", "1.5", "1.5", "1"]
+
+
+#: Runs the paper's arm briefly; prints the kernels' libraries and signature counts as JSON.
+_LIBRARIES = """
+import json, sys
+import tdefx_pin as tp
+from tdefx_pin.engine.inner import InnerKernel, LinkOnlyLibrary
+tp.simulate(tp.load_robot("two_link"), tp.TDEFxFSMC(), "uncertain", duration=0.01)
+from tdefx_pin.engine import loop
+def row(cres):
+    lib = cres.library
+    return [type(lib).__name__, lib.get_pointer_to_function(cres.fndesc.llvm_func_name) != 0]
+inner, entries, sigs = {}, {}, {}
+package = [m for m in list(sys.modules.values()) if m.__name__.startswith("tdefx_pin.")]
+for mod in package:
+    for name, obj in list(vars(mod).items()):
+        if hasattr(obj, "overloads") and obj.overloads:
+            sigs[f"{mod.__name__}.{name}"] = len(obj.overloads)
+            for cres in obj.overloads.values():
+                (inner if isinstance(obj, InnerKernel) else entries)[name] = row(cres)
+for key, fn in loop.path_entries(loop.RunPath(0, False, False, False)).items():
+    for cres in fn.overloads.values():
+        entries[key] = row(cres)
+print(json.dumps({"inner": inner, "entries": entries, "sigs": sigs}))
+"""
+
+
+def test_a_first_run_gives_inner_kernels_no_code_and_compiles_each_once(tmp_path: Path) -> None:
+    out = json.loads(_python(_LIBRARIES, tmp_path / "cache").splitlines()[-1])
+    assert len(out["inner"]) >= 30, out["inner"]  # the paper's run links ~50 inner kernels
+    assert {tuple(row) for row in out["inner"].values()} == {("LinkOnlyLibrary", False)}
+    assert "control_step" in out["entries"] and "stage1" in out["entries"]
+    for name in ("control_step", "stage1", "stage2", "stage3", "log_row"):
+        assert out["entries"][name] == ["JITCodeLibrary", True], name
+    assert {k: v for k, v in out["sigs"].items() if v > 1} == {}
+
+
+#: Runs the CLI job given as JSON and saves its time series as .npy files into argv[2].
+_RUN = """
+import json, sys
+import numpy as np
+from tdefx_pin import cli
+assert cli.main([*json.loads(sys.argv[1]), "--quiet", "--out", sys.argv[2]]) == 0
+with np.load(sys.argv[2] + "/timeseries.npz") as z:
+    for key in z.files:
+        np.save(f"{sys.argv[2]}/{key}.npy", z[key])
+"""
+
+
+def test_a_new_path_over_cached_inner_kernels_gives_the_same_arrays(tmp_path: Path) -> None:
+    friction = json.dumps(["two_link", "--scenario", "friction", "--duration", "0.05"])
+    plain = json.dumps(["two_link", "--duration", "0.05"])
+    warm, cold = tmp_path / "warm", tmp_path / "cold"
+    _python(_RUN, warm, plain, str(tmp_path / "p"))  # fills `warm` with the inner kernels
+    _python(_RUN, warm, friction, str(tmp_path / "a"))  # new entries over the cached ones
+    _python(_RUN, cold, friction, str(tmp_path / "b"))  # the same path, compiled from scratch
+    keys = sorted(p.name for p in (tmp_path / "b").glob("*.npy"))
+    assert keys and keys == sorted(p.name for p in (tmp_path / "a").glob("*.npy"))
+    for key in keys:
+        a, b = np.load(tmp_path / "a" / key), np.load(tmp_path / "b" / key)
+        assert a.tobytes() == b.tobytes(), key
