@@ -115,6 +115,22 @@ def launch(program: str, module: str, argv: Sequence[str] | None = None) -> int:
             _IMPORTED[0] = False
             for signum, handler in previous.items():
                 signal.signal(signum, handler)
+            _forget_caught_interrupts()
+
+
+def _forget_caught_interrupts() -> None:
+    """Clear CPython's note of an interrupt that left code run from a string, then was caught.
+
+    A stop handler raises ``KeyboardInterrupt`` wherever the main thread is. When it lands in
+    code that ``exec``/``eval`` runs from a string (numpy and numba import modules that way,
+    ``exec("from m import *")``), CPython notes an unhandled interrupt as the exception leaves
+    that code, even though the program catches it further up; under ``python -m tdefx_pin``
+    (and ``python -m tdefx_pin.sweep``) the interpreter then ends itself by SIGINT as it exits
+    (exit -2 after the program printed its line and returned 3). CPython clears the note each
+    time it starts running a string, so running an empty one here leaves the exit code the
+    program's. An interrupt that really escapes (raised after this) is noted again.
+    """
+    exec("pass", {})
 
 
 def sim() -> int:

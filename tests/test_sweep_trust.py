@@ -319,11 +319,18 @@ def test_sighup_stops_a_sweep_like_sigterm_and_keeps_its_rows(tmp_path):
     assert _complete_rows(tmp_path / "o" / "summary.csv") == ["r0000"]
 
 
-def test_sighup_stops_tdefx_sim_with_exit_3(tmp_path):
+@pytest.mark.parametrize("delay", [0.6, 0.9, 1.0, 1.1, 1.3, 2.0])
+def test_sighup_stops_tdefx_sim_with_exit_3(tmp_path, delay):
+    """A SIGHUP while tdefx-sim imported numba (~1 s in) sometimes ended it by SIGINT (-2).
+
+    The stop landed in code numba runs from a string (``exec("from m import *")``); several
+    moments, from the imports to the run (tests/test_s29_followups.py makes it land there
+    on cue).
+    """
     proc = _started(SIM_MODULE, [str(TWO_LINK), "--duration", "30", "--out", str(tmp_path / "o")],
                     tmp_path)  # fmt: skip
     (tmp_path / "started.flag").unlink()
-    time.sleep(2.0)
+    time.sleep(delay)
     code, err = _signal_and_wait(proc, signal.SIGHUP)
     assert code == 3, err
     assert "Traceback" not in err and "interrupted" in err, err

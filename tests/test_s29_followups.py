@@ -1,0 +1,99 @@
+"""Follow-ups of issue 22's review (session 29): compare's units, tdefx-sweep's compile notice,
+compare's reference message, the exit code of a stop caught in code run from a string."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+# -- a stop that lands in code exec() runs from a string: exit 3, not death by SIGINT ------
+
+
+@pytest.mark.parametrize("signame", ["SIGHUP", "SIGTERM", "SIGINT"])
+def test_a_stop_caught_after_it_left_exec_code_keeps_the_programs_exit_code(tmp_path, signame):
+    """``python -m tdefx_pin`` died by SIGINT (exit -2) after it printed its line, returned 3.
+
+    CPython notes an unhandled KeyboardInterrupt when one leaves code that exec/eval runs
+    from a string (numpy and numba import modules that way), even if it is caught further up,
+    and ``python -m`` then ends by SIGINT. A stop handler of the CLIs raises it wherever the
+    main thread is, so a SIGHUP ~1 s into tdefx-sim sometimes landed there.
+    """
+    (tmp_path / "fake_cli.py").write_text(textwrap.dedent(f"""\
+        import signal, sys
+
+        def _stop(signum, frame):
+            raise KeyboardInterrupt
+
+        def main(argv):
+            signal.signal(signal.{signame}, _stop)
+            try:  # as numba's `exec("from m import *")` while the stop lands
+                exec("import signal; signal.raise_signal(signal.{signame})")
+            except KeyboardInterrupt:
+                print("fake: interrupted", file=sys.stderr)
+                return 3
+            return 0
+        """))  # fmt: skip
+    (tmp_path / "fake_main.py").write_text(
+        "import sys\nfrom tdefx_pin.launch import launch\nsys.exit(launch('fake', 'fake_cli'))\n"
+    )
+    proc = subprocess.run([sys.executable, "-m", "fake_main"], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=120, check=False)  # fmt: skip
+    assert (proc.returncode, proc.stderr) == (3, "fake: interrupted\n")
+
+
+def test_an_interrupt_that_escapes_main_still_ends_the_process_by_sigint(tmp_path):
+    """The note is cleared only for what the program caught: an uncaught Ctrl-C stays one."""
+    (tmp_path / "fake_cli.py").write_text("def main(argv):\n    raise KeyboardInterrupt\n")
+    (tmp_path / "fake_main.py").write_text(
+        "import sys\nfrom tdefx_pin.launch import launch\nsys.exit(launch('fake', 'fake_cli'))\n"
+    )
+    proc = subprocess.run([sys.executable, "-m", "fake_main"], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=120, check=False)  # fmt: skip
+    assert proc.returncode == -2 and "KeyboardInterrupt" in proc.stderr
+
+
+# A stop that lands in the first code tdefx-sim runs from a string once its own handlers are
+# in (numba's import runs `exec("from m import *")`): the moment of the flaky SIGHUP, on cue.
+_LAND_IN_EXEC = """\
+import builtins, os, signal
+
+_exec = builtins.exec
+
+
+def _exec_with_a_stop(source, *args, **kwargs):
+    handler = signal.getsignal(signal.SIGHUP)
+    if isinstance(source, str) and getattr(handler, "__module__", "") == "tdefx_pin.cli":
+        builtins.exec = _exec  # once
+        open(os.environ["LANDED"], "w").write(source)
+        source = "import os, signal; os.kill(os.getpid(), signal.SIGHUP)\\n" + source
+    return _exec(source, *args, **kwargs)
+
+
+builtins.exec = _exec_with_a_stop
+"""
+
+
+def test_a_sighup_in_code_run_from_a_string_stops_tdefx_sim_with_exit_3(tmp_path):
+    """The flaky test's SIGHUP (exit -2 in 2 of 10 runs), made to land where it did."""
+    hooks = tmp_path / "hooks"
+    hooks.mkdir()
+    (hooks / "sitecustomize.py").write_text(_LAND_IN_EXEC)
+    landed = tmp_path / "landed.txt"
+    path = [str(hooks), *filter(None, [os.environ.get("PYTHONPATH")])]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(path), "LANDED": str(landed)}
+    proc = subprocess.run(
+        [sys.executable, "-m", "tdefx_pin", str(REPO / "robots" / "two_link.urdf"),
+         "--duration", "30", "--out", str(tmp_path / "o")],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300, check=False,
+    )  # fmt: skip
+    assert landed.exists(), "no code ran from a string after tdefx-sim's handlers: no test"
+    assert proc.returncode == 3, proc.stderr
+    assert proc.stderr.splitlines()[-1:] == ["tdefx-sim: interrupted (SIGHUP)"], proc.stderr
