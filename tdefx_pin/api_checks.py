@@ -1,4 +1,4 @@
-"""The types :func:`tdefx_pin.simulate` takes, checked before anything runs.
+"""The types :func:`tdefx_pin.simulate` and :func:`tdefx_pin.compare` take, checked first.
 
 A Python caller who passes a path for the robot or a name for the controller gets one
 :class:`~tdefx_pin.exceptions.ConfigError` saying what to pass instead (not an
@@ -12,7 +12,7 @@ from typing import Any
 
 from .exceptions import ConfigError
 
-__all__ = ["check_poses", "check_progress", "check_simulate_args"]
+__all__ = ["check_poses", "check_progress", "check_robot", "check_run_setup", "check_simulate_args"]
 
 
 def check_simulate_args(
@@ -37,36 +37,68 @@ def check_simulate_args(
             or ``progress`` not callable (``poses``: :func:`check_poses`, in ``resolve_spec``).
     """
     from .controllers import Controller
-    from .robot import Robot
-    from .scenarios import Scenario, refuse_python_terms
-    from .settings import SimulationSettings
 
-    if not isinstance(robot, Robot):
-        hint = f": load it first, tdefx_pin.load_robot({robot!r})" if isinstance(robot, str) else ""
-        raise ConfigError(f"simulate() takes a Robot (tdefx_pin.load_robot), got {_kind(robot)}"
-                          + hint)  # fmt: skip
+    check_robot(robot, "simulate()")
     if not isinstance(controller, Controller):
         hint = (f": build it first, tdefx_pin.make_controller({controller!r})"
                 if isinstance(controller, str) else "")  # fmt: skip
         raise ConfigError(f"simulate() takes a Controller instance as controller, got "
                           f"{_kind(controller)}{hint}")  # fmt: skip
+    check_run_setup(scenario, settings, scenario_params=scenario_params, reference=reference,
+                    initial=initial, where="simulate()")  # fmt: skip
+    check_progress(progress, "simulate()")
+
+
+def check_robot(robot: Any, where: str) -> None:
+    """Refuse a ``robot`` that is not a :class:`~tdefx_pin.Robot` (a name: load it first).
+
+    Raises:
+        ConfigError: Naming ``where`` (``"simulate()"``, ``"compare()"``) and what fits.
+    """
+    from .robot import Robot
+
+    if not isinstance(robot, Robot):
+        hint = f": load it first, tdefx_pin.load_robot({robot!r})" if isinstance(robot, str) else ""
+        raise ConfigError(f"{where} takes a Robot (tdefx_pin.load_robot), got {_kind(robot)}"
+                          + hint)  # fmt: skip
+
+
+def check_run_setup(
+    scenario: Any,
+    settings: Any,
+    *,
+    scenario_params: Any = None,
+    reference: Any = None,
+    initial: Any = None,
+    where: str,
+) -> None:
+    """Refuse a set-up argument of the wrong type, naming the call it was given to.
+
+    :func:`tdefx_pin.simulate` and :func:`tdefx_pin.compare` (which hands them to every run)
+    take the same ``scenario``, ``settings``, ``scenario_params``, ``reference``, ``initial``.
+
+    Raises:
+        ConfigError: As :func:`check_simulate_args`, naming ``where`` (``"compare()"``).
+    """
+    from .scenarios import Scenario, refuse_python_terms
+    from .settings import SimulationSettings
+
     if not isinstance(scenario, (str, Scenario)):
-        raise ConfigError(f"simulate() takes a scenario name (e.g. 'uncertain') or a Scenario, "
+        raise ConfigError(f"{where} takes a scenario name (e.g. 'uncertain') or a Scenario, "
                           f"got {_kind(scenario)}")  # fmt: skip
     if isinstance(scenario, Scenario):  # the run takes its values, not its Python methods
         refuse_python_terms(scenario)
     if settings is not None and not isinstance(settings, SimulationSettings):
-        raise ConfigError(f"simulate() takes settings as tdefx_pin.SimulationSettings (or "
+        raise ConfigError(f"{where} takes settings as tdefx_pin.SimulationSettings (or "
                           f"keyword overrides such as duration=2.0), got "
                           f"{_kind(settings)}")  # fmt: skip
     for name, value in (("scenario_params", scenario_params), ("initial", initial)):
         if value is not None and not isinstance(value, Mapping):
-            raise ConfigError(f"simulate() takes {name} as a dict, got {_kind(value)}")
-    _check_reference(reference)
-    check_progress(progress, "simulate()")
+            raise ConfigError(f"{where} takes {name} as a dict, got {_kind(value)}")
+    _check_reference(reference, where)
 
 
-def _check_reference(reference: Any) -> None:
+def _check_reference(reference: Any, where: str) -> None:
     """Refuse a ``reference=`` the run cannot record: only a kind or a package reference.
 
     A run records its reference in its specification (``to_config()``) and samples it in
@@ -78,7 +110,7 @@ def _check_reference(reference: Any) -> None:
         return
     own = callable(getattr(reference, "sample", None))
     raise ConfigError(
-        "simulate() takes reference as a kind ('exponential', 'sinusoid') or "
+        f"{where} takes reference as a kind ('exponential', 'sinusoid') or "
         f"tdefx_pin.ExponentialReference(...) or tdefx_pin.references.SinusoidReference(...), got "
         f"{_kind(reference)}"
         + ("; a reference of your own is not supported: a run records its reference so that "

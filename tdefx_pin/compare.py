@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .api_checks import check_progress
+from .api_checks import check_progress, check_robot, check_run_setup
 from .controllers import Controller
 from .controllers.registry import controller_label
 from .exceptions import ConfigError, RunInterrupted
@@ -298,6 +298,10 @@ def compare(
 
     check_progress(progress, "compare()")  # before it is wrapped per run (_named)
     controllers = _controller_list(controllers)
+    check_robot(robot, "compare()")  # what every run is handed, said as compare's own
+    shared = ("scenario_params", "reference", "initial")
+    check_run_setup(scenario, settings, where="compare()",
+                    **{k: v for k, v in simulate_kwargs.items() if k in shared})  # fmt: skip
     taken: set[str] = set()
     results: dict[str, SimulationResult] = {}
     with sigterm_stops_the_call():  # one handler for the whole comparison

@@ -97,3 +97,47 @@ def test_a_sighup_in_code_run_from_a_string_stops_tdefx_sim_with_exit_3(tmp_path
     assert landed.exists(), "no code ran from a string after tdefx-sim's handlers: no test"
     assert proc.returncode == 3, proc.stderr
     assert proc.stderr.splitlines()[-1:] == ["tdefx-sim: interrupted (SIGHUP)"], proc.stderr
+
+
+# -- compare's wrong arguments are said as compare's -----------------------------------------
+
+
+class _OwnReference:
+    def sample(self, t: float):
+        return t
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "accepted"),
+    [
+        ({"reference": object()}, "takes reference as a kind ('exponential', 'sinusoid') or "
+                                  "tdefx_pin.ExponentialReference(...)"),
+        ({"reference": 5}, "takes reference as a kind"),
+        ({"reference": [0.1, 0.2]}, "takes reference as a kind"),
+        ({"reference": _OwnReference()}, "a reference of your own is not supported"),
+        ({"scenario": 5}, "takes a scenario name (e.g. 'uncertain') or a Scenario"),
+        ({"settings": "fast"}, "takes settings as tdefx_pin.SimulationSettings"),
+        ({"initial": 3}, "takes initial as a dict"),
+        ({"scenario_params": [1]}, "takes scenario_params as a dict"),
+    ],
+)  # fmt: skip
+def test_compare_names_itself_and_what_fits_for_a_wrong_argument(two_link, kwargs, accepted):
+    """compare(reference=object()) said "simulate() takes reference ..."."""
+    import tdefx_pin as tp
+    from tdefx_pin.exceptions import ConfigError
+
+    ctrls = [tp.make_controller(n, robot=two_link) for n in ("tdc", "ctc")]
+    with pytest.raises(ConfigError) as err:
+        tp.compare(two_link, ctrls, duration=0.01, **kwargs)
+    text = str(err.value)
+    assert text.startswith("compare() takes ") and accepted in text, text
+    assert "simulate()" not in text
+
+
+def test_compare_names_itself_for_a_robot_name(two_link):
+    import tdefx_pin as tp
+    from tdefx_pin.exceptions import ConfigError
+
+    ctrls = [tp.make_controller(n, robot=two_link) for n in ("tdc", "ctc")]
+    with pytest.raises(ConfigError, match=r"^compare\(\) takes a Robot .*load_robot\('two_link'\)"):
+        tp.compare("two_link", ctrls, duration=0.01)
