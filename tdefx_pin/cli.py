@@ -29,7 +29,7 @@ from .arm_defaults import MOTIONS
 from .compare import COMPARE_FILE
 from .controllers import CONTROLLERS, load_controller_class
 from .exceptions import ConfigError, RunInterrupted, TdefxError
-from .launch import stop_reason
+from .launch import CompileNotice, stop_reason
 from .measurement import ACCELERATION_SOURCES
 from .overrides import LOCK_HELP, ascii_float, ascii_int, lock_names
 from .progress import TqdmProgress
@@ -638,9 +638,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.quiet and not args.debug:  # also when main() runs where logging is set up already
         package_logger.setLevel(logging.ERROR)
         signal_logger.setLevel(logging.WARNING)
-    notice = _CompileNotice()  # the compile notice as our own line (--quiet: none)
-    logging.getLogger("tdefx_pin.compile").addHandler(notice)
-    logging.getLogger("tdefx_pin.compile").propagate = False
+    notice = CompileNotice("tdefx-sim", quiet=args.quiet and not args.debug)  # our own line
+    notice.install()
     clear_stop()
     _SIGNALS.clear()
     previous = {s: signal.signal(s, _raise_interrupt) for s in _STOP_SIGNALS}
@@ -650,8 +649,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         code = _said_stop("")
     finally:
         late = _clean_up(previous, loggers)
-        logging.getLogger("tdefx_pin.compile").removeHandler(notice)
-        logging.getLogger("tdefx_pin.compile").propagate = True
+        notice.remove()
     if late and code == EXIT_OK:  # a stop while main cleaned up: everything was written
         print(f"tdefx-sim: {stop_reason(late[-1])} after the run finished; what it wrote is "
               "complete", file=sys.stderr)  # fmt: skip
@@ -711,23 +709,6 @@ def _clean_up(
     for stop, handler in previous.items():
         signal.signal(stop, handler)
     return late
-
-
-class _CompileNotice(logging.Handler):
-    """Prints the engine's compile notice once, as ``tdefx-sim: compiling ...`` on stderr.
-
-    The notice is a record of logger ``tdefx_pin.compile``; under ``--quiet`` the package's
-    loggers stop at ERROR, so it never reaches this handler. A TTY's or a pipe's stderr alike.
-    """
-
-    def __init__(self) -> None:
-        super().__init__(logging.WARNING)
-        self.said = False
-
-    def emit(self, record: logging.LogRecord) -> None:
-        if not self.said:
-            self.said = True
-            print(f"tdefx-sim: {record.getMessage()}", file=sys.stderr, flush=True)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -23,6 +23,7 @@ with the handlers installed, before the program's modules are imported.
 from __future__ import annotations
 
 import importlib
+import logging
 import os
 import signal
 import sys
@@ -32,7 +33,16 @@ from typing import Any
 
 from .stop import request_stop, swallowed_stops_unsaid
 
-__all__ = ["STOP_SIGNALS", "StartupStop", "launch", "sim", "stop_reason", "sweep"]
+__all__ = [
+    "COMPILE_LOGGER",
+    "STOP_SIGNALS",
+    "CompileNotice",
+    "StartupStop",
+    "launch",
+    "sim",
+    "stop_reason",
+    "sweep",
+]
 
 EXIT_STOPPED = 3
 
@@ -85,6 +95,57 @@ def _say(line: str) -> None:
         print(line, file=sys.stderr, flush=True)
     except (OSError, ValueError):
         pass
+
+
+#: The logger of the engine's compile notice (:data:`tdefx_pin.simulator.COMPILE_NOTICE`).
+COMPILE_LOGGER = "tdefx_pin.compile"
+
+
+class CompileNotice(logging.Handler):
+    """Prints the engine's compile notice once, as ``<program>: compiling ...`` on stderr.
+
+    The notice is a WARNING of logger :data:`COMPILE_LOGGER`, logged only when numba really
+    compiles (never when every kernel loads from its cache); a sweep's process pool hands its
+    workers' notices to the sweep's process (:mod:`tdefx_pin.sweep.backends`). While
+    installed, that logger takes WARNING whatever the package's level (``tdefx-sweep`` sets
+    the package's loggers to ERROR), ERROR under ``quiet`` (none), and passes its records
+    nowhere else (no second ``WARNING tdefx_pin.compile: ...`` line). A TTY's or a pipe's
+    stderr alike.
+
+    Args:
+        program: ``tdefx-sim`` or ``tdefx-sweep``, the line's first word.
+        quiet: ``--quiet``: no line.
+    """
+
+    def __init__(self, program: str, quiet: bool = False) -> None:
+        super().__init__(logging.WARNING)
+        self.program = program
+        self.quiet = quiet
+        self.said = False
+        self._before: tuple[int, bool] | None = None
+
+    def emit(self, record: logging.LogRecord) -> None:
+        """The first notice as this program's line; the later ones (other runs) not."""
+        if not self.said:
+            self.said = True
+            _say(f"{self.program}: {record.getMessage()}")
+
+    def install(self) -> None:
+        """Answer the notice with this line until :meth:`remove`."""
+        logger = logging.getLogger(COMPILE_LOGGER)
+        self._before = (logger.level, logger.propagate)
+        logger.setLevel(logging.ERROR if self.quiet else logging.WARNING)
+        logger.addHandler(self)
+        logger.propagate = False
+
+    def remove(self) -> None:
+        """Give the logger back as it was (``main`` may run in-process, e.g. in tests)."""
+        logger = logging.getLogger(COMPILE_LOGGER)
+        logger.removeHandler(self)
+        if self._before is not None:
+            logger.setLevel(self._before[0])
+            logger.propagate = self._before[1]
+            self._before = None
 
 
 def launch(program: str, module: str, argv: Sequence[str] | None = None) -> int:

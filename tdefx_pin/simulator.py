@@ -56,6 +56,7 @@ from .integrity import (
     unresolved_cause,
     untrusted_advice,
 )
+from .launch import COMPILE_LOGGER
 from .metric_table import estimate_metrics
 from .metrics import accumulated_metrics
 from .model_edits import changed_parts
@@ -496,7 +497,7 @@ COMPILE_NOTICE = (
     "compiling the engine's kernels for this run's path (first run on this machine or after "
     "an update; about 14 CPU s for the paper's run, cached for later runs)"
 )
-compile_log = logging.getLogger("tdefx_pin.compile")
+compile_log = logging.getLogger(COMPILE_LOGGER)
 
 
 def _compiling(task: str, steps: int, callback: ProgressCallback | None) -> None:

@@ -141,3 +141,51 @@ def test_compare_names_itself_for_a_robot_name(two_link):
     ctrls = [tp.make_controller(n, robot=two_link) for n in ("tdc", "ctc")]
     with pytest.raises(ConfigError, match=r"^compare\(\) takes a Robot .*load_robot\('two_link'\)"):
         tp.compare("two_link", ctrls, duration=0.01)
+
+
+# -- tdefx-sweep says a real compile in one line, as tdefx-sim does --------------------------
+
+
+def _sweep_argv(out: Path, *extra: str) -> list[str]:
+    return [str(REPO / "robots" / "two_link.urdf"), "--vary", "initial_error_scale=0.5,2",
+            "--duration", "0.01", "--out", str(out), *extra]  # fmt: skip
+
+
+@pytest.mark.parametrize("quiet", [False, True])
+def test_tdefx_sweep_says_a_compile_once_unless_quiet(tmp_path, quiet):
+    """tdefx-sweep set the package's loggers to ERROR: a compile was never said."""
+    from tdefx_pin.engine.jit import compiled
+    from tdefx_pin.simulator import COMPILE_NOTICE
+
+    from .test_nb28_compile_notice import FAKE_COMPILE
+
+    if not compiled():
+        pytest.skip("plain Python compiles nothing")
+    code = FAKE_COMPILE + "from tdefx_pin.sweep.cli import main\nsys.exit(main(sys.argv[1:]))\n"
+    argv = _sweep_argv(tmp_path / "o", "--backend", "serial", *(["--quiet"] if quiet else []))
+    said = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True,
+                          timeout=300, check=False)  # fmt: skip
+    assert said.returncode == 0, said.stderr[-2000:]
+    expected = [] if quiet else [f"tdefx-sweep: {COMPILE_NOTICE}"]  # one line for two runs
+    assert said.stderr.splitlines() == expected
+
+
+def test_tdefx_sweep_on_an_empty_cache_says_it_once_for_its_workers_and_then_never(tmp_path):
+    """The real thing: two worker processes compile at once; one line, on stderr; a warm cache
+    says nothing."""
+    from tdefx_pin.engine.jit import compiled
+    from tdefx_pin.simulator import COMPILE_NOTICE
+
+    if not compiled():
+        pytest.skip("plain Python compiles nothing")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "TDEFX_PIN_FAST": "1"}
+    runs = []
+    for out in ("cold", "warm"):
+        argv = _sweep_argv(tmp_path / out, "--backend", "process", "--workers", "2")
+        cmd = [sys.executable, "-m", "tdefx_pin.sweep", *argv]
+        runs.append(subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900,
+                                   check=False))  # fmt: skip
+    cold, warm = runs
+    assert cold.returncode == 0, cold.stderr[-2000:]
+    assert cold.stderr.splitlines() == [f"tdefx-sweep: {COMPILE_NOTICE}"]
+    assert warm.returncode == 0 and warm.stderr == "", warm.stderr[-2000:]

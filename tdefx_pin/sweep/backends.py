@@ -41,6 +41,7 @@ from types import TracebackType
 from typing import Any
 
 from ..exceptions import ConfigError
+from ..launch import COMPILE_LOGGER
 from ..stop import stop_requested
 from .worker import RunOutcome, RunTask, install_worker_signal_handler, run_task
 
@@ -172,6 +173,37 @@ def _die_with_parent(parent_pid: int) -> None:
     threading.Thread(target=watch, name="tdefx-watch-parent", daemon=True).start()
 
 
+@dataclass(frozen=True)
+class _Compiling:
+    """A worker's word that numba started compiling its run's kernels (the notice's text)."""
+
+    notice: str
+
+
+class _NoticeToSweep(logging.Handler):
+    """In a pool worker: the compile notice goes to the sweep's process, not to stderr.
+
+    Every worker on an empty kernel cache compiles; the sweep logs the first worker's notice
+    once (:meth:`ProcessBackend._collect`), where its caller shows it (``tdefx-sweep``: its
+    own line) or silences it, as a run in its own process would.
+    """
+
+    def __init__(self, conn: multiprocessing.connection.Connection) -> None:
+        super().__init__(logging.WARNING)
+        self.conn = conn
+
+    def emit(self, record: logging.LogRecord) -> None:
+        with contextlib.suppress(OSError):
+            self.conn.send(_Compiling(record.getMessage()))
+
+    def install(self) -> None:
+        """Take the notice from this process's own logging (a worker serves one sweep)."""
+        logger = logging.getLogger(COMPILE_LOGGER)
+        logger.setLevel(logging.WARNING)
+        logger.addHandler(self)
+        logger.propagate = False
+
+
 def _worker_main(
     conn: multiprocessing.connection.Connection,
     parent_pid: int,
@@ -184,6 +216,7 @@ def _worker_main(
     if hasattr(signal, "SIGHUP"):  # a closed terminal hangs up the sweep, which ends its pool
         signal.signal(signal.SIGHUP, signal.SIG_IGN)
     install_worker_signal_handler(log_level)
+    _NoticeToSweep(conn).install()
     while True:
         try:
             task = conn.recv()
@@ -234,6 +267,7 @@ class ProcessBackend(Backend):
         self._ctx: Any = multiprocessing.get_context(self._start_method())
         self._pool: list[_Worker] = []
         self._aborted = False
+        self._compile_said = False
 
     @property
     def start_method(self) -> str:
@@ -310,7 +344,8 @@ class ProcessBackend(Backend):
     def _collect(self, worker: _Worker) -> RunOutcome | object | None:
         """What ``worker`` has sent: its outcome (its task is then done).
 
-        ``None`` if it has sent nothing yet, or ``_GONE`` if its pipe is closed (it died).
+        ``None`` if it has sent nothing yet (or only the compile notice, logged here once for
+        the whole pool), or ``_GONE`` if its pipe is closed (it died).
         """
         try:
             if not worker.conn.poll():
@@ -319,6 +354,11 @@ class ProcessBackend(Backend):
         except (EOFError, OSError):
             worker.process.join(STOP_WAIT_S)  # let its exit code arrive
             return _GONE
+        if isinstance(outcome, _Compiling):
+            if not self._compile_said:
+                self._compile_said = True
+                logging.getLogger(COMPILE_LOGGER).warning("%s", outcome.notice)
+            return None
         worker.task = None
         return outcome
 

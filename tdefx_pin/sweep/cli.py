@@ -26,7 +26,7 @@ from .. import __version__
 from ..arm_defaults import MOTIONS
 from ..controllers import CONTROLLERS
 from ..exceptions import ConfigError, TdefxError
-from ..launch import STOP_SIGNALS, stop_reason
+from ..launch import STOP_SIGNALS, CompileNotice, stop_reason
 from ..overrides import LOCK_HELP, lock_names, parse_assignment
 from ..progress import TqdmProgress
 from ..scenarios import SCENARIOS
@@ -409,6 +409,8 @@ def _main(argv: Sequence[str] | None) -> int:
             handler.addFilter(_NO_FOREIGN_TRACEBACKS)
             if args.quiet:
                 handler.addFilter(_NO_ROUTINE_NOTES)
+    notice = CompileNotice("tdefx-sweep", quiet=args.quiet and not args.debug)  # as tdefx-sim
+    notice.install()
     try:
         with command_line_wording():  # messages name the flags
             return _run(args)
@@ -418,6 +420,7 @@ def _main(argv: Sequence[str] | None) -> int:
         print(f"tdefx-sweep: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     finally:
+        notice.remove()
         for handler in logging.getLogger().handlers:
             handler.removeFilter(_NO_FOREIGN_TRACEBACKS)
             handler.removeFilter(_NO_ROUTINE_NOTES)
