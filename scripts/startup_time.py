@@ -133,7 +133,8 @@ only when numba really compiles one (never on a cache load): one line, "{COMPILE
 In Python it is a WARNING of logger `tdefx_pin.compile`, which logging's last-resort handler
 prints to stderr in a script or notebook with no logging set up
 (`logging.getLogger("tdefx_pin").setLevel("ERROR")` silences it); `tdefx-sim` prints it as
-`tdefx-sim: compiling ...` on stderr, a terminal or a pipe alike, except under `--quiet`.
+`tdefx-sim: compiling ...` on stderr, a terminal or a pipe alike, except under `--quiet`;
+`tdefx-sweep` as `tdefx-sweep: compiling ...`, once for all its worker processes.
 
 A run compiles only the parts of the engine it uses. The loop's entry kernels are compiled
 per run path (`tdefx_pin.engine.loop.path_entries`: the law, and whether the run has joint
