@@ -29,7 +29,16 @@ from .api_checks import check_progress, check_robot, check_run_setup
 from .controllers import Controller
 from .controllers.registry import controller_label
 from .exceptions import ConfigError, RunInterrupted
-from .metric_table import compare_metrics, format_value, unit_in
+from .metric_table import (
+    KINDS,
+    compare_metrics,
+    format_value,
+    kind_columns,
+    kind_dependent,
+    kind_note,
+    mixed_kinds,
+    unit_in,
+)
 from .progress import ProgressCallback
 from .report import status_line
 from .report import table_units as _units
@@ -109,8 +118,12 @@ class Comparison:
         """One row per controller x joint (index ``controller``, ``joint``), metrics as columns.
 
         The columns are those of ``compare.csv`` (:data:`COMPARE_COLUMNS`), numeric; their
-        units are in ``df.attrs["units"]`` (``rad|m``, ``N m|N`` on an arm with both joint
-        types). Needs ``pip install 'tdefx-pin[data]'``.
+        units are in ``df.attrs["units"]``, one unit string each. On an arm with revolute and
+        prismatic joints, as for a sweep (:func:`tdefx_pin.load_sweep`), a metric whose unit
+        depends on the joint's kind has one column per kind beside its own,
+        ``rms_error_revolute`` [rad] (the revolute and continuous joints' rows) and
+        ``rms_error_prismatic`` [m] (NaN on the other rows); its own column is then NaN with
+        no unit, and ``df.attrs["notes"]`` says why. Needs ``pip install 'tdefx-pin[data]'``.
         """
         from .frames import require_module
 
@@ -118,9 +131,42 @@ class Comparison:
         frame = pd.DataFrame(self.rows())
         frame = frame.set_index(["controller", "joint"]) if len(frame) else frame
         if self.results:
-            x, f = _units(next(iter(self.results.values())).summary)
-            frame.attrs["units"] = {m.name: unit_in(m.unit, x, f) for m in compare_metrics()}
+            summary = next(iter(self.results.values())).summary
+            x, f = _units(summary)
+            units = {m.name: unit_in(m.unit, x, f) for m in compare_metrics()}
+            if mixed_kinds(summary.get("joint_units")):
+                frame.attrs["notes"] = self._per_kind_columns(frame, units)
+            frame.attrs["units"] = units
         return frame
+
+    def _per_kind_columns(self, frame: Any, units: dict[str, str]) -> dict[str, str]:
+        """On an arm of both joint kinds: each kind's rows of a kind-dependent metric apart.
+
+        ``<metric>_revolute`` holds the metric of the revolute and continuous joints' rows
+        (NaN on the others), ``<metric>_prismatic`` that of the prismatic ones, each with one
+        unit; the metric's own column is NaN with no unit. Returns the note of each.
+        """
+        kind = {
+            (name, joint): x
+            for name, result in self.results.items()
+            for joint, x in zip(result.summary["joint_names"], result.summary["joint_units"],
+                                strict=True)
+        }  # fmt: skip
+        rows = [kind[key] for key in frame.index]
+        notes: dict[str, str] = {}
+        for m in compare_metrics():
+            if not kind_dependent(m):
+                continue
+            at = frame.columns.get_loc(m.name) + 1
+            for column, joint_unit, unit in kind_columns(m.name, m.unit):
+                picked = [r == joint_unit for r in rows]
+                frame.insert(at, column, frame[m.name].where(picked))
+                units[column] = unit
+                at += 1
+            frame[m.name] = float("nan")
+            units.pop(m.name)
+            notes[m.name] = kind_note(m.name, "and its rows mix their units (rad or m, N m or N)")
+        return notes
 
     @property
     def status(self) -> str:
@@ -433,6 +479,9 @@ def format_comparison(comparison: Comparison) -> str:
     s, m = first.summary, first.metrics
     window = m.get("transient_window_s", [0.0, 0.0])
     x, f = _units(s)
+    mixed = mixed_kinds(s.get("joint_units"))
+    if mixed:  # one unit line per kind (the tolerance is in m on a prismatic joint)
+        x = "rad (m on a prismatic joint)"
     header = [
         f"compare on {s['robot']} ({s['n_dof']} DOF), scenario {s['scenario']}, "
         f"dt = {s['dt']:g} s, duration {s['duration']:g} s",
@@ -447,10 +496,14 @@ def format_comparison(comparison: Comparison) -> str:
     cols = [("controller", "controller", ""), ("joint", "joint", ""), *metrics]
     cells = [[_fmt(r[k]) for k, _, _ in cols] for r in rows]
     titles = [label for _, label, _ in cols]
-    units = [f"[{unit_in(u, x, f)}]" if u else "" for _, _, u in cols]
+    kinds = KINDS if mixed else {x: ("", f)}
+    unit_lines = [
+        [kind, "", *(f"[{unit_in(u, joint_unit, effort)}]" if u else "" for _, _, u in metrics)]
+        for joint_unit, (kind, effort) in kinds.items()
+    ]
     widths = [
-        max(len(t), len(u), *(len(c[i]) for c in cells))
-        for i, (t, u) in enumerate(zip(titles, units, strict=True))
+        max(len(t), *(len(u[i]) for u in unit_lines), *(len(c[i]) for c in cells))
+        for i, t in enumerate(titles)
     ]
 
     def line(values: Sequence[str]) -> str:
@@ -458,7 +511,7 @@ def format_comparison(comparison: Comparison) -> str:
         right = [v.rjust(w) for v, w in zip(values[2:], widths[2:], strict=True)]
         return "  ".join(left + right).rstrip()
 
-    body = [line(titles), line(units)]
+    body = [line(titles), *(line(u) for u in unit_lines)]
     previous = None
     for row, cell in zip(rows, cells, strict=True):
         if previous is not None and row["controller"] != previous:
@@ -466,6 +519,10 @@ def format_comparison(comparison: Comparison) -> str:
         previous = row["controller"]
         body.append(line(cell))
     footer = [""]
+    if mixed:
+        prismatic = [j for j, u in zip(s["joint_names"], s["joint_units"], strict=True) if u == "m"]
+        footer.append(f"units: the prismatic line for the prismatic joints "
+                      f"{', '.join(prismatic)}, the revolute line for the others")  # fmt: skip
     for name, result in comparison.results.items():
         stopped = status_line(result)
         if stopped is not None:

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Any
 
 __all__ = [
+    "KINDS",
     "METRICS",
     "WINDOWS",
     "Metric",
@@ -29,8 +30,13 @@ __all__ = [
     "compare_metrics",
     "estimate_metrics",
     "format_value",
+    "kind_columns",
+    "kind_dependent",
+    "kind_dependent_metrics",
+    "kind_note",
     "markdown_table",
     "metric",
+    "mixed_kinds",
     "report_metrics",
     "sweep_metrics",
     "timing_metrics",
@@ -224,10 +230,42 @@ def sweep_metrics(per_joint: bool) -> tuple[str, ...]:
     return (*first, *(n for n in names if n not in first))
 
 
+def kind_dependent(m: Metric) -> bool:
+    """Whether per-joint metric ``m``'s unit depends on the joint's kind (rad/m, N m/N)."""
+    return m.per_joint and unit_in(m.unit, "m", "N") != m.unit
+
+
 def kind_dependent_metrics() -> tuple[str, ...]:
     """The sweep's per-joint metrics whose unit depends on the joint's kind (rad/m, N m/N)."""
-    return tuple(m.name for m in METRICS if m.sweep and m.per_joint
-                 and unit_in(m.unit, "m", "N") != m.unit)  # fmt: skip
+    return tuple(m.name for m in METRICS if m.sweep and kind_dependent(m))
+
+
+#: The joint kinds whose units differ, by joint unit (a summary's ``joint_units``): revolute
+#: and continuous joints in rad and N m, prismatic ones in m and N. On an arm with both, a
+#: table gives each :func:`kind_dependent` metric one column per kind, named by
+#: :func:`kind_columns` (``rms_error_revolute`` [rad], ``rms_error_prismatic`` [m]), and the
+#: metric's own column is NaN with a note (:func:`kind_note`): one unit string per column.
+KINDS: dict[str, tuple[str, str]] = {"rad": ("revolute", "N m"), "m": ("prismatic", "N")}
+
+
+def mixed_kinds(joint_units: Any) -> bool:
+    """Whether ``joint_units`` (a run summary's) holds both ``rad`` and ``m`` joints."""
+    return isinstance(joint_units, list) and {"rad", "m"} <= set(joint_units)
+
+
+def kind_columns(name: str, unit: str) -> tuple[tuple[str, str, str], ...]:
+    """``(column, joint unit, unit)`` of each kind's column of metric ``name`` (see :data:`KINDS`).
+
+    ``unit`` is the metric's, written for a revolute joint: ``rms_error`` gives
+    ``("rms_error_revolute", "rad", "rad")`` and ``("rms_error_prismatic", "m", "m")``.
+    """
+    return tuple((f"{name}_{kind}", x, unit_in(unit, x, f)) for x, (kind, f) in KINDS.items())
+
+
+def kind_note(name: str, why: str) -> str:
+    """The note of metric ``name``'s own column, NaN on an arm of both kinds, saying ``why``."""
+    revolute, prismatic = (column for column, _, _ in kind_columns(name, ""))
+    return f"NaN: the arm has revolute and prismatic joints, {why}; see {revolute} and {prismatic}"
 
 
 def estimate_metrics() -> tuple[str, ...]:

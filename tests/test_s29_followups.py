@@ -189,3 +189,81 @@ def test_tdefx_sweep_on_an_empty_cache_says_it_once_for_its_workers_and_then_nev
     assert cold.returncode == 0, cold.stderr[-2000:]
     assert cold.stderr.splitlines() == [f"tdefx-sweep: {COMPILE_NOTICE}"]
     assert warm.returncode == 0 and warm.stderr == "", warm.stderr[-2000:]
+
+
+# -- compare on an arm with revolute and prismatic joints: one unit string per column -------
+
+
+@pytest.fixture(scope="module")
+def mixed_comparison(tmp_path_factory):
+    import tdefx_pin as tp
+
+    from .test_nb28_sweep_units import MIXED  # joints: revolute, prismatic, revolute
+
+    pytest.importorskip("pandas")
+    urdf = tmp_path_factory.mktemp("mixed") / "mixed3.urdf"
+    urdf.write_text(MIXED)
+    robot = tp.load_robot(urdf)
+    ctrls = [tp.make_controller(n, robot=robot) for n in ("tdc", "ctc")]
+    return tp.compare(robot, ctrls, "nominal", duration=0.02)
+
+
+def test_compare_frame_of_a_mixed_arm_has_one_column_per_kind(mixed_comparison):
+    """Comparison.to_dataframe() labelled its columns 'rad|m', 'N m|N', 'rad|m/s^2'."""
+    from tdefx_pin.metric_table import compare_metrics, kind_dependent
+
+    pd = pytest.importorskip("pandas")
+    df = mixed_comparison.to_dataframe()
+    units, notes = df.attrs["units"], df.attrs["notes"]
+    assert all("|" not in u for u in units.values()), units
+    dependent = [m.name for m in compare_metrics() if kind_dependent(m)]
+    assert {"rms_error", "max_abs_torque", "tde_rms_error"} <= set(dependent)
+    for name in dependent:
+        assert (
+            df[name].isna().all() and name not in units and "revolute and prismatic" in notes[name]
+        )
+        for (controller, joint), row in df.iterrows():
+            result = mixed_comparison.results[controller]
+            j = result.summary["joint_names"].index(joint)
+            value = result.metrics[name][j]
+            mine, other = (
+                ("prismatic", "revolute") if joint == "slider" else ("revolute", "prismatic")
+            )
+            got = row[f"{name}_{mine}"]
+            assert pd.isna(got) if value is None else got == value, (name, joint)
+            assert pd.isna(row[f"{name}_{other}"])  # not this kind's row
+    assert (units["rms_error_revolute"], units["rms_error_prismatic"]) == ("rad", "m")
+    assert (units["max_abs_torque_revolute"], units["max_abs_torque_prismatic"]) == ("N m", "N")
+    assert (units["tde_rms_error_revolute"], units["tde_rms_error_prismatic"]) == (
+        "rad/s^2",
+        "m/s^2",
+    )
+    assert units["settling_time"] == "s" and "settling_time" not in notes
+    cols = list(df.columns)
+    assert cols.index("rms_error_revolute") == cols.index("rms_error") + 1  # beside it
+
+
+def test_compare_frame_of_a_single_kind_arm_keeps_the_csv_columns(two_link):
+    import tdefx_pin as tp
+    from tdefx_pin.metric_table import compare_metrics
+
+    pytest.importorskip("pandas")
+    ctrls = [tp.make_controller(n, robot=two_link) for n in ("tdc", "ctc")]
+    df = tp.compare(two_link, ctrls, "uncertain", duration=0.02).to_dataframe()
+    assert list(df.columns) == ["status", *(m.name for m in compare_metrics())]
+    assert "notes" not in df.attrs and df.attrs["units"]["tde_rms_error"] == "rad/s^2"
+
+
+def test_compare_table_of_a_mixed_arm_prints_one_unit_line_per_kind(mixed_comparison):
+    """The printed compare table said '[rad|m]', '[N m|N]', '[rad|m/s^2]'."""
+    from tdefx_pin.compare import format_comparison
+
+    text = format_comparison(mixed_comparison)
+    lines = text.splitlines()
+    assert "rad|m" not in text and "N m|N" not in text
+    at = next(i for i, ln in enumerate(lines) if ln.startswith("controller"))
+    revolute, prismatic = lines[at + 1].split(), lines[at + 2].split()
+    assert revolute[:4] == ["revolute", "[rad]", "[rad]", "[rad]"]
+    assert prismatic[:4] == ["prismatic", "[m]", "[m]", "[m]"]
+    assert "[rad/s^2]" in revolute and "[m/s^2]" in prismatic and "[N]" in prismatic
+    assert "prismatic joints slider" in lines[-1] or any("joints slider" in ln for ln in lines)

@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import ConfigError
-from ..metric_table import METRICS, kind_dependent_metrics, unit_in
+from ..metric_table import METRICS, kind_columns, kind_dependent_metrics, kind_note, unit_in
 from ..report import table_units
 from ..result import MAX_SUMMARY_BYTES
 from .files import read_json
@@ -128,11 +128,6 @@ def load_sweep(directory: str | Path) -> Any:
     return frame
 
 
-#: The column suffix of each joint kind's worst joint on a mixed arm, by joint unit.
-KIND_SUFFIX = {"rad": "revolute", "m": "prismatic"}
-_EFFORT = {"rad": "N m", "m": "N"}
-
-
 def _per_kind_worst(
     frame: Any, joint_units: Sequence[str], units: dict[str, str]
 ) -> dict[str, str]:
@@ -144,24 +139,22 @@ def _per_kind_worst(
     ``initial_error`` are NaN with no unit. Returns the note of each such column.
     """
     notes: dict[str, str] = {}
-    for name in kind_dependent_metrics():
-        if name not in frame.columns:
+    for m in METRICS:
+        name = m.name
+        if name not in kind_dependent_metrics() or name not in frame.columns:
             continue
         at = frame.columns.get_loc(name) + 1
-        for unit, kind in KIND_SUFFIX.items():
-            cols = [f"{name}_j{j + 1}" for j, u in enumerate(joint_units) if u == unit]
+        for column, joint_unit, unit in kind_columns(name, m.unit):
+            cols = [f"{name}_j{j + 1}" for j, u in enumerate(joint_units) if u == joint_unit]
             cols = [c for c in cols if c in frame.columns]
             if not cols:
                 continue
-            frame.insert(at, f"{name}_{kind}", frame[cols].max(axis=1, skipna=False))
-            units[f"{name}_{kind}"] = units.get(cols[0], "")
+            frame.insert(at, column, frame[cols].max(axis=1, skipna=False))
+            units[column] = unit
             at += 1
         frame[name] = float("nan")
         units.pop(name, None)
-        notes[name] = (
-            f"NaN: the arm has revolute and prismatic joints, and a max over radians and metres "
-            f"is no number; see {name}_revolute and {name}_prismatic"
-        )
+        notes[name] = kind_note(name, "and a max over radians and metres is no number")
     if "initial_error" in frame.columns:
         frame["initial_error"] = float("nan")
         units.pop("initial_error", None)

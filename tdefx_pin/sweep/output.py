@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigError
-from ..metric_table import kind_dependent_metrics, sweep_metrics, timing_metrics
+from ..metric_table import kind_dependent_metrics, mixed_kinds, sweep_metrics, timing_metrics
 from ..result import atomic_write
 from ..run_dir import space_remedy
 from ..safe_io import open_no_follow
@@ -95,16 +95,6 @@ class SweepWriteError(RuntimeError):
 def is_disk_full(exc: OSError) -> bool:
     """Whether ``exc`` says the disk (or the quota, or the file-size limit) is full."""
     return exc.errno in _DISK_FULL
-
-
-def mixed_kinds(joint_units: Any) -> bool:
-    """Whether ``joint_units`` (a run summary's) holds both ``rad`` and ``m`` joints.
-
-    On such an arm the worst-joint cell of a metric whose unit depends on the joint's kind
-    (:func:`~tdefx_pin.metric_table.kind_dependent_metrics`) and ``initial_error`` are left
-    empty: a max over radians and metres is no number.
-    """
-    return isinstance(joint_units, list) and {"rad", "m"} <= set(joint_units)
 
 
 def columns(varied: Sequence[str], n_dof: int) -> list[str]:
