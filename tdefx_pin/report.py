@@ -9,7 +9,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from .integrity import ENERGY_TOLERANCE
-from .metric_table import format_value, report_metrics, unit_in
+from .metric_table import KINDS, format_value, mixed_kinds, report_metrics, unit_in
 from .metrics import hf_cutoff
 from .result import SimulationResult
 
@@ -44,6 +44,9 @@ def format_summary(result: SimulationResult) -> str:
     s, m = result.summary, result.metrics
     names = s.get("joint_names") or [f"j{i + 1}" for i in range(s["n_dof"])]
     x, f = table_units(s)
+    mixed = mixed_kinds(s.get("joint_units"))
+    if mixed:  # one unit column per kind; in the text (tolerance, residual) either
+        x, f = "rad or m", "N m or N"
     fc = m.get("torque_hf_cutoff_hz")
     if fc is None:  # a run too short for the metric: the cut-off its dt would use
         fc = hf_cutoff(float(s["dt"]))
@@ -53,26 +56,30 @@ def format_summary(result: SimulationResult) -> str:
     labels = [str(r.label).format(**fill).replace(" rad)", f" {x})") for r in rows]
     width = max(len(lb) for lb in labels) + 2
     cols = _column_widths(names, [m.get(r.name) for r in rows])
+    kinds = {kind: (joint_unit, effort) for joint_unit, (kind, effort) in KINDS.items()}
+    units = kinds if mixed else {"unit": (x, f)}  # unit column(s): title -> (rad, N m) ...
+    unit_width = max(11 if mixed else 9, *(len(t) + 2 for t in units))
     lines = [
         f"{s['controller']} on {s['robot']} ({s['n_dof']} DOF), scenario {s['scenario']}, "
         f"dt = {s['dt']:g} s, {s['simulated_time']:g} of {s['duration']:g} s, "
         f"status: {s['status']}",
         "",
         "metric".ljust(width)
-        + "unit".ljust(9)
+        + "".join(t.ljust(unit_width) for t in units)
         + "".join(n.rjust(c) for n, c in zip(names, cols, strict=True)),
     ]
     for metric, label in zip(rows, labels, strict=True):
         values = m.get(metric.name) or [None] * len(names)
         lines.append(
             label.ljust(width)
-            + unit_in(metric.unit, x, f).ljust(9)
+            + "".join(unit_in(metric.unit, *u).ljust(unit_width) for u in units.values())
             + "".join(_fmt(v).rjust(c) for v, c in zip(values, cols, strict=True))
         )
     steps = m.get("control_steps_per_s")
-    if "|" in x:
+    if mixed:
         prismatic = [n for n, u in zip(names, s["joint_units"], strict=True) if u == "m"]
-        lines.append(f"(rad|m, N m|N: m and N for the prismatic joints {', '.join(prismatic)})")
+        lines.append(f"(units: the prismatic column for the prismatic joints "
+                     f"{', '.join(prismatic)}, the revolute column for the others)")  # fmt: skip
     lines.append("")
     stab = s.get("tde_stability")
     rigid = bool(stab and stab.get("rigid_arm_only"))

@@ -171,8 +171,8 @@ def test_console_report_units_follow_the_joint_type(tmp_path, paper_run):
     from tdefx_pin.report import format_summary
 
     mixed = format_summary(run_arm(tmp_path))
-    assert "max |error|                            rad|m" in mixed
-    assert "prismatic joints slider" in mixed and "(|error| <= 0.01 rad|m)" in mixed
+    assert "max |error|                               rad        m  " in mixed  # one per kind
+    assert "prismatic joints slider" in mixed and "(|error| <= 0.01 rad or m)" in mixed
     paper = format_summary(paper_run)
     assert "|m" not in paper and "max |torque|                         N m " in paper
 

@@ -267,3 +267,29 @@ def test_compare_table_of_a_mixed_arm_prints_one_unit_line_per_kind(mixed_compar
     assert prismatic[:4] == ["prismatic", "[m]", "[m]", "[m]"]
     assert "[rad/s^2]" in revolute and "[m/s^2]" in prismatic and "[N]" in prismatic
     assert "prismatic joints slider" in lines[-1] or any("joints slider" in ln for ln in lines)
+
+
+def test_the_report_of_a_mixed_arm_has_one_unit_column_per_kind(tmp_path):
+    """tdefx-sim's report printed 'rad|m', 'N m|N' and 'rad|m/s^2' (revolute part: rad)."""
+    import tdefx_pin as tp
+    from tdefx_pin.metric_table import report_metrics, unit_in
+    from tdefx_pin.report import format_summary
+
+    from .test_nb28_sweep_units import MIXED
+
+    urdf = tmp_path / "mixed3.urdf"
+    urdf.write_text(MIXED)
+    robot = tp.load_robot(urdf)
+    text = format_summary(tp.simulate(robot, tp.make_controller("tdc", robot=robot), "nominal",
+                                      duration=0.02))  # fmt: skip
+    assert "rad|m" not in text and "N m|N" not in text
+    lines = text.splitlines()
+    at = next(i for i, ln in enumerate(lines) if ln.startswith("metric"))
+    head = lines[at]
+    assert head.split()[1:] == ["revolute", "prismatic", "shoulder", "slider", "wrist"]
+    rev, pri = head.index("revolute"), head.index("prismatic")
+    metrics = report_metrics()
+    for metric, row in zip(metrics, lines[at + 1 : at + 1 + len(metrics)], strict=True):
+        units = [row[rev:pri].strip(), row[pri : pri + (pri - rev)].strip()]
+        assert units == [unit_in(metric.unit, "rad", "N m"), unit_in(metric.unit, "m", "N")], row
+    assert "prismatic joints slider" in text
