@@ -151,8 +151,9 @@ def _sweep_argv(out: Path, *extra: str) -> list[str]:
             "--duration", "0.01", "--out", str(out), *extra]  # fmt: skip
 
 
-@pytest.mark.parametrize("quiet", [False, True])
-def test_tdefx_sweep_says_a_compile_once_unless_quiet(tmp_path, quiet):
+@pytest.mark.parametrize(("backend", "quiet"), [("serial", False), ("serial", True),
+                                                ("batch", False)])  # fmt: skip
+def test_tdefx_sweep_says_a_compile_once_unless_quiet(tmp_path, backend, quiet):
     """tdefx-sweep set the package's loggers to ERROR: a compile was never said."""
     from tdefx_pin.engine.jit import compiled
     from tdefx_pin.simulator import COMPILE_NOTICE
@@ -162,7 +163,7 @@ def test_tdefx_sweep_says_a_compile_once_unless_quiet(tmp_path, quiet):
     if not compiled():
         pytest.skip("plain Python compiles nothing")
     code = FAKE_COMPILE + "from tdefx_pin.sweep.cli import main\nsys.exit(main(sys.argv[1:]))\n"
-    argv = _sweep_argv(tmp_path / "o", "--backend", "serial", *(["--quiet"] if quiet else []))
+    argv = _sweep_argv(tmp_path / "o", "--backend", backend, *(["--quiet"] if quiet else []))
     said = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True,
                           timeout=300, check=False)  # fmt: skip
     assert said.returncode == 0, said.stderr[-2000:]

@@ -200,6 +200,21 @@ def iter_shard(shard: BatchShard, deferred: list[tuple[RunTask, str]]) -> Iterat
     ``"failed"`` outcome, at once), so that a stop in a later batch keeps the rows of the
     earlier ones. The runs it cannot batch go to ``deferred`` with the reason.
     """
+    from ..engine.jit import notice_compiles
+
+    with notice_compiles(_say_compiling):  # as a run of the process backend says it
+        yield from _shard_outcomes(shard, deferred)
+
+
+def _say_compiling() -> None:
+    """The engine's compile notice (a WARNING of ``tdefx_pin.compile``), as a run says it."""
+    from ..simulator import COMPILE_NOTICE, compile_log
+
+    compile_log.warning(COMPILE_NOTICE)
+
+
+def _shard_outcomes(shard: BatchShard, deferred: list[tuple[RunTask, str]]) -> Iterator[RunOutcome]:
+    """:func:`iter_shard` without its compile notice."""
     from ..engine.batch import batch_key
 
     groups: dict[Any, list[_Member]] = {}
@@ -236,13 +251,15 @@ def run_shard(shard: BatchShard) -> ShardResult:
 def _warm_parent(task: RunTask) -> None:
     """Load ``task``'s robot and the batch's compiled kernels here, for forked workers."""
     from ..engine.batch import BatchLoop
+    from ..engine.jit import notice_compiles
 
-    try:
-        member = _prepare(task)
-    except Exception:  # the run's own bad input: its shard records it as a failed row
-        return
-    if isinstance(member, _Member):
-        BatchLoop([member.engine])  # its warm-up loads the kernels; it does not run
+    with notice_compiles(_say_compiling):
+        try:
+            member = _prepare(task)
+        except Exception:  # the run's own bad input: its shard records it as a failed row
+            return
+        if isinstance(member, _Member):
+            BatchLoop([member.engine])  # its warm-up loads the kernels; it does not run
 
 
 class _ShardPool(ProcessBackend):
