@@ -23,6 +23,7 @@ with the handlers installed, before the program's modules are imported.
 from __future__ import annotations
 
 import importlib
+import logging
 import os
 import signal
 import sys
@@ -32,7 +33,16 @@ from typing import Any
 
 from .stop import request_stop, swallowed_stops_unsaid
 
-__all__ = ["STOP_SIGNALS", "StartupStop", "launch", "sim", "stop_reason", "sweep"]
+__all__ = [
+    "COMPILE_LOGGER",
+    "STOP_SIGNALS",
+    "CompileNotice",
+    "StartupStop",
+    "launch",
+    "sim",
+    "stop_reason",
+    "sweep",
+]
 
 EXIT_STOPPED = 3
 
@@ -87,6 +97,57 @@ def _say(line: str) -> None:
         pass
 
 
+#: The logger of the engine's compile notice (:data:`tdefx_pin.simulator.COMPILE_NOTICE`).
+COMPILE_LOGGER = "tdefx_pin.compile"
+
+
+class CompileNotice(logging.Handler):
+    """Prints the engine's compile notice once, as ``<program>: compiling ...`` on stderr.
+
+    The notice is a WARNING of logger :data:`COMPILE_LOGGER`, logged only when numba really
+    compiles (never when every kernel loads from its cache); a sweep's process pool hands its
+    workers' notices to the sweep's process (:mod:`tdefx_pin.sweep.backends`). While
+    installed, that logger takes WARNING whatever the package's level (``tdefx-sweep`` sets
+    the package's loggers to ERROR), ERROR under ``quiet`` (none), and passes its records
+    nowhere else (no second ``WARNING tdefx_pin.compile: ...`` line). A TTY's or a pipe's
+    stderr alike.
+
+    Args:
+        program: ``tdefx-sim`` or ``tdefx-sweep``, the line's first word.
+        quiet: ``--quiet``: no line.
+    """
+
+    def __init__(self, program: str, quiet: bool = False) -> None:
+        super().__init__(logging.WARNING)
+        self.program = program
+        self.quiet = quiet
+        self.said = False
+        self._before: tuple[int, bool] | None = None
+
+    def emit(self, record: logging.LogRecord) -> None:
+        """The first notice as this program's line; the later ones (other runs) not."""
+        if not self.said:
+            self.said = True
+            _say(f"{self.program}: {record.getMessage()}")
+
+    def install(self) -> None:
+        """Answer the notice with this line until :meth:`remove`."""
+        logger = logging.getLogger(COMPILE_LOGGER)
+        self._before = (logger.level, logger.propagate)
+        logger.setLevel(logging.ERROR if self.quiet else logging.WARNING)
+        logger.addHandler(self)
+        logger.propagate = False
+
+    def remove(self) -> None:
+        """Give the logger back as it was (``main`` may run in-process, e.g. in tests)."""
+        logger = logging.getLogger(COMPILE_LOGGER)
+        logger.removeHandler(self)
+        if self._before is not None:
+            logger.setLevel(self._before[0])
+            logger.propagate = self._before[1]
+            self._before = None
+
+
 def launch(program: str, module: str, argv: Sequence[str] | None = None) -> int:
     """Install the start-up handlers, import ``module`` and return ``module.main(argv)``.
 
@@ -115,6 +176,22 @@ def launch(program: str, module: str, argv: Sequence[str] | None = None) -> int:
             _IMPORTED[0] = False
             for signum, handler in previous.items():
                 signal.signal(signum, handler)
+            _forget_caught_interrupts()
+
+
+def _forget_caught_interrupts() -> None:
+    """Clear CPython's note of an interrupt that left code run from a string, then was caught.
+
+    A stop handler raises ``KeyboardInterrupt`` wherever the main thread is. When it lands in
+    code that ``exec``/``eval`` runs from a string (numpy and numba import modules that way,
+    ``exec("from m import *")``), CPython notes an unhandled interrupt as the exception leaves
+    that code, even though the program catches it further up; under ``python -m tdefx_pin``
+    (and ``python -m tdefx_pin.sweep``) the interpreter then ends itself by SIGINT as it exits
+    (exit -2 after the program printed its line and returned 3). CPython clears the note each
+    time it starts running a string, so running an empty one here leaves the exit code the
+    program's. An interrupt that really escapes (raised after this) is noted again.
+    """
+    exec("pass", {})
 
 
 def sim() -> int:
