@@ -141,47 +141,43 @@ per run path (`tdefx_pin.engine.loop.path_entries`: the law, and whether the run
 friction, elastic joints, drive stages). A kernel that reaches a part takes a path argument
 for it, None when the run has none, and numba removes the branch `if part is not None` before
 typing, so that part's kernels are never compiled; the law's number reaches the law switch as
-a literal, so only the run's law is compiled. The thin wrappers between the entry kernels and
-the work (the step, sense + law, the law switch, the RK4 stage wrappers, stage 1 + scoring,
-the logged row) are inlined by numba, so the machine code of their callees is not emitted
-once more for each of them. Each path is cached on disk on its own: a second run of a path,
-in any process, compiles nothing. The arrays of every run are bit for bit those of the
-general path (tests/test_kernel_specialisation.py). Only the kernels Python calls (the loop's
-and the batch's entry kernels, the SOE step: `kernel(entry=True)` in
-`tdefx_pin/engine/jit.py`) get numba's Python wrapper, and no kernel its C-callable one;
-the workspace offsets and the other few-line helpers are plain kernels, which LLVM inlines,
-rather than numba-inlined ones, which numba re-translated at each of their ~100 call sites.
-Together these took the cold main job from 21.5 to 16.5 CPU s (medians of 3 interleaved
-pairs on 2026-12-24, load average 7-8) with the loop's speed unchanged (µs per step over the
-Pinocchio floor, TDEFxFSMC: two_link 1.589 against 1.582, ur5 1.711 against 1.730).
+a literal, so only the run's law is compiled. Each path is cached on disk on its own: a
+second run of a path, in any process, compiles nothing. The arrays of every run are bit for
+bit those of the general path (tests/test_kernel_specialisation.py). Only the kernels Python
+calls (the loop's and the batch's entry kernels, the SOE step: `kernel(entry=True)` in
+`tdefx_pin/engine/jit.py`) get numba's Python wrapper, and no kernel its C-callable one.
 
-Where the first run's CPU goes (profiled on 2026-12-24 with timers around numba's compiler
-passes and code-library calls; the main job in one process, about 19 CPU s on a loaded
-machine): the import and the run itself about 2.3 s, the compile about 17 s, of which
-numba's typing 3.4 s, its other passes before lowering (bytecode, inlining of the thin
-wrappers, rewrites) about 2.5 s, its lowering to LLVM IR about 3.4 s, the IR's text round
-trip into LLVM and the per-function passes 1.5 s, LLVM's optimisation of the 54 linked
-modules 3.3 s, their machine code 3.1 s, and writing the cache 0.3 s. By entry kernel (each
-with the kernels it calls, compiled once for all): the control step 7.7 s (sensing, the law
-with its fractional operators, the actuation), RK4 stage 1 with scoring 5.3 s (the TDE
-condition's eigenvalues), the logged row 1.2 s, stages 2 and 3 0.6 s each. `--signatures`
-lists them: 49 signatures in 53 compiles, none compiled twice. Before the path arguments,
-the main job compiled 68 signatures in 73 compiles (the paths it never runs took about 9 s:
-friction 5.0, the drives 2.6, the five other laws 1.4; literal re-specialisations 1.2).
+The other kernels are *link-only* (`tdefx_pin/engine/inner.py`): numba finalises every
+kernel's code library on its own (its callees linked in, the module optimised, machine code
+emitted) and then again inside every caller that links it, so a kernel k calls below an
+entry kernel was optimised and emitted k + 1 times. An inner kernel's library keeps its IR
+(and the few globals numba's runtime looks up by name) and stops there; the entry kernel
+optimises the whole call tree once and emits it once, and the disk cache keeps the IR, so a
+new path compiled over cached kernels costs no code generation for them either. No kernel
+is numba-inlined (numba types and lowers an inlined kernel again at every call site; LLVM
+inlines the linked IR), and no kernel is typed once per value of a literal argument (the
+RK4 stage number was, three times). With these the compile of the paper's first run went
+from about 13.3 to about 9.3 CPU s (in one process, timers around numba's compiles) and the
+cold main job from 16.6 to about 13 CPU s, the loop's speed unchanged (3 s of the paper's run
+in one process, the fastest of 7: 0.285 s against 0.285 s before, 2026-12-24).
 
-Levers measured and not kept (CPU s of the cold main job or of its compile, ±1.5 s between
-repeats on this shared machine): `NUMBA_OPT=1` 19.8 against 24.5 (a process-wide numba
-setting that would also slow the user's own numba code; `NUMBA_OPT=0` slows the run), the
-loop and SLP vectorisers off no gain, numba's inlining of every kernel with one caller on
-the main path (sensing, actuation, scoring) no gain or a loss, the RK4 stage as a called
-kernel rather than inlined into its three wrappers 19.8 against 19.85, numba's
-`error_model="numpy"` (no division-by-zero checks) 16.8 against 16.5. Meeting ≤ 4× needs
-the compile near 7 CPU s: numba compiles each kernel as an LLVM module of its own,
-optimised and emitted whole with a copy of every kernel it calls (a callee's machine code is
-emitted once for itself and once more in every module that links it), and the entry kernels
-the loop calls between Pinocchio's calls overlap (the plant torque, the uncertainty, the
-configuration update); typing and lowering, numba's own Python, are about as much again.
-What is left is numba's per-kernel cost, not unused code or wrappers.
+Where the first run's CPU goes now (2026-12-24, the main job in one process with timers
+around numba's compiles and code-library calls, about 11 CPU s after the imports): numba's
+compiles 9.3 s, of which LLVM's optimisation of the 13 emitted modules 1.0 s and their
+machine code 1.15 s, the IR's text round trip into LLVM with the per-function passes 1.2 s,
+writing the cache 0.3 s, and numba's own Python (typing, its passes, lowering to IR) the
+remaining 5.7 s: about 10 ms per line of kernel, spent in numba's typing templates and IR
+builders, once per kernel and signature. `--signatures` lists what is compiled: 60
+signatures in 62 compiles, none compiled twice.
+
+Levers measured and not kept (CPU s of the compile in one process, ±1 s between repeats on
+this shared machine): LLVM's loop vectoriser off (`NUMBA_LOOP_VECTORIZE=0`) 8.8 against
+9.8, but a process-wide numba setting and the loop 4% slower (0.300 against 0.285 s);
+`NUMBA_OPT=2` no clear gain; skipping numba's cheap module pass before the full one (it
+serves reference-count pruning, which these kernels do not use) 0.15 s; the per-function
+passes skipped for link-only kernels no gain; `error_model="numpy"` no gain. Meeting ≤ 4×
+needs the compile near 7.5 CPU s: what is left is numba's own Python per line of kernel
+compiled, which only less kernel code on the paper's path would cut.
 """
 
 
@@ -261,6 +257,17 @@ def write_section(page: Path, section: str) -> None:
     os.replace(tmp, page)
 
 
+def figure_check(compile_cpu: float) -> None:
+    """Print whether the compile figure the notice and the README quote is the measured one."""
+    from tdefx_pin.simulator import FIRST_RUN_COMPILE_CPU_S
+
+    quoted = FIRST_RUN_COMPILE_CPU_S
+    verdict = "agrees" if abs(quoted - compile_cpu) <= 0.25 * compile_cpu else (
+        "is off by more than a quarter: update FIRST_RUN_COMPILE_CPU_S (tdefx_pin/simulator.py)"
+        " and the README")  # fmt: skip
+    print(f"first-run compile (cold - warm) = {compile_cpu:.1f} CPU s; quoted {quoted}: {verdict}")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3, help="repeats per measurement")
@@ -280,6 +287,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{key:5s} {cpu:7.2f} CPU s {wall:7.2f} wall s")
     print(f"import + load / pinocchio = {m['load'][0] / m['pin'][0]:.2f} (<= {TARGET_IMPORT})")
     print(f"cold / warm main job      = {m['cold'][0] / m['warm'][0]:.2f} (<= {TARGET_COLD})")
+    figure_check(m["cold"][0] - m["warm"][0])
     if not args.no_write:
         write_section(args.markdown, report(m, args.repeats))
         print(f"wrote the section 'Start-up time' of {args.markdown}")

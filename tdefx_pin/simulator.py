@@ -493,9 +493,13 @@ def make_engine(run: PreparedRun) -> Engine:
 #: run, never when every kernel loads from its cache: logging's last-resort handler shows it
 #: in a script or notebook with no logging set up; ``logging.getLogger("tdefx_pin")
 #: .setLevel("ERROR")`` silences it. ``tdefx-sim`` prints it as its own line.
+#: The first run's compile of the paper's run [CPU s]: the cold main job's CPU less the warm
+#: one's, measured by ``scripts/startup_time.py`` (docs/guide/performance.md), which says
+#: when this figure is off by more than a quarter; the README quotes it.
+FIRST_RUN_COMPILE_CPU_S = 11
 COMPILE_NOTICE = (
     "compiling the engine's kernels for this run's path (first run on this machine or after "
-    "an update; about 14 CPU s for the paper's run, cached for later runs)"
+    f"an update; about {FIRST_RUN_COMPILE_CPU_S} CPU s for the paper's run, cached for later runs)"
 )
 compile_log = logging.getLogger(COMPILE_LOGGER)
 

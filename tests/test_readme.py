@@ -34,3 +34,13 @@ def test_the_quickstart_names_the_extras_and_the_packaged_arm():
     for extra in ("`fast`", "`plot`", "`data`", "`sweep`"):
         assert extra in section, extra
     assert "`tdefx-sim two_link`" in section and "`tdefx-sim robots/two_link.urdf`" in section
+
+
+def test_the_readme_quotes_the_compile_figure_the_notice_says():
+    """One figure for the first run's compile (measured by scripts/startup_time.py)."""
+    from tdefx_pin.simulator import COMPILE_NOTICE, FIRST_RUN_COMPILE_CPU_S
+
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    quoted = re.findall(r"one-off compile of about (\d+) CPU s", readme)
+    assert quoted == [str(FIRST_RUN_COMPILE_CPU_S)]
+    assert f"about {FIRST_RUN_COMPILE_CPU_S} CPU s" in COMPILE_NOTICE
