@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from .exceptions import RobotLoadError, unknown_choice
-from .wording import robot_list_hint
+from .wording import robot_list_hint, shipped_robot_hint
 
 __all__ = [
     "MAX_BODY_VALUE",
@@ -145,6 +145,19 @@ def xacro_message(path: Path, what: str = "is a xacro macro file") -> str:
     )
 
 
+def _missing_hint(path: Path, what: str) -> str:
+    """What to give instead of the missing ``path``: a shipped robot of that name runs by name."""
+    if what != "URDF file":
+        return "Reinstall the package that provides it"
+    from .packaged import packaged_robots
+
+    stem = path.name.removesuffix(".urdf")
+    if stem in packaged_robots():  # e.g. a checkout's robots/two_link.urdf, run from elsewhere
+        hint = shipped_robot_hint(stem)
+        return f"{stem} ships with the package and loads by name anywhere: {hint}"
+    return f"Give a path to a .urdf file or an example-robot-data name ({robot_list_hint()})"
+
+
 def check_input_file(path: Path, what: str = "URDF file", limit: int = MAX_URDF_BYTES) -> None:
     """Check that ``path`` is a regular file of at most ``limit`` bytes, and no xacro file.
 
@@ -158,12 +171,7 @@ def check_input_file(path: Path, what: str = "URDF file", limit: int = MAX_URDF_
     """
     kind = describe_file_kind(path)
     if kind == "missing":
-        hint = (
-            f"Give a path to a .urdf file or an example-robot-data name ({robot_list_hint()})"
-            if what == "URDF file"
-            else "Reinstall the package that provides it"
-        )
-        raise RobotLoadError(f"{what} {str(path)!r} does not exist. {hint}")
+        raise RobotLoadError(f"{what} {str(path)!r} does not exist. {_missing_hint(path, what)}")
     if kind != "a regular file":
         hint = "; give the .urdf file inside it" if kind == "a directory" else ""
         raise RobotLoadError(f"{str(path)!r} is {kind}, not a {what}{hint}")

@@ -74,6 +74,11 @@ def robot_list_hint() -> str:
     return label("tdefx-sim --list shows them", "tdefx_pin.available_robots() lists them")
 
 
+def shipped_robot_hint(name: str) -> str:
+    """How to run the shipped robot ``name`` from any folder: ``tdefx-sim NAME`` or load_robot."""
+    return label(f"tdefx-sim {name}", f"tdefx_pin.load_robot({name!r})")
+
+
 def _number_list(value: Any) -> str:
     """``"0.5,0.6"`` or ``[0.5, 0.6]`` as a Python literal: ``[0.5, 0.6]`` (a scalar as is)."""
     if isinstance(value, str) and "," in value:
