@@ -42,6 +42,7 @@ This module imports numba: :mod:`.jit` imports it only in the compiled mode.
 
 from __future__ import annotations
 
+import functools
 import logging
 from typing import Any
 
@@ -49,7 +50,6 @@ import llvmlite.binding as llvm
 import numba
 from numba.core import compiler
 from numba.core.codegen import JITCodeLibrary
-from numba.core.compiler_lock import require_global_compiler_lock
 from numba.core.registry import CPUDispatcher
 
 log = logging.getLogger("tdefx_pin.engine.jit")
@@ -57,45 +57,50 @@ log = logging.getLogger("tdefx_pin.engine.jit")
 #: The prefix of numba's environment globals (``NumbaEnv`` in its Itanium-style mangling).
 ENV_PREFIX = "_ZN08NumbaEnv"
 
-#: The private members of numba's code library :class:`LinkOnlyLibrary` uses.
+#: The members of numba's code library :class:`LinkOnlyLibrary` overrides or calls: numba's
+#: ``finalize`` links the callees' IR, then calls the two it overrides.
 _LIBRARY_MEMBERS = (
-    "_linking_libraries", "_final_module", "_get_module_for_linking", "_reload_init",
-    "_finalize_dynamic_globals", "_raise_if_finalized", "_ensure_finalized", "_finalized",
-    "_codegen", "enable_object_caching",
+    "finalize", "_optimize_final_module", "_finalize_final_module", "_finalize_dynamic_globals",
+    "_final_module", "_finalized", "_ensure_finalized", "_get_module_for_linking",
+    "add_llvm_module", "enable_object_caching", "serialize_using_object_code",
 )  # fmt: skip
-#: ... and of its codegen (the target machine, the execution engine).
-_CODEGEN_MEMBERS = ("_tm", "_engine")
 
 
 class LinkOnlyLibrary(JITCodeLibrary):
-    """The code library of an inner kernel: its IR, linked by its callers, never emitted alone."""
+    """The code library of an inner kernel: its IR, linked by its callers, never emitted alone.
+
+    numba's ``finalize`` links the callees' IR into the library's module, then optimises the
+    module and makes it ready to run; here those two steps do nothing but define the
+    environment globals (the entry kernel that links the IR optimises and emits it).
+    """
 
     _globals_object: bytes | None = None
 
-    def finalize(self) -> None:
-        """Link the callees' IR in and stop: no optimisation, no machine code (the caller's job)."""
-        require_global_compiler_lock()
-        self._raise_if_finalized()
-        seen: set[Any] = set()
-        for library in self._linking_libraries:
-            if library not in seen:
-                seen.add(library)
-                self._reload_init.update(library._reload_init)
-                self._final_module.link_in(library._get_module_for_linking(), preserve=True)
+    def _optimize_final_module(self) -> None:
+        """Nothing: the entry kernel optimises the whole call tree once."""
+
+    def _finalize_final_module(self) -> None:
+        """Define the environment globals; no machine code (the entry kernel's job)."""
         self._finalize_dynamic_globals()
         self._globals_object = self._define_env_globals()
         self._finalized = True
 
     def _define_env_globals(self) -> bytes:
-        """Add a module of the library's environment globals to numba's engine; its object code."""
+        """The library's environment globals, as a library of their own in numba's engine.
+
+        Returns:
+            Their object code (what the disk cache keeps in place of the kernel's).
+        """
         module_globals = self._final_module.global_variables
         names = [g.name for g in module_globals if g.name.startswith(ENV_PREFIX)]
         module = llvm.parse_assembly("".join(f'@"{n}" = common global i8* null\n' for n in names))
         module.triple = self._final_module.triple
-        module.data_layout = self._final_module.data_layout
-        obj = bytes(self._codegen._tm.emit_object(module))
-        self._codegen._engine.add_module(module)
-        self._codegen._engine.finalize_object()
+        machine = _host_machine()
+        module.data_layout = str(machine.target_data)
+        obj = bytes(machine.emit_object(module))
+        env = self.codegen.create_library(f"{self.name}.environment")
+        env.add_llvm_module(module)
+        env.finalize()
         return obj
 
     def get_pointer_to_function(self, name: str) -> int:
@@ -123,16 +128,21 @@ class InnerCompiler(compiler.Compiler):
         return super().compile_extra(func)
 
 
+@functools.cache
+def _host_machine() -> llvm.TargetMachine:
+    """An LLVM target machine for this host, as numba's JIT makes its own (reloc, code model)."""
+    return llvm.Target.from_default_triple().create_target_machine(
+        reloc="default", codemodel="jitdefault", jit=True
+    )
+
+
 def link_only_supported() -> bool:
     """Whether numba's code library has the members :class:`LinkOnlyLibrary` builds on."""
     from numba.core.registry import cpu_target
 
-    codegen = cpu_target.target_context.codegen()
-    library = codegen.create_library("tdefx_pin.engine.inner.probe")
-    return (
-        isinstance(library, JITCodeLibrary)
-        and all(hasattr(library, m) for m in _LIBRARY_MEMBERS)
-        and all(hasattr(codegen, m) for m in _CODEGEN_MEMBERS)
+    library = cpu_target.target_context.codegen().create_library("tdefx_pin.engine.inner.probe")
+    return isinstance(library, JITCodeLibrary) and all(
+        hasattr(library, m) for m in _LIBRARY_MEMBERS
     )
 
 
