@@ -290,6 +290,18 @@ def _joint_positions(values: NDArray[np.float64], layout: _Layout) -> NDArray[np
     return np.stack(columns, axis=1) if columns else values[:, :0]
 
 
+def joint_position(
+    arrays: Mapping[str, NDArray[np.float64]], summary: Mapping[str, Any], name: str, j: int
+) -> NDArray[np.float64]:
+    """Joint ``j``'s position [rad or m] over time from configuration array ``name`` (``q``).
+
+    A continuous joint's (cos, sin) pair gives its angle ``atan2(sin, cos)`` in (-π, π], as
+    :func:`to_xarray` reports it; every other joint gives its logged coordinate.
+    """
+    values = np.asarray(arrays[name])
+    return _joint_positions(values, _Layout(summary, arrays))[:, j]
+
+
 def _circle(
     values: NDArray[np.float64], layout: _Layout, continuous: Sequence[str]
 ) -> NDArray[np.float64]:

@@ -28,7 +28,8 @@ columns narrow so that the figure stays within :data:`MAX_WIDTH` inches.
 
 Layout: one column per joint; one row per panel of :data:`PANELS`, in the order asked:
 
-- ``"q"``: joint position q and the reference q_d [rad or m];
+- ``"q"``: joint position q and the reference q_d [rad or m]; a continuous joint's is its angle
+  ``atan2(sin, cos)`` in (-π, π] [rad], as ``to_xarray().q`` gives it;
 - ``"error"``: tracking error ε = q ⊖ q_d;
 - ``"u"``: the applied torque (force for a prismatic joint);
 - ``"tde"``: Ψ (truth by RNEA) and Ψ̂ (the controller's TDE) for one run, ``|Ψ − Ψ̂|`` (log scale)
@@ -62,6 +63,7 @@ import numpy as np
 
 from .controllers.registry import CONTROLLERS
 from .exceptions import MissingExtraError, ParameterError, unknown_choice
+from .frames import joint_position
 from .wording import command_line
 
 if TYPE_CHECKING:
@@ -607,12 +609,12 @@ def _draw(
         a = result.arrays
         t, color = a["t"], colors[name]
         if panel == "q":
-            qj = _configuration_column(result, j)
             if not ref_drawn:
-                ax.plot(t, a["q_ref"][:, qj], "k--", lw=1.2, label="reference")
+                q_ref = joint_position(a, result.summary, "q_ref", j)
+                ax.plot(t, q_ref, "k--", lw=1.2, label="reference")
                 ref_drawn = True
-            ax.plot(t, a["q"][:, qj], color=color, lw=1.2, label=name)
-            ax.set_ylabel(f"position q [{x_unit if qj is not None else '1'}]")
+            ax.plot(t, joint_position(a, result.summary, "q", j), color=color, lw=1.2, label=name)
+            ax.set_ylabel(f"position q [{x_unit}]")
         elif panel in ("error", "u", "s"):
             if panel == "s" and not result.summary.get("controller_provides", {}).get("s", True):
                 continue
@@ -664,14 +666,3 @@ def _units(result: SimulationResult, j: int) -> tuple[str, str]:
     x = xs[j] if j < len(xs) else "rad"
     f = fs[j] if j < len(fs) else "N m"
     return x, f.replace("N m", "N·m")
-
-
-def _configuration_column(result: SimulationResult, j: int) -> int:
-    """Column of joint ``j``'s position in q (a continuous joint shows its sin coordinate)."""
-    coords = result.summary.get("q_coordinates")
-    names = result.summary.get("joint_names") or []
-    if not coords or j >= len(names) or coords == names:
-        return j
-    if names[j] in coords:
-        return coords.index(names[j])
-    return coords.index(f"{names[j]}.sin")
