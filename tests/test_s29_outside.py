@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -30,3 +33,30 @@ def test_a_continuous_joint_plots_its_angle_as_xarray_reports_it(continuous_run)
                                       ds.q_ref.isel(joint=j).values)  # fmt: skip
     first = np.ravel(plot.axes)[0]
     assert first.lines[1].get_ydata()[0] == pytest.approx(2.5)  # not sin(2.5) = 0.598
+
+
+# --- F13: run_sweep(backend="process") from a script without a __main__ guard ----------------
+
+_UNGUARDED = """
+import sys
+import tdefx_pin as tp
+from tdefx_pin.sweep import SweepSpec, parse_axis, run_sweep
+try:
+    report = run_sweep(SweepSpec("two_link", [parse_axis("initial_error_scale=0.5,1")],
+                                 simulation={"duration": 0.02}), sys.argv[1], workers=2)
+    print("REPORT", report.status, report.counts)
+except tp.ConfigError as exc:
+    print("REFUSED", exc)
+"""
+
+
+def test_a_script_without_a_main_guard_is_refused_with_one_line(tmp_path):
+    script = tmp_path / "noguard.py"
+    script.write_text(_UNGUARDED)
+    done = subprocess.run([sys.executable, str(script), str(tmp_path / "out")],
+                          capture_output=True, text=True, timeout=120, cwd=tmp_path)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("REFUSED"), done.stdout  # once, no REPORT
+    assert 'if __name__ == "__main__":' in lines[0]
+    assert "Traceback" not in done.stderr and "died" not in done.stderr, done.stderr

@@ -85,6 +85,31 @@ STOP_POLL_S = 0.5
 
 _GONE = object()  # what _collect returns for a worker whose pipe closed
 
+#: Exit code of a spawned worker that found itself re-running the sweep's own script (a
+#: script that calls run_sweep without an ``if __name__ == "__main__":`` guard).
+UNGUARDED_EXIT = 87
+
+#: What a sweep whose workers re-ran its script says (one line).
+UNGUARDED_SCRIPT = (
+    "the sweep's worker processes start with spawn, which imports the script that called "
+    "run_sweep again, and this script calls run_sweep at import: put the script's code under "
+    '`if __name__ == "__main__":` (or use backend="serial")'
+)
+
+
+def leave_if_reimporting_main() -> None:
+    """End a spawned worker quietly when it is re-running the parent's unguarded script.
+
+    Python's ``spawn`` (and ``forkserver``) start imports the parent's ``__main__`` script
+    in each worker before the worker's task arrives (``multiprocessing`` marks the process as
+    still bootstrapping meanwhile); a script that calls :func:`~tdefx_pin.sweep.run_sweep`
+    outside an ``if __name__ == "__main__":`` block would start a sweep in every worker. The
+    worker exits with :data:`UNGUARDED_EXIT`, which the pool reports as
+    :data:`UNGUARDED_SCRIPT`.
+    """
+    if getattr(multiprocessing.current_process(), "_inheriting", False):
+        raise SystemExit(UNGUARDED_EXIT)
+
 
 class BackendLostError(RuntimeError):
     """The backend itself failed (e.g. the Dask scheduler is gone).
@@ -303,6 +328,8 @@ class ProcessBackend(Backend):
                 if isinstance(outcome, self.result_type):
                     yield outcome  # type: ignore[misc]  # result_type: RunOutcome or a shard's
                 elif not stop and (outcome is _GONE or not worker.process.is_alive()):
+                    if worker.process.exitcode == UNGUARDED_EXIT:
+                        raise ConfigError(UNGUARDED_SCRIPT)
                     yield from self._lost(worker, queue, attempts)
             if stop:
                 raise KeyboardInterrupt

@@ -36,6 +36,7 @@ from ..scenarios import parse_scenario_names
 from ..spec import load_run_robot, load_spec_robot, resolve_spec, robot_spec_of
 from ..stop import sigterm_stops_the_call, stop_requested
 from ..wording import command_line, label, resume_hint
+from .backends import leave_if_reimporting_main
 from .checks import check_sweep_spec
 from .factory import check_backend, make_backend
 from .files import own_dir
@@ -319,6 +320,7 @@ def run_sweep(
         SweepWriteError: The disk filled up (the rows written are kept; resume later).
         RunInterrupted: Ctrl-C or SIGTERM (``__cause__`` is the interrupt that stopped it).
     """
+    leave_if_reimporting_main()  # a spawned worker re-running an unguarded script
     _check_run_args(spec, out, backend, workers, scheduler, resume, progress)
     plan = spec if isinstance(spec, SweepPlan) else plan_sweep(spec)
     out = Path(out)
