@@ -60,3 +60,28 @@ def test_a_script_without_a_main_guard_is_refused_with_one_line(tmp_path):
     assert len(lines) == 1 and lines[0].startswith("REFUSED"), done.stdout  # once, no REPORT
     assert 'if __name__ == "__main__":' in lines[0]
     assert "Traceback" not in done.stderr and "died" not in done.stderr, done.stderr
+
+
+# --- F1: a worker the stop reaches while it prepares a run exits quietly ---------------------
+
+
+def stopped_while_preparing(task):
+    """Runs in a pool worker: what run_spec raises when SIGTERM lands in its preparation."""
+    from tdefx_pin.stop import TerminatedCall
+
+    try:
+        raise TerminatedCall(15)
+    except TerminatedCall as stop:
+        raise tp.RunInterrupted("run terminated (SIGTERM) while it was being prepared",
+                                None) from stop  # fmt: skip
+
+
+def test_a_stopped_worker_prints_no_traceback(capfd):
+    from tdefx_pin.sweep.backends import ProcessBackend
+    from tdefx_pin.sweep.worker import RunTask
+
+    with ProcessBackend(1, task_fn=stopped_while_preparing) as be:
+        outcomes = list(be.run([RunTask("r0000", {})]))
+    assert [o.status for o in outcomes] == ["crashed"]  # a worker that left holding a task
+    err = capfd.readouterr().err
+    assert "Traceback" not in err and "RunInterrupted" not in err, err

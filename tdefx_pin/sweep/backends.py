@@ -209,6 +209,16 @@ def _worker_main(
     if hasattr(signal, "SIGHUP"):  # a closed terminal hangs up the sweep, which ends its pool
         signal.signal(signal.SIGHUP, signal.SIG_IGN)
     install_worker_signal_handler(log_level)
+    try:
+        _serve(conn, task_fn)
+    except KeyboardInterrupt:  # Ctrl-C or the pool's SIGTERM: the sweep reports the stop
+        raise SystemExit(1) from None  # quietly: no traceback per worker
+
+
+def _serve(
+    conn: multiprocessing.connection.Connection, task_fn: Callable[[RunTask], RunOutcome]
+) -> None:
+    """Run each task received on ``conn`` and send its outcome back, until told to stop."""
     while True:
         try:
             task = conn.recv()
