@@ -55,6 +55,7 @@ import contextlib
 import contextvars
 import io
 import logging
+import math
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -492,14 +493,15 @@ def plot_comparison(
         The :class:`ResultPlot` (figure, Axes, lines, insets, legend).
 
     Raises:
-        ParameterError: No result, an unknown panel or joint, ``ax`` with the wrong number of
-            Axes, or both ``ax`` and ``axes``.
+        ParameterError: No result, an unknown panel or joint, ``t_max`` not a number of
+            seconds > 0, ``ax`` with the wrong number of Axes, or both ``ax`` and ``axes``.
     """
     if not results:
         raise ParameterError("nothing to plot: no results")
     if ax is not None and axes is not None:
         raise ParameterError("give ax= or axes= (the same thing), not both")
     panels = _panel_names(panels)
+    _check_t_max(t_max)
     first = next(iter(results.values()))
     cols = _joint_names(first, joints)
     fig, grid, own = _figure(len(panels), len(cols), ax if ax is not None else axes)
@@ -522,6 +524,26 @@ def plot_comparison(
     _legend(fig, grid, own, single and panels[0] in ("tde", "s"))
     _title(fig, own, title, first, list(results))
     return ResultPlot(fig, grid, tuple(panels), tuple(j for j, _ in cols))
+
+
+def _check_t_max(t_max: Any) -> None:
+    """Refuse a ``t_max`` that is not a finite number of seconds > 0 (None: the whole run).
+
+    A time beyond the run's end is allowed: the axes of runs of different lengths then match.
+
+    Raises:
+        ParameterError: Naming ``t_max`` and what it takes.
+    """
+    if t_max is None:
+        return
+    number = isinstance(t_max, (int, float, np.integer, np.floating)) and not isinstance(
+        t_max, (bool, np.bool_)
+    )
+    if not number or not math.isfinite(float(t_max)) or float(t_max) <= 0.0:
+        raise ParameterError(
+            f"plot() takes t_max as a number of seconds > 0 (the right end of the time axis), "
+            f"got {t_max!r}"
+        )
 
 
 def _title(

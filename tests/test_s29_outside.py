@@ -10,6 +10,15 @@ import pytest
 
 import tdefx_pin as tp
 
+
+@pytest.fixture(autouse=True)
+def _close_figures():
+    yield
+    plt = sys.modules.get("matplotlib.pyplot")
+    if plt is not None:
+        plt.close("all")
+
+
 # --- F0: the q panel of a continuous joint plots its angle [rad], not sin θ -------------------
 
 
@@ -85,3 +94,24 @@ def test_a_stopped_worker_prints_no_traceback(capfd):
     assert [o.status for o in outcomes] == ["crashed"]  # a worker that left holding a task
     err = capfd.readouterr().err
     assert "Traceback" not in err and "RunInterrupted" not in err, err
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    return tp.simulate(tp.load_robot("two_link"), tp.TDC(), duration=0.05)
+
+
+# --- F3: plot(t_max=...) is checked at the call ----------------------------------------------
+
+
+@pytest.mark.parametrize("t_max", ["1", -1, 0, 0.0, float("nan"), float("inf"), True, [1.0]])
+def test_a_bad_t_max_is_one_parameter_error(short_run, t_max):
+    pytest.importorskip("matplotlib")
+    with pytest.raises(tp.ParameterError, match=r"plot\(\) takes t_max as a number of seconds > 0"):
+        short_run.plot(t_max=t_max)
+
+
+def test_a_good_t_max_sets_the_time_axis(short_run):
+    pytest.importorskip("matplotlib")
+    plot = short_run.plot(panels=("q",), t_max=np.float64(0.03))
+    assert all(ax.get_xlim() == (0.0, 0.03) for ax in np.ravel(plot.axes))
