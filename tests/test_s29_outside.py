@@ -115,3 +115,24 @@ def test_a_good_t_max_sets_the_time_axis(short_run):
     pytest.importorskip("matplotlib")
     plot = short_run.plot(panels=("q",), t_max=np.float64(0.03))
     assert all(ax.get_xlim() == (0.0, 0.03) for ax in np.ravel(plot.axes))
+
+
+# --- F2: view() checks ee_frame= and its flags at the call ----------------------------------
+
+
+def test_view_refuses_an_unknown_ee_frame_at_the_call(short_run):
+    frame = r"unknown end-effector frame 'tool'\. Valid choices: .*tip"
+    with pytest.raises(tp.ConfigError, match=frame):
+        short_run.view(ee_frame="tool")
+    assert short_run.view(ee_frame="tip").viewer.options.ee_frame == "tip"  # a real frame
+
+
+@pytest.mark.parametrize("option", ["loop", "ghost", "traces"])
+def test_view_takes_its_flags_as_booleans(short_run, option):
+    with pytest.raises(tp.ConfigError, match=rf"view\(\) takes {option} as True or False"):
+        short_run.view(**{option: "no"})
+
+
+def test_view_takes_ee_frame_as_text(short_run):
+    with pytest.raises(tp.ConfigError, match="takes ee_frame as a frame name"):
+        short_run.view(ee_frame=3)

@@ -114,9 +114,15 @@ def view_result(
     """:meth:`tdefx_pin.SimulationResult.view` of ``result`` (arguments and defaults: there).
 
     Raises:
-        ConfigError: A bad option, or the run names no robot and ``robot`` is not given.
+        ConfigError: A bad option (``ee_frame`` not a frame of the robot included), or the run
+            names no robot and ``robot`` is not given.
         ViewerError: meshcat is not installed, or ``q`` does not fit the robot.
     """
+    for name, flag in (("ghost", ghost), ("traces", traces), ("loop", loop)):
+        if not isinstance(flag, bool):
+            raise ConfigError(f"view() takes {name} as True or False, got {flag!r}")
+    if ee_frame is not None and not isinstance(ee_frame, str):
+        raise ConfigError(f"view() takes ee_frame as a frame name (text), got {ee_frame!r}")
     options = SceneOptions(speed=check_speed(speed), fps=check_fps(fps), ghost=ghost,
                            traces=traces, ee_frame=ee_frame, loop=loop)  # fmt: skip
     check_height(height)  # every option before the robot loads

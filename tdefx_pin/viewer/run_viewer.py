@@ -21,6 +21,7 @@ from ..stop import clear_stop
 from .scene import Scene, SceneOptions, build_scene
 from .server import MeshcatConnection, MeshcatServer
 from .static_html import render_html
+from .visuals import end_effector_frame
 
 __all__ = ["RunViewer", "check_html_path"]
 
@@ -58,6 +59,8 @@ class RunViewer:
         self.robot = robot if robot is not None else _robot_of(result)
         _check_same_arm(result, self.robot)
         self.options = options or SceneOptions()
+        if self.options.ee_frame is not None:  # at once, not when the page is first drawn
+            end_effector_frame(self.robot.model, self.options.ee_frame)
         self._scene: Scene | None = None
         self._server: MeshcatServer | None = None
         self._connection: MeshcatConnection | None = None
