@@ -41,6 +41,7 @@ from .safe_io import file_kind, read_regular_file
 from .scenarios import Scenario
 from .settings import SimulationSettings
 from .stop import sigterm_stops_the_call
+from .wording import label
 
 if TYPE_CHECKING:
     from .spec import RunSpec
@@ -208,8 +209,10 @@ class Comparison:
         if with_ids and comparison.to_csv() != text:  # older files carry no run digests
             raise ConfigError(
                 f"{str(d)!r} holds files of two comparisons: {COMPARE_FILE} is not the table "
-                "of the per-controller runs beside it; re-run into it with --force"
-            )
+                "of the per-controller runs beside it; "
+                + label("re-run into it with --force",
+                        "save the comparison into it again (save() replaces the folder whole)")
+            )  # fmt: skip
         return comparison
 
     def to_xarray(self) -> Any:

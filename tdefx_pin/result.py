@@ -32,7 +32,7 @@ from .frames import to_dataframe, to_xarray
 from .reprs import result_html, result_text
 from .run_dir import pause_point, write_file, write_run_dir
 from .safe_io import file_kind, open_no_follow, read_json_file
-from .wording import command_line
+from .wording import command_line, label
 
 __all__ = ["MAX_SUMMARY_BYTES", "SUMMARY_FILE", "TIMESERIES_FILE", "SimulationResult"]
 
@@ -495,8 +495,10 @@ def _check_arrays(d: Path, recorded: Any, arrays: dict[str, NDArray[np.float64]]
         raise ConfigError(
             f"{str(d)!r}: the arrays of {TIMESERIES_FILE} have digest {actual}, not the "
             f"run_digest {recorded} both files record: they were changed after the run; "
-            "re-run it (--rerun DIR/summary.json) or load another result"
-        )
+            + label("re-run it (--rerun DIR/summary.json)",
+                    "run it again (tp.run_spec(tp.RunSpec.from_dict(summary['spec'])))")
+            + " or load another result"
+        )  # fmt: skip
 
 
 def _write_npz(f: Any, arrays: dict[str, NDArray[np.float64]], comment: bytes = b"") -> None:

@@ -593,7 +593,8 @@ def _elastic(values: dict[str, Value], n: int) -> dict[str, Any]:
         if np.any(b > 0):
             log.warning("motor_inertia is set but joint_stiffness is 0 on every joint (rigid "
                         "joints): it has no effect (a rigid joint's rotor inertia is the robot "
-                        "parameter armature, e.g. --set armature=...)")  # fmt: skip
+                        "parameter armature, e.g. %s)",
+                        label("--set armature=...", "load_robot(..., armature=[...])"))  # fmt: skip
         return out
     for key, given in (("backlash", lash), ("motor_inertia", b)):
         idle = [i + 1 for i in range(n) if given[i] > 0 and not k[i] > 0]

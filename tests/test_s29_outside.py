@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -48,6 +49,7 @@ def test_a_continuous_joint_plots_its_angle_as_xarray_reports_it(continuous_run)
 
 _UNGUARDED = """
 import sys
+from pathlib import Path
 import tdefx_pin as tp
 from tdefx_pin.sweep import SweepSpec, parse_axis, run_sweep
 try:
@@ -136,3 +138,96 @@ def test_view_takes_its_flags_as_booleans(short_run, option):
 def test_view_takes_ee_frame_as_text(short_run):
     with pytest.raises(tp.ConfigError, match="takes ee_frame as a frame name"):
         short_run.view(ee_frame=3)
+
+
+# --- F9: messages reached from Python name the keyword, not the command line's flag ---------
+
+
+def _no_flag(message: str) -> None:
+    assert "--" not in message, message
+
+
+def test_save_html_errors_name_the_path_not_html(short_run, tmp_path):
+    view = short_run.view()
+    (tmp_path / "adir").mkdir()
+    (tmp_path / "real.html").write_text("x")
+    (tmp_path / "alink.html").symlink_to(tmp_path / "real.html")
+    bad = [tmp_path / "adir", tmp_path / "alink.html", tmp_path / "nofolder" / "x.html"]
+    if Path("/dev/null").exists():
+        bad.append(Path("/dev/null"))
+    for path in bad:
+        with pytest.raises(tp.ConfigError) as err:
+            view.save_html(path)
+        assert str(err.value).startswith("save_html() path "), err.value
+        _no_flag(str(err.value))
+    assert (tmp_path / "real.html").read_text() == "x"  # never written through the link
+
+
+def test_save_html_names_the_flag_on_the_command_line(tmp_path):
+    from tdefx_pin.viewer import check_html_path
+    from tdefx_pin.wording import command_line_wording
+
+    with command_line_wording(), pytest.raises(tp.ConfigError, match=r"^--html .* is a directory"):
+        check_html_path(tmp_path)
+
+
+def test_an_unanswered_meshcat_server_names_serves_keyword():
+    pytest.importorskip("zmq")
+    from tdefx_pin.exceptions import ViewerError
+    from tdefx_pin.viewer.server import MeshcatConnection
+
+    connection = MeshcatConnection("tcp://127.0.0.1:1", timeout=0.2)
+    with pytest.raises(ViewerError, match=r"call serve\(\) without zmq_url="):
+        connection.web_url()
+
+
+def test_a_bad_worker_count_and_a_missing_dask_name_the_keywords(monkeypatch):
+    from tdefx_pin.sweep.backends import DaskBackend, ProcessBackend
+
+    with pytest.raises(tp.ConfigError, match=r"^workers= must be >= 1, got -1"):
+        ProcessBackend(-1)
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)  # as if not installed
+    with pytest.raises(tp.ConfigError, match=r'^backend="dask" needs dask\.distributed'):
+        DaskBackend(1)
+
+
+def test_a_folder_of_two_comparisons_says_how_to_fix_it_in_python(tmp_path):
+    robot = tp.load_robot("two_link")
+    one = tp.compare(robot, [tp.TDC(), tp.CTC()], duration=0.01)
+    two = tp.compare(robot, [tp.TDC(), tp.CTC()], duration=0.02)
+    one.save(tmp_path / "one")
+    two.save(tmp_path / "two")
+    (tmp_path / "one" / "compare.csv").write_bytes((tmp_path / "two" / "compare.csv").read_bytes())
+    with pytest.raises(tp.ConfigError, match="holds files of two comparisons") as err:
+        tp.Comparison.load(tmp_path / "one")
+    assert "save() replaces the folder whole" in str(err.value)
+    _no_flag(str(err.value))
+
+
+def test_a_result_whose_arrays_changed_says_how_to_rerun_it_in_python(short_run, tmp_path):
+    import zipfile
+
+    from tdefx_pin.result import _write_npz
+
+    short_run.save(tmp_path / "o")
+    npz = tmp_path / "o" / "timeseries.npz"
+    with zipfile.ZipFile(npz) as zf:
+        comment = zf.comment
+    with np.load(npz) as f:
+        arrays = {k: f[k] for k in f.files}
+    arrays["u"] = arrays["u"] * 2.0
+    npz.unlink()
+    with open(npz, "wb") as f:
+        _write_npz(f, arrays, comment)
+    with pytest.raises(tp.ConfigError, match="changed after the run") as err:
+        tp.SimulationResult.load(tmp_path / "o")
+    assert "tp.run_spec(tp.RunSpec.from_dict(summary['spec']))" in str(err.value)
+    _no_flag(str(err.value))
+
+
+def test_an_idle_motor_inertia_points_at_load_robots_armature(caplog):
+    robot = tp.load_robot("two_link")
+    tp.simulate(robot, tp.TDC(), duration=0.01, scenario_params={"motor_inertia": 0.3})
+    idle = [r.getMessage() for r in caplog.records if "motor_inertia is set" in r.getMessage()]
+    assert idle and "load_robot(..., armature=[...])" in idle[0], idle
+    _no_flag(idle[0])

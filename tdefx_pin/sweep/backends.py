@@ -42,6 +42,7 @@ from typing import Any
 
 from ..exceptions import ConfigError
 from ..stop import stop_requested
+from ..wording import label
 from .worker import RunOutcome, RunTask, install_worker_signal_handler, run_task
 
 __all__ = [
@@ -265,7 +266,8 @@ class ProcessBackend(Backend):
         self.task_fn = task_fn
         self.workers = workers or default_workers()
         if self.workers < 1:
-            raise ConfigError(f"--workers must be >= 1, got {self.workers}")
+            raise ConfigError(label(f"--workers must be >= 1, got {self.workers}",
+                                    f"workers= must be >= 1, got {self.workers}"))  # fmt: skip
         self._ctx: Any = multiprocessing.get_context(self._start_method())
         self._pool: list[_Worker] = []
         self._aborted = False
@@ -426,8 +428,9 @@ class DaskBackend(Backend):
         try:
             from dask.distributed import Client, LocalCluster
         except ImportError as exc:
+            which = label("--backend dask", 'backend="dask"')
             raise ConfigError(
-                f"--backend dask needs dask.distributed: {DASK_INSTALL} (import failed: {exc})"
+                f"{which} needs dask.distributed: {DASK_INSTALL} (import failed: {exc})"
             ) from None
         self.workers = workers or default_workers()
         self.scheduler = scheduler

@@ -18,6 +18,7 @@ from ..run_dir import os_error_text, space_remedy
 from ..spec import RunSpec, load_spec_robot
 from ..spec.data import TRUSTED_DATA
 from ..stop import clear_stop
+from ..wording import label
 from .scene import Scene, SceneOptions, build_scene
 from .server import MeshcatConnection, MeshcatServer
 from .static_html import render_html
@@ -118,7 +119,7 @@ class RunViewer:
             why = exc.strerror or str(exc) if remedy else os_error_text(exc)
             raise ConfigError(
                 f"cannot write {str(out)!r}: {why}; {remedy + ' or ' if remedy else ''}choose "
-                "a writable --html file (nothing was written)"
+                f"a writable {label('--html ', '')}file (nothing was written)"
             ) from None
         log.info("wrote %s (%.1f MB)", out, len(data) / 1e6)
         return out
@@ -205,18 +206,19 @@ def check_html_path(path: str | Path) -> Path:
             device, a FIFO), or its parent folder does not exist.
     """
     out = Path(path)
+    what = label("--html", "save_html() path")
     if out.is_symlink():
         raise ConfigError(
-            f"--html {str(out)!r} is a symbolic link; the page is never written through a link "
+            f"{what} {str(out)!r} is a symbolic link; the page is never written through a link "
             "(its target is left untouched): give the real file name, or a new one"
         )
     if out.is_dir():
-        raise ConfigError(f"--html {str(out)!r} is a directory; give a file name such as run.html")
+        raise ConfigError(f"{what} {str(out)!r} is a directory; give a file name such as run.html")
     if not out.parent.is_dir():
-        raise ConfigError(f"--html {str(out)!r}: folder {str(out.parent)!r} does not exist")
+        raise ConfigError(f"{what} {str(out)!r}: folder {str(out.parent)!r} does not exist")
     if out.exists() and not out.is_file():  # /dev/null, a FIFO: never renamed over
         raise ConfigError(
-            f"--html {str(out)!r} exists and is not a regular file; give a file name such as "
+            f"{what} {str(out)!r} exists and is not a regular file; give a file name such as "
             "run.html"
         )
     return out

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import ViewerError
+from ..wording import label
 from .recorder import Command
 
 __all__ = ["MeshcatConnection", "MeshcatServer", "check_zmq_url"]
@@ -143,7 +144,8 @@ def check_zmq_url(zmq_url: str) -> None:
         sock.connect(zmq_url)
     except zmq.ZMQError as exc:
         raise ConfigError(
-            f"--zmq-url {zmq_url!r} is not a zmq address ({exc}); give one such as "
+            f"{label('--zmq-url', 'zmq_url=')} {zmq_url!r} is not a zmq address ({exc}); "
+            "give one such as "
             "tcp://127.0.0.1:6000, where a meshcat-server listens"
         ) from None
     finally:
@@ -194,10 +196,11 @@ class MeshcatConnection:
             return bytes(self._socket.recv())
         except zmq.Again:
             self._connect()  # a REQ socket that missed its reply is unusable
+            own = label("drop --zmq-url to let tdefx-sim", "call serve() without zmq_url= to")
             raise ViewerError(
                 f"no meshcat server answered at {self.zmq_url} within "
                 f"{self._timeout_ms / 1000:g} s (start one with `meshcat-server`, "
-                "or drop --zmq-url to let tdefx-sim start its own)"
+                f"or {own} start its own)"
             ) from None
 
     def web_url(self) -> str:
