@@ -51,6 +51,7 @@ _WHERE = {
     "RobotLoadError": "exceptions",
     "RunInterrupted": "exceptions",
     "TdefxError": "exceptions",
+    "UnknownKeyError": "exceptions",
     "FractionalOperator": "fractional",
     "Measurement": "measurement",
     "ReferenceSample": "measurement",
@@ -98,6 +99,7 @@ if TYPE_CHECKING:  # type checkers and editors see the names as plain imports
         RobotLoadError,
         RunInterrupted,
         TdefxError,
+        UnknownKeyError,
     )
     from .fractional import FractionalOperator
     from .measurement import Measurement, ReferenceSample
@@ -142,6 +144,7 @@ __all__ = [
     "TDEFxFSMC",
     "TdefxError",
     "TqdmProgress",
+    "UnknownKeyError",
     "__version__",
     "available_robots",
     "build_nominal_model",

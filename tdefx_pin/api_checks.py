@@ -48,6 +48,8 @@ def check_simulate_args(
     if not isinstance(controller, Controller):
         hint = (f": build it first, tdefx_pin.make_controller({controller!r})"
                 if isinstance(controller, str) else "")  # fmt: skip
+        if isinstance(controller, type) and issubclass(controller, Controller):
+            hint = f": build it first, {controller.__name__}() (the class, called)"
         raise ConfigError(f"simulate() takes a Controller instance as controller, got "
                           f"{_kind(controller)}{hint}")  # fmt: skip
     if not isinstance(scenario, (str, Scenario)):

@@ -28,6 +28,17 @@ class ParameterError(ConfigError):
     """A controller or scenario parameter is outside its valid range."""
 
 
+class UnknownKeyError(TdefxError, KeyError):
+    """A mapping of the results (``result.metrics``) has no such key; the message lists them.
+
+    Also a ``KeyError``, so ``except KeyError`` and ``dict.get``-style code keep working; unlike
+    a bare ``KeyError`` its text is the one-line message (with "Did you mean"), not a quoted key.
+    """
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
 class MissingExtraError(TdefxError, ImportError):
     """An optional extra (``plot``: matplotlib) is not installed; the message names the pip command.
 

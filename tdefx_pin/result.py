@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .exceptions import ConfigError
+from .exceptions import ConfigError, UnknownKeyError, unknown_choice
 from .frames import to_dataframe, to_xarray
 from .reprs import result_html, result_text
 from .run_dir import pause_point, write_file, write_run_dir
@@ -48,6 +48,13 @@ log = logging.getLogger(__name__)
 _DIGEST_COMMENT = b"tdefx-pin run_digest="
 
 CONTRACT_ARRAYS = ("t", "q", "q_ref", "dq", "dq_ref", "ddq", "ddq_meas", "u", "psi", "psi_hat", "s")
+
+
+class Metrics(dict):  # type: ignore[type-arg]  # dict[str, Any]; a subclass for __missing__
+    """A run's metrics by name: a plain dict whose unknown name says what the names are."""
+
+    def __missing__(self, key: Any) -> Any:
+        raise UnknownKeyError(unknown_choice("metric", str(key), [str(k) for k in self]))
 
 
 @dataclass(eq=False, repr=False)
@@ -71,8 +78,17 @@ class SimulationResult:
 
     @property
     def metrics(self) -> dict[str, Any]:
-        """The metrics dict (per-joint lists and scalars)."""
-        return self.summary.get("metrics", {})
+        """The metrics dict (per-joint lists and scalars), ``summary["metrics"]`` itself.
+
+        A name it does not hold raises :class:`~tdefx_pin.exceptions.UnknownKeyError` (a
+        ``KeyError``) with the close matches: ``metrics["rms_eror"]`` suggests ``rms_error``.
+        """
+        metrics = self.summary.get("metrics")
+        if not isinstance(metrics, dict):
+            return Metrics()
+        if not isinstance(metrics, Metrics):
+            metrics = self.summary["metrics"] = Metrics(metrics)
+        return metrics
 
     def __getattr__(self, name: str) -> NDArray[np.float64]:
         arrays = self.__dict__.get("arrays", {})

@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from ._mass import mass_matrix
-from .exceptions import RobotLoadError, unknown_choice
+from .exceptions import ConfigError, RobotLoadError, unknown_choice
 from .mimic import (
     MimicJoint,
     check_mimic_joints,
@@ -158,6 +158,8 @@ def available_robots(*, arms_only: bool = False) -> list[str]:
         arms_only: Only the arms: a fixed base and one serial chain of joints (no hands,
             no two-armed or mobile robots, whose joint trees branch; see :func:`robot_kind`).
     """
+    if not isinstance(arms_only, bool):
+        raise ConfigError(f"available_robots() takes arms_only as True or False, got {arms_only!r}")
     rows, _ = robot_statuses()
     if arms_only:  # a name not checked with this example-robot-data is not known to be one
         return [name for name, status, _, _ in rows if status == "runs" and _is_arm(name)]

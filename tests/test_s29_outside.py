@@ -231,3 +231,34 @@ def test_an_idle_motor_inertia_points_at_load_robots_armature(caplog):
     idle = [r.getMessage() for r in caplog.records if "motor_inertia is set" in r.getMessage()]
     assert idle and "load_robot(..., armature=[...])" in idle[0], idle
     _no_flag(idle[0])
+
+
+# --- F4: a wrong metric name says "Did you mean" (and is still a KeyError) ------------------
+
+
+def test_a_misspelt_metric_is_an_unknown_key_error_with_the_close_match(short_run):
+    with pytest.raises(tp.UnknownKeyError) as err:
+        short_run.metrics["rms_eror"]
+    assert isinstance(err.value, KeyError) and isinstance(err.value, tp.TdefxError)
+    assert str(err.value).startswith("unknown metric 'rms_eror'. Did you mean 'rms_error'")
+    assert short_run.metrics.get("rms_eror") is None  # dict habits unchanged
+    assert short_run.metrics is short_run.summary["metrics"]  # the summary's own dict
+    assert short_run.metrics["rms_error"] == short_run.summary["metrics"]["rms_error"]
+
+
+def test_a_reloaded_result_has_the_same_metrics_mapping(short_run, tmp_path):
+    short_run.save(tmp_path / "o")
+    again = tp.SimulationResult.load(tmp_path / "o")
+    assert again.metrics == short_run.metrics
+    with pytest.raises(KeyError, match="Did you mean 'settling_time'"):
+        again.metrics["setling_time"]
+
+
+def test_available_robots_takes_arms_only_as_a_boolean():
+    with pytest.raises(tp.ConfigError, match="takes arms_only as True or False"):
+        tp.available_robots(arms_only="yes")
+
+
+def test_simulate_given_a_controller_class_says_to_build_it():
+    with pytest.raises(tp.ConfigError, match=r"build it first, TDC\(\)"):
+        tp.simulate(tp.load_robot("two_link"), tp.TDC, duration=0.01)
