@@ -61,12 +61,12 @@ def check(name: str, duration: float, tries: int = 6) -> tuple[str, str, str]:
         except tp.RobotLoadError as exc:
             text = str(exc)
             mimic, no_mass = _MIMIC.search(text), _MASSLESS.search(text)
-            if mimic:
-                lock += mimic.group(1).split(",")
-                reasons.append(_mimic_reason(text))
-            elif no_mass and no_mass.group(1) not in lock:
+            if no_mass and no_mass.group(1) not in lock:  # its message offers --lock too
                 lock.append(no_mass.group(1))
                 massless.append(no_mass.group(1))
+            elif mimic:
+                lock += mimic.group(1).split(",")
+                reasons.append(_mimic_reason(text))
             else:
                 return "fails", "", text.split(": ", 1)[-1] if text.startswith("/") else text
             continue

@@ -652,10 +652,19 @@ def _check_inertias(model: pin.Model, what: str, q_home: np.ndarray) -> None:
     eig = np.linalg.eigvalsh(m)
     if not eig[0] > 1e-12 * max(1.0, eig[-1]):
         weakest = model.names[controlled_joints(model)[int(np.argmin(np.diag(m)))][0]]
+        massless = _massless_joints(model, m, 1e-12 * max(1.0, eig[-1])) or [weakest]
         raise RobotLoadError(
             f"{what}: the mass matrix is singular at the home pose (joint {weakest!r} moves no "
-            "mass or inertia); add inertia to its links or a rotor armature in the sidecar"
+            "mass or inertia); add inertia to its links or a rotor armature in the sidecar, "
+            f"or lock {'it' if len(massless) == 1 else 'them'} with {lock_hint(massless)}"
         )
+
+
+def _massless_joints(model: pin.Model, m: np.ndarray, tol: float) -> list[str]:
+    """The joints whose every diagonal entry of the mass matrix ``m`` is at most ``tol``."""
+    diag = np.diag(m)
+    return [str(model.names[i]) for i, joint in controlled_joints(model)
+            if np.max(diag[joint.idx_v:joint.idx_v + joint.nv]) <= tol]  # fmt: skip
 
 
 #: The ``<dynamics>`` attributes of a joint and their units.

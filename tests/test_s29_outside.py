@@ -262,3 +262,20 @@ def test_available_robots_takes_arms_only_as_a_boolean():
 def test_simulate_given_a_controller_class_says_to_build_it():
     with pytest.raises(tp.ConfigError, match=r"build it first, TDC\(\)"):
         tp.simulate(tp.load_robot("two_link"), tp.TDC, duration=0.01)
+
+
+# --- F10: a singular mass matrix offers the lock that tdefx-sim --list names ----------------
+
+_FINGERS = ["bravo_finger1_joint", "bravo_finger2_joint"]
+
+
+def test_a_massless_gripper_offers_lock_with_its_massless_joints():
+    from tdefx_pin.wording import command_line_wording
+
+    with pytest.raises(tp.RobotLoadError, match="mass matrix is singular") as err:
+        tp.load_robot("bravo7_gripper")
+    assert f"lock them with lock={_FINGERS!r} (load_robot)" in str(err.value)
+    with command_line_wording(), pytest.raises(tp.RobotLoadError) as cli:
+        tp.load_robot("bravo7_gripper")
+    assert f"--lock {','.join(_FINGERS)}" in str(cli.value)
+    assert tp.load_robot("bravo7_gripper", lock=_FINGERS).nv == 6  # the offered fix loads
