@@ -536,7 +536,7 @@ def _after_loop(run: PreparedRun, outcome: RunOutcome, callback: ProgressCallbac
     s = run.settings
     if outcome.status == "interrupted":
         log.warning(
-            "run interrupted at t = %.4f s; keeping %d logged rows", outcome.done * s.dt,
+            "run interrupted at t = %.4g s; keeping %d logged rows", outcome.done * s.dt,
             outcome.rows,
         )  # fmt: skip
     if outcome.failure is not None:

@@ -279,3 +279,35 @@ def test_a_massless_gripper_offers_lock_with_its_massless_joints():
         tp.load_robot("bravo7_gripper")
     assert f"--lock {','.join(_FINGERS)}" in str(cli.value)
     assert tp.load_robot("bravo7_gripper", lock=_FINGERS).nv == 6  # the offered fix loads
+
+
+# --- F8: a stop after the last run does not promise a resume that has nothing to do ----------
+
+
+def test_a_stop_after_the_last_run_says_nothing_is_left(tmp_path):
+    from tdefx_pin.sweep import SweepSpec, parse_axis, run_sweep
+
+    def stop_at_the_end(p):
+        if p.total and p.done == p.total:
+            raise KeyboardInterrupt
+
+    spec = SweepSpec("two_link", [parse_axis("initial_error_scale=0.5,1")],
+                     simulation={"duration": 0.01})  # fmt: skip
+    with pytest.raises(tp.RunInterrupted) as stop:
+        run_sweep(spec, tmp_path / "o", backend="serial", progress=stop_at_the_end)
+    report = stop.value.result
+    assert report.complete and report.counts == {"ok": 2}
+    assert "after 2 of 2 runs" in str(stop.value)
+    assert "nothing is left to resume" in str(stop.value) and "finishes it" not in str(stop.value)
+
+
+def test_the_sweep_commands_stop_line_after_the_last_run(tmp_path):
+    from tdefx_pin.sweep.cli import _stopped_line
+    from tdefx_pin.sweep.runner import SweepReport
+
+    (tmp_path / "summary.csv").write_text("run_id\n")
+    done = SweepReport(tmp_path, 2, 0, {"ok": 2}, 1.0, "serial", "interrupted")
+    line = _stopped_line(tp.RunInterrupted("x", done), tmp_path, "after 1.0 s")
+    assert "every run is recorded" in line and "--resume" not in line, line
+    half = SweepReport(tmp_path, 2, 0, {"ok": 1}, 1.0, "serial", "interrupted")
+    assert "--resume to finish" in _stopped_line(tp.RunInterrupted("x", half), tmp_path, "")

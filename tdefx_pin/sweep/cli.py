@@ -342,6 +342,9 @@ def _stopped_line(exc: BaseException, out: Path, when: str) -> str:
         if isinstance(exc, KeyboardInterrupt) and when.startswith("after"):
             why = f"{stop_reason(signum)} before the first run"
         return f"tdefx-sweep: {why}; nothing was written"
+    report = getattr(exc, "result", None)
+    if getattr(report, "complete", False):  # the stop came once the last run was recorded
+        return f"tdefx-sweep: {why}; every run is recorded in {out / SUMMARY_CSV}"
     return (
         f"tdefx-sweep: {why}; the rows written are in {out / SUMMARY_CSV}; rerun with "
         "--resume to finish"

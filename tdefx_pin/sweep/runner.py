@@ -157,6 +157,11 @@ class SweepReport:
     backend: str
     status: str = "ok"
 
+    @property
+    def complete(self) -> bool:
+        """Whether every run of the plan is recorded (nothing is left for a resume)."""
+        return self.skipped + sum(self.counts.values()) >= self.total
+
     def to_dataframe(self) -> Any:
         """Every row of ``out/summary.csv`` as a typed DataFrame (:func:`load_sweep`)."""
         from .frame import load_sweep
@@ -434,12 +439,13 @@ def _run_locked(
                 if outcome.stopped or stop_requested():  # a stop after that run's last step
                     raise KeyboardInterrupt
     except KeyboardInterrupt as stop:
-        recorded = sum(counts.values())
+        recorded, so_far = sum(counts.values()), report("interrupted")
+        left = ("every run of the plan is recorded: nothing is left to resume"
+                if so_far.complete else "resume=True finishes it")  # fmt: skip
         raise RunInterrupted(
             f"sweep interrupted after {recorded} of {len(todo)} runs; the rows written are in "
-            f"{out / SUMMARY_CSV} (this exception's .result.to_dataframe()); resume=True "
-            "finishes it",
-            report("interrupted"),
+            f"{out / SUMMARY_CSV} (this exception's .result.to_dataframe()); {left}",
+            so_far,
         ) from stop
     finally:
         table.close()
