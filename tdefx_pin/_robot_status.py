@@ -33,7 +33,7 @@ STATUS: dict[str, tuple[str, str, str]] = {
     "so100": ("runs", "", ""),
     "so101": ("runs", "", ""),
     "talos_arm": ("runs", "", ""),
-    "tiago": ("runs", "", ""),
+    "tiago": ("needs", "--substeps 2", "damped joints RK4 resolves only at 2 substeps (else the run is untrusted)"),
     "tiago_dual": ("runs", "", ""),
     "tiago_no_hand": ("fails", "", "loads, but the default run is refused: the plant's damping/stiffness (fastest mode 2.517e+05 1/s on the sampled poses, h_rk\u00b7|\u03bc| = 25.2 at dt/substeps = 0.0001 s) is beyond RK4's stability (|R| > 1; 2.785 for a damper): the passive terms would pump energy into the arm; use --substeps 88 ([simulation] substeps = 88) or --dt 1.13636363636e-06"),
     "tiago_pro": ("runs", "", ""),

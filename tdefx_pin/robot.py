@@ -151,8 +151,8 @@ def available_robots(*, arms_only: bool = False) -> list[str]:
     ``scripts/check_robots.py`` says run without flags (or that it did not check, with another
     example-robot-data version). Names that need flags (mimic joints whose leader the URDF
     lacks, to lock: alex_psyonic_hands; a massless joint: bravo7_gripper; substeps for damped
-    joints RK4 does not resolve at one, else the run is untrusted: z1, xarm7) or do not load
-    are left out; :func:`robot_statuses` says what they need.
+    joints RK4 does not resolve at one, else the run is untrusted: z1, xarm7, tiago) or do
+    not load are left out; :func:`robot_statuses` says what they need.
 
     Args:
         arms_only: Only the arms: a fixed base and one serial chain of joints (no hands,

@@ -50,8 +50,8 @@ def test_list_shows_the_arms_plainly_then_what_the_others_are_or_need(capsys):
     lines = capsys.readouterr().out.splitlines()
     plain = [line for line in lines if " " not in line]
     assert plain == tp.available_robots(arms_only=True)
-    tiago = next(line for line in lines if line.startswith("tiago "))
-    assert f"not one arm: its {robot_kind('tiago')[1]} joints branch" in tiago
+    tiago = next(line for line in lines if line.startswith("tiago_pro "))
+    assert f"not one arm: its {robot_kind('tiago_pro')[1]} joints branch" in tiago
     hands = next(line for line in lines if line.startswith("alex_psyonic_hands "))
     assert "runs with --lock" in hands and "mimic" in hands and "a tree of" in hands
     listed = {line.split()[0] for line in lines}

@@ -311,3 +311,27 @@ def test_the_sweep_commands_stop_line_after_the_last_run(tmp_path):
     assert "every run is recorded" in line and "--resume" not in line, line
     half = SweepReport(tmp_path, 2, 0, {"ok": 1}, 1.0, "serial", "interrupted")
     assert "--resume to finish" in _stopped_line(tp.RunInterrupted("x", half), tmp_path, "")
+
+
+# --- F5: a robot whose default run is untrusted is listed with the substeps it needs --------
+
+
+def test_tiago_is_listed_like_z1_and_xarm7():
+    from tdefx_pin.robot import robot_statuses
+
+    record = {name: rest for name, *rest in robot_statuses()[0]}
+    for name in ("tiago", "z1", "xarm7"):
+        status, flags, note = record[name]
+        assert status == "needs" and flags.startswith("--substeps ") and "untrusted" in note
+        assert name not in tp.available_robots()
+
+
+@pytest.mark.slow
+def test_tiagos_record_is_what_its_default_run_gives():
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    import check_robots  # from scripts/, as tests/test_check_robots.py imports it
+
+    from tdefx_pin.robot import robot_statuses
+
+    record = {name: tuple(rest) for name, *rest in robot_statuses()[0]}
+    assert check_robots.check("tiago", duration=0.02) == record["tiago"]
