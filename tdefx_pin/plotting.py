@@ -293,7 +293,9 @@ def _inset(ax: Any, t0: float, t_end: float) -> Any:
     inset.set_xlim(t0, t_end)
     inset.tick_params(labelsize="x-small")
     inset.grid(True, alpha=0.3)
-    inset.set_title(f"t ≥ {t0:g} s", fontsize="x-small", pad=2)
+    # at the right: the y offset text ("1e-5") sits at the left of the same edge, and a centred
+    # title that meets it is lifted into the host Axes' title
+    inset.set_title(f"t ≥ {t0:g} s", fontsize="small", pad=2, loc="right")
     return inset
 
 

@@ -335,3 +335,36 @@ def test_tiagos_record_is_what_its_default_run_gives():
 
     record = {name: tuple(rest) for name, *rest in robot_statuses()[0]}
     assert check_robots.check("tiago", duration=0.02) == record["tiago"]
+
+
+# --- F11: the inset's title does not sit on its y offset text ("1e-5") ------------------------
+
+
+def _overlap(a, b) -> bool:
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+def test_the_inset_title_clears_the_offset_text():
+    pytest.importorskip("matplotlib")
+    run = tp.simulate(tp.load_robot("two_link"), tp.TDEFxFSMC(), duration=2.0, log_every=20)
+    small = {**run.arrays, "error": run.arrays["error"] * 1e-3}  # late errors ~1e-6: "1e-6"
+    plt = pytest.importorskip("matplotlib.pyplot")
+    _, axes = plt.subplots(1, 2, figsize=(4.5, 2.5), dpi=70)  # narrow insets, as on 3+ joints
+    plot = tp.SimulationResult(small, run.summary).plot(panels=("error",), ax=axes)
+    plot.figure.canvas.draw()
+    renderer = plot.figure.canvas.get_renderer()
+    checked = 0
+    for host, inset in zip(np.ravel(plot.axes), np.ravel(plot.insets), strict=True):
+        offset = inset.yaxis.get_offset_text()
+        titles = [t for t in (inset.title, inset._left_title, inset._right_title) if t.get_text()]
+        assert titles, "the inset says its window"
+        if not offset.get_text():
+            continue
+        checked += 1
+        top = inset.get_window_extent(renderer).y1
+        for title in titles:
+            box = title.get_window_extent(renderer)
+            assert not _overlap(box, offset.get_window_extent(renderer)), title.get_text()
+            assert not _overlap(box, host.title.get_window_extent(renderer)), title.get_text()
+            assert box.y0 - top < 6, "the window's label is pushed up, away from its inset"
+    assert checked, "no inset with an offset text: the case does not test the collision"
