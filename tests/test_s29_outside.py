@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -368,3 +369,41 @@ def test_the_inset_title_clears_the_offset_text():
             assert not _overlap(box, host.title.get_window_extent(renderer)), title.get_text()
             assert box.y0 - top < 6, "the window's label is pushed up, away from its inset"
     assert checked, "no inset with an offset text: the case does not test the collision"
+
+
+# --- F12: the python blocks of the Python API guide run in order as one script ---------------
+
+
+def _undefined_names(blocks: list[str]) -> list[tuple[int, str]]:
+    """Names a block reads that neither it nor an earlier block defines (nor Python does)."""
+    import ast
+    import builtins
+
+    defined = set(dir(builtins))
+    missing = []
+    for i, block in enumerate(blocks):
+        tree = ast.parse(block)
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                defined |= {(a.asname or a.name).split(".")[0] for a in node.names}
+            elif isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+                defined.add(node.name)
+            elif isinstance(node, ast.arg):
+                defined.add(node.arg)
+            elif isinstance(node, ast.ExceptHandler) and node.name:
+                defined.add(node.name)
+            elif isinstance(node, ast.Name) and not isinstance(node.ctx, ast.Load):
+                defined.add(node.id)
+        loads = [
+            n for n in ast.walk(tree) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Load)
+        ]
+        missing += [(i + 1, n.id) for n in loads if n.id not in defined]
+    return missing
+
+
+def test_the_python_api_guide_defines_every_name_it_uses():
+    text = (Path(__file__).resolve().parents[1] / "docs" / "guide" / "python_api.md").read_text()
+    blocks = re.findall(r"^```python\n(.*?)^```", text, flags=re.S | re.M)
+    assert len(blocks) >= 5
+    assert _undefined_names(blocks) == []
+    assert _undefined_names(["x = 1", "paper.plot()"]) == [(2, "paper")]  # the check can fail
