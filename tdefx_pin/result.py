@@ -50,7 +50,7 @@ _DIGEST_COMMENT = b"tdefx-pin run_digest="
 CONTRACT_ARRAYS = ("t", "q", "q_ref", "dq", "dq_ref", "ddq", "ddq_meas", "u", "psi", "psi_hat", "s")
 
 
-class Metrics(dict):  # type: ignore[type-arg]  # dict[str, Any]; a subclass for __missing__
+class Metrics(dict[str, Any]):
     """A run's metrics by name: a plain dict whose unknown name says what the names are."""
 
     def __missing__(self, key: Any) -> Any:
