@@ -28,7 +28,8 @@ columns narrow so that the figure stays within :data:`MAX_WIDTH` inches.
 
 Layout: one column per joint; one row per panel of :data:`PANELS`, in the order asked:
 
-- ``"q"``: joint position q and the reference q_d [rad or m];
+- ``"q"``: joint position q and the reference q_d [rad or m]; a continuous joint's is its angle
+  ``atan2(sin, cos)`` in (-π, π] [rad], as ``to_xarray().q`` gives it;
 - ``"error"``: tracking error ε = q ⊖ q_d;
 - ``"u"``: the applied torque (force for a prismatic joint);
 - ``"tde"``: Ψ (truth by RNEA) and Ψ̂ (the controller's TDE) for one run, ``|Ψ − Ψ̂|`` (log scale)
@@ -54,6 +55,7 @@ import contextlib
 import contextvars
 import io
 import logging
+import math
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -62,6 +64,7 @@ import numpy as np
 
 from .controllers.registry import CONTROLLERS
 from .exceptions import MissingExtraError, ParameterError, unknown_choice
+from .frames import joint_position
 from .wording import command_line
 
 if TYPE_CHECKING:
@@ -290,7 +293,9 @@ def _inset(ax: Any, t0: float, t_end: float) -> Any:
     inset.set_xlim(t0, t_end)
     inset.tick_params(labelsize="x-small")
     inset.grid(True, alpha=0.3)
-    inset.set_title(f"t ≥ {t0:g} s", fontsize="x-small", pad=2)
+    # at the right: the y offset text ("1e-5") sits at the left of the same edge, and a centred
+    # title that meets it is lifted into the host Axes' title
+    inset.set_title(f"t ≥ {t0:g} s", fontsize="small", pad=2, loc="right")
     return inset
 
 
@@ -490,14 +495,15 @@ def plot_comparison(
         The :class:`ResultPlot` (figure, Axes, lines, insets, legend).
 
     Raises:
-        ParameterError: No result, an unknown panel or joint, ``ax`` with the wrong number of
-            Axes, or both ``ax`` and ``axes``.
+        ParameterError: No result, an unknown panel or joint, ``t_max`` not a number of
+            seconds > 0, ``ax`` with the wrong number of Axes, or both ``ax`` and ``axes``.
     """
     if not results:
         raise ParameterError("nothing to plot: no results")
     if ax is not None and axes is not None:
         raise ParameterError("give ax= or axes= (the same thing), not both")
     panels = _panel_names(panels)
+    _check_t_max(t_max)
     first = next(iter(results.values()))
     cols = _joint_names(first, joints)
     fig, grid, own = _figure(len(panels), len(cols), ax if ax is not None else axes)
@@ -520,6 +526,26 @@ def plot_comparison(
     _legend(fig, grid, own, single and panels[0] in ("tde", "s"))
     _title(fig, own, title, first, list(results))
     return ResultPlot(fig, grid, tuple(panels), tuple(j for j, _ in cols))
+
+
+def _check_t_max(t_max: Any) -> None:
+    """Refuse a ``t_max`` that is not a finite number of seconds > 0 (None: the whole run).
+
+    A time beyond the run's end is allowed: the axes of runs of different lengths then match.
+
+    Raises:
+        ParameterError: Naming ``t_max`` and what it takes.
+    """
+    if t_max is None:
+        return
+    number = isinstance(t_max, (int, float, np.integer, np.floating)) and not isinstance(
+        t_max, (bool, np.bool_)
+    )
+    if not number or not math.isfinite(float(t_max)) or float(t_max) <= 0.0:
+        raise ParameterError(
+            f"plot() takes t_max as a number of seconds > 0 (the right end of the time axis), "
+            f"got {t_max!r}"
+        )
 
 
 def _title(
@@ -607,12 +633,12 @@ def _draw(
         a = result.arrays
         t, color = a["t"], colors[name]
         if panel == "q":
-            qj = _configuration_column(result, j)
             if not ref_drawn:
-                ax.plot(t, a["q_ref"][:, qj], "k--", lw=1.2, label="reference")
+                q_ref = joint_position(a, result.summary, "q_ref", j)
+                ax.plot(t, q_ref, "k--", lw=1.2, label="reference")
                 ref_drawn = True
-            ax.plot(t, a["q"][:, qj], color=color, lw=1.2, label=name)
-            ax.set_ylabel(f"position q [{x_unit if qj is not None else '1'}]")
+            ax.plot(t, joint_position(a, result.summary, "q", j), color=color, lw=1.2, label=name)
+            ax.set_ylabel(f"position q [{x_unit}]")
         elif panel in ("error", "u", "s"):
             if panel == "s" and not result.summary.get("controller_provides", {}).get("s", True):
                 continue
@@ -664,14 +690,3 @@ def _units(result: SimulationResult, j: int) -> tuple[str, str]:
     x = xs[j] if j < len(xs) else "rad"
     f = fs[j] if j < len(fs) else "N m"
     return x, f.replace("N m", "N·m")
-
-
-def _configuration_column(result: SimulationResult, j: int) -> int:
-    """Column of joint ``j``'s position in q (a continuous joint shows its sin coordinate)."""
-    coords = result.summary.get("q_coordinates")
-    names = result.summary.get("joint_names") or []
-    if not coords or j >= len(names) or coords == names:
-        return j
-    if names[j] in coords:
-        return coords.index(names[j])
-    return coords.index(f"{names[j]}.sin")

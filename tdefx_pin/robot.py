@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from ._mass import mass_matrix
-from .exceptions import RobotLoadError, unknown_choice
+from .exceptions import ConfigError, RobotLoadError, unknown_choice
 from .mimic import (
     MimicJoint,
     check_mimic_joints,
@@ -151,13 +151,15 @@ def available_robots(*, arms_only: bool = False) -> list[str]:
     ``scripts/check_robots.py`` says run without flags (or that it did not check, with another
     example-robot-data version). Names that need flags (mimic joints whose leader the URDF
     lacks, to lock: alex_psyonic_hands; a massless joint: bravo7_gripper; substeps for damped
-    joints RK4 does not resolve at one, else the run is untrusted: z1, xarm7) or do not load
-    are left out; :func:`robot_statuses` says what they need.
+    joints RK4 does not resolve at one, else the run is untrusted: z1, xarm7, tiago) or do
+    not load are left out; :func:`robot_statuses` says what they need.
 
     Args:
         arms_only: Only the arms: a fixed base and one serial chain of joints (no hands,
             no two-armed or mobile robots, whose joint trees branch; see :func:`robot_kind`).
     """
+    if not isinstance(arms_only, bool):
+        raise ConfigError(f"available_robots() takes arms_only as True or False, got {arms_only!r}")
     rows, _ = robot_statuses()
     if arms_only:  # a name not checked with this example-robot-data is not known to be one
         return [name for name, status, _, _ in rows if status == "runs" and _is_arm(name)]
@@ -650,10 +652,19 @@ def _check_inertias(model: pin.Model, what: str, q_home: np.ndarray) -> None:
     eig = np.linalg.eigvalsh(m)
     if not eig[0] > 1e-12 * max(1.0, eig[-1]):
         weakest = model.names[controlled_joints(model)[int(np.argmin(np.diag(m)))][0]]
+        massless = _massless_joints(model, m, 1e-12 * max(1.0, eig[-1])) or [weakest]
         raise RobotLoadError(
             f"{what}: the mass matrix is singular at the home pose (joint {weakest!r} moves no "
-            "mass or inertia); add inertia to its links or a rotor armature in the sidecar"
+            "mass or inertia); add inertia to its links or a rotor armature in the sidecar, "
+            f"or lock {'it' if len(massless) == 1 else 'them'} with {lock_hint(massless)}"
         )
+
+
+def _massless_joints(model: pin.Model, m: np.ndarray, tol: float) -> list[str]:
+    """The joints whose every diagonal entry of the mass matrix ``m`` is at most ``tol``."""
+    diag = np.diag(m)
+    return [str(model.names[i]) for i, joint in controlled_joints(model)
+            if np.max(diag[joint.idx_v:joint.idx_v + joint.nv]) <= tol]  # fmt: skip
 
 
 #: The ``<dynamics>`` attributes of a joint and their units.

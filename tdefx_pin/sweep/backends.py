@@ -43,6 +43,7 @@ from typing import Any
 from ..exceptions import ConfigError
 from ..launch import COMPILE_LOGGER
 from ..stop import stop_requested
+from ..wording import label
 from .worker import RunOutcome, RunTask, install_worker_signal_handler, run_task
 
 __all__ = [
@@ -85,6 +86,31 @@ STOP_WAIT_S = 5.0
 STOP_POLL_S = 0.5
 
 _GONE = object()  # what _collect returns for a worker whose pipe closed
+
+#: Exit code of a spawned worker that found itself re-running the sweep's own script (a
+#: script that calls run_sweep without an ``if __name__ == "__main__":`` guard).
+UNGUARDED_EXIT = 87
+
+#: What a sweep whose workers re-ran its script says (one line).
+UNGUARDED_SCRIPT = (
+    "the sweep's worker processes start with spawn, which imports the script that called "
+    "run_sweep again, and this script calls run_sweep at import: put the script's code under "
+    '`if __name__ == "__main__":` (or use backend="serial")'
+)
+
+
+def leave_if_reimporting_main() -> None:
+    """End a spawned worker quietly when it is re-running the parent's unguarded script.
+
+    Python's ``spawn`` (and ``forkserver``) start imports the parent's ``__main__`` script
+    in each worker before the worker's task arrives (``multiprocessing`` marks the process as
+    still bootstrapping meanwhile); a script that calls :func:`~tdefx_pin.sweep.run_sweep`
+    outside an ``if __name__ == "__main__":`` block would start a sweep in every worker. The
+    worker exits with :data:`UNGUARDED_EXIT`, which the pool reports as
+    :data:`UNGUARDED_SCRIPT`.
+    """
+    if getattr(multiprocessing.current_process(), "_inheriting", False):
+        raise SystemExit(UNGUARDED_EXIT)
 
 
 class BackendLostError(RuntimeError):
@@ -217,6 +243,16 @@ def _worker_main(
         signal.signal(signal.SIGHUP, signal.SIG_IGN)
     install_worker_signal_handler(log_level)
     _NoticeToSweep(conn).install()
+    try:
+        _serve(conn, task_fn)
+    except KeyboardInterrupt:  # Ctrl-C or the pool's SIGTERM: the sweep reports the stop
+        raise SystemExit(1) from None  # quietly: no traceback per worker
+
+
+def _serve(
+    conn: multiprocessing.connection.Connection, task_fn: Callable[[RunTask], RunOutcome]
+) -> None:
+    """Run each task received on ``conn`` and send its outcome back, until told to stop."""
     while True:
         try:
             task = conn.recv()
@@ -263,7 +299,8 @@ class ProcessBackend(Backend):
         self.task_fn = task_fn
         self.workers = workers or default_workers()
         if self.workers < 1:
-            raise ConfigError(f"--workers must be >= 1, got {self.workers}")
+            raise ConfigError(label(f"--workers must be >= 1, got {self.workers}",
+                                    f"workers= must be >= 1, got {self.workers}"))  # fmt: skip
         self._ctx: Any = multiprocessing.get_context(self._start_method())
         self._pool: list[_Worker] = []
         self._aborted = False
@@ -337,6 +374,8 @@ class ProcessBackend(Backend):
                 if isinstance(outcome, self.result_type):
                     yield outcome  # type: ignore[misc]  # result_type: RunOutcome or a shard's
                 elif not stop and (outcome is _GONE or not worker.process.is_alive()):
+                    if worker.process.exitcode == UNGUARDED_EXIT:
+                        raise ConfigError(UNGUARDED_SCRIPT)
                     yield from self._lost(worker, queue, attempts)
             if stop:
                 raise KeyboardInterrupt
@@ -429,8 +468,9 @@ class DaskBackend(Backend):
         try:
             from dask.distributed import Client, LocalCluster
         except ImportError as exc:
+            which = label("--backend dask", 'backend="dask"')
             raise ConfigError(
-                f"--backend dask needs dask.distributed: {DASK_INSTALL} (import failed: {exc})"
+                f"{which} needs dask.distributed: {DASK_INSTALL} (import failed: {exc})"
             ) from None
         self.workers = workers or default_workers()
         self.scheduler = scheduler

@@ -36,6 +36,7 @@ from ..scenarios import parse_scenario_names
 from ..spec import load_run_robot, load_spec_robot, resolve_spec, robot_spec_of
 from ..stop import sigterm_stops_the_call, stop_requested
 from ..wording import command_line, label, resume_hint
+from .backends import leave_if_reimporting_main
 from .checks import check_sweep_spec
 from .factory import check_backend, make_backend
 from .files import own_dir
@@ -155,6 +156,11 @@ class SweepReport:
     wall_time_s: float
     backend: str
     status: str = "ok"
+
+    @property
+    def complete(self) -> bool:
+        """Whether every run of the plan is recorded (nothing is left for a resume)."""
+        return self.skipped + sum(self.counts.values()) >= self.total
 
     def to_dataframe(self) -> Any:
         """Every row of ``out/summary.csv`` as a typed DataFrame (:func:`load_sweep`)."""
@@ -319,6 +325,7 @@ def run_sweep(
         SweepWriteError: The disk filled up (the rows written are kept; resume later).
         RunInterrupted: Ctrl-C or SIGTERM (``__cause__`` is the interrupt that stopped it).
     """
+    leave_if_reimporting_main()  # a spawned worker re-running an unguarded script
     _check_run_args(spec, out, backend, workers, scheduler, resume, progress)
     plan = spec if isinstance(spec, SweepPlan) else plan_sweep(spec)
     out = Path(out)
@@ -432,12 +439,13 @@ def _run_locked(
                 if outcome.stopped or stop_requested():  # a stop after that run's last step
                     raise KeyboardInterrupt
     except KeyboardInterrupt as stop:
-        recorded = sum(counts.values())
+        recorded, so_far = sum(counts.values()), report("interrupted")
+        left = ("every run of the plan is recorded: nothing is left to resume"
+                if so_far.complete else "resume=True finishes it")  # fmt: skip
         raise RunInterrupted(
             f"sweep interrupted after {recorded} of {len(todo)} runs; the rows written are in "
-            f"{out / SUMMARY_CSV} (this exception's .result.to_dataframe()); resume=True "
-            "finishes it",
-            report("interrupted"),
+            f"{out / SUMMARY_CSV} (this exception's .result.to_dataframe()); {left}",
+            so_far,
         ) from stop
     finally:
         table.close()
