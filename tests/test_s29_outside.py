@@ -303,15 +303,15 @@ def test_a_stop_after_the_last_run_says_nothing_is_left(tmp_path):
 
 
 def test_the_sweep_commands_stop_line_after_the_last_run(tmp_path):
-    from tdefx_pin.sweep.cli import _stopped_line
+    from tdefx_pin.sweep.cli import stopped_line
     from tdefx_pin.sweep.runner import SweepReport
 
     (tmp_path / "summary.csv").write_text("run_id\n")
     done = SweepReport(tmp_path, 2, 0, {"ok": 2}, 1.0, "serial", "interrupted")
-    line = _stopped_line(tp.RunInterrupted("x", done), tmp_path, "after 1.0 s")
+    line = stopped_line(tp.RunInterrupted("x", done), tmp_path, "after 1.0 s")
     assert "every run is recorded" in line and "--resume" not in line, line
     half = SweepReport(tmp_path, 2, 0, {"ok": 1}, 1.0, "serial", "interrupted")
-    assert "--resume to finish" in _stopped_line(tp.RunInterrupted("x", half), tmp_path, "")
+    assert "--resume to finish" in stopped_line(tp.RunInterrupted("x", half), tmp_path, "")
 
 
 # --- F5: a robot whose default run is untrusted is listed with the substeps it needs --------

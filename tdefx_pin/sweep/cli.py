@@ -39,7 +39,7 @@ from .output import RERUN_STATUSES, SUMMARY_CSV, SweepWriteError, check_resume, 
 from .runner import SweepReport, SweepSpec, plan_sweep, run_sweep
 from .spec import parse_axis
 
-__all__ = ["get_argument_parser", "main"]
+__all__ = ["get_argument_parser", "main", "stopped_line"]
 
 EXIT_OK, EXIT_USAGE, EXIT_STOPPED = 0, 2, 3
 
@@ -313,7 +313,7 @@ def _run(args: argparse.Namespace) -> int:
     except (KeyboardInterrupt, BackendLostError, SweepWriteError) as exc:
         if progress is not None:
             progress.close()
-        _say(_stopped_line(exc, args.out, f"after {time.perf_counter() - start:.1f} s"))
+        _say(stopped_line(exc, args.out, f"after {time.perf_counter() - start:.1f} s"))
         return EXIT_STOPPED
     if progress is not None:
         progress.close()
@@ -329,7 +329,7 @@ def _run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _stopped_line(exc: BaseException, out: Path, when: str) -> str:
+def stopped_line(exc: BaseException, out: Path, when: str) -> str:
     """The one line of a sweep that stopped before its end (exit 3)."""
     if isinstance(exc, SweepWriteError):
         return f"tdefx-sweep: error: {exc}"
@@ -369,14 +369,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             return _main(argv)
         except KeyboardInterrupt as exc:  # while starting, planning or reporting
-            _say(_stopped_line(exc, _out_of(argv), "during start-up"))
+            _say(stopped_line(exc, _out_of(argv), "during start-up"))
             return EXIT_STOPPED
         except Exception as exc:
             # A stop that landed inside an import of a C extension surfaces as its error
             # (e.g. ImportError): after a stop, any error is the stop's.
             if not stop_requested():
                 raise
-            _say(_stopped_line(_Terminated(_last_signal()), _out_of(argv), ""))
+            _say(stopped_line(_Terminated(_last_signal()), _out_of(argv), ""))
             log.debug("stopped by a signal, which surfaced as %r", exc)
             return EXIT_STOPPED
 
