@@ -98,7 +98,7 @@ def machine() -> str:
 
 def report(m: dict[str, tuple[float, float]], repeats: int) -> str:
     """The markdown section (without the markers)."""
-    from tdefx_pin.simulator import COMPILE_NOTICE
+    from tdefx_pin.compile_notice import COMPILE_NOTICE
 
     ratio_load, ratio_cold = m["load"][0] / m["pin"][0], m["cold"][0] / m["warm"][0]
     rows = [
@@ -158,7 +158,7 @@ is numba-inlined (numba types and lowers an inlined kernel again at every call s
 inlines the linked IR), and no kernel is typed once per value of a literal argument (the
 RK4 stage number was, three times). With these the compile of the paper's first run went
 from about 13.3 to about 9.3 CPU s (in one process, timers around numba's compiles) and the
-cold main job from 16.6 to about 13 CPU s, the loop's speed unchanged (3 s of the paper's run
+cold main job from 16.6 to about 12 CPU s, the loop's speed unchanged (3 s of the paper's run
 in one process, the fastest of 7: 0.285 s against 0.285 s before, 2026-12-24).
 
 Where the first run's CPU goes now (2026-12-24, the main job in one process with timers
@@ -259,12 +259,12 @@ def write_section(page: Path, section: str) -> None:
 
 def figure_check(compile_cpu: float) -> None:
     """Print whether the compile figure the notice and the README quote is the measured one."""
-    from tdefx_pin.simulator import FIRST_RUN_COMPILE_CPU_S
+    from tdefx_pin.compile_notice import FIRST_RUN_COMPILE_CPU_S
 
     quoted = FIRST_RUN_COMPILE_CPU_S
     verdict = "agrees" if abs(quoted - compile_cpu) <= 0.25 * compile_cpu else (
-        "is off by more than a quarter: update FIRST_RUN_COMPILE_CPU_S (tdefx_pin/simulator.py)"
-        " and the README")  # fmt: skip
+        "is off by more than a quarter: update FIRST_RUN_COMPILE_CPU_S "
+        "(tdefx_pin/compile_notice.py) and the README")  # fmt: skip
     print(f"first-run compile (cold - warm) = {compile_cpu:.1f} CPU s; quoted {quoted}: {verdict}")
 
 

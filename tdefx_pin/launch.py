@@ -31,10 +31,10 @@ import threading
 from collections.abc import Sequence
 from typing import Any
 
+from .compile_notice import COMPILE_LOGGER
 from .stop import request_stop, swallowed_stops_unsaid
 
 __all__ = [
-    "COMPILE_LOGGER",
     "STOP_SIGNALS",
     "CompileNotice",
     "StartupStop",
@@ -95,10 +95,6 @@ def _say(line: str) -> None:
         print(line, file=sys.stderr, flush=True)
     except (OSError, ValueError):
         pass
-
-
-#: The logger of the engine's compile notice (:data:`tdefx_pin.simulator.COMPILE_NOTICE`).
-COMPILE_LOGGER = "tdefx_pin.compile"
 
 
 class CompileNotice(logging.Handler):

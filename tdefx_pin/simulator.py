@@ -41,6 +41,7 @@ from ._version import package_versions
 from .actuation import resolve_torque_limit
 from .api_checks import check_progress, check_simulate_args
 from .arm_defaults import check_alpha, propose_alpha, sample_poses
+from .compile_notice import COMPILE_LOGGER, COMPILE_NOTICE
 from .controllers import Controller
 from .controllers.in_use import running
 from .controllers.registry import controller_label
@@ -56,7 +57,6 @@ from .integrity import (
     unresolved_cause,
     untrusted_advice,
 )
-from .launch import COMPILE_LOGGER
 from .metric_table import estimate_metrics
 from .metrics import accumulated_metrics
 from .model_edits import changed_parts
@@ -489,18 +489,6 @@ def make_engine(run: PreparedRun) -> Engine:
                   run.torque_limit, run.alpha)  # fmt: skip
 
 
-#: Said (a WARNING of logger ``tdefx_pin.compile``) when numba really compiles a kernel of a
-#: run, never when every kernel loads from its cache: logging's last-resort handler shows it
-#: in a script or notebook with no logging set up; ``logging.getLogger("tdefx_pin")
-#: .setLevel("ERROR")`` silences it. ``tdefx-sim`` prints it as its own line.
-#: The first run's compile of the paper's run [CPU s]: the cold main job's CPU less the warm
-#: one's, measured by ``scripts/startup_time.py`` (docs/guide/performance.md), which says
-#: when this figure is off by more than a quarter; the README quotes it.
-FIRST_RUN_COMPILE_CPU_S = 11
-COMPILE_NOTICE = (
-    "compiling the engine's kernels for this run's path (first run on this machine or after "
-    f"an update; about {FIRST_RUN_COMPILE_CPU_S} CPU s for the paper's run, cached for later runs)"
-)
 compile_log = logging.getLogger(COMPILE_LOGGER)
 
 

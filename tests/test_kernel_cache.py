@@ -73,3 +73,14 @@ def test_a_new_kernel_module_in_a_subpackage_counts(tmp_path: Path) -> None:
     (pkg / "engine" / "drive" / "lag.py").write_text("@kernel\ndef h(x):\n    return x\n")
     assert drop_stale_cache(pkg) is True
     assert _cached(pkg) == []
+
+
+def test_a_change_to_how_kernels_are_compiled_drops_the_cache(tmp_path: Path) -> None:
+    """engine/inner.py decorates no kernel but decides how they are compiled and cached."""
+    pkg = _package(tmp_path)
+    (pkg / "engine" / "inner.py").write_text("LINK_ONLY = True\n")
+    drop_stale_cache(pkg)
+    _compile(pkg)
+    (pkg / "engine" / "inner.py").write_text("LINK_ONLY = False\n")
+    assert drop_stale_cache(pkg) is True
+    assert _cached(pkg) == []

@@ -60,6 +60,41 @@ def less(x):
 """
 
 
+#: Two inner kernels that call each other (numba's run-time linker resolves the calls).
+_RECURSIVE_MODULE = """
+import numba
+from tdefx_pin.engine.inner import inner_kernel
+
+def _even(n):
+    return True if n == 0 else odd(n - 1)
+
+def _odd(n):
+    return False if n == 0 else even(n - 1)
+
+even = inner_kernel(_even, {"cache": True, "no_cfunc_wrapper": True})
+odd = inner_kernel(_odd, {"cache": True, "no_cfunc_wrapper": True})
+
+@numba.njit(cache=True)
+def even_of(n):
+    return even(n)
+
+@numba.njit(cache=True)
+def odd_of(n):
+    return odd(n)
+"""
+
+
+def test_mutually_recursive_inner_kernels_run(tmp_path: Path) -> None:
+    """Compiled in one process (numba resolves the calls with its run-time linker).
+
+    A later process that loads them from numba's cache fails in numba itself, with numba's own
+    pipeline or plain ``njit`` alike (LLVM: symbol ``.numba.unresolved$...`` not found).
+    """
+    (tmp_path / "recmod.py").write_text(_RECURSIVE_MODULE)
+    code = "import recmod; print(recmod.even_of(11), recmod.odd_of(7))"
+    assert _python(code, tmp_path / "cache", cwd=tmp_path).split() == ["False", "True"]
+
+
 def test_the_environment_reaches_an_inner_kernel_compiled_and_loaded(tmp_path: Path) -> None:
     (tmp_path / "envmod.py").write_text(_ENV_MODULE)
     cache = tmp_path / "cache"
@@ -127,5 +162,24 @@ def test_a_new_path_over_cached_inner_kernels_gives_the_same_arrays(tmp_path: Pa
     keys = sorted(p.name for p in (tmp_path / "b").glob("*.npy"))
     assert keys and keys == sorted(p.name for p in (tmp_path / "a").glob("*.npy"))
     for key in keys:
+        a, b = np.load(tmp_path / "a" / key), np.load(tmp_path / "b" / key)
+        assert a.tobytes() == b.tobytes(), key
+
+
+def test_numbas_usual_pipeline_gives_the_same_arrays(tmp_path: Path) -> None:
+    """TDEFX_PIN_LINK_ONLY=0 (or a numba without the members) finalises each kernel alone."""
+    job = json.dumps(["two_link", "--duration", "0.05"])
+    _python(_RUN, tmp_path / "c1", job, str(tmp_path / "a"))
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "c2"), "TDEFX_PIN_LINK_ONLY": "0"}
+    check = (
+        "from tdefx_pin.engine import inner, rk4\n"
+        "kinds = {type(c.library).__name__ for c in rk4.commit.overloads.values()}\n"
+        "print(inner.link_only(), *kinds)"
+    )
+    args = [sys.executable, "-c", _RUN + check, job, str(tmp_path / "b")]
+    proc = subprocess.run(args, env=env, cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.stdout.split() == ["False", "JITCodeLibrary"]  # each kernel finalised alone
+    for key in sorted(p.name for p in (tmp_path / "a").glob("*.npy")):
         a, b = np.load(tmp_path / "a" / key), np.load(tmp_path / "b" / key)
         assert a.tobytes() == b.tobytes(), key

@@ -38,7 +38,7 @@ def test_the_quickstart_names_the_extras_and_the_packaged_arm():
 
 def test_the_readme_quotes_the_compile_figure_the_notice_says():
     """One figure for the first run's compile (measured by scripts/startup_time.py)."""
-    from tdefx_pin.simulator import COMPILE_NOTICE, FIRST_RUN_COMPILE_CPU_S
+    from tdefx_pin.compile_notice import COMPILE_NOTICE, FIRST_RUN_COMPILE_CPU_S
 
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     quoted = re.findall(r"one-off compile of about (\d+) CPU s", readme)

@@ -55,17 +55,21 @@ import tdefx_pin as tp
 from tdefx_pin.sweep import SweepSpec, parse_axis, run_sweep
 try:
     report = run_sweep(SweepSpec("two_link", [parse_axis("initial_error_scale=0.5,1")],
-                                 simulation={"duration": 0.02}), sys.argv[1], workers=2)
+                                 simulation={"duration": 0.02}), sys.argv[1], workers=2,
+                       backend=sys.argv[2])
     print("REPORT", report.status, report.counts)
 except tp.ConfigError as exc:
     print("REFUSED", exc)
 """
 
 
-def test_a_script_without_a_main_guard_is_refused_with_one_line(tmp_path):
+@pytest.mark.parametrize("backend", ["process", "dask"])
+def test_a_script_without_a_main_guard_is_refused_with_one_line(tmp_path, backend):
+    if backend == "dask":
+        pytest.importorskip("dask.distributed")
     script = tmp_path / "noguard.py"
     script.write_text(_UNGUARDED)
-    done = subprocess.run([sys.executable, str(script), str(tmp_path / "out")],
+    done = subprocess.run([sys.executable, str(script), str(tmp_path / "out"), backend],
                           capture_output=True, text=True, timeout=120, cwd=tmp_path)  # fmt: skip
     assert done.returncode == 0, done.stderr
     lines = done.stdout.strip().splitlines()

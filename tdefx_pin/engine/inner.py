@@ -34,8 +34,11 @@ compiled on its first call from Python. It gives the same numbers.
 
 :class:`LinkOnlyLibrary` builds on private members of numba's CPU code library (written
 against numba 0.68): :func:`link_only_supported` checks that they are there, and where they
-are not the inner kernels go through numba's usual pipeline (each finalised on its own: the
-same numbers, a slower first run).
+are not, or with ``TDEFX_PIN_LINK_ONLY=0`` (:func:`link_only`), the inner kernels go through
+numba's usual pipeline (each finalised on its own: the same numbers, a slower first run). A
+library whose module calls a kernel through numba's run-time linker (mutual recursion) is
+finalised the usual way too. An inner kernel that is pickled comes back through numba's
+usual pipeline (numba's dispatcher does not pickle its pipeline); nothing pickles one.
 
 This module imports numba: :mod:`.jit` imports it only in the compiled mode.
 """
@@ -44,12 +47,13 @@ from __future__ import annotations
 
 import functools
 import logging
+import os
 from typing import Any
 
 import llvmlite.binding as llvm
 import numba
 from numba.core import compiler
-from numba.core.codegen import JITCodeLibrary
+from numba.core.codegen import JITCodeLibrary, RuntimeLinker
 from numba.core.registry import CPUDispatcher
 
 log = logging.getLogger("tdefx_pin.engine.jit")
@@ -76,11 +80,26 @@ class LinkOnlyLibrary(JITCodeLibrary):
 
     _globals_object: bytes | None = None
 
+    def _resolved_at_run_time(self) -> bool:
+        """Whether the module calls a kernel through numba's run-time linker (mutual recursion).
+
+        numba lowers a call into a kernel still being compiled through a placeholder pointer
+        that its run-time linker fills when the library defining that kernel is made ready to
+        run; a link-only library never is, so such a library is finalised the usual way.
+        """
+        prefix = RuntimeLinker.PREFIX
+        return any(g.name.startswith(prefix) for g in self._final_module.global_variables)
+
     def _optimize_final_module(self) -> None:
         """Nothing: the entry kernel optimises the whole call tree once."""
+        if self._resolved_at_run_time():
+            super()._optimize_final_module()
 
     def _finalize_final_module(self) -> None:
         """Define the environment globals; no machine code (the entry kernel's job)."""
+        if self._resolved_at_run_time():
+            super()._finalize_final_module()
+            return
         self._finalize_dynamic_globals()
         self._globals_object = self._define_env_globals()
         self._finalized = True
@@ -106,12 +125,15 @@ class LinkOnlyLibrary(JITCodeLibrary):
     def get_pointer_to_function(self, name: str) -> int:
         """0 (numba's "not defined"): a link-only library has no machine code of its own."""
         self._ensure_finalized()
+        if self._globals_object is None:  # finalised the usual way
+            return int(super().get_pointer_to_function(name))
         return 0
 
     def serialize_using_object_code(self) -> tuple[str, str, tuple[bytes, bytes]]:
         """The cached form (numba's ``object`` kind): the globals' object code, the linkable IR."""
         self._ensure_finalized()
-        assert self._globals_object is not None  # set by finalize()
+        if self._globals_object is None:  # finalised the usual way
+            return super().serialize_using_object_code()
         ir = self._get_module_for_linking().as_bitcode()
         return (self.name, "object", (self._globals_object, ir))
 
@@ -165,15 +187,31 @@ class InnerKernel(CPUDispatcher):
 _SUPPORTED: list[bool] = []
 
 
-def inner_kernel(fn: Any, options: dict[str, Any]) -> InnerKernel:
-    """``numba.njit(**options)(fn)`` as an :class:`InnerKernel`, cached on disk as njit's is."""
+#: Set to ``0`` (or ``off``, ``false``, ``no``) to compile the inner kernels numba's usual way.
+LINK_ONLY_ENV_VAR = "TDEFX_PIN_LINK_ONLY"
+
+
+def link_only() -> bool:
+    """Whether this process compiles the inner kernels link-only (decided on the first kernel).
+
+    Yes unless numba lacks the members :class:`LinkOnlyLibrary` builds on or the environment
+    variable ``TDEFX_PIN_LINK_ONLY`` is ``0``: then each inner kernel is finalised on its own,
+    numba's usual way (the same numbers; the first run compiles about 1.5× as long). Either
+    way numba caches the kernels in its own ``object`` form, which both ways load.
+    """
     if not _SUPPORTED:
-        _SUPPORTED.append(link_only_supported())
+        asked = os.environ.get(LINK_ONLY_ENV_VAR, "1").strip().lower()
+        _SUPPORTED.append(asked not in {"0", "off", "false", "no"} and link_only_supported())
         if not _SUPPORTED[0]:
             log.debug("numba %s: inner kernels finalised on their own", numba.__version__)
+    return _SUPPORTED[0]
+
+
+def inner_kernel(fn: Any, options: dict[str, Any]) -> InnerKernel:
+    """``numba.njit(**options)(fn)`` as an :class:`InnerKernel`, cached on disk as njit's is."""
     targetoptions = {k: v for k, v in options.items() if k != "cache"}
     targetoptions.update(nopython=True, no_cpython_wrapper=True)
-    pipeline = InnerCompiler if _SUPPORTED[0] else compiler.Compiler
+    pipeline = InnerCompiler if link_only() else compiler.Compiler
     disp = InnerKernel(py_func=fn, locals={}, targetoptions=targetoptions, pipeline_class=pipeline)
     if options.get("cache"):
         disp.enable_caching()

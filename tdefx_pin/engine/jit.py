@@ -172,12 +172,16 @@ _KERNEL_SOURCE = re.compile(rb"@kernel\b|\bkernel\(")
 _STAMP = "kernels.sha256"
 
 
+#: Sources that decide how the kernels are compiled and cached (relative to the package).
+_COMPILER_SOURCES = frozenset({"engine/inner.py"})
+
+
 def kernel_sources_digest(package: Path) -> str:
-    """SHA-256 of every ``.py`` file under ``package`` that defines or decorates a kernel."""
+    """SHA-256 of every ``.py`` file under ``package`` that defines, decorates, compiles kernels."""
     digest = hashlib.sha256()
     for src in sorted(package.rglob("*.py")):
         text = src.read_bytes()
-        if _KERNEL_SOURCE.search(text):
+        if _KERNEL_SOURCE.search(text) or src.relative_to(package).as_posix() in _COMPILER_SOURCES:
             digest.update(str(src.relative_to(package)).encode() + b"\0" + text)
     return digest.hexdigest()
 

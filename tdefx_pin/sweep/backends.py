@@ -40,8 +40,8 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
+from ..compile_notice import COMPILE_LOGGER
 from ..exceptions import ConfigError
-from ..launch import COMPILE_LOGGER
 from ..stop import stop_requested
 from ..wording import label
 from .worker import RunOutcome, RunTask, install_worker_signal_handler, run_task
@@ -118,6 +118,31 @@ class BackendLostError(RuntimeError):
 
     The runs not yet recorded are left for ``--resume``.
     """
+
+
+def _local_cluster(cluster_class: Any, workers: int) -> Any:
+    """A local Dask cluster of ``workers`` one-thread processes.
+
+    Raises:
+        ConfigError: Its workers did not start. Dask's nannies spawn them, which imports the
+            calling script again, so an unguarded script that calls ``run_sweep`` at import
+            ends them (:func:`leave_if_reimporting_main`): the message names the guard.
+    """
+    try:
+        return cluster_class(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            # CRITICAL, not ERROR: a worker whose heartbeat meets the closing scheduler logs a
+            # traceback at ERROR (seen in CI after a killed worker). What a run raised reaches
+            # the sweep through its future, not the log.
+            silence_logs=logging.CRITICAL,
+        )
+    except RuntimeError as exc:  # distributed's "Nanny failed to start."
+        raise ConfigError(f"the local Dask cluster's workers did not start ({exc}); "
+                          + UNGUARDED_SCRIPT.replace("sweep's worker", "Dask cluster's worker")
+                          ) from None  # fmt: skip
 
 
 def default_workers() -> int:
@@ -479,16 +504,7 @@ class DaskBackend(Backend):
             if scheduler:
                 self._client = Client(scheduler, timeout="10s")
             else:
-                self._cluster = LocalCluster(
-                    n_workers=self.workers,
-                    threads_per_worker=1,
-                    processes=True,
-                    dashboard_address=None,
-                    # CRITICAL, not ERROR: a worker whose heartbeat meets the closing
-                    # scheduler logs a traceback at ERROR (seen in CI after a killed worker).
-                    # What a run raised reaches the sweep through its future, not the log.
-                    silence_logs=logging.CRITICAL,
-                )
+                self._cluster = _local_cluster(LocalCluster, self.workers)
                 self._client = Client(self._cluster)
                 from .dask_plugin import IgnoreHangup
 
