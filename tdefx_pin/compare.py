@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .api_checks import check_progress, check_robot, check_run_setup
+from .compile_notice import said_once
 from .controllers import Controller
 from .controllers.registry import controller_label
 from .exceptions import ConfigError, RunInterrupted
@@ -353,7 +354,7 @@ def compare(
                     **{k: v for k, v in simulate_kwargs.items() if k in shared})  # fmt: skip
     taken: set[str] = set()
     results: dict[str, SimulationResult] = {}
-    with sigterm_stops_the_call():  # one handler for the whole comparison
+    with sigterm_stops_the_call(), said_once():  # one handler, one compile notice for all
         for controller in controllers:
             name = _directory_name(controller_label(controller), taken)
             log.info("compare: running %s", name)
@@ -429,7 +430,7 @@ def compare_specs(
     robot = load_spec_robot(specs[0]) if robot is None else robot
     taken: set[str] = set()
     results: dict[str, SimulationResult] = {}
-    with sigterm_stops_the_call():
+    with sigterm_stops_the_call(), said_once():
         for spec in specs:
             name = _directory_name(_spec_name(spec), taken)
             log.info("compare: running %s", name)

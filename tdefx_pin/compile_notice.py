@@ -1,12 +1,22 @@
 """The one-line notice that a run really compiles the engine's kernels, and its logger.
 
-A leaf module (no imports): the command-line launcher (:mod:`tdefx_pin.launch`) reads it
-before anything heavy is imported, the simulator and the sweep's workers log through it.
+A leaf module (the standard library only): the command-line launcher (:mod:`tdefx_pin.launch`)
+reads it before anything heavy is imported, the simulator and the sweep's workers log through it.
 """
 
 from __future__ import annotations
 
-__all__ = ["COMPILE_LOGGER", "COMPILE_NOTICE", "FIRST_RUN_COMPILE_CPU_S"]
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
+
+__all__ = [
+    "COMPILE_LOGGER",
+    "COMPILE_NOTICE",
+    "FIRST_RUN_COMPILE_CPU_S",
+    "first_notice",
+    "said_once",
+]
 
 #: The logger of the notice (:func:`tdefx_pin.engine.jit.notice_compiles` says when to log).
 COMPILE_LOGGER = "tdefx_pin.compile"
@@ -24,3 +34,27 @@ COMPILE_NOTICE = (
     "compiling the engine's kernels for this run's path (first run on this machine or after "
     f"an update; about {FIRST_RUN_COMPILE_CPU_S} CPU s for the paper's run, cached for later runs)"
 )
+
+#: Inside :func:`said_once`: whether the notice was said there yet.
+_SAID: ContextVar[list[bool] | None] = ContextVar("tdefx_pin_compile_notice_said", default=None)
+
+
+@contextmanager
+def said_once() -> Iterator[None]:
+    """Within the block the notice is said at most once (``compare()``: one line for its runs)."""
+    token = _SAID.set([])
+    try:
+        yield
+    finally:
+        _SAID.reset(token)
+
+
+def first_notice() -> bool:
+    """Whether to say the notice now: always outside :func:`said_once`, once inside it."""
+    said = _SAID.get()
+    if said is None:
+        return True
+    if said:
+        return False
+    said.append(True)
+    return True

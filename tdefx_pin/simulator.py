@@ -41,7 +41,7 @@ from ._version import package_versions
 from .actuation import resolve_torque_limit
 from .api_checks import check_progress, check_simulate_args
 from .arm_defaults import check_alpha, propose_alpha, sample_poses
-from .compile_notice import COMPILE_LOGGER, COMPILE_NOTICE
+from .compile_notice import COMPILE_LOGGER, COMPILE_NOTICE, first_notice
 from .controllers import Controller
 from .controllers.in_use import running
 from .controllers.registry import controller_label
@@ -494,7 +494,8 @@ compile_log = logging.getLogger(COMPILE_LOGGER)
 
 def _compiling(task: str, steps: int, callback: ProgressCallback | None) -> None:
     """Say that the engine's kernels are being compiled (not loaded from numba's cache)."""
-    compile_log.warning(COMPILE_NOTICE)
+    if first_notice():
+        compile_log.warning(COMPILE_NOTICE)
     if callback is not None:
         callback(Progress(task, 0, steps, "step", stage="compiling"))
 

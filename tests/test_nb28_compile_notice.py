@@ -59,16 +59,34 @@ def test_a_cached_run_says_nothing():
     assert again.returncode == 0 and again.stderr == "", again.stderr[-2000:]
 
 
-@pytest.mark.parametrize("quiet", [False, True])
-def test_the_cli_says_it_once_on_a_pipe_unless_quiet(tmp_path, quiet):
-    code = FAKE_COMPILE + ("from tdefx_pin.cli import main\nsys.exit(main(sys.argv[1:]))\n")
-    argv = [str(TWO_LINK), "--duration", "0.01", "--controllers", "tdc,ctc", "--out",
-            str(tmp_path / "o"), *(["--quiet"] if quiet else [])]  # fmt: skip
+def stderr_lines_of(main_module: str, argv: list[str]) -> list[str]:
+    """The stderr lines of ``main_module``'s ``main(argv)`` run with a faked compile per run."""
+    code = FAKE_COMPILE + f"from {main_module} import main\nsys.exit(main(sys.argv[1:]))\n"
     said = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True,
                           timeout=300, check=False)  # fmt: skip
     assert said.returncode == 0, said.stderr[-2000:]
+    return said.stderr.splitlines()
+
+
+@pytest.mark.parametrize("quiet", [False, True])
+def test_the_cli_says_it_once_on_a_pipe_unless_quiet(tmp_path, quiet):
+    argv = [str(TWO_LINK), "--duration", "0.01", "--controllers", "tdc,ctc", "--out",
+            str(tmp_path / "o"), *(["--quiet"] if quiet else [])]  # fmt: skip
     expected = [] if quiet else [f"tdefx-sim: {COMPILE_NOTICE}"]  # one line for two runs
-    assert said.stderr.splitlines() == expected
+    assert stderr_lines_of("tdefx_pin.cli", argv) == expected
+
+
+def test_compare_in_python_says_it_once_for_its_runs():
+    """Logging's last-resort handler prints each WARNING: compare() says one for two laws."""
+    code = FAKE_COMPILE + (
+        "import tdefx_pin as tp\n"
+        "robot = tp.load_robot('two_link')\n"
+        "tp.compare(robot, [tp.TDC(), tp.CTC()], duration=0.01)\n"
+        "tp.simulate(robot, tp.TDC(), duration=0.01)\n"  # a later call says it again
+    )
+    said = _python(code)
+    assert said.returncode == 0, said.stderr[-2000:]
+    assert said.stderr.splitlines() == [COMPILE_NOTICE, COMPILE_NOTICE]
 
 
 def test_an_empty_cache_prints_the_notice_and_a_filled_one_does_not(tmp_path):

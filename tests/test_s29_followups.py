@@ -158,17 +158,13 @@ def test_tdefx_sweep_says_a_compile_once_unless_quiet(tmp_path, backend, quiet):
     from tdefx_pin.engine.jit import compiled
     from tdefx_pin.simulator import COMPILE_NOTICE
 
-    from .test_nb28_compile_notice import FAKE_COMPILE
+    from .test_nb28_compile_notice import stderr_lines_of
 
     if not compiled():
         pytest.skip("plain Python compiles nothing")
-    code = FAKE_COMPILE + "from tdefx_pin.sweep.cli import main\nsys.exit(main(sys.argv[1:]))\n"
     argv = _sweep_argv(tmp_path / "o", "--backend", backend, *(["--quiet"] if quiet else []))
-    said = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True,
-                          timeout=300, check=False)  # fmt: skip
-    assert said.returncode == 0, said.stderr[-2000:]
     expected = [] if quiet else [f"tdefx-sweep: {COMPILE_NOTICE}"]  # one line for two runs
-    assert said.stderr.splitlines() == expected
+    assert stderr_lines_of("tdefx_pin.sweep.cli", argv) == expected
 
 
 def test_tdefx_sweep_on_an_empty_cache_says_it_once_for_its_workers_and_then_never(tmp_path):

@@ -210,20 +210,10 @@ def test_a_folder_of_two_comparisons_says_how_to_fix_it_in_python(tmp_path):
 
 
 def test_a_result_whose_arrays_changed_says_how_to_rerun_it_in_python(short_run, tmp_path):
-    import zipfile
-
-    from tdefx_pin.result import _write_npz
+    from .catalogue.trust_files import double_the_saved_torques
 
     short_run.save(tmp_path / "o")
-    npz = tmp_path / "o" / "timeseries.npz"
-    with zipfile.ZipFile(npz) as zf:
-        comment = zf.comment
-    with np.load(npz) as f:
-        arrays = {k: f[k] for k in f.files}
-    arrays["u"] = arrays["u"] * 2.0
-    npz.unlink()
-    with open(npz, "wb") as f:
-        _write_npz(f, arrays, comment)
+    double_the_saved_torques(tmp_path / "o" / "timeseries.npz")
     with pytest.raises(tp.ConfigError, match="changed after the run") as err:
         tp.SimulationResult.load(tmp_path / "o")
     assert "tp.run_spec(tp.RunSpec.from_dict(summary['spec']))" in str(err.value)

@@ -109,6 +109,8 @@ def leave_if_reimporting_main() -> None:
     worker exits with :data:`UNGUARDED_EXIT`, which the pool reports as
     :data:`UNGUARDED_SCRIPT`.
     """
+    # multiprocessing's own flag (private; read with a default, so a Python without it only
+    # loses the check: tests/test_s29_outside.py runs an unguarded script on each backend)
     if getattr(multiprocessing.current_process(), "_inheriting", False):
         raise SystemExit(UNGUARDED_EXIT)
 
@@ -411,20 +413,20 @@ class ProcessBackend(Backend):
         ``None`` if it has sent nothing yet (or only the compile notice, logged here once for
         the whole pool), or ``_GONE`` if its pipe is closed (it died).
         """
-        try:
-            if not worker.conn.poll():
-                return None
-            outcome: RunOutcome = worker.conn.recv()
-        except (EOFError, OSError):
-            worker.process.join(STOP_WAIT_S)  # let its exit code arrive
-            return _GONE
-        if isinstance(outcome, _Compiling):
+        while True:  # the notice, then maybe the outcome right behind it
+            try:
+                if not worker.conn.poll():
+                    return None
+                outcome: RunOutcome = worker.conn.recv()
+            except (EOFError, OSError):
+                worker.process.join(STOP_WAIT_S)  # let its exit code arrive
+                return _GONE
+            if not isinstance(outcome, _Compiling):
+                worker.task = None
+                return outcome
             if not self._compile_said:
                 self._compile_said = True
                 logging.getLogger(COMPILE_LOGGER).warning("%s", outcome.notice)
-            return None
-        worker.task = None
-        return outcome
 
     def _lost(
         self, worker: _Worker, queue: deque[RunTask], attempts: dict[str, int]

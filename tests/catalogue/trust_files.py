@@ -172,16 +172,14 @@ def _load(case: Case, tmp: Path) -> Outcome:
     return Outcome(proc.returncode, proc.stdout, proc.stderr, time.perf_counter() - start)
 
 
-def _rewritten_npz(case: Case, tmp: Path) -> Outcome:
-    """A result whose timeseries.npz is rewritten (torques doubled), its zip comment kept."""
+def double_the_saved_torques(npz: Path) -> None:
+    """Rewrite a saved run's ``timeseries.npz`` with its torques doubled, zip comment kept."""
     import zipfile
 
     import numpy as np
 
     from tdefx_pin.result import _write_npz
 
-    _first_run(tmp)
-    npz = tmp / "o" / "timeseries.npz"
     with zipfile.ZipFile(npz) as zf:
         comment = zf.comment
     with np.load(npz) as f:
@@ -190,6 +188,12 @@ def _rewritten_npz(case: Case, tmp: Path) -> Outcome:
     npz.unlink()
     with open(npz, "wb") as f:
         _write_npz(f, arrays, comment)
+
+
+def _rewritten_npz(case: Case, tmp: Path) -> Outcome:
+    """A result whose timeseries.npz is rewritten (torques doubled), its zip comment kept."""
+    _first_run(tmp)
+    double_the_saved_torques(tmp / "o" / "timeseries.npz")
     return _load(case, tmp)
 
 
