@@ -42,6 +42,12 @@ def _column_widths(names: list[str], values: list[Any]) -> list[int]:
 def format_summary(result: SimulationResult) -> str:
     """Return the per-joint metrics table and the run's scalars as text."""
     s, m = result.summary, result.metrics
+    table, effort = _metric_table(s, m)
+    return "\n".join([*table, "", *_scalar_lines(s, m, effort)])
+
+
+def _metric_table(s: dict, m: dict) -> tuple[list[str], str]:
+    """The run's header line and per-joint metric table; the effort unit the text uses."""
     names = s.get("joint_names") or [f"j{i + 1}" for i in range(s["n_dof"])]
     x, f = table_units(s)
     mixed = mixed_kinds(s.get("joint_units"))
@@ -75,12 +81,17 @@ def format_summary(result: SimulationResult) -> str:
             + "".join(unit_in(metric.unit, *u).ljust(unit_width) for u in units.values())
             + "".join(_fmt(v).rjust(c) for v, c in zip(values, cols, strict=True))
         )
-    steps = m.get("control_steps_per_s")
     if mixed:
         prismatic = [n for n, u in zip(names, s["joint_units"], strict=True) if u == "m"]
         lines.append(f"(units: the prismatic column for the prismatic joints "
                      f"{', '.join(prismatic)}, the revolute column for the others)")  # fmt: skip
-    lines.append("")
+    return lines, f
+
+
+def _scalar_lines(s: dict, m: dict, f: str) -> list[str]:
+    """The run's scalars below the table (TDE condition, residuals, wall time, ...); ``f``: N m."""
+    lines: list[str] = []
+    steps = m.get("control_steps_per_s")
     stab = s.get("tde_stability")
     rigid = bool(stab and stab.get("rigid_arm_only"))
     whose = "the rigid arm's " if rigid else ""
@@ -128,7 +139,7 @@ def format_summary(result: SimulationResult) -> str:
     if s.get("divergence"):
         d = s["divergence"]
         lines.append(f"diverged at t = {d['time']:.4g} s (joint {d['joint']}): {d['cause']}")
-    return "\n".join(lines)
+    return lines
 
 
 def status_line(result: SimulationResult) -> str | None:
