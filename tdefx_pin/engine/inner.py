@@ -79,6 +79,7 @@ class LinkOnlyLibrary(JITCodeLibrary):
     """
 
     _globals_object: bytes | None = None
+    _environment: Any = None
 
     def _resolved_at_run_time(self) -> bool:
         """Whether the module calls a kernel through numba's run-time linker (mutual recursion).
@@ -91,7 +92,7 @@ class LinkOnlyLibrary(JITCodeLibrary):
         return any(g.name.startswith(prefix) for g in self._final_module.global_variables)
 
     def _optimize_final_module(self) -> None:
-        """Nothing: the entry kernel optimises the whole call tree once."""
+        """Nothing (the entry kernel optimises the whole call tree once), but for run-time links."""
         if self._resolved_at_run_time():
             super()._optimize_final_module()
 
@@ -120,6 +121,7 @@ class LinkOnlyLibrary(JITCodeLibrary):
         env = self.codegen.create_library(f"{self.name}.environment")
         env.add_llvm_module(module)
         env.finalize()
+        self._environment = env  # alive as long as this library: numba may drop a collected one
         return obj
 
     def get_pointer_to_function(self, name: str) -> int:
