@@ -38,6 +38,7 @@ from .metric_table import (
     kind_dependent,
     kind_note,
     mixed_kinds,
+    prismatic_joints,
     unit_in,
 )
 from .progress import ProgressCallback
@@ -524,7 +525,7 @@ def format_comparison(comparison: Comparison) -> str:
         body.append(line(cell))
     footer = [""]
     if mixed:
-        prismatic = [j for j, u in zip(s["joint_names"], s["joint_units"], strict=True) if u == "m"]
+        prismatic = prismatic_joints(s["joint_names"], s["joint_units"])
         footer.append(f"units: the prismatic line for the prismatic joints "
                       f"{', '.join(prismatic)}, the revolute line for the others")  # fmt: skip
     for name, result in comparison.results.items():

@@ -37,6 +37,7 @@ __all__ = [
     "markdown_table",
     "metric",
     "mixed_kinds",
+    "prismatic_joints",
     "report_metrics",
     "sweep_metrics",
     "timing_metrics",
@@ -251,6 +252,11 @@ KINDS: dict[str, tuple[str, str]] = {"rad": ("revolute", "N m"), "m": ("prismati
 def mixed_kinds(joint_units: Any) -> bool:
     """Whether ``joint_units`` (a run summary's) holds both ``rad`` and ``m`` joints."""
     return isinstance(joint_units, list) and {"rad", "m"} <= set(joint_units)
+
+
+def prismatic_joints(names: Sequence[str], joint_units: Sequence[str]) -> list[str]:
+    """The names of the prismatic joints (joint unit ``m``) of a run's ``names``."""
+    return [n for n, u in zip(names, joint_units, strict=True) if u == "m"]
 
 
 def kind_columns(name: str, unit: str) -> tuple[tuple[str, str, str], ...]:

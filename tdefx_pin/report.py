@@ -9,7 +9,14 @@ from collections.abc import Mapping
 from typing import Any
 
 from .integrity import ENERGY_TOLERANCE
-from .metric_table import KINDS, format_value, mixed_kinds, report_metrics, unit_in
+from .metric_table import (
+    KINDS,
+    format_value,
+    mixed_kinds,
+    prismatic_joints,
+    report_metrics,
+    unit_in,
+)
 from .metrics import hf_cutoff
 from .result import SimulationResult
 
@@ -82,7 +89,7 @@ def _metric_table(s: dict, m: dict) -> tuple[list[str], str]:
             + "".join(_fmt(v).rjust(c) for v, c in zip(values, cols, strict=True))
         )
     if mixed:
-        prismatic = [n for n, u in zip(names, s["joint_units"], strict=True) if u == "m"]
+        prismatic = prismatic_joints(names, s["joint_units"])
         lines.append(f"(units: the prismatic column for the prismatic joints "
                      f"{', '.join(prismatic)}, the revolute column for the others)")  # fmt: skip
     return lines, f

@@ -91,12 +91,18 @@ _GONE = object()  # what _collect returns for a worker whose pipe closed
 #: script that calls run_sweep without an ``if __name__ == "__main__":`` guard).
 UNGUARDED_EXIT = 87
 
-#: What a sweep whose workers re-ran its script says (one line).
-UNGUARDED_SCRIPT = (
-    "the sweep's worker processes start with spawn, which imports the script that called "
-    "run_sweep again, and this script calls run_sweep at import: put the script's code under "
-    '`if __name__ == "__main__":` (or use backend="serial")'
-)
+
+def unguarded_script(workers: str = "the sweep's worker processes") -> str:
+    """What a sweep whose ``workers`` re-ran its script says (one line)."""
+    return (
+        f"{workers} start with spawn, which imports the script that called run_sweep again, "
+        "and this script calls run_sweep at import: put the script's code under "
+        '`if __name__ == "__main__":` (or use backend="serial")'
+    )
+
+
+#: What a sweep whose pool workers re-ran its script says.
+UNGUARDED_SCRIPT = unguarded_script()
 
 
 def leave_if_reimporting_main() -> None:
@@ -142,9 +148,9 @@ def _local_cluster(cluster_class: Any, workers: int) -> Any:
             silence_logs=logging.CRITICAL,
         )
     except RuntimeError as exc:  # distributed's "Nanny failed to start."
-        raise ConfigError(f"the local Dask cluster's workers did not start ({exc}); "
-                          + UNGUARDED_SCRIPT.replace("sweep's worker", "Dask cluster's worker")
-                          ) from None  # fmt: skip
+        why = unguarded_script("the Dask cluster's worker processes")
+        did_not = f"the local Dask cluster's workers did not start ({exc})"
+        raise ConfigError(f"{did_not}; {why}") from None
 
 
 def default_workers() -> int:

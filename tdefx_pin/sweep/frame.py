@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import ConfigError
-from ..metric_table import METRICS, kind_columns, kind_dependent_metrics, kind_note, unit_in
+from ..metric_table import METRICS, kind_columns, kind_dependent, kind_note, unit_in
 from ..report import table_units
 from ..result import MAX_SUMMARY_BYTES
 from .files import read_json
@@ -141,7 +141,7 @@ def _per_kind_worst(
     notes: dict[str, str] = {}
     for m in METRICS:
         name = m.name
-        if name not in kind_dependent_metrics() or name not in frame.columns:
+        if not (m.sweep and kind_dependent(m)) or name not in frame.columns:
             continue
         at = frame.columns.get_loc(name) + 1
         for column, joint_unit, unit in kind_columns(name, m.unit):
