@@ -126,7 +126,16 @@ for mod in package:
 for key, fn in loop.path_entries(loop.RunPath(0, False, False, False)).items():
     for cres in fn.overloads.values():
         entries[key] = row(cres)
-print(json.dumps({"inner": inner, "entries": entries, "sigs": sigs}))
+import gc
+from numba.core.registry import CPUDispatcher
+others = {}  # what numba compiled on its own for the kernels (an @overload's implementation)
+for obj in gc.get_objects():
+    if isinstance(obj, CPUDispatcher) and not isinstance(obj, InnerKernel):
+        name = obj.py_func.__qualname__
+        if obj.py_func.__module__.startswith("tdefx_pin.") and "path_entries" not in name:
+            for cres in obj.overloads.values():
+                others[name] = row(cres)
+print(json.dumps({"inner": inner, "entries": entries, "sigs": sigs, "others": others}))
 """
 
 
@@ -138,6 +147,8 @@ def test_a_first_run_gives_inner_kernels_no_code_and_compiles_each_once(tmp_path
     for name in ("control_step", "stage1", "stage2", "stage3", "log_row"):
         assert out["entries"][name] == ["JITCodeLibrary", True], name
     assert {k: v for k, v in out["sigs"].items() if v > 1} == {}
+    # the law's implementation numba compiles for law_by_number is inlined: no code of its own
+    assert out["others"] == {"_law_by_number_typed.<locals>.one": ["LinkOnlyLibrary", False]}
 
 
 #: Runs the CLI job given as JSON and saves its time series as .npy files into argv[2].

@@ -209,11 +209,26 @@ def link_only() -> bool:
     return _SUPPORTED[0]
 
 
+def inner_options() -> dict[str, Any]:
+    """The ``numba.jit`` options of a function only kernels call: no wrappers, link-only.
+
+    For what numba compiles on its own for a kernel's call (an ``@overload``'s
+    implementation, :func:`tdefx_pin.engine.loop.law_by_number`): with numba's usual
+    pipeline it would be optimised and emitted for nothing (about 0.25 CPU s for the law's
+    implementation on the paper's run), as its callers inline it.
+    """
+    from .jit import without_refcounts
+
+    pipeline = InnerCompiler if link_only() else compiler.Compiler
+    return {"no_cpython_wrapper": True, "no_cfunc_wrapper": True, "pipeline_class": pipeline,
+            **without_refcounts()}  # fmt: skip
+
+
 def inner_kernel(fn: Any, options: dict[str, Any]) -> InnerKernel:
     """``numba.njit(**options)(fn)`` as an :class:`InnerKernel`, cached on disk as njit's is."""
     targetoptions = {k: v for k, v in options.items() if k != "cache"}
     targetoptions.update(nopython=True, no_cpython_wrapper=True)
-    pipeline = InnerCompiler if link_only() else compiler.Compiler
+    pipeline = inner_options()["pipeline_class"]
     disp = InnerKernel(py_func=fn, locals={}, targetoptions=targetoptions, pipeline_class=pipeline)
     if options.get("cache"):
         disp.enable_caching()

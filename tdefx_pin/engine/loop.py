@@ -243,10 +243,10 @@ def _law_by_number_typed(law: Any, buf: Any, meas: Any, out: Any) -> Callable[..
 if compiled():
     from numba.extending import overload
 
-    from .jit import without_refcounts
+    from .inner import inner_options
 
     overload(law_by_number, prefer_literal=True, inline="always",
-             jit_options=without_refcounts())(_law_by_number_typed)  # type: ignore[arg-type]  # fmt: skip
+             jit_options=inner_options())(_law_by_number_typed)  # type: ignore[arg-type]  # fmt: skip
 
 
 @kernel
