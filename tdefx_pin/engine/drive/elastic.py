@@ -56,10 +56,14 @@ K, B, BL, ON, CIRC, TH, DTH, THS, DTHS, ACCT, ACCD, TS, MA, TS1, MA1 = range(15)
 ROWS = 15
 
 
-@kernel
-def row(n: int, r: int) -> int:
-    """Offset of row ``r`` in a block of ``n`` joints."""
+def offset(n: int, r: int) -> int:
+    """Offset of row ``r`` in a block of ``n`` joints: plain Python, for the package's Python."""
     return HEADER + r * n
+
+
+#: :func:`offset` as a kernel, for the kernels. Python calls ``offset`` itself: a call of the
+#: kernel from Python would compile its twin in every process (:mod:`tdefx_pin.engine.inner`).
+row = kernel(offset)
 
 
 def pack(stiffness: NDArray[np.float64], inertia: NDArray[np.float64],
@@ -86,7 +90,7 @@ def pack(stiffness: NDArray[np.float64], inertia: NDArray[np.float64],
     b[N], b[MOTOR_SIDE] = n, 1.0 if motor_side else 0.0
     for r, value in ((K, k), (B, m), (BL, bl), (ON, (k > 0).astype(float)), (CIRC, circle),
                      (TH, x0), (DTH, v0), (THS, x0), (DTHS, v0)):  # fmt: skip
-        b[row(n, r) : row(n, r + 1)] = value
+        b[offset(n, r) : offset(n, r + 1)] = value
     return b
 
 
@@ -196,7 +200,8 @@ def sync(w: NDArray[np.float64], e0: int) -> None:
 def stored_energy(b: NDArray[np.float64], x: NDArray[np.float64]) -> tuple[float, float]:
     """(½ Σ B θ̇², Σ ½ K (|δ| − b)²₊) [J] of the elastic joints, link joint coordinates ``x``."""
     n = int(b[N])
-    rows = {r: np.asarray(b[row(n, r) : row(n, r + 1)]) for r in (K, B, BL, ON, CIRC, TH, DTH)}
+    rows = {r: np.asarray(b[offset(n, r) : offset(n, r + 1)])
+            for r in (K, B, BL, ON, CIRC, TH, DTH)}  # fmt: skip
     on = rows[ON] != 0
     delta = rows[TH] - np.asarray(x)
     delta = np.where(rows[CIRC] != 0, np.arctan2(np.sin(delta), np.cos(delta)), delta)
@@ -208,4 +213,4 @@ def stored_energy(b: NDArray[np.float64], x: NDArray[np.float64]) -> tuple[float
 def motor_rows(b: NDArray[np.float64], r: int) -> NDArray[np.float64]:
     """Row ``r`` (e.g. TH, DTH, TS1) of the block, a view."""
     n = int(b[N])
-    return b[row(n, r) : row(n, r + 1)]
+    return b[offset(n, r) : offset(n, r + 1)]
