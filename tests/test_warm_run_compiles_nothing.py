@@ -17,6 +17,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from tdefx_pin.engine.jit import compiled
@@ -66,3 +67,41 @@ def test_a_warm_run_of_every_engine_part_compiles_nothing(tmp_path: Path) -> Non
     assert "log_row" in cold["compiled"]  # the first process did compile the path
     warm = _run(tmp_path / "cache", tmp_path / "b")
     assert warm == {"status": "ok", "compiled": []}
+
+
+#: Steps a two_link Plant with friction and elastic joints by hand; prints what numba compiled.
+_STEP = """
+import json
+import numpy as np
+from numba.core import event
+compiled = []
+class Compiles(event.Listener):
+    def on_start(self, ev):
+        compiled.append(ev.data["dispatcher"].py_func.__qualname__)
+    def on_end(self, ev):
+        pass
+event.register("numba:compile", Compiles())
+import tdefx_pin as tp
+from tdefx_pin.plant import Plant
+from tdefx_pin.scenarios import make_scenario
+robot = tp.load_robot("two_link")
+params = {"joint_stiffness": 3000.0, "motor_inertia": 0.2}
+plant = Plant(robot.model, make_scenario("friction", 2, params), substeps=2)
+plant.reset(np.zeros(2), np.zeros(2))
+for k in range(3):
+    plant.step(np.array([3.0, -1.0]), k * 1e-3, 1e-3)
+print(json.dumps({"q": plant.q.tolist(), "compiled": compiled}))
+"""
+
+
+def test_stepping_a_plant_by_hand_compiles_nothing_on_a_warm_cache(tmp_path: Path) -> None:
+    """Plant.step called the inner kernels from Python: their twins, ~4 CPU s per process."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    runs = []
+    for _ in range(2):
+        proc = subprocess.run([sys.executable, "-c", _STEP], env=env, cwd=ROOT,
+                              capture_output=True, text=True, timeout=900, check=False)  # fmt: skip
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        runs.append(json.loads(proc.stdout.splitlines()[-1]))
+    assert runs[0]["compiled"] and runs[1]["compiled"] == []
+    assert runs[1]["q"] == runs[0]["q"] and np.all(np.isfinite(runs[0]["q"]))

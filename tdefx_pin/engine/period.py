@@ -19,13 +19,73 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from . import friction, rk4
 from . import workspace as ws
-from .friction import begin_step, decide, pack_friction
-from .rk4 import commit, plant_torque, restart, stage1, stage2, stage3, substage1
+from .friction import pack_friction
+from .jit import kernel
 from .runner import joint_geometry
 from .scheme import Stages, pin_dynamics, rk4_period
 
 __all__ = ["friction_block", "plant_period"]
+
+# The kernels this module calls from Python, as entry kernels (numba builds their Python
+# wrapper, and caches them on disk). A call of the inner kernels themselves from Python would
+# compile their twins, which are not cached, in every process: ~4 CPU s per process
+# (:mod:`.inner`). Each takes the path of every engine part (the path arguments' defaults).
+
+
+@kernel(entry=True)
+def begin_step(f: Any, v: Any) -> None:
+    """:func:`.friction.begin_step`."""
+    friction.begin_step(f, v)
+
+
+@kernel(entry=True)
+def decide(f: Any, minv: Any, a: Any) -> None:
+    """:func:`.friction.decide`."""
+    friction.decide(f, minv, a)
+
+
+@kernel(entry=True)
+def plant_torque(w: Any, qrow: int, vrow: int) -> None:
+    """:func:`.rk4.plant_torque`."""
+    rk4.plant_torque(w, qrow, vrow)
+
+
+@kernel(entry=True)
+def stage1(w: Any, a: Any) -> None:
+    """:func:`.rk4.stage1`."""
+    rk4.stage1(w, a)
+
+
+@kernel(entry=True)
+def stage2(w: Any, a: Any) -> None:
+    """:func:`.rk4.stage2`."""
+    rk4.stage2(w, a)
+
+
+@kernel(entry=True)
+def stage3(w: Any, a: Any) -> None:
+    """:func:`.rk4.stage3`."""
+    rk4.stage3(w, a)
+
+
+@kernel(entry=True)
+def restart(w: Any, a4: Any, q_next: Any) -> None:
+    """:func:`.rk4.restart`."""
+    rk4.restart(w, a4, q_next)
+
+
+@kernel(entry=True)
+def substage1(w: Any, a: Any) -> None:
+    """:func:`.rk4.substage1`."""
+    rk4.substage1(w, a)
+
+
+@kernel(entry=True)
+def commit(w: Any, a4: Any, q_next: Any) -> int:
+    """:func:`.rk4.commit`."""
+    return rk4.commit(w, a4, q_next)
 
 
 def friction_block(plant: Any) -> NDArray[np.float64]:
