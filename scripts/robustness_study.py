@@ -11,7 +11,8 @@ interval. Writes ``docs/robustness.md`` and ``docs/figures/robustness_*.png``::
 
 ``--quick`` is a smoke run (the paper's arm, two laws, two knobs, short runs) that writes
 into ``--data`` instead of ``docs/``. A knob whose setting this build does not accept is
-reported as "not measured: <knob> not available", never guessed.
+reported as "not measured: <knob> not available", never guessed. ``--real-only`` runs only
+the real-profile rows (about 2 min of CPU) and replaces that section of the existing page.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import math
 import multiprocessing
 import os
 import platform
+import re
 import shlex
 import shutil
 import tempfile
@@ -528,15 +530,26 @@ def off_value(key: str) -> float:
     return DEFAULT_DT if key == "dt" else 0.0
 
 
+#: Profile entries that are integration settings, not effects of the arm: never removed (the
+#: xarm7 profile's substeps resolve its damping at its 4 ms period; "off" would be no step).
+NUMERICAL_KEYS = ("substeps",)
+
+
 def removals(profile: Any) -> list[tuple[str, float, Any]]:
-    """``(key, off value, profile value)`` for every entry of the profile, in file order."""
+    """``(key, off value, profile value)`` for every effect entry of the profile, in file order
+    (the :data:`NUMERICAL_KEYS` are left out)."""
     return [(key, off_value(key), value) for table in profile.sections.values()
-            for key, value in table.items()]  # fmt: skip
+            for key, value in table.items() if key not in NUMERICAL_KEYS]  # fmt: skip
 
 
 def _is_off(value: Any, off: float) -> bool:
     values = value if isinstance(value, list) else [value]
     return all(float(v) == off for v in values)
+
+
+def ran(r: CellResult) -> int:
+    """How many of a cell's runs ran (a removal refused before running is no run)."""
+    return sum(1 for x in r.runs if x.get("status") != "refused")
 
 
 def _real_sweep(cell: Cell, key: str | None, off: float, opts: Mapping[str, Any],
@@ -553,14 +566,16 @@ def _real_sweep(cell: Cell, key: str | None, off: float, opts: Mapping[str, Any]
                      sets={"transient": opts["transient"]},
                      simulation={"duration": opts["duration"]},
                      profile=REAL_PROFILE)  # fmt: skip
-    start = time.perf_counter()
-    run_sweep(spec, out, backend="serial")
-    res.wall_s += time.perf_counter() - start
     words = ["tdefx-sweep", cell.arm, "--profile", REAL_PROFILE, "--controller", cell.law,
              "--scenario", BASE_SCENARIO, "--duration", f"{opts['duration']:g}", "--seed", "0",
              "--set", f"transient={opts['transient']:g}"]  # fmt: skip
     words += ["--vary", text] if key else []
-    res.commands.append(shlex.join([*words, "--out", f"/tmp/rb/{out.name}"]))
+    res.commands.append(shlex.join([*words, "--out", f"/tmp/rb/{out.name}"]))  # also if refused
+    start = time.perf_counter()
+    try:
+        run_sweep(spec, out, backend="serial")
+    finally:
+        res.wall_s += time.perf_counter() - start
     row = read_rows(out)[0]
     ok, why = classify(row, opts["band"])
     res.runs.append({"level": math.nan, "variant": key or "", "tracks": ok, "reason": why,
@@ -574,12 +589,33 @@ def _real_sweep(cell: Cell, key: str | None, off: float, opts: Mapping[str, Any]
 
 
 def run_real_cell(cell: Cell, opts: Mapping[str, Any], res: CellResult) -> None:
-    """The real-profile row: every effect on, then each effect of the profile removed alone."""
+    """The real-profile row: every effect on, then each effect of the profile removed alone.
+
+    A removal the package refuses to run (e.g. the arm's damping without its armature needs
+    more RK4 substeps than the profile's) is an entry of its own (:func:`refused_run`) and the
+    other removals still run; a refused all-on run is the cell's error.
+    """
+    from tdefx_pin.exceptions import TdefxError
+
     profile = real_profiles()[cell.arm]
     _real_sweep(cell, None, 0.0, opts, res)
     for key, off, value in removals(profile):
-        if not _is_off(value, off):
+        if _is_off(value, off):
+            continue
+        try:
             _real_sweep(cell, key, off, opts, res)
+        except TdefxError as exc:
+            res.runs.append(refused_run(key, str(exc)))
+
+
+def refused_run(key: str, message: str) -> dict[str, Any]:
+    """The run entry of a removal refused before it ran: status ``refused``, why in ``reason``
+    (``needs --substeps 212`` when the refusal names a setting to change, else its message)."""
+    advice = re.search(r"\buse (--[a-z-]+ \S+)", message)
+    why = f"needs {advice.group(1)}" if advice else message.splitlines()[0][:80]
+    return {"level": math.nan, "variant": key, "tracks": False, "reason": why,
+            "status": "refused", "max_err": math.nan, "rms_err": math.nan, "max_u": math.nan,
+            "wall_s": math.nan, "error": message}  # fmt: skip
 
 
 def knob_available(knob: Knob, arm: str, law: str, duration: float) -> str:
@@ -644,7 +680,7 @@ def page(results: list[CellResult], missing: dict[str, str], opts: Mapping[str, 
     ks = {k.name: k for k in knobs() if k.name in opts["knobs"]}
     cells = {(r.arm, r.law, r.knob): r for r in results}
     v = meta["versions"]
-    runs = sum(len(r.runs) for r in results)
+    runs = sum(ran(r) for r in results)
     sweeps = sum(len(r.commands) for r in results)
     lines = [
         "# Robustness atlas: which non-ideality breaks which law first",
@@ -736,30 +772,49 @@ def _real_rows(cells, opts) -> list[str]:
              f"{opts['duration']:g} s, seed 0, same band. Then, for every entry of the profile "
              "file (iterated from the file, not a hand list) whose value is not already off, "
              "the same run with that one entry set to its off value (0 = none/ideal; dt: the "
-             f"atlas's {DEFAULT_DT:g} s, so a delay of d periods becomes d × {DEFAULT_DT:g} s). "
-             "*all on* says whether the law tracks the real arm; *removal that lets it track* "
-             "lists the single removals after which it tracks.", "",
+             f"atlas's {DEFAULT_DT:g} s, so a delay of d periods becomes d × {DEFAULT_DT:g} s; "
+             f"{', '.join(NUMERICAL_KEYS)}, an integration setting, is not removed). A removal "
+             "the package refuses to run (e.g. the plant's damping without its armature needs "
+             "more RK4 substeps) is listed as *refused* with the change it needs, and the other "
+             "removals still run. *all on* says whether the law tracks the real arm; *removal "
+             "that lets it track* lists the single removals after which it tracks (*none alone* "
+             "only when every removal ran).", "",
              "| arm | law | all on: max abs ε [rad] (status) | tracks | removal that lets it "
              "track | every removal: max abs ε [rad] |", "|---|---|---|---|---|---|"]  # fmt: skip
     for arm in opts["real_arms"]:
         for law in opts["laws"]:
-            r = cells.get((arm, law, REAL_PROFILE))
-            if r is None or not r.runs:
-                lines.append(f"| {arm} | {law} | {r.error if r else 'not run'} | | | |")
-                continue
-            full, rest = r.runs[0], r.runs[1:]
-            fixes = [x["variant"] for x in rest if x["tracks"]]
-            if full["tracks"]:
-                fix = "— (tracks with every effect)"
-            else:
-                fix = ", ".join(f"`{f}`" for f in fixes) or "none alone"
-            each = "; ".join(f"−{x['variant']}: {x['max_err']:.3g}"
-                             f"{'' if x['status'] == 'ok' else ' (' + x['status'] + ')'}"
-                             for x in rest)  # fmt: skip
-            status = "" if full["status"] == "ok" else f" ({full['status']})"
-            lines.append(f"| {arm} | {law} | {full['max_err']:.3g}{status} | "
-                         f"{'yes' if full['tracks'] else 'no'} | {fix} | {each} |")  # fmt: skip
+            lines.append(real_row(arm, law, cells.get((arm, law, REAL_PROFILE))))
     return [*lines, ""]
+
+
+def real_row(arm: str, law: str, r: CellResult | None) -> str:
+    """One real-profile table row; "none alone" only when every removal ran and none tracks."""
+    if r is None or not r.runs:
+        return f"| {arm} | {law} | {r.error if r else 'not run'} | | | |"
+    full, rest = r.runs[0], r.runs[1:]
+    refused = [x["variant"] for x in rest if x["status"] == "refused"]
+    fixes = [x["variant"] for x in rest if x["tracks"]]
+    if full["tracks"]:
+        fix = "— (tracks with every effect)"
+    elif fixes:
+        fix = ", ".join(f"`{f}`" for f in fixes)
+    elif refused:
+        fix = (f"none of those that ran ({', '.join(f'−{v}' for v in refused)} refused, "
+               "not tried)")  # fmt: skip
+    else:
+        fix = "none alone"
+    each = "; ".join(_removal_text(x) for x in rest)
+    status = "" if full["status"] == "ok" else f" ({full['status']})"
+    return (f"| {arm} | {law} | {full['max_err']:.3g}{status} | "
+            f"{'yes' if full['tracks'] else 'no'} | {fix} | {each} |")  # fmt: skip
+
+
+def _removal_text(x: Mapping[str, Any]) -> str:
+    """One removal's entry: its error and status, or why it was refused."""
+    if x["status"] == "refused":
+        return f"−{x['variant']}: refused ({x['reason']})"
+    status = "" if x["status"] == "ok" else f" ({x['status']})"
+    return f"−{x['variant']}: {x['max_err']:.3g}{status}"
 
 
 def _baseline(cells, opts) -> list[str]:
@@ -880,10 +935,59 @@ def _commands(cells, ks: Mapping[str, Knob], opts) -> list[str]:
                 r = cells.get((arm, law, name))
                 if r is None:
                     continue
-                cmd = "<br>".join(f"`{c}`" for c in r.commands)
-                lines.append(f"| {Path(arm).stem} | {law} | {name or 'baseline'} | "
-                             f"{r.wall_s:.1f} | {len(r.runs)} | {cmd} |")  # fmt: skip
+                lines.append(command_row(r))
     return [*lines, ""]
+
+
+def command_row(r: CellResult) -> str:
+    """One row of the re-run table: the cell, its wall time, its runs and its sweeps."""
+    cmd = "<br>".join(f"`{c}`" for c in r.commands)
+    return (f"| {Path(r.arm).stem} | {r.law} | {r.knob or 'baseline'} | {r.wall_s:.1f} | "
+            f"{ran(r)} | {cmd} |")  # fmt: skip
+
+
+REAL_HEADING = "## Real profiles"
+REAL_RERUN = re.compile(r" The real-profile section was re-run alone on [^.]*\.")
+
+
+def splice_real(old: str, results: Sequence[CellResult], opts: Mapping[str, Any],
+                meta: Mapping[str, Any]) -> str:  # fmt: skip
+    """``old`` (a page this script wrote) with its real-profile section and those cells' rows
+    of the re-run table replaced by ``results`` (``--real-only``); the rest is kept as it was.
+
+    The header paragraph gets one sentence saying when the section was re-run (replacing the
+    sentence of an earlier re-run), and the section says what the re-run cost.
+    """
+    lines = old.split("\n")
+    heads = [i for i, x in enumerate(lines) if x.startswith("## ")]
+    start = next((i for i in heads if lines[i].startswith(REAL_HEADING)), None)
+    gen = next((i for i, x in enumerate(lines) if x.startswith("Generated by ")), None)
+    if start is None or gen is None:
+        raise SystemExit(f"the page has no '{REAL_HEADING}' section or 'Generated by' line to "
+                         "replace; run the whole atlas (without --real-only)")  # fmt: skip
+    end = next((i for i in heads if i > start), len(lines))
+    cells = {(r.arm, r.law, r.knob): r for r in results}
+    section = _real_rows(cells, opts)
+    runs, sweeps = sum(ran(r) for r in results), sum(len(r.commands) for r in results)
+    section[3:3] = [f"These rows were re-run alone by `python scripts/robustness_study.py "
+                    f"--real-only` on {meta['date']} in {meta['wall']:.0f} s wall ({runs} runs "
+                    f"in {sweeps} sweeps, {opts['workers']} worker processes; load average "
+                    f"before {meta['load'][0]:.1f}; machine and versions as above, tdefx-pin "
+                    f"{meta['versions']['tdefx-pin']}); the rest of the page is from the run "
+                    "above.", ""]  # fmt: skip
+    rows = {(r.arm, r.law): command_row(r) for r in results}
+    body = [*lines[:start], *section, *lines[end:]]
+    for i, x in enumerate(body):
+        for arm, law in list(rows):
+            if x.startswith(f"| {Path(arm).stem} | {law} | {REAL_PROFILE} | "):
+                body[i] = rows.pop((arm, law))
+    table = next(i for i, x in enumerate(body) if x.startswith("| arm | law | knob | wall"))
+    end = next((i for i in range(table, len(body)) if not body[i].startswith("|")), len(body))
+    body[end:end] = list(rows.values())  # cells the old page had no row for
+    g = next(i for i, x in enumerate(body) if x.startswith("Generated by "))
+    body[g] = (REAL_RERUN.sub("", body[g]) + " The real-profile section was re-run alone on "
+               f"{meta['date']} (`--real-only`).")  # fmt: skip
+    return "\n".join(body)
 
 
 # --------------------------------------------------------------------------- figures
@@ -1033,7 +1137,7 @@ def run_cells(pool: cf.Executor, cells: list[Cell], opts: Mapping[str, Any]) -> 
         r = fut.result()
         results.append(r)
         print(f"[{n}/{len(cells)}] {Path(r.arm).stem} {r.law} {r.knob or 'baseline'}: "
-              f"good={r.good} bad={r.bad} {r.error} ({r.wall_s:.1f} s, {len(r.runs)} runs)",
+              f"good={r.good} bad={r.bad} {r.error} ({r.wall_s:.1f} s, {ran(r)} runs)",
               flush=True)  # fmt: skip
     return results
 
@@ -1062,6 +1166,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--real-arms", default=None, help="comma-separated arms whose real "
                    "profile gets a row (default: every arm with one; quick: none)")  # fmt: skip
     p.add_argument("--knobs", default=None, help="comma-separated knob names (default all)")
+    p.add_argument("--real-only", action="store_true", help="run only the real-profile rows "
+                   "and replace that section (and those cells' re-run rows) of the existing "
+                   "page; the rest of the page is kept")  # fmt: skip
     return p.parse_args(argv)
 
 
@@ -1096,7 +1203,7 @@ def options(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    """Run the atlas and write the page and its figures."""
+    """Run the atlas and write the page and its figures (``--real-only``: that section)."""
     args = parse_args(argv)
     opts = options(args)
     logging.basicConfig(level=logging.WARNING, format="%(message)s")
@@ -1107,27 +1214,15 @@ def main(argv: Sequence[str] | None = None) -> None:
     out = args.out or (data / "robustness_quick.md" if opts["quick"] else ROOT / "docs" /
                        "robustness.md")  # fmt: skip
     figs = data / "figures" if opts["quick"] and args.out is None else out.parent / "figures"
+    old = out.read_text(encoding="utf-8") if args.real_only else ""
     load = os.getloadavg()
     start = time.perf_counter()
-    missing = {}
-    for k in knobs():
-        if k.name in opts["knobs"]:
-            law = (k.laws or LAWS)[0]
-            why = knob_available(k, PAPER_ARM, law, opts["duration"]).split(". Valid")[0]
-            if why:
-                missing[k.name] = why
-                print(f"not measured: {k.key} not available ({why})")
+    missing = {} if args.real_only else _missing_knobs(opts)
     ctx = multiprocessing.get_context("spawn")
     with cf.ProcessPoolExecutor(
         opts["workers"], mp_context=ctx, initializer=warm_up, initargs=(opts["laws"],)
     ) as pool:
-        base = [Cell(a, law, None) for a in opts["arms"] for law in opts["laws"]]
-        print(f"{len(base)} baseline runs on {opts['workers']} workers")
-        results = run_cells(pool, base, opts)
-        ok = baseline_tracks(results)
-        cells = plan(opts, missing, lambda arm, law: ok.get((arm, law), False))
-        print(f"{len(cells)} cells on {opts['workers']} workers")
-        results += run_cells(pool, cells, opts)
+        results = [] if args.real_only else _knob_cells(pool, opts, missing)
         real = [Cell(a, law, REAL_PROFILE) for a in opts["real_arms"] for law in opts["laws"]]
         print(f"{len(real)} real-profile rows on {opts['workers']} workers")
         results += run_cells(pool, real, opts)
@@ -1140,13 +1235,41 @@ def main(argv: Sequence[str] | None = None) -> None:
                    f"{platform.system()} {platform.release()}",
         "versions": _versions(),
     }  # fmt: skip
-    meta["figures"] = figures(results, missing, opts, figs)
-    text = page(results, missing, opts, meta)
+    if args.real_only:
+        text = splice_real(old, results, opts, meta)
+    else:
+        meta["figures"] = figures(results, missing, opts, figs)
+        text = page(results, missing, opts, meta)
     from tdefx_pin.result import atomic_write
 
     out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write(out, lambda f: f.write(text.encode()))
     print(f"wrote {out} ({wall:.0f} s)")
+
+
+def _missing_knobs(opts: Mapping[str, Any]) -> dict[str, str]:
+    """The knobs this build does not accept, with why (each printed as "not measured")."""
+    missing = {}
+    for k in knobs():
+        if k.name in opts["knobs"]:
+            law = (k.laws or LAWS)[0]
+            why = knob_available(k, PAPER_ARM, law, opts["duration"]).split(". Valid")[0]
+            if why:
+                missing[k.name] = why
+                print(f"not measured: {k.key} not available ({why})")
+    return missing
+
+
+def _knob_cells(pool: cf.Executor, opts: Mapping[str, Any], missing: Mapping[str, str]
+                ) -> list[CellResult]:  # fmt: skip
+    """The baselines, then the knob cells of the arm × law pairs whose baseline tracks."""
+    base = [Cell(a, law, None) for a in opts["arms"] for law in opts["laws"]]
+    print(f"{len(base)} baseline runs on {opts['workers']} workers")
+    results = run_cells(pool, base, opts)
+    ok = baseline_tracks(results)
+    cells = plan(opts, missing, lambda arm, law: ok.get((arm, law), False))
+    print(f"{len(cells)} cells on {opts['workers']} workers")
+    return results + run_cells(pool, cells, opts)
 
 
 if __name__ == "__main__":
