@@ -77,7 +77,7 @@ def test_set_and_config_override_the_profile(panda):
     assert set(spec.robot.armature[:7]) == {0.3}
     cfg = resolve_spec(panda, profile="real", config={"scenario": {"torque_rate_limit": 10.0}})
     assert cfg.scenario_params["torque_rate_limit"] == 10.0
-    assert cfg.scenario_params["current_bandwidth"] == 100.0  # the profile's, not overridden
+    assert cfg.scenario_params["current_bandwidth"] == 77.596  # the profile's, not overridden
 
 
 def test_no_profile_records_none(panda):

@@ -11,10 +11,12 @@ state-space form (one joint) is::
     f_c = 0: y_k = u_k (that joint has an ideal current loop)
 
 y_k is the torque the drive applies over period k (the plant holds it over the period): the
-lag's state at t_k after it has integrated the setpoint u_k over one period, libfranka's
-first-order command filter (``lowpass_filter.h``, default cut-off 100 Hz) in its exact
-discrete form. Its step response is y_k = u (1 − a^k) from y_0 = 0 towards a setpoint u;
-f_c → ∞ gives a → 0, the ideal drive.
+lag's state at t_k after it has integrated the setpoint u_k over one period (a drive's current
+loop; the controller is told the setpoint, not y_k). Its step response is y_k = u (1 − a^k)
+from y_0 = 0 towards a setpoint u; f_c → ∞ gives a → 0, the ideal drive. libfranka's command
+low-pass (``lowpass_filter.h``) has the same recursion with gain g = h/(h + 1/(2π f)) instead
+of 1 − a (equal at f_c = ln(1 + 2π f h)/(2π h): 77.596 Hz for its 100 Hz at 1 ms, the panda
+profile's value), but acts before the rate limit and reports its output.
 
 Block layout (:func:`pack`)::
 
