@@ -610,9 +610,13 @@ def run_real_cell(cell: Cell, opts: Mapping[str, Any], res: CellResult) -> None:
 
 def refused_run(key: str, message: str) -> dict[str, Any]:
     """The run entry of a removal refused before it ran: status ``refused``, why in ``reason``
-    (``needs --substeps 212`` when the refusal names a setting to change, else its message)."""
-    advice = re.search(r"\buse (--[a-z-]+ \S+)", message)
-    why = f"needs {advice.group(1)}" if advice else message.splitlines()[0][:80]
+    (``needs substeps = 212`` when the refusal names a setting to change, as ``use
+    substeps=212`` or the CLI's ``use --substeps 212``; else its first line)."""
+    advice = re.search(r"\buse (?:--([a-z_-]+) |([a-z_]+)=)([^\s;,)]+)", message)
+    if advice:
+        why = f"needs {advice.group(1) or advice.group(2)} = {advice.group(3)}"
+    else:
+        why = message.splitlines()[0][:80]
     return {"level": math.nan, "variant": key, "tracks": False, "reason": why,
             "status": "refused", "max_err": math.nan, "rms_err": math.nan, "max_u": math.nan,
             "wall_s": math.nan, "error": message}  # fmt: skip

@@ -1,7 +1,7 @@
 """outside30 findings: the atlas's real-profile rows (a refused removal), the panda command filter.
 
 - scripts/robustness_study.py: a profile entry whose removal the package refuses at plan time
-  (xarm7 without its armature needs --substeps 212) was swallowed with every later removal,
+  (xarm7 without its armature needs substeps = 212) was swallowed with every later removal,
   and the row then said "none alone" having tried none.
 """
 
@@ -18,12 +18,12 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "robustness_study.py"
 
-#: The plan-time refusal tdefx-sweep gives for xarm7 --profile real --vary armature=0.
+#: The plan-time refusal run_sweep raises for xarm7 --profile real --vary armature=0.
 REFUSAL = (
     "run r0000 (armature=0.0): the plant's damping/stiffness (fastest mode 1.488e+04 1/s on the "
     "sampled poses, h_rk·|μ| = 29.8 at dt/substeps = 0.002 s) is beyond RK4's stability (|R| > "
-    "1; 2.785 for a damper): the passive terms would pump energy into the arm; use --substeps "
-    "212 ([simulation] substeps = 212) or --dt 3.77358490566e-05"
+    "1; 2.785 for a damper): the passive terms would pump energy into the arm; use substeps=212 "
+    "or dt=3.77358490566e-05"
 )
 
 
@@ -71,7 +71,7 @@ def test_a_refused_removal_is_an_entry_and_the_other_removals_still_run(rs, monk
     assert [x["variant"] for x in res.runs] == ["", "armature", "sensor_delay", "dt"]
     refused = res.runs[1]
     assert refused["status"] == "refused" and refused["tracks"] is False
-    assert refused["reason"] == "needs --substeps 212"
+    assert refused["reason"] == "needs substeps = 212"
     assert rs.ran(res) == 3
 
 
@@ -103,17 +103,19 @@ def test_none_alone_only_when_every_removal_ran(rs):
                      _run("dt", False, 0.027)])  # fmt: skip
     assert "none alone" not in row
     assert "| 0.0264 | no | none of those that ran (−armature refused, not tried) |" in row
-    assert row.endswith("| −armature: refused (needs --substeps 212); −sensor_delay: 0.027; "
+    assert row.endswith("| −armature: refused (needs substeps = 212); −sensor_delay: 0.027; "
                         "−dt: 0.027 |")  # fmt: skip
     # every removal ran and none tracks: "none alone"
     row = _rows(rs, [_run("", False, 0.0264), _run("sensor_delay", False, 0.027)])
     assert "| no | none alone | −sensor_delay: 0.027 |" in row
     # a removal that tracks is named even when another one was refused
     row = _rows(rs, [_run("", False, 0.0264), refused, _run("dt", True, 1e-4)])
-    assert "| no | `dt` | −armature: refused (needs --substeps 212); −dt: 0.0001 |" in row
+    assert "| no | `dt` | −armature: refused (needs substeps = 212); −dt: 0.0001 |" in row
 
 
 def test_a_refusal_without_a_named_setting_keeps_its_first_line(rs):
+    cli = "...; use --substeps 212 ([simulation] substeps = 212) or --dt 3.77e-05"
+    assert rs.refused_run("armature", cli)["reason"] == "needs substeps = 212"
     entry = rs.refused_run("coulomb", "coulomb must be >= 0\nsecond line")
     assert entry["reason"] == "coulomb must be >= 0" and entry["error"].endswith("second line")
 
@@ -168,7 +170,7 @@ def test_real_only_replaces_that_section_and_its_rows_and_keeps_the_rest(rs):
     # the section: new rows only, and what the re-run was
     section = new.split("## Real profiles")[1].split("## Figures")[0]
     assert "old intro" not in section and "| none alone |" not in section
-    assert "−armature: refused (needs --substeps 212)" in section
+    assert "−armature: refused (needs substeps = 212)" in section
     assert "--real-only` on 2026-12-24 16:00 UTC in 60 s wall (3 runs in 4 sweeps" in section
     assert "| ur5 | ctc | 0.001 | yes |" in section
     # the re-run table: xarm7's row replaced in place (2 runs ran, 3 sweeps), ur5's appended
@@ -224,3 +226,15 @@ def test_the_panda_profiles_lag_has_libfrankas_gain_per_period():
     assert abs(f_c - math.log(1 + 2 * math.pi * 100.0 * h) / (2 * math.pi * h)) < 5e-4
     source = prof.sources["scenario.current_bandwidth"]
     assert "77.596 Hz" in source and "0.38587" in source and "not reported" in source
+
+
+def test_the_packages_own_refusal_names_the_setting_it_needs(rs, tmp_path):
+    """The refusal the atlas meets (xarm7's damping without armature at its 2 ms RK4 step)."""
+    from tdefx_pin.exceptions import TdefxError
+    from tdefx_pin.sweep import SweepSpec, parse_axis, run_sweep
+
+    spec = SweepSpec("xarm7", [parse_axis("armature=0")], controller="ctc", scenario="uncertain",
+                     simulation={"duration": 0.1}, profile="real")  # fmt: skip
+    with pytest.raises(TdefxError) as info:
+        run_sweep(spec, tmp_path / "sw", backend="serial")
+    assert rs.refused_run("armature", str(info.value))["reason"] == "needs substeps = 212"
