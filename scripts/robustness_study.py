@@ -12,7 +12,8 @@ interval. Writes ``docs/robustness.md`` and ``docs/figures/robustness_*.png``::
 ``--quick`` is a smoke run (the paper's arm, two laws, two knobs, short runs) that writes
 into ``--data`` instead of ``docs/``. A knob whose setting this build does not accept is
 reported as "not measured: <knob> not available", never guessed. ``--real-only`` runs only
-the real-profile rows (about 2 min of CPU) and replaces that section of the existing page.
+the real-profile rows (a few CPU minutes: 120 s wall on 2 workers) and replaces that
+section of the existing page.
 """
 
 from __future__ import annotations
