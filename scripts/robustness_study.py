@@ -254,6 +254,13 @@ _BACKLASH_NOTE = (
 )
 
 
+def _panda_current_bandwidth() -> float:
+    """The panda real profile's current-loop bandwidth [Hz] (its source: the profile's file)."""
+    from tdefx_pin.profiles import load_profile
+
+    return float(load_profile("real", "panda").sections["scenario"]["current_bandwidth"])
+
+
 def knobs() -> list[Knob]:
     """The non-idealities of the atlas (one entry each)."""
     return [
@@ -275,8 +282,10 @@ def knobs() -> list[Knob]:
              na_reason="ctc has no TDE pair"),
         Knob("current_bandwidth", "current-loop bandwidth f_c [Hz] (applied torque = first-order "
              "lag of the setpoint)", "current_bandwidth", (3000, 1000, 300, 100, 30, 10),
-             descending=True, typical={"*": 100.0},
-             typical_note="libfranka's command low-pass, 100 Hz by default"),
+             descending=True, typical={"*": _panda_current_bandwidth()},
+             typical_note="libfranka's 100 Hz command low-pass at its 1 kHz loop as the lag of "
+             "equal per-period gain, ln(1 + 2π·100 Hz·1 ms)/(2π·1 ms): the panda real "
+             "profile's current_bandwidth"),
         Knob("torque_rate_limit", "torque-rate limit R [N·m/s]", "torque_rate_limit",
              (1e6, 1e5, 1e4, 1e3, 1e2, 10.0), descending=True, typical={"*": 1000.0},
              typical_note="libfranka's kMaxTorqueRate, 1000 N·m/s"),
