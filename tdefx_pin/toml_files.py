@@ -19,17 +19,22 @@ else:  # pragma: no cover - Python 3.10
 __all__ = [
     "FLAG_KEYS",
     "MAX_TOML_BYTES",
+    "MAX_TOML_DEPTH",
     "SECTIONS",
     "TEXT_KEYS",
     "check_keys",
     "check_sections",
     "check_value_types",
+    "nesting_depth",
+    "parse_toml_bytes",
     "read_bounded",
     "read_toml",
 ]
 
 #: Largest TOML file read (sidecar or ``--config``) [bytes]; real ones are a few kB.
 MAX_TOML_BYTES = 1_000_000
+#: Deepest nesting of tables/arrays accepted in a TOML file (the shipped ones nest 5 deep).
+MAX_TOML_DEPTH = 16
 
 #: Sections a sidecar or ``--config`` file may hold.
 SECTIONS: tuple[str, ...] = (
@@ -48,15 +53,58 @@ def read_toml(path: str | Path, what: str = "config file") -> dict[str, Any]:
     ``what`` names the file in error messages (``"config file"``, ``"robot sidecar"``).
     """
     path = Path(path)
-    raw = read_bounded(path, MAX_TOML_BYTES, what)
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{what} {str(path)!r} is not valid TOML: {exc}") from None
+    data = parse_toml_bytes(read_bounded(path, MAX_TOML_BYTES, what), str(path), what)
     check_sections(data, f"section in {path.name}", f"{path.name}: [{{}}] must be a table")
     for name, section in data.items():
         check_value_types(section, name, path.name)
     return data
+
+
+def parse_toml_bytes(raw: bytes, name: str, what: str) -> dict[str, Any]:
+    """Parse TOML text ``raw`` (read from ``name``): the one place a TOML file is parsed.
+
+    Nesting is bounded like a JSON file's (:func:`tdefx_pin.safe_io.parse_json_bytes`):
+    ``tomllib`` recurses once per nested array or inline table, so ``alpha = [[[...]]]`` 400
+    deep (822 bytes) would end in a ``RecursionError``; that error, and any result nested more
+    than :data:`MAX_TOML_DEPTH` deep (dotted keys ``a.b.c...`` nest without recursing), are
+    refused here, before anything walks the tables.
+
+    Args:
+        raw: The file's bytes.
+        name: The file, for messages.
+        what: What the file is, for messages (``"config file"``, ``"profile"``).
+
+    Raises:
+        ConfigError: Not UTF-8, not valid TOML, or nested too deep.
+    """
+    too_deep = ConfigError(
+        f"{what} {name!r} nests tables/arrays more than {MAX_TOML_DEPTH} deep (a settings "
+        "file needs at most 5): give the right file"
+    )
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{what} {name!r} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise too_deep from None
+    if nesting_depth(data) > MAX_TOML_DEPTH:
+        raise too_deep
+    return data
+
+
+def nesting_depth(value: Any) -> int:
+    """How deep dicts and lists nest in ``value`` (a scalar 0, ``{"a": [1]}`` 2); no recursion."""
+    deepest = 0
+    stack: list[tuple[Any, int]] = [(value, 0)]
+    while stack:
+        item, depth = stack.pop()
+        if isinstance(item, dict):
+            item = list(item.values())
+        elif not isinstance(item, list):
+            continue
+        deepest = max(deepest, depth + 1)
+        stack.extend((child, depth + 1) for child in item)
+    return deepest
 
 
 def check_sections(data: Mapping[str, Any], what: str, not_table: str) -> None:

@@ -20,19 +20,13 @@ values are checked by the declarations (ParamSpec) of the keys they set, like an
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ..exceptions import ConfigError
-from ..toml_files import read_bounded
+from ..toml_files import parse_toml_bytes, read_bounded
 from ..wording import label
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = ["PROFILE_DIR", "Profile", "list_profiles", "load_profile"]
 
@@ -79,10 +73,7 @@ def _files() -> list[Path]:
 
 def _read(path: Path) -> Profile:
     """Parse one profile file (the shipped files are checked by the tests)."""
-    try:
-        data = tomllib.loads(read_bounded(path, _MAX_BYTES, "profile").decode("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"profile {path.name} is not valid TOML: {exc}") from None
+    data = parse_toml_bytes(read_bounded(path, _MAX_BYTES, "profile"), path.name, "profile")
     head = data.pop("profile", {})
     sections: dict[str, dict[str, Any]] = {}
     sources: dict[str, str] = {}

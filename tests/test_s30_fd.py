@@ -1,0 +1,74 @@
+"""Session 30, fixer fd: deeply nested TOML files (F4) and outputs on a full disk (F5)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+import tdefx_pin as tp
+import tdefx_pin.profiles as profiles
+from tdefx_pin.exceptions import ConfigError
+from tdefx_pin.toml_files import MAX_TOML_DEPTH, nesting_depth, parse_toml_bytes, read_toml
+
+ROBOTS = Path(tp.__file__).parent / "robots"
+
+
+def _nested(depth: int) -> str:
+    """``[controller] alpha`` as an array nested ``depth`` deep (the table adds one level)."""
+    return "[controller]\nalpha = " + "[" * depth + "]" * depth + "\n"
+
+
+@pytest.mark.parametrize("depth", [40, 400, 5000])
+def test_deep_config_is_one_config_error(tmp_path: Path, depth: int) -> None:
+    path = tmp_path / "deep.toml"
+    path.write_text(_nested(depth))
+    with pytest.raises(ConfigError, match=f"more than {MAX_TOML_DEPTH} deep"):
+        read_toml(path)
+
+
+def test_dotted_and_inline_nesting_are_bounded_too() -> None:
+    dotted = "[controller]\n" + ".".join(["a"] * 3000) + " = 1\n"
+    inline = "[controller]\nx = " + "{a = " * 300 + "1" + "}" * 300 + "\n"
+    for text in (dotted, inline):
+        with pytest.raises(ConfigError, match="nests tables/arrays"):
+            parse_toml_bytes(text.encode(), "x.toml", "config file")
+
+
+def test_depth_limit_is_exact() -> None:
+    """A file nested exactly MAX_TOML_DEPTH deep is read; one level more is refused."""
+    ok = _nested(MAX_TOML_DEPTH - 2).encode()  # top level + [controller] + the arrays
+    assert nesting_depth(parse_toml_bytes(ok, "ok.toml", "config file")) == MAX_TOML_DEPTH
+    with pytest.raises(ConfigError):
+        parse_toml_bytes(_nested(MAX_TOML_DEPTH - 1).encode(), "no.toml", "config file")
+
+
+def test_nesting_depth_counts_levels() -> None:
+    assert nesting_depth(3) == 0
+    assert nesting_depth({}) == 1
+    assert nesting_depth({"a": [1, [2]]}) == 3
+    assert nesting_depth({"a": {"b": {}}, "c": [[[[]]]]}) == 5
+
+
+def test_shipped_toml_files_nest_within_the_limit() -> None:
+    files = [*ROBOTS.glob("*.toml"), *Path(profiles.__file__).parent.glob("*.toml")]
+    assert files
+    for f in files:
+        assert nesting_depth(parse_toml_bytes(f.read_bytes(), f.name, "file")) <= 5
+
+
+def test_deep_sidecar_from_python_is_a_tdefx_error(tmp_path: Path) -> None:
+    (tmp_path / "two_link.urdf").write_bytes((ROBOTS / "two_link.urdf").read_bytes())
+    (tmp_path / "two_link.toml").write_text(_nested(400))
+    with pytest.raises(tp.TdefxError, match=r"robot sidecar .* nests tables/arrays"):
+        tp.load_robot(tmp_path / "two_link.urdf")
+
+
+def test_deep_profile_file_is_a_config_error(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A profile file added to the profiles folder goes through the same reader."""
+    (tmp_path / "arm_deep.toml").write_text("[robot.armature]\nvalue = " + "[" * 400 + "]" * 400)
+    monkeypatch.setattr(profiles, "PROFILE_DIR", tmp_path)
+    with pytest.raises(ConfigError, match=r"profile 'arm_deep\.toml' nests tables/arrays"):
+        profiles.list_profiles()
