@@ -36,7 +36,7 @@ from .progress import TqdmProgress
 from .report import format_summary, status_line
 from .result import SUMMARY_FILE, SimulationResult
 from .robot import Robot, available_robots, robot_kind, robot_statuses
-from .run_dir import OutLock, ResultWriteError, prepare_out
+from .run_dir import OutLock, OutputWriteError, ResultWriteError, output_write_error, prepare_out
 from .scenarios import SCENARIOS, parse_scenario_names
 from .simulator import run_spec
 from .spec import (
@@ -344,9 +344,12 @@ def _run(args: argparse.Namespace) -> int:
     if not saved:
         return EXIT_STOPPED
     reproduced = recorded is None or _check_reproduced(args, recorded, result)
-    _save_plot(args, result.plot)
-    if args.meshcat or args.html is not None:
-        _view(args, robot, result)
+    try:
+        _save_plot(args, result.plot)
+        if args.meshcat or args.html is not None:
+            _view(args, robot, result)
+    except OutputWriteError as exc:
+        return _output_fault(args, exc)
     return EXIT_OK if result.status == "ok" and reproduced else EXIT_STOPPED
 
 
@@ -383,7 +386,10 @@ def _run_compare(args: argparse.Namespace, robot: Robot, specs: list[RunSpec]) -
             print(f"results written to {args.out}/compare.csv and {args.out}/<controller>/")
     if not saved:
         return EXIT_STOPPED
-    _save_plot(args, comparison.plot)
+    try:
+        _save_plot(args, comparison.plot)
+    except OutputWriteError as exc:
+        return _output_fault(args, exc)
     return EXIT_OK if comparison.status == "ok" else EXIT_STOPPED
 
 
@@ -460,9 +466,19 @@ def _save_plot(args: argparse.Namespace, make_figure: Any) -> None:
     except ImportError as exc:
         raise ConfigError(str(exc)) from None
     except OSError as exc:
-        raise ConfigError(f"cannot write --plot {str(args.plot)!r}: {exc}") from None
+        raise output_write_error(args.plot, exc, "--plot file") from None
     if not args.quiet:
         print(f"figure written to {args.plot}")
+
+
+def _output_fault(args: argparse.Namespace, exc: OutputWriteError) -> int:
+    """An output that a full disk (or an I/O error) kept from being written: exit 3, a fault.
+
+    The results were saved before (``--out``) and are complete; the line says so.
+    """
+    kept = f"; the results in {str(args.out)!r} are complete" if args.out is not None else ""
+    print(f"tdefx-sim: error: {exc}{kept}", file=sys.stderr)
+    return EXIT_STOPPED
 
 
 def _prepare_out(out: Path, force: bool) -> OutLock:

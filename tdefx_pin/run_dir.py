@@ -60,8 +60,11 @@ from .wording import out_directory
 __all__ = [
     "OutLock",
     "OutLockedError",
+    "OutputWriteError",
     "ResultWriteError",
     "deferred_signals",
+    "is_write_fault",
+    "output_write_error",
     "pause_point",
     "prepare_out",
     "refuse_dangling_link",
@@ -90,6 +93,14 @@ class OutLockedError(ConfigError):
 
 class ResultWriteError(ConfigError):
     """A computed result could not be written into its directory (which is left unchanged)."""
+
+
+class OutputWriteError(ConfigError):
+    """An output file (``--html``, ``--plot``) failed to write for a fault, not for its path.
+
+    A full disk or quota, a file-size limit or an I/O error (:func:`is_write_fault`):
+    ``tdefx-sim`` exits 3, not 2 (bad input), and keeps the results it saved before.
+    """
 
 
 def _lock_path(target: Path) -> Path:
@@ -604,6 +615,37 @@ def space_remedy(exc: BaseException | None) -> str | None:
     if code == errno.EFBIG:
         return "raise the file-size limit (ulimit -f)"
     return None
+
+
+def is_write_fault(exc: BaseException | None) -> bool:
+    """Whether a write that failed with ``exc`` failed for the machine, not for its path.
+
+    The errors :func:`space_remedy` answers (a full disk or quota, a file-size limit) and an
+    I/O error (``EIO``) are faults (exit 3); any other (a missing folder, a permission, a
+    read-only file system) is about the path the user gave (exit 2).
+    """
+    return space_remedy(exc) is not None or (isinstance(exc, OSError) and exc.errno == errno.EIO)
+
+
+def output_write_error(path: Path, exc: OSError, what: str) -> ConfigError:
+    """The one line for an output file ``path`` that could not be written (nothing was).
+
+    Args:
+        path: The file.
+        exc: Why.
+        what: How the remedy names the file (``"--html file"``, ``"--plot file"``).
+
+    Returns:
+        An :class:`OutputWriteError` for a fault (:func:`is_write_fault`), else a
+        :class:`~tdefx_pin.exceptions.ConfigError`.
+    """
+    remedy = space_remedy(exc)
+    why = exc.strerror or str(exc) if remedy else os_error_text(exc)
+    kind = OutputWriteError if is_write_fault(exc) else ConfigError
+    return kind(
+        f"cannot write {str(path)!r}: {why}; {remedy + ' or ' if remedy else ''}choose a "
+        f"writable {what} (nothing was written)"
+    )
 
 
 def os_error_text(exc: OSError) -> str:

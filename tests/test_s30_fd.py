@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import errno
+import os
 from pathlib import Path
 
 import pytest
@@ -9,6 +11,7 @@ import pytest
 import tdefx_pin as tp
 import tdefx_pin.profiles as profiles
 from tdefx_pin.exceptions import ConfigError
+from tdefx_pin.run_dir import OutputWriteError, is_write_fault, output_write_error
 from tdefx_pin.toml_files import MAX_TOML_DEPTH, nesting_depth, parse_toml_bytes, read_toml
 
 ROBOTS = Path(tp.__file__).parent / "robots"
@@ -72,3 +75,22 @@ def test_deep_profile_file_is_a_config_error(
     monkeypatch.setattr(profiles, "PROFILE_DIR", tmp_path)
     with pytest.raises(ConfigError, match=r"profile 'arm_deep\.toml' nests tables/arrays"):
         profiles.list_profiles()
+
+
+@pytest.mark.parametrize(
+    ("code", "fault"),
+    [(errno.ENOSPC, True), (errno.EDQUOT, True), (errno.EFBIG, True), (errno.EIO, True),
+     (errno.EACCES, False), (errno.ENOENT, False), (errno.EISDIR, False), (errno.EROFS, False)],
+)  # fmt: skip
+def test_output_write_error_tells_a_fault_from_a_bad_path(code: int, fault: bool) -> None:
+    """Full disk, quota, file-size limit and I/O errors are faults (exit 3); a path is input."""
+    exc = OSError(code, os.strerror(code))
+    error = output_write_error(Path("run.png"), exc, "--plot file")
+    assert isinstance(error, ConfigError)
+    assert isinstance(error, OutputWriteError) is fault
+    assert is_write_fault(exc) is fault
+    text = str(error)
+    assert text.startswith(f"cannot write 'run.png': {os.strerror(code)}")
+    assert "[Errno" not in text and "\n" not in text
+    assert text.endswith("choose a writable --plot file (nothing was written)")
+    assert ("free some space" in text or "ulimit -f" in text) is (code != errno.EIO and fault)

@@ -14,7 +14,7 @@ from ..exceptions import ConfigError, ViewerError
 from ..packaged import packaged_robot
 from ..result import SimulationResult, atomic_write
 from ..robot import Robot, is_urdf_path, load_robot
-from ..run_dir import os_error_text, space_remedy
+from ..run_dir import output_write_error
 from ..spec import RunSpec, load_spec_robot
 from ..spec.data import TRUSTED_DATA
 from ..stop import clear_stop
@@ -108,19 +108,16 @@ class RunViewer:
         temporary file.
 
         Raises:
-            ConfigError: The file cannot be written (the message is one line).
+            ConfigError: The file cannot be written (the message is one line); an
+                :class:`~tdefx_pin.run_dir.OutputWriteError` for a full disk, a file-size
+                limit or an I/O error (a fault, not the path).
         """
         out = check_html_path(path)
         data = self.html().encode("utf-8")
         try:
             atomic_write(out, lambda f: f.write(data))  # replaces the name, never a link's target
         except OSError as exc:
-            remedy = space_remedy(exc)
-            why = exc.strerror or str(exc) if remedy else os_error_text(exc)
-            raise ConfigError(
-                f"cannot write {str(out)!r}: {why}; {remedy + ' or ' if remedy else ''}choose "
-                f"a writable {label('--html ', '')}file (nothing was written)"
-            ) from None
+            raise output_write_error(out, exc, f"{label('--html ', '')}file") from None
         log.info("wrote %s (%.1f MB)", out, len(data) / 1e6)
         return out
 
