@@ -22,7 +22,6 @@ back exactly; per-joint setting values as ``a,b``. Also: ``initial_error`` (max_
 from __future__ import annotations
 
 import csv
-import errno
 import io
 import json
 import logging
@@ -81,8 +80,6 @@ SCALAR_METRICS: tuple[str, ...] = sweep_metrics(per_joint=False)
 _HEAD = ("run_id", "status", "seed")
 #: Columns that depend on the machine, not on the run (left out when comparing sweeps).
 TIMING_COLUMNS: tuple[str, ...] = (*timing_metrics(), "task_time_s", "worker")
-#: ``errno`` values of a full disk (or quota, or file-size limit): a fault, not bad input.
-_DISK_FULL = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG})
 
 
 class SweepWriteError(RuntimeError):
@@ -94,7 +91,7 @@ class SweepWriteError(RuntimeError):
 
 def is_disk_full(exc: OSError) -> bool:
     """Whether ``exc`` says the disk (or the quota, or the file-size limit) is full."""
-    return exc.errno in _DISK_FULL
+    return space_remedy(exc) is not None  # the one list: tdefx_pin.run_dir.space_remedy
 
 
 def columns(varied: Sequence[str], n_dof: int) -> list[str]:
