@@ -467,7 +467,8 @@ def motor_side_condition(scenario: Any, alpha: NDArray[np.float64]) -> dict[str,
 
     Returns:
         ``joints`` (1-based, the elastic ones), ``upper`` (2 B_i [kg·m²]), ``holds``,
-        ``alpha_from_b`` (B_i on the elastic joints, the given ᾱ elsewhere).
+        ``failing`` (1-based, the elastic joints whose ᾱ_i breaks it), ``alpha_from_b``
+        (B_i on the elastic joints, the given ᾱ elsewhere).
     """
     k = getattr(scenario, "joint_stiffness", None)
     if k is None or getattr(scenario, "measure_side", "link") != "motor":
@@ -477,8 +478,9 @@ def motor_side_condition(scenario: Any, alpha: NDArray[np.float64]) -> dict[str,
     a = np.asarray(alpha, dtype=float)[on]
     proposal = np.array(alpha, dtype=float)
     proposal[on] = b
+    meets = (a > 0) & (a < 2.0 * b)
     return {"joints": [int(i) + 1 for i in on], "upper": (2.0 * b).tolist(),
-            "holds": bool(np.all((a > 0) & (a < 2.0 * b))),
+            "holds": bool(np.all(meets)), "failing": [int(i) + 1 for i in on[~meets]],
             "alpha_from_b": proposal.tolist()}  # fmt: skip
 
 

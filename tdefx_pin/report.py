@@ -194,8 +194,17 @@ def _elastic_condition_line(motor: dict[str, Any] | None) -> str:
     upper = ", ".join(_fmt(u) for u in motor["upper"])
     return (
         f"elastic joints, motor-side sensors: the condition is 0 < alpha_i < 2 B_i = [{upper}] "
-        f"on joints {motor['joints']}: {'holds' if motor['holds'] else 'violated'}"
+        f"on joints {motor['joints']}: {'holds' if motor['holds'] else _violated(motor)}"
     )
+
+
+def _violated(motor: dict[str, Any]) -> str:
+    """``violated on joints [1]``: the elastic joints whose ᾱ_i breaks the condition.
+
+    A summary written before ``failing`` was recorded says ``violated`` alone.
+    """
+    failing = motor.get("failing")
+    return f"violated on joints {failing}" if failing else "violated"
 
 
 def _untrusted_cause(summary: dict[str, Any]) -> str:

@@ -814,11 +814,11 @@ def _elastic_tde_stability(
     out["motor_side"] = motor
     if motor is not None and not motor["holds"]:
         log.warning(
-            "%s = %s violates the motor-side TDE condition 0 < alpha_i < 2 B_i = %s on the "
-            "elastic joints %s (measure_side = motor: the instant inertia is B; the condition "
-            "of docs/guide/arms.md); alpha = B meets it: %s", key,
+            "%s = %s violates the motor-side TDE condition 0 < alpha_i < 2 B_i = %s (of the "
+            "elastic joints %s) on joints %s (measure_side = motor: the instant inertia is B; "
+            "the condition of docs/guide/arms.md); alpha = B meets it: %s", key,
             np.array2string(alpha, precision=4, separator=","),
-            [float(f"{u:.4g}") for u in motor["upper"]], motor["joints"],
+            [float(f"{u:.4g}") for u in motor["upper"]], motor["joints"], motor["failing"],
             controller_hint(key, ",".join(f"{a:.4g}" for a in motor["alpha_from_b"])),
         )  # fmt: skip
     return out

@@ -22,7 +22,8 @@ def test_the_motor_side_condition_is_0_lt_alpha_lt_2b_on_the_elastic_joints():
     sc = SimpleNamespace(joint_stiffness=np.array([1e5, 0.0]), motor_inertia=np.array([0.5, 0]),
                          measure_side="motor")  # fmt: skip
     got = motor_side_condition(sc, np.array([0.6, 3.0]))
-    assert got == {"joints": [1], "upper": [1.0], "holds": True, "alpha_from_b": [0.5, 3.0]}
+    assert got == {"joints": [1], "upper": [1.0], "holds": True, "failing": [],
+                   "alpha_from_b": [0.5, 3.0]}  # fmt: skip
     assert not motor_side_condition(sc, np.array([1.0, 3.0]))["holds"]  # 2B itself: |1-α/B| = 1
     assert motor_side_condition(SimpleNamespace(**{**vars(sc), "measure_side": "link"}),
                                 np.ones(2)) is None  # fmt: skip

@@ -5,12 +5,16 @@ from __future__ import annotations
 import errno
 import os
 from pathlib import Path
+from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
 import tdefx_pin as tp
 import tdefx_pin.profiles as profiles
+from tdefx_pin.cli import main
 from tdefx_pin.exceptions import ConfigError
+from tdefx_pin.integrity import motor_side_condition
 from tdefx_pin.run_dir import OutputWriteError, is_write_fault, output_write_error
 from tdefx_pin.toml_files import MAX_TOML_DEPTH, nesting_depth, parse_toml_bytes, read_toml
 
@@ -94,3 +98,28 @@ def test_output_write_error_tells_a_fault_from_a_bad_path(code: int, fault: bool
     assert "[Errno" not in text and "\n" not in text
     assert text.endswith("choose a writable --plot file (nothing was written)")
     assert ("free some space" in text or "ulimit -f" in text) is (code != errno.EIO and fault)
+
+
+def test_motor_side_condition_names_the_failing_joints() -> None:
+    """The tester's arm: B = 0.2 on both joints, ᾱ = [0.6923, 0.371]: only joint 1 breaks it."""
+    sc = SimpleNamespace(joint_stiffness=np.array([1e4, 1e4]), motor_inertia=np.array([0.2, 0.2]),
+                         measure_side="motor")  # fmt: skip
+    got = motor_side_condition(sc, np.array([0.6923, 0.371]))
+    assert got is not None
+    assert got["joints"] == [1, 2] and got["failing"] == [1] and not got["holds"]
+    assert motor_side_condition(sc, np.array([0.3, 0.1]))["failing"] == []  # type: ignore[index]
+    # joint 2 rigid: only elastic joints are judged, whatever the rigid one's ᾱ
+    rigid2 = SimpleNamespace(**{**vars(sc), "joint_stiffness": np.array([0.0, 1e4])})
+    assert motor_side_condition(rigid2, np.array([5.0, 0.5]))["failing"] == [2]  # type: ignore[index]
+
+
+def test_the_warning_and_report_name_only_the_failing_joint(
+    capsys: pytest.CaptureFixture[str], caplog: pytest.LogCaptureFixture
+) -> None:
+    argv = [str(ROBOTS / "two_link.urdf"), "--duration", "0.02", "--set", "joint_stiffness=1e5",
+            "--set", "motor_inertia=0.5", "--set", "measure_side=motor", "--set", "armature=0",
+            "--set", "alpha=0.6,2"]  # fmt: skip
+    main(argv)
+    out = capsys.readouterr().out
+    assert "0 < alpha_i < 2 B_i = [1, 1] on joints [1, 2]: violated on joints [2]" in out
+    assert "(of the elastic joints [1, 2]) on joints [2] (measure_side" in caplog.text
