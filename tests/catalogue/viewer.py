@@ -137,7 +137,7 @@ CASES = [
     Case(
         id="viewer-html-disk-full", what="--html run.html over an old page, disk full mid-write",
         args=("{two_link}", "--duration", "2", "--speed", "0.01", "--html", "{tmp}/run.html"),
-        message="cannot write", driver=_full_disk, check=_old_page_kept, timeout=90,
+        exit=3, message="cannot write", driver=_full_disk, check=_old_page_kept, timeout=90,
         kept="the previous run.html as it was, no temporary file",
     ),
     _leak("dae-texture-traversal",
