@@ -18,7 +18,10 @@ holds) and its entry to the same legend; every handle's ``legend``, ``lines`` an
 are read live from the figure, so the earlier handle sees the overlay too, and the title of
 a figure of ours stops naming one law once it holds several. ``label=`` names a result in
 the legend (default: its controller); a label already on the Axes gets a number, so every
-result has its own entry.
+result has its own entry. An overlay draws the same panels of the same joints: Axes that an
+earlier plot drew with another panel, joint name or unit are refused
+(:class:`~tdefx_pin.exceptions.ParameterError`), since its curves would be relabelled; runs of
+two arms share Axes when their joints have the same names and units.
 
 Joints: ``joints=["joint2"]`` by name, ``joints=[1]`` by index (from 0), or one of either; an
 unknown name raises :class:`~tdefx_pin.exceptions.ParameterError` with the close matches.
@@ -86,6 +89,7 @@ Joints = str | int | Sequence[str | int] | None
 _INSET_GID = "tdefx_pin.zoom"
 _LEGEND_GID = "tdefx_pin.legend"
 _TITLE_ATTR = "_tdefx_pin_title"  # (suptitle Text, title without the law) on a figure of ours
+_SHOWS_ATTR = "_tdefx_pin_shows"  # (panel, joint name, unit) an Axes of ours shows
 _HEADLESS: contextvars.ContextVar[bool] = contextvars.ContextVar(
     "tdefx_pin_headless", default=False
 )
@@ -507,6 +511,8 @@ def plot_comparison(
     first = next(iter(results.values()))
     cols = _joint_names(first, joints)
     fig, grid, own = _figure(len(panels), len(cols), ax if ax is not None else axes)
+    shows = _what_each_axes_shows(results, panels, cols)
+    _check_overlay(grid, shows)
     results = _unique_labels(results, grid)
     colors = _colors(list(results), _colors_on(grid))
     t0 = _window(first)
@@ -517,8 +523,9 @@ def plot_comparison(
             axis = grid[r, c]
             _draw(axis, panel, results, colors, j, t0, t_end, single)
             axis.grid(True, alpha=0.3)
-            if r == 0:
+            if r == 0 and getattr(axis, _SHOWS_ATTR, None) is None:
                 axis.set_title(joint_label, fontsize="medium")
+            setattr(axis, _SHOWS_ATTR, shows[r][c])
         grid[-1, c].set_xlabel("t [s]")
     if t_max is not None:
         for axis in grid.flat:
@@ -526,6 +533,67 @@ def plot_comparison(
     _legend(fig, grid, own, single and panels[0] in ("tde", "s"))
     _title(fig, own, title, first, list(results))
     return ResultPlot(fig, grid, tuple(panels), tuple(j for j, _ in cols))
+
+
+def _shown(result: SimulationResult, panel: str, j: int) -> tuple[str, str, str]:
+    """(panel, joint name, unit of the panel's y axis) that ``panel`` of joint ``j`` shows."""
+    names = result.summary.get("joint_names") or []
+    name = str(names[j]) if j < len(names) else f"joint{j + 1}"
+    x_unit, f_unit = _units(result, j)
+    unit = {"q": x_unit, "error": x_unit, "u": f_unit, "tde": f"{x_unit}/s²", "s": ""}[panel]
+    return panel, name, unit
+
+
+def _describe(shows: tuple[str, str, str]) -> str:
+    panel, name, unit = shows
+    return f"panel {panel!r} of {name}" + (f" [{unit}]" if unit else "")
+
+
+def _what_each_axes_shows(
+    results: Mapping[str, SimulationResult],
+    panels: Sequence[str],
+    cols: Sequence[tuple[int, str]],
+) -> list[list[tuple[str, str, str]]]:
+    """What each Axes of the grid will show, ``[row][column]``; every result must agree.
+
+    Raises:
+        ParameterError: A result whose joint at a column has another name or unit than the
+            first result's (runs of two arms whose joints differ cannot share one column).
+    """
+    labels, runs = list(results), list(results.values())
+    shows = [[_shown(runs[0], panel, j) for j, _ in cols] for panel in panels]
+    for label, run in zip(labels[1:], runs[1:], strict=True):
+        width = run.arrays["u"].shape[1]
+        for r, panel in enumerate(panels):
+            for c, (j, _) in enumerate(cols):
+                other = _shown(run, panel, j) if j < width else (panel, f"no joint {j}", "")
+                if other != shows[r][c]:
+                    raise ParameterError(
+                        f"the results do not show the same joints: {labels[0]!r} draws "
+                        f"{_describe(shows[r][c])}, {label!r} {_describe(other)}; plot runs "
+                        "of arms whose joints differ into separate figures"
+                    )
+    return shows
+
+
+def _check_overlay(grid: Any, shows: list[list[tuple[str, str, str]]]) -> None:
+    """Refuse to draw into Axes of an earlier plot that show another panel, joint or unit.
+
+    The earlier curves would be shown under this plot's joint name and unit (a rad error
+    under "torque u [N·m]", one arm's joint1 titled as another arm's slide).
+
+    Raises:
+        ParameterError: Naming what the Axes hold, what this plot draws, and the fix.
+    """
+    for (r, c), axis in np.ndenumerate(grid):
+        held = getattr(axis, _SHOWS_ATTR, None)
+        if held is not None and tuple(held) != shows[r][c]:
+            raise ParameterError(
+                f"ax= holds {_describe(tuple(held))}; this plot draws "
+                f"{_describe(shows[r][c])}: overlay with the same panels= and joints= as the "
+                "plot that drew them (joints of the same names and units), or draw into new "
+                "Axes (no ax=)"
+            )
 
 
 def _check_t_max(t_max: Any) -> None:

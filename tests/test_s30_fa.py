@@ -1,0 +1,97 @@
+"""Outside check 30 (fixer fa): overlays that would relabel curves, units in reprs, declarations.
+
+- An overlay (``plot(..., ax=earlier.axes)``) whose panel, joint name or unit differs from what
+  the Axes show is refused (before, the earlier run's rad error was drawn under "torque u [N·m]",
+  and two_link's joint1 was titled as the mixed arm's slide, in m).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import tdefx_pin as tp
+from tdefx_pin.exceptions import ParameterError
+
+from .test_frames import run_arm
+
+# --- 1: an overlay must show the same panels and joints ---------------------------------------
+
+
+def _state(axes):
+    return [(ax.get_title(), ax.get_ylabel(), [ln.get_label() for ln in ax.lines])
+            for ax in np.ravel(axes)]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def short_run(two_link):
+    return tp.simulate(two_link, tp.TDC(), duration=0.05, log_every=5)
+
+
+def test_an_overlay_of_another_panel_is_refused(short_run):
+    pytest.importorskip("matplotlib")
+    with tp.plotting.headless_figures():
+        first = short_run.plot(panels=("error",), joints=["joint1"])
+        before = _state(first.axes)
+        with pytest.raises(ParameterError) as err:
+            short_run.plot(panels=("u",), joints=["joint1"], ax=first.axes, label="u?")
+    assert str(err.value) == (
+        "ax= holds panel 'error' of joint1 [rad]; this plot draws panel 'u' of joint1 [N·m]: "
+        "overlay with the same panels= and joints= as the plot that drew them (joints of the "
+        "same names and units), or draw into new Axes (no ax=)"
+    )
+    assert _state(first.axes) == before  # nothing drawn, nothing relabelled
+
+
+def test_an_overlay_of_another_joint_is_refused(short_run):
+    pytest.importorskip("matplotlib")
+    with tp.plotting.headless_figures():
+        first = short_run.plot(panels=("error",), joints=["joint1"])
+        with pytest.raises(ParameterError, match=r"holds panel 'error' of joint1 \[rad\]; this "
+                           r"plot draws panel 'error' of joint2 \[rad\]"):  # fmt: skip
+            short_run.plot(panels=("error",), joints=["joint2"], ax=first.axes)
+    assert first.axes[0, 0].get_title() == "joint1 (j1)"
+
+
+def test_an_overlay_of_another_arms_joints_is_refused(short_run, tmp_path):
+    pytest.importorskip("matplotlib")
+    mixed = run_arm(tmp_path)  # shoulder (revolute), slider (prismatic)
+    with tp.plotting.headless_figures():
+        first = short_run.plot(panels=("error", "u"), joints=[0, 1])
+        before = _state(first.axes)
+        with pytest.raises(ParameterError, match=r"holds panel 'error' of joint1 \[rad\]; "
+                           r"this plot draws panel 'error' of shoulder \[rad\]"):  # fmt: skip
+            mixed.plot(panels=("error", "u"), ax=first.axes)
+        # a comparison built by hand of two arms whose joints differ
+        with pytest.raises(ParameterError, match=r"'a' draws panel 'error' of joint1 \[rad\], "
+                           r"'b' panel 'error' of shoulder \[rad\]"):  # fmt: skip
+            tp.plotting.plot_comparison({"a": short_run, "b": mixed}, panels=("error",))
+    assert _state(first.axes) == before
+
+
+def test_the_unit_of_a_joint_of_the_same_name_counts(tmp_path):
+    pytest.importorskip("matplotlib")
+    revolute = run_arm(tmp_path, "revolute")
+    prismatic = run_arm(tmp_path, "prismatic")  # shoulder slides: m and N, not rad and N·m
+    with tp.plotting.headless_figures():
+        first = revolute.plot(panels=("u",), joints=["shoulder"])
+        with pytest.raises(ParameterError, match=r"holds panel 'u' of shoulder \[N·m\]; this "
+                           r"plot draws panel 'u' of shoulder \[N\]"):  # fmt: skip
+            prismatic.plot(panels=("u",), joints=["shoulder"], ax=first.axes)
+
+
+def test_two_arms_with_the_same_joint_names_and_units_overlay(tmp_path):
+    pytest.importorskip("matplotlib")
+    revolute = run_arm(tmp_path, "revolute")
+    continuous = run_arm(tmp_path, "continuous")  # the same names, rad and N·m too
+    with tp.plotting.headless_figures():
+        first = revolute.plot(panels=("q", "error", "u", "tde", "s"))
+        again = continuous.plot(panels=("q", "error", "u", "tde", "s"), ax=first.axes,
+                                label="continuous")  # fmt: skip
+        third = revolute.plot(panels=("q", "error", "u", "tde", "s"), ax=first.axes)
+    assert again.figure is first.figure and third.figure is first.figure
+    u_lines = first.lines[2, 1]
+    assert [ln.get_label() for ln in u_lines] == ["tdc", "continuous", "tdc (2)"]
+    np.testing.assert_array_equal(u_lines[1].get_ydata(), continuous.arrays["u"][:, 1])
+    assert first.axes[2, 1].get_ylabel() == "force u [N]"
+    assert [ax.get_title() for ax in first.axes[0]] == ["shoulder (j1)", "slider (j2)"]
