@@ -11,7 +11,16 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from .metric_table import brief_metrics, unit_in
+from .metric_table import (
+    KINDS,
+    Metric,
+    brief_metrics,
+    kind_dependent,
+    metric,
+    mixed_kinds,
+    prismatic_joints,
+    unit_in,
+)
 
 __all__ = ["comparison_text", "result_html", "result_text", "robot_text", "stop_cause"]
 
@@ -35,21 +44,39 @@ def _num(value: Any) -> str:
     return str(value)
 
 
-def _rows(summary: Mapping[str, Any]) -> list[tuple[str, str, list[str]]]:
-    """(label, unit, per-joint values) of the key metrics the result has."""
-    metrics = summary.get("metrics", {}) or {}
+def _unit_columns(summary: Mapping[str, Any]) -> dict[str, tuple[str, str]]:
+    """The unit column(s) of the metric table, title -> (joint unit, effort unit).
+
+    As the printed report's: one ``unit`` column, or on an arm of revolute and prismatic
+    joints one column per kind (:data:`~tdefx_pin.metric_table.KINDS`).
+    """
+    if mixed_kinds(summary.get("joint_units")):
+        return {kind: (joint_unit, effort) for joint_unit, (kind, effort) in KINDS.items()}
     n = len(summary.get("joint_names") or [])
     xu = (summary.get("joint_units") or ["rad"] * n)[:1] or ["rad"]
     fu = (summary.get("effort_units") or ["N m"] * n)[:1] or ["N m"]
-    mixed = len(set(summary.get("joint_units") or ["rad"])) > 1
+    return {"unit": (xu[0], fu[0])}
+
+
+def _unit_text(summary: Mapping[str, Any], m: Metric) -> str:
+    """Metric ``m``'s unit in one line: ``N m``, or ``N m; N on slide`` on a mixed arm."""
+    columns = _unit_columns(summary)
+    if len(columns) == 1 or not kind_dependent(m):
+        return unit_in(m.unit, *next(iter(columns.values())))
+    revolute, prismatic = (unit_in(m.unit, *units) for units in columns.values())
+    joints = prismatic_joints(summary["joint_names"], summary["joint_units"])
+    return f"{revolute}; {prismatic} on {', '.join(joints)}"
+
+
+def _rows(summary: Mapping[str, Any]) -> list[tuple[Metric, list[str]]]:
+    """(metric, per-joint values) of the key metrics the result has."""
+    metrics = summary.get("metrics", {}) or {}
     out = []
     for m in brief_metrics():  # the metrics of the table with a brief label
         values = metrics.get(m.name)
         if not isinstance(values, Sequence) or isinstance(values, str):
             continue
-        by_type = unit_in(m.unit) != unit_in(m.unit, "m", "N")  # rad or m, N m or N
-        shown = "per joint" if mixed and by_type else unit_in(m.unit, xu[0], fu[0])
-        out.append((str(m.brief), shown, [_num(v) for v in values[:_MAX_JOINTS]]))
+        out.append((m, [_num(v) for v in values[:_MAX_JOINTS]]))
     return out
 
 
@@ -73,29 +100,40 @@ def result_text(summary: Mapping[str, Any], n_rows: int) -> str:
     if joints:
         more = f" (+{len(joints) - _MAX_JOINTS} more)" if len(joints) > _MAX_JOINTS else ""
         lines.append(f"  joints: {', '.join(joints[:_MAX_JOINTS])}{more}")
-    for label, unit, values in _rows(summary):
-        lines.append(f"  {label} [{unit}]: {', '.join(values)}")
+    for m, values in _rows(summary):
+        lines.append(f"  {m.brief} [{_unit_text(summary, m)}]: {', '.join(values)}")
     return "\n".join(lines) + ")"
 
 
 def result_html(summary: Mapping[str, Any], n_rows: int) -> str:
-    """An HTML table of the same: one row per key metric, one column per joint."""
+    """An HTML table of the same: one row per key metric, one column per joint.
+
+    Its unit column(s) are the printed report's: ``unit``, or ``revolute`` and ``prismatic``
+    on an arm of both kinds, with the note saying which joints read which.
+    """
     joints = list(summary.get("joint_names") or [])[:_MAX_JOINTS]
     esc = html.escape
-    head = "".join(f"<th>{esc(j)}</th>" for j in joints)
+    columns = _unit_columns(summary)
+    head = "".join(f"<th>{esc(t)}</th>" for t in (*columns, *joints))
     body = "".join(
-        f"<tr><td>{esc(label)}</td><td>{esc(unit)}</td>"
+        f"<tr><td>{esc(str(m.brief))}</td>"
+        + "".join(f"<td>{esc(unit_in(m.unit, *u))}</td>" for u in columns.values())
         + "".join(f"<td>{esc(v)}</td>" for v in values)
         + "</tr>"
-        for label, unit, values in _rows(summary)
+        for m, values in _rows(summary)
     )
     cause = stop_cause(summary)
     why = f"<p>{esc(cause)}</p>" if cause else ""
+    note = ""
+    if len(columns) > 1:
+        prismatic = prismatic_joints(summary["joint_names"], summary["joint_units"])
+        note = (f"<p>units: the prismatic column for the prismatic joints "
+                f"{esc(', '.join(prismatic))}, the revolute column for the others</p>")  # fmt: skip
     return (
         f"<div><p><b>SimulationResult</b>: {esc(_headline(summary))}, {n_rows} logged rows</p>"
         f"{why}"
-        f"<table><thead><tr><th>metric</th><th>unit</th>{head}</tr></thead>"
-        f"<tbody>{body}</tbody></table></div>"
+        f"<table><thead><tr><th>metric</th>{head}</tr></thead>"
+        f"<tbody>{body}</tbody></table>{note}</div>"
     )
 
 
@@ -146,13 +184,13 @@ def robot_text(name: str, source: str, model: Any, locked: Mapping[str, float]) 
 def comparison_text(results: Mapping[str, Any]) -> str:
     """``Comparison(...)``: one line per controller with its status and key metrics."""
     lines = [f"Comparison({len(results)} controllers"]
+    rms, umax = metric("rms_error_after_transient"), metric("max_abs_torque")
     for name, result in results.items():
         m = result.summary.get("metrics", {}) or {}
-        rms = m.get("rms_error_after_transient") or []
-        umax = m.get("max_abs_torque") or []
-        lines.append(
-            f"  {name}: status {result.status}, RMS error after transient "
-            f"{', '.join(_num(v) for v in rms[:_MAX_JOINTS])}, max |u| "
-            f"{', '.join(_num(v) for v in umax[:_MAX_JOINTS])}"
-        )
+        shown = [
+            f"{label} [{_unit_text(result.summary, key)}] "
+            f"{', '.join(_num(v) for v in (m.get(key.name) or [])[:_MAX_JOINTS])}"
+            for label, key in (("RMS error after transient", rms), ("max |u|", umax))
+        ]
+        lines.append(f"  {name}: status {result.status}, {', '.join(shown)}")
     return "\n".join(lines) + ")"

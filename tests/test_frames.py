@@ -122,8 +122,8 @@ def test_short_reprs(paper_run, tmp_path):
     assert "array(" not in text
     page = paper_run._repr_html_()
     assert "<table>" in page and "joint2" in page and len(page) < 4000
-    mixed = repr(run_arm(tmp_path))  # rad and m joints: the unit column says per joint
-    assert "max |error| [per joint]" in mixed and "settling time [s]" in mixed
+    mixed = repr(run_arm(tmp_path))  # rad and m joints: the unit of each kind
+    assert "max |error| [rad; m on slider]" in mixed and "settling time [s]" in mixed
 
 
 def test_equality_does_not_raise(paper_run, tmp_path):

@@ -13,7 +13,7 @@ import pytest
 import tdefx_pin as tp
 from tdefx_pin.exceptions import ParameterError
 
-from .test_frames import run_arm
+from .test_frames import MIXED, run_arm
 
 # --- 1: an overlay must show the same panels and joints ---------------------------------------
 
@@ -95,3 +95,32 @@ def test_two_arms_with_the_same_joint_names_and_units_overlay(tmp_path):
     np.testing.assert_array_equal(u_lines[1].get_ydata(), continuous.arrays["u"][:, 1])
     assert first.axes[2, 1].get_ylabel() == "force u [N]"
     assert [ax.get_title() for ax in first.axes[0]] == ["shoulder (j1)", "slider (j2)"]
+
+
+# --- 2: the reprs give the units of each joint kind -------------------------------------------
+
+
+def test_the_reprs_of_a_mixed_arm_give_each_kinds_unit(tmp_path):
+    robot_path = tmp_path / "arm.urdf"
+    robot_path.write_text(MIXED.format(first="continuous"))  # shoulder continuous, slider prismatic
+    robot = tp.load_robot(robot_path)
+    cmp = tp.compare(robot, [tp.make_controller(n, robot=robot) for n in ("tdc", "ctc")],
+                     "nominal", duration=0.05, log_every=5)  # fmt: skip
+    umax = cmp.results["tdc"].metrics["max_abs_torque"]
+    line = repr(cmp).splitlines()[1]
+    assert line.startswith("  tdc: status ok, RMS error after transient [rad; m on slider] ")
+    assert line.endswith(f", max |u| [N m; N on slider] {umax[0]:.4g}, {umax[1]:.4g}")
+    page = cmp.results["tdc"]._repr_html_()
+    head = "<th>metric</th><th>revolute</th><th>prismatic</th><th>shoulder</th><th>slider</th>"
+    assert head in page and "per joint" not in page
+    assert f"<td>max |u|</td><td>N m</td><td>N</td><td>{umax[0]:.4g}</td>" in page
+    assert "<td>settling time</td><td>s</td><td>s</td>" in page
+    assert "the prismatic column for the prismatic joints slider" in page
+
+
+def test_the_reprs_of_a_one_kind_arm_give_its_unit(short_run):
+    cmp = tp.Comparison({"tdc": short_run})
+    assert "RMS error after transient [rad] " in repr(cmp) and ", max |u| [N m] " in repr(cmp)
+    page = short_run._repr_html_()
+    assert "<th>metric</th><th>unit</th><th>joint1</th>" in page
+    assert "<td>max |u|</td><td>N m</td>" in page and "prismatic" not in page
