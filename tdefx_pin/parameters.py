@@ -51,6 +51,36 @@ class ParamSpec:
     unit: str = ""
     doc: str = ""
 
+    def __post_init__(self) -> None:
+        """Refuse a declaration whose default its own range refuses (every run would fail).
+
+        Raises:
+            ParameterError: Naming the parameter, its default and its range.
+        """
+        default = self.default
+        many = isinstance(default, (Sequence, np.ndarray)) and not isinstance(default, str)
+        values = list(default) if many else [default]
+        numbers = [
+            float(v) for v in values
+            if isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
+        ]  # fmt: skip
+        if len(numbers) != len(values) or not values or (many and not self.per_joint):
+            what = "one number or, with per_joint=True, a list" if many else "a number"
+            raise ParameterError(
+                f"ParamSpec {self.name!r}: its default {default!r:.60} is not {what}; "
+                "declare a default number inside its range"
+            )
+        bad = next((v for v in numbers if not self._in_range(v)), None)
+        if bad is not None:
+            unit = f" {self.unit}" if self.unit not in ("", "-") else ""
+            where = (f"outside its own valid range {self.range_text()}{unit}"
+                     if math.isfinite(bad) else "not a finite number")  # fmt: skip
+            raise ParameterError(
+                f"ParamSpec {self.name!r}: its default {bad:g} is {where}, so every run that "
+                f"does not set {self.name} would fail; declare a default inside the range (or "
+                "widen the range)"
+            )
+
     def range_text(self) -> str:
         """Human-readable valid range, e.g. ``(0, 1)`` or ``> 0``."""
         lo, hi = self.lower, self.upper

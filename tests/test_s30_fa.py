@@ -7,12 +7,17 @@
 
 from __future__ import annotations
 
+import textwrap
+
 import numpy as np
 import pytest
 
 import tdefx_pin as tp
+from tdefx_pin.cli import main as sim_main
 from tdefx_pin.exceptions import ParameterError
+from tdefx_pin.parameters import ParamSpec
 
+from .conftest import TWO_LINK
 from .test_frames import MIXED, run_arm
 
 # --- 1: an overlay must show the same panels and joints ---------------------------------------
@@ -124,3 +129,54 @@ def test_the_reprs_of_a_one_kind_arm_give_its_unit(short_run):
     page = short_run._repr_html_()
     assert "<th>metric</th><th>unit</th><th>joint1</th>" in page
     assert "<td>max |u|</td><td>N m</td>" in page and "prismatic" not in page
+
+
+# --- 3: a ParamSpec whose default its own range refuses is refused where it is declared --------
+
+
+def test_a_default_outside_its_own_range_is_refused_at_declaration():
+    with pytest.raises(ParameterError) as err:
+        ParamSpec("t0", 0.0, 0.0, None, unit="s", doc="start")
+    assert str(err.value) == (
+        "ParamSpec 't0': its default 0 is outside its own valid range > 0 s, so every run "
+        "that does not set t0 would fail; declare a default inside the range (or widen the range)"
+    )
+    with pytest.raises(ParameterError, match=r"'a': its default 1.5 is outside .* \(0, 1\)"):
+        ParamSpec("a", (0.5, 1.5), 0.0, 1.0, per_joint=True)
+    with pytest.raises(ParameterError, match=r"'k': its default \(1.0, 2.0\) is not one number"):
+        ParamSpec("k", (1.0, 2.0), 0.0, None)  # a list default without per_joint=True
+    with pytest.raises(ParameterError, match=r"'k': its default nan is not a finite number"):
+        ParamSpec("k", float("nan"))
+    # the closed ends and the defaults of every declaration in the package still pass
+    assert ParamSpec("t0", 0.0, 0.0, None, lower_open=False).default == 0.0
+    assert ParamSpec("g", [0.5, 1.0], 0.0, 1.0, per_joint=True, upper_open=False).per_joint
+
+
+_PLUGIN = textwrap.dedent(
+    """
+    import numpy as np
+    import tdefx_pin as tp
+    from tdefx_pin.parameters import ParamSpec
+
+    class ConstU(tp.Controller):
+        name = "constu"
+        PARAMS = (ParamSpec("t0", 0.0, 0.0, None, unit="s", doc="start"),)
+
+        def reset(self, n_dof, dt, horizon):
+            self.n = n_dof
+
+        def compute(self, meas, ref):
+            return tp.ControlOutput(u=np.zeros(self.n))
+    """
+)
+
+
+def test_a_plugin_with_such_a_declaration_is_refused_in_one_line(tmp_path, capsys):
+    plugin = tmp_path / "constu.py"
+    plugin.write_text(_PLUGIN)
+    code = sim_main([str(TWO_LINK), "--controller", f"{plugin}:ConstU", "--duration", "0.01",
+                     "--out", str(tmp_path / "o")])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert "ParamSpec 't0': its default 0 is outside its own valid range > 0 s" in err
+    assert "Traceback" not in err and not (tmp_path / "o").exists()
