@@ -10,6 +10,7 @@ from typing import Any
 
 from .exceptions import ConfigError, unknown_choice
 from .scenarios import FLAG_PARAMS
+from .wording import LAW_KEYS, law_key_message
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -115,6 +116,8 @@ def check_value_types(table: Mapping[str, Any], section: str, where: str) -> Non
                 check_value_types(item, f"{section}] {key}[{i}", where)
         elif key in TEXT_KEYS.get(section, ()):
             continue
+        elif section == "controller" and key in LAW_KEYS:  # the key is refused, whatever its type
+            raise ConfigError(f"{where}: {law_key_message(key, value)}")
         elif key in FLAG_KEYS.get(section, ()):
             if not (isinstance(value, bool) or value in (0, 1)):
                 raise ConfigError(f"{where}: {name} must be true or false, got {_toml(value)}")

@@ -20,11 +20,13 @@ from collections.abc import Iterator, Sequence
 from typing import Any
 
 __all__ = [
+    "LAW_KEYS",
     "another_out",
     "command_line",
     "command_line_wording",
     "controller_hint",
     "label",
+    "law_key_message",
     "lock_hint",
     "out_directory",
     "out_flag",
@@ -107,6 +109,23 @@ def controller_hint(key: str, value: Any) -> str:
     if command_line():
         return f"--set {key}={value}"
     return f"{key}={_number_list(value)} (a keyword of the controller)"
+
+
+#: Keys of a ``[controller]`` table that guess at choosing the law (no law has such a parameter).
+LAW_KEYS: tuple[str, ...] = ("name", "controller", "law")
+
+
+def law_key_message(key: str, value: Any) -> str:
+    """``[controller] name = ...``: the law is chosen with ``--controller`` or ``controller=``."""
+    name = value.strip() if isinstance(value, str) and value.strip() else None
+    if command_line():
+        how = f"--controller {name or 'NAME'}"
+    else:
+        shown = repr(name) if name else "NAME"
+        how = (f"the controller argument: simulate(robot, tp.make_controller({shown})) or "
+               f"resolve_spec(robot, controller={shown})")  # fmt: skip
+    return (f"[controller] has no key {key!r}: the law is chosen with {how}; [controller] "
+            "holds the law's parameters (e.g. alpha = 0.5)")  # fmt: skip
 
 
 def scenario_param_hint(key: str, value: str = "VALUE") -> str:

@@ -180,3 +180,35 @@ def test_a_plugin_with_such_a_declaration_is_refused_in_one_line(tmp_path, capsy
     assert code == 2 and len(err.strip().splitlines()) == 1, err
     assert "ParamSpec 't0': its default 0 is outside its own valid range > 0 s" in err
     assert "Traceback" not in err and not (tmp_path / "o").exists()
+
+
+# --- 4: [controller] name = ... is refused as a key, and says how the law is chosen ----------
+
+
+@pytest.mark.parametrize(("value", "law"), [('"tdc"', "tdc"), ("3", "NAME"), ('"x"', "x")])
+def test_a_config_key_that_guesses_at_the_law_names_controller(tmp_path, capsys, value, law):
+    cfg = tmp_path / "c1.toml"
+    cfg.write_text(f"[controller]\nname = {value}\n")
+    code = sim_main([str(TWO_LINK), "--config", str(cfg), "--duration", "0.01",
+                     "--out", str(tmp_path / "o")])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and err == (
+        f"tdefx-sim: error: c1.toml: [controller] has no key 'name': the law is chosen with "
+        f"--controller {law}; [controller] holds the law's parameters (e.g. alpha = 0.5)\n"
+    )
+
+
+def test_the_same_key_in_python_names_the_controller_argument():
+    for value, shown in (("tdc", "'tdc'"), (3, "NAME")):
+        with pytest.raises(tp.ConfigError) as err:
+            tp.resolve_spec(TWO_LINK, config={"controller": {"name": value}})
+        assert str(err.value) == (
+            f"[controller] has no key 'name': the law is chosen with the controller argument: "
+            f"simulate(robot, tp.make_controller({shown})) or resolve_spec(robot, "
+            f"controller={shown}); [controller] holds the law's parameters (e.g. alpha = 0.5)"
+        )
+    with pytest.raises(tp.ConfigError, match=r"has no key 'law': the law is chosen with the "):
+        tp.resolve_spec(TWO_LINK, config={"controller": {"law": "ctc"}})
+    # a misspelt parameter keeps its "Did you mean"
+    with pytest.raises(tp.ConfigError, match=r"unknown controller parameter 'alpah'\. Did you"):
+        tp.resolve_spec(TWO_LINK, config={"controller": {"alpah": 0.5}})

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import ConfigError, unknown_choice
+from ..wording import LAW_KEYS, law_key_message
 from .aftfosmc import AFtFoSMC
 from .afxsmc import AFxSMC
 from .base import Controller
@@ -192,6 +193,8 @@ def controller_params(
                     specific[param] = value
             elif key in own_keys:
                 plain[key] = value
+            elif key in LAW_KEYS:
+                raise ConfigError(law_key_message(key, value))
             elif key not in all_keys:
                 raise ConfigError(unknown_choice("controller parameter", key, all_keys))
         for key in specific:
