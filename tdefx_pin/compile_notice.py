@@ -35,13 +35,13 @@ COMPILE_NOTICE = (
     f"an update; about {FIRST_RUN_COMPILE_CPU_S} CPU s for the paper's run, cached for later runs)"
 )
 
-#: Inside :func:`said_once`: whether the notice was said there yet.
-_SAID: ContextVar[list[bool] | None] = ContextVar("tdefx_pin_compile_notice_said", default=None)
+#: Inside :func:`said_once`: the notices said there yet (by key).
+_SAID: ContextVar[list[str] | None] = ContextVar("tdefx_pin_compile_notice_said", default=None)
 
 
 @contextmanager
 def said_once() -> Iterator[None]:
-    """Within the block the notice is said at most once (``compare()``: one line for its runs)."""
+    """Within the block each notice is said at most once (``compare()``: one line for its runs)."""
     token = _SAID.set([])
     try:
         yield
@@ -49,12 +49,16 @@ def said_once() -> Iterator[None]:
         _SAID.reset(token)
 
 
-def first_notice() -> bool:
-    """Whether to say the notice now: always outside :func:`said_once`, once inside it."""
+def first_notice(key: str = "compile") -> bool:
+    """Whether to say notice ``key`` now: always outside :func:`said_once`, once inside it.
+
+    ``key`` names the notice: the compile notice, or another a run says of its settings
+    (``"log_every"``: only t = 0 is logged), which every run of a comparison shares.
+    """
     said = _SAID.get()
     if said is None:
         return True
-    if said:
+    if key in said:
         return False
-    said.append(True)
+    said.append(key)
     return True

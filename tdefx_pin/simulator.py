@@ -413,6 +413,7 @@ def _checked_start(o: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The log's size checked, and the initial state (q0, dq0) of the built run ``o``."""
     robot, settings, scenario = o.robot, o.settings, o.scenario
     _check_log_size(settings, robot.model.nq, robot.nv, scenario.joint_stiffness is not None)
+    _warn_if_only_t0_logged(settings)
     q0, dq0 = _initial_state(robot, o.initial)
     if settings.initial_error_scale != 1.0:
         q0 = _scale_initial_error(robot.model, o.reference, q0, settings.initial_error_scale)
@@ -479,6 +480,23 @@ def _check_log_size(settings: SimulationSettings, nq: int, n: int, elastic: bool
         f"log; use {setting_hint('log_every', need)} or more ([simulation] log_every; every "
         "metric is scored on every control step whatever it is), or a shorter duration"
     )
+
+
+def _warn_if_only_t0_logged(settings: SimulationSettings) -> None:
+    """Warn when ``log_every`` is not below the run's control steps: one row, t = 0, is logged.
+
+    Once for all the runs of a comparison (:func:`~tdefx_pin.compile_notice.said_once`).
+    """
+    steps, every = int(settings.steps), int(settings.log_every)
+    if steps <= 1 or every < steps or not first_notice("log_every"):
+        return
+    figures = label("a --plot or --html of it has", "a plot() or view() of it has")
+    log.warning(
+        "log_every = %d is not below the run's %d control steps: only t = 0 is logged, and %s "
+        "one frame (the metrics are scored on every control step all the same); to log the "
+        "motion, give a smaller one, e.g. %s", every, steps, figures,
+        setting_hint("log_every", max(1, steps // 100)),
+    )  # fmt: skip
 
 
 def make_engine(run: PreparedRun) -> Engine:

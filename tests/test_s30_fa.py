@@ -212,3 +212,40 @@ def test_the_same_key_in_python_names_the_controller_argument():
     # a misspelt parameter keeps its "Did you mean"
     with pytest.raises(tp.ConfigError, match=r"unknown controller parameter 'alpah'\. Did you"):
         tp.resolve_spec(TWO_LINK, config={"controller": {"alpah": 0.5}})
+
+
+# --- 5: log_every not below the run's steps logs only t = 0: said once ----------------------
+
+
+def _only_t0(records):
+    return [r.getMessage() for r in records if "only t = 0 is logged" in r.getMessage()]
+
+
+def test_a_log_every_beyond_the_runs_steps_is_warned_once(two_link, caplog):
+    caplog.set_level("WARNING", logger="tdefx_pin")
+    res = tp.simulate(two_link, tp.TDC(), duration=0.01, log_every=100)  # 100 steps: 1 row
+    assert list(res.arrays["t"]) == [0.0]
+    assert _only_t0(caplog.records) == [
+        "log_every = 100 is not below the run's 100 control steps: only t = 0 is logged, and a "
+        "plot() or view() of it has one frame (the metrics are scored on every control step "
+        "all the same); to log the motion, give a smaller one, e.g. log_every=1"
+    ]
+    caplog.clear()
+    res = tp.simulate(two_link, tp.TDC(), duration=0.01, log_every=99)  # t = 0 and 0.0099
+    assert len(res.arrays["t"]) == 2 and _only_t0(caplog.records) == []
+    caplog.clear()
+    tp.compare(two_link, [tp.TDC(), tp.CTC()], duration=0.01, log_every=1000)
+    assert len(_only_t0(caplog.records)) == 1  # once for the comparison, not once per law
+
+
+def test_the_command_line_says_it_with_its_flags(tmp_path, caplog):
+    caplog.set_level("WARNING", logger="tdefx_pin")
+    code = sim_main([str(TWO_LINK), "--log-every", "1000", "--duration", "0.01", "--compare",
+                     "--controllers", "tdc,ctc", "--out", str(tmp_path / "o")])  # fmt: skip
+    (said,) = _only_t0(caplog.records)  # once, for both laws
+    assert code == 0
+    assert said.startswith(
+        "log_every = 1000 is not below the run's 100 control steps: only t = 0 is logged, and "
+        "a --plot or --html of it has one frame"
+    )
+    assert said.endswith("e.g. --log-every 1")
