@@ -57,9 +57,9 @@ class ParamSpec:
         Raises:
             ParameterError: Naming the parameter, its default and its range.
         """
-        default = self.default
+        default: Any = self.default  # declared a Value; checked here, as a plugin may give any
         many = isinstance(default, (Sequence, np.ndarray)) and not isinstance(default, str)
-        values = list(default) if many else [default]
+        values: list[Any] = list(default) if many else [default]
         numbers = [
             float(v) for v in values
             if isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
