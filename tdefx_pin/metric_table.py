@@ -39,6 +39,7 @@ __all__ = [
     "mixed_kinds",
     "prismatic_joints",
     "report_metrics",
+    "round_off_metrics",
     "sweep_metrics",
     "timing_metrics",
     "unit_in",
@@ -75,6 +76,9 @@ class Metric:
         sweep: A column of the sweep's ``summary.csv`` (per joint: the worst joint and one
             column per joint).
         timing: It measures the machine, not the run (left out when runs are compared).
+        round_off: A self-check of the plant whose size is rounding by design (the RNEA and
+            energy balance residuals): not a result of the run; a rerun compares its size
+            only and leaves it out of the largest difference of the scored metrics.
     """
 
     name: str
@@ -87,6 +91,7 @@ class Metric:
     brief: str | None = None
     sweep: bool = False
     timing: bool = False
+    round_off: bool = False
 
     def __post_init__(self) -> None:
         if self.window not in WINDOWS:
@@ -163,15 +168,15 @@ METRICS: tuple[Metric, ...] = (
     Metric("rnea_residual", "N m", False, "logged",
            "max \\|RNEA(q, q̇, q̈) + f̃ + d̃ + τ_f − u\\| (the independent check of Ψ; with "
            "elastic joints τ_s in place of u)",
-           sweep=True),
+           sweep=True, round_off=True),
     Metric("rnea_residual_relative", "-", False, "logged",
-           "`rnea_residual` / max(max \\|u\\|, 1)"),
+           "`rnea_residual` / max(max \\|u\\|, 1)", round_off=True),
     Metric("energy_balance_residual", "J", False, "run",
            "the plant's energy balance \\|E(T) − E(0) − W\\| (see below); null after a Ctrl-C",
-           sweep=True),
+           sweep=True, round_off=True),
     Metric("energy_balance_residual_relative", "-", False, "run",
            "`energy_balance_residual` over ∫\\|q̇·τ\\| dt + the kinetic energies at both ends + "
-           "\\|ΔV\\| (above 1e-4 the run is `untrusted`)", sweep=True),
+           "\\|ΔV\\| (above 1e-4 the run is `untrusted`)", sweep=True, round_off=True),
     Metric("guard_activations", "count", False, "run",
            "control steps in which the \\|ε\\| floor of the singular term acted (`tdefxfsmc`)",
            sweep=True),
@@ -282,6 +287,11 @@ def estimate_metrics() -> tuple[str, ...]:
 def timing_metrics() -> tuple[str, ...]:
     """The metrics that measure the machine, not the run."""
     return tuple(m.name for m in METRICS if m.timing)
+
+
+def round_off_metrics() -> tuple[str, ...]:
+    """The self-check residuals of the plant, rounding-sized by design (not scored results)."""
+    return tuple(m.name for m in METRICS if m.round_off)
 
 
 def unit_in(unit: str, joint_unit: str = "rad", effort_unit: str = "N m") -> str:

@@ -31,7 +31,7 @@ import numpy as np
 
 from .controllers import CONTROLLERS
 from .exceptions import ConfigError
-from .metric_table import timing_metrics
+from .metric_table import round_off_metrics, timing_metrics
 from .result import MAX_SUMMARY_BYTES, run_digest_of
 from .safe_io import parse_json_bytes, read_regular_file
 
@@ -282,14 +282,17 @@ class Reproduction:
         recorded: The recorded ``run_digest`` (``None``: not recorded).
         differences: What in the run's description differs, one phrase each.
         batch_row: The recorded run is a batch-sweep row.
-        metrics_gap: Largest relative difference between the recorded and the new metrics
-            (timing left out) and the metric where it is; ``None``: not compared.
+        metrics_gap: Largest relative difference between the recorded and the new scored
+            metrics (timing and the round-off self-checks left out) and the metric where it
+            is; ``None``: not compared.
         claims: Recorded numbers (status, metrics, ...) that differ from the rerun's (an
             edited file), one phrase each: exactly when the arrays are the same, beyond
             ``claims_tolerance`` where rounding may explain other arrays.
         claims_tolerance: The relative tolerance ``claims`` were found with (0: exact).
         interrupted: The recorded run was interrupted at this simulated time [s] (compared by
             its arrays up to there only); ``None``: it was not.
+        round_off_differs: The round-off self-checks (RNEA, energy balance residuals) whose
+            recorded value differs from the rerun's, named apart from ``metrics_gap``.
     """
 
     same: bool | None
@@ -301,6 +304,7 @@ class Reproduction:
     claims: tuple[str, ...] = ()
     claims_tolerance: float = 0.0
     interrupted: float | None = None
+    round_off_differs: tuple[str, ...] = ()
 
     @property
     def rounding(self) -> str | None:
@@ -347,11 +351,7 @@ class Reproduction:
             what = f"run_digest {self.digest}, recorded {self.recorded}"
         else:
             what = "its metrics differ from the recorded ones; no run_digest was recorded"
-        if self.metrics_gap is not None:
-            gap, where = self.metrics_gap
-            what += f"; the metrics differ by at most {gap:.2g} relative" + (
-                f", in {where}" if where else ""
-            )
+        what += self._gap_words()
         if self.rounding is not None:
             row = "batch-sweep row" if self.batch_row else "run"
             return (
@@ -359,6 +359,18 @@ class Reproduction:
                 f"{self.rounding}, so the digests of one run may differ; differs: {differs}"
             )
         return f"--rerun did not reproduce the recorded run ({what}); differs: {differs}"
+
+    def _gap_words(self) -> str:
+        """``; the scored metrics differ by at most ...``: the size of the difference."""
+        if self.metrics_gap is None:
+            return ""
+        gap, where = self.metrics_gap
+        words = (f"; the scored metrics differ by at most {gap:.2g} relative, in {where}"
+                 if where else "; the scored metrics are the same")  # fmt: skip
+        if self.round_off_differs:
+            words += (f"; the round-off self-checks {', '.join(self.round_off_differs)} differ "
+                      "too, rounding-sized by design")  # fmt: skip
+        return words
 
     def _interrupted_line(self, at: float) -> str:
         """The line for a recorded run that was interrupted at ``at`` [s]."""
@@ -420,6 +432,7 @@ def reproduction(recorded: Mapping[str, Any], result: SimulationResult) -> Repro
         same = None
     differences: tuple[str, ...] = ()
     gap = None
+    checks: tuple[str, ...] = ()
     claims: tuple[str, ...] = ()
     if same:
         claims = tuple(recorded_number_differences(recorded, result.summary))
@@ -427,13 +440,15 @@ def reproduction(recorded: Mapping[str, Any], result: SimulationResult) -> Repro
     else:
         differences = tuple(_differences(recorded, result.summary))
         gap = metrics_gap(recorded.get("metrics"), result.summary.get("metrics"))
-    outcome = Reproduction(same, digest, old_digest, differences, "batch" in recorded, gap, claims)
+        checks = round_off_differences(recorded.get("metrics"), result.summary.get("metrics"))
+    outcome = Reproduction(same, digest, old_digest, differences, "batch" in recorded, gap, claims,
+                           round_off_differs=checks)  # fmt: skip
     if outcome.rounding is None:
         return outcome
     # Excused as rounding only if every recorded number is the rerun's to rounding.
     claims = tuple(recorded_number_differences(recorded, result.summary, ROUNDING_TOLERANCE))
     return Reproduction(same, digest, old_digest, differences, "batch" in recorded, gap, claims,
-                        ROUNDING_TOLERANCE)  # fmt: skip
+                        ROUNDING_TOLERANCE, round_off_differs=checks)  # fmt: skip
 
 
 def _interrupted_reproduction(
@@ -478,6 +493,7 @@ def recorded_number_differences(
     :data:`RESIDUAL_TOLERANCE`).
     """
     timing = set(timing_metrics())
+    round_off = set(round_off_metrics())
     fresh = _plain_json(dict(now))
     for key in RECOMPUTED_KEYS:
         # where rounding may differ, the other engine mode is the reason, not a claim
@@ -492,7 +508,7 @@ def recorded_number_differences(
             old = {k: v for k, v in old.items() if k not in timing}
             for name in old:
                 # a residual measures rounding itself: where rounding differs, its size only
-                tol = RESIDUAL_TOLERANCE if rel_tol and "residual" in name else rel_tol
+                tol = RESIDUAL_TOLERANCE if rel_tol and name in round_off else rel_tol
                 yield from _leaf_differences(f"metrics.{name}", old[name], new.get(name), tol,
                                              new_keys=False)  # fmt: skip
             continue
@@ -510,21 +526,23 @@ def _profile_differences(recorded: Mapping[str, Any], now: Mapping[str, Any]) ->
         yield from _leaf_differences("spec.profile", old, new)
 
 
-def _run_metrics(metrics: Any) -> Any:
-    """The metrics without the timing ones, as plain JSON (NaN-free, as written)."""
+def _run_metrics(metrics: Any, leave_out: tuple[str, ...] = ()) -> Any:
+    """The metrics without the timing ones (and ``leave_out``), as plain JSON (NaN-free)."""
     if not isinstance(metrics, Mapping):
         return None
-    timing = timing_metrics()  # they measure the machine, not the run
-    return _plain_json({k: v for k, v in metrics.items() if k not in timing})
+    dropped = {*timing_metrics(), *leave_out}  # timing: the machine's, not the run's
+    return _plain_json({k: v for k, v in metrics.items() if k not in dropped})
 
 
 def metrics_gap(recorded: Any, now: Any) -> tuple[float, str] | None:
-    """The largest relative difference of two metrics dicts (timing left out), and where.
+    """The largest relative difference of two metrics dicts' scored metrics, and where.
 
     ``|a - b| / max(|a|, |b|)`` over their numbers side by side, with the metric's name;
-    ``None`` if they do not hold numbers in the same places.
+    the timing metrics and the round-off self-checks (:func:`round_off_metrics`, whose
+    relative difference is rounding's) left out; ``None`` if they do not hold numbers in the
+    same places.
     """
-    a, b = _run_metrics(recorded), _run_metrics(now)
+    a, b = _run_metrics(recorded, round_off_metrics()), _run_metrics(now, round_off_metrics())
     if a is None or b is None:
         return None
     pairs = list(_number_pairs("", a, b))
@@ -533,6 +551,15 @@ def metrics_gap(recorded: Any, now: Any) -> tuple[float, str] | None:
         return None
     gaps = [(abs(x - y) / max(abs(x), abs(y)), where) for where, x, y in numbers if x != y]
     return max(gaps, default=(0.0, ""))
+
+
+def round_off_differences(recorded: Any, now: Any) -> tuple[str, ...]:
+    """The round-off self-checks (:func:`round_off_metrics`) whose two values differ."""
+    if not (isinstance(recorded, Mapping) and isinstance(now, Mapping)):
+        return ()
+    fresh = _plain_json({k: now.get(k) for k in recorded})
+    return tuple(name for name in round_off_metrics()
+                 if name in recorded and not _same_value(recorded[name], fresh[name]))  # fmt: skip
 
 
 def _number_pairs(where: str, a: Any, b: Any) -> Iterator[tuple[str, float, float] | None]:

@@ -1,0 +1,73 @@
+"""Session 30, fixer fb: the outside tester's messages (outside30) on reruns, mimic offsets,
+energy-balance advice, the Dask guard line, repeated names and small wording."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from tdefx_pin.cli import main
+from tdefx_pin.metric_table import METRICS, round_off_metrics
+from tdefx_pin.rerun import Reproduction, metrics_gap, round_off_differences
+
+# -- 1. a rerun that did not reproduce: the gap of the scored metrics, not of a residual ------
+
+_RECORDED = {"rms_error": [1.58694907344, 0.5], "max_abs_torque": [1977.94767, 3.0],
+             "rnea_residual": 4.5e-13, "energy_balance_residual": 1e-11,
+             "rnea_residual_relative": 2.3e-16, "wall_time_s": 1.0}  # fmt: skip
+_NOW = {**_RECORDED, "rms_error": [1.58694907342, 0.5], "max_abs_torque": [1977.94760, 3.0],
+        "rnea_residual": 2.3e-13, "energy_balance_residual": 2e-11, "wall_time_s": 9.0}  # fmt: skip
+
+
+def test_the_round_off_checks_are_the_residuals_the_plant_checks_itself_with():
+    assert set(round_off_metrics()) == {
+        "rnea_residual", "rnea_residual_relative", "energy_balance_residual",
+        "energy_balance_residual_relative",
+    }  # fmt: skip
+    # a scored metric (tracking, torque, TDE, the TDE stability margin) is never one
+    scored = {m.name for m in METRICS if not m.round_off}
+    assert {"rms_error", "max_abs_torque", "tde_rms_error", "tde_condition_max"} <= scored
+
+
+def test_the_metrics_gap_leaves_out_the_round_off_checks():
+    gap, where = metrics_gap(_RECORDED, _NOW)
+    expected = (1977.94767 - 1977.94760) / 1977.94767  # the largest scored difference
+    assert where == "max_abs_torque[0]" and gap == pytest.approx(expected, rel=1e-6)
+    assert gap < 1e-7  # not rnea_residual's 0.49 nor the energy balance's 0.5
+    assert round_off_differences(_RECORDED, _NOW) == ("rnea_residual", "energy_balance_residual")
+    # only the round-off checks differ: the scored metrics are the same
+    only = {**_RECORDED, "rnea_residual": 9e-13}
+    assert metrics_gap(_RECORDED, only) == (0.0, "")
+
+
+def test_the_line_names_the_scored_gap_and_the_checks_apart():
+    gap = metrics_gap(_RECORDED, _NOW)
+    checks = round_off_differences(_RECORDED, _NOW)
+    line = Reproduction(False, "aa", "bb", ("inputs.x: recorded 1, this run 2",), False, gap,
+                        round_off_differs=checks).line()  # fmt: skip
+    assert "the scored metrics differ by at most 3.5e-08 relative, in max_abs_torque[0]" in line
+    assert "0.5" not in line and "0.49" not in line
+    assert ("the round-off self-checks rnea_residual, energy_balance_residual differ too, "
+            "rounding-sized by design") in line  # fmt: skip
+    same = Reproduction(False, "aa", "bb", (), False, (0.0, ""), round_off_differs=checks).line()
+    assert "the scored metrics are the same; the round-off self-checks" in same
+
+
+def _summary(tmp_path: Path) -> dict:
+    assert main(["two_link", "--duration", "0.02", "--quiet", "--out", str(tmp_path / "o")]) == 0
+    return json.loads((tmp_path / "o" / "summary.json").read_text())
+
+
+def test_a_rerun_whose_residual_alone_was_recorded_otherwise_says_so(tmp_path, capsys):
+    summary = _summary(tmp_path)
+    del summary["run_digest"]  # then the metrics decide
+    summary["metrics"]["rnea_residual"] = 2 * (summary["metrics"]["rnea_residual"] or 1e-13)
+    path = tmp_path / "edited.json"
+    path.write_text(json.dumps(summary))
+    capsys.readouterr()
+    assert main(["--rerun", str(path), "--quiet", "--out", str(tmp_path / "r")]) == 3
+    err = capsys.readouterr().err
+    assert "the scored metrics are the same; the round-off self-checks rnea_residual" in err
+    assert "relative, in rnea_residual" not in err
