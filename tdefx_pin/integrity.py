@@ -562,7 +562,13 @@ def untrusted_advice(substeps: int, dt: float, checked: int | None,
                f" (more than the {checked} the pre-run check advised: the measured residual "
                "asks for more)")  # fmt: skip
     rel = "?" if relative is None else f"{relative:.3g}"
+    # The run cannot tell a step-size residual from one of the model (a number beyond floating
+    # point): it says what the step explains, so that a residual that stays is not chased with
+    # ever more substeps.
+    drop = (fit / substeps) ** 4
     return (
         f"the plant's energy balance does not close (relative {rel} > {ENERGY_TOLERANCE:g}): "
-        f"try {_substeps_fix(fit, dt, substeps)}{why}"
+        f"try {_substeps_fix(fit, dt, substeps)}{why}; a residual of the step falls with it "
+        f"(RK4's as h^4: about {drop:.3g}-fold there): if it stays the same, the step is not "
+        "the cause (look for a model number or setting beyond floating point)"
     )

@@ -72,6 +72,9 @@ MAX_BODY_VALUE = 1e9
 
 #: The elements of a joint and of an inertial whose numbers are bounded by MAX_BODY_VALUE.
 _BODY_ELEMENTS = ("origin", "axis", "mass", "inertia")
+#: Single attributes bounded so, (element, attribute): a mimic offset places the follower's
+#: link [m, rad] (q_mimic = multiplier · q_leader + offset: 1e300 left no digit of q_leader).
+_BODY_ATTRIBUTES = (("mimic", "offset"),)
 
 #: Largest mesh, texture or material file the viewer reads [bytes]. The biggest mesh of
 #: example-robot-data is 29 MB; a 1.5 GB (sparse) STL was read whole (1.8 GB, 25 s).
@@ -425,8 +428,8 @@ def _check_numbers(parent: Any, table: dict[str, dict[str, int]], what: str, pat
                    bounded: bool = False) -> None:  # fmt: skip
     """Every numeric attribute of ``table`` under ``parent``: ASCII numbers, finite, counted.
 
-    ``bounded``: the numbers of :data:`_BODY_ELEMENTS` must also be at most
-    :data:`MAX_BODY_VALUE` in magnitude.
+    ``bounded``: the numbers of :data:`_BODY_ELEMENTS` and :data:`_BODY_ATTRIBUTES` must also
+    be at most :data:`MAX_BODY_VALUE` in magnitude.
     """
     for sub, attributes in table.items():
         for element in parent.findall(sub):
@@ -447,7 +450,8 @@ def _check_numbers(parent: Any, table: dict[str, dict[str, int]], what: str, pat
                     raise RobotLoadError(f"{where} holds {len(values)} number(s), expected {count}")
                 if not all(math.isfinite(v) for v in values):
                     raise RobotLoadError(f"{where} is not finite; give finite numbers")
-                if bounded and sub in _BODY_ELEMENTS and max(map(abs, values)) > MAX_BODY_VALUE:
+                body = sub in _BODY_ELEMENTS or (sub, attr) in _BODY_ATTRIBUTES
+                if bounded and body and max(map(abs, values)) > MAX_BODY_VALUE:
                     raise RobotLoadError(
                         f"{where} is out of range: the numbers that place and weigh a body are "
                         f"at most {MAX_BODY_VALUE:g} in magnitude (m, rad, kg, kg m^2); is "

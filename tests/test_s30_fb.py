@@ -71,3 +71,38 @@ def test_a_rerun_whose_residual_alone_was_recorded_otherwise_says_so(tmp_path, c
     err = capsys.readouterr().err
     assert "the scored metrics are the same; the round-off self-checks rnea_residual" in err
     assert "relative, in rnea_residual" not in err
+
+
+# -- 2. the energy-balance advice says what the step explains ---------------------------------
+
+
+def test_the_untrusted_advice_says_how_much_the_step_should_lower_the_residual():
+    from tdefx_pin.integrity import ENERGY_TOLERANCE, fitting_substeps, untrusted_advice
+
+    rel = 25.3 * ENERGY_TOLERANCE  # outside30: a model residual that no step changes
+    for substeps in (1, 3, 12):
+        fit = fitting_substeps(substeps, None, rel)
+        line = untrusted_advice(substeps, 1e-4, None, rel)
+        drop = (fit / substeps) ** 4
+        assert f"about {drop:.3g}-fold there" in line  # RK4: the residual falls as h^4
+        assert "if it stays the same, the step is not the cause" in line
+        # the advised step is what RK4's h^4 needs to close this residual, with a margin
+        assert rel / drop <= ENERGY_TOLERANCE
+
+
+def test_a_mimic_offset_at_the_bound_loads_and_one_above_is_refused(tmp_path):
+    import tdefx_pin as tp
+    from tdefx_pin.exceptions import RobotLoadError
+    from tdefx_pin.urdf_check import MAX_BODY_VALUE
+
+    from .catalogue.mimic import arm, mimic
+
+    for offset, ok in ((MAX_BODY_VALUE, True), (-MAX_BODY_VALUE, True), (1.5e9, False),
+                       (-1e300, False)):  # fmt: skip
+        path = tmp_path / f"o{offset:g}.urdf"
+        path.write_bytes(arm(j3=mimic("j2", offset=repr(offset))))
+        if ok:
+            assert tp.load_robot(path).model.nv == 2
+        else:
+            with pytest.raises(RobotLoadError, match="is out of range"):
+                tp.load_robot(path)
