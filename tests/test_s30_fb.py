@@ -106,3 +106,41 @@ def test_a_mimic_offset_at_the_bound_loads_and_one_above_is_refused(tmp_path):
         else:
             with pytest.raises(RobotLoadError, match="is out of range"):
                 tp.load_robot(path)
+
+
+# -- 3. an unguarded script on a local Dask cluster: the guard hint only ----------------------
+
+
+def test_a_local_dask_cluster_that_did_not_start_names_the_guard_only(monkeypatch):
+    distributed = pytest.importorskip("dask.distributed")
+    from tdefx_pin.exceptions import ConfigError
+    from tdefx_pin.sweep.backends import DaskBackend
+
+    class NoNanny:  # what distributed raises when the spawned workers end at the guard
+        def __init__(self, **kwargs: object) -> None:
+            raise RuntimeError("Nanny failed to start.")
+
+    monkeypatch.setattr(distributed, "LocalCluster", NoNanny)
+    with pytest.raises(ConfigError) as err:
+        DaskBackend(workers=2)
+    text = str(err.value)
+    assert text.startswith("the local Dask cluster's workers did not start (Nanny failed")
+    assert 'if __name__ == "__main__":' in text
+    assert "scheduler" not in text and "tcp://" not in text  # no scheduler was asked for
+
+
+def test_an_unreachable_dask_scheduler_still_names_its_address(monkeypatch):
+    distributed = pytest.importorskip("dask.distributed")
+    from tdefx_pin.exceptions import ConfigError
+    from tdefx_pin.sweep.backends import DaskBackend
+
+    def refused(address: str, timeout: str) -> None:
+        raise OSError(f"Timed out trying to connect to {address}")
+
+    monkeypatch.setattr(distributed, "Client", refused)
+    with pytest.raises(
+        ConfigError,
+        match=r"^cannot connect to the Dask scheduler "
+        r"'tcp://10\.0\.0\.1:8786': Timed out .* tcp://HOST:PORT",
+    ):
+        DaskBackend(workers=2, scheduler="tcp://10.0.0.1:8786")

@@ -153,6 +153,22 @@ def _local_cluster(cluster_class: Any, workers: int) -> Any:
         raise ConfigError(f"{did_not}; {why}") from None
 
 
+def _connect(client_class: Any, scheduler: str) -> Any:
+    """A Dask client of the scheduler at ``scheduler`` (``tcp://HOST:PORT``).
+
+    Raises:
+        ConfigError: It cannot be reached, with how to start one.
+    """
+    try:
+        return client_class(scheduler, timeout="10s")
+    except (OSError, ValueError, TypeError) as exc:
+        raise ConfigError(
+            f"cannot connect to the Dask scheduler {scheduler!r}: {exc}. Give its address "
+            "as tcp://HOST:PORT; start one with `dask scheduler` and workers with "
+            "`dask worker tcp://HOST:PORT`"
+        ) from None
+
+
 def default_workers() -> int:
     """The machine's cores (the process pool's and the local Dask cluster's default size)."""
     return os.cpu_count() or 1
@@ -508,21 +524,22 @@ class DaskBackend(Backend):
         self.workers = workers or default_workers()
         self.scheduler = scheduler
         self._cluster: Any = None
+        if scheduler:
+            self._client = _connect(Client, scheduler)
+            return
+        # A local cluster: no scheduler address was given, so its failure (an unguarded
+        # script's, ConfigError) is never worded as a connection to one.
+        self._cluster = _local_cluster(LocalCluster, self.workers)
         try:
-            if scheduler:
-                self._client = Client(scheduler, timeout="10s")
-            else:
-                self._cluster = _local_cluster(LocalCluster, self.workers)
-                self._client = Client(self._cluster)
-                from .dask_plugin import IgnoreHangup
-
-                self._client.register_plugin(IgnoreHangup())  # as the pool's workers do
+            self._client = Client(self._cluster)
         except (OSError, ValueError, TypeError) as exc:
-            raise ConfigError(
-                f"cannot connect to the Dask scheduler {scheduler!r}: {exc}. Give its address "
-                "as tcp://HOST:PORT; start one with `dask scheduler` and workers with "
-                "`dask worker tcp://HOST:PORT`"
-            ) from None
+            self._cluster.close()
+            other = label("--backend process", 'backend="process"')
+            raise ConfigError(f"the local Dask cluster did not answer its client ({exc}); "
+                              f"try {other}") from None  # fmt: skip
+        from .dask_plugin import IgnoreHangup
+
+        self._client.register_plugin(IgnoreHangup())  # as the pool's workers do
 
     def describe(self) -> str:
         """E.g. ``dask (tcp://127.0.0.1:8786, 2 workers)``."""
