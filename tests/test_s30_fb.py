@@ -144,3 +144,28 @@ def test_an_unreachable_dask_scheduler_still_names_its_address(monkeypatch):
         r"'tcp://10\.0\.0\.1:8786': Timed out .* tcp://HOST:PORT",
     ):
         DaskBackend(workers=2, scheduler="tcp://10.0.0.1:8786")
+
+
+# -- 4. small wording: the workers a sweep started, ... ---------------------------------------
+
+
+def _two_runs():
+    from tdefx_pin.sweep import SweepSpec, parse_axis
+
+    from .conftest import TWO_LINK
+
+    return SweepSpec(robot=str(TWO_LINK), axes=[parse_axis("alpha=0.5,0.6")],
+                     simulation={"duration": 0.01})  # fmt: skip
+
+
+@pytest.mark.parametrize(("backend", "workers", "said"), [
+    ("process", 10000, "process (2 workers)"),  # at most one worker per run starts
+    ("process", None, "process (2 workers)"),  # a default pool too (>= 2 cores here or not)
+    ("batch", 50, "batch (2 workers)"),
+])  # fmt: skip
+def test_a_sweep_reports_the_workers_it_started(tmp_path, backend, workers, said, monkeypatch):
+    from tdefx_pin.sweep import backends, run_sweep
+
+    monkeypatch.setattr(backends, "default_workers", lambda: 64)  # a big machine
+    report = run_sweep(_two_runs(), tmp_path / "o", backend=backend, workers=workers)
+    assert report.counts == {"ok": 2} and report.backend == said

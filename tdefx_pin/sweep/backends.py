@@ -352,6 +352,7 @@ class ProcessBackend(Backend):
                                     f"workers= must be >= 1, got {self.workers}"))  # fmt: skip
         self._ctx: Any = multiprocessing.get_context(self._start_method())
         self._pool: list[_Worker] = []
+        self._most = 0  # the most workers alive at once (what describe() reports once run)
         self._aborted = False
         self._compile_said = False
 
@@ -365,8 +366,9 @@ class ProcessBackend(Backend):
         return "spawn"
 
     def describe(self) -> str:
-        """E.g. ``process (2 workers)``."""
-        return f"process ({self.workers} worker{'s' if self.workers != 1 else ''})"
+        """E.g. ``process (2 workers)``: its size, or once it ran the most it started at once."""
+        n = self._most or self.workers
+        return f"process ({n} worker{'s' if n != 1 else ''})"
 
     def _start_worker(self) -> _Worker:
         ours, theirs = self._ctx.Pipe()
@@ -381,6 +383,7 @@ class ProcessBackend(Backend):
         theirs.close()
         worker = _Worker(process, ours)
         self._pool.append(worker)
+        self._most = max(self._most, len(self._pool))
         return worker
 
     def _dispatch(self, worker: _Worker | None, task: RunTask) -> _Worker:

@@ -423,7 +423,9 @@ def _run_locked(
         return SweepReport(out, planned, skipped, dict(counts), wall, description, status)
 
     try:
-        with make_backend(backend, workers, scheduler) as be:
+        # no more workers than runs to do: a pool of 10000 for 2 runs starts 2 (and says so)
+        started = None if workers is None else min(workers, max(1, len(todo)))
+        with make_backend(backend, started, scheduler) as be:
             description = be.describe()
             log.info("sweep of %d runs (%d to do) on %s", len(plan.tasks), len(todo), description)
             if progress is not None:
@@ -438,6 +440,7 @@ def _run_locked(
                     progress(Progress("sweep", n, len(todo), "run", counts=dict(counts)))
                 if outcome.stopped or stop_requested():  # a stop after that run's last step
                     raise KeyboardInterrupt
+            description = be.describe()  # the workers it started (a default pool: <= runs)
     except KeyboardInterrupt as stop:
         recorded, so_far = sum(counts.values()), report("interrupted")
         left = ("every run of the plan is recorded: nothing is left to resume"
