@@ -176,10 +176,30 @@ def _int(text: str) -> int:
 
 def _controller_names(args: argparse.Namespace) -> list[str]:
     """The controllers of this invocation: ``--controller``, or those of ``--compare``."""
-    if args.compare or args.controllers is not None:
-        names = (args.controllers or ",".join(CONTROLLERS)).split(",")
-        return [n.strip() for n in names if n.strip()]
+    if args.controllers is not None:
+        return _listed_controllers(args.controllers)
+    if args.compare:
+        return list(CONTROLLERS)
     return [args.controller]
+
+
+def _listed_controllers(text: str) -> list[str]:
+    """The names of ``--controllers A,B``, each given once (as ``--scenario``'s are).
+
+    Raises:
+        ConfigError: An empty name (``tdc,,ctc``) or one named twice (the same run twice).
+    """
+    names = [n.strip() for n in text.split(",")]
+    if not all(names):
+        raise ConfigError(
+            f"--controllers {text!r} has an empty name; give names separated "
+            f"by commas, e.g. tdc,ctc. Valid choices: {', '.join(CONTROLLERS)}"
+        )
+    twice = next((n for i, n in enumerate(names) if n in names[:i]), None)
+    if twice is not None:
+        raise ConfigError(f"--controllers {text!r} names {twice!r} twice; give each controller "
+                          "once (its runs would be the same)")  # fmt: skip
+    return names
 
 
 def _resolve(

@@ -382,10 +382,11 @@ class Scenario:
 def parse_scenario_names(name: str) -> tuple[str, ...]:
     """Split ``"uncertain,noise"`` into its components in :data:`SCENARIOS` order.
 
-    ``nominal`` (alone) gives ``()``; repeated names count once.
+    ``nominal`` (alone) gives ``()``.
 
     Raises:
-        ConfigError: For an unknown name (listing the valid ones), an empty name, or
+        ConfigError: For an unknown name (listing the valid ones), an empty or a repeated
+            name (``uncertain,uncertain`` would be recorded as a name of its own), or
             ``nominal`` combined with other names.
     """
     parts = [p.strip() for p in str(name).split(",")]
@@ -397,6 +398,10 @@ def parse_scenario_names(name: str) -> tuple[str, ...]:
     for part in parts:
         if part not in SCENARIOS:
             raise ConfigError(unknown_choice("scenario", part, SCENARIOS))
+    twice = next((p for i, p in enumerate(parts) if p in parts[:i]), None)
+    if twice is not None:
+        raise ConfigError(f"scenario {name!r} names {twice!r} twice; give each effect once, "
+                          "e.g. uncertain,noise")  # fmt: skip
     if "nominal" in parts and len(set(parts)) > 1:
         raise ConfigError(
             f"scenario {name!r}: 'nominal' adds nothing and cannot be combined; drop it "

@@ -169,3 +169,17 @@ def test_a_sweep_reports_the_workers_it_started(tmp_path, backend, workers, said
     monkeypatch.setattr(backends, "default_workers", lambda: 64)  # a big machine
     report = run_sweep(_two_runs(), tmp_path / "o", backend=backend, workers=workers)
     assert report.counts == {"ok": 2} and report.backend == said
+
+
+@pytest.mark.parametrize("name", ["uncertain,uncertain", "noise,uncertain,noise", "noise, noise"])
+def test_a_repeated_scenario_name_is_refused_from_python(name):
+    import tdefx_pin as tp
+    from tdefx_pin.scenarios import make_scenario, parse_scenario_names
+
+    twice = "uncertain" if name.startswith("uncertain") else "noise"
+    robot = tp.load_robot("two_link")
+    for call in (lambda: parse_scenario_names(name), lambda: make_scenario(name, 2),
+                 lambda: tp.simulate(robot, tp.TDC(), name, duration=0.01)):  # fmt: skip
+        with pytest.raises(tp.ConfigError, match=f"names '{twice}' twice; give each effect once"):
+            call()
+    assert parse_scenario_names("noise,uncertain") == ("uncertain", "noise")  # order: SCENARIOS

@@ -68,7 +68,9 @@ def closed_form_torque(q, dq, ddq, m2):
 
 
 def test_composition_is_canonical_and_nominal_stands_alone():
-    assert parse_scenario_names("noise, uncertain,noise") == ("uncertain", "noise")
+    assert parse_scenario_names("noise, uncertain") == ("uncertain", "noise")
+    with pytest.raises(ConfigError, match="names 'noise' twice"):  # once each (outside30)
+        parse_scenario_names("noise, uncertain,noise")
     assert parse_scenario_names("nominal") == ()
     scen = make_scenario("saturation,payload", 2)
     assert scen.name == "payload,saturation"

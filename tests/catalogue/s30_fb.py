@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from . import ends_before_the_engine
+from . import Case, ends_before_the_engine
+from .arguments import bad_args
 from .mimic import arm, mimic
 from .robot_trees import tree
 
@@ -12,5 +13,16 @@ _BEFORE = [
          arm(j3=mimic("j2", offset="1e300")),
          '<mimic offset="1e300"> is out of range: the numbers that place and weigh a body are '
          "at most 1e+09"),
+    bad_args("s30_fb-scenario-repeated", ("--scenario", "uncertain,uncertain"),
+             "scenario 'uncertain,uncertain' names 'uncertain' twice; give each effect once"),
+    bad_args("s30_fb-controllers-empty", ("--controllers", "tdc,,ctc"),
+             "--controllers 'tdc,,ctc' has an empty name; give names separated by commas"),
+    bad_args("s30_fb-controllers-repeated", ("--controllers", "tdc,ctc,tdc"),
+             "--controllers 'tdc,ctc,tdc' names 'tdc' twice; give each controller once"),
+    Case(id="s30_fb-sweep-scenario-repeated", what="tdefx-sweep --scenario noise,uncertain,noise",
+         program="tdefx-sweep",
+         args=("{two_link}", "--scenario", "noise,uncertain,noise", "--vary", "alpha=0.5,0.6",
+               "--out", "{tmp}/sw", "--dry-run"),
+         message="names 'noise' twice"),
 ]  # fmt: skip
 CASES = ends_before_the_engine(_BEFORE)
