@@ -183,9 +183,15 @@ def check_input_file(path: Path, what: str = "URDF file", limit: int = MAX_URDF_
     size = path.stat().st_size
     if size > limit:
         raise RobotLoadError(
-            f"{path} is {size / 2**20:.1f} MB; a {what} may be at most {limit / 2**20:.0f} MB "
-            "(arms are well under 1 MB: is this the right file?)"
+            f"{path} is {_above(size, limit)} MB; a {what} may be at most "
+            f"{limit / 2**20:.0f} MB (arms are well under 1 MB: is this the right file?)"
         )
+
+
+def _above(size: int, limit: int) -> str:
+    """``size`` [bytes] in MB (2^20 bytes) with the decimals that show it above ``limit``."""
+    digits = next((d for d in range(1, 7) if round(size / 2**20, d) > limit / 2**20), 7)
+    return f"{size / 2**20:.{digits}f}"
 
 
 def read_input_file(path: Path, what: str = "URDF file", limit: int = MAX_URDF_BYTES) -> bytes:

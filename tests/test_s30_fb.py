@@ -183,3 +183,18 @@ def test_a_repeated_scenario_name_is_refused_from_python(name):
         with pytest.raises(tp.ConfigError, match=f"names '{twice}' twice; give each effect once"):
             call()
     assert parse_scenario_names("noise,uncertain") == ("uncertain", "noise")  # order: SCENARIOS
+
+
+@pytest.mark.parametrize(("size", "shown"), [(21_000_400, "20.03"), (20 * 2**20 + 1, "20.000001"),
+                                             (21 * 2**20, "21.0")])  # fmt: skip
+def test_a_urdf_above_the_size_limit_is_said_to_be_above_it(tmp_path, size, shown):
+    import tdefx_pin as tp
+    from tdefx_pin.urdf_check import MAX_URDF_BYTES
+
+    path = tmp_path / "big.urdf"
+    with open(path, "wb") as f:
+        f.truncate(size)  # sparse: the check reads the size, not the file
+    with pytest.raises(tp.RobotLoadError) as err:
+        tp.load_robot(path)
+    assert f"is {shown} MB; a URDF file may be at most 20 MB" in str(err.value)
+    assert float(shown) > MAX_URDF_BYTES / 2**20  # the number printed is above the limit
