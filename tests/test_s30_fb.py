@@ -198,3 +198,37 @@ def test_a_urdf_above_the_size_limit_is_said_to_be_above_it(tmp_path, size, show
         tp.load_robot(path)
     assert f"is {shown} MB; a URDF file may be at most 20 MB" in str(err.value)
     assert float(shown) > MAX_URDF_BYTES / 2**20  # the number printed is above the limit
+
+
+def _arm_with_mesh(folder: Path, filename: str) -> Path:
+    """The paper's arm with a visual mesh ``filename`` on its first link, in ``folder``."""
+    from .conftest import TWO_LINK
+
+    text = TWO_LINK.read_text()
+    visual = f'<visual><geometry><mesh filename="{filename}"/></geometry></visual>'
+    head, link, rest = text.partition('<link name="link1">')
+    assert link, "two_link.urdf has a link1"
+    (folder / "arm.urdf").write_text(head + link + visual + rest)
+    return folder / "arm.urdf"
+
+
+def test_a_fifo_as_a_mesh_is_not_a_regular_file_not_missing(tmp_path):
+    import os
+
+    import tdefx_pin as tp
+    from tdefx_pin.viewer.visuals import load_visual_model
+
+    (tmp_path / "meshes").mkdir()
+    os.mkfifo(tmp_path / "meshes" / "fifo.stl")
+    (tmp_path / "pkg").mkdir()
+    (tmp_path / "pkg" / "package.xml").write_text("<package/>")
+    os.mkfifo(tmp_path / "pkg" / "pipe.stl")
+    fifo = "not a regular file: a FIFO (named pipe)"
+    cases = (("meshes/fifo.stl", fifo), ("package://pkg/pipe.stl", fifo),
+             ("meshes/none.stl", "not found"))  # fmt: skip
+    for i, (name, what) in enumerate(cases):
+        robot = tp.load_robot(_arm_with_mesh(tmp_path, name))
+        out = tmp_path / f"copies{i}"
+        out.mkdir()
+        _, problems = load_visual_model(robot, out)  # returns at once: the FIFO is never opened
+        assert problems == [f"{name} ({what})"]

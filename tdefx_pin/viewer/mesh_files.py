@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from urllib.parse import unquote, urlsplit
 
-from ..urdf_check import MAX_MESH_BYTES
+from ..urdf_check import MAX_MESH_BYTES, describe_file_kind
 
 __all__ = ["MESH_FORMATS", "MeshCopies", "RefusedFileError", "Trees", "read_display_file"]
 
@@ -129,14 +129,15 @@ class Trees:
         """The path of a URDF mesh ``filename`` and the trees its own references may come from.
 
         Raises:
-            RefusedFileError: It does not exist (``not found``), or lies outside the trees.
+            RefusedFileError: It does not exist (``not found``), is no regular file (``not a
+                regular file: a FIFO (named pipe)``), or lies outside the trees.
         """
         if filename.startswith("package://"):
             return self._locate_package(filename[len("package://") :])
         path = Path(_uri_path(filename))
         path = path if path.is_absolute() else self.urdf_dir / path
         if not path.is_file():
-            raise RefusedFileError("not found")
+            raise RefusedFileError(_absent(path))
         why = _outside(_real(path), (self.robot,))
         if why:
             raise RefusedFileError(f"{why}, the robot's folder")
@@ -146,10 +147,11 @@ class Trees:
         name, _, sub = rest.partition("/")
         if name in ("", ".", "..") or not sub:
             raise RefusedFileError("not a package://NAME/PATH file name")
-        outside = False
+        outside, other = False, None
         for folder, from_ros in self.package_dirs:
             path = folder / name / sub
             if not path.is_file():
+                other = other or (None if _absent(path) == "not found" else _absent(path))
                 continue
             package = _real(folder / name)
             is_package = from_ros or (package / "package.xml").is_file()
@@ -162,7 +164,13 @@ class Trees:
                 f"outside package {name!r} and the robot's folder {self.robot} (a package is a "
                 "folder holding package.xml, or one in ROS_PACKAGE_PATH)"
             )
-        raise RefusedFileError("not found")
+        raise RefusedFileError(other or "not found")
+
+
+def _absent(path: Path) -> str:
+    """Why ``path``, no regular file, is not read: ``not found``, or what it is instead."""
+    kind = describe_file_kind(path)
+    return "not found" if kind == "missing" else f"not a regular file: {kind}"
 
 
 def _uri_path(text: str) -> str:
@@ -193,7 +201,7 @@ def reference(text: str, base: Path, roots: tuple[Path, ...]) -> Path:
         decoded = Path(unquote(raw))
         path = decoded if decoded.is_absolute() else base / decoded
     if not path.is_file():
-        raise RefusedFileError("not found")
+        raise RefusedFileError(_absent(path))
     real = _real(path)
     why = _outside(real, roots)
     if why:
