@@ -42,7 +42,7 @@ from .metric_table import (
     unit_in,
 )
 from .progress import ProgressCallback
-from .report import status_line
+from .report import profile_line, status_line
 from .report import table_units as _units
 from .reprs import comparison_text
 from .result import MAX_SUMMARY_BYTES, SimulationResult
@@ -478,6 +478,15 @@ def _fmt(v: Any) -> str:
     return format_value(v, exp_digits=2)
 
 
+def _profile_lines(comparison: Comparison) -> list[str]:
+    """The profile line of the runs (as a single run prints it), once if every law's is alike."""
+    lines = {name: profile_line(r.summary) for name, r in comparison.results.items()}
+    distinct = {line for line in lines.values() if line}
+    if len(distinct) <= 1:
+        return sorted(distinct)
+    return [f"{name}: {line}" for name, line in lines.items() if line]
+
+
 def format_comparison(comparison: Comparison) -> str:
     """The comparison as a text table (rows controller × joint), with the run set-up."""
     first = next(iter(comparison.results.values()))
@@ -494,6 +503,7 @@ def format_comparison(comparison: Comparison) -> str:
         f"{m.get('settling_tolerance_rad', 0.01):g} {x}; every metric over every control step; "
         "TV(u) = sum |u_k - u_k-1|; HF frac = share of Var(u) above "
         f"{m.get('torque_hf_cutoff_hz') or 50:g} Hz; — = not applicable",
+        *_profile_lines(comparison),
         "",
     ]
     rows = comparison.rows()

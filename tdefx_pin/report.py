@@ -20,7 +20,7 @@ from .metric_table import (
 from .metrics import hf_cutoff
 from .result import SimulationResult
 
-__all__ = ["format_summary", "status_line"]
+__all__ = ["format_summary", "profile_line", "status_line"]
 
 
 def _fmt(v: Any) -> str:
@@ -114,9 +114,9 @@ def _scalar_lines(s: dict, m: dict, f: str) -> list[str]:
     if s.get("locked_joints"):
         locked = ", ".join(f"{k} = {v:.4g}" for k, v in s["locked_joints"].items())
         lines.append(f"locked joints: {locked}")
-    profile = (s.get("spec") or {}).get("profile")
+    profile = profile_line(s)
     if profile:
-        lines.append(_profile_line(profile))
+        lines.append(profile)
     if m.get("tde_condition_max") is not None:
         lines.append(
             f"TDE stability max rho(I - M^-1 alpha) along the run: "
@@ -166,8 +166,18 @@ def status_line(result: SimulationResult) -> str | None:
     return f"{s['status']}{when} ({d.get('cause') or _untrusted_cause(s)})"
 
 
+def profile_line(summary: Mapping[str, Any]) -> str | None:
+    """``profile NAME (ARM): N values (...)`` of a run's summary (None: it ran no profile).
+
+    The values a later layer overrode are named apart. One line for the single run's report
+    and for the compare table's header.
+    """
+    profile = (summary.get("spec") or {}).get("profile")
+    return _profile_line(profile) if profile else None
+
+
 def _profile_line(profile: Mapping[str, Any]) -> str:
-    """``profile NAME (ARM): N values (...)``, the values a later layer overrode named apart."""
+    """The line of :func:`profile_line` for a summary's ``spec.profile`` block."""
     values = profile["values"]
     over = [k for k, e in values.items() if isinstance(e, Mapping) and e.get("overridden")]
     used = [k for k in values if k not in over]

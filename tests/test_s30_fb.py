@@ -232,3 +232,21 @@ def test_a_fifo_as_a_mesh_is_not_a_regular_file_not_missing(tmp_path):
         out.mkdir()
         _, problems = load_visual_model(robot, out)  # returns at once: the FIFO is never opened
         assert problems == [f"{name} ({what})"]
+
+
+def test_a_comparison_with_a_profile_prints_the_single_runs_profile_line(tmp_path, capsys):
+    base = ["ur5", "--profile", "real", "--duration", "0.01"]
+
+    def profile_lines(argv: list[str]) -> list[str]:
+        capsys.readouterr()
+        main(argv)  # (ur5's runs go beyond its effort limits: the status is not the point)
+        return [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("profile ")]
+
+    single = profile_lines(base)
+    assert len(single) == 1 and single[0].startswith("profile real (ur5): ")
+    assert profile_lines([*base, "--controllers", "tdc,ctc"]) == single
+    # a later layer's override is named in the compare's line as in the single run's
+    over = profile_lines([*base, "--set", "substeps=3"])
+    assert over != single and "overridden by a later layer" in over[0]
+    assert profile_lines([*base, "--set", "substeps=3", "--controllers", "tdc,ctc"]) == over
+    assert profile_lines(["two_link", "--duration", "0.01", "--controllers", "tdc,ctc"]) == []
