@@ -153,6 +153,22 @@ def _local_cluster(cluster_class: Any, workers: int) -> Any:
         raise ConfigError(f"{did_not}; {why}") from None
 
 
+def _connect(client_class: Any, scheduler: str) -> Any:
+    """A Dask client of the scheduler at ``scheduler`` (``tcp://HOST:PORT``).
+
+    Raises:
+        ConfigError: It cannot be reached, with how to start one.
+    """
+    try:
+        return client_class(scheduler, timeout="10s")
+    except (OSError, ValueError, TypeError) as exc:
+        raise ConfigError(
+            f"cannot connect to the Dask scheduler {scheduler!r}: {exc}. Give its address "
+            "as tcp://HOST:PORT; start one with `dask scheduler` and workers with "
+            "`dask worker tcp://HOST:PORT`"
+        ) from None
+
+
 def default_workers() -> int:
     """The machine's cores (the process pool's and the local Dask cluster's default size)."""
     return os.cpu_count() or 1
@@ -336,6 +352,7 @@ class ProcessBackend(Backend):
                                     f"workers= must be >= 1, got {self.workers}"))  # fmt: skip
         self._ctx: Any = multiprocessing.get_context(self._start_method())
         self._pool: list[_Worker] = []
+        self._most = 0  # the most workers alive at once (what describe() reports once run)
         self._aborted = False
         self._compile_said = False
 
@@ -349,8 +366,9 @@ class ProcessBackend(Backend):
         return "spawn"
 
     def describe(self) -> str:
-        """E.g. ``process (2 workers)``."""
-        return f"process ({self.workers} worker{'s' if self.workers != 1 else ''})"
+        """E.g. ``process (2 workers)``: its size, or once it ran the most it started at once."""
+        n = self._most or self.workers
+        return f"process ({n} worker{'s' if n != 1 else ''})"
 
     def _start_worker(self) -> _Worker:
         ours, theirs = self._ctx.Pipe()
@@ -365,6 +383,7 @@ class ProcessBackend(Backend):
         theirs.close()
         worker = _Worker(process, ours)
         self._pool.append(worker)
+        self._most = max(self._most, len(self._pool))
         return worker
 
     def _dispatch(self, worker: _Worker | None, task: RunTask) -> _Worker:
@@ -508,21 +527,22 @@ class DaskBackend(Backend):
         self.workers = workers or default_workers()
         self.scheduler = scheduler
         self._cluster: Any = None
+        if scheduler:
+            self._client = _connect(Client, scheduler)
+            return
+        # A local cluster: no scheduler address was given, so its failure (an unguarded
+        # script's, ConfigError) is never worded as a connection to one.
+        self._cluster = _local_cluster(LocalCluster, self.workers)
         try:
-            if scheduler:
-                self._client = Client(scheduler, timeout="10s")
-            else:
-                self._cluster = _local_cluster(LocalCluster, self.workers)
-                self._client = Client(self._cluster)
-                from .dask_plugin import IgnoreHangup
-
-                self._client.register_plugin(IgnoreHangup())  # as the pool's workers do
+            self._client = Client(self._cluster)
         except (OSError, ValueError, TypeError) as exc:
-            raise ConfigError(
-                f"cannot connect to the Dask scheduler {scheduler!r}: {exc}. Give its address "
-                "as tcp://HOST:PORT; start one with `dask scheduler` and workers with "
-                "`dask worker tcp://HOST:PORT`"
-            ) from None
+            self._cluster.close()
+            other = label("--backend process", 'backend="process"')
+            raise ConfigError(f"the local Dask cluster did not answer its client ({exc}); "
+                              f"try {other}") from None  # fmt: skip
+        from .dask_plugin import IgnoreHangup
+
+        self._client.register_plugin(IgnoreHangup())  # as the pool's workers do
 
     def describe(self) -> str:
         """E.g. ``dask (tcp://127.0.0.1:8786, 2 workers)``."""
