@@ -57,6 +57,16 @@ def valid_keys(controller_keys: Iterable[str]) -> dict[str, str]:
     return out
 
 
+def setting_section(key: str) -> str | None:
+    """The section other than the controller's whose setting is named ``key``, or None.
+
+    A law's parameter of that name would capture the setting's flag and ``--set`` key (a
+    controller's keys win, :func:`valid_keys`), so a declaration of one is refused
+    (:meth:`tdefx_pin.controllers.Controller.__init__`).
+    """
+    return valid_keys(()).get(key)
+
+
 def ascii_float(text: str, what: str = "value") -> float:
     """``float(text)`` for ASCII numerals only (``float`` also reads ``"١"`` and ``"１"``).
 

@@ -52,11 +52,16 @@ class ParamSpec:
     doc: str = ""
 
     def __post_init__(self) -> None:
-        """Refuse a declaration whose default its own range refuses (every run would fail).
+        """Refuse a name that is not an identifier, or a default its own range refuses.
 
         Raises:
-            ParameterError: Naming the parameter, its default and its range.
+            ParameterError: Naming the parameter (and its default and range).
         """
+        if not (isinstance(self.name, str) and self.name.isidentifier()):
+            raise ParameterError(
+                f"ParamSpec {self.name!r}: a parameter's name is a Python identifier (letters, "
+                "digits and _), as keyword arguments, --set NAME=... and TOML keys name it"
+            )
         default: Any = self.default  # declared a Value; checked here, as a plugin may give any
         many = isinstance(default, (Sequence, np.ndarray)) and not isinstance(default, str)
         values: list[Any] = list(default) if many else [default]

@@ -41,6 +41,7 @@ How the engine runs a controller (the engine-law protocol):
 
 from __future__ import annotations
 
+import functools
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -48,7 +49,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from ..exceptions import ConfigError
+from ..exceptions import ConfigError, ParameterError
 from ..measurement import Measurement, ReferenceSample
 from ..parameters import Constraint, ParamSpec, Value, per_joint, resolve_params
 
@@ -73,6 +74,34 @@ class ControlOutput:
     u: NDArray[np.float64]
     psi_hat: NDArray[np.float64] | None = None
     s: NDArray[np.float64] | None = None
+
+
+@functools.cache
+def check_declaration(cls: type[Controller]) -> None:
+    """Refuse a class whose ``PARAMS`` repeat a name or take a setting's (once per class).
+
+    A parameter named like a scenario, simulation or robot setting (``duration``,
+    ``viscous``) would capture that setting's flag and ``--set`` key, so a run would silently
+    take ``--duration 0.1`` for the law's parameter and run the default duration.
+
+    Raises:
+        ParameterError: Naming the class, the parameter and what took its name.
+    """
+    from ..overrides import setting_section
+
+    seen: set[str] = set()
+    for spec in cls.PARAMS:
+        if spec.name in seen:
+            raise ParameterError(f"{cls.__name__}.PARAMS declares {spec.name!r} twice; give "
+                                 "each parameter one ParamSpec")  # fmt: skip
+        seen.add(spec.name)
+        section = setting_section(spec.name)
+        if section is not None:
+            raise ParameterError(
+                f"{cls.__name__}.PARAMS: {spec.name!r} is already a {section} setting's name "
+                f"(--set {spec.name}=... would silently set the law's parameter instead); rename "
+                "the parameter"
+            )
 
 
 class Controller(ABC):
@@ -112,6 +141,7 @@ class Controller(ABC):
             raise ConfigError(f"{who} takes its parameters by keyword, e.g. {who}({key}=...) "
                               f"({who}.PARAMS lists them), got the positional argument "
                               f"{args[0]!r:.60}")  # fmt: skip
+        check_declaration(type(self))
         self.params: dict[str, Value] = resolve_params(
             self.PARAMS, params, self.name or type(self).__name__, self.CONSTRAINTS
         )
