@@ -662,7 +662,13 @@ def _score(run: PreparedRun, outcome: RunOutcome, provides: Mapping[str, bool]) 
         metrics["settling_time"] = [None] * robot.nv
     if controller.alpha_key is None:
         metrics["tde_condition_max"] = None
-    if not provides["psi_hat"]:  # no estimate: TDE errors would just be |Ψ|
+    if provides["psi_hat"] and controller.alpha_key is None:
+        log.warning(
+            "%s returns psi_hat but declares no alpha_key: the truth Ψ = q̈ − ᾱ⁻¹u needs the "
+            "law's TDE gain, so its estimate is not scored (declare alpha_key to score it)",
+            controller_label(controller),
+        )
+    if not provides["psi_hat"] or controller.alpha_key is None:  # nothing to score it against
         for key in [k for k in estimate_metrics() if k in metrics]:
             metrics[key] = [None] * robot.nv
     over = [

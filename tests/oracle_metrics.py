@@ -113,7 +113,8 @@ def score_step(
         err: True tracking error ε = q ⊖ q_d at t [rad].
         u: Torque applied over [t, t + h) [N·m].
         psi: Truth Ψ at t [rad/s²].
-        psi_hat: The controller's Ψ̂, or None (scored as 0; TDE metrics are then nulled).
+        psi_hat: The controller's Ψ̂, or None: the step has no estimate and is left out of the
+            TDE metrics.
         cond: ρ(I − M⁻¹ᾱ) at q(t), or None where it cannot raise the maximum.
     """
     n = len(err)
@@ -127,7 +128,7 @@ def score_step(
         acc[A_LATE] += 1
     if psi_hat is not None:
         acc[A_PSI_HAT] += 1
-    tde = k > 0
+    tde = k > 0 and psi_hat is not None
     if tde:
         acc[A_TDE] += 1
         if late:

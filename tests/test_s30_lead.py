@@ -53,3 +53,50 @@ def test_every_built_in_law_passes_its_own_declaration_check() -> None:
     for name in names:
         law = tp.make_controller(name)
         assert {s.name for s in law.PARAMS} == set(law.params)
+
+
+class _PDTDE(tp.Controller):
+    """Tutorial 03's law: u = ᾱ (q̈_d − K_D ė − K_P e − Ψ̂), Ψ̂ = q̈(t − h) − u(t − h)/ᾱ."""
+
+    name = "pd-tde-test"
+    alpha_key = "alpha"
+    PARAMS = (ParamSpec("alpha", 0.6, 0.0, None, per_joint=True),
+              ParamSpec("warm_up", 0.0, 0.0, None, lower_open=False))  # fmt: skip
+
+    def reset(self, n_dof: int, dt: float, horizon: float) -> None:
+        self.alpha = self.per_joint("alpha", n_dof)
+
+    def compute(self, meas, ref):  # type: ignore[no-untyped-def]
+        psi_hat = meas.ddq - meas.u_prev / self.alpha
+        accel = ref.ddq - 40.0 * meas.derror - 400.0 * meas.error
+        u = self.alpha * (accel - psi_hat)
+        given = meas.t >= self.scalar("warm_up")
+        return tp.ControlOutput(u=u, psi_hat=psi_hat if given else None)
+
+
+class _NoKey(_PDTDE):
+    name = "pd-tde-no-key"
+    alpha_key = None
+
+
+def test_steps_without_an_estimate_are_left_out_of_the_tde_metrics() -> None:
+    """A law giving Ψ̂ after a 0.1 s warm-up: scored where it gave one (was: Ψ̂ = 0 before)."""
+    robot = tp.load_robot("two_link")
+    res = tp.simulate(robot, _PDTDE(warm_up=0.1), "uncertain", duration=0.3, seed=1, log_every=1)
+    a, metrics = res.arrays, res.summary["metrics"]
+    with_estimate = (a["t"] >= 0.1) & (a["t"] > 0)
+    assert np.all(np.isnan(a["psi_hat"][a["t"] < 0.1]))  # no estimate: NaN, not 0
+    d = a["psi"][with_estimate] - a["psi_hat"][with_estimate]
+    np.testing.assert_allclose(metrics["tde_rms_error"], np.sqrt(np.mean(d**2, axis=0)),
+                               rtol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(metrics["tde_max_abs_error"], np.max(np.abs(d), axis=0), rtol=1e-12)
+    whole = tp.simulate(robot, _PDTDE(), "uncertain", duration=0.3, seed=1)
+    assert whole.summary["metrics"]["tde_rms_error"] != metrics["tde_rms_error"]
+
+
+def test_an_estimate_without_alpha_key_is_not_scored(caplog: pytest.LogCaptureFixture) -> None:
+    """Without the law's ᾱ the truth Ψ = q̈ − ᾱ⁻¹u is unknown: it was scored against ᾱ = 1."""
+    res = tp.simulate(tp.load_robot("two_link"), _NoKey(), "uncertain", duration=0.05)
+    metrics = res.summary["metrics"]
+    assert metrics["tde_rms_error"] == metrics["tde_relative_error"] == [None, None]
+    assert "returns psi_hat but declares no alpha_key" in caplog.text

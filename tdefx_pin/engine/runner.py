@@ -455,11 +455,13 @@ class Engine:
         v[ws.U][:] = u
         for key, row in (("psi_hat", ws.PSIH), ("s", ws.S)):
             value = getattr(out, key)
-            v[row][:] = 0.0 if value is None else np.asarray(value, dtype=float)  # never stale
             if value is not None:
-                if not self.provides[key]:
-                    self.provides[key] = True
-                    self.w[ws.PSI_ON] = 1.0 if self.provides["psi_hat"] else 0.0
+                self.provides[key] = True
+            missing = np.nan if key == "psi_hat" else 0.0  # a step without Ψ̂: NaN, unscored
+            v[row][:] = missing if value is None else np.asarray(value, dtype=float)  # never stale
+        # whether this step has an estimate: score.py leaves the steps without one out of the
+        # TDE metrics (a law that gives Ψ̂ after a warm-up is scored where it gave one)
+        self.w[ws.PSI_ON] = 0.0 if out.psi_hat is None else 1.0
         return True
 
     def run(self, progress: Callable[[int, int], None] | None = None) -> RunOutcome:

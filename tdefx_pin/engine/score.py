@@ -131,11 +131,13 @@ def score(
     tol = acc[m.A_TOLERANCE]
     acc[m.A_STEPS] += 1.0
     acc[m.A_LAST_T] = t
-    if w[ws.PSI_ON] != 0.0:
+    estimate = w[ws.PSI_ON] != 0.0  # the law gave Ψ̂ this step (a Python law may skip some)
+    if estimate:
         acc[m.A_PSI_HAT] += 1.0
     if late:
         acc[m.A_LATE] += 1.0
-    if k > 0:
+    tde = k > 0 and estimate  # step 0 has no TDE sample
+    if tde:
         acc[m.A_TDE] += 1.0
         if late:
             acc[m.A_TDE_LATE] += 1.0
@@ -170,7 +172,7 @@ def score(
             _welford(acc, n, m.R_UMEAN, i, ui, acc[m.A_LATE])
             _welford(acc, n, m.R_YMEAN, i, y, acc[m.A_LATE])
         acc[ulast + i] = ui
-        if k == 0:
+        if not tde:
             continue
         psi = w[a1 + i] - w[urep + i] / w[alpha + i]  # Ψ = q̈ − ᾱ⁻¹ u_reported (theory §4)
         d = psi - w[psih + i]
