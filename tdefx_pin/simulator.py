@@ -451,7 +451,7 @@ def _reset(controller: Controller, n: int, settings: SimulationSettings) -> None
     """``controller.reset``; a plugin's own error in it becomes one clear ConfigError."""
     try:
         controller.reset(n, settings.dt, settings.steps)
-    except TdefxError:
+    except (TdefxError, KeyboardInterrupt):
         raise
     except PLUGIN_ERRORS as exc:  # chained: --debug shows the controller's traceback
         name = controller_label(controller)

@@ -6,6 +6,8 @@ default 10 s, status ok; one named ``viscous`` took ``--set viscous=...`` from t
 
 from __future__ import annotations
 
+import asyncio
+
 import numpy as np
 import pytest
 
@@ -100,3 +102,28 @@ def test_an_estimate_without_alpha_key_is_not_scored(caplog: pytest.LogCaptureFi
     metrics = res.summary["metrics"]
     assert metrics["tde_rms_error"] == metrics["tde_relative_error"] == [None, None]
     assert "returns psi_hat but declares no alpha_key" in caplog.text
+
+
+class _Cancels(_PDTDE):
+    """Raises a BaseException, not an Exception (asyncio's CancelledError), at t ≥ 0.01 s."""
+
+    name = "cancels"
+    error: type[BaseException] = asyncio.CancelledError
+
+    def compute(self, meas, ref):  # type: ignore[no-untyped-def]
+        if meas.t >= 0.01:
+            raise self.error("stop here")
+        return super().compute(meas, ref)
+
+
+def test_a_base_exception_from_a_plugin_fails_its_run_keeping_the_rows() -> None:
+    """It ended tdefx-sim with a traceback and nothing saved; Ctrl-C still interrupts."""
+    res = tp.simulate(tp.load_robot("two_link"), _Cancels(), "uncertain", duration=0.05)
+    assert res.status == "failed" and res.arrays["t"].tolist() == [k * 1e-3 for k in range(10)]
+    assert "raised CancelledError in compute(): stop here" in res.summary["failure"]["cause"]
+
+    class Interrupts(_Cancels):
+        error = KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        tp.simulate(tp.load_robot("two_link"), Interrupts(), "uncertain", duration=0.05)

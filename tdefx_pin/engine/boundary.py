@@ -42,10 +42,12 @@ class ControllerError(Exception):
     """The controller raised in ``compute()`` or broke its output contract."""
 
 
-#: What a plugin may raise that ends its run as failed: any error, and ``SystemExit`` (an
-#: ``exit()`` in a plugin must not end the program with its run unsaved). Ctrl-C
-#: (``KeyboardInterrupt``) is not one: it interrupts the run, as everywhere.
-PLUGIN_ERRORS = (Exception, SystemExit)
+#: What a plugin may raise that ends its run as failed: anything, ``SystemExit`` (an
+#: ``exit()`` in a plugin must not end the program with its run unsaved) and other
+#: ``BaseException`` subclasses (``asyncio.CancelledError``, a test framework's) included, but
+#: a Ctrl-C or a stop (``KeyboardInterrupt`` and its subclasses), which interrupts the run as
+#: everywhere: every ``except PLUGIN_ERRORS`` follows an ``except KeyboardInterrupt: raise``.
+PLUGIN_ERRORS = (BaseException,)
 
 #: numpy dtype kinds of a real number (integers and floats; not bool, complex, object, str).
 _REAL_KINDS = "iuf"
@@ -60,6 +62,8 @@ def checked_call(controller: Controller, where: str, call: Callable[[], Any]) ->
     """
     try:
         return call()
+    except KeyboardInterrupt:
+        raise
     except PLUGIN_ERRORS as exc:
         name = controller_label(controller)
         raise ControllerError(
@@ -81,6 +85,8 @@ def checked_output(
     name = controller_label(controller)
     try:
         out = controller.compute(meas, ref)
+    except KeyboardInterrupt:
+        raise
     except PLUGIN_ERRORS as exc:
         raise ControllerError(
             f"controller {name!r} raised {type(exc).__name__} in compute(): {exc}"
@@ -151,6 +157,8 @@ def checked_diagnostics(controller: Controller, call: Callable[[], Any]) -> dict
     name = controller_label(controller)
     try:
         values = call()
+    except KeyboardInterrupt:
+        raise
     except PLUGIN_ERRORS as exc:
         raise ControllerError(
             f"controller {name!r} raised {type(exc).__name__} in diagnostics(): {exc}"

@@ -419,6 +419,8 @@ class Engine:
         assert self.law is not None
         try:
             self.law.kernel(self.law.buf, self._meas_block, self._out_block)
+        except KeyboardInterrupt:
+            raise
         except PLUGIN_ERRORS as exc:  # a plugin's error ends the run as failed, keeping its rows
             name = controller_label(self.controller)
             self.failure = ControllerError(
