@@ -365,9 +365,10 @@ def _run(args: argparse.Namespace) -> int:
         return EXIT_STOPPED
     reproduced = recorded is None or _check_reproduced(args, recorded, result)
     try:
-        _save_plot(args, result.plot)
-        if args.meshcat or args.html is not None:
-            _view(args, robot, result)
+        if _rows_to_draw(args, len(result.arrays["t"])):
+            _save_plot(args, result.plot)
+            if args.meshcat or args.html is not None:
+                _view(args, robot, result)
     except OutputWriteError as exc:
         return _output_fault(args, exc)
     return EXIT_OK if result.status == "ok" and reproduced else EXIT_STOPPED
@@ -407,7 +408,8 @@ def _run_compare(args: argparse.Namespace, robot: Robot, specs: list[RunSpec]) -
     if not saved:
         return EXIT_STOPPED
     try:
-        _save_plot(args, comparison.plot)
+        if _rows_to_draw(args, max(len(r.arrays["t"]) for r in comparison.results.values())):
+            _save_plot(args, comparison.plot)
     except OutputWriteError as exc:
         return _output_fault(args, exc)
     return EXIT_OK if comparison.status == "ok" else EXIT_STOPPED
@@ -469,6 +471,20 @@ def _check_plot_path(path: Path | None) -> None:
             "--plot needs matplotlib, which is not installed: pip install 'tdefx-pin[plot]' "
             "(or drop --plot)"
         ) from None
+
+
+def _rows_to_draw(args: argparse.Namespace, rows: int) -> bool:
+    """Whether there are logged rows for the --plot, --html or --meshcat asked (a warning if not).
+
+    A run that ended before its first logged row (a law failing at step 0) has nothing to draw;
+    its results are written and it keeps its own exit code.
+    """
+    asked = args.plot is not None or args.html is not None or getattr(args, "meshcat", False)
+    if rows or not asked:
+        return True
+    print("tdefx-sim: warning: the run logged no rows: no --plot, --html or --meshcat view",
+          file=sys.stderr)  # fmt: skip
+    return False
 
 
 def _save_plot(args: argparse.Namespace, make_figure: Any) -> None:

@@ -499,11 +499,14 @@ def plot_comparison(
         The :class:`ResultPlot` (figure, Axes, lines, insets, legend).
 
     Raises:
-        ParameterError: No result, an unknown panel or joint, ``t_max`` not a number of
-            seconds > 0, ``ax`` with the wrong number of Axes, or both ``ax`` and ``axes``.
+        ParameterError: No result or no logged row, an unknown panel or joint, ``t_max`` not a
+            number of seconds > 0, ``ax`` with the wrong number of Axes, or both ``ax`` and
+            ``axes``.
     """
     if not results:
         raise ParameterError("nothing to plot: no results")
+    if not any(len(r.arrays["t"]) for r in results.values()):
+        raise ParameterError("nothing to plot: the run logged no rows (it ended before its first)")
     if ax is not None and axes is not None:
         raise ParameterError("give ax= or axes= (the same thing), not both")
     panels = _panel_names(panels)

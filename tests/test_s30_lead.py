@@ -127,3 +127,21 @@ def test_a_base_exception_from_a_plugin_fails_its_run_keeping_the_rows() -> None
 
     with pytest.raises(KeyboardInterrupt):
         tp.simulate(tp.load_robot("two_link"), Interrupts(), "uncertain", duration=0.05)
+
+
+class _FailsAtOnce(_PDTDE):
+    """Breaks the output contract at step 0: the run logs no row."""
+
+    name = "fails-at-once"
+
+    def compute(self, meas, ref):  # type: ignore[no-untyped-def]
+        return tp.ControlOutput(u=np.zeros((2, 1)))
+
+
+def test_a_plot_of_a_run_with_no_logged_row_is_one_parameter_error() -> None:
+    """It was a raw ValueError (max() of an empty sequence) from Python and from --plot."""
+    pytest.importorskip("matplotlib")
+    res = tp.simulate(tp.load_robot("two_link"), _FailsAtOnce(), "uncertain", duration=0.05)
+    assert res.status == "failed" and len(res.arrays["t"]) == 0
+    with pytest.raises(ParameterError, match="nothing to plot: the run logged no rows"):
+        res.plot()

@@ -3,6 +3,8 @@ repeat one, caught where the law is first made (they captured --duration and --s
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from . import Case, ends_before_the_engine
 
 
@@ -49,3 +51,35 @@ CASES = ends_before_the_engine([
          files={"clash.py": _plugin('ParamSpec("a.b", 1.0),')},
          message="ParamSpec 'a.b': a parameter's name is a Python identifier"),
 ])  # fmt: skip
+
+_WRONG_SHAPE = b"""import numpy as np
+import tdefx_pin as tp
+
+
+class WrongShape(tp.Controller):
+    name = "wrong-shape"
+
+    def reset(self, n_dof, dt, horizon):
+        self.n = n_dof
+
+    def compute(self, meas, ref):
+        return tp.ControlOutput(u=np.zeros((self.n, 1)))
+"""
+
+
+def _saved_without_figure(tmp: Path) -> None:
+    """The failed run is saved; no figure file, not even a temporary one."""
+    assert (tmp / "out" / "summary.json").is_file()
+    assert sorted(p.name for p in tmp.iterdir()) == ["out", "ws.py"]
+
+
+CASES += [
+    Case(id="s30lead-plot-of-a-run-with-no-rows", program="tdefx-sim", exit=3,
+         what="--plot of a run whose law breaks its contract at step 0 (no logged row)",
+         args=("{two_link}", "--controller", "{tmp}/ws.py:WrongShape", "--duration", "0.01",
+               "--out", "{tmp}/out", "--plot", "{tmp}/p.png"),
+         files={"ws.py": _WRONG_SHAPE},
+         message="the run logged no rows: no --plot, --html or --meshcat view",
+         check=_saved_without_figure,
+         kept="summary.json and timeseries.npz of the failed run; no figure (a warning says so)"),
+]  # fmt: skip
