@@ -24,8 +24,10 @@ from tdefx_pin.engine.jit import compiled
 
 from .conftest import ROOT
 
-pytestmark = [pytest.mark.skipif(not compiled(), reason="plain Python compiles nothing"),
-              pytest.mark.slow]  # each compiles the kernels of a path from an empty cache
+pytestmark = [
+    pytest.mark.skipif(not compiled(), reason="plain Python compiles nothing"),
+    pytest.mark.slow,
+]  # each compiles the kernels of a path from an empty cache
 
 #: Runs the CLI job argv[1] (JSON) into argv[2]; prints the kernels numba compiled and the status.
 _RUN = """
