@@ -25,12 +25,13 @@ every step done is scored. The log is held in memory: a run whose log would exce
 
 from __future__ import annotations
 
+import copy
 import json
 import logging
 import math
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -310,6 +311,10 @@ class PreparedRun:
     q0: NDArray[np.float64]
     dq0: NDArray[np.float64]
     stability: dict[str, Any] | None
+    #: The controller's parameters as the run started (after ``reset``), what summary.json
+    #: records: a law may change its own ``params`` during the run (an adaptive ᾱ), but the
+    #: truth's ᾱ and the spec are the start values.
+    controller_params: dict[str, Any] = field(default_factory=dict)
     divergence: dict[str, Any] | None = None
     #: The fastest mode RK4 does not resolve at the plant's step (the pre-run check warned),
     #: with the substeps that would; None when every mode is resolved.
@@ -341,6 +346,7 @@ def prepare_run(
         spec=spec, robot=robot, controller=controller, scenario=scenario, settings=settings,
         reference=o.reference, plant=plant, torque_limit=torque_limit, alpha=alpha, q0=q0,
         dq0=dq0, stability=stability, unresolved=unresolved,
+        controller_params=copy.deepcopy(_plain(controller.params)),
     )  # fmt: skip
 
 
@@ -706,7 +712,7 @@ def _summarise(
         "steps": outcome.done,
         "seed": s.seed,
         "parameters": {
-            "controller": _plain(controller.params),
+            "controller": run.controller_params,
             "scenario": {**_plain(run.scenario.params), **run.plant.describe()},
             "simulation": s.to_dict(),
             "robot": {"gravity": robot.gravity, "armature": model.armature.tolist()},
