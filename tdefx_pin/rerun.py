@@ -118,12 +118,20 @@ def input_files(robot: Robot, controller: Controller) -> dict[str, str]:
     :func:`changed_inputs` does not hash it, so it is not recorded either. The model is
     built without meshes (a run reads none); the viewer's meshes are not inputs.
     """
+    return class_input_files(robot, type(controller))
+
+
+def class_input_files(robot: Robot, cls: type[Controller]) -> dict[str, str]:
+    """:func:`input_files` of a run of ``robot`` with a controller of class ``cls``.
+
+    What a sweep records when it starts (``sweep.json``'s ``inputs``) and a resume compares
+    with the files as they are then.
+    """
     from .controllers.registry import PLUGIN_MODULE_PREFIX
 
     paths = [Path(robot.urdf_path)]
     if robot.sidecar is not None:
         paths.append(Path(robot.sidecar))
-    cls = type(controller)
     if cls.__module__.startswith(PLUGIN_MODULE_PREFIX):
         try:
             paths.append(Path(inspect.getfile(cls)))

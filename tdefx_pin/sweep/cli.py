@@ -295,7 +295,7 @@ def _run(args: argparse.Namespace) -> int:
         print(f"{len(plan.runs)} runs")
         return EXIT_OK
     if args.resume:
-        check_resume(args.out, plan.identity())  # before saying what it will run again
+        check_resume(args.out, plan.identity(), plan.inputs)  # before saying what it will run again
         if not args.quiet:
             _print_resume(args.out)
     progress = TqdmProgress(delay=0.0) if sys.stderr.isatty() and not args.quiet else None

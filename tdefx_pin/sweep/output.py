@@ -692,13 +692,19 @@ def rows_to_rerun(directory: str | Path) -> dict[str, int]:
     return counts
 
 
-def check_resume(directory: Path, identity: Mapping[str, Any]) -> None:
+def check_resume(
+    directory: Path, identity: Mapping[str, Any], inputs: Mapping[str, str] | None = None
+) -> None:
     """Check that the sweep in ``directory`` is the one described by ``identity``.
+
+    ``inputs``: the files the runs read now (absolute path: SHA-256), compared with those
+    ``sweep.json`` recorded when the sweep started (a folder of a version that recorded none
+    is not compared).
 
     Raises:
         ConfigError: ``sweep.json`` is missing beside a ``summary.csv`` with rows (nothing to
-            check the arguments against), is not a ``sweep.json`` of tdefx-sweep, or records
-            other arguments.
+            check the arguments against), is not a ``sweep.json`` of tdefx-sweep, records
+            other arguments, or an input file changed since the sweep started.
     """
     table = directory / SUMMARY_CSV
     try:
@@ -730,6 +736,50 @@ def check_resume(directory: Path, identity: Mapping[str, Any]) -> None:
             f"({old.get(diff[0])!r} there, {identity.get(diff[0])!r} now); give the same "
             f"arguments or {another_out()}"
         )
+    if inputs is not None:
+        _check_inputs(directory, inputs)
+
+
+def _check_inputs(directory: Path, inputs: Mapping[str, str]) -> None:
+    """Refuse a resume whose URDF, sidecar or plugin file changed since the sweep started.
+
+    The rows already written ran the files as they were then: runs of the edited files would
+    mix two arms (or two laws) in one table.
+    """
+    data = read_json(directory / SWEEP_JSON, MAX_SWEEP_JSON_BYTES)
+    then = data.get("inputs") if isinstance(data, dict) else None
+    if then is None:  # a sweep.json of a version that recorded none: nothing to compare
+        return
+    if not isinstance(then, dict) or not all(
+        isinstance(k, str) and isinstance(v, str) for k, v in then.items()
+    ):
+        raise ConfigError(
+            f"{resume_words()}: {directory / SWEEP_JSON} is not a {SWEEP_JSON} written by "
+            f"tdefx-sweep (damaged inputs); move the folder away to start again, or choose "
+            f"{another_out()}"
+        )
+    for path in sorted({*then, *inputs}):
+        was, now = then.get(path), inputs.get(path)
+        if was != now:
+            raise ConfigError(
+                f"{resume_words()}: {_shown_path(path):.300} changed since the sweep started "
+                f"({_hash_words(was)} then, {_hash_words(now)} now): start a new sweep in "
+                f"{another_out()}"
+            )
+
+
+def _shown_path(path: str) -> str:
+    """``path`` relative to the working directory when it is inside it, else as it is."""
+    try:
+        rel = os.path.relpath(path)
+    except ValueError:  # another drive (Windows)
+        return path
+    return path if rel.startswith(os.pardir) else rel
+
+
+def _hash_words(digest: str | None) -> str:
+    """``sha256`` and the first 12 hex digits of ``digest``; ``not read`` for None."""
+    return "not read" if digest is None else f"sha256 {digest[:12]}"
 
 
 def _profile_words(name: Any) -> str:

@@ -112,6 +112,9 @@ class SweepPlan:
     runs: list[RunPoint]
     tasks: list[RunTask]
     header: list[str]
+    #: The files the runs read (URDF, sidecar, plugin file), absolute path: SHA-256 (hex), as
+    #: they were when the plan was made: recorded in ``sweep.json``, checked by a resume.
+    inputs: dict[str, str] = field(default_factory=dict)
 
     def identity(self) -> dict[str, Any]:
         """What must match for ``--resume`` to continue a sweep (stored in ``sweep.json``)."""
@@ -192,7 +195,7 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
     """
     if not isinstance(spec, SweepSpec):
         raise ConfigError(f"plan_sweep takes a SweepSpec, got {type(spec).__name__}")
-    load_controller_class(spec.controller)
+    controller_class = load_controller_class(spec.controller)
     parse_scenario_names(spec.scenario)
     varied = [k for a in spec.axes for k in a.keys]  # their keys: checked by SweepSpec
     robot = load_run_robot(spec.robot, spec.config, spec.lock)
@@ -223,7 +226,11 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
                 if run_spec.robot not in arms:
                     arms[run_spec.robot] = load_spec_robot(run_spec)
                 check_run(run_spec, arms[run_spec.robot], checked, nominal_models)
-    return SweepPlan(spec, ref or str(spec.robot), n, varied, runs, tasks, columns(varied, n))
+    from ..rerun import class_input_files
+
+    inputs = class_input_files(robot, controller_class)
+    header = columns(varied, n)
+    return SweepPlan(spec, ref or str(spec.robot), n, varied, runs, tasks, header, inputs)
 
 
 @contextmanager
@@ -394,7 +401,7 @@ def _run_locked(
         raise KeyboardInterrupt
     identity = plan.identity()
     if resume:
-        check_resume(out, identity)
+        check_resume(out, identity, plan.inputs)
     try:
         own_dir(out / RUNS_DIR)  # before any run: a planted link there is refused at once
     except OSError as exc:
@@ -404,10 +411,8 @@ def _run_locked(
     from .._version import package_versions
 
     try:
-        write_json(
-            out / SWEEP_JSON,
-            {"identity": identity, "columns": plan.header, "versions": package_versions()},
-        )
+        record = {"identity": identity, "columns": plan.header, "versions": package_versions()}
+        write_json(out / SWEEP_JSON, {**record, "inputs": plan.inputs})
     except OSError as exc:
         table.close()
         raise _setup_error(out / SWEEP_JSON, exc) from None
