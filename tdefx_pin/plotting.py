@@ -510,8 +510,8 @@ def plot_comparison(
     _check_t_max(t_max)
     first = next(iter(results.values()))
     cols = _joint_names(first, joints)
+    shows = _what_each_axes_shows(results, panels, cols)  # before a figure exists to leak
     fig, grid, own = _figure(len(panels), len(cols), ax if ax is not None else axes)
-    shows = _what_each_axes_shows(results, panels, cols)
     _check_overlay(grid, shows)
     results = _unique_labels(results, grid)
     colors = _colors(list(results), _colors_on(grid))
