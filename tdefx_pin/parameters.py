@@ -62,13 +62,12 @@ class ParamSpec:
                 f"ParamSpec {self.name!r}: a parameter's name is a Python identifier (letters, "
                 "digits and _), as keyword arguments, --set NAME=... and TOML keys name it"
             )
-        default: Any = self.default  # declared a Value; checked here, as a plugin may give any
+        default: Any = _unwrap_0d(self.default)  # a Value; checked here: a plugin may give any
+        if default is not self.default and _is_number(default):
+            object.__setattr__(self, "default", float(default))  # np.array(0.5) is 0.5
         many = isinstance(default, (Sequence, np.ndarray)) and not isinstance(default, str)
         values: list[Any] = list(default) if many else [default]
-        numbers = [
-            float(v) for v in values
-            if isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
-        ]  # fmt: skip
+        numbers = [float(v) for v in values if _is_number(v)]
         if len(numbers) != len(values) or not values or (many and not self.per_joint):
             what = "one number or, with per_joint=True, a list" if many else "a number"
             raise ParameterError(
@@ -110,6 +109,7 @@ class ParamSpec:
 
     def validate(self, value: Any, owner: str) -> Value:
         """Return ``value`` as a float (or tuple of floats), or raise :class:`ParameterError`."""
+        value = _unwrap_0d(value)
         if isinstance(value, str):
             value = parse_value(value, f"{owner} parameter {self.name!r}")
         if isinstance(value, (Sequence, np.ndarray)) and not isinstance(value, str):
@@ -233,8 +233,20 @@ def _show(value: Value) -> str:
     return f"{float(value):g}"
 
 
+def _unwrap_0d(value: Any) -> Any:
+    """The one element of a 0-d numpy array (``np.array(0.5)`` -> 0.5); any other value as is."""
+    return value.item() if isinstance(value, np.ndarray) and value.ndim == 0 else value
+
+
+def _is_number(v: Any) -> bool:
+    """Whether ``v`` is a real number (int, float or numpy's), not a bool."""
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(
+        v, (bool, np.bool_)
+    )
+
+
 def _as_float(v: Any, owner: str, name: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
+    if not _is_number(v):
         raise ParameterError(f"{owner} parameter {name!r} must be a number, got {v!r}")
     return float(v)
 
