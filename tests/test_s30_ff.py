@@ -4,13 +4,22 @@ rule, one source of a panel's unit, refused removals counted apart.
 
 from __future__ import annotations
 
+import errno
+import os
+
 import numpy as np
 import pytest
 
 import tdefx_pin as tp
-from tdefx_pin.exceptions import ParameterError
+from tdefx_pin.exceptions import ConfigError, ParameterError
 from tdefx_pin.parameters import ParamSpec
+from tdefx_pin.run_dir import is_write_fault
+from tdefx_pin.sweep import SweepSpec, parse_axis, run_sweep
+from tdefx_pin.sweep import output as output_mod
+from tdefx_pin.sweep import runner as runner_mod
+from tdefx_pin.sweep.output import SweepWriteError
 
+from .conftest import TWO_LINK
 from .test_frames import run_arm
 
 # --- R2: a refused two-arm comparison leaves no pyplot figure open ----------------------------
@@ -54,3 +63,53 @@ def test_a_zero_d_array_value_is_its_float():
     with pytest.raises(ParameterError, match=r"law parameter 'x' must be a number, got True"):
         one.validate(np.array(True), "law")
     assert one.validate(np.array("0.75"), "law") == 0.75  # a text, read as a string is
+
+
+# --- R1: the sweep's setup writes follow the one rule of a write fault (EIO is one) -----------
+
+
+def _failing(code: int):
+    def fail(*args, **kwargs):
+        raise OSError(code, os.strerror(code))
+
+    return fail
+
+
+def _two_runs() -> SweepSpec:
+    return SweepSpec(TWO_LINK, [parse_axis("initial_error_scale=0.5,1")],
+                     simulation={"duration": 0.01})  # fmt: skip
+
+
+def test_an_io_error_before_the_first_run_is_a_fault(tmp_path, monkeypatch):
+    monkeypatch.setattr(runner_mod, "own_dir", _failing(errno.EIO))
+    with pytest.raises(SweepWriteError) as err:
+        run_sweep(_two_runs(), tmp_path / "s", backend="serial")
+    assert str(err.value) == (
+        f"cannot write {tmp_path / 's' / 'runs'} (Input/output error (EIO)) before the first "
+        "run; fix that, then run the same command again"
+    )
+    assert is_write_fault(OSError(errno.EIO, "x"))  # the rule the sweep now follows
+
+
+def test_an_io_error_opening_summary_csv_is_a_fault(tmp_path, monkeypatch):
+    monkeypatch.setattr(output_mod, "open_no_follow", _failing(errno.EIO))
+    with pytest.raises(SweepWriteError, match=r"summary.csv: Input/output error \(EIO\); fix "
+                       r"that, then call run_sweep again with resume=True"):  # fmt: skip
+        run_sweep(_two_runs(), tmp_path / "s", backend="serial")
+
+
+def test_a_refused_permission_before_the_first_run_is_bad_input_with_its_code(
+    tmp_path, monkeypatch
+):
+    monkeypatch.setattr(runner_mod, "own_dir", _failing(errno.EACCES))
+    with pytest.raises(ConfigError) as err:
+        run_sweep(_two_runs(), tmp_path / "s", backend="serial")
+    assert not isinstance(err.value, SweepWriteError)
+    assert "runs: Permission denied (EACCES); choose a writable folder (out=)" in str(err.value)
+
+
+def test_a_full_disk_before_the_first_run_still_asks_for_space(tmp_path, monkeypatch):
+    monkeypatch.setattr(runner_mod, "own_dir", _failing(errno.ENOSPC))
+    tail = r"before the first run; free some space, then run the same command again$"
+    with pytest.raises(SweepWriteError, match=r"runs \(No space left on device\) " + tail):
+        run_sweep(_two_runs(), tmp_path / "s", backend="serial")

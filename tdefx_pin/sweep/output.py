@@ -37,7 +37,7 @@ import numpy as np
 from ..exceptions import ConfigError
 from ..metric_table import kind_dependent_metrics, mixed_kinds, sweep_metrics, timing_metrics
 from ..result import atomic_write
-from ..run_dir import space_remedy
+from ..run_dir import is_write_fault, os_error_text, space_remedy
 from ..safe_io import open_no_follow
 from ..wording import another_out, command_line, label, resume_hint, resume_words
 from .files import (
@@ -89,9 +89,18 @@ class SweepWriteError(RuntimeError):
     """
 
 
-def is_disk_full(exc: OSError) -> bool:
-    """Whether ``exc`` says the disk (or the quota, or the file-size limit) is full."""
-    return space_remedy(exc) is not None  # the one list: tdefx_pin.run_dir.space_remedy
+def write_fault_words(exc: BaseException | None) -> tuple[str, str]:
+    """(why, remedy) of a sweep's write that failed with ``exc``, for its one-line message.
+
+    A full disk, quota or file-size limit gives its words and what frees room
+    (:func:`~tdefx_pin.run_dir.space_remedy`); any other error its words with its code
+    (``Input/output error (EIO)``) and "fix that". Whether it is a fault (exit 3) is
+    :func:`~tdefx_pin.run_dir.is_write_fault`'s one rule, not this.
+    """
+    remedy = space_remedy(exc)
+    if remedy is not None and isinstance(exc, OSError):
+        return exc.strerror or str(exc), remedy
+    return (os_error_text(exc) if isinstance(exc, OSError) else str(exc)), "fix that"
 
 
 def columns(varied: Sequence[str], n_dof: int) -> list[str]:
@@ -211,12 +220,12 @@ class SummaryCsv:
                 _atomic_text(path, fresh)
             self._fd = open_no_follow(path, os.O_WRONLY | os.O_APPEND, what=SUMMARY_CSV)
         except OSError as exc:
-            if is_disk_full(exc):
+            if is_write_fault(exc):
+                why, remedy = write_fault_words(exc)
                 raise SweepWriteError(
-                    f"cannot write {path}: {exc.strerror or exc}; {space_remedy(exc)}, then "
-                    f"{resume_hint()}"
+                    f"cannot write {path}: {why}; {remedy}, then {resume_hint()}"
                 ) from None
-            raise ConfigError(f"cannot write {path}: {exc.strerror or exc}") from None
+            raise ConfigError(f"cannot write {path}: {os_error_text(exc)}") from None
 
     @property
     def done_ids(self) -> set[str]:

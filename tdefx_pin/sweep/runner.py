@@ -28,9 +28,9 @@ from ..run_dir import (
     OutLockedError,
     ResultWriteError,
     deferred_signals,
+    is_write_fault,
     os_error_text,
     refuse_dangling_link,
-    space_remedy,
 )
 from ..scenarios import parse_scenario_names
 from ..spec import load_run_robot, load_spec_robot, resolve_spec, robot_spec_of
@@ -49,8 +49,8 @@ from .output import (
     SweepWriteError,
     check_resume,
     columns,
-    is_disk_full,
     outcome_row,
+    write_fault_words,
     write_json,
     write_run_files,
 )
@@ -262,12 +262,7 @@ def _write_error(
 ) -> SweepWriteError:
     """The line of a sweep that could not write its files (a fault: exit 3, ``--resume``)."""
     cause = exc if isinstance(exc, OSError) else exc.__context__  # the OSError it wraps
-    remedy = space_remedy(cause)
-    if remedy is not None and isinstance(cause, OSError):
-        why = cause.strerror or str(cause)
-    else:  # not about space: say what it is, with its code
-        why = os_error_text(cause) if isinstance(cause, OSError) else str(exc)
-        remedy = "fix that"
+    why, remedy = write_fault_words(cause if isinstance(cause, OSError) else exc)
     what = f"the files of run {run_id}" if run_id is not None else str(path.name)
     return SweepWriteError(
         f"cannot write {what} ({why}); the {rows} row{'s' if rows != 1 else ''} written "
@@ -277,14 +272,15 @@ def _write_error(
 
 
 def _setup_error(path: Path, exc: OSError) -> SweepWriteError | ConfigError:
-    """A file of the sweep that cannot be written before any run: a full disk is a fault."""
-    if is_disk_full(exc):
+    """A file of the sweep that cannot be written before any run: a write fault is a fault."""
+    if is_write_fault(exc):  # the one rule: a full disk or an I/O error
+        why, remedy = write_fault_words(exc)
         return SweepWriteError(
-            f"cannot write {path} ({exc.strerror}) before the first run; {space_remedy(exc)}, "
-            "then run the same command again"
+            f"cannot write {path} ({why}) before the first run; {remedy}, then run the same "
+            "command again"
         )
     where = label("--out", "folder (out=)")
-    return ConfigError(f"cannot write {path}: {exc.strerror or exc}; choose a writable {where}")
+    return ConfigError(f"cannot write {path}: {os_error_text(exc)}; choose a writable {where}")
 
 
 def run_sweep(
