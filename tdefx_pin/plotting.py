@@ -539,9 +539,32 @@ def _shown(result: SimulationResult, panel: str, j: int) -> tuple[str, str, str]
     """(panel, joint name, unit of the panel's y axis) that ``panel`` of joint ``j`` shows."""
     names = result.summary.get("joint_names") or []
     name = str(names[j]) if j < len(names) else f"joint{j + 1}"
-    x_unit, f_unit = _units(result, j)
-    unit = {"q": x_unit, "error": x_unit, "u": f_unit, "tde": f"{x_unit}/s²", "s": ""}[panel]
-    return panel, name, unit
+    return panel, name, _panel_unit(panel, *_units(result, j))
+
+
+def _panel_unit(panel: str, x_unit: str, f_unit: str) -> str:
+    """The unit of ``panel``'s y axis for a joint in ``x_unit`` driven in ``f_unit`` ("": none).
+
+    The one source of it: the axis label (:func:`_panel_label`) and the overlay check
+    (:func:`_shown`) both read it here.
+    """
+    return {"q": x_unit, "error": x_unit, "u": f_unit, "tde": f"{x_unit}/s²", "s": ""}[panel]
+
+
+def _panel_label(panel: str, x_unit: str, f_unit: str, single: bool) -> str:
+    """The y-axis label of ``panel``, e.g. ``"torque u [N·m]"`` (its unit: :func:`_panel_unit`).
+
+    ``single``: the ``tde`` row shows Ψ and Ψ̂ of one run, else ``|Ψ − Ψ̂|`` of each.
+    """
+    what = {
+        "q": "position q",
+        "error": "tracking error ε",
+        "u": f"{'force' if f_unit == 'N' else 'torque'} u",
+        "tde": r"$\Psi$, $\hat{\Psi}$" if single else r"TDE error $|\Psi - \hat{\Psi}|$",
+        "s": "sliding variable S",
+    }[panel]
+    unit = _panel_unit(panel, x_unit, f_unit)
+    return f"{what} [{unit}]" if unit else what
 
 
 def _describe(shows: tuple[str, str, str]) -> str:
@@ -696,7 +719,7 @@ def _draw(
     late: list[tuple[np.ndarray, np.ndarray]] = []
     ref_drawn = any(str(line.get_label()) == "reference" for line in ax.lines)
     first = next(iter(results.values()))
-    x_unit, f_unit = _units(first, j)
+    label = _panel_label(panel, *_units(first, j), single)
     for name, result in results.items():
         a = result.arrays
         t, color = a["t"], colors[name]
@@ -706,7 +729,7 @@ def _draw(
                 ax.plot(t, q_ref, "k--", lw=1.2, label="reference")
                 ref_drawn = True
             ax.plot(t, joint_position(a, result.summary, "q", j), color=color, lw=1.2, label=name)
-            ax.set_ylabel(f"position q [{x_unit}]")
+            ax.set_ylabel(label)
         elif panel in ("error", "u", "s"):
             if panel == "s" and not result.summary.get("controller_provides", {}).get("s", True):
                 continue
@@ -715,9 +738,7 @@ def _draw(
             if inset is not None:
                 inset.plot(t, a[key][:, j], color=color, lw=1.0 if panel == "error" else 0.8)
             late.append((t, a[key][:, j]))
-            ax.set_ylabel({"error": f"tracking error ε [{x_unit}]",
-                           "u": f"{'force' if f_unit == 'N' else 'torque'} u [{f_unit}]",
-                           "s": "sliding variable S"}[panel])  # fmt: skip
+            ax.set_ylabel(label)
         elif panel == "tde":
             provides = result.summary.get("controller_provides", {}).get("psi_hat", True)
             if not provides:
@@ -734,12 +755,12 @@ def _draw(
                     inset.plot(t, a["psi"][:, j], color="k", lw=1.2)
                     inset.plot(t, a["psi_hat"][:, j], "--", color=color, lw=1.0)
                 late += [(t, a["psi"][:, j]), (t, a["psi_hat"][:, j])]
-                ax.set_ylabel(rf"$\Psi$, $\hat{{\Psi}}$ [{x_unit}/s²]")
+                ax.set_ylabel(label)
             else:
                 rows = t > 0
                 err = np.abs(a["psi"][rows, j] - a["psi_hat"][rows, j])
                 ax.semilogy(t[rows], np.maximum(err, 1e-12), color=color, lw=0.8, label=name)
-                ax.set_ylabel(rf"TDE error $|\Psi - \hat{{\Psi}}|$ [{x_unit}/s²]")
+                ax.set_ylabel(label)
     if inset is not None:
         _autoscale_late(inset, t0)
     if panel == "u" and len(late) > 1:

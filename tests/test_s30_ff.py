@@ -20,7 +20,7 @@ from tdefx_pin.sweep import runner as runner_mod
 from tdefx_pin.sweep.output import SweepWriteError
 
 from .conftest import TWO_LINK
-from .test_frames import run_arm
+from .test_frames import MIXED, run_arm
 
 # --- R2: a refused two-arm comparison leaves no pyplot figure open ----------------------------
 
@@ -113,3 +113,42 @@ def test_a_full_disk_before_the_first_run_still_asks_for_space(tmp_path, monkeyp
     tail = r"before the first run; free some space, then run the same command again$"
     with pytest.raises(SweepWriteError, match=r"runs \(No space left on device\) " + tail):
         run_sweep(_two_runs(), tmp_path / "s", backend="serial")
+
+
+# --- R5: a panel's unit has one source, read by the axis label and the overlay check ----------
+
+_LABELS = {  # (panel, joint kind) -> the y label drawn (unchanged by the refactor)
+    ("q", "rad"): "position q [rad]",
+    ("q", "m"): "position q [m]",
+    ("error", "rad"): "tracking error ε [rad]",
+    ("error", "m"): "tracking error ε [m]",
+    ("u", "rad"): "torque u [N·m]",
+    ("u", "m"): "force u [N]",
+    ("tde", "rad"): r"$\Psi$, $\hat{\Psi}$ [rad/s²]",
+    ("tde", "m"): r"$\Psi$, $\hat{\Psi}$ [m/s²]",
+    ("s", "rad"): "sliding variable S",
+    ("s", "m"): "sliding variable S",
+}
+
+
+def test_each_axis_label_carries_the_unit_the_overlay_check_compares(tmp_path):
+    pytest.importorskip("matplotlib")
+    from tdefx_pin.plotting import _SHOWS_ATTR
+
+    path = tmp_path / "mixed.urdf"
+    path.write_text(MIXED.format(first="revolute"))  # shoulder (rad, N·m), slider (m, N)
+    robot = tp.load_robot(path)  # a law that gives S, so the s row is drawn
+    law = tp.make_controller("tdefxfsmc", robot=robot)
+    mixed = tp.simulate(robot, law, "nominal", duration=0.05, log_every=5)
+    kinds = ("rad", "m")
+    with tp.plotting.headless_figures():
+        plot = mixed.plot(panels=("q", "error", "u", "tde", "s"))
+        two = tp.plotting.plot_comparison({"a": mixed, "b": mixed}, panels=("tde",))
+    for (_, c), axis in np.ndenumerate(plot.axes):
+        panel, _name, unit = getattr(axis, _SHOWS_ATTR)
+        assert axis.get_ylabel() == _LABELS[panel, kinds[c]]
+        assert axis.get_ylabel().endswith(f" [{unit}]") if unit else "[" not in axis.get_ylabel()
+    assert [ax.get_ylabel() for ax in two.axes[0]] == [
+        r"TDE error $|\Psi - \hat{\Psi}|$ [rad/s²]",
+        r"TDE error $|\Psi - \hat{\Psi}|$ [m/s²]",
+    ]
