@@ -152,3 +152,28 @@ def test_each_axis_label_carries_the_unit_the_overlay_check_compares(tmp_path):
         r"TDE error $|\Psi - \hat{\Psi}|$ [rad/s²]",
         r"TDE error $|\Psi - \hat{\Psi}|$ [m/s²]",
     ]
+
+
+# --- R4: the robustness page counts a refused removal apart from the sweeps that ran ----------
+
+
+def test_refused_removals_are_not_counted_as_sweeps_that_ran():
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "robustness_study.py"
+    spec = importlib.util.spec_from_file_location("robustness_study_ff", path)
+    rs = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = rs  # dataclasses look their module up
+    spec.loader.exec_module(rs)
+    ok = {"variant": "", "status": "ok"}
+    real = rs.CellResult("panda", "tdc", "real", commands=["all", "-a", "-b", "-c"], runs=[
+        ok, {**ok, "variant": "a"}, rs.refused_run("b", "use substeps=212"),
+        {**ok, "variant": "c"}])  # fmt: skip
+    grid = rs.CellResult("ur5", "tdc", "dt", commands=["grid", "bisect"], runs=[ok] * 7)
+    assert rs.run_counts([real, grid]) == "10 runs in 5 sweeps, 1 removal refused before running"
+    both = rs.CellResult("xarm7", "tdc", "real", commands=["all", "-a", "-b"], runs=[
+        ok, rs.refused_run("a", "no"), rs.refused_run("b", "no")])  # fmt: skip
+    assert rs.run_counts([both]) == "1 run in 1 sweep, 2 removals refused before running"
+    assert rs.run_counts([grid]) == "7 runs in 2 sweeps"  # none refused: no clause
