@@ -226,7 +226,7 @@ def test_real_rows_remove_every_entry_of_the_profile_file(rs):
     assert {"panda", "ur5", "xarm7"} <= set(profiles)
     for arm, prof in profiles.items():
         entries = _toml_entries(ROOT / "tdefx_pin" / "profiles" / f"{arm}_real.toml")
-        entries = [(k, v) for k, v in entries if k not in rs.NUMERICAL_KEYS]
+        entries = [(k, v) for k, v in entries if k != "substeps"]  # integration, not the arm
         got = rs.removals(prof)
         assert [(k, v) for k, _, v in got] == entries
         for key, off, _ in got:
