@@ -25,6 +25,7 @@ every step done is scored. The log is held in memory: a run whose log would exce
 
 from __future__ import annotations
 
+import contextvars
 import json
 import logging
 import math
@@ -546,7 +547,9 @@ def _control_loop(run: PreparedRun, callback: ProgressCallback | None) -> RunOut
 def _after_loop(run: PreparedRun, outcome: RunOutcome, callback: ProgressCallback | None) -> None:
     """:func:`run_engine` after its loop: an interrupt or failure logged, ``stage="done"``."""
     s = run.settings
-    if outcome.status == "interrupted":
+    if outcome.status == "interrupted" and _SWEEP_RUN.get() is not None:  # not a sweep's row
+        log.warning("run interrupted at t = %.4g s", outcome.done * s.dt)
+    elif outcome.status == "interrupted":
         log.warning(
             "run interrupted at t = %.4g s; keeping %d logged rows", outcome.done * s.dt,
             outcome.rows,
@@ -610,15 +613,35 @@ def _engine_name() -> str:
 #: How a Python caller sees a failed controller's traceback (the CLI's ``--debug``).
 _DEBUG_LOGGING = "logging.getLogger('tdefx_pin').setLevel('DEBUG')"
 
+#: Inside a sweep's run (:func:`sweep_run`): whether its logged series are kept; else None.
+_SWEEP_RUN: contextvars.ContextVar[bool | None] = contextvars.ContextVar(
+    "tdefx_pin_sweep_run", default=None
+)
+
+
+@contextmanager
+def sweep_run(keep_series: bool) -> Iterator[None]:
+    """Mark the runs inside the block as a sweep's (their failure and interrupt lines).
+
+    A sweep's row keeps the metrics, and the logged rows only with ``keep_series``; an
+    interrupted run is no row (the sweep reruns it on resume). So those lines speak of kept
+    rows only where some are kept.
+    """
+    token = _SWEEP_RUN.set(keep_series)
+    try:
+        yield
+    finally:
+        _SWEEP_RUN.reset(token)
+
 
 def _log_failure(outcome: RunOutcome) -> None:
     """One error line for a failed run; the controller's own traceback at debug level."""
     exc = outcome.failure
     assert exc is not None
     raised = exc.__cause__ is not None
+    kept = "" if _SWEEP_RUN.get() is False else f", keeping {outcome.rows} logged rows"
     log.error(
-        "%s at step %d; the run stops as failed, keeping %d logged rows%s", exc, outcome.done,
-        outcome.rows,
+        "%s at step %d; the run stops as failed%s%s", exc, outcome.done, kept,
         f" ({label('--debug', _DEBUG_LOGGING)} shows the controller's traceback)" if raised else "",
     )  # fmt: skip
     if raised:

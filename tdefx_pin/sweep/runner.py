@@ -209,7 +209,7 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
             )  # fmt: skip
         ref = run_spec.robot.source
         specs.append(run_spec)
-        tasks.append(RunTask(run.run_id, run_spec.to_dict(), spec.keep_series))
+        tasks.append(RunTask(run.run_id, run_spec.to_dict(), spec.keep_series, command_line()))
     # then what a single run refuses before it starts (this loads the engine: after the above)
     from ..integrity import reused_pose_modes
     from ..simulator import check_run

@@ -10,6 +10,7 @@ run cannot crash a sweep. Pinocchio objects never cross a process boundary.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import signal
@@ -39,11 +40,14 @@ class RunTask:
         spec: The run's :class:`~tdefx_pin.spec.RunSpec` as ``to_dict()`` data (its robot
             source is an absolute URDF path, which must exist on the worker, or a name).
         keep_series: Whether to send the logged time series back.
+        command_line: The sweep runs from ``tdefx-sweep``: the run's messages name its flags
+            (``--debug``), as they do in the sweep's own process.
     """
 
     run_id: str
     spec: dict[str, Any]
     keep_series: bool = False
+    command_line: bool = False
 
 
 @dataclass
@@ -98,13 +102,20 @@ def install_worker_signal_handler(log_level: int | None = None) -> None:
         logging.getLogger("tdefx_pin").setLevel(log_level)
 
 
+def _wording(command_line: bool) -> contextlib.AbstractContextManager[None]:
+    """The run's messages worded as in the sweep's process (a worker process starts without)."""
+    from ..wording import command_line_wording
+
+    return command_line_wording() if command_line else contextlib.nullcontext()
+
+
 def run_task(task: RunTask) -> RunOutcome:
     """Run one simulation; never raises (errors become a ``"failed"`` outcome)."""
     global _RUNNING
     start = time.perf_counter()
     worker = f"{socket.gethostname()}:{os.getpid()}"
     try:
-        from ..simulator import run_spec
+        from ..simulator import run_spec, sweep_run
         from ..spec import RunSpec
         from ..spec.data import TRUSTED_DATA
 
@@ -113,7 +124,8 @@ def run_task(task: RunTask) -> RunOutcome:
         robot = spec_robot(spec)
         _RUNNING, stopped = True, False
         try:
-            result = run_spec(spec, robot)
+            with _wording(task.command_line), sweep_run(task.keep_series):
+                result = run_spec(spec, robot)
         except RunInterrupted as stop:  # an "interrupted" outcome: the sweep stops on it
             if stop.result is None:  # stopped while prepared: no row, the stop goes on up
                 raise
