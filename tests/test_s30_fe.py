@@ -4,9 +4,13 @@ a plant's scenario rows edited during a run, the torque metrics of a run of zero
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -44,3 +48,21 @@ def test_a_plugin_raising_in_a_process_sweep_points_at_debug_and_keeps_no_rows(t
     for line in lines:
         assert line.endswith("the run stops as failed (--debug shows the controller's traceback)")
     assert "logging.getLogger" not in proc.stderr and "logged rows" not in proc.stderr
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/status"), reason="needs /proc")
+def test_local_dask_workers_ignore_sigint():
+    """G1: Ctrl-C at a terminal reaches the local cluster's workers too; their event loop's
+    SIGINT handler printed a traceback each. They ignore it (the sweep answers it)."""
+    pytest.importorskip("dask.distributed")
+    from tdefx_pin.sweep.backends import DaskBackend
+
+    with DaskBackend(workers=1) as backend:
+        client = backend._client
+        (pid,) = client.run(os.getpid).values()
+        with open(f"/proc/{pid}/status") as f:
+            mask = int(next(ln for ln in f if ln.startswith("SigIgn:")).split()[1], 16)
+        assert mask & (1 << (signal.SIGINT - 1)), "SIGINT is not ignored by the worker"
+        os.kill(pid, signal.SIGINT)
+        time.sleep(1.0)
+        assert list(client.run(os.getpid).values()) == [pid]  # the same worker, alive

@@ -509,9 +509,9 @@ class DaskBackend(Backend):
     """``dask.distributed``: an existing cluster (``scheduler='tcp://host:port'``) or a local one.
 
     The local cluster has ``workers`` processes with one thread each (the simulation holds the
-    GIL); they ignore SIGHUP, which the sweep answers (:mod:`.dask_plugin`). On a real cluster
-    every worker needs this package installed and, for a URDF robot, the file at the same
-    absolute path.
+    GIL); they ignore SIGHUP and SIGINT, which the sweep answers (:mod:`.dask_plugin`). On a
+    real cluster every worker needs this package installed and, for a URDF robot, the file at
+    the same absolute path.
     """
 
     name = "dask"
@@ -540,9 +540,9 @@ class DaskBackend(Backend):
             other = label("--backend process", 'backend="process"')
             raise ConfigError(f"the local Dask cluster did not answer its client ({exc}); "
                               f"try {other}") from None  # fmt: skip
-        from .dask_plugin import IgnoreHangup
+        from .dask_plugin import IgnoreTerminalStops
 
-        self._client.register_plugin(IgnoreHangup())  # as the pool's workers do
+        self._client.register_plugin(IgnoreTerminalStops())  # as the pool's workers do
 
     def describe(self) -> str:
         """E.g. ``dask (tcp://127.0.0.1:8786, 2 workers)``."""
