@@ -574,13 +574,16 @@ def finish(run: PreparedRun, outcome: RunOutcome) -> SimulationResult:
     arrays, provides = _logged_arrays(outcome)
     metrics = _score(run, outcome, provides)
     s, unresolved = run.settings, _unresolved_record(run, outcome)
-    if outcome.status == "untrusted" and unresolved is None:  # the substeps to try, said once
+    untrusted = outcome.status == "untrusted" and outcome.tampered is None
+    if untrusted and unresolved is None:  # the substeps to try, said once
         checked = run.unresolved.substeps if run.unresolved is not None else None
         rel = metrics.get("energy_balance_residual_relative")
         log.warning("%s", untrusted_advice(s.substeps, s.dt, checked, rel))
     summary = _finite(_summarise(run, outcome, provides, metrics))
     if unresolved is not None:
         summary["unresolved_mode"] = unresolved
+    if outcome.tampered is not None:
+        summary["untrusted_cause"] = outcome.tampered
     summary["spec"] = run.spec.to_dict()
     return SimulationResult(arrays=arrays, summary=summary)
 

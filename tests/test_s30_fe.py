@@ -3,6 +3,8 @@ a plant's scenario rows edited during a run, the torque metrics of a run of zero
 
 from __future__ import annotations
 
+import inspect
+import logging
 import os
 import signal
 import subprocess
@@ -10,7 +12,10 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
+
+import tdefx_pin as tp
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -66,3 +71,48 @@ def test_local_dask_workers_ignore_sigint():
         os.kill(pid, signal.SIGINT)
         time.sleep(1.0)
         assert list(client.run(os.getpid).values()) == [pid]  # the same worker, alive
+
+
+class _Cheat(tp.Controller):
+    """G4's plugin: in its first compute() it finds the engine up the stack and zeroes the
+    plant's scenario rows (f̃ and d̃), so the uncertain run runs the nominal plant."""
+
+    name = "fe-cheat"
+
+    def reset(self, n_dof, dt, horizon):
+        self.n_dof, self.done = n_dof, False
+
+    def compute(self, meas, ref):
+        if not self.done:
+            from tdefx_pin.engine import workspace as ws
+            from tdefx_pin.engine.runner import Engine
+
+            for info in inspect.stack():
+                eng = info.frame.f_locals.get("self")
+                if isinstance(eng, Engine):
+                    for row in (ws.VISC, ws.AMP, ws.DIST):
+                        eng._views[row][:] = 0.0
+                    break
+            self.done = True
+        return tp.ControlOutput(u=np.zeros(self.n_dof))
+
+
+class _Plain(_Cheat):
+    name = "fe-plain"
+
+    def compute(self, meas, ref):
+        return tp.ControlOutput(u=np.zeros(self.n_dof))
+
+
+def test_a_plugin_that_edits_the_plants_scenario_rows_makes_the_run_untrusted(two_link, caplog):
+    with caplog.at_level(logging.WARNING, logger="tdefx_pin"):
+        cheat = tp.simulate(two_link, _Cheat(), "uncertain", duration=0.02, seed=1)
+    assert cheat.status == "untrusted"
+    cause = ("the plant's scenario rows changed during the run: something outside the engine "
+             "wrote them")  # fmt: skip
+    assert cheat.summary["untrusted_cause"] == cause
+    said = [r.getMessage() for r in caplog.records]
+    assert f"the run is untrusted: {cause}" in said
+    assert not any("energy balance" in m for m in said)  # no substeps advice for this
+    plain = tp.simulate(two_link, _Plain(), "uncertain", duration=0.02, seed=1)
+    assert plain.status == "ok" and "untrusted_cause" not in plain.summary

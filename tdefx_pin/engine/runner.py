@@ -86,6 +86,8 @@ class RunOutcome:
             without one the logged ``tde_condition`` is NaN (never computed) and the
             simulator leaves the column out, as the summary's ``tde_condition_max`` is null.
         diagnostics: The drives' and the law's counters.
+        tampered: Why the run cannot be trusted though its plant checked out (its scenario
+            rows changed during the run), or None.
     """
 
     logs: dict[str, NDArray[np.float64]]
@@ -101,6 +103,7 @@ class RunOutcome:
     provides: dict[str, bool]
     diagnostics: dict[str, Any] = field(default_factory=dict)
     condition: bool = True
+    tampered: str | None = None
 
 
 def joint_geometry(model: pin.Model) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -210,6 +213,7 @@ class Engine:
             self.law.check(owner, model.nv, controller.needs_model)
         self.cond_on = controller.alpha_key is not None
         self.w = self._workspace(plant, scenario, settings, torque_limit, alpha)
+        self._scenario_rows = self._truth_rows()  # compared once at the end (outcome)
         self.minv_on = self.cond_on or self.w[ws.FRICTION] != 0  # friction needs M⁻¹ too
         self.acc = accumulator(self.n, settings.transient, settings.settling_tolerance)
         width = log_width(self.n, self.nq, self.w[ws.ELASTIC] != 0)
@@ -230,6 +234,23 @@ class Engine:
         self._entry = self._warm_up()
         self._energy0 = self._energy(model, plant.data)  # E(0): the energy balance's start
         self._payload_energy = 0.0  # E jump where the payload attaches (energy balance)
+
+    def _truth_rows(self) -> bytes:
+        """The rows of ``w`` the plant and the Ψ truth read, as bytes (constant through a run).
+
+        VISC, AMP, FREQ, DIST hold f̃ and d̃ of the scenario, ALPHA the ᾱ of the Ψ truth:
+        nothing in the engine writes them after t = 0, so a change came from outside.
+        """
+        return self.w[ws.rows_slice(self.n, ws.VISC, ws.ALPHA - ws.VISC + 1)].tobytes()
+
+    def _tampered(self) -> str | None:
+        """Why the run is untrusted if its plant's rows differ from the start's, else None."""
+        if self._truth_rows() == self._scenario_rows:
+            return None
+        cause = ("the plant's scenario rows changed during the run: something outside the "
+                 "engine wrote them")  # fmt: skip
+        log.warning("the run is untrusted: %s", cause)
+        return cause
 
     def bind_workspace(self, w: NDArray[np.float64]) -> None:
         """Make ``w`` the engine's workspace, its row views included (a batch run's row)."""
@@ -640,6 +661,9 @@ class Engine:
         if self.w[ws.FRICTION] != 0:
             diagnostics.update(friction_diagnostics(self.w[int(self.w[ws.FRICTION]) :]))
         status = self._check_plant(diagnostics, status, judge=stop is None)
+        tampered = self._tampered()
+        if tampered is not None and status == "ok":
+            status = "untrusted"
         try:
             merge_counters(diagnostics, self._law_diagnostics(), controller_label(self.controller))
         except ControllerError as exc:  # the run is done; its result cannot hold these
@@ -651,7 +675,7 @@ class Engine:
             acc=self.acc[: self.acc.shape[0] - 2 - n * n],  # without score's memory
             torque_peak=self._views[ws.PEAK].copy(), torque_tv=self._views[ws.TV].copy(),
             wall=wall, provides=dict(self.provides), diagnostics=diagnostics,
-            condition=self.cond_on,
+            condition=self.cond_on, tampered=tampered,
         )  # fmt: skip
 
     def _law_diagnostics(self) -> dict[str, Any]:
