@@ -54,6 +54,7 @@ from .wording import command_line, label, setting_hint
 __all__ = [
     "ENERGY_TOLERANCE",
     "RK4_DAMPING_LIMIT",
+    "SCENARIO_ROWS_CHANGED",
     "DelayError",
     "PlantStabilityError",
     "Unresolved",
@@ -78,6 +79,11 @@ log = logging.getLogger(__name__)
 #: can resolve leaves ~1e-12 .. 1e-8 (docs/guide/outputs.md); a plant at its stability
 #: limit, 1e-2 and more.
 ENERGY_TOLERANCE = 1e-4
+#: The cause of a run untrusted because its plant's scenario rows changed while it ran
+#: (``summary["untrusted_cause"]``; :meth:`tdefx_pin.engine.runner.Engine.outcome`).
+SCENARIO_ROWS_CHANGED = (
+    "the plant's scenario rows changed during the run: something outside the engine wrote them"
+)
 #: h·b/m where RK4's amplification of a pure damper reaches −1 (the real stability limit).
 RK4_DAMPING_LIMIT = 2.785293563405282
 #: h_rk·|μ| above which RK4 resolves a mode to worse than ~1e-4 (the energy balance's

@@ -8,7 +8,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from .integrity import ENERGY_TOLERANCE
+from .integrity import ENERGY_TOLERANCE, SCENARIO_ROWS_CHANGED
 from .metric_table import (
     KINDS,
     format_value,
@@ -218,7 +218,12 @@ def _violated(motor: dict[str, Any]) -> str:
 
 
 def _untrusted_cause(summary: dict[str, Any]) -> str:
-    """Why a run with no divergence or failure record is not ok: its energy balance, or a stop."""
+    """Why a run with no divergence or failure record is not ok.
+
+    Its scenario rows changed while it ran, its energy balance did not close, or it stopped.
+    """
+    if summary.get("untrusted_cause") == SCENARIO_ROWS_CHANGED:
+        return SCENARIO_ROWS_CHANGED
     rel = summary.get("metrics", {}).get("energy_balance_residual_relative")
     if summary["status"] == "untrusted" and rel is not None:
         return (

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import tdefx_pin as tp
+from tdefx_pin.report import status_line
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -114,5 +115,6 @@ def test_a_plugin_that_edits_the_plants_scenario_rows_makes_the_run_untrusted(tw
     said = [r.getMessage() for r in caplog.records]
     assert f"the run is untrusted: {cause}" in said
     assert not any("energy balance" in m for m in said)  # no substeps advice for this
+    assert status_line(cheat) == f"untrusted ({cause})"
     plain = tp.simulate(two_link, _Plain(), "uncertain", duration=0.02, seed=1)
     assert plain.status == "ok" and "untrusted_cause" not in plain.summary

@@ -247,10 +247,10 @@ class Engine:
         """Why the run is untrusted if its plant's rows differ from the start's, else None."""
         if self._truth_rows() == self._scenario_rows:
             return None
-        cause = ("the plant's scenario rows changed during the run: something outside the "
-                 "engine wrote them")  # fmt: skip
-        log.warning("the run is untrusted: %s", cause)
-        return cause
+        from ..integrity import SCENARIO_ROWS_CHANGED
+
+        log.warning("the run is untrusted: %s", SCENARIO_ROWS_CHANGED)
+        return SCENARIO_ROWS_CHANGED
 
     def bind_workspace(self, w: NDArray[np.float64]) -> None:
         """Make ``w`` the engine's workspace, its row views included (a batch run's row)."""
