@@ -153,6 +153,9 @@ def accumulated_metrics(
         rnea_residual: max |RNEA(q, q̇, q̈) + f̃ + d̃ − u| over the logged rows [N·m].
         wall_time_s: Wall time of the control loop [s].
         effort_limit: URDF effort limit per joint (None where the URDF gives none).
+
+    Over no step (a run that failed at step 0) the torque metrics and the RNEA residual are
+    None, as the error metrics are: nothing was applied or checked.
     """
     n = torque_peak.shape[0]
     steps = int(acc[A_STEPS])
@@ -174,6 +177,9 @@ def accumulated_metrics(
 
     transient = float(acc[A_TRANSIENT])
     u_scale = max(float(np.max(torque_peak)) if steps else 0.0, 1.0)
+    # over no step (a run that failed at step 0) no torque was applied and no row checked
+    peak = torque_peak if steps else nan
+    residual = float(rnea_residual) if steps else None
     return {
         "rms_error": _lst(mean_root(R_ESS, steps)),
         "rms_error_after_transient": _lst(mean_root(R_ESS_LATE, late)),
@@ -182,12 +188,12 @@ def accumulated_metrics(
         "max_abs_error_after_transient": _lst(row(R_EMAX_LATE) if late else nan),
         "settling_time": _settling(row(R_LAST_OUT), steps, dt),
         "settling_tolerance_rad": float(acc[A_TOLERANCE]),
-        "max_abs_torque": _lst(torque_peak),
+        "max_abs_torque": _lst(peak),
         "torque_to_effort_ratio": [
-            None if lim is None else float(peak / lim)
-            for peak, lim in zip(torque_peak, effort_limit or [None] * n, strict=True)
+            None if lim is None or not steps else float(p / lim)
+            for p, lim in zip(torque_peak, effort_limit or [None] * n, strict=True)
         ],
-        "torque_total_variation": _lst(torque_total_variation),
+        "torque_total_variation": _lst(torque_total_variation if steps else nan),
         "max_abs_torque_after_transient": _lst(row(R_UMAX_LATE) if late else nan),
         "torque_total_variation_after_transient": _lst(row(R_TV_LATE) if late else nan),
         **_chattering(acc, n, late),
@@ -197,8 +203,8 @@ def accumulated_metrics(
         "tde_rms_error_after_transient": _lst(mean_root(R_DSS_LATE, tde_late)),
         "tde_max_abs_error_after_transient": _lst(row(R_DMAX_LATE) if tde_late else nan),
         "tde_relative_error_after_transient": _lst(ratio(R_DSS_LATE, R_PSS_LATE, tde_late)),
-        "rnea_residual": float(rnea_residual),
-        "rnea_residual_relative": float(rnea_residual) / u_scale,
+        "rnea_residual": residual,
+        "rnea_residual_relative": None if residual is None else residual / u_scale,
         "tde_condition_max": float(acc[A_COND]) if steps else None,
         "wall_time_s": float(wall_time_s),
         "control_steps_per_s": float(steps / wall_time_s) if wall_time_s > 0 else None,

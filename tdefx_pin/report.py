@@ -129,7 +129,7 @@ def _scalar_lines(s: dict, m: dict, f: str) -> list[str]:
         f"  (relative {_fmt(m.get('rnea_residual_relative'))})"
     )
     if "energy_balance_residual" in m:
-        lines.append(_energy_line(m))
+        lines.append(_energy_line(m, s.get("simulated_time") == 0))
     if "guard_activations" in m:
         lines.append(f"singular-term guard acted in {m['guard_activations']} steps")
     lines.append(
@@ -233,8 +233,13 @@ def _untrusted_cause(summary: dict[str, Any]) -> str:
     return "stopped"
 
 
-def _energy_line(m: dict[str, Any]) -> str:
-    """The plant's energy balance: E(T) − E(0) − ∫ q̇·τ dt, with the tolerance it must meet."""
+def _energy_line(m: dict[str, Any], no_step: bool = False) -> str:
+    """The plant's energy balance: E(T) − E(0) − ∫ q̇·τ dt, with the tolerance it must meet.
+
+    ``no_step``: the run did no step (it failed at step 0): there is no balance to check.
+    """
+    if m.get("energy_balance_residual") is None and no_step:
+        return "plant energy balance residual: — (no step was done)"
     if m.get("energy_balance_residual") is None:
         return "plant energy balance residual: not checked (the run stopped mid-step)"
     return (

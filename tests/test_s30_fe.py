@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import tdefx_pin as tp
-from tdefx_pin.report import status_line
+from tdefx_pin.report import format_summary, status_line
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -118,3 +118,28 @@ def test_a_plugin_that_edits_the_plants_scenario_rows_makes_the_run_untrusted(tw
     assert status_line(cheat) == f"untrusted ({cause})"
     plain = tp.simulate(two_link, _Plain(), "uncertain", duration=0.02, seed=1)
     assert plain.status == "ok" and "untrusted_cause" not in plain.summary
+
+
+class _BadShape(_Cheat):
+    """G5: u of shape (2, 1) breaks the output contract at step 0: the run does no step."""
+
+    name = "fe-bad-shape"
+
+    def compute(self, meas, ref):
+        return tp.ControlOutput(u=np.zeros((self.n_dof, 1)))
+
+
+def test_a_run_of_zero_steps_reports_no_torque_or_residual_numbers(two_link):
+    result = tp.simulate(two_link, _BadShape(), "uncertain", duration=0.01)
+    s, m = result.summary, result.summary["metrics"]
+    assert s["status"] == "failed" and s["simulated_time"] == 0.0
+    for key in ("max_abs_torque", "torque_to_effort_ratio", "torque_total_variation",
+                "rms_error"):  # fmt: skip
+        assert m[key] == [None, None], key
+    for key in ("rnea_residual", "rnea_residual_relative", "energy_balance_residual",
+                "energy_balance_residual_relative"):  # fmt: skip
+        assert m[key] is None, key
+    text = format_summary(result)
+    assert "RNEA consistency residual: — N m" in text or "RNEA consistency residual: —" in text
+    assert "plant energy balance residual: — (no step was done)" in text
+    assert " 0 N m" not in text and " 0 J" not in text

@@ -577,10 +577,10 @@ class Engine:
                                  - self._energy(self.plant.model, self.plant.data)[0])  # fmt: skip
 
     def _energy_balance(self, model: Any, data: Any, status: str) -> dict[str, Any]:
-        """The summary's energy balance of the steps done (None after a Ctrl-C mid-step)."""
+        """The summary's energy balance of the steps done (None: a Ctrl-C mid-step, no step)."""
         from ..integrity import energy_balance
 
-        if status == "interrupted":
+        if status == "interrupted" or int(self.acc[A_STEPS]) == 0:
             return {"energy_balance_residual": None, "energy_balance_residual_relative": None}
         w, f0 = self.w, int(self.w[ws.FRICTION])
         e0, k0 = self._energy0
