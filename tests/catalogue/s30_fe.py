@@ -42,8 +42,11 @@ def _group_sigint_driver(case: Case, tmp: Path) -> Outcome:
 
 def _one_line_and_the_first_row(tmp: Path) -> None:
     err = (tmp / "stderr.txt").read_text()
-    assert "distributed" not in err and "KeyboardInterrupt" not in err, err
-    assert len(err.strip().splitlines()) == 1, err  # the sweep's own line only
+    # a Dask worker's lines (the process name, the nanny's log); another cluster on the machine
+    # may make distributed warn that its default dashboard port is taken: not the worker's
+    worker = ("Dask Worker process", "distributed.nanny", "KeyboardInterrupt", "CancelledError")
+    assert not any(w in err for w in worker), err
+    assert err.strip().splitlines()[-1].startswith("tdefx-sweep: interrupted after "), err
     rows = csv_rows(tmp / "o" / "summary.csv")
     assert 1 <= len(rows) < 6 and {r["status"] for r in rows} == {"ok"}, rows
 
