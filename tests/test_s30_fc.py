@@ -171,8 +171,10 @@ def test_real_only_replaces_that_section_and_its_rows_and_keeps_the_rest(rs):
     section = new.split("## Real profiles")[1].split("## Figures")[0]
     assert "old intro" not in section and "| none alone |" not in section
     assert "−armature: refused (needs substeps = 212)" in section
-    assert ("--real-only` on 2026-12-24 16:00 UTC in 60 s wall (3 runs in 3 sweeps, 1 removal "
-            "refused before running") in section
+    assert (
+        "--real-only` on 2026-12-24 16:00 UTC in 60 s wall (3 runs in 3 sweeps, 1 removal "
+        "refused before running"
+    ) in section
     assert "| ur5 | ctc | 0.001 | yes |" in section
     # the re-run table: xarm7's row replaced in place (2 runs ran, 3 sweeps), ur5's appended
     table = new.split("## Re-running a cell")[1].strip().split("\n")
