@@ -6,7 +6,7 @@ or ``python scripts/startup_time.py --signatures``
 Every number is the CPU time (user + system) of one child process, read with
 ``resource.getrusage(RUSAGE_CHILDREN)`` around it, so that the load of a shared machine
 (which stretches wall time) affects it little; wall time is printed beside it. Medians over
-``--repeats`` runs (default 3), interleaved:
+``--repeats`` runs (default 5), interleaved:
 
 - **pinocchio**: ``python -c "import pinocchio, example_robot_data"``: the floor any user of
   Pinocchio pays.
@@ -87,6 +87,12 @@ def medians(samples: dict[str, list[tuple[float, float]]]) -> dict[str, tuple[fl
             for k, v in samples.items()}  # fmt: skip
 
 
+def pair_ratios(samples: dict[str, list[tuple[float, float]]], num: str, den: str) -> list[float]:
+    """``num / den`` CPU of each repeat: the two ran back to back, so a drift of this shared
+    machine's speed (±20 % over minutes, seen) cancels in each pair, not in a ratio of medians."""
+    return [a / b for (a, _), (b, _) in zip(samples[num], samples[den], strict=True)]
+
+
 def machine() -> str:
     load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
     return (
@@ -96,11 +102,13 @@ def machine() -> str:
     )
 
 
-def report(m: dict[str, tuple[float, float]], repeats: int) -> str:
-    """The markdown section (without the markers)."""
+def report(m: dict[str, tuple[float, float]], repeats: int,
+           ratios: dict[str, list[float]]) -> str:  # fmt: skip
+    """The markdown section (without the markers); ``ratios``: each repeat's, by target."""
     from tdefx_pin.compile_notice import COMPILE_NOTICE
 
-    ratio_load, ratio_cold = m["load"][0] / m["pin"][0], m["cold"][0] / m["warm"][0]
+    ratio_load, ratio_cold = (statistics.median(ratios[k]) for k in ("load", "cold"))
+    spread = {k: f"per repeat {min(v):.2f}–{max(v):.2f}" for k, v in ratios.items()}
     rows = [
         ("`import pinocchio, example_robot_data`", "pin"),
         ("`import tdefx_pin; load_robot('two_link')`", "load"),
@@ -121,9 +129,12 @@ warm with the one the cold run filled. Wall times stretch with the machine's loa
 |---|---|---|
 {table}
 
-- import + load / Pinocchio's import: **{ratio_load:.2f}×** (target ≤ {TARGET_IMPORT}×:
-  {ok(ratio_load, TARGET_IMPORT)} it).
-- first run / warm run: **{ratio_cold:.2f}×** (target ≤ {TARGET_COLD}×:
+The ratios are the medians of each repeat's own ratio (its two runs back to back, so a drift
+of the machine's speed between repeats cancels):
+
+- import + load / Pinocchio's import: **{ratio_load:.2f}×**, {spread["load"]} (target ≤
+  {TARGET_IMPORT}×: {ok(ratio_load, TARGET_IMPORT)} it).
+- first run / warm run: **{ratio_cold:.2f}×**, {spread["cold"]} (target ≤ {TARGET_COLD}×:
   {ok(ratio_cold, TARGET_COLD)} it).
 
 Loading a robot checks the URDF in Python (the XML, the tree, every number, the completeness
@@ -167,15 +178,21 @@ compiles 9.3 s, of which LLVM's optimisation of the 13 emitted modules 1.0 s and
 machine code 1.15 s, the IR's text round trip into LLVM with the per-function passes 1.2 s,
 writing the cache 0.3 s, and numba's own Python (typing, its passes, lowering to IR) the
 remaining 5.7 s: about 10 ms per line of kernel, spent in numba's typing templates and IR
-builders, once per kernel and signature. `--signatures` lists what is compiled: 60
-signatures in 62 compiles, none compiled twice.
+builders, once per kernel and signature. `--signatures` lists what is compiled: 58
+signatures in 60 compiles, none compiled twice (2026-12-24, after the law's `@overload`
+implementation was made link-only too: numba had optimised and emitted the whole law tree for
+it, LLVM 3.02 → 2.73 CPU s of the first run).
 
 Levers measured and not kept (CPU s of the compile in one process, ±1 s between repeats on
 this shared machine): LLVM's loop vectoriser off (`NUMBA_LOOP_VECTORIZE=0`) 8.8 against
 9.8, but a process-wide numba setting and the loop 4% slower (0.300 against 0.285 s);
 `NUMBA_OPT=2` no clear gain; skipping numba's cheap module pass before the full one (it
 serves reference-count pruning, which these kernels do not use) 0.15 s; the per-function
-passes skipped for link-only kernels no gain; `error_model="numpy"` no gain. Meeting ≤ 4×
+passes skipped for link-only kernels no gain; `error_model="numpy"` no gain; memoising
+numba's typing of builtin operators (2 254 of 2 330 resolutions repeat one) about 0.5 s, but
+it reaches into numba's typing context for every numba user in the process; one entry kernel
+for RK4 stages 2 and 3 about 0.25 s, but its int argument costs ~30 ns a call, ~2 % of the
+loop. Meeting ≤ 4×
 needs the compile near 7.5 CPU s: what is left is numba's own Python per line of kernel
 compiled, which only less kernel code on the paper's path would cut.
 """
@@ -270,7 +287,7 @@ def figure_check(compile_cpu: float) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=3, help="repeats per measurement")
+    parser.add_argument("--repeats", type=int, default=5, help="repeats per measurement")
     parser.add_argument("--markdown", type=Path, default=PAGE, help="page to write the section to")
     parser.add_argument("--no-write", action="store_true", help="print only")
     parser.add_argument(
@@ -282,14 +299,21 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.repeats < 1:
         parser.error("--repeats must be >= 1")
-    m = medians(measure(args.repeats))
+    samples = measure(args.repeats)
+    m = medians(samples)
+    ratios = {
+        "load": pair_ratios(samples, "load", "pin"),
+        "cold": pair_ratios(samples, "cold", "warm"),
+    }
     for key, (cpu, wall) in m.items():
         print(f"{key:5s} {cpu:7.2f} CPU s {wall:7.2f} wall s")
-    print(f"import + load / pinocchio = {m['load'][0] / m['pin'][0]:.2f} (<= {TARGET_IMPORT})")
-    print(f"cold / warm main job      = {m['cold'][0] / m['warm'][0]:.2f} (<= {TARGET_COLD})")
+    for key, what, target in (("load", "import + load / pinocchio", TARGET_IMPORT),
+                              ("cold", "cold / warm main job     ", TARGET_COLD)):  # fmt: skip
+        each = ", ".join(f"{r:.2f}" for r in ratios[key])
+        print(f"{what} = {statistics.median(ratios[key]):.2f} (<= {target}; per repeat {each})")
     figure_check(m["cold"][0] - m["warm"][0])
     if not args.no_write:
-        write_section(args.markdown, report(m, args.repeats))
+        write_section(args.markdown, report(m, args.repeats, ratios))
         print(f"wrote the section 'Start-up time' of {args.markdown}")
     return 0
 

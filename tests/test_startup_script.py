@@ -11,17 +11,38 @@ sys.path.insert(0, str(ROOT / "scripts"))
 import startup_time
 
 
-def _numbers(pin: float, load: float, cold: float, warm: float) -> dict[str, tuple[float, float]]:
-    return {"pin": (pin, 1.0), "load": (load, 1.0), "cold": (cold, 9.0), "warm": (warm, 2.0)}
+def _samples(pin: float, load: float, cold: float, warm: float, drift: tuple[float, ...] = (1.0,)
+             ) -> dict[str, list[tuple[float, float]]]:  # fmt: skip
+    """Repeats of these CPU times, each repeat's machine ``drift`` times slower."""
+    return {k: [(c * d, wall) for d in drift]
+            for k, c, wall in (("pin", pin, 1.0), ("load", load, 1.0), ("cold", cold, 9.0),
+                               ("warm", warm, 2.0))}  # fmt: skip
+
+
+def _report(samples: dict[str, list[tuple[float, float]]]) -> str:
+    ratios = {"load": startup_time.pair_ratios(samples, "load", "pin"),
+              "cold": startup_time.pair_ratios(samples, "cold", "warm")}  # fmt: skip
+    m = startup_time.medians(samples)
+    return str(startup_time.report(m, len(samples["pin"]), ratios))
 
 
 def test_the_section_states_the_ratios_against_the_targets():
-    text = startup_time.report(_numbers(0.2, 0.4, 30.0, 2.5), repeats=3)
-    assert "**2.00×** (target ≤ 2.5×:\n  meets it)" in text
-    assert "**12.00×** (target ≤ 4.0×:\n  misses it)" in text
+    text = _report(_samples(0.2, 0.4, 30.0, 2.5))
+    assert "**2.00×**, per repeat 2.00–2.00 (target ≤\n  2.5×: meets it)" in text
+    assert "**12.00×**, per repeat 12.00–12.00 (target ≤ 4.0×:\n  misses it)" in text
     assert "| main job, kernels cached | 2.50 | 2.00 |" in text
-    text = startup_time.report(_numbers(0.2, 0.6, 8.0, 2.5), repeats=1)
-    assert "**3.00×** (target ≤ 2.5×:\n  misses it)" in text and "**3.20×**" in text
+    text = _report(_samples(0.2, 0.6, 8.0, 2.5))
+    assert "**3.00×**" in text and "misses it" in text and "**3.20×**" in text
+
+
+def test_a_drift_of_the_machine_between_repeats_cancels_in_each_pair():
+    """The ratio of medians moved with the machine (3.9× and 5.0× in one hour); pairs do not."""
+    samples = _samples(0.2, 0.4, 10.0, 2.5, drift=(1.0, 1.3, 0.8))
+    assert startup_time.pair_ratios(samples, "cold", "warm") == [4.0, 4.0, 4.0]
+    samples["warm"] = [samples["warm"][i] for i in (1, 2, 0)]  # warm medians off the colds'
+    m = startup_time.medians(samples)
+    assert m["cold"][0] / m["warm"][0] == 4.0  # medians alone cannot see which runs were paired
+    assert startup_time.pair_ratios(samples, "cold", "warm") == [10 / 3.25, 13 / 2.0, 8 / 2.5]
 
 
 def test_the_section_is_appended_once_then_replaced_in_place(tmp_path):
