@@ -149,7 +149,8 @@ def test_a_plugin_kernel_that_raises_ends_the_run_as_failed_with_its_rows(two_li
     assert len(res.arrays["t"]) == 50
 
 
-def test_a_python_law_that_stops_giving_psi_hat_logs_zeros_not_the_last_value(two_link):
+def test_a_python_law_that_stops_giving_psi_hat_logs_nan_not_the_last_value(two_link):
+    """A step without an estimate is NaN in the log and left out of the TDE metrics."""
     from tdefx_pin import ControlOutput
 
     class Sometimes(tp.TDC):
@@ -160,7 +161,7 @@ def test_a_python_law_that_stops_giving_psi_hat_logs_zeros_not_the_last_value(tw
 
     res = tp.simulate(two_link, Sometimes(), "nominal", duration=0.001, log_every=1)
     psi_hat = res.arrays["psi_hat"]
-    assert np.all(psi_hat[:5] == 7.0) and np.all(psi_hat[5:] == 0.0)
+    assert np.all(psi_hat[:5] == 7.0) and np.all(np.isnan(psi_hat[5:]))
 
 
 @kernel

@@ -35,6 +35,8 @@ WHITE_BOX: dict[str, str] = {
     "tdefx_pin.cli._run": "a SIGTERM swallowed after the run's last stop check",
     "tdefx_pin.cli._release_out": "a stop signal while main cleans up after the run",
     "tdefx_pin.simulator._score": "a stop signal while a finished run is scored",
+    # what an Axes records for the overlay check: the label drawn is compared with it
+    "tdefx_pin.plotting._SHOWS_ATTR": "the (panel, joint, unit) an Axes keeps for overlays",
     # the batch backend's pool, shards and signal window (its own tests stage a worker's death)
     "tdefx_pin.sweep.batch._ShardPool": "a shard pool whose worker dies",
     "tdefx_pin.sweep.batch._THREADED": "the threaded pool forced on",

@@ -209,6 +209,13 @@ def link_only() -> bool:
     return _SUPPORTED[0]
 
 
+def without_refcounts() -> dict[str, Any]:
+    """The numba option that compiles a kernel without array reference counting, if any."""
+    from numba.core import cpu
+
+    return {"_nrt": False} if hasattr(cpu.CPUTargetOptions, "_nrt") else {}
+
+
 def inner_options() -> dict[str, Any]:
     """The ``numba.jit`` options of a function only kernels call: no wrappers, link-only.
 
@@ -217,8 +224,6 @@ def inner_options() -> dict[str, Any]:
     pipeline it would be optimised and emitted for nothing (about 0.25 CPU s for the law's
     implementation on the paper's run), as its callers inline it.
     """
-    from .jit import without_refcounts
-
     pipeline = InnerCompiler if link_only() else compiler.Compiler
     return {"no_cpython_wrapper": True, "no_cfunc_wrapper": True, "pipeline_class": pipeline,
             **without_refcounts()}  # fmt: skip

@@ -241,13 +241,6 @@ def drop_stale_cache(package: Path | None = None) -> bool:
     return True
 
 
-def without_refcounts() -> dict[str, Any]:
-    """The numba option that compiles a kernel without array reference counting, if any."""
-    from numba.core import cpu
-
-    return {"_nrt": False} if hasattr(cpu.CPUTargetOptions, "_nrt") else {}
-
-
 def kernel(
     fn: F | None = None,
     *,
@@ -289,6 +282,8 @@ def kernel(
         if fastmath is not None:
             options["fastmath"] = fastmath
         if not allocates:
+            from .inner import without_refcounts
+
             options.update(without_refcounts())
         called_from_python = entry
         if called_from_python is None:  # the package's own kernels are inner, a plugin's not
