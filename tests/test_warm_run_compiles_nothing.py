@@ -29,9 +29,8 @@ pytestmark = [
     pytest.mark.slow,
 ]  # each compiles the kernels of a path from an empty cache
 
-#: Runs the CLI job argv[1] (JSON) into argv[2]; prints the kernels numba compiled and the status.
-_RUN = """
-import json, sys
+#: Records in ``compiled`` the kernels numba compiles in the process from here on.
+_COMPILES = """
 from numba.core import event
 compiled = []
 class Compiles(event.Listener):
@@ -40,11 +39,19 @@ class Compiles(event.Listener):
     def on_end(self, ev):
         pass
 event.register("numba:compile", Compiles())
+"""
+
+#: Runs the CLI job argv[1] (JSON) into argv[2]; prints the kernels numba compiled and the status.
+_RUN = (
+    _COMPILES
+    + """
+import json, sys
 from tdefx_pin import cli
 assert cli.main([*json.loads(sys.argv[1]), "--quiet", "--out", sys.argv[2]]) == 0
 with open(sys.argv[2] + "/summary.json") as f:
     print(json.dumps({"status": json.load(f)["status"], "compiled": compiled}))
 """
+)
 
 #: Every optional part of the engine on one path.
 _EVERY_PART = [
@@ -73,17 +80,11 @@ def test_a_warm_run_of_every_engine_part_compiles_nothing(tmp_path: Path) -> Non
 
 
 #: Steps a two_link Plant with friction and elastic joints by hand; prints what numba compiled.
-_STEP = """
+_STEP = (
+    _COMPILES
+    + """
 import json
 import numpy as np
-from numba.core import event
-compiled = []
-class Compiles(event.Listener):
-    def on_start(self, ev):
-        compiled.append(ev.data["dispatcher"].py_func.__qualname__)
-    def on_end(self, ev):
-        pass
-event.register("numba:compile", Compiles())
 import tdefx_pin as tp
 from tdefx_pin.plant import Plant
 from tdefx_pin.scenarios import make_scenario
@@ -95,6 +96,7 @@ for k in range(3):
     plant.step(np.array([3.0, -1.0]), k * 1e-3, 1e-3)
 print(json.dumps({"q": plant.q.tolist(), "compiled": compiled}))
 """
+)
 
 
 def test_stepping_a_plant_by_hand_compiles_nothing_on_a_warm_cache(tmp_path: Path) -> None:
