@@ -33,6 +33,7 @@ from .exceptions import ConfigError, RunInterrupted
 from .metric_table import (
     KINDS,
     compare_metrics,
+    estimate_scored_in,
     format_value,
     kind_columns,
     kind_dependent,
@@ -185,7 +186,7 @@ class Comparison:
         columns = compare_metrics()
         for name, result in self.results.items():
             m, s = result.metrics, result.summary
-            provides_tde = s.get("controller_provides", {}).get("psi_hat", True)
+            provides_tde = estimate_scored_in(s)
             for j, joint in enumerate(s["joint_names"]):
                 row: dict[str, Any] = {"controller": name, "joint": joint, "status": result.status}
                 for col in columns:

@@ -17,7 +17,7 @@ diagnostics of the drives, friction, the energy balance and the controller.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -334,3 +334,12 @@ def markdown_table(metrics: Sequence[Metric] | None = None) -> str:
             f"{WINDOWS[m.window]} | {_shown_in(m)} | {m.doc} |"
         )
     return "\n".join(rows) + "\n"
+
+
+def estimate_scored_in(summary: Mapping[str, Any]) -> bool:
+    """Whether a run's summary says its Ψ̂ was scored (``tdefx_pin.simulator.estimate_scored``).
+
+    A summary written before that record: whether the law gave Ψ̂ at all.
+    """
+    provides = bool(summary.get("controller_provides", {}).get("psi_hat", True))
+    return bool(summary.get("estimate_scored", provides))

@@ -68,6 +68,7 @@ import numpy as np
 from .controllers.registry import CONTROLLERS
 from .exceptions import MissingExtraError, ParameterError, unknown_choice
 from .frames import joint_position
+from .metric_table import estimate_scored_in
 from .wording import command_line
 
 if TYPE_CHECKING:
@@ -307,7 +308,9 @@ def _autoscale_late(inset: Any, t0: float) -> None:
     """The inset's y range: every line it holds (of every overlaid result) over t >= t0."""
     t0 = min(t0, inset.get_xlim()[0])
     series = [(np.asarray(ln.get_xdata()), np.asarray(ln.get_ydata())) for ln in inset.lines]
-    values = [y[t >= t0] for t, y in series if (t >= t0).any()]
+    late = [y[t >= t0] for t, y in series]
+    values = [v[np.isfinite(v)] for v in late]  # a law's steps without Ψ̂ are NaN
+    values = [v for v in values if v.size]
     if not values:
         return
     lo = min(float(np.min(v)) for v in values)
@@ -743,8 +746,7 @@ def _draw(
             late.append((t, a[key][:, j]))
             ax.set_ylabel(label)
         elif panel == "tde":
-            provides = result.summary.get("controller_provides", {}).get("psi_hat", True)
-            if not provides:
+            if not estimate_scored_in(result.summary):  # no Ψ̂, or no ᾱ for its truth
                 continue
             if single:
                 truth = r"$\Psi$ (truth, RNEA)" if not ax.lines else rf"$\Psi$ ({name})"

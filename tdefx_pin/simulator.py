@@ -675,6 +675,15 @@ def _logged_arrays(
     return arrays, provides
 
 
+def estimate_scored(controller: Controller, provides: Mapping[str, bool]) -> bool:
+    """Whether the run's Ψ̂ is scored: the law gave one, and its ᾱ (``alpha_key``) gives the truth.
+
+    The one rule: the metrics, and through ``summary["estimate_scored"]`` the plots and the
+    comparison table (:func:`tdefx_pin.metric_table.estimate_scored_in`), follow it.
+    """
+    return bool(provides["psi_hat"]) and controller.alpha_key is not None
+
+
 def _score(run: PreparedRun, outcome: RunOutcome, provides: Mapping[str, bool]) -> dict[str, Any]:
     """The metrics of the run, from the accumulator that every control step fed."""
     robot, controller = run.robot, run.controller
@@ -694,13 +703,13 @@ def _score(run: PreparedRun, outcome: RunOutcome, provides: Mapping[str, bool]) 
         metrics["settling_time"] = [None] * robot.nv
     if controller.alpha_key is None:
         metrics["tde_condition_max"] = None
-    if provides["psi_hat"] and controller.alpha_key is None:
+    if provides["psi_hat"] and not estimate_scored(controller, provides):
         log.warning(
             "%s returns psi_hat but declares no alpha_key: the truth Ψ = q̈ − ᾱ⁻¹u needs the "
             "law's TDE gain, so its estimate is not scored (declare alpha_key to score it)",
             controller_label(controller),
         )
-    if not provides["psi_hat"] or controller.alpha_key is None:  # nothing to score it against
+    if not estimate_scored(controller, provides):  # no Ψ̂, or no ᾱ to score it against
         for key in [k for k in estimate_metrics() if k in metrics]:
             metrics[key] = [None] * robot.nv
     over = [
@@ -756,6 +765,7 @@ def _summarise(
         },
         "divergence": run.divergence,
         "controller_provides": dict(provides),
+        "estimate_scored": estimate_scored(controller, provides),
         "engine": _engine_name(),
         "tde_stability": run.stability,
         "locked_joints": robot.locked,

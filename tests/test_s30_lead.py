@@ -7,6 +7,7 @@ default 10 s, status ok; one named ``viscous`` took ``--set viscous=...`` from t
 from __future__ import annotations
 
 import asyncio
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -145,3 +146,63 @@ def test_a_plot_of_a_run_with_no_logged_row_is_one_parameter_error() -> None:
     assert res.status == "failed" and len(res.arrays["t"]) == 0
     with pytest.raises(ParameterError, match="nothing to plot: the run logged no rows"):
         res.plot()
+
+
+def test_an_unscored_estimate_is_neither_plotted_nor_compared() -> None:
+    """One rule (summary["estimate_scored"]): the TDE panel drew Ψ̂ against the ᾱ = 1 truth."""
+    pytest.importorskip("matplotlib")
+    robot = tp.load_robot("two_link")
+    res = tp.simulate(robot, _NoKey(), "uncertain", duration=0.02)
+    assert res.summary["estimate_scored"] is False and res.summary["controller_provides"]["psi_hat"]
+    plot = res.plot(panels=("tde",))
+    assert all(not ax.lines for ax in np.ravel(plot.axes))
+    scored = tp.simulate(robot, _PDTDE(), "uncertain", duration=0.02)
+    assert scored.summary["estimate_scored"] is True
+    assert any(ax.lines for ax in np.ravel(scored.plot(panels=("tde",)).axes))
+    frame = tp.compare(robot, [_NoKey(), _PDTDE()], "uncertain", duration=0.02).to_dataframe()
+    tde = frame["tde_rms_error"] if "tde_rms_error" in frame else frame.filter(like="tde_rms")
+    assert tde.notna().values.sum() > 0 and tde.isna().values.sum() > 0
+
+
+def test_the_zoom_inset_scales_to_an_estimate_given_on_some_steps() -> None:
+    """NaN steps of Ψ̂ were dropped with the whole series: Ψ̂ could sit off the inset."""
+    pytest.importorskip("matplotlib")
+
+    class OddSteps(_PDTDE):
+        def compute(self, meas, ref):  # type: ignore[no-untyped-def]
+            out = super().compute(meas, ref)
+            odd = round(meas.t / 1e-4) % 2 == 1
+            return tp.ControlOutput(u=out.u, psi_hat=out.psi_hat * 50.0 if odd else None)
+
+    res = tp.simulate(tp.load_robot("two_link"), OddSteps(), "uncertain", duration=0.3,
+                      log_every=1, transient=0.1)  # fmt: skip
+    plot = res.plot(panels=("tde",))
+    late = res.arrays["t"] >= 0.1
+    for j, inset in enumerate(plot.insets[0] if np.ndim(plot.insets) > 1 else plot.insets):
+        if inset is None:
+            continue
+        lo, hi = inset.get_ylim()
+        assert np.isfinite([lo, hi]).all()
+        psi_hat = res.arrays["psi_hat"][late, j]
+        assert lo <= np.nanmin(psi_hat) and np.nanmax(psi_hat) <= hi
+
+
+def test_steps_without_s_are_nan_not_zero() -> None:
+    class SomeS(_PDTDE):
+        def compute(self, meas, ref):  # type: ignore[no-untyped-def]
+            out = super().compute(meas, ref)
+            return tp.ControlOutput(u=out.u, psi_hat=out.psi_hat,
+                                    s=np.ones(2) if meas.t < 0.005 else None)  # fmt: skip
+
+    res = tp.simulate(tp.load_robot("two_link"), SomeS(), "uncertain", duration=0.01, log_every=1)
+    s, t = res.arrays["s"], res.arrays["t"]
+    assert np.all(s[t < 0.005] == 1.0) and np.all(np.isnan(s[t >= 0.005]))
+
+
+def test_a_plugin_file_that_exits_while_imported_is_one_config_error(tmp_path: Path) -> None:
+    from tdefx_pin.exceptions import ConfigError
+
+    plugin = tmp_path / "quits.py"
+    plugin.write_text("raise SystemExit('bye')\n")
+    with pytest.raises(ConfigError, match=r"importing controller file .* failed: SystemExit: bye"):
+        tp.load_controller_class(f"{plugin}:Law")

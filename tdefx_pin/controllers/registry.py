@@ -130,8 +130,10 @@ def _import(where: str, spec: str) -> Any:
         sys.modules[name] = module
         try:
             module_spec.loader.exec_module(module)
-        except Exception as exc:
+        except BaseException as exc:  # exit() or CancelledError too; a Ctrl-C stays a Ctrl-C
             del sys.modules[name]
+            if isinstance(exc, KeyboardInterrupt):
+                raise
             raise ConfigError(  # chained: --debug shows the plugin's own traceback
                 f"importing controller file {where!r} failed: {type(exc).__name__}: {exc}"
             ) from exc
@@ -143,7 +145,9 @@ def _import(where: str, spec: str) -> Any:
             f"cannot import controller module {where!r} (from {spec!r}): {exc}. "
             "Give an importable module or a path to a .py file"
         ) from exc
-    except Exception as exc:  # the module itself fails while it is imported
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:  # the module itself fails while it is imported (exit() too)
         raise ConfigError(
             f"importing controller module {where!r} failed: {type(exc).__name__}: {exc}"
         ) from exc

@@ -480,8 +480,8 @@ class Engine:
             value = getattr(out, key)
             if value is not None:
                 self.provides[key] = True
-            missing = np.nan if key == "psi_hat" else 0.0  # a step without Ψ̂: NaN, unscored
-            v[row][:] = missing if value is None else np.asarray(value, dtype=float)  # never stale
+            # a step without Ψ̂ or S: NaN in the log (never stale, never a 0 it did not give)
+            v[row][:] = np.nan if value is None else np.asarray(value, dtype=float)
         # whether this step has an estimate: score.py leaves the steps without one out of the
         # TDE metrics (a law that gives Ψ̂ after a warm-up is scored where it gave one)
         self.w[ws.PSI_ON] = 0.0 if out.psi_hat is None else 1.0
