@@ -594,11 +594,35 @@ class DaskBackend(Backend):
                     self._client.cancel(left)
 
     def close(self) -> None:
-        """Close the client (and the local cluster, if this backend started it)."""
+        """Close the client (and the local cluster, if this backend started it).
+
+        A local worker still inside a run when the sweep stops (Ctrl-C) cannot leave it, so its
+        nanny kills it after 4 s; that is this close doing its job, logged here at debug level
+        rather than as distributed's warning on the user's terminal.
+        """
         with contextlib.suppress(Exception):
             self._client.close(timeout=5)
         if self._cluster is not None:
-            self._cluster.close()
+            nanny = logging.getLogger("distributed.nanny")
+            nanny.addFilter(_BUSY_WORKER_KILLED)
+            try:
+                self._cluster.close()
+            finally:
+                nanny.removeFilter(_BUSY_WORKER_KILLED)
+
+
+class _BusyWorkerKilled(logging.Filter):
+    """The nanny's "Worker process still alive after 4.0 seconds, killing", as a debug line."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.getMessage().startswith("Worker process still alive after"):
+            log.debug("dask: a local worker busy in a run at close was killed (%s)",
+                      record.getMessage())  # fmt: skip
+            return False
+        return True
+
+
+_BUSY_WORKER_KILLED = _BusyWorkerKilled()
 
 
 def _crashed(task: RunTask, why: str) -> RunOutcome:

@@ -10,26 +10,32 @@ import time
 from pathlib import Path
 
 from . import PROGRAMS, TWO_LINK, Case, Outcome
-from .sweeps import WAIT_S, csv_rows, wait_for
+from .sweeps import HOLD_ENV, WAIT_S, csv_rows, wait_for
 
 
 def _group_sigint_driver(case: Case, tmp: Path) -> Outcome:
     """Ctrl-C at a terminal: SIGINT to the whole foreground process group (the sweep and the
-    local cluster's worker processes) once the first row is written and other runs are going.
+    local cluster's worker processes) once the first row is written and both workers are busy.
 
-    The runs are not held by the test hook (a held run never ends, and the cluster's close then
-    kills its worker after 4 s, which logs): six 1 s runs on two workers, the sweep ~6 s.
+    The test hook holds every run but r0000, so at the Ctrl-C both workers are inside a run they
+    cannot leave and the cluster's close kills them after 4 s (distributed logs that as a
+    warning, which the sweep keeps off the terminal). CI once caught this case with 1 s runs
+    that were still going on a loaded machine; holding them makes it the case every time.
     """
+    hold = tmp / "hold"
+    hold.mkdir()
     argv = [*PROGRAMS["tdefx-sweep"], str(TWO_LINK), "--vary", "initial_error_scale=0.3,0.6,1",
-            "--samples", "2", "--seed", "3", "--duration", "1", "--scenario", "uncertain",
+            "--samples", "2", "--seed", "3", "--duration", "0.05", "--scenario", "uncertain",
             "--backend", "dask", "--workers", "2", "--out", str(tmp / "o")]  # fmt: skip
     start = time.perf_counter()
-    proc = subprocess.Popen(argv, cwd=tmp, env={**os.environ, "COLUMNS": "200"},
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)  # fmt: skip
+    env = {**os.environ, "COLUMNS": "200", HOLD_ENV: str(hold)}
+    proc = subprocess.Popen(argv, cwd=tmp, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)  # fmt: skip
     try:
+        (hold / "r0000.go").touch()
         wait_for("the first row", lambda: len(csv_rows(tmp / "o" / "summary.csv")) >= 1,
                  timeout=WAIT_S)  # fmt: skip
+        wait_for("both workers in a held run", lambda: len(_held_pids(hold)) == 2, timeout=WAIT_S)
         os.killpg(proc.pid, signal.SIGINT)
         out, err = proc.communicate(timeout=WAIT_S)
     finally:
@@ -38,6 +44,11 @@ def _group_sigint_driver(case: Case, tmp: Path) -> Outcome:
             out, err = proc.communicate()
     (tmp / "stderr.txt").write_text(err)
     return Outcome(proc.returncode, out, err, time.perf_counter() - start)
+
+
+def _held_pids(hold: Path) -> set[str]:
+    """The worker processes now waiting in a run other than r0000."""
+    return {p.stem.rsplit("-", 1)[1] for p in hold.glob("*.started") if p.name[:5] != "r0000"}
 
 
 def _one_line_and_the_first_row(tmp: Path) -> None:
