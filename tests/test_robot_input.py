@@ -6,9 +6,9 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
+import pinocchio as pin
 import pytest
 from lxml import etree
 
@@ -113,16 +113,15 @@ def test_a_large_urdf_is_refused_before_it_is_read(tmp_path, monkeypatch):
     with path.open("wb") as f:
         f.truncate(200 * 2**20)
     monkeypatch.setattr(urdf_check.os, "open", lambda *a: pytest.fail("the file was opened"))
-    start = time.perf_counter()
     with pytest.raises(tp.RobotLoadError, match=r"200\.0 MB"):
         tp.load_robot(path)
-    assert time.perf_counter() - start < 1.0
 
 
-def test_list_says_what_each_name_needs_and_is_instant(capsys):
-    start = time.perf_counter()
+def test_list_says_what_each_name_needs_and_is_instant(capsys, monkeypatch):
+    # instant: read from the record of scripts/check_robots.py, no robot model is built
+    for build in ("buildModelFromUrdf", "buildModelFromXML", "buildModelsFromUrdf"):
+        monkeypatch.setattr(pin, build, lambda *a, **k: pytest.fail("--list built a model"))
     assert cli.main(["--list"]) == 0
-    assert time.perf_counter() - start < 2.0
     lines = capsys.readouterr().out.splitlines()
     plain = {line for line in lines if " " not in line}
     assert {"ur5", "panda", "kinova"} <= plain
