@@ -122,26 +122,37 @@ def input_files(robot: Robot, controller: Controller) -> dict[str, str]:
 
 
 def class_input_files(robot: Robot, cls: type[Controller]) -> dict[str, str]:
-    """:func:`input_files` of a run of ``robot`` with a controller of class ``cls``.
+    """:func:`input_files` of a run of ``robot`` with a controller of class ``cls``."""
+    return {entry["path"]: entry["sha256"] for entry in input_roles(robot, cls).values()}
 
-    What a sweep records when it starts (``sweep.json``'s ``inputs``) and a resume compares
-    with the files as they are then.
+
+#: The roles of a run's input files, in the order they are read (``sweep.json``'s keys).
+INPUT_ROLES = ("urdf", "sidecar", "plugin")
+
+
+def input_roles(robot: Robot, cls: type[Controller]) -> dict[str, dict[str, str]]:
+    """The files a run of ``robot`` with a ``cls`` controller reads, by role.
+
+    Role (``urdf``, ``sidecar``, ``plugin``: a file plugin's ``.py``) -> ``{"path": absolute
+    path, "sha256": hex digest}``; a file that cannot be read is left out. What a sweep
+    records when it starts (``sweep.json``'s ``inputs``) and a resume compares by role and
+    digest, wherever the files sit now (the path is for messages).
     """
     from .controllers.registry import PLUGIN_MODULE_PREFIX
 
-    paths = [Path(robot.urdf_path)]
+    paths = {"urdf": Path(robot.urdf_path)}
     if robot.sidecar is not None:
-        paths.append(Path(robot.sidecar))
+        paths["sidecar"] = Path(robot.sidecar)
     if cls.__module__.startswith(PLUGIN_MODULE_PREFIX):
         try:
-            paths.append(Path(inspect.getfile(cls)))
+            paths["plugin"] = Path(inspect.getfile(cls))
         except (TypeError, OSError):  # defined in an interactive session: no file
             pass
-    out: dict[str, str] = {}
-    for path in paths:
+    out: dict[str, dict[str, str]] = {}
+    for role, path in paths.items():
         digest = file_sha256(path)
         if digest is not None:
-            out[str(path.resolve())] = digest
+            out[role] = {"path": str(path.resolve()), "sha256": digest}
     return out
 
 

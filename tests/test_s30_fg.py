@@ -123,7 +123,7 @@ def test_a_resume_refuses_a_urdf_edited_since_the_sweep_started(tmp_path):
     run_sweep(spec, out, backend="serial")
     _interrupt(out)
     text = urdf.read_text()
-    then = json.loads((out / "sweep.json").read_text())["inputs"][str(urdf.resolve())]
+    then = json.loads((out / "sweep.json").read_text())["inputs"]["urdf"]["sha256"]
     urdf.write_text(text.replace('<mass value="0.15"/>', '<mass value="9.0"/>', 1))
     with pytest.raises(ConfigError) as err:
         run_sweep(spec, out, backend="serial", resume=True)

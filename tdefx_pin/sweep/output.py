@@ -701,14 +701,41 @@ def rows_to_rerun(directory: str | Path) -> dict[str, int]:
     return counts
 
 
+def location_free(key: str, value: Any) -> Any:
+    """The ``robot`` or ``controller`` of a sweep's identity without the folder of its file.
+
+    A URDF given by path (recorded as an absolute path) is its file name; a file plugin
+    (``path/to/law.py:Class``) is ``law.py:Class``; a name, a ``module:Class`` and any other
+    key's value are as they are. The file's content is what a resume compares (``inputs``),
+    so a project folder that was moved or renamed resumes. Text only: a recorded value is
+    never looked up on disk.
+    """
+    if not isinstance(value, str):
+        return value
+    if key == "robot" and (os.path.isabs(value) or "/" in value or "\\" in value):
+        return _file_name(value)
+    if key == "controller" and ":" in value:
+        where, _, cls_name = value.rpartition(":")
+        if where.endswith(".py") or "/" in where or "\\" in where:
+            return f"{_file_name(where)}:{cls_name}"
+    return value
+
+
+def _file_name(path: str) -> str:
+    """The last part of ``path``, split at either kind of slash."""
+    return path.replace("\\", "/").rstrip("/").rpartition("/")[2]
+
+
 def check_resume(
-    directory: Path, identity: Mapping[str, Any], inputs: Mapping[str, str] | None = None
+    directory: Path,
+    identity: Mapping[str, Any],
+    inputs: Mapping[str, Mapping[str, str]] | None = None,
 ) -> None:
     """Check that the sweep in ``directory`` is the one described by ``identity``.
 
-    ``inputs``: the files the runs read now (absolute path: SHA-256), compared with those
-    ``sweep.json`` recorded when the sweep started (a folder of a version that recorded none
-    is not compared).
+    ``inputs``: the files the runs read now, by role (:func:`~tdefx_pin.rerun.input_roles`),
+    compared by digest with those ``sweep.json`` recorded when the sweep started, wherever
+    they sit now (a folder of a version that recorded none is not compared).
 
     Raises:
         ConfigError: ``sweep.json`` is missing beside a ``summary.csv`` with rows (nothing to
@@ -728,6 +755,8 @@ def check_resume(
                 f"again, or choose {another_out()}"
             )
         return
+    # an earlier version recorded the robot's absolute path: compared without its folder
+    old = {k: location_free(k, v) for k, v in old.items()}
     # both ways: a key only the recorded sweep has (its --profile) is an argument dropped now
     diff = [k for k in (*identity, *(k for k in old if k not in identity))
             if old.get(k) != identity.get(k)]  # fmt: skip
@@ -749,32 +778,100 @@ def check_resume(
         _check_inputs(directory, inputs)
 
 
-def _check_inputs(directory: Path, inputs: Mapping[str, str]) -> None:
+def _check_inputs(directory: Path, inputs: Mapping[str, Mapping[str, str]]) -> None:
     """Refuse a resume whose URDF, sidecar or plugin file changed since the sweep started.
 
     The rows already written ran the files as they were then: runs of the edited files would
-    mix two arms (or two laws) in one table.
+    mix two arms (or two laws) in one table. Compared by role and digest: where the files sit
+    now does not matter (a moved project resumes), only what they hold.
     """
     data = read_json(directory / SWEEP_JSON, MAX_SWEEP_JSON_BYTES)
     then = data.get("inputs") if isinstance(data, dict) else None
     if then is None:  # a sweep.json of a version that recorded none: nothing to compare
         return
-    if not isinstance(then, dict) or not all(
-        isinstance(k, str) and isinstance(v, str) for k, v in then.items()
-    ):
+    if _by_path(then):  # an earlier version's record: path -> digest
+        _check_inputs_by_digest(then, inputs)
+        return
+    if not _by_role(then):
         raise ConfigError(
             f"{resume_words()}: {directory / SWEEP_JSON} is not a {SWEEP_JSON} written by "
             f"tdefx-sweep (damaged inputs); move the folder away to start again, or choose "
             f"{another_out()}"
         )
-    for path in sorted({*then, *inputs}):
-        was, now = then.get(path), inputs.get(path)
-        if was != now:
-            raise ConfigError(
-                f"{resume_words()}: {_shown_path(path):.300} changed since the sweep started "
-                f"({_hash_words(was)} then, {_hash_words(now)} now): start a new sweep in "
-                f"{another_out()}"
-            )
+    for role in [*then, *(r for r in inputs if r not in then)]:
+        was, now = then.get(role), inputs.get(role)
+        if was is not None and now is not None and was["sha256"] == now["sha256"]:
+            continue
+        raise ConfigError(f"{resume_words()}: {_change_words(role, was, now)}: start a new "
+                          f"sweep in {another_out()}")  # fmt: skip
+
+
+def _by_path(record: Any) -> bool:
+    """Whether ``record`` is an earlier version's ``inputs``: absolute path -> digest."""
+    return isinstance(record, dict) and all(
+        isinstance(k, str) and isinstance(v, str) for k, v in record.items()
+    )
+
+
+def _by_role(record: Any) -> bool:
+    """Whether ``record`` is ``inputs`` by role: role -> ``{"path", "sha256"}`` (text)."""
+    from ..rerun import INPUT_ROLES
+
+    return isinstance(record, dict) and all(
+        k in INPUT_ROLES and isinstance(v, dict) and isinstance(v.get("path"), str)
+        and isinstance(v.get("sha256"), str) for k, v in record.items()
+    )  # fmt: skip
+
+
+_ROLE_WORDS = {"urdf": "URDF", "sidecar": "sidecar", "plugin": "plugin file"}
+
+
+def _change_words(role: str, was: Mapping[str, str] | None, now: Mapping[str, str] | None) -> str:
+    """What changed in the input file of ``role``: then ``was``, now ``now`` (not both None)."""
+    if now is None:
+        assert was is not None
+        return (f"the sweep read the {_ROLE_WORDS[role]} {_shown_path(was['path']):.300} when it "
+                f"started (sha256 {was['sha256'][:12]}) and reads none now")  # fmt: skip
+    if was is None:
+        return (f"{_shown_path(now['path']):.300} is read now (the {_ROLE_WORDS[role]}, sha256 "
+                f"{now['sha256'][:12]}) but was not when the sweep started")  # fmt: skip
+    where = "" if was["path"] == now["path"] else f"was {_shown_path(was['path']):.300}, "
+    return (f"{_shown_path(now['path']):.300} changed since the sweep started ({where}sha256 "
+            f"{was['sha256'][:12]} then, sha256 {now['sha256'][:12]} now)")  # fmt: skip
+
+
+def _check_inputs_by_digest(
+    then: Mapping[str, str], inputs: Mapping[str, Mapping[str, str]]
+) -> None:
+    """A resume of a sweep whose ``sweep.json`` records its files by path (an earlier version).
+
+    Each file read now must hold what one file read then held (by digest): the paths may
+    differ (a moved project). Else one line names a file: by its path when it is one the
+    sweep recorded, else with the digests the sweep recorded.
+    """
+    left = [then[path] for path in sorted(then)]
+    changed = []
+    for role, now in inputs.items():
+        if now["sha256"] in left:
+            left.remove(now["sha256"])
+        else:
+            changed.append((role, now))
+    if changed:
+        role, now = changed[0]
+        was = then.get(now["path"])
+        if was is not None:
+            words = _change_words(role, {"path": now["path"], "sha256": was}, now)
+        else:
+            recorded = ", ".join(f"sha256 {d[:12]}" for d in sorted(then.values())) or "none"
+            words = (f"{_shown_path(now['path']):.300} changed since the sweep started (sha256 "
+                     f"{now['sha256'][:12]} now; the files it read then: {recorded})")  # fmt: skip
+    elif left:
+        path = next(p for p in sorted(then) if then[p] in left)
+        words = (f"the sweep read {_shown_path(path):.300} when it started (sha256 "
+                 f"{then[path][:12]}) and reads no such file now")  # fmt: skip
+    else:
+        return
+    raise ConfigError(f"{resume_words()}: {words}: start a new sweep in {another_out()}")
 
 
 def _shown_path(path: str) -> str:
@@ -784,11 +881,6 @@ def _shown_path(path: str) -> str:
     except ValueError:  # another drive (Windows)
         return path
     return path if rel.startswith(os.pardir) else rel
-
-
-def _hash_words(digest: str | None) -> str:
-    """``sha256`` and the first 12 hex digits of ``digest``; ``not read`` for None."""
-    return "not read" if digest is None else f"sha256 {digest[:12]}"
 
 
 def _profile_words(name: Any) -> str:

@@ -49,6 +49,7 @@ from .output import (
     SweepWriteError,
     check_resume,
     columns,
+    location_free,
     outcome_row,
     write_fault_words,
     write_json,
@@ -112,16 +113,21 @@ class SweepPlan:
     runs: list[RunPoint]
     tasks: list[RunTask]
     header: list[str]
-    #: The files the runs read (URDF, sidecar, plugin file), absolute path: SHA-256 (hex), as
-    #: they were when the plan was made: recorded in ``sweep.json``, checked by a resume.
-    inputs: dict[str, str] = field(default_factory=dict)
+    #: The files the runs read by role (``urdf``, ``sidecar``, ``plugin``) -> ``{"path",
+    #: "sha256"}``, as they were when the plan was made (:func:`~tdefx_pin.rerun.input_roles`):
+    #: recorded in ``sweep.json``, compared by role and digest by a resume.
+    inputs: dict[str, dict[str, str]] = field(default_factory=dict)
 
     def identity(self) -> dict[str, Any]:
-        """What must match for ``--resume`` to continue a sweep (stored in ``sweep.json``)."""
+        """What must match for ``--resume`` to continue a sweep (stored in ``sweep.json``).
+
+        The robot and a file plugin without the folder of their file (:func:`location_free`):
+        the files are compared by content (:attr:`inputs`), so a moved project resumes.
+        """
         s = self.spec
         return {
-            "robot": self.robot_ref,
-            "controller": s.controller,
+            "robot": location_free("robot", self.robot_ref),
+            "controller": location_free("controller", s.controller),
             "scenario": s.scenario,
             "axes": [a.text or repr(a) for a in s.axes],
             "samples": s.samples,
@@ -226,9 +232,9 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
                 if run_spec.robot not in arms:
                     arms[run_spec.robot] = load_spec_robot(run_spec)
                 check_run(run_spec, arms[run_spec.robot], checked, nominal_models)
-    from ..rerun import class_input_files
+    from ..rerun import input_roles
 
-    inputs = class_input_files(robot, controller_class)
+    inputs = input_roles(robot, controller_class)
     header = columns(varied, n)
     return SweepPlan(spec, ref or str(spec.robot), n, varied, runs, tasks, header, inputs)
 

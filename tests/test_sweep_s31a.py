@@ -1,0 +1,213 @@
+"""Session 31a: a resume that finds its files by content, not by where they sit.
+
+- A sweep's ``sweep.json`` records its input files by role (URDF, sidecar, plugin file): a
+  resume after the folder holding the URDF and the sweep was renamed (byte-identical files)
+  continues it; an edited file is still refused, naming the file and where it was.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+
+import pytest
+
+from tdefx_pin.exceptions import ConfigError
+from tdefx_pin.sweep import SweepSpec, parse_axis, read_rows, run_sweep
+
+from .conftest import TWO_LINK
+
+_AXES = [parse_axis("kd=30,40")]
+
+
+def _project(folder):
+    """A project folder with a copy of two_link (URDF and sidecar)."""
+    folder.mkdir()
+    shutil.copy(TWO_LINK, folder / "two_link.urdf")
+    shutil.copy(TWO_LINK.with_suffix(".toml"), folder / "two_link.toml")
+    return folder / "two_link.urdf"
+
+
+def _interrupt(out):
+    """Leave ``out`` as a sweep stopped after its first run: one row, one run folder."""
+    lines = (out / "summary.csv").read_text().splitlines(keepends=True)
+    (out / "summary.csv").write_text("".join(lines[:2]))
+    for run in sorted((out / "runs").iterdir())[1:]:
+        shutil.rmtree(run)
+
+
+def _spec(urdf):
+    return SweepSpec(robot=str(urdf), axes=_AXES, controller="tdc", simulation={"duration": 0.02})
+
+
+def test_a_resume_after_the_project_folder_was_renamed_continues_the_sweep(tmp_path):
+    urdf = _project(tmp_path / "proj")
+    run_sweep(_spec(urdf), tmp_path / "proj" / "sw", backend="serial")
+    _interrupt(tmp_path / "proj" / "sw")
+    os.rename(tmp_path / "proj", tmp_path / "moved")
+    moved = tmp_path / "moved"
+    report = run_sweep(_spec(moved / "two_link.urdf"), moved / "sw", backend="serial",
+                       resume=True)  # fmt: skip
+    assert (report.skipped, report.counts) == (1, {"ok": 1})
+    assert [r["run_id"] for r in read_rows(moved / "sw")] == ["r0000", "r0001"]
+    record = json.loads((moved / "sw" / "sweep.json").read_text())["inputs"]
+    assert record["urdf"]["path"] == str((moved / "two_link.urdf").resolve())  # where it is now
+
+
+def test_a_resume_from_elsewhere_of_a_relative_path_naming_another_file_is_refused(
+    tmp_path, monkeypatch
+):
+    urdf = _project(tmp_path / "a")
+    _project(tmp_path / "b")
+    other = tmp_path / "b" / "two_link.urdf"
+    other.write_text(other.read_text().replace('<mass value="0.15"/>', '<mass value="9.0"/>', 1))
+    out = tmp_path / "sw"
+    monkeypatch.chdir(tmp_path / "a")
+    run_sweep(_spec("two_link.urdf"), out, backend="serial")
+    _interrupt(out)
+    monkeypatch.chdir(tmp_path / "b")  # "two_link.urdf" is b's 9 kg arm here
+    with pytest.raises(ConfigError) as err:
+        run_sweep(_spec("two_link.urdf"), out, backend="serial", resume=True)
+    then = hashlib.sha256(urdf.read_bytes()).hexdigest()
+    now = hashlib.sha256(other.read_bytes()).hexdigest()
+    assert str(err.value) == (
+        f"resume=True: two_link.urdf changed since the sweep started (was {urdf.resolve()}, "
+        f"sha256 {then[:12]} then, sha256 {now[:12]} now): start a new sweep in another folder"
+    )
+    assert len(read_rows(out)) == 1  # nothing ran
+
+
+def _as_written_before(out, robot):
+    """Rewrite ``out/sweep.json`` as session 30 wrote it: the robot and inputs by path."""
+    record = json.loads((out / "sweep.json").read_text())
+    record["identity"]["robot"] = robot
+    record["inputs"] = {e["path"]: e["sha256"] for e in record["inputs"].values()}
+    (out / "sweep.json").write_text(json.dumps(record))
+
+
+def test_a_sweep_json_that_records_its_inputs_by_path_resumes_after_a_move(tmp_path):
+    urdf = _project(tmp_path / "proj")
+    run_sweep(_spec(urdf), tmp_path / "proj" / "sw", backend="serial")
+    _interrupt(tmp_path / "proj" / "sw")
+    _as_written_before(tmp_path / "proj" / "sw", str(urdf.resolve()))
+    os.rename(tmp_path / "proj", tmp_path / "moved")
+    moved = tmp_path / "moved"
+    report = run_sweep(_spec(moved / "two_link.urdf"), moved / "sw", backend="serial",
+                       resume=True)  # fmt: skip
+    assert (report.skipped, report.counts) == (1, {"ok": 1})
+    record = json.loads((moved / "sw" / "sweep.json").read_text())
+    assert set(record["inputs"]) == {"urdf", "sidecar"}  # rewritten by role
+    assert record["identity"]["robot"] == "two_link.urdf"
+
+
+def test_a_built_in_robot_by_name_resumes_when_the_package_sits_elsewhere(tmp_path):
+    spec = SweepSpec(robot="two_link", axes=_AXES, controller="tdc",
+                     simulation={"duration": 0.02})  # fmt: skip
+    out = tmp_path / "sw"
+    run_sweep(spec, out, backend="serial")
+    _interrupt(out)
+    record = json.loads((out / "sweep.json").read_text())
+    assert record["identity"]["robot"] == "two_link"
+    for entry in record["inputs"].values():  # as a reinstall elsewhere leaves it
+        entry["path"] = "/old/venv/site-packages/tdefx_pin/robots/" + entry["path"].split("/")[-1]
+    (out / "sweep.json").write_text(json.dumps(record))
+    report = run_sweep(spec, out, backend="serial", resume=True)
+    assert (report.skipped, report.counts) == (1, {"ok": 1})
+    # and a session-30 record of it (by path) too
+    _interrupt(out)
+    _as_written_before(out, "two_link")
+    record = json.loads((out / "sweep.json").read_text())
+    record["inputs"] = {f"/old/venv/{i}.x": d for i, d in enumerate(record["inputs"].values())}
+    (out / "sweep.json").write_text(json.dumps(record))
+    report = run_sweep(spec, out, backend="serial", resume=True)
+    assert (report.skipped, report.counts) == (1, {"ok": 1})
+
+
+def test_a_sweep_json_by_path_whose_urdf_was_edited_is_refused_in_one_line(tmp_path):
+    urdf = _project(tmp_path / "proj")
+    out = tmp_path / "proj" / "sw"
+    run_sweep(_spec(urdf), out, backend="serial")
+    _interrupt(out)
+    _as_written_before(out, str(urdf.resolve()))
+    then = hashlib.sha256(urdf.read_bytes()).hexdigest()
+    urdf.write_text(urdf.read_text().replace('<mass value="0.15"/>', '<mass value="9.0"/>', 1))
+    now = hashlib.sha256(urdf.read_bytes()).hexdigest()
+    with pytest.raises(ConfigError) as err:  # in place: the path names it
+        run_sweep(_spec(urdf), out, backend="serial", resume=True)
+    assert str(err.value) == (
+        f"resume=True: {urdf.resolve()} changed since the sweep started (sha256 {then[:12]} "
+        f"then, sha256 {now[:12]} now): start a new sweep in another folder"
+    )
+    os.rename(tmp_path / "proj", tmp_path / "moved")  # moved as well: the digests name it
+    moved = tmp_path / "moved"
+    with pytest.raises(ConfigError) as err:
+        run_sweep(_spec(moved / "two_link.urdf"), moved / "sw", backend="serial", resume=True)
+    side = hashlib.sha256(TWO_LINK.with_suffix(".toml").read_bytes()).hexdigest()
+    recorded = ", ".join(f"sha256 {d[:12]}" for d in sorted([then, side]))
+    assert str(err.value) == (
+        f"resume=True: {(moved / 'two_link.urdf').resolve()} changed since the sweep started "
+        f"(sha256 {now[:12]} now; the files it read then: {recorded}): start a new sweep in "
+        "another folder"
+    )
+    assert len(read_rows(moved / "sw")) == 1
+
+
+_LAW = '''
+import tdefx_pin as tp
+from tdefx_pin.parameters import ParamSpec
+
+
+class Law(tp.Controller):
+    """PD + TDE, file plugin of the test (GAIN written below)."""
+
+    name = "law-s31a"
+    alpha_key = "alpha"
+    PARAMS = (ParamSpec("alpha", 0.6, 0.0, None, per_joint=True, unit="kg m^2", doc="gain"),
+              ParamSpec("kd", 40.0, 0.0, None, unit="1/s", doc="damping"))
+
+    def reset(self, n_dof, dt, horizon):
+        self.alpha = self.per_joint("alpha", n_dof)
+
+    def compute(self, meas, ref):
+        psi_hat = meas.ddq - meas.u_prev / self.alpha
+        accel = ref.ddq - self.scalar("kd") * meas.derror - GAIN * meas.error
+        return tp.ControlOutput(u=self.alpha * (accel - psi_hat), psi_hat=psi_hat)
+
+
+GAIN = 400.0
+'''
+
+
+def test_a_file_plugin_given_by_absolute_path_resumes_after_a_move_and_not_once_edited(
+    tmp_path,
+):
+    urdf = _project(tmp_path / "proj")
+    (tmp_path / "proj" / "law.py").write_text(_LAW)
+
+    def spec(folder):
+        law = f"{folder / 'law.py'}:Law"
+        return SweepSpec(robot=str(folder / "two_link.urdf"), axes=_AXES, controller=law,
+                         simulation={"duration": 0.02})  # fmt: skip
+
+    run_sweep(spec(urdf.parent), tmp_path / "proj" / "sw", backend="serial")
+    _interrupt(tmp_path / "proj" / "sw")
+    os.rename(tmp_path / "proj", tmp_path / "moved")
+    moved = tmp_path / "moved"
+    report = run_sweep(spec(moved), moved / "sw", backend="serial", resume=True)
+    assert (report.skipped, report.counts) == (1, {"ok": 1})
+    assert json.loads((moved / "sw" / "sweep.json").read_text())["identity"]["controller"] == (
+        "law.py:Law"
+    )
+    _interrupt(moved / "sw")
+    law = moved / "law.py"
+    then = hashlib.sha256(law.read_bytes()).hexdigest()
+    law.write_text(_LAW.replace("GAIN = 400.0", "GAIN = 900.0"))
+    now = hashlib.sha256(law.read_bytes()).hexdigest()
+    with pytest.raises(ConfigError) as err:
+        run_sweep(spec(moved), moved / "sw", backend="serial", resume=True)
+    assert str(err.value) == (
+        f"resume=True: {law.resolve()} changed since the sweep started (sha256 {then[:12]} "
+        f"then, sha256 {now[:12]} now): start a new sweep in another folder"
+    )
