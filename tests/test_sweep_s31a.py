@@ -211,3 +211,32 @@ def test_a_file_plugin_given_by_absolute_path_resumes_after_a_move_and_not_once_
         f"resume=True: {law.resolve()} changed since the sweep started (sha256 {then[:12]} "
         f"then, sha256 {now[:12]} now): start a new sweep in another folder"
     )
+
+
+# --- R7: no more workers than runs to do, by default too ----------------------------------------
+
+
+def test_a_local_dask_cluster_by_default_starts_no_more_workers_than_runs(tmp_path, monkeypatch):
+    pytest.importorskip("distributed")
+    import tdefx_pin.sweep.backends as backends
+
+    monkeypatch.setattr(backends, "default_workers", lambda: 3)  # a 3-core machine
+    spec = SweepSpec(robot="two_link", axes=_AXES, controller="tdc",
+                     simulation={"duration": 0.02})  # fmt: skip
+    report = run_sweep(spec, tmp_path / "sw", backend="dask")
+    assert report.backend == "dask (local cluster, 2 workers)"  # 2 runs: 2 processes
+    assert report.counts == {"ok": 2}
+
+
+def test_the_workers_to_start_are_capped_to_the_runs_except_where_none_are_started(monkeypatch):
+    import tdefx_pin.sweep.backends as backends
+    from tdefx_pin.sweep.runner import _workers_to_start
+
+    monkeypatch.setattr(backends, "default_workers", lambda: 8)
+    assert _workers_to_start("process", None, None, 2) == 2
+    assert _workers_to_start("dask", None, None, 20) == 8
+    assert _workers_to_start("dask", None, None, 0) == 1  # a resume with nothing left
+    assert _workers_to_start("process", 5, None, 3) == 3
+    assert _workers_to_start("batch", None, None, 2) is None  # its default: one worker
+    assert _workers_to_start("batch", 4, None, 2) == 2
+    assert _workers_to_start("dask", None, "tcp://h:8786", 2) is None  # a cluster's own

@@ -36,6 +36,7 @@ from ..scenarios import parse_scenario_names
 from ..spec import load_run_robot, load_spec_robot, resolve_spec, robot_spec_of
 from ..stop import sigterm_stops_the_call, stop_requested
 from ..wording import command_line, label, resume_hint
+from . import backends
 from .backends import leave_if_reimporting_main
 from .checks import check_sweep_spec
 from .factory import check_backend, make_backend
@@ -389,6 +390,25 @@ def _locked(out: Path) -> OutLock:
     return lock
 
 
+def _workers_to_start(
+    backend: str, workers: int | None, scheduler: str | None, runs: int
+) -> int | None:
+    """The workers to start for ``runs`` runs: no more than the runs, given or by default.
+
+    A pool of 10000 for 2 runs starts 2 (and says so), and so does the default (the cores)
+    of the process pool and of a local Dask cluster. The batch backend's default (one
+    worker) and the workers of a cluster given by ``scheduler`` (not started here) are left
+    as they are.
+    """
+    if scheduler:
+        return workers
+    if workers is None:
+        if backend not in ("process", "dask"):  # whose default is the cores
+            return None
+        workers = backends.default_workers()
+    return min(workers, max(1, runs))
+
+
 def _run_locked(
     plan: SweepPlan,
     out: Path,
@@ -430,8 +450,7 @@ def _run_locked(
         return SweepReport(out, planned, skipped, dict(counts), wall, description, status)
 
     try:
-        # no more workers than runs to do: a pool of 10000 for 2 runs starts 2 (and says so)
-        started = None if workers is None else min(workers, max(1, len(todo)))
+        started = _workers_to_start(backend, workers, scheduler, len(todo))
         with make_backend(backend, started, scheduler) as be:
             description = be.describe()
             log.info("sweep of %d runs (%d to do) on %s", len(plan.tasks), len(todo), description)
