@@ -240,3 +240,30 @@ def test_the_workers_to_start_are_capped_to_the_runs_except_where_none_are_start
     assert _workers_to_start("batch", None, None, 2) is None  # its default: one worker
     assert _workers_to_start("batch", 4, None, 2) == 2
     assert _workers_to_start("dask", None, "tcp://h:8786", 2) is None  # a cluster's own
+
+
+# --- --resume --dry-run checks as --resume does ------------------------------------------------
+
+
+def test_a_resume_dry_run_refuses_an_edited_urdf_as_the_resume_does(tmp_path, capsys):
+    from tdefx_pin.sweep.cli import main as sweep_main
+
+    urdf = _project(tmp_path / "proj")
+    out = tmp_path / "sw"
+    args = [str(urdf), "--vary", "kd=30,40", "--controller", "tdc", "--duration", "0.02",
+            "--backend", "serial", "--out", str(out), "--quiet"]  # fmt: skip
+    assert sweep_main(args) == 0
+    _interrupt(out)
+    assert sweep_main([*args, "--resume", "--dry-run"]) == 0
+    listed, counted = capsys.readouterr().out.splitlines()
+    assert (listed.split()[0], listed.split()[-1]) == ("r0001", "kd=40.0")  # the run left
+    assert counted == "2 runs, 1 done: --resume would run 1"
+    urdf.write_text(urdf.read_text().replace('<mass value="0.15"/>', '<mass value="9.0"/>', 1))
+    before = (out / "summary.csv").read_bytes()
+    assert sweep_main([*args, "--resume", "--dry-run"]) == 2
+    dry = capsys.readouterr()
+    assert sweep_main([*args, "--resume"]) == 2
+    real = capsys.readouterr()
+    assert "changed since the sweep started" in dry.err
+    assert dry.err == real.err and dry.out == ""
+    assert (out / "summary.csv").read_bytes() == before

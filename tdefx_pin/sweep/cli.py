@@ -35,8 +35,15 @@ from ..toml_files import read_toml
 from ..wording import command_line_wording
 from .backends import BACKENDS, BackendLostError, default_workers
 from .factory import check_backend
-from .output import RERUN_STATUSES, SUMMARY_CSV, SweepWriteError, check_resume, rows_to_rerun
-from .runner import SweepReport, SweepSpec, plan_sweep, run_sweep
+from .output import (
+    RERUN_STATUSES,
+    SUMMARY_CSV,
+    SweepWriteError,
+    check_resume,
+    resume_preview,
+    rows_to_rerun,
+)
+from .runner import SweepPlan, SweepReport, SweepSpec, plan_sweep, run_sweep
 from .spec import parse_axis
 
 __all__ = ["get_argument_parser", "main", "stopped_line"]
@@ -235,7 +242,12 @@ def _add_execution_arguments(p: argparse.ArgumentParser) -> None:
         help="run what DIR/summary.csv lacks, and its failed and crashed runs again",
     )
     p.add_argument("--keep-series", action="store_true", help="also write runs/<id>/timeseries.npz")
-    p.add_argument("--dry-run", action="store_true", help="list the runs and exit")
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="list the runs and exit (with --resume: check the folder "
+        "as --resume does, list the runs it would run and count those done)",
+    )
     p.add_argument("--quiet", action="store_true", help="print only errors")
     p.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
 
@@ -289,10 +301,7 @@ def _run(args: argparse.Namespace) -> int:
     check_backend(args.backend, args.workers, args.scheduler)  # before the plan loads the engine
     plan = plan_sweep(_spec(args))
     if args.dry_run:
-        for run in plan.runs:
-            values = " ".join(f"{k}={v}" for k, v in run.values.items())
-            print(f"{run.run_id} seed={run.seed} {values}")
-        print(f"{len(plan.runs)} runs")
+        _dry_run(args, plan)
         return EXIT_OK
     if args.resume:
         check_resume(args.out, plan.identity(), plan.inputs)  # before saying what it will run again
@@ -327,6 +336,34 @@ def _run(args: argparse.Namespace) -> int:
              f"are in {args.out / SUMMARY_CSV}")  # fmt: skip
         return EXIT_STOPPED
     return EXIT_OK
+
+
+def _dry_run(args: argparse.Namespace, plan: SweepPlan) -> None:
+    """List the runs of the plan; with ``--resume``, those a resume would run (checked as one).
+
+    A ``--resume --dry-run`` makes the checks ``--resume`` makes (the same arguments, the same
+    input files, the table's header: the same line, exit 2), writes nothing, and says how many
+    runs are done and how many a resume would run.
+    """
+    done: set[str] = set()
+    rerun: dict[str, int] = {}
+    if args.resume:
+        check_resume(args.out, plan.identity(), plan.inputs)
+        done, rerun = resume_preview(args.out, plan.header, plan.runs)
+    todo = [run for run in plan.runs if run.run_id not in done]
+    for run in todo:
+        values = " ".join(f"{k}={v}" for k, v in run.values.items())
+        print(f"{run.run_id} seed={run.seed} {values}")
+    if not args.resume:
+        print(f"{len(plan.runs)} runs")
+        return
+    again = " and ".join(f"{rerun[k]} {k}" for k in RERUN_STATUSES if k in rerun)
+    again = f" (the {again} again)" if again else ""
+    if not todo:
+        print(f"{len(plan.runs)} runs, all done: --resume would run none")
+    else:
+        print(f"{len(plan.runs)} runs, {len(plan.runs) - len(todo)} done: --resume would run "
+              f"{len(todo)}{again}")  # fmt: skip
 
 
 def stopped_line(exc: BaseException, out: Path, when: str) -> str:

@@ -210,10 +210,7 @@ class SummaryCsv:
                 f"choose {another_out()}"
             )
         rows = _parse(text, path, self.header, plan=run_ids) if text.strip() else []
-        self.rows = [r for r in rows if r["status"] not in RERUN_STATUSES]
-        for r in rows:
-            if r["status"] in RERUN_STATUSES:
-                self.rerun[r["status"]] = self.rerun.get(r["status"], 0) + 1
+        self.rows, self.rerun = _kept_and_rerun(rows)
         fresh = _line(self.header) + "".join(_line([r[c] for c in self.header]) for r in self.rows)
         try:
             if fresh != text:  # drop torn lines and rows to rerun, in one step
@@ -243,6 +240,36 @@ class SummaryCsv:
     def close(self) -> None:
         """Close the file."""
         os.close(self._fd)
+
+
+def _kept_and_rerun(rows: Sequence[dict[str, str]]) -> tuple[list[dict[str, str]], dict[str, int]]:
+    """The rows a resume keeps, and status -> number of rows it drops to run them again."""
+    rerun: dict[str, int] = {}
+    for r in rows:
+        if r["status"] in RERUN_STATUSES:
+            rerun[r["status"]] = rerun.get(r["status"], 0) + 1
+    return [r for r in rows if r["status"] not in RERUN_STATUSES], rerun
+
+
+def resume_preview(
+    directory: Path, header: Sequence[str], runs: Sequence[RunPoint]
+) -> tuple[set[str], dict[str, int]]:
+    """What a resume of the sweep in ``directory`` would find, read only (``--dry-run``).
+
+    The rows of ``directory/summary.csv`` read as a resume reads them (the same header check,
+    torn and tampered rows dropped with the same warnings) without rewriting the file: the ids
+    of the runs already done, and status -> number of rows whose runs would run again.
+    Check the arguments first (:func:`check_resume`).
+
+    Raises:
+        ConfigError: As :class:`SummaryCsv` with ``resume``: the file cannot be read, its
+            header differs, or it holds two different rows of one run.
+    """
+    path = directory / SUMMARY_CSV
+    text = _read_text(path, missing_ok=True)
+    rows = _parse(text, path, header, plan=RowPlan.of_runs(runs)) if text.strip() else []
+    kept, rerun = _kept_and_rerun(rows)
+    return {r["run_id"] for r in kept}, rerun
 
 
 #: Statuses whose rows ``--resume`` drops so that their runs run again.
