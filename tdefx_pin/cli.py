@@ -28,7 +28,7 @@ from . import __version__
 from .arm_defaults import MOTIONS
 from .compare import COMPARE_FILE
 from .controllers import CONTROLLERS, load_controller_class
-from .exceptions import ConfigError, RunInterrupted, TdefxError
+from .exceptions import ConfigError, RunInterrupted, TdefxError, comma_names, refuse_repeats
 from .launch import CompileNotice, stop_reason
 from .measurement import ACCELERATION_SOURCES
 from .overrides import LOCK_HELP, ascii_float, ascii_int, lock_names
@@ -187,18 +187,11 @@ def _listed_controllers(text: str) -> list[str]:
     """The names of ``--controllers A,B``, each given once (as ``--scenario``'s are).
 
     Raises:
-        ConfigError: An empty name (``tdc,,ctc``) or one named twice (the same run twice).
+        ConfigError: An empty name (``tdc,,ctc``) or one named twice (the same run twice),
+            in the words of ``--scenario``'s (:func:`~tdefx_pin.exceptions.comma_names`).
     """
-    names = [n.strip() for n in text.split(",")]
-    if not all(names):
-        raise ConfigError(
-            f"--controllers {text!r} has an empty name; give names separated "
-            f"by commas, e.g. tdc,ctc. Valid choices: {', '.join(CONTROLLERS)}"
-        )
-    twice = next((n for i, n in enumerate(names) if n in names[:i]), None)
-    if twice is not None:
-        raise ConfigError(f"--controllers {text!r} names {twice!r} twice; give each controller "
-                          "once (its runs would be the same)")  # fmt: skip
+    names = comma_names("--controllers", text, "tdc,ctc", CONTROLLERS)
+    refuse_repeats("--controllers", text, names, "controller", "tdc,ctc")
     return names
 
 

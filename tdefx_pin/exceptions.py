@@ -8,7 +8,7 @@ on stderr and exit code 2.
 from __future__ import annotations
 
 import difflib
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 
@@ -94,3 +94,48 @@ def unknown_choice(kind: str, value: str, choices: Iterable[str]) -> str:
     close = difflib.get_close_matches(value, valid, n=3, cutoff=0.6)
     hint = f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
     return f"unknown {kind} {value!r}.{hint} Valid choices: {', '.join(valid)}"
+
+
+def comma_names(what: str, text: Any, example: str, choices: Iterable[str]) -> list[str]:
+    """The names of the comma-separated list ``text``, each stripped, none of them empty.
+
+    The one reading of a list of names (``--controllers tdc,ctc``, ``scenario
+    uncertain,noise``); :func:`refuse_repeats` then refuses a name given twice.
+
+    Args:
+        what: How the message names the list, e.g. ``"--controllers"`` or ``"scenario"``.
+        text: The list as given.
+        example: A valid list, for the message (``"tdc,ctc"``).
+        choices: The valid names (listed sorted, as :func:`unknown_choice` lists them).
+
+    Raises:
+        ConfigError: An empty name (``tdc,,ctc``, a trailing comma), naming the valid ones.
+    """
+    names = [n.strip() for n in str(text).split(",")]
+    if not all(names):
+        raise ConfigError(
+            f"{what} {text!r} has an empty name; give names separated by commas, e.g. "
+            f"{example}. Valid choices: {', '.join(sorted(choices))}"
+        )
+    return names
+
+
+def refuse_repeats(what: str, text: Any, names: Sequence[str], noun: str, example: str) -> None:
+    """Refuse a list of names (from :func:`comma_names`) that names one of them twice.
+
+    Args:
+        what: How the message names the list, e.g. ``"--controllers"``.
+        text: The list as given.
+        names: Its names.
+        noun: What each name is, e.g. ``"controller"``.
+        example: A valid list, for the message.
+
+    Raises:
+        ConfigError: The first name given twice (the same runs twice, or a scenario recorded
+            under a name of its own).
+    """
+    twice = next((n for i, n in enumerate(names) if n in names[:i]), None)
+    if twice is not None:
+        raise ConfigError(
+            f"{what} {text!r} names {twice!r} twice; give each {noun} once, e.g. {example}"
+        )

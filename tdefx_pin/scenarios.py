@@ -76,7 +76,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .exceptions import ConfigError, ParameterError, unknown_choice
+from .exceptions import ConfigError, ParameterError, comma_names, refuse_repeats, unknown_choice
 from .parameters import ParamSpec, Value, per_joint, resolve_params
 from .wording import label, scenario_param_hint
 
@@ -389,19 +389,11 @@ def parse_scenario_names(name: str) -> tuple[str, ...]:
             name (``uncertain,uncertain`` would be recorded as a name of its own), or
             ``nominal`` combined with other names.
     """
-    parts = [p.strip() for p in str(name).split(",")]
-    if not all(parts):
-        raise ConfigError(
-            f"scenario {name!r} has an empty name; give names separated by commas, "
-            f"e.g. uncertain,noise. Valid choices: {', '.join(sorted(SCENARIOS))}"
-        )
+    parts = comma_names("scenario", name, "uncertain,noise", SCENARIOS)
     for part in parts:
         if part not in SCENARIOS:
             raise ConfigError(unknown_choice("scenario", part, SCENARIOS))
-    twice = next((p for i, p in enumerate(parts) if p in parts[:i]), None)
-    if twice is not None:
-        raise ConfigError(f"scenario {name!r} names {twice!r} twice; give each effect once, "
-                          "e.g. uncertain,noise")  # fmt: skip
+    refuse_repeats("scenario", name, parts, "effect", "uncertain,noise")
     if "nominal" in parts and len(set(parts)) > 1:
         raise ConfigError(
             f"scenario {name!r}: 'nominal' adds nothing and cannot be combined; drop it "

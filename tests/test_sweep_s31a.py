@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import shutil
 
 import pytest
@@ -267,3 +268,51 @@ def test_a_resume_dry_run_refuses_an_edited_urdf_as_the_resume_does(tmp_path, ca
     assert "changed since the sweep started" in dry.err
     assert dry.err == real.err and dry.out == ""
     assert (out / "summary.csv").read_bytes() == before
+
+
+# --- R9: one reading of a list of names ---------------------------------------------------------
+
+_TWICE = re.compile(r"(?P<what>\S+) '(?P<text>[^']*)' names '(?P<name>[^']*)' twice; give each "
+                    r"(?P<noun>\w+) once, e.g. (?P<example>\S+)")  # fmt: skip
+_EMPTY = re.compile(r"(?P<what>\S+) '(?P<text>[^']*)' has an empty name; give names separated by "
+                    r"commas, e.g. (?P<example>\S+)\. Valid choices: (?P<choices>.+)")  # fmt: skip
+
+
+def _refusal(call):
+    with pytest.raises(ConfigError) as err:
+        call()
+    return str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("text", "twice"), [("tdc,ctc,tdc", "tdc"), ("ctc, ctc", "ctc"), ("pd,tdc,pd,tdc", "pd")]
+)
+def test_controllers_and_scenarios_named_twice_are_refused_alike(text, twice):
+    from tdefx_pin.cli import _listed_controllers
+    from tdefx_pin.scenarios import parse_scenario_names
+
+    scenarios = text.replace("tdc", "uncertain").replace("ctc", "noise").replace("pd", "payload")
+    effect = twice.replace("tdc", "uncertain").replace("ctc", "noise").replace("pd", "payload")
+    for call, what, shown, name, noun in (
+        (lambda: _listed_controllers(text), "--controllers", text, twice, "controller"),
+        (lambda: parse_scenario_names(scenarios), "scenario", scenarios, effect, "effect"),
+    ):
+        m = _TWICE.fullmatch(_refusal(call))
+        assert m is not None, _refusal(call)
+        assert (m["what"], m["text"], m["name"], m["noun"]) == (what, shown, name, noun)
+
+
+def test_controllers_and_scenarios_with_an_empty_name_are_refused_alike():
+    from tdefx_pin.cli import _listed_controllers
+    from tdefx_pin.controllers import CONTROLLERS
+    from tdefx_pin.scenarios import SCENARIOS, parse_scenario_names
+
+    for call, what, choices in (
+        (lambda: _listed_controllers("tdc,,ctc"), "--controllers", CONTROLLERS),
+        (lambda: parse_scenario_names("uncertain,"), "scenario", SCENARIOS),
+    ):
+        m = _EMPTY.fullmatch(_refusal(call))
+        assert m is not None, _refusal(call)
+        assert m["what"] == what
+        assert m["choices"].split(", ") == sorted(choices)
+    assert _listed_controllers(" tdc , ctc") == ["tdc", "ctc"]  # each name stripped
