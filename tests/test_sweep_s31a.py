@@ -316,3 +316,52 @@ def test_controllers_and_scenarios_with_an_empty_name_are_refused_alike():
         assert m["what"] == what
         assert m["choices"].split(", ") == sorted(choices)
     assert _listed_controllers(" tdc , ctc") == ["tdc", "ctc"]  # each name stripped
+
+
+def test_a_sidecar_removed_or_added_since_the_sweep_started_is_named_by_its_role(
+    tmp_path, monkeypatch
+):
+    urdf = _project(tmp_path / "proj")
+    monkeypatch.chdir(tmp_path / "proj")
+    out = tmp_path / "proj" / "sw"
+    run_sweep(_spec(urdf), out, backend="serial")
+    _interrupt(out)
+    sidecar = urdf.with_suffix(".toml")
+    digest = hashlib.sha256(sidecar.read_bytes()).hexdigest()
+    sidecar.rename(tmp_path / "kept.toml")
+    with pytest.raises(ConfigError) as err:
+        run_sweep(_spec(urdf), out, backend="serial", resume=True)
+    assert str(err.value) == (
+        f"resume=True: the sweep read the sidecar two_link.toml when it started (sha256 "
+        f"{digest[:12]}) and reads none now: start a new sweep in another folder"
+    )
+    # a sweep of the arm without its sidecar, resumed once it has one
+    run_sweep(_spec(urdf), tmp_path / "bare", backend="serial")
+    _interrupt(tmp_path / "bare")
+    (tmp_path / "kept.toml").rename(sidecar)
+    with pytest.raises(ConfigError) as err:
+        run_sweep(_spec(urdf), tmp_path / "bare", backend="serial", resume=True)
+    assert str(err.value) == (
+        f"resume=True: two_link.toml is read now (the sidecar, sha256 {digest[:12]}) but was not "
+        "when the sweep started: start a new sweep in another folder"
+    )
+
+
+@pytest.mark.parametrize(
+    "inputs",
+    [{"urdf": {"path": 3, "sha256": "ab"}}, {"robot": {"path": "/a", "sha256": "ab"}},
+     ["urdf"], {"urdf": "ab", "sidecar": {"path": "/a", "sha256": "ab"}}],
+)  # fmt: skip
+def test_a_damaged_inputs_record_is_refused_in_one_line(tmp_path, inputs):
+    urdf = _project(tmp_path / "proj")
+    out = tmp_path / "sw"
+    run_sweep(_spec(urdf), out, backend="serial")
+    record = json.loads((out / "sweep.json").read_text())
+    record["inputs"] = inputs
+    (out / "sweep.json").write_text(json.dumps(record))
+    with pytest.raises(ConfigError) as err:
+        run_sweep(_spec(urdf), out, backend="serial", resume=True)
+    assert str(err.value) == (
+        f"resume=True: {out / 'sweep.json'} is not a sweep.json written by tdefx-sweep (damaged "
+        "inputs); move the folder away to start again, or choose another folder"
+    )
