@@ -217,7 +217,8 @@ def changed_inputs(recorded: Mapping[str, Any], robot: Robot, spec: RunSpec) -> 
     Only the files this rerun reads are hashed (the recorded paths are data from outside):
     the URDF and sidecar of ``robot`` and, for a file plugin, its ``.py``. One phrase per
     difference; empty when everything is as recorded, or for files recorded before inputs
-    were (nothing to compare).
+    were (nothing to compare). A file at another path than recorded that holds what a
+    recorded file held (by digest) is no difference.
     """
     files = recorded.get("inputs")
     if not isinstance(files, Mapping):
@@ -227,15 +228,18 @@ def changed_inputs(recorded: Mapping[str, Any], robot: Robot, spec: RunSpec) -> 
     if is_plugin(spec.controller) and where.endswith(".py"):
         paths.append(Path(where))
     now = {str(p.resolve()): file_sha256(p) for p in paths}
+    # a file that sits elsewhere now (a built-in robot of another install) but holds what a
+    # recorded one held is no change: compared by content
+    same = set(now.values()) & set(files.values())
     out: list[str] = []
     for name, digest in now.items():
         old = files.get(name)
         if digest is not None and old is not None and old != digest:
             out.append(f"{name} changed (sha256 {str(old)[:12]}... now {digest[:12]}...)")
-        elif digest is not None and old is None and files:
+        elif digest is not None and old is None and files and digest not in same:
             out.append(f"{name} is read now but was not by the recorded run")
     out += [f"{name}, read by the recorded run, is not read now" for name in files
-            if name not in now]  # fmt: skip
+            if name not in now and files[name] not in same]  # fmt: skip
     return out + _changed_versions(recorded)
 
 

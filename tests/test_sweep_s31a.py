@@ -365,3 +365,21 @@ def test_a_damaged_inputs_record_is_refused_in_one_line(tmp_path, inputs):
         f"resume=True: {out / 'sweep.json'} is not a sweep.json written by tdefx-sweep (damaged "
         "inputs); move the folder away to start again, or choose another folder"
     )
+
+
+def test_a_rerun_of_a_built_in_robot_from_another_install_names_no_changed_file():
+    import tdefx_pin as tp
+    from tdefx_pin.rerun import changed_inputs
+
+    robot = tp.load_robot("two_link")
+    spec = tp.resolve_spec(robot, controller="tdc")
+    urdf = hashlib.sha256(open(robot.urdf_path, "rb").read()).hexdigest()
+    side = hashlib.sha256(open(robot.sidecar, "rb").read()).hexdigest()
+    old = "/old/venv/site-packages/tdefx_pin/robots/"
+    moved = {"inputs": {old + "two_link.urdf": urdf, old + "two_link.toml": side}}
+    assert changed_inputs(moved, robot, spec) == []
+    edited = {"inputs": {old + "two_link.urdf": "0" * 64, old + "two_link.toml": side}}
+    assert changed_inputs(edited, robot, spec) == [
+        f"{os.path.realpath(robot.urdf_path)} is read now but was not by the recorded run",
+        f"{old}two_link.urdf, read by the recorded run, is not read now",
+    ]
