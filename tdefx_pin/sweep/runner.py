@@ -36,6 +36,7 @@ from ..scenarios import parse_scenario_names
 from ..spec import load_run_robot, load_spec_robot, resolve_spec, robot_spec_of
 from ..stop import sigterm_stops_the_call, stop_requested
 from ..wording import command_line, label, resume_hint
+from . import backends
 from .backends import leave_if_reimporting_main
 from .checks import check_sweep_spec
 from .factory import check_backend, make_backend
@@ -49,6 +50,7 @@ from .output import (
     SweepWriteError,
     check_resume,
     columns,
+    location_free,
     outcome_row,
     write_fault_words,
     write_json,
@@ -112,16 +114,21 @@ class SweepPlan:
     runs: list[RunPoint]
     tasks: list[RunTask]
     header: list[str]
-    #: The files the runs read (URDF, sidecar, plugin file), absolute path: SHA-256 (hex), as
-    #: they were when the plan was made: recorded in ``sweep.json``, checked by a resume.
-    inputs: dict[str, str] = field(default_factory=dict)
+    #: The files the runs read by role (``urdf``, ``sidecar``, ``plugin``) -> ``{"path",
+    #: "sha256"}``, as they were when the plan was made (:func:`~tdefx_pin.rerun.input_roles`):
+    #: recorded in ``sweep.json``, compared by role and digest by a resume.
+    inputs: dict[str, dict[str, str]] = field(default_factory=dict)
 
     def identity(self) -> dict[str, Any]:
-        """What must match for ``--resume`` to continue a sweep (stored in ``sweep.json``)."""
+        """What must match for ``--resume`` to continue a sweep (stored in ``sweep.json``).
+
+        The robot and a file plugin without the folder of their file (:func:`location_free`):
+        the files are compared by content (:attr:`inputs`), so a moved project resumes.
+        """
         s = self.spec
         return {
-            "robot": self.robot_ref,
-            "controller": s.controller,
+            "robot": location_free("robot", self.robot_ref),
+            "controller": location_free("controller", s.controller),
             "scenario": s.scenario,
             "axes": [a.text or repr(a) for a in s.axes],
             "samples": s.samples,
@@ -226,9 +233,9 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
                 if run_spec.robot not in arms:
                     arms[run_spec.robot] = load_spec_robot(run_spec)
                 check_run(run_spec, arms[run_spec.robot], checked, nominal_models)
-    from ..rerun import class_input_files
+    from ..rerun import input_roles
 
-    inputs = class_input_files(robot, controller_class)
+    inputs = input_roles(robot, controller_class)
     header = columns(varied, n)
     return SweepPlan(spec, ref or str(spec.robot), n, varied, runs, tasks, header, inputs)
 
@@ -383,6 +390,25 @@ def _locked(out: Path) -> OutLock:
     return lock
 
 
+def _workers_to_start(
+    backend: str, workers: int | None, scheduler: str | None, runs: int
+) -> int | None:
+    """The workers to start for ``runs`` runs: no more than the runs, given or by default.
+
+    A pool of 10000 for 2 runs starts 2 (and says so), and so does the default (the cores)
+    of the process pool and of a local Dask cluster. The batch backend's default (one
+    worker) and the workers of a cluster given by ``scheduler`` (not started here) are left
+    as they are.
+    """
+    if scheduler:
+        return workers
+    if workers is None:
+        if backend not in ("process", "dask"):  # whose default is the cores
+            return None
+        workers = backends.default_workers()
+    return min(workers, max(1, runs))
+
+
 def _run_locked(
     plan: SweepPlan,
     out: Path,
@@ -424,8 +450,7 @@ def _run_locked(
         return SweepReport(out, planned, skipped, dict(counts), wall, description, status)
 
     try:
-        # no more workers than runs to do: a pool of 10000 for 2 runs starts 2 (and says so)
-        started = None if workers is None else min(workers, max(1, len(todo)))
+        started = _workers_to_start(backend, workers, scheduler, len(todo))
         with make_backend(backend, started, scheduler) as be:
             description = be.describe()
             log.info("sweep of %d runs (%d to do) on %s", len(plan.tasks), len(todo), description)
