@@ -8,12 +8,15 @@ laws that make no estimate of Ψ. On disk (``Comparison.save``)::
     DIR/compare.csv                         one row per controller and joint
     DIR/<controller>/summary.json           the usual contract files, one directory each
     DIR/<controller>/timeseries.npz
+
+``<controller>`` is the controller's name made a safe folder name (:func:`folder_names`).
 """
 
 from __future__ import annotations
 
 import csv
 import dataclasses
+import hashlib
 import html
 import io
 import logging
@@ -48,7 +51,7 @@ from .report import table_units as _units
 from .reprs import comparison_text
 from .result import MAX_SUMMARY_BYTES, SimulationResult
 from .robot import Robot
-from .run_dir import write_file, write_run_dir
+from .run_dir import RUN_FILES, write_file, write_run_dir
 from .safe_io import file_kind, read_regular_file
 from .scenarios import Scenario
 from .settings import SimulationSettings
@@ -64,6 +67,7 @@ __all__ = [
     "Comparison",
     "compare",
     "compare_specs",
+    "folder_names",
     "format_comparison",
 ]
 
@@ -81,22 +85,25 @@ COMPARE_COLUMNS: tuple[tuple[str, str, str], ...] = tuple(
 )
 
 
-def _check_run_folder(d: Path, name: Any) -> None:
-    """Refuse a ``compare.csv`` controller that is not a real folder directly inside ``d``.
+def _check_run_folder(d: Path, name: Any, folder: str) -> None:
+    """Refuse a ``compare.csv`` controller whose folder is not a real folder directly in ``d``.
+
+    ``folder`` is the controller's folder name (:func:`folder_names`), a plain name by
+    construction: a name such as ``..`` or ``a/b`` in ``compare.csv`` cannot lead outside.
 
     Raises:
-        ValueError: Not a plain folder name (empty, ``.``/``..``, a separator, a NUL), or not
-            a directory there (a symbolic link included).
+        ValueError: Not a controller name, or its folder is not a directory there (a symbolic
+            link included).
     """
-    plain = isinstance(name, str) and name not in {"", ".", ".."}
-    if not plain or any(c in name for c in ("/", "\\", "\0")):
-        raise ValueError(f"{COMPARE_FILE} names controller {name!r}, which is no folder name")
+    if not isinstance(name, str):
+        raise ValueError(f"{COMPARE_FILE} names controller {name!r}, which is no name")
     try:
-        mode = os.lstat(d / name).st_mode
+        mode = os.lstat(d / folder).st_mode
     except FileNotFoundError:
-        raise ValueError(f"{COMPARE_FILE} names controller {name!r}, which has no folder") from None
+        shown = repr(name) if name == folder else f"{name!r} (folder {folder!r})"
+        raise ValueError(f"{COMPARE_FILE} names controller {shown}, which has no folder") from None
     if not stat.S_ISDIR(mode):
-        raise ValueError(f"{name!r} is {file_kind(mode)}, not the folder of a run")
+        raise ValueError(f"{folder!r} is {file_kind(mode)}, not the folder of a run")
 
 
 @dataclass(repr=False)
@@ -104,7 +111,9 @@ class Comparison:
     """Results of several controllers on the same run set-up.
 
     Attributes:
-        results: One result per controller, by a unique directory-safe name, in run order.
+        results: One result per controller, by its unique name (the name its runs report,
+            ``tdc``, ``file.py:Class``; ``tdc-2`` for a second ``tdc``), in run order. Each
+            is saved in a folder of that name made safe (:func:`folder_names`).
     """
 
     results: dict[str, SimulationResult] = field(default_factory=dict)
@@ -220,10 +229,12 @@ class Comparison:
         """
         text = self.to_csv()
 
+        folders = folder_names(self.results)
+
         def fill(folder: Path) -> None:
             for name, result in self.results.items():
-                (folder / name).mkdir()
-                result.write_files(folder / name)
+                (folder / folders[name]).mkdir()
+                result.write_files(folder / folders[name])
             write_file(folder / COMPARE_FILE, lambda f: f.write(text.encode()))
 
         return write_run_dir(directory, fill)
@@ -233,9 +244,10 @@ class Comparison:
         """Read a comparison written by :meth:`save` (order of ``compare.csv``).
 
         The folder may come from elsewhere: ``compare.csv`` and every file under it are read
-        as untrusted (never through a symbolic link, bounded), and a controller of
-        ``compare.csv`` must name a real folder directly inside it (not ``..``, a path, or a
-        link, which could lead a reader anywhere).
+        as untrusted (never through a symbolic link, bounded), and the folder of a controller
+        of ``compare.csv`` (its name made safe, :func:`folder_names`: never ``..`` or a path)
+        must be a real folder directly inside it (not a link, which could lead a reader
+        anywhere).
 
         Raises:
             ConfigError: A file is missing, unreadable or a link, a controller names no
@@ -249,11 +261,12 @@ class Comparison:
             ).decode()
             rows = list(csv.DictReader(io.StringIO(text, newline="")))
             names = list(dict.fromkeys(row["controller"] for row in rows))
+            folders = folder_names(n if isinstance(n, str) else "" for n in names)
             for name in names:
-                _check_run_folder(d, name)
+                _check_run_folder(d, name, folders[name])
         except (OSError, KeyError, TypeError, ValueError) as exc:
             raise ConfigError(f"cannot read a comparison from {str(d)!r}: {exc}") from None
-        comparison = cls({name: SimulationResult.load(d / name) for name in names})
+        comparison = cls({name: SimulationResult.load(d / folders[name]) for name in names})
         with_ids = all("run_digest" in r.summary for r in comparison.results.values())
         if with_ids and comparison.to_csv() != text:  # older files carry no run digests
             raise ConfigError(
@@ -307,13 +320,57 @@ def _spec_name(spec: RunSpec) -> str:
     return controller_name(load_controller_class(spec.controller))
 
 
-def _directory_name(label: str, taken: set[str]) -> str:
-    base = re.sub(r"[^A-Za-z0-9_.-]+", "_", label)
-    name, k = base, 2
+#: Longest folder name of a controller [characters]; a longer name is cut and keeps a digest.
+FOLDER_NAME_MAX = 64
+_DIGEST_CHARS = 12
+
+
+def _unique_name(label: str, taken: set[str]) -> str:
+    """``label``, or ``label-2``, ``label-3``... if a run of the comparison already has it."""
+    name, k = label, 2
     while name in taken:
-        name, k = f"{base}-{k}", k + 1
+        name, k = f"{label}-{k}", k + 1
     taken.add(name)
     return name
+
+
+def _safe_folder(name: str) -> str:
+    """``name`` as one plain folder name: letters, digits, ``_.-``; no leading dot; bounded.
+
+    Any other character becomes ``_`` (``a/b`` → ``a_b``, ``file.py:Class`` →
+    ``file.py_Class``); leading dots too (``.``, ``..``, ``.hidden`` are no run's folder); an
+    empty name is ``_``. A name longer than :data:`FOLDER_NAME_MAX` keeps its start and a
+    digest of the whole name, so two long names stay two folders. A plain name is its own
+    folder (``tdc``).
+    """
+    base = re.sub(r"[^A-Za-z0-9_.-]", "_", name)
+    base = re.sub(r"^\.+", lambda m: "_" * len(m.group()), base) or "_"
+    if len(base) > FOLDER_NAME_MAX:
+        digest = hashlib.sha256(name.encode("utf-8", "surrogatepass")).hexdigest()
+        base = f"{base[: FOLDER_NAME_MAX - _DIGEST_CHARS - 1]}-{digest[:_DIGEST_CHARS]}"
+    return base
+
+
+def folder_names(names: Iterable[str]) -> dict[str, str]:
+    """The folder of each controller of a comparison (in order), by its name.
+
+    Each is the name made safe (:func:`_safe_folder`); two that would meet (``a:b`` and
+    ``a_b``, ``tdc`` and ``TDC`` on a case-insensitive disk, a name such as ``compare.csv``
+    that is a file of the comparison) get ``-2``, ``-3``... in order, so :meth:`Comparison.save`
+    and :meth:`Comparison.load` find the same folders.
+    """
+    taken = {f.casefold() for f in RUN_FILES}
+    out: dict[str, str] = {}
+    for name in names:
+        if name in out:
+            continue
+        base = folder = _safe_folder(name)
+        k = 2
+        while folder.casefold() in taken:
+            folder, k = f"{base}-{k}", k + 1
+        taken.add(folder.casefold())
+        out[name] = folder
+    return out
 
 
 def compare(
@@ -358,7 +415,7 @@ def compare(
     results: dict[str, SimulationResult] = {}
     with sigterm_stops_the_call(), said_once():  # one handler, one compile notice for all
         for controller in controllers:
-            name = _directory_name(controller_label(controller), taken)
+            name = _unique_name(controller_label(controller), taken)
             log.info("compare: running %s", name)
             try:
                 results[name] = simulate(
@@ -434,7 +491,7 @@ def compare_specs(
     results: dict[str, SimulationResult] = {}
     with sigterm_stops_the_call(), said_once():
         for spec in specs:
-            name = _directory_name(_spec_name(spec), taken)
+            name = _unique_name(_spec_name(spec), taken)
             log.info("compare: running %s", name)
             try:
                 results[name] = run_spec(spec, robot, progress=_named(progress, name))
@@ -469,7 +526,7 @@ def _interrupted(
 
 
 def _named(progress: ProgressCallback | None, name: str) -> ProgressCallback | None:
-    """``progress`` with each report's task set to the comparison's directory name."""
+    """``progress`` with each report's task set to the run's name in the comparison."""
     if progress is None:
         return None
     return lambda report: progress(dataclasses.replace(report, task=name))

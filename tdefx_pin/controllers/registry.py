@@ -63,12 +63,26 @@ def controller_name(cls: type[Controller]) -> str:
     return name
 
 
+#: Module names of a user's script run as ``python script.py`` (``__mp_main__``: the same
+#: script re-imported by a spawned worker process).
+_SCRIPT_MODULES = ("__main__", "__mp_main__")
+
+
 def plugin_label(cls: type[Controller]) -> str:
-    """``file.py:Class`` for a class of a controller file (its base name), else ``module:Class``."""
+    """Where ``cls`` comes from: ``file.py:Class``, ``module:Class``, or ``Class``.
+
+    A class of a controller file (``--controller path/file.py:Class``) or of the user's script
+    (``python myscript.py``, module ``__main__``) is named by the file's base name,
+    ``file.py:Class``; a class of a script without a file (a notebook, ``python -c``) by its
+    class name alone (unless that is a built-in's name); any other by its ``module:Class``.
+    """
     module = sys.modules.get(cls.__module__)
     file = getattr(module, "__file__", None)
-    if cls.__module__.startswith(PLUGIN_MODULE_PREFIX) and file:
+    from_file = cls.__module__.startswith(PLUGIN_MODULE_PREFIX)
+    if (from_file or cls.__module__ in _SCRIPT_MODULES) and isinstance(file, str) and file:
         return f"{Path(file).name}:{cls.__qualname__}"
+    if cls.__module__ in _SCRIPT_MODULES and cls.__qualname__ not in CONTROLLERS:
+        return cls.__qualname__
     return f"{cls.__module__}:{cls.__qualname__}"
 
 

@@ -1,0 +1,116 @@
+"""Python-plugin controllers: their names, their folders, their imports, and the run's honesty.
+
+* A plugin bearing a built-in's name (``name = "tdc"``) defined in the user's script
+  (``__main__``) is known as ``myscript.py:Class`` (``Class`` without a file), as documented,
+  everywhere a comparison names it (repr, DataFrame index, xarray coordinate, summary).
+* Any controller name has a safe folder (``.``, ``..``, 300 characters, ``compare.csv``):
+  ``Comparison.save`` writes it and ``Comparison.load`` finds it again.
+"""
+
+from __future__ import annotations
+
+import re
+import types
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import tdefx_pin as tp
+from tdefx_pin.compare import FOLDER_NAME_MAX, folder_names
+from tdefx_pin.controllers.registry import controller_name
+
+
+def _script_module(monkeypatch: pytest.MonkeyPatch, file: str | None) -> None:
+    """Make ``__main__`` a user's script ``file`` (None: a notebook's, without a file)."""
+    main = types.ModuleType("__main__")
+    if file is not None:
+        main.__file__ = file
+    monkeypatch.setitem(__import__("sys").modules, "__main__", main)
+
+
+def _script_class(name: str, cls_name: str = "MyTDC") -> type[tp.Controller]:
+    """A subclass of TDC with ``name``, as if defined in the user's script."""
+    return type(cls_name, (tp.TDC,), {"name": name, "__module__": "__main__",
+                                      "__qualname__": cls_name})  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("file", "label"),
+    [("/home/me/work/myscript.py", "myscript.py:MyTDC"), (None, "MyTDC")],
+)
+def test_a_script_plugin_with_a_builtin_name_is_known_as_documented(
+    monkeypatch: pytest.MonkeyPatch, file: str | None, label: str
+) -> None:
+    _script_module(monkeypatch, file)
+    assert controller_name(_script_class("tdc")) == label
+
+
+def test_a_notebook_class_named_like_a_builtin_keeps_its_module(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    _script_module(monkeypatch, None)  # class tdc(TDC): name = "tdc" -- never taken for tdc
+    assert controller_name(_script_class("tdc", "tdc")) == "__main__:tdc"
+
+
+def test_a_comparison_names_a_script_plugin_as_its_runs_do(
+    monkeypatch: pytest.MonkeyPatch, two_link: tp.Robot, tmp_path
+) -> None:
+    _script_module(monkeypatch, "/home/me/myscript.py")
+    cmp = tp.compare(two_link, [_script_class("tdc")(), tp.TDC()], "nominal", duration=0.01)
+    names = ["myscript.py:MyTDC", "tdc"]
+    assert list(cmp.results) == names
+    assert cmp.results[names[0]].summary["controller"] == names[0]
+    assert re.search(r"^  myscript\.py:MyTDC: status ok", repr(cmp), re.M)
+    assert list(cmp.to_dataframe().index.get_level_values("controller").unique()) == names
+    assert list(cmp.to_xarray().controller.values) == names
+    out = cmp.save(tmp_path / "c")
+    assert sorted(p.name for p in out.iterdir()) == ["compare.csv", "myscript.py_MyTDC", "tdc"]
+    assert list(tp.Comparison.load(out).results) == names
+
+
+def test_a_comparison_of_a_dot_and_a_300_character_name_saves_and_loads(
+    two_link: tp.Robot, tmp_path
+) -> None:
+    long = "x" * 300
+    laws = [type(f"Law{i}", (tp.TDC,), {"name": n})() for i, n in enumerate((".", long))]
+    cmp = tp.compare(two_link, laws, "nominal", duration=0.01)
+    assert list(cmp.results) == [".", long]
+    out = cmp.save(tmp_path / "c")  # was: File exists (EEXIST) / File name too long
+    folders = sorted(p.name for p in out.iterdir() if p.is_dir())
+    assert folders[0] == "_" and re.fullmatch(r"x{51}-[0-9a-f]{12}", folders[1])
+    loaded = tp.Comparison.load(out)
+    assert list(loaded.results) == [".", long]
+    assert loaded.results[long].summary["controller"] == long
+
+
+_PLAIN = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]*")
+
+
+@given(st.lists(st.text(max_size=120), max_size=8))
+def test_every_name_has_its_own_plain_bounded_folder(names: list[str]) -> None:
+    folders = folder_names(names)
+    assert list(folders) == list(dict.fromkeys(names))
+    shown = list(folders.values())
+    assert len({f.casefold() for f in shown}) == len(shown)  # also on a case-insensitive disk
+    for f in shown:
+        assert _PLAIN.fullmatch(f) and f not in {".", ".."}, f
+        assert len(f) <= FOLDER_NAME_MAX + 4  # + a "-k" of a clash
+        assert f.casefold() not in {"summary.json", "timeseries.npz", "compare.csv"}
+
+
+@given(st.from_regex(r"[A-Za-z0-9_-][A-Za-z0-9_.-]{0,40}", fullmatch=True))
+def test_a_plain_name_is_its_own_folder(name: str) -> None:
+    if name.casefold() not in {"summary.json", "timeseries.npz", "compare.csv"}:
+        assert folder_names([name]) == {name: name}  # folders of earlier versions still load
+
+
+def test_names_that_meet_as_folders_stay_apart() -> None:
+    long = "y" * 200
+    assert folder_names(["a:b", "a_b", "TDC", "tdc", long, long + "z", "compare.csv"]) == {
+        "a:b": "a_b", "a_b": "a_b-2", "TDC": "TDC", "tdc": "tdc-2",
+        long: "y" * 51 + "-" + __import__("hashlib").sha256(long.encode()).hexdigest()[:12],
+        long + "z": "y" * 51 + "-"
+        + __import__("hashlib").sha256((long + "z").encode()).hexdigest()[:12],
+        "compare.csv": "compare.csv-2",
+    }  # fmt: skip
