@@ -19,6 +19,7 @@ from hypothesis import strategies as st
 import tdefx_pin as tp
 from tdefx_pin.compare import FOLDER_NAME_MAX, folder_names
 from tdefx_pin.controllers.registry import controller_name
+from tdefx_pin.exceptions import ConfigError
 
 
 def _script_module(monkeypatch: pytest.MonkeyPatch, file: str | None) -> None:
@@ -114,3 +115,47 @@ def test_names_that_meet_as_folders_stay_apart() -> None:
         + __import__("hashlib").sha256((long + "z").encode()).hexdigest()[:12],
         "compare.csv": "compare.csv-2",
     }  # fmt: skip
+
+
+_NEEDS_SIBLING = """import numpy as np
+import tdefx_pin as tp
+import {module}
+
+
+class NoAlpha(tp.Controller):
+    name = "noalpha"
+
+    def reset(self, n_dof, dt, horizon):
+        self.n = n_dof
+
+    def compute(self, meas, ref):
+        return tp.ControlOutput(u=np.zeros(self.n))
+"""
+
+
+def test_a_controller_file_importing_its_neighbour_names_the_folder_and_imports_nothing(
+    tmp_path,
+) -> None:
+    plug = tmp_path / "my plug"
+    plug.mkdir()
+    (plug / "noalpha.py").write_text(_NEEDS_SIBLING.format(module="s31b_sibling"))
+    (plug / "s31b_sibling.py").write_text("raise SystemExit('the neighbour was imported')\n")
+    path_before = list(__import__("sys").path)
+    with pytest.raises(ConfigError) as err:
+        tp.make_controller(f"{plug}/noalpha.py:NoAlpha")
+    line = str(err.value)
+    assert "\n" not in line
+    assert line.endswith(
+        f"No module named 's31b_sibling'; 's31b_sibling' is beside it in {str(plug)!r}, but a "
+        f"controller file's folder is not searched: sys.path.insert(0, {str(plug)!r}) first "
+        f"(or PYTHONPATH='{plug}')"
+    )
+    assert __import__("sys").path == path_before and "s31b_sibling" not in __import__("sys").modules
+
+
+def test_a_controller_file_missing_a_module_elsewhere_says_install_or_path(tmp_path) -> None:
+    (tmp_path / "noalpha.py").write_text(_NEEDS_SIBLING.format(module="s31b_nowhere.sub"))
+    with pytest.raises(ConfigError, match=r"No module named 's31b_nowhere'; if 's31b_nowhere' is "
+                       r"a module of yours, sys\.path\.insert\(0, FOLDER\) first \(FOLDER: the "
+                       r"one holding it\), else install it$"):  # fmt: skip
+        tp.make_controller(f"{tmp_path}/noalpha.py:NoAlpha")

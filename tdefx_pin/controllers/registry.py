@@ -15,13 +15,14 @@ import hashlib
 import importlib
 import importlib.util
 import inspect
+import shlex
 import sys
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
 from ..exceptions import ConfigError, unknown_choice
-from ..wording import LAW_KEYS, law_key_message
+from ..wording import LAW_KEYS, label, law_key_message
 from .aftfosmc import AFtFoSMC
 from .afxsmc import AFxSMC
 from .base import Controller
@@ -150,6 +151,7 @@ def _import(where: str, spec: str) -> Any:
                 raise
             raise ConfigError(  # chained: --debug shows the plugin's own traceback
                 f"importing controller file {where!r} failed: {type(exc).__name__}: {exc}"
+                + _missing_module_hint(exc, path)
             ) from exc
         return module
     try:
@@ -165,6 +167,30 @@ def _import(where: str, spec: str) -> Any:
         raise ConfigError(
             f"importing controller module {where!r} failed: {type(exc).__name__}: {exc}"
         ) from exc
+
+
+def _missing_module_hint(exc: BaseException, file: Path) -> str:
+    """How to make the module a controller file imports findable: its folder on PYTHONPATH.
+
+    A controller file is imported alone: its folder is never put on ``sys.path`` (a file's
+    neighbours are not imported unless the user says so), so ``import plugins`` beside it fails
+    until the user names that folder. Empty for any other error.
+    """
+    if not isinstance(exc, ModuleNotFoundError) or not exc.name:
+        return ""
+    top = exc.name.partition(".")[0]
+    folder = str(file.parent)
+    if (file.parent / f"{top}.py").is_file() or (file.parent / top).is_dir():
+        how = label(
+            f"run with PYTHONPATH={shlex.quote(folder)}",
+            f"sys.path.insert(0, {folder!r}) first (or PYTHONPATH={shlex.quote(folder)})",
+        )
+        return (
+            f"; {top!r} is beside it in {folder!r}, but a controller file's folder is not "
+            f"searched: {how}"
+        )
+    how = label("run with PYTHONPATH=FOLDER", "sys.path.insert(0, FOLDER) first")
+    return f"; if {top!r} is a module of yours, {how} (FOLDER: the one holding it), else install it"
 
 
 def controller_params(
