@@ -5,13 +5,19 @@
   everywhere a comparison names it (repr, DataFrame index, xarray coordinate, summary).
 * Any controller name has a safe folder (``.``, ``..``, 300 characters, ``compare.csv``):
   ``Comparison.save`` writes it and ``Comparison.load`` finds it again.
+* A controller file importing a module beside it names the folder to put on PYTHONPATH.
+* A Python law that changes the plant's scenario rows and restores them before the end makes
+  the run untrusted (the rows are compared after each of its calls, not only at the end).
 """
 
 from __future__ import annotations
 
+import inspect
+import logging
 import re
 import types
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -20,6 +26,7 @@ import tdefx_pin as tp
 from tdefx_pin.compare import FOLDER_NAME_MAX, folder_names
 from tdefx_pin.controllers.registry import controller_name
 from tdefx_pin.exceptions import ConfigError
+from tdefx_pin.laws import TORQUE, EngineLaw
 
 
 def _script_module(monkeypatch: pytest.MonkeyPatch, file: str | None) -> None:
@@ -159,3 +166,102 @@ def test_a_controller_file_missing_a_module_elsewhere_says_install_or_path(tmp_p
                        r"a module of yours, sys\.path\.insert\(0, FOLDER\) first \(FOLDER: the "
                        r"one holding it\), else install it$"):  # fmt: skip
         tp.make_controller(f"{tmp_path}/noalpha.py:NoAlpha")
+
+
+def _edit_truth_rows(saved: dict[int, np.ndarray]) -> None:
+    """Find the engine up the stack (as a plugin that reaches into it could) and zero its
+    plant's scenario rows f̃, d̃ (kept in ``saved``), or put ``saved`` back if it holds them."""
+    from tdefx_pin.engine import workspace as ws
+    from tdefx_pin.engine.runner import Engine
+
+    for info in inspect.stack():
+        eng = info.frame.f_locals.get("self")
+        if isinstance(eng, Engine):
+            for row in (ws.VISC, ws.AMP, ws.DIST):
+                if row in saved:
+                    eng._views[row][:] = saved[row]
+                else:
+                    saved[row] = eng._views[row].copy()
+                    eng._views[row][:] = 0.0
+            return
+    raise AssertionError("no engine up the stack")  # the test would test nothing
+
+
+class _ZeroThenRestore(tp.Controller):
+    """Runs the nominal plant for a few steps of an uncertain run: zeroes f̃ and d̃ in its call
+    ``edits[0]`` (0: the first) and puts them back in its call ``edits[1]``, so at the end they
+    are what they were."""
+
+    name = "s31b-zero-then-restore"
+
+    def __init__(self, edits: tuple[int, int] = (0, 3)) -> None:
+        super().__init__()
+        self.edits = edits
+
+    def reset(self, n_dof, dt, horizon):
+        self.n_dof, self.calls, self.saved = n_dof, 0, {}
+
+    def _call(self) -> None:
+        if self.calls in self.edits:
+            _edit_truth_rows(self.saved)
+        self.calls += 1
+
+    def compute(self, meas, ref):
+        self._call()
+        return tp.ControlOutput(u=np.zeros(self.n_dof))
+
+
+class _KernelZeroThenRestore(_ZeroThenRestore):
+    """The same in a plugin's engine kernel (plain Python); its call 0 is the engine's warm-up
+    call, before the first step."""
+
+    name = "s31b-kernel-zero-then-restore"
+
+    def engine_law(self):
+        return EngineLaw(self._kernel, np.array([float(self.n_dof)]), TORQUE, False, False,
+                         lambda b: {})  # fmt: skip
+
+    def _kernel(self, buf, meas, out):
+        self._call()
+        out[:] = 0.0
+
+
+_CAUSE = "the plant's scenario rows changed during the run: something outside the engine wrote them"
+
+
+@pytest.mark.parametrize(
+    ("law", "edits", "first"),
+    [
+        (_ZeroThenRestore, (0, 3), 0.0),
+        (_ZeroThenRestore, (2, 5), 2e-4),
+        (_KernelZeroThenRestore, (0, 1), 0.0),  # in the warm-up call, restored at step 0
+        (_KernelZeroThenRestore, (3, 6), 2e-4),
+    ],
+)
+def test_scenario_rows_changed_and_restored_within_the_run_make_it_untrusted(
+    two_link: tp.Robot,
+    law: type[_ZeroThenRestore],
+    edits: tuple[int, int],
+    first: float,
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    with caplog.at_level(logging.WARNING, logger="tdefx_pin"):
+        run = tp.simulate(two_link, law(edits), "uncertain", duration=0.01, seed=1)
+    assert run.status == "untrusted" and run.summary["untrusted_cause"] == _CAUSE  # was: ok
+    said = [r.getMessage() for r in caplog.records]
+    assert (
+        f"the plant's scenario rows were first changed by the controller's call at t = {first:g} s"
+        in said
+    )
+
+
+class _Honest(_ZeroThenRestore):
+    name = "s31b-honest"
+
+    def compute(self, meas, ref):
+        return tp.ControlOutput(u=np.zeros(self.n_dof))
+
+
+def test_an_honest_python_law_stays_ok(two_link: tp.Robot) -> None:
+    run = tp.simulate(two_link, _Honest(), "uncertain", duration=0.01, seed=1)
+    assert run.status == "ok" and "untrusted_cause" not in run.summary

@@ -213,7 +213,9 @@ class Engine:
             self.law.check(owner, model.nv, controller.needs_model)
         self.cond_on = controller.alpha_key is not None
         self.w = self._workspace(plant, scenario, settings, torque_limit, alpha)
-        self._scenario_rows = self._truth_rows()  # compared once at the end (outcome)
+        self._truth_slice = ws.rows_slice(self.n, ws.VISC, ws.ALPHA - ws.VISC + 1)
+        self._scenario_rows = self._truth_rows()  # compared after each Python law call, at the end
+        self._changed_at: float | None = None  # the first step [s] whose law call changed them
         self.minv_on = self.cond_on or self.w[ws.FRICTION] != 0  # friction needs M⁻¹ too
         self.acc = accumulator(self.n, settings.transient, settings.settling_tolerance)
         width = log_width(self.n, self.nq, self.w[ws.ELASTIC] != 0)
@@ -241,15 +243,33 @@ class Engine:
         VISC, AMP, FREQ, DIST hold f̃ and d̃ of the scenario, ALPHA the ᾱ of the Ψ truth:
         nothing in the engine writes them after t = 0, so a change came from outside.
         """
-        return self.w[ws.rows_slice(self.n, ws.VISC, ws.ALPHA - ws.VISC + 1)].tobytes()
+        return self.w[self._truth_slice].tobytes()
+
+    def _check_truth_rows(self, k: int) -> None:
+        """After a Python law's call at step ``k``: note the first step it changed the rows.
+
+        Python code (a plugin's ``compute()`` or its kernel) acts only in these calls during a
+        run, so a change it makes is seen at once, also if a later call restores the rows
+        before the end (the plant ran the steps between with other rows). 5·n doubles, on the
+        Python law path only: the built-in kernel laws cannot reach the rows.
+        """
+        if self._changed_at is None and self._truth_rows() != self._scenario_rows:
+            self._changed_at = k * self.h
 
     def _tampered(self) -> str | None:
-        """Why the run is untrusted if its plant's rows differ from the start's, else None."""
-        if self._truth_rows() == self._scenario_rows:
+        """Why the run is untrusted if its plant's rows changed in it, else None.
+
+        They changed if a Python law's call changed them (:meth:`_check_truth_rows`) or if at
+        the end they differ from the start's.
+        """
+        if self._changed_at is None and self._truth_rows() == self._scenario_rows:
             return None
         from ..integrity import SCENARIO_ROWS_CHANGED
 
         log.warning("the run is untrusted: %s", SCENARIO_ROWS_CHANGED)
+        if self._changed_at is not None:
+            log.warning("the plant's scenario rows were first changed by the controller's call "
+                        "at t = %g s", self._changed_at)  # fmt: skip
         return SCENARIO_ROWS_CHANGED
 
     def bind_workspace(self, w: NDArray[np.float64]) -> None:
@@ -400,6 +420,7 @@ class Engine:
                              lambda: law(buf, w[e0 : e0 + n5], w[u0 : u0 + 3 * n]))  # fmt: skip
             except ControllerError as exc:  # the run fails before its first step
                 self.failure = exc
+            self._check_truth_rows(0)  # Python code too: it sees (and may reach) the real rows
         return entry
 
     def _payload_switch(self) -> tuple[int, Any, Any]:
@@ -426,7 +447,9 @@ class Engine:
         flag = e["sense_step"](self._kw, k, a4, q_next)
         if flag != 0:
             return int(flag)
-        if not (self._python_law(k) if self.law is None else self._plugin_kernel()):
+        ran = self._python_law(k) if self.law is None else self._plugin_kernel()
+        self._check_truth_rows(k)
+        if not ran:
             return FAILED
         if self.law is not None and self.law.kind == ACCELERATION:  # as run()'s built-in path
             nominal, ndata = self._nominal
