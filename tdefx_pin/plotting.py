@@ -35,8 +35,8 @@ Layout: one column per joint; one row per panel of :data:`PANELS`, in the order 
   ``atan2(sin, cos)`` in (-π, π] [rad], as ``to_xarray().q`` gives it;
 - ``"error"``: tracking error ε = q ⊖ q_d;
 - ``"u"``: the applied torque (force for a prismatic joint);
-- ``"tde"``: Ψ (truth by RNEA) and Ψ̂ (the controller's TDE) for one run, ``|Ψ − Ψ̂|`` (log scale)
-  of every estimating controller in a comparison;
+- ``"tde"``: Ψ (truth by RNEA; thin, solid, on top) and Ψ̂ (the controller's TDE; dashed) for
+  one run, ``|Ψ − Ψ̂|`` (log scale) of every estimating controller in a comparison;
 - ``"s"``: the controller's sliding variable S, where it has one.
 
 The default is :data:`DEFAULT_PANELS` (``q``, ``error``, ``u``, ``tde``). The error, torque, Ψ
@@ -102,6 +102,9 @@ DEFAULT_PANELS: tuple[str, ...] = ("q", "error", "u", "tde")
 
 #: Colours of the registered controllers, in :data:`tdefx_pin.controllers.CONTROLLERS` order;
 #: any other controller (a plugin, one registered beyond the palette) takes a spare.
+#: zorder of the truth Ψ in the TDE panel: above the estimates (matplotlib's lines: 2), so
+#: a noisy run's Ψ̂ (dashed, wider) cannot hide it.
+TRUTH_ZORDER = 2.5
 _PALETTE = ("tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:gray")
 _COLORS = dict(zip(CONTROLLERS, _PALETTE, strict=False))
 _SPARE = ("tab:brown", "tab:pink", "tab:olive", "tab:cyan")
@@ -748,16 +751,16 @@ def _draw(
         elif panel == "tde":
             if not estimate_scored_in(result.summary):  # no Ψ̂, or no ᾱ for its truth
                 continue
-            if single:
+            if single:  # the truth thin and on top: a noisy Ψ̂ would hide it (TRUTH_ZORDER)
                 truth = r"$\Psi$ (truth, RNEA)" if not ax.lines else rf"$\Psi$ ({name})"
-                ax.plot(t, a["psi"][:, j], color="k" if not ax.lines else color, lw=1.4,
-                        label=truth)  # fmt: skip
+                ax.plot(t, a["psi"][:, j], color="k" if not ax.lines else color, lw=0.8,
+                        label=truth, zorder=TRUTH_ZORDER)  # fmt: skip
                 ax.plot(
                     t, a["psi_hat"][:, j], "--", color=color, lw=1.2,
                     label=rf"$\hat{{\Psi}}$ ({name})",
                 )  # fmt: skip
                 if inset:
-                    inset.plot(t, a["psi"][:, j], color="k", lw=1.2)
+                    inset.plot(t, a["psi"][:, j], color="k", lw=0.7, zorder=TRUTH_ZORDER)
                     inset.plot(t, a["psi_hat"][:, j], "--", color=color, lw=1.0)
                 late += [(t, a["psi"][:, j]), (t, a["psi_hat"][:, j])]
                 ax.set_ylabel(label)

@@ -16,6 +16,7 @@ import inspect
 import logging
 import re
 import types
+from typing import Any
 
 import numpy as np
 import pytest
@@ -265,3 +266,28 @@ class _Honest(_ZeroThenRestore):
 def test_an_honest_python_law_stays_ok(two_link: tp.Robot) -> None:
     run = tp.simulate(two_link, _Honest(), "uncertain", duration=0.01, seed=1)
     assert run.status == "ok" and "untrusted_cause" not in run.summary
+
+
+def _drawn_last(axis: Any, first: Any, second: Any) -> bool:
+    """Whether matplotlib draws ``second`` after (on top of) ``first`` in ``axis``: it draws
+    an Axes' children sorted by zorder, stably (Axes.draw)."""
+    order = sorted(axis.get_children(), key=lambda artist: artist.get_zorder())
+    return order.index(second) > order.index(first)
+
+
+def test_the_truth_psi_is_drawn_thin_on_top_of_a_noisy_estimate(two_link: tp.Robot) -> None:
+    pytest.importorskip("matplotlib")
+    run = tp.simulate(two_link, tp.TDEFxFSMC(), "uncertain,noise", duration=1.2, seed=1)
+    handle = run.plot(panels=("tde",))
+    for col in range(2):
+        axis, inset = handle.axes[0, col], handle.insets[0, col]
+        assert inset is not None
+        for where in (axis, inset):
+            truth, estimate = where.lines[:2]  # drawn in this order: the legend's order
+            np.testing.assert_array_equal(truth.get_ydata(), run.arrays["psi"][:, col])
+            np.testing.assert_array_equal(estimate.get_ydata(), run.arrays["psi_hat"][:, col])
+            assert truth.get_linestyle() == "-" and estimate.get_linestyle() == "--"
+            assert _drawn_last(where, estimate, truth)  # was: under the estimate
+            assert truth.get_linewidth() < estimate.get_linewidth()
+        labels = [t.get_text() for t in axis.get_legend().get_texts()]
+        assert labels == [r"$\Psi$ (truth, RNEA)", r"$\hat{\Psi}$ (tdefxfsmc)"]
