@@ -261,7 +261,7 @@ class Comparison:
             ).decode()
             rows = list(csv.DictReader(io.StringIO(text, newline="")))
             names = list(dict.fromkeys(row["controller"] for row in rows))
-            folders = folder_names(n if isinstance(n, str) else "" for n in names)
+            folders = folder_names(names)  # csv gives str: "controller" is the first column
             for name in names:
                 _check_run_folder(d, name, folders[name])
         except (OSError, KeyError, TypeError, ValueError) as exc:
@@ -337,14 +337,13 @@ def _unique_name(label: str, taken: set[str]) -> str:
 def _safe_folder(name: str) -> str:
     """``name`` as one plain folder name: letters, digits, ``_.-``; no leading dot; bounded.
 
-    Any other character becomes ``_`` (``a/b`` → ``a_b``, ``file.py:Class`` →
-    ``file.py_Class``); leading dots too (``.``, ``..``, ``.hidden`` are no run's folder); an
-    empty name is ``_``. A name longer than :data:`FOLDER_NAME_MAX` keeps its start and a
-    digest of the whole name, so two long names stay two folders. A plain name is its own
-    folder (``tdc``).
+    A run of other characters becomes one ``_`` (``a/b`` → ``a_b``, ``file.py:Class`` →
+    ``file.py_Class``), and so do leading dots (``.``, ``..``, ``.hidden`` are no run's
+    folder); an empty name is ``_``. A name longer than :data:`FOLDER_NAME_MAX` keeps its
+    start and a digest of the whole name, so two long names stay two folders. A plain name is
+    its own folder (``tdc``).
     """
-    base = re.sub(r"[^A-Za-z0-9_.-]", "_", name)
-    base = re.sub(r"^\.+", lambda m: "_" * len(m.group()), base) or "_"
+    base = re.sub(r"^\.+", "_", re.sub(r"[^A-Za-z0-9_.-]+", "_", name)) or "_"
     if len(base) > FOLDER_NAME_MAX:
         digest = hashlib.sha256(name.encode("utf-8", "surrogatepass")).hexdigest()
         base = f"{base[: FOLDER_NAME_MAX - _DIGEST_CHARS - 1]}-{digest[:_DIGEST_CHARS]}"

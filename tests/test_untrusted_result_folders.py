@@ -85,7 +85,7 @@ def test_a_compare_row_naming_a_folder_outside_is_refused(
     shutil.copytree(copy / "ctc", tmp_path / "outside")  # a real run, outside the folder
     text = (copy / "compare.csv").read_text()
     (copy / "compare.csv").write_text(text.replace("\nctc,", f"\n{name},"))
-    # the row's folder is its name made safe (folder_names: '..' -> '__'), never 'outside'
+    # the row's folder is its name made safe (folder_names: '..' -> '_'), never 'outside'
     with pytest.raises(ConfigError, match="which has no folder"):
         tp.Comparison.load(copy)
 
