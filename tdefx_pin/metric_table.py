@@ -126,8 +126,9 @@ METRICS: tuple[Metric, ...] = (
     Metric("max_abs_error_after_transient", "rad", True, "late", "max \\|ε\\|",
            label=f"max |error|, {_LATE}", column="max|e| late", sweep=True),
     Metric("settling_time", "s", True, "run",
-           "first time after which \\|ε\\| <= `settling_tolerance_rad` for good; null if "
-           "never, or if the run diverged or was interrupted",
+           "first step time k h after which \\|ε\\| <= `settling_tolerance_rad` for good, "
+           "written as the decimal h carries (0.1604, not the float product "
+           "0.16040000000000001); null if never, or if the run diverged or was interrupted",
            label="settling time (|error| <= {tol:g} rad)", column="settle",
            brief="settling time", sweep=True),
     Metric("settling_tolerance_rad", "rad", False, "setting", "the band of the settling time"),

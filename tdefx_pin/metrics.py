@@ -16,6 +16,7 @@ accumulated metrics).
 from __future__ import annotations
 
 import math
+from decimal import Decimal
 from typing import Any
 
 import numpy as np
@@ -29,6 +30,7 @@ __all__ = [
     "hf_filter_coefficients",
     "new_accumulator",
     "settling_time",
+    "step_time",
 ]
 
 # Accumulator layout: one flat float64 array (both engines write it the same way).
@@ -229,6 +231,21 @@ def _chattering(acc: NDArray[np.float64], n: int, late: int) -> dict[str, Any]:
     }
 
 
+def step_time(k: int, dt: float) -> float:
+    """The time k h [s] of control step ``k``, as the decimal the step size ``dt`` [s] carries.
+
+    The float product ``k * dt`` carries the rounding of the binary ``dt``
+    (``1604 * 1e-4 == 0.16040000000000001``); the step's time is k h, a multiple of the
+    decimal the run was given (``0.0001``), so the product is rounded to that decimal's places
+    (its shortest repr: 4 for ``1e-4``, 6 for ``2.5e-05``): ``step_time(1604, 1e-4) == 0.1604``.
+    A step size with 17 significant digits (``1 / 3000``) keeps the product as it is.
+    """
+    exponent = Decimal(repr(float(dt))).as_tuple().exponent
+    if not isinstance(exponent, int):  # dt is not finite: nothing to round to
+        return k * dt
+    return round(k * dt, max(-exponent, 0))
+
+
 def _settling(last_out: NDArray[np.float64], steps: int, dt: float) -> list[float | None]:
     """Per joint, the time of the step after the last one outside the band (None: still out)."""
     if not steps:
@@ -240,5 +257,5 @@ def _settling(last_out: NDArray[np.float64], steps: int, dt: float) -> list[floa
         elif k == steps - 1:
             out.append(None)
         else:
-            out.append(float((k + 1) * dt))
+            out.append(step_time(int(k) + 1, dt))
     return out

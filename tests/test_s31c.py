@@ -74,3 +74,38 @@ def test_scene_ids_stay_consistent_references(two_link, short_run):
         for key, element in [(node["uuid"], node), *geometries.items(), *materials.items()]:
             packed = repr(sorted((k, repr(v)) for k, v in element.items())).encode()
             assert element_ids.setdefault(key, packed) == packed, f"id {key} names two things"
+
+
+# --- 4. settling times are the step times the run had, k h as the decimal h carries --------
+
+
+@pytest.mark.parametrize("tolerance", [0.3, 0.1, 0.03])
+def test_settling_time_is_the_decimal_step_time_of_the_first_settled_step(two_link, tolerance):
+    """Independent: the first logged row after the last excursion, its index k times the
+    decimal step size, computed in Decimal; the summary's number is exactly that decimal
+    (``1604 * 1e-4`` is 0.16040000000000001 as a float product)."""
+    from decimal import Decimal
+
+    import numpy as np
+
+    res = tp.simulate(two_link, tp.make_controller("tdefxfsmc"), "uncertain", duration=0.4,
+                      settling_tolerance=tolerance, log_every=1)  # fmt: skip
+    h = res.summary["spec"]["simulation"]["dt"]
+    err = res.arrays["error"]
+    for j, got in enumerate(res.metrics["settling_time"]):
+        outside = np.flatnonzero(np.abs(err[:, j]) > tolerance)
+        assert outside.size and outside[-1] < len(err) - 1, "the joint settles inside the run"
+        exact = Decimal(int(outside[-1]) + 1) * Decimal(repr(h))
+        assert repr(got) == str(exact.normalize())
+
+
+def test_step_time_rounds_only_the_float_noise_of_k_h():
+    from decimal import Decimal
+
+    from tdefx_pin.metrics import step_time
+
+    for h in (1e-4, 2.5e-5, 5e-4, 1e-3, 0.01, 1e-6):
+        for k in range(1, 4000, 7):
+            assert step_time(k, h) == float(Decimal(k) * Decimal(repr(h))), (k, h)
+    h = 1 / 3000  # 17 significant digits: nothing to round to, the product stays
+    assert all(step_time(k, h) == k * h for k in range(1, 4000, 7))
