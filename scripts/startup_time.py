@@ -1,7 +1,8 @@
 """Start-up cost of tdefx_pin against issue 22 item 6's targets, in fresh processes.
 
 Usage: ``python scripts/startup_time.py [--repeats N] [--markdown FILE] [--no-write]``
-or ``python scripts/startup_time.py --signatures``
+or ``python scripts/startup_time.py --signatures`` or ``python scripts/startup_time.py --batch
+[--repeats N]``
 
 Every number is the CPU time (user + system) of one child process, read with
 ``resource.getrusage(RUSAGE_CHILDREN)`` around it, so that the load of a shared machine
@@ -21,6 +22,12 @@ with an empty ``NUMBA_CACHE_DIR`` and lists, for every compiled kernel of the pa
 many signatures numba compiled for it and how many compiles it cost (numba's
 ``numba:compile`` events), then the kernels compiled for more than one signature and those
 never compiled: the first look at where a first run's compile goes.
+
+``--batch`` measures nothing of the above either: the batch backend's first compile, the CPU
+of ``tdefx-sweep two_link --vary initial_error_scale=0.5,1 --duration 0.3 --backend batch``
+with an empty ``NUMBA_CACHE_DIR`` less the same sweep on the cache it filled (``--repeats``
+pairs, default 1: about 40 CPU s each), printed beside the figure the batch's compile notice
+quotes (``BATCH_COMPILE_CPU_S``); it writes no page.
 
 Targets: import + load ≤ 2.5 × pinocchio; cold ≤ 4 × warm. The script prints the numbers and
 the ratios and writes them, with the machine and the date, into the section "Start-up time"
@@ -285,20 +292,66 @@ def figure_check(compile_cpu: float) -> None:
     print(f"first-run compile (cold - warm) = {compile_cpu:.1f} CPU s; quoted {quoted}: {verdict}")
 
 
+#: The batch sweep whose first compile ``--batch`` measures (BATCH_COMPILE_CPU_S quotes it).
+BATCH_SWEEP = ["two_link", "--vary", "initial_error_scale=0.5,1", "--duration", "0.3",
+               "--backend", "batch", "--quiet", "--out"]  # fmt: skip
+
+
+def batch_compile(repeats: int) -> list[tuple[float, float]]:
+    """``(cold, warm)`` CPU s of :data:`BATCH_SWEEP`, ``repeats`` times, each on a new cache."""
+    py = sys.executable
+    pairs = []
+    with tempfile.TemporaryDirectory(prefix="tdefx-startup-batch-") as tmp:
+        for r in range(repeats):
+            cache = Path(tmp) / f"cache{r}"
+            cache.mkdir()
+            env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+            job = [py, "-m", "tdefx_pin.sweep", *BATCH_SWEEP]
+            cold, _ = child_cost([*job, f"{tmp}/cold{r}"], env)
+            warm, _ = child_cost([*job, f"{tmp}/warm{r}"], env)
+            pairs.append((cold, warm))
+    return pairs
+
+
+def batch_report(pairs: list[tuple[float, float]]) -> str:
+    """The cold and warm CPU of each pair, the median compile, and whether the notice's
+    figure (BATCH_COMPILE_CPU_S) is within a quarter of it."""
+    from tdefx_pin.compile_notice import BATCH_COMPILE_CPU_S
+
+    lines = [f"batch sweep: cold {c:.2f} CPU s, warm {w:.2f} CPU s" for c, w in pairs]
+    compile_cpu = statistics.median(c - w for c, w in pairs)
+    quoted = BATCH_COMPILE_CPU_S
+    verdict = "agrees" if abs(quoted - compile_cpu) <= 0.25 * compile_cpu else (
+        "is off by more than a quarter: update BATCH_COMPILE_CPU_S "
+        "(tdefx_pin/compile_notice.py)")  # fmt: skip
+    lines.append(f"batch first compile (cold - warm) = {compile_cpu:.1f} CPU s; quoted {quoted}: "
+                 f"{verdict} ({machine()})")  # fmt: skip
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=5, help="repeats per measurement")
+    parser.add_argument("--repeats", type=int, default=None,
+                        help="repeats per measurement (default 5; 1 with --batch)")  # fmt: skip
     parser.add_argument("--markdown", type=Path, default=PAGE, help="page to write the section to")
     parser.add_argument("--no-write", action="store_true", help="print only")
     parser.add_argument(
         "--signatures", action="store_true", help="list the kernels' compiled signatures only"
     )
+    parser.add_argument(
+        "--batch", action="store_true", help="measure the batch backend's first compile only"
+    )
     args = parser.parse_args(argv)
     if args.signatures:
         print(list_signatures())
         return 0
+    if args.repeats is None:
+        args.repeats = 1 if args.batch else 5
     if args.repeats < 1:
         parser.error("--repeats must be >= 1")
+    if args.batch:
+        print(batch_report(batch_compile(args.repeats)))
+        return 0
     samples = measure(args.repeats)
     m = medians(samples)
     ratios = {

@@ -11,6 +11,8 @@ from contextlib import contextmanager
 from contextvars import ContextVar
 
 __all__ = [
+    "BATCH_COMPILE_CPU_S",
+    "BATCH_COMPILE_NOTICE",
     "COMPILE_LOGGER",
     "COMPILE_NOTICE",
     "FIRST_RUN_COMPILE_CPU_S",
@@ -33,6 +35,27 @@ FIRST_RUN_COMPILE_CPU_S = 12
 COMPILE_NOTICE = (
     "compiling the engine's kernels for this run's path (first run on this machine or after "
     f"an update; about {FIRST_RUN_COMPILE_CPU_S} CPU s for the paper's run, cached for later runs)"
+)
+
+#: The first batch sweep's compile [CPU s]: ``tdefx-sweep two_link --vary
+#: initial_error_scale=0.5,1 --duration 0.3 --backend batch`` with an empty
+#: ``NUMBA_CACHE_DIR`` less the same sweep on the cache it filled (user + system CPU of the
+#: process and its children): 35.6 − 2.2 = 33.4 CPU s by ``/usr/bin/time -v`` and 39.3 − 2.6 =
+#: 36.6 by ``python scripts/startup_time.py --batch``, which measures it again and says when
+#: this figure is off by more than a quarter (2026-12-24, the team's 2-core x86_64 Linux
+#: machine under a load of 5-6, Python 3.11.7, numba 0.68.1). Timers around numba's compiles
+#: in one process split it: about 20 CPU s for the lock-step kernels (``batch_step``,
+#: ``batch_stage1``–``3``, ``batch_log``, with every built-in law the batch's law switch
+#: reaches) and 13 for a single run's loop entries, which preparing each run's engine
+#: compiles as a run alone does.
+BATCH_COMPILE_CPU_S = 35
+
+#: The compile notice of the batch backend (:mod:`tdefx_pin.sweep.batch`): what it compiles
+#: is not what one run does, nor is its cost.
+BATCH_COMPILE_NOTICE = (
+    "compiling the engine's kernels for the batch backend: the lock-step kernels and a single "
+    "run's (first batch sweep on this machine or after an update; about "
+    f"{BATCH_COMPILE_CPU_S} CPU s for a two_link sweep, cached for later sweeps)"
 )
 
 #: Inside :func:`said_once`: the notices said there yet (by key).

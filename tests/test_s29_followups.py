@@ -155,6 +155,7 @@ def _sweep_argv(out: Path, *extra: str) -> list[str]:
                                                 ("batch", False)])  # fmt: skip
 def test_tdefx_sweep_says_a_compile_once_unless_quiet(tmp_path, backend, quiet):
     """tdefx-sweep set the package's loggers to ERROR: a compile was never said."""
+    from tdefx_pin.compile_notice import BATCH_COMPILE_NOTICE
     from tdefx_pin.engine.jit import compiled
     from tdefx_pin.simulator import COMPILE_NOTICE
 
@@ -163,7 +164,8 @@ def test_tdefx_sweep_says_a_compile_once_unless_quiet(tmp_path, backend, quiet):
     if not compiled():
         pytest.skip("plain Python compiles nothing")
     argv = _sweep_argv(tmp_path / "o", "--backend", backend, *(["--quiet"] if quiet else []))
-    expected = [] if quiet else [f"tdefx-sweep: {COMPILE_NOTICE}"]  # one line for two runs
+    notice = BATCH_COMPILE_NOTICE if backend == "batch" else COMPILE_NOTICE  # its own cost
+    expected = [] if quiet else [f"tdefx-sweep: {notice}"]  # one line for two runs
     assert stderr_lines_of("tdefx_pin.sweep.cli", argv) == expected
 
 

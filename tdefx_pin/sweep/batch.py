@@ -202,15 +202,20 @@ def iter_shard(shard: BatchShard, deferred: list[tuple[RunTask, str]]) -> Iterat
     """
     from ..engine.jit import notice_compiles
 
-    with notice_compiles(_say_compiling):  # as a run of the process backend says it
+    with notice_compiles(_say_compiling):  # the batch's own notice, as a run says its own
         yield from _shard_outcomes(shard, deferred)
 
 
 def _say_compiling() -> None:
-    """The engine's compile notice (a WARNING of ``tdefx_pin.compile``), as a run says it."""
-    from ..simulator import COMPILE_NOTICE, compile_log
+    """Say the batch's compile notice, with the batch path's own cost.
 
-    compile_log.warning(COMPILE_NOTICE)
+    :data:`~tdefx_pin.compile_notice.BATCH_COMPILE_NOTICE`, a WARNING of ``tdefx_pin.compile``
+    as a run says its own.
+    """
+    from ..compile_notice import BATCH_COMPILE_NOTICE
+    from ..simulator import compile_log
+
+    compile_log.warning(BATCH_COMPILE_NOTICE)
 
 
 def _shard_outcomes(shard: BatchShard, deferred: list[tuple[RunTask, str]]) -> Iterator[RunOutcome]:
