@@ -27,6 +27,14 @@ def _fmt(v: Any) -> str:
     return format_value(v, exp_digits=3)
 
 
+def _fmt_unit(v: Any, unit: str) -> str:
+    """``v`` and its unit (``4.547e-13 N m``), or ``—`` alone where there is no value.
+
+    A unit after the dash (``— N m``) would read as if the dash had a unit.
+    """
+    return _fmt(v) if v is None else f"{_fmt(v)} {unit}"
+
+
 def table_units(summary: dict) -> tuple[str, str]:
     """The table's joint and effort units: rad and N m, m and N, or both for a mixed arm."""
     xs = summary.get("joint_units") or ["rad"]
@@ -125,7 +133,7 @@ def _scalar_lines(s: dict, m: dict, f: str) -> list[str]:
                else "(must stay < 1)")
         )  # fmt: skip
     lines.append(
-        f"RNEA consistency residual: {_fmt(m.get('rnea_residual'))} {f}"
+        f"RNEA consistency residual: {_fmt_unit(m.get('rnea_residual'), f)}"
         f"  (relative {_fmt(m.get('rnea_residual_relative'))})"
     )
     if "energy_balance_residual" in m:

@@ -59,7 +59,10 @@ def _unit_columns(summary: Mapping[str, Any]) -> dict[str, tuple[str, str]]:
 
 
 def _unit_text(summary: Mapping[str, Any], m: Metric) -> str:
-    """Metric ``m``'s unit in one line: ``N m``, or ``N m; N on slide`` on a mixed arm."""
+    """Metric ``m``'s unit in one line: ``N m``, or ``N m; N on <prismatic joints>`` on a mixed arm.
+
+    The prismatic joints are named: ``N m; N on slider``.
+    """
     columns = _unit_columns(summary)
     if len(columns) == 1 or not kind_dependent(m):
         return unit_in(m.unit, *next(iter(columns.values())))
@@ -86,7 +89,9 @@ def stop_cause(summary: Mapping[str, Any]) -> str | None:
         record = summary.get(key)
         if isinstance(record, Mapping) and record.get("cause"):
             joint = f" ({record['joint']})" if record.get("joint") else ""
-            return f"{verb} at t = {_num(record.get('time'))} s{joint}: {record['cause']}"
+            at = record.get("time")  # no time recorded: no "at t = — s"
+            when = "" if at is None else f" at t = {_num(at)} s"
+            return f"{verb}{when}{joint}: {record['cause']}"
     return None
 
 

@@ -109,3 +109,115 @@ def test_step_time_rounds_only_the_float_noise_of_k_h():
             assert step_time(k, h) == float(Decimal(k) * Decimal(repr(h))), (k, h)
     h = 1 / 3000  # 17 significant digits: nothing to round to, the product stays
     assert all(step_time(k, h) == k * h for k in range(1, 4000, 7))
+
+
+# --- 2. the batch backend's compile notice: its own figure -------------------------------
+
+
+def test_batch_sweep_says_the_batch_paths_compile_not_a_single_runs(tmp_path):
+    """The batch path compiles the lock-step kernels and a single run's: about 35 CPU s for a
+    two_link sweep, not the paper run's 12; its notice names that figure."""
+    from tdefx_pin.compile_notice import (
+        BATCH_COMPILE_CPU_S,
+        BATCH_COMPILE_NOTICE,
+        COMPILE_NOTICE,
+        FIRST_RUN_COMPILE_CPU_S,
+    )
+    from tdefx_pin.engine.jit import compiled
+
+    from .test_nb28_compile_notice import stderr_lines_of
+
+    assert BATCH_COMPILE_CPU_S > FIRST_RUN_COMPILE_CPU_S  # it compiles a single run's too
+    assert f"about {BATCH_COMPILE_CPU_S} CPU s" in BATCH_COMPILE_NOTICE
+    assert "batch" in BATCH_COMPILE_NOTICE and BATCH_COMPILE_NOTICE != COMPILE_NOTICE
+    if not compiled():
+        pytest.skip("plain Python compiles nothing")
+    argv = [str(TWO_LINK), "--vary", "initial_error_scale=0.5,2", "--duration", "0.01",
+            "--backend", "batch", "--out", str(tmp_path / "o")]  # fmt: skip
+    assert stderr_lines_of("tdefx_pin.sweep.cli", argv) == [f"tdefx-sweep: {BATCH_COMPILE_NOTICE}"]
+
+
+def _startup_script():
+    import importlib.util
+
+    from .conftest import ROOT
+
+    spec = importlib.util.spec_from_file_location(
+        "startup_time", ROOT / "scripts" / "startup_time.py"
+    )
+    assert spec and spec.loader
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_startup_time_batch_report_checks_the_quoted_figure():
+    from tdefx_pin.compile_notice import BATCH_COMPILE_CPU_S
+
+    report = _startup_script().batch_report
+    near = report([(BATCH_COMPILE_CPU_S + 2.0, 2.0), (BATCH_COMPILE_CPU_S + 3.0, 2.0)])
+    assert f"= {BATCH_COMPILE_CPU_S + 0.5:.1f} CPU s; quoted {BATCH_COMPILE_CPU_S}: agrees" in near
+    far = report([(2.0 * BATCH_COMPILE_CPU_S + 2.0, 2.0)])
+    assert "off by more than a quarter: update BATCH_COMPILE_CPU_S" in far
+
+
+# --- 5. the printed report: no unit after a missing value; the docs' unit line --------------
+
+#: A dash followed by a unit: the unit reads as the dash's.
+_DASH_UNIT = re.compile(r"—\s*(N m|N|J|s|rad|m)\b")
+
+
+class _BadShape(tp.Controller):
+    """u of shape (n, 1) breaks the output contract at step 0: the run does no step."""
+
+    name = "s31c-bad-shape"
+
+    def reset(self, n_dof, dt, horizon):
+        self.n_dof = n_dof
+
+    def compute(self, meas, ref):
+        import numpy as np
+
+        return tp.ControlOutput(u=np.zeros((self.n_dof, 1)))
+
+
+def test_a_run_of_no_step_prints_a_dash_without_a_unit(two_link):
+    from tdefx_pin.report import format_summary
+
+    result = tp.simulate(two_link, _BadShape(), "uncertain", duration=0.01)
+    assert result.status == "failed" and result.metrics["rnea_residual"] is None
+    text = format_summary(result)
+    assert "RNEA consistency residual: —  (relative —)" in text
+    assert not _DASH_UNIT.search(text), _DASH_UNIT.search(text)
+    assert not _DASH_UNIT.search(repr(result))
+
+
+def test_a_run_with_values_keeps_its_units(two_link):
+    from tdefx_pin.report import format_summary
+
+    result = tp.simulate(two_link, tp.make_controller("tdc"), "uncertain", duration=0.01)
+    text = format_summary(result)
+    assert re.search(r"RNEA consistency residual: \S+ N m  \(relative \S+\)", text)
+    assert re.search(r"plant energy balance residual: \S+ J", text)
+
+
+def test_a_stop_without_a_recorded_time_says_no_t_equals_dash():
+    from tdefx_pin.reprs import stop_cause
+
+    summary = {"failure": {"cause": "the law raised", "joint": None}}
+    assert stop_cause(summary) == "failed: the law raised"
+    summary["failure"]["time"] = 0.0101
+    assert stop_cause(summary) == "failed at t = 0.0101 s: the law raised"
+
+
+def test_outputs_page_writes_the_unit_line_the_repr_prints(tmp_path):
+    from .conftest import ROOT
+    from .test_nb28_sweep_units import MIXED
+
+    page = (ROOT / "docs" / "guide" / "outputs.md").read_text()
+    assert "`max |u| [N m; N on <prismatic joints>]`" in page and "N on slide]" not in page
+    urdf = tmp_path / "mixed3.urdf"
+    urdf.write_text(MIXED)
+    robot = tp.load_robot(urdf)
+    result = tp.simulate(robot, tp.make_controller("tdc", robot=robot), "nominal", duration=0.02)
+    assert "max |u| [N m; N on slider]:" in repr(result)

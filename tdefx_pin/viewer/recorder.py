@@ -23,7 +23,7 @@ import uuid
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["Command", "CommandRecorder", "SCENE_ID_NAMESPACE"]
+__all__ = ["SCENE_ID_NAMESPACE", "Command", "CommandRecorder"]
 
 #: The namespace of the recorder's scene ids (``uuid5(SCENE_ID_NAMESPACE, "<path>#<n>")``).
 SCENE_ID_NAMESPACE = uuid.uuid5(uuid.NAMESPACE_URL, "https://tdefx-pin/viewer/scene-ids")
