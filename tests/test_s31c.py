@@ -16,7 +16,7 @@ from tdefx_pin.viewer import RunViewer
 from tdefx_pin.viewer.static_html import page_commands
 
 from .conftest import TWO_LINK
-from .viewer_tools import decode
+from .viewer_tools import arm_urdf, binary_stl, collada, decode, mesh_visual
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 
@@ -56,6 +56,26 @@ def test_page_carries_no_time_or_host_id_and_no_gzip_timestamp(two_link, short_r
     for member in members:
         assert member[:2] == b"\x1f\x8b"
         assert struct.unpack("<I", member[4:8]) == (0,)  # MTIME: no timestamp
+
+
+def test_a_mesh_arm_with_a_texture_gives_the_same_anonymous_page_twice(tmp_path):
+    """Meshes (COLLADA with a texture image, binary STL) and their textures and images are
+    scene elements with ids too: two loads and writes of one run give one page."""
+    pil = pytest.importorskip("PIL.Image")
+    folder = tmp_path / "arm"
+    (folder / "meshes").mkdir(parents=True)
+    pil.new("RGB", (4, 2), (255, 0, 0)).save(folder / "meshes" / "red.png")
+    (folder / "meshes" / "tetra.dae").write_text(collada(["red.png"]))
+    (folder / "meshes" / "tetra.stl").write_bytes(binary_stl())
+    urdf = arm_urdf(folder, mesh_visual("meshes/tetra.dae") + mesh_visual("meshes/tetra.stl"))
+    robot = tp.load_robot(urdf)
+    result = tp.simulate(robot, tp.make_controller("tdc", robot=robot), "nominal", duration=0.02)
+    pages = [RunViewer(result, tp.load_robot(urdf)).html() for _ in range(2)]
+    assert pages[0] == pages[1]
+    ids = {
+        m.decode() for b in [pages[0].encode(), *page_commands(pages[0])] for m in _UUID.findall(b)
+    }
+    assert len(ids) > 6 and {uuid.UUID(i).version for i in ids} == {5}
 
 
 def test_scene_ids_stay_consistent_references(two_link, short_run):
