@@ -177,13 +177,13 @@ def _int(text: str) -> int:
 def _controller_names(args: argparse.Namespace) -> list[str]:
     """The controllers of this invocation: ``--controller``, or those of ``--compare``."""
     if args.controllers is not None:
-        return _listed_controllers(args.controllers)
+        return listed_controllers(args.controllers)
     if args.compare:
         return list(CONTROLLERS)
     return [args.controller]
 
 
-def _listed_controllers(text: str) -> list[str]:
+def listed_controllers(text: str) -> list[str]:
     """The names of ``--controllers A,B``, each given once (as ``--scenario``'s are).
 
     Raises:

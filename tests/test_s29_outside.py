@@ -292,6 +292,7 @@ def test_a_stop_after_the_last_run_says_nothing_is_left(tmp_path):
         run_sweep(spec, tmp_path / "o", backend="serial", progress=stop_at_the_end)
     report = stop.value.result
     assert report.complete and report.counts == {"ok": 2}
+    assert report.status == "ok"  # the sweep is whole: the report it earned (outside test 31 F8)
     assert "after 2 of 2 runs" in str(stop.value)
     assert "nothing is left to resume" in str(stop.value) and "finishes it" not in str(stop.value)
 

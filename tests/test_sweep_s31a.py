@@ -231,16 +231,16 @@ def test_a_local_dask_cluster_by_default_starts_no_more_workers_than_runs(tmp_pa
 
 def test_the_workers_to_start_are_capped_to_the_runs_except_where_none_are_started(monkeypatch):
     import tdefx_pin.sweep.backends as backends
-    from tdefx_pin.sweep.runner import _workers_to_start
+    from tdefx_pin.sweep.runner import workers_to_start
 
     monkeypatch.setattr(backends, "default_workers", lambda: 8)
-    assert _workers_to_start("process", None, None, 2) == 2
-    assert _workers_to_start("dask", None, None, 20) == 8
-    assert _workers_to_start("dask", None, None, 0) == 1  # a resume with nothing left
-    assert _workers_to_start("process", 5, None, 3) == 3
-    assert _workers_to_start("batch", None, None, 2) is None  # its default: one worker
-    assert _workers_to_start("batch", 4, None, 2) == 2
-    assert _workers_to_start("dask", None, "tcp://h:8786", 2) is None  # a cluster's own
+    assert workers_to_start("process", None, None, 2) == 2
+    assert workers_to_start("dask", None, None, 20) == 8
+    assert workers_to_start("dask", None, None, 0) == 1  # a resume with nothing left
+    assert workers_to_start("process", 5, None, 3) == 3
+    assert workers_to_start("batch", None, None, 2) is None  # its default: one worker
+    assert workers_to_start("batch", 4, None, 2) == 2
+    assert workers_to_start("dask", None, "tcp://h:8786", 2) is None  # a cluster's own
 
 
 # --- --resume --dry-run checks as --resume does ------------------------------------------------
@@ -288,13 +288,13 @@ def _refusal(call):
     ("text", "twice"), [("tdc,ctc,tdc", "tdc"), ("ctc, ctc", "ctc"), ("pd,tdc,pd,tdc", "pd")]
 )
 def test_controllers_and_scenarios_named_twice_are_refused_alike(text, twice):
-    from tdefx_pin.cli import _listed_controllers
+    from tdefx_pin.cli import listed_controllers
     from tdefx_pin.scenarios import parse_scenario_names
 
     scenarios = text.replace("tdc", "uncertain").replace("ctc", "noise").replace("pd", "payload")
     effect = twice.replace("tdc", "uncertain").replace("ctc", "noise").replace("pd", "payload")
     for call, what, shown, name, noun in (
-        (lambda: _listed_controllers(text), "--controllers", text, twice, "controller"),
+        (lambda: listed_controllers(text), "--controllers", text, twice, "controller"),
         (lambda: parse_scenario_names(scenarios), "scenario", scenarios, effect, "effect"),
     ):
         m = _TWICE.fullmatch(_refusal(call))
@@ -303,19 +303,19 @@ def test_controllers_and_scenarios_named_twice_are_refused_alike(text, twice):
 
 
 def test_controllers_and_scenarios_with_an_empty_name_are_refused_alike():
-    from tdefx_pin.cli import _listed_controllers
+    from tdefx_pin.cli import listed_controllers
     from tdefx_pin.controllers import CONTROLLERS
     from tdefx_pin.scenarios import SCENARIOS, parse_scenario_names
 
     for call, what, choices in (
-        (lambda: _listed_controllers("tdc,,ctc"), "--controllers", CONTROLLERS),
+        (lambda: listed_controllers("tdc,,ctc"), "--controllers", CONTROLLERS),
         (lambda: parse_scenario_names("uncertain,"), "scenario", SCENARIOS),
     ):
         m = _EMPTY.fullmatch(_refusal(call))
         assert m is not None, _refusal(call)
         assert m["what"] == what
         assert m["choices"].split(", ") == sorted(choices)
-    assert _listed_controllers(" tdc , ctc") == ["tdc", "ctc"]  # each name stripped
+    assert listed_controllers(" tdc , ctc") == ["tdc", "ctc"]  # each name stripped
 
 
 def test_a_sidecar_removed_or_added_since_the_sweep_started_is_named_by_its_role(

@@ -156,7 +156,10 @@ class SweepReport:
         wall_time_s: Wall time of this call [s].
         backend: Where the runs executed.
         status: ``"ok"``, or ``"interrupted"`` in the report a Ctrl-C / SIGTERM raised
-            (:class:`~tdefx_pin.exceptions.RunInterrupted`): the rows so far.
+            (:class:`~tdefx_pin.exceptions.RunInterrupted`): the rows so far. A stop that
+            came after the last row (the workers closing) still raises, so a loop of sweeps
+            stops, but its report is the complete one, ``"ok"``, as :func:`simulate`'s result
+            after its loop keeps the status it earned.
     """
 
     out: Path
@@ -390,7 +393,7 @@ def _locked(out: Path) -> OutLock:
     return lock
 
 
-def _workers_to_start(
+def workers_to_start(
     backend: str, workers: int | None, scheduler: str | None, runs: int
 ) -> int | None:
     """The workers to start for ``runs`` runs: no more than the runs, given or by default.
@@ -450,7 +453,7 @@ def _run_locked(
         return SweepReport(out, planned, skipped, dict(counts), wall, description, status)
 
     try:
-        started = _workers_to_start(backend, workers, scheduler, len(todo))
+        started = workers_to_start(backend, workers, scheduler, len(todo))
         with make_backend(backend, started, scheduler) as be:
             description = be.describe()
             log.info("sweep of %d runs (%d to do) on %s", len(plan.tasks), len(todo), description)
@@ -469,6 +472,8 @@ def _run_locked(
             description = be.describe()  # the workers it started (a default pool: <= runs)
     except KeyboardInterrupt as stop:
         recorded, so_far = sum(counts.values()), report("interrupted")
+        if so_far.complete:  # the stop came after the last row: the sweep is whole
+            so_far = report()
         left = ("every run of the plan is recorded: nothing is left to resume"
                 if so_far.complete else "resume=True finishes it")  # fmt: skip
         raise RunInterrupted(
