@@ -546,6 +546,7 @@ def _control_loop(run: PreparedRun, callback: ProgressCallback | None) -> RunOut
     progress = step_reporter(callback, task)
     with notice_compiles(lambda: _compiling(task, s.steps, callback)):
         engine = make_engine(run)
+        engine.warm_up()
     log.info("control loop started: %d steps of %g s (%s)", s.steps, s.dt, _engine_name())
     return engine.run(progress)
 

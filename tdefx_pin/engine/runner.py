@@ -233,7 +233,7 @@ class Engine:
         # what the kernels are handed: the arrays, or in plain mode memoryviews of them
         self._kw, self._kacc = kernel_array(self.w), kernel_array(self.acc)
         self._buf = kernel_array(self.law.buf) if self.law is not None else None
-        self._entry = self._warm_up()
+        self._entries: dict[str, Any] | None = None  # warm_up(): the run's entry points
         self._energy0 = self._energy(model, plant.data)  # E(0): the energy balance's start
         self._payload_energy = 0.0  # E jump where the payload attaches (energy balance)
 
@@ -370,10 +370,27 @@ class Engine:
             noise[:m, 0], noise[:m, 1] = self._noise.q * z[:, 0], self._noise.dq * z[:, 1]
         w[ws.CHUNK_START] = k0
 
+    def warm_up(self) -> None:
+        """Compile the entry kernels this run's path calls (or load them) and warm them up.
+
+        :meth:`run` does it first if it was not done (the simulator does it before, inside its
+        compile notice). The batch backend runs its own lock-step kernels on this engine's
+        workspace and never calls it: it would compile a single run's loop for nothing.
+        """
+        if self._entries is None:
+            self._entries = self._warm_up()
+
+    @property
+    def _entry(self) -> dict[str, Any]:
+        """The run's entry points (:meth:`warm_up` on the first use)."""
+        self.warm_up()
+        assert self._entries is not None
+        return self._entries
+
     def _warm_up(self) -> dict[str, Any]:
         """Compile the kernels (first run on a machine) or load them from numba's cache.
 
-        Done here, before the run's clock starts, on copies of the run's arrays and on real
+        Done before the run's clock starts, on copies of the run's arrays and on real
         Pinocchio outputs, so that the entry points kept for :meth:`run` are those of the exact
         argument types the loop passes (plain Python: the functions themselves).
         """
