@@ -135,8 +135,8 @@ def test_step_time_rounds_only_the_float_noise_of_k_h():
 
 
 def test_batch_sweep_says_the_batch_paths_compile_not_a_single_runs(tmp_path):
-    """The batch path compiles the lock-step kernels and a single run's: about 35 CPU s for a
-    two_link sweep, not the paper run's 12; its notice names that figure."""
+    """The batch path compiles its lock-step kernels with every built-in law: about 32 CPU s
+    for a two_link sweep, not the paper run's 12; its notice names that figure."""
     from tdefx_pin.compile_notice import (
         BATCH_COMPILE_CPU_S,
         BATCH_COMPILE_NOTICE,
@@ -147,7 +147,7 @@ def test_batch_sweep_says_the_batch_paths_compile_not_a_single_runs(tmp_path):
 
     from .test_nb28_compile_notice import stderr_lines_of
 
-    assert BATCH_COMPILE_CPU_S > FIRST_RUN_COMPILE_CPU_S  # it compiles a single run's too
+    assert BATCH_COMPILE_CPU_S > FIRST_RUN_COMPILE_CPU_S  # every law's lock-step kernels
     assert f"about {BATCH_COMPILE_CPU_S} CPU s" in BATCH_COMPILE_NOTICE
     assert "batch" in BATCH_COMPILE_NOTICE and BATCH_COMPILE_NOTICE != COMPILE_NOTICE
     if not compiled():
