@@ -64,6 +64,10 @@ __all__ = [
     "energy",
     "energy_balance",
     "fitting_substeps",
+    "forcing_cause",
+    "forcing_phase",
+    "forcing_substeps",
+    "FORCING_PHASE_LIMIT",
     "linear_modes",
     "motor_side_condition",
     "needs_poses",
@@ -92,6 +96,12 @@ RK4_ACCURACY_LIMIT = 0.3
 #: h·ω where RK4's amplification of an undamped oscillator of frequency ω reaches 1 (2√2).
 RK4_SPRING_LIMIT = 2.0 * math.sqrt(2.0)
 _MAX_SUBSTEPS = 100_000
+#: Phase advance w·max|q̇|·h_rk [rad] per RK4 sub-step of a position-periodic forcing
+#: a·sin(w θ) above which the run is ``untrusted`` (:func:`forcing_phase`). RK4 samples the
+#: forcing four times per sub-step; beyond about one radian between samples it no longer
+#: follows it. Calibrated on ``two_link --duration 1 --set position_amp=20`` against 64
+#: substeps (docs/guide/outputs.md).
+FORCING_PHASE_LIMIT = 1.0
 
 
 class PlantStabilityError(ConfigError):
@@ -346,6 +356,51 @@ def unresolved_cause(unresolved: Unresolved, substeps: int, dt: float) -> str:
         f"the plant's fastest oscillation is beyond RK4's accuracy at dt/substeps = "
         f"{dt / substeps:.3g} s (h_rk·ω = {unresolved.h_omega:.3g} > {RK4_ACCURACY_LIMIT:g}): "
         f"RK4 damps it numerically, which the energy balance cannot see; use {fix}"
+    )
+
+
+def forcing_phase(freq: NDArray[np.float64], amp: NDArray[np.float64],
+                  speed: NDArray[np.float64], h: float) -> tuple[float, int]:  # fmt: skip
+    """The largest phase advance per RK4 sub-step of the position-periodic forcing a·sin(w θ).
+
+    Args:
+        freq: w per joint [1/rad].
+        amp: a per joint [N·m] (a joint with a = 0 has no forcing).
+        speed: max|q̇| per joint over the run [rad/s] (:func:`tdefx_pin.metrics.max_speed`).
+        h: The RK4 step h_rk = dt / substeps [s].
+
+    Returns:
+        max_j |w_j|·max|q̇_j|·h [rad] over the forced joints (0 when none is forced), and that
+        joint's index (−1 when none).
+    """
+    phase = np.where(np.asarray(amp) != 0.0, np.abs(freq) * np.asarray(speed) * h, 0.0)
+    if phase.size == 0 or not np.any(phase > 0.0):
+        return 0.0, -1
+    joint = int(np.argmax(phase))
+    return float(phase[joint]), joint
+
+
+def forcing_substeps(phase: float, substeps: int) -> int:
+    """The substeps that bring a measured ``phase`` [rad] per sub-step to the limit (10 % margin).
+
+    The phase per sub-step falls as h_rk: ``substeps`` × 1.1 × phase / limit, always more than
+    the run's ``substeps``, at most 100000.
+    """
+    need = math.ceil(1.1 * substeps * phase / FORCING_PHASE_LIMIT)
+    return min(max(need, substeps + 1), _MAX_SUBSTEPS)
+
+
+def forcing_cause(phase: float, joint: int, substeps: int, dt: float) -> str:
+    """Why a run with a position-periodic forcing faster than its RK4 step is ``untrusted``.
+
+    ``phase`` [rad] and ``joint`` (0-based) as :func:`forcing_phase` gives them; ``substeps``
+    and ``dt`` [s] are the run's.
+    """
+    fit = forcing_substeps(phase, substeps)
+    return (
+        f"the position-periodic disturbance a sin(w q) on joint {joint + 1} advances its phase "
+        f"by w·max|dq|·dt/substeps = {phase:.3g} rad per RK4 step (> {FORCING_PHASE_LIMIT:g}): "
+        f"RK4 does not follow it and the metrics are off; use {_substeps_fix(fit, dt, substeps)}"
     )
 
 

@@ -28,6 +28,7 @@ __all__ = [
     "accumulated_metrics",
     "hf_cutoff",
     "hf_filter_coefficients",
+    "max_speed",
     "new_accumulator",
     "settling_time",
     "step_time",
@@ -44,12 +45,15 @@ A_HEADER = 20
 # with |ε| > tolerance (−1: none), Σ(Ψ − Ψ̂)², ΣΨ², max|Ψ − Ψ̂| (whole run from step 1, after
 # the transient), max|u| and Σ|u_k − u_{k−1}| after the transient, u of the last step; then the
 # chattering rows: Welford's running mean and sum of squared deviations of u and of its
-# high-passed y after the transient, and the filter's state (2 per biquad, transposed form II).
+# high-passed y after the transient, and the filter's state (2 per biquad, transposed form II);
+# last, max|q̇| over the control steps (the plant's velocity at each step's start, rad/s): no
+# metric, the along-the-run check of a position-periodic forcing
+# (:func:`tdefx_pin.integrity.forcing_phase`).
 (R_ESS, R_ESS_LATE, R_EMAX, R_EMAX_LATE, R_LAST_OUT,
  R_DSS, R_PSS, R_DMAX, R_DSS_LATE, R_PSS_LATE, R_DMAX_LATE,
  R_UMAX_LATE, R_TV_LATE, R_ULAST,
- R_UMEAN, R_UM2, R_YMEAN, R_YM2, R_HF1, R_HF2, R_HF3, R_HF4) = range(22)  # fmt: skip
-A_ROWS = 22
+ R_UMEAN, R_UM2, R_YMEAN, R_YM2, R_HF1, R_HF2, R_HF3, R_HF4, R_VMAX) = range(23)  # fmt: skip
+A_ROWS = 23
 
 #: Cut-off of the chattering metric ``torque_hf_power_fraction`` [Hz] (theory §8): 10× above
 #: the closed-loop bandwidth of the paper's gains (≈ 5 Hz), 100× below the Nyquist frequency
@@ -133,6 +137,11 @@ def new_accumulator(n: int, transient: float, settling_tolerance: float) -> NDAr
 
 def _row(n: int, r: int) -> slice:
     return slice(A_HEADER + r * n, A_HEADER + (r + 1) * n)
+
+
+def max_speed(acc: NDArray[np.float64], n: int) -> NDArray[np.float64]:
+    """Per joint, max|q̇| [rad/s] over the scored control steps (the row ``R_VMAX``)."""
+    return np.array(acc[_row(n, R_VMAX)], dtype=float)
 
 
 def accumulated_metrics(

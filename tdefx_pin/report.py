@@ -168,7 +168,8 @@ def status_line(result: SimulationResult) -> str | None:
     s = result.summary
     if s["status"] == "ok":
         return None
-    d = s.get("divergence") or s.get("failure") or s.get("unresolved_mode") or {}
+    d = s.get("divergence") or s.get("failure") or s.get("unresolved_mode")
+    d = d or s.get("unresolved_forcing") or {}
     at = d.get("time", s.get("simulated_time") if s["status"] == "interrupted" else None)
     when = "" if at is None else f" at t = {at:.4g} s"  # an untrusted run ran to its end
     return f"{s['status']}{when} ({d.get('cause') or _untrusted_cause(s)})"

@@ -52,15 +52,19 @@ from .engine.jit import notice_compiles
 from .exceptions import ConfigError, RunInterrupted, TdefxError
 from .frames import coordinate_names, effort_units, joint_units
 from .integrity import (
+    FORCING_PHASE_LIMIT,
     Unresolved,
     check_before_run,
+    forcing_cause,
+    forcing_phase,
+    forcing_substeps,
     motor_side_condition,
     needs_poses,
     unresolved_cause,
     untrusted_advice,
 )
 from .metric_table import estimate_metrics
-from .metrics import accumulated_metrics
+from .metrics import accumulated_metrics, max_speed
 from .model_edits import changed_parts
 from .nominal import build_nominal_model
 from .parameters import per_joint
@@ -585,9 +589,12 @@ def finish(run: PreparedRun, outcome: RunOutcome) -> SimulationResult:
         checked = run.unresolved.substeps if run.unresolved is not None else None
         rel = metrics.get("energy_balance_residual_relative")
         log.warning("%s", untrusted_advice(s.substeps, s.dt, checked, rel))
+    forcing = _forcing_record(run, outcome)
     summary = _finite(_summarise(run, outcome, provides, metrics))
     if unresolved is not None:
         summary["unresolved_mode"] = unresolved
+    if forcing is not None:
+        summary["unresolved_forcing"] = forcing
     if outcome.tampered is not None:
         summary["untrusted_cause"] = outcome.tampered
     summary["spec"] = run.spec.to_dict()
@@ -610,6 +617,29 @@ def _unresolved_record(run: PreparedRun, outcome: RunOutcome) -> dict[str, Any] 
     log.warning("the run is untrusted: %s", cause)
     return {"h_mu": run.unresolved.h_mu, "h_omega": run.unresolved.h_omega,
             "fitting_substeps": run.unresolved.substeps, "cause": cause}  # fmt: skip
+
+
+def _forcing_record(run: PreparedRun, outcome: RunOutcome) -> dict[str, Any] | None:
+    """Mark a run whose position-periodic forcing outran its RK4 step ``untrusted``; its record.
+
+    Measured along the run: max_j w_j·max|q̇_j|·h_rk (:func:`tdefx_pin.integrity.forcing_phase`,
+    max|q̇| over the control steps) above :data:`~tdefx_pin.integrity.FORCING_PHASE_LIMIT`.
+    The record (``summary["unresolved_forcing"]``): ``phase`` [rad per RK4 step], ``joint``
+    (1-based), ``fitting_substeps`` and ``cause``. Only an ``ok`` or ``untrusted`` run that did
+    steps is checked; a diverged, failed or interrupted one keeps its status and cause.
+    """
+    sc, s = run.scenario, run.settings
+    if not sc.active or outcome.status not in ("ok", "untrusted") or outcome.done == 0:
+        return None
+    speed = max_speed(np.asarray(outcome.acc, dtype=float), len(sc.position_freq))
+    phase, joint = forcing_phase(sc.position_freq, sc.position_amp, speed, s.dt / s.substeps)
+    if phase <= FORCING_PHASE_LIMIT:
+        return None
+    outcome.status = "untrusted"
+    cause = forcing_cause(phase, joint, s.substeps, s.dt)
+    log.warning("the run is untrusted: %s", cause)
+    return {"phase": phase, "joint": joint + 1,
+            "fitting_substeps": forcing_substeps(phase, s.substeps), "cause": cause}  # fmt: skip
 
 
 def _engine_name() -> str:

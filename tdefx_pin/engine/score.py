@@ -154,7 +154,9 @@ def score(
     dss, pss, dmax = r0 + m.R_DSS * n, r0 + m.R_PSS * n, r0 + m.R_DMAX * n
     dss_late, pss_late = r0 + m.R_DSS_LATE * n, r0 + m.R_PSS_LATE * n
     dmax_late = r0 + m.R_DMAX_LATE * n
+    vmax, v = r0 + m.R_VMAX * n, ws.at(w, ws.V)
     for i in range(n):
+        acc[vmax + i] = max(acc[vmax + i], abs(w[v + i]))
         e = w[err + i]
         e2, ae = e * e, abs(e)
         acc[ess + i] += e2
