@@ -67,6 +67,7 @@ __all__ = [
     "forcing_cause",
     "forcing_phase",
     "forcing_substeps",
+    "backlash_caveat",
     "FORCING_PHASE_LIMIT",
     "linear_modes",
     "motor_side_condition",
@@ -401,6 +402,28 @@ def forcing_cause(phase: float, joint: int, substeps: int, dt: float) -> str:
         f"the position-periodic disturbance a sin(w q) on joint {joint + 1} advances its phase "
         f"by w·max|dq|·dt/substeps = {phase:.3g} rad per RK4 step (> {FORCING_PHASE_LIMIT:g}): "
         f"RK4 does not follow it and the metrics are off; use {_substeps_fix(fit, dt, substeps)}"
+    )
+
+
+def backlash_caveat(stiffness: NDArray[np.float64] | None,
+                    backlash: NDArray[np.float64] | None) -> str | None:  # fmt: skip
+    """The caveat of a run with a dead band on an elastic joint (``summary["convergence_caveat"]``).
+
+    RK4 steps over the kink of τ_s = K(|δ| − b)₊ sign δ without locating it, so there it
+    converges at about first order, not h⁴, and the energy balance (which closes to ~1e-7)
+    does not check the convergence: on two_link (K = 67000, B = 0.5, motor side, b = 0.01)
+    2 substeps leave q 2.7e-2 rad and the torque total variation 13 % off 256 substeps, status
+    ``ok`` (docs/guide/outputs.md). None without backlash on an elastic joint.
+    """
+    if stiffness is None or backlash is None:
+        return None
+    lashed = [i + 1 for i, (k, b) in enumerate(zip(stiffness, backlash)) if k > 0.0 and b > 0.0]
+    if not lashed:
+        return None
+    return (
+        f"backlash on joints {lashed}: RK4 steps over the dead band's kinks, where it converges "
+        "at about first order; the energy balance does not check the convergence there, so "
+        "compare the metrics with a run at several times the substeps"
     )
 
 

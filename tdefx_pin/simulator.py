@@ -55,6 +55,7 @@ from .integrity import (
     FORCING_PHASE_LIMIT,
     Unresolved,
     check_before_run,
+    backlash_caveat,
     forcing_cause,
     forcing_phase,
     forcing_substeps,
@@ -595,6 +596,10 @@ def finish(run: PreparedRun, outcome: RunOutcome) -> SimulationResult:
         summary["unresolved_mode"] = unresolved
     if forcing is not None:
         summary["unresolved_forcing"] = forcing
+    caveat = backlash_caveat(run.scenario.joint_stiffness, run.scenario.backlash)
+    if caveat is not None and outcome.done > 0:
+        log.warning("%s", caveat)
+        summary["convergence_caveat"] = caveat
     if outcome.tampered is not None:
         summary["untrusted_cause"] = outcome.tampered
     summary["spec"] = run.spec.to_dict()

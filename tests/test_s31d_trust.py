@@ -88,3 +88,26 @@ def test_both_engines_measure_the_same_phase(tmp_path):
     assert fast["status"] == plain["status"] == "untrusted"
     assert fast["unresolved_forcing"]["phase"] == pytest.approx(
         plain["unresolved_forcing"]["phase"], rel=1e-12)
+
+
+ELASTIC = {"joint_stiffness": 67000.0, "motor_inertia": 0.5, "measure_side": "motor"}
+
+
+def _elastic_q(two_link, substeps, **extra):
+    res = tp.simulate(two_link, tp.TDEFxFSMC(), duration=0.3, substeps=substeps, log_every=1,
+                      scenario_params={**ELASTIC, **extra})  # fmt: skip
+    return res, res.arrays["q"]
+
+
+def test_a_backlash_run_says_its_balance_does_not_check_convergence(two_link):
+    lashed, q2 = _elastic_q(two_link, 2, backlash=0.01)
+    _, q64 = _elastic_q(two_link, 64, backlash=0.01)
+    rigid_lash, r2 = _elastic_q(two_link, 2)
+    _, r64 = _elastic_q(two_link, 64)
+    # the reason (F1): the balance closes on both, but only the dead band's trajectory is off
+    for res in (lashed, rigid_lash):
+        assert res.status == "ok" and res.metrics["energy_balance_residual_relative"] < 1e-6
+    assert np.max(np.abs(q2 - q64)) > 1e-4 > 1e4 * np.max(np.abs(r2 - r64))
+    caveat = lashed.summary["convergence_caveat"]
+    assert "joints [1, 2]" in caveat and "does not check the convergence" in caveat
+    assert "convergence_caveat" not in rigid_lash.summary
