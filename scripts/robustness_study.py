@@ -254,6 +254,17 @@ _BACKLASH_NOTE = (
 )
 
 
+#: What the backlash row's numbers are (its runs carry ``convergence_caveat``).
+_BACKLASH_CAVEAT = (
+    "The backlash row's runs (2 RK4 substeps) are not converged over the dead band's kinks: "
+    "RK4 is about first order there and the energy balance, which closes, does not check it "
+    "(docs/guide/outputs.md; each run's summary.json carries `convergence_caveat`). Checked "
+    "on two_link/tdefxfsmc at 32 substeps, the verdicts of its cell hold (max error after the "
+    "transient within 5.2 %), but the torque total variation after the transient moves by "
+    "3.5–5 %."
+)
+
+
 def _panda_current_bandwidth() -> float:
     """The panda real profile's current-loop bandwidth [Hz] (its source: the profile's file)."""
     from tdefx_pin.profiles import load_profile
@@ -756,6 +767,8 @@ def page(results: list[CellResult], missing: dict[str, str], opts: Mapping[str, 
                         for a, x in k.typical.items())  # fmt: skip
         grid = ", ".join(fmt_level(x, k, pow2=True) for x in k.grid)
         lines.append(f"| {k.label} | {grid} | {typ} | {k.typical_note} |")
+    if "backlash" in ks:
+        lines += ["", _BACKLASH_CAVEAT]
     lines += _baseline(cells, opts)
     lines += _atlas_tables(cells, ks, missing, opts)
     lines += _first_to_break(cells, ks, opts)
