@@ -53,11 +53,13 @@ from .wording import command_line, label, setting_hint
 
 __all__ = [
     "ENERGY_TOLERANCE",
+    "FORCING_PHASE_LIMIT",
     "RK4_DAMPING_LIMIT",
     "SCENARIO_ROWS_CHANGED",
     "DelayError",
     "PlantStabilityError",
     "Unresolved",
+    "backlash_caveat",
     "check_before_run",
     "check_delays",
     "check_stability",
@@ -67,8 +69,6 @@ __all__ = [
     "forcing_cause",
     "forcing_phase",
     "forcing_substeps",
-    "backlash_caveat",
-    "FORCING_PHASE_LIMIT",
     "linear_modes",
     "motor_side_condition",
     "needs_poses",
@@ -417,7 +417,11 @@ def backlash_caveat(stiffness: NDArray[np.float64] | None,
     """
     if stiffness is None or backlash is None:
         return None
-    lashed = [i + 1 for i, (k, b) in enumerate(zip(stiffness, backlash)) if k > 0.0 and b > 0.0]
+    lashed = [
+        i + 1
+        for i, (k, b) in enumerate(zip(stiffness, backlash, strict=True))
+        if k > 0.0 and b > 0.0
+    ]
     if not lashed:
         return None
     return (

@@ -54,8 +54,8 @@ from .frames import coordinate_names, effort_units, joint_units
 from .integrity import (
     FORCING_PHASE_LIMIT,
     Unresolved,
-    check_before_run,
     backlash_caveat,
+    check_before_run,
     forcing_cause,
     forcing_phase,
     forcing_substeps,

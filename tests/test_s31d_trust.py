@@ -87,7 +87,8 @@ def test_both_engines_measure_the_same_phase(tmp_path):
                    ("compiled", "plain"))  # fmt: skip
     assert fast["status"] == plain["status"] == "untrusted"
     assert fast["unresolved_forcing"]["phase"] == pytest.approx(
-        plain["unresolved_forcing"]["phase"], rel=1e-12)
+        plain["unresolved_forcing"]["phase"], rel=1e-12
+    )
 
 
 ELASTIC = {"joint_stiffness": 67000.0, "motor_inertia": 0.5, "measure_side": "motor"}
