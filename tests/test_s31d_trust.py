@@ -83,6 +83,7 @@ def test_both_engines_measure_the_same_phase(tmp_path):
         cmd = [sys.executable, "-m", "tdefx_pin", *argv, "--out", str(tmp_path / mode)]
         done = subprocess.run(cmd, env=extra, timeout=600, capture_output=True, text=True)
         assert done.returncode == 3, done.stderr
+        assert "untrusted (the position-periodic disturbance a sin(w q) on joint 1" in done.stderr
     fast, plain = (json.loads((tmp_path / m / "summary.json").read_text()) for m in
                    ("compiled", "plain"))  # fmt: skip
     assert fast["status"] == plain["status"] == "untrusted"
@@ -100,8 +101,10 @@ def _elastic_q(two_link, substeps, **extra):
     return res, res.arrays["q"]
 
 
-def test_a_backlash_run_says_its_balance_does_not_check_convergence(two_link):
-    lashed, q2 = _elastic_q(two_link, 2, backlash=0.01)
+def test_a_backlash_run_says_its_balance_does_not_check_convergence(two_link, caplog):
+    with caplog.at_level("WARNING", logger="tdefx_pin"):
+        lashed, q2 = _elastic_q(two_link, 2, backlash=0.01)
+    assert caplog.text.count("does not check the convergence") == 1
     _, q64 = _elastic_q(two_link, 64, backlash=0.01)
     rigid_lash, r2 = _elastic_q(two_link, 2)
     _, r64 = _elastic_q(two_link, 64)
