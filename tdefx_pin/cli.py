@@ -29,7 +29,7 @@ from .arm_defaults import MOTIONS
 from .compare import COMPARE_FILE
 from .controllers import CONTROLLERS, load_controller_class
 from .exceptions import ConfigError, RunInterrupted, TdefxError, comma_names, refuse_repeats
-from .launch import CompileNotice, stop_reason
+from .launch import CompileNotice, forget_caught_interrupts, stop_reason
 from .measurement import ACCELERATION_SOURCES
 from .overrides import LOCK_HELP, ascii_float, ascii_int, lock_names
 from .progress import TqdmProgress
@@ -695,6 +695,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         late = _clean_up(previous, loggers)
         notice.remove()
+        forget_caught_interrupts()  # the exit code is the one returned (launch.py)
     if late and code == EXIT_OK:  # a stop while main cleaned up: everything was written
         print(f"tdefx-sim: {stop_reason(late[-1])} after the run finished; what it wrote is "
               "complete", file=sys.stderr)  # fmt: skip

@@ -38,6 +38,7 @@ __all__ = [
     "STOP_SIGNALS",
     "CompileNotice",
     "StartupStop",
+    "forget_caught_interrupts",
     "launch",
     "sim",
     "stop_reason",
@@ -172,10 +173,10 @@ def launch(program: str, module: str, argv: Sequence[str] | None = None) -> int:
             _IMPORTED[0] = False
             for signum, handler in previous.items():
                 signal.signal(signum, handler)
-            _forget_caught_interrupts()
+            forget_caught_interrupts()
 
 
-def _forget_caught_interrupts() -> None:
+def forget_caught_interrupts() -> None:
     """Clear CPython's note of an interrupt that left code run from a string, then was caught.
 
     A stop handler raises ``KeyboardInterrupt`` wherever the main thread is. When it lands in
@@ -185,7 +186,10 @@ def _forget_caught_interrupts() -> None:
     (and ``python -m tdefx_pin.sweep``) the interpreter then ends itself by SIGINT as it exits
     (exit -2 after the program printed its line and returned 3). CPython clears the note each
     time it starts running a string, so running an empty one here leaves the exit code the
-    program's. An interrupt that really escapes (raised after this) is noted again.
+    program's. An interrupt that really escapes (raised after this) is noted again. The
+    programs' ``main`` functions call it too as they return, for ``python -m
+    tdefx_pin.sweep.cli`` and other ways in that bypass :func:`launch` (a Ctrl-C during a
+    batch sweep under load ended so, exit -2 after its line).
     """
     exec("pass", {})
 

@@ -26,7 +26,7 @@ from .. import __version__
 from ..arm_defaults import MOTIONS
 from ..controllers import CONTROLLERS
 from ..exceptions import ConfigError, TdefxError
-from ..launch import STOP_SIGNALS, CompileNotice, stop_reason
+from ..launch import STOP_SIGNALS, CompileNotice, forget_caught_interrupts, stop_reason
 from ..overrides import LOCK_HELP, lock_names, parse_assignment
 from ..progress import TqdmProgress
 from ..scenarios import SCENARIOS
@@ -416,6 +416,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             _say(stopped_line(_Terminated(_last_signal()), _out_of(argv), ""))
             log.debug("stopped by a signal, which surfaced as %r", exc)
             return EXIT_STOPPED
+        finally:
+            forget_caught_interrupts()  # the exit code is the one returned (launch.py)
 
 
 def _out_of(argv: Sequence[str] | None) -> Path:
