@@ -156,6 +156,11 @@ def read_regular_file(
     try:
         mode = (os.stat if follow else os.lstat)(path).st_mode
     except FileNotFoundError:
+        if _is_link(path, None):
+            raise ConfigError(
+                f"{what} {name!r} is a symbolic link to a file that does not exist, not a "
+                f"regular file{kind_hint}"
+            ) from None
         raise ConfigError(f"{what} {name!r} does not exist") from None
     except OSError as exc:
         raise ConfigError(f"cannot read {what} {name!r}: {exc.strerror or exc}") from None

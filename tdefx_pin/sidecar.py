@@ -9,6 +9,7 @@ sections are run settings, layer 2 of :func:`tdefx_pin.spec.resolve_spec`
 from __future__ import annotations
 
 import logging
+import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -27,12 +28,24 @@ ROBOT_KEYS: tuple[str, ...] = ("gravity", "armature", "lock")
 
 
 def sidecar_file(urdf_path: str | Path) -> Path | None:
-    """The sidecar ``<stem>.toml`` beside a ``.urdf`` file, or ``None`` (no such file)."""
+    """The sidecar ``<stem>.toml`` beside a ``.urdf`` file, or ``None`` (nothing by that name).
+
+    Anything at that name counts, a dangling link included (``lstat``, which opens nothing):
+    a FIFO, device, directory or broken link there is then refused when the sidecar is read
+    (:func:`tdefx_pin.toml_files.read_bounded`), never skipped without a word, since the
+    sidecar carries the arm's gravity, armature and initial state.
+    """
     path = Path(urdf_path)
     if path.suffix.lower() != ".urdf":
         return None
     toml = path.with_suffix(".toml")
-    return toml if toml.is_file() else None
+    try:
+        os.lstat(toml)
+    except FileNotFoundError:
+        return None
+    except OSError:
+        pass  # e.g. a folder that cannot be searched: reading it says why
+    return toml
 
 
 def _read_sidecar(path: Path) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
