@@ -3,7 +3,10 @@
 Usage: ``python scripts/arm_gallery.py [--duration 3] [--out docs/arms.md] [ARM ...]``
 
 Each arm goes through the same path as ``tdefx-sim ARM --duration 3``: generic reference and
-start offset, disturbance coefficients scaled to the arm, ᾱ proposed from the true model.
+start offset, disturbance coefficients scaled to the arm, ᾱ proposed from the true model. An
+arm that ``tdefx-sim --list`` records as needing ``--substeps N`` (a damped joint mode RK4
+resolves only at N substeps) runs with those N, as ``--list`` says to run it, and the table
+names them.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 import tdefx_pin as tp
+from tdefx_pin.robot import robot_statuses
 
 ROOT = Path(__file__).resolve().parents[1]
 ARMS = [
@@ -29,13 +33,24 @@ ARMS = [
 LATE_WINDOW_START = 2.0
 
 
+def recorded_substeps(arm: str) -> int:
+    """The RK4 substeps ``tdefx-sim --list`` records ``arm`` as needing (1: none recorded)."""
+    rows, _ = robot_statuses()
+    for name, status, flags, _note in rows:
+        words = flags.split()
+        if name == arm and status == "needs" and "--substeps" in words:
+            return int(words[words.index("--substeps") + 1])
+    return 1
+
+
 def run(arm: str, duration: float) -> dict:
-    """One default run; returns the gallery row."""
+    """One default run (at the recorded substeps); returns the gallery row."""
     spec = str(ROOT / arm) if arm.endswith(".urdf") else arm
+    substeps = recorded_substeps(arm)
     start = time.perf_counter()
     robot = tp.load_robot(spec)
     ctrl = tp.make_controller("tdefxfsmc", robot=robot)
-    res = tp.simulate(robot, ctrl, "uncertain", duration=duration)
+    res = tp.simulate(robot, ctrl, "uncertain", duration=duration, substeps=substeps)
     wall = time.perf_counter() - start
     m, s = res.metrics, res.summary
     late = res.arrays["t"] >= LATE_WINDOW_START
@@ -48,6 +63,7 @@ def run(arm: str, duration: float) -> dict:
         "nq": robot.nq,
         "nv": robot.nv,
         "status": res.status,
+        "substeps": substeps,
         "err_late": err_late,
         "tde_rel": max(v for v in m["tde_relative_error"] if v is not None),
         "alpha": stab["alpha"],
@@ -97,15 +113,16 @@ def main() -> None:
         f"{platform.python_implementation()} {platform.python_version()}, "
         f"pin {tp.simulator.pin.__version__}.",
         "",
-        "| arm | n | nq | nv | status | max \\|ε\\|, t ≥ 2 s [rad] | TDE rel. error (max joint) "
+        "| arm | n | nq | nv | substeps | status | max \\|ε\\|, t ≥ 2 s [rad] "
+        "| TDE rel. error (max joint) "
         "| ᾱ (source) | sampled ρ(I−M⁻¹ᾱ) margin | max ρ along run | max \\|u\\| [N·m] "
         "| max \\|u\\|/effort | RNEA residual [N·m] | locked | wall [s] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         ratio = "—" if r["effort_ratio"] is None else f"{r['effort_ratio']:.2f}"
         lines.append(
-            f"| {r['arm']} | {r['n']} | {r['nq']} | {r['nv']} | {r['status']} | "
+            f"| {r['arm']} | {r['n']} | {r['nq']} | {r['nv']} | {r['substeps']} | {r['status']} | "
             f"{r['err_late']:.2e} | {r['tde_rel']:.3g} | {fmt_alpha(r['alpha'])} "
             f"({r['alpha_source']}) | {r['margin']:.3g} | {r['run_condition']:.3g} | "
             f"{r['max_u']:.3g} | {ratio} | {r['residual']:.1e} | {r['locked']} | {r['wall']:.1f} |"
@@ -113,6 +130,9 @@ def main() -> None:
     lines += [
         "",
         "Reading the table:",
+        "- *substeps*: RK4 substeps per control period; an arm whose default run (1) is "
+        "untrusted because RK4 does not resolve a damped joint mode runs with the substeps "
+        "`tdefx-sim --list` records for it (`runs with --substeps N`).",
         "- *margin* = 1 − max ρ(I − M(q)⁻¹ᾱ) over 64 poses along the reference and 64 random poses "
         "inside the joint limits; > 0 means the TDE stability condition holds on all of them.",
         "- *max \\|u\\|/effort* > 1 means the paper's gains ask for more torque than the URDF "

@@ -11,6 +11,7 @@ import pytest
 
 import tdefx_pin as tp
 from tdefx_pin.exceptions import ConfigError
+from tdefx_pin.robot import robot_statuses
 from tdefx_pin.sidecar import sidecar_file
 
 TWO_LINK = Path(__file__).resolve().parents[1] / "robots" / "two_link.urdf"
@@ -48,3 +49,43 @@ def test_no_sidecar_and_a_linked_regular_sidecar_still_load(arm: Path, tmp_path:
     arm.with_suffix(".toml").symlink_to(TWO_LINK.with_suffix(".toml"))
     robot = tp.load_robot(arm)
     assert list(robot.model.armature) == [0.5, 0.5]
+
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _recorded() -> dict[str, tuple[str, str]]:
+    """name -> (status, flags) as ``tdefx-sim --list`` prints them."""
+    rows, _ = robot_statuses()
+    return {name: (status, flags) for name, status, flags, _ in rows}
+
+
+def test_the_arms_guide_says_of_each_arm_what_its_record_says() -> None:
+    """The arms that "converge with default settings" run as given, those said to need
+    substeps are recorded so, and the guide prints no per-robot substep count itself."""
+    text = " ".join((ROOT / "docs" / "guide" / "arms.md").read_text().split())
+    record = _recorded()
+    listed = re.search(r"one row per arm: (.*?) all converge with default settings", text)
+    assert listed is not None
+    names = [n for n in re.findall(r"[a-z][a-z0-9_]+", listed.group(1)) if n in record]
+    assert {"ur3", "panda", "so101"} <= set(names)
+    assert [n for n in names if record[n][0] != "runs"] == []
+    needing = re.search(r"and ([a-z0-9_ ]+) with the substeps `--list` names", text)
+    assert needing is not None
+    for name in re.findall(r"[a-z][a-z0-9_]+", needing.group(1).replace(" and ", " ")):
+        assert record[name][0] == "needs" and "--substeps" in record[name][1], name
+    assert re.search(r"runs with --substeps \d", text) is None
+
+
+def test_the_gallery_runs_each_arm_at_its_recorded_substeps() -> None:
+    """docs/arms.md (scripts/arm_gallery.py): an arm recorded as needing --substeps N is
+    listed at N and not untrusted; every other arm at 1."""
+    record = _recorded()
+    rows = [line.split("|")[1:-1] for line in (ROOT / "docs" / "arms.md").read_text().splitlines()
+            if line.startswith("| ") and not line.startswith("| arm ")]  # fmt: skip
+    assert len(rows) >= 10
+    for cells in rows:
+        arm, substeps, status = cells[0].strip(), int(cells[4]), cells[5].strip()
+        flags = record.get(arm, ("runs", ""))[1].split()
+        want = int(flags[flags.index("--substeps") + 1]) if "--substeps" in flags else 1
+        assert (substeps, status) == (want, "ok"), arm
