@@ -161,7 +161,7 @@ def test_a_plugin_named_as_a_built_in_is_labelled_as_the_plugin(two_link):
     res = _run(two_link, Impostor())
     assert res.summary["controller"] == label
     # the built-in's own table does not reach it
-    assert controller_params(Impostor, {"tdefxfsmc": {"kp": 1.0}}) == {}
+    assert controller_params(Impostor, {"tdefxfsmc": {"kappa1": 1.0}}) == {}
 
 
 def test_a_subclass_of_a_built_in_keeps_its_plain_keys_but_not_the_built_ins_table():

@@ -89,3 +89,43 @@ def test_the_gallery_runs_each_arm_at_its_recorded_substeps() -> None:
         flags = record.get(arm, ("runs", ""))[1].split()
         want = int(flags[flags.index("--substeps") + 1]) if "--substeps" in flags else 1
         assert (substeps, status) == (want, "ok"), arm
+
+
+@pytest.mark.parametrize(
+    "table", [{"tdc": {"kappa1": 4.0}}, {"tdc.kappa1": 4.0}], ids=["table", "dotted"]
+)
+def test_a_table_of_a_law_that_does_not_run_is_key_checked(table) -> None:
+    """[controller.tdc] kappa1 is refused while tdefxfsmc runs, not when tdc runs one day."""
+    with pytest.raises(ConfigError, match=r"unknown tdc parameter 'kappa1'\. Valid choices: alpha"):
+        tp.resolve_spec(TWO_LINK, config={"controller": table})
+
+
+def test_a_plain_config_key_is_checked_like_set_for_the_laws_that_run() -> None:
+    """[controller] kp: refused for tdefxfsmc (as --set kp is), used by tdc and --compare."""
+    with pytest.raises(ConfigError, match=r"unknown controller parameter 'kp'.*of tdefxfsmc"):
+        tp.resolve_spec(TWO_LINK, config={"controller": {"kp": 4.0}})
+    with pytest.raises(ConfigError, match=r"unknown sets= key 'kp'"):
+        tp.resolve_spec(TWO_LINK, sets=["kp=4"])
+    assert (
+        tp.resolve_spec(
+            TWO_LINK, controller="tdc", config={"controller": {"kp": 4.0}}
+        ).controller_params["kp"]
+        == 4.0
+    )
+    spec = tp.resolve_spec(TWO_LINK, config={"controller": {"kp": 4.0}}, known=("tdc",))
+    assert "kp" not in spec.controller_params
+
+
+def test_a_sidecar_table_of_another_law_is_checked_but_its_plain_keys_serve_any_law(
+    arm: Path,
+) -> None:
+    """The sidecar's plain alpha still serves every law that declares it (ctc runs without);
+    a wrong key in its [controller.tdc] is refused while tdefxfsmc runs."""
+    sidecar = arm.with_suffix(".toml")
+    sidecar.write_text("[controller]\nalpha = 0.6\n")
+    robot = tp.load_robot(arm)
+    assert tp.resolve_spec(robot, controller="tdc").controller_params["alpha"] == 0.6
+    assert "alpha" not in tp.resolve_spec(robot, controller="ctc").controller_params
+    sidecar.write_text("[controller.tdc]\nkappa1 = 4\n")
+    with pytest.raises(ConfigError, match=r"unknown tdc parameter 'kappa1'"):
+        tp.resolve_spec(tp.load_robot(arm))

@@ -20,6 +20,7 @@ from .ctc import CTC
 from .model_based import ModelBasedController
 from .registry import (
     CONTROLLERS,
+    check_controller_table,
     controller_name,
     controller_params,
     load_controller_class,
@@ -39,6 +40,7 @@ __all__ = [
     "Controller",
     "ModelBasedController",
     "TDEFxFSMC",
+    "check_controller_table",
     "controller_name",
     "controller_params",
     "load_controller_class",

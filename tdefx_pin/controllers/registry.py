@@ -33,6 +33,7 @@ from .tdefxfsmc import TDEFxFSMC
 
 __all__ = [
     "CONTROLLERS",
+    "check_controller_table",
     "controller_label",
     "controller_name",
     "controller_params",
@@ -193,6 +194,65 @@ def _missing_module_hint(exc: BaseException, file: Path) -> str:
     return f"; if {top!r} is a module of yours, {how} (FOLDER: the one holding it), else install it"
 
 
+def check_controller_table(
+    section: Mapping[str, Any],
+    selected: Iterable[type[Controller]],
+    *,
+    bare: str = "declared",
+) -> None:
+    """Refuse a key of a ``[controller]`` table that no controller it names declares.
+
+    Every ``[controller.NAME]`` sub-table and ``NAME.key`` entry is checked against NAME's
+    ``PARAMS``, whether or not NAME runs (a wrong key would otherwise wait for the run, or
+    the sweep, that uses NAME). A plain ``key``: with ``bare="declared"`` (a sidecar: a
+    parameter for every controller that declares it) any registered or ``selected``
+    controller may declare it; with ``bare="selected"`` (a ``--config`` file, like ``--set``)
+    one of the ``selected`` controllers must.
+
+    Args:
+        section: The ``[controller]`` table: plain keys, ``name.key`` keys, ``name`` tables.
+        selected: The controllers of the invocation (the one that runs first).
+        bare: ``"declared"`` or ``"selected"``, the rule for plain keys.
+
+    Raises:
+        ConfigError: The first key refused, naming the valid ones ("Did you mean").
+    """
+    selected = tuple(selected)
+    classes = {controller_name(c): c for c in (*CONTROLLERS.values(), *selected)}
+    plain_ok = {s.name for c in (classes.values() if bare == "declared" else selected)
+                for s in c.PARAMS}  # fmt: skip
+    for key, value in section.items():
+        if isinstance(value, Mapping):
+            if key not in classes:
+                raise ConfigError(unknown_choice("[controller.NAME] table", key, classes))
+            _check_own_keys(key, value, classes[key])
+            continue
+        name, dot, param = key.rpartition(".")
+        if dot:
+            if name not in classes:
+                raise ConfigError(unknown_choice(f"controller in key {key!r}", name, classes))
+            _check_own_keys(name, {param: value}, classes[name])
+        elif key in LAW_KEYS:
+            raise ConfigError(law_key_message(key, value))
+        elif key not in plain_ok and bare == "selected":
+            names = ", ".join(dict.fromkeys(controller_name(c) for c in selected))
+            raise ConfigError(
+                unknown_choice("controller parameter", key, plain_ok)
+                + f" (the parameters of {names}, which run; a key of another law goes in "
+                "its [controller.NAME] table)"
+            )
+        elif key not in plain_ok:
+            raise ConfigError(unknown_choice("controller parameter", key, plain_ok))
+
+
+def _check_own_keys(name: str, table: Mapping[str, Any], cls: type[Controller]) -> None:
+    """Refuse a key of ``[controller.name]`` that ``cls`` does not declare."""
+    own_keys = {s.name for s in cls.PARAMS}
+    for key in table:
+        if key not in own_keys:
+            raise ConfigError(unknown_choice(f"{name} parameter", key, own_keys))
+
+
 def controller_params(
     cls: type[Controller],
     *sections: Mapping[str, Any],
@@ -211,39 +271,27 @@ def controller_params(
             by none of ``cls``, ``known`` and the registry is an error).
 
     Raises:
-        ConfigError: A plain key no known controller declares, or an unknown key of ``cls``
-            under its own name.
+        ConfigError: A plain key no known controller declares, or a key of a
+            ``[controller.NAME]`` table that NAME does not declare
+            (:func:`check_controller_table`).
     """
     own = controller_name(cls)
-    classes = {controller_name(c): c for c in (*CONTROLLERS.values(), *known, cls)}
-    all_keys = {s.name for c in classes.values() for s in c.PARAMS}
     own_keys = {s.name for s in cls.PARAMS}
     out: dict[str, Any] = {}
     for section in sections:
+        check_controller_table(section, (cls, *known))
         plain: dict[str, Any] = {}
         specific: dict[str, Any] = {}
         for key, value in section.items():
             if isinstance(value, Mapping):
-                if key not in classes:
-                    raise ConfigError(unknown_choice("[controller.NAME] table", key, classes))
                 if key == own:
                     specific.update(value)
                 continue
             name, dot, param = key.rpartition(".")
-            if dot:
-                if name not in classes:
-                    raise ConfigError(unknown_choice(f"controller in key {key!r}", name, classes))
-                if name == own:
-                    specific[param] = value
-            elif key in own_keys:
+            if dot and name == own:
+                specific[param] = value
+            elif not dot and key in own_keys:
                 plain[key] = value
-            elif key in LAW_KEYS:
-                raise ConfigError(law_key_message(key, value))
-            elif key not in all_keys:
-                raise ConfigError(unknown_choice("controller parameter", key, all_keys))
-        for key in specific:
-            if key not in own_keys:
-                raise ConfigError(unknown_choice(f"{own} parameter", key, own_keys))
         out.update(plain)
         out.update(specific)
     return out

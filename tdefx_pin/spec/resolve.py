@@ -21,7 +21,12 @@ import numpy as np
 
 from ..api_checks import check_poses
 from ..arm_defaults import scaled_scenario_params
-from ..controllers import Controller, controller_name, load_controller_class
+from ..controllers import (
+    Controller,
+    check_controller_table,
+    controller_name,
+    load_controller_class,
+)
 from ..exceptions import ConfigError
 from ..overrides import parse_assignment, route_overrides
 from ..profiles import Profile, load_profile
@@ -151,6 +156,8 @@ def resolve_spec(
     poses = check_poses(robot, poses)
     cls = load_controller_class(controller) if isinstance(controller, str) else controller
     classes = (cls, *(load_controller_class(k) for k in known))
+    if config and "controller" in config:  # a plain key as --set treats it
+        check_controller_table(config["controller"], classes, bare="selected")
     given = _given_layers(override_keys(classes), api, sets, flags, vary, seed)
     cache = {} if cache is None else cache
     prof_sections, components, record = _profile_layer(robot, profile, config)

@@ -57,3 +57,24 @@ CASES = [
         "is a symbolic link to a file that does not exist",
     ),
 ]
+
+CASES += [
+    Case(
+        id="s31e-config-other-law-table",
+        what="--config [controller.tdc] kappa1 = 4 (tdc has no kappa1) while tdefxfsmc runs",
+        files={"c.toml": b"[controller.tdc]\nkappa1 = 4\n"},
+        args=("{two_link}", "--config", "{tmp}/c.toml", "--duration", "0.01"),
+        message="unknown tdc parameter 'kappa1'. Valid choices: alpha, kd, kp",
+        timeout=60,
+        before_engine=True,
+    ),
+    Case(
+        id="s31e-config-plain-key-not-running",
+        what="--config [controller] kp = 4 while tdefxfsmc (no kp) runs: as --set kp=4",
+        files={"c.toml": b"[controller]\nkp = 4\n"},
+        args=("{two_link}", "--config", "{tmp}/c.toml", "--duration", "0.01"),
+        message="unknown controller parameter 'kp'",
+        timeout=60,
+        before_engine=True,
+    ),
+]
