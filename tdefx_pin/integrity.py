@@ -18,9 +18,10 @@ Before a run (:func:`check_before_run`, called once the plant is built):
   the mode to ~1e-4 (and the energy balance below would flag the run), it warns; where that
   mode oscillates (h_rk·|Im μ| > 0.3, an elastic joint's spring) RK4 damps it itself, which
   the energy balance cannot see, so the run is ``untrusted`` (:class:`Unresolved`).
-- **Delays.** ``sensor_delay`` and ``tde_delay`` must be shorter than the run: a run whose
-  controller never sees a reading (or TDE never a measured pair) is refused; a delay longer
-  than half the run warns (most of the run's metrics would describe a blind controller).
+- **Delays.** ``sensor_delay`` and ``tde_delay`` (and with ``tde_aligned`` their sum, the
+  step of TDE's first measured pair) must be shorter than the run: a run whose controller
+  never sees a reading (or TDE never a measured pair) is refused; a delay longer than half
+  the run warns (most of the run's metrics would describe a blind controller).
 
 After a run (:func:`energy_balance`): the energy E = ½ q̇ᵀM(q)q̇ + V(q) (with elastic joints
 plus the motors' ½ Σ B θ̇² and the springs' ½ Σ K (|δ| − b)²₊) changes only by the work of the
@@ -385,29 +386,56 @@ def _refuse_unstable_springs(springs: NDArray[np.complex128], dt: float, substep
 
 
 def check_delays(scenario: Any, steps: int, dt: float) -> None:
-    """Refuse a ``sensor_delay`` or ``tde_delay`` >= the run's steps; warn above half of them.
+    """Refuse a delay >= the run's steps; warn above half of them.
+
+    The delays are ``sensor_delay`` (z), ``tde_delay`` (d) and, with ``tde_aligned`` (TDE
+    pairs the reading of step k − z with the torque of step k − z − d), their sum z + d: the
+    first measured pair TDE gets is at step z + d.
 
     Raises:
         DelayError: The controller would never see a reading (or TDE a measured pair).
     """
-    for key, value, blind in (
-        ("sensor_delay", int(scenario.sensor_delay), "the controller would only ever see the "
-         "initial reading"),
-        ("tde_delay", int(scenario.tde_delay), "TDE would never see a measured q̈ and u "
-         "(zeros before step 0)"),
-    ):  # fmt: skip
+    z, d = int(scenario.sensor_delay), int(scenario.tde_delay)
+    delays = [
+        ("sensor_delay", z, "the controller would only ever see the initial reading"),
+        ("tde_delay", d, "TDE would never see a measured q̈ and u (zeros before step 0)"),
+    ]
+    if getattr(scenario, "tde_aligned", False) and z > 0:
+        blind = (
+            "with tde_aligned TDE pairs the reading of step k - sensor_delay with the "
+            "torque of step k - sensor_delay - tde_delay: it would never see a measured pair"
+        )
+        delays.append(("sensor_delay + tde_delay", z + d, blind))  # fmt: skip
+    for key, value, blind in delays:
         if value >= steps:
             raise DelayError(
                 f"{key} = {value} control periods is not shorter than the run ({steps} steps of "
-                f"{dt:g} s): {blind}; give {key} <= {max(steps // 2, 0)} (half the run) or a "
-                f"longer {label('--duration', 'duration')}"
+                f"{dt:g} s): {blind}; {_delay_fix(key, steps)}"
             )
-        if value > steps // 2:
-            log.warning(
-                "%s = %d control periods is more than half the run (%d steps): most of the "
-                "metrics describe a controller without %s", key, value, steps,
-                "a fresh reading" if key == "sensor_delay" else "its delayed estimate",
-            )  # fmt: skip
+    warned = [(key, value) for key, value, _ in delays if value > steps // 2]
+    for key, value in warned:
+        if key == "tde_delay" and len(warned) == 3:
+            continue  # the sum's warning says it
+        log.warning(
+            "%s = %d control periods is more than half the run (%d steps): most of the "
+            "metrics describe a controller without %s", key, value, steps,
+            "a fresh reading" if key == "sensor_delay" else "its delayed estimate",
+        )  # fmt: skip
+
+
+def _delay_fix(key: str, steps: int) -> str:
+    """How to make a delay ``key`` fit a run of ``steps``.
+
+    At most half of them if its smallest value fits there (``tde_delay`` >= 1), else more
+    steps: a longer run or a shorter control period.
+    """
+    from .scenarios import SENSOR_PARAMS
+
+    smallest = sum(int(p.lower or 0) for p in SENSOR_PARAMS if p.name in key.split(" + "))
+    longer = f"a longer {label('--duration', 'duration')}"
+    if steps // 2 < smallest:
+        return f"give {longer} or a shorter {label('--dt', 'dt')} (more steps)"
+    return f"give {key} <= {steps // 2} (half the run) or {longer}"
 
 
 def check_before_run(robot: Any, plant: Any, scenario: Any, settings: Any, reference: Any,

@@ -6,11 +6,13 @@ import os
 import re
 import shutil
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
 import tdefx_pin as tp
 from tdefx_pin.exceptions import ConfigError
+from tdefx_pin.integrity import DelayError, check_delays
 from tdefx_pin.robot import robot_statuses
 from tdefx_pin.sidecar import sidecar_file
 
@@ -129,3 +131,39 @@ def test_a_sidecar_table_of_another_law_is_checked_but_its_plain_keys_serve_any_
     sidecar.write_text("[controller.tdc]\nkappa1 = 4\n")
     with pytest.raises(ConfigError, match=r"unknown tdc parameter 'kappa1'"):
         tp.resolve_spec(tp.load_robot(arm))
+
+
+def _delays(z: int, d: int, aligned: bool = True) -> SimpleNamespace:
+    return SimpleNamespace(sensor_delay=z, tde_delay=d, tde_aligned=aligned)
+
+
+def test_aligned_tde_refuses_a_sensor_plus_tde_delay_not_shorter_than_the_run() -> None:
+    """With tde_aligned the first measured pair is at step z + d: 300 + 300 of 500 never."""
+    with pytest.raises(
+        DelayError,
+        match=r"sensor_delay \+ tde_delay = 600 control periods is "
+        r"not shorter than the run \(500 steps.*<= 250",
+    ):
+        check_delays(_delays(300, 300), 500, 1e-4)
+    check_delays(_delays(300, 300, aligned=False), 500, 1e-4)  # the pair is at k - d then
+    check_delays(_delays(249, 250), 500, 1e-4)
+
+
+def test_aligned_tde_warns_for_a_sum_above_half_the_run(caplog) -> None:
+    """240 + 240 of 500 steps: each alone is under half, their sum is not."""
+    with caplog.at_level("WARNING", logger="tdefx_pin.integrity"):
+        check_delays(_delays(240, 240), 500, 1e-4)
+        check_delays(_delays(240, 240, aligned=False), 500, 1e-4)
+    assert [r.getMessage().split(" control")[0] for r in caplog.records] == [
+        "sensor_delay + tde_delay = 480"
+    ]
+
+
+def test_a_run_too_short_for_any_tde_delay_asks_for_more_steps() -> None:
+    """One step: tde_delay >= 1 cannot be halved to fit, so the advice is more steps."""
+    with pytest.raises(DelayError) as err:
+        check_delays(_delays(0, 1), 1, 0.05)
+    assert "<= 0" not in str(err.value)
+    assert "give a longer duration or a shorter dt (more steps)" in str(err.value)
+    with pytest.raises(DelayError, match=r"give tde_delay <= 2 \(half the run\)"):
+        check_delays(_delays(0, 5), 5, 0.01)
