@@ -98,6 +98,15 @@ class ParamSpec:
             return f"{'<' if self.upper_open else '<='} {hi:g}"
         return "any finite number"
 
+    def _refusal(self, v: float) -> str:
+        """Why ``v`` (outside the range) is refused, with the range and what the value means."""
+        # "-" (dimensionless) would read as a minus sign after the range: no unit
+        unit = f" {self.unit}" if self.unit not in ("", "-") else ""
+        if self.lower is None and self.upper is None:  # only nan and ±inf are outside
+            must = f"finite, in{unit}" if unit else "finite"
+            return f"is not a finite number: it must be {must} ({self.doc})"
+        return f"is outside its valid range {self.range_text()}{unit} ({self.doc})"
+
     def _in_range(self, v: float) -> bool:
         if not math.isfinite(v):
             return False
@@ -124,12 +133,7 @@ class ParamSpec:
             values = (_as_float(value, owner, self.name),)
         for v in values:
             if not self._in_range(v):
-                # "-" (dimensionless) would read as a minus sign after the range: no unit
-                unit = f" {self.unit}" if self.unit not in ("", "-") else ""
-                raise ParameterError(
-                    f"{owner} parameter {self.name!r} = {v:g} is outside its valid range "
-                    f"{self.range_text()}{unit} ({self.doc})"
-                )
+                raise ParameterError(f"{owner} parameter {self.name!r} = {v:g} {self._refusal(v)}")
         if len(values) == 1 and not isinstance(value, (Sequence, np.ndarray)):
             return values[0]
         return values

@@ -473,6 +473,8 @@ def _check_xml(path: Path) -> Any:
     except etree.XMLSyntaxError as exc:
         if "xacro" in str(exc).lower() or b"xacro:" in head:
             raise RobotLoadError(xacro_message(path, "holds xacro macros")) from None
+        if "external entity" in str(exc).lower():
+            raise RobotLoadError(_external_entity_message(path)) from None
         if "entit" in str(exc).lower():
             raise RobotLoadError(
                 f"{path} uses XML entities that expand too much (an entity expansion attack?); "
@@ -481,7 +483,10 @@ def _check_xml(path: Path) -> Any:
         raise RobotLoadError(f"{path} is not well-formed XML: {exc}") from None
     tree = root.getroottree()
     dtd = tree.docinfo.internalDTD
-    if dtd is not None and any(True for _ in dtd.iterentities()):
+    entities = list(dtd.iterentities()) if dtd is not None else []
+    if any(getattr(e, "system_url", None) for e in entities):
+        raise RobotLoadError(_external_entity_message(path))
+    if entities:
         raise RobotLoadError(
             f"{path} declares XML entities, which URDF does not use (an entity expansion "
             "attack?); remove the <!DOCTYPE ...> block"
@@ -490,6 +495,14 @@ def _check_xml(path: Path) -> Any:
         raise RobotLoadError(f"{path} is XML but not a URDF: its root element is <{root.tag}>, "
                              "expected <robot>")  # fmt: skip
     return root
+
+
+def _external_entity_message(path: Path) -> str:
+    """The refusal of a URDF whose DOCTYPE declares an external entity (``SYSTEM "file:..."``)."""
+    return (
+        f"{path} declares an external XML entity (refused: a URDF may not read other files "
+        "through XML entities); remove the <!DOCTYPE ...> block"
+    )
 
 
 def _validate_urdf(path: Path) -> tuple[dict[str, MimicJoint], Any]:

@@ -11,8 +11,9 @@ from types import SimpleNamespace
 import pytest
 
 import tdefx_pin as tp
-from tdefx_pin.exceptions import ConfigError
+from tdefx_pin.exceptions import ConfigError, ParameterError, RobotLoadError
 from tdefx_pin.integrity import DelayError, check_delays
+from tdefx_pin.parameters import ParamSpec
 from tdefx_pin.robot import robot_statuses
 from tdefx_pin.sidecar import sidecar_file
 
@@ -167,3 +168,40 @@ def test_a_run_too_short_for_any_tde_delay_asks_for_more_steps() -> None:
     assert "give a longer duration or a shorter dt (more steps)" in str(err.value)
     with pytest.raises(DelayError, match=r"give tde_delay <= 2 \(half the run\)"):
         check_delays(_delays(0, 5), 5, 0.01)
+
+
+def test_a_non_finite_value_of_an_unbounded_parameter_says_it_must_be_finite() -> None:
+    """No "valid range any finite number": the range of an unbounded spec is "finite"."""
+    spec = ParamSpec("viscous", 0.5, unit="N m s/rad", doc="b")
+    with pytest.raises(ParameterError) as err:
+        spec.validate(float("nan"), "scenario")
+    assert str(err.value) == (
+        "scenario parameter 'viscous' = nan is not a finite number: it must be finite, in "
+        "N m s/rad (b)"
+    )
+    with pytest.raises(ParameterError, match=r"= inf is outside its valid range > 0 \(g\)$"):
+        ParamSpec("k", 1.0, 0.0, doc="g").validate(float("inf"), "tdc")
+
+
+def test_a_urdf_declaring_an_external_entity_is_refused_as_such(tmp_path: Path) -> None:
+    """Nothing expands there: the reason is the external entity (another file read)."""
+    link = "<link name='a'/></robot>"
+    for i, name in enumerate(("&e;", "x")):
+        urdf = tmp_path / f"ext{i}.urdf"
+        urdf.write_text('<?xml version="1.0"?>\n<!DOCTYPE robot [<!ENTITY e SYSTEM '
+                        f'"file:///etc/passwd">]>\n<robot name="{name}">{link}')  # fmt: skip
+        with pytest.raises(RobotLoadError, match=r"declares an external XML entity \(refused: "
+                                                 r"a URDF may not read other files"):  # fmt: skip
+            tp.load_robot(urdf)
+
+
+def test_a_fault_after_the_last_step_warns_that_it_never_acts(caplog) -> None:
+    """As payload_time does: fault_time 0.2 s in a 0.05 s run would silently do nothing."""
+    robot = tp.load_robot(TWO_LINK)
+    ctrl = tp.make_controller("tdc", robot)
+    with caplog.at_level("WARNING", logger="tdefx_pin.engine.runner"):
+        tp.simulate(robot, ctrl, "fault", scenario_params={"fault_time": 0.049}, duration=0.05)
+        assert "never acts" not in caplog.text
+        tp.simulate(robot, ctrl, "fault", scenario_params={"fault_time": 0.2}, duration=0.05)
+    assert "fault_time = 0.2 s is after the run's last control step (t = 0.0499 s): the " \
+           "fault never acts" in caplog.text  # fmt: skip

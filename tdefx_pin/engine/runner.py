@@ -213,6 +213,7 @@ class Engine:
             self.law.check(owner, model.nv, controller.needs_model)
         self.cond_on = controller.alpha_key is not None
         self.w = self._workspace(plant, scenario, settings, torque_limit, alpha)
+        self._warn_late_fault(scenario.fault)
         self._truth_slice = ws.rows_slice(self.n, ws.VISC, ws.ALPHA - ws.VISC + 1)
         self._scenario_rows = self._truth_rows()  # compared after each Python law call, at the end
         self._changed_at: float | None = None  # the first step [s] whose law call changed them
@@ -422,6 +423,15 @@ class Engine:
                 self.failure = exc
             self._check_truth_rows(0)  # Python code too: it sees (and may reach) the real rows
         return entry
+
+    def _warn_late_fault(self, fault: Any) -> None:
+        """Warn when the actuator fault starts after the last control step (it never acts)."""
+        last = (self.steps - 1) * self.h
+        if fault is not None and fault.time - _TIME_TOL > last:
+            log.warning(
+                "fault_time = %g s is after the run's last control step (t = %g s): the "
+                "fault never acts; give a fault_time below the duration", fault.time, last,
+            )  # fmt: skip
 
     def _payload_switch(self) -> tuple[int, Any, Any]:
         """First step with the payload's model, and that model and Data (or never)."""
