@@ -143,6 +143,10 @@ class Comparison:
         pd = require_module("pandas")
         frame = pd.DataFrame(self.rows())
         frame = frame.set_index(["controller", "joint"]) if len(frame) else frame
+        # float64 throughout: a value that does not exist (None in rows(), e.g. an
+        # after-transient metric of a run shorter than the transient) is NaN, never object
+        metrics = [m.name for m in compare_metrics() if m.name in frame.columns]
+        frame = frame.astype(dict.fromkeys(metrics, "float64")) if len(frame) else frame
         if self.results:
             summary = next(iter(self.results.values())).summary
             x, f = _units(summary)

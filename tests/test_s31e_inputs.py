@@ -205,3 +205,16 @@ def test_a_fault_after_the_last_step_warns_that_it_never_acts(caplog) -> None:
         tp.simulate(robot, ctrl, "fault", scenario_params={"fault_time": 0.2}, duration=0.05)
     assert "fault_time = 0.2 s is after the run's last control step (t = 0.0499 s): the " \
            "fault never acts" in caplog.text  # fmt: skip
+
+
+def test_compare_frame_is_float64_with_nan_for_metrics_that_do_not_exist() -> None:
+    """A run shorter than the transient has no after-transient metrics: NaN, not None."""
+    pytest.importorskip("pandas")
+    robot = tp.load_robot(TWO_LINK)
+    ctrls = [tp.make_controller("tdc", robot), tp.make_controller("ctc", robot)]
+    frame = tp.compare(robot, ctrls, duration=0.02).to_dataframe()
+    metrics = frame.drop(columns="status")
+    assert set(metrics.dtypes.astype(str)) == {"float64"}
+    late = [c for c in metrics.columns if c.endswith("_after_transient")]
+    assert late and metrics[late].isna().all().all()
+    assert list(frame.select_dtypes("number").columns) == list(metrics.columns)
