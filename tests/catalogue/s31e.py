@@ -78,3 +78,64 @@ CASES += [
         before_engine=True,
     ),
 ]
+
+_EXTERNAL = (b'<?xml version="1.0"?>\n<!DOCTYPE robot [<!ENTITY e SYSTEM "file:///etc/passwd">]>\n'
+             b'<robot name="&e;"><link name="a"/></robot>\n')  # fmt: skip
+
+CASES += [
+    Case(
+        id="s31e-delay-sum-not-shorter",
+        what="--set sensor_delay=300 --set tde_delay=300 in a "
+        "500-step run: aligned TDE would never get a measured pair",
+        args=(
+            "{two_link}",
+            "--duration",
+            "0.05",
+            "--set",
+            "sensor_delay=300",
+            "--set",
+            "tde_delay=300",
+            "--out",
+            "{tmp}/out",
+        ),
+        message="sensor_delay + tde_delay = 600 control periods is not shorter than the run",
+        check=_no_output,
+        timeout=120,
+    ),
+    Case(
+        id="s31e-tde-delay-one-step-run",
+        what="--dt 0.05 --duration 0.05: a run of one step, shorter than the smallest tde_delay",
+        args=("{two_link}", "--duration", "0.05", "--dt", "0.05"),
+        message="give a longer --duration or a shorter --dt (more steps)",
+        timeout=120,
+    ),
+    Case(
+        id="s31e-urdf-external-entity",
+        what="a URDF whose DOCTYPE declares an external entity (SYSTEM file:///etc/passwd)",
+        files={"ext.urdf": _EXTERNAL},
+        args=("{tmp}/ext.urdf",),
+        message="declares an external XML entity (refused: a URDF may not read other files",
+        timeout=60,
+        before_engine=True,
+    ),
+    Case(
+        id="s31e-fault-after-the-run",
+        what="--scenario fault --set fault_time=0.2 in a 0.05 s run",
+        args=(
+            "{two_link}",
+            "--scenario",
+            "fault",
+            "--set",
+            "fault_time=0.2",
+            "--duration",
+            "0.05",
+            "--out",
+            "{tmp}/out",
+        ),
+        exit=0,
+        message="fault_time = 0.2 s is after the run's last control step (t = 0.0499 s): the "
+        "fault never acts",
+        kept="the run, warned that the fault never acts",
+        timeout=120,
+    ),
+]
