@@ -49,6 +49,7 @@ from numpy.typing import NDArray
 
 from ._mass import mass_matrix
 from .exceptions import ConfigError
+from .plant import model_key
 from .wording import command_line, label, setting_hint
 
 __all__ = [
@@ -151,15 +152,16 @@ def linear_modes(model: pin.Model, poses: Sequence[NDArray[np.float64]],
     accuracy are judged on).
     """
     n, data, reused = model.nv, model.createData(), _POSE_MODES.get()
+    arm = model_key(model) if reused is not None else ""  # each run's plant: its own copy
     rates = (
         np.asarray(damping, dtype=float).tobytes(),
         np.asarray(stiffness, dtype=float).tobytes(),
     )
     out = []
     for q in poses:
-        key = (id(model), np.asarray(q, dtype=float).tobytes(), *rates)
+        key = (arm, np.asarray(q, dtype=float).tobytes(), *rates)
         if reused is not None and key in reused:
-            out.append(reused[key][1])
+            out.append(reused[key])
             continue
         minv = np.linalg.inv(mass_matrix(model, data, q))
         jac = np.zeros((2 * n, 2 * n))
@@ -167,13 +169,13 @@ def linear_modes(model: pin.Model, poses: Sequence[NDArray[np.float64]],
         jac[n:, :n] = -minv * stiffness[None, :]
         jac[n:, n:] = -minv * damping[None, :]
         out.append(np.linalg.eigvals(jac))
-        if reused is not None:  # the model kept with them: its id cannot name another model
-            reused[key] = (model, out[-1])
+        if reused is not None:
+            reused[key] = out[-1]
     return np.concatenate(out) if out else np.zeros(0, dtype=complex)
 
 
-#: The modes :func:`linear_modes` computed inside :func:`reused_pose_modes`, by model, pose and
-#: rates (None outside it).
+#: The modes :func:`linear_modes` computed inside :func:`reused_pose_modes`, by model (its
+#: content, :func:`~tdefx_pin.plant.model_key`), pose and rates (None outside it).
 _POSE_MODES: contextvars.ContextVar[dict[tuple[Any, ...], Any] | None] = contextvars.ContextVar(
     "tdefx_pin_pose_modes", default=None
 )
@@ -185,8 +187,8 @@ def reused_pose_modes() -> Iterator[None]:
 
     For a sweep's plan, which checks every run on the same sampled poses (only the start pose
     differs): a pose's modes depend on the model, the pose and the damping and stiffness
-    alone, so the verdict is the one computed afresh, bit for bit. A model must not be
-    changed in place while the block holds (the plan's arms are not).
+    alone (the model by its content: each run's plant holds its own copy), so the verdict is
+    the one computed afresh, bit for bit.
     """
     token = _POSE_MODES.set({})
     try:

@@ -191,7 +191,8 @@ METRICS: tuple[Metric, ...] = (
     Metric("friction_breakaways", "count", False, "run",
            "with joint friction: joints that broke away from rest"),
     Metric("friction_stuck_joint_steps", "count", False, "run",
-           "with joint friction: joint-steps spent stuck"),
+           "with joint friction: joint-control-steps spent stuck (a joint held at rest at a "
+           "control step's start; independent of the substeps)"),
     Metric("wall_time_s", "s", False, "run", "wall time of the control loop", sweep=True,
            timing=True),
     Metric("control_steps_per_s", "1/s", False, "run", "speed of the control loop",

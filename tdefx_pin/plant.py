@@ -7,6 +7,10 @@ zero-order hold of the torque over one control period (:mod:`tdefx_pin.engine.rk
 dynamics by RNEA gives the ground truth of the lumped TDE term Ψ (:mod:`tdefx_pin.engine.truth`,
 theory §4). The :class:`Plant` holds the model, its ``Data``, the state and the payload's model.
 
+The plant integrates its own copy of the model it is given, taken when it is built (as a run
+starts): nothing done to the caller's model afterwards (a controller or a callback that holds
+the :class:`~tdefx_pin.robot.Robot` and edits ``robot.model`` during a run) reaches the truth.
+
 Joint friction (theory §1, :mod:`tdefx_pin.engine.friction`): the URDF's ``<dynamics damping
 friction>`` (unless the scenario's ``urdf_dynamics`` is false) plus the ``friction`` scenario's
 Coulomb, Stribeck and viscous terms, with stick–slip; :meth:`Plant.friction_terms` gives the
@@ -20,7 +24,9 @@ dynamics, RNEA truth and the TDE condition always use the model in force
 
 from __future__ import annotations
 
+import hashlib
 import logging
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -30,13 +36,22 @@ from numpy.typing import NDArray
 from .mimic import forward_dynamics
 from .scenarios import Scenario
 
-__all__ = ["Plant", "payload_frame", "with_payload"]
+__all__ = ["Plant", "model_key", "payload_frame", "with_payload"]
 
 log = logging.getLogger(__name__)
 
 #: Tolerance on switch times [s]: t_k = k h is a float product, so an event at T starts at the
 #: first control instant t_k >= T - _TIME_TOL.
 _TIME_TOL = 1e-9
+
+
+def model_key(model: pin.Model) -> str:
+    """SHA-256 of all of ``model`` (Pinocchio's serialisation): equal keys, the same arm.
+
+    What runs that share a model are grouped by (a batch, RK4's stability check), now that
+    each plant holds its own copy (~0.2 ms for two_link, ~0.6 ms for the Panda).
+    """
+    return hashlib.sha256(model.saveToString().encode()).hexdigest()
 
 
 def payload_frame(model: pin.Model) -> int:
@@ -76,14 +91,16 @@ class Plant:
     """Simulated robot arm.
 
     Args:
-        model: The true Pinocchio model (gravity and armature set). The plant owns one
-            ``Data`` for it; use one plant per thread.
+        model: The true Pinocchio model (gravity and armature set). The plant integrates its
+            own copy of it, taken here (:attr:`model`), and owns one ``Data`` for that copy;
+            use one plant per thread.
         scenario: Uncertainty and disturbance model.
         substeps: RK4 steps per control period (>= 1).
     """
 
     def __init__(self, model: pin.Model, scenario: Scenario, substeps: int = 1) -> None:
-        self.model = model
+        #: The plant's own copy of the true model: later edits of the caller's do not reach it.
+        self.model = model = pin.Model(model)
         self.data = model.createData()
         self.scenario = scenario
         self.substeps = int(substeps)
@@ -107,6 +124,11 @@ class Plant:
                 model.frames[payload_frame(model)].name,
                 payload.time,
             )
+
+    @cached_property
+    def model_key(self) -> str:
+        """:func:`model_key` of the plant's model (its copy never changes)."""
+        return model_key(self.model)
 
     @property
     def payload(self) -> tuple[float, pin.Model, pin.Data] | None:

@@ -48,6 +48,7 @@ from .wording import command_line, lock_hint, robot_list_hint
 __all__ = [
     "Robot",
     "available_robots",
+    "effort_limits",
     "is_urdf_path",
     "joint_tree_kind",
     "load_robot",
@@ -68,6 +69,11 @@ DEFAULT_LOCKS: dict[str, tuple[str, ...]] = {
     "panda": ("panda_finger_joint1", "panda_finger_joint2"),
     "panda_collision": ("panda_finger_joint1", "panda_finger_joint2"),
 }
+
+
+def effort_limits(model: pin.Model) -> list[float | None]:
+    """``model``'s effort limit per joint [N·m or N]; ``None`` where it has none (0 or inf)."""
+    return [float(e) if 0 < e < 1e300 else None for e in model.effortLimit]
 
 
 @dataclass(repr=False)
@@ -127,7 +133,7 @@ class Robot:
     @property
     def effort_limit(self) -> list[float | None]:
         """URDF effort limit per joint [N·m or N]; ``None`` where the URDF gives none (0 or inf)."""
-        return [float(e) if 0 < e < 1e300 else None for e in self.model.effortLimit]
+        return effort_limits(self.model)
 
     def full_configuration(self, q: np.ndarray) -> np.ndarray:
         """Configuration of :attr:`full_model` for ``q`` of :attr:`model` (locked joints filled)."""

@@ -69,7 +69,7 @@ from .progress import Progress, ProgressCallback, step_reporter
 from .references import Reference
 from .rerun import input_files
 from .result import SimulationResult
-from .robot import Robot
+from .robot import Robot, effort_limits
 from .scenarios import Scenario
 from .settings import SimulationSettings
 from .stop import TerminatedCall, sigterm_stops_the_call
@@ -320,6 +320,10 @@ class PreparedRun:
     #: The fastest mode RK4 does not resolve at the plant's step (the pre-run check warned),
     #: with the substeps that would; None when every mode is resolved.
     unresolved: Unresolved | None = None
+    #: The parts of ``robot.model`` changed in place since it was loaded, as the plant copied
+    #: it when the run started (:func:`tdefx_pin.model_edits.changed_parts`): the arm the run
+    #: integrates, whatever is done to ``robot.model`` during the run.
+    model_edited: list[str] = field(default_factory=list)
 
 
 def prepare_run(
@@ -348,6 +352,7 @@ def prepare_run(
         reference=o.reference, plant=plant, torque_limit=torque_limit, alpha=alpha, q0=q0,
         dq0=dq0, stability=stability, unresolved=unresolved,
         controller_params=copy.deepcopy(_plain(controller.params)),
+        model_edited=changed_parts(plant.model, robot.loaded_fingerprint),
     )  # fmt: skip
 
 
@@ -440,12 +445,17 @@ def _checked_controller(o: Any, nominal_model: pin.Model | None) -> None:
 def _checked_plant(
     o: Any, q0: NDArray[np.float64], dq0: NDArray[np.float64]
 ) -> tuple[Plant, NDArray[np.float64] | None, Unresolved | None]:
-    """The plant at (q0, dq0), the saturation limit and RK4's pre-run verdict (delays too)."""
+    """The plant at (q0, dq0), the saturation limit and RK4's pre-run verdict (delays too).
+
+    The plant takes its own copy of ``robot.model`` here, as the run starts: an edit of
+    ``robot.model`` during the run (a controller or a callback holding the robot) does not
+    reach the truth.
+    """
     robot, settings, scenario = o.robot, o.settings, o.scenario
     plant = Plant(robot.model, scenario, settings.substeps)
     torque_limit = None
     if scenario.torque_limit is not None:
-        torque_limit = resolve_torque_limit(scenario.torque_limit, robot.model, robot.joint_names)
+        torque_limit = resolve_torque_limit(scenario.torque_limit, plant.model, robot.joint_names)
     plant.reset(q0, dq0)
     poses = o.poses
     if poses is None and needs_poses(plant):  # RK4's stability check of a damped arm
@@ -696,7 +706,7 @@ def _score(run: PreparedRun, outcome: RunOutcome, provides: Mapping[str, bool]) 
         torque_total_variation=outcome.torque_tv,
         rnea_residual=residual,
         wall_time_s=outcome.wall,
-        effort_limit=robot.effort_limit,
+        effort_limit=effort_limits(run.plant.model),
     )
     merge_counters(metrics, outcome.diagnostics, controller_label(controller))
     if outcome.status != "ok":  # "for good" is unknown when the run stopped early
@@ -732,7 +742,7 @@ def _summarise(
     run: PreparedRun, outcome: RunOutcome, provides: Mapping[str, bool], metrics: dict[str, Any]
 ) -> dict[str, Any]:
     """The ``summary.json`` dict of the run."""
-    robot, controller, model, s = run.robot, run.controller, run.robot.model, run.settings
+    robot, controller, model, s = run.robot, run.controller, run.plant.model, run.settings
     q_neutral = pin.neutral(model)
     summary = {
         "status": outcome.status,
@@ -756,7 +766,10 @@ def _summarise(
             "controller": run.controller_params,
             "scenario": {**_plain(run.scenario.params), **run.plant.describe()},
             "simulation": s.to_dict(),
-            "robot": {"gravity": robot.gravity, "armature": model.armature.tolist()},
+            "robot": {
+                "gravity": float(np.linalg.norm(model.gravity.linear)),
+                "armature": model.armature.tolist(),
+            },
             "initial": {
                 "q": pin.difference(model, q_neutral, run.q0).tolist(),
                 "dq": run.dq0.tolist(),
@@ -769,20 +782,32 @@ def _summarise(
         "engine": _engine_name(),
         "tde_stability": run.stability,
         "locked_joints": robot.locked,
-        "effort_limit": robot.effort_limit,
+        "effort_limit": effort_limits(model),
         "versions": package_versions(),
         "inputs": input_files(robot, controller),  # what --rerun checks (tdefx_pin.rerun)
         "metrics": metrics,
     }
     if outcome.failure is not None:
         summary["failure"] = {"time": outcome.done * s.dt, "cause": str(outcome.failure)}
-    _note_model_edits(summary, robot)
+    _note_model_edits(summary, run)
     return summary
 
 
-def _note_model_edits(summary: dict[str, Any], robot: Robot) -> None:
-    """Record (and warn of) the parts of ``robot.model`` changed in place since it was loaded."""
-    edited = changed_parts(robot.model, robot.loaded_fingerprint)
+def _note_model_edits(summary: dict[str, Any], run: PreparedRun) -> None:
+    """Record (and warn of) the parts of ``robot.model`` changed in place since it was loaded.
+
+    As the plant copied it when the run started (:attr:`PreparedRun.model_edited`): the arm
+    the run integrated. A change made during the run did not reach the plant: it is said.
+    """
+    robot = run.robot
+    if robot.model != run.plant.model:
+        log.warning(
+            "robot.model was changed during the run (by the controller or a callback holding "
+            "the robot): the plant integrates its own copy of the model taken as the run "
+            "started, so this run used the arm as it was then; the change applies to the next "
+            "run of this robot",
+        )
+    edited = run.model_edited
     if not edited:
         return
     summary["model_edited_after_load"] = edited

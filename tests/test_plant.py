@@ -98,9 +98,10 @@ def test_payload_switches_at_its_time(two_link):
     sc = make_scenario("payload", 2, {"payload_mass": 2.0, "payload_time": 0.5})
     plant = Plant(model, sc)
     loaded = with_payload(model, 2.0)
-    assert plant.dynamics_at(0.5 - 1e-6)[0] is model
-    assert plant.dynamics_at(0.5 - 1e-10)[0] is not model  # within the instant tolerance
-    assert plant.dynamics_at(0.5)[0] is not model
+    own = plant.model  # the plant's copy of model
+    assert plant.dynamics_at(0.5 - 1e-6)[0] is own
+    assert plant.dynamics_at(0.5 - 1e-10)[0] is not own  # within the instant tolerance
+    assert plant.dynamics_at(0.5)[0] is not own
     q, v, u = np.array([0.4, -1.1]), np.array([1.5, -0.5]), np.array([3.0, -2.0])
     zero = lambda q, v: np.zeros(2)  # noqa: E731
     for t, m in ((0.2, model), (0.7, loaded)):
@@ -114,7 +115,7 @@ def test_payload_switches_at_its_time(two_link):
 
 def test_zero_payload_mass_leaves_the_plant_alone(two_link):
     plant = Plant(two_link.model, make_scenario("payload", 2, {"payload_mass": 0.0}))
-    assert plant.dynamics_at(10.0)[0] is two_link.model
+    assert plant.dynamics_at(10.0)[0] is plant.model  # its own copy of the arm, no payload
     assert "payload_frame" not in plant.describe()
 
 

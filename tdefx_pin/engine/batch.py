@@ -96,18 +96,22 @@ def batchable(engine: Engine) -> str | None:
 
 
 def batch_key(engine: Engine) -> tuple[Any, ...]:
-    """What runs of one batch share: the plant model, the law's kind, the nominal model."""
+    """What runs of one batch share: the plant model, the law's kind, the nominal model.
+
+    The plant model by its content (:attr:`~tdefx_pin.plant.Plant.model_key`): each run's
+    plant holds its own copy of the arm, and the batch integrates them all with one.
+    """
     from ..laws import ACCELERATION
 
     assert engine.law is not None  # only engines with a kernel law batch
     kind = engine.law.kind
     if kind != ACCELERATION:
-        return (id(engine.plant.model), kind, None)
+        return (engine.plant.model_key, kind, None)
     nominal = engine.controller.nominal_model
     parts = [np.asarray(nominal.gravity.vector), np.asarray(nominal.armature)]
     parts += [np.asarray(y.toDynamicParameters()) for y in nominal.inertias]
     parts += [np.asarray(p.homogeneous).ravel() for p in nominal.jointPlacements]
-    return (id(engine.plant.model), kind, np.concatenate(parts).tobytes())
+    return (engine.plant.model_key, kind, np.concatenate(parts).tobytes())
 
 
 #: The phases of :func:`batch_step`: the whole control step (torque laws); up to the law
@@ -387,9 +391,10 @@ class BatchLoop:
     """Runs of one robot advanced in lock-step; construct, then :meth:`run` once.
 
     Args:
-        engines: The runs, each a fresh :class:`~tdefx_pin.engine.runner.Engine` on the same
-            Pinocchio model that :func:`batchable` accepts. Their workspaces become rows of
-            the batch's arrays; their outcomes come from their own ``_outcome``.
+        engines: The runs, each a fresh :class:`~tdefx_pin.engine.runner.Engine` whose plant
+            holds a copy of the same Pinocchio model (one :func:`batch_key`), that
+            :func:`batchable` accepts. Their workspaces become rows of the batch's arrays;
+            their outcomes come from their own ``_outcome``.
         threads: Threads of Pinocchio's batched calls (1: no OpenMP hand-off; on a shared
             machine more threads than free cores only wait for each other).
     """

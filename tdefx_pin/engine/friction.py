@@ -48,6 +48,9 @@ torque within its static friction does not move at all.
 With RK4 substeps (``substeps`` > 1) every substep is such a step, with the M⁻¹ of the
 control step's start (the engine computes M⁻¹ once per control step): the holding torque of
 a later substep is then exact to O(h) instead of to rounding; stuck joints still keep q̈ = 0.
+The counters of the summary (:func:`diagnostics`) do not depend on the substeps: the stuck
+joint-steps are counted once per control step, at its start (:func:`decide`); stops and
+breakaways are events, counted once each whenever they happen.
 
 Buffer (:func:`pack_friction`): ``fb[0] = n``, then scalars, then rows of n values, the step's
 M⁻¹ (copied by :func:`decide`, read by :func:`hold` and :func:`project`) and a scratch matrix
@@ -150,7 +153,12 @@ def impulse_work(fb: NDArray[np.float64]) -> float:
 
 
 def diagnostics(fb: NDArray[np.float64]) -> dict[str, Any]:
-    """Counts for the summary: stops inside a step, breakaways, joint-steps spent stuck."""
+    """Counts for the summary: stops inside a step, breakaways, joint-steps spent stuck.
+
+    A joint-step stuck is a joint held at rest at a control step's start (after that start's
+    stick-or-slip decision): a count of control steps, independent of the RK4 substeps. A
+    joint that stops inside a step counts from the next step on.
+    """
     return {
         "friction_stops": int(fb[STOPS]),
         "friction_breakaways": int(fb[BREAKAWAYS]),
@@ -289,10 +297,12 @@ def decide(fb: NDArray[np.float64], minv: NDArray[np.float64], a: NDArray[np.flo
     and :func:`project`); ``a``: ABA's q̈ under the torque :func:`stage_torque` gave.
     Releases the Coulomb joint at rest with the largest excess of its holding torque over its
     static friction until the rest can be held, then holds them (module docstring, step 1).
-    Writes the stage-1 friction torque of every joint into the LOG row.
+    Writes the stage-1 friction torque of every joint into the LOG row, and counts the joints
+    held (STUCK_STEPS: joint·control-steps stuck at the step's start, whatever the substeps).
     """
     store_minv(fb, minv)
     redecide(fb, a)
+    fb[STUCK_STEPS] += _stuck_set(fb)
     n = int(fb[N])
     tauf, log = _row(fb, TAUF), _row(fb, LOG)
     for i in range(n):
@@ -301,7 +311,11 @@ def decide(fb: NDArray[np.float64], minv: NDArray[np.float64], a: NDArray[np.flo
 
 @kernel
 def redecide(fb: NDArray[np.float64], a: NDArray[np.float64]) -> None:
-    """:func:`decide` with the stored M⁻¹ and without logging (a later RK4 substep's start)."""
+    """:func:`decide` with the stored M⁻¹, without logging or counting (a later substep's start).
+
+    Its breakaways count (an event, once whenever it happens); the joints it holds do not:
+    stuck joint-steps are per control step (:func:`decide`).
+    """
     n = int(fb[N])
     d, static, idx = _row(fb, DIR), _row(fb, STATIC), _row(fb, IDX)
     rhs, sol, tauf = _row(fb, RHS), _row(fb, SOL), _row(fb, TAUF)
@@ -321,7 +335,6 @@ def redecide(fb: NDArray[np.float64], a: NDArray[np.float64]) -> None:
                 worst, excess, sign = i, over, 1.0 if need > 0.0 else -1.0
         if worst < 0:
             _hold_set(fb, a, m)
-            fb[STUCK_STEPS] += m
             break
         new = sign * fb[static + worst]  # breaks away with the static friction
         change = fb[tauf + worst] - new  # plant torque change: −(τ_new − τ_old)
