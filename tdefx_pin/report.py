@@ -188,9 +188,14 @@ def _profile_line(profile: Mapping[str, Any]) -> str:
     """The line of :func:`profile_line` for a summary's ``spec.profile`` block."""
     values = profile["values"]
     over = [k for k, e in values.items() if isinstance(e, Mapping) and e.get("overridden")]
-    used = [k for k in values if k not in over]
+    kept = [k for k, e in values.items() if isinstance(e, Mapping) and e.get("converted")]
+    used = [k for k in values if k not in over and k not in kept]
     line = (f"profile {profile['name']} ({profile['robot']}): {len(used)} values "
             f"({', '.join(used)}), each with its source in summary.json spec.profile")  # fmt: skip
+    if kept:
+        ran = [f"{k} (ran {_short_value(values[k]['used'])})" for k in kept]
+        line += (f"; {len(kept)} in periods of this run's dt, their duration kept: "
+                 f"{', '.join(ran)}")  # fmt: skip
     if over:
         ran = [f"{k} (ran {_short_value(values[k]['used'])})" for k in over]
         line += f"; {len(over)} overridden by a later layer, not used: {', '.join(ran)}"

@@ -205,3 +205,63 @@ def test_plant_step_counts_stuck_control_steps_compiled_and_plain() -> None:
         assert stops == 2 and stuck > 0  # both joints stopped and were held
         assert stuck == count  # the steps whose start held the joint, counted outside
         assert out["2"] == out["1"] and out["4"] == out["1"], out
+
+
+# F7: a profile's latency is a duration of the arm's loop, kept when dt is overridden.
+
+
+@pytest.fixture(scope="module")
+def panda() -> tp.Robot:
+    return tp.load_robot("panda")
+
+
+def _delay_entry(spec: Any) -> dict[str, Any]:
+    return dict(spec.profile["values"]["scenario.sensor_delay"])
+
+
+def test_a_profile_latency_keeps_its_duration_at_another_dt(panda: tp.Robot) -> None:
+    from tdefx_pin.profiles import load_profile
+    from tdefx_pin.report import profile_line
+    from tdefx_pin.spec import resolve_spec
+
+    prof = load_profile("real", "panda")
+    profile_dt = prof.sections["simulation"]["dt"]
+    latency = prof.sections["scenario"]["sensor_delay"] * profile_dt  # 1 ms: libfranka's cycle
+    at_own = resolve_spec(panda, profile="real")
+    assert at_own.scenario_params["sensor_delay"] == 1
+    assert "converted" not in _delay_entry(at_own) and "overridden" not in _delay_entry(at_own)
+    for dt in (1e-4, 5e-4, 2.5e-4):
+        spec = resolve_spec(panda, profile="real", flags={"dt": dt, "duration": 0.05})
+        periods = spec.scenario_params["sensor_delay"]
+        assert periods * dt == pytest.approx(latency, rel=1e-9)  # the same 1 ms latency
+        entry = _delay_entry(spec)
+        assert entry["value"] == 1 and entry["used"] == periods  # the source's value, and what ran
+        assert "overridden" not in entry and f"{periods:g} periods" in entry["converted"]
+        line = profile_line({"spec": spec.to_dict()})
+        assert line is not None
+        assert f"duration kept: scenario.sensor_delay (ran {periods:g})" in line
+        assert "overridden by a later layer, not used: simulation.dt" in line
+    # current_bandwidth is a rate in Hz (the lag is integrated exactly): not converted
+    fast = resolve_spec(panda, profile="real", flags={"dt": 1e-4, "duration": 0.05})
+    assert fast.scenario_params["current_bandwidth"] == at_own.scenario_params["current_bandwidth"]
+
+
+def test_a_latency_given_by_a_later_layer_is_taken_as_given(panda: tp.Robot) -> None:
+    from tdefx_pin.spec import resolve_spec
+
+    spec = resolve_spec(panda, profile="real", flags={"dt": 1e-4, "duration": 0.05},
+                        sets=["sensor_delay=3"])  # fmt: skip
+    assert spec.scenario_params["sensor_delay"] == 3
+    entry = _delay_entry(spec)
+    assert entry["overridden"] is True and entry["used"] == 3 and "converted" not in entry
+
+
+def test_periods_at_rounds_to_the_nearest_period_and_keeps_a_latency() -> None:
+    from tdefx_pin.profiles import periods_at
+
+    assert periods_at(1, 1e-3, 1e-3) == 1
+    assert periods_at(1, 1e-3, 1e-4) == 10
+    assert periods_at(2, 2e-3, 3e-3) == 1  # 4 ms at 3 ms: 1.33 -> 1
+    assert periods_at(1, 1e-3, 4e-3) == 1  # shorter than a period: still one, not none
+    assert periods_at(0, 1e-3, 1e-4) == 0  # no latency stays none
+    assert periods_at(3, 1e-3, 2e-3) == 2  # 1.5 periods: halves up

@@ -13,6 +13,11 @@ a ``value`` and its ``source`` ("assumed: why" where nothing is published)::
     value = 0.1
     source = "MuJoCo Menagerie franka_emika_panda/panda.xml: <joint armature=\\"0.1\\">"
 
+An entry whose value counts control periods of the profile's own ``simulation.dt`` (a
+latency, ``sensor_delay``) says ``per_period = true``: it stands for a duration, so a run at
+another ``dt`` takes :func:`periods_at` of it (the same duration in that run's periods) and
+records the conversion (``spec.profile.values``: ``converted``, ``used``).
+
 In :func:`tdefx_pin.spec.resolve_spec` a profile is the layer just above the built-in
 defaults: the sidecar, ``--config``, ``--set`` and ``--vary`` override any of its values. The
 values are checked by the declarations (ParamSpec) of the keys they set, like any other layer.
@@ -20,6 +25,7 @@ values are checked by the declarations (ParamSpec) of the keys they set, like an
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,13 +34,25 @@ from ..exceptions import ConfigError
 from ..toml_files import parse_toml_bytes, read_bounded
 from ..wording import label
 
-__all__ = ["PROFILE_DIR", "Profile", "list_profiles", "load_profile"]
+__all__ = ["PROFILE_DIR", "Profile", "list_profiles", "load_profile", "periods_at"]
 
 #: Where the shipped profiles are.
 PROFILE_DIR = Path(__file__).resolve().parent
 #: Sections a profile may set.
 _SECTIONS = ("robot", "scenario", "simulation")
 _MAX_BYTES = 100_000
+
+
+def periods_at(value: float, profile_dt: float, dt: float) -> int:
+    """A profile's ``value`` control periods of ``profile_dt`` [s] as periods of ``dt`` [s].
+
+    The nearest whole number of periods of ``dt`` to the duration ``value·profile_dt``
+    (halves up), and at least one if ``value`` > 0: a latency stays a latency. ``value`` itself
+    when the periods are equal.
+    """
+    if dt == profile_dt or value <= 0:
+        return int(value)
+    return max(1, math.floor(value * profile_dt / dt + 0.5))
 
 
 @dataclass(frozen=True)
@@ -49,6 +67,8 @@ class Profile:
         joints: The joints its per-joint lists are for, in their order.
         sections: ``{section: {key: value}}``, the run settings it sets.
         sources: ``{section.key: source}``, where each value comes from.
+        per_period: The ``section.key`` whose values count periods of the profile's
+            ``simulation.dt`` (``per_period = true``, converted by :func:`periods_at`).
     """
 
     robot: str
@@ -58,11 +78,14 @@ class Profile:
     joints: tuple[str, ...]
     sections: dict[str, dict[str, Any]]
     sources: dict[str, str]
+    per_period: frozenset[str] = frozenset()
 
     def record(self) -> dict[str, Any]:
         """What ``summary.json`` records under ``spec.profile``: every value with its source."""
         values = {f"{s}.{k}": {"value": v, "source": self.sources[f"{s}.{k}"]}
                   for s, table in self.sections.items() for k, v in table.items()}  # fmt: skip
+        for key in self.per_period:
+            values[key]["per_period"] = True
         return {"name": self.name, "robot": self.robot, "description": self.description,
                 "components": list(self.components), "values": values}  # fmt: skip
 
@@ -77,21 +100,29 @@ def _read(path: Path) -> Profile:
     head = data.pop("profile", {})
     sections: dict[str, dict[str, Any]] = {}
     sources: dict[str, str] = {}
+    per_period: set[str] = set()
     for section, table in data.items():
         if section not in _SECTIONS or not isinstance(table, dict):
             raise ConfigError(f"profile {path.name}: unknown section [{section}]")
         for key, entry in table.items():
-            if not (isinstance(entry, dict) and set(entry) == {"value", "source"}
+            if not (isinstance(entry, dict) and {"value", "source"} <= set(entry)
+                    and set(entry) <= {"value", "source", "per_period"}
+                    and entry.get("per_period", True) is True
                     and isinstance(entry["source"], str) and entry["source"].strip()):  # fmt: skip
                 raise ConfigError(f"profile {path.name}: [{section}.{key}] needs a value and "
-                                  "a non-empty source")  # fmt: skip
+                                  "a non-empty source (per_period: true, if given)")  # fmt: skip
+            if entry.get("per_period"):
+                per_period.add(f"{section}.{key}")
             sections.setdefault(section, {})[key] = entry["value"]
             sources[f"{section}.{key}"] = entry["source"]
+    if per_period and "dt" not in sections.get("simulation", {}):
+        raise ConfigError(f"profile {path.name}: per_period values count periods of its "
+                          "[simulation.dt], which it does not give")  # fmt: skip
     joints = tuple(str(j) for j in head.get("joints", ()))
     _check_per_joint_lists(path.name, sections, joints)
     return Profile(str(head.get("robot", "")), str(head.get("name", "")),
                    str(head.get("description", "")), tuple(head.get("components", ())),
-                   joints, sections, sources)  # fmt: skip
+                   joints, sections, sources, frozenset(per_period))  # fmt: skip
 
 
 def _check_per_joint_lists(

@@ -24,7 +24,7 @@ from ..arm_defaults import scaled_scenario_params
 from ..controllers import Controller, controller_name, load_controller_class
 from ..exceptions import ConfigError
 from ..overrides import parse_assignment, route_overrides
-from ..profiles import Profile, load_profile
+from ..profiles import Profile, load_profile, periods_at
 from ..references import Reference
 from ..robot import Robot, is_urdf_path
 from ..scenarios import (
@@ -159,8 +159,9 @@ def resolve_spec(
         controller=controller_ref(controller), classes=classes,
         scenario=_with_components(scenario, components), reference=reference, poses=poses,
     )  # fmt: skip
-    return _resolved(arm, choice, _sections(prof_sections, arm.sidecar, config, given), cache,
-                     record)  # fmt: skip
+    layers = _sections(prof_sections, arm.sidecar, config, given)
+    layers[0] = _durations_kept(layers[0], record, merged(layers, "simulation").get("dt"))
+    return _resolved(arm, choice, layers, cache, record)
 
 
 def check_config(config: Mapping[str, Mapping[str, Any]] | None) -> None:
@@ -432,6 +433,27 @@ def _scenario_object_values(scenario: Scenario) -> dict[str, Any]:
     return values
 
 
+def _durations_kept(
+    layer: Mapping[str, Any], record: Mapping[str, Any] | None, dt: float | None
+) -> Mapping[str, Any]:
+    """The profile's ``layer`` with its per-period values in periods of the run's ``dt``.
+
+    A ``per_period`` value (a latency) counts periods of the profile's own ``simulation.dt``;
+    a later layer that sets another ``dt`` keeps its duration (:func:`periods_at`). A later
+    layer that sets the value itself wins over it, as over any profile value.
+    """
+    if record is None or dt is None:
+        return layer
+    out = {k: dict(v) for k, v in layer.items()}
+    profile_dt = float(record["values"]["simulation.dt"]["value"]) if any(
+        e.get("per_period") for e in record["values"].values()) else None  # fmt: skip
+    for key, entry in record["values"].items():
+        section, _, name = key.partition(".")
+        if entry.get("per_period") and profile_dt is not None and name in out.get(section, {}):
+            out[section][name] = periods_at(entry["value"], profile_dt, float(dt))
+    return out
+
+
 def _profile_layer(
     robot: Robot,
     name: str | None,
@@ -530,16 +552,28 @@ def marked_profile(record: Mapping[str, Any], spec: RunSpec, robot: Robot) -> di
     """The profile ``record`` with each value a later layer overrode marked.
 
     Such an entry keeps the profile's ``value`` and ``source`` and adds ``overridden: true``
-    and ``used``, the value the run of ``spec`` on ``robot`` ran with.
+    and ``used``, the value the run of ``spec`` on ``robot`` ran with. A ``per_period`` value
+    the run took in periods of its own ``dt`` (:func:`_durations_kept`) adds ``converted``
+    (what the conversion was) and ``used`` instead: the profile's duration, not overridden.
     """
     out = thaw(record)
+    profile_dt = out["values"].get("simulation.dt", {}).get("value")
     for key, entry in out["values"].items():
         used = _used_value(key, spec, robot)
-        entry.pop("overridden", None)
-        entry.pop("used", None)
-        if used is not None and not _same_numbers(entry["value"], used):
+        for mark in ("overridden", "used", "converted"):
+            entry.pop(mark, None)
+        if used is None or _same_numbers(entry["value"], used):
+            continue
+        dt = spec.simulation.dt
+        if entry.get("per_period") and used == periods_at(entry["value"], profile_dt, dt):
+            entry["converted"] = (
+                f"{entry['value']} periods of the profile's dt = {profile_dt:g} s are "
+                f"{used:g} periods of this run's dt = {dt:g} s ({used * dt:g} s): the source's "
+                "duration kept"
+            )
+        else:
             entry["overridden"] = True
-            entry["used"] = thaw(freeze(used))
+        entry["used"] = thaw(freeze(used))
     return out
 
 
