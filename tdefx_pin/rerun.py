@@ -220,9 +220,12 @@ def changed_inputs(recorded: Mapping[str, Any], robot: Robot, spec: RunSpec) -> 
     were (nothing to compare). A file at another path than recorded that holds what a
     recorded file held (by digest) is no difference.
     """
-    files = recorded.get("inputs")
-    if not isinstance(files, Mapping):
-        files = {}
+    given = recorded.get("inputs")
+    given = given if isinstance(given, Mapping) else {}
+    # data from outside: only "path": "sha256" entries are a record; others are said, not used
+    files = {k: v for k, v in given.items() if isinstance(k, str) and isinstance(v, str)}
+    damaged = [f"the recorded inputs have {len(given) - len(files)} entries that are not a "
+               "path and its sha256"] if len(files) < len(given) else []  # fmt: skip
     paths = [Path(robot.urdf_path), *([Path(robot.sidecar)] if robot.sidecar else [])]
     where, _, _ = spec.controller.rpartition(":")
     if is_plugin(spec.controller) and where.endswith(".py"):
@@ -240,7 +243,7 @@ def changed_inputs(recorded: Mapping[str, Any], robot: Robot, spec: RunSpec) -> 
             out.append(f"{name} is read now but was not by the recorded run")
     out += [f"{name}, read by the recorded run, is not read now" for name in files
             if name not in now and files[name] not in same]  # fmt: skip
-    return out + _changed_versions(recorded)
+    return damaged + out + _changed_versions(recorded)
 
 
 def _changed_versions(recorded: Mapping[str, Any]) -> list[str]:

@@ -383,3 +383,20 @@ def test_a_rerun_of_a_built_in_robot_from_another_install_names_no_changed_file(
         f"{os.path.realpath(robot.urdf_path)} is read now but was not by the recorded run",
         f"{old}two_link.urdf, read by the recorded run, is not read now",
     ]
+
+
+def test_a_rerun_record_whose_inputs_are_not_paths_and_digests_is_said_not_a_crash():
+    """A summary.json is data from outside: an ``inputs`` entry holding a list or a number
+    (review 31) made the digest comparison raise TypeError (unhashable) with a traceback."""
+    import tdefx_pin as tp
+    from tdefx_pin.rerun import changed_inputs
+
+    robot = tp.load_robot("two_link")
+    spec = tp.resolve_spec(robot, controller="tdc")
+    side = hashlib.sha256(open(robot.sidecar, "rb").read()).hexdigest()
+    urdf = os.path.realpath(robot.urdf_path)
+    record = {"inputs": {urdf: ["a", "list"], os.path.realpath(robot.sidecar): side, "n": 3}}
+    assert changed_inputs(record, robot, spec) == [
+        "the recorded inputs have 2 entries that are not a path and its sha256",
+        f"{urdf} is read now but was not by the recorded run",  # its entry was no record
+    ]
