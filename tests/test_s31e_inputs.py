@@ -218,3 +218,13 @@ def test_compare_frame_is_float64_with_nan_for_metrics_that_do_not_exist() -> No
     late = [c for c in metrics.columns if c.endswith("_after_transient")]
     assert late and metrics[late].isna().all().all()
     assert list(frame.select_dtypes("number").columns) == list(metrics.columns)
+
+
+def test_a_comparison_says_its_late_fault_once(caplog) -> None:
+    """Every run of a comparison shares the scenario: one line for all (review 31), as the
+    other notices of a comparison."""
+    robot = tp.load_robot(TWO_LINK)
+    ctrls = [tp.make_controller("tdc", robot), tp.make_controller("ctc", robot)]
+    with caplog.at_level("WARNING", logger="tdefx_pin.engine.runner"):
+        tp.compare(robot, ctrls, "fault", scenario_params={"fault_time": 0.2}, duration=0.02)
+    assert caplog.text.count("the fault never acts") == 1, caplog.text

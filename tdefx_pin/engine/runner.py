@@ -22,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from ..compile_notice import first_notice
 from ..controllers.registry import controller_label
 from ..exceptions import ConfigError
 from ..laws import ACCELERATION, EngineLaw
@@ -444,7 +445,7 @@ class Engine:
     def _warn_late_fault(self, fault: Any) -> None:
         """Warn when the actuator fault starts after the last control step (it never acts)."""
         last = (self.steps - 1) * self.h
-        if fault is not None and fault.time - _TIME_TOL > last:
+        if fault is not None and fault.time - _TIME_TOL > last and first_notice("late_fault"):
             log.warning(
                 "fault_time = %g s is after the run's last control step (t = %g s): the "
                 "fault never acts; give a fault_time below the duration", fault.time, last,
