@@ -50,7 +50,7 @@ from numpy.typing import NDArray
 
 from ._mass import mass_matrix
 from .exceptions import ConfigError
-from .plant import model_key
+from .model_digest import model_key
 from .wording import command_line, label, setting_hint
 
 __all__ = [

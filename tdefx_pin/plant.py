@@ -24,7 +24,6 @@ dynamics, RNEA truth and the TDE condition always use the model in force
 
 from __future__ import annotations
 
-import hashlib
 import logging
 from functools import cached_property
 from typing import Any
@@ -34,6 +33,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from .mimic import forward_dynamics
+from .model_digest import model_key
 from .scenarios import Scenario
 
 __all__ = ["Plant", "model_key", "payload_frame", "with_payload"]
@@ -43,15 +43,6 @@ log = logging.getLogger(__name__)
 #: Tolerance on switch times [s]: t_k = k h is a float product, so an event at T starts at the
 #: first control instant t_k >= T - _TIME_TOL.
 _TIME_TOL = 1e-9
-
-
-def model_key(model: pin.Model) -> str:
-    """SHA-256 of all of ``model`` (Pinocchio's serialisation): equal keys, the same arm.
-
-    What runs that share a model are grouped by (a batch, RK4's stability check), now that
-    each plant holds its own copy (~0.2 ms for two_link, ~0.6 ms for the Panda).
-    """
-    return hashlib.sha256(model.saveToString().encode()).hexdigest()
 
 
 def payload_frame(model: pin.Model) -> int:
