@@ -444,12 +444,19 @@ class Engine:
 
     def _warn_late_fault(self, fault: Any) -> None:
         """Warn when the actuator fault starts after the last control step (it never acts)."""
-        last = (self.steps - 1) * self.h
-        if fault is not None and fault.time - _TIME_TOL > last and first_notice("late_fault"):
-            log.warning(
-                "fault_time = %g s is after the run's last control step (t = %g s): the "
-                "fault never acts; give a fault_time below the duration", fault.time, last,
-            )  # fmt: skip
+        if fault is not None and self._after_last_step(fault.time) and first_notice("late_fault"):
+            self._warn_never("fault_time", fault.time, "fault never acts")
+
+    def _after_last_step(self, t: float) -> bool:
+        """Whether an event at ``t`` [s] comes after the run's last control step (e.g. 1e308 s)."""
+        return t - _TIME_TOL > (self.steps - 1) * self.h
+
+    def _warn_never(self, name: str, t: float, never: str) -> None:
+        """The warning of an event set at ``t`` [s] after the last control step: the ``never``."""
+        log.warning(
+            "%s = %g s is after the run's last control step (t = %g s): the %s; give a %s below "
+            "the duration", name, t, (self.steps - 1) * self.h, never, name,
+        )  # fmt: skip
 
     def _payload_switch(self) -> tuple[int, Any, Any]:
         """First step with the payload's model, and that model and Data (or never)."""
@@ -457,12 +464,8 @@ class Engine:
         if payload is None:
             return self.steps + 1, None, None
         t, model, data = payload
-        if t - _TIME_TOL > (self.steps - 1) * self.h:  # after the last step (e.g. 1e308 s)
-            log.warning(
-                "payload_time = %g s is after the run's last control step (t = %g s): the "
-                "payload is never attached; give a payload_time below the duration", t,
-                (self.steps - 1) * self.h,
-            )  # fmt: skip
+        if self._after_last_step(t):
+            self._warn_never("payload_time", t, "payload is never attached")
             return self.steps + 1, None, None
         k = max(0, math.ceil((t - _TIME_TOL) / self.h) - 1)
         while k * self.h < t - _TIME_TOL:
