@@ -49,6 +49,7 @@ __all__ = [
     "Robot",
     "available_robots",
     "effort_limits",
+    "gravity_magnitude",
     "is_urdf_path",
     "joint_tree_kind",
     "load_robot",
@@ -69,6 +70,11 @@ DEFAULT_LOCKS: dict[str, tuple[str, ...]] = {
     "panda": ("panda_finger_joint1", "panda_finger_joint2"),
     "panda_collision": ("panda_finger_joint1", "panda_finger_joint2"),
 }
+
+
+def gravity_magnitude(model: pin.Model) -> float:
+    """``model``'s gravity magnitude [m/s²]."""
+    return float(np.linalg.norm(model.gravity.linear))
 
 
 def effort_limits(model: pin.Model) -> list[float | None]:
@@ -128,7 +134,7 @@ class Robot:
     @property
     def gravity(self) -> float:
         """Gravity magnitude [m/s²]."""
-        return float(np.linalg.norm(self.model.gravity.linear))
+        return gravity_magnitude(self.model)
 
     @property
     def effort_limit(self) -> list[float | None]:

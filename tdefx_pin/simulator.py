@@ -74,7 +74,7 @@ from .progress import Progress, ProgressCallback, step_reporter
 from .references import Reference
 from .rerun import input_files
 from .result import SimulationResult
-from .robot import Robot, effort_limits
+from .robot import Robot, effort_limits, gravity_magnitude
 from .scenarios import Scenario
 from .settings import SimulationSettings
 from .stop import TerminatedCall, sigterm_stops_the_call
@@ -803,7 +803,7 @@ def _summarise(
             "scenario": {**_plain(run.scenario.params), **run.plant.describe()},
             "simulation": s.to_dict(),
             "robot": {
-                "gravity": float(np.linalg.norm(model.gravity.linear)),
+                "gravity": gravity_magnitude(model),
                 "armature": model.armature.tolist(),
             },
             "initial": {
