@@ -31,7 +31,7 @@ from .controllers import CONTROLLERS, load_controller_class
 from .exceptions import ConfigError, RunInterrupted, TdefxError, comma_names, refuse_repeats
 from .launch import CompileNotice, forget_caught_interrupts, stop_reason
 from .measurement import ACCELERATION_SOURCES
-from .overrides import LOCK_HELP, ascii_float, ascii_int, lock_names
+from .overrides import LOCK_HELP, ascii_float, lock_names
 from .progress import TqdmProgress
 from .report import format_summary, status_line
 from .result import SUMMARY_FILE, SimulationResult
@@ -106,14 +106,14 @@ def get_argument_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--duration", type=_float, help="simulated time [s] (default 10)")
     p.add_argument("--dt", type=_float, help="control period = TDE delay z [s] (default 1e-4)")
-    p.add_argument("--log-every", type=_int, help="log one row every K control steps (default 10)")
-    p.add_argument("--substeps", type=_int, help="plant RK4 steps per control period (default 1)")
+    p.add_argument("--log-every", help="log one row every K control steps (default 10)")
+    p.add_argument("--substeps", help="plant RK4 steps per control period (default 1)")
     p.add_argument(
         "--acceleration",
         choices=ACCELERATION_SOURCES,
         help="q̈ the controller sees: fd = backward difference (default), exact",
     )
-    p.add_argument("--seed", type=_int, help="seed of the run (default 0)")
+    p.add_argument("--seed", help="seed of the run (default 0)")
     p.add_argument(
         "--reference",
         choices=MOTIONS,
@@ -167,13 +167,6 @@ def _float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number (ASCII digits)") from None
 
 
-def _int(text: str) -> int:
-    try:
-        return ascii_int(text)
-    except ConfigError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer (ASCII digits)") from None
-
-
 def _controller_names(args: argparse.Namespace) -> list[str]:
     """The controllers of this invocation: ``--controller``, or those of ``--compare``."""
     if args.controllers is not None:
@@ -200,6 +193,8 @@ def _resolve(
 ) -> tuple[Robot, list[RunSpec]]:
     """Load the robot and resolve one run specification per controller (every layer)."""
     robot = load_run_robot(args.robot, config, parse_lock(lock_names(args.lock)))
+    # --log-every, --substeps, --seed are text here: resolve_spec reads them as --set's values
+    # (tdefx_pin.settings.integer_setting), so both accept and refuse alike, in the same words
     flags = {
         "duration": args.duration, "dt": args.dt, "log_every": args.log_every,
         "substeps": args.substeps, "acceleration": args.acceleration, "seed": args.seed,

@@ -18,7 +18,7 @@ from .exceptions import ConfigError, unknown_choice
 from .parameters import parse_value
 from .robot import ROBOT_PARAMS
 from .scenarios import SCENARIO_PARAMS
-from .settings import SimulationSettings
+from .settings import SimulationSettings, integer_setting
 
 __all__ = [
     "LOCK_HELP",
@@ -111,7 +111,8 @@ def route_overrides(
     """Sort ``(key, value)`` pairs into the sections of :data:`SECTIONS` (``{"controller": ...}``).
 
     Simulation values given as text are parsed here (one number each, an ``int`` for integer
-    settings); other values are passed on as given.
+    settings, read by :func:`~tdefx_pin.settings.integer_setting` as ``--seed`` and
+    ``--config`` are); other values are passed on as given.
 
     Raises:
         ConfigError: For an unknown key (naming the valid ones) or a malformed simulation value.
@@ -132,11 +133,11 @@ def _simulation_value(key: str, value: Any, flag: str) -> Any:
     field_type = SimulationSettings.__dataclass_fields__[key].type
     if field_type == "str":
         return str(value)
+    if field_type == "int":  # text or a sweep's number: the one reading of integer settings
+        return integer_setting(key, value)
     v = parse_value(value, f"{flag} {key}") if isinstance(value, str) else value
     if isinstance(v, (tuple, list)):
         raise ConfigError(f"{flag} {key} takes one value, got {value!r}")
-    if field_type == "int" and isinstance(v, float) and v == int(v):
-        return int(v)
     return v
 
 

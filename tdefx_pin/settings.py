@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields, replace
+from decimal import Decimal, InvalidOperation
 from typing import Any
 
 import numpy as np
@@ -12,7 +13,14 @@ from .exceptions import ConfigError, unknown_choice
 from .measurement import ACCELERATION_SOURCES
 from .wording import command_line
 
-__all__ = ["MAX_STEPS", "MAX_SUBSTEPS", "SimulationSettings"]
+__all__ = [
+    "INTEGER_SETTINGS",
+    "MAX_SEED",
+    "MAX_STEPS",
+    "MAX_SUBSTEPS",
+    "SimulationSettings",
+    "integer_setting",
+]
 
 #: What a Python caller who passed ``profile=`` to a run's settings is told.
 _PROFILE_HINT = (
@@ -25,6 +33,27 @@ MAX_STEPS = 10**9
 
 #: Most plant RK4 steps per control period.
 MAX_SUBSTEPS = 1000
+
+#: Largest seed: the largest integer an int64 holds (the run's seed is written to
+#: ``summary.json``, the timeseries' attributes and a sweep's int64 tables).
+MAX_SEED = 2**63 - 1
+
+#: The integer settings and their valid ranges ``(lowest, highest)``, inclusive. ``log_every``
+#: above :data:`MAX_STEPS` would log what ``MAX_STEPS`` logs (t = 0 only).
+INTEGER_SETTINGS: dict[str, tuple[int, int]] = {
+    "log_every": (1, MAX_STEPS),
+    "substeps": (1, MAX_SUBSTEPS),
+    "seed": (0, MAX_SEED),
+}
+
+#: What a value above its setting's highest is told, where more than the range helps.
+_ABOVE = {
+    "substeps": "substeps = {} plant steps per control period is more than "
+    f"{MAX_SUBSTEPS}; use a smaller substeps or a shorter dt",
+}
+
+#: Above this a float is not the integer meant (not every integer is a float there).
+_EXACT_FLOATS = 2**53
 
 
 @dataclass(frozen=True)
@@ -117,17 +146,11 @@ class SimulationSettings:
                 f"duration = {self.duration:g} s is not a whole number of control periods "
                 f"dt = {self.dt:g} s ({steps:.6g}); choose a duration that is a multiple of dt"
             )
-        for name in ("log_every", "substeps"):
+        for name in INTEGER_SETTINGS:
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ConfigError(f"simulation setting {name!r} must be an integer >= 1, got {v!r}")
-        if self.substeps > MAX_SUBSTEPS:
-            raise ConfigError(
-                f"substeps = {self.substeps} plant steps per control period is more than "
-                f"{MAX_SUBSTEPS}; use a smaller substeps or a shorter dt"
-            )
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"seed must be an integer >= 0, got {self.seed!r}")
+            if isinstance(v, str):  # text is a command line's; a TOML string is not a number
+                raise ConfigError(f"{_must_be(name)}, got the text {v!r}")
+            object.__setattr__(self, name, integer_setting(name, v))
         if self.acceleration not in ACCELERATION_SOURCES:
             raise ConfigError(unknown_choice("acceleration source", self.acceleration,
                                              ACCELERATION_SOURCES))  # fmt: skip
@@ -174,3 +197,58 @@ class SimulationSettings:
     def to_dict(self) -> dict[str, Any]:
         """Plain dict for ``summary.json``."""
         return asdict(self)
+
+
+def _must_be(name: str) -> str:
+    """``simulation setting 'seed' must be an integer >= 0 and <= ...``: the range of ``name``."""
+    low, high = INTEGER_SETTINGS[name]
+    return f"simulation setting {name!r} must be an integer >= {low} and <= {high}"
+
+
+def integer_setting(name: str, value: Any) -> int:
+    """The integer setting ``name`` (:data:`INTEGER_SETTINGS`) as an ``int``, from any source.
+
+    The one reading of an integer setting: ``--seed``/``--log-every``/``--substeps`` and
+    ``--set`` give text, ``--config`` and Python give numbers; every way accepts and refuses
+    the same values with the same words. A whole number is accepted however it is written:
+    ``1000``, ``+1000``, ``1_000``, ``1e3``, ``1000.0`` (text is read exactly, as a decimal
+    number; a float above 2**53 is refused, it may not be the integer meant). Refused: a
+    fraction (``1.5``), true/false, nan/inf, text that is not a decimal number (``0x10``; a
+    TOML file's own ``0x10`` is the integer 16 before it reaches here), and a value outside the
+    range (checked before any conversion, so ``1e999999999`` never builds its integer).
+
+    Raises:
+        ConfigError: One line naming the setting, its range and the value given.
+    """
+    shown = repr(value)
+    if isinstance(value, str):
+        shown, value = value.strip(), _decimal(name, value)
+    elif isinstance(value, (np.integer, np.floating)):
+        value = value.item()
+    if isinstance(value, bool) or not isinstance(value, (int, float, Decimal)):
+        raise ConfigError(f"{_must_be(name)}, got {shown}")
+    if isinstance(value, float) and abs(value) > _EXACT_FLOATS and math.isfinite(value):
+        raise ConfigError(f"{_must_be(name)}, got {shown}: above 2**53 a decimal point or an "
+                          "exponent may round to another integer; write its digits")  # fmt: skip
+    number = Decimal(value)  # exact for an int and a float alike
+    low, high = INTEGER_SETTINGS[name]
+    if number.is_finite() and number > high and name in _ABOVE:
+        raise ConfigError(_ABOVE[name].format(shown))
+    if (not number.is_finite() or not low <= number <= high
+            or number != number.to_integral_value()):  # fmt: skip
+        raise ConfigError(f"{_must_be(name)}, got {shown}")
+    return int(number)
+
+
+def _decimal(name: str, text: str) -> Decimal:
+    """Command-line text as the exact decimal number it writes (``"1e3"`` is 1000 exactly)."""
+    if not text.isascii():  # Decimal also reads Arabic-Indic or full-width digits
+        raise ConfigError(f"simulation setting {name!r} = {text!r} is not an integer (ASCII "
+                          "digits): write it with the digits 0-9")  # fmt: skip
+    try:
+        return Decimal(text.strip())
+    except InvalidOperation:
+        raise ConfigError(
+            f"{_must_be(name)}, got {text.strip()!r}: write it in decimal "
+            "digits, e.g. 1000, 1_000 or 1e3"
+        ) from None
