@@ -46,6 +46,7 @@ from .urdf_check import (
 from .wording import command_line, lock_hint, robot_list_hint
 
 __all__ = [
+    "MAX_ARMATURE",
     "Robot",
     "available_robots",
     "effort_limits",
@@ -296,8 +297,8 @@ def load_robot(
     Args:
         spec: Path to a ``.urdf`` file, or a name such as ``"ur5"``.
         gravity: Gravity magnitude [m/s²]; default: the sidecar's, else 9.81.
-        armature: Rotor inertia per joint [kg·m²] (scalar or list); default: the sidecar's,
-            else what the model has.
+        armature: Rotor inertia per joint [kg·m²; kg on a prismatic joint] (scalar or list),
+            at most :data:`MAX_ARMATURE`; default: the sidecar's, else what the model has.
         lock: Joints to lock at their home value (reduced model), by name (one name alone is
             one joint); default: the sidecar's ``lock``, else :data:`DEFAULT_LOCKS` for the
             name (e.g. panda's fingers); ``()`` locks none.
@@ -429,11 +430,23 @@ def _lock_joints(
 #: ``--config``'s ``[robot]`` tables set them too. Applied to the URDF's joints before locking.
 ROBOT_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("armature", 0.0, 0.0, None, lower_open=False, per_joint=True, unit="kg m^2",
-              doc="rotor inertia reflected through the gear (N^2 J_rotor), added to the "
-                  "diagonal of M(q) in the plant, its RNEA truth, the TDE check and the "
-                  "alpha proposal; one value, one per joint or one per URDF joint (default: "
+              doc="rotor inertia reflected through the gear (N^2 J_rotor; kg on a prismatic "
+                  "joint), added to the diagonal of M(q) in the plant, its RNEA truth, the TDE "
+                  "check and the alpha proposal; at most 1e5 kg m^2 per revolute joint, 1e6 kg "
+                  "per prismatic one; one value, one per joint or one per URDF joint (default: "
                   "the sidecar's [robot] armature, else 0)"),
 )  # fmt: skip
+
+#: Largest ``armature`` per joint unit (:func:`tdefx_pin.frames.joint_units`): kg·m² on a
+#: revolute or continuous joint ("rad"), kg on a prismatic one ("m"). An armature is a rotor's
+#: inertia seen through its transmission, N² J_rotor (a screw of lead p: J_rotor (2π N / p)²).
+#: Revolute: a 0.1 kg·m² rotor (a large servo) behind a 300:1 gear reflects 9·10³ kg·m², about
+#: the base axis of the heaviest industrial arms; the ceiling is ten times that. Prismatic: a
+#: 0.01 kg·m² rotor on a 5 mm-lead ball screw behind a 2.5:1 belt reflects 9.9·10⁴ kg; ten
+#: times that again. No ratio to the link's own inertia is used: a link may carry none (the
+#: paper's arm is point masses plus 0.5 kg·m² of armature), and a wrist's reflected rotor
+#: inertia is routinely many times its link's, so no ratio separates real from nonsense.
+MAX_ARMATURE: dict[str, float] = {"rad": 1e5, "m": 1e6}
 
 
 def _apply_physics(model: pin.Model, gravity: Any, armature: Any) -> None:
@@ -458,7 +471,28 @@ def _apply_physics(model: pin.Model, gravity: Any, armature: Any) -> None:
             raise RobotLoadError(
                 f"armature must be one number or {model.nv} numbers >= 0 [kg m^2], got {armature!r}"
             )
+        _check_armature_ceiling(model, arm)
         model.armature = arm
+
+
+def _check_armature_ceiling(model: pin.Model, arm: np.ndarray) -> None:
+    """Refuse an armature above :data:`MAX_ARMATURE` of its joint's kind (per velocity index).
+
+    Raises:
+        RobotLoadError: Naming the joint, its kind, the value and the ceiling, with its unit.
+    """
+    from .frames import joint_units
+
+    for (jid, joint), unit in zip(controlled_joints(model), joint_units(model), strict=True):
+        for value in arm[joint.idx_v : joint.idx_v + joint.nv]:
+            if value > MAX_ARMATURE[unit]:
+                kind, si = ("prismatic", "kg") if unit == "m" else ("revolute", "kg m^2")
+                raise RobotLoadError(
+                    f"armature = {value:g} {si} on the {kind} joint {model.names[jid]} is above "
+                    f"{MAX_ARMATURE[unit]:g} {si}, more than any rotor inertia reflected through "
+                    "a transmission (N^2 J_rotor) can be; give the motor's J_rotor times the "
+                    "gear ratio squared, e.g. 0.1"
+                )
 
 
 def _check_xml(path: Path) -> Any:

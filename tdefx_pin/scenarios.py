@@ -69,7 +69,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -83,6 +83,7 @@ from .wording import label, scenario_param_hint
 __all__ = [
     "FLAG_PARAMS",
     "FRICTION_COEFFICIENTS",
+    "MAX_BACKLASH",
     "PAPER_COEFFICIENTS",
     "SCENARIOS",
     "SCENARIO_PARAMS",
@@ -92,9 +93,11 @@ __all__ = [
     "Noise",
     "Payload",
     "Scenario",
+    "backlash_limits",
     "make_scenario",
     "parse_scenario_names",
     "refuse_python_terms",
+    "refuse_wide_backlash",
     "used_params",
 ]
 
@@ -238,11 +241,27 @@ _ELASTIC_PARAMS: tuple[ParamSpec, ...] = (
               unit="kg m^2",
               doc="B: the motor's rotor inertia reflected to the joint side (> 0 where "
                   "joint_stiffness > 0)"),
-    ParamSpec("backlash", 0.0, 0.0, math.pi, lower_open=False, per_joint=True, unit="rad",
-              doc="b: dead band of the spring, tau_s = 0 for |theta - q| <= b"),
+    ParamSpec("backlash", 0.0, 0.0, None, lower_open=False, per_joint=True, unit="rad or m",
+              doc="b: dead band of the spring, tau_s = 0 for |theta - q| <= b; below pi rad "
+                  "on a revolute or continuous joint, below 0.1 m on a prismatic one"),
     ParamSpec("measure_side", 0.0, 0.0, 1.0, lower_open=False, upper_open=False,
               doc="what the sensors of an elastic joint read: link (0, default) or motor (1)"),
 )  # fmt: skip
+
+#: The backlash b each joint kind must stay below, by joint unit (rad, m: as
+#: :func:`tdefx_pin.frames.joint_units`). Revolute or continuous: π rad, where the dead band
+#: |δ| ≤ b would cover every angle (δ wraps at ±π on a continuous joint) and the spring never
+#: act. Prismatic: 0.1 m; a metre-long dead band has no such end, so the bound is the
+#: revolute one's distance from real drives: π rad is a thousand times a worn gear's play
+#: (~3·10⁻³ rad), 0.1 m a thousand times a rack and pinion's or a belt's (~10⁻⁴ m). Either
+#: lets a study exaggerate backlash, neither a value in the wrong unit (mm for m).
+MAX_BACKLASH: dict[str, float] = {"rad": math.pi, "m": 0.1}
+
+
+def backlash_limits(units: Sequence[str] | None, n: int) -> NDArray[np.float64]:
+    """:data:`MAX_BACKLASH` per joint of ``units`` ("rad"/"m"); ``None``: ``n`` revolute joints."""
+    return np.array([MAX_BACKLASH[u] for u in (units if units is not None else ["rad"] * n)])
+
 
 #: Every scenario parameter (``--set`` keys), with defaults and valid ranges.
 SCENARIO_PARAMS: tuple[ParamSpec, ...] = (
@@ -340,7 +359,7 @@ class Scenario:
         joint_stiffness: K per joint [N·m/rad] (0: that joint rigid), or None: every joint
             rigid (no motor states).
         motor_inertia: B per joint [kg·m²] (with ``joint_stiffness``).
-        backlash: b per joint [rad] (with ``joint_stiffness``).
+        backlash: b per joint [rad; m on a prismatic joint] (with ``joint_stiffness``).
         measure_side: ``"link"`` or ``"motor"``: what the sensors of an elastic joint read.
     """
 
@@ -419,6 +438,7 @@ def make_scenario(
     overrides: dict[str, Any] | None = None,
     *,
     defaults: Mapping[str, Any] | None = None,
+    units: Sequence[str] | None = None,
 ) -> Scenario:
     """Resolve scenario ``name`` (one name or a comma-separated composition) for ``n`` joints.
 
@@ -430,6 +450,10 @@ def make_scenario(
         overrides: Values given by the user (a warning names those of an absent effect).
         defaults: Arm-specific defaults under ``overrides``
             (:func:`tdefx_pin.arm_defaults.scaled_scenario_params`), never warned about.
+        units: Each joint's unit, "rad" or "m" (:func:`tdefx_pin.frames.joint_units` of the
+            robot's model), for the bounds that differ by joint kind (``backlash``:
+            :data:`MAX_BACKLASH`); default: every joint revolute (the engine checks the
+            bounds again on the model it runs).
 
     Raises:
         ConfigError: For an unknown scenario or parameter name, or a value outside its range.
@@ -471,7 +495,7 @@ def make_scenario(
         urdf_dynamics=bool(values["urdf_dynamics"]),
         tde_aligned=bool(values["tde_aligned"]),
         **_drive_chain(values, n),  # type: ignore[arg-type]  # two per-joint arrays or None
-        **_elastic(values, n),  # three per-joint arrays or None, a side
+        **_elastic(values, n, units),  # three per-joint arrays or None, a side
         **_sensor_timing(values, components),  # type: ignore[arg-type]  # three int fields
     )
 
@@ -569,11 +593,12 @@ def _side_value(value: Any) -> Any:
     return MEASURE_SIDES[word]
 
 
-def _elastic(values: dict[str, Value], n: int) -> dict[str, Any]:
+def _elastic(values: dict[str, Value], n: int, units: Sequence[str] | None) -> dict[str, Any]:
     """The elastic joints' K, B, b per joint (None: every joint rigid) and the measured side.
 
     Raises:
-        ParameterError: ``motor_inertia`` 0 on a joint with ``joint_stiffness`` > 0, or a
+        ParameterError: ``motor_inertia`` 0 on a joint with ``joint_stiffness`` > 0, a
+            ``backlash`` not below its joint kind's :data:`MAX_BACKLASH`, or a
             ``measure_side`` that is neither link (0) nor motor (1).
     """
     side = _scalar(values, "measure_side")
@@ -582,6 +607,7 @@ def _elastic(values: dict[str, Value], n: int) -> dict[str, Any]:
                              "give link (0) or motor (1)")  # fmt: skip
     k, b, lash = (per_joint(values[key], n, key, "scenario")
                   for key in ("joint_stiffness", "motor_inertia", "backlash"))  # fmt: skip
+    refuse_wide_backlash(lash, units)
     out: dict[str, Any] = {"measure_side": "motor" if side else "link"}
     if not np.any(k > 0):
         if np.any(lash > 0) or side:
@@ -606,6 +632,26 @@ def _elastic(values: dict[str, Value], n: int) -> dict[str, Any]:
             f"reflected to the joint side), e.g. {scenario_param_hint('motor_inertia', '0.1')}"
         )
     return {**out, "joint_stiffness": k, "motor_inertia": b, "backlash": lash}
+
+
+def refuse_wide_backlash(backlash: NDArray[np.float64], units: Sequence[str] | None) -> None:
+    """Refuse a backlash b [rad or m] not below :data:`MAX_BACKLASH` of its joint's kind.
+
+    Raises:
+        ParameterError: Naming the first such joint (1-based), its kind and bound, in its unit.
+    """
+    limits = backlash_limits(units, len(backlash))
+    for i, (b, limit) in enumerate(zip(backlash, limits, strict=True)):
+        if b >= limit:
+            unit = "m" if units is not None and units[i] == "m" else "rad"
+            kind, why = (("prismatic", "the bound is a thousand times a real drive's play; "
+                          "give b in m (not mm), e.g. 1e-4") if unit == "m" else
+                         ("revolute", "a dead band of pi covers every angle, so the spring "
+                          "would never act; give b in rad (not degrees), e.g. 1e-3"))  # fmt: skip
+            raise ParameterError(
+                f"scenario parameter 'backlash' = {b:g} is outside its valid range "
+                f"[0, {limit:g}) {unit} of a {kind} joint (joint {i + 1}): {why}"
+            )
 
 
 def _payload(values: dict[str, Value]) -> Payload:

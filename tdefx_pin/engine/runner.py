@@ -25,10 +25,11 @@ from numpy.typing import NDArray
 from ..compile_notice import first_notice
 from ..controllers.registry import controller_label
 from ..exceptions import ConfigError
+from ..frames import joint_units
 from ..laws import ACCELERATION, EngineLaw
 from ..measurement import Measurement, ReferenceSample
 from ..metrics import A_STEPS
-from ..scenarios import refuse_python_terms
+from ..scenarios import backlash_limits, refuse_python_terms
 from ..stop import stop_requested
 from ..wording import lock_hint
 from . import workspace as ws
@@ -139,9 +140,10 @@ def elastic_block(scenario: Any, model: pin.Model, q: NDArray[np.float64],
         return np.zeros(0)
     kind, jq = joint_geometry(model)
     x = _coordinates(np.asarray(q, dtype=float), kind, jq)
+    limit = backlash_limits(joint_units(model), model.nv)
     return elastic.pack(scenario.joint_stiffness, scenario.motor_inertia, scenario.backlash,
                         scenario.measure_side == "motor", (kind != ws.LINE).astype(float), x,
-                        np.asarray(v, dtype=float))  # fmt: skip
+                        np.asarray(v, dtype=float), limit)  # fmt: skip
 
 
 def link_coordinates(w: NDArray[np.float64]) -> NDArray[np.float64]:

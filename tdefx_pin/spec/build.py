@@ -9,6 +9,7 @@ import numpy as np
 from .. import arm_defaults
 from ..controllers import Controller, load_controller_class
 from ..exceptions import ConfigError
+from ..frames import joint_units
 from ..references import Reference, reference_from_config
 from ..robot import Robot
 from ..scenarios import Scenario, make_scenario
@@ -64,7 +65,8 @@ def build_run(spec: RunSpec, robot: Robot | None = None) -> RunObjects:
     controller.param_sources.update(spec.param_sources)
     scenario = sample.built_scenario(spec) if sample is not None else None
     if scenario is None:
-        scenario = make_scenario(spec.scenario, n, thaw(spec.scenario_params))
+        scenario = make_scenario(spec.scenario, n, thaw(spec.scenario_params),
+                                 units=joint_units(robot.model))  # fmt: skip
     if sample is not None and sample.matches(spec):
         reference, poses = sample.reference, sample.poses
     else:

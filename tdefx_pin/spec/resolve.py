@@ -28,6 +28,7 @@ from ..controllers import (
     load_controller_class,
 )
 from ..exceptions import ConfigError
+from ..frames import joint_units
 from ..overrides import parse_assignment, route_overrides
 from ..profiles import Profile, load_profile, periods_at
 from ..references import Reference
@@ -290,7 +291,8 @@ def _resolved(
     ref, x0 = reference_and_start(robot, sections, choice.reference)
     sample = model_sample(robot, arm.spec, ref, settings.duration, cls, choice.poses, cache)
     params, sources = controller_values(cls, sections, choice.classes, robot, sample, cache)
-    values, built = scenario_values(choice.scenario, n, arm.scaled, sections)
+    values, built = scenario_values(choice.scenario, n, arm.scaled, sections,
+                                    joint_units(robot.model))  # fmt: skip
     if built is not None:
         sample = dataclasses.replace(sample, scenario=(choice.scenario, FrozenDict(values), built))
     spec = RunSpec(

@@ -154,7 +154,11 @@ def _proposed_alpha(robot: Robot, sample: ModelSample, cache: dict[Any, Any]) ->
 
 
 def scenario_values(
-    name: str, n: int, scaled: Mapping[str, Any], sections: Sequence[Mapping[str, Any]]
+    name: str,
+    n: int,
+    scaled: Mapping[str, Any],
+    sections: Sequence[Mapping[str, Any]],
+    units: Sequence[str] | None = None,
 ) -> tuple[dict[str, Any], Scenario | None]:
     """The values of the parameters the scenario uses, and the scenario built from them.
 
@@ -164,10 +168,10 @@ def scenario_values(
     The scenario is the one :func:`tdefx_pin.spec.build_run` would build from the values alone
     (the effects the scenario does not include keep the package's defaults); ``None`` if a
     layer gave a value to such an effect (warned about): then the run builds its own from the
-    values.
+    values. ``units``: the joints' "rad"/"m", for the bounds that differ by joint kind.
     """
     given = merged(sections, "scenario")
-    scenario = make_scenario(name, n, given, defaults=used_params(name, scaled))
+    scenario = make_scenario(name, n, given, defaults=used_params(name, scaled), units=units)
     same = used_params(name, given) == given
     return used_params(name, scenario.params), scenario if same else None
 

@@ -29,7 +29,7 @@ CASES = [
     bad("backlash-pi", (*_SOFT, "--set", "backlash=3.1416"),
         "'backlash' = 3.1416 is outside its valid range [0, 3.14159) rad"),
     bad("backlash-negative", (*_SOFT, "--set", "backlash=-0.01"),
-        "'backlash' = -0.01 is outside its valid range [0, 3.14159) rad"),
+        "'backlash' = -0.01 is outside its valid range >= 0 rad or m"),
     bad("measure-side-unknown", (*_SOFT, "--set", "measure_side=moter"),
         "measure_side 'moter'. Did you mean 'motor'?"),
     bad("measure-side-number", (*_SOFT, "--set", "measure_side=0.5"),

@@ -4,6 +4,25 @@ from __future__ import annotations
 
 from . import Case
 
+# A revolute joint then a prismatic one (slides along x, travel ±0.2 m).
+_MIXED = b"""<robot name="mixed"><link name="base"/>
+<link name="l1"><inertial><origin xyz="0.5 0 0"/><mass value="1"/>
+<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+<link name="l2"><inertial><mass value="0.5"/>
+<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+<joint name="shoulder" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+<limit lower="-3" upper="3" effort="50" velocity="5"/></joint>
+<joint name="slider" type="prismatic"><parent link="l1"/><child link="l2"/>
+<origin xyz="0.5 0 0"/><axis xyz="1 0 0"/>
+<limit lower="-0.2" upper="0.2" effort="50" velocity="1"/></joint>
+</robot>"""
+
+
+def _mixed(id_: str, what: str, args: tuple[str, ...], message: str) -> Case:
+    return Case(id=f"s32a-{id_}", what=what, files={"mixed.urdf": _MIXED},
+                args=("{tmp}/mixed.urdf", "--controller", "tdc", "--duration", "0.01", *args),
+                message=message, timeout=60, before_engine=True)  # fmt: skip
+
 
 def _sim(id_: str, what: str, args: tuple[str, ...], message: str, **kw: object) -> Case:
     return Case(id=f"s32a-{id_}", what=what, args=("{two_link}", "--duration", "0.01", *args),
@@ -21,4 +40,24 @@ CASES = [
          files={"c.toml": b"[simulation]\nseed = 1000000000000000000000000000000\n"}),
     _sim("log-every-hex", "--log-every 0x10 (text that is not a decimal number)",
          ("--log-every", "0x10"), "got '0x10': write it in decimal digits"),
+]  # fmt: skip
+
+_SOFT = ("--set", "joint_stiffness=1000", "--set", "motor_inertia=0.1")
+
+CASES += [
+    _sim("armature-huge", "--set armature=1e300 (a rotor inertia no drive has; was accepted)",
+         ("--set", "armature=1e300"),
+         "armature = 1e+300 kg m^2 on the revolute joint joint1 is above 100000 kg m^2"),
+    _sim("config-armature-huge", "--config [robot] armature = [0.5, 1e300] (was accepted)",
+         ("--config", "{tmp}/c.toml"), "on the revolute joint joint2 is above 100000 kg m^2",
+         files={"c.toml": b"[robot]\narmature = [0.5, 1e300]\n"}),
+    _mixed("armature-prismatic", "--set armature=0,2e6 on an arm whose joint 2 is prismatic",
+           ("--set", "armature=0,2e6"),
+           "armature = 2e+06 kg on the prismatic joint slider is above 1e+06 kg"),
+    _mixed("backlash-prismatic", "backlash 0.5 m on a prismatic joint (the bound was pi, in rad)",
+           (*_SOFT, "--set", "backlash=0,0.5"),
+           "'backlash' = 0.5 is outside its valid range [0, 0.1) m of a prismatic joint (joint 2)"),
+    _mixed("backlash-revolute-mixed", "backlash 3.5 rad on the revolute joint of a mixed arm",
+           (*_SOFT, "--set", "backlash=3.5,0"),
+           "'backlash' = 3.5 is outside its valid range [0, 3.14159) rad of a revolute joint"),
 ]  # fmt: skip

@@ -1,7 +1,8 @@
 """Elastic joints with backlash: Spong's flexible-joint model, the last stage of the drive chain.
 
 Continuous definition, per joint i with stiffness K > 0 [N·m/rad], motor inertia B > 0
-[kg·m², reflected to the joint side] and backlash b ∈ [0, π) [rad] (K = 0: that joint is
+[kg·m², reflected to the joint side] and backlash b ∈ [0, π) [rad] (on a prismatic joint K
+[N/m], B [kg], b ∈ [0, 0.1) [m]: tdefx_pin.scenarios.MAX_BACKLASH) (K = 0: that joint is
 rigid, as without this stage)::
 
     state      x = (q, q̇, θ, θ̇)           link (the arm's q, q̇) and motor (θ, θ̇) coordinates
@@ -68,13 +69,15 @@ row = kernel(offset)
 
 def pack(stiffness: NDArray[np.float64], inertia: NDArray[np.float64],
          backlash: NDArray[np.float64], motor_side: bool, circle: NDArray[np.float64],
-         x0: NDArray[np.float64], v0: NDArray[np.float64]) -> NDArray[np.float64]:  # fmt: skip
+         x0: NDArray[np.float64], v0: NDArray[np.float64],
+         limit: NDArray[np.float64] | None = None) -> NDArray[np.float64]:  # fmt: skip
     """A fresh elastic stage: per-joint K [N·m/rad], B [kg·m²], b [rad], relaxed at (x0, v0).
 
-    ``circle``: 1 for a continuous joint (δ wrapped), else 0; x0 the link's joint coordinates.
+    ``circle``: 1 for a continuous joint (δ wrapped), else 0; x0 the link's joint coordinates;
+    ``limit``: the bound b must stay below per joint (its kind's, rad or m); default π.
 
     Raises:
-        ConfigError: Negative or non-finite values, B = 0 where K > 0, b outside [0, π).
+        ConfigError: Negative or non-finite values, B = 0 where K > 0, b not below ``limit``.
     """
     k, m, bl = (np.asarray(a, dtype=float) for a in (stiffness, inertia, backlash))
     n = len(k)
@@ -84,8 +87,10 @@ def pack(stiffness: NDArray[np.float64], inertia: NDArray[np.float64],
     if np.any((k > 0) & (m <= 0)):
         raise ConfigError("motor_inertia must be > 0 [kg m^2] on every joint with "
                           f"joint_stiffness > 0, got {m!r}")  # fmt: skip
-    if np.any(bl >= math.pi):
-        raise ConfigError(f"backlash must be < pi [rad], got {bl!r}")
+    bound = np.full(n, math.pi) if limit is None else np.asarray(limit, dtype=float)
+    if np.any(bl >= bound):
+        raise ConfigError(f"backlash must be below {bound!r} [rad, m on a prismatic joint] per "
+                          f"joint, got {bl!r}")  # fmt: skip
     b = np.zeros(HEADER + ROWS * n)
     b[N], b[MOTOR_SIDE] = n, 1.0 if motor_side else 0.0
     for r, value in ((K, k), (B, m), (BL, bl), (ON, (k > 0).astype(float)), (CIRC, circle),
