@@ -486,12 +486,13 @@ def _check_armature_ceiling(model: pin.Model, arm: np.ndarray) -> None:
     for (jid, joint), unit in zip(controlled_joints(model), joint_units(model), strict=True):
         for value in arm[joint.idx_v : joint.idx_v + joint.nv]:
             if value > MAX_ARMATURE[unit]:
-                kind, si = ("prismatic", "kg") if unit == "m" else ("revolute", "kg m^2")
+                kind, si, how = (("prismatic", "kg", "J_rotor (2 pi N / lead)^2") if unit == "m"
+                                 else ("revolute", "kg m^2", "N^2 J_rotor"))  # fmt: skip
                 raise RobotLoadError(
                     f"armature = {value:g} {si} on the {kind} joint {model.names[jid]} is above "
-                    f"{MAX_ARMATURE[unit]:g} {si}, more than any rotor inertia reflected through "
-                    "a transmission (N^2 J_rotor) can be; give the motor's J_rotor times the "
-                    "gear ratio squared, e.g. 0.1"
+                    f"{MAX_ARMATURE[unit]:g} {si}, about ten times what the largest drives "
+                    f"reflect; give the rotor's inertia through its transmission, {how} [{si}], "
+                    "e.g. 0.1"
                 )
 
 
