@@ -35,6 +35,7 @@ from .model_edits import fingerprint
 from .packaged import packaged_robot, packaged_robots
 from .parameters import ParamSpec
 from .reprs import robot_text
+from .scenarios import rotor_inertia_refusal
 from .sidecar import sidecar_file, sidecar_robot_table
 from .urdf_check import (
     check_input_file,
@@ -46,7 +47,6 @@ from .urdf_check import (
 from .wording import command_line, lock_hint, robot_list_hint
 
 __all__ = [
-    "MAX_ARMATURE",
     "Robot",
     "available_robots",
     "effort_limits",
@@ -298,7 +298,8 @@ def load_robot(
         spec: Path to a ``.urdf`` file, or a name such as ``"ur5"``.
         gravity: Gravity magnitude [m/s²]; default: the sidecar's, else 9.81.
         armature: Rotor inertia per joint [kg·m²; kg on a prismatic joint] (scalar or list),
-            at most :data:`MAX_ARMATURE`; default: the sidecar's, else what the model has.
+            at most :data:`~tdefx_pin.scenarios.MAX_ROTOR_INERTIA`; default: the sidecar's,
+            else what the model has.
         lock: Joints to lock at their home value (reduced model), by name (one name alone is
             one joint); default: the sidecar's ``lock``, else :data:`DEFAULT_LOCKS` for the
             name (e.g. panda's fingers); ``()`` locks none.
@@ -437,17 +438,6 @@ ROBOT_PARAMS: tuple[ParamSpec, ...] = (
                   "the sidecar's [robot] armature, else 0)"),
 )  # fmt: skip
 
-#: Largest ``armature`` per joint unit (:func:`tdefx_pin.frames.joint_units`): kg·m² on a
-#: revolute or continuous joint ("rad"), kg on a prismatic one ("m"). An armature is a rotor's
-#: inertia seen through its transmission, N² J_rotor (a screw of lead p: J_rotor (2π N / p)²).
-#: Revolute: a 0.1 kg·m² rotor (a large servo) behind a 300:1 gear reflects 9·10³ kg·m², about
-#: the base axis of the heaviest industrial arms; the ceiling is ten times that. Prismatic: a
-#: 0.01 kg·m² rotor on a 5 mm-lead ball screw behind a 2.5:1 belt reflects 9.9·10⁴ kg; ten
-#: times that again. No ratio to the link's own inertia is used: a link may carry none (the
-#: paper's arm is point masses plus 0.5 kg·m² of armature), and a wrist's reflected rotor
-#: inertia is routinely many times its link's, so no ratio separates real from nonsense.
-MAX_ARMATURE: dict[str, float] = {"rad": 1e5, "m": 1e6}
-
 
 def _apply_physics(model: pin.Model, gravity: Any, armature: Any) -> None:
     g = 9.81 if gravity is None else gravity
@@ -476,7 +466,7 @@ def _apply_physics(model: pin.Model, gravity: Any, armature: Any) -> None:
 
 
 def _check_armature_ceiling(model: pin.Model, arm: np.ndarray) -> None:
-    """Refuse an armature above :data:`MAX_ARMATURE` of its joint's kind (per velocity index).
+    """Refuse an armature above its joint kind's :data:`~.scenarios.MAX_ROTOR_INERTIA`.
 
     Raises:
         RobotLoadError: Naming the joint, its kind, the value and the ceiling, with its unit.
@@ -485,15 +475,9 @@ def _check_armature_ceiling(model: pin.Model, arm: np.ndarray) -> None:
 
     for (jid, joint), unit in zip(controlled_joints(model), joint_units(model), strict=True):
         for value in arm[joint.idx_v : joint.idx_v + joint.nv]:
-            if value > MAX_ARMATURE[unit]:
-                kind, si, how = (("prismatic", "kg", "J_rotor (2 pi N / lead)^2") if unit == "m"
-                                 else ("revolute", "kg m^2", "N^2 J_rotor"))  # fmt: skip
-                raise RobotLoadError(
-                    f"armature = {value:g} {si} on the {kind} joint {model.names[jid]} is above "
-                    f"{MAX_ARMATURE[unit]:g} {si}, about ten times what the largest drives "
-                    f"reflect; give the rotor's inertia through its transmission, {how} [{si}], "
-                    "e.g. 0.1"
-                )
+            refusal = rotor_inertia_refusal("armature", value, unit, str(model.names[jid]))
+            if refusal:
+                raise RobotLoadError(refusal)
 
 
 def _check_xml(path: Path) -> Any:

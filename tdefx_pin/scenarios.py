@@ -84,6 +84,7 @@ __all__ = [
     "FLAG_PARAMS",
     "FRICTION_COEFFICIENTS",
     "MAX_BACKLASH",
+    "MAX_ROTOR_INERTIA",
     "PAPER_COEFFICIENTS",
     "SCENARIOS",
     "SCENARIO_PARAMS",
@@ -98,6 +99,7 @@ __all__ = [
     "parse_scenario_names",
     "refuse_python_terms",
     "refuse_wide_backlash",
+    "rotor_inertia_refusal",
     "used_params",
 ]
 
@@ -240,7 +242,8 @@ _ELASTIC_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("motor_inertia", 0.0, 0.0, None, lower_open=False, per_joint=True,
               unit="kg m^2",
               doc="B: the motor's rotor inertia reflected to the joint side (> 0 where "
-                  "joint_stiffness > 0)"),
+                  "joint_stiffness > 0; kg on a prismatic joint; at most 1e5 kg m^2, 1e6 kg "
+                  "on a prismatic joint)"),
     ParamSpec("backlash", 0.0, 0.0, None, lower_open=False, per_joint=True, unit="rad or m",
               doc="b: dead band of the spring, tau_s = 0 for |theta - q| <= b; below pi rad "
                   "on a revolute or continuous joint, below 0.1 m on a prismatic one"),
@@ -256,6 +259,36 @@ _ELASTIC_PARAMS: tuple[ParamSpec, ...] = (
 #: (~3·10⁻³ rad), 0.1 m a thousand times a rack and pinion's or a belt's (~10⁻⁴ m). Either
 #: lets a study exaggerate backlash, neither a value in the wrong unit (mm for m).
 MAX_BACKLASH: dict[str, float] = {"rad": math.pi, "m": 0.1}
+
+
+#: Largest rotor inertia reflected through a transmission, per joint unit (as
+#: :func:`tdefx_pin.frames.joint_units`): kg·m² on a revolute or continuous joint ("rad"), kg on
+#: a prismatic one ("m"); it bounds the robot's ``armature`` and an elastic joint's
+#: ``motor_inertia`` B. A reflected inertia is N² J_rotor (a screw of lead p: J_rotor (2π N /
+#: p)²). Revolute: a 0.1 kg·m² rotor (a large servo) behind a 300:1 gear reflects 9·10³ kg·m²,
+#: about the base axis of the heaviest industrial arms; the ceiling is ten times that.
+#: Prismatic: a 0.01 kg·m² rotor on a 5 mm-lead ball screw behind a 2.5:1 belt reflects
+#: 9.9·10⁴ kg; ten times that again. No ratio to the link's own inertia is used: a link may
+#: carry none (the paper's arm is point masses plus 0.5 kg·m² of armature), and a wrist's
+#: reflected rotor inertia is routinely many times its link's, so no ratio separates real
+#: values from nonsense (1e300 was accepted).
+MAX_ROTOR_INERTIA: dict[str, float] = {"rad": 1e5, "m": 1e6}
+
+
+def rotor_inertia_refusal(name: str, value: float, unit: str, joint: str) -> str:
+    """Why ``value`` of ``name`` on ``joint`` (unit "rad"/"m") is refused; "" if it is not.
+
+    ``value`` is a rotor inertia [kg·m², kg on a prismatic joint] above 0 already checked
+    finite; the one wording of :data:`MAX_ROTOR_INERTIA` for ``armature`` and ``motor_inertia``.
+    """
+    if not value > MAX_ROTOR_INERTIA[unit]:
+        return ""
+    kind, si, how = (("prismatic", "kg", "J_rotor (2 pi N / lead)^2") if unit == "m"
+                     else ("revolute", "kg m^2", "N^2 J_rotor"))  # fmt: skip
+    return (f"{name} = {value:g} {si} on the {kind} joint {joint} is above "
+            f"{MAX_ROTOR_INERTIA[unit]:g} {si}, about ten times what the largest drives "
+            f"reflect; give the rotor's inertia through its transmission, {how} [{si}], "
+            "e.g. 0.1")  # fmt: skip
 
 
 def backlash_limits(units: Sequence[str] | None, n: int) -> NDArray[np.float64]:
@@ -597,8 +630,9 @@ def _elastic(values: dict[str, Value], n: int, units: Sequence[str] | None) -> d
     """The elastic joints' K, B, b per joint (None: every joint rigid) and the measured side.
 
     Raises:
-        ParameterError: ``motor_inertia`` 0 on a joint with ``joint_stiffness`` > 0, a
-            ``backlash`` not below its joint kind's :data:`MAX_BACKLASH`, or a
+        ParameterError: ``motor_inertia`` 0 on a joint with ``joint_stiffness`` > 0 or above
+            :data:`MAX_ROTOR_INERTIA`, a ``backlash`` not below its joint kind's
+            :data:`MAX_BACKLASH`, or a
             ``measure_side`` that is neither link (0) nor motor (1).
     """
     side = _scalar(values, "measure_side")
@@ -608,6 +642,12 @@ def _elastic(values: dict[str, Value], n: int, units: Sequence[str] | None) -> d
     k, b, lash = (per_joint(values[key], n, key, "scenario")
                   for key in ("joint_stiffness", "motor_inertia", "backlash"))  # fmt: skip
     refuse_wide_backlash(lash, units)
+    kinds = units if units is not None else ["rad"] * n
+    for i, inertia in enumerate(b):
+        refusal = rotor_inertia_refusal("scenario parameter 'motor_inertia'", inertia,
+                                        kinds[i], str(i + 1))  # fmt: skip
+        if refusal:
+            raise ParameterError(refusal)
     out: dict[str, Any] = {"measure_side": "motor" if side else "link"}
     if not np.any(k > 0):
         if np.any(lash > 0) or side:

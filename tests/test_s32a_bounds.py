@@ -8,6 +8,7 @@ in metres (3 m passed on a joint of ±0.2 m travel; 3.5 m was refused "in rad").
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -16,8 +17,7 @@ import tdefx_pin as tp
 from tdefx_pin.engine.drive import elastic
 from tdefx_pin.exceptions import ParameterError, RobotLoadError, TdefxError
 from tdefx_pin.frames import joint_units
-from tdefx_pin.robot import MAX_ARMATURE
-from tdefx_pin.scenarios import MAX_BACKLASH, make_scenario
+from tdefx_pin.scenarios import MAX_BACKLASH, MAX_ROTOR_INERTIA, make_scenario
 from tdefx_pin.spec import resolve_spec
 
 # A revolute joint then a prismatic one (slides along x, travel ±0.2 m).
@@ -90,7 +90,7 @@ def test_armature_has_a_ceiling_per_joint_kind_whichever_way_it_is_given(mixed, 
         cls, text = got
         assert issubclass(cls, TdefxError) and "\n" not in text
         unit = "kg" if "prismatic" in refused_on else "kg m^2"
-        limit = MAX_ARMATURE["m" if "prismatic" in refused_on else "rad"]
+        limit = MAX_ROTOR_INERTIA["m" if "prismatic" in refused_on else "rad"]
         assert f"on the {refused_on} is above {limit:g} {unit}," in text, (way, text)
 
 
@@ -158,3 +158,19 @@ def test_the_engine_refuses_a_backlash_beyond_its_joints_bound(mixed):
     elastic.pack(*args)  # the default bound: π on every joint
     with pytest.raises(tp.TdefxError, match="backlash must be below"):
         elastic.pack(*args, np.array([math.pi, 0.1]))
+
+
+@pytest.mark.parametrize(
+    ("value", "refused"),
+    [("1e300,0.1", "revolute joint 1 is above 100000 kg m^2"),
+     ("0.1,2e6", "prismatic joint 2 is above 1e+06 kg"),
+     ("0.1,5e5", None), ("1e5,0.1", None)],
+)  # fmt: skip
+def test_an_elastic_joints_motor_inertia_has_the_armatures_ceiling(mixed, value, refused):
+    sets = ["joint_stiffness=1000", f"motor_inertia={value}"]
+    if refused is None:
+        spec = resolve_spec(mixed, scenario="nominal", sets=sets)
+        assert spec.scenario_params["motor_inertia"] == tuple(map(float, value.split(",")))
+        return
+    with pytest.raises(ParameterError, match="'motor_inertia' = .* on the " + re.escape(refused)):
+        resolve_spec(mixed, scenario="nominal", sets=sets)
