@@ -9,7 +9,8 @@ control step is (docs/theory.md §1–§4), written without the engine's kernels
     law       controller.compute(meas, ref)       (the laws have their own literal oracles)
     drives    reported = clip(u_cmd, ±limit); applied = B(t) reported (fault)
     plant     RK4 with pin.integrate, ABA(q, v, u − f̃ − d̃), the payload model from its time
-    score     metrics.score_step every step, ρ(I − ᾱ^½M⁻¹ᾱ^½) exact every step
+    score     metrics.score_step every step, ρ(I − ᾱ^½M⁻¹ᾱ^½) exact every step, max|q̇|
+              and from it the forcing phase w·max|q̇|·h_rk of a position-periodic f̃
     log row   Ψ truth and residual by RNEA
 
 It runs on the objects ``tdefx_pin.simulator.prepare_run`` builds (robot, scenario, reference,
@@ -28,7 +29,7 @@ from tdefx_pin.arm_defaults import tde_condition
 from tdefx_pin.measurement import Measurement, ReferenceSample
 from tdefx_pin.metrics import accumulated_metrics, new_accumulator
 
-from .oracle_metrics import score_step
+from .oracle_metrics import forcing_phase_of, score_step
 
 TIME_TOL = 1e-9
 
@@ -133,7 +134,7 @@ def run_oracle(run: Any) -> dict[str, Any]:
         if run.controller.alpha_key is not None:
             cond = tde_condition(m, d, q, run.alpha * b)
         psi_hat = None if out.psi_hat is None else np.asarray(out.psi_hat, dtype=float)
-        score_step(acc, k, t, err, u, a - reported / run.alpha, psi_hat, cond)
+        score_step(acc, k, t, err, u, a - reported / run.alpha, psi_hat, cond, dq=v)
         tau = pin.rnea(m, d, q, v, a) + uncertainty(sc, m, q, v)
         psi = -(tau + (reported - u) - run.alpha * a) / run.alpha
         residual = max(residual, float(np.max(np.abs(tau - u))))
@@ -151,4 +152,7 @@ def run_oracle(run: Any) -> dict[str, Any]:
         np.array(acc), dt=h, torque_peak=peak, torque_total_variation=tv,
         rnea_residual=residual, wall_time_s=1.0, effort_limit=run.robot.effort_limit,
     )  # fmt: skip
-    return {"logs": {k: np.array(v) for k, v in rows.items()}, "metrics": metrics, "steps": steps}
+    h_rk = h / run.plant.substeps
+    phase = forcing_phase_of(acc, n, sc.position_freq, sc.position_amp, h_rk) if sc.active else 0.0
+    return {"logs": {k: np.array(v) for k, v in rows.items()}, "metrics": metrics, "steps": steps,
+            "forcing_phase": phase}  # fmt: skip

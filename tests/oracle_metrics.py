@@ -49,6 +49,7 @@ from tdefx_pin.metrics import (
     R_ULAST,
     R_UMAX_LATE,
     R_UMEAN,
+    R_VMAX,
     R_YMEAN,
     hf_cutoff,
     hf_filter_coefficients,
@@ -100,6 +101,8 @@ def score_step(
     psi: NDArray[np.float64],
     psi_hat: NDArray[np.float64] | None,
     cond: float | None,
+    *,
+    dq: NDArray[np.float64],
 ) -> None:
     """Add control step ``k`` (time ``t`` [s]) to ``acc``.
 
@@ -116,6 +119,9 @@ def score_step(
         psi_hat: The controller's Ψ̂, or None: the step has no estimate and is left out of the
             TDE metrics.
         cond: ρ(I − M⁻¹ᾱ) at q(t), or None where it cannot raise the maximum.
+        dq: The plant's true velocity q̇ at t, the step's start [rad/s]: max|q̇| per joint
+            (row ``R_VMAX``) is what the forcing-phase check reads
+            (:func:`forcing_phase_of`).
     """
     n = len(err)
     late = t >= acc[A_TRANSIENT]
@@ -133,11 +139,13 @@ def score_step(
         acc[A_TDE] += 1
         if late:
             acc[A_TDE_LATE] += 1
-    e_, u_, p_ = err.tolist(), u.tolist(), psi.tolist()
+    e_, u_, p_, v_ = err.tolist(), u.tolist(), psi.tolist(), dq.tolist()
     h_ = [0.0] * n if psi_hat is None else psi_hat.tolist()
     if k == 1:
         _hf_start(acc, n, t)  # t_1 = h
     for i in range(n):
+        j = A_HEADER + R_VMAX * n + i
+        acc[j] = max(acc[j], abs(v_[i]))
         e, ui = e_[i], u_[i]
         ae = abs(e)
         _acc_joint(acc, n, i, R_ESS, R_EMAX, e * e, ae)
@@ -161,6 +169,21 @@ def score_step(
             if late:
                 acc[A_HEADER + R_PSS_LATE * n + i] += p * p
                 _acc_joint(acc, n, i, R_DSS_LATE, R_DMAX_LATE, d * d, abs(d))
+
+
+def forcing_phase_of(acc: MutableSequence[float], n: int, freq: NDArray[np.float64],
+                     amp: NDArray[np.float64], h_rk: float) -> float:  # fmt: skip
+    """The forcing-phase check's number, written plainly: max_j |w_j|·max|q̇_j|·h_rk [rad].
+
+    Over the joints with a position-periodic forcing a_j sin(w_j θ_j) (a_j ≠ 0), max|q̇_j| from
+    the accumulator's row ``R_VMAX`` [rad/s]; 0 when no joint is forced. ``h_rk`` = dt / substeps
+    [s]. A run is ``untrusted`` above :data:`tdefx_pin.integrity.FORCING_PHASE_LIMIT`.
+    """
+    phase = 0.0
+    for i in range(n):
+        if amp[i] != 0.0:
+            phase = max(phase, abs(float(freq[i])) * acc[A_HEADER + R_VMAX * n + i] * h_rk)
+    return phase
 
 
 def _acc_joint(

@@ -59,6 +59,19 @@ def assert_same(got, ref, rtol=1e-9):
         if m.get(key) is None or None in np.atleast_1d(np.array(m[key], dtype=object)):
             continue  # not defined for this law (no TDE): the summary says null
         np.testing.assert_allclose(m[key], ref["metrics"][key], rtol=1e-7, atol=1e-12, err_msg=key)
+    assert_same_forcing_check(got, ref)
+
+
+def assert_same_forcing_check(got, ref):
+    """The engine's forcing-phase check (its max|q̇| row) against the oracle's, both ways."""
+    from tdefx_pin.integrity import FORCING_PHASE_LIMIT
+
+    record = got.summary.get("unresolved_forcing")
+    if record is not None:
+        assert record["phase"] == pytest.approx(ref["forcing_phase"], rel=1e-9)
+        assert ref["forcing_phase"] > FORCING_PHASE_LIMIT
+    elif got.status == "ok":
+        assert ref["forcing_phase"] <= FORCING_PHASE_LIMIT
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)

@@ -205,18 +205,20 @@ def test_compiled_scoring_matches_score_step():
     for k in range(40):  # crosses the transient at k = 20; errors leave the band now and then
         err = rng.normal(scale=0.2 if k < 30 else 0.01, size=n)
         a1, u, psi_hat = rng.normal(size=n), rng.normal(size=n), rng.normal(size=n)
+        dq = rng.normal(scale=3.0, size=n)  # the plant's q̇ at the step: max|q̇| (R_VMAX)
         m = rng.normal(size=(n, n))
         minv = m @ m.T + n * np.eye(n)
         u_rep = u + rng.normal(size=n)  # a fault: the drives report more than acts
         for r, value in ((ws.ETRUE, err), (ws.A1, a1), (ws.UAPP, u), (ws.UREP, u_rep),
-                         (ws.PSIH, psi_hat)):  # fmt: skip
+                         (ws.PSIH, psi_hat), (ws.V, dq)):  # fmt: skip
             w[ws.rows_slice(n, r)] = value
         cond = tde_condition(minv.copy(), w, ws.at(w, ws.ALPHA_B))
         _score.score(w, fast, k, minv.copy())
         if k % 7 == 0:  # logged rows always get the exact ρ of their step
             assert w[ws.COND] == cond
-        score_step(ref, k, k * h, err, u, a1 - u_rep / alpha, psi_hat, cond)
+        score_step(ref, k, k * h, err, u, a1 - u_rep / alpha, psi_hat, cond, dq=dq)
     np.testing.assert_allclose(fast[: len(ref)], ref, rtol=1e-14, atol=0)
+    assert np.all(metrics.max_speed(fast, n) > 3.0)  # the row was filled, not left at 0
     assert fast[metrics.A_TDE] == 39 and fast[metrics.A_LATE] == 20
 
 

@@ -204,7 +204,7 @@ def accumulated(transient=0.03, tolerance=0.1, err=ERR):
 
     acc = new_accumulator(2, transient, tolerance)
     for k, t in enumerate(T):
-        score_step(acc, k, float(t), err[k], U[k], PSI[k], PSI_HAT[k], 0.1 * k)
+        score_step(acc, k, float(t), err[k], U[k], PSI[k], PSI_HAT[k], 0.1 * k, dq=U[k])
     return accumulated_metrics(
         acc, dt=DT, torque_peak=np.array([40.0, 7.0]), torque_total_variation=np.ones(2),
         rnea_residual=0.0, wall_time_s=1.0,
@@ -289,7 +289,7 @@ def hf_accumulated(u, dt, transient):
     acc = new_accumulator(n, transient, 1.0).tolist()
     zero = np.zeros(n)
     for k in range(u.shape[0]):
-        score_step(acc, k, k * dt, zero, u[k], zero, zero, None)
+        score_step(acc, k, k * dt, zero, u[k], zero, zero, None, dq=zero)
     return accumulated_metrics(
         np.array(acc), dt=dt, torque_peak=np.max(np.abs(u), axis=0),
         torque_total_variation=np.zeros(n), rnea_residual=0.0, wall_time_s=1.0,
