@@ -128,7 +128,8 @@ METRICS: tuple[Metric, ...] = (
     Metric("settling_time", "s", True, "run",
            "first step time k h after which \\|ε\\| <= `settling_tolerance_rad` for good, "
            "written as the decimal h carries (0.1604, not the float product "
-           "0.16040000000000001); null if never, or if the run diverged or was interrupted",
+           "0.16040000000000001); null if never, or if the run's status is not ok (diverged, "
+           "interrupted, failed, or untrusted by any check: the report says why)",
            label="settling time (|error| <= {tol:g} rad)", column="settle",
            brief="settling time", sweep=True),
     Metric("settling_tolerance_rad", "rad", False, "setting", "the band of the settling time"),

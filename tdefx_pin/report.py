@@ -20,7 +20,7 @@ from .metric_table import (
 from .metrics import hf_cutoff
 from .result import SimulationResult
 
-__all__ = ["format_summary", "profile_line", "status_line"]
+__all__ = ["format_summary", "profile_line", "settling_note", "status_line"]
 
 
 def _fmt(v: Any) -> str:
@@ -58,7 +58,8 @@ def format_summary(result: SimulationResult) -> str:
     """Return the per-joint metrics table and the run's scalars as text."""
     s, m = result.summary, result.metrics
     table, effort = _metric_table(s, m)
-    return "\n".join([*table, "", *_scalar_lines(s, m, effort)])
+    note = settling_note(s)  # first below the table: why its settling row is empty
+    return "\n".join([*table, "", *([note] if note else []), *_scalar_lines(s, m, effort)])
 
 
 def _metric_table(s: dict, m: dict) -> tuple[list[str], str]:
@@ -155,6 +156,23 @@ def _scalar_lines(s: dict, m: dict, f: str) -> list[str]:
         d = s["divergence"]
         lines.append(f"diverged at t = {d['time']:.4g} s (joint {d['joint']}): {d['cause']}")
     return lines
+
+
+def settling_note(summary: Mapping[str, Any]) -> str | None:
+    """Why the settling-time row is empty for a run whose status is not ``ok`` (None: ok).
+
+    Such a run has no settling time (``null``, whatever its error did): "in the band to the
+    end" is unknown for a run that stopped early and not the plant's for an untrusted one.
+    The report prints it first below the table.
+    """
+    status = summary.get("status")
+    if status == "ok":
+        return None
+    if status == "untrusted":
+        why = "its integration cannot be trusted, so neither can when its error stayed in the band"
+    else:
+        why = "it stopped before its end, so whether its error stays in the band is not known"
+    return f"settling time: not given for a run whose status is {status}: {why}"
 
 
 def status_line(result: SimulationResult) -> str | None:

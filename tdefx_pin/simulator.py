@@ -602,6 +602,7 @@ def finish(run: PreparedRun, outcome: RunOutcome) -> SimulationResult:
         rel = metrics.get("energy_balance_residual_relative")
         log.warning("%s", untrusted_advice(s.substeps, s.dt, checked, rel))
     forcing = _forcing_record(run, outcome)
+    _settling_of_status(metrics, outcome.status)  # the status is final only now
     summary = _finite(_summarise(run, outcome, provides, metrics))
     if unresolved is not None:
         summary["unresolved_mode"] = unresolved
@@ -615,6 +616,21 @@ def finish(run: PreparedRun, outcome: RunOutcome) -> SimulationResult:
         summary["untrusted_cause"] = outcome.tampered
     summary["spec"] = run.spec.to_dict()
     return SimulationResult(arrays=arrays, summary=summary)
+
+
+def _settling_of_status(metrics: dict[str, Any], status: str) -> None:
+    """No settling time (null per joint) for a run whose status is not ``ok``.
+
+    "Stays in the band for good" is unknown for a run that stopped early (diverged,
+    interrupted, failed), and is not the plant's for an ``untrusted`` one, whichever check
+    marked it (the energy balance, an unresolved mode, a forcing faster than the step, its
+    scenario rows changed): its other metrics are given, with its status and cause saying they
+    are off; a settling time is a time the error stayed in the band to the end, which such a
+    trajectory does not show. The report says so below its table
+    (:func:`tdefx_pin.report.settling_note`), the sweep's CSV leaves it empty.
+    """
+    if status != "ok":
+        metrics["settling_time"] = [None] * len(metrics["settling_time"])
 
 
 def _unresolved_record(run: PreparedRun, outcome: RunOutcome) -> dict[str, Any] | None:
@@ -745,8 +761,6 @@ def _score(run: PreparedRun, outcome: RunOutcome, provides: Mapping[str, bool]) 
         effort_limit=effort_limits(run.plant.model),
     )
     merge_counters(metrics, outcome.diagnostics, controller_label(controller))
-    if outcome.status != "ok":  # "for good" is unknown when the run stopped early
-        metrics["settling_time"] = [None] * robot.nv
     if controller.alpha_key is None:
         metrics["tde_condition_max"] = None
     if provides["psi_hat"] and not estimate_scored(controller, provides):
