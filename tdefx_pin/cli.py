@@ -135,6 +135,11 @@ def get_argument_parser() -> argparse.ArgumentParser:
                    help="with --rerun: run the recorded plugin controller PLUGIN "
                    "(path/file.py:Class or module:Class). A plugin is code: --rerun never "
                    "imports one the file names unless it is given here (repeatable)")  # fmt: skip
+    p.add_argument("--rerun-urdf", type=Path, metavar="PATH",
+                   help="with --rerun: the recorded run's URDF where it is now (a run folder "
+                   "moved or copied from elsewhere); its SHA-256 must be the recorded one. "
+                   "Without it, a file of the URDF's name inside the run folder is used if "
+                   "its SHA-256 is the recorded one")  # fmt: skip
     p.add_argument("--out", type=Path, help="write summary.json and timeseries.npz here")
     p.add_argument(
         "--force", action="store_true", help="overwrite the results of an earlier run in --out"
@@ -246,6 +251,8 @@ def _check_allow_plugin(args: argparse.Namespace) -> None:
         raise ConfigError(
             "--allow-plugin goes with --rerun (a plugin given with --controller runs as given)"
         )
+    if args.rerun_urdf is not None and args.rerun is None:
+        raise ConfigError("--rerun-urdf goes with --rerun (to run a URDF, give it as the robot)")
 
 
 def _rerun(args: argparse.Namespace) -> tuple[dict[str, Any], Robot, list[RunSpec]]:
@@ -259,6 +266,7 @@ def _rerun(args: argparse.Namespace) -> tuple[dict[str, Any], Robot, list[RunSpe
         check_plugin_allowed,
         interrupted_at,
         read_recorded_run,
+        recorded_urdf,
         spec_differences,
     )
 
@@ -268,6 +276,9 @@ def _rerun(args: argparse.Namespace) -> tuple[dict[str, Any], Robot, list[RunSpe
                           "runs, DIR/<controller>/summary.json")  # fmt: skip
     data, spec = read_recorded_run(path)
     check_plugin_allowed(spec, args.allow_plugin, path)
+    spec, found = recorded_urdf(data, spec, path, args.rerun_urdf)  # a moved run folder
+    if found is not None and (not args.quiet or "not checked" in found):
+        print(f"tdefx-sim: {found}", file=sys.stderr)
     robot = load_spec_robot(spec)
     try:  # the profile block as this run gives it, never the file's copied on
         spec = dataclasses.replace(spec, profile=profile_record(spec, robot))

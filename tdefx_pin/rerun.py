@@ -32,8 +32,10 @@ import numpy as np
 from .controllers import CONTROLLERS
 from .exceptions import ConfigError
 from .metric_table import round_off_metrics, timing_metrics
+from .packaged import packaged_robot
 from .result import MAX_SUMMARY_BYTES, run_digest_of
 from .safe_io import parse_json_bytes, read_regular_file
+from .urdf_check import MAX_URDF_BYTES
 
 if TYPE_CHECKING:
     from .controllers import Controller
@@ -49,6 +51,7 @@ __all__ = [
     "interrupted_at",
     "read_recorded_run",
     "recorded_number_differences",
+    "recorded_urdf",
     "reproduction",
     "spec_differences",
 ]
@@ -180,6 +183,120 @@ def read_recorded_run(path: Path) -> tuple[dict[str, Any], RunSpec]:
         )
     # the caller checks a plugin against --allow-plugin (check_plugin_allowed), in its words
     return data, RunSpec.from_dict(data["spec"], allow_plugin=TRUSTED_DATA)
+
+
+#: The flag that names a recorded run's URDF where it is now (a moved or copied run folder).
+RERUN_URDF_FLAG = "--rerun-urdf"
+
+
+def recorded_urdf(recorded: Mapping[str, Any], spec: RunSpec, path: Path,
+                  given: Path | None = None) -> tuple[RunSpec, str | None]:  # fmt: skip
+    """The spec to rerun, its robot's URDF found where it is now; and a line saying where.
+
+    A run records its URDF by absolute path (``spec.robot.source``) and by SHA-256
+    (``inputs``), not the file itself; a run folder moved or copied elsewhere (another
+    machine) names a path that may not exist there. The URDF is then, in this order:
+
+    - ``given`` (:data:`RERUN_URDF_FLAG`): the file the user names, whose SHA-256 must be the
+      recorded one (without one recorded it cannot be checked, and the line says so);
+    - else, where the recorded path does not exist, a regular file of the recorded file's
+      name in the folder of ``path`` (the summary the user named), never through a symbolic
+      link, read bounded, used only if its SHA-256 is the recorded one;
+    - else the robot of that name shipped with the package (``two_link.urdf`` of another
+      install), if its SHA-256 is the recorded one.
+
+    Nothing else the file names is opened. The returned line (None: the recorded path is
+    used) says which file the rerun reads.
+
+    Raises:
+        ConfigError: The recorded URDF is not there and no checked copy is (what is missing
+            and the flag that fixes it), ``given`` is not the recorded file, or ``given`` with
+            a run of a robot by name.
+    """
+    from dataclasses import replace
+
+    source = spec.robot.source
+    where = f"--rerun {str(path)!r}"
+    if not Path(source).is_absolute():  # a robot by name (or a shipped one): nothing to find
+        if given is not None:
+            raise ConfigError(f"{RERUN_URDF_FLAG} is for a run of a URDF file; {where} ran the "
+                              f"robot {source!r} by name: drop {RERUN_URDF_FLAG}")  # fmt: skip
+        return spec, None
+    digest = _recorded_digest(recorded, source)
+    if given is not None:
+        found = _given_urdf(given, digest, source)
+        line = f"{where}: the recorded URDF {source!r} is read from {str(given)!r}" + (
+            " (its sha256 is the recorded one)" if digest else
+            " (the file records no sha256 of it: not checked)")  # fmt: skip
+    elif os.path.lexists(source):
+        return spec, None
+    else:
+        found = _copy_in_folder(path.parent, source, digest, where)
+        line = (f"{where}: the recorded URDF {source!r} is not there; reading "
+                f"{str(found)!r}, which holds it (sha256 {str(digest)[:12]}...)")  # fmt: skip
+    return replace(spec, robot=replace(spec.robot, source=str(found))), line
+
+
+def _recorded_digest(recorded: Mapping[str, Any], source: str) -> str | None:
+    """The SHA-256 the file records for ``source`` (hex), or None (none, or not a digest)."""
+    inputs = recorded.get("inputs")
+    inputs = inputs if isinstance(inputs, Mapping) else {}
+    digest = inputs.get(source)
+    if digest is None:  # recorded under another spelling of its path: the one of its name
+        named = [v for k, v in inputs.items()
+                 if isinstance(k, str) and Path(k).name == Path(source).name]  # fmt: skip
+        digest = named[0] if len(named) == 1 else None
+    if not isinstance(digest, str) or len(digest) != 64:
+        return None
+    return digest.lower() if all(c in "0123456789abcdefABCDEF" for c in digest) else None
+
+
+def _sha256_of(path: Path, what: str, follow: bool) -> str:
+    """SHA-256 (hex) of a regular file of at most a URDF's size (``follow``: through a link)."""
+    raw = read_regular_file(path, MAX_URDF_BYTES, what, follow=follow)
+    return hashlib.sha256(raw).hexdigest()
+
+
+def _given_urdf(given: Path, digest: str | None, source: str) -> Path:
+    """The URDF the user named with :data:`RERUN_URDF_FLAG`, checked against ``digest``."""
+    now = _sha256_of(given, RERUN_URDF_FLAG, follow=True)  # the user's own name for it
+    if digest is not None and now != digest:
+        raise ConfigError(
+            f"{RERUN_URDF_FLAG} {str(given)!r} is not the URDF the recorded run read (sha256 "
+            f"{now[:12]}..., recorded {digest[:12]}... for {source!r}): give that file, or run "
+            "this one anew without --rerun"
+        )
+    return given.resolve()
+
+
+def _copy_in_folder(folder: Path, source: str, digest: str | None, where: str) -> Path:
+    """The copy of the recorded URDF ``source`` in the run's ``folder``, checked by ``digest``."""
+    name = Path(source).name
+    copy = folder / name
+    fix = (f"give it with {RERUN_URDF_FLAG} PATH"
+           + (f" (its sha256 is {digest[:12]}...)" if digest else "")
+           + f" or copy it into {str(folder)!r}")  # fmt: skip
+    missing = f"{where}: its robot, the URDF {source!r}, is not there (a run folder moved or "
+    if digest is None:
+        raise ConfigError(
+            f"{missing}copied from elsewhere?) and the file records no sha256 of it to check a "
+            f"copy against; give it with {RERUN_URDF_FLAG} PATH"
+        )
+    if not name or name in (".", "..") or not os.path.lexists(copy):
+        shipped = packaged_robot(Path(name).stem) if name.endswith(".urdf") else None
+        if shipped is not None and file_sha256(shipped) == digest:  # another install's
+            return shipped
+        raise ConfigError(f"{missing}copied from elsewhere?); {fix}")
+    try:  # a file of the folder the user named: never through a link, bounded
+        now = _sha256_of(copy, "its copy", follow=False)
+    except ConfigError as exc:
+        raise ConfigError(f"{missing}copied from elsewhere?) and {exc}; {fix}") from None
+    if now != digest:
+        raise ConfigError(
+            f"{missing}copied from elsewhere?) and {str(copy)!r} is not the file it read "
+            f"(sha256 {now[:12]}..., recorded {digest[:12]}...); {fix}"
+        )
+    return folder.resolve() / name  # the folder as the user named it; the file not resolved
 
 
 def is_plugin(controller: str) -> bool:
