@@ -84,7 +84,11 @@ def _rows(summary: Mapping[str, Any]) -> list[tuple[Metric, list[str]]]:
 
 
 def stop_cause(summary: Mapping[str, Any]) -> str | None:
-    """Why a failed or diverged run stopped: ``"failed at t = 0.0101 s: ..."``, else None."""
+    """Why a failed or diverged run stopped, or why one that ran to its end is untrusted.
+
+    ``"failed at t = 0.0101 s: ..."``; ``"untrusted: ..."`` for a run a check after its loop
+    marked (an unresolved mode, a forcing faster than its step); else None.
+    """
     for key, verb in (("failure", "failed"), ("divergence", "diverged")):
         record = summary.get(key)
         if isinstance(record, Mapping) and record.get("cause"):
@@ -92,6 +96,11 @@ def stop_cause(summary: Mapping[str, Any]) -> str | None:
             at = record.get("time")  # no time recorded: no "at t = — s"
             when = "" if at is None else f" at t = {_num(at)} s"
             return f"{verb}{when}{joint}: {record['cause']}"
+    for key in ("unresolved_mode", "unresolved_forcing"):  # an untrusted run that ran to its end
+        record = summary.get(key)
+        if summary.get("status") == "untrusted" and isinstance(record, Mapping):
+            if record.get("cause"):
+                return f"untrusted: {record['cause']}"
     return None
 
 
@@ -105,8 +114,12 @@ def result_text(summary: Mapping[str, Any], n_rows: int) -> str:
     if joints:
         more = f" (+{len(joints) - _MAX_JOINTS} more)" if len(joints) > _MAX_JOINTS else ""
         lines.append(f"  joints: {', '.join(joints[:_MAX_JOINTS])}{more}")
+    status = summary.get("status", "ok")
     for m, values in _rows(summary):
-        lines.append(f"  {m.brief} [{_unit_text(summary, m)}]: {', '.join(values)}")
+        # a run that is not ok has no settling time (null), whatever its error did: say so
+        why = f" (not given for a run whose status is {status})" if (
+            m.name == "settling_time" and status != "ok") else ""  # fmt: skip
+        lines.append(f"  {m.brief} [{_unit_text(summary, m)}]: {', '.join(values)}{why}")
     return "\n".join(lines) + ")"
 
 

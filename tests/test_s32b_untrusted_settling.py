@@ -36,6 +36,9 @@ def test_an_untrusted_run_has_no_settling_time_and_says_why(two_link, params, re
     below = text.split("\n\n")[2].splitlines()  # header, table, then the lines below it
     assert below[0].startswith("settling time: not given for a run whose status is untrusted: "
                                "its integration cannot be trusted")  # fmt: skip
+    shown = repr(bad)  # the result's repr: why it is untrusted, and why no settling time
+    assert f"\n  untrusted: {bad.summary[record]['cause']}\n" in shown
+    assert "settling time [s]: —, — (not given for a run whose status is untrusted)" in shown
     # the other metrics are given (the status and its cause say they are off)
     assert all(v is not None for v in bad.metrics["rms_error"])
     # resolved, the same run settles: the null is the status's, not "never settled"
@@ -44,6 +47,7 @@ def test_an_untrusted_run_has_no_settling_time_and_says_why(two_link, params, re
     assert all(t is not None and 0.0 < t < 0.5 for t in fine.metrics["settling_time"])
     assert settling_note(fine.summary) is None
     assert "settling time: not given" not in format_summary(fine)
+    assert "not given" not in repr(fine) and "untrusted" not in repr(fine)
 
 
 def test_a_stopped_run_says_its_own_reason():
