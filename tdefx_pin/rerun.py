@@ -23,7 +23,7 @@ import math
 import os
 import stat
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -213,8 +213,6 @@ def recorded_urdf(recorded: Mapping[str, Any], spec: RunSpec, path: Path,
             and the flag that fixes it), ``given`` is not the recorded file, or ``given`` with
             a run of a robot by name.
     """
-    from dataclasses import replace
-
     source = spec.robot.source
     where = f"--rerun {str(path)!r}"
     if not Path(source).is_absolute():  # a robot by name (or a shipped one): nothing to find
