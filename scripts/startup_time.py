@@ -192,15 +192,26 @@ it, LLVM 3.02 → 2.73 CPU s of the first run).
 
 Levers measured and not kept (CPU s of the compile in one process, ±1 s between repeats on
 this shared machine): LLVM's loop vectoriser off (`NUMBA_LOOP_VECTORIZE=0`) 8.8 against
-9.8, but a process-wide numba setting and the loop 4% slower (0.300 against 0.285 s);
-`NUMBA_OPT=2` no clear gain; skipping numba's cheap module pass before the full one (it
-serves reference-count pruning, which these kernels do not use) 0.15 s; the per-function
-passes skipped for link-only kernels no gain; `error_model="numpy"` no gain; memoising
-numba's typing of builtin operators (2 254 of 2 330 resolutions repeat one) about 0.5 s, but
-it reaches into numba's typing context for every numba user in the process; one entry kernel
-for RK4 stages 2 and 3 about 0.25 s, but its int argument costs ~30 ns a call, ~2 % of the
-loop. Meeting ≤ 4×
-needs the compile near 7.5 CPU s: what is left is numba's own Python per line of kernel
+9.8, but a process-wide numba setting and the loop 4% slower (0.300 against 0.285 s); the
+same for the package's entry kernels only (a code library of their own, 2026-12-24): LLVM's
+module optimisation 1.2 → 0.8 CPU s and its machine code 1.5 → 1.0, but the loop's CPU per
+step over Pinocchio's floor 1.56 → 1.62 on the paper's arm and 1.46 → 1.57 on panda (median
+of 7), a one-off 0.9 s against 4–7 % of every later run; `NUMBA_OPT=2` no clear gain;
+skipping numba's cheap module pass before the full one (it serves reference-count pruning,
+which these kernels do not use) 0.15 s; the per-function passes skipped for link-only
+kernels no gain; `error_model="numpy"` no gain; memoising numba's typing of builtin
+operators (2 254 of 2 330 resolutions repeat one) about 0.5 s, and with it a fast path for
+numba's comparison of compile flags (`TargetConfig.__eq__` rebuilds a dict of every option
+per call, about 36 000 calls in the first run) 0.7 s median of 3, inside the noise, and both
+reach into numba's typing for every numba user in the process; one entry kernel for RK4
+stages 2 and 3 about 0.25 s, but its int argument costs ~30 ns a call, ~2 % of the loop.
+What a line of kernel costs, on generated kernels: 60 lines `acc[base + i] += x` 0.43 CPU s
+(about 1.8 ms per typed operation), the same through module constants (`acc[c.A + c.B * n +
+i] += x`) 0.70 s. Of the statements of the sensor, actuation and RK4 modules, 21–30 % never
+run on the paper's run (plain-Python coverage, 2026-12-24): options it has off (encoder
+quantisation, the acceleration filter and the delay rings of the sensor, the drive's stages,
+faults), which more path arguments could prune; at about 10 ms a line, under 1 s. Meeting
+≤ 4× needs the compile near 7.5 CPU s: what is left is numba's own Python per line of kernel
 compiled, which only less kernel code on the paper's path would cut.
 """
 

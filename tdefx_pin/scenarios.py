@@ -253,8 +253,8 @@ _ELASTIC_PARAMS: tuple[ParamSpec, ...] = (
 
 #: The backlash b each joint kind must stay below, by joint unit (rad, m: as
 #: :func:`tdefx_pin.frames.joint_units`). Revolute or continuous: π rad, where the dead band
-#: |δ| ≤ b would cover every angle (δ wraps at ±π on a continuous joint) and the spring never
-#: act. Prismatic: 0.1 m; a metre-long dead band has no such end, so the bound is the
+#: ``|δ| <= b`` would cover every angle (δ wraps at ±π on a continuous joint) and the spring
+#: never acts. Prismatic: 0.1 m; a sliding dead band has no such end, so the bound is the
 #: revolute one's distance from real drives: π rad is a thousand times a worn gear's play
 #: (~3·10⁻³ rad), 0.1 m a thousand times a rack and pinion's or a belt's (~10⁻⁴ m). Either
 #: lets a study exaggerate backlash, neither a value in the wrong unit (mm for m).
