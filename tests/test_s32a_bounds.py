@@ -20,19 +20,10 @@ from tdefx_pin.frames import joint_units
 from tdefx_pin.scenarios import MAX_BACKLASH, MAX_ROTOR_INERTIA, make_scenario
 from tdefx_pin.spec import resolve_spec
 
+from .mixed_arm import mixed_urdf
+
 # A revolute joint then a prismatic one (slides along x, travel ±0.2 m).
-MIXED = """<robot name="mixed">
-<link name="base"/>
-<link name="l1"><inertial><origin xyz="0.5 0 0"/><mass value="1"/>
-<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-<link name="l2"><inertial><mass value="0.5"/>
-<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-<joint name="shoulder" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
-<limit lower="-3" upper="3" effort="50" velocity="5"/></joint>
-<joint name="slider" type="prismatic"><parent link="l1"/><child link="l2"/>
-<origin xyz="0.5 0 0"/><axis xyz="1 0 0"/>
-<limit lower="-0.2" upper="0.2" effort="50" velocity="1"/></joint>
-</robot>"""
+MIXED = mixed_urdf("revolute")
 
 TWO_LINK = "robots/two_link.urdf"
 
