@@ -18,6 +18,11 @@ Before a run (:func:`check_before_run`, called once the plant is built):
   the mode to ~1e-4 (and the energy balance below would flag the run), it warns; where that
   mode oscillates (h_rk·|Im μ| > 0.3, an elastic joint's spring) RK4 damps it itself, which
   the energy balance cannot see, so the run is ``untrusted`` (:class:`Unresolved`).
+- **The Stribeck curve.** Joint friction's ``F_s exp(−(q̇/v_s)²) sign(q̇)`` has a slope
+  ∂τ/∂q̇ down to −0.858 F_s/v_s [N·m·s/rad] (:func:`tdefx_pin.engine.friction.stribeck_slope`):
+  a negative damping, the stick–slip instability the true plant has too. Its modes count in
+  the accuracy check (:func:`stribeck_modes`), never in the refusal: a sharp curve (small
+  v_s) that the step does not resolve makes the run ``untrusted``, naming the Stribeck term.
 - **Delays.** ``sensor_delay`` and ``tde_delay`` (and with ``tde_aligned`` their sum, the
   step of TDE's first measured pair) must be shorter than the run: a run whose controller
   never sees a reading (or TDE never a measured pair) is refused; a delay longer than half
@@ -49,6 +54,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ._mass import mass_matrix
+from .engine.friction import STRIBECK_SLOPE, stribeck_slope
 from .exceptions import ConfigError
 from .model_digest import model_key
 from .wording import command_line, label, setting_hint
@@ -75,6 +81,8 @@ __all__ = [
     "motor_side_condition",
     "needs_poses",
     "rk4_growth",
+    "stribeck_modes",
+    "stribeck_rates",
     "unresolved_cause",
     "untrusted_advice",
     "verdict",
@@ -133,6 +141,11 @@ class Unresolved(NamedTuple):
     h_mu: float
     substeps: int | None
     h_omega: float = 0.0
+    #: The steepest Stribeck slope 0.858 F_s/v_s [N·m·s/rad] when the fastest unresolved mode
+    #: is the friction's Stribeck curve (:func:`stribeck_modes`), else 0.
+    stribeck_slope: float = 0.0
+    #: Its joint (1-based; 0 when ``stribeck_slope`` is 0).
+    stribeck_joint: int = 0
 
     @property
     def oscillates(self) -> bool:
@@ -239,10 +252,50 @@ def plant_rates(plant: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     return damping, stiffness
 
 
+def stribeck_rates(plant: Any) -> NDArray[np.float64]:
+    """Per joint the steepest negative damping of the friction's Stribeck term [N·m·s/rad].
+
+    max |∂τ_s/∂q̇| = 0.858 F_s/v_s (:func:`tdefx_pin.engine.friction.stribeck_slope`), 0 on
+    a joint without a Stribeck term.
+    """
+    if not plant.has_friction:
+        return np.zeros(plant.model.nv)
+    terms = plant.friction_terms()
+    return stribeck_slope(terms["stribeck"], terms["stribeck_velocity"])
+
+
+def stribeck_modes(model: pin.Model, poses: Sequence[NDArray[np.float64]],
+                   damping: NDArray[np.float64], stiffness: NDArray[np.float64],
+                   slope: NDArray[np.float64]) -> NDArray[np.complex128]:  # fmt: skip
+    """Modes [1/s] whose size bounds the plant's while a joint crosses its Stribeck region.
+
+    There the local damping of joint i is ``b_i − s_i g_i`` with ``s_i`` the steepest Stribeck
+    ``slope`` [N·m·s/rad], g_i ∈ [0, 1] depending on q̇_i, and ``b_i`` the viscous ``damping``
+    [N·m·s/rad] of :func:`plant_rates`. Its size is at most ``b_i + s_i`` (``b_i`` is a bound
+    of magnitudes: the disturbance's c cos q̇ and a negative scenario ``viscous`` may take
+    either sign), and for SPD M⁻¹ and any diagonal D with |D| <= D⁺ the eigenvalues of M⁻¹D,
+    real, are at most those of M⁻¹D⁺ in size. So the modes of J with the damping ``b + s``
+    (:func:`linear_modes`, ``stiffness`` K [N·m/rad]) bound the rate h_rk·|μ| that RK4 must
+    resolve. They are damped modes of the same size as the true, growing ones (μ ≈ +s/m for
+    one joint), and they serve the accuracy check and the substeps that fit only, never the
+    refusal: the Stribeck term only lowers the damping, so no mode of the plant is more damped
+    than the viscous one :func:`check_stability` refuses on, and on the growing mode
+    (real z = h_rk μ > 0) RK4's R(z) < e^z: it under-resolves the true growth, it never adds
+    any. Without a Stribeck term: no modes.
+    """
+    if not np.any(slope > 0):
+        return np.zeros(0, dtype=complex)
+    return linear_modes(model, poses, damping + slope, stiffness)
+
+
 def needs_poses(plant: Any) -> bool:
-    """Whether :func:`check_stability` has anything to check (some damping or stiffness)."""
+    """Whether :func:`check_stability` has anything to check (some damping or stiffness).
+
+    A Stribeck term counts: its slope is a (negative) damping (:func:`stribeck_rates`).
+    """
     damping, stiffness = plant_rates(plant)
-    return bool(np.any(damping > 0) or np.any(stiffness > 0) or _elastic(plant) is not None)
+    return bool(np.any(damping > 0) or np.any(stiffness > 0) or _elastic(plant) is not None
+                or np.any(stribeck_rates(plant) > 0))  # fmt: skip
 
 
 def _elastic(plant: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
@@ -311,11 +364,15 @@ def _check_stability(plant: Any, dt: float, poses: Any) -> Unresolved | None:
         springs = elastic_modes(plant.model, poses, *elastic)
         _refuse_unstable_springs(springs, dt, plant.substeps)
         mu = np.concatenate([damped, springs])
+    slope = stribeck_rates(plant)
+    sliding = stribeck_modes(plant.model, poses, damping, stiffness, slope)
     substeps = plant.substeps
     h, rate = dt / substeps, float(np.max(np.abs(mu))) if mu.size else 0.0
-    if h * rate <= RK4_ACCURACY_LIMIT:
+    stribeck_rate = float(np.max(np.abs(sliding))) if sliding.size else 0.0
+    if h * max(rate, stribeck_rate) <= RK4_ACCURACY_LIMIT:
         return None
-    fit = _fitting_substeps(mu, dt, RK4_DAMPING_LIMIT / RK4_ACCURACY_LIMIT)
+    every = np.concatenate([mu, sliding])
+    fit = _fitting_substeps(every, dt, RK4_DAMPING_LIMIT / RK4_ACCURACY_LIMIT)
     fix = _substeps_fix(fit, dt, substeps) if fit is not None else (
         "a smaller damping or stiffness")  # fmt: skip
     what = (
@@ -328,7 +385,12 @@ def _check_stability(plant: Any, dt: float, poses: Any) -> Unresolved | None:
             f"{what} is beyond RK4's stability (|R| > 1; {RK4_DAMPING_LIMIT:.3f} for a damper): "
             f"the passive terms would pump energy into the arm; use {fix}"
         )
-    swing = h * float(np.max(np.abs(mu.imag)))
+    swing = h * float(np.max(np.abs(mu.imag))) if mu.size else 0.0
+    if stribeck_rate > rate:  # the Stribeck curve is the fastest: it is the cause
+        joint = int(np.argmax(slope))
+        log.warning("%s; %s fits", _stribeck_unresolved(float(slope[joint]), joint,
+                    h * stribeck_rate, h), fix)  # fmt: skip
+        return Unresolved(h * stribeck_rate, fit, swing, float(slope[joint]), joint + 1)
     judged = ("its oscillation is damped by RK4 itself, which the energy balance cannot see: "
               "the run will be marked untrusted" if swing > RK4_ACCURACY_LIMIT
               else "the metrics are not resolved (the energy balance may still close): the "
@@ -338,17 +400,33 @@ def _check_stability(plant: Any, dt: float, poses: Any) -> Unresolved | None:
     return Unresolved(h * rate, fit, swing)
 
 
+def _stribeck_unresolved(slope: float, joint: int, h_mu: float, h: float) -> str:
+    """The words of a Stribeck curve RK4 does not resolve (``joint`` 0-based, ``h`` [s])."""
+    return (
+        f"the friction's Stribeck term on joint {joint + 1} is too sharp for the plant's step: "
+        f"its slope up to {STRIBECK_SLOPE:.3f}·stribeck/stribeck_velocity = {slope:.4g} N·m·s/rad "
+        f"(a negative damping where |dq| ~ stribeck_velocity) gives h_rk·|μ| = {h_mu:.3g} > "
+        f"{RK4_ACCURACY_LIMIT:g} at dt/substeps = {h:.3g} s: RK4 does not resolve the curve, so "
+        f"the stick–slip and the metrics are not resolved (the energy balance may still close)"
+    )
+
+
 def unresolved_cause(unresolved: Unresolved, substeps: int, dt: float) -> str:
     """Why a run whose energy balance closed is still ``untrusted``: a mode RK4 did not resolve.
 
     RK4 damps an oscillatory mode beyond h_rk·ω = 0.3 numerically (|R(2.72 i)| ≈ 0.76
     per step), so the energy balance cannot see a mode the true plant would grow; a damped
     mode beyond h_rk·|μ| = 0.3 leaves the metrics off by percents with the balance closed
-    (:attr:`Unresolved.marks_untrusted`). ``substeps`` and ``dt`` [s] are the run's.
+    (:attr:`Unresolved.marks_untrusted`); a Stribeck curve sharper than the step
+    (:func:`stribeck_modes`) is named as such. ``substeps`` and ``dt`` [s] are the run's.
     """
     fit = unresolved.substeps
     fix = ("a smaller damping or stiffness" if fit is None
            else _substeps_fix(fit, dt, substeps))  # fmt: skip
+    if unresolved.stribeck_slope > 0.0:
+        what = _stribeck_unresolved(unresolved.stribeck_slope, unresolved.stribeck_joint - 1,
+                                    unresolved.h_mu, dt / substeps)  # fmt: skip
+        return f"{what}; use {fix} (or a larger stribeck_velocity)"
     if not unresolved.oscillates:
         return (
             f"the plant's fastest damped mode is beyond RK4's accuracy at dt/substeps = "

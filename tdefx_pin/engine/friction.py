@@ -70,6 +70,7 @@ from .jit import kernel
 
 __all__ = [
     "FRICTION_ROWS",
+    "STRIBECK_SLOPE",
     "begin_step",
     "decide",
     "diagnostics",
@@ -83,6 +84,7 @@ __all__ = [
     "sliding_torque",
     "stage_torque",
     "store_minv",
+    "stribeck_slope",
 ]
 
 # Scalar slots.
@@ -93,6 +95,27 @@ HEADER = 8
 # Rows of n values.
 VISC, COUL, STRIB, VSTRIB, STATIC, DIR, TAUF, LOG, IDX, RHS, SOL = range(11)
 FRICTION_ROWS = 11
+
+
+#: max over v of |d/dv exp(−(v/v_s)²)| · v_s = √2 e^(−1/2) ≈ 0.8578, at |v| = v_s/√2.
+STRIBECK_SLOPE = math.sqrt(2.0) * math.exp(-0.5)
+
+
+def stribeck_slope(stribeck: NDArray[np.float64],
+                   stribeck_velocity: NDArray[np.float64]) -> NDArray[np.float64]:  # fmt: skip
+    """Per joint the steepest slope of the Stribeck term, max |∂τ_s/∂q̇| [N·m·s/rad].
+
+    The sliding law's velocity-dependent Coulomb part ``τ_s = F_s exp(−(q̇/v_s)²) sign(q̇)``
+    (:func:`sliding_torque`) has ``∂τ_s/∂q̇ = −2 F_s |q̇| / v_s² · exp(−(q̇/v_s)²)`` on either
+    side of q̇ = 0: never positive (a negative damping, the physical instability of the
+    Stribeck region), steepest at |q̇| = v_s/√2, where it is −:data:`STRIBECK_SLOPE` F_s / v_s.
+    ``stribeck`` F_s [N·m], ``stribeck_velocity`` v_s [rad/s] (any value where F_s = 0: 0).
+    """
+    f_s = np.asarray(stribeck, dtype=float)
+    v_s = np.asarray(stribeck_velocity, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope = STRIBECK_SLOPE * f_s / v_s
+    return np.where(f_s > 0.0, slope, 0.0)
 
 
 @kernel
