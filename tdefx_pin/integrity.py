@@ -386,7 +386,7 @@ def _check_stability(plant: Any, dt: float, poses: Any) -> Unresolved | None:
             f"the passive terms would pump energy into the arm; use {fix}"
         )
     swing = h * float(np.max(np.abs(mu.imag))) if mu.size else 0.0
-    if stribeck_rate > rate:  # the Stribeck curve is the fastest: it is the cause
+    if _stribeck_is_the_cause(plant, poses, slope, rate):
         joint = int(np.argmax(slope))
         log.warning("%s; %s fits", _stribeck_unresolved(float(slope[joint]), joint,
                     h * stribeck_rate, h), fix)  # fmt: skip
@@ -398,6 +398,19 @@ def _check_stability(plant: Any, dt: float, poses: Any) -> Unresolved | None:
     log.warning("%s is above %g, where RK4 no longer resolves it to ~1e-4: %s; %s fits", what,
                 RK4_ACCURACY_LIMIT, judged, fix)  # fmt: skip
     return Unresolved(h * rate, fit, swing)
+
+
+def _stribeck_is_the_cause(plant: Any, poses: Any, slope: NDArray[np.float64],
+                           rate: float) -> bool:  # fmt: skip
+    """Whether the Stribeck slopes alone make modes faster than the plant's other ``rate`` [1/s].
+
+    Then the run's cause names the Stribeck term; otherwise the viscous/stiff mode's cause
+    stands (a Stribeck term far below a large viscous friction is not what the step misses).
+    """
+    if not np.any(slope > 0):
+        return False
+    own = linear_modes(plant.model, poses, slope, np.zeros_like(slope))
+    return float(np.max(np.abs(own))) > rate
 
 
 def _stribeck_unresolved(slope: float, joint: int, h_mu: float, h: float) -> str:
