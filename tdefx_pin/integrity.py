@@ -340,7 +340,8 @@ def check_stability(plant: Any, dt: float, poses: Any) -> Unresolved | None:
     """Refuse (or warn about) damping/stiffness beyond RK4's stability at h_rk = dt / substeps.
 
     ``poses``: the configurations to check, or a function returning them (called only when
-    some damping or stiffness acts).
+    some damping or stiffness acts). A Stribeck term's slope counts in the accuracy check
+    (:func:`stribeck_modes`), not in the refusal.
 
     Returns:
         The fastest mode's h_rk·|μ| and the substeps it needs (h_rk·|μ| <= 0.3,
