@@ -54,7 +54,6 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ._mass import mass_matrix
-from .engine.friction import STRIBECK_SLOPE, stribeck_slope
 from .exceptions import ConfigError
 from .model_digest import model_key
 from .wording import command_line, label, setting_hint
@@ -260,6 +259,8 @@ def stribeck_rates(plant: Any) -> NDArray[np.float64]:
     """
     if not plant.has_friction:
         return np.zeros(plant.model.nv)
+    from .engine.friction import stribeck_slope  # the curve's module (loads the kernels)
+
     terms = plant.friction_terms()
     return stribeck_slope(terms["stribeck"], terms["stribeck_velocity"])
 
@@ -416,6 +417,8 @@ def _stribeck_is_the_cause(plant: Any, poses: Any, slope: NDArray[np.float64],
 
 def _stribeck_unresolved(slope: float, joint: int, h_mu: float, h: float) -> str:
     """The words of a Stribeck curve RK4 does not resolve (``joint`` 0-based, ``h`` [s])."""
+    from .engine.friction import STRIBECK_SLOPE
+
     return (
         f"the friction's Stribeck term on joint {joint + 1} is too sharp for the plant's step: "
         f"its slope up to {STRIBECK_SLOPE:.3f}·stribeck/stribeck_velocity = {slope:.4g} N·m·s/rad "
