@@ -259,22 +259,27 @@ def _rerun(args: argparse.Namespace) -> tuple[dict[str, Any], Robot, list[RunSpe
     from .rerun import (
         changed_inputs,
         check_plugin_allowed,
+        find_recorded_urdf,
         interrupted_at,
+        load_rerun_robot,
         read_recorded_run,
-        recorded_urdf,
         spec_differences,
     )
 
-    path = args.rerun / SUMMARY_FILE if args.rerun.is_dir() else args.rerun
-    if args.rerun.is_dir() and (args.rerun / COMPARE_FILE).is_file() and not path.exists():
+    folder = args.rerun.is_dir()  # the folder the user named (it may be a link)
+    path = args.rerun / SUMMARY_FILE if folder else args.rerun
+    if folder and (args.rerun / COMPARE_FILE).is_file() and not os.path.lexists(path):
         raise ConfigError(f"--rerun {str(args.rerun)!r} holds a comparison: give one of its "
                           "runs, DIR/<controller>/summary.json")  # fmt: skip
-    data, spec = read_recorded_run(path)
+    data, spec = read_recorded_run(path, follow=not folder)  # a folder's file: never a link
     check_plugin_allowed(spec, args.allow_plugin, path)
-    spec, found = recorded_urdf(data, spec, path, args.rerun_urdf)  # a moved run folder
+    urdf = find_recorded_urdf(data, spec, path, args.rerun_urdf)  # read once, checked
+    spec, found = urdf.spec, urdf.line
     if found is not None and (not args.quiet or "not checked" in found):
         print(f"tdefx-sim: {found}", file=sys.stderr)
-    robot = load_spec_robot(spec)
+    if urdf.warning is not None:
+        print(f"tdefx-sim: warning: {urdf.warning}", file=sys.stderr)
+    robot = load_rerun_robot(urdf, path)  # parses the bytes checked, not the file again
     try:  # the profile block as this run gives it, never the file's copied on
         spec = dataclasses.replace(spec, profile=profile_record(spec, robot))
     except ConfigError as exc:

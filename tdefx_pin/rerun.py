@@ -45,10 +45,13 @@ if TYPE_CHECKING:
 
 __all__ = [
     "Reproduction",
+    "RerunUrdf",
     "changed_inputs",
     "check_plugin_allowed",
+    "find_recorded_urdf",
     "input_files",
     "interrupted_at",
+    "load_rerun_robot",
     "read_recorded_run",
     "recorded_number_differences",
     "recorded_urdf",
@@ -162,16 +165,29 @@ def input_roles(robot: Robot, cls: type[Controller]) -> dict[str, dict[str, str]
 # -- before the rerun --------------------------------------------------------------------------
 
 
-def read_recorded_run(path: Path) -> tuple[dict[str, Any], RunSpec]:
+def read_recorded_run(path: Path, follow: bool = True) -> tuple[dict[str, Any], RunSpec]:
     """The recorded summary and its run specification (no code is imported here).
 
+    ``follow``: whether ``path`` may be a symbolic link. The file the user names (``--rerun
+    FILE``) may be one, as any path the user types; the ``summary.json`` of a run folder
+    (``--rerun DIR``: ``follow=False``) is a file from outside, read only as a plain file
+    (as :meth:`~tdefx_pin.result.SimulationResult.load` reads it), never through a link.
+    The folder itself may be a link: the user named it.
+
     Raises:
-        ConfigError: Not a bounded, regular JSON file holding a run specification.
+        ConfigError: Not a bounded, regular JSON file holding a run specification; with
+            ``follow=False``, a symbolic link.
     """
     from .spec import RunSpec
     from .spec.data import TRUSTED_DATA
 
-    raw = read_regular_file(path, MAX_SUMMARY_BYTES, "--rerun file")
+    if not follow and os.path.islink(path):
+        raise ConfigError(
+            f"--rerun file {str(path)!r} is a symbolic link, not a regular file: a run folder's "
+            "summary.json is never read through a link (it could point anywhere); if you "
+            "trust the file it points to, give that file: --rerun FILE"
+        )
+    raw = read_regular_file(path, MAX_SUMMARY_BYTES, "--rerun file", follow=follow)
     try:
         data = parse_json_bytes(raw, str(path), what="file")
     except ConfigError as exc:
@@ -189,50 +205,185 @@ def read_recorded_run(path: Path) -> tuple[dict[str, Any], RunSpec]:
 RERUN_URDF_FLAG = "--rerun-urdf"
 
 
+@dataclass(frozen=True)
+class RerunUrdf:
+    """The URDF a rerun reads, found and read once (:func:`find_recorded_urdf`).
+
+    Attributes:
+        spec: The spec to rerun, its robot's source where the URDF is now.
+        line: Which file is read when it is not the recorded path (None: the recorded one).
+        data: The URDF's bytes, read once (bounded, never through a link the summary names)
+            and checked before anything parses them; the loader parses these bytes, not the
+            file again (:func:`load_rerun_robot`). None for a robot by name.
+        warning: A line to print even with ``--quiet`` (the URDF read unchecked), or None.
+        changed: ``sha256 ..., recorded ...`` when the recorded path holds another file than
+            the run read (an edited URDF: run, and said before the run), else None.
+    """
+
+    spec: RunSpec
+    line: str | None = None
+    data: bytes | None = None
+    warning: str | None = None
+    changed: str | None = None
+
+
 def recorded_urdf(recorded: Mapping[str, Any], spec: RunSpec, path: Path,
                   given: Path | None = None) -> tuple[RunSpec, str | None]:  # fmt: skip
     """The spec to rerun, its robot's URDF found where it is now; and a line saying where.
 
-    A run records its URDF by absolute path (``spec.robot.source``) and by SHA-256
+    :func:`find_recorded_urdf` without the bytes it read: see there.
+    """
+    found = find_recorded_urdf(recorded, spec, path, given)
+    return found.spec, found.line
+
+
+def find_recorded_urdf(recorded: Mapping[str, Any], spec: RunSpec, path: Path,
+                       given: Path | None = None) -> RerunUrdf:  # fmt: skip
+    """The URDF of the recorded run: where it is now, its bytes read once and checked.
+
+    A run records its URDF by absolute, real path (``spec.robot.source``) and by SHA-256
     (``inputs``), not the file itself; a run folder moved or copied elsewhere (another
     machine) names a path that may not exist there. The URDF is then, in this order:
 
     - ``given`` (:data:`RERUN_URDF_FLAG`): the file the user names, whose SHA-256 must be the
       recorded one (without one recorded it cannot be checked, and the line says so);
-    - else, where the recorded path does not exist, a regular file of the recorded file's
-      name in the folder of ``path`` (the summary the user named), never through a symbolic
-      link, read bounded, used only if its SHA-256 is the recorded one;
+    - else the recorded path, if it exists: never through a symbolic link (nor a path that
+      is not its own real path: a run never records one), read bounded; its SHA-256 must be
+      the one recorded for it (another one: the URDF was edited since, said before the run
+      and in a load error), or one of the recorded ones, before anything parses it (a
+      summary naming ``/etc/passwd`` is refused unparsed); without any recorded, the
+      warning says it is read unchecked;
+    - else, a regular file of the recorded file's name in the folder of ``path`` (the
+      summary the user named), never through a symbolic link, read bounded, used only if
+      its SHA-256 is the recorded one;
     - else the robot of that name shipped with the package (``two_link.urdf`` of another
       install), if its SHA-256 is the recorded one.
 
-    Nothing else the file names is opened. The returned line (None: the recorded path is
-    used) says which file the rerun reads.
+    Nothing else the file names is opened. A relative URDF path (which a run never records)
+    is refused unread.
 
     Raises:
         ConfigError: The recorded URDF is not there and no checked copy is (what is missing
-            and the flag that fixes it), ``given`` is not the recorded file, or ``given`` with
-            a run of a robot by name.
+            and the flag that fixes it), the recorded path is a link, relative or holds a file
+            the run did not read (the field, both values and the flag), ``given`` is not the
+            recorded file, or ``given`` with a run of a robot by name.
     """
     source = spec.robot.source
     where = f"--rerun {str(path)!r}"
-    if not Path(source).is_absolute():  # a robot by name (or a shipped one): nothing to find
+    if _is_robot_name(source):  # a robot by name (or a shipped one): nothing to find
         if given is not None:
             raise ConfigError(f"{RERUN_URDF_FLAG} is for a run of a URDF file; {where} ran the "
                               f"robot {source!r} by name: drop {RERUN_URDF_FLAG}")  # fmt: skip
-        return spec, None
+        return RerunUrdf(spec)
     digest = _recorded_digest(recorded, source)
     if given is not None:
-        found = _given_urdf(given, digest, source)
+        raw = _given_urdf(given, digest, source)
         line = f"{where}: the recorded URDF {source!r} is read from {str(given)!r}" + (
             " (its sha256 is the recorded one)" if digest else
             " (the file records no sha256 of it: not checked)")  # fmt: skip
-    elif os.path.lexists(source):
-        return spec, None
-    else:
-        found = _copy_in_folder(path.parent, source, digest, where)
-        line = (f"{where}: the recorded URDF {source!r} is not there; reading "
-                f"{str(found)!r}, which holds it (sha256 {str(digest)[:12]}...)")  # fmt: skip
-    return replace(spec, robot=replace(spec.robot, source=str(found))), line
+        return RerunUrdf(_with_source(spec, given.resolve()), line, raw)
+    fix = f"give the URDF with {RERUN_URDF_FLAG} PATH" + (
+        f" (its sha256 is {digest[:12]}...)" if digest else "")  # fmt: skip
+    if not Path(source).is_absolute():
+        raise ConfigError(
+            f"{where}: spec.robot.source {source!r} is a relative path, which a run never "
+            "records (it records its URDF's absolute path: the summary was edited?); nothing "
+            f"was read: {fix}"
+        )
+    if os.path.lexists(source):
+        return _at_recorded_path(recorded, spec, where, fix)
+    found, raw = _copy_in_folder(path.parent, source, digest, where)
+    line = (f"{where}: the recorded URDF {source!r} is not there; reading "
+            f"{str(found)!r}, which holds it (sha256 {str(digest)[:12]}...)")  # fmt: skip
+    return RerunUrdf(_with_source(spec, found), line, raw)
+
+
+def _is_robot_name(source: str) -> bool:
+    """Whether a recorded ``spec.robot.source`` names a robot (shipped or example-robot-data)."""
+    from .robot import is_urdf_path
+
+    return packaged_robot(source) is not None or not is_urdf_path(source)
+
+
+def _with_source(spec: RunSpec, source: Path) -> RunSpec:
+    return replace(spec, robot=replace(spec.robot, source=str(source)))
+
+
+def _at_recorded_path(recorded: Mapping[str, Any], spec: RunSpec, where: str,
+                      fix: str) -> RerunUrdf:  # fmt: skip
+    """The URDF at the recorded (existing) path: read once, never through a link, checked."""
+    source = spec.robot.source
+    field = f"{where}: spec.robot.source {source!r}"
+    real = os.path.realpath(source)
+    if real != source:  # a run records Path.resolve(): a link or '..' there was written in
+        how = "is a symbolic link" if os.path.islink(source) else "runs through a link or '..'"
+        raise ConfigError(
+            f"{field} {how} (its real path is {real!r}); a run records its URDF's real path "
+            f"and --rerun never follows a link a summary names: {fix}"
+        )
+    raw = read_regular_file(source, MAX_URDF_BYTES, field, follow=False, size_hint=fix)
+    now = hashlib.sha256(raw).hexdigest()
+    inputs = _recorded_digests(recorded)
+    exact = inputs.get(source)
+    if exact is not None:  # the run's own path: another file there is an edit, said
+        changed = None if now == exact else f"sha256 {now[:12]}..., recorded {exact[:12]}..."
+        return RerunUrdf(spec, data=raw, changed=changed)
+    if now in inputs.values():  # the file another recorded path held (another spelling)
+        return RerunUrdf(spec, data=raw)
+    if inputs:
+        return _not_read_by_the_run(field, now, inputs, fix)
+    warning = (f"{where}: the file records no sha256 of its URDF {source!r}: it is read "
+               "unchecked")  # fmt: skip
+    return RerunUrdf(spec, data=raw, warning=warning)
+
+
+def _not_read_by_the_run(field: str, now: str, inputs: Mapping[str, str], fix: str) -> Any:
+    """Raise: the recorded URDF path holds a file none of whose recorded digests is its own."""
+    named = ", ".join(repr(k) for k in list(inputs)[:2]) + (" ..." if len(inputs) > 2 else "")
+    raise ConfigError(
+        f"{field} is not a file the recorded run read (sha256 {now[:12]}...; its inputs "
+        f"record {named}, with other digests): the summary was edited? Nothing was parsed: "
+        f"set spec.robot.source back, or {fix}"
+    )
+
+
+def _recorded_digests(recorded: Mapping[str, Any]) -> dict[str, str]:
+    """The file's ``inputs`` that are a path and a SHA-256 (hex, lower case)."""
+    inputs = recorded.get("inputs")
+    inputs = inputs if isinstance(inputs, Mapping) else {}
+    out = {}
+    for key, value in inputs.items():
+        if isinstance(key, str) and (digest := _hex_digest(value)) is not None:
+            out[key] = digest
+    return out
+
+
+def _hex_digest(value: Any) -> str | None:
+    """``value`` as a SHA-256 in lower-case hex, or None if it is not one."""
+    if not isinstance(value, str) or len(value) != 64:
+        return None
+    return value.lower() if all(c in "0123456789abcdefABCDEF" for c in value) else None
+
+
+def load_rerun_robot(found: RerunUrdf, path: Path) -> Robot:
+    """The arm of ``found.spec``, its URDF parsed from the bytes read and checked.
+
+    Raises:
+        RobotLoadError: The arm does not load; for a URDF edited since the run
+            (``found.changed``) the line says so first.
+    """
+    from .exceptions import RobotLoadError
+    from .spec import load_spec_robot
+
+    try:
+        return load_spec_robot(found.spec, found.data)
+    except RobotLoadError as exc:
+        if found.changed is None:
+            raise
+        raise RobotLoadError(
+            f"--rerun {str(path)!r}: its URDF {found.spec.robot.source!r} is not the file the "
+            f"recorded run read ({found.changed}) and does not load: {exc}"
+        ) from None
 
 
 def _recorded_digest(recorded: Mapping[str, Any], source: str) -> str | None:
@@ -244,31 +395,28 @@ def _recorded_digest(recorded: Mapping[str, Any], source: str) -> str | None:
         named = [v for k, v in inputs.items()
                  if isinstance(k, str) and Path(k).name == Path(source).name]  # fmt: skip
         digest = named[0] if len(named) == 1 else None
-    if not isinstance(digest, str) or len(digest) != 64:
-        return None
-    return digest.lower() if all(c in "0123456789abcdefABCDEF" for c in digest) else None
+    return _hex_digest(digest)
 
 
-def _sha256_of(path: Path, what: str, follow: bool) -> str:
-    """SHA-256 (hex) of a regular file of at most a URDF's size (``follow``: through a link)."""
-    raw = read_regular_file(path, MAX_URDF_BYTES, what, follow=follow)
-    return hashlib.sha256(raw).hexdigest()
-
-
-def _given_urdf(given: Path, digest: str | None, source: str) -> Path:
-    """The URDF the user named with :data:`RERUN_URDF_FLAG`, checked against ``digest``."""
-    now = _sha256_of(given, RERUN_URDF_FLAG, follow=True)  # the user's own name for it
+def _given_urdf(given: Path, digest: str | None, source: str) -> bytes:
+    """The bytes of the URDF the user named with :data:`RERUN_URDF_FLAG`, checked by ``digest``."""
+    raw = read_regular_file(given, MAX_URDF_BYTES, RERUN_URDF_FLAG)  # the user's own name: followed
+    now = hashlib.sha256(raw).hexdigest()
     if digest is not None and now != digest:
         raise ConfigError(
             f"{RERUN_URDF_FLAG} {str(given)!r} is not the URDF the recorded run read (sha256 "
             f"{now[:12]}..., recorded {digest[:12]}... for {source!r}): give that file, or run "
             "this one anew without --rerun"
         )
-    return given.resolve()
+    return raw
 
 
-def _copy_in_folder(folder: Path, source: str, digest: str | None, where: str) -> Path:
-    """The copy of the recorded URDF ``source`` in the run's ``folder``, checked by ``digest``."""
+def _copy_in_folder(folder: Path, source: str, digest: str | None,
+                    where: str) -> tuple[Path, bytes]:  # fmt: skip
+    """The copy of the recorded URDF ``source`` in the run's ``folder``, and its bytes.
+
+    Used only if its SHA-256 is ``digest``.
+    """
     name = Path(source).name
     copy = folder / name
     fix = (f"give it with {RERUN_URDF_FLAG} PATH"
@@ -282,19 +430,22 @@ def _copy_in_folder(folder: Path, source: str, digest: str | None, where: str) -
         )
     if not name or name in (".", "..") or not os.path.lexists(copy):
         shipped = packaged_robot(Path(name).stem) if name.endswith(".urdf") else None
-        if shipped is not None and file_sha256(shipped) == digest:  # another install's
-            return shipped
+        if shipped is not None:  # another install's: ours, if it holds the recorded file
+            raw = read_regular_file(shipped, MAX_URDF_BYTES, "the shipped robot")
+            if hashlib.sha256(raw).hexdigest() == digest:
+                return shipped, raw
         raise ConfigError(f"{missing}copied from elsewhere?); {fix}")
     try:  # a file of the folder the user named: never through a link, bounded
-        now = _sha256_of(copy, "its copy", follow=False)
+        raw = read_regular_file(copy, MAX_URDF_BYTES, "its copy", follow=False, size_hint="")
     except ConfigError as exc:
         raise ConfigError(f"{missing}copied from elsewhere?) and {exc}; {fix}") from None
+    now = hashlib.sha256(raw).hexdigest()
     if now != digest:
         raise ConfigError(
             f"{missing}copied from elsewhere?) and {str(copy)!r} is not the file it read "
             f"(sha256 {now[:12]}..., recorded {digest[:12]}...); {fix}"
         )
-    return folder.resolve() / name  # the folder as the user named it; the file not resolved
+    return folder.resolve() / name, raw  # the folder as the user named it; the file not resolved
 
 
 def is_plugin(controller: str) -> bool:

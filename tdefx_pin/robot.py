@@ -41,6 +41,7 @@ from .urdf_check import (
     check_input_file,
     check_urdf_complete,
     check_urdf_tree,
+    looks_like_xacro,
     read_input_file,
     xacro_message,
 )
@@ -291,6 +292,7 @@ def load_robot(
     gravity: float | None = None,
     armature: Any = None,
     lock: Sequence[str] | None = None,
+    urdf_bytes: bytes | None = None,
 ) -> Robot:
     """Load a robot from a URDF path or an example-robot-data name.
 
@@ -303,6 +305,10 @@ def load_robot(
         lock: Joints to lock at their home value (reduced model), by name (one name alone is
             one joint); default: the sidecar's ``lock``, else :data:`DEFAULT_LOCKS` for the
             name (e.g. panda's fingers); ``()`` locks none.
+        urdf_bytes: The URDF file's text, already read (bounded) and checked by the caller
+            (``--rerun`` checks its SHA-256): parsed instead of reading ``spec`` again, so
+            that the file parsed is the file checked. ``spec`` still names it (messages, the
+            sidecar beside it). Only for a URDF path.
 
     Raises:
         RobotLoadError: The file or name cannot be loaded, or is not a fixed-base arm; a
@@ -312,7 +318,7 @@ def load_robot(
     packaged = None if isinstance(spec, Path) else packaged_robot(text)
     path = packaged or Path(text)
     if packaged is not None or is_urdf_path(spec):
-        name, urdf_path, model, q_home, mimic, root = _load_urdf_file(path)
+        name, urdf_path, model, q_home, mimic, root = _load_urdf_file(path, urdf_bytes)
         default_lock: tuple[str, ...] = ()
     else:
         name, urdf_path, model, q_home, mimic, root = _load_example_robot(text)
@@ -480,7 +486,7 @@ def _check_armature_ceiling(model: pin.Model, arm: np.ndarray) -> None:
                 raise RobotLoadError(refusal)
 
 
-def _check_xml(path: Path) -> Any:
+def _check_xml(path: Path, data: bytes | None = None) -> Any:
     """Reject what is not URDF XML before any parser expands it (bounded time and memory).
 
     Entity declarations are refused outright: URDF never needs them, and nested entities
@@ -491,7 +497,9 @@ def _check_xml(path: Path) -> Any:
     """
     from lxml import etree
 
-    head = read_input_file(path)
+    if data is not None and looks_like_xacro(path):
+        raise RobotLoadError(xacro_message(path))
+    head = read_input_file(path) if data is None else data
     if not head.strip():
         raise RobotLoadError(f"{path} is empty; give a URDF file")
     if b"\x00" in head[:4096]:
@@ -536,7 +544,7 @@ def _external_entity_message(path: Path) -> str:
     )
 
 
-def _validate_urdf(path: Path) -> tuple[dict[str, MimicJoint], Any]:
+def _validate_urdf(path: Path, data: bytes | None = None) -> tuple[dict[str, MimicJoint], Any]:
     """Check the file in Python before Pinocchio reads it: Pinocchio reports broken URDFs badly.
 
     The checks are :func:`check_urdf_tree`, :func:`check_urdf_complete` (the rules of
@@ -547,9 +555,9 @@ def _validate_urdf(path: Path) -> tuple[dict[str, MimicJoint], Any]:
         The mimic joints of the file, and the checked ``<robot>`` element: Pinocchio builds
         the model from its text, not from the file, so that what the checks saw is what
         Pinocchio reads (attribute values as an XML parser normalises them, and never a file
-        changed since).
+        changed since). ``data``: the file's bytes, read by the caller (else read here).
     """
-    root = _check_xml(path)
+    root = _check_xml(path, data)
     check_urdf_tree(root, path)
     check_urdf_complete(root, path)
     _check_tree_dynamics(root, path)
@@ -607,8 +615,8 @@ def _with_mimic(model: pin.Model, q_home: np.ndarray, root: Any,
 _Loaded = tuple[str, Path, pin.Model, np.ndarray, dict[str, MimicJoint], Any]
 
 
-def _load_urdf_file(path: Path) -> _Loaded:
-    mimic, root = _validate_urdf(path)
+def _load_urdf_file(path: Path, data: bytes | None = None) -> _Loaded:
+    mimic, root = _validate_urdf(path, data)
     model = _build_model(without_mimic(root, mimic), str(path))
     return path.stem, path.resolve(), model, pin.neutral(model), mimic, root
 

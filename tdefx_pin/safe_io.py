@@ -39,6 +39,7 @@ __all__ = [
     "parse_json_bytes",
     "read_json_file",
     "read_regular_file",
+    "size_words",
 ]
 
 #: Deepest nesting of arrays/objects accepted in a JSON file from outside (a run's summary
@@ -146,7 +147,8 @@ def read_regular_file(
     ``max_bytes + 1`` bytes are ever read. With ``follow=False`` a symbolic link is refused
     too (for files inside a folder from outside, which a link could point anywhere).
     ``kind_hint`` ends the not-a-regular-file message (e.g. ``"; give a TOML file"``);
-    ``size_hint`` ends the too-large one.
+    ``size_hint`` ends the too-large one (empty: the caller adds its own fix). The limit is
+    said in the unit it was set in (:func:`size_words`).
 
     Raises:
         ConfigError: Missing, a link (``follow=False``), not a regular file, unreadable, or
@@ -179,10 +181,24 @@ def read_regular_file(
     except OSError as exc:
         raise ConfigError(f"cannot read {what} {name!r}: {exc.strerror or exc}") from None
     if len(data) > max_bytes:
+        hint = f"; {size_hint}" if size_hint else ""
         raise ConfigError(
-            f"{what} {name!r} is larger than {max_bytes / 1e6:g} MB, the most read; {size_hint}"
+            f"{what} {name!r} is larger than {size_words(max_bytes)}, the most read{hint}"
         )
     return data
+
+
+def size_words(n: int) -> str:
+    """A size limit [bytes] in the unit it was set in: ``20 MiB`` (2^20 bytes), ``1 MB``.
+
+    A whole number of MiB (``20 * 2**20``) in MiB, a whole number of MB (10^6 bytes) in MB,
+    else in bytes: never a rounded number that is not the limit (``20.9715 MB``).
+    """
+    if n > 0 and n % 2**20 == 0:
+        return f"{n // 2**20} MiB"
+    if n > 0 and n % 10**6 == 0:
+        return f"{n // 10**6} MB"
+    return f"{n} bytes"
 
 
 def json_depth(raw: bytes) -> int:

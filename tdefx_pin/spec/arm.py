@@ -98,7 +98,12 @@ def robot_spec_of(robot: Robot) -> RobotSpec:
     )
 
 
-def load_spec_robot(spec: RunSpec | RobotSpec) -> Robot:
-    """Load the arm of ``spec`` with its recorded locks, gravity and armature."""
+def load_spec_robot(spec: RunSpec | RobotSpec, urdf_bytes: bytes | None = None) -> Robot:
+    """Load the arm of ``spec`` with its recorded locks, gravity and armature.
+
+    ``urdf_bytes``: the URDF's text, read and checked by the caller (``--rerun``), parsed
+    instead of reading the file again (:func:`~tdefx_pin.robot.load_robot`).
+    """
     r = spec.robot if isinstance(spec, RunSpec) else spec
-    return load_robot(r.source, gravity=r.gravity, armature=list(r.armature), lock=r.lock)
+    return load_robot(r.source, gravity=r.gravity, armature=list(r.armature), lock=r.lock,
+                      urdf_bytes=urdf_bytes)  # fmt: skip

@@ -15,7 +15,7 @@ from ..robot import Robot
 from ..scenarios import Scenario, make_scenario
 from ..settings import SimulationSettings
 from .arm import load_spec_robot, robot_spec_of
-from .data import RunSpec, thaw
+from .data import RobotSpec, RunSpec, thaw
 
 __all__ = ["RunObjects", "build_run"]
 
@@ -38,6 +38,19 @@ class RunObjects:
     poses: tuple[np.ndarray, ...] | None = None
 
 
+def robot_mismatch(given: RobotSpec, spec: RobotSpec) -> str:
+    """One line: which fields of the robot given differ from the spec's, both values, the fix."""
+    fields = [f"{name} is {getattr(given, name)!r} for the robot given, "
+              f"{getattr(spec, name)!r} in the spec"
+              for name in ("source", "lock", "gravity", "armature")
+              if getattr(given, name) != getattr(spec, name)]  # fmt: skip
+    return (
+        f"the robot given is not the one of the run specification: robot.{'; robot.'.join(fields)}"
+        "; load it with load_spec_robot(spec) (a --rerun summary: give its URDF with "
+        "--rerun-urdf PATH)"
+    )
+
+
 def build_run(spec: RunSpec, robot: Robot | None = None) -> RunObjects:
     """Build the run's objects from ``spec`` (``robot``: a loaded copy of ``spec.robot``).
 
@@ -51,8 +64,7 @@ def build_run(spec: RunSpec, robot: Robot | None = None) -> RunObjects:
     if robot is None:
         robot = load_spec_robot(spec)
     elif robot_spec_of(robot) != spec.robot:
-        raise ConfigError(f"the robot given is not the one of the run specification "
-                          f"({robot_spec_of(robot)} != {spec.robot})")  # fmt: skip
+        raise ConfigError(robot_mismatch(robot_spec_of(robot), spec.robot))
     n = robot.nv
     for key, value in spec.initial.items():
         if len(value) != n:
