@@ -291,7 +291,8 @@ def _rerun(args: argparse.Namespace) -> tuple[dict[str, Any], Robot, list[RunSpe
               "runs the whole duration and compares its arrays up to that time",
               file=sys.stderr)  # fmt: skip
     for what, items in (("its spec was edited", spec_differences(data)),
-                        ("what it reads changed", changed_inputs(data, robot, spec))):  # fmt: skip
+                        ("what it reads changed",
+                         changed_inputs(data, robot, spec, urdf.sha256))):  # fmt: skip
         if items:
             print(f"tdefx-sim: warning: --rerun {str(path)!r}: {what} since the recorded run: "
                   f"{'; '.join(items)}", file=sys.stderr)  # fmt: skip

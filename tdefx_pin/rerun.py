@@ -226,6 +226,11 @@ class RerunUrdf:
     warning: str | None = None
     changed: str | None = None
 
+    @property
+    def sha256(self) -> str | None:
+        """SHA-256 (hex) of :attr:`data`, the bytes parsed; None for a robot by name."""
+        return None if self.data is None else hashlib.sha256(self.data).hexdigest()
+
 
 def recorded_urdf(recorded: Mapping[str, Any], spec: RunSpec, path: Path,
                   given: Path | None = None) -> tuple[RunSpec, str | None]:  # fmt: skip
@@ -477,11 +482,14 @@ def check_plugin_allowed(spec: RunSpec, allowed: list[str] | None, path: Path) -
     )
 
 
-def changed_inputs(recorded: Mapping[str, Any], robot: Robot, spec: RunSpec) -> list[str]:
+def changed_inputs(recorded: Mapping[str, Any], robot: Robot, spec: RunSpec,
+                   urdf_sha256: str | None = None) -> list[str]:  # fmt: skip
     """What the rerun reads that differs from the recorded run: files and package versions.
 
     Only the files this rerun reads are hashed (the recorded paths are data from outside):
-    the URDF and sidecar of ``robot`` and, for a file plugin, its ``.py``. One phrase per
+    the URDF and sidecar of ``robot`` and, for a file plugin, its ``.py``. ``urdf_sha256``:
+    the digest of the URDF bytes the robot was parsed from (:attr:`RerunUrdf.sha256`), used
+    instead of reading the file again (it may have changed since). One phrase per
     difference; empty when everything is as recorded, or for files recorded before inputs
     were (nothing to compare). A file at another path than recorded that holds what a
     recorded file held (by digest) is no difference.
@@ -497,6 +505,8 @@ def changed_inputs(recorded: Mapping[str, Any], robot: Robot, spec: RunSpec) -> 
     if is_plugin(spec.controller) and where.endswith(".py"):
         paths.append(Path(where))
     now = {str(p.resolve()): file_sha256(p) for p in paths}
+    if urdf_sha256 is not None:  # what was parsed, not what the path holds now
+        now[str(Path(robot.urdf_path).resolve())] = urdf_sha256
     # a file that sits elsewhere now (a built-in robot of another install) but holds what a
     # recorded one held is no change: compared by content
     same = set(now.values()) & set(files.values())

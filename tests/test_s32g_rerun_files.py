@@ -198,6 +198,8 @@ def test_the_copy_checked_is_the_copy_parsed(recorded, monkeypatch, capsys):
     capsys.readouterr()
     assert main(["--rerun", str(run), "--quiet"]) == 0, capsys.readouterr().err
     assert copy.read_bytes() == THREE_LINK.read_bytes()  # swapped indeed
+    # the warnings are about what was parsed (the checked copy), not what the path holds now
+    assert "what it reads changed" not in capsys.readouterr().err
     copy.write_bytes(TWO_LINK.read_bytes())
     found = rerun_module.find_recorded_urdf(gone, RunSpec.from_dict(gone["spec"]),
                                             run / "summary.json")  # fmt: skip
