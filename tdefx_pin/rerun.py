@@ -326,7 +326,8 @@ def _at_recorded_path(recorded: Mapping[str, Any], spec: RunSpec, where: str,
             f"{field} {how} (its real path is {real!r}); a run records its URDF's real path "
             f"and --rerun never follows a link a summary names: {fix}"
         )
-    raw = read_regular_file(source, MAX_URDF_BYTES, field, follow=False, size_hint=fix)
+    raw = read_regular_file(source, MAX_URDF_BYTES, f"{where}: spec.robot.source",
+                            follow=False, kind_hint=f"; {fix}", size_hint=fix)  # fmt: skip
     now = hashlib.sha256(raw).hexdigest()
     inputs = _recorded_digests(recorded)
     exact = inputs.get(source)

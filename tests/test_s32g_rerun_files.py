@@ -34,6 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 TWO_LINK = ROOT / "robots" / "two_link.urdf"
 THREE_LINK = ROOT / "robots" / "planar_3link.urdf"
 REPRODUCED = "--rerun reproduced the recorded run"
+FIX = "give the URDF with --rerun-urdf PATH"
 
 
 @pytest.fixture(scope="module")
@@ -152,6 +153,17 @@ def test_a_foreign_file_as_source_is_refused_before_it_is_parsed(recorded, capsy
     assert f"spec.robot.source {str(foreign)!r} is not a file the recorded run read" in err
     assert "Nothing was parsed" in err and "--rerun-urdf PATH" in err
     assert parsed == []
+
+
+def test_a_source_that_is_not_a_regular_file_names_the_field_and_the_flag(recorded, capsys):
+    tmp, summary = recorded
+    (tmp / "a_dir").mkdir()
+    source = str((tmp / "a_dir").resolve())
+    run = _folder(tmp, "dir-source", _with_source(summary, source))
+    capsys.readouterr()
+    assert main(["--rerun", str(run), "--quiet"]) == 2
+    err = _error(capsys)
+    assert f"spec.robot.source {source!r} is a directory, not a regular file; {FIX}" in err
 
 
 def test_without_any_recorded_digest_the_source_is_read_unchecked(recorded, capsys):
