@@ -82,6 +82,8 @@ class RunInterrupted(KeyboardInterrupt):
 def unknown_choice(kind: str, value: str, choices: Iterable[str]) -> str:
     """Build the message for an unknown name, listing close matches and all valid choices.
 
+    A close match is looked for as written, then in lower case (``PANDA``: ``panda``).
+
     Args:
         kind: What was looked up, e.g. ``"controller"``.
         value: The name the user gave.
@@ -92,6 +94,10 @@ def unknown_choice(kind: str, value: str, choices: Iterable[str]) -> str:
     """
     valid = sorted(choices)
     close = difflib.get_close_matches(value, valid, n=3, cutoff=0.6)
+    if not close and isinstance(value, str):  # 'PANDA' for 'panda': compared in lower case
+        lower = {c.lower(): c for c in reversed(valid)}
+        close = [lower[c] for c in difflib.get_close_matches(value.lower(), list(lower), n=3,
+                                                             cutoff=0.6)]  # fmt: skip
     hint = f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
     return f"unknown {kind} {value!r}.{hint} Valid choices: {', '.join(valid)}"
 

@@ -285,10 +285,25 @@ def rotor_inertia_refusal(name: str, value: float, unit: str, joint: str) -> str
         return ""
     kind, si, how = (("prismatic", "kg", "J_rotor (2 pi N / lead)^2") if unit == "m"
                      else ("revolute", "kg m^2", "N^2 J_rotor"))  # fmt: skip
-    return (f"{name} = {value:g} {si} on the {kind} joint {joint} is above "
+    return (f"{name} = {shown_beside(value, MAX_ROTOR_INERTIA[unit])} {si} on the {kind} "
+            f"joint {joint} is above "
             f"{MAX_ROTOR_INERTIA[unit]:g} {si}, about ten times what the largest drives "
             f"reflect; give the rotor's inertia through its transmission, {how} [{si}], "
             "e.g. 0.1")  # fmt: skip
+
+
+def shown_beside(value: float, limit: float) -> str:
+    """``value`` as ``{:g}``, or with every digit if that rounds it to ``limit``'s ``{:g}``.
+
+    ``1.000001e6`` beside the limit ``1e6`` is ``1000001.0``, not a second ``1e+06``.
+    """
+    short = f"{value:g}"
+    return repr(float(value)) if short == f"{limit:g}" and value != limit else short
+
+
+def joint_label(i: int, joints: Sequence[str] | None) -> str:
+    """How a message names joint ``i`` (0-based): its name, else its number (1-based)."""
+    return str(joints[i]) if joints is not None and i < len(joints) else str(i + 1)
 
 
 def backlash_limits(units: Sequence[str] | None, n: int) -> NDArray[np.float64]:
@@ -472,6 +487,7 @@ def make_scenario(
     *,
     defaults: Mapping[str, Any] | None = None,
     units: Sequence[str] | None = None,
+    joints: Sequence[str] | None = None,
 ) -> Scenario:
     """Resolve scenario ``name`` (one name or a comma-separated composition) for ``n`` joints.
 
@@ -487,6 +503,7 @@ def make_scenario(
             robot's model), for the bounds that differ by joint kind (``backlash``:
             :data:`MAX_BACKLASH`); default: every joint revolute (the engine checks the
             bounds again on the model it runs).
+        joints: Each joint's name, for the messages (default: joints by number, 1-based).
 
     Raises:
         ConfigError: For an unknown scenario or parameter name, or a value outside its range.
@@ -528,7 +545,7 @@ def make_scenario(
         urdf_dynamics=bool(values["urdf_dynamics"]),
         tde_aligned=bool(values["tde_aligned"]),
         **_drive_chain(values, n),  # type: ignore[arg-type]  # two per-joint arrays or None
-        **_elastic(values, n, units),  # three per-joint arrays or None, a side
+        **_elastic(values, n, units, joints),  # three per-joint arrays or None, a side
         **_sensor_timing(values, components),  # type: ignore[arg-type]  # three int fields
     )
 
@@ -626,7 +643,12 @@ def _side_value(value: Any) -> Any:
     return MEASURE_SIDES[word]
 
 
-def _elastic(values: dict[str, Value], n: int, units: Sequence[str] | None) -> dict[str, Any]:
+def _elastic(
+    values: dict[str, Value],
+    n: int,
+    units: Sequence[str] | None,
+    joints: Sequence[str] | None = None,
+) -> dict[str, Any]:
     """The elastic joints' K, B, b per joint (None: every joint rigid) and the measured side.
 
     Raises:
@@ -641,11 +663,11 @@ def _elastic(values: dict[str, Value], n: int, units: Sequence[str] | None) -> d
                              "give link (0) or motor (1)")  # fmt: skip
     k, b, lash = (per_joint(values[key], n, key, "scenario")
                   for key in ("joint_stiffness", "motor_inertia", "backlash"))  # fmt: skip
-    refuse_wide_backlash(lash, units)
+    refuse_wide_backlash(lash, units, joints)
     kinds = units if units is not None else ["rad"] * n
     for i, inertia in enumerate(b):
         refusal = rotor_inertia_refusal("scenario parameter 'motor_inertia'", inertia,
-                                        kinds[i], str(i + 1))  # fmt: skip
+                                        kinds[i], joint_label(i, joints))  # fmt: skip
         if refusal:
             raise ParameterError(refusal)
     out: dict[str, Any] = {"measure_side": "motor" if side else "link"}
@@ -660,25 +682,31 @@ def _elastic(values: dict[str, Value], n: int, units: Sequence[str] | None) -> d
                         label("--set armature=...", "load_robot(..., armature=[...])"))  # fmt: skip
         return out
     for key, given in (("backlash", lash), ("motor_inertia", b)):
-        idle = [i + 1 for i in range(n) if given[i] > 0 and not k[i] > 0]
+        idle = [joint_label(i, joints) for i in range(n) if given[i] > 0 and not k[i] > 0]
         if idle:
             log.warning("%s is set on joint(s) %s whose joint_stiffness is 0 (rigid): it has "
-                        "no effect there", key, idle)  # fmt: skip
-    soft = [i + 1 for i in range(n) if k[i] > 0 and not b[i] > 0]
+                        "no effect there", key, ", ".join(idle))  # fmt: skip
+    soft = [joint_label(i, joints) for i in range(n) if k[i] > 0 and not b[i] > 0]
     if soft:
         raise ParameterError(
-            f"scenario parameter 'motor_inertia' is 0 on joint(s) {soft} whose joint_stiffness "
+            f"scenario parameter 'motor_inertia' is 0 on joint(s) {', '.join(soft)} whose "
+            "joint_stiffness "
             "is > 0: an elastic joint needs its motor's inertia B > 0 [kg m^2] (the rotor "
             f"reflected to the joint side), e.g. {scenario_param_hint('motor_inertia', '0.1')}"
         )
     return {**out, "joint_stiffness": k, "motor_inertia": b, "backlash": lash}
 
 
-def refuse_wide_backlash(backlash: NDArray[np.float64], units: Sequence[str] | None) -> None:
+def refuse_wide_backlash(
+    backlash: NDArray[np.float64],
+    units: Sequence[str] | None,
+    joints: Sequence[str] | None = None,
+) -> None:
     """Refuse a backlash b [rad or m] not below :data:`MAX_BACKLASH` of its joint's kind.
 
     Raises:
-        ParameterError: Naming the first such joint (1-based), its kind and bound, in its unit.
+        ParameterError: Naming the first such joint (by its name in ``joints``, else 1-based),
+            its kind and bound, in its unit.
     """
     limits = backlash_limits(units, len(backlash))
     for i, (b, limit) in enumerate(zip(backlash, limits, strict=True)):
@@ -689,8 +717,8 @@ def refuse_wide_backlash(backlash: NDArray[np.float64], units: Sequence[str] | N
                          ("revolute", "a dead band of pi covers every angle, so the spring "
                           "would never act; give b in rad (not degrees), e.g. 1e-3"))  # fmt: skip
             raise ParameterError(
-                f"scenario parameter 'backlash' = {b:g} is outside its valid range "
-                f"[0, {limit:g}) {unit} of a {kind} joint (joint {i + 1}): {why}"
+                f"scenario parameter 'backlash' = {shown_beside(b, limit)} is outside its valid "
+                f"range [0, {limit:g}) {unit} of the {kind} joint {joint_label(i, joints)}: {why}"
             )
 
 

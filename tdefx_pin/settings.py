@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import asdict, dataclass, fields, replace
 from decimal import Decimal, InvalidOperation
 from typing import Any
@@ -20,6 +21,7 @@ __all__ = [
     "MAX_SUBSTEPS",
     "SimulationSettings",
     "integer_setting",
+    "read_integer",
 ]
 
 #: What a Python caller who passed ``profile=`` to a run's settings is told.
@@ -202,7 +204,12 @@ class SimulationSettings:
 def _must_be(name: str) -> str:
     """``simulation setting 'seed' must be an integer >= 0 and <= ...``: the range of ``name``."""
     low, high = INTEGER_SETTINGS[name]
-    return f"simulation setting {name!r} must be an integer >= {low} and <= {high}"
+    return _range_words(f"simulation setting {name!r}", low, high)
+
+
+def _range_words(what: str, low: int, high: int) -> str:
+    """``{what} must be an integer >= {low} and <= {high}``: the one wording of a range."""
+    return f"{what} must be an integer >= {low} and <= {high}"
 
 
 def integer_setting(name: str, value: Any) -> int:
@@ -210,45 +217,69 @@ def integer_setting(name: str, value: Any) -> int:
 
     The one reading of an integer setting: ``--seed``/``--log-every``/``--substeps`` and
     ``--set`` give text, ``--config`` and Python give numbers; every way accepts and refuses
-    the same values with the same words. A whole number is accepted however it is written:
-    ``1000``, ``+1000``, ``1_000``, ``1e3``, ``1000.0`` (text is read exactly, as a decimal
-    number; a float above 2**53 is refused, it may not be the integer meant). Refused: a
-    fraction (``1.5``), true/false, nan/inf, text that is not a decimal number (``0x10``; a
-    TOML file's own ``0x10`` is the integer 16 before it reaches here), and a value outside the
-    range (checked before any conversion, so ``1e999999999`` never builds its integer).
+    the same values with the same words (:func:`read_integer`, which also reads
+    ``tdefx-sweep``'s ``--seed``, ``--samples``, ``--workers`` and a ``linspace`` count).
 
     Raises:
         ConfigError: One line naming the setting, its range and the value given.
     """
+    low, high = INTEGER_SETTINGS[name]
+    return read_integer(f"simulation setting {name!r}", value, low, high, _ABOVE.get(name))
+
+
+def read_integer(what: str, value: Any, low: int, high: int, above: str | None = None) -> int:
+    """``value`` as an ``int`` in ``[low, high]``; ``what`` names it in the message.
+
+    A whole number is accepted however it is written: ``1000``, ``+1000``, ``1_000``, ``1e3``,
+    ``1000.0`` (text is read exactly, as a decimal number; a float above 2**53 is refused, it
+    may not be the integer meant). Refused: a fraction (``1.5``, checked before the range, so
+    ``1000.5`` is "not an integer" whatever the range), true/false, nan/inf, text that is not
+    a decimal number in ASCII digits (``0x10``, ``١٢``; a TOML file's own ``0x10`` is the
+    integer 16 before it reaches here), an underscore that is not between two digits (``1__0``,
+    ``_10``, ``10_``, ``1_e3``: Python's rule for a literal, as for a float), and a value
+    outside the range (checked before any conversion, so ``1e999999999`` never builds its
+    integer). ``above``: the message of a value above ``high``, ``{}`` the value as given.
+
+    Raises:
+        ConfigError: One line naming ``what``, its range and the value given.
+    """
+    must = _range_words(what, low, high)
     shown = repr(value)
     if isinstance(value, str):
-        shown, value = value.strip(), _decimal(name, value)
+        shown, value = value.strip(), _decimal(what, must, value)
     elif isinstance(value, (np.integer, np.floating)):
         value = value.item()
     if isinstance(value, bool) or not isinstance(value, (int, float, Decimal)):
-        raise ConfigError(f"{_must_be(name)}, got {shown}")
+        raise ConfigError(f"{must}, got {shown}")
     if isinstance(value, float) and abs(value) > _EXACT_FLOATS and math.isfinite(value):
-        raise ConfigError(f"{_must_be(name)}, got {shown}: above 2**53 a decimal point or an "
+        raise ConfigError(f"{must}, got {shown}: above 2**53 a decimal point or an "
                           "exponent may round to another integer; write its digits")  # fmt: skip
     number = Decimal(value)  # exact for an int and a float alike
-    low, high = INTEGER_SETTINGS[name]
-    if number.is_finite() and number > high and name in _ABOVE:
-        raise ConfigError(_ABOVE[name].format(shown))
-    if (not number.is_finite() or not low <= number <= high
-            or number != number.to_integral_value()):  # fmt: skip
-        raise ConfigError(f"{_must_be(name)}, got {shown}")
+    if not number.is_finite() or number != number.to_integral_value():
+        raise ConfigError(f"{must}, got {shown}")
+    if number > high and above is not None:
+        raise ConfigError(above.format(shown))
+    if not low <= number <= high:
+        raise ConfigError(f"{must}, got {shown}")
     return int(number)
 
 
-def _decimal(name: str, text: str) -> Decimal:
+#: An underscore with no digit on one side: not a number's (Python's rule for literals).
+_LONE_UNDERSCORE = re.compile(r"(?<![0-9])_|_(?![0-9])")
+
+
+def _decimal(what: str, must: str, text: str) -> Decimal:
     """Command-line text as the exact decimal number it writes (``"1e3"`` is 1000 exactly)."""
     if not text.isascii():  # Decimal also reads Arabic-Indic or full-width digits
-        raise ConfigError(f"simulation setting {name!r} = {text!r} is not an integer (ASCII "
+        raise ConfigError(f"{what} = {text!r} is not an integer (ASCII "
                           "digits): write it with the digits 0-9")  # fmt: skip
+    if _LONE_UNDERSCORE.search(text.strip()):  # Decimal reads "1__0", "_10" and "10_" as 10
+        raise ConfigError(f"{must}, got {text.strip()!r}: an underscore goes between two "
+                          "digits only, e.g. 1_000")  # fmt: skip
     try:
         return Decimal(text.strip())
     except InvalidOperation:
         raise ConfigError(
-            f"{_must_be(name)}, got {text.strip()!r}: write it in decimal "
+            f"{must}, got {text.strip()!r}: write it in decimal "
             "digits, e.g. 1000, 1_000 or 1e3"
         ) from None

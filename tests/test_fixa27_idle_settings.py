@@ -12,7 +12,7 @@ from tdefx_pin.scenarios import make_scenario
 @pytest.mark.parametrize(
     ("params", "joints"),
     [({"motor_inertia": 0.3}, "every joint"),
-     ({"motor_inertia": 0.3, "joint_stiffness": [1e5, 0.0]}, "joint(s) [2]")],
+     ({"motor_inertia": 0.3, "joint_stiffness": [1e5, 0.0]}, "joint(s) 2")],
 )  # fmt: skip
 def test_motor_inertia_on_a_rigid_joint_is_said_to_have_no_effect(caplog, params, joints):
     with caplog.at_level(logging.WARNING):

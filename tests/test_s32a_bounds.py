@@ -127,13 +127,13 @@ def test_prismatic_backlash_is_bounded_in_metres(mixed, value):
         _backlash(mixed, value)
     text = str(info.value)
     b = float(value.split(",")[1])
-    assert f"'backlash' = {b:g} is outside its valid range [0, 0.1) m of a prismatic joint " \
-           "(joint 2)" in text  # fmt: skip
+    assert f"'backlash' = {b:g} is outside its valid range [0, 0.1) m of the prismatic joint " \
+           "slider" in text  # fmt: skip
     assert "rad" not in text
 
 
 def test_revolute_backlash_keeps_its_bound_of_pi_in_radians(mixed, two_link):
-    with pytest.raises(ParameterError, match=r"\[0, 3.14159\) rad of a revolute joint \(joint 1\)"):
+    with pytest.raises(ParameterError, match=r"\[0, 3.14159\) rad of the revolute joint shoulder"):
         _backlash(mixed, "3.5,0")
     with pytest.raises(ParameterError, match=r"'backlash' = 3.1416 is outside its valid range "
                        r"\[0, 3.14159\) rad"):  # fmt: skip
@@ -162,8 +162,8 @@ def test_the_engine_refuses_a_backlash_beyond_its_joints_bound(mixed):
 
 @pytest.mark.parametrize(
     ("value", "refused"),
-    [("1e300,0.1", "revolute joint 1 is above 100000 kg m^2"),
-     ("0.1,2e6", "prismatic joint 2 is above 1e+06 kg"),
+    [("1e300,0.1", "revolute joint shoulder is above 100000 kg m^2"),
+     ("0.1,2e6", "prismatic joint slider is above 1e+06 kg"),
      ("0.1,5e5", None), ("1e5,0.1", None)],
 )  # fmt: skip
 def test_an_elastic_joints_motor_inertia_has_the_armatures_ceiling(mixed, value, refused):

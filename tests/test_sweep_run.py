@@ -198,7 +198,7 @@ def test_cli_runs_a_sweep(tmp_path, capsys):
         (["--vary", "log_every=2.5"], "'log_every' must be an integer"),
         (["--backend", "mpi"], "Valid choices: batch, dask, process, serial"),
         (["--scheduler", "tcp://x:1"], "--scheduler is for --backend dask"),
-        (["--workers", "0"], "--workers must be >= 1"),
+        (["--workers", "0"], "--workers must be an integer >= 1"),
         (
             ["--controller", "pid"],
             "Valid choices: aftfosmc, afxsmc, ctc, tdc, tde-nftsmc, tdefxfsmc",

@@ -66,7 +66,8 @@ def build_run(spec: RunSpec, robot: Robot | None = None) -> RunObjects:
     scenario = sample.built_scenario(spec) if sample is not None else None
     if scenario is None:
         scenario = make_scenario(spec.scenario, n, thaw(spec.scenario_params),
-                                 units=joint_units(robot.model))  # fmt: skip
+                                 units=joint_units(robot.model),
+                                 joints=robot.joint_names)  # fmt: skip
     if sample is not None and sample.matches(spec):
         reference, poses = sample.reference, sample.poses
     else:

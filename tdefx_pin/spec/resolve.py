@@ -29,7 +29,7 @@ from ..controllers import (
 )
 from ..exceptions import ConfigError
 from ..frames import joint_units
-from ..overrides import parse_assignment, route_overrides
+from ..overrides import ascii_float, parse_assignment, route_overrides
 from ..profiles import Profile, load_profile, periods_at
 from ..references import Reference
 from ..robot import Robot, is_urdf_path
@@ -40,7 +40,7 @@ from ..scenarios import (
     parse_scenario_names,
     used_params,
 )
-from ..settings import SimulationSettings
+from ..settings import INTEGER_SETTINGS, SimulationSettings, integer_setting
 from ..sidecar import robot_sidecar, sidecar_robot_table
 from ..toml_files import check_sections
 from ..wording import label
@@ -68,6 +68,7 @@ __all__ = [
     "marked_profile",
     "override_keys",
     "profile_record",
+    "refuse_flag_conflicts",
     "resolve_call",
     "resolve_spec",
     "sidecar_reference",
@@ -244,12 +245,46 @@ def _given_layers(
         raise ConfigError(f"flags= takes a dict of settings such as {{'duration': 2.0}}, got "
                           f"{type(flags).__name__} {flags!r:.60}")  # fmt: skip
     given_flags = {k: v for k, v in (flags or {}).items() if v is not None}
-    return [
-        dict(api or {}),
-        _routed(sets, keys, label("--set", "sets=")),
-        _routed(given_flags, keys, label("--set", "flags=")),
-        top,
-    ]
+    routed_sets = _routed(sets, keys, label("--set", "sets="))
+    routed_flags = _routed(given_flags, keys, label("--set", "flags="))
+    shown_flags = {k: v for k, v in given_flags.items() if k in routed_flags.get("simulation", {})}
+    refuse_flag_conflicts(routed_sets.get("simulation", {}), shown_flags)
+    return [dict(api or {}), routed_sets, routed_flags, top]
+
+
+def refuse_flag_conflicts(
+    sets: Mapping[str, Any], flags: Mapping[str, Any], keyword: str = "flags="
+) -> None:
+    """Refuse a setting a flag and ``--set`` both give, with two values (neither wins silently).
+
+    ``sets``, ``flags``: simulation settings by name (numbers, or text as the command line
+    gives); ``keyword``: how a Python caller passed ``flags``. The same value twice
+    (``--seed 5 --set seed=5``, ``--duration 2 --set duration=2.0``) is one value and passes.
+
+    Raises:
+        ConfigError: Naming both and how to fix it; a malformed value, as the run would.
+    """
+    for key, flag_value in flags.items():
+        if key not in sets or _setting(key, sets[key]) == _setting(key, flag_value):
+            continue
+        flag = f"--{key.replace('_', '-')}"
+        raise ConfigError(label(
+            f"{flag} {flag_value} and --set {key}={sets[key]} give {key} two values; give "
+            f"it once ({flag} or --set)",
+            f"{keyword}{{{key!r}: {flag_value!r}}} and sets={{{key!r}: {sets[key]!r}}} give "
+            f"{key} two values; give it once"))  # fmt: skip
+
+
+def _setting(key: str, value: Any) -> Any:
+    """The value of simulation setting ``key`` that ``value`` (a number or text) gives."""
+    if key in INTEGER_SETTINGS:
+        return integer_setting(key, value)
+    if isinstance(value, str):
+        try:
+            return ascii_float(value.strip(), key)
+        except ConfigError:
+            return value.strip()
+    return value
 
 
 def _arm_of(robot: Robot, robot_values: Mapping[str, Any], cache: dict[Any, Any]) -> _Arm:
@@ -292,7 +327,7 @@ def _resolved(
     sample = model_sample(robot, arm.spec, ref, settings.duration, cls, choice.poses, cache)
     params, sources = controller_values(cls, sections, choice.classes, robot, sample, cache)
     values, built = scenario_values(choice.scenario, n, arm.scaled, sections,
-                                    joint_units(robot.model))  # fmt: skip
+                                    joint_units(robot.model), robot.joint_names)  # fmt: skip
     if built is not None:
         sample = dataclasses.replace(sample, scenario=(choice.scenario, FrozenDict(values), built))
     spec = RunSpec(

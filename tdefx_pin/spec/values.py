@@ -159,6 +159,7 @@ def scenario_values(
     scaled: Mapping[str, Any],
     sections: Sequence[Mapping[str, Any]],
     units: Sequence[str] | None = None,
+    joints: Sequence[str] | None = None,
 ) -> tuple[dict[str, Any], Scenario | None]:
     """The values of the parameters the scenario uses, and the scenario built from them.
 
@@ -168,10 +169,12 @@ def scenario_values(
     The scenario is the one :func:`tdefx_pin.spec.build_run` would build from the values alone
     (the effects the scenario does not include keep the package's defaults); ``None`` if a
     layer gave a value to such an effect (warned about): then the run builds its own from the
-    values. ``units``: the joints' "rad"/"m", for the bounds that differ by joint kind.
+    values. ``units``: the joints' "rad"/"m", for the bounds that differ by joint kind;
+    ``joints``: their names, for the messages.
     """
     given = merged(sections, "scenario")
-    scenario = make_scenario(name, n, given, defaults=used_params(name, scaled), units=units)
+    scenario = make_scenario(name, n, given, defaults=used_params(name, scaled), units=units,
+                             joints=joints)  # fmt: skip
     same = used_params(name, given) == given
     return used_params(name, scenario.params), scenario if same else None
 

@@ -41,7 +41,9 @@ def check_sweep_spec(spec: SweepSpec) -> None:
 
     Raises:
         ConfigError: A field of the wrong type, an unknown controller or scenario, an unknown
-            axis / ``sets`` / ``simulation`` key, ``seed`` varied or set, a key both varied
+            axis / ``sets`` / ``simulation`` key, ``seed`` varied or set (``sets`` or
+            ``config``'s ``[simulation]``), a setting both ``sets`` and ``simulation`` give
+            two values, a key both varied
             and fixed, or a bad ``samples`` / ``seed`` / run count.
     """
     _check_types(spec)
@@ -95,7 +97,7 @@ def _check_types(spec: SweepSpec) -> None:
 def _check_keys(spec: SweepSpec, cls: type) -> None:
     """Every axis, ``sets`` and ``simulation`` key names a setting a run takes."""
     from ..overrides import valid_keys
-    from ..spec.resolve import check_config, override_keys
+    from ..spec.resolve import check_config, override_keys, refuse_flag_conflicts
 
     check_config(spec.config)
     keys = valid_keys(override_keys((cls,)))
@@ -111,12 +113,21 @@ def _check_keys(spec: SweepSpec, cls: type) -> None:
         if key not in allowed:
             hint = "; the sweep's seed= sets every run's seed" if key == "seed" else ""
             raise ConfigError(unknown_choice("simulation= key", key, allowed) + hint)
+    config_seed = (spec.config.get("simulation") or {}).get("seed")
+    if config_seed is not None:  # given to this sweep, as --set seed= is: refused alike
+        raise ConfigError(label(
+            f"the sweep derives every run's seed from --seed; --config sets [simulation] "
+            f"seed = {config_seed!r}: drop it and give --seed (--samples N for repetitions)",
+            f"the sweep derives every run's seed from its seed=; config= sets "
+            f"['simulation']['seed'] = {config_seed!r}: drop it and give seed= (samples=N "
+            "for repetitions)"))  # fmt: skip
     if "seed" in varied or "seed" in spec.sets:
         raise ConfigError(label(
             "the sweep derives every run's seed from --seed; use --samples N for repetitions "
             "instead of varying or setting 'seed'",
             "the sweep derives every run's seed from its seed=; use samples=N for repetitions "
             "instead of varying or setting 'seed'"))  # fmt: skip
+    refuse_flag_conflicts(spec.sets, spec.simulation, "simulation=")
     for fixed, where in ((spec.sets, label("--set", "sets=")),
                          (spec.simulation, label("a common flag", "simulation="))):  # fmt: skip
         both = [k for k in varied if k in fixed]

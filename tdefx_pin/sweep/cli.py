@@ -30,6 +30,7 @@ from ..launch import STOP_SIGNALS, CompileNotice, forget_caught_interrupts, stop
 from ..overrides import LOCK_HELP, lock_names, parse_assignment
 from ..progress import TqdmProgress
 from ..scenarios import SCENARIOS
+from ..settings import MAX_SEED, read_integer
 from ..stop import clear_stop, request_stop, stop_requested
 from ..toml_files import read_toml
 from ..wording import command_line_wording
@@ -44,16 +45,18 @@ from .output import (
     rows_to_rerun,
 )
 from .runner import SweepPlan, SweepReport, SweepSpec, plan_sweep, run_sweep
-from .spec import parse_axis
+from .spec import MAX_RUNS, parse_axis
 
 __all__ = ["get_argument_parser", "main", "stopped_line"]
 
 EXIT_OK, EXIT_USAGE, EXIT_STOPPED = 0, 2, 3
 
-#: Loggers whose warnings show even without --debug: dropped torn lines, rerun runs.
+#: Loggers whose warnings show even without --debug: dropped torn lines, rerun runs, a
+#: sidecar's seed no run uses.
 log = logging.getLogger(__name__)
 
-_SHOWN_LOGGERS = ("tdefx_pin.sweep.output", "tdefx_pin.sweep.backends", "tdefx_pin.sweep.batch")
+_SHOWN_LOGGERS = ("tdefx_pin.sweep.output", "tdefx_pin.sweep.backends", "tdefx_pin.sweep.batch",
+                  "tdefx_pin.sweep.runner")
 
 
 class _Terminated(KeyboardInterrupt):
@@ -181,11 +184,10 @@ def get_argument_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--samples",
-        type=int,
         default=None,
         help="runs per grid point; random axes draw anew for each (default 1)",
     )
-    p.add_argument("--seed", type=int, default=0, help="sweep seed (default 0)")
+    p.add_argument("--seed", default=0, help="sweep seed (default 0)")
     p.add_argument(
         "--set",
         action="append",
@@ -225,7 +227,6 @@ def _add_execution_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--workers",
-        type=int,
         default=None,
         help=f"worker processes (default: the cores, here {default_workers()}; "
         "--backend batch: 1, every run in one lock-step batch)",
@@ -295,7 +296,23 @@ def _print_resume(out: Path) -> None:
         print(f"--resume: running the {what} runs again (their old rows are dropped)")
 
 
+def _read_integers(args: argparse.Namespace) -> None:
+    """``--samples``, ``--seed``, ``--workers`` as integers, read as ``tdefx-sim`` reads ``--seed``.
+
+    One reader (:func:`~tdefx_pin.settings.read_integer`): ASCII digits only, ``1e3`` and
+    ``1_000`` accepted, a fraction or a malformed underscore refused, in the same words.
+    A seed is at most what an int64 holds; more workers than a sweep may have runs never
+    serve; the run count bounds ``--samples`` (:func:`~tdefx_pin.sweep.spec.layout`).
+    """
+    args.seed = read_integer("--seed", args.seed, 0, MAX_SEED)
+    if args.samples is not None:
+        args.samples = read_integer("--samples", args.samples, 1, MAX_SEED)
+    if args.workers is not None:
+        args.workers = read_integer("--workers", args.workers, 1, MAX_RUNS)
+
+
 def _run(args: argparse.Namespace) -> int:
+    _read_integers(args)
     if args.out.exists() and not args.out.is_dir():
         raise ConfigError(f"--out {str(args.out)!r} exists and is not a directory")
     check_backend(args.backend, args.workers, args.scheduler)  # before the plan loads the engine

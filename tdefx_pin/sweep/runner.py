@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from ..controllers import load_controller_class
-from ..exceptions import ConfigError, RunInterrupted
+from ..exceptions import ConfigError, RobotLoadError, RunInterrupted
 from ..progress import Progress, ProgressCallback
 from ..run_dir import (
     OutLock,
@@ -209,6 +209,7 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
     parse_scenario_names(spec.scenario)
     varied = [k for a in spec.axes for k in a.keys]  # their keys: checked by SweepSpec
     robot = load_run_robot(spec.robot, spec.config, spec.lock)
+    _note_sidecar_seed(robot)
     n = robot.nv
     runs = expand(spec.axes, spec.samples, spec.seed)
     cache: dict[Any, Any] = {}
@@ -243,14 +244,34 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
     return SweepPlan(spec, ref or str(spec.robot), n, varied, runs, tasks, header, inputs)
 
 
+def _note_sidecar_seed(robot: Any) -> None:
+    """Warn that the robot's sidecar ``[simulation] seed`` is not the runs' seed.
+
+    The sidecar belongs to the robot (``tdefx-sim`` runs with its seed), not to this sweep:
+    refusing it, as ``--config``'s seed is refused, would refuse every sweep of the robot.
+    Each run's seed is the one the sweep derives (its row's ``seed``, its ``summary.json``);
+    the sidecar's is recorded nowhere as used.
+    """
+    from ..sidecar import robot_sidecar
+
+    seed = robot_sidecar(robot).get("simulation", {}).get("seed")
+    if seed is not None:
+        log.warning("the robot's sidecar %s sets [simulation] seed = %r; a sweep derives every "
+                    "run's seed from %s, so no run uses it (each run's seed is in its row)",
+                    robot.sidecar, seed, label("--seed", "its seed="))  # fmt: skip
+
+
 @contextmanager
 def _naming(run: RunPoint) -> Iterator[None]:
-    """A ConfigError raised inside, re-raised naming ``run`` and its values."""
+    """A ConfigError (or RobotLoadError: a varied armature) raised inside, naming ``run``.
+
+    ``run r0001 (armature=...)``: its id and its varied values, if it has any.
+    """
     try:
         yield
-    except ConfigError as exc:
+    except (ConfigError, RobotLoadError) as exc:
         where = ", ".join(f"{k}={v}" for k, v in run.values.items())
-        raise type(exc)(f"run {run.run_id} ({where}): {exc}") from None
+        raise type(exc)(f"run {run.run_id}{f' ({where})' if where else ''}: {exc}") from None
 
 
 def _record(

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..exceptions import ConfigError
 from ..parameters import parse_value
+from ..settings import MAX_SEED, read_integer
 from ..wording import label
 
 __all__ = [
@@ -103,10 +104,13 @@ def run_id(index: int, total: int) -> str:
 
 
 def _number(text: str, what: str) -> float:
+    """An end of a range, in ASCII digits (``float`` also reads ``"١"``)."""
     try:
+        if not text.isascii():
+            raise ValueError(text)
         return float(text)
     except ValueError:
-        raise ConfigError(f"{what}: {text!r} is not a number") from None
+        raise ConfigError(f"{what}: {text!r} is not a number (ASCII digits)") from None
 
 
 def _split_top_level(text: str) -> list[str]:
@@ -183,9 +187,7 @@ def parse_axis(text: str) -> Axis:
             raise ConfigError(f"{what}: {kind} needs lo > 0, got {lo:g}")
         if kind in RANDOM_KINDS:
             return Axis(keys=(key,), distribution=kind, low=lo, high=hi, text=text)
-        n = _number(parts[2], what)
-        if not math.isfinite(n) or n != int(n) or n < 2:
-            raise ConfigError(f"{what}: the number of points must be an integer >= 2, got {n:g}")
+        n = read_integer(f"{what}: the number of points", parts[2], 2, MAX_SEED)
         if n > MAX_RUNS:
             raise ConfigError(
                 f"{what}: {n:.0f} points is more than a sweep may have ({MAX_RUNS} runs); "
@@ -268,8 +270,9 @@ def layout(axes: Sequence[Axis], samples: int = 1, seed: int = 0) -> Layout:
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
         raise ConfigError(f"{label('--samples', 'samples=')} must be an integer >= 1, got "
                           f"{samples!r}")  # fmt: skip
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(f"{label('--seed', 'seed=')} must be an integer >= 0, got {seed!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        raise ConfigError(f"{label('--seed', 'seed=')} must be an integer >= 0 and <= "
+                          f"{MAX_SEED} (what an int64 holds), got {seed!r}")  # fmt: skip
     seen: set[str] = set()
     for axis in axes:
         for key in axis.keys:

@@ -145,7 +145,7 @@ CASES = [
     Case(id="batch-zero-workers", program="tdefx-sweep",
          what="--backend batch --workers 0",
          args=(*_SWEEP, "--backend", "batch", "--workers", "0"),
-         message="--workers must be >= 1, got 0"),
+         message="--workers must be an integer >= 1 and <= 100000, got 0"),
     Case(id="batch-diverged-run", program="tdefx-sweep", exit=0,
          what="a run of a batch diverges early (alpha = 5 violates the TDE condition)",
          args=("{two_link}", "--vary", "alpha=0.6,5", "--duration", "0.05", "--backend",

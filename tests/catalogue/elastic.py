@@ -25,7 +25,7 @@ CASES = [
     bad("motor-inertia-nan", ("--set", "motor_inertia=nan"),
         "'motor_inertia' = nan is outside its valid range >= 0 kg m^2"),
     bad("motor-inertia-zero", ("--set", "joint_stiffness=100,0"),
-        "'motor_inertia' is 0 on joint(s) [1] whose joint_stiffness is > 0"),
+        "'motor_inertia' is 0 on joint(s) joint1 whose joint_stiffness is > 0"),
     bad("backlash-pi", (*_SOFT, "--set", "backlash=3.1416"),
         "'backlash' = 3.1416 is outside its valid range [0, 3.14159) rad"),
     bad("backlash-negative", (*_SOFT, "--set", "backlash=-0.01"),
