@@ -280,6 +280,5 @@ def _decimal(what: str, must: str, text: str) -> Decimal:
         return Decimal(text.strip())
     except InvalidOperation:
         raise ConfigError(
-            f"{must}, got {text.strip()!r}: write it in decimal "
-            "digits, e.g. 1000, 1_000 or 1e3"
+            f"{must}, got {text.strip()!r}: write it in decimal digits, e.g. 1000, 1_000 or 1e3"
         ) from None

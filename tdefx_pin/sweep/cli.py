@@ -55,8 +55,12 @@ EXIT_OK, EXIT_USAGE, EXIT_STOPPED = 0, 2, 3
 #: sidecar's seed no run uses.
 log = logging.getLogger(__name__)
 
-_SHOWN_LOGGERS = ("tdefx_pin.sweep.output", "tdefx_pin.sweep.backends", "tdefx_pin.sweep.batch",
-                  "tdefx_pin.sweep.runner")
+_SHOWN_LOGGERS = (
+    "tdefx_pin.sweep.output",
+    "tdefx_pin.sweep.backends",
+    "tdefx_pin.sweep.batch",
+    "tdefx_pin.sweep.runner",
+)
 
 
 class _Terminated(KeyboardInterrupt):
