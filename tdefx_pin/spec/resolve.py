@@ -248,8 +248,18 @@ def _given_layers(
     routed_sets = _routed(sets, keys, label("--set", "sets="))
     routed_flags = _routed(given_flags, keys, label("--set", "flags="))
     shown_flags = {k: v for k, v in given_flags.items() if k in routed_flags.get("simulation", {})}
-    refuse_flag_conflicts(routed_sets.get("simulation", {}), shown_flags)
+    refuse_flag_conflicts(_as_given(sets, routed_sets.get("simulation", {})), shown_flags)
     return [dict(api or {}), routed_sets, routed_flags, top]
+
+
+def _as_given(
+    sets: Sequence[str] | Mapping[str, Any] | None, routed: Mapping[str, Any]
+) -> dict[str, Any]:
+    """The ``routed`` keys of ``sets`` with their values as given (``dt=2e-4``, not 0.0002)."""
+    if isinstance(sets, Mapping):
+        return {k: sets.get(k, v) for k, v in routed.items()}
+    given = dict(parse_assignment(item) for item in sets or ())  # checked when routed
+    return {k: given[k].strip() if k in given else v for k, v in routed.items()}
 
 
 def refuse_flag_conflicts(
