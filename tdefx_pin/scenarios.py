@@ -100,6 +100,7 @@ __all__ = [
     "refuse_python_terms",
     "refuse_wide_backlash",
     "rotor_inertia_refusal",
+    "shown_beside",
     "used_params",
 ]
 
@@ -301,7 +302,7 @@ def shown_beside(value: float, limit: float) -> str:
     return repr(float(value)) if short == f"{limit:g}" and value != limit else short
 
 
-def joint_label(i: int, joints: Sequence[str] | None) -> str:
+def _joint_label(i: int, joints: Sequence[str] | None) -> str:
     """How a message names joint ``i`` (0-based): its name, else its number (1-based)."""
     return str(joints[i]) if joints is not None and i < len(joints) else str(i + 1)
 
@@ -667,7 +668,7 @@ def _elastic(
     kinds = units if units is not None else ["rad"] * n
     for i, inertia in enumerate(b):
         refusal = rotor_inertia_refusal("scenario parameter 'motor_inertia'", inertia,
-                                        kinds[i], joint_label(i, joints))  # fmt: skip
+                                        kinds[i], _joint_label(i, joints))  # fmt: skip
         if refusal:
             raise ParameterError(refusal)
     out: dict[str, Any] = {"measure_side": "motor" if side else "link"}
@@ -682,11 +683,11 @@ def _elastic(
                         label("--set armature=...", "load_robot(..., armature=[...])"))  # fmt: skip
         return out
     for key, given in (("backlash", lash), ("motor_inertia", b)):
-        idle = [joint_label(i, joints) for i in range(n) if given[i] > 0 and not k[i] > 0]
+        idle = [_joint_label(i, joints) for i in range(n) if given[i] > 0 and not k[i] > 0]
         if idle:
             log.warning("%s is set on joint(s) %s whose joint_stiffness is 0 (rigid): it has "
                         "no effect there", key, ", ".join(idle))  # fmt: skip
-    soft = [joint_label(i, joints) for i in range(n) if k[i] > 0 and not b[i] > 0]
+    soft = [_joint_label(i, joints) for i in range(n) if k[i] > 0 and not b[i] > 0]
     if soft:
         raise ParameterError(
             f"scenario parameter 'motor_inertia' is 0 on joint(s) {', '.join(soft)} whose "
@@ -718,7 +719,7 @@ def refuse_wide_backlash(
                           "would never act; give b in rad (not degrees), e.g. 1e-3"))  # fmt: skip
             raise ParameterError(
                 f"scenario parameter 'backlash' = {shown_beside(b, limit)} is outside its valid "
-                f"range [0, {limit:g}) {unit} of the {kind} joint {joint_label(i, joints)}: {why}"
+                f"range [0, {limit:g}) {unit} of the {kind} joint {_joint_label(i, joints)}: {why}"
             )
 
 
