@@ -120,7 +120,8 @@ METRICS: tuple[Metric, ...] = (
            label=f"RMS error, {_LATE}", column="RMS e late", brief="RMS error after transient",
            sweep=True),
     Metric("transient_window_s", "s", False, "setting",
-           "the after-transient window [start, last control step]"),
+           "the after-transient window [start, last control step]; [start, null] when no step "
+           "reaches the transient (every `*_after_transient` metric is then null)"),
     Metric("max_abs_error", "rad", True, "run", "max \\|ε\\|", label="max |error|",
            column="max|e|", brief="max |error|", sweep=True),
     Metric("max_abs_error_after_transient", "rad", True, "late", "max \\|ε\\|",
@@ -153,7 +154,9 @@ METRICS: tuple[Metric, ...] = (
            "RMS of the high-passed torque"),
     Metric("torque_hf_cutoff_hz", "Hz", False, "setting",
            "the cut-off f_c = min(50 Hz, Nyquist / 4) of the chattering metric", sweep=True),
-    Metric("tde_rms_error", "rad/s^2", True, "tde", f"RMS of {_TDE}", label="TDE RMS error",
+    Metric("tde_rms_error", "rad/s^2", True, "tde",
+           f"RMS of {_TDE} (Ψ on the sensors' side: with `measure_side=motor` an elastic "
+           "joint's θ̈ − ᾱ⁻¹u_reported, the quantity Ψ̂ estimates)", label="TDE RMS error",
            column="TDE RMS", brief="TDE RMS error", sweep=True),
     Metric("tde_max_abs_error", "rad/s^2", True, "tde", f"max \\|{_TDE}\\|",
            label="TDE max |error|", sweep=True),

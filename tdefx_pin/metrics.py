@@ -6,7 +6,9 @@ delayed sample to estimate from). The engine feeds every control step into one a
 (:func:`new_accumulator`, laid out here, filled by ``tdefx_pin.engine.score``) and
 :func:`accumulated_metrics` turns it into the metrics dict, so ``log_every`` changes what is
 logged, never a metric. The Ψ truth scored at every step is the exact identity
-Ψ = q̈ − ᾱ⁻¹ u_known (q̈ = ABA under the applied torque, so RNEA(q̈) + f̃ + d̃ = u); the RNEA
+Ψ = q̈ − ᾱ⁻¹ u_known (q̈ = ABA under the applied torque, so RNEA(q̈) + f̃ + d̃ = u; on an
+elastic joint whose sensors read the motor, ``measure_side = motor``, q̈ is the motor's θ̈, the
+acceleration the law's Ψ̂ is formed from: ``tdefx_pin.engine.truth.psi_acceleration``); the RNEA
 computation of Ψ itself runs on the logged rows, and ``rnea_residual`` is that independent
 check, over the logged rows. The same definitions written on logged rows are the tests'
 reference (``tests/oracle_metrics.py::logged_metrics``; with ``log_every = 1`` it equals the
@@ -194,7 +196,8 @@ def accumulated_metrics(
     return {
         "rms_error": _lst(mean_root(R_ESS, steps)),
         "rms_error_after_transient": _lst(mean_root(R_ESS_LATE, late)),
-        "transient_window_s": [transient, float(acc[A_LAST_T]) if steps else transient],
+        # [start, last step scored in it]; no step in it (t < transient throughout): end null
+        "transient_window_s": [transient, float(acc[A_LAST_T]) if late else None],
         "max_abs_error": _lst(row(R_EMAX) if steps else nan),
         "max_abs_error_after_transient": _lst(row(R_EMAX_LATE) if late else nan),
         "settling_time": _settling(row(R_LAST_OUT), steps, dt),

@@ -431,6 +431,7 @@ def _checked_start(o: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     robot, settings, scenario = o.robot, o.settings, o.scenario
     _check_log_size(settings, robot.model.nq, robot.nv, scenario.joint_stiffness is not None)
     _warn_if_only_t0_logged(settings)
+    _warn_if_no_step_after_transient(settings)
     q0, dq0 = _initial_state(robot, o.initial)
     if settings.initial_error_scale != 1.0:
         q0 = _scale_initial_error(robot.model, o.reference, q0, settings.initial_error_scale)
@@ -518,6 +519,25 @@ def _warn_if_only_t0_logged(settings: SimulationSettings) -> None:
         "one frame (the metrics are scored on every control step all the same); to log the "
         "motion, give a smaller one, e.g. %s", every, steps, figures,
         setting_hint("log_every", max(1, steps // 100)),
+    )  # fmt: skip
+
+
+def _warn_if_no_step_after_transient(settings: SimulationSettings) -> None:
+    """Warn when no control step reaches ``transient``: every ``*_after_transient`` metric is null.
+
+    A step k is in the window when k h >= transient (:func:`tdefx_pin.engine.score.score`);
+    the last is (steps − 1) h. Once for all the runs of a comparison.
+    """
+    steps, dt, transient = int(settings.steps), float(settings.dt), float(settings.transient)
+    last = (steps - 1) * dt
+    if last >= transient or not first_notice("transient"):
+        return
+    hint = label(f"--set transient={0.5 * settings.duration:g}",
+                 f"transient={0.5 * settings.duration:g} (simulate)")  # fmt: skip
+    log.warning(
+        "transient = %g s is after the run's last control step (t = %g s): no step is scored "
+        "after the transient, so every *_after_transient metric is null (the report's '—'); "
+        "give a transient below the duration, e.g. %s", transient, last, hint,
     )  # fmt: skip
 
 

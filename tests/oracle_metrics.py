@@ -251,6 +251,25 @@ def _lst(x: NDArray[np.float64]) -> list[float | None]:
     return [None if not np.isfinite(v) else float(v) for v in np.asarray(x, dtype=float)]
 
 
+def tde_truth(
+    arrays: Mapping[str, NDArray[np.float64]],
+    alpha: float | NDArray[np.float64],
+    motor_sensed: list[bool],
+    motor_inertia: list[float],
+) -> NDArray[np.float64]:
+    """Ψ = a − ᾱ⁻¹ u_reported per logged row, a on the sensors' side (theory §2, elastic joints).
+
+    The rule the metrics follow: on a joint whose sensors read its motor (an elastic joint with
+    ``measure_side = motor``) a = θ̈ = (u − τ_s)/B from the logged ``u``, ``tau_spring`` (the
+    motor equation), on every other joint the link's logged ``ddq``.
+    """
+    acc = np.array(arrays["ddq"], dtype=float)
+    for i, motor in enumerate(motor_sensed):
+        if motor:
+            acc[:, i] = (arrays["u"][:, i] - arrays["tau_spring"][:, i]) / motor_inertia[i]
+    return acc - np.asarray(arrays["u_reported"], dtype=float) / alpha
+
+
 def logged_metrics(
     arrays: Mapping[str, NDArray[np.float64]],
     *,
@@ -270,7 +289,8 @@ def logged_metrics(
     ``tdefx_pin.metrics.accumulated_metrics`` to it.
 
     Args:
-        arrays: The logged time series (``t``, ``error``, ``u``, ``psi``, ``psi_hat``,
+        arrays: The logged time series (``t``, ``error``, ``u``, ``psi`` (the Ψ the law
+            estimates, motor side on motor-sensed elastic joints: :func:`tde_truth`), ``psi_hat``,
             ``rnea_residual``, and ``tde_condition`` for a law with TDE: absent or NaN for
             one without, whose ``tde_condition_max`` is then None).
         dt: Control period [s].
@@ -306,7 +326,7 @@ def logged_metrics(
     return {
         "rms_error": _lst(_rms(err)),
         "rms_error_after_transient": _lst(_rms(err[late])),
-        "transient_window_s": [float(transient), float(t[-1]) if len(t) else float(transient)],
+        "transient_window_s": [float(transient), float(t[-1]) if len(t[late]) else None],
         "max_abs_error": _lst(
             np.max(np.abs(err), axis=0) if len(err) else np.full(err.shape[1], np.nan)
         ),

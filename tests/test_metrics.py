@@ -187,7 +187,7 @@ def test_a_run_stopped_before_its_first_logged_row():
     assert m["rms_error"] == m["max_abs_error"] == [None, None]
     assert m["tde_rms_error"] == m["tde_relative_error"] == [None, None]
     assert m["settling_time"] == [None, None]
-    assert m["transient_window_s"] == [0.03, 0.03]
+    assert m["transient_window_s"] == [0.03, None]  # no step in the window: no end
     assert m["rnea_residual"] == 0.0
     assert m["rnea_residual_relative"] == 0.0
     assert m["tde_condition_max"] is None

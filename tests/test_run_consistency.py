@@ -98,7 +98,9 @@ def _check_agrees(result):
     assert result.summary["simulated_time"] == pytest.approx(steps * DT)
     assert len(t) == -(-steps // EVERY)  # rows of steps 0, EVERY, 2 EVERY, ... before `steps`
     if steps:
-        assert m["transient_window_s"][1] == pytest.approx((steps - 1) * DT)  # last step scored
+        start, end = m["transient_window_s"]  # end: the last step scored, null before start
+        late = (steps - 1) * DT >= start
+        assert end == (pytest.approx((steps - 1) * DT) if late else None)
         assert t[-1] == pytest.approx((steps - 1) // EVERY * EVERY * DT)
         assert np.all(np.isfinite(result.arrays["u"]))
     return steps

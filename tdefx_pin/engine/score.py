@@ -1,7 +1,8 @@
 """Scoring of one control step into the metrics accumulator (its oracle: tests/oracle_metrics.py).
 
 The loop calls :func:`score` at every control step, once RK4's first stage has given the step's
-true acceleration: it adds the true ε, Ψ = q̈ − ᾱ⁻¹ u_reported (the exact truth identity), Ψ̂,
+true acceleration: it adds the true ε, Ψ = q̈ − ᾱ⁻¹ u_reported (the exact truth identity; q̈
+the sensors' side, θ̈ on an elastic joint with ``measure_side = motor``), Ψ̂,
 the applied torque and ρ(I − ᾱ^½M⁻¹ᾱ^½) to the accumulator whose layout
 :mod:`tdefx_pin.metrics` defines, and leaves ρ in the workspace for a logged row. The chattering
 metric runs the torque of every step through a 4th-order Butterworth high-pass at f_c
@@ -30,7 +31,7 @@ from . import workspace as ws
 from .friction import decide
 from .jit import WITH, kernel
 from .rk4 import stage
-from .truth import tde_condition
+from .truth import psi_acceleration, tde_condition
 
 __all__ = ["accumulator", "score", "stage1_and_score"]
 
@@ -120,9 +121,17 @@ def _condition(
 
 @kernel
 def score(
-    w: NDArray[np.float64], acc: NDArray[np.float64], k: int, minv: NDArray[np.float64]
+    w: NDArray[np.float64],
+    acc: NDArray[np.float64],
+    k: int,
+    minv: NDArray[np.float64],
+    with_elastic: bool | None = WITH,
 ) -> None:
-    """Add control step ``k`` to ``acc``; ``minv`` = M(q_k)⁻¹ (upper triangle; overwritten)."""
+    """Add control step ``k`` to ``acc``; ``minv`` = M(q_k)⁻¹ (upper triangle; overwritten).
+
+    Ψ = a − ᾱ⁻¹ u_reported with a the acceleration the law's sensors read
+    (:func:`tdefx_pin.engine.truth.psi_acceleration`: θ̈ on a motor-sensed elastic joint).
+    """
     n = int(w[ws.N])
     if w[ws.COND_ON] != 0.0:  # laws without TDE have no condition
         _condition(w, acc, k, minv)
@@ -141,7 +150,7 @@ def score(
         acc[m.A_TDE] += 1.0
         if late:
             acc[m.A_TDE_LATE] += 1.0
-    err, a1, u, urep = ws.at(w, ws.ETRUE), ws.at(w, ws.A1), ws.at(w, ws.UAPP), ws.at(w, ws.UREP)
+    err, u, urep = ws.at(w, ws.ETRUE), ws.at(w, ws.UAPP), ws.at(w, ws.UREP)
     psih, alpha = ws.at(w, ws.PSIH), ws.at(w, ws.ALPHA)
     if k == 1:
         _hf_start(acc, n, w[ws.H])
@@ -176,7 +185,8 @@ def score(
         acc[ulast + i] = ui
         if not tde:
             continue
-        psi = w[a1 + i] - w[urep + i] / w[alpha + i]  # Ψ = q̈ − ᾱ⁻¹ u_reported (theory §4)
+        # Ψ = q̈ − ᾱ⁻¹ u_reported (theory §4), q̈ on the sensors' side (θ̈: motor-sensed)
+        psi = psi_acceleration(w, i, with_elastic) - w[urep + i] / w[alpha + i]
         d = psi - w[psih + i]
         d2, p2, ad = d * d, psi * psi, abs(d)
         acc[dss + i] += d2
@@ -208,4 +218,4 @@ def stage1_and_score(
     if with_friction is not None and f0 != 0:
         decide(w[f0:], minv, a)
     stage(w, a, np.int64(1), with_friction, with_elastic)
-    score(w, acc, k, minv)
+    score(w, acc, k, minv, with_elastic)

@@ -1,5 +1,9 @@
 """Compiled logging of one row: Ψ truth from RNEA, the ABA/RNEA residual, ρ(I − M⁻¹ᾱ).
 
+Ψ is the quantity the law estimates, on the sensors' side: the link's (by RNEA) unless an
+elastic joint's sensors read its motor (``measure_side = motor``: by the motor equation,
+:func:`psi_acceleration`).
+
 Oracles: ``tests/oracle_loop.py`` (the literal Ψ truth) and
 :func:`tdefx_pin.arm_defaults.tde_condition` (numpy ``eigvalsh``). The Pinocchio calls (RNEA,
 ``computeMinverse``) are made by :mod:`.runner`; ρ is computed by :func:`.score.score` (with
@@ -29,6 +33,8 @@ __all__ = [
     "jacobi_eigenvalues",
     "log_row",
     "log_width",
+    "motor_sensed",
+    "psi_acceleration",
     "tde_condition",
 ]
 
@@ -120,6 +126,44 @@ def tde_condition(minv: NDArray[np.float64], w: NDArray[np.float64], alpha: int)
 
 
 @kernel
+def motor_sensed(w: NDArray[np.float64], i: int, with_elastic: bool | None = WITH) -> bool:
+    """True if joint ``i``'s sensors read its motor: an elastic joint, ``measure_side = motor``."""
+    e0 = int(w[ws.ELASTIC])
+    if with_elastic is not None and e0 != 0:
+        n = int(w[ws.N])
+        return w[e0 + elastic.MOTOR_SIDE] != 0.0 and w[e0 + elastic.row(n, elastic.ON) + i] != 0.0
+    return False
+
+
+@kernel
+def psi_acceleration(w: NDArray[np.float64], i: int, with_elastic: bool | None = WITH) -> float:
+    """Joint ``i``'s acceleration [rad/s², m/s²] in the Ψ the law estimates, at the step's start.
+
+    The sensors' side (theory §2, elastic joints): θ̈_i = (u_applied − τ_s)/B (``MA1``) where
+    :func:`motor_sensed`, else the link's q̈_i (``A1``). The one rule of the scored Ψ
+    (:func:`tdefx_pin.engine.score.score`) and the logged ``psi`` (:func:`log_row`).
+    """
+    if motor_sensed(w, i, with_elastic):
+        n = int(w[ws.N])
+        return w[int(w[ws.ELASTIC]) + elastic.row(n, elastic.MA1) + i]
+    return w[ws.at(w, ws.A1) + i]
+
+
+@kernel
+def _motor_psi(w: NDArray[np.float64], e0: int, i: int) -> float:
+    """Ψ_i [rad/s²] of a motor-sensed elastic joint, by the motor equation B θ̈ + τ_s = u_applied.
+
+    −ᾱ⁻¹ [B θ̈ + τ_s + (u_reported − u_applied) − ᾱ θ̈], θ̈ and τ_s at the step's start.
+    """
+    n = int(w[ws.N])
+    alpha = w[ws.at(w, ws.ALPHA) + i]
+    acc = w[e0 + elastic.row(n, elastic.MA1) + i]
+    lumped = (w[e0 + elastic.row(n, elastic.B) + i] * acc + w[e0 + elastic.row(n, elastic.TS1) + i]
+              + w[ws.at(w, ws.UREP) + i] - w[ws.at(w, ws.UAPP) + i])  # fmt: skip
+    return -(lumped - alpha * acc) / alpha
+
+
+@kernel
 def _config_entries(w: NDArray[np.float64], log: NDArray[np.float64], r: int, col: int,
                     theta: int) -> None:  # fmt: skip
     """Write the configuration of joint coordinates ``w[theta:]`` at ``log[r, col:]``."""
@@ -152,6 +196,9 @@ def log_row(
     torque is part of the lumped term, theory §4; τ_f the joint friction of the step's start,
     logged as ``tau_friction``) and the residual max |RNEA + f̃ + d̃ + τ_f − u_applied|;
     ρ(I − M⁻¹ᾱ) is the step's, left in ``w[COND]`` by :func:`tdefx_pin.engine.score.score`.
+    On a joint whose sensors read the motor (:func:`motor_sensed`) the logged Ψ is the one the
+    law estimates, θ̈ − ᾱ⁻¹ u_reported, by the motor equation (:func:`_motor_psi`); the residual
+    stays the link's RNEA check.
     ``with_friction``, ``with_elastic``: the path arguments of :mod:`.rk4`.
     """
     n, nq = int(w[ws.N]), int(w[ws.NQ])
@@ -184,6 +231,8 @@ def log_row(
         residual = max(residual, abs(tau - w[link + i]))
         lumped = tau + (w[urep + i] - w[link + i])
         psi = -(lumped - w[alpha + i] * w[a + i]) / w[alpha + i]
+        if with_elastic is not None and motor_sensed(w, i, with_elastic):  # the motor's Ψ
+            psi = _motor_psi(w, e0, i)
         cols = (w[v + i], w[ws.ref_at(w, k, ws.REF_DQ) + i], w[a + i], w[ws.at(w, ws.MDDQ) + i],
                 w[u + i], psi, w[ws.at(w, ws.PSIH) + i], w[ws.at(w, ws.S) + i],
                 w[ws.at(w, ws.ETRUE) + i])  # fmt: skip
