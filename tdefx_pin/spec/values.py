@@ -179,7 +179,11 @@ def scenario_values(
 def initial_state(
     section: Mapping[str, Any], x0: np.ndarray, n: int
 ) -> dict[str, tuple[float, ...]]:
-    """``[initial]`` q and dq as ``n`` finite numbers each (default: the reference's start, 0)."""
+    """``[initial]`` q and dq as ``n`` finite numbers each (default: the reference's start, 0).
+
+    One value (a number or a list of one) is given to every joint, the rule of a per-joint
+    parameter (:func:`tdefx_pin.parameters.per_joint`).
+    """
     for key in section:
         if key not in ("q", "dq"):
             kind = label("[initial] key", "initial key")
@@ -195,7 +199,8 @@ def initial_state(
             raise ConfigError(
                 f"{label(f'[initial] {key}', f'initial[{key!r}]')} must be one number or a "
                 f"list of {n} finite numbers "
-                f"(rad or m{'/s' if key == 'dq' else ''}), got {value!r}"
+                f"(rad or m{'/s' if key == 'dq' else ''}), got {value!r} (a list of one number "
+                "is that number for every joint, as for a per-joint parameter)"
             )
         out[key] = tuple(float(v) for v in (items * n if len(items) == 1 else items))
     return out
