@@ -120,6 +120,12 @@ def _scalar_lines(s: dict, m: dict, f: str) -> list[str]:
         )
         if rigid:
             lines.append(_elastic_condition_line(stab.get("motor_side")))
+        if rigid and stab.get("motor_side") is not None:
+            lines.append(
+                "TDE errors above: Psi-hat against the motors' Psi = theta'' - "
+                "u_reported / alpha on the elastic joints (the quantity motor-side "
+                "sensors let it estimate; the link's q'' would measure the spring)"
+            )
     if s.get("locked_joints"):
         locked = ", ".join(f"{k} = {v:.4g}" for k, v in s["locked_joints"].items())
         lines.append(f"locked joints: {locked}")

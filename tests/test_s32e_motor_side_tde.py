@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 import tdefx_pin as tp
+from tdefx_pin.report import format_summary
 
 from .oracle_metrics import logged_metrics, tde_truth
 
@@ -67,6 +68,8 @@ def test_motor_side_tde_error_is_the_estimators_not_the_springs():
         np.testing.assert_allclose(m[key], _oracle(res)[key], rtol=1e-9, err_msg=key)
     # the link's RNEA check of the plant is kept: it still compares with τ_s
     assert np.max(a["rnea_residual"]) < 1e-6
+    # and the report says which Ψ its TDE rows compare with
+    assert "TDE errors above: Psi-hat against the motors' Psi = theta''" in format_summary(res)
 
 
 def _oracle(res):
@@ -85,6 +88,7 @@ def test_link_side_tde_error_stays_the_links():
     np.testing.assert_allclose(m["tde_rms_error"], want, rtol=1e-9)
     np.testing.assert_allclose(a["psi"], tde_truth(a, alpha, [False, False], [B, B]),
                                rtol=1e-9, atol=1e-6)  # fmt: skip
+    assert "TDE errors above" not in format_summary(res)  # the link's Ψ: nothing to say
 
 
 def test_a_rigid_joint_beside_a_motor_sensed_one_keeps_its_link_truth():
