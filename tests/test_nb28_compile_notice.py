@@ -40,7 +40,8 @@ def _python(code: str, env: dict[str, str] | None = None) -> subprocess.Complete
 
 def test_a_compile_is_one_line_in_python_with_no_logging_set_up():
     run = (
-        "import tdefx_pin as tp\ntp.simulate(tp.load_robot('two_link'), tp.TDC(), duration=0.01)\n"
+        "import tdefx_pin as tp\n"
+        "tp.simulate(tp.load_robot('two_link'), tp.TDC(), duration=0.01, transient=0)\n"
     )
     said = _python(FAKE_COMPILE + run)
     assert said.returncode == 0, said.stderr[-2000:]
@@ -52,7 +53,8 @@ def test_a_compile_is_one_line_in_python_with_no_logging_set_up():
 
 def test_a_cached_run_says_nothing():
     run = (
-        "import tdefx_pin as tp\ntp.simulate(tp.load_robot('two_link'), tp.TDC(), duration=0.01)\n"
+        "import tdefx_pin as tp\n"
+        "tp.simulate(tp.load_robot('two_link'), tp.TDC(), duration=0.01, transient=0)\n"
     )
     _python(run)  # fills the cache if this is the first run here
     again = _python(run)
@@ -70,8 +72,8 @@ def stderr_lines_of(main_module: str, argv: list[str]) -> list[str]:
 
 @pytest.mark.parametrize("quiet", [False, True])
 def test_the_cli_says_it_once_on_a_pipe_unless_quiet(tmp_path, quiet):
-    argv = [str(TWO_LINK), "--duration", "0.01", "--controllers", "tdc,ctc", "--out",
-            str(tmp_path / "o"), *(["--quiet"] if quiet else [])]  # fmt: skip
+    argv = [str(TWO_LINK), "--duration", "0.01", "--set", "transient=0", "--controllers",
+            "tdc,ctc", "--out", str(tmp_path / "o"), *(["--quiet"] if quiet else [])]  # fmt: skip
     expected = [] if quiet else [f"tdefx-sim: {COMPILE_NOTICE}"]  # one line for two runs
     assert stderr_lines_of("tdefx_pin.cli", argv) == expected
 
@@ -81,8 +83,8 @@ def test_compare_in_python_says_it_once_for_its_runs():
     code = FAKE_COMPILE + (
         "import tdefx_pin as tp\n"
         "robot = tp.load_robot('two_link')\n"
-        "tp.compare(robot, [tp.TDC(), tp.CTC()], duration=0.01)\n"
-        "tp.simulate(robot, tp.TDC(), duration=0.01)\n"  # a later call says it again
+        "tp.compare(robot, [tp.TDC(), tp.CTC()], duration=0.01, transient=0)\n"
+        "tp.simulate(robot, tp.TDC(), duration=0.01, transient=0)\n"  # a later call says it again
     )
     said = _python(code)
     assert said.returncode == 0, said.stderr[-2000:]
@@ -92,7 +94,7 @@ def test_compare_in_python_says_it_once_for_its_runs():
 def test_an_empty_cache_prints_the_notice_and_a_filled_one_does_not(tmp_path):
     """The real thing: tdefx-sim with stderr on a pipe, on an empty kernel cache, then again."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "TDEFX_PIN_FAST": "1"}
-    argv = ["-m", "tdefx_pin", str(TWO_LINK), "--duration", "0.01"]
+    argv = ["-m", "tdefx_pin", str(TWO_LINK), "--duration", "0.01", "--set", "transient=0"]
     first = subprocess.run([sys.executable, *argv], capture_output=True, text=True,
                            timeout=600, env=env, check=False)  # fmt: skip
     assert first.returncode == 0, first.stderr[-2000:]

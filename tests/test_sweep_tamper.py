@@ -153,7 +153,7 @@ def test_a_linked_axis_checks_the_seed_and_the_other_axes(tmp_path, caplog):
 
     linked = Axis.linked(["dt", "log_every"], [(0.001, 1), (0.0005, 2)])
     spec = SweepSpec(str(TWO_LINK), axes=[linked, parse_axis("kappa1=2,5")],
-                     simulation={"duration": 0.005})  # fmt: skip
+                     simulation={"duration": 0.005, "transient": 0.0})  # fmt: skip
     out = tmp_path / "linked"
     run_sweep(spec, out, backend="serial")
     with caplog.at_level(logging.WARNING):
