@@ -143,9 +143,12 @@ def test_a_foreign_file_as_source_is_refused_before_it_is_parsed(recorded, capsy
     foreign = tmp / "passwd"
     foreign.write_text("root:x:0:0:root:/root:/bin/bash\n")
     parsed = []
-    import tdefx_pin.robot as robot_module
+    from lxml import etree  # the XML parser every URDF goes through first
 
-    monkeypatch.setattr(robot_module, "_check_xml", lambda *a, **k: parsed.append(a))
+    real_fromstring = etree.fromstring
+    monkeypatch.setattr(
+        etree, "fromstring", lambda *a, **k: parsed.append(a) or real_fromstring(*a, **k)
+    )
     run = _folder(tmp, "foreign", _with_source(summary, str(foreign)))
     capsys.readouterr()
     assert main(["--rerun", str(run), "--quiet"]) == 2
