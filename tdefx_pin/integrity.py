@@ -55,6 +55,7 @@ from numpy.typing import NDArray
 
 from ._mass import mass_matrix
 from .exceptions import ConfigError
+from .frames import joint_units
 from .model_digest import model_key
 from .wording import command_line, label, setting_hint
 
@@ -145,6 +146,12 @@ class Unresolved(NamedTuple):
     stribeck_slope: float = 0.0
     #: Its joint (1-based; 0 when ``stribeck_slope`` is 0).
     stribeck_joint: int = 0
+    #: That joint's viscous damping [N·m·s/rad] when neither the viscous modes nor the Stribeck
+    #: slope's alone are too fast for the step but their sum's are (the cause names both
+    #: terms; ``h_mu`` is the sum's), else None.
+    stribeck_viscous: float | None = None
+    #: That joint's coordinate unit (``"rad"``, ``"m"`` on a prismatic joint: N·s/m).
+    stribeck_unit: str = "rad"
 
     @property
     def oscillates(self) -> bool:
@@ -388,11 +395,14 @@ def _check_stability(plant: Any, dt: float, poses: Any) -> Unresolved | None:
             f"the passive terms would pump energy into the arm; use {fix}"
         )
     swing = h * float(np.max(np.abs(mu.imag))) if mu.size else 0.0
-    if _stribeck_is_the_cause(plant, poses, slope, rate):
+    alone = _stribeck_is_the_cause(plant, poses, slope, rate)
+    if alone or h * rate <= RK4_ACCURACY_LIMIT:  # the Stribeck slope, or its sum with the rest
         joint = int(np.argmax(slope))
-        log.warning("%s; %s fits", _stribeck_unresolved(float(slope[joint]), joint,
-                    h * stribeck_rate, h), fix)  # fmt: skip
-        return Unresolved(h * stribeck_rate, fit, swing, float(slope[joint]), joint + 1)
+        found = Unresolved(h * stribeck_rate, fit, swing, float(slope[joint]), joint + 1,
+                           None if alone else float(damping[joint]),
+                           joint_units(plant.model)[joint])  # fmt: skip
+        log.warning("%s; %s fits", _stribeck_unresolved(found, h), fix)
+        return found
     judged = ("its oscillation is damped by RK4 itself, which the energy balance cannot see: "
               "the run will be marked untrusted" if swing > RK4_ACCURACY_LIMIT
               else "the metrics are not resolved (the energy balance may still close): the "
@@ -407,7 +417,8 @@ def _stribeck_is_the_cause(plant: Any, poses: Any, slope: NDArray[np.float64],
     """Whether the Stribeck slopes alone make modes faster than the plant's other ``rate`` [1/s].
 
     Then the run's cause names the Stribeck term; otherwise the viscous/stiff mode's cause
-    stands (a Stribeck term far below a large viscous friction is not what the step misses).
+    stands when that mode alone is too fast (a Stribeck term far below a large viscous friction
+    is not what the step misses), and the sum of both terms is the cause when only it is.
     """
     if not np.any(slope > 0):
         return False
@@ -415,16 +426,30 @@ def _stribeck_is_the_cause(plant: Any, poses: Any, slope: NDArray[np.float64],
     return float(np.max(np.abs(own))) > rate
 
 
-def _stribeck_unresolved(slope: float, joint: int, h_mu: float, h: float) -> str:
-    """The words of a Stribeck curve RK4 does not resolve (``joint`` 0-based, ``h`` [s])."""
+def _stribeck_unresolved(found: Unresolved, h: float) -> str:
+    """The words of a Stribeck curve RK4 does not resolve at ``h`` = dt/substeps [s].
+
+    With ``found.stribeck_viscous`` set, neither the curve nor the viscous damping alone is too
+    fast for the step, their sum is: the words name both.
+    """
     from .engine.friction import STRIBECK_SLOPE
 
+    unit = "N·s/m" if found.stribeck_unit == "m" else "N·m·s/rad"
+    joint, slope = found.stribeck_joint, found.stribeck_slope
+    if found.stribeck_viscous is not None:
+        what = (f"the friction's Stribeck term on joint {joint} together with the viscous "
+                f"damping is too fast for the plant's step (each alone is resolved): its slope "
+                f"up to {STRIBECK_SLOPE:.3f}·stribeck/stribeck_velocity = {slope:.4g} {unit} "
+                f"beside the viscous {found.stribeck_viscous:.4g} {unit}")  # fmt: skip
+    else:
+        what = (f"the friction's Stribeck term on joint {joint} is too sharp for the plant's "
+                f"step: its slope up to {STRIBECK_SLOPE:.3f}·stribeck/stribeck_velocity = "
+                f"{slope:.4g} {unit}")  # fmt: skip
     return (
-        f"the friction's Stribeck term on joint {joint + 1} is too sharp for the plant's step: "
-        f"its slope up to {STRIBECK_SLOPE:.3f}·stribeck/stribeck_velocity = {slope:.4g} N·m·s/rad "
-        f"(a negative damping where |dq| ~ stribeck_velocity) gives h_rk·|μ| = {h_mu:.3g} > "
-        f"{RK4_ACCURACY_LIMIT:g} at dt/substeps = {h:.3g} s: RK4 does not resolve the curve, so "
-        f"the stick–slip and the metrics are not resolved (the energy balance may still close)"
+        f"{what} (a negative damping where |dq| ~ stribeck_velocity) gives h_rk·|μ| = "
+        f"{found.h_mu:.3g} > {RK4_ACCURACY_LIMIT:g} at dt/substeps = {h:.3g} s: RK4 does not "
+        f"resolve the curve, so the stick–slip and the metrics are not resolved (the energy "
+        f"balance may still close)"
     )
 
 
@@ -441,8 +466,7 @@ def unresolved_cause(unresolved: Unresolved, substeps: int, dt: float) -> str:
     fix = ("a smaller damping or stiffness" if fit is None
            else _substeps_fix(fit, dt, substeps))  # fmt: skip
     if unresolved.stribeck_slope > 0.0:
-        what = _stribeck_unresolved(unresolved.stribeck_slope, unresolved.stribeck_joint - 1,
-                                    unresolved.h_mu, dt / substeps)  # fmt: skip
+        what = _stribeck_unresolved(unresolved, dt / substeps)
         return f"{what}; use {fix} (or a larger stribeck_velocity)"
     if not unresolved.oscillates:
         return (
