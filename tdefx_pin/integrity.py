@@ -141,7 +141,8 @@ class Unresolved(NamedTuple):
     h_mu: float
     substeps: int | None
     h_omega: float = 0.0
-    #: The steepest Stribeck slope 0.858 F_s/v_s [N·m·s/rad] when the fastest unresolved mode
+    #: The steepest Stribeck slope 0.858 F_s/v_s [N·m·s/rad; N·s/m on a prismatic joint,
+    #: ``stribeck_unit``] when the fastest unresolved mode
     #: is the friction's Stribeck curve (:func:`stribeck_modes`), else 0.
     stribeck_slope: float = 0.0
     #: Its joint (1-based; 0 when ``stribeck_slope`` is 0).

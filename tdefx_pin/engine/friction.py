@@ -103,13 +103,14 @@ STRIBECK_SLOPE = math.sqrt(2.0) * math.exp(-0.5)
 
 def stribeck_slope(stribeck: NDArray[np.float64],
                    stribeck_velocity: NDArray[np.float64]) -> NDArray[np.float64]:  # fmt: skip
-    """Per joint the steepest slope of the Stribeck term, max |∂τ_s/∂q̇| [N·m·s/rad].
+    """Per joint the steepest slope of the Stribeck term, max |∂τ_s/∂q̇| [N·m·s/rad; N·s/m].
 
     The sliding law's velocity-dependent Coulomb part ``τ_s = F_s exp(−(q̇/v_s)²) sign(q̇)``
     (:func:`sliding_torque`) has ``∂τ_s/∂q̇ = −2 F_s |q̇| / v_s² · exp(−(q̇/v_s)²)`` on either
     side of q̇ = 0: never positive (a negative damping, the physical instability of the
     Stribeck region), steepest at |q̇| = v_s/√2, where it is −:data:`STRIBECK_SLOPE` F_s / v_s.
-    ``stribeck`` F_s [N·m], ``stribeck_velocity`` v_s [rad/s] (any value where F_s = 0: 0).
+    ``stribeck`` F_s [N·m], ``stribeck_velocity`` v_s [rad/s] (any value where F_s = 0: 0); on a
+    prismatic joint F_s [N], v_s [m/s], the slope [N·s/m] (:func:`tdefx_pin.frames.joint_units`).
     """
     f_s = np.asarray(stribeck, dtype=float)
     v_s = np.asarray(stribeck_velocity, dtype=float)

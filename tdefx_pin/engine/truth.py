@@ -140,8 +140,11 @@ def psi_acceleration(w: NDArray[np.float64], i: int, with_elastic: bool | None =
     """Joint ``i``'s acceleration [rad/s², m/s²] in the Ψ the law estimates, at the step's start.
 
     The sensors' side (theory §2, elastic joints): θ̈_i = (u_applied − τ_s)/B (``MA1``) where
-    :func:`motor_sensed`, else the link's q̈_i (``A1``). The one rule of the scored Ψ
-    (:func:`tdefx_pin.engine.score.score`) and the logged ``psi`` (:func:`log_row`).
+    :func:`motor_sensed`, else the link's q̈_i (``A1``): the one rule of which side's
+    acceleration the scored Ψ = a − ᾱ⁻¹ u_reported uses (:func:`tdefx_pin.engine.score.score`).
+    The logged ``psi`` (:func:`log_row`) is the same truth on the same side written by the
+    equations of motion (RNEA on the link; :func:`_motor_psi` on a motor-sensed joint), equal
+    to it up to rounding, an independent check of it.
     """
     if motor_sensed(w, i, with_elastic):
         n = int(w[ws.N])
@@ -153,7 +156,10 @@ def psi_acceleration(w: NDArray[np.float64], i: int, with_elastic: bool | None =
 def _motor_psi(w: NDArray[np.float64], e0: int, i: int) -> float:
     """Ψ_i [rad/s²] of a motor-sensed elastic joint, by the motor equation B θ̈ + τ_s = u_applied.
 
-    −ᾱ⁻¹ [B θ̈ + τ_s + (u_reported − u_applied) − ᾱ θ̈], θ̈ and τ_s at the step's start.
+    −ᾱ⁻¹ [B θ̈ + τ_s + (u_reported − u_applied) − ᾱ θ̈], θ̈ and τ_s at the step's start: by
+    that equation the identity θ̈ − ᾱ⁻¹ u_reported, the scored Ψ with
+    :func:`psi_acceleration`'s θ̈, equal to it up to rounding (not bit for bit: the log
+    writes the lumped form, as RNEA's on the link side).
     """
     n = int(w[ws.N])
     alpha = w[ws.at(w, ws.ALPHA) + i]

@@ -21,11 +21,14 @@ joint δ is wrapped to (−π, π]. The stored energy is
 E = ½ q̇ᵀMq̇ + V + that changes by ∫ θ̇·τ_a − q̇·(f̃ + d̃ + τ_f) dt: the input work minus the
 losses (:func:`motor_power` books the drive's part; tdefx_pin.integrity checks the balance).
 
-Ψ, its RNEA truth and the TDE condition stay on the **link** side: q̈ is the link's, the
-torque the law pairs with it is the drives' reported torque; the spring's τ_s − u_applied is
-part of the lumped term (the logged RNEA residual compares RNEA + f̃ + d̃ + τ_f with τ_s).
-``measure_side = motor`` makes the sensors read θ, θ̇ (and θ̈) instead of q, q̇, q̈; the
-scored tracking error stays the link's.
+Ψ and its truth are on the **sensors'** side (docs/theory.md, elastic joints). With link-side
+sensors (the default) q̈ is the link's and the torque the law pairs with it the drives'
+reported torque; the spring's τ_s − u_applied is part of the lumped term.
+``measure_side = motor`` makes the sensors read θ, θ̇ (and θ̈) instead of q, q̇, q̈, and on such
+a joint the scored Ψ, the logged ``psi`` and the ``tde_*`` metrics use the motor's truth
+θ̈ − ᾱ⁻¹ u_reported (:func:`tdefx_pin.engine.truth.psi_acceleration`). The RNEA residual
+stays the link's check of the plant (RNEA + f̃ + d̃ + τ_f against τ_s), the TDE condition the
+rigid arm's with the motor side's beside it; the scored tracking error stays the link's.
 
 Block layout (:func:`pack`), rows of n::
 
@@ -83,20 +86,25 @@ def pack(stiffness: NDArray[np.float64], inertia: NDArray[np.float64],
     n = len(k)
     for name, a in (("joint_stiffness", k), ("motor_inertia", m), ("backlash", bl)):
         if a.shape != (n,) or not np.all(np.isfinite(a)) or np.any(a < 0):
-            raise ConfigError(f"{name} must be {n} finite values >= 0, got {a!r}")
+            raise ConfigError(f"{name} must be {n} finite values >= 0, got {_one_line(a)}")
     if np.any((k > 0) & (m <= 0)):
         raise ConfigError("motor_inertia must be > 0 [kg m^2] on every joint with "
-                          f"joint_stiffness > 0, got {m!r}")  # fmt: skip
+                          f"joint_stiffness > 0, got {_one_line(m)}")  # fmt: skip
     bound = np.full(n, math.pi) if limit is None else np.asarray(limit, dtype=float)
     if np.any(bl >= bound):
-        raise ConfigError(f"backlash must be below {bound!r} [rad, m on a prismatic joint] per "
-                          f"joint, got {bl!r}")  # fmt: skip
+        raise ConfigError(f"backlash must be below {_one_line(bound)} [rad, m on a prismatic "
+                          f"joint] per joint, got {_one_line(bl)}")  # fmt: skip
     b = np.zeros(HEADER + ROWS * n)
     b[N], b[MOTOR_SIDE] = n, 1.0 if motor_side else 0.0
     for r, value in ((K, k), (B, m), (BL, bl), (ON, (k > 0).astype(float)), (CIRC, circle),
                      (TH, x0), (DTH, v0), (THS, x0), (DTHS, v0)):  # fmt: skip
         b[offset(n, r) : offset(n, r + 1)] = value
     return b
+
+
+def _one_line(values: NDArray[np.float64]) -> str:
+    """``values`` on one line for an error, each exactly (an array's repr wraps for n >= 7)."""
+    return "[" + ", ".join(repr(float(x)) for x in np.ravel(values)) + "]"
 
 
 @kernel
