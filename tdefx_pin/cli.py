@@ -275,7 +275,7 @@ def _rerun(args: argparse.Namespace) -> tuple[dict[str, Any], Robot, list[RunSpe
     check_plugin_allowed(spec, args.allow_plugin, path)
     urdf = find_recorded_urdf(data, spec, path, args.rerun_urdf)  # read once, checked
     spec, found = urdf.spec, urdf.line
-    if found is not None and (not args.quiet or "not checked" in found):
+    if found is not None and not args.quiet:  # an unchecked URDF is urdf.warning
         print(f"tdefx-sim: {found}", file=sys.stderr)
     if urdf.warning is not None:
         print(f"tdefx-sim: warning: {urdf.warning}", file=sys.stderr)

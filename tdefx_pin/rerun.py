@@ -35,6 +35,7 @@ from .metric_table import round_off_metrics, timing_metrics
 from .packaged import packaged_robot
 from .result import MAX_SUMMARY_BYTES, run_digest_of
 from .safe_io import parse_json_bytes, read_regular_file
+from .toml_files import MAX_TOML_BYTES
 from .urdf_check import MAX_URDF_BYTES
 
 if TYPE_CHECKING:
@@ -54,7 +55,6 @@ __all__ = [
     "load_rerun_robot",
     "read_recorded_run",
     "recorded_number_differences",
-    "recorded_urdf",
     "reproduction",
     "spec_differences",
 ]
@@ -232,16 +232,6 @@ class RerunUrdf:
         return None if self.data is None else hashlib.sha256(self.data).hexdigest()
 
 
-def recorded_urdf(recorded: Mapping[str, Any], spec: RunSpec, path: Path,
-                  given: Path | None = None) -> tuple[RunSpec, str | None]:  # fmt: skip
-    """The spec to rerun, its robot's URDF found where it is now; and a line saying where.
-
-    :func:`find_recorded_urdf` without the bytes it read: see there.
-    """
-    found = find_recorded_urdf(recorded, spec, path, given)
-    return found.spec, found.line
-
-
 def find_recorded_urdf(recorded: Mapping[str, Any], spec: RunSpec, path: Path,
                        given: Path | None = None) -> RerunUrdf:  # fmt: skip
     """The URDF of the recorded run: where it is now, its bytes read once and checked.
@@ -286,7 +276,10 @@ def find_recorded_urdf(recorded: Mapping[str, Any], spec: RunSpec, path: Path,
         line = f"{where}: the recorded URDF {source!r} is read from {str(given)!r}" + (
             " (its sha256 is the recorded one)" if digest else
             " (the file records no sha256 of it: not checked)")  # fmt: skip
-        return RerunUrdf(_with_source(spec, given.resolve()), line, raw)
+        moved = _with_source(spec, given.resolve())
+        if digest is None:  # unchecked: a warning, shown even with --quiet
+            return RerunUrdf(moved, data=raw, warning=line)
+        return RerunUrdf(moved, line, raw)
     fix = f"give the URDF with {RERUN_URDF_FLAG} PATH" + (
         f" (its sha256 is {digest[:12]}...)" if digest else "")  # fmt: skip
     if not Path(source).is_absolute():
@@ -296,11 +289,55 @@ def find_recorded_urdf(recorded: Mapping[str, Any], spec: RunSpec, path: Path,
             f"was read: {fix}"
         )
     if os.path.lexists(source):
-        return _at_recorded_path(recorded, spec, where, fix)
+        at_path = _at_recorded_path(recorded, spec, where, fix)
+        _check_rerun_sidecar(recorded, Path(source), where)
+        return at_path
     found, raw = _copy_in_folder(path.parent, source, digest, where)
+    if found.parent == path.parent.resolve():  # the folder's copy (not the shipped robot)
+        _check_rerun_sidecar(recorded, found, where)
     line = (f"{where}: the recorded URDF {source!r} is not there; reading "
             f"{str(found)!r}, which holds it (sha256 {str(digest)[:12]}...)")  # fmt: skip
     return RerunUrdf(_with_source(spec, found), line, raw)
+
+
+def _check_rerun_sidecar(recorded: Mapping[str, Any], urdf: Path, where: str) -> None:
+    """Check the sidecar ``<stem>.toml`` beside the URDF a rerun reads, before anything reads it.
+
+    The loader reads the sidecar beside the URDF (:func:`tdefx_pin.sidecar.sidecar_file`); a
+    rerun's URDF sits where a summary or a moved folder puts it, so the sidecar there is a file
+    from outside: it is refused if it is a symbolic link (or not a regular file), if the run
+    recorded a sidecar (an ``inputs`` path ending ``.toml``) and its SHA-256 is another one, or
+    if the run recorded its inputs but no sidecar. That last one is refused, not ignored: a
+    sidecar sets the arm's gravity, armature, locked joints and initial state, so reading it
+    would rerun another arm, and skipping a file that a plain run of that URDF reads would
+    make the rerun differ from what the folder says. Without any recorded digest (an old
+    summary) only links and non-regular files are refused; the URDF's warning already says
+    nothing is checked.
+
+    Raises:
+        ConfigError: One of the above (the file, what is wrong and how to fix it).
+    """
+    toml = urdf.with_suffix(".toml")
+    if not os.path.lexists(toml):
+        return
+    what = f"{where}: the robot sidecar"
+    field = f"{what} {str(toml)!r}"
+    fix = "remove or rename it, or run the URDF anew without --rerun"
+    raw = read_regular_file(toml, MAX_TOML_BYTES, what, follow=False,
+                            kind_hint=f" (--rerun never follows a link there): {fix}",
+                            size_hint=fix)  # fmt: skip
+    inputs = _recorded_digests(recorded)
+    if not inputs:
+        return
+    sidecars = [d for k, d in inputs.items() if k.lower().endswith(".toml")]
+    now = hashlib.sha256(raw).hexdigest()
+    if not sidecars:
+        raise ConfigError(f"{field} is not a file the recorded run read (it read no sidecar; "
+                          f"one would change the arm and its initial state): {fix}")  # fmt: skip
+    if now not in sidecars:
+        raise ConfigError(f"{field} is not the sidecar the recorded run read (sha256 "
+                          f"{now[:12]}..., recorded {sidecars[0][:12]}...): put that file "
+                          f"back, or run the URDF anew without --rerun")  # fmt: skip
 
 
 def _is_robot_name(source: str) -> bool:

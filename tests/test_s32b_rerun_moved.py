@@ -10,6 +10,7 @@ outside: only the folder the user named is looked in, never through a link, read
 
 from __future__ import annotations
 
+import hashlib
 import json
 import shutil
 import subprocess
@@ -20,7 +21,7 @@ import pytest
 
 import tdefx_pin as tp
 from tdefx_pin.exceptions import ConfigError
-from tdefx_pin.rerun import recorded_urdf
+from tdefx_pin.rerun import find_recorded_urdf
 from tdefx_pin.result import run_digest_of
 from tdefx_pin.spec import RunSpec
 
@@ -58,7 +59,7 @@ def test_the_recorded_path_is_gone_and_nothing_checks_out(recorded):
     assert source == str(tmp / "arm" / "arm.urdf") and not Path(source).exists()
     path = _folder(tmp, "bare")
     with pytest.raises(ConfigError) as err:
-        recorded_urdf(summary, _spec(summary), path)
+        find_recorded_urdf(summary, _spec(summary), path)
     text = str(err.value)
     assert f"the URDF {source!r}, is not there" in text
     digest = summary["inputs"][source]
@@ -70,7 +71,8 @@ def test_a_copy_in_the_run_folder_with_the_recorded_digest_is_read(recorded):
     tmp, summary = recorded
     path = _folder(tmp, "copied")
     shutil.copyfile(TWO_LINK, path.parent / "arm.urdf")
-    spec, line = recorded_urdf(summary, _spec(summary), path)
+    found = find_recorded_urdf(summary, _spec(summary), path)
+    spec, line = found.spec, found.line
     assert spec.robot.source == str(path.parent.resolve() / "arm.urdf")
     assert line is not None and "is not there; reading" in line
     assert spec.robot.lock == _spec(summary).robot.lock  # only where the file is changes
@@ -90,7 +92,7 @@ def test_a_copy_that_is_not_the_recorded_file_is_refused(recorded, kind):
     else:
         copy.mkdir()
     with pytest.raises(ConfigError) as err:
-        recorded_urdf(summary, _spec(summary), path)
+        find_recorded_urdf(summary, _spec(summary), path)
     text = str(err.value)
     assert "give it with --rerun-urdf PATH" in text and "\n" not in text
     said = {"edited": "is not the file it read (sha256 ", "link": "is a symbolic link",
@@ -104,22 +106,24 @@ def test_without_a_recorded_digest_no_copy_is_trusted(recorded):
     shutil.copyfile(TWO_LINK, path.parent / "arm.urdf")
     stripped = {k: v for k, v in summary.items() if k != "inputs"}
     with pytest.raises(ConfigError, match="records no sha256 of it to check a copy against"):
-        recorded_urdf(stripped, _spec(summary), path)
-    # named by the user, it is read, and the line says it was not checked
-    spec, line = recorded_urdf(stripped, _spec(summary), path, tmp / "moved" / "arm.urdf")
-    assert line is not None and "not checked" in line
+        find_recorded_urdf(stripped, _spec(summary), path)
+    # named by the user, it is read, and a warning (shown even with --quiet) says unchecked
+    found = find_recorded_urdf(stripped, _spec(summary), path, tmp / "moved" / "arm.urdf")
+    spec, line = found.spec, found.line
+    assert line is None and found.warning is not None and "not checked" in found.warning
     assert spec.robot.source == str((tmp / "moved" / "arm.urdf").resolve())
 
 
 def test_the_named_urdf_must_be_the_recorded_one(recorded):
     tmp, summary = recorded
     path = _folder(tmp, "named")
-    spec, line = recorded_urdf(summary, _spec(summary), path, tmp / "moved" / "arm.urdf")
+    found = find_recorded_urdf(summary, _spec(summary), path, tmp / "moved" / "arm.urdf")
+    spec, line = found.spec, found.line
     assert spec.robot.source == str((tmp / "moved" / "arm.urdf").resolve())
     assert line is not None and "(its sha256 is the recorded one)" in line
     other = ROOT / "robots" / "planar_3link.urdf"
     with pytest.raises(ConfigError, match="is not the URDF the recorded run read"):
-        recorded_urdf(summary, _spec(summary), path, other)
+        find_recorded_urdf(summary, _spec(summary), path, other)
 
 
 def test_the_shipped_robot_of_the_recorded_name_and_digest_is_read(recorded):
@@ -129,7 +133,8 @@ def test_the_shipped_robot_of_the_recorded_name_and_digest_is_read(recorded):
     edited = json.loads(json.dumps(summary))
     edited["spec"]["robot"]["source"] = gone
     edited["inputs"] = {gone: summary["inputs"][summary["spec"]["robot"]["source"]]}
-    spec, line = recorded_urdf(edited, _spec(edited), _folder(tmp, "shipped"))
+    found = find_recorded_urdf(edited, _spec(edited), _folder(tmp, "shipped"))
+    spec, line = found.spec, found.line
     assert Path(spec.robot.source).name == "two_link.urdf"
     assert Path(spec.robot.source).read_bytes() == TWO_LINK.read_bytes()
     assert line is not None and repr(gone) in line
@@ -139,13 +144,17 @@ def test_a_present_recorded_path_and_a_robot_by_name_are_left_alone(recorded, tm
     _, summary = recorded
     here = json.loads(json.dumps(summary))
     here["spec"]["robot"]["source"] = str(TWO_LINK.resolve())
+    sidecar = TWO_LINK.with_suffix(".toml")  # read by a run of two_link, so recorded
+    here["inputs"][str(sidecar.resolve())] = hashlib.sha256(sidecar.read_bytes()).hexdigest()
     spec = _spec(here)
-    assert recorded_urdf(here, spec, tmp_path / "summary.json") == (spec, None)
+    found = find_recorded_urdf(here, spec, tmp_path / "summary.json")
+    assert (found.spec, found.line) == (spec, None)
+    assert found.data == TWO_LINK.read_bytes()  # the bytes checked, which the loader parses
     named = json.loads(json.dumps(summary))
     named["spec"]["robot"]["source"] = "two_link"
-    assert recorded_urdf(named, _spec(named), tmp_path / "summary.json")[1] is None
+    assert find_recorded_urdf(named, _spec(named), tmp_path / "summary.json").line is None
     with pytest.raises(ConfigError, match="ran the robot 'two_link' by name: drop --rerun-urdf"):
-        recorded_urdf(named, _spec(named), tmp_path / "summary.json", TWO_LINK)
+        find_recorded_urdf(named, _spec(named), tmp_path / "summary.json", TWO_LINK)
 
 
 def test_the_command_line_reruns_a_moved_folder_with_its_copy(tmp_path):

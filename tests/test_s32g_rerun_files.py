@@ -23,7 +23,7 @@ import tdefx_pin as tp
 import tdefx_pin.rerun as rerun_module
 from tdefx_pin.cli import main
 from tdefx_pin.exceptions import ConfigError
-from tdefx_pin.rerun import recorded_urdf
+from tdefx_pin.rerun import find_recorded_urdf
 from tdefx_pin.result import run_digest_of
 from tdefx_pin.spec import RunSpec
 from tdefx_pin.spec.arm import robot_spec_of
@@ -112,7 +112,8 @@ def test_a_relative_source_names_the_field_and_the_flag(recorded, capsys):
     assert "RobotSpec(" not in err
     # the flag it names fixes it (the digest recorded under the file's name checks it)
     relative = RunSpec.from_dict(_with_source(summary, "arm.urdf")["spec"])
-    spec, line = recorded_urdf(summary, relative, run / "summary.json", tmp / "arm" / "arm.urdf")
+    found = find_recorded_urdf(summary, relative, run / "summary.json", tmp / "arm" / "arm.urdf")
+    spec, line = found.spec, found.line
     assert spec.robot.source == str((tmp / "arm" / "arm.urdf").resolve())
     assert line is not None and "(its sha256 is the recorded one)" in line
 
@@ -231,7 +232,7 @@ def test_a_too_large_copy_says_the_limit_in_mib_and_the_fix_once(recorded):
     run = _folder(tmp, "large", gone)
     (run / "arm.urdf").write_bytes(b" " * (MAX_URDF_BYTES + 1))
     with pytest.raises(ConfigError) as err:
-        recorded_urdf(gone, RunSpec.from_dict(gone["spec"]), run / "summary.json")
+        find_recorded_urdf(gone, RunSpec.from_dict(gone["spec"]), run / "summary.json")
     text = str(err.value)
     assert "is larger than 20 MiB, the most read; give it with --rerun-urdf PATH" in text
     assert "give the right file" not in text and "20.97" not in text
