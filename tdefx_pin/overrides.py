@@ -24,7 +24,6 @@ __all__ = [
     "LOCK_HELP",
     "SECTIONS",
     "ascii_float",
-    "ascii_int",
     "lock_names",
     "parse_assignment",
     "route_overrides",
@@ -76,16 +75,7 @@ def ascii_float(text: str, what: str = "value") -> float:
     return float(_ascii_number(text, what, float, "a number"))
 
 
-def ascii_int(text: str, what: str = "value") -> int:
-    """``int(text)`` for ASCII numerals only.
-
-    Raises:
-        ConfigError: Not an integer written in ASCII.
-    """
-    return int(_ascii_number(text, what, int, "an integer"))
-
-
-def _ascii_number(text: str, what: str, kind: type[float] | type[int], noun: str) -> float:
+def _ascii_number(text: str, what: str, kind: type[float], noun: str) -> float:
     if not text.isascii():
         raise ConfigError(f"{what}: {text!r} is not {noun}; write numbers with ASCII digits 0-9")
     try:

@@ -244,9 +244,9 @@ def read_integer(what: str, value: Any, low: int, high: int, above: str | None =
         ConfigError: One line naming ``what``, its range and the value given.
     """
     must = _range_words(what, low, high)
-    shown = repr(value)
+    shown = _shown_value(value)
     if isinstance(value, str):
-        shown, value = value.strip(), _decimal(what, must, value)
+        value = _decimal(what, must, value)
     elif isinstance(value, (np.integer, np.floating)):
         value = value.item()
     if isinstance(value, bool) or not isinstance(value, (int, float, Decimal)):
@@ -264,6 +264,21 @@ def read_integer(what: str, value: Any, low: int, high: int, above: str | None =
     return int(number)
 
 
+#: The most characters of a value an error line repeats (a 5000-digit ``--seed``: its start).
+_SHOWN_CHARS = 60
+
+
+def _shown_value(value: Any) -> str:
+    """``value`` as an error line shows it (text stripped), cut to :data:`_SHOWN_CHARS`."""
+    try:
+        text = value.strip() if isinstance(value, str) else repr(value)
+    except ValueError:  # an int beyond Python's digit limit for str()
+        text = f"an integer of {value.bit_length()} bits"
+    if len(text) <= _SHOWN_CHARS:
+        return text
+    return f"{text[:_SHOWN_CHARS]}... ({len(text)} characters)"
+
+
 #: An underscore with no digit on one side: not a number's (Python's rule for literals).
 _LONE_UNDERSCORE = re.compile(r"(?<![0-9])_|_(?![0-9])")
 
@@ -271,14 +286,15 @@ _LONE_UNDERSCORE = re.compile(r"(?<![0-9])_|_(?![0-9])")
 def _decimal(what: str, must: str, text: str) -> Decimal:
     """Command-line text as the exact decimal number it writes (``"1e3"`` is 1000 exactly)."""
     if not text.isascii():  # Decimal also reads Arabic-Indic or full-width digits
-        raise ConfigError(f"{what} = {text!r} is not an integer (ASCII "
+        raise ConfigError(f"{what} = {_shown_value(text)!r} is not an integer (ASCII "
                           "digits): write it with the digits 0-9")  # fmt: skip
     if _LONE_UNDERSCORE.search(text.strip()):  # Decimal reads "1__0", "_10" and "10_" as 10
-        raise ConfigError(f"{must}, got {text.strip()!r}: an underscore goes between two "
+        raise ConfigError(f"{must}, got {_shown_value(text)!r}: an underscore goes between two "
                           "digits only, e.g. 1_000")  # fmt: skip
     try:
         return Decimal(text.strip())
     except InvalidOperation:
         raise ConfigError(
-            f"{must}, got {text.strip()!r}: write it in decimal digits, e.g. 1000, 1_000 or 1e3"
+            f"{must}, got {_shown_value(text)!r}: write it in decimal digits, e.g. 1000, 1_000 "
+            "or 1e3"
         ) from None

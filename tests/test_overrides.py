@@ -10,7 +10,7 @@ import pytest
 
 from tdefx_pin import TDEFxFSMC
 from tdefx_pin.exceptions import ConfigError
-from tdefx_pin.overrides import ascii_float, ascii_int, route_overrides, split_sets, valid_keys
+from tdefx_pin.overrides import ascii_float, route_overrides, split_sets, valid_keys
 from tdefx_pin.settings import MAX_STEPS, MAX_SUBSTEPS, SimulationSettings
 from tdefx_pin.toml_files import MAX_TOML_BYTES, read_toml
 
@@ -75,10 +75,8 @@ def test_only_ascii_numerals_are_numbers(text):
 
 
 def test_ascii_numbers_still_parse():
-    assert ascii_float("1e-3") == 1e-3 and ascii_int("12") == 12
+    assert ascii_float("1e-3") == 1e-3
     assert route_overrides([("duration", " 2.5 ")], CTRL)["simulation"] == {"duration": 2.5}
-    with pytest.raises(ConfigError, match="not an integer"):
-        ascii_int("1.5")
 
 
 @pytest.mark.parametrize(

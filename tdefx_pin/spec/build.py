@@ -14,10 +14,11 @@ from ..references import Reference, reference_from_config
 from ..robot import Robot
 from ..scenarios import Scenario, make_scenario
 from ..settings import SimulationSettings
+from ..wording import label
 from .arm import load_spec_robot, robot_spec_of
 from .data import RobotSpec, RunSpec, thaw
 
-__all__ = ["RunObjects", "build_run"]
+__all__ = ["RunObjects", "build_run", "robot_mismatch"]
 
 
 @dataclass
@@ -39,16 +40,21 @@ class RunObjects:
 
 
 def robot_mismatch(given: RobotSpec, spec: RobotSpec) -> str:
-    """One line: which fields of the robot given differ from the spec's, both values, the fix."""
+    """One line: which fields of the robot given differ from the spec's, both values, the fix.
+
+    The fix in the caller's words (:func:`~tdefx_pin.wording.label`): ``--rerun-urdf PATH``
+    on the command line (a ``--rerun`` whose URDF is elsewhere), ``load_spec_robot(spec)``
+    in Python.
+    """
     fields = [f"{name} is {getattr(given, name)!r} for the robot given, "
               f"{getattr(spec, name)!r} in the spec"
               for name in ("source", "lock", "gravity", "armature")
               if getattr(given, name) != getattr(spec, name)]  # fmt: skip
     return (
         f"the robot given is not the one of the run specification: robot.{'; robot.'.join(fields)}"
-        "; load it with load_spec_robot(spec) (a --rerun summary: give its URDF with "
-        "--rerun-urdf PATH)"
-    )
+        "; " + label("give the recorded run's URDF with --rerun-urdf PATH",
+                     "load it with load_spec_robot(spec)")
+    )  # fmt: skip
 
 
 def build_run(spec: RunSpec, robot: Robot | None = None) -> RunObjects:

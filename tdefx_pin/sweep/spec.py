@@ -187,12 +187,10 @@ def parse_axis(text: str) -> Axis:
             raise ConfigError(f"{what}: {kind} needs lo > 0, got {lo:g}")
         if kind in RANDOM_KINDS:
             return Axis(keys=(key,), distribution=kind, low=lo, high=hi, text=text)
-        n = read_integer(f"{what}: the number of points", parts[2], 2, MAX_SEED)
-        if n > MAX_RUNS:
-            raise ConfigError(
-                f"{what}: {n:.0f} points is more than a sweep may have ({MAX_RUNS} runs); "
-                "use fewer points"
-            )
+        braced = what.replace("{", "{{").replace("}", "}}")  # read_integer formats `above`
+        n = read_integer(f"{what}: the number of points", parts[2], 2, MAX_RUNS,
+                         above=f"{braced}: {{}} points is more than a sweep may have "
+                               f"({MAX_RUNS} runs); use fewer points")  # fmt: skip
         grid = np.linspace(lo, hi, int(n)) if kind == "linspace" else np.geomspace(lo, hi, int(n))
         values = tuple(float(v) for v in grid)
     else:
