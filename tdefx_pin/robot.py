@@ -308,7 +308,7 @@ def load_robot(
         urdf_bytes: The URDF file's text, already read (bounded) and checked by the caller
             (``--rerun`` checks its SHA-256): parsed instead of reading ``spec`` again, so
             that the file parsed is the file checked. ``spec`` still names it (messages, the
-            sidecar beside it). Only for a URDF path.
+            sidecar beside it, then never read through a symbolic link). Only for a URDF path.
 
     Raises:
         RobotLoadError: The file or name cannot be loaded, or is not a fixed-base arm; a
@@ -330,7 +330,8 @@ def load_robot(
             text, text, text,
         )  # fmt: skip
     sidecar = sidecar_file(urdf_path) if path.suffix.lower() == ".urdf" else None
-    robot_section = sidecar_robot_table(sidecar)
+    # bytes checked by a caller (--rerun): the URDF is from outside, so is its sidecar: no link
+    robot_section = sidecar_robot_table(sidecar, follow=urdf_bytes is None)
     lock_names = (
         _lock_argument(lock) if lock is not None else tuple(robot_section.get("lock", default_lock))
     )

@@ -48,26 +48,29 @@ def sidecar_file(urdf_path: str | Path) -> Path | None:
     return toml
 
 
-def _read_sidecar(path: Path) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
+def _read_sidecar(
+    path: Path, follow: bool = True
+) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
     """A sidecar's ``[robot]`` table (keys checked) and its other sections, as written."""
-    sections = read_toml(path, "robot sidecar")
+    sections = read_toml(path, "robot sidecar", follow)
     table = sections.pop("robot", {})
     check_keys(table, ROBOT_KEYS, f"[robot] key in {path.name}")
     return table, sections
 
 
-def sidecar_robot_table(path: Path | None) -> dict[str, Any]:
+def sidecar_robot_table(path: Path | None, follow: bool = True) -> dict[str, Any]:
     """The ``[robot]`` table (``gravity``, ``armature``, ``lock``) of a sidecar; ``{}`` if none.
 
     :func:`tdefx_pin.load_robot` applies it to the model; every other section is a run setting,
-    read by :func:`robot_sidecar` into the run specification.
+    read by :func:`robot_sidecar` into the run specification. ``follow=False``: a sidecar that
+    is a symbolic link is refused (beside a URDF from outside: a ``--rerun``'s).
 
     Raises:
         ConfigError: The file is not valid TOML, or has an unknown section or ``[robot]`` key.
     """
     if path is None:
         return {}
-    table, _ = _read_sidecar(path)
+    table, _ = _read_sidecar(path, follow)
     log.info("read robot sidecar %s", path)
     return table
 

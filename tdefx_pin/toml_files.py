@@ -48,13 +48,14 @@ SECTIONS: tuple[str, ...] = (
 )
 
 
-def read_toml(path: str | Path, what: str = "config file") -> dict[str, Any]:
+def read_toml(path: str | Path, what: str = "config file", follow: bool = True) -> dict[str, Any]:
     """Read a TOML file whose top level may only hold :data:`SECTIONS` tables.
 
-    ``what`` names the file in error messages (``"config file"``, ``"robot sidecar"``).
+    ``what`` names the file in error messages (``"config file"``, ``"robot sidecar"``);
+    ``follow=False`` refuses a symbolic link (a file from outside, e.g. beside a rerun's URDF).
     """
     path = Path(path)
-    data = parse_toml_bytes(read_bounded(path, MAX_TOML_BYTES, what), str(path), what)
+    data = parse_toml_bytes(read_bounded(path, MAX_TOML_BYTES, what, follow), str(path), what)
     check_sections(data, f"section in {path.name}", f"{path.name}: [{{}}] must be a table")
     for name, section in data.items():
         check_value_types(section, name, path.name)
@@ -188,12 +189,13 @@ def _number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def read_bounded(path: Path, limit: int, what: str) -> bytes:
+def read_bounded(path: Path, limit: int, what: str, follow: bool = True) -> bytes:
     """The bytes of ``path`` if it is a regular file of at most ``limit`` bytes.
 
     A directory, FIFO, device or socket is refused before it is opened (a FIFO would block,
     ``/dev/zero`` never ends), and at most ``limit + 1`` bytes are ever read
-    (:func:`tdefx_pin.safe_io.read_regular_file`, in the words of a settings file).
+    (:func:`tdefx_pin.safe_io.read_regular_file`, in the words of a settings file);
+    ``follow=False``: a symbolic link is refused too (opened ``O_NOFOLLOW``).
 
     Raises:
         ConfigError: Missing, not a regular file, unreadable, or larger than ``limit``.
@@ -201,7 +203,7 @@ def read_bounded(path: Path, limit: int, what: str) -> bytes:
     from .safe_io import read_regular_file  # numpy-free start-up: toml_files is read early
 
     return read_regular_file(
-        path, limit, what, kind_hint="; give a TOML file",
+        path, limit, what, follow=follow, kind_hint="; give a TOML file",
         size_hint="a settings file is a few kB: give the right file",
     )  # fmt: skip
 

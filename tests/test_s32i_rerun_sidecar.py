@@ -124,3 +124,30 @@ def test_a_linked_sidecar_at_the_recorded_path_is_refused(tmp_path, capsys):
     assert main(["--rerun", str(run), "--quiet"]) == 2
     err = _error(capsys)
     assert "the robot sidecar" in err and "is a symbolic link" in err, err
+
+
+def test_a_sidecar_swapped_for_a_link_after_the_check_is_not_followed(
+    with_sidecar, monkeypatch, capsys
+):
+    """The loader reads the sidecar again: beside a rerun's URDF, never through a link either."""
+    import tdefx_pin.rerun as rerun_module
+
+    tmp, summary = with_sidecar
+    run = _moved(tmp, summary, "swapped")
+    shutil.copyfile(SIDECAR, run / "arm.toml")
+    outside = tmp / "outside_same.toml"
+    shutil.copyfile(SIDECAR, outside)  # the very bytes: followed, the rerun would pass
+    real_read = rerun_module.read_regular_file
+
+    def read_then_swap(path, *args, **kwargs):  # the rerun's check reads the sidecar, then...
+        raw = real_read(path, *args, **kwargs)
+        if Path(path) == run / "arm.toml":
+            (run / "arm.toml").unlink()
+            (run / "arm.toml").symlink_to(outside)
+        return raw
+
+    monkeypatch.setattr(rerun_module, "read_regular_file", read_then_swap)
+    capsys.readouterr()
+    assert main(["--rerun", str(run), "--quiet"]) == 2
+    err = _error(capsys)
+    assert "robot sidecar" in err and "is a symbolic link" in err, err
