@@ -310,7 +310,7 @@ def _read_integers(args: argparse.Namespace) -> None:
     """
     args.seed = read_integer("--seed", args.seed, 0, MAX_SEED)
     if args.samples is not None:
-        args.samples = read_integer("--samples", args.samples, 1, MAX_RUNS,
+        args.samples = read_integer("--samples", args.samples, 1, MAX_SEED,
                                     above=f"--samples {{}} is more than a sweep may have "
                                           f"({MAX_RUNS} runs); use fewer samples")  # fmt: skip
     if args.workers is not None:

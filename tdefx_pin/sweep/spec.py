@@ -152,6 +152,12 @@ def _value(token: str, what: str) -> Any:
         return token
 
 
+def _too_many_points(what: str, count: str) -> str:
+    """The line for a grid axis of ``count`` points, more than :data:`MAX_RUNS`."""
+    return (f"{what}: {count} points is more than a sweep may have ({MAX_RUNS} runs); use "
+            "fewer points")  # fmt: skip
+
+
 def parse_axis(text: str) -> Axis:
     """Parse one ``--vary`` argument.
 
@@ -188,9 +194,10 @@ def parse_axis(text: str) -> Axis:
         if kind in RANDOM_KINDS:
             return Axis(keys=(key,), distribution=kind, low=lo, high=hi, text=text)
         braced = what.replace("{", "{{").replace("}", "}}")  # read_integer formats `above`
-        n = read_integer(f"{what}: the number of points", parts[2], 2, MAX_RUNS,
-                         above=f"{braced}: {{}} points is more than a sweep may have "
-                               f"({MAX_RUNS} runs); use fewer points")  # fmt: skip
+        n = read_integer(f"{what}: the number of points", parts[2], 2, MAX_SEED,
+                         above=_too_many_points(braced, "{}"))  # fmt: skip
+        if n > MAX_RUNS:  # in an int64's range: said with the count in digits
+            raise ConfigError(_too_many_points(what, str(n)))
         grid = np.linspace(lo, hi, int(n)) if kind == "linspace" else np.geomspace(lo, hi, int(n))
         values = tuple(float(v) for v in grid)
     else:
