@@ -146,7 +146,7 @@ def psi_acceleration(w: NDArray[np.float64], i: int, with_elastic: bool | None =
     equations of motion (RNEA on the link; :func:`_motor_psi` on a motor-sensed joint), equal
     to it up to rounding, an independent check of it.
     """
-    if motor_sensed(w, i, with_elastic):
+    if with_elastic is not None and motor_sensed(w, i, with_elastic):  # pruned without
         n = int(w[ws.N])
         return w[int(w[ws.ELASTIC]) + elastic.row(n, elastic.MA1) + i]
     return w[ws.at(w, ws.A1) + i]
