@@ -56,7 +56,7 @@ def signal_in_clean_up(cli: Any) -> None:
 
 
 def _tdefx_sim(where: str, out: Path) -> subprocess.CompletedProcess[str]:
-    args = ["two_link", "--duration", "0.05", "--out", str(out)]
+    args = ["two_link", "--duration", "0.05", "--set", "transient=0", "--out", str(out)]
     return subprocess.run([sys.executable, "-c", textwrap.dedent(_DRIVER), where, *args],
                           capture_output=True, text=True, timeout=300, check=False, cwd=ROOT,
                           env={**os.environ, "PYTHONPATH": str(ROOT)})  # fmt: skip
