@@ -20,6 +20,7 @@ MIXED = """<robot name="mixed">
 </robot>"""
 
 
-def mixed_urdf(first: str = "revolute") -> str:
-    """The arm's URDF text with a ``first`` shoulder ("revolute" or "continuous")."""
-    return MIXED.format(first=first)
+def mixed_urdf(first: str = "revolute", slider: str = "slider") -> str:
+    """The arm's URDF text with a ``first`` shoulder ("revolute" or "continuous") and the
+    prismatic joint named ``slider``."""
+    return MIXED.format(first=first).replace('name="slider"', f'name="{slider}"')

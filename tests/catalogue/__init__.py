@@ -119,6 +119,18 @@ def run_command(case: Case, tmp: Path, probe: Path | None = None) -> Outcome:
     return Outcome(proc.returncode, proc.stdout, proc.stderr, time.perf_counter() - start)
 
 
+def printing(driver: Callable[[Case, Path], Outcome], text: str) -> Callable[[Case, Path], Outcome]:
+    """``driver``, failed (exit 99) unless the run printed ``text`` on stdout."""
+
+    def checked(case: Case, tmp: Path) -> Outcome:
+        out = driver(case, tmp)
+        if text in out.stdout:
+            return out
+        return Outcome(99, out.stdout, f"{out.stderr}\n(stdout lacks {text!r})", out.seconds)
+
+    return checked
+
+
 def run_case(case: Case, tmp: Path, probe: Path | None = None) -> Outcome:
     """Create the case's files in ``tmp``, run it, and return what happened.
 

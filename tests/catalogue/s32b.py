@@ -7,7 +7,7 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-from . import TWO_LINK, Case, Outcome, ends_before_the_engine, run_command
+from . import TWO_LINK, Case, Outcome, ends_before_the_engine, printing, run_command
 
 _FIRST = Case(id="s32b-first-run", what="the run whose folder is moved", exit=0,
               args=("{tmp}/arm/arm.urdf", "--duration", "0.005", "--quiet", "--out",
@@ -31,18 +31,6 @@ def _moved(copy: bytes | None = None, link: bool = False):
         return run_command(case, tmp)
 
     return driver
-
-
-def _printing(driver, text: str):
-    """``driver``, failed (exit 99) unless the run printed ``text`` on stdout."""
-
-    def checked(case: Case, tmp: Path) -> Outcome:
-        out = driver(case, tmp)
-        if text in out.stdout:
-            return out
-        return Outcome(99, out.stdout, f"{out.stderr}\n(stdout lacks {text!r})", out.seconds)
-
-    return checked
 
 
 def _not_copied_in(tmp: Path) -> None:
@@ -71,7 +59,7 @@ CASES = [
     Case(id="s32b-rerun-moved-checked-copy",
          what="--rerun of a moved run folder holding a copy of its URDF (the recorded sha256)",
          args=("--rerun", "{tmp}/o"), exit=0,
-         driver=_printing(_moved(copy=TWO_LINK.read_bytes()), _REPRODUCED),
+         driver=printing(_moved(copy=TWO_LINK.read_bytes()), _REPRODUCED),
          message="is not there; reading ",
          kept="the rerun reads the copy and says it reproduced the recorded run"),
     Case(id="s32b-rerun-urdf-wrong-file",
@@ -82,14 +70,14 @@ CASES = [
     Case(id="s32b-rerun-urdf-given",
          what="--rerun of a moved run folder with --rerun-urdf naming the moved URDF",
          args=("--rerun", "{tmp}/o", "--rerun-urdf", "{tmp}/moved/arm.urdf"), exit=0,
-         driver=_printing(_moved(), _REPRODUCED),
+         driver=printing(_moved(), _REPRODUCED),
          message="/moved/arm.urdf' (its sha256 is the recorded one)",
          kept="the rerun reads the named file and reproduces the recorded run"),
     Case(id="s32b-untrusted-settling",
          what="a run marked untrusted by its forcing check (w·max|q̇|·h_rk = 1.8 rad) that settles",
          args=("{two_link}", "--duration", "0.5", "--set", "position_amp=20", "--set",
                "position_freq=1000"), exit=3,
-         driver=_printing(run_command, "settling time: not given for a run whose status is "
+         driver=printing(run_command, "settling time: not given for a run whose status is "
                                        "untrusted"),
          message="the run is untrusted: the position-periodic disturbance",
          kept="the results; settling time null, the report saying why below its table"),

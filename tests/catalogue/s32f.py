@@ -2,20 +2,11 @@
 
 from __future__ import annotations
 
+from ..mixed_arm import mixed_urdf
 from . import Case
 
-# A revolute joint then a prismatic one (slides along x, travel ±0.2 m).
-_MIXED = b"""<robot name="mixed"><link name="base"/>
-<link name="l1"><inertial><origin xyz="0.5 0 0"/><mass value="1"/>
-<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-<link name="l2"><inertial><mass value="0.5"/>
-<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-<joint name="shoulder" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
-<limit lower="-3" upper="3" effort="50" velocity="5"/></joint>
-<joint name="slide" type="prismatic"><parent link="l1"/><child link="l2"/>
-<origin xyz="0.5 0 0"/><axis xyz="1 0 0"/>
-<limit lower="-0.2" upper="0.2" effort="50" velocity="1"/></joint>
-</robot>"""
+# A revolute joint then a prismatic one named "slide" (along x, travel ±0.2 m).
+_MIXED = mixed_urdf("revolute", slider="slide").encode()
 
 _SOFT = ("--set", "joint_stiffness=1000")
 

@@ -14,7 +14,7 @@ import shutil
 from collections.abc import Callable
 from pathlib import Path
 
-from . import TWO_LINK, Case, Outcome, run_command
+from . import TWO_LINK, Case, Outcome, printing, run_command
 
 _FIRST = Case(id="s32g-first-run", what="the run to tamper with", exit=0,
               args=("{tmp}/arm/arm.urdf", "--duration", "0.005", "--quiet", "--out",
@@ -44,18 +44,6 @@ def _recorded(then: Callable[[Path, dict], None]):
         return run_command(case, tmp)
 
     return driver
-
-
-def _printing(driver, text: str):
-    """``driver``, failed (exit 99) unless the run printed ``text`` on stdout."""
-
-    def checked(case: Case, tmp: Path) -> Outcome:
-        out = driver(case, tmp)
-        if text in out.stdout:
-            return out
-        return Outcome(99, out.stdout, f"{out.stderr}\n(stdout lacks {text!r})", out.seconds)
-
-    return checked
 
 
 def _summary_linked(tmp: Path, summary: dict) -> None:
@@ -110,7 +98,7 @@ CASES = [
     Case(id="s32g-rerun-folder-link",
          what="--rerun DIR where DIR is a symbolic link the user made to a run folder",
          args=("--rerun", "{tmp}/o_link"), exit=0,
-         driver=_printing(_recorded(_folder_linked), _REPRODUCED),
+         driver=printing(_recorded(_folder_linked), _REPRODUCED),
          kept="the rerun reads the folder the user named and reproduces the recorded run"),
     Case(id="s32g-rerun-source-relative",
          what="--rerun of a summary whose spec.robot.source was edited to a relative path",
