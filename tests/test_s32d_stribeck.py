@@ -23,11 +23,11 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SHARP = {"stribeck": 3.0, "stribeck_velocity": 1e-4}
 
 
-def _robot():
+def two_link_robot():
     return tp.load_robot(os.path.join(ROOT, "robots", "two_link.urdf"))
 
 
-def _poses(robot, count=12):
+def sampled_poses(robot, count=12):
     rng = np.random.default_rng(3)
     lo, hi = robot.model.lowerPositionLimit, robot.model.upperPositionLimit
     return [np.zeros(robot.model.nq)] + [rng.uniform(lo, hi) for _ in range(count)]
@@ -63,8 +63,8 @@ def test_no_stribeck_term_no_slope():
 
 
 def test_sharp_curve_is_unresolved_with_the_substeps_that_fit_never_refused():
-    robot = _robot()
-    poses, dt = _poses(robot), 1e-4
+    robot = two_link_robot()
+    poses, dt = sampled_poses(robot), 1e-4
     found = integrity.check_stability(_plant(robot, 1, **SHARP), dt, poses)
     assert found is not None and found.marks_untrusted and not found.oscillates
     assert found.stribeck_slope == pytest.approx(fr.STRIBECK_SLOPE * 3.0 / 1e-4, rel=1e-12)
@@ -96,8 +96,8 @@ def test_sharp_curve_is_unresolved_with_the_substeps_that_fit_never_refused():
 
 
 def test_default_friction_is_resolved_and_the_viscous_cause_stays_when_it_is_the_fastest():
-    robot = _robot()
-    poses = _poses(robot)
+    robot = two_link_robot()
+    poses = sampled_poses(robot)
     assert integrity.check_stability(_plant(robot, 1), 1e-4, poses) is None
     # a viscous friction beyond the Stribeck slope: the damped-mode cause, as before
     found = integrity.check_stability(_plant(robot, 1, viscous_friction=8000.0), 1e-4, poses)
@@ -115,7 +115,7 @@ def _metrics(robot, substeps):
 
 @pytest.mark.slow
 def test_sharp_curve_run_is_untrusted_and_the_fitting_substeps_match_a_finer_reference():
-    robot = _robot()
+    robot = two_link_robot()
     coarse, off = _metrics(robot, 1)
     assert coarse["status"] == "untrusted"
     mode = coarse["unresolved_mode"]

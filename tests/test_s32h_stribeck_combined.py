@@ -8,7 +8,6 @@ but returned ``Unresolved(h_mu=0.25)``, whose ``marks_untrusted`` is False: the 
 from __future__ import annotations
 
 import logging
-import os
 
 import numpy as np
 import pytest
@@ -17,19 +16,10 @@ import tdefx_pin as tp
 from tdefx_pin import integrity
 from tdefx_pin.plant import Plant
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from .test_s32d_stribeck import sampled_poses, two_link_robot
+
 BOTH = {"viscous_friction": 1300.0, "stribeck": 3.0, "stribeck_velocity": 4e-3}
 DT = 1e-4
-
-
-def _robot():
-    return tp.load_robot(os.path.join(ROOT, "robots", "two_link.urdf"))
-
-
-def _poses(robot, count=12):
-    rng = np.random.default_rng(3)
-    lo, hi = robot.model.lowerPositionLimit, robot.model.upperPositionLimit
-    return [np.zeros(robot.model.nq)] + [rng.uniform(lo, hi) for _ in range(count)]
 
 
 def _plant(robot, **params):
@@ -46,8 +36,8 @@ def _rate(robot, poses, damping):
 
 
 def test_each_term_resolved_alone_but_their_sum_is_not_marks_the_run_untrusted(caplog):
-    robot = _robot()
-    poses, plant = _poses(robot), _plant(robot, **BOTH)
+    robot = two_link_robot()
+    poses, plant = sampled_poses(robot), _plant(robot, **BOTH)
     viscous, _ = integrity.plant_rates(plant)
     slope = integrity.stribeck_rates(plant)
     alone_viscous = DT * _rate(robot, poses, viscous)
@@ -70,7 +60,7 @@ def test_each_term_resolved_alone_but_their_sum_is_not_marks_the_run_untrusted(c
 
 
 def test_the_run_of_such_a_plant_says_untrusted_with_the_sum_as_its_cause():
-    result = tp.simulate(_robot(), tp.make_controller("tdefxfsmc"), "friction",
+    result = tp.simulate(two_link_robot(), tp.make_controller("tdefxfsmc"), "friction",
                          scenario_params=BOTH, duration=0.05)  # fmt: skip
     summary = result.summary
     assert summary["status"] == "untrusted"

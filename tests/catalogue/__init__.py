@@ -12,6 +12,7 @@ from __future__ import annotations
 import importlib
 import os
 import pkgutil
+import shutil
 import subprocess
 import sys
 import time
@@ -129,6 +130,19 @@ def printing(driver: Callable[[Case, Path], Outcome], text: str) -> Callable[[Ca
         return Outcome(99, out.stdout, f"{out.stderr}\n(stdout lacks {text!r})", out.seconds)
 
     return checked
+
+
+def record_arm_run(tmp: Path) -> Outcome:
+    """Copy the paper's arm to ``{tmp}/arm/arm.urdf`` and record a 5 ms run of it into ``{tmp}/o``.
+
+    The first step of the drivers that then move, copy or edit a recorded run folder.
+    """
+    (tmp / "arm").mkdir()
+    shutil.copyfile(TWO_LINK, tmp / "arm" / "arm.urdf")
+    first = Case(id="recorded-arm-run", what="the run a case then moves or edits", exit=0,
+                 args=("{tmp}/arm/arm.urdf", "--duration", "0.005", "--quiet", "--out",
+                       "{tmp}/o"))  # fmt: skip
+    return run_command(first, tmp)
 
 
 def run_case(case: Case, tmp: Path, probe: Path | None = None) -> Outcome:

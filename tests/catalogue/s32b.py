@@ -4,23 +4,16 @@ settling time of a run marked untrusted after it was scored."""
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
-from . import TWO_LINK, Case, Outcome, ends_before_the_engine, printing, run_command
-
-_FIRST = Case(id="s32b-first-run", what="the run whose folder is moved", exit=0,
-              args=("{tmp}/arm/arm.urdf", "--duration", "0.005", "--quiet", "--out",
-                    "{tmp}/o"))  # fmt: skip
+from . import TWO_LINK, Case, Outcome, ends_before_the_engine, printing, record_arm_run, run_command
 
 
 def _moved(copy: bytes | None = None, link: bool = False):
     """A driver: record a run of {tmp}/arm/arm.urdf, move arm/ away, put ``copy`` in o/."""
 
     def driver(case: Case, tmp: Path) -> Outcome:
-        (tmp / "arm").mkdir()
-        shutil.copyfile(TWO_LINK, tmp / "arm" / "arm.urdf")
-        first = run_command(_FIRST, tmp)
+        first = record_arm_run(tmp)
         if first.returncode != 0:
             return first
         (tmp / "arm").rename(tmp / "moved")

@@ -10,15 +10,11 @@ before anything parses it; a too-large copy says its limit in MiB and the fix on
 from __future__ import annotations
 
 import json
-import shutil
 from collections.abc import Callable
 from pathlib import Path
 
-from . import TWO_LINK, Case, Outcome, printing, run_command
+from . import Case, Outcome, printing, record_arm_run, run_command
 
-_FIRST = Case(id="s32g-first-run", what="the run to tamper with", exit=0,
-              args=("{tmp}/arm/arm.urdf", "--duration", "0.005", "--quiet", "--out",
-                    "{tmp}/o"))  # fmt: skip
 _RERUN = ("--rerun", "{tmp}/o", "--quiet")
 _FIX = "give the URDF with --rerun-urdf PATH"
 _REPRODUCED = "--rerun reproduced the recorded run"
@@ -31,9 +27,7 @@ def _recorded(then: Callable[[Path, dict], None]):
     """
 
     def driver(case: Case, tmp: Path) -> Outcome:
-        (tmp / "arm").mkdir()
-        shutil.copyfile(TWO_LINK, tmp / "arm" / "arm.urdf")
-        first = run_command(_FIRST, tmp)
+        first = record_arm_run(tmp)
         if first.returncode != 0:
             return first
         path = tmp / "o" / "summary.json"
