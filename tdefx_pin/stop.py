@@ -23,6 +23,7 @@ __all__ = [
     "request_stop",
     "sigterm_stops_the_call",
     "stop_requested",
+    "stops_swallowed_in_compiles",
     "swallowed_stops_unsaid",
 ]
 
@@ -80,6 +81,46 @@ def swallowed_stops_unsaid() -> Iterator[None]:
         yield
     finally:
         sys.unraisablehook = previous
+
+
+@contextlib.contextmanager
+def stops_swallowed_in_compiles() -> Iterator[None]:
+    """Raise, when the block ends, a stop that Python swallowed while numba compiled in it.
+
+    numba's compile runs Python inside ctypes callbacks (LLVM's object cache hands it each
+    module's machine code). A ``KeyboardInterrupt`` raised there, by Ctrl-C's default handler
+    or by a stop handler, cannot propagate: Python hands it to :data:`sys.unraisablehook` and
+    the callback returns as if it had done its work. numba then fails later in the same
+    compile (``RuntimeError: no compiled object yet`` when it caches the kernel), or finishes
+    with the stop forgotten. Inside this block such a stop is kept (not printed) and raised
+    when the block ends, instead of the failure it caused or as soon as the compile returns.
+    A failure of the block while a stop was requested (:func:`stop_requested`: the command
+    line's handlers set it before they raise) is that stop too. Other unraisable exceptions
+    go to the previous hook. Only in the main thread, which alone runs signal handlers.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    swallowed: list[KeyboardInterrupt] = []
+    previous = sys.unraisablehook
+
+    def keep(unraisable: sys.UnraisableHookArgs) -> None:
+        if isinstance(unraisable.exc_value, KeyboardInterrupt):
+            swallowed.append(unraisable.exc_value)
+            return
+        previous(unraisable)
+
+    sys.unraisablehook = keep
+    try:
+        yield
+    except Exception:
+        if swallowed or stop_requested():
+            raise (swallowed[0] if swallowed else KeyboardInterrupt()) from None
+        raise
+    finally:
+        sys.unraisablehook = previous
+    if swallowed:
+        raise swallowed[0]
 
 
 class TerminatedCall(KeyboardInterrupt):

@@ -53,7 +53,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..controllers.registry import controller_label
-from ..stop import stop_requested
+from ..stop import stop_requested, stops_swallowed_in_compiles
 from . import workspace as ws
 from .jit import kernel
 from .loop import act_torque, control_step, sense_and_law
@@ -434,7 +434,8 @@ class BatchLoop:
         self.pool0 = pin.ModelPool(gravity_free, self.threads)
         if self.accel:
             self.pool_nominal = pin.ModelPool(engines[0].controller.nominal_model, self.threads)
-        self._entry = self._warm_up()
+        with stops_swallowed_in_compiles():  # a Ctrl-C numba's compile swallowed: raised
+            self._entry = self._warm_up()
 
     def _warm_up(self) -> dict[str, Any]:
         """Compile (or load) the batch kernels on copies, before the clock starts."""

@@ -30,7 +30,7 @@ from ..laws import ACCELERATION, EngineLaw
 from ..measurement import Measurement, ReferenceSample
 from ..metrics import A_STEPS
 from ..scenarios import backlash_limits, refuse_python_terms
-from ..stop import stop_requested
+from ..stop import stop_requested, stops_swallowed_in_compiles
 from ..wording import lock_hint
 from . import workspace as ws
 from .actuation import diagnostics as actuator_diagnostics
@@ -382,7 +382,8 @@ class Engine:
         workspace and never calls it: it would compile a single run's loop for nothing.
         """
         if self._entries is None:
-            self._entries = self._warm_up()
+            with stops_swallowed_in_compiles():  # a Ctrl-C numba's compile swallowed: raised
+                self._entries = self._warm_up()
 
     @property
     def _entry(self) -> dict[str, Any]:
