@@ -140,7 +140,9 @@ def input_roles(robot: Robot, cls: type[Controller]) -> dict[str, dict[str, str]
     """The files a run of ``robot`` with a ``cls`` controller reads, by role.
 
     Role (``urdf``, ``sidecar``, ``plugin``: a file plugin's ``.py``) -> ``{"path": absolute
-    path, "sha256": hex digest}``; a file that cannot be read is left out. What a sweep
+    path, "sha256": hex digest}``; a file that cannot be read is left out. The sidecar's digest
+    is that of the bytes the loader parsed (:attr:`~tdefx_pin.robot.Robot.sidecar_contents`),
+    not of a new read of a file that may have changed since. What a sweep
     records when it starts (``sweep.json``'s ``inputs``) and a resume compares by role and
     digest, wherever the files sit now (the path is for messages).
     """
@@ -156,10 +158,16 @@ def input_roles(robot: Robot, cls: type[Controller]) -> dict[str, dict[str, str]
             pass
     out: dict[str, dict[str, str]] = {}
     for role, path in paths.items():
-        digest = file_sha256(path)
+        digest = _read_digest(robot, role) or file_sha256(path)
         if digest is not None:
             out[role] = {"path": str(path.resolve()), "sha256": digest}
     return out
+
+
+def _read_digest(robot: Robot, role: str) -> str | None:
+    """SHA-256 of the bytes the loader parsed for ``role`` (the sidecar's), if it kept it."""
+    contents = getattr(robot, "sidecar_contents", None)
+    return contents.sha256 if role == "sidecar" and contents is not None else None
 
 
 # -- before the rerun --------------------------------------------------------------------------
@@ -545,6 +553,9 @@ def changed_inputs(recorded: Mapping[str, Any], robot: Robot, spec: RunSpec,
     now = {str(p.resolve()): file_sha256(p) for p in paths}
     if urdf_sha256 is not None:  # what was parsed, not what the path holds now
         now[str(Path(robot.urdf_path).resolve())] = urdf_sha256
+    parsed = _read_digest(robot, "sidecar")
+    if robot.sidecar is not None and parsed is not None:  # what was parsed, as the URDF's
+        now[str(Path(robot.sidecar).resolve())] = parsed
     # a file that sits elsewhere now (a built-in robot of another install) but holds what a
     # recorded one held is no change: compared by content
     same = set(now.values()) & set(files.values())

@@ -36,7 +36,7 @@ from .packaged import packaged_robot, packaged_robots
 from .parameters import ParamSpec
 from .reprs import robot_text
 from .scenarios import rotor_inertia_refusal
-from .sidecar import sidecar_file, sidecar_robot_table
+from .sidecar import SidecarContents, read_sidecar, sidecar_file
 from .urdf_check import (
     check_input_file,
     check_urdf_complete,
@@ -95,8 +95,10 @@ class Robot:
         model: The true plant model (gravity and armature applied, locked joints removed).
             Not for controllers.
         sidecar: The TOML sidecar beside the URDF, if there is one (its ``[robot]`` table is
-            applied to ``model``; its other tables are run settings, read by
-            :func:`tdefx_pin.spec.robot_sidecar`, when a run is resolved).
+            applied to ``model``; its other tables are run settings, given by
+            :func:`tdefx_pin.spec.robot_sidecar` when a run is resolved).
+        sidecar_contents: What the loader read of the sidecar, once: its tables and the
+            SHA-256 of its bytes (what runs use and record; the file is not read again).
         q_home: A home configuration of ``model`` (example-robot-data reference posture, or
             neutral).
         locked: Locked joints of the URDF and the value each is locked at [rad or m].
@@ -114,6 +116,7 @@ class Robot:
     locked: dict[str, float] = field(default_factory=dict)
     full_model: pin.Model | None = None
     loaded_fingerprint: dict[str, str] = field(default_factory=dict, repr=False)
+    sidecar_contents: SidecarContents | None = field(default=None, repr=False)
 
     def __repr__(self) -> str:
         return robot_text(self.name, self.source, self.model, self.locked)
@@ -331,7 +334,8 @@ def load_robot(
         )  # fmt: skip
     sidecar = sidecar_file(urdf_path) if path.suffix.lower() == ".urdf" else None
     # bytes checked by a caller (--rerun): the URDF is from outside, so is its sidecar: no link
-    robot_section = sidecar_robot_table(sidecar, follow=urdf_bytes is None)
+    contents = None if sidecar is None else read_sidecar(sidecar, follow=urdf_bytes is None)
+    robot_section = {} if contents is None else contents.robot
     lock_names = (
         _lock_argument(lock) if lock is not None else tuple(robot_section.get("lock", default_lock))
     )
@@ -358,6 +362,7 @@ def load_robot(
         locked=locked,
         full_model=full_model if locked else model,
         loaded_fingerprint=fingerprint(model),
+        sidecar_contents=contents,
     )
     for jname, effort in zip(robot.joint_names, model.effortLimit, strict=True):
         if effort == 0:

@@ -1,25 +1,39 @@
 """The robot's sidecar ``<stem>.toml``: read here and nowhere else.
 
 Its ``[robot]`` table (``gravity``, ``armature``, ``lock``) is applied by
-:func:`tdefx_pin.load_robot` when the arm loads (:func:`sidecar_robot_table`); its other
-sections are run settings, layer 2 of :func:`tdefx_pin.spec.resolve_spec`
-(:func:`robot_sidecar`). Below the robot and the run specification: it imports neither.
+:func:`tdefx_pin.load_robot` when the arm loads; its other sections are run settings, layer 2
+of :func:`tdefx_pin.spec.resolve_spec` (:func:`robot_sidecar`). The loader reads the file once
+(:func:`read_sidecar`) and the robot keeps what it read (:class:`SidecarContents`): the run
+settings, the ``[robot]`` table and the SHA-256 a run records are those of the bytes the arm
+was built from, never of a second read of a file that may have changed (or become a link)
+since. Below the robot and the run specification: it imports neither.
 """
 
 from __future__ import annotations
 
+import copy
+import hashlib
 import logging
 import os
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .toml_files import check_keys, read_toml
+from .toml_files import MAX_TOML_BYTES, check_keys, read_bounded, toml_tables
 
 if TYPE_CHECKING:
     from .robot import Robot
 
-__all__ = ["ROBOT_KEYS", "robot_sidecar", "sidecar_file", "sidecar_robot_table"]
+__all__ = [
+    "ROBOT_KEYS",
+    "SidecarContents",
+    "read_sidecar",
+    "robot_sidecar",
+    "robot_table",
+    "sidecar_file",
+    "sidecar_robot_table",
+]
 
 log = logging.getLogger(__name__)
 
@@ -48,35 +62,71 @@ def sidecar_file(urdf_path: str | Path) -> Path | None:
     return toml
 
 
-def _read_sidecar(
-    path: Path, follow: bool = True
-) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
-    """A sidecar's ``[robot]`` table (keys checked) and its other sections, as written."""
-    sections = read_toml(path, "robot sidecar", follow)
+@dataclass(frozen=True)
+class SidecarContents:
+    """What :func:`read_sidecar` read of a sidecar, in one read of its bytes.
+
+    Attributes:
+        robot: Its ``[robot]`` table (keys checked; ``{}`` without one).
+        sections: Its other sections (run settings), as written.
+        sha256: SHA-256 (hex) of the bytes parsed.
+    """
+
+    robot: dict[str, Any]
+    sections: dict[str, dict[str, Any]]
+    sha256: str
+
+
+def read_sidecar(path: Path, follow: bool = True) -> SidecarContents:
+    """Read the sidecar ``path`` once (bounded): its tables and the digest of its bytes.
+
+    ``follow=False``: a sidecar that is a symbolic link is refused (beside a URDF from outside:
+    a ``--rerun``'s).
+
+    Raises:
+        ConfigError: Not a regular file, too large, not valid TOML, or an unknown section or
+            ``[robot]`` key.
+    """
+    raw = read_bounded(path, MAX_TOML_BYTES, "robot sidecar", follow)
+    sections = toml_tables(raw, path, "robot sidecar")
     table = sections.pop("robot", {})
     check_keys(table, ROBOT_KEYS, f"[robot] key in {path.name}")
-    return table, sections
+    log.info("read robot sidecar %s", path)
+    return SidecarContents(table, sections, hashlib.sha256(raw).hexdigest())
 
 
 def sidecar_robot_table(path: Path | None, follow: bool = True) -> dict[str, Any]:
     """The ``[robot]`` table (``gravity``, ``armature``, ``lock``) of a sidecar; ``{}`` if none.
 
     :func:`tdefx_pin.load_robot` applies it to the model; every other section is a run setting,
-    read by :func:`robot_sidecar` into the run specification. ``follow=False``: a sidecar that
-    is a symbolic link is refused (beside a URDF from outside: a ``--rerun``'s).
+    read by :func:`robot_sidecar` into the run specification. ``follow``: as
+    :func:`read_sidecar`.
 
     Raises:
         ConfigError: The file is not valid TOML, or has an unknown section or ``[robot]`` key.
     """
-    if path is None:
-        return {}
-    table, _ = _read_sidecar(path, follow)
-    log.info("read robot sidecar %s", path)
-    return table
+    return {} if path is None else read_sidecar(path, follow).robot
+
+
+def _contents(robot: Robot) -> SidecarContents | None:
+    """What the loader read of ``robot``'s sidecar (read now for a robot built otherwise)."""
+    contents = getattr(robot, "sidecar_contents", None)
+    path = getattr(robot, "sidecar", None)
+    if contents is None and path is not None:
+        return read_sidecar(Path(path))
+    return contents
+
+
+def robot_table(robot: Robot) -> dict[str, Any]:
+    """The ``[robot]`` table of ``robot``'s sidecar as the loader read it (a copy; ``{}``)."""
+    contents = _contents(robot)
+    return {} if contents is None else copy.deepcopy(contents.robot)
 
 
 def robot_sidecar(robot: Robot) -> dict[str, dict[str, Any]]:
     """The sidecar's run settings for ``robot`` (a fresh dict; ``{}`` without a sidecar).
+
+    From what the loader read (:attr:`tdefx_pin.robot.Robot.sidecar_contents`), not a new read.
 
     Every section but ``[robot]`` (``initial``, ``reference``, ``simulation``, ``controller``,
     ``scenario``), with each per-joint list of the URDF's length reduced to the joints left
@@ -87,10 +137,10 @@ def robot_sidecar(robot: Robot) -> dict[str, dict[str, Any]]:
     Raises:
         ConfigError: The sidecar is not valid TOML or has an unknown section.
     """
-    path = getattr(robot, "sidecar", None)
-    if path is None:
+    contents = _contents(robot)
+    if contents is None:
         return {}
-    _, sections = _read_sidecar(Path(path))
+    sections = copy.deepcopy(contents.sections)
     full = robot.full_model if robot.full_model is not None else robot.model
     if full is robot.model or not robot.locked:
         return sections

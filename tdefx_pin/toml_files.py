@@ -30,6 +30,7 @@ __all__ = [
     "parse_toml_bytes",
     "read_bounded",
     "read_toml",
+    "toml_tables",
 ]
 
 #: Largest TOML file read (sidecar or ``--config``) [bytes]; real ones are a few kB.
@@ -55,7 +56,12 @@ def read_toml(path: str | Path, what: str = "config file", follow: bool = True) 
     ``follow=False`` refuses a symbolic link (a file from outside, e.g. beside a rerun's URDF).
     """
     path = Path(path)
-    data = parse_toml_bytes(read_bounded(path, MAX_TOML_BYTES, what, follow), str(path), what)
+    return toml_tables(read_bounded(path, MAX_TOML_BYTES, what, follow), path, what)
+
+
+def toml_tables(raw: bytes, path: Path, what: str) -> dict[str, Any]:
+    """The checked tables of a TOML file's bytes ``raw`` (read from ``path``): as read_toml."""
+    data = parse_toml_bytes(raw, str(path), what)
     check_sections(data, f"section in {path.name}", f"{path.name}: [{{}}] must be a table")
     for name, section in data.items():
         check_value_types(section, name, path.name)

@@ -64,7 +64,7 @@ def _summary(out: Path) -> dict:
 def test_the_robot_holds_the_arm_and_its_files_not_run_settings(two_link):
     fields = {f.name for f in dataclasses.fields(tp.Robot)}
     assert fields == {"name", "source", "urdf_path", "model", "sidecar", "q_home", "locked",
-                      "full_model", "loaded_fingerprint"}  # fmt: skip
+                      "full_model", "loaded_fingerprint", "sidecar_contents"}  # fmt: skip
     assert two_link.sidecar == TWO_LINK.with_suffix(".toml").resolve()
     sections = read_toml(two_link.sidecar)
     sections.pop("robot")

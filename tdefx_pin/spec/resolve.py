@@ -41,7 +41,7 @@ from ..scenarios import (
     used_params,
 )
 from ..settings import INTEGER_SETTINGS, SimulationSettings, integer_setting
-from ..sidecar import robot_sidecar, sidecar_robot_table
+from ..sidecar import robot_sidecar, robot_table
 from ..toml_files import check_sections
 from ..wording import label
 from .arm import load_run_robot, robot_spec_of
@@ -532,7 +532,7 @@ def _profile_layer(
         section, _, k = key.partition(".")
         entry["value"] = mapped[section][k]
     sections = {k: dict(v) for k, v in mapped.items()}
-    loaded = {**sidecar_robot_table(robot.sidecar), **(config or {}).get("robot", {})}
+    loaded = {**robot_table(robot), **(config or {}).get("robot", {})}
     for key in loaded:
         sections.get("robot", {}).pop(key, None)
     return sections, prof.components, record
