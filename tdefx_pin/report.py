@@ -213,14 +213,20 @@ def _profile_line(profile: Mapping[str, Any]) -> str:
     """The line of :func:`profile_line` for a summary's ``spec.profile`` block."""
     values = profile["values"]
     over = [k for k, e in values.items() if isinstance(e, Mapping) and e.get("overridden")]
-    kept = [k for k, e in values.items() if isinstance(e, Mapping) and e.get("converted")]
-    used = [k for k in values if k not in over and k not in kept]
+    converted = [k for k, e in values.items() if isinstance(e, Mapping) and e.get("converted")]
+    longer = [k for k in converted if values[k].get("lengthened")]
+    kept = [k for k in converted if k not in longer]
+    used = [k for k in values if k not in over and k not in converted]
     line = (f"profile {profile['name']} ({profile['robot']}): {len(used)} values "
             f"({', '.join(used)}), each with its source in summary.json spec.profile")  # fmt: skip
     if kept:
         ran = [f"{k} (ran {_short_value(values[k]['used'])})" for k in kept]
         line += (f"; {len(kept)} in periods of this run's dt, their duration kept: "
                  f"{', '.join(ran)}")  # fmt: skip
+    if longer:
+        ran = [f"{k} (ran {_short_value(values[k]['used'])})" for k in longer]
+        line += (f"; {len(longer)} shorter than this run's dt, run as one period of it (a "
+                 f"longer latency than the source's): {', '.join(ran)}")  # fmt: skip
     if over:
         ran = [f"{k} (ran {_short_value(values[k]['used'])})" for k in over]
         line += f"; {len(over)} overridden by a later layer, not used: {', '.join(ran)}"

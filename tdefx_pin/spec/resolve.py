@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -612,23 +613,42 @@ def marked_profile(record: Mapping[str, Any], spec: RunSpec, robot: Robot) -> di
     """
     out = thaw(record)
     profile_dt = out["values"].get("simulation.dt", {}).get("value")
+    dt = spec.simulation.dt
     for key, entry in out["values"].items():
         used = _used_value(key, spec, robot)
-        for mark in ("overridden", "used", "converted"):
+        for mark in ("overridden", "used", "converted", "lengthened"):
             entry.pop(mark, None)
-        if used is None or _same_numbers(entry["value"], used):
+        converted = (entry.get("per_period") and profile_dt is not None and dt != profile_dt
+                     and used == periods_at(entry["value"], profile_dt, dt))  # fmt: skip
+        if converted:  # also when the count is the profile's: the period is not
+            entry.update(_conversion(entry["value"], used, profile_dt, dt))
+        elif used is None or _same_numbers(entry["value"], used):
             continue
-        dt = spec.simulation.dt
-        if entry.get("per_period") and used == periods_at(entry["value"], profile_dt, dt):
-            entry["converted"] = (
-                f"{entry['value']} periods of the profile's dt = {profile_dt:g} s are "
-                f"{used:g} periods of this run's dt = {dt:g} s ({used * dt:g} s): the source's "
-                "duration kept"
-            )
         else:
             entry["overridden"] = True
         entry["used"] = thaw(freeze(used))
     return out
+
+
+def _periods(count: float) -> str:
+    """``"1 period"``, ``"3 periods"``."""
+    return f"{count:g} period" + ("" if count == 1 else "s")
+
+
+def _conversion(value: float, used: int, profile_dt: float, dt: float) -> dict[str, Any]:
+    """The marks of a per-period ``value`` of ``profile_dt`` [s] run as ``used`` periods of ``dt``.
+
+    ``converted``: what the conversion was. ``lengthened``: the source's duration is shorter
+    than half a period of ``dt``, so the run's one period (a latency stays a latency) is
+    longer than the source's; else the duration is kept to the nearest period.
+    """
+    source, ran = value * profile_dt, used * dt
+    text = (f"{_periods(value)} of the profile's dt = {profile_dt:g} s ({source:g} s) are "
+            f"{_periods(used)} of this run's dt = {dt:g} s ({ran:g} s)")  # fmt: skip
+    if math.floor(value * profile_dt / dt + 0.5) == 0:
+        return {"converted": f"{text}: at least one period, longer than the source's",
+                "lengthened": True}  # fmt: skip
+    return {"converted": f"{text}: the source's duration kept"}
 
 
 def _used_value(key: str, spec: RunSpec, robot: Robot) -> Any:
