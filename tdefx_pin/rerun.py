@@ -167,7 +167,9 @@ def input_roles(robot: Robot, cls: type[Controller]) -> dict[str, dict[str, str]
 def _read_digest(robot: Robot, role: str) -> str | None:
     """SHA-256 of the bytes the loader parsed for ``role`` (the sidecar's), if it kept it."""
     contents = getattr(robot, "sidecar_contents", None)
-    return contents.sha256 if role == "sidecar" and contents is not None else None
+    if role != "sidecar" or contents is None or robot.sidecar is None:
+        return None
+    return contents.sha256 if contents.path == Path(robot.sidecar) else None
 
 
 # -- before the rerun --------------------------------------------------------------------------

@@ -67,11 +67,13 @@ class SidecarContents:
     """What :func:`read_sidecar` read of a sidecar, in one read of its bytes.
 
     Attributes:
+        path: The file read.
         robot: Its ``[robot]`` table (keys checked; ``{}`` without one).
         sections: Its other sections (run settings), as written.
         sha256: SHA-256 (hex) of the bytes parsed.
     """
 
+    path: Path
     robot: dict[str, Any]
     sections: dict[str, dict[str, Any]]
     sha256: str
@@ -92,7 +94,7 @@ def read_sidecar(path: Path, follow: bool = True) -> SidecarContents:
     table = sections.pop("robot", {})
     check_keys(table, ROBOT_KEYS, f"[robot] key in {path.name}")
     log.info("read robot sidecar %s", path)
-    return SidecarContents(table, sections, hashlib.sha256(raw).hexdigest())
+    return SidecarContents(Path(path), table, sections, hashlib.sha256(raw).hexdigest())
 
 
 def sidecar_robot_table(path: Path | None, follow: bool = True) -> dict[str, Any]:
@@ -109,10 +111,16 @@ def sidecar_robot_table(path: Path | None, follow: bool = True) -> dict[str, Any
 
 
 def _contents(robot: Robot) -> SidecarContents | None:
-    """What the loader read of ``robot``'s sidecar (read now for a robot built otherwise)."""
+    """What the loader read of ``robot``'s sidecar; read now for a robot built otherwise.
+
+    A robot whose ``sidecar`` names another file than the one its loader read (a copy made
+    with :func:`dataclasses.replace`) gets that file's contents.
+    """
     contents = getattr(robot, "sidecar_contents", None)
     path = getattr(robot, "sidecar", None)
-    if contents is None and path is not None:
+    if path is None:
+        return None
+    if contents is None or contents.path != Path(path):
         return read_sidecar(Path(path))
     return contents
 
