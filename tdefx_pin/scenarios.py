@@ -81,6 +81,7 @@ from .parameters import ParamSpec, Value, per_joint, resolve_params
 from .wording import label, scenario_param_hint
 
 __all__ = [
+    "COUNT_PARAMS",
     "FLAG_PARAMS",
     "FRICTION_COEFFICIENTS",
     "MAX_BACKLASH",
@@ -97,6 +98,7 @@ __all__ = [
     "backlash_limits",
     "make_scenario",
     "parse_scenario_names",
+    "recorded_params",
     "refuse_python_terms",
     "refuse_wide_backlash",
     "rotor_inertia_refusal",
@@ -626,6 +628,30 @@ def _drive_chain(values: dict[str, Value], n: int) -> dict[str, NDArray[np.float
     for spec in _DRIVE_PARAMS:
         v = per_joint(values[spec.name], n, spec.name, "scenario")
         out[spec.name] = v if np.any(v != 0) else None
+    return out
+
+
+#: Scenario parameters that count (joints, periods, encoder counts): whole numbers.
+COUNT_PARAMS = ("fault_joint", *_WHOLE_PARAMS)
+
+
+def recorded_params(params: Mapping[str, Any]) -> dict[str, Any]:
+    """A scenario's ``params`` as a run records them: each value in its own kind.
+
+    The counts (:data:`COUNT_PARAMS`) as integers, the switches (:data:`FLAG_PARAMS`) as
+    true/false, ``measure_side`` as its word (``"link"``, ``"motor"``) and per-joint tuples as
+    lists; validation holds them all as floats (``sensor_delay`` 3.0, ``measure_side`` 1.0).
+    """
+    sides = {v: k for k, v in MEASURE_SIDES.items()}
+    out: dict[str, Any] = {}
+    for key, value in params.items():
+        if key in COUNT_PARAMS and isinstance(value, (int, float)) and value == int(value):
+            value = int(value)
+        elif key in FLAG_PARAMS and value in (0, 1):
+            value = bool(value)
+        elif key == "measure_side" and value in sides:
+            value = sides[value]
+        out[key] = list(value) if isinstance(value, tuple) else value
     return out
 
 
