@@ -226,7 +226,8 @@ def test_batch_stage3_writes_pin_integrate_of_its_own_step(two_link, seed, scale
     """The kernel's QN (q + dq) is pin.integrate(q, dq) of the step's own increment, bit for bit,
     and row j of its outputs is run idx[j]'s."""
     from tdefx_pin.engine import workspace as ws
-    from tdefx_pin.engine.batch import batch_arrays, batch_stage3
+    from tdefx_pin.engine.batch import batch_arrays, batch_entries
+    from tdefx_pin.engine.loop import RunPath
 
     n, rng = 2, np.random.default_rng(seed)
     W = np.zeros((2, ws.size(n, n, 1)))
@@ -240,7 +241,7 @@ def test_batch_stage3_writes_pin_integrate_of_its_own_step(two_link, seed, scale
     B = batch_arrays(W, np.zeros((2, 1)), np.zeros((2, 1)), np.zeros((2, 1, 1)), n)
     B.AB[:] = rng.uniform(-50, 50, (2, n)) * scale
     B.idx[:] = idx = np.array([1, 0], dtype=np.int64)
-    batch_stage3(B, 2)
+    batch_entries(RunPath(0, False, False, False))["stage3"](B, 2)  # as a batch calls it
     QN, QB, VB = B.QN, B.QB, B.VB
     for j, r in enumerate(idx):
         q, dq = W[r, ws.qrow_slice(n, n, ws.Q)], W[r, ws.rows_slice(n, ws.DQ)]

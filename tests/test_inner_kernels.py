@@ -28,12 +28,15 @@ pytestmark = pytest.mark.skipif(not compiled(), reason="needs the compiled engin
 def test_inner_kernels_have_no_python_wrapper_and_entries_keep_it():
     from tdefx_pin.engine.inner import InnerKernel
 
-    for inner in (rk4.commit, rk4.plant_torque, sensing.sense, tdefxfsmc.law, loop.sense_step):
+    inners = (rk4.commit, rk4.plant_torque, sensing.sense, tdefxfsmc.law, loop.sense_step,
+              batch.batch_step, batch.batch_log)  # fmt: skip
+    for inner in inners:
         assert isinstance(inner, InnerKernel), inner
         assert inner.targetoptions["no_cpython_wrapper"] is True
         assert inner.targetoptions["no_cfunc_wrapper"] is True
-    entries = loop.path_entries(loop.RunPath(0, False, False, False))
-    called_from_python = [*entries.values(), batch.batch_step, batch.batch_log, soe.soe_step]
+    path = loop.RunPath(0, False, False, False)
+    entries = [*loop.path_entries(path).values(), *batch.batch_entries(path).values()]
+    called_from_python = [*entries, soe.soe_step]
     for entry in called_from_python:
         assert not isinstance(entry, InnerKernel), entry
         assert "no_cpython_wrapper" not in entry.targetoptions

@@ -122,8 +122,9 @@ def test_no_call_passes_more_than_10_positional_arguments():
 @pytest.mark.skipif(not engine.compiled(), reason="numba is not in use (TDEFX_PIN_FAST=0)")
 def test_the_named_layout_kernels_compile_nopython_cached_without_refcounts():
     """The kernels that take a named tuple (the batch's arrays, the sensor's inputs) are numba
-    dispatchers in nopython mode with a disk cache and without reference counting, compiled
-    for the loops' types by a batch's warm-up (which runs them) and a run."""
+    dispatchers in nopython mode with a disk cache and without reference counting; the batch's
+    entry kernels for its path, which call the ``batch_*`` kernels, are compiled for the loops'
+    types by a batch's warm-up (which runs them)."""
     from tdefx_pin.engine import batch, sensing
     from tdefx_pin.spec import RunSpec
     from tdefx_pin.sweep import SweepSpec, parse_axis, plan_sweep
@@ -139,10 +140,12 @@ def test_the_named_layout_kernels_compile_nopython_cached_without_refcounts():
     assert isinstance(loop.B, batch.BatchArrays)
     out = loop.run()
     assert [o.done for o in out.outcomes] == [20, 20]
-    kernels = [sensing.sense, sensing._read, batch.batch_step, batch.batch_stage1,
-               batch.batch_stage2, batch.batch_stage3, batch.batch_log]  # fmt: skip
-    for k in kernels[2:]:  # sense and _read are compiled into control_step (or its cache)
+    entries = list(batch.batch_entries(loop.path).values())  # what Python calls
+    assert len(entries) == 5
+    for k in entries:  # the inner kernels are compiled into them (or their cache)
         assert k.signatures, k  # compiled (or loaded from the cache) for the batch's types
+    kernels = [sensing.sense, sensing._read, batch.batch_step, batch.batch_stage1,
+               batch.batch_stage2, batch.batch_stage3, batch.batch_log, *entries]  # fmt: skip
     for k in kernels:
         assert k.targetoptions.get("nopython") is True, k
         assert k.targetoptions.get("_nrt") is False, k

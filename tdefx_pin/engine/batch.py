@@ -29,6 +29,16 @@ Each run's workspace *is* its row of ``W`` (the engine's arrays are re-pointed t
 engine's own chunk filling (reference samples, seeded noise draws) and outcome are used as
 they are.
 
+A batch compiles only the parts of the engine its runs use, as a run does (:mod:`.jit`'s path
+arguments, :func:`~tdefx_pin.engine.loop.path_entries`). The ``batch_*`` kernels are inner
+kernels taking the law and the path arguments; Python calls the batch's entry kernels,
+closures over the batch's path (:func:`batch_path`, :func:`batch_entries`) that call them.
+The path's law: the runs' built-in law number when they all share it, passed as a literal so
+that only that law is compiled; when they differ (controllers of one law kind), each run's
+own ``laws[r]``, switched at run time over every built-in law. Joint friction, elastic joints,
+drive stages: compiled in when any run of the batch has them (each run's workspace then says
+whether its own are on, as in the run alone); when none has them, never typed nor compiled.
+
 Pinocchio reads and writes C-ordered ``(runs, n)`` arrays as their Fortran-ordered ``(n,
 runs)`` transposes, which is the layout its batched calls want; the kernels gather each run's
 stage state into row ``j`` of them. The runs still running are ``idx[:m]``; a run that
@@ -46,6 +56,7 @@ import logging
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cache
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
@@ -55,8 +66,8 @@ from numpy.typing import NDArray
 from ..controllers.registry import controller_label
 from ..stop import stop_requested, stops_swallowed_in_compiles
 from . import workspace as ws
-from .jit import kernel
-from .loop import act_torque, control_step, sense_and_law
+from .jit import WITH, kernel, path_of
+from .loop import RunPath, act_torque, control_step, sense_and_law
 from .rk4 import commit, stage2, stage3
 from .runner import CHUNK, RunOutcome, entry_point
 from .scheme import Dynamics, Stages, rk4_period
@@ -66,7 +77,16 @@ from .truth import log_row
 if TYPE_CHECKING:
     from .runner import Engine
 
-__all__ = ["BatchArrays", "BatchLoop", "BatchResult", "batch_arrays", "batchable"]
+__all__ = [
+    "EACH_RUNS_LAW",
+    "BatchArrays",
+    "BatchLoop",
+    "BatchResult",
+    "batch_arrays",
+    "batch_entries",
+    "batch_path",
+    "batchable",
+]
 
 log = logging.getLogger(__name__)
 
@@ -222,36 +242,54 @@ def _gather(w: NDArray[np.float64], rq: int, rv: int, rt: int, qb: NDArray[np.fl
 
 @kernel
 def _phase(
-    w: NDArray[np.float64],
-    buf: NDArray[np.float64],
+    B: BatchArrays,
+    j: int,
     k: int,
-    a4: NDArray[np.float64],
-    q_next: NDArray[np.float64],
-    law: int,
+    law: int | None,
     phase: int,
-    nt: NDArray[np.float64],
+    with_friction: bool | None = WITH,
+    with_elastic: bool | None = WITH,
+    with_stages: bool | None = WITH,
 ) -> int:
-    """One run's part of :func:`batch_step`: the kernels ``Engine.run`` calls, by ``phase``."""
+    """Run ``idx[j]``'s part of :func:`batch_step`: the kernels ``Engine.run`` calls, by ``phase``.
+
+    ``law``: the batch's law number (a literal: that law alone is compiled), or None for each
+    run's own ``laws[r]`` (the run-time switch over every built-in law).
+    """
+    r = B.idx[j]
+    w, buf = B.W[r], B.S[r]
     if phase == ACT:
-        return act_torque(w, k, nt)
+        return act_torque(w, k, B.NT[j], with_friction, with_elastic, with_stages)
+    number = B.laws[r] if law is None else law  # numba prunes the branch not taken
     if phase == SENSE_LAW:
-        return sense_and_law(w, buf, k, a4, q_next, law)
-    return control_step(w, buf, k, a4, q_next, law)
+        return sense_and_law(w, buf, k, B.AB[j], B.QN[j], number, with_friction, with_elastic)
+    return control_step(w, buf, k, B.AB[j], B.QN[j], number, with_friction, with_elastic,
+                        with_stages)  # fmt: skip
 
 
-@kernel(entry=True)
-def batch_step(B: BatchArrays, k: int, m: int, phase: int) -> int:
+@kernel
+def batch_step(
+    B: BatchArrays,
+    k: int,
+    m: int,
+    phase: int,
+    law: int | None = None,
+    with_friction: bool | None = WITH,
+    with_elastic: bool | None = WITH,
+    with_stages: bool | None = WITH,
+) -> int:
     """Step k of every running run up to RK4 stage 1 (or part of it); returns how many run on.
 
     Run ``r = idx[j]`` ends step k − 1 with ``AB[j]`` (its last stage's acceleration) and
     ``QN[j]`` (its next configuration); at k = steps[r] that commit is all and the run is done.
-    Else, by ``phase``: :data:`CONTROL`, :func:`~tdefx_pin.engine.loop.control_step` with its
-    law ``laws[r]``; :data:`SENSE_LAW`, ``sense_and_law``, which leaves (q_meas, q̇_meas, a_cmd)
-    in ``NQ``, ``NV``, ``NA`` for the nominal model's RNEA u = M0 a_cmd + C0 q̇ + g0; :data:`ACT`,
-    u = ``NT[j]`` (that RNEA) then ``act_step``. A run that stops records its flag and the
-    steps done (``flags[r]``, ``done[r]``, as ``Engine.run``) and leaves ``idx``; the others
-    move to the front and (but after SENSE_LAW) get their stage-1 state in ``QB``, ``VB``,
-    ``TB`` and n copies of q in ``QR`` (the unit-acceleration RNEA for M).
+    Else, by ``phase``: :data:`CONTROL`, :func:`~tdefx_pin.engine.loop.control_step` with the
+    batch's ``law`` (None: the run's own ``laws[r]``); :data:`SENSE_LAW`, ``sense_and_law``,
+    which leaves (q_meas, q̇_meas, a_cmd) in ``NQ``, ``NV``, ``NA`` for the nominal model's RNEA
+    u = M0 a_cmd + C0 q̇ + g0; :data:`ACT`, u = ``NT[j]`` (that RNEA) then ``act_step``. A run
+    that stops records its flag and the steps done (``flags[r]``, ``done[r]``, as
+    ``Engine.run``) and leaves ``idx``; the others move to the front and (but after
+    SENSE_LAW) get their stage-1 state in ``QB``, ``VB``, ``TB`` and n copies of q in ``QR``
+    (the unit-acceleration RNEA for M). The path arguments: the batch's (:func:`batch_path`).
     """
     W, idx = B.W, B.idx
     n = int(W[0, ws.N])
@@ -260,10 +298,10 @@ def batch_step(B: BatchArrays, k: int, m: int, phase: int) -> int:
         r = idx[j]
         w = W[r]
         if phase != ACT and k == B.steps[r]:
-            B.flags[r] = commit(w, B.AB[j], B.QN[j])
+            B.flags[r] = commit(w, B.AB[j], B.QN[j], with_friction, with_elastic)
             B.done[r] = k
             continue
-        flag = _phase(w, B.S[r], k, B.AB[j], B.QN[j], B.laws[r], phase, B.NT[j])
+        flag = _phase(B, j, k, law, phase, with_friction, with_elastic, with_stages)
         if flag != 0:
             B.flags[r] = flag
             B.done[r] = k
@@ -301,8 +339,16 @@ def spd_inverse(a: NDArray[np.float64]) -> None:
                     a[i, j] -= f * a[p, j]
 
 
-@kernel(entry=True)
-def batch_stage1(B: BatchArrays, k: int, m: int, cond_on: bool, logged: bool) -> None:
+@kernel
+def batch_stage1(
+    B: BatchArrays,
+    k: int,
+    m: int,
+    cond_on: bool,
+    logged: bool,
+    with_friction: bool | None = WITH,
+    with_elastic: bool | None = WITH,
+) -> None:
     """RK4 stage 1 and the step's metrics of every running run; gather the stage-2 state.
 
     ``MINV[j]`` holds M(q) of run idx[j] (or nothing, with ``cond_on`` False) and is inverted
@@ -313,44 +359,110 @@ def batch_stage1(B: BatchArrays, k: int, m: int, cond_on: bool, logged: bool) ->
         w = B.W[r]
         if cond_on:
             spd_inverse(B.MINV[j])
-        stage1_and_score(w, B.AB[j], B.ACC[r], k, B.MINV[j])
+        stage1_and_score(w, B.AB[j], B.ACC[r], k, B.MINV[j], with_friction, with_elastic)
         _gather(w, ws.QS, ws.VS, ws.TAU, B.QB[j], B.VB[j], B.TB[j])
         if logged:
             _gather(w, ws.Q, ws.V, ws.A1, B.LQ[j], B.LV[j], B.LA[j])
 
 
-@kernel(entry=True)
-def batch_stage2(B: BatchArrays, m: int) -> None:
+@kernel
+def batch_stage2(
+    B: BatchArrays, m: int, with_friction: bool | None = WITH, with_elastic: bool | None = WITH
+) -> None:
     """RK4 stage 2 of every running run; gather the stage-3 state."""
     for j in range(m):
         w = B.W[B.idx[j]]
-        stage2(w, B.AB[j])
+        stage2(w, B.AB[j], with_friction, with_elastic)
         _gather(w, ws.QS, ws.VS, ws.TAU, B.QB[j], B.VB[j], B.TB[j])
 
 
-@kernel(entry=True)
-def batch_stage3(B: BatchArrays, m: int) -> None:
+@kernel
+def batch_stage3(
+    B: BatchArrays, m: int, with_friction: bool | None = WITH, with_elastic: bool | None = WITH
+) -> None:
     """RK4 stage 3; gather the stage-4 state and the next configuration.
 
     ``QN[j] = q + dq``: ``pin.integrate`` on line joints (see the module docstring).
     """
     for j in range(m):
         w = B.W[B.idx[j]]
-        stage3(w, B.AB[j])
+        stage3(w, B.AB[j], with_friction, with_elastic)
         _gather(w, ws.QS, ws.VS, ws.TAU, B.QB[j], B.VB[j], B.TB[j])
         q, dq = ws.qat(w, ws.Q), ws.at(w, ws.DQ)
         for i in range(int(w[ws.N])):
             B.QN[j, i] = w[q + i] + w[dq + i]
 
 
-@kernel(entry=True)
-def batch_log(B: BatchArrays, k: int, m: int) -> None:
+@kernel
+def batch_log(
+    B: BatchArrays,
+    k: int,
+    m: int,
+    with_friction: bool | None = WITH,
+    with_elastic: bool | None = WITH,
+) -> None:
     """Log row k // every[r] of each running run r that logs at step k (``TR[j]``: its RNEA)."""
     for j in range(m):
         r = B.idx[j]
         every = B.every[r]
         if k % every == 0:
-            log_row(B.W[r], B.LOG[r], k // every, k, B.TR[j])
+            log_row(B.W[r], B.LOG[r], k // every, k, B.TR[j], with_friction, with_elastic)
+
+
+#: The law of a batch whose runs have different built-in laws (:func:`batch_path`): each
+#: run's own number ``laws[r]``, switched at run time over every built-in law.
+EACH_RUNS_LAW = -1
+
+
+def batch_path(engines: Sequence[Engine]) -> RunPath:
+    """The parts of the engine a batch of ``engines`` uses: its entry kernels' path.
+
+    The law: the runs' built-in law number when they all have the same, else
+    :data:`EACH_RUNS_LAW`. Friction, elastic joints, drive stages: on when any run has them
+    (:meth:`~tdefx_pin.engine.loop.RunPath.of` of each run's workspace); a run without them
+    takes the same branches at run time as in its single run (its workspace says so).
+    """
+    paths = [RunPath.of(e.w, e.law_id) for e in engines]
+    laws = {p.law for p in paths}
+    law = laws.pop() if len(laws) == 1 else EACH_RUNS_LAW
+    return RunPath(law, any(p.friction for p in paths), any(p.elastic for p in paths),
+                   any(p.stages for p in paths))  # fmt: skip
+
+
+@cache
+def batch_entries(path: RunPath) -> dict[str, Callable[..., Any]]:
+    """The batch's entry kernels for a batch's ``path`` (:func:`batch_path`), by name.
+
+    As :func:`~tdefx_pin.engine.loop.path_entries` for a run: closures over the path that
+    call the ``batch_*`` kernels with the law's number as a literal (only that law is
+    compiled; None for :data:`EACH_RUNS_LAW`, the run-time switch over ``laws[r]``) and the
+    path arguments (the parts no run has are never typed nor compiled). Compiled (or loaded
+    from numba's disk cache, per path) on the first call.
+    """
+    law = None if path.law == EACH_RUNS_LAW else path.law
+    fr, el, st = path_of(path.friction), path_of(path.elastic), path_of(path.stages)
+
+    @kernel(entry=True)
+    def step_(B: Any, k: int, m: int, phase: int) -> int:
+        return batch_step(B, k, m, phase, law, fr, el, st)
+
+    @kernel(entry=True)
+    def stage1_(B: Any, k: int, m: int, cond_on: bool, logged: bool) -> None:
+        batch_stage1(B, k, m, cond_on, logged, fr, el)
+
+    @kernel(entry=True)
+    def stage2_(B: Any, m: int) -> None:
+        batch_stage2(B, m, fr, el)
+
+    @kernel(entry=True)
+    def stage3_(B: Any, m: int) -> None:
+        batch_stage3(B, m, fr, el)
+
+    @kernel(entry=True)
+    def log_(B: Any, k: int, m: int) -> None:
+        batch_log(B, k, m, fr, el)
+
+    return {"step": step_, "stage1": stage1_, "stage2": stage2_, "stage3": stage3_, "log": log_}
 
 
 @dataclass
@@ -423,6 +535,7 @@ class BatchLoop:
         B.steps[:] = [e.steps for e in engines]
         B.every[:] = [e.every for e in engines]
         B.laws[:] = [e.law_id for e in engines]
+        self.path = batch_path(engines)  # what the entry kernels are compiled for
         self._m = R  # the running runs are idx[:_m]
         self.ZR = np.zeros((R * n, n))  # v = 0
         self.ER = np.tile(np.eye(n), (R, 1))  # unit accelerations: RNEA = the columns of M
@@ -438,18 +551,23 @@ class BatchLoop:
             self._entry = self._warm_up()
 
     def _warm_up(self) -> dict[str, Any]:
-        """Compile (or load) the batch kernels on copies, before the clock starts."""
+        """Compile (or load) the batch's entry kernels on copies, before the clock starts.
+
+        The entry kernels of the batch's path (:func:`batch_entries`): its law and the parts of
+        the engine its runs use.
+        """
         for e in self.engines:
             e.fill_chunk(0)  # the runs' first chunk, in W (also what the copy holds)
         B, R = self.B, self.R
         c = B.copies(LOG=B.LOG[:, :1].copy(), steps=np.full_like(B.steps, 2),
                      MINV=np.tile(np.eye(self.n), (R, 1, 1)))  # SPD, as M is  # fmt: skip
+        p = batch_entries(self.path)
         return {
-            "step": entry_point(batch_step, c, 0, R, CONTROL),
-            "stage1": entry_point(batch_stage1, c, 0, R, True, True),
-            "stage2": entry_point(batch_stage2, c, R),
-            "stage3": entry_point(batch_stage3, c, R),
-            "log": entry_point(batch_log, c, 0, R),
+            "step": entry_point(p["step"], c, 0, R, CONTROL),
+            "stage1": entry_point(p["stage1"], c, 0, R, True, True),
+            "stage2": entry_point(p["stage2"], c, R),
+            "stage3": entry_point(p["stage3"], c, R),
+            "log": entry_point(p["log"], c, 0, R),
         }
 
     def run(self) -> BatchResult:
