@@ -41,19 +41,20 @@ COMPILE_NOTICE = (
 #: initial_error_scale=0.5,1 --duration 0.3 --backend batch`` with an empty
 #: ``NUMBA_CACHE_DIR`` less the same sweep on the cache it filled (user + system CPU of the
 #: process and its children), by ``python scripts/startup_time.py --batch``, which measures it
-#: again and says when this figure is off by more than a quarter: 39.3 − 2.6 = 36.6 CPU s
-#: when preparing each run's engine also compiled a single run's loop entries, 33.4 − 1.9 =
-#: 31.5 since it does not (2026-12-24, the team's 2-core x86_64 Linux machine under a load of
-#: 6-8, Python 3.11.7, numba 0.68.1). It is the lock-step kernels (``batch_step``,
-#: ``batch_stage1``–``3``, ``batch_log``) with every built-in law the batch's law switch
-#: reaches, and the inner kernels they share with a run.
-BATCH_COMPILE_CPU_S = 32
+#: again and says when this figure is off by more than a quarter: 14.2 − 1.8 = 12.4 CPU s
+#: (median of 2, 2026-12-25, the team's 2-core x86_64 Linux machine under a load of about 1,
+#: Python 3.11.7, numba 0.68.1; 31.5 when the batch compiled every built-in law and every
+#: optional part). It is the lock-step kernels (``batch_step``, ``batch_stage1``–``3``,
+#: ``batch_log``) for the batch's path (its runs' law, the optional parts they use; see
+#: :func:`tdefx_pin.engine.batch.batch_entries`) and the inner kernels they share with a run.
+BATCH_COMPILE_CPU_S = 12
 
 #: The compile notice of the batch backend (:mod:`tdefx_pin.sweep.batch`): what it compiles
 #: is not what one run does, nor is its cost.
 BATCH_COMPILE_NOTICE = (
-    "compiling the engine's kernels for the batch backend: its lock-step kernels, with every "
-    "built-in law (first batch sweep on this machine or after an update; about "
+    "compiling the engine's kernels for the batch backend: its lock-step kernels, for the "
+    "batch's law and the parts its runs use (first batch sweep of them on this machine or "
+    "after an update; about "
     f"{BATCH_COMPILE_CPU_S} CPU s for a two_link sweep, cached for later sweeps)"
 )
 

@@ -135,19 +135,17 @@ def test_step_time_rounds_only_the_float_noise_of_k_h():
 
 
 def test_batch_sweep_says_the_batch_paths_compile_not_a_single_runs(tmp_path):
-    """The batch path compiles its lock-step kernels with every built-in law: about 32 CPU s
-    for a two_link sweep, not the paper run's 12; its notice names that figure."""
+    """The batch path compiles its own lock-step kernels, never a run's loop: its notice is
+    its own and names its own figure (``startup_time.py --batch`` measures it)."""
     from tdefx_pin.compile_notice import (
         BATCH_COMPILE_CPU_S,
         BATCH_COMPILE_NOTICE,
         COMPILE_NOTICE,
-        FIRST_RUN_COMPILE_CPU_S,
     )
     from tdefx_pin.engine.jit import compiled
 
     from .test_nb28_compile_notice import stderr_lines_of
 
-    assert BATCH_COMPILE_CPU_S > FIRST_RUN_COMPILE_CPU_S  # every law's lock-step kernels
     assert f"about {BATCH_COMPILE_CPU_S} CPU s" in BATCH_COMPILE_NOTICE
     assert "batch" in BATCH_COMPILE_NOTICE and BATCH_COMPILE_NOTICE != COMPILE_NOTICE
     if not compiled():
