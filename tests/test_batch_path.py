@@ -27,23 +27,17 @@ from tdefx_pin.sweep import SweepSpec, parse_axis, plan_sweep
 from tdefx_pin.sweep.batch import prepare_engine
 from tdefx_pin.sweep.worker import spec_robot
 
+from .compile_listener import COMPILE_LISTENER
 from .conftest import ROOT, TWO_LINK
 
 pytestmark = pytest.mark.skipif(not compiled(), reason="the batch loop needs numba")
 
 #: Runs a batch sweep (its CLI arguments as JSON) in this process; prints what numba compiled
 #: and the inner kernels Python called (through their twins: a batch should call none).
-_COMPILED = """
-import json, sys, tempfile
-from numba.core import event
+_COMPILED = (
+    COMPILE_LISTENER
+    + """
 from tdefx_pin.sweep import cli
-names = []
-class Seen(event.Listener):
-    def on_start(self, ev):
-        fn = ev.data["dispatcher"].py_func
-        names.append(f"{fn.__module__}.{fn.__qualname__}")
-    def on_end(self, ev):
-        pass
 with event.install_listener("numba:compile", Seen()):
     argv = [*json.loads(sys.argv[1]), "--backend", "batch", "--quiet"]
     assert cli.main([*argv, "--out", tempfile.mkdtemp() + "/sweep"]) == 0
@@ -53,6 +47,7 @@ twins = [f"{m.__name__}.{k}" for m in list(sys.modules.values())
          for k, obj in vars(m).items() if isinstance(obj, InnerKernel) and obj._twin is not None]
 print(json.dumps([sorted(set(names)), sorted(twins)]))
 """
+)
 
 
 def test_a_batch_of_one_law_compiles_that_law_alone_and_no_optional_part(tmp_path):

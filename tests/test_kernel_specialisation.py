@@ -23,22 +23,16 @@ from tdefx_pin.engine import loop
 from tdefx_pin.engine.jit import WITH, WITHOUT, compiled, path_of
 from tdefx_pin.laws import LAWS
 
+from .compile_listener import COMPILE_LISTENER
 from .conftest import ROOT
 
 pytestmark = pytest.mark.skipif(not compiled(), reason="needs the compiled engine (numba)")
 
 #: Runs the CLI jobs given as JSON argument lists; prints the qualified names numba compiled.
-_COMPILED = """
-import json, sys, tempfile
-from numba.core import event
+_COMPILED = (
+    COMPILE_LISTENER
+    + """
 from tdefx_pin import cli
-names = []
-class Seen(event.Listener):
-    def on_start(self, ev):
-        fn = ev.data["dispatcher"].py_func
-        names.append(f"{fn.__module__}.{fn.__qualname__}")
-    def on_end(self, ev):
-        pass
 out = []
 with event.install_listener("numba:compile", Seen()):
     for job in json.loads(sys.argv[1]):
@@ -47,6 +41,7 @@ with event.install_listener("numba:compile", Seen()):
         out.append(sorted(set(names)))
 print(json.dumps(out))
 """
+)
 
 _FRICTION = "tdefx_pin.engine.friction."
 _DRIVES = "tdefx_pin.engine.drive."  # the stages and the elastic joints
