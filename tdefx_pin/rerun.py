@@ -158,9 +158,12 @@ def input_roles(robot: Robot, cls: type[Controller]) -> dict[str, dict[str, str]
             pass
     out: dict[str, dict[str, str]] = {}
     for role, path in paths.items():
-        digest = _read_digest(robot, role) or file_sha256(path)
+        kept = _read_digest(robot, role)
+        digest = kept or file_sha256(path)
         if digest is not None:
-            out[role] = {"path": str(path.resolve()), "sha256": digest}
+            # bytes read at the load: the path they were read at (a link may point elsewhere now)
+            shown = path.absolute() if kept else path.resolve()
+            out[role] = {"path": str(shown), "sha256": digest}
     return out
 
 
@@ -556,8 +559,9 @@ def changed_inputs(recorded: Mapping[str, Any], robot: Robot, spec: RunSpec,
     if urdf_sha256 is not None:  # what was parsed, not what the path holds now
         now[str(Path(robot.urdf_path).resolve())] = urdf_sha256
     parsed = _read_digest(robot, "sidecar")
-    if robot.sidecar is not None and parsed is not None:  # what was parsed, as the URDF's
-        now[str(Path(robot.sidecar).resolve())] = parsed
+    if robot.sidecar is not None and parsed is not None:  # what was parsed, as the URDF's,
+        now.pop(str(Path(robot.sidecar).resolve()), None)  # at the path it was read at
+        now[str(Path(robot.sidecar).absolute())] = parsed
     # a file that sits elsewhere now (a built-in robot of another install) but holds what a
     # recorded one held is no change: compared by content
     same = set(now.values()) & set(files.values())
@@ -772,6 +776,7 @@ def reproduction(recorded: Mapping[str, Any], result: SimulationResult) -> Repro
     An interrupted recorded run is compared by its arrays up to its stop time (the rerun runs
     the whole duration: a run depends on it), not by its status and metrics (a stopped run's).
     """
+    recorded = as_this_version_records(recorded, result.summary)
     if recorded.get("status") == "interrupted":
         return _interrupted_reproduction(recorded, result)
     digest = run_digest_of(result.arrays)
@@ -802,6 +807,32 @@ def reproduction(recorded: Mapping[str, Any], result: SimulationResult) -> Repro
     claims = tuple(recorded_number_differences(recorded, result.summary, ROUNDING_TOLERANCE))
     return Reproduction(same, digest, old_digest, differences, "batch" in recorded, gap, claims,
                         ROUNDING_TOLERANCE, round_off_differs=checks)  # fmt: skip
+
+
+def as_this_version_records(recorded: Mapping[str, Any], now: Mapping[str, Any]) -> dict[str, Any]:
+    """A ``recorded`` summary with what earlier versions recorded in another form in this one's.
+
+    The scenario parameters (``parameters.scenario``) in their own kinds
+    (:func:`~tdefx_pin.scenarios.recorded_params`: earlier versions wrote ``sensor_delay`` 3.0
+    and ``measure_side`` 0.0), and a profile block marked as versions before the
+    ``lengthened`` mark marked the rerun's (``now``'s) own block
+    (:func:`~tdefx_pin.spec.resolve.marks_before_lengthened`) taken as that block. What the
+    file says otherwise is compared as it is.
+    """
+    from .scenarios import recorded_params
+    from .spec.resolve import marks_before_lengthened
+
+    out = dict(recorded)
+    parameters = out.get("parameters")
+    if isinstance(parameters, Mapping) and isinstance(parameters.get("scenario"), Mapping):
+        out["parameters"] = {**parameters, "scenario": recorded_params(parameters["scenario"])}
+    fresh = _plain_json({"spec": now.get("spec"), "dt": now.get("dt")})
+    old, new = _at(out, "spec", "profile"), _at(fresh, "spec", "profile")
+    dt = fresh["dt"]
+    earlier = isinstance(new, Mapping) and isinstance(dt, (int, float)) and old != new
+    if earlier and _plain_json(marks_before_lengthened(new, dt)) == old:
+        out["spec"] = {**out["spec"], "profile": new}
+    return out
 
 
 def _interrupted_reproduction(

@@ -67,6 +67,7 @@ __all__ = [
     "check_config",
     "make_controller",
     "marked_profile",
+    "marks_before_lengthened",
     "override_keys",
     "profile_record",
     "refuse_flag_conflicts",
@@ -627,6 +628,33 @@ def marked_profile(record: Mapping[str, Any], spec: RunSpec, robot: Robot) -> di
         else:
             entry["overridden"] = True
         entry["used"] = thaw(freeze(used))
+    return out
+
+
+def marks_before_lengthened(block: Mapping[str, Any], dt: float) -> dict[str, Any]:
+    """A profile ``block`` marked by :func:`marked_profile`, as earlier versions marked it.
+
+    Versions before the ``lengthened`` mark (a run of period ``dt`` [s]) marked a
+    ``per_period`` value ``converted`` (in their wording) only when its count of periods
+    changed, and never ``lengthened``; ``overridden`` entries as now. A rerun of a summary
+    those versions wrote compares its profile block with this.
+    """
+    out = thaw(block)
+    values = out.get("values")
+    profile_dt = values.get("simulation.dt", {}).get("value") if isinstance(values, dict) else None
+    for entry in values.values() if isinstance(values, dict) else ():
+        if not isinstance(entry, dict) or "converted" not in entry:
+            continue
+        entry.pop("lengthened", None)
+        value, used = entry.get("value"), entry.get("used")
+        if _same_numbers(value, used) or not isinstance(used, (int, float)):
+            for mark in ("converted", "used"):
+                entry.pop(mark, None)
+        elif isinstance(profile_dt, (int, float)):
+            entry["converted"] = (
+                f"{value} periods of the profile's dt = {profile_dt:g} s are {used:g} periods "
+                f"of this run's dt = {dt:g} s ({used * dt:g} s): the source's duration kept"
+            )
     return out
 
 
