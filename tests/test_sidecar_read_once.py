@@ -64,8 +64,10 @@ def test_a_sidecar_changed_after_the_load_changes_nothing_a_run_uses_or_records(
     params = res.summary["parameters"]
     assert params["initial"]["q"] == pytest.approx([2.1, 0.3])
     assert params["controller"]["alpha"] == 0.6
-    recorded = res.summary["inputs"][str(toml.resolve())]
-    assert recorded == hashlib.sha256(read).hexdigest()  # the bytes the arm was built from
+    recorded = res.summary["inputs"]
+    # the bytes the arm was built from, at the path they were read at (not the link's target)
+    assert recorded[str(toml.absolute())] == hashlib.sha256(read).hexdigest()
+    assert str(tmp_path / "elsewhere.toml") not in recorded
 
 
 def test_the_robot_keeps_the_tables_and_the_digest_it_read(arm: Path) -> None:
