@@ -594,14 +594,29 @@ def spec_differences(recorded: Mapping[str, Any]) -> list[str]:
     A spec edited after the run (a value changed, a parameter table emptied, the scenario
     renamed) no longer describes the recorded run: one phrase per disagreement.
     """
+    from .scenarios import parse_scenario_names, recorded_params
+
     spec, params = recorded.get("spec"), recorded.get("parameters")
     if not isinstance(spec, Mapping) or not isinstance(params, Mapping):
         return []  # files of versions before either: nothing to compare
+
+    def kinds(table: Any) -> Any:  # the spec holds validation's floats (measure_side 0.0)
+        return recorded_params(table) if isinstance(table, Mapping) else table
+
+    def terms(name: Any) -> Any:  # "saturation,noise" is the run recorded "noise,saturation"
+        try:
+            return ",".join(parse_scenario_names(name)) or "nominal"
+        except (ConfigError, TypeError, AttributeError):  # not a name: compared as it is
+            return name
+
     pairs = (
         ("spec.controller.params", _at(spec, "controller", "params"), params.get("controller")),
-        ("spec.scenario.name", _at(spec, "scenario", "name"), recorded.get("scenario")),
+        ("spec.scenario.name", terms(_at(spec, "scenario", "name")),
+         terms(recorded.get("scenario"))),
+        ("spec.scenario.params", kinds(_at(spec, "scenario", "params")),
+         kinds(params.get("scenario"))),
         ("spec.simulation", spec.get("simulation"), params.get("simulation")),
-    )
+    )  # fmt: skip
     out: list[str] = []
     for where, written, ran in pairs:
         if ran is None:

@@ -21,6 +21,7 @@ import sys
 import pytest
 
 from tdefx_pin.cli import main
+from tdefx_pin.rerun import spec_differences
 
 from .conftest import TWO_LINK
 
@@ -114,3 +115,26 @@ def test_an_earlier_summarys_profile_marks_reproduce(tmp_path, capsys, panda_pro
     )
     code, err = _rerun(tmp_path, edited, capsys)
     assert code == 3 and "spec.profile.values.scenario.sensor_delay.converted" in err, err
+
+
+@pytest.mark.parametrize("scenario", ["uncertain", "uncertain,friction", "saturation,noise"])
+def test_a_runs_spec_and_its_recorded_scenario_values_agree(tmp_path, scenario) -> None:
+    """The spec holds validation's floats, the record each value's kind: the same values."""
+    data = _run(tmp_path, [str(TWO_LINK), "--duration", "0.01", "--scenario", scenario])
+    assert spec_differences(data) == []
+    _scenario_as_floats(data)  # an earlier version's record
+    assert spec_differences(data) == []
+
+
+def test_an_edited_recorded_scenario_value_is_said_though_the_arrays_match(
+    tmp_path, capsys, panda_profiled
+) -> None:
+    """With the same arrays the description is not compared; the spec's own check says it."""
+    assert spec_differences(panda_profiled) == []
+    data = json.loads(json.dumps(panda_profiled))
+    data["parameters"]["scenario"]["measure_side"] = "motor"
+    assert spec_differences(data) == [
+        'spec.scenario.params.measure_side is "link", the recorded run ran with "motor"'
+    ]
+    _, err = _rerun(tmp_path, data, capsys)
+    assert "its spec was edited since the recorded run: spec.scenario.params.measure_side" in err
