@@ -36,8 +36,10 @@ from ..toml_files import read_toml
 from ..wording import command_line_wording
 from .backends import BACKENDS, BackendLostError, default_workers
 from .factory import check_backend
+from .files import check_own_dirs
 from .output import (
     RERUN_STATUSES,
+    RUNS_DIR,
     SUMMARY_CSV,
     SweepWriteError,
     check_resume,
@@ -372,6 +374,7 @@ def _dry_run(args: argparse.Namespace, plan: SweepPlan) -> None:
     rerun: dict[str, int] = {}
     if args.resume:
         check_resume(args.out, plan.identity(), plan.inputs)
+        check_own_dirs(args.out / RUNS_DIR, (r.run_id for r in plan.runs))  # as --resume does
         done, rerun = resume_preview(args.out, plan.header, plan.runs)
     todo = [run for run in plan.runs if run.run_id not in done]
     for run in todo:

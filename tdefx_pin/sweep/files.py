@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import os
 import stat
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +28,7 @@ __all__ = [
     "MAX_SUMMARY_CSV_LINES",
     "MAX_SUMMARY_CSV_LINE_CHARS",
     "MAX_SWEEP_JSON_BYTES",
+    "check_own_dirs",
     "own_dir",
     "read_json",
     "read_own",
@@ -105,10 +107,33 @@ def own_dir(path: Path) -> Path:
         return path
     except FileExistsError:
         pass
-    mode = os.lstat(path).st_mode
+    _refuse_planted(path, os.lstat(path).st_mode)
+    return path
+
+
+def check_own_dirs(runs: Path, run_ids: Iterable[str]) -> None:
+    """Refuse, without creating anything, what :func:`own_dir` would refuse in a sweep.
+
+    ``runs`` (a sweep's ``runs/``) and each ``runs/<id>/`` of ``run_ids`` that exists must be
+    a real directory (not a symbolic link, whatever it points to): a ``--resume`` checks them
+    before it runs anything, and ``--resume --dry-run`` makes the same check (the same line).
+
+    Raises:
+        ConfigError: The first such path that is a link or not a directory.
+    """
+    for path in (runs, *(runs / run_id for run_id in run_ids)):
+        try:
+            mode = os.lstat(path).st_mode
+        except FileNotFoundError:
+            if path == runs:
+                return  # no runs/ yet: no run folder either
+            continue
+        _refuse_planted(path, mode)
+
+
+def _refuse_planted(path: Path, mode: int) -> None:
     if not stat.S_ISDIR(mode):
         raise ConfigError(
             f"{path} is {file_kind(mode)}, not a folder written by tdefx-sweep (a run's files "
             f"would go there); {_fix()}"
         )
-    return path

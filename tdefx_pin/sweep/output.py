@@ -753,6 +753,17 @@ def _file_name(path: str) -> str:
     return path.replace("\\", "/").rstrip("/").rpartition("/")[2]
 
 
+def nothing_to_resume(directory: Path) -> ConfigError:
+    """The error of a resume of ``directory``, which holds no sweep (no ``sweep.json``).
+
+    Refused, not started anew: a mistyped folder would run the whole sweep again.
+    """
+    return ConfigError(
+        f"{resume_words()}: {directory} holds no sweep to resume (no {SWEEP_JSON}); give the "
+        f"folder of the sweep to resume, or leave out {resume_words()} to start one"
+    )
+
+
 def check_resume(
     directory: Path,
     identity: Mapping[str, Any],
@@ -765,8 +776,8 @@ def check_resume(
     they sit now (a folder of a version that recorded none is not compared).
 
     Raises:
-        ConfigError: ``sweep.json`` is missing beside a ``summary.csv`` with rows (nothing to
-            check the arguments against), is not a ``sweep.json`` of tdefx-sweep, records
+        ConfigError: ``sweep.json`` is missing (nothing to resume, or nothing to check a
+            ``summary.csv``'s rows against), is not a ``sweep.json`` of tdefx-sweep, records
             other arguments, or an input file changed since the sweep started.
     """
     table = directory / SUMMARY_CSV
@@ -781,7 +792,7 @@ def check_resume(
                 "its arguments cannot be checked against these; move the folder away to start "
                 f"again, or choose {another_out()}"
             )
-        return
+        raise nothing_to_resume(directory)
     # an earlier version recorded the robot's absolute path: compared without its folder
     old = {k: location_free(k, v) for k, v in old.items()}
     # both ways: a key only the recorded sweep has (its --profile) is an argument dropped now

@@ -40,7 +40,7 @@ from . import backends
 from .backends import leave_if_reimporting_main
 from .checks import check_sweep_spec
 from .factory import check_backend, make_backend
-from .files import own_dir
+from .files import check_own_dirs, own_dir
 from .output import (
     RUNS_DIR,
     SUMMARY_CSV,
@@ -51,6 +51,7 @@ from .output import (
     check_resume,
     columns,
     location_free,
+    nothing_to_resume,
     outcome_row,
     write_fault_words,
     write_json,
@@ -363,6 +364,8 @@ def run_sweep(
     _check_run_args(spec, out, backend, workers, scheduler, resume, progress)
     plan = spec if isinstance(spec, SweepPlan) else plan_sweep(spec)
     out = Path(out)
+    if resume and not os.path.lexists(out):
+        raise nothing_to_resume(out)  # before anything is created
     lock = _locked(out)
     try:
         with sigterm_stops_the_call():  # SIGTERM: RunInterrupted, the rows kept (as Ctrl-C)
@@ -448,6 +451,7 @@ def _run_locked(
     identity = plan.identity()
     if resume:
         check_resume(out, identity, plan.inputs)
+    check_own_dirs(out / RUNS_DIR, (r.run_id for r in plan.runs))  # planted links: at once
     try:
         own_dir(out / RUNS_DIR)  # before any run: a planted link there is refused at once
     except OSError as exc:
