@@ -562,11 +562,17 @@ def _substeps_fix(fit: int, dt: float, substeps: int) -> str:
     or a finer one, and the run's duration stays a whole number of periods (printed to 12
     digits: 6 could miss the duration check's 1e-6, e.g. 1.66667e-05 for m = 6). On the
     command line the flags (and the settings file's key); from Python the keyword arguments of
-    ``simulate``.
+    ``simulate``. Where ``fit`` is more than a run may take (:data:`~tdefx_pin.settings.
+    MAX_SUBSTEPS`), the finer ``dt`` alone.
     """
+    from .settings import MAX_SUBSTEPS
+
     finer = dt / math.ceil(fit / substeps)
+    shorter = setting_hint("dt", f"{finer:.12g}")
+    if fit > MAX_SUBSTEPS:  # refused as a setting: advise only what a run takes
+        return f"{shorter} (the {fit} substeps it takes at this dt are more than {MAX_SUBSTEPS})"
     table = f" ([simulation] substeps = {fit})" if command_line() else ""
-    return f"{setting_hint('substeps', fit)}{table} or {setting_hint('dt', f'{finer:.12g}')}"
+    return f"{setting_hint('substeps', fit)}{table} or {shorter}"
 
 
 def _refuse_unstable_springs(springs: NDArray[np.complex128], dt: float, substeps: int) -> None:

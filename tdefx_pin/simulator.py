@@ -352,6 +352,9 @@ def prepare_run(
     plant, torque_limit, unresolved = _checked_plant(o, q0, dq0)
     alpha = _truth_alpha(controller, robot.nv)
     stability = _tde_stability(robot, controller, alpha, o.poses, scenario)
+    # said once every check has passed: bad input gets its one line alone
+    _warn_if_only_t0_logged(settings)
+    _warn_if_no_step_after_transient(settings)
     return PreparedRun(
         spec=spec, robot=robot, controller=controller, scenario=scenario, settings=settings,
         reference=o.reference, plant=plant, torque_limit=torque_limit, alpha=alpha, q0=q0,
@@ -430,8 +433,6 @@ def _checked_start(o: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The log's size checked, and the initial state (q0, dq0) of the built run ``o``."""
     robot, settings, scenario = o.robot, o.settings, o.scenario
     _check_log_size(settings, robot.model.nq, robot.nv, scenario.joint_stiffness is not None)
-    _warn_if_only_t0_logged(settings)
-    _warn_if_no_step_after_transient(settings)
     q0, dq0 = _initial_state(robot, o.initial)
     if settings.initial_error_scale != 1.0:
         q0 = _scale_initial_error(robot.model, o.reference, q0, settings.initial_error_scale)
