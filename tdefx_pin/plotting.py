@@ -18,10 +18,15 @@ holds) and its entry to the same legend; every handle's ``legend``, ``lines`` an
 are read live from the figure, so the earlier handle sees the overlay too, and the title of
 a figure of ours stops naming one law once it holds several. ``label=`` names a result in
 the legend (default: its controller); a label already on the Axes gets a number, so every
-result has its own entry. An overlay draws the same panels of the same joints: Axes that an
-earlier plot drew with another panel, joint name or unit are refused
-(:class:`~tdefx_pin.exceptions.ParameterError`), since its curves would be relabelled; runs of
-two arms share Axes when their joints have the same names and units.
+result has its own entry. The ``q`` panel draws one ``"reference"`` for the results that
+track the same one (the same samples, to rounding); a result whose reference differs from
+every one drawn on the Axes (another arm's, another trajectory) gets its own, dashed in its
+colour and labelled ``"reference (<its label>)"``, and the title names every robot and
+scenario of the figure (``two_link / double_pendulum: ...``), never one for runs of two.
+An overlay draws the same panels of the same joints: Axes that an earlier plot drew with
+another panel, joint name or unit are refused (:class:`~tdefx_pin.exceptions.ParameterError`),
+since its curves would be relabelled; runs of two arms share Axes when their joints have the
+same names and units.
 
 Joints: ``joints=["joint2"]`` by name, ``joints=[1]`` by index (from 0), or one of either; an
 unknown name raises :class:`~tdefx_pin.exceptions.ParameterError` with the close matches.
@@ -89,7 +94,7 @@ __all__ = [
 Joints = str | int | Sequence[str | int] | None
 _INSET_GID = "tdefx_pin.zoom"
 _LEGEND_GID = "tdefx_pin.legend"
-_TITLE_ATTR = "_tdefx_pin_title"  # (suptitle Text, title without the law) on a figure of ours
+_TITLE_ATTR = "_tdefx_pin_title"  # (suptitle Text, (robot, scenario, dt) of each run) on ours
 _SHOWS_ATTR = "_tdefx_pin_shows"  # (panel, joint name, unit) an Axes of ours shows
 _HEADLESS: contextvars.ContextVar[bool] = contextvars.ContextVar(
     "tdefx_pin_headless", default=False
@@ -127,7 +132,7 @@ class ResultPlot:
         joints: The joint index (from 0) of each column.
 
     Its properties: ``lines`` (same shape as ``axes``: the list of ``Line2D`` on each main
-    Axes, every result drawn into it so far, the reference included; not the insets'
+    Axes, every result drawn into it so far, the references included; not the insets'
     copies), ``insets`` (the zoom inset of each Axes, or ``None``) and ``legend`` (the
     results' legend: a figure legend on a figure of our own, else one in the first Axes).
     """
@@ -540,7 +545,7 @@ def plot_comparison(
         for axis in grid.flat:
             axis.set_xlim(0.0, t_max)
     _legend(fig, grid, own, single and panels[0] in ("tde", "s"))
-    _title(fig, own, title, first, list(results))
+    _title(fig, own, title, list(results.values()), list(results))
     return ResultPlot(fig, grid, tuple(panels), tuple(j for j, _ in cols))
 
 
@@ -649,23 +654,39 @@ def _check_t_max(t_max: Any) -> None:
 
 
 def _title(
-    fig: Any, own: bool, title: str | None, first: SimulationResult, labels: list[str]
+    fig: Any, own: bool, title: str | None, runs: list[SimulationResult], labels: list[str]
 ) -> None:
     """The figure's title: robot and scenario, and the law when it shows one result.
 
     On a figure of ours that an overlay adds results to, the law is dropped from the title
-    (the legend names every result); a caller's figure and a given ``title`` are left alone.
+    (the legend names every result), and a robot, scenario or dt of an added result that the
+    title lacks is added to it (``two_link / double_pendulum: ...``): it never names one arm
+    for runs of two; a caller's figure and a given ``title`` are left alone.
     """
+    setups = [_setup(run) for run in runs]
     if own:
-        s = first.summary
-        base = f"{s.get('robot', '')}: scenario {s.get('scenario', '')}, dt = {s.get('dt', 0):g} s"
+        base = _title_base(setups)
         text = title or (base + (f", {labels[0]}" if len(labels) == 1 else ""))
         artist = fig.suptitle(text, fontsize="medium")
-        setattr(fig, _TITLE_ATTR, (artist, None if title else base))
+        setattr(fig, _TITLE_ATTR, (artist, None if title else setups))
         return
     ours = getattr(fig, _TITLE_ATTR, None)
     if ours is not None and ours[1] is not None:
-        ours[0].set_text(ours[1])
+        setups = [*ours[1], *setups]
+        setattr(fig, _TITLE_ATTR, (ours[0], setups))
+        ours[0].set_text(_title_base(setups))
+
+
+def _setup(run: SimulationResult) -> tuple[str, str, str]:
+    """(robot, scenario, dt) of ``run`` as its figure's title writes them."""
+    s = run.summary
+    return str(s.get("robot", "")), str(s.get("scenario", "")), f"{s.get('dt', 0):g}"
+
+
+def _title_base(setups: Sequence[tuple[str, str, str]]) -> str:
+    """``"robot: scenario S, dt = D s"``; values that differ between runs joined by ``" / "``."""
+    robot, scenario, dt = (" / ".join(dict.fromkeys(part)) for part in zip(*setups, strict=True))
+    return f"{robot}: scenario {scenario}, dt = {dt} s"
 
 
 def _labels_on(grid: Any) -> set[str]:
@@ -697,9 +718,28 @@ def _unique_labels(
     return out
 
 
+def _legend_entries(grid: Any) -> tuple[list[Any], list[str]]:
+    """(handles, labels) of the legend: the first Axes', and the references only others hold.
+
+    A result's own reference (``"reference (<result>)"``) may be drawn on another column
+    than the first (its joint 1 matched, its joint 2 did not) or on a ``q`` row below the
+    first: it is added, with the plain ``"reference"`` it is told apart from.
+    """
+    handles, labels = grid[0, 0].get_legend_handles_labels()
+    extra: dict[str, Any] = {}
+    for axis in grid.flat:
+        for line in _reference_lines(axis):
+            label = str(line.get_label())
+            if label not in labels and label not in extra:
+                extra[label] = line
+    if not any(label.startswith("reference (") for label in extra):
+        return handles, labels
+    return [*handles, *extra.values()], [*labels, *extra]
+
+
 def _legend(fig: Any, grid: Any, own: bool, skip: bool) -> Any:
     """One legend of every result on the Axes: rebuilt after an overlay, never doubled."""
-    handles, labels = grid[0, 0].get_legend_handles_labels()
+    handles, labels = _legend_entries(grid)
     ours = [lg for lg in fig.legends if lg.get_gid() == _LEGEND_GID]
     for old in ours:
         old.remove()
@@ -726,17 +766,13 @@ def _draw(
 ) -> None:
     inset = None if panel == "q" or (panel == "tde" and not single) else _inset(ax, t0, t_end)
     late: list[tuple[np.ndarray, np.ndarray]] = []
-    ref_drawn = any(str(line.get_label()) == "reference" for line in ax.lines)
     first = next(iter(results.values()))
     label = _panel_label(panel, *_units(first, j), single)
     for name, result in results.items():
         a = result.arrays
         t, color = a["t"], colors[name]
         if panel == "q":
-            if not ref_drawn:
-                q_ref = joint_position(a, result.summary, "q_ref", j)
-                ax.plot(t, q_ref, "k--", lw=1.2, label="reference")
-                ref_drawn = True
+            _draw_reference(ax, t, joint_position(a, result.summary, "q_ref", j), name, color)
             ax.plot(t, joint_position(a, result.summary, "q", j), color=color, lw=1.2, label=name)
             ax.set_ylabel(label)
         elif panel in ("error", "u", "s"):
@@ -778,6 +814,58 @@ def _draw(
         ax.text(0.5, 0.5, what, ha="center", va="center", transform=ax.transAxes)
     if panel == "tde" and single and ax.lines:
         ax.legend(loc="lower right", fontsize="x-small")
+
+
+def _reference_lines(ax: Any) -> list[Any]:
+    """The reference lines on ``ax``: ``"reference"``, then ``"reference (<result>)"`` ones."""
+    return [ln for ln in ax.lines if str(ln.get_label()).startswith("reference")]
+
+
+def _same_samples(t_old: np.ndarray, y_old: np.ndarray, t: np.ndarray, y: np.ndarray) -> bool:
+    """Whether ``(t, y)`` and ``(t_old, y_old)`` agree (to rounding) at every time both hold.
+
+    False when they share no sample time: nothing shows them to be the same reference.
+    """
+    if not len(t_old) or not len(t):
+        return False
+    right = np.clip(np.searchsorted(t_old, t), 0, len(t_old) - 1)
+    left = np.clip(right - 1, 0, len(t_old) - 1)
+    idx = np.where(np.abs(t_old[left] - t) < np.abs(t_old[right] - t), left, right)
+    tol = 1e-9 * max(1.0, float(np.max(np.abs(t))))
+    common = np.abs(t_old[idx] - t) <= tol
+    if not common.any():
+        return False
+    return bool(np.allclose(y_old[idx[common]], y[common], rtol=1e-7, atol=1e-9, equal_nan=True))
+
+
+def _draw_reference(ax: Any, t: np.ndarray, q_ref: np.ndarray, name: str, color: str) -> None:
+    """Draw result ``name``'s reference on ``ax`` unless a reference already drawn is the same.
+
+    The first reference on the Axes is ``"reference"`` (black, dashed); one that differs from
+    every reference drawn (another arm's, another trajectory) is ``"reference (<name>)"``,
+    dashed in its result's colour. A reference the same on every common sample as one drawn
+    adds no line; if it runs on past that line's end, the line is lengthened to cover it.
+    """
+    t, q_ref = np.asarray(t, dtype=float), np.asarray(q_ref, dtype=float)
+    drawn = _reference_lines(ax)
+    for line in drawn:
+        t_old = np.asarray(line.get_xdata(), dtype=float)
+        y_old = np.asarray(line.get_ydata(), dtype=float)
+        if not len(t_old):  # a run that logged no rows drew an empty one: this one fills it
+            line.set_data(t, q_ref)
+            return
+        if _same_samples(t_old, y_old, t, q_ref):
+            later = t > t_old[-1] + 1e-9 * max(1.0, abs(float(t_old[-1])))
+            if later.any():
+                line.set_data(np.concatenate([t_old, t[later]]),
+                              np.concatenate([y_old, q_ref[later]]))  # fmt: skip
+                ax.relim()
+                ax.autoscale_view()
+            return
+    if not drawn:
+        ax.plot(t, q_ref, "k--", lw=1.2, label="reference")
+    elif len(t):
+        ax.plot(t, q_ref, "--", color=color, lw=1.0, label=f"reference ({name})")
 
 
 def _units(result: SimulationResult, j: int) -> tuple[str, str]:
