@@ -827,20 +827,20 @@ def reproduction(recorded: Mapping[str, Any], result: SimulationResult) -> Repro
 def as_this_version_records(recorded: Mapping[str, Any], now: Mapping[str, Any]) -> dict[str, Any]:
     """A ``recorded`` summary with what earlier versions recorded in another form in this one's.
 
-    The scenario parameters (``parameters.scenario``) in their own kinds
-    (:func:`~tdefx_pin.scenarios.recorded_params`: earlier versions wrote ``sensor_delay`` 3.0
-    and ``measure_side`` 0.0), and a profile block marked as versions before the
-    ``lengthened`` mark marked the rerun's (``now``'s) own block
-    (:func:`~tdefx_pin.spec.resolve.marks_before_lengthened`) taken as that block. What the
-    file says otherwise is compared as it is.
+    The scenario parameters (``parameters.scenario``) in their own kinds, those of the
+    effects the scenario includes (:func:`_acting_record`: earlier versions wrote
+    ``sensor_delay`` 3.0, ``measure_side`` 0.0, and every effect's values), and a profile
+    block marked as versions before the ``lengthened`` mark marked the rerun's (``now``'s)
+    own block (:func:`~tdefx_pin.spec.resolve.marks_before_lengthened`) taken as that
+    block. What the file says otherwise is compared as it is.
     """
-    from .scenarios import recorded_params
     from .spec.resolve import marks_before_lengthened
 
     out = dict(recorded)
     parameters = out.get("parameters")
     if isinstance(parameters, Mapping) and isinstance(parameters.get("scenario"), Mapping):
-        out["parameters"] = {**parameters, "scenario": recorded_params(parameters["scenario"])}
+        scenario = _acting_record(out.get("scenario"), parameters["scenario"])
+        out["parameters"] = {**parameters, "scenario": scenario}
     fresh = _plain_json({"spec": now.get("spec"), "dt": now.get("dt")})
     old, new = _at(out, "spec", "profile"), _at(fresh, "spec", "profile")
     dt = fresh["dt"]
@@ -848,6 +848,22 @@ def as_this_version_records(recorded: Mapping[str, Any], now: Mapping[str, Any])
     if earlier and _plain_json(marks_before_lengthened(new, dt)) == old:
         out["spec"] = {**out["spec"], "profile": new}
     return out
+
+
+def _acting_record(name: Any, params: Mapping[str, Any]) -> dict[str, Any]:
+    """A recorded ``parameters.scenario`` as this version records it.
+
+    :func:`~tdefx_pin.scenarios.acting_params`, then
+    :func:`~tdefx_pin.scenarios.recorded_params`. Earlier versions also recorded the
+    parameters of effects the scenario ``name`` does not include (they never acted). Under a
+    name that is not a scenario's: the kinds only.
+    """
+    from .scenarios import acting_params, recorded_params
+
+    try:
+        return recorded_params(acting_params(name, params) if isinstance(name, str) else params)
+    except ConfigError:
+        return recorded_params(params)
 
 
 def _interrupted_reproduction(

@@ -95,6 +95,7 @@ __all__ = [
     "Noise",
     "Payload",
     "Scenario",
+    "acting_params",
     "backlash_limits",
     "make_scenario",
     "parse_scenario_names",
@@ -481,6 +482,23 @@ def used_params(name: str, values: Mapping[str, Any]) -> dict[str, Any]:
     components = parse_scenario_names(name)
     unused = {p.name for owner, ps in _EXTRA_PARAMS.items() if owner not in components for p in ps}
     return {k: v for k, v in values.items() if k not in unused}
+
+
+def acting_params(name: str, values: Mapping[str, Any]) -> dict[str, Any]:
+    """``values`` as a run of scenario ``name`` records them: those of the effects it includes.
+
+    :func:`used_params`, and without the f̃/d̃ coefficients where ``uncertain`` is not a part
+    (``nominal``, ``friction`` alone: f̃ = d̃ = 0). The sensor, drive and plant parameters
+    act in every scenario and stay.
+
+    Raises:
+        ConfigError: For an unknown scenario name.
+    """
+    out = used_params(name, values)
+    if "uncertain" in parse_scenario_names(name):
+        return out
+    absent = {p.name for p in _UNCERTAIN_PARAMS}
+    return {k: v for k, v in out.items() if k not in absent}
 
 
 def make_scenario(

@@ -75,7 +75,7 @@ from .references import Reference
 from .rerun import input_files
 from .result import SimulationResult
 from .robot import Robot, effort_limits, gravity_magnitude
-from .scenarios import Scenario, recorded_params
+from .scenarios import Scenario, acting_params, recorded_params
 from .settings import SimulationSettings
 from .stop import TerminatedCall, sigterm_stops_the_call
 from .wording import controller_hint, label, scenario_hint, setting_hint
@@ -835,7 +835,10 @@ def _summarise(
         "seed": s.seed,
         "parameters": {
             "controller": run.controller_params,
-            "scenario": {**recorded_params(run.scenario.params), **run.plant.describe()},
+            "scenario": {
+                **recorded_params(acting_params(run.scenario.name, run.scenario.params)),
+                **run.plant.describe(),
+            },
             "simulation": s.to_dict(),
             "robot": {
                 "gravity": gravity_magnitude(model),

@@ -74,6 +74,8 @@ def test_an_earlier_summarys_float_scenario_values_pass_as_rounding(tmp_path) ->
     assert data["parameters"]["scenario"]["measure_side"] == "link"
     _scenario_as_floats(data)
     assert data["parameters"]["scenario"]["measure_side"] == 0.0
+    assert "coulomb" not in data["parameters"]["scenario"]  # friction is not a part
+    data["parameters"]["scenario"].update(coulomb=0.5, payload_mass=0.5)  # never acted either
     same = _rerun_in_the_other_mode(tmp_path, data)
     assert same.returncode == 0 and "may round differently" in same.stderr, same.stderr
     data["parameters"]["scenario"]["measure_side"] = 1.0  # motor: not what ran
