@@ -59,6 +59,7 @@ __all__ = [
     "SummaryCsv",
     "SweepWriteError",
     "columns",
+    "discard_run_files",
     "outcome_row",
     "read_header",
     "read_rows",
@@ -230,12 +231,34 @@ class SummaryCsv:
         return {r["run_id"] for r in self.rows}
 
     def append(self, row: Mapping[str, str]) -> None:
-        """Write one row (one line, one ``write``) and push it to disk."""
+        """Write one row (one line, one ``write``) and push it to disk, or leave no part of it.
+
+        A write that fails part-way (a file-size limit or a full disk lets the first bytes
+        in: ``EFBIG``, ``ENOSPC``, ``EIO``) is cut off again, so the file holds exactly the
+        rows before, each ending in its newline, and the run has no row (``--resume`` runs it).
+
+        Raises:
+            OSError: The row could not be written (the file is as it was before).
+        """
         data = _line([row.get(c, "") for c in self.header]).encode()
-        while data:
-            data = data[os.write(self._fd, data) :]
-        os.fsync(self._fd)
+        size = os.fstat(self._fd).st_size  # [bytes]; one sweep per folder (its lock)
+        try:
+            while data:
+                data = data[os.write(self._fd, data) :]
+            os.fsync(self._fd)
+        except BaseException:
+            self._cut_back(size)
+            raise
         self.rows.append({c: row.get(c, "") for c in self.header})
+
+    def _cut_back(self, size: int) -> None:
+        """Truncate the file to ``size`` [bytes]: the part of a row a failed write let in."""
+        try:
+            os.ftruncate(self._fd, size)
+            os.fsync(self._fd)
+        except OSError as exc:  # the next reader drops the cut line with a warning
+            log.warning("could not remove the part of a row written to %s: %s", self.path,
+                        os_error_text(exc))  # fmt: skip
 
     def close(self) -> None:
         """Close the file."""
@@ -502,6 +525,25 @@ def write_run_files(
         ).save(run_dir)
     else:
         write_json(run_dir / "summary.json", summary)
+
+
+def discard_run_files(directory: Path, run_id: str) -> None:
+    """Remove the files :func:`write_run_files` wrote for ``run_id`` (its row was not written).
+
+    A run's files and its row are one step: a run without a row is not done and runs again
+    on ``--resume``, so its files go too. Only the sweep's own file names are removed (and
+    the folder, if that empties it); what cannot be removed is logged at debug level and
+    replaced when the run runs again.
+    """
+    run_dir = directory / RUNS_DIR / run_id
+    if not run_dir.is_dir() or run_dir.is_symlink():
+        return
+    try:
+        for name in ("timeseries.npz", "summary.json"):
+            (run_dir / name).unlink(missing_ok=True)
+        run_dir.rmdir()
+    except OSError as exc:
+        log.debug("could not remove the files of run %s: %s", run_id, os_error_text(exc))
 
 
 def read_rows(directory: str | Path) -> list[dict[str, str]]:

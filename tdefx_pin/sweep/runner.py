@@ -50,6 +50,7 @@ from .output import (
     SweepWriteError,
     check_resume,
     columns,
+    discard_run_files,
     location_free,
     outcome_row,
     write_fault_words,
@@ -279,6 +280,10 @@ def _record(
 ) -> None:
     """Write one run's files, then its row, with stop signals held until both are written.
 
+    One step: if either cannot be written, neither is left (:meth:`SummaryCsv.append` cuts
+    off a partial row, :func:`discard_run_files` removes the run's files), so ``--resume``
+    runs it again.
+
     The run is counted in ``counts`` inside the held block, so a signal delivered when the
     block ends (``KeyboardInterrupt``) finds the row it just wrote counted.
 
@@ -292,6 +297,8 @@ def _record(
             table.append(outcome_row(outcome, run.seed, run.values, n_dof))
             counts[outcome.status] += 1
         except (OSError, ResultWriteError) as exc:
+            # no row (append cut off what it let in): no files either, the run is not done
+            discard_run_files(out, outcome.run_id)
             raise _write_error(out / SUMMARY_CSV, exc, len(table.rows), outcome.run_id) from None
 
 
