@@ -33,6 +33,7 @@ import sys
 import threading
 import time
 import uuid
+import warnings
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
@@ -137,20 +138,29 @@ def _local_cluster(cluster_class: Any, workers: int) -> Any:
             ends them (:func:`leave_if_reimporting_main`): the message names the guard.
     """
     try:
-        return cluster_class(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=None,
-            # CRITICAL, not ERROR: a worker whose heartbeat meets the closing scheduler logs a
-            # traceback at ERROR (seen in CI after a killed worker). What a run raised reaches
-            # the sweep through its future, not the log.
-            silence_logs=logging.CRITICAL,
-        )
+        with warnings.catch_warnings():
+            # Its scheduler serves HTTP (no dashboard) on 8787, or on another port with a
+            # UserWarning when another cluster holds that one: nobody reads that port here.
+            warnings.filterwarnings("ignore", message=r"Port \d+ is already in use")
+            return _new_local_cluster(cluster_class, workers)
     except RuntimeError as exc:  # distributed's "Nanny failed to start."
         why = unguarded_script("the Dask cluster's worker processes")
         did_not = f"the local Dask cluster's workers did not start ({exc})"
         raise ConfigError(f"{did_not}; {why}") from None
+
+
+def _new_local_cluster(cluster_class: Any, workers: int) -> Any:
+    """``cluster_class(...)`` of ``workers`` one-thread worker processes, logs silenced."""
+    return cluster_class(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        # CRITICAL, not ERROR: a worker whose heartbeat meets the closing scheduler logs a
+        # traceback at ERROR (seen in CI after a killed worker). What a run raised reaches
+        # the sweep through its future, not the log.
+        silence_logs=logging.CRITICAL,
+    )
 
 
 def _connect(client_class: Any, scheduler: str) -> Any:
@@ -189,6 +199,23 @@ def hooked_run_task(task: RunTask) -> RunOutcome:
     """:func:`~tdefx_pin.sweep.worker.run_task` behind the :data:`HOLD_ENV` test hook."""
     hold(task.run_id)
     return run_task(task)
+
+
+def leveled_run_task(task: RunTask, log_level: int) -> RunOutcome:
+    """:func:`hooked_run_task` with ``tdefx_pin``'s log level set to the sweep's while it runs.
+
+    A Dask worker (of the local cluster or reached via ``--scheduler``) is not started by the
+    sweep, so the level comes with the task, as the process pool passes it to its workers
+    (:func:`_worker_main`): ``tdefx-sweep`` sets ``ERROR`` (the row records a run's warnings),
+    ``--debug`` ``DEBUG``. The worker's own level is restored afterwards.
+    """
+    logger = logging.getLogger("tdefx_pin")
+    before = logger.level
+    logger.setLevel(log_level)
+    try:
+        return hooked_run_task(task)
+    finally:
+        logger.setLevel(before)
 
 
 class Backend:
@@ -560,10 +587,11 @@ class DaskBackend(Backend):
         from distributed.client import FutureCancelledError
 
         token = uuid.uuid4().hex[:8]
+        level = logging.getLogger("tdefx_pin").getEffectiveLevel()  # as the pool's workers
         futures = {}
         for task in tasks:
             fut = self._client.submit(
-                hooked_run_task, task, pure=False, key=f"tdefx-{task.run_id}-{token}"
+                leveled_run_task, task, level, pure=False, key=f"tdefx-{task.run_id}-{token}"
             )
             futures[fut.key] = (fut, task)
         done = 0
