@@ -101,13 +101,14 @@ def _check_keys(spec: SweepSpec, cls: type) -> None:
 
     check_config(spec.config)
     keys = valid_keys(override_keys((cls,)))
+    choices = [k for k in keys if k != "seed"]  # every run's seed comes from the sweep's
     varied = [k for a in spec.axes for k in a.keys]
     for key in varied:
         if key not in keys:
-            raise ConfigError(unknown_choice(label("--vary key", "axis key"), key, keys))
+            raise ConfigError(unknown_choice(label("--vary key", "axis key"), key, choices))
     for key in spec.sets:
         if key not in keys:
-            raise ConfigError(unknown_choice(label("--set key", "sets= key"), key, keys))
+            raise ConfigError(unknown_choice(label("--set key", "sets= key"), key, choices))
     allowed = simulation_keys()
     for key in spec.simulation:
         if key not in allowed:
