@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -23,6 +24,7 @@ from tdefx_pin.integrity import (
     forcing_phase,
     forcing_substeps,
 )
+from tdefx_pin.settings import MAX_SUBSTEPS
 
 FAST = {"position_amp": 20.0, "position_freq": 1e4}
 
@@ -43,7 +45,12 @@ def test_the_phase_is_w_times_the_peak_speed_times_the_step_on_forced_joints():
 def test_the_advised_substeps_bring_the_phase_under_the_limit(phase, substeps):
     fit = forcing_substeps(phase, substeps)
     assert fit > substeps and phase * substeps / fit <= FORCING_PHASE_LIMIT
-    assert f"substeps={fit}" in forcing_cause(phase, 0, substeps, 1e-4)  # from Python
+    cause = forcing_cause(phase, 0, substeps, 1e-4)
+    if fit <= MAX_SUBSTEPS:
+        assert f"substeps={fit}" in cause  # from Python
+    else:  # more than a run takes: the finer dt alone, as fine a step
+        (dt,) = re.findall(r"\bdt=([0-9.e+-]+)", cause)
+        assert float(dt) <= 1e-4 / fit * substeps * (1 + 1e-9) and "substeps=" not in cause
 
 
 def test_a_forcing_faster_than_the_step_is_untrusted_and_the_advice_is_ok(two_link):
