@@ -565,12 +565,14 @@ def _substeps_fix(fit: int, dt: float, substeps: int) -> str:
     ``simulate``. Where ``fit`` is more than a run may take (:data:`~tdefx_pin.settings.
     MAX_SUBSTEPS`), the finer ``dt`` alone.
     """
-    from .settings import MAX_SUBSTEPS
+    from .settings import MAX_STEPS, MAX_SUBSTEPS
 
     finer = dt / math.ceil(fit / substeps)
     shorter = setting_hint("dt", f"{finer:.12g}")
     if fit > MAX_SUBSTEPS:  # refused as a setting: advise only what a run takes
-        return f"{shorter} (the {fit} substeps it takes at this dt are more than {MAX_SUBSTEPS})"
+        return (f"{shorter} (the {fit} substeps it takes at this dt are more than "
+                f"{MAX_SUBSTEPS}; a run of at most {MAX_STEPS * finer:.3g} s there: "
+                f"{MAX_STEPS:.0e} control steps), or a smaller damping or stiffness")  # fmt: skip
     table = f" ([simulation] substeps = {fit})" if command_line() else ""
     return f"{setting_hint('substeps', fit)}{table} or {shorter}"
 

@@ -699,7 +699,7 @@ def _colors_on(grid: Any) -> list[str]:
         str(line.get_color())
         for axis in grid.flat
         for line in axis.lines
-        if not str(line.get_label()).startswith(("reference", "_"))
+        if line.get_gid() != REFERENCE_GID and not str(line.get_label()).startswith("_")
     ]
 
 
@@ -732,7 +732,7 @@ def _legend_entries(grid: Any) -> tuple[list[Any], list[str]]:
             label = str(line.get_label())
             if label not in labels and label not in extra:
                 extra[label] = line
-    if not any(label.startswith("reference (") for label in extra):
+    if all(label == "reference" for label in extra):  # no result's own reference
         return handles, labels
     return [*handles, *extra.values()], [*labels, *extra]
 
@@ -816,9 +816,13 @@ def _draw(
         ax.legend(loc="lower right", fontsize="x-small")
 
 
+#: The ``gid`` of a reference line (a result's own label may start with "reference").
+REFERENCE_GID = "tdefx_pin-reference"
+
+
 def _reference_lines(ax: Any) -> list[Any]:
     """The reference lines on ``ax``: ``"reference"``, then ``"reference (<result>)"`` ones."""
-    return [ln for ln in ax.lines if str(ln.get_label()).startswith("reference")]
+    return [ln for ln in ax.lines if ln.get_gid() == REFERENCE_GID]
 
 
 def _same_samples(t_old: np.ndarray, y_old: np.ndarray, t: np.ndarray, y: np.ndarray) -> bool:
@@ -863,9 +867,10 @@ def _draw_reference(ax: Any, t: np.ndarray, q_ref: np.ndarray, name: str, color:
                 ax.autoscale_view()
             return
     if not drawn:
-        ax.plot(t, q_ref, "k--", lw=1.2, label="reference")
+        ax.plot(t, q_ref, "k--", lw=1.2, label="reference", gid=REFERENCE_GID)
     elif len(t):
-        ax.plot(t, q_ref, "--", color=color, lw=1.0, label=f"reference ({name})")
+        ax.plot(t, q_ref, "--", color=color, lw=1.0, label=f"reference ({name})",
+                gid=REFERENCE_GID)  # fmt: skip
 
 
 def _units(result: SimulationResult, j: int) -> tuple[str, str]:

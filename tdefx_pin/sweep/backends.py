@@ -207,15 +207,27 @@ def leveled_run_task(task: RunTask, log_level: int) -> RunOutcome:
     A Dask worker (of the local cluster or reached via ``--scheduler``) is not started by the
     sweep, so the level comes with the task, as the process pool passes it to its workers
     (:func:`_worker_main`): ``tdefx-sweep`` sets ``ERROR`` (the row records a run's warnings),
-    ``--debug`` ``DEBUG``. The worker's own level is restored afterwards.
+    ``--debug`` ``DEBUG``. The worker's own level is restored when the last task running
+    there ends (a worker may run tasks on several threads: the level is the process's).
     """
     logger = logging.getLogger("tdefx_pin")
-    before = logger.level
-    logger.setLevel(log_level)
+    with _LEVELED_LOCK:
+        if not _LEVELED:
+            _LEVELED.append(logger.level)  # the worker's own, under the running tasks
+        _LEVELED.append(log_level)
+        logger.setLevel(log_level)
     try:
         return hooked_run_task(task)
     finally:
-        logger.setLevel(before)
+        with _LEVELED_LOCK:
+            _LEVELED.remove(log_level)
+            if len(_LEVELED) == 1:
+                logger.setLevel(_LEVELED.pop())
+
+
+#: Guards :data:`_LEVELED`: the worker's own ``tdefx_pin`` level, then each running task's.
+_LEVELED_LOCK = threading.Lock()
+_LEVELED: list[int] = []
 
 
 class Backend:

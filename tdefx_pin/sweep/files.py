@@ -128,6 +128,8 @@ def check_own_dirs(runs: Path, run_ids: Iterable[str]) -> None:
             if path == runs:
                 return  # no runs/ yet: no run folder either
             continue
+        except OSError:  # runs/ cannot be searched: nothing can be written through it either
+            return  # (writing there fails with its own line)
         _refuse_planted(path, mode)
 
 

@@ -538,12 +538,11 @@ def discard_run_files(directory: Path, run_id: str) -> None:
     run_dir = directory / RUNS_DIR / run_id
     if not run_dir.is_dir() or run_dir.is_symlink():
         return
-    try:
-        for name in ("timeseries.npz", "summary.json"):
-            (run_dir / name).unlink(missing_ok=True)
-        run_dir.rmdir()
-    except OSError as exc:
-        log.debug("could not remove the files of run %s: %s", run_id, os_error_text(exc))
+    for path in (run_dir / "timeseries.npz", run_dir / "summary.json", run_dir):
+        try:
+            path.rmdir() if path == run_dir else path.unlink(missing_ok=True)
+        except OSError as exc:
+            log.debug("could not remove %s of run %s: %s", path.name, run_id, os_error_text(exc))
 
 
 def read_rows(directory: str | Path) -> list[dict[str, str]]:
