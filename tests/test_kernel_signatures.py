@@ -149,4 +149,8 @@ def test_the_named_layout_kernels_compile_nopython_cached_without_refcounts():
     for k in kernels:
         assert k.targetoptions.get("nopython") is True, k
         assert k.targetoptions.get("_nrt") is False, k
-        assert type(k._cache).__name__ == "FunctionCache", k
+        # numba's FunctionCache, a write fault of which is a warning (engine/kernel_cache.py)
+        assert [c.__name__ for c in type(k._cache).__mro__[:2]] == [
+            "FaultTolerantCache",
+            "FunctionCache",
+        ], k

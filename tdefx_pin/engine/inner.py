@@ -54,7 +54,8 @@ import llvmlite.binding as llvm
 import numba
 from numba.core import compiler
 from numba.core.codegen import JITCodeLibrary, RuntimeLinker
-from numba.core.registry import CPUDispatcher
+
+from .kernel_cache import CachingDispatcher, dispatcher
 
 log = logging.getLogger("tdefx_pin.engine.jit")
 
@@ -170,7 +171,7 @@ def link_only_supported() -> bool:
     )
 
 
-class InnerKernel(CPUDispatcher):
+class InnerKernel(CachingDispatcher):
     """A kernel compiled without numba's Python wrapper; a call from Python runs its twin."""
 
     _twin: Any = None
@@ -231,10 +232,6 @@ def inner_options() -> dict[str, Any]:
 
 def inner_kernel(fn: Any, options: dict[str, Any]) -> InnerKernel:
     """``numba.njit(**options)(fn)`` as an :class:`InnerKernel`, cached on disk as njit's is."""
-    targetoptions = {k: v for k, v in options.items() if k != "cache"}
-    targetoptions.update(nopython=True, no_cpython_wrapper=True)
     pipeline = inner_options()["pipeline_class"]
-    disp = InnerKernel(py_func=fn, locals={}, targetoptions=targetoptions, pipeline_class=pipeline)
-    if options.get("cache"):
-        disp.enable_caching()
-    return disp
+    inner = {**options, "no_cpython_wrapper": True, "pipeline_class": pipeline}
+    return dispatcher(fn, inner, InnerKernel)

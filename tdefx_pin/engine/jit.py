@@ -173,7 +173,7 @@ _STAMP = "kernels.sha256"
 
 
 #: Sources that decide how the kernels are compiled and cached (relative to the package).
-_COMPILER_SOURCES = frozenset({"engine/inner.py"})
+_COMPILER_SOURCES = frozenset({"engine/inner.py", "engine/kernel_cache.py"})
 
 
 def kernel_sources_digest(package: Path) -> str:
@@ -274,7 +274,6 @@ def kernel(
     def wrap(f: F) -> F:
         if not compiled():
             return plain if plain is not None else f  # type: ignore[return-value]
-        import numba
 
         options: dict[str, Any] = {"cache": True, "no_cfunc_wrapper": True}
         if inline:
@@ -292,6 +291,8 @@ def kernel(
             from .inner import inner_kernel
 
             return inner_kernel(f, options)  # type: ignore[return-value]
-        return numba.njit(**options)(f)
+        from .kernel_cache import dispatcher
+
+        return dispatcher(f, options)
 
     return wrap if fn is None else wrap(fn)
