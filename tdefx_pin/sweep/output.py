@@ -36,7 +36,7 @@ import numpy as np
 
 from ..exceptions import ConfigError
 from ..metric_table import kind_dependent_metrics, mixed_kinds, sweep_metrics, timing_metrics
-from ..result import atomic_write
+from ..result import SUMMARY_FILE, TIMESERIES_FILE, atomic_write
 from ..run_dir import is_write_fault, os_error_text, space_remedy
 from ..safe_io import open_no_follow
 from ..wording import another_out, command_line, label, resume_hint, resume_words
@@ -538,11 +538,15 @@ def discard_run_files(directory: Path, run_id: str) -> None:
     run_dir = directory / RUNS_DIR / run_id
     if not run_dir.is_dir() or run_dir.is_symlink():
         return
-    for path in (run_dir / "timeseries.npz", run_dir / "summary.json", run_dir):
+    for name in (TIMESERIES_FILE, SUMMARY_FILE):  # each on its own: one may fail, not both
         try:
-            path.rmdir() if path == run_dir else path.unlink(missing_ok=True)
+            (run_dir / name).unlink(missing_ok=True)
         except OSError as exc:
-            log.debug("could not remove %s of run %s: %s", path.name, run_id, os_error_text(exc))
+            log.debug("could not remove %s of run %s: %s", name, run_id, os_error_text(exc))
+    try:
+        run_dir.rmdir()  # only if that emptied it
+    except OSError as exc:
+        log.debug("left the folder of run %s: %s", run_id, os_error_text(exc))
 
 
 def read_rows(directory: str | Path) -> list[dict[str, str]]:
