@@ -158,21 +158,25 @@ def input_roles(robot: Robot, cls: type[Controller]) -> dict[str, dict[str, str]
             pass
     out: dict[str, dict[str, str]] = {}
     for role, path in paths.items():
-        kept = _read_digest(robot, role)
-        digest = kept or file_sha256(path)
+        shown, digest = _input_digest(robot, role, path)
         if digest is not None:
-            # bytes read at the load: the path they were read at (a link may point elsewhere now)
-            shown = path.absolute() if kept else path.resolve()
-            out[role] = {"path": str(shown), "sha256": digest}
+            out[role] = {"path": shown, "sha256": digest}
     return out
 
 
-def _read_digest(robot: Robot, role: str) -> str | None:
-    """SHA-256 of the bytes the loader parsed for ``role`` (the sidecar's), if it kept it."""
-    contents = getattr(robot, "sidecar_contents", None)
-    if role != "sidecar" or contents is None or robot.sidecar is None:
-        return None
-    return contents.sha256 if contents.path == Path(robot.sidecar) else None
+def _input_digest(robot: Robot, role: str, path: Path,
+                  parsed: str | None = None) -> tuple[str, str | None]:  # fmt: skip
+    """``(path as recorded, SHA-256)`` of the input ``role`` of a run of ``robot`` at ``path``.
+
+    The digest of the bytes the arm was built from where they were kept (``parsed``: the
+    URDF's a rerun checked; the sidecar's the loader read), at the path they were read at (a
+    link there may point elsewhere now); else the file's now (``None``: not a regular file),
+    at its real path.
+    """
+    contents = getattr(robot, "sidecar_contents", None) if role == "sidecar" else None
+    if contents is not None and robot.sidecar is not None and contents.path == Path(robot.sidecar):
+        return str(path.absolute()), contents.sha256
+    return str(path.resolve()), parsed if parsed is not None else file_sha256(path)
 
 
 # -- before the rerun --------------------------------------------------------------------------
@@ -551,17 +555,13 @@ def changed_inputs(recorded: Mapping[str, Any], robot: Robot, spec: RunSpec,
     files = {k: v for k, v in given.items() if isinstance(k, str) and isinstance(v, str)}
     damaged = [f"the recorded inputs have {len(given) - len(files)} entries that are not a "
                "path and its sha256"] if len(files) < len(given) else []  # fmt: skip
-    paths = [Path(robot.urdf_path), *([Path(robot.sidecar)] if robot.sidecar else [])]
+    inputs = [("urdf", Path(robot.urdf_path), urdf_sha256)]  # what was parsed, not read again
+    if robot.sidecar:
+        inputs.append(("sidecar", Path(robot.sidecar), None))
     where, _, _ = spec.controller.rpartition(":")
     if is_plugin(spec.controller) and where.endswith(".py"):
-        paths.append(Path(where))
-    now = {str(p.resolve()): file_sha256(p) for p in paths}
-    if urdf_sha256 is not None:  # what was parsed, not what the path holds now
-        now[str(Path(robot.urdf_path).resolve())] = urdf_sha256
-    parsed = _read_digest(robot, "sidecar")
-    if robot.sidecar is not None and parsed is not None:  # what was parsed, as the URDF's,
-        now.pop(str(Path(robot.sidecar).resolve()), None)  # at the path it was read at
-        now[str(Path(robot.sidecar).absolute())] = parsed
+        inputs.append(("plugin", Path(where), None))
+    now = dict(_input_digest(robot, role, path, parsed) for role, path, parsed in inputs)
     # a file that sits elsewhere now (a built-in robot of another install) but holds what a
     # recorded one held is no change: compared by content
     same = set(now.values()) & set(files.values())
