@@ -35,6 +35,7 @@ from .metric_table import round_off_metrics, timing_metrics
 from .packaged import packaged_robot
 from .result import MAX_SUMMARY_BYTES, run_digest_of
 from .safe_io import parse_json_bytes, read_regular_file
+from .sidecar import kept_contents
 from .toml_files import MAX_TOML_BYTES
 from .urdf_check import MAX_URDF_BYTES
 
@@ -173,8 +174,8 @@ def _input_digest(robot: Robot, role: str, path: Path,
     link there may point elsewhere now); else the file's now (``None``: not a regular file),
     at its real path.
     """
-    contents = getattr(robot, "sidecar_contents", None) if role == "sidecar" else None
-    if contents is not None and robot.sidecar is not None and contents.path == Path(robot.sidecar):
+    contents = kept_contents(robot) if role == "sidecar" else None
+    if contents is not None:
         return str(path.absolute()), contents.sha256
     return str(path.resolve()), parsed if parsed is not None else file_sha256(path)
 

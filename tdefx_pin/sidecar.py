@@ -28,6 +28,7 @@ if TYPE_CHECKING:
 __all__ = [
     "ROBOT_KEYS",
     "SidecarContents",
+    "kept_contents",
     "read_sidecar",
     "robot_sidecar",
     "robot_table",
@@ -110,19 +111,25 @@ def sidecar_robot_table(path: Path | None, follow: bool = True) -> dict[str, Any
     return {} if path is None else read_sidecar(path, follow).robot
 
 
-def _contents(robot: Robot) -> SidecarContents | None:
-    """What the loader read of ``robot``'s sidecar; read now for a robot built otherwise.
+def kept_contents(robot: Robot) -> SidecarContents | None:
+    """What the loader read of ``robot``'s sidecar, if it is of the file ``robot.sidecar`` names.
 
-    A robot whose ``sidecar`` names another file than the one its loader read (a copy made
-    with :func:`dataclasses.replace`) gets that file's contents.
+    ``None`` without a sidecar, for a robot built otherwise, or for one whose ``sidecar`` names
+    another file than its loader read (a copy made with :func:`dataclasses.replace`).
     """
     contents = getattr(robot, "sidecar_contents", None)
     path = getattr(robot, "sidecar", None)
+    if contents is None or path is None or contents.path != Path(path):
+        return None
+    return contents
+
+
+def _contents(robot: Robot) -> SidecarContents | None:
+    """What the loader read of ``robot``'s sidecar (:func:`kept_contents`), else read now."""
+    path = getattr(robot, "sidecar", None)
     if path is None:
         return None
-    if contents is None or contents.path != Path(path):
-        return read_sidecar(Path(path))
-    return contents
+    return kept_contents(robot) or read_sidecar(Path(path))
 
 
 def robot_table(robot: Robot) -> dict[str, Any]:
