@@ -66,7 +66,7 @@ from numpy.typing import NDArray
 from ..controllers.registry import controller_label
 from ..stop import stop_requested, stops_swallowed_in_compiles
 from . import workspace as ws
-from .jit import WITH, kernel, path_of
+from .jit import WITH, kernel, memoised_typing, path_of
 from .loop import RunPath, act_torque, control_step, sense_and_law
 from .rk4 import commit, stage2, stage3
 from .runner import CHUNK, RunOutcome, entry_point
@@ -547,7 +547,8 @@ class BatchLoop:
         self.pool0 = pin.ModelPool(gravity_free, self.threads)
         if self.accel:
             self.pool_nominal = pin.ModelPool(engines[0].controller.nominal_model, self.threads)
-        with stops_swallowed_in_compiles():  # a Ctrl-C numba's compile swallowed: raised
+        # a Ctrl-C numba's compile swallowed is raised; builtin calls typed once
+        with stops_swallowed_in_compiles(), memoised_typing():
             self._entry = self._warm_up()
 
     def _warm_up(self) -> dict[str, Any]:

@@ -62,6 +62,7 @@ __all__ = [
     "disabled_by_env",
     "drop_stale_cache",
     "kernel",
+    "memoised_typing",
     "notice_compiles",
     "path_of",
 ]
@@ -140,6 +141,21 @@ def notice_compiles(notify: Callable[[], None]) -> Iterator[None]:
             pass
 
     with event.install_listener("numba:compile", _FirstCompile()):
+        yield
+
+
+@contextmanager
+def memoised_typing() -> Iterator[None]:
+    """Compiles inside the block type builtin calls through a memo (:mod:`.typing_memo`).
+
+    Plain Python (no numba, ``TDEFX_PIN_FAST=0``): nothing is compiled, nothing to do.
+    """
+    if not compiled():
+        yield
+        return
+    from .typing_memo import memoised_typing as memoised
+
+    with memoised():
         yield
 
 

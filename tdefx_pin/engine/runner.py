@@ -46,7 +46,7 @@ from .boundary import (
 )
 from .friction import diagnostics as friction_diagnostics
 from .friction import impulse_work, pack_friction
-from .jit import compiled
+from .jit import compiled, memoised_typing
 from .loop import TORQUE_DIVERGED, RunPath, path_entries
 from .rk4 import CONFIGURATION_DIVERGED
 from .scheme import Dynamics, Stages, pin_dynamics, rk4_period
@@ -382,7 +382,8 @@ class Engine:
         workspace and never calls it: it would compile a single run's loop for nothing.
         """
         if self._entries is None:
-            with stops_swallowed_in_compiles():  # a Ctrl-C numba's compile swallowed: raised
+            # a Ctrl-C numba's compile swallowed is raised; builtin calls typed once
+            with stops_swallowed_in_compiles(), memoised_typing():
                 self._entries = self._warm_up()
 
     @property
