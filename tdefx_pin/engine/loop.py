@@ -35,7 +35,7 @@ from .drive import elastic
 from .friction import begin_step
 from .geometry import joint_coordinate, set_configuration
 from .jit import WITH, compiled, kernel, path_of
-from .rk4 import commit, plant_torque, restart, stage2, stage3, substage1
+from .rk4 import commit, plant_torque, restart, stage23, substage1
 from .score import stage1_and_score
 from .sensing import SensorInput, sense
 from .truth import log_row
@@ -356,12 +356,8 @@ def path_entries(path: RunPath) -> dict[str, Callable[..., Any]]:
         substage1(w, a, fr, el)
 
     @kernel(entry=True)
-    def stage2_(w: Any, a: Any) -> None:
-        stage2(w, a, fr, el)
-
-    @kernel(entry=True)
-    def stage3_(w: Any, a: Any) -> None:
-        stage3(w, a, fr, el)
+    def stage23_(w: Any, a: Any) -> None:
+        stage23(w, a, fr, el)
 
     @kernel(entry=True)
     def restart_(w: Any, a4: Any, q_next: Any) -> None:
@@ -378,6 +374,6 @@ def path_entries(path: RunPath) -> dict[str, Callable[..., Any]]:
     return {
         "control_step": control_step_, "sense_and_law": sense_and_law_,
         "sense_step": sense_step_, "act_step": act_step_, "act_torque": act_torque_,
-        "stage1": stage1_, "substage1": substage1_, "stage2": stage2_, "stage3": stage3_,
+        "stage1": stage1_, "substage1": substage1_, "stage2": stage23_, "stage3": stage23_,
         "restart": restart_, "commit": commit_, "log_row": log_row_,
     }  # fmt: skip

@@ -134,6 +134,8 @@ def stage(w: NDArray[np.float64], a: NDArray[np.float64], i: int, with_friction:
     accq, accv, a1, dq = ws.at(w, ws.ACCQ), ws.at(w, ws.ACCV), ws.at(w, ws.A1), ws.at(w, ws.DQ)
     c = h if i == 3 else 0.5 * h
     first = i <= 1  # stage 1; i = 0: stage 1 of a later substep (keeps the step's a1)
+    if first:
+        w[ws.STAGE] = 2.0  # the stage stage23 takes next
     work(w, v if first else vs, 1.0 if first else 2.0, with_elastic)  # TAU: this stage's torque
     f0 = int(w[ws.FRICTION])
     # stage 1 of the control step: friction.decide (score.py)
@@ -204,6 +206,20 @@ def stage3(w: NDArray[np.float64], a: NDArray[np.float64], with_friction: bool |
            with_elastic: bool | None = WITH) -> None:  # fmt: skip
     """:func:`stage` 3."""
     stage(w, a, np.int64(3), with_friction, with_elastic)
+
+
+@kernel
+def stage23(w: NDArray[np.float64], a: NDArray[np.float64], with_friction: bool | None = WITH,
+            with_elastic: bool | None = WITH) -> None:  # fmt: skip
+    """:func:`stage` 2 or 3, whichever comes next (``w[STAGE]``: 2 after a stage 1, then 3).
+
+    The loop's one entry kernel for both stages, so a first run compiles the stage's call tree
+    into one entry, not two (about 0.3 CPU s); the stage number is read from the workspace,
+    not passed (an int argument costs a few % per call).
+    """
+    i = int(w[ws.STAGE])
+    w[ws.STAGE] = 3.0 if i == 2 else 2.0
+    stage(w, a, i, with_friction, with_elastic)
 
 
 @kernel

@@ -40,7 +40,8 @@ N, NQ, H, MAX_TORQUE, MAX_VELOCITY, ACTIVE, CHUNK_START, COND, EVERY = range(9)
 SENSOR, ACTUATORS, PSI_ON, CHUNK, COND_ON, DT_RK = 9, 10, 11, 12, 13, 14
 FRICTION = 15  # offset of the joint friction block (engine/friction.py); 0 = no friction
 ELASTIC = 16  # offset of the elastic-joint block (engine/drive/elastic.py); 0 = rigid joints
-HEADER = 17
+STAGE = 17  # the RK4 stage rk4.stage23 takes next: 2 after a stage 1, then 3
+HEADER = 18
 
 # Vector rows (each n long).
 (
