@@ -179,16 +179,28 @@ from about 13.3 to about 9.3 CPU s (in one process, timers around numba's compil
 cold main job from 16.6 to about 12 CPU s, the loop's speed unchanged (3 s of the paper's run
 in one process, the fastest of 7: 0.285 s against 0.285 s before, 2026-12-24).
 
-Where the first run's CPU goes now (2026-12-24, the main job in one process with timers
-around numba's compiles and code-library calls, about 11 CPU s after the imports): numba's
-compiles 9.3 s, of which LLVM's optimisation of the 13 emitted modules 1.0 s and their
-machine code 1.15 s, the IR's text round trip into LLVM with the per-function passes 1.2 s,
-writing the cache 0.3 s, and numba's own Python (typing, its passes, lowering to IR) the
-remaining 5.7 s: about 10 ms per line of kernel, spent in numba's typing templates and IR
-builders, once per kernel and signature. `--signatures` lists what is compiled: 58
-signatures in 60 compiles, none compiled twice (2026-12-24, after the law's `@overload`
-implementation was made link-only too: numba had optimised and emitted the whole law tree for
-it, LLVM 3.02 → 2.73 CPU s of the first run).
+Builtin calls are typed once per warm-up (`tdefx_pin/engine/typing_memo.py`, 2026-12-25).
+numba types a call such as `w[i]` by trying the templates registered for the function in turn
+until one accepts the argument types (for `w[i]` on a float64 array, first seven `@overload`
+templates for strings, lists, tuples and dicts, each looking up its cache by a key that hashes
+and compares every compile flag), and its lowering resolves each call again. The paper's first
+run makes about 4 700 such resolutions, of which about 4 500 repeat an earlier one. Inside
+the engine's warm-ups a memo answers a repeat (keyed by the function type, the typing context
+and target, the argument and keyword types, the compile flags in force); it is removed when
+the warm-up ends, and `TDEFX_PIN_TYPING_MEMO=0` turns it off. The cold main job went from
+10.1 to 8.5 CPU s (median of 4 interleaved repeats), the arrays bit for bit; the tests
+resolve every hit of a first run again and find numba's own answer. RK4's stages 2 and 3 are
+one entry kernel (`rk4.stage23`, its stage number read from the workspace, not passed): the
+stage's call tree is compiled into one entry, not two, about 0.3 CPU s; the loop's CPU per
+step over Pinocchio's floor 1.54 against 1.54 before (median of 9, two processes each).
+
+Where the first run's CPU goes now (2026-12-25, the main job in one process with timers
+around numba's compiler passes and LLVM's calls, about 8.4 CPU s after the imports): numba's
+passes 6.6 s, of which LLVM 2.7 s (machine code 0.9, the entry kernels' module optimisation
+0.7, the per-function passes 0.5, parsing, cloning and linking the IR the rest), numba's
+lowering to LLVM IR in Python about 2.0 s, type inference 0.8 s and its other passes
+(bytecode, rewrites, SSA) about 1.1 s; the control loop itself about 0.9 s. `--signatures`
+lists what is compiled: 57 signatures, none compiled twice.
 
 Levers measured and not kept (CPU s of the compile in one process, ±1 s between repeats on
 this shared machine): LLVM's loop vectoriser off (`NUMBA_LOOP_VECTORIZE=0`) 8.8 against
@@ -199,20 +211,18 @@ step over Pinocchio's floor 1.56 → 1.62 on the paper's arm and 1.46 → 1.57 o
 of 7), a one-off 0.9 s against 4–7 % of every later run; `NUMBA_OPT=2` no clear gain;
 skipping numba's cheap module pass before the full one (it serves reference-count pruning,
 which these kernels do not use) 0.15 s; the per-function passes skipped for link-only
-kernels no gain; `error_model="numpy"` no gain; memoising numba's typing of builtin
-operators (2 254 of 2 330 resolutions repeat one) about 0.5 s, and with it a fast path for
-numba's comparison of compile flags (`TargetConfig.__eq__` rebuilds a dict of every option
-per call, about 36 000 calls in the first run) 0.7 s median of 3, inside the noise, and both
-reach into numba's typing for every numba user in the process; one entry kernel for RK4
-stages 2 and 3 about 0.25 s, but its int argument costs ~30 ns a call, ~2 % of the loop.
-What a line of kernel costs, on generated kernels: 60 lines `acc[base + i] += x` 0.43 CPU s
-(about 1.8 ms per typed operation), the same through module constants (`acc[c.A + c.B * n +
-i] += x`) 0.70 s. Of the statements of the sensor, actuation and RK4 modules, 21–30 % never
-run on the paper's run (plain-Python coverage, 2026-12-24): options it has off (encoder
+kernels no gain, and run at level 1 instead of 3 about 0.1 s, inside the noise (2026-12-25);
+`noinline` and `optsize` on the rarely run kernels (the exact TDE condition, the Butterworth
+start, the logged row) no change of LLVM's time; `error_model="numpy"` no gain; a fast path
+for numba's comparison of compile flags (`TargetConfig.__eq__` rebuilds a dict of every
+option per call) on top of the memo 0.15 s, inside the noise. What a line of kernel costs,
+on generated kernels (before the memo): 60 lines `acc[base + i] += x` 0.43 CPU s (about
+1.8 ms per typed operation), the same through module constants (`acc[c.A + c.B * n + i] +=
+x`) 0.70 s. Of the statements of the sensor, actuation and RK4 modules, 21–30 % never run
+on the paper's run (plain-Python coverage, 2026-12-24): options it has off (encoder
 quantisation, the acceleration filter and the delay rings of the sensor, the drive's stages,
-faults), which more path arguments could prune; at about 10 ms a line, under 1 s. Meeting
-≤ 4× needs the compile near 7.5 CPU s: what is left is numba's own Python per line of kernel
-compiled, which only less kernel code on the paper's path would cut.
+faults), which more path arguments could prune, at a few ms a line well under 1 s. What is
+left is LLVM's share, about a third, and numba's own Python per line of kernel compiled.
 """
 
 

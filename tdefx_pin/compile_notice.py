@@ -26,7 +26,7 @@ COMPILE_LOGGER = "tdefx_pin.compile"
 #: The first run's compile of the paper's run [CPU s]: the cold main job's CPU less the warm
 #: one's, measured by ``scripts/startup_time.py`` (docs/guide/performance.md), which says
 #: when this figure is off by more than a quarter; the README quotes it.
-FIRST_RUN_COMPILE_CPU_S = 12
+FIRST_RUN_COMPILE_CPU_S = 8
 
 #: Said (a WARNING of logger :data:`COMPILE_LOGGER`) when numba really compiles a kernel of a
 #: run, never when every kernel loads from its cache: logging's last-resort handler shows it
@@ -41,13 +41,14 @@ COMPILE_NOTICE = (
 #: initial_error_scale=0.5,1 --duration 0.3 --backend batch`` with an empty
 #: ``NUMBA_CACHE_DIR`` less the same sweep on the cache it filled (user + system CPU of the
 #: process and its children), by ``python scripts/startup_time.py --batch``, which measures it
-#: again and says when this figure is off by more than a quarter: 14.2 − 1.8 = 12.4 CPU s
+#: again and says when this figure is off by more than a quarter: 12.1 − 1.6 = 10.4 CPU s
 #: (median of 2, 2026-12-25, the team's 2-core x86_64 Linux machine under a load of about 1,
-#: Python 3.11.7, numba 0.68.1; 31.5 when the batch compiled every built-in law and every
-#: optional part). It is the lock-step kernels (``batch_step``, ``batch_stage1``–``3``,
-#: ``batch_log``) for the batch's path (its runs' law, the optional parts they use; see
-#: :func:`tdefx_pin.engine.batch.batch_entries`) and the inner kernels they share with a run.
-BATCH_COMPILE_CPU_S = 12
+#: Python 3.11.7, numba 0.68.1, builtin calls typed once: 12.4 before; 31.5 when the batch
+#: compiled every built-in law and every optional part). It is the lock-step kernels
+#: (``batch_step``, ``batch_stage1``–``3``, ``batch_log``) for the batch's path (its runs'
+#: law, the optional parts they use; see :func:`tdefx_pin.engine.batch.batch_entries`) and
+#: the inner kernels they share with a run.
+BATCH_COMPILE_CPU_S = 10
 
 #: The compile notice of the batch backend (:mod:`tdefx_pin.sweep.batch`): what it compiles
 #: is not what one run does, nor is its cost.
