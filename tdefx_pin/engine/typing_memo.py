@@ -5,8 +5,8 @@ templates registered for the function one after another until one accepts the ar
 types: ``w[i]`` on a float64 array first meets seven ``@overload`` templates (for strings,
 character sequences, lists, tuples, typed lists and dicts) that each look up their cache,
 keyed by the compile flags in force, before refusing. Lowering then resolves every call
-again to find its implementation. On the paper's first run that is about 3 600 resolutions
-of a few dozen distinct calls, most of numba's own Python time outside LLVM.
+again to find its implementation. On the paper's first run that is about 4 700 resolutions,
+about 4 500 of which repeat an earlier one: about a fifth of the first run's compile.
 
 Inside :func:`memoised_typing` numba's ``BaseFunction.get_call_type`` (the typing of a call
 to a function type that is not a kernel: operators, builtins, numpy functions, ``@overload``
