@@ -26,22 +26,36 @@ from .conftest import ROOT
 
 pytestmark = pytest.mark.skipif(not compiled(), reason="needs the compiled engine (numba)")
 
-#: The paper's arm briefly, from an empty kernel cache, inside a checking memo block; prints
-#: the memo's counts as JSON and saves the time series as .npy files into argv[1].
-_CHECKED_RUN = """
-import json, sys
+#: The paper's arm briefly (friction on), from an empty kernel cache: argv[2] "check" inside a
+#: checking memo block of its own, "engine" inside the engine's own block alone. Prints the
+#: memo's counts (the engine's from its debug line) as JSON; saves the time series into argv[1].
+_RUN = """
+import json, logging, sys
 import numpy as np
 import tdefx_pin as tp
 from tdefx_pin.engine import typing_memo
 from numba.core.types.functions import BaseFunction
+
+class Lines(logging.Handler):
+    def emit(self, record):
+        if record.msg.startswith("typing memo:"):
+            seen.append(record.args)
+seen = []
+memo_log = logging.getLogger("tdefx_pin.engine.typing_memo")
+memo_log.setLevel("DEBUG")
+memo_log.addHandler(Lines())
 numbas = BaseFunction.get_call_type
-with typing_memo.memoised_typing(check=True) as stats:
-    r = tp.simulate(tp.load_robot("two_link"), tp.TDEFxFSMC(), "friction", duration=0.02)
-    inside = BaseFunction.get_call_type is not numbas
+run = lambda: tp.simulate(tp.load_robot("two_link"), tp.TDEFxFSMC(), "friction", duration=0.02)
+if sys.argv[2] == "check":
+    with typing_memo.memoised_typing(check=True) as stats:
+        r = run()
+    counts = {"hits": stats.hits, "misses": stats.misses, "checked": stats.checked}
+else:
+    r = run()
+    counts = {"engine_blocks": seen}
 for key, value in r.arrays.items():
     np.save(f"{sys.argv[1]}/{key}.npy", np.asarray(value))
-print(json.dumps({"hits": stats.hits, "misses": stats.misses, "checked": stats.checked,
-                  "inside": inside, "restored": BaseFunction.get_call_type is numbas}))
+print(json.dumps({**counts, "restored": BaseFunction.get_call_type is numbas}))
 """
 
 
@@ -56,29 +70,32 @@ def _python(code: str, cache: Path, *args: str, memo: str = "1") -> str:
     return proc.stdout.splitlines()[-1]
 
 
-@pytest.fixture(scope="module")
-def checked_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, Path]:
-    out = tmp_path_factory.mktemp("memo-on")
-    counts = json.loads(_python(_CHECKED_RUN, out / "cache", str(out)))
-    return counts, out
+def _first_run(folder: Path, mode: str, memo: str = "1") -> dict:
+    """The run of :data:`_RUN` in ``mode`` on an empty cache; its arrays land in ``folder``."""
+    return json.loads(_python(_RUN, folder / "cache", str(folder), mode, memo=memo))
 
 
-def test_every_hit_of_a_first_run_is_numbas_own_answer(checked_run: tuple[dict, Path]) -> None:
-    counts, _ = checked_run
-    assert counts["hits"] > 1000, counts  # the paper's run repeats most of its ~4 600 calls
+def _arrays(folder: Path) -> dict[str, bytes]:
+    return {p.name: np.load(p).tobytes() for p in sorted(folder.glob("*.npy"))}
+
+
+def test_every_hit_of_a_first_run_is_numbas_own_answer(tmp_path: Path) -> None:
+    counts = _first_run(tmp_path, "check")
+    assert counts["hits"] > 1000, counts  # the paper's run repeats most of its ~4 700 calls
     assert counts["checked"] == counts["hits"]  # each resolved again by numba: the same
-    assert counts["inside"] and counts["restored"]
+    assert counts["restored"]
 
 
-def test_the_memo_leaves_the_arrays_bit_for_bit(checked_run: tuple[dict, Path],
-                                                tmp_path: Path) -> None:  # fmt: skip
-    _, on = checked_run
-    counts = json.loads(_python(_CHECKED_RUN, tmp_path / "cache", str(tmp_path), memo="0"))
-    assert counts["hits"] == counts["misses"] == 0 and not counts["inside"]
-    keys = sorted(p.name for p in on.glob("*.npy"))
-    assert len(keys) > 5 and keys == sorted(p.name for p in tmp_path.glob("*.npy"))
-    for key in keys:
-        assert np.load(on / key).tobytes() == np.load(tmp_path / key).tobytes(), key
+def test_the_engines_own_memo_leaves_the_arrays_bit_for_bit(tmp_path: Path) -> None:
+    """The memo as the engine uses it (its warm-up's block, no check) against the memo off."""
+    on, off = tmp_path / "on", tmp_path / "off"
+    on.mkdir(), off.mkdir()
+    engine = _first_run(on, "engine")
+    (hits, misses), *others = engine["engine_blocks"]  # the warm-up's one block (logged)
+    assert hits > 1000 and misses > 0 and not others and engine["restored"]
+    assert _first_run(off, "engine", memo="0")["engine_blocks"] == []  # no block: memo off
+    arrays = _arrays(on)
+    assert len(arrays) > 5 and arrays == _arrays(off)
 
 
 def _add_type() -> tuple[object, object]:
@@ -142,3 +159,20 @@ def test_the_environment_variable_turns_the_memo_off(monkeypatch: pytest.MonkeyP
         assert BaseFunction.get_call_type is numbas
         add.get_call_type(context, (types.int64, types.int64), {})
     assert (stats.hits, stats.misses) == (0, 0) and not typing_memo.enabled()
+
+
+def test_a_block_that_raises_gives_numba_its_resolution_back() -> None:
+    from numba.core import types
+    from numba.core.types.functions import BaseFunction
+
+    from tdefx_pin.engine.typing_memo import memoised_typing
+
+    numbas = BaseFunction.get_call_type
+    context, add = _add_type()
+    with pytest.raises(KeyboardInterrupt), memoised_typing():
+        add.get_call_type(context, (types.int16, types.int16), {})
+        raise KeyboardInterrupt
+    assert BaseFunction.get_call_type is numbas
+    with memoised_typing() as stats:  # a new outermost block: a new, empty memo
+        add.get_call_type(context, (types.int16, types.int16), {})
+    assert (stats.misses, stats.hits) == (1, 0)

@@ -153,8 +153,12 @@ def memoised_typing() -> Iterator[None]:
     if not compiled():
         yield
         return
-    from .typing_memo import memoised_typing as memoised
-
+    try:
+        from .typing_memo import memoised_typing as memoised
+    except ImportError as exc:  # a numba without the members the memo imports
+        log.debug("typing memo unavailable: %s", exc)
+        yield
+        return
     with memoised():
         yield
 
@@ -189,7 +193,9 @@ _STAMP = "kernels.sha256"
 
 
 #: Sources that decide how the kernels are compiled and cached (relative to the package).
-_COMPILER_SOURCES = frozenset({"engine/inner.py", "engine/kernel_cache.py"})
+_COMPILER_SOURCES = frozenset(
+    {"engine/inner.py", "engine/kernel_cache.py", "engine/typing_memo.py"}
+)
 
 
 def kernel_sources_digest(package: Path) -> str:

@@ -356,7 +356,7 @@ def path_entries(path: RunPath) -> dict[str, Callable[..., Any]]:
         substage1(w, a, fr, el)
 
     @kernel(entry=True)
-    def stage23_(w: Any, a: Any) -> None:
+    def stage23_(w: Any, a: Any) -> None:  # "stage2" and "stage3": the stage after the last
         stage23(w, a, fr, el)
 
     @kernel(entry=True)

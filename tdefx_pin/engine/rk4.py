@@ -42,6 +42,7 @@ __all__ = [
     "stage",
     "stage2",
     "stage3",
+    "stage23",
     "substage1",
     "uncertainty",
     "work",
@@ -124,7 +125,7 @@ def stage(w: NDArray[np.float64], a: NDArray[np.float64], i: int, with_friction:
     """Take ABA's acceleration of RK4 stage ``i`` (1, 2, 3); set up stage ``i + 1``.
 
     Stage 1 records the step's true acceleration a1 (row A1); ``i = 0`` is stage 1 of a later
-    substep, which does not.
+    substep, which does not. Both set ``w[STAGE]`` to 2: the stage :func:`stage23` takes next.
 
     Accumulates ``a1 + 2 a2 + 2 a3`` and ``v + 2 v2 + 2 v3 + v4`` in that order; stage 3 also
     writes the configuration increment DQ = h/6 (v + 2 v2 + 2 v3 + v4) for ``pin.integrate``.
@@ -217,8 +218,8 @@ def stage23(w: NDArray[np.float64], a: NDArray[np.float64], with_friction: bool 
     into one entry, not two (about 0.3 CPU s); the stage number is read from the workspace,
     not passed (an int argument costs a few % per call).
     """
-    i = int(w[ws.STAGE])
-    w[ws.STAGE] = 3.0 if i == 2 else 2.0
+    i = 3 if w[ws.STAGE] == 3.0 else 2  # never another stage, whatever the slot holds
+    w[ws.STAGE] = 5.0 - i
     stage(w, a, i, with_friction, with_elastic)
 
 

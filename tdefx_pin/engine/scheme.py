@@ -64,7 +64,8 @@ class Stages(NamedTuple):
             one for ``Plant.step``), or a batch's arrays.
         first: ``first(w, a1, k)``: stage 1 of control step ``k`` with the caller's work at
             the step's state (scoring, the logged row, the friction's decision).
-        second: ``second(w, a2)``: stage 2 (:func:`.rk4.stage2`).
+        second: ``second(w, a2)``: stage 2 (:func:`.rk4.stage2`; a run's loop passes
+            :func:`.rk4.stage23` as both ``second`` and ``third``).
         third: ``third(w, a3)``: stage 3 (:func:`.rk4.stage3`); it writes DQ for the
             configuration update.
         restart: ``restart(w, a4, q_next)``: end a substep, start the next

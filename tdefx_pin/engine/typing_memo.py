@@ -24,15 +24,19 @@ Kernels (numba's ``Dispatcher`` types) have their own typing and are never memoi
 are ``@overload`` functions that numba inlines (it keeps their typed IR per resolution).
 
 The memo lives for the outermost block only: installed when it is entered, removed and
-emptied when it is left, so nothing outlives the compiles of one warm-up. The engine's
+emptied when it is left (also when the block raises), so nothing outlives the compiles of one
+warm-up. While a block is open the method is numba's for the whole process: a compile in
+another thread resolves through the memo too (numba's compiler lock keeps compiles apart),
+with the same answers; a nested block shares the outer one's memo and its ``check``. The engine's
 warm-ups (:meth:`tdefx_pin.engine.runner.Engine.warm_up`, the batch's) compile inside one.
 ``TDEFX_PIN_TYPING_MEMO=0`` turns it off (numba's own resolution, the same kernels);
 :func:`supported` checks that numba has the members it builds on (written against numba
 0.68), and without them the block does nothing. ``check=True`` (for the tests) resolves every
 hit again without the memo and raises :class:`MemoMismatchError` if the two answers differ.
 
-Measured (``scripts/startup_time.py``, whole cold process of the main job): 10.1 → 8.5 CPU s,
-median of 4 interleaved repeats; the kernels' arrays are bit for bit the same.
+Measured (the whole cold process of the main job, memo off against on, median of 4
+interleaved repeats, 2026-12-25): 10.1 against 8.5 CPU s; the kernels' arrays are bit for bit
+the same.
 
 This module imports numba: :mod:`.jit` imports it only in the compiled mode.
 """
@@ -189,24 +193,35 @@ _active: list[_Memo] = []  # the outermost block's memo while one is open
 _depth = [0]
 
 
+_installed: list[Any] = []  # the memo's get_call_type while a block is open
+
+
 def _install(check: bool) -> _Memo:
     """Open a block: the first one puts the memo in front of numba's resolution."""
     with _lock:
         if not _active:
             memo = _Memo(BaseFunction.get_call_type, check)
-            BaseFunction.get_call_type = _memoised(memo)  # type: ignore[method-assign]
+            _installed.append(_memoised(memo))
+            BaseFunction.get_call_type = _installed[0]  # type: ignore[method-assign]
             _active.append(memo)
         _depth[0] += 1
         return _active[0]
 
 
 def _remove() -> None:
-    """Close a block: the last one gives numba its own resolution back and drops the memo."""
+    """Close a block: the last one gives numba its own resolution back and drops the memo.
+
+    Unless someone else replaced the method meanwhile: theirs is left in place (a warning).
+    """
     with _lock:
         _depth[0] -= 1
         if _depth[0] == 0:
-            memo = _active.pop()
-            BaseFunction.get_call_type = memo.original  # type: ignore[method-assign]
+            memo, ours = _active.pop(), _installed.pop()
+            if BaseFunction.get_call_type is ours:
+                BaseFunction.get_call_type = memo.original  # type: ignore[method-assign]
+            else:
+                log.warning("numba's BaseFunction.get_call_type was replaced during a typing "
+                            "memo block; left as it is")  # fmt: skip
             log.debug("typing memo: %d hits, %d misses", memo.stats.hits, memo.stats.misses)
 
 
