@@ -123,7 +123,19 @@ def report(m: dict[str, tuple[float, float]], repeats: int,
         ("main job, kernels cached", "warm"),
     ]
     table = "\n".join(f"| {what} | {m[k][0]:.2f} | {m[k][1]:.2f} |" for what, k in rows)
-    ok = lambda value, target: "meets" if value <= target else "misses"  # noqa: E731
+
+    def ok(key: str, target: float) -> str:
+        """Met or missed in the median, and how many repeats fell on the other side."""
+        value, each = statistics.median(ratios[key]), ratios[key]
+        above = sum(r > target for r in each)
+        verdict = "meets" if value <= target else "misses"
+        mixed = 0 < above < len(each)
+        return (
+            f"{verdict} it in the median, {above} of {len(each)} repeats above it"
+            if mixed
+            else f"{verdict} it"
+        )
+
     today = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     return f"""## Start-up time
 
@@ -140,9 +152,9 @@ The ratios are the medians of each repeat's own ratio (its two runs back to back
 of the machine's speed between repeats cancels):
 
 - import + load / Pinocchio's import: **{ratio_load:.2f}×**, {spread["load"]} (target ≤
-  {TARGET_IMPORT}×: {ok(ratio_load, TARGET_IMPORT)} it).
+  {TARGET_IMPORT}×: {ok("load", TARGET_IMPORT)}).
 - first run / warm run: **{ratio_cold:.2f}×**, {spread["cold"]} (target ≤ {TARGET_COLD}×:
-  {ok(ratio_cold, TARGET_COLD)} it).
+  {ok("cold", TARGET_COLD)}).
 
 Loading a robot checks the URDF in Python (the XML, the tree, every number, the completeness
 rules yourdfpy's validation applies) without importing yourdfpy, whose trimesh and scipy cost

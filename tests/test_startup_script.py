@@ -35,6 +35,14 @@ def test_the_section_states_the_ratios_against_the_targets():
     assert "**3.00×**" in text and "misses it" in text and "**3.20×**" in text
 
 
+def test_a_median_that_meets_the_target_says_how_many_repeats_did_not():
+    samples = _samples(0.2, 0.4, 10.0, 2.5, drift=(1.0, 1.0, 1.0))
+    samples["cold"] = [(9.0, 9.0), (9.5, 9.0), (11.0, 9.0)]
+    text = _report(samples)  # per repeat 3.6, 3.8, 4.4: the median 3.8 meets 4.0
+    assert "**3.80×**, per repeat 3.60–4.40" in text
+    assert "meets it in the median, 1 of 3 repeats above it)" in text
+
+
 def test_a_drift_of_the_machine_between_repeats_cancels_in_each_pair():
     """The ratio of medians moved with the machine (3.9× and 5.0× in one hour); pairs do not."""
     samples = _samples(0.2, 0.4, 10.0, 2.5, drift=(1.0, 1.3, 0.8))
