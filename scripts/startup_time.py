@@ -199,8 +199,9 @@ and compares every compile flag), and its lowering resolves each call again. The
 run makes about 4 700 such resolutions, of which about 4 500 repeat an earlier one. Inside
 the engine's warm-ups a memo answers a repeat (keyed by the function type, the typing context
 and target, the argument and keyword types, the compile flags in force); it is removed when
-the warm-up ends, and `TDEFX_PIN_TYPING_MEMO=0` turns it off. The cold main job went from
-10.1 to 8.5 CPU s (median of 4 interleaved repeats), the arrays bit for bit; the tests
+the warm-up ends, and `TDEFX_PIN_TYPING_MEMO=0` turns it off. The cold main job took 10.1
+CPU s with the memo off against 8.5 with it (median of 4 interleaved repeats, another hour's
+machine than the table's), the arrays bit for bit; the tests
 resolve every hit of a first run again and find numba's own answer. RK4's stages 2 and 3 are
 one entry kernel (`rk4.stage23`, its stage number read from the workspace, not passed): the
 stage's call tree is compiled into one entry, not two, about 0.3 CPU s; the loop's CPU per

@@ -26,7 +26,7 @@ COMPILE_LOGGER = "tdefx_pin.compile"
 #: The first run's compile of the paper's run [CPU s]: the cold main job's CPU less the warm
 #: one's, measured by ``scripts/startup_time.py`` (docs/guide/performance.md), which says
 #: when this figure is off by more than a quarter; the README quotes it.
-FIRST_RUN_COMPILE_CPU_S = 8
+FIRST_RUN_COMPILE_CPU_S = 7
 
 #: Said (a WARNING of logger :data:`COMPILE_LOGGER`) when numba really compiles a kernel of a
 #: run, never when every kernel loads from its cache: logging's last-resort handler shows it
