@@ -115,6 +115,8 @@ class _Memo:
         self.answers: dict[Any, tuple[Any, Any]] = {}
         self.flag_keys: dict[int, tuple[Any, Any]] = {}  # id → (flags, key): flags kept alive
         self.stats = MemoStats()
+        self.depth = 0  # blocks open on this memo
+        self.method = _memoised(self)  # what stands in for numba's get_call_type
 
     def flags_key(self) -> Any:
         """The compile flags in force (numba's config stack) as a key: all their values.
@@ -189,23 +191,18 @@ def _memoised(memo: _Memo) -> Any:
 
 
 _lock = threading.Lock()
-_active: list[_Memo] = []  # the outermost block's memo while one is open
-_depth = [0]
-
-
-_installed: list[Any] = []  # the memo's get_call_type while a block is open
+_open: list[_Memo] = []  # the outermost block's memo while a block is open
 
 
 def _install(check: bool) -> _Memo:
     """Open a block: the first one puts the memo in front of numba's resolution."""
     with _lock:
-        if not _active:
+        if not _open:
             memo = _Memo(BaseFunction.get_call_type, check)
-            _installed.append(_memoised(memo))
-            BaseFunction.get_call_type = _installed[0]  # type: ignore[method-assign]
-            _active.append(memo)
-        _depth[0] += 1
-        return _active[0]
+            BaseFunction.get_call_type = memo.method  # type: ignore[method-assign]
+            _open.append(memo)
+        _open[0].depth += 1
+        return _open[0]
 
 
 def _remove() -> None:
@@ -214,15 +211,17 @@ def _remove() -> None:
     Unless someone else replaced the method meanwhile: theirs is left in place (a warning).
     """
     with _lock:
-        _depth[0] -= 1
-        if _depth[0] == 0:
-            memo, ours = _active.pop(), _installed.pop()
-            if BaseFunction.get_call_type is ours:
-                BaseFunction.get_call_type = memo.original  # type: ignore[method-assign]
-            else:
-                log.warning("numba's BaseFunction.get_call_type was replaced during a typing "
-                            "memo block; left as it is")  # fmt: skip
-            log.debug("typing memo: %d hits, %d misses", memo.stats.hits, memo.stats.misses)
+        memo = _open[0]
+        memo.depth -= 1
+        if memo.depth:
+            return
+        _open.pop()
+        if BaseFunction.get_call_type is memo.method:
+            BaseFunction.get_call_type = memo.original  # type: ignore[method-assign]
+        else:
+            log.warning("numba's BaseFunction.get_call_type was replaced during a typing "
+                        "memo block; left as it is")  # fmt: skip
+        log.debug("typing memo: %d hits, %d misses", memo.stats.hits, memo.stats.misses)
 
 
 @contextmanager
