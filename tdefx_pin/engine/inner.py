@@ -45,7 +45,6 @@ This module imports numba: :mod:`.jit` imports it only in the compiled mode.
 
 from __future__ import annotations
 
-import functools
 import logging
 import os
 from typing import Any
@@ -68,6 +67,7 @@ _LIBRARY_MEMBERS = (
     "finalize", "_optimize_final_module", "_finalize_final_module", "_finalize_dynamic_globals",
     "_final_module", "_finalized", "_ensure_finalized", "_get_module_for_linking",
     "add_llvm_module", "enable_object_caching", "serialize_using_object_code",
+    "_optimize_functions", "_get_compiled_object",
 )  # fmt: skip
 
 
@@ -116,14 +116,11 @@ class LinkOnlyLibrary(JITCodeLibrary):
         names = [g.name for g in module_globals if g.name.startswith(ENV_PREFIX)]
         module = llvm.parse_assembly("".join(f'@"{n}" = common global i8* null\n' for n in names))
         module.triple = self._final_module.triple
-        machine = _host_machine()
-        module.data_layout = str(machine.target_data)
-        obj = bytes(machine.emit_object(module))
-        env = self.codegen.create_library(f"{self.name}.environment")
+        env = GlobalsLibrary(self.codegen, f"{self.name}.environment")
         env.add_llvm_module(module)
         env.finalize()
         self._environment = env  # alive as long as this library: numba may drop a collected one
-        return obj
+        return env.object_code()
 
     def get_pointer_to_function(self, name: str) -> int:
         """0 (numba's "not defined"): a link-only library has no machine code of its own."""
@@ -141,6 +138,29 @@ class LinkOnlyLibrary(JITCodeLibrary):
         return (self.name, "object", (self._globals_object, ir))
 
 
+class GlobalsLibrary(JITCodeLibrary):
+    """A code library of global variables alone (no function): added to numba's engine as is.
+
+    numba's own library would run its function and module passes on it, for nothing; its
+    object code is the one numba's engine emits for it (object caching on), not emitted again.
+    """
+
+    def __init__(self, codegen: Any, name: str) -> None:
+        super().__init__(codegen, name)
+        self.enable_object_caching()
+
+    def _optimize_functions(self, ll_module: Any) -> None:
+        """Nothing: the module has no function."""
+
+    def _optimize_final_module(self) -> None:
+        """Nothing: the module has no function."""
+
+    def object_code(self) -> bytes:
+        """The object code numba's engine emitted for the module (the library is finalised)."""
+        self._ensure_finalized()
+        return bytes(self._get_compiled_object())
+
+
 class InnerCompiler(compiler.Compiler):
     """numba's pipeline, lowering an inner kernel into a :class:`LinkOnlyLibrary`."""
 
@@ -151,14 +171,6 @@ class InnerCompiler(compiler.Compiler):
             library.enable_object_caching()
             self.state.library = library
         return super().compile_extra(func)
-
-
-@functools.cache
-def _host_machine() -> llvm.TargetMachine:
-    """An LLVM target machine for this host, as numba's JIT makes its own (reloc, code model)."""
-    return llvm.Target.from_default_triple().create_target_machine(
-        reloc="default", codemodel="jitdefault", jit=True
-    )
 
 
 def link_only_supported() -> bool:
