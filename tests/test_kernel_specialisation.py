@@ -65,6 +65,10 @@ def test_a_run_compiles_only_its_path_and_a_second_process_nothing(tmp_path):
     unused = [n for n in first if n.startswith((_FRICTION, _DRIVES, *_OTHER_LAWS))]
     assert unused == [], f"the main job compiled kernels of parts it does not use: {unused}"
     assert "tdefx_pin.engine.loop.switch_law" not in first  # the law by its literal number
+    # no library of numba's own builtins (max, min: engine/scalar.py), and the run's end is
+    # its step kernel's commit, not an entry kernel of its own
+    assert [n for n in first if n.startswith("numba.") and ("ol_max" in n or "ol_min" in n)] == []
+    assert [n for n in first if "commit" in n] == ["tdefx_pin.engine.rk4.commit"]
     # the friction run adds the friction kernels, and nothing of the main job again
     assert any(n.startswith(_FRICTION) for n in then)
     assert "tdefx_pin.laws.tdefxfsmc.law" not in then

@@ -34,6 +34,7 @@ from numpy.typing import NDArray
 from ..exceptions import ConfigError
 from .drive import current_loop, rate_limit
 from .jit import WITH, kernel
+from .scalar import clamp, raise_to
 
 if TYPE_CHECKING:
     import pinocchio as pin
@@ -189,11 +190,11 @@ def actuate(
         for i in range(n):
             u_rep[i] = u_cmd[i]
     for i in range(n):
-        ab[peak + i] = max(ab[peak + i], abs(u_cmd[i]))
+        raise_to(ab, peak + i, abs(u_cmd[i]))
         u = u_rep[i]
         r = u
         if clip:
-            r = min(max(u, -ab[limit + i]), ab[limit + i])
+            r = clamp(u, -ab[limit + i], ab[limit + i])
             if r != u:
                 ab[sat + i] += 1.0
         u_rep[i] = r

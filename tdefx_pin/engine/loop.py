@@ -36,6 +36,7 @@ from .friction import begin_step
 from .geometry import joint_coordinate, set_configuration
 from .jit import WITH, compiled, kernel, path_of
 from .rk4 import commit, plant_torque, restart, stage23, substage1
+from .scalar import raise_to
 from .score import stage1_and_score
 from .sensing import SensorInput, sense
 from .truth import log_row
@@ -71,11 +72,12 @@ def sense_step(
 ) -> int:
     """Finish step k − 1 (if k > 0), then sense step k into the measurement block.
 
-    Returns 0, or rk4's VELOCITY_DIVERGED / CONFIGURATION_DIVERGED for step k − 1.
+    Returns 0, or rk4's VELOCITY_DIVERGED / CONFIGURATION_DIVERGED for step k − 1. At the
+    run's end (:func:`~.workspace.run_ended`, k = the run's steps) it only finishes step k − 1.
     """
     if k > 0:
         flag = commit(w, a4, q_next, with_friction, with_elastic)
-        if flag != 0:
+        if flag != 0 or ws.run_ended(w, k):
             return flag
     _true_error(w, k)
     n = int(w[ws.N])
@@ -141,7 +143,7 @@ def act_step(
         ui = w[uapp + i]
         if k > 0:
             w[tv + i] += abs(ui - w[last + i])
-        w[peak + i] = max(w[peak + i], abs(ui))
+        raise_to(w, peak + i, abs(ui))
         w[last + i] = ui
         w[alpha_b + i] = w[alpha + i] * effectiveness(w[a0:], t, i)
     f0, v = int(w[ws.FRICTION]), ws.at(w, ws.V)
@@ -262,7 +264,7 @@ def sense_and_law(
 ) -> int:
     """:func:`control_step` up to the law (for laws whose output the loop completes)."""
     flag = sense_step(w, k, a4, q_next, with_friction, with_elastic)
-    if flag != 0:
+    if flag != 0 or ws.run_ended(w, k):
         return flag
     run_law(law, buf, w)
     return 0
@@ -282,10 +284,11 @@ def control_step(
 ) -> int:
     """Finish step k − 1, then sense, run built-in torque law ``law``, actuate.
 
+    At the run's end (k = the run's steps) it only finishes step k − 1 (:func:`sense_step`).
     ``with_friction``, ``with_elastic``, ``with_stages``: the path arguments (:mod:`.jit`).
     """
     flag = sense_and_law(w, buf, k, a4, q_next, law, with_friction, with_elastic)
-    if flag != 0:
+    if flag != 0 or ws.run_ended(w, k):
         return flag
     return act_step(w, k, with_friction, with_elastic, with_stages)
 
@@ -364,10 +367,6 @@ def path_entries(path: RunPath) -> dict[str, Callable[..., Any]]:
         restart(w, a4, q_next, fr, el)
 
     @kernel(entry=True)
-    def commit_(w: Any, a4: Any, q_next: Any) -> int:
-        return commit(w, a4, q_next, fr, el)
-
-    @kernel(entry=True)
     def log_row_(w: Any, log: Any, r: int, k: int, tau: Any) -> None:
         log_row(w, log, r, k, tau, fr, el)
 
@@ -375,5 +374,5 @@ def path_entries(path: RunPath) -> dict[str, Callable[..., Any]]:
         "control_step": control_step_, "sense_and_law": sense_and_law_,
         "sense_step": sense_step_, "act_step": act_step_, "act_torque": act_torque_,
         "stage1": stage1_, "substage1": substage1_, "stage2": stage23_, "stage3": stage23_,
-        "restart": restart_, "commit": commit_, "log_row": log_row_,
+        "restart": restart_, "log_row": log_row_,
     }  # fmt: skip

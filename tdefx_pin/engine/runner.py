@@ -333,6 +333,7 @@ class Engine:
             w[at + len(fb) :] = eb
             w[ws.ELASTIC] = at + len(fb)
         w[ws.N], w[ws.NQ], w[ws.H], w[ws.CHUNK] = n, nq, settings.dt, CHUNK
+        w[ws.STEPS] = settings.steps
         w[ws.DT_RK] = settings.dt / plant.substeps
         w[ws.MAX_TORQUE], w[ws.MAX_VELOCITY] = settings.max_torque, settings.max_velocity
         w[ws.EVERY], w[ws.ACTIVE] = settings.log_every, 1.0 if scenario.active else 0.0
@@ -429,7 +430,6 @@ class Engine:
             "stage2": warm("stage2", w, a),
             "stage3": warm("stage3", w, a),
             "restart": warm("restart", w, a, q_next) if substeps else p["restart"],
-            "commit": warm("commit", w, a, q_next),
             "log_row": warm("log_row", w, log, 0, 0, tau),
         }
         if self.law is not None and self.law_id >= 0:
@@ -475,6 +475,17 @@ class Engine:
         while k * self.h < t - _TIME_TOL:
             k += 1
         return k, model, data
+
+    def _end(self, split: bool, a4: NDArray[np.float64], q_next: NDArray[np.float64]) -> int:
+        """End the run's last step (its velocity and configuration, the divergence checks).
+
+        The step kernel the loop called, at k = the run's steps, which only finishes step
+        k − 1 there (:func:`~.workspace.run_ended`): no entry kernel of its own to compile.
+        """
+        e, k = self._entry, self.steps
+        if split:
+            return int(e["sense_step"](self._kw, k, a4, q_next))
+        return int(e["law_step"](self._kw, self._buf, k, a4, q_next, self.law_id))
 
     def _split_step(self, k: int, a4: NDArray[np.float64], q_next: NDArray[np.float64]) -> int:
         """A step whose law runs from Python (``compute()`` or a plugin kernel): sense, law, act."""
@@ -594,7 +605,7 @@ class Engine:
                     progress(k + 1, steps)
             else:
                 k = steps
-                flag = e["commit"](w, a4, q_next)
+                flag = self._end(split, a4, q_next)
             row = rows[0]
         except KeyboardInterrupt:
             status = "interrupted"

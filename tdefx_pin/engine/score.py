@@ -31,6 +31,7 @@ from . import workspace as ws
 from .friction import decide
 from .jit import WITH, kernel
 from .rk4 import stage
+from .scalar import raise_to
 from .truth import psi_acceleration, tde_condition
 
 __all__ = ["accumulator", "score", "stage1_and_score"]
@@ -39,7 +40,9 @@ __all__ = ["accumulator", "score", "stage1_and_score"]
 @kernel
 def _hf_start(acc: NDArray[np.float64], n: int, h: float) -> None:
     """:func:`tdefx_pin.metrics._hf_start`: f_c, the Butterworth sections, state at rest at u_0."""
-    fc = min(m.HF_CUTOFF_HZ, m.HF_NYQUIST_SHARE * 0.5 / h)
+    fc = m.HF_NYQUIST_SHARE * 0.5 / h
+    if m.HF_CUTOFF_HZ < fc:  # min(HF_CUTOFF_HZ, fc), as metrics.hf_cutoff
+        fc = m.HF_CUTOFF_HZ
     acc[m.A_HF_FC] = fc
     k = math.tan(math.pi * fc * h)
     for j in range(m.HF_ORDER // 2):
@@ -116,7 +119,8 @@ def _condition(
     w[ws.COND] = cond
     acc[anchor] = cond
     acc[anchor + 1 + n * n] += 1.0
-    acc[m.A_COND] = max(acc[m.A_COND], cond)
+    if cond > acc[m.A_COND]:  # the largest ρ so far
+        acc[m.A_COND] = cond
 
 
 @kernel
@@ -165,19 +169,19 @@ def score(
     dmax_late = r0 + m.R_DMAX_LATE * n
     vmax, v = r0 + m.R_VMAX * n, ws.at(w, ws.V)
     for i in range(n):
-        acc[vmax + i] = max(acc[vmax + i], abs(w[v + i]))
+        raise_to(acc, vmax + i, abs(w[v + i]))
         e = w[err + i]
         e2, ae = e * e, abs(e)
         acc[ess + i] += e2
-        acc[emax + i] = max(acc[emax + i], ae)
+        raise_to(acc, emax + i, ae)
         if ae > tol:
             acc[last_out + i] = k
         ui = w[u + i]
         y = _hf_step(acc, n, i, ui) if k > 0 else 0.0
         if late:
             acc[ess_late + i] += e2
-            acc[emax_late + i] = max(acc[emax_late + i], ae)
-            acc[umax_late + i] = max(acc[umax_late + i], abs(ui))
+            raise_to(acc, emax_late + i, ae)
+            raise_to(acc, umax_late + i, abs(ui))
             if k > 0:
                 acc[tv_late + i] += abs(ui - acc[ulast + i])
             _welford(acc, n, m.R_UMEAN, i, ui, acc[m.A_LATE])
@@ -191,11 +195,11 @@ def score(
         d2, p2, ad = d * d, psi * psi, abs(d)
         acc[dss + i] += d2
         acc[pss + i] += p2
-        acc[dmax + i] = max(acc[dmax + i], ad)
+        raise_to(acc, dmax + i, ad)
         if late:
             acc[dss_late + i] += d2
             acc[pss_late + i] += p2
-            acc[dmax_late + i] = max(acc[dmax_late + i], ad)
+            raise_to(acc, dmax_late + i, ad)
 
 
 @kernel

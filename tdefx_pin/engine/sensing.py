@@ -259,10 +259,10 @@ def sense(sb: NDArray[np.float64], k: int, seen: SensorInput, out: NDArray[np.fl
     n, d, z = int(sb[N]), int(sb[DELAY]), int(sb[TDE])
     wrap = HEADER + WRAP * n
     rings = HEADER + ROWS * n
-    shown = rings + 3 * n * (max(k - d, 0) % (d + 1))  # the reading delivered now
+    shown = rings + 3 * n * ((k - d if k > d else 0) % (d + 1))  # the reading delivered now
     tde = rings + 3 * n * (d + 1)
     put = tde + 2 * n * (k % z)
-    get = tde + 2 * n * (max(k - z + 1, 0) % z)
+    get = tde + 2 * n * ((k - z + 1 if k + 1 > z else 0) % z)
     for i in range(n):
         sb[put + i] = sb[shown + 2 * n + i]  # the q̈ the controller sees now
         sb[put + n + i] = u_prev[i]

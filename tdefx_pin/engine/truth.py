@@ -121,7 +121,8 @@ def tde_condition(minv: NDArray[np.float64], w: NDArray[np.float64], alpha: int)
     jacobi_eigenvalues(minv)
     rho = 0.0
     for i in range(n):
-        rho = max(rho, abs(minv[i, i]))
+        x = abs(minv[i, i])
+        rho = x if x > rho else rho  # max(rho, x)
     return rho
 
 
@@ -234,7 +235,8 @@ def log_row(
         if with_friction is not None and f0 != 0:
             tau_f = logged_torque(w[f0:], i)
         tau += tau_f
-        residual = max(residual, abs(tau - w[link + i]))
+        gap = abs(tau - w[link + i])
+        residual = gap if gap > residual else residual  # max(residual, gap)
         lumped = tau + (w[urep + i] - w[link + i])
         psi = -(lumped - w[alpha + i] * w[a + i]) / w[alpha + i]
         if with_elastic is not None and motor_sensed(w, i, with_elastic):  # the motor's Ψ

@@ -41,7 +41,8 @@ SENSOR, ACTUATORS, PSI_ON, CHUNK, COND_ON, DT_RK = 9, 10, 11, 12, 13, 14
 FRICTION = 15  # offset of the joint friction block (engine/friction.py); 0 = no friction
 ELASTIC = 16  # offset of the elastic-joint block (engine/drive/elastic.py); 0 = rigid joints
 STAGE = 17  # the RK4 stage rk4.stage23 takes next: 2 after a stage 1, then 3
-HEADER = 18
+STEPS = 18  # the run's control steps (0: not a run's workspace); step STEPS only ends the last
+HEADER = 19
 
 # Vector rows (each n long).
 (
@@ -148,3 +149,13 @@ def energy_at(w: NDArray[np.float64]) -> int:
     """Offset of the energy balance (after the noise chunk of CHUNK steps)."""
     n, chunk = int(w[N]), int(w[CHUNK])
     return HEADER + ROWS * n + QROWS * int(w[NQ]) + 5 * chunk * n
+
+
+@kernel
+def run_ended(w: NDArray[np.float64], k: int) -> bool:
+    """Whether control step ``k`` is the run's end (k = STEPS ≥ 1): it only ends step k − 1.
+
+    The loop's last call is then its step kernel's own commit, not one more entry kernel for
+    it (a first run compiles one entry less).
+    """
+    return k > 0 and k == w[STEPS]

@@ -121,7 +121,7 @@ def law(buf: NDArray[np.float64], meas: NDArray[np.float64], out: NDArray[np.flo
         if ax >= floor:
             buf[slope + i] = power_less_one(ax, m1, varsigma1)
         else:
-            buf[slope + i] = power(max(ax, floor), varsigma1 - 1.0)
+            buf[slope + i] = power(floor if floor > ax else ax, varsigma1 - 1.0)  # max(ax, floor)
         buf[slope + n + i] = cap(power_less_one(ax, m2, varsigma2), CEILING)
     operator_step(buf, int(buf[OP_D_GAMMA_M1]), buf, sig_e, buf, integral_e)  # D^{γ−1}[sig^λ(e)]
     operator_step(buf, int(buf[OP_D_GAMMA]), buf, e, buf, d_gamma)  # D^γ e

@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 
 from ...exceptions import ConfigError
 from ..jit import kernel
+from ..scalar import clamp
 
 __all__ = ["pack", "step"]
 
@@ -56,7 +57,7 @@ def step(b: NDArray[np.float64], u: NDArray[np.float64], y: NDArray[np.float64])
         d = b[bound + i]
         if started and d > 0.0:
             x = b[last + i]
-            y[i] = x + min(max(u[i] - x, -d), d)
+            y[i] = x + clamp(u[i] - x, -d, d)
         else:
             y[i] = u[i]
         b[last + i] = y[i]
