@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tdefx_pin.engine.jit import compiled
+from tdefx_pin.engine.jit import SPEED_MODULES, compiled
 
 from .conftest import ROOT
 
@@ -115,7 +115,7 @@ from tdefx_pin.engine import loop
 def row(cres):
     lib = cres.library
     return [type(lib).__name__, lib.get_pointer_to_function(cres.fndesc.llvm_func_name) != 0]
-inner, entries, sigs = {}, {}, {}
+inner, entries, sigs, sized = {}, {}, {}, {}
 package = [m for m in list(sys.modules.values()) if m.__name__.startswith("tdefx_pin.")]
 for mod in package:
     for name, obj in list(vars(mod).items()):
@@ -123,6 +123,9 @@ for mod in package:
             sigs[f"{mod.__name__}.{name}"] = len(obj.overloads)
             for cres in obj.overloads.values():
                 (inner if isinstance(obj, InnerKernel) else entries)[name] = row(cres)
+                if isinstance(obj, InnerKernel):  # compiled for size: LLVM's optsize on it
+                    own = cres.library.get_function(cres.fndesc.llvm_func_name)
+                    sized[f"{mod.__name__}.{name}"] = b"optsize" in list(own.attributes)
 for key, fn in loop.path_entries(loop.RunPath(0, False, False, False)).items():
     for cres in fn.overloads.values():
         entries[key] = row(cres)
@@ -135,7 +138,8 @@ for obj in gc.get_objects():
         if obj.py_func.__module__.startswith("tdefx_pin.") and "path_entries" not in name:
             for cres in obj.overloads.values():
                 others[name] = row(cres)
-print(json.dumps({"inner": inner, "entries": entries, "sigs": sigs, "others": others}))
+print(json.dumps({"inner": inner, "entries": entries, "sigs": sigs, "others": others,
+                  "sized": sized}))
 """
 
 
@@ -149,6 +153,10 @@ def test_a_first_run_gives_inner_kernels_no_code_and_compiles_each_once(tmp_path
     assert {k: v for k, v in out["sigs"].items() if v > 1} == {}
     # the law's implementation numba compiles for law_by_number is inlined: no code of its own
     assert out["others"] == {"_law_by_number_typed.<locals>.one": ["LinkOnlyLibrary", False]}
+    # the laws and the SOE step compiled for speed, the engine's other kernels for size
+    fast = {name for name in out["sized"] if name.startswith(SPEED_MODULES)}
+    assert "tdefx_pin.laws.tdefxfsmc.law" in fast and "tdefx_pin.engine.soe.advance" in fast
+    assert {name for name, size in out["sized"].items() if not size} == fast
 
 
 #: Runs the CLI job given as JSON and saves its time series as .npy files into argv[2].

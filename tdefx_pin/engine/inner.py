@@ -25,6 +25,21 @@ them to the kernel's own module under numba's usual scheme. It is cached on disk
 own ``object`` form: the "object code" is that globals module's, the linkable bitcode is the
 kernel's IR, so loading it from the cache costs no code generation either.
 
+The engine's inner kernels but the laws' and the SOE step's are compiled *for size*: LLVM's
+``optsize`` on their functions (:attr:`LinkOnlyLibrary.for_size`, set after numba's function
+passes, before the entry kernels link them). Their loops run over the arm's joints (2–7 on
+the arms here), where a loop's vector code, with the run-time checks that the rows of one
+workspace array do not overlap, rarely runs a vector iteration, and optsize keeps LLVM from
+writing it (and inlines less); the laws' kernels, whose fractional operators loop over the
+SOE's poles, and :func:`tdefx_pin.engine.soe.advance` are compiled for speed
+(:data:`tdefx_pin.engine.jit.SPEED_MODULES`). Measured on the paper's first run
+(2026-12-25): the entry kernels' optimised IR 962 → 541 kB and their LLVM time 1.52 → 0.95
+CPU s (medians of 3 in-process pairs), the arrays bit for bit on seven paths (friction,
+elastic joints, the drive chain, payload and faults, continuous joints, a model-based law);
+the loop's CPU per step over Pinocchio's floor 1.52 and 1.53 against 1.53 and 1.56 before
+on the paper's arm, 1.52 and 1.43 against 1.53 and 1.51 on panda (medians of 9, two
+processes each).
+
 numba itself would crash the process on a Python call of a kernel compiled without its
 wrapper (and a link-only kernel has no code at all), so :class:`InnerKernel` answers a call
 from Python (a test, a user's session) with a *twin*: the same function compiled by numba's
@@ -81,6 +96,16 @@ class LinkOnlyLibrary(JITCodeLibrary):
 
     _globals_object: bytes | None = None
     _environment: Any = None
+    #: Compile the kernel's functions for size (LLVM's ``optsize``; see the module docstring).
+    for_size = False
+
+    def _optimize_functions(self, ll_module: Any) -> None:
+        """The function passes numba runs, then ``optsize`` on the kernel's own functions."""
+        super()._optimize_functions(ll_module)
+        if self.for_size:
+            for fn in ll_module.functions:
+                if not fn.is_declaration:
+                    fn.add_function_attribute("optsize")
 
     def _resolved_at_run_time(self) -> bool:
         """Whether the module calls a kernel through numba's run-time linker (mutual recursion).
@@ -164,13 +189,23 @@ class GlobalsLibrary(JITCodeLibrary):
 class InnerCompiler(compiler.Compiler):
     """numba's pipeline, lowering an inner kernel into a :class:`LinkOnlyLibrary`."""
 
+    #: The library's :attr:`LinkOnlyLibrary.for_size`.
+    FOR_SIZE = False
+
     def compile_extra(self, func: Any) -> Any:
         """Compile ``func`` with a link-only library (numba makes a usual one when none is set)."""
         if self.state.library is None:
             library = LinkOnlyLibrary(self.state.targetctx.codegen(), func.__qualname__)
+            library.for_size = self.FOR_SIZE
             library.enable_object_caching()
             self.state.library = library
         return super().compile_extra(func)
+
+
+class SizeInnerCompiler(InnerCompiler):
+    """:class:`InnerCompiler` of a kernel compiled for size (LLVM's ``optsize``)."""
+
+    FOR_SIZE = True
 
 
 def link_only_supported() -> bool:
@@ -229,21 +264,27 @@ def without_refcounts() -> dict[str, Any]:
     return {"_nrt": False} if hasattr(cpu.CPUTargetOptions, "_nrt") else {}
 
 
-def inner_options() -> dict[str, Any]:
+def inner_options(for_size: bool = True) -> dict[str, Any]:
     """The ``numba.jit`` options of a function only kernels call: no wrappers, link-only.
 
     For what numba compiles on its own for a kernel's call (an ``@overload``'s
     implementation, :func:`tdefx_pin.engine.loop.law_by_number`): with numba's usual
     pipeline it would be optimised and emitted for nothing (about 0.25 CPU s for the law's
-    implementation on the paper's run), as its callers inline it.
+    implementation on the paper's run), as its callers inline it. ``for_size``: its
+    functions compiled for size (the module docstring), where it is link-only.
     """
-    pipeline = InnerCompiler if link_only() else compiler.Compiler
+    pipeline: type[compiler.Compiler] = compiler.Compiler
+    if link_only():
+        pipeline = SizeInnerCompiler if for_size else InnerCompiler
     return {"no_cpython_wrapper": True, "no_cfunc_wrapper": True, "pipeline_class": pipeline,
             **without_refcounts()}  # fmt: skip
 
 
-def inner_kernel(fn: Any, options: dict[str, Any]) -> InnerKernel:
-    """``numba.njit(**options)(fn)`` as an :class:`InnerKernel`, cached on disk as njit's is."""
-    pipeline = inner_options()["pipeline_class"]
+def inner_kernel(fn: Any, options: dict[str, Any], for_size: bool = False) -> InnerKernel:
+    """``numba.njit(**options)(fn)`` as an :class:`InnerKernel`, cached on disk as njit's is.
+
+    ``for_size``: the kernel's functions compiled for size (the module docstring).
+    """
+    pipeline = inner_options(for_size)["pipeline_class"]
     inner = {**options, "no_cpython_wrapper": True, "pipeline_class": pipeline}
     return dispatcher(fn, inner, InnerKernel)

@@ -55,6 +55,7 @@ from typing import Any, TypeVar
 
 __all__ = [
     "ENV_VAR",
+    "SPEED_MODULES",
     "WITH",
     "WITHOUT",
     "compiled",
@@ -74,6 +75,11 @@ ENV_VAR = "TDEFX_PIN_FAST"
 
 F = TypeVar("F", bound=Callable[..., Any])
 _mode: list[bool] = []
+
+#: The modules whose inner kernels are compiled for speed: the laws (their fractional
+#: operators loop over the SOE's poles) and the SOE step. The engine's other inner kernels,
+#: whose loops run over the arm's joints, are compiled for size (:mod:`.inner`).
+SPEED_MODULES = ("tdefx_pin.laws.", "tdefx_pin.engine.soe")
 
 #: A path argument for a part of the engine the run may have (its kernels are compiled; the
 #: workspace says at run time whether it is on).
@@ -312,7 +318,8 @@ def kernel(
         if not called_from_python:
             from .inner import inner_kernel
 
-            return inner_kernel(f, options)  # type: ignore[return-value]
+            for_size = not f.__module__.startswith(SPEED_MODULES)
+            return inner_kernel(f, options, for_size)  # type: ignore[return-value]
         from .kernel_cache import dispatcher
 
         return dispatcher(f, options)
