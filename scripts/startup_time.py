@@ -70,20 +70,36 @@ def child_cost(args: list[str], env: dict[str, str] | None = None) -> tuple[floa
     return cpu, wall
 
 
+def user_env(**extra: str) -> dict[str, str]:
+    """This process's environment as a user's install runs: Python's bytecode cache on.
+
+    ``pip install`` writes every module's ``.pyc``; an environment that sets
+    ``PYTHONDONTWRITEBYTECODE`` (some CI images and sandboxes do) would make every child
+    compile the package's sources again, a cost the first and the warm run share, which
+    lowers their ratio. So the children run without it, after one untimed import that
+    writes the caches (:func:`measure`).
+    """
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    return {**env, **extra}
+
+
 def measure(repeats: int) -> dict[str, list[tuple[float, float]]]:
-    """The four measurements, ``repeats`` times each, interleaved."""
+    """The four measurements, ``repeats`` times each, interleaved (bytecode cached first)."""
     py = sys.executable
     out: dict[str, list[tuple[float, float]]] = {"pin": [], "load": [], "cold": [], "warm": []}
     with tempfile.TemporaryDirectory(prefix="tdefx-startup-") as tmp:
         job = [py, "-m", "tdefx_pin", "two_link", "--quiet", "--out"]
+        # writes the .pyc of what the job imports; the kernel cache here is thrown away
+        child_cost([*job, f"{tmp}/bytecode", "--duration", "0.01"],
+                   user_env(NUMBA_CACHE_DIR=f"{tmp}/bytecode-cache"))  # fmt: skip
+        pin = [py, "-c", "import pinocchio, example_robot_data"]
+        load = [py, "-c", "import tdefx_pin; tdefx_pin.load_robot('two_link')"]
         for r in range(repeats):
-            out["pin"].append(child_cost([py, "-c", "import pinocchio, example_robot_data"]))
-            out["load"].append(
-                child_cost([py, "-c", "import tdefx_pin; tdefx_pin.load_robot('two_link')"])
-            )
+            out["pin"].append(child_cost(pin, user_env()))
+            out["load"].append(child_cost(load, user_env()))
             cache = Path(tmp) / f"cache{r}"
             cache.mkdir()
-            env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+            env = user_env(NUMBA_CACHE_DIR=str(cache))
             out["cold"].append(child_cost([*job, f"{tmp}/cold{r}"], env))
             out["warm"].append(child_cost([*job, f"{tmp}/warm{r}"], env))
     return out
@@ -142,7 +158,9 @@ def report(m: dict[str, tuple[float, float]], repeats: int,
 Written by `python scripts/startup_time.py` on {today}: {machine()}. Each number is the CPU time
 (user + system) of a fresh child process, the median of {repeats} interleaved repeats; the main
 job is `python -m tdefx_pin two_link --quiet --out DIR`, cold with an empty `NUMBA_CACHE_DIR`,
-warm with the one the cold run filled. Wall times stretch with the machine's load.
+warm with the one the cold run filled, every child with Python's bytecode cache written (as
+an installed package has it; the script unsets `PYTHONDONTWRITEBYTECODE` for its children).
+Wall times stretch with the machine's load.
 
 | measured | CPU s | wall s |
 |---|---|---|
@@ -207,7 +225,23 @@ one entry kernel (`rk4.stage23`, its stage number read from the workspace, not p
 stage's call tree is compiled into one entry, not two, about 0.3 CPU s; the loop's CPU per
 step over Pinocchio's floor 1.54 against 1.54 before (median of 9, two processes each).
 
-Where the first run's CPU goes now (2026-12-25, the main job in one process with timers
+Less for LLVM to optimise and emit (2026-12-25, later). The engine's inner kernels but the
+laws' and the SOE step's are compiled for size (LLVM's `optsize`, `tdefx_pin/engine/inner.py`):
+their loops run over the arm's 2–7 joints, where a loop's vector code, with its run-time
+checks that rows of the one workspace array do not overlap, rarely runs a vector iteration;
+the entry kernels' optimised IR went from 962 to 541 kB and their LLVM time from 1.52 to
+0.95 CPU s (medians of 3 in-process pairs), the arrays bit for bit on seven paths and the
+loop's CPU per step over Pinocchio's floor unchanged (1.52–1.53 against 1.53–1.56 on the
+paper's arm, 1.43–1.52 against 1.51–1.53 on panda). The run's last step ends in its step
+kernel (at k = the run's steps it only commits), so no entry kernel is compiled for that
+one call; the kernels' running maxima and clamps are two kernels of the package
+(`tdefx_pin/engine/scalar.py`) with Python's `max`/`min` rule, not numba's builtin `max` and
+`min`, which numba compiles and emits as code libraries of their own (about 0.23 CPU s on
+the paper's run); an environment-globals library is added to numba's engine without passes
+and its object code taken from it, not emitted twice. The figures below this paragraph are
+from before these changes.
+
+Where the first run's CPU went (2026-12-25, the main job in one process with timers
 around numba's compiler passes and LLVM's calls, about 8.4 CPU s after the imports): numba's
 passes 6.6 s, of which LLVM 2.7 s (machine code 0.9, the entry kernels' module optimisation
 0.7, the per-function passes 0.5, parsing, cloning and linking the IR the rest), numba's

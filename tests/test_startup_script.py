@@ -71,3 +71,11 @@ def test_the_performance_page_holds_one_section_written_by_the_script():
     assert text.count(startup_time.BEGIN) == 1 and text.count(startup_time.END) == 1
     section = text[text.index(startup_time.BEGIN) : text.index(startup_time.END)]
     assert "Written by `python scripts/startup_time.py` on " in section
+
+
+def test_the_children_run_with_the_bytecode_cache_a_user_install_has(monkeypatch):
+    monkeypatch.setenv("PYTHONDONTWRITEBYTECODE", "1")
+    monkeypatch.setenv("TDEFX_PIN_PROBE", "kept")
+    env = startup_time.user_env(NUMBA_CACHE_DIR="/tmp/c")
+    assert "PYTHONDONTWRITEBYTECODE" not in env
+    assert env["TDEFX_PIN_PROBE"] == "kept" and env["NUMBA_CACHE_DIR"] == "/tmp/c"
