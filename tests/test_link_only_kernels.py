@@ -115,7 +115,7 @@ from tdefx_pin.engine import loop
 def row(cres):
     lib = cres.library
     return [type(lib).__name__, lib.get_pointer_to_function(cres.fndesc.llvm_func_name) != 0]
-inner, entries, sigs, sized = {}, {}, {}, {}
+inner, entries, sigs, sized, passes = {}, {}, {}, {}, set()
 package = [m for m in list(sys.modules.values()) if m.__name__.startswith("tdefx_pin.")]
 for mod in package:
     for name, obj in list(vars(mod).items()):
@@ -126,6 +126,8 @@ for mod in package:
                 if isinstance(obj, InnerKernel):  # compiled for size: LLVM's optsize on it
                     own = cres.library.get_function(cres.fndesc.llvm_func_name)
                     sized[f"{mod.__name__}.{name}"] = b"optsize" in list(own.attributes)
+                    ran = cres.metadata["pipeline_times"]["nopython"]
+                    passes.update(key.split("_", 1)[1] for key in ran)
 for key, fn in loop.path_entries(loop.RunPath(0, False, False, False)).items():
     for cres in fn.overloads.values():
         entries[key] = row(cres)
@@ -139,7 +141,7 @@ for obj in gc.get_objects():
             for cres in obj.overloads.values():
                 others[name] = row(cres)
 print(json.dumps({"inner": inner, "entries": entries, "sigs": sigs, "others": others,
-                  "sized": sized}))
+                  "sized": sized, "passes": sorted(passes)}))
 """
 
 
@@ -157,6 +159,12 @@ def test_a_first_run_gives_inner_kernels_no_code_and_compiles_each_once(tmp_path
     fast = {name for name in out["sized"] if name.startswith(SPEED_MODULES)}
     assert "tdefx_pin.laws.tdefxfsmc.law" in fast and "tdefx_pin.engine.soe.advance" in fast
     assert {name for name, size in out["sized"].items() if not size} == fast
+    # numba's passes for what no kernel holds (closures, with, literal_unroll...) did not run
+    assert {"nopython_type_inference", "dead_branch_prune", "inline_overloads"} <= set(
+        out["passes"]
+    )
+    assert not {"inline_closure_likes", "with_lifting", "literal_unroll", "nopython_rewrites",
+                "inline_inlinables", "find_literally"} & set(out["passes"])  # fmt: skip
 
 
 #: Runs the CLI job given as JSON and saves its time series as .npy files into argv[2].

@@ -66,8 +66,9 @@ from typing import Any
 
 import llvmlite.binding as llvm
 import numba
-from numba.core import compiler
+from numba.core import compiler, typed_passes, untyped_passes
 from numba.core.codegen import JITCodeLibrary, RuntimeLinker
+from numba.core.compiler_machinery import PassManager
 
 from .kernel_cache import CachingDispatcher, dispatcher
 
@@ -186,11 +187,42 @@ class GlobalsLibrary(JITCodeLibrary):
         return bytes(self._get_compiled_object())
 
 
+#: numba's passes for what the package's kernels never hold: closures, ``with`` blocks,
+#: numba-inlined callees (``inline="always"`` of a jit function), ``literally`` and
+#: ``literal_unroll``, array expressions (a kernel creates no array: :mod:`.jit`). An
+#: ``@overload`` numba inlines (:func:`tdefx_pin.engine.loop.law_by_number`) keeps its pass.
+_UNUSED_PASS_NAMES = (
+    (untyped_passes, "WithLifting"), (untyped_passes, "InlineClosureLikes"),
+    (untyped_passes, "MakeFunctionToJitFunction"), (untyped_passes, "InlineInlinables"),
+    (untyped_passes, "FindLiterallyCalls"), (untyped_passes, "LiteralUnroll"),
+    (typed_passes, "NopythonRewrites"),
+)  # fmt: skip
+_UNUSED_PASSES = tuple(
+    p for module, name in _UNUSED_PASS_NAMES if (p := getattr(module, name, None)) is not None
+)
+
+
 class InnerCompiler(compiler.Compiler):
-    """numba's pipeline, lowering an inner kernel into a :class:`LinkOnlyLibrary`."""
+    """numba's pipeline, lowering an inner kernel into a :class:`LinkOnlyLibrary`.
+
+    Without the passes of :data:`_UNUSED_PASSES` (about 0.3 CPU s of the paper's first run;
+    its arrays bit for bit): a kernel that had such a construct would fail to compile (a
+    ``literal_unroll``) or compile as numba's general case (a closure call, an array
+    expression), and ``TDEFX_PIN_LINK_ONLY=0`` gives numba's whole pipeline.
+    """
 
     #: The library's :attr:`LinkOnlyLibrary.for_size`.
     FOR_SIZE = False
+
+    def define_pipelines(self) -> list[Any]:
+        """The nopython pipeline numba builds, less :data:`_UNUSED_PASSES`."""
+        full = compiler.DefaultPassBuilder.define_nopython_pipeline(self.state)
+        kept = PassManager(full.pipeline_name)
+        for pass_class, description in full.passes:
+            if pass_class not in _UNUSED_PASSES:
+                kept.add_pass(pass_class, description)
+        kept.finalize()
+        return [kept]
 
     def compile_extra(self, func: Any) -> Any:
         """Compile ``func`` with a link-only library (numba makes a usual one when none is set)."""
