@@ -238,8 +238,12 @@ one call; the kernels' running maxima and clamps are two kernels of the package
 (`tdefx_pin/engine/scalar.py`) with Python's `max`/`min` rule, not numba's builtin `max` and
 `min`, which numba compiles and emits as code libraries of their own (about 0.23 CPU s on
 the paper's run); an environment-globals library is added to numba's engine without passes
-and its object code taken from it, not emitted twice. The figures below this paragraph are
-from before these changes.
+and its object code taken from it, not emitted twice. The inner kernels compile without
+numba's passes for what no kernel holds (closures, `with` blocks, numba-inlined callees,
+`literally` and `literal_unroll`, array expressions: `_UNUSED_PASSES` of
+`tdefx_pin/engine/inner.py`), whose exclusive times were 0.26–0.39 CPU s of the paper's first
+run (two runs), the arrays bit for bit on the seven paths. The figures below this paragraph
+are from before these changes.
 
 Where the first run's CPU went (2026-12-25, the main job in one process with timers
 around numba's compiler passes and LLVM's calls, about 8.4 CPU s after the imports): numba's

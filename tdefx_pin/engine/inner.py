@@ -205,7 +205,7 @@ _UNUSED_PASSES = tuple(
 class InnerCompiler(compiler.Compiler):
     """numba's pipeline, lowering an inner kernel into a :class:`LinkOnlyLibrary`.
 
-    Without the passes of :data:`_UNUSED_PASSES` (about 0.3 CPU s of the paper's first run;
+    Without the passes of :data:`_UNUSED_PASSES` (0.26–0.39 CPU s of the paper's first run;
     its arrays bit for bit): a kernel that had such a construct would fail to compile (a
     ``literal_unroll``) or compile as numba's general case (a closure call, an array
     expression), and ``TDEFX_PIN_LINK_ONLY=0`` gives numba's whole pipeline.
