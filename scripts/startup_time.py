@@ -377,7 +377,7 @@ def batch_compile(repeats: int) -> list[tuple[float, float]]:
         for r in range(repeats):
             cache = Path(tmp) / f"cache{r}"
             cache.mkdir()
-            env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+            env = user_env(NUMBA_CACHE_DIR=str(cache))
             job = [py, "-m", "tdefx_pin.sweep", *BATCH_SWEEP]
             cold, _ = child_cost([*job, f"{tmp}/cold{r}"], env)
             warm, _ = child_cost([*job, f"{tmp}/warm{r}"], env)
