@@ -125,59 +125,13 @@ def machine() -> str:
     )
 
 
-def report(m: dict[str, tuple[float, float]], repeats: int,
-           ratios: dict[str, list[float]]) -> str:  # fmt: skip
-    """The markdown section (without the markers); ``ratios``: each repeat's, by target."""
-    from tdefx_pin.compile_notice import COMPILE_NOTICE
-
-    ratio_load, ratio_cold = (statistics.median(ratios[k]) for k in ("load", "cold"))
-    spread = {k: f"per repeat {min(v):.2f}–{max(v):.2f}" for k, v in ratios.items()}
-    rows = [
-        ("`import pinocchio, example_robot_data`", "pin"),
-        ("`import tdefx_pin; load_robot('two_link')`", "load"),
-        ("main job, empty kernel cache (first run on a machine)", "cold"),
-        ("main job, kernels cached", "warm"),
-    ]
-    table = "\n".join(f"| {what} | {m[k][0]:.2f} | {m[k][1]:.2f} |" for what, k in rows)
-
-    def ok(key: str, target: float) -> str:
-        """Met or missed in the median, and how many repeats fell on the other side."""
-        value, each = statistics.median(ratios[key]), ratios[key]
-        above = sum(r > target for r in each)
-        verdict = "meets" if value <= target else "misses"
-        mixed = 0 < above < len(each)
-        return (
-            f"{verdict} it in the median, {above} of {len(each)} repeats above it"
-            if mixed
-            else f"{verdict} it"
-        )
-
-    today = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    return f"""## Start-up time
-
-Written by `python scripts/startup_time.py` on {today}: {machine()}. Each number is the CPU time
-(user + system) of a fresh child process, the median of {repeats} interleaved repeats; the main
-job is `python -m tdefx_pin two_link --quiet --out DIR`, cold with an empty `NUMBA_CACHE_DIR`,
-warm with the one the cold run filled, every child with Python's bytecode cache written (as
-an installed package has it; the script unsets `PYTHONDONTWRITEBYTECODE` for its children).
-Wall times stretch with the machine's load.
-
-| measured | CPU s | wall s |
-|---|---|---|
-{table}
-
-The ratios are the medians of each repeat's own ratio (its two runs back to back, so a drift
-of the machine's speed between repeats cancels):
-
-- import + load / Pinocchio's import: **{ratio_load:.2f}×**, {spread["load"]} (target ≤
-  {TARGET_IMPORT}×: {ok("load", TARGET_IMPORT)}).
-- first run / warm run: **{ratio_cold:.2f}×**, {spread["cold"]} (target ≤ {TARGET_COLD}×:
-  {ok("cold", TARGET_COLD)}).
-
+#: What the page says after the numbers: where the start-up goes and what was cut
+#: (``{notice}``: the compile notice).
+PROSE = """\
 Loading a robot checks the URDF in Python (the XML, the tree, every number, the completeness
 rules yourdfpy's validation applies) without importing yourdfpy, whose trimesh and scipy cost
 about 0.7 CPU s. A run warms up only the loop's entry points its path calls, and says so
-only when numba really compiles one (never on a cache load): one line, "{COMPILE_NOTICE}".
+only when numba really compiles one (never on a cache load): one line, "{notice}".
 In Python it is a WARNING of logger `tdefx_pin.compile`, which logging's last-resort handler
 prints to stderr in a script or notebook with no logging set up
 (`logging.getLogger("tdefx_pin").setLevel("ERROR")` silences it); `tdefx-sim` prints it as
@@ -230,9 +184,10 @@ laws' and the SOE step's are compiled for size (LLVM's `optsize`, `tdefx_pin/eng
 their loops run over the arm's 2–7 joints, where a loop's vector code, with its run-time
 checks that rows of the one workspace array do not overlap, rarely runs a vector iteration;
 the entry kernels' optimised IR went from 962 to 541 kB and their LLVM time from 1.52 to
-0.95 CPU s (medians of 3 in-process pairs), the arrays bit for bit on seven paths and the
-loop's CPU per step over Pinocchio's floor unchanged (1.52–1.53 against 1.53–1.56 on the
-paper's arm, 1.43–1.52 against 1.51–1.53 on panda). The run's last step ends in its step
+0.95 CPU s (medians of 3 in-process pairs), the arrays bit for bit on seven paths, and no
+change of the loop's CPU per step over Pinocchio's floor that this machine resolves
+(1.52–1.53 against 1.53–1.56 on the paper's arm, 1.43–1.52 against 1.51–1.53 on panda; up
+to 6 % between processes). The run's last step ends in its step
 kernel (at k = the run's steps it only commits), so no entry kernel is compiled for that
 one call; the kernels' running maxima and clamps are two kernels of the package
 (`tdefx_pin/engine/scalar.py`) with Python's `max`/`min` rule, not numba's builtin `max` and
@@ -275,6 +230,58 @@ quantisation, the acceleration filter and the delay rings of the sensor, the dri
 faults), which more path arguments could prune, at a few ms a line well under 1 s. What is
 left is LLVM's share, about a third, and numba's own Python per line of kernel compiled.
 """
+
+
+def report(m: dict[str, tuple[float, float]], repeats: int,
+           ratios: dict[str, list[float]]) -> str:  # fmt: skip
+    """The markdown section (without the markers); ``ratios``: each repeat's, by target."""
+    from tdefx_pin.compile_notice import COMPILE_NOTICE
+
+    ratio_load, ratio_cold = (statistics.median(ratios[k]) for k in ("load", "cold"))
+    spread = {k: f"per repeat {min(v):.2f}–{max(v):.2f}" for k, v in ratios.items()}
+    rows = [
+        ("`import pinocchio, example_robot_data`", "pin"),
+        ("`import tdefx_pin; load_robot('two_link')`", "load"),
+        ("main job, empty kernel cache (first run on a machine)", "cold"),
+        ("main job, kernels cached", "warm"),
+    ]
+    table = "\n".join(f"| {what} | {m[k][0]:.2f} | {m[k][1]:.2f} |" for what, k in rows)
+
+    def ok(key: str, target: float) -> str:
+        """Met or missed in the median, and how many repeats fell on the other side."""
+        value, each = statistics.median(ratios[key]), ratios[key]
+        above = sum(r > target for r in each)
+        verdict = "meets" if value <= target else "misses"
+        mixed = 0 < above < len(each)
+        return (
+            f"{verdict} it in the median, {above} of {len(each)} repeats above it"
+            if mixed
+            else f"{verdict} it"
+        )
+
+    today = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    return f"""## Start-up time
+
+Written by `python scripts/startup_time.py` on {today}: {machine()}. Each number is the CPU time
+(user + system) of a fresh child process, the median of {repeats} interleaved repeats; the main
+job is `python -m tdefx_pin two_link --quiet --out DIR`, cold with an empty `NUMBA_CACHE_DIR`,
+warm with the one the cold run filled, every child with Python's bytecode cache written (as
+an installed package has it; the script unsets `PYTHONDONTWRITEBYTECODE` for its children).
+Wall times stretch with the machine's load.
+
+| measured | CPU s | wall s |
+|---|---|---|
+{table}
+
+The ratios are the medians of each repeat's own ratio (its two runs back to back, so a drift
+of the machine's speed between repeats cancels):
+
+- import + load / Pinocchio's import: **{ratio_load:.2f}×**, {spread["load"]} (target ≤
+  {TARGET_IMPORT}×: {ok("load", TARGET_IMPORT)}).
+- first run / warm run: **{ratio_cold:.2f}×**, {spread["cold"]} (target ≤ {TARGET_COLD}×:
+  {ok("cold", TARGET_COLD)}).
+
+{PROSE.format(notice=COMPILE_NOTICE)}"""
 
 
 def package_dispatchers() -> dict[str, Any]:

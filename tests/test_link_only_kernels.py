@@ -125,7 +125,8 @@ for mod in package:
                 (inner if isinstance(obj, InnerKernel) else entries)[name] = row(cres)
                 if isinstance(obj, InnerKernel):  # compiled for size: LLVM's optsize on it
                     own = cres.library.get_function(cres.fndesc.llvm_func_name)
-                    sized[f"{mod.__name__}.{name}"] = b"optsize" in list(own.attributes)
+                    where = f"{obj.py_func.__module__}.{obj.py_func.__qualname__}"
+                    sized[where] = b"optsize" in list(own.attributes)
                     ran = cres.metadata["pipeline_times"]["nopython"]
                     passes.update(key.split("_", 1)[1] for key in ran)
 for key, fn in loop.path_entries(loop.RunPath(0, False, False, False)).items():

@@ -38,7 +38,7 @@ CPU s (medians of 3 in-process pairs), the arrays bit for bit on seven paths (fr
 elastic joints, the drive chain, payload and faults, continuous joints, a model-based law);
 the loop's CPU per step over Pinocchio's floor 1.52 and 1.53 against 1.53 and 1.56 before
 on the paper's arm, 1.52 and 1.43 against 1.53 and 1.51 on panda (medians of 9, two
-processes each).
+processes each): no change this machine's noise (up to 6 % between processes) resolves.
 
 numba itself would crash the process on a Python call of a kernel compiled without its
 wrapper (and a link-only kernel has no code at all), so :class:`InnerKernel` answers a call
@@ -142,6 +142,7 @@ class LinkOnlyLibrary(JITCodeLibrary):
         names = [g.name for g in module_globals if g.name.startswith(ENV_PREFIX)]
         module = llvm.parse_assembly("".join(f'@"{n}" = common global i8* null\n' for n in names))
         module.triple = self._final_module.triple
+        module.data_layout = self._final_module.data_layout
         env = GlobalsLibrary(self.codegen, f"{self.name}.environment")
         env.add_llvm_module(module)
         env.finalize()
@@ -187,10 +188,13 @@ class GlobalsLibrary(JITCodeLibrary):
         return bytes(self._get_compiled_object())
 
 
-#: numba's passes for what the package's kernels never hold: closures, ``with`` blocks,
-#: numba-inlined callees (``inline="always"`` of a jit function), ``literally`` and
-#: ``literal_unroll``, array expressions (a kernel creates no array: :mod:`.jit`). An
-#: ``@overload`` numba inlines (:func:`tdefx_pin.engine.loop.law_by_number`) keeps its pass.
+#: numba's passes for what the package's kernels never hold: closures (comprehensions,
+#: lambdas, nested functions), ``with`` blocks, numba-inlined callees (``inline="always"`` of
+#: a jit function: :func:`tdefx_pin.engine.jit.kernel`'s ``inline`` acts in entry kernels
+#: only), ``literally`` and ``literal_unroll``, and the rewrites after typing (array
+#: expressions: a kernel creates no array, :mod:`.jit`; string-literal and constant-array
+#: indexing). An ``@overload`` numba inlines (:func:`tdefx_pin.engine.loop.law_by_number`)
+#: keeps its pass.
 _UNUSED_PASS_NAMES = (
     (untyped_passes, "WithLifting"), (untyped_passes, "InlineClosureLikes"),
     (untyped_passes, "MakeFunctionToJitFunction"), (untyped_passes, "InlineInlinables"),
@@ -205,10 +209,11 @@ _UNUSED_PASSES = tuple(
 class InnerCompiler(compiler.Compiler):
     """numba's pipeline, lowering an inner kernel into a :class:`LinkOnlyLibrary`.
 
-    Without the passes of :data:`_UNUSED_PASSES` (0.26–0.39 CPU s of the paper's first run;
-    its arrays bit for bit): a kernel that had such a construct would fail to compile (a
-    ``literal_unroll``) or compile as numba's general case (a closure call, an array
-    expression), and ``TDEFX_PIN_LINK_ONLY=0`` gives numba's whole pipeline.
+    Without the passes of :data:`_UNUSED_PASSES` (their exclusive times were 0.26–0.39 CPU s
+    of the paper's first run, two runs; its arrays bit for bit). A kernel holding such a
+    construct (a comprehension is a closure too) would fail to compile link-only, while its
+    twin, numba's whole pipeline, would not: tests/test_kernel_constructs.py refuses them in
+    the package's kernels; ``TDEFX_PIN_LINK_ONLY=0`` gives numba's whole pipeline.
     """
 
     #: The library's :attr:`LinkOnlyLibrary.for_size`.
@@ -296,7 +301,7 @@ def without_refcounts() -> dict[str, Any]:
     return {"_nrt": False} if hasattr(cpu.CPUTargetOptions, "_nrt") else {}
 
 
-def inner_options(for_size: bool = True) -> dict[str, Any]:
+def inner_options(for_size: bool = False) -> dict[str, Any]:
     """The ``numba.jit`` options of a function only kernels call: no wrappers, link-only.
 
     For what numba compiles on its own for a kernel's call (an ``@overload``'s

@@ -283,7 +283,9 @@ def kernel(
     Args:
         fn: The kernel (when used as ``@kernel``).
         inline: Ask numba to inline the kernel into its compiled callers (``inline="always"``):
-            rarely worth it (see the module docstring); the package's kernels do not.
+            rarely worth it (see the module docstring); the package's kernels do not, and an
+            inner kernel's pipeline leaves the inlining out (:mod:`.inner`): entry kernels
+            and a plugin's inline it.
         fastmath: numba's ``fastmath`` flags (e.g. ``{"reassoc"}`` for a SIMD sum).
         plain: The body to run as plain Python instead of ``fn``: the same arithmetic as
             whole-array numpy operations, for the kernels whose scalar loops would be too slow

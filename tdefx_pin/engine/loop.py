@@ -262,7 +262,10 @@ def sense_and_law(
     with_friction: bool | None = WITH,
     with_elastic: bool | None = WITH,
 ) -> int:
-    """:func:`control_step` up to the law (for laws whose output the loop completes)."""
+    """:func:`control_step` up to the law (for laws whose output the loop completes).
+
+    At the run's end (k = the run's steps) it only finishes step k − 1 (:func:`sense_step`).
+    """
     flag = sense_step(w, k, a4, q_next, with_friction, with_elastic)
     if flag != 0 or ws.run_ended(w, k):
         return flag

@@ -40,9 +40,9 @@ __all__ = ["accumulator", "score", "stage1_and_score"]
 @kernel
 def _hf_start(acc: NDArray[np.float64], n: int, h: float) -> None:
     """:func:`tdefx_pin.metrics._hf_start`: f_c, the Butterworth sections, state at rest at u_0."""
-    fc = m.HF_NYQUIST_SHARE * 0.5 / h
-    if m.HF_CUTOFF_HZ < fc:  # min(HF_CUTOFF_HZ, fc), as metrics.hf_cutoff
-        fc = m.HF_CUTOFF_HZ
+    fc, share = m.HF_CUTOFF_HZ, m.HF_NYQUIST_SHARE * 0.5 / h
+    if share < fc:  # min(HF_CUTOFF_HZ, share): metrics' cut-off, Python's rule
+        fc = share
     acc[m.A_HF_FC] = fc
     k = math.tan(math.pi * fc * h)
     for j in range(m.HF_ORDER // 2):
