@@ -365,10 +365,15 @@ def figure_check(compile_cpu: float) -> None:
     from tdefx_pin.compile_notice import FIRST_RUN_COMPILE_CPU_S
 
     quoted = FIRST_RUN_COMPILE_CPU_S
-    verdict = "agrees" if abs(quoted - compile_cpu) <= 0.25 * compile_cpu else (
-        "is off by more than a quarter: update FIRST_RUN_COMPILE_CPU_S "
-        "(tdefx_pin/compile_notice.py) and the README")  # fmt: skip
+    verdict = quoted_verdict(quoted, compile_cpu, "FIRST_RUN_COMPILE_CPU_S", " and the README")
     print(f"first-run compile (cold - warm) = {compile_cpu:.1f} CPU s; quoted {quoted}: {verdict}")
+
+
+def quoted_verdict(quoted: float, measured: float, name: str, also: str = "") -> str:
+    """``agrees`` if the quoted figure is within a quarter of the measured one, else what to do."""
+    if abs(quoted - measured) <= 0.25 * measured:
+        return "agrees"
+    return f"is off by more than a quarter: update {name} (tdefx_pin/compile_notice.py){also}"
 
 
 #: The batch sweep whose first compile ``--batch`` measures (BATCH_COMPILE_CPU_S quotes it).
@@ -400,9 +405,7 @@ def batch_report(pairs: list[tuple[float, float]]) -> str:
     lines = [f"batch sweep: cold {c:.2f} CPU s, warm {w:.2f} CPU s" for c, w in pairs]
     compile_cpu = statistics.median(c - w for c, w in pairs)
     quoted = BATCH_COMPILE_CPU_S
-    verdict = "agrees" if abs(quoted - compile_cpu) <= 0.25 * compile_cpu else (
-        "is off by more than a quarter: update BATCH_COMPILE_CPU_S "
-        "(tdefx_pin/compile_notice.py)")  # fmt: skip
+    verdict = quoted_verdict(quoted, compile_cpu, "BATCH_COMPILE_CPU_S")
     lines.append(f"batch first compile (cold - warm) = {compile_cpu:.1f} CPU s; quoted {quoted}: "
                  f"{verdict} ({machine()})")  # fmt: skip
     return "\n".join(lines)
